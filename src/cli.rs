@@ -1,0 +1,300 @@
+//! Command line: `dirocc render|info|graph`. With no arguments, renders the
+//! embedded default scene under the default HDRI to `out/default.png`.
+
+use crate::camera::Camera;
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{Context, Gpu, GpuOptions};
+use crate::output::write_image;
+use crate::passes::resolve::OutputQuantity;
+use crate::profile::{profile_json, table, trace_json, ProfileSettings};
+use crate::renderer::{RenderSettings, Renderer};
+use crate::scene::Scene;
+use crate::shaders::Shaders;
+use clap::{Args, Parser, Subcommand};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// The HDRI used when `--env` is not given (CC0, Poly Haven; see assets/README.md).
+pub const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
+pub const DEFAULT_OUT: &str = "out/default.png";
+
+#[derive(Parser, Debug)]
+#[command(name = "dirocc", version, about = "Directional occlusion via multi-irradiance mapping (Vulkan)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene (the default when no subcommand is given).
+    Render(RenderArgs),
+    /// Print the Vulkan devices, the chosen one's driver, limits and the
+    /// optional features later passes use.
+    Info(DeviceArgs),
+    /// Print the compiled frame graph.
+    Graph {
+        /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
+        #[arg(long)]
+        dot: bool,
+        #[command(flatten)]
+        render: RenderArgs,
+    },
+}
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct DeviceArgs {
+    /// Vulkan device by index or by (case-insensitive) part of its name.
+    /// Default: the first discrete GPU, else the first device.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub device: Option<String>,
+    /// Enable the Khronos validation layer with synchronization validation.
+    #[arg(long)]
+    pub validate: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// glTF 2.0 scene (.glb/.gltf). Default: the embedded procedural scene.
+    #[arg(long, value_name = "PATH")]
+    pub scene: Option<PathBuf>,
+    /// Lat-long OpenEXR environment. Default: assets/env/sky.exr.
+    #[arg(long, value_name = "PATH")]
+    pub env: Option<PathBuf>,
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Camera position (default: framing the scene bounds).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    pub eye: Option<Vec3>,
+    /// Point looked at (default: the centre of the scene bounds).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    pub target: Option<Vec3>,
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, default_value = "0,1,0")]
+    pub up: Vec3,
+    /// Vertical field of view in degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 45.0)]
+    pub fov_y: f32,
+    /// Frames to render (timings are medians over them).
+    #[arg(long, default_value_t = 1)]
+    pub frames: u32,
+    /// Output image: .png (tonemapped) or .exr (linear RGBA, A = 1 on geometry).
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_OUT)]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = OutputQuantity::Radiance)]
+    pub output_quantity: OutputQuantity,
+    /// Exposure multiplier applied before tonemapping (PNG only).
+    #[arg(long, default_value_t = 1.0)]
+    pub exposure: f32,
+    /// Per-frame, per-pass GPU timings as JSON (DESIGN.md §6).
+    #[arg(long, value_name = "PATH")]
+    pub profile: Option<PathBuf>,
+    /// Chrome trace-event JSON of the same timestamps (opens in Perfetto).
+    #[arg(long, value_name = "PATH")]
+    pub trace: Option<PathBuf>,
+    /// Compile GLSL from this directory at start-up instead of the embedded SPIR-V.
+    #[arg(long, value_name = "DIR")]
+    pub shader_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+impl Default for RenderArgs {
+    fn default() -> Self {
+        #[derive(Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: RenderArgs,
+        }
+        Wrapper::parse_from(["dirocc"]).args
+    }
+}
+
+fn parse_vec3(s: &str) -> std::result::Result<Vec3, String> {
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<std::result::Result<_, _>>()?;
+    match parts.as_slice() {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
+        _ => Err(format!("expected three finite numbers X,Y,Z, got {s:?}")),
+    }
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command.unwrap_or_else(|| Command::Render(RenderArgs::default())) {
+        Command::Render(args) => render(&args).map(|_| ()),
+        Command::Info(args) => info(&args),
+        Command::Graph { dot, render } => {
+            let loaded = Loaded::new(&render)?;
+            let renderer = loaded.renderer(&render)?;
+            let text = renderer.dot()?;
+            if dot {
+                print!("{text}");
+            } else {
+                println!(
+                    "{}",
+                    text.lines()
+                        .filter(|l| l.contains("label=\"") && l.contains("shape=box"))
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Scene, environment, device and shaders, loaded before any GPU work.
+pub struct Loaded {
+    pub gpu: Gpu,
+    pub shaders: Shaders,
+    pub scene: Scene,
+    pub scene_name: String,
+    pub env: EnvMap,
+}
+
+impl Loaded {
+    pub fn new(args: &RenderArgs) -> Result<Loaded> {
+        let (scene, scene_name) = match &args.scene {
+            Some(p) => (Scene::load(p)?, p.display().to_string()),
+            None => (Scene::default_scene(), "default".to_string()),
+        };
+        let env_path = args.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
+        let env = EnvMap::load_exr(&env_path)?;
+        let shaders = match &args.shader_dir {
+            Some(d) => Shaders::from_dir(d.clone())?,
+            None => Shaders::embedded(),
+        };
+        let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+        Ok(Loaded { gpu, shaders, scene, scene_name, env })
+    }
+
+    pub fn camera(&self, args: &RenderArgs) -> Camera {
+        let b = self.scene.bounds();
+        let (min, max) = if b.is_empty() { (Vec3::splat(-1.0), Vec3::splat(1.0)) } else { (b.min, b.max) };
+        let mut cam = Camera::framing(min, max);
+        cam.fov_y_deg = args.fov_y;
+        cam.up = args.up;
+        if let Some(t) = args.target {
+            cam.target = t;
+        }
+        if let Some(e) = args.eye {
+            cam.eye = e;
+        }
+        cam
+    }
+
+    pub fn renderer(&self, args: &RenderArgs) -> Result<Renderer> {
+        let settings = RenderSettings {
+            size: [args.width, args.height],
+            camera: self.camera(args),
+            quantity: args.output_quantity,
+            exposure: args.exposure,
+        };
+        Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
+    }
+}
+
+/// Renders `args.frames` frames, writes the image and the requested reports.
+/// Returns the renderer so callers (tests) can inspect timings and images.
+pub fn render(args: &RenderArgs) -> Result<Renderer> {
+    if args.frames == 0 {
+        return Err(Error::Invalid("--frames must be at least 1".into()));
+    }
+    crate::output::ImageFormat::from_path(&args.out)?;
+    let loaded = Loaded::new(args)?;
+    let mut r = loaded.renderer(args)?;
+    log::info!(
+        "rendering {} ({} triangles) under {} at {}x{}, {} frame(s)",
+        loaded.scene_name,
+        r.triangles(),
+        loaded.env.name,
+        args.width,
+        args.height,
+        args.frames
+    );
+    for i in 0..args.frames {
+        r.render_frame(i + 1 == args.frames)?;
+    }
+    let images = r.read_images()?;
+    write_image(&args.out, &images)?;
+    let settings = ProfileSettings {
+        method: "irradiance-map".into(),
+        sectors: None,
+        cones: None,
+        voxels: None,
+        trace_scale: None,
+        width: args.width,
+        height: args.height,
+        scene: loaded.scene_name.clone(),
+        env: loaded.env.name.clone(),
+        triangles: r.triangles(),
+        voxelizer: None,
+        output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
+        frames: args.frames,
+    };
+    if let Some(p) = &args.profile {
+        write_json(p, &profile_json(&r.gpu.info, &settings, &r.timings))?;
+    }
+    if let Some(p) = &args.trace {
+        write_json(p, &trace_json(&r.timings))?;
+    }
+    println!("{}", table(&r.timings));
+    let culled = r.timings.last().map(|f| f.culled.clone()).unwrap_or_default();
+    for c in culled {
+        println!("left out: {} ({})", c.name, c.reason);
+    }
+    println!("wrote {}", args.out.display());
+    if r.gpu.validation_enabled {
+        let n = r.gpu.validation_messages();
+        println!("validation: {n} message(s)");
+        if n > 0 {
+            return Err(Error::Invalid(format!("validation reported {n} message(s)")));
+        }
+    }
+    Ok(r)
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::file(path, e))?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    }
+    std::fs::write(path, text).map_err(|e| Error::file(path, e))
+}
+
+fn info(args: &DeviceArgs) -> Result<()> {
+    let gpu = Context::new(&GpuOptions { device: args.device.clone(), validate: args.validate })?;
+    println!("devices:");
+    for (i, (_, name, kind)) in crate::gpu::list_devices(&gpu.instance)?.iter().enumerate() {
+        let mark = if i == gpu.info.index { "*" } else { " " };
+        println!(" {mark} {i}: {name} ({kind:?})");
+    }
+    let d = &gpu.info;
+    println!("device:            {} ({})", d.name, d.device_type);
+    println!("driver:            {} {}", d.driver_name, d.driver_info);
+    println!("api:               {}", d.api_version);
+    println!("timestamps:        period {} ns, {} valid bits", d.timestamp_period_ns, d.timestamp_valid_bits);
+    println!("max 3D image:      {}", d.max_image_dimension_3d);
+    println!("max workgroup:     {} invocations", d.max_compute_workgroup_invocations);
+    println!("push constants:    {} bytes", d.max_push_constants_size);
+    println!("geometry shaders:  {}", yes(d.geometry_shader));
+    println!("fragment stores:   {}", yes(d.fragment_stores_and_atomics));
+    println!(
+        "conservative rasterization: {} (voxelizer auto = {})",
+        yes(d.conservative_rasterization),
+        if d.conservative_rasterization { "hardware" } else { "emulated" }
+    );
+    Ok(())
+}
+
+fn yes(b: bool) -> &'static str {
+    if b {
+        "yes"
+    } else {
+        "no"
+    }
+}

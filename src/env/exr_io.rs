@@ -1,0 +1,217 @@
+//! OpenEXR input/output for environment maps.
+
+use super::{check_size, clamp, EnvError, EnvMap};
+use exr::image::read::image::ReadLayers;
+use exr::image::read::layers::ReadChannels;
+use exr::image::read::read;
+use exr::image::RgbChannels;
+use exr::math::Vec2;
+use exr::meta::header::Header;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+type RgbPixels = (usize, Vec<[f32; 3]>);
+
+impl EnvMap {
+    /// Reads the first layer that has R, G and B channels (half, float or
+    /// uint; alpha and other channels are ignored), then clamps as
+    /// [`EnvMap::from_rgb`] does.
+    pub fn load_exr(path: &Path) -> Result<EnvMap, EnvError> {
+        // The decoder indexes with header-provided sizes; a malformed file
+        // must become an error, not take the renderer down.
+        let (width, height, rgb) = catch_unwind(AssertUnwindSafe(|| read_rgb(path))).unwrap_or_else(|payload| {
+            Err(EnvError::Decode {
+                path: path.to_path_buf(),
+                reason: format!("decoder panicked: {}", panic_text(payload.as_ref())),
+            })
+        })?;
+        let (texels, clamp) = clamp::clamp_texels(width, height, &rgb);
+        clamp.warn_if_dirty(&path.display().to_string());
+        let name =
+            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
+        Ok(EnvMap { name, width, height, texels, clamp })
+    }
+
+    /// Writes linear float RGBA (A = 1 as stored).
+    pub fn save_exr(&self, path: &Path) -> Result<(), EnvError> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        if w == 0 || h == 0 || self.texels.len() != w * h {
+            return Err(EnvError::Write {
+                path: path.to_path_buf(),
+                reason: format!("{}x{} map holds {} texels", w, h, self.texels.len()),
+            });
+        }
+        exr::image::write::write_rgba_file(path, w, h, |x, y| {
+            let t = self.texels[y * w + x];
+            (t[0], t[1], t[2], t[3])
+        })
+        .map_err(|e| EnvError::Write { path: path.to_path_buf(), reason: e.to_string() })
+    }
+}
+
+fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_error(path, e))?;
+    let Some(header) = meta.headers.iter().find(|h| has_rgb(h)) else {
+        return Err(EnvError::MissingChannels { path: path.to_path_buf(), found: channel_names(&meta.headers) });
+    };
+    let size = header.layer_size;
+    check_size(&path.display().to_string(), size.width(), size.height())?;
+
+    // Sequential decoding: a panic inside the parallel decoder's thread pool
+    // aborts the process, which `catch_unwind` cannot turn into an error.
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |size: Vec2<usize>, _: &RgbChannels| -> RgbPixels { (size.width(), vec![[0.0; 3]; size.area()]) },
+            |pixels: &mut RgbPixels, pos: Vec2<usize>, (r, g, b): (f32, f32, f32)| {
+                if let Some(p) = pixels.1.get_mut(pos.y() * pixels.0 + pos.x()) {
+                    *p = [r, g, b];
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_file(path)
+        .map_err(|e| exr_error(path, e))?;
+
+    let layer = image.layer_data;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    check_size(&path.display().to_string(), w, h)?;
+    let rgb = layer.channel_data.pixels.1;
+    // MAX_TEXELS bounds both sides, so the u32 casts are exact.
+    Ok((w as u32, h as u32, rgb))
+}
+
+fn has_rgb(header: &Header) -> bool {
+    ["R", "G", "B"].iter().all(|name| header.channels.list.iter().any(|c| c.name.to_string() == *name))
+}
+
+fn channel_names(headers: &[Header]) -> String {
+    let names: Vec<String> = headers.iter().flat_map(|h| h.channels.list.iter().map(|c| c.name.to_string())).collect();
+    if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    }
+}
+
+fn exr_error(path: &Path, error: exr::error::Error) -> EnvError {
+    match error {
+        exr::error::Error::Io(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => EnvError::Decode {
+            path: path.to_path_buf(),
+            reason: "file is truncated (unexpected end of data)".to_string(),
+        },
+        exr::error::Error::Io(source) => EnvError::Io { path: path.to_path_buf(), source },
+        other => EnvError::Decode { path: path.to_path_buf(), reason: other.to_string() },
+    }
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use exr::image::write::WritableImage;
+    use std::path::PathBuf;
+
+    fn temp_path(tag: &str, ext: &str) -> PathBuf {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        std::env::temp_dir().join(format!("dirocc-env-{}-{tag}-{n}.{ext}", std::process::id()))
+    }
+
+    fn gradient(w: u32, h: u32) -> EnvMap {
+        let rgb: Vec<[f32; 3]> = (0..w * h).map(|i| [i as f32 * 0.5, 1e4 + i as f32, (i % 7) as f32 / 7.0]).collect();
+        EnvMap::from_rgb("gradient", w, h, &rgb).unwrap()
+    }
+
+    #[test]
+    fn save_load_round_trip_is_exact() {
+        let path = temp_path("roundtrip", "exr");
+        let env = gradient(16, 8);
+        env.save_exr(&path).unwrap();
+        let back = EnvMap::load_exr(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!((back.width, back.height), (16, 8));
+        assert_eq!(back.texels, env.texels);
+        assert!(back.clamp.is_clean());
+        assert!(back.name.starts_with("dirocc-env-"), "{}", back.name);
+    }
+
+    #[test]
+    fn load_clamps_a_dirty_file() {
+        let path = temp_path("dirty", "exr");
+        exr::image::write::write_rgb_file(&path, 4, 2, |x, y| match (x, y) {
+            (0, 0) => (-1.0f32, 1.0f32, 1.0f32),
+            (1, 0) => (f32::NAN, 1.0, 1.0),
+            _ => (1.0, 1.0, 1.0),
+        })
+        .unwrap();
+        let env = EnvMap::load_exr(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(env.clamp.negative, 1);
+        assert_eq!(env.clamp.non_finite, 1);
+        assert_eq!(env.texel(0, 0), [0.0, 1.0, 1.0, 1.0]);
+        assert_eq!(env.texel(1, 0), [0.0, 1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn load_reads_half_float_rgb() {
+        let path = temp_path("half", "exr");
+        let h = |v: f32| exr::prelude::f16::from_f32(v);
+        exr::image::write::write_rgb_file(&path, 2, 1, |x, _| (h(x as f32 + 0.5), h(2.0), h(0.25))).unwrap();
+        let env = EnvMap::load_exr(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(env.texels, vec![[0.5, 2.0, 0.25, 1.0], [1.5, 2.0, 0.25, 1.0]]);
+    }
+
+    #[test]
+    fn missing_file_names_the_path() {
+        let path = temp_path("missing", "exr");
+        let err = EnvMap::load_exr(&path).unwrap_err();
+        assert!(matches!(err, EnvError::Io { .. }), "{err}");
+        assert!(err.to_string().contains(&path.display().to_string()), "{err}");
+    }
+
+    #[test]
+    fn text_file_is_rejected_with_the_path() {
+        let path = temp_path("text", "exr");
+        std::fs::write(&path, "this is not an OpenEXR file\n").unwrap();
+        let err = EnvMap::load_exr(&path).unwrap_err();
+        std::fs::remove_file(&path).ok();
+        assert!(err.to_string().contains(&path.display().to_string()), "{err}");
+    }
+
+    #[test]
+    fn truncated_file_is_rejected_with_the_path() {
+        let path = temp_path("truncated", "exr");
+        gradient(64, 32).save_exr(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        for keep in [bytes.len() / 2, bytes.len() - 1, 400, 10] {
+            std::fs::write(&path, &bytes[..keep]).unwrap();
+            let err = EnvMap::load_exr(&path).expect_err("truncated file loaded");
+            assert!(err.to_string().contains(&path.display().to_string()), "{err}");
+        }
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn luminance_only_file_reports_missing_channels() {
+        let path = temp_path("gray", "exr");
+        let channels = exr::image::SpecificChannels::build().with_channel("Y").with_pixel_fn(|_| (1.0f32,));
+        exr::image::Image::from_channels((4, 2), channels).write().to_file(&path).unwrap();
+        let err = EnvMap::load_exr(&path).unwrap_err();
+        std::fs::remove_file(&path).ok();
+        assert!(matches!(err, EnvError::MissingChannels { .. }), "{err}");
+        assert!(err.to_string().contains("Y"), "{err}");
+    }
+}

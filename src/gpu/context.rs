@@ -1,0 +1,390 @@
+//! Instance, device, queue and allocator: the one place a Vulkan session is
+//! opened and closed.
+
+use super::debug::{messenger_info, ValidationLog};
+use crate::error::{Error, Result, VkContext};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::CStr;
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+const CONSERVATIVE_RASTER: &CStr = c"VK_EXT_conservative_rasterization";
+
+#[derive(Clone, Debug, Default)]
+pub struct GpuOptions {
+    /// `--device NAME|INDEX`: an index into the enumeration order, or a
+    /// case-insensitive substring of the device name.
+    pub device: Option<String>,
+    /// Khronos validation + synchronization validation.
+    pub validate: bool,
+}
+
+/// What later passes and the profile need to know about the chosen device.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub device_type: String,
+    pub driver_name: String,
+    pub driver_info: String,
+    pub api_version: String,
+    pub driver_version: u32,
+    pub timestamp_period_ns: f64,
+    pub timestamp_valid_bits: u32,
+    pub conservative_rasterization: bool,
+    pub geometry_shader: bool,
+    pub fragment_stores_and_atomics: bool,
+    pub max_image_dimension_3d: u32,
+    pub max_compute_workgroup_invocations: u32,
+    pub max_push_constants_size: u32,
+}
+
+pub struct Context {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family: u32,
+    pub info: DeviceInfo,
+    pub validation_enabled: bool,
+    debug_instance: Option<ash::ext::debug_utils::Instance>,
+    debug_device: Option<ash::ext::debug_utils::Device>,
+    messenger: vk::DebugUtilsMessengerEXT,
+    // Boxed so the messenger's user-data pointer stays valid; dropped last.
+    validation: Box<ValidationLog>,
+    pub(super) allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub(super) command_pool: vk::CommandPool,
+    pub(super) samplers: [vk::Sampler; 3],
+}
+
+pub type Gpu = Arc<Context>;
+
+fn api_string(v: u32) -> String {
+    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+}
+
+/// Devices visible to the loader, as `(index, name, type)`, for `dirocc info`
+/// and for the error when `--device` matches nothing.
+pub fn list_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, String, vk::PhysicalDeviceType)>> {
+    // SAFETY: the instance is valid for the duration of the call.
+    let devices = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+    Ok(devices
+        .into_iter()
+        .map(|pd| {
+            // SAFETY: `pd` was just enumerated from this instance.
+            let p = unsafe { instance.get_physical_device_properties(pd) };
+            let name = p.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            (pd, name, p.device_type)
+        })
+        .collect())
+}
+
+fn choose_device(instance: &ash::Instance, wanted: Option<&str>) -> Result<(usize, vk::PhysicalDevice)> {
+    let devices = list_devices(instance)?;
+    if devices.is_empty() {
+        return Err(Error::NoDevice);
+    }
+    let found = match wanted {
+        Some(w) => match w.parse::<usize>() {
+            Ok(i) => devices.get(i).map(|d| (i, d.0)),
+            Err(_) => {
+                let lw = w.to_lowercase();
+                devices.iter().enumerate().find(|(_, d)| d.1.to_lowercase().contains(&lw)).map(|(i, d)| (i, d.0))
+            }
+        },
+        None => devices
+            .iter()
+            .enumerate()
+            .find(|(_, d)| d.2 == vk::PhysicalDeviceType::DISCRETE_GPU)
+            .or_else(|| devices.iter().enumerate().next())
+            .map(|(i, d)| (i, d.0)),
+    };
+    found.ok_or_else(|| Error::NoSuchDevice {
+        wanted: wanted.unwrap_or_default().to_string(),
+        available: devices.iter().enumerate().map(|(i, d)| format!("{i}: {}", d.1)).collect::<Vec<_>>().join(", "),
+    })
+}
+
+impl Context {
+    pub fn new(options: &GpuOptions) -> Result<Gpu> {
+        // SAFETY: loading the system loader library; failure is reported, not assumed.
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoDriver(e.to_string()))?;
+        let validation = Box::new(ValidationLog::default());
+
+        // SAFETY: plain queries on a loaded entry.
+        let layers = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
+        let has_layer = layers.iter().any(|l| l.layer_name_as_c_str().map(|n| n == VALIDATION_LAYER).unwrap_or(false));
+        if options.validate && !has_layer {
+            return Err(Error::NoValidationLayer);
+        }
+        let exts = unsafe { entry.enumerate_instance_extension_properties(None) }
+            .vk("vkEnumerateInstanceExtensionProperties")?;
+        let has_debug_utils =
+            exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == ash::ext::debug_utils::NAME).unwrap_or(false));
+        if options.validate && !has_debug_utils {
+            return Err(Error::MissingFeature {
+                device: "instance".into(),
+                what: "VK_EXT_debug_utils (needed to receive validation messages)".into(),
+            });
+        }
+
+        let app = vk::ApplicationInfo::default()
+            .application_name(c"dirocc")
+            .engine_name(c"dirocc")
+            .api_version(vk::API_VERSION_1_3);
+        let layer_names = if options.validate { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
+        let ext_names = if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+        let mut instance_messenger = messenger_info(&validation);
+        let mut create = vk::InstanceCreateInfo::default()
+            .application_info(&app)
+            .enabled_layer_names(&layer_names)
+            .enabled_extension_names(&ext_names);
+        if options.validate {
+            create = create.push_next(&mut features).push_next(&mut instance_messenger);
+        }
+        // SAFETY: every pointer in `create` refers to locals that outlive the call.
+        let instance = unsafe { entry.create_instance(&create, None) }.map_err(|e| match e {
+            vk::Result::ERROR_INCOMPATIBLE_DRIVER | vk::Result::ERROR_INITIALIZATION_FAILED => {
+                Error::NoDriver(format!("vkCreateInstance: {e}"))
+            }
+            other => Error::Vk { call: "vkCreateInstance", result: other },
+        })?;
+
+        let (debug_instance, messenger) = if has_debug_utils {
+            let di = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let m = if options.validate {
+                // SAFETY: `validation` is boxed and outlives the messenger (destroyed in Drop first).
+                unsafe { di.create_debug_utils_messenger(&messenger_info(&validation), None) }
+                    .vk("vkCreateDebugUtilsMessengerEXT")?
+            } else {
+                vk::DebugUtilsMessengerEXT::null()
+            };
+            (Some(di), m)
+        } else {
+            (None, vk::DebugUtilsMessengerEXT::null())
+        };
+
+        let (index, physical) = choose_device(&instance, options.device.as_deref())?;
+        let info = query_info(&instance, physical, index)?;
+        let queue_family = find_queue_family(&instance, physical, &info)?;
+
+        let device = create_device(&instance, physical, queue_family, &info)?;
+        // SAFETY: family and index 0 exist, they were requested at device creation.
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        let debug_device = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|source| Error::Alloc { name: "allocator".into(), source })?;
+
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device and create info.
+        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let samplers = super::resources::create_samplers(&device)?;
+
+        let ctx = Context {
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            queue_family,
+            info,
+            validation_enabled: options.validate,
+            debug_instance,
+            debug_device,
+            messenger,
+            validation,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            command_pool,
+            samplers,
+        };
+        for (i, s) in ctx.samplers.iter().enumerate() {
+            ctx.name(*s, &format!("sampler{i}"));
+        }
+        log::info!(
+            "device {}: {} ({} {}), Vulkan {}",
+            ctx.info.index,
+            ctx.info.name,
+            ctx.info.driver_name,
+            ctx.info.driver_info,
+            ctx.info.api_version
+        );
+        Ok(Arc::new(ctx))
+    }
+
+    /// Number of validation warnings and errors seen so far.
+    pub fn validation_messages(&self) -> usize {
+        self.validation.count()
+    }
+
+    pub fn validation_log(&self) -> Vec<String> {
+        self.validation.messages()
+    }
+
+    /// Gives a Vulkan object a name that validation messages and captures show.
+    pub fn name<H: vk::Handle>(&self, handle: H, name: &str) {
+        if let Some(d) = &self.debug_device {
+            let Ok(cname) = std::ffi::CString::new(name) else { return };
+            let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&cname);
+            // SAFETY: handle belongs to this device; naming cannot invalidate it.
+            let _ = unsafe { d.set_debug_utils_object_name(&info) };
+        }
+    }
+
+    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+        if let Some(d) = &self.debug_device {
+            let Ok(cname) = std::ffi::CString::new(name) else { return };
+            let label = vk::DebugUtilsLabelEXT::default().label_name(&cname);
+            // SAFETY: `cmd` is in the recording state (callers only label while recording).
+            unsafe { d.cmd_begin_debug_utils_label(cmd, &label) };
+        }
+    }
+
+    pub fn end_label(&self, cmd: vk::CommandBuffer) {
+        if let Some(d) = &self.debug_device {
+            // SAFETY: paired with `begin_label` on the same recording command buffer.
+            unsafe { d.cmd_end_debug_utils_label(cmd) };
+        }
+    }
+
+    pub fn wait_idle(&self) -> Result<()> {
+        // SAFETY: valid device.
+        unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    }
+}
+
+fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) -> Result<DeviceInfo> {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: valid physical device; the chained struct outlives the call.
+    unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+    let p = props2.properties;
+    let features = unsafe { instance.get_physical_device_features(pd) };
+    let exts =
+        unsafe { instance.enumerate_device_extension_properties(pd) }.vk("vkEnumerateDeviceExtensionProperties")?;
+    let has = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str().map(|x| x == n).unwrap_or(false));
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let ts_bits = families
+        .iter()
+        .filter(|f| f.queue_flags.contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE))
+        .map(|f| f.timestamp_valid_bits)
+        .max()
+        .unwrap_or(0);
+    let cstr =
+        |s: std::result::Result<&CStr, ()>| s.map(|c: &CStr| c.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(DeviceInfo {
+        index,
+        name: cstr(p.device_name_as_c_str().map_err(|_| ())),
+        device_type: format!("{:?}", p.device_type),
+        driver_name: cstr(driver.driver_name_as_c_str().map_err(|_| ())),
+        driver_info: cstr(driver.driver_info_as_c_str().map_err(|_| ())),
+        api_version: api_string(p.api_version),
+        driver_version: p.driver_version,
+        timestamp_period_ns: p.limits.timestamp_period as f64,
+        timestamp_valid_bits: ts_bits,
+        conservative_rasterization: has(CONSERVATIVE_RASTER),
+        geometry_shader: features.geometry_shader == vk::TRUE,
+        fragment_stores_and_atomics: features.fragment_stores_and_atomics == vk::TRUE,
+        max_image_dimension_3d: p.limits.max_image_dimension3_d,
+        max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
+        max_push_constants_size: p.limits.max_push_constants_size,
+    })
+}
+
+fn find_queue_family(instance: &ash::Instance, pd: vk::PhysicalDevice, info: &DeviceInfo) -> Result<u32> {
+    // SAFETY: valid physical device.
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+    let index = families.iter().position(|f| f.queue_flags.contains(wanted) && f.timestamp_valid_bits > 0).ok_or_else(
+        || Error::MissingFeature {
+            device: info.name.clone(),
+            what: "a graphics+compute queue with timestamp support (timestampValidBits > 0)".into(),
+        },
+    )?;
+    Ok(index as u32)
+}
+
+fn create_device(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    family: u32,
+    info: &DeviceInfo,
+) -> Result<ash::Device> {
+    let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
+    let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
+    let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f13).push_next(&mut f12);
+    // SAFETY: valid physical device; chained structs outlive the call.
+    unsafe { instance.get_physical_device_features2(pd, &mut f2) };
+    let base = f2.features;
+    let missing = |what: &str| Error::MissingFeature { device: info.name.clone(), what: what.into() };
+    if vk::api_version_minor(vk_version(&info.api_version)) < 3 {
+        return Err(missing("Vulkan 1.3"));
+    }
+    if f13.synchronization2 == vk::FALSE {
+        return Err(missing("synchronization2"));
+    }
+    if f13.dynamic_rendering == vk::FALSE {
+        return Err(missing("dynamicRendering"));
+    }
+    // maintenance4 is required of every 1.3 device; SPIR-V 1.6 (LocalSizeId) needs it on.
+    let mut enable13 =
+        vk::PhysicalDeviceVulkan13Features::default().synchronization2(true).dynamic_rendering(true).maintenance4(true);
+    let enable = vk::PhysicalDeviceFeatures::default()
+        .geometry_shader(base.geometry_shader == vk::TRUE)
+        .fragment_stores_and_atomics(base.fragment_stores_and_atomics == vk::TRUE)
+        .shader_storage_image_write_without_format(base.shader_storage_image_write_without_format == vk::TRUE);
+    let mut enable2 = vk::PhysicalDeviceFeatures2::default().features(enable).push_next(&mut enable13);
+    let mut ext_names = vec![];
+    if info.conservative_rasterization {
+        ext_names.push(CONSERVATIVE_RASTER.as_ptr());
+    }
+    let priorities = [1.0f32];
+    let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+    let create = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&queues)
+        .enabled_extension_names(&ext_names)
+        .push_next(&mut enable2);
+    // SAFETY: all pointers refer to locals that outlive the call; features were queried as supported.
+    unsafe { instance.create_device(pd, &create, None) }.vk("vkCreateDevice")
+}
+
+fn vk_version(s: &str) -> u32 {
+    let mut it = s.split('.').map(|p| p.parse::<u32>().unwrap_or(0));
+    vk::make_api_version(0, it.next().unwrap_or(0), it.next().unwrap_or(0), it.next().unwrap_or(0))
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: every resource holding an `Arc<Context>` is gone (we are its last
+        // owner), so nothing refers to the pool, samplers or allocator any more.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            for s in self.samplers {
+                self.device.destroy_sampler(s, None);
+            }
+            self.device.destroy_command_pool(self.command_pool, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some(di) = &self.debug_instance {
+                if self.messenger != vk::DebugUtilsMessengerEXT::null() {
+                    di.destroy_debug_utils_messenger(self.messenger, None);
+                }
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}

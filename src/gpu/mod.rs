@@ -1,0 +1,20 @@
+//! The Vulkan layer: every `unsafe` block of the crate lives under here, each
+//! with the invariant it relies on. Above this layer, code handles typed
+//! wrappers (`Image`, `Buffer`, `Pipeline`) and never calls `ash` directly.
+
+mod commands;
+mod context;
+mod debug;
+mod pipeline;
+mod record;
+mod resources;
+mod timestamps;
+
+pub use ash::vk;
+pub use commands::{upload_buffer, upload_image, FrameSlot};
+pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions};
+pub use gpu_allocator::MemoryLocation;
+pub use pipeline::{Bind, BindingKind, DescriptorArena, GraphicsDesc, Pipeline};
+pub use record::{ColorTarget, Recorder};
+pub use resources::{Buffer, Image, ImageDesc, SamplerKind};
+pub use timestamps::TimestampPool;

@@ -1,0 +1,155 @@
+//! Command recording for passes: the thin, checked wrappers over the
+//! `vkCmd*` calls a pass issues inside its step.
+
+use super::context::Gpu;
+use super::pipeline::{Bind, DescriptorArena, Pipeline};
+use super::resources::{Buffer, Image};
+use crate::error::Result;
+use ash::vk;
+
+/// Handed to a pass while it records one step.
+pub struct Recorder<'r> {
+    pub gpu: &'r Gpu,
+    pub cmd: vk::CommandBuffer,
+    pub(crate) arena: &'r mut DescriptorArena,
+}
+
+/// A colour attachment cleared to `clear` at the start of rendering.
+pub struct ColorTarget<'a> {
+    pub image: &'a Image,
+    pub clear: [f32; 4],
+}
+
+impl<'r> Recorder<'r> {
+    pub fn new(gpu: &'r Gpu, cmd: vk::CommandBuffer, arena: &'r mut DescriptorArena) -> Self {
+        Recorder { gpu, cmd, arena }
+    }
+
+    /// Binds a pipeline, a descriptor set of `binds` and push constants.
+    pub fn bind(&mut self, pipeline: &Pipeline, binds: &[Bind], push: &[u8]) -> Result<()> {
+        self.arena.bind(self.cmd, pipeline, binds, push)
+    }
+
+    pub fn dispatch(&mut self, groups: [u32; 3]) {
+        // SAFETY: a compute pipeline and its set were bound by `bind`.
+        unsafe { self.gpu.device.cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]) };
+    }
+
+    /// Enough groups of `local` threads to cover `size`.
+    pub fn dispatch_cover(&mut self, size: [u32; 3], local: [u32; 3]) {
+        self.dispatch([0, 1, 2].map(|i| size[i].div_ceil(local[i])));
+    }
+
+    /// Begins dynamic rendering into `colors` (+ depth cleared to 1), with a
+    /// viewport and scissor covering the targets.
+    pub fn begin_rendering(&mut self, colors: &[ColorTarget], depth: Option<&Image>) {
+        let extent = colors.first().map(|c| c.image.desc.extent).or(depth.map(|d| d.desc.extent)).unwrap_or([1, 1, 1]);
+        let (w, h) = (extent[0], extent[1]);
+        let color_infos: Vec<_> = colors
+            .iter()
+            .map(|c| {
+                vk::RenderingAttachmentInfo::default()
+                    .image_view(c.image.view)
+                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .load_op(vk::AttachmentLoadOp::CLEAR)
+                    .store_op(vk::AttachmentStoreOp::STORE)
+                    .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: c.clear } })
+            })
+            .collect();
+        let depth_info = depth.map(|d| {
+            vk::RenderingAttachmentInfo::default()
+                .image_view(d.view)
+                .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } })
+        });
+        let area = vk::Rect2D { offset: vk::Offset2D { x: 0, y: 0 }, extent: vk::Extent2D { width: w, height: h } };
+        let mut info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&color_infos);
+        if let Some(d) = depth_info.as_ref() {
+            info = info.depth_attachment(d);
+        }
+        // Flipped viewport (negative height) so +Y is up in clip space, as in GL/glTF.
+        let viewport =
+            vk::Viewport { x: 0.0, y: h as f32, width: w as f32, height: -(h as f32), min_depth: 0.0, max_depth: 1.0 };
+        // SAFETY: `cmd` is recording outside rendering; attachments are in the
+        // layouts named above (the graph transitioned them before this step).
+        unsafe {
+            self.gpu.device.cmd_begin_rendering(self.cmd, &info);
+            self.gpu.device.cmd_set_viewport(self.cmd, 0, &[viewport]);
+            self.gpu.device.cmd_set_scissor(self.cmd, 0, &[area]);
+        }
+    }
+
+    pub fn end_rendering(&mut self) {
+        // SAFETY: paired with `begin_rendering`.
+        unsafe { self.gpu.device.cmd_end_rendering(self.cmd) };
+    }
+
+    pub fn bind_geometry(&mut self, vertices: &Buffer, indices: &Buffer) {
+        // SAFETY: both buffers were created with vertex/index usage.
+        unsafe {
+            self.gpu.device.cmd_bind_vertex_buffers(self.cmd, 0, &[vertices.raw], &[0]);
+            self.gpu.device.cmd_bind_index_buffer(self.cmd, indices.raw, 0, vk::IndexType::UINT32);
+        }
+    }
+
+    pub fn push(&mut self, pipeline: &Pipeline, bytes: &[u8]) {
+        // SAFETY: the layout declares a push range of `pipeline.push_size` bytes for ALL stages.
+        debug_assert_eq!(bytes.len() as u32, pipeline.push_size);
+        unsafe { self.gpu.device.cmd_push_constants(self.cmd, pipeline.layout, vk::ShaderStageFlags::ALL, 0, bytes) };
+    }
+
+    pub fn draw_indexed(&mut self, index_count: u32, first_index: u32, vertex_offset: i32) {
+        // SAFETY: geometry and pipeline are bound; ranges come from the scene's own tables.
+        unsafe { self.gpu.device.cmd_draw_indexed(self.cmd, index_count, 1, first_index, vertex_offset, 0) };
+    }
+
+    /// Copies mip `level` of `image` (in TRANSFER_SRC_OPTIMAL) into `buffer`, tightly packed.
+    pub fn copy_image_to_buffer(&mut self, image: &Image, level: u32, buffer: &Buffer) {
+        let e = image.desc.mip_extent(level);
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: image.desc.aspect(),
+                mip_level: level,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D { width: e[0], height: e[1], depth: e[2] });
+        // SAFETY: the graph put the image in TRANSFER_SRC_OPTIMAL; callers size the buffer.
+        unsafe {
+            self.gpu.device.cmd_copy_image_to_buffer(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &[region],
+            )
+        };
+    }
+
+    pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
+        // SAFETY: the buffer has TRANSFER_DST usage (graph-declared TransferWrite).
+        unsafe { self.gpu.device.cmd_fill_buffer(self.cmd, buffer.raw, 0, vk::WHOLE_SIZE, value) };
+    }
+
+    pub fn clear_color(&mut self, image: &Image, mips: std::ops::Range<u32>, value: [f32; 4]) {
+        let range = vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: mips.start,
+            level_count: mips.end - mips.start,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        // SAFETY: the graph put these mips in TRANSFER_DST_OPTIMAL.
+        unsafe {
+            self.gpu.device.cmd_clear_color_image(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &vk::ClearColorValue { float32: value },
+                &[range],
+            )
+        };
+    }
+}

@@ -1,0 +1,24 @@
+//! dirocc: directional occlusion via multi-irradiance mapping, on raw Vulkan.
+//!
+//! Layers, from the bottom: `gpu` (every Vulkan call and all `unsafe`),
+//! `graph` (the frame graph: declarations, compilation to barriers, execution),
+//! `passes` (one module per pass, each with its shader in `shaders/`),
+//! `renderer` (builds the frame graph a scene calls for), and the front ends
+//! (`cli`, `profile`, `output`).
+
+pub mod camera;
+pub mod cli;
+pub mod env;
+pub mod error;
+pub mod gpu;
+pub mod graph;
+pub mod output;
+pub mod passes;
+pub mod profile;
+pub mod renderer;
+pub mod scene;
+pub mod scene_gpu;
+pub mod shader_compile;
+pub mod shaders;
+
+pub use error::{Error, Result};

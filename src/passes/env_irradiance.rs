@@ -1,0 +1,205 @@
+//! `env_irradiance` (compute, only when the environment changed): the classic
+//! irradiance map E(n) = ∫ L(l) max(n·l, 0) dl as a lat-long RGBA32F image.
+//! Shaders: `env_irradiance.comp`, `env_irradiance_probe.comp`, both built on
+//! `irradiance_integrate.glsl`.
+//!
+//! fp32 throughout: a 1e6 texel times a solid angle stays far inside f32's
+//! range, whereas half floats would overflow at 65504.
+
+use crate::env::{texel_direction, EnvMap};
+use crate::error::{Error, Result};
+use crate::gpu::{
+    upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
+    SamplerKind,
+};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
+use crate::shaders::Shaders;
+use glam::DVec3;
+
+/// Side of a texel block in the acceleration table (see `irradiance_integrate.glsl`).
+pub const BLOCK: u32 = 8;
+
+/// Irradiance map size. E(n) is a cosine convolution, smooth except at the
+/// horizon of a sun, so 128×64 bilinear texels keep the lookup error of real
+/// HDRIs near 1e-3 of E (measured in tests/irradiance.rs) while the
+/// prefilter stays well under a second on lavapipe.
+pub const MAP_SIZE: [u32; 2] = [128, 64];
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Block {
+    d_r: [f32; 4],
+    d_g: [f32; 4],
+    d_b: [f32; 4],
+    cone: [f32; 4],
+}
+const _: () = assert!(std::mem::size_of::<Block>() == 64);
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    env: [u32; 4],
+    map: [u32; 4],
+}
+
+/// The environment on the GPU: the texels as a sampled image (for the sky
+/// and the prefilter) and the block table.
+pub struct EnvGpu {
+    pub image: Image,
+    blocks: Buffer,
+    blocks_xy: [u32; 2],
+    pub size: [u32; 2],
+}
+
+impl EnvGpu {
+    pub fn upload(gpu: &Gpu, env: &EnvMap) -> Result<EnvGpu> {
+        if env.width == 0 || env.height == 0 || env.texels.len() != (env.width * env.height) as usize {
+            return Err(Error::Invalid(format!("environment {:?} has no texels", env.name)));
+        }
+        let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+        let desc = ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, env.width, env.height, usage);
+        let image = Image::new(gpu, &format!("env {}", env.name), desc)?;
+        upload_image(gpu, &image, bytemuck::cast_slice(&env.texels))?;
+        let (table, blocks_xy) = block_table(env);
+        let blocks =
+            upload_buffer(gpu, "env blocks", bytemuck::cast_slice(&table), vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        Ok(EnvGpu { image, blocks, blocks_xy, size: [env.width, env.height] })
+    }
+
+    fn push(&self, map: [u32; 2], probes: u32) -> Push {
+        Push {
+            env: [self.size[0], self.size[1], BLOCK, self.blocks_xy[0]],
+            map: [map[0], map[1], self.blocks_xy[1], probes],
+        }
+    }
+}
+
+/// Per block of BLOCK² texels: Σ L dω l per channel (f64, stored f32), and a
+/// cone around the block's texel centres.
+fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 2]) {
+    let (w, h) = (env.width, env.height);
+    let bx = w.div_ceil(BLOCK);
+    let by = h.div_ceil(BLOCK);
+    let mut out = Vec::with_capacity((bx * by) as usize);
+    for j in 0..by {
+        for i in 0..bx {
+            let (mut d, mut axis) = ([DVec3::ZERO; 3], DVec3::ZERO);
+            let texels: Vec<(u32, u32)> = (j * BLOCK..((j + 1) * BLOCK).min(h))
+                .flat_map(|y| (i * BLOCK..((i + 1) * BLOCK).min(w)).map(move |x| (x, y)))
+                .collect();
+            for &(x, y) in &texels {
+                let l = texel_direction(w, h, x, y);
+                let t = env.texel(x, y);
+                let dw = crate::env::row_solid_angle(w, h, y);
+                for c in 0..3 {
+                    d[c] += l * (t[c] as f64 * dw);
+                }
+                axis += l;
+            }
+            let axis = if axis.length() > 1e-12 { axis.normalize() } else { DVec3::Y };
+            let min_cos = texels.iter().map(|&(x, y)| axis.dot(texel_direction(w, h, x, y))).fold(1.0f64, f64::min);
+            // Sine of the covering angle, widened a little against rounding.
+            let angle = min_cos.clamp(-1.0, 1.0).acos() + 1e-4;
+            let sin_r = if angle >= std::f64::consts::FRAC_PI_2 { 2.0 } else { angle.sin() };
+            let v = |x: DVec3| [x.x as f32, x.y as f32, x.z as f32, 0.0];
+            out.push(Block {
+                d_r: v(d[0]),
+                d_g: v(d[1]),
+                d_b: v(d[2]),
+                cone: [axis.x as f32, axis.y as f32, axis.z as f32, sin_r as f32],
+            });
+        }
+    }
+    (out, [bx, by])
+}
+
+pub struct EnvIrradiancePass {
+    map_pipeline: Pipeline,
+    probe_pipeline: Pipeline,
+}
+
+impl EnvIrradiancePass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        let push = std::mem::size_of::<Push>() as u32;
+        use BindingKind::*;
+        Ok(EnvIrradiancePass {
+            map_pipeline: Pipeline::compute(
+                gpu,
+                "env_irradiance",
+                &shaders.get("env_irradiance.comp")?,
+                &[SampledImage, StorageBuffer, StorageImage],
+                push,
+            )?,
+            probe_pipeline: Pipeline::compute(
+                gpu,
+                "env_irradiance_probe",
+                &shaders.get("env_irradiance_probe.comp")?,
+                &[SampledImage, StorageBuffer, StorageBuffer, StorageBuffer],
+                push,
+            )?,
+        })
+    }
+
+    pub fn create_map(gpu: &Gpu) -> Result<Image> {
+        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
+        Image::new(
+            gpu,
+            "irradiance map",
+            ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, MAP_SIZE[0], MAP_SIZE[1], usage),
+        )
+    }
+
+    /// Adds the prefilter writing `map` (an imported, persistent image).
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, env_id: ResourceId, map: ResourceId) {
+        let blocks = g.import_buffer("env blocks", &env.blocks, ImportState::Ready);
+        let push = env.push(MAP_SIZE, 0);
+        let pipeline = &self.map_pipeline;
+        g.pass("env_irradiance", Queue::Compute)
+            .read(env_id, Access::Sampled(Stage::Compute))
+            .read(blocks, Access::StorageRead(Stage::Compute))
+            .write(map, Access::StorageWrite(Stage::Compute))
+            .record(move |cx| {
+                let binds = [
+                    Bind::Sampled(cx.image(env_id), SamplerKind::Nearest),
+                    Bind::StorageBuffer(cx.buffer(blocks)),
+                    Bind::StorageImage(cx.image(map), 0),
+                ];
+                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
+                cx.rec.dispatch_cover([MAP_SIZE[0], MAP_SIZE[1], 1], [8, 8, 1]);
+                Ok(())
+            });
+    }
+
+    /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
+    pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+        let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let input = Buffer::with_data(gpu, "probe normals", bytemuck::cast_slice(&n4), usage)?;
+        let output = Buffer::new(gpu, "probe values", (n4.len() * 16) as u64, usage, MemoryLocation::GpuToCpu)?;
+        let push = env.push(MAP_SIZE, normals.len() as u32);
+        let mut arena = crate::gpu::DescriptorArena::new(gpu)?;
+        let mut result = Ok(());
+        gpu.one_shot(|cmd| {
+            let mut rec = crate::gpu::Recorder::new(gpu, cmd, &mut arena);
+            let binds = [
+                Bind::Sampled(&env.image, SamplerKind::Nearest),
+                Bind::StorageBuffer(&env.blocks),
+                Bind::StorageBuffer(&input),
+                Bind::StorageBuffer(&output),
+            ];
+            result = rec.bind(&self.probe_pipeline, &binds, bytemuck::bytes_of(&push));
+            if result.is_ok() {
+                rec.dispatch_cover([normals.len() as u32, 1, 1], [64, 1, 1]);
+            }
+            let to_host = vk::MemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ);
+            gpu.pipeline_barrier(cmd, &[], &[], &[to_host]);
+        })?;
+        result?;
+        let values: &[[f32; 4]] = bytemuck::cast_slice(&output.read()?[..n4.len() * 16]);
+        Ok(values.iter().map(|v| [v[0], v[1], v[2]]).collect())
+    }
+}

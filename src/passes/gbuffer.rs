@@ -1,0 +1,101 @@
+//! `gbuffer` (raster): depth, world normal and albedo at full resolution.
+//! Shaders: `gbuffer.vert`, `gbuffer.frag`.
+
+use crate::camera::Camera;
+use crate::error::Result;
+use crate::gpu::{vk, Bind, BindingKind, ColorTarget, Gpu, GraphicsDesc, Pipeline};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
+use crate::scene_gpu::SceneGpu;
+use crate::shaders::Shaders;
+
+pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+pub const NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    view_proj: [f32; 16],
+    eye: [f32; 4],
+    instance: [u32; 4],
+}
+const _: () = assert!(std::mem::size_of::<Push>() == 96);
+
+pub struct GBufferPass {
+    pipeline: Pipeline,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct GBuffer {
+    pub depth: ResourceId,
+    pub normal: ResourceId,
+    pub albedo: ResourceId,
+}
+
+impl GBufferPass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        let vert = shaders.get("gbuffer.vert")?;
+        let frag = shaders.get("gbuffer.frag")?;
+        let desc = GraphicsDesc {
+            vertex: &vert,
+            fragment: &frag,
+            geometry: None,
+            vertex_stride: 24,
+            attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0), (1, vk::Format::R32G32B32_SFLOAT, 12)],
+            color_formats: &[NORMAL_FORMAT, ALBEDO_FORMAT],
+            depth_format: Some(DEPTH_FORMAT),
+            // Two-sided: thin walls and planes are seen from both sides.
+            cull: vk::CullModeFlags::NONE,
+        };
+        let pipeline = Pipeline::graphics(
+            gpu,
+            "gbuffer",
+            &desc,
+            &[BindingKind::StorageBuffer],
+            std::mem::size_of::<Push>() as u32,
+        )?;
+        Ok(GBufferPass { pipeline })
+    }
+
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, scene: &'a SceneGpu, camera: &Camera, size: [u32; 2]) -> GBuffer {
+        let extent = [size[0], size[1], 1];
+        let out = GBuffer {
+            depth: g.transient_image("depth", DEPTH_FORMAT, extent, 1),
+            normal: g.transient_image("normal", NORMAL_FORMAT, extent, 1),
+            albedo: g.transient_image("albedo", ALBEDO_FORMAT, extent, 1),
+        };
+        let vertices = g.import_buffer("vertices", &scene.vertices, ImportState::Ready);
+        let indices = g.import_buffer("indices", &scene.indices, ImportState::Ready);
+        let instances = g.import_buffer("instances", &scene.instances, ImportState::Ready);
+        let view_proj = camera.view_proj(size[0] as f32 / size[1] as f32);
+        let eye = camera.eye.extend(1.0).to_array();
+        let pipeline = &self.pipeline;
+        g.pass("gbuffer", Queue::Graphics)
+            .read(vertices, Access::VertexInput)
+            .read(indices, Access::VertexInput)
+            .read(instances, Access::StorageRead(Stage::Vertex))
+            .write(out.depth, Access::DepthAttachment)
+            .write(out.normal, Access::ColorAttachment)
+            .write(out.albedo, Access::ColorAttachment)
+            .record(move |cx| {
+                let colors = [
+                    ColorTarget { image: cx.image(out.normal), clear: [0.0; 4] },
+                    ColorTarget { image: cx.image(out.albedo), clear: [0.0; 4] },
+                ];
+                let depth = cx.image(out.depth);
+                let (vb, ib, inst) = (cx.buffer(vertices), cx.buffer(indices), cx.buffer(instances));
+                let mut push = Push { view_proj: view_proj.to_cols_array(), eye, instance: [0; 4] };
+                cx.rec.begin_rendering(&colors, Some(depth));
+                cx.rec.bind(pipeline, &[Bind::StorageBuffer(inst)], bytemuck::bytes_of(&push))?;
+                cx.rec.bind_geometry(vb, ib);
+                for d in &scene.draws {
+                    push.instance[0] = d.instance;
+                    cx.rec.push(pipeline, bytemuck::bytes_of(&push));
+                    cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
+                }
+                cx.rec.end_rendering();
+                Ok(())
+            });
+        out
+    }
+}

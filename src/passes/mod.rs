@@ -1,0 +1,14 @@
+//! One module per pass, each with its shader(s) in `shaders/`. A pass owns
+//! its pipelines and adds itself to a frame graph with the resources it
+//! reads and writes; it never issues barriers.
+
+pub mod env_irradiance;
+pub mod gbuffer;
+pub mod readback;
+pub mod resolve;
+pub mod tonemap;
+
+/// Bytes of a `#[repr(C)]` push-constant block.
+pub fn push_bytes<T: bytemuck::Pod>(value: &T) -> Vec<u8> {
+    bytemuck::bytes_of(value).to_vec()
+}

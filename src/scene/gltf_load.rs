@@ -1,0 +1,207 @@
+//! glTF 2.0 (.glb / .gltf) import into per-object meshes and instances.
+
+use super::mesh::{smooth_normals, unit_or_fallback};
+use super::{Instance, Mesh, Scene, SceneError};
+use glam::{Mat4, Vec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::{Mode, Semantic};
+use std::collections::HashMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+/// Required extensions we can load correctly by ignoring them: they only
+/// change materials or lights, never geometry.
+fn is_tolerated_extension(name: &str) -> bool {
+    name.starts_with("KHR_materials_") || name == "KHR_texture_transform" || name == "KHR_lights_punctual"
+}
+
+pub(super) fn load(path: &Path) -> Result<Scene, SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+    // The gltf crate indexes buffers with file-provided offsets and has
+    // `unreachable!` arms for invalid enums; a bad file must stay an error.
+    catch_unwind(AssertUnwindSafe(|| parse(path, &bytes))).unwrap_or_else(|payload| {
+        let reason = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".to_string());
+        Err(SceneError::Parse { path: path.to_path_buf(), reason: format!("decoder panicked: {reason}") })
+    })
+}
+
+fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
+    let parse_error = |e: gltf::Error| SceneError::Parse { path: path.to_path_buf(), reason: e.to_string() };
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_error)?;
+
+    // The crate's validation rejects every required extension with a bare
+    // "unsupported"; we name the extension, and drop the tolerated ones
+    // before validating so they do not fail it.
+    let mut json = document.into_json();
+    if let Some(ext) = json.extensions_required.iter().find(|e| !is_tolerated_extension(e)) {
+        return Err(SceneError::UnsupportedExtension { path: path.to_path_buf(), extension: ext.clone() });
+    }
+    json.extensions_required.clear();
+    let document = gltf::Document::from_json(json).map_err(parse_error)?;
+
+    let buffers = gltf::import_buffers(&document, path.parent(), blob)
+        .map_err(|e| SceneError::Buffers { path: path.to_path_buf(), reason: e.to_string() })?;
+
+    let gltf_scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .ok_or_else(|| SceneError::NoScene { path: path.to_path_buf() })?;
+
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
+    let mut builder = Builder {
+        path,
+        buffers: &buffers,
+        scene: Scene { name, meshes: Vec::new(), instances: Vec::new() },
+        mesh_slots: HashMap::new(),
+        skipped: 0,
+    };
+
+    // Iterative depth-first walk with a visited set: the format forbids
+    // cycles and shared children, but nothing in the parser enforces it.
+    // Pushing in reverse keeps instances in file order.
+    let mut visited = vec![false; document.nodes().len()];
+    let mut stack: Vec<(gltf::Node, Mat4)> = gltf_scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    stack.reverse();
+    while let Some((node, parent)) = stack.pop() {
+        let bad_node = |reason: &str| SceneError::BadNode {
+            path: path.to_path_buf(),
+            node: node.index(),
+            reason: reason.to_string(),
+        };
+        if std::mem::replace(&mut visited[node.index()], true) {
+            return Err(bad_node("reached twice; the node hierarchy is not a tree"));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !world.is_finite() {
+            return Err(bad_node("transform is not finite"));
+        }
+        if let Some(mesh) = node.mesh() {
+            builder.add_instances(&node, &mesh, world)?;
+        }
+        let first_child = stack.len();
+        stack.extend(node.children().map(|c| (c, world)));
+        stack[first_child..].reverse();
+    }
+
+    if builder.skipped > 0 {
+        log::warn!(
+            "scene {}: skipped {} non-triangle-list primitive instance(s) (points, lines, strips or fans)",
+            path.display(),
+            builder.skipped
+        );
+    }
+    Ok(builder.scene)
+}
+
+struct Builder<'a> {
+    path: &'a Path,
+    buffers: &'a [gltf::buffer::Data],
+    scene: Scene,
+    /// (glTF mesh, primitive) -> index into `scene.meshes`, so nodes that
+    /// share a glTF mesh share our mesh too.
+    mesh_slots: HashMap<(usize, usize), usize>,
+    skipped: usize,
+}
+
+impl Builder<'_> {
+    fn add_instances(&mut self, node: &gltf::Node, mesh: &gltf::Mesh, world: Mat4) -> Result<(), SceneError> {
+        let node_name = node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()));
+        let several = mesh.primitives().len() > 1;
+        for primitive in mesh.primitives() {
+            if primitive.mode() != Mode::Triangles {
+                self.skipped += 1;
+                continue;
+            }
+            let key = (mesh.index(), primitive.index());
+            let slot = match self.mesh_slots.get(&key) {
+                Some(&slot) => slot,
+                None => {
+                    let m = self.read_primitive(mesh, &primitive)?;
+                    self.scene.meshes.push(m);
+                    self.mesh_slots.insert(key, self.scene.meshes.len() - 1);
+                    self.scene.meshes.len() - 1
+                }
+            };
+            let name = if several { format!("{node_name}#{}", primitive.index()) } else { node_name.clone() };
+            self.scene.instances.push(Instance {
+                name,
+                mesh: slot,
+                transform: world,
+                base_color: primitive.material().pbr_metallic_roughness().base_color_factor(),
+            });
+        }
+        Ok(())
+    }
+
+    fn read_primitive(&self, mesh: &gltf::Mesh, primitive: &gltf::Primitive) -> Result<Mesh, SceneError> {
+        let bad = |reason: String| SceneError::BadPrimitive {
+            path: self.path.to_path_buf(),
+            mesh: mesh.index(),
+            primitive: primitive.index(),
+            reason,
+        };
+        let is_f32_vec3 = |semantic: &Semantic| {
+            primitive
+                .get(semantic)
+                .is_some_and(|a| a.data_type() == DataType::F32 && a.dimensions() == Dimensions::Vec3)
+        };
+        if !is_f32_vec3(&Semantic::Positions) {
+            return Err(bad("POSITION is missing or not float VEC3".to_string()));
+        }
+        let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+        let positions: Vec<[f32; 3]> =
+            reader.read_positions().ok_or_else(|| bad("POSITION data lies outside its buffer".to_string()))?.collect();
+        if let Some(i) = positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+            return Err(bad(format!("position {i} is not finite")));
+        }
+
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(indices) => indices.into_u32().collect(),
+            None if primitive.indices().is_some() => {
+                return Err(bad("index data lies outside its buffer".to_string()));
+            }
+            None => (0..positions.len() as u32).collect(),
+        };
+        if indices.len() % 3 != 0 {
+            return Err(bad(format!("{} indices do not form whole triangles", indices.len())));
+        }
+        if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+            return Err(bad(format!("index {i} is out of range for {} vertices", positions.len())));
+        }
+
+        let file_normals: Option<Vec<[f32; 3]>> = is_f32_vec3(&Semantic::Normals)
+            .then(|| reader.read_normals().map(Iterator::collect))
+            .flatten()
+            .filter(|n: &Vec<[f32; 3]>| n.len() == positions.len());
+        let normals = merge_normals(file_normals, &positions, &indices);
+
+        let base = mesh.name().map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
+        let name = if mesh.primitives().len() > 1 { format!("{base}#{}", primitive.index()) } else { base };
+        Ok(Mesh { name, positions, normals, indices })
+    }
+}
+
+/// Stored normals, normalized; where one is zero or not finite, the
+/// computed smooth normal takes its place (computed only when needed).
+fn merge_normals(file: Option<Vec<[f32; 3]>>, positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]> {
+    let Some(file) = file else {
+        return smooth_normals(positions, indices);
+    };
+    let usable = |n: &[f32; 3]| {
+        let len = Vec3::from(*n).length();
+        len > 1e-6 && len.is_finite()
+    };
+    if file.iter().all(usable) {
+        return file.iter().map(|n| unit_or_fallback(Vec3::from(*n))).collect();
+    }
+    let smooth = smooth_normals(positions, indices);
+    file.iter().zip(smooth).map(|(n, s)| if usable(n) { unit_or_fallback(Vec3::from(*n)) } else { s }).collect()
+}
+
+#[cfg(test)]
+#[path = "gltf_tests.rs"]
+mod tests;

@@ -1,0 +1,205 @@
+use super::super::{Scene, SceneError};
+use glam::Vec3;
+use std::path::PathBuf;
+
+fn temp_path(tag: &str, ext: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    std::env::temp_dir().join(format!("dirocc-scene-{}-{tag}-{n}.{ext}", std::process::id()))
+}
+
+/// One triangle (0,0,0), (1,0,0), (0,1,0) as float positions, then three
+/// u16 indices, padded to 44 bytes.
+fn triangle_bin() -> Vec<u8> {
+    let positions: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let mut bin: Vec<u8> = bytemuck::cast_slice(&positions).to_vec();
+    bin.extend_from_slice(bytemuck::cast_slice(&[0u16, 1, 2]));
+    bin.resize(44, 0);
+    bin
+}
+
+const TRIANGLE_DATA: &str = r#""buffers":[{"byteLength":44}],
+  "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},
+                 {"buffer":0,"byteOffset":36,"byteLength":6}],
+  "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",
+                "min":[0,0,0],"max":[1,1,0]},
+               {"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}]"#;
+
+/// A binary glTF: 12-byte header, JSON chunk (space padded), BIN chunk
+/// (zero padded), lengths little-endian.
+fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+    let mut json = json.as_bytes().to_vec();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+fn load_glb(tag: &str, json: &str, bin: &[u8]) -> (PathBuf, Result<Scene, SceneError>) {
+    let path = temp_path(tag, "glb");
+    std::fs::write(&path, glb(json, bin)).unwrap();
+    let result = Scene::load(&path);
+    std::fs::remove_file(&path).ok();
+    (path, result)
+}
+
+#[test]
+fn single_triangle_with_translated_node() {
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+  "nodes":[{{"name":"tri","mesh":0,"translation":[1,2,3]}}],
+  "meshes":[{{"name":"m","primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+  {TRIANGLE_DATA}}}"#
+    );
+    let (_, scene) = load_glb("tri", &json, &triangle_bin());
+    let scene = scene.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.triangle_count(), 1);
+    assert_eq!((scene.meshes.len(), scene.instances.len()), (1, 1));
+    let b = scene.bounds();
+    assert_eq!((b.min, b.max), (Vec3::new(1.0, 2.0, 3.0), Vec3::new(2.0, 3.0, 3.0)));
+    assert_eq!(scene.instances[0].name, "tri");
+    assert_eq!(scene.instances[0].base_color, [1.0; 4]);
+    // No NORMAL attribute: computed from the counter-clockwise winding.
+    assert_eq!(scene.meshes[0].normals, vec![[0.0, 0.0, 1.0]; 3]);
+}
+
+#[test]
+fn hierarchy_sharing_mirroring_and_skipped_modes() {
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0,2,3]}}],
+  "nodes":[{{"children":[1],"scale":[2,2,2]}},
+           {{"name":"child","mesh":0,"translation":[0,0,-1]}},
+           {{"name":"mirror","mesh":0,"scale":[-1,1,1]}},
+           {{"name":"flat","mesh":1}}],
+  "materials":[{{"pbrMetallicRoughness":{{"baseColorFactor":[0.5,0.25,1,1]}}}}],
+  "meshes":[{{"name":"m0","primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}},
+                                       {{"attributes":{{"POSITION":0}},"mode":1}}]}},
+            {{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+  {TRIANGLE_DATA}}}"#
+    );
+    let (_, scene) = load_glb("tree", &json, &triangle_bin());
+    let scene = scene.unwrap_or_else(|e| panic!("{e}"));
+    // The line primitive is skipped; both nodes using mesh 0 share one mesh.
+    assert_eq!(scene.meshes.len(), 2);
+    assert_eq!(scene.instances.len(), 3);
+    assert_eq!(scene.triangle_count(), 3);
+    assert_eq!(scene.meshes[1].indices, vec![0, 1, 2], "non-indexed primitive");
+    assert_eq!(scene.meshes[1].name, "mesh1");
+
+    let by_name = |n: &str| scene.instances.iter().position(|i| i.name == n).unwrap();
+    let child = by_name("child#0");
+    assert_eq!(scene.instances[child].base_color, [0.5, 0.25, 1.0, 1.0]);
+    let world: Vec<_> = scene.world_triangles();
+    let (tri, _) = world.iter().find(|(_, i)| *i == child).unwrap();
+    assert_eq!(*tri, [Vec3::new(0.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(0.0, 2.0, -2.0)]);
+
+    let mirror = by_name("mirror#0");
+    assert!(scene.instances[mirror].flips_winding());
+    for ([a, b, c], i) in &world {
+        let inst = &scene.instances[*i];
+        let n = inst.normal_matrix() * Vec3::from(scene.meshes[inst.mesh].normals[0]);
+        assert!((*b - *a).cross(*c - *a).dot(n) > 0.0, "{}", inst.name);
+    }
+}
+
+#[test]
+fn external_buffer_next_to_a_gltf_file() {
+    let bin_path = temp_path("external", "bin");
+    let gltf_path = temp_path("external", "gltf");
+    let uri = bin_path.file_name().unwrap().to_string_lossy().into_owned();
+    let data = TRIANGLE_DATA.replace(r#""byteLength":44}"#, &format!(r#""byteLength":44,"uri":"{uri}"}}"#));
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],
+  "nodes":[{{"mesh":0}}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],{data}}}"#
+    );
+    std::fs::write(&bin_path, triangle_bin()).unwrap();
+    std::fs::write(&gltf_path, json).unwrap();
+    let scene = Scene::load(&gltf_path);
+    std::fs::remove_file(&bin_path).ok();
+    std::fs::remove_file(&gltf_path).ok();
+    let scene = scene.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.triangle_count(), 1);
+    assert_eq!(scene.instances[0].name, "node0");
+}
+
+#[test]
+fn required_extensions() {
+    let json = |ext: &str| {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["{ext}"],"extensionsRequired":["{ext}"],
+  "scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],{TRIANGLE_DATA}}}"#
+        )
+    };
+    let (path, result) = load_glb("draco", &json("KHR_draco_mesh_compression"), &triangle_bin());
+    let err = result.unwrap_err();
+    assert!(matches!(err, SceneError::UnsupportedExtension { .. }), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("KHR_draco_mesh_compression") && msg.contains(&path.display().to_string()), "{msg}");
+
+    let (_, result) = load_glb("unlit", &json("KHR_materials_unlit"), &triangle_bin());
+    assert_eq!(result.unwrap_or_else(|e| panic!("{e}")).triangle_count(), 1);
+}
+
+#[test]
+fn bad_files_name_their_path() {
+    let missing = temp_path("missing", "glb");
+    let err = Scene::load(&missing).unwrap_err();
+    assert!(matches!(err, SceneError::Io { .. }), "{err}");
+    assert!(err.to_string().contains(&missing.display().to_string()), "{err}");
+
+    let text = temp_path("text", "gltf");
+    std::fs::write(&text, "this is not glTF").unwrap();
+    let err = Scene::load(&text).unwrap_err();
+    std::fs::remove_file(&text).ok();
+    assert!(matches!(err, SceneError::Parse { .. }), "{err}");
+    assert!(err.to_string().contains(&text.display().to_string()), "{err}");
+
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],{TRIANGLE_DATA}}}"#
+    );
+    let truncated = temp_path("truncated", "glb");
+    let bytes = glb(&json, &triangle_bin());
+    for keep in [bytes.len() - 4, bytes.len() / 2, 16, 5] {
+        std::fs::write(&truncated, &bytes[..keep]).unwrap();
+        let err = Scene::load(&truncated).expect_err("truncated file loaded");
+        assert!(err.to_string().contains(&truncated.display().to_string()), "{err}");
+    }
+    std::fs::remove_file(&truncated).ok();
+
+    let mut bin = triangle_bin();
+    bin[36..38].copy_from_slice(&7u16.to_le_bytes());
+    let (path, result) = load_glb("badindex", &json, &bin);
+    let err = result.unwrap_err();
+    assert!(matches!(err, SceneError::BadPrimitive { .. }), "{err}");
+    assert!(err.to_string().contains(&path.display().to_string()), "{err}");
+}
+
+#[test]
+fn node_cycle_is_an_error_not_a_hang() {
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],
+  "nodes":[{{"children":[1]}},{{"children":[0],"mesh":0}}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],{TRIANGLE_DATA}}}"#
+    );
+    let (_, result) = load_glb("cycle", &json, &triangle_bin());
+    let err = result.unwrap_err();
+    assert!(matches!(err, SceneError::BadNode { .. }), "{err}");
+}

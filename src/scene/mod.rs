@@ -1,0 +1,135 @@
+//! Scenes: meshes in object space, instanced by world transforms. Objects
+//! stay separate (not flattened into one vertex soup) so that later passes
+//! can re-voxelize only what moved and upload per-instance transforms.
+//! World space is right-handed, +Y up, metres (glTF).
+
+mod aabb;
+mod gltf_load;
+mod mesh;
+pub mod procedural;
+
+use glam::{Mat3, Mat4, Vec3};
+use std::path::{Path, PathBuf};
+
+pub use aabb::Aabb;
+pub use mesh::smooth_normals;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("scene {}: cannot read file: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("scene {}: not a valid glTF file: {reason}", path.display())]
+    Parse { path: PathBuf, reason: String },
+    #[error("scene {}: requires glTF extension {extension}, which this loader does not support", path.display())]
+    UnsupportedExtension { path: PathBuf, extension: String },
+    #[error("scene {}: cannot load buffers: {reason}", path.display())]
+    Buffers { path: PathBuf, reason: String },
+    #[error("scene {}: the file contains no scene", path.display())]
+    NoScene { path: PathBuf },
+    #[error("scene {}: node {node}: {reason}", path.display())]
+    BadNode { path: PathBuf, node: usize, reason: String },
+    #[error("scene {}: mesh {mesh} primitive {primitive}: {reason}", path.display())]
+    BadPrimitive { path: PathBuf, mesh: usize, primitive: usize, reason: String },
+}
+
+/// Triangle mesh in object space. `normals` has one unit vector per
+/// position; `indices` holds whole triangles, counter-clockwise seen from
+/// the side the face normal points to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mesh {
+    pub name: String,
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    pub indices: Vec<u32>,
+}
+
+/// One placed copy of a mesh: one per (glTF node, primitive).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    pub name: String,
+    pub mesh: usize,
+    pub transform: Mat4,
+    pub base_color: [f32; 4],
+}
+
+impl Instance {
+    /// A mirroring transform turns counter-clockwise triangles clockwise;
+    /// rasterizer state and `world_triangles` must undo that (glTF §3.7.4).
+    pub fn flips_winding(&self) -> bool {
+        self.transform.determinant() < 0.0
+    }
+
+    /// Inverse transpose of the upper 3x3, for transforming normals (not
+    /// finite for a singular transform, e.g. a zero scale).
+    pub fn normal_matrix(&self) -> Mat3 {
+        Mat3::from_mat4(self.transform).inverse().transpose()
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub name: String,
+    pub meshes: Vec<Mesh>,
+    pub instances: Vec<Instance>,
+}
+
+impl Scene {
+    /// Loads a `.glb` or `.gltf` file: the default scene (or the first one),
+    /// with node transforms composed down the hierarchy. Only triangle-list
+    /// primitives are kept; others are skipped with a warning.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        gltf_load::load(path)
+    }
+
+    /// The built-in test scene; see [`procedural::default_scene`].
+    pub fn default_scene() -> Scene {
+        procedural::default_scene()
+    }
+
+    /// World-space bounds over every vertex of every instance.
+    pub fn bounds(&self) -> Aabb {
+        let mut bounds = Aabb::empty();
+        for inst in &self.instances {
+            if let Some(mesh) = self.meshes.get(inst.mesh) {
+                for p in &mesh.positions {
+                    bounds.extend(inst.transform.transform_point3(Vec3::from(*p)));
+                }
+            }
+        }
+        bounds
+    }
+
+    /// Triangles drawn, counting each instance of a mesh.
+    pub fn triangle_count(&self) -> usize {
+        self.instances.iter().filter_map(|inst| self.meshes.get(inst.mesh)).map(Mesh::triangle_count).sum()
+    }
+
+    /// Every triangle in world space with the index of its instance, wound
+    /// counter-clockwise around its outward side even under mirroring
+    /// transforms.
+    pub fn world_triangles(&self) -> Vec<([Vec3; 3], usize)> {
+        let mut out = Vec::with_capacity(self.triangle_count());
+        for (index, inst) in self.instances.iter().enumerate() {
+            let Some(mesh) = self.meshes.get(inst.mesh) else {
+                continue;
+            };
+            let world = |i: u32| {
+                let p = mesh.positions.get(i as usize)?;
+                Some(inst.transform.transform_point3(Vec3::from(*p)))
+            };
+            let flip = inst.flips_winding();
+            for tri in mesh.indices.chunks_exact(3) {
+                // Out-of-range indices only arise in hand-built meshes (the
+                // loader rejects them); such a triangle is dropped.
+                let (Some(a), Some(b), Some(c)) = (world(tri[0]), world(tri[1]), world(tri[2])) else {
+                    continue;
+                };
+                out.push((if flip { [a, c, b] } else { [a, b, c] }, index));
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests;

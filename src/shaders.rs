@@ -1,0 +1,58 @@
+//! Where SPIR-V comes from: embedded at build time, or compiled from a
+//! directory at start-up (`--shader-dir`) so a shader experiment needs no rebuild.
+
+use crate::error::{Error, Result};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}
+
+pub struct Shaders {
+    dir: Option<PathBuf>,
+    cache: Mutex<HashMap<String, Vec<u32>>>,
+}
+
+impl Shaders {
+    pub fn embedded() -> Self {
+        Shaders { dir: None, cache: Mutex::default() }
+    }
+
+    /// Compiles every shader in `dir` now, so errors surface at start-up
+    /// with file and line, not halfway through a frame.
+    pub fn from_dir(dir: PathBuf) -> Result<Self> {
+        let files = crate::shader_compile::shader_files(&dir).map_err(Error::Shader)?;
+        if files.is_empty() {
+            return Err(Error::file(&dir, "--shader-dir holds no .vert/.frag/.geom/.comp files"));
+        }
+        let mut cache = HashMap::new();
+        for f in files {
+            log::info!("compiling {}", dir.join(&f).display());
+            let words = crate::shader_compile::compile_file(&dir, &f).map_err(Error::Shader)?;
+            cache.insert(f, words);
+        }
+        Ok(Shaders { dir: Some(dir), cache: Mutex::new(cache) })
+    }
+
+    pub fn get(&self, name: &str) -> Result<Vec<u32>> {
+        if let Some(words) = self.cache.lock().ok().and_then(|c| c.get(name).cloned()) {
+            return Ok(words);
+        }
+        if let Some(dir) = &self.dir {
+            return Err(Error::file(dir.join(name), "shader not found in --shader-dir"));
+        }
+        let bytes = embedded::EMBEDDED
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, b)| *b)
+            .ok_or_else(|| Error::Shader(format!("{name}: not embedded in this build")))?;
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes))
+            .map_err(|e| Error::Shader(format!("{name}: invalid SPIR-V: {e}")))?;
+        if let Ok(mut c) = self.cache.lock() {
+            c.insert(name.into(), words.clone());
+        }
+        Ok(words)
+    }
+}

@@ -1,0 +1,84 @@
+//! The GPU irradiance prefilter against the f64 reference integration of the
+//! same map, on real HDRIs (suns included) and hard cases.
+
+mod common;
+
+use dirocc::env::{irradiance_reference, EnvMap};
+use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use dirocc::shaders::Shaders;
+use glam::DVec3;
+
+fn asset(name: &str) -> EnvMap {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr"));
+    EnvMap::load_exr(&p).unwrap()
+}
+
+/// Normals the test did not choose: random, plus the axes and the −Y neighbourhood.
+fn normals() -> Vec<DVec3> {
+    let mut n = common::random_normals(64, 0x5eed_1234);
+    n.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
+    n.push(DVec3::new(1e-4, -1.0, 0.0).normalize());
+    n.push(DVec3::new(0.0, -1.0, 1e-6).normalize());
+    n
+}
+
+/// Worst relative error per channel (relative to the largest channel of
+/// the reference, so a dark channel next to a bright one is not a 0/0).
+fn worst_error(env: &EnvMap, pass: &EnvIrradiancePass, gpu: &dirocc::gpu::Gpu) -> f64 {
+    let env_gpu = EnvGpu::upload(gpu, env).unwrap();
+    let ns = normals();
+    let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
+    let got = pass.probe(gpu, &env_gpu, &input).unwrap();
+    let mut worst = 0.0f64;
+    for (n, g) in input.iter().zip(&got) {
+        // The reference sees the same (f32) normal the GPU saw.
+        let r = irradiance_reference(env, DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64));
+        let scale = r.max_element().max(1e-30);
+        for c in 0..3 {
+            assert!(g[c].is_finite(), "non-finite E at {n:?}");
+            worst = worst.max((g[c] as f64 - r[c]).abs() / scale);
+        }
+    }
+    worst
+}
+
+#[test]
+fn prefilter_matches_f64_on_real_hdris() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let pass = EnvIrradiancePass::new(&gpu, &Shaders::embedded()).unwrap();
+    for name in ["sky", "esplanade", "studio", "city", "venice", "apartment"] {
+        let env = asset(name);
+        let worst = worst_error(&env, &pass, &gpu);
+        println!("{name}: worst relative error of E over {} normals: {worst:.2e}", normals().len());
+        assert!(worst <= 1e-3, "{name}: {worst:e}");
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+#[test]
+fn prefilter_hard_cases_stay_finite_and_exact() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let pass = EnvIrradiancePass::new(&gpu, &Shaders::embedded()).unwrap();
+    // A single 1e6 texel (a sun half floats could not hold), on a dim sky.
+    let (w, h) = (128u32, 64u32);
+    let mut rgb = vec![[0.01f32; 3]; (w * h) as usize];
+    rgb[(20 * w + 77) as usize] = [1e6, 5e5, 2e5];
+    let sun = EnvMap::from_rgb("sun", w, h, &rgb).unwrap();
+    assert!(worst_error(&sun, &pass, &gpu) <= 1e-3);
+    // All-zero environment: E = 0 exactly, no NaN from 0/0.
+    let black = EnvMap::constant(64, 32, [0.0; 3]);
+    let env_gpu = EnvGpu::upload(&gpu, &black).unwrap();
+    let got = pass.probe(&gpu, &env_gpu, &[[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]).unwrap();
+    assert!(got.iter().all(|v| v.iter().all(|c| *c == 0.0)), "{got:?}");
+    // NaN / Inf / negative texels are clamped by the loader before the GPU sees them.
+    let mut rgb = vec![[1.0f32; 3]; (w * h) as usize];
+    rgb[5] = [f32::NAN, 1.0, 1.0];
+    rgb[6] = [f32::INFINITY, 1.0, 1.0];
+    rgb[7] = [-50.0, 1.0, 1.0];
+    let dirty = EnvMap::from_rgb("dirty", w, h, &rgb).unwrap();
+    assert_eq!((dirty.clamp.non_finite, dirty.clamp.negative), (2, 1));
+    assert!(worst_error(&dirty, &pass, &gpu) <= 1e-3);
+    common::assert_no_validation_messages(&gpu);
+}

@@ -1,0 +1,161 @@
+//! End-to-end frames on the GPU (lavapipe in CI), validation on.
+
+mod common;
+
+use dirocc::camera::Camera;
+use dirocc::cli::{render, RenderArgs};
+use dirocc::env::EnvMap;
+use dirocc::passes::resolve::OutputQuantity;
+use dirocc::renderer::{RenderSettings, Renderer};
+use dirocc::scene::Scene;
+use dirocc::shaders::Shaders;
+use glam::Vec3;
+
+fn small_args(out: &str) -> RenderArgs {
+    let mut args = RenderArgs::default();
+    args.width = 160;
+    args.height = 90;
+    args.out = common::temp_path(out);
+    args.gpu.validate = true;
+    args
+}
+
+#[test]
+fn default_scene_renders_cleanly() {
+    let _l = common::lock();
+    let args = small_args("default.png");
+    let mut r = render(&args).expect("default render");
+    common::assert_no_validation_messages(&r.gpu);
+    let img = r.read_images().unwrap();
+    common::assert_all_finite(&img.hdr);
+    let geometry = img.hdr.iter().filter(|p| p[3] == 1.0).count();
+    assert!(
+        geometry > img.hdr.len() / 10 && geometry < img.hdr.len(),
+        "geometry covers {geometry} of {} pixels",
+        img.hdr.len()
+    );
+    // Not a flat image: the display has real variation.
+    let lum: Vec<f64> = img.display.chunks(4).map(|p| p[0] as f64 + p[1] as f64 + p[2] as f64).collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
+    assert!(var.sqrt() > 10.0, "display is nearly flat (std {})", var.sqrt());
+    assert!(std::fs::metadata(&args.out).unwrap().len() > 1000);
+}
+
+fn furnace(level: f32) {
+    let gpu = common::gpu();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(256, 128, [level; 3]);
+    let b = scene.bounds();
+    let camera = Camera::framing(b.min, b.max);
+    let settings = RenderSettings { size: [160, 90], camera, quantity: OutputQuantity::Irradiance, exposure: 1.0 };
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, settings).unwrap();
+    r.render_frame(true).unwrap();
+    let img = r.read_images().unwrap();
+    common::assert_all_finite(&img.hdr);
+    let mut worst = 0.0f64;
+    let mut count = 0;
+    for p in img.hdr.iter().filter(|p| p[3] == 1.0) {
+        count += 1;
+        for c in &p[..3] {
+            worst = worst.max((*c as f64 - level as f64).abs() / level as f64);
+        }
+    }
+    assert!(count > 1000, "only {count} geometry pixels");
+    assert!(worst <= 1e-3, "furnace L={level}: worst relative error {worst:e}");
+    println!("furnace L={level}: {count} geometry pixels, worst relative error {worst:.2e}");
+    common::assert_no_validation_messages(&gpu);
+}
+
+#[test]
+fn white_furnace_unit() {
+    let _l = common::lock();
+    furnace(1.0);
+}
+
+#[test]
+fn white_furnace_bright() {
+    let _l = common::lock();
+    furnace(1e4);
+}
+
+#[test]
+fn timestamps_are_sane_and_prefilter_runs_once() {
+    let _l = common::lock();
+    let mut args = small_args("timed.exr");
+    args.frames = 4;
+    args.profile = Some(common::temp_path("profile.json"));
+    args.trace = Some(common::temp_path("trace.json"));
+    let r = render(&args).unwrap();
+    assert_eq!(r.timings.len(), 4);
+    for (i, f) in r.timings.iter().enumerate() {
+        assert_eq!(f.index, i as u64);
+        let largest = f.passes.iter().map(|p| p.gpu_ms).fold(0.0, f64::max);
+        for p in &f.passes {
+            assert!(p.gpu_ms.is_finite() && p.gpu_ms >= 0.0, "frame {i} pass {}: {}", p.name, p.gpu_ms);
+        }
+        assert!(f.gpu_total_ms >= largest, "frame {i}: total {} < largest pass {largest}", f.gpu_total_ms);
+        let names: Vec<&str> = f.passes.iter().map(|p| p.name.as_str()).collect();
+        if i == 0 {
+            assert!(names.contains(&"env_irradiance"), "{names:?}");
+        } else {
+            assert!(!names.contains(&"env_irradiance"), "{names:?}");
+            assert!(f.culled.iter().any(|c| c.name == "env_irradiance" && c.reason.contains("unchanged")));
+        }
+        for required in ["gbuffer", "resolve", "tonemap"] {
+            assert!(names.contains(&required), "frame {i}: {names:?}");
+        }
+    }
+    let profile: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(args.profile.unwrap()).unwrap()).unwrap();
+    assert_eq!(profile["frames"].as_array().unwrap().len(), 4);
+    assert!(profile["summary"]["frame_median_ms"].as_f64().unwrap() > 0.0);
+    assert_eq!(profile["culled"][0]["name"], "env_irradiance");
+    for key in ["name", "driver", "api", "timestamp_period_ns"] {
+        assert!(!profile["device"][key].is_null(), "device.{key}");
+    }
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(args.trace.unwrap()).unwrap()).unwrap();
+    assert!(trace["traceEvents"].as_array().unwrap().len() >= 4 * 4);
+    // EXR output: linear, alpha marks geometry.
+    let exr = EnvMap::load_exr(&args.out).unwrap();
+    assert_eq!((exr.width, exr.height), (160, 90));
+}
+
+#[test]
+fn shader_dir_compiles_at_start_up() {
+    let _l = common::lock();
+    let mut args = small_args("shader_dir.png");
+    args.shader_dir = Some(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders"));
+    render(&args).unwrap();
+    let mut bad = small_args("bad.png");
+    bad.shader_dir = Some(common::temp_path("no-such-dir"));
+    assert!(render(&bad).is_err());
+}
+
+#[test]
+fn bad_inputs_fail_with_the_file_named() {
+    let _l = common::lock();
+    let text = common::temp_path("not-an-exr.exr");
+    std::fs::write(&text, "hello").unwrap();
+    let mut args = small_args("never.png");
+    args.env = Some(text.clone());
+    let e = render(&args).err().expect("a text file is not an environment").to_string();
+    assert!(e.contains("not-an-exr.exr"), "{e}");
+    assert!(!args.out.exists(), "no output is written on failure");
+
+    let truncated = common::temp_path("truncated.exr");
+    let real = std::fs::read(dirocc::cli::DEFAULT_ENV).unwrap();
+    std::fs::write(&truncated, &real[..real.len() / 3]).unwrap();
+    args.env = Some(truncated);
+    let e = render(&args).err().expect("truncated EXR").to_string();
+    assert!(e.contains("truncated.exr"), "{e}");
+
+    let mut args = small_args("bad-ext.tiff");
+    args.width = 64;
+    assert!(render(&args).err().unwrap().to_string().contains(".png"));
+    let mut args = small_args("cam.png");
+    args.eye = Some(Vec3::ZERO);
+    args.target = Some(Vec3::ZERO);
+    assert!(render(&args).err().unwrap().to_string().contains("coincide"));
+}
