@@ -3,7 +3,7 @@
 #include "irradiance_integrate.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(set = 0, binding = 2, rgba32f) uniform writeonly image2D irradiance_map;
+layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D irradiance_map;
 
 void main() {
     uvec2 p = gl_GlobalInvocationID.xy;

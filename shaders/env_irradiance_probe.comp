@@ -3,8 +3,8 @@
 #include "irradiance_integrate.glsl"
 
 layout(local_size_x = 64) in;
-layout(std430, set = 0, binding = 2) readonly buffer Normals { vec4 normals[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Values { vec4 values[]; };
+layout(std430, set = 0, binding = 3) readonly buffer Normals { vec4 normals[]; };
+layout(std430, set = 0, binding = 4) writeonly buffer Values { vec4 values[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

@@ -138,7 +138,7 @@ impl Renderer {
             Some((version, frame)) if version == self.env_version => {
                 g.skip("env_irradiance", format!("environment unchanged since frame {frame}"));
             }
-            _ => self.env_irradiance.add(&mut g, &self.env, env, irradiance),
+            _ => self.env_irradiance.add(&mut g, &self.env, irradiance),
         }
         let gb = self.gbuffer.add(&mut g, &self.scene, &s.camera, s.size);
         let hdr = self.resolve.add(&mut g, gb, irradiance, env, &s.camera, s.size, s.quantity);

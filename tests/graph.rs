@@ -116,8 +116,8 @@ fn read_in_a_new_stage_widens_visibility() {
         resources: vec![image("t", 1, None, false), image("o", 1, None, true)],
         passes: vec![
             pass("w", vec![vec![u(0, Access::StorageWrite(CS))]]),
-            pass("frag", vec![vec![u(0, Access::Sampled(Stage::Fragment))]]),
-            pass("comp", vec![vec![u(0, Access::Sampled(CS)), u(1, Access::StorageWrite(CS))]]),
+            pass("frag", vec![vec![u(0, Access::StorageRead(Stage::Fragment))]]),
+            pass("comp", vec![vec![u(0, Access::StorageRead(CS)), u(1, Access::StorageWrite(CS))]]),
         ],
     };
     let mut desc = desc;

@@ -10,14 +10,16 @@ use crate::env::{texel_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{
     upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
-    SamplerKind,
 };
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
 
-/// Side of a texel block in the acceleration table (see `irradiance_integrate.glsl`).
-pub const BLOCK: u32 = 8;
+/// Block sides of the two-level acceleration table (`COARSE`/`FINE` in
+/// `irradiance_integrate.glsl`): few coarse blocks to visit per normal, and
+/// small fine blocks where the horizon cuts through.
+const COARSE: u32 = 16;
+const FINE: u32 = 4;
 
 /// Irradiance map size. E(n) is a cosine convolution, smooth except at the
 /// horizon of a sun, so 128×64 bilinear texels keep the lookup error of real
@@ -47,7 +49,10 @@ struct Push {
 pub struct EnvGpu {
     pub image: Image,
     blocks: Buffer,
-    blocks_xy: [u32; 2],
+    angles: Buffer,
+    weighted: Buffer,
+    /// Coarse blocks x, y; fine blocks x.
+    blocks_xy: [u32; 4],
     pub size: [u32; 2],
 }
 
@@ -63,29 +68,78 @@ impl EnvGpu {
         let (table, blocks_xy) = block_table(env);
         let blocks =
             upload_buffer(gpu, "env blocks", bytemuck::cast_slice(&table), vk::BufferUsageFlags::STORAGE_BUFFER)?;
-        Ok(EnvGpu { image, blocks, blocks_xy, size: [env.width, env.height] })
+        let angles = upload_buffer(
+            gpu,
+            "env angles",
+            bytemuck::cast_slice(&angle_table(env)),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
+        let weighted = upload_buffer(
+            gpu,
+            "env weighted",
+            bytemuck::cast_slice(&weighted(env)),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
+        Ok(EnvGpu { image, blocks, angles, weighted, blocks_xy, size: [env.width, env.height] })
     }
 
     fn push(&self, map: [u32; 2], probes: u32) -> Push {
         Push {
-            env: [self.size[0], self.size[1], BLOCK, self.blocks_xy[0]],
-            map: [map[0], map[1], self.blocks_xy[1], probes],
+            env: [self.size[0], self.size[1], self.blocks_xy[0], self.blocks_xy[1]],
+            map: [map[0], map[1], self.blocks_xy[2], probes],
         }
     }
 }
 
-/// Per block of BLOCK² texels: Σ L dω l per channel (f64, stored f32), and a
-/// cone around the block's texel centres.
-fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 2]) {
+/// L · dω per texel (f64 product, stored f32).
+fn weighted(env: &EnvMap) -> Vec<[f32; 4]> {
     let (w, h) = (env.width, env.height);
-    let bx = w.div_ceil(BLOCK);
-    let by = h.div_ceil(BLOCK);
+    (0..h)
+        .flat_map(|y| {
+            let dw = crate::env::row_solid_angle(w, h, y);
+            (0..w).map(move |x| (x, y, dw))
+        })
+        .map(|(x, y, dw)| {
+            let t = env.texel(x, y);
+            [(t[0] as f64 * dw) as f32, (t[1] as f64 * dw) as f32, (t[2] as f64 * dw) as f32, 0.0]
+        })
+        .collect()
+}
+
+/// Texel-centre angles per row and column, in f64 (see `irradiance_integrate.glsl`).
+fn angle_table(env: &EnvMap) -> Vec<[f32; 4]> {
+    let (w, h) = (env.width, env.height);
+    let rows = (0..h).map(|y| {
+        let d = texel_direction(w, h, 0, y);
+        let sin_t = (1.0 - d.y * d.y).max(0.0).sqrt();
+        [d.y as f32, sin_t as f32, crate::env::row_solid_angle(w, h, y) as f32, 0.0]
+    });
+    let cols = (0..w).map(|x| {
+        let phi = ((x as f64 + 0.5) / w as f64 - 0.5) * std::f64::consts::TAU;
+        [phi.sin() as f32, phi.cos() as f32, 0.0, 0.0]
+    });
+    rows.chain(cols).collect()
+}
+
+/// Both levels of the block table, coarse first: returns the table and the
+/// coarse and fine block counts along x and y.
+fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 4]) {
+    let (coarse, cx, cy) = block_level(env, COARSE);
+    let (fine, fx, _) = block_level(env, FINE);
+    (coarse.into_iter().chain(fine).collect(), [cx, cy, fx, 0])
+}
+
+/// Per block of `size`² texels: Σ L dω l per channel (f64, stored f32), and
+/// a cone around the block's texel centres.
+fn block_level(env: &EnvMap, size: u32) -> (Vec<Block>, u32, u32) {
+    let (w, h) = (env.width, env.height);
+    let (bx, by) = (w.div_ceil(size), h.div_ceil(size));
     let mut out = Vec::with_capacity((bx * by) as usize);
     for j in 0..by {
         for i in 0..bx {
             let (mut d, mut axis) = ([DVec3::ZERO; 3], DVec3::ZERO);
-            let texels: Vec<(u32, u32)> = (j * BLOCK..((j + 1) * BLOCK).min(h))
-                .flat_map(|y| (i * BLOCK..((i + 1) * BLOCK).min(w)).map(move |x| (x, y)))
+            let texels: Vec<(u32, u32)> = (j * size..((j + 1) * size).min(h))
+                .flat_map(|y| (i * size..((i + 1) * size).min(w)).map(move |x| (x, y)))
                 .collect();
             for &(x, y) in &texels {
                 let l = texel_direction(w, h, x, y);
@@ -98,7 +152,8 @@ fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 2]) {
             }
             let axis = if axis.length() > 1e-12 { axis.normalize() } else { DVec3::Y };
             let min_cos = texels.iter().map(|&(x, y)| axis.dot(texel_direction(w, h, x, y))).fold(1.0f64, f64::min);
-            // Sine of the covering angle, widened a little against rounding.
+            // Sine of the covering angle, widened a little against rounding;
+            // a block wider than a hemisphere always straddles (sine 2).
             let angle = min_cos.clamp(-1.0, 1.0).acos() + 1e-4;
             let sin_r = if angle >= std::f64::consts::FRAC_PI_2 { 2.0 } else { angle.sin() };
             let v = |x: DVec3| [x.x as f32, x.y as f32, x.z as f32, 0.0];
@@ -110,7 +165,7 @@ fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 2]) {
             });
         }
     }
-    (out, [bx, by])
+    (out, bx, by)
 }
 
 pub struct EnvIrradiancePass {
@@ -127,14 +182,14 @@ impl EnvIrradiancePass {
                 gpu,
                 "env_irradiance",
                 &shaders.get("env_irradiance.comp")?,
-                &[SampledImage, StorageBuffer, StorageImage],
+                &[StorageBuffer, StorageBuffer, StorageBuffer, StorageImage],
                 push,
             )?,
             probe_pipeline: Pipeline::compute(
                 gpu,
                 "env_irradiance_probe",
                 &shaders.get("env_irradiance_probe.comp")?,
-                &[SampledImage, StorageBuffer, StorageBuffer, StorageBuffer],
+                &[StorageBuffer, StorageBuffer, StorageBuffer, StorageBuffer, StorageBuffer],
                 push,
             )?,
         })
@@ -150,18 +205,23 @@ impl EnvIrradiancePass {
     }
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, env_id: ResourceId, map: ResourceId) {
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, map: ResourceId) {
         let blocks = g.import_buffer("env blocks", &env.blocks, ImportState::Ready);
+        let angles = g.import_buffer("env angles", &env.angles, ImportState::Ready);
+        let weighted = g.import_buffer("env weighted", &env.weighted, ImportState::Ready);
         let push = env.push(MAP_SIZE, 0);
         let pipeline = &self.map_pipeline;
         g.pass("env_irradiance", Queue::Compute)
-            .read(env_id, Access::Sampled(Stage::Compute))
+            .read(weighted, Access::StorageRead(Stage::Compute))
             .read(blocks, Access::StorageRead(Stage::Compute))
+            .read(angles, Access::StorageRead(Stage::Compute))
+            .read(angles, Access::StorageRead(Stage::Compute))
             .write(map, Access::StorageWrite(Stage::Compute))
             .record(move |cx| {
                 let binds = [
-                    Bind::Sampled(cx.image(env_id), SamplerKind::Nearest),
                     Bind::StorageBuffer(cx.buffer(blocks)),
+                    Bind::StorageBuffer(cx.buffer(angles)),
+                    Bind::StorageBuffer(cx.buffer(weighted)),
                     Bind::StorageImage(cx.image(map), 0),
                 ];
                 cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
@@ -182,8 +242,9 @@ impl EnvIrradiancePass {
         gpu.one_shot(|cmd| {
             let mut rec = crate::gpu::Recorder::new(gpu, cmd, &mut arena);
             let binds = [
-                Bind::Sampled(&env.image, SamplerKind::Nearest),
                 Bind::StorageBuffer(&env.blocks),
+                Bind::StorageBuffer(&env.angles),
+                Bind::StorageBuffer(&env.weighted),
                 Bind::StorageBuffer(&input),
                 Bind::StorageBuffer(&output),
             ];
