@@ -20,4 +20,26 @@ vec3 uv_to_dir(vec2 uv) {
     return vec3(s * sin(phi), cos(theta), -s * cos(phi));
 }
 
+// A lat-long environment read along d: bilinear, wrapping in u, clamped in
+// v (the sampler `SamplerKind::LatLong`).
+vec3 sample_latlong(sampler2D map, vec3 d) {
+    return textureLod(map, dir_to_uv(d), 0.0).rgb;
+}
+
+// Prefiltered (irradiance) maps put their first and last rows exactly on
+// the poles, θ_j = j·π/(H−1), so ±Y normals read a texel centre instead of
+// a clamped row 0.7° away, and every other normal interpolates between two
+// rows that bracket it.
+vec3 prefiltered_dir(uvec2 texel, uvec2 size) {
+    return uv_to_dir(vec2((float(texel.x) + 0.5) / float(size.x), float(texel.y) / float(size.y - 1u)));
+}
+
+// The one way the resolve (and the probes) read a prefiltered map.
+vec3 sample_prefiltered(sampler2D map, vec3 n) {
+    vec2 size = vec2(textureSize(map, 0));
+    vec2 uv = dir_to_uv(n);
+    uv.y = (uv.y * (size.y - 1.0) + 0.5) / size.y;
+    return textureLod(map, uv, 0.0).rgb;
+}
+
 #endif

@@ -27,12 +27,12 @@ void main() {
                         1.0 - (float(p.y) + 0.5) / float(pc.size.y) * 2.0);
         vec4 far_point = pc.inv_view_proj * vec4(ndc, 1.0, 1.0);
         vec3 dir = normalize(far_point.xyz / far_point.w - pc.eye.xyz);
-        vec3 sky = textureLod(env_map, dir_to_uv(dir), 0.0).rgb;
+        vec3 sky = sample_latlong(env_map, dir);
         imageStore(hdr, ip, vec4(sky, 0.0));
         return;
     }
     vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
-    vec3 e = textureLod(irradiance_map, dir_to_uv(n), 0.0).rgb;
+    vec3 e = sample_prefiltered(irradiance_map, n);
     vec3 albedo = texelFetch(albedo_tex, ip, 0).rgb;
     vec3 value = pc.size.z == 1u ? e / PI : albedo / PI * e;
     imageStore(hdr, ip, vec4(value, 1.0));

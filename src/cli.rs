@@ -66,7 +66,8 @@ pub struct RenderArgs {
     pub width: u32,
     #[arg(long, default_value_t = 720)]
     pub height: u32,
-    /// Camera position (default: framing the scene bounds).
+    /// Camera position (default: framing the scene bounds; for the default
+    /// scene 2.8,2.3,4.4 looking at 0,0.45,0.2).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
     pub eye: Option<Vec3>,
     /// Point looked at (default: the centre of the scene bounds).
@@ -176,6 +177,12 @@ impl Loaded {
         let b = self.scene.bounds();
         let (min, max) = if b.is_empty() { (Vec3::splat(-1.0), Vec3::splat(1.0)) } else { (b.min, b.max) };
         let mut cam = Camera::framing(min, max);
+        if args.scene.is_none() {
+            // The default scene's objects sit in the middle of an 8 m ground
+            // plane; framing the whole plane would leave them small.
+            cam.eye = Vec3::new(2.8, 2.3, 4.4);
+            cam.target = Vec3::new(0.0, 0.45, 0.2);
+        }
         cam.fov_y_deg = args.fov_y;
         cam.up = args.up;
         if let Some(t) = args.target {

@@ -127,6 +127,16 @@ impl Renderer {
         &self.env_irradiance
     }
 
+    /// The irradiance map as the resolve reads it, at world normals. Needs a
+    /// rendered frame (the map is prefiltered in the first one).
+    pub fn sample_irradiance_map(&mut self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+        if self.irradiance_made.is_none() {
+            return Err(Error::Invalid("the irradiance map is made by the first frame; render one first".into()));
+        }
+        self.wait_all()?;
+        crate::passes::probe::PrefilteredLookup::new(&self.gpu, shaders)?.sample(&self.gpu, &self.irradiance, normals)
+    }
+
     /// Builds this frame's graph. `readback` adds the copy of the HDR and
     /// display images for the CPU.
     fn build<'a>(&'a self, states: &ResourceStates, readback: bool) -> FrameGraph<'a> {

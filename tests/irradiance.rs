@@ -82,3 +82,45 @@ fn prefilter_hard_cases_stay_finite_and_exact() {
     assert!(worst_error(&dirty, &pass, &gpu) <= 1e-3);
     common::assert_no_validation_messages(&gpu);
 }
+
+/// The map as the resolve samples it (bilinear lat-long) against f64 at
+/// random normals. The integral is exact (above); what remains is the
+/// interpolation of a map whose sun makes E(n) kink at the sun's horizon.
+#[test]
+fn irradiance_map_lookup_error_is_bounded() {
+    use dirocc::camera::Camera;
+    use dirocc::passes::resolve::OutputQuantity;
+    use dirocc::renderer::{RenderSettings, Renderer};
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let scene = dirocc::scene::Scene::default_scene();
+    let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
+    let settings = RenderSettings { size: [8, 8], camera, quantity: OutputQuantity::Irradiance, exposure: 1.0 };
+    let ns = normals();
+    let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
+    for name in ["city", "venice", "apartment", "sky", "esplanade", "studio"] {
+        let env = asset(name);
+        r.set_env(&env).unwrap();
+        r.render_frame(false).unwrap();
+        let got = r.sample_irradiance_map(&shaders, &input).unwrap();
+        let (mut worst, mut sum) = (0.0f64, 0.0f64);
+        for (n, g) in input.iter().zip(&got) {
+            let e = irradiance_reference(&env, DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64));
+            let scale = e.max_element().max(1e-30);
+            let err = (0..3).map(|c| (g[c] as f64 - e[c]).abs() / scale).fold(0.0, f64::max);
+            worst = worst.max(err);
+            sum += err;
+        }
+        let mean = sum / input.len() as f64;
+        println!("{name}: map lookup error over {} normals: max {worst:.2e}, mean {mean:.2e}", input.len());
+        // Measured at 128x64 (pole-aligned rows): diffuse maps max ≤ 2e-3,
+        // mean ≤ 3e-4; sun maps pay near the sun's horizon, where E(n) kinks
+        // (max ~3e-2, mean ≤ 2e-3): light extraction (issue 4) removes that.
+        let sun = matches!(name, "sky" | "esplanade" | "studio");
+        let (max_bound, mean_bound) = if sun { (6e-2, 5e-3) } else { (5e-3, 1e-3) };
+        assert!(mean <= mean_bound && worst <= max_bound, "{name}: max {worst:e} mean {mean:e}");
+    }
+    common::assert_no_validation_messages(&gpu);
+}

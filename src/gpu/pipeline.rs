@@ -35,7 +35,17 @@ pub enum Bind<'a> {
     Uniform(&'a Buffer),
 }
 
-impl Bind<'_> {
+impl<'a> Bind<'a> {
+    /// A copy of the binding (the resources stay borrowed).
+    pub fn clone_ref(&self) -> Bind<'a> {
+        match *self {
+            Bind::StorageImage(i, m) => Bind::StorageImage(i, m),
+            Bind::Sampled(i, s) => Bind::Sampled(i, s),
+            Bind::StorageBuffer(b) => Bind::StorageBuffer(b),
+            Bind::Uniform(b) => Bind::Uniform(b),
+        }
+    }
+
     fn kind(&self) -> BindingKind {
         match self {
             Bind::StorageImage(..) => BindingKind::StorageImage,

@@ -8,9 +8,7 @@
 
 use crate::env::{texel_direction, EnvMap};
 use crate::error::{Error, Result};
-use crate::gpu::{
-    upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
-};
+use crate::gpu::{upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, Pipeline};
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
@@ -232,35 +230,9 @@ impl EnvIrradiancePass {
 
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
     pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-        let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
-        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let input = Buffer::with_data(gpu, "probe normals", bytemuck::cast_slice(&n4), usage)?;
-        let output = Buffer::new(gpu, "probe values", (n4.len() * 16) as u64, usage, MemoryLocation::GpuToCpu)?;
         let push = env.push(MAP_SIZE, normals.len() as u32);
-        let mut arena = crate::gpu::DescriptorArena::new(gpu)?;
-        let mut result = Ok(());
-        gpu.one_shot(|cmd| {
-            let mut rec = crate::gpu::Recorder::new(gpu, cmd, &mut arena);
-            let binds = [
-                Bind::StorageBuffer(&env.blocks),
-                Bind::StorageBuffer(&env.angles),
-                Bind::StorageBuffer(&env.weighted),
-                Bind::StorageBuffer(&input),
-                Bind::StorageBuffer(&output),
-            ];
-            result = rec.bind(&self.probe_pipeline, &binds, bytemuck::bytes_of(&push));
-            if result.is_ok() {
-                rec.dispatch_cover([normals.len() as u32, 1, 1], [64, 1, 1]);
-            }
-            let to_host = vk::MemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ);
-            gpu.pipeline_barrier(cmd, &[], &[], &[to_host]);
-        })?;
-        result?;
-        let values: &[[f32; 4]] = bytemuck::cast_slice(&output.read()?[..n4.len() * 16]);
-        Ok(values.iter().map(|v| [v[0], v[1], v[2]]).collect())
+        let binds =
+            [Bind::StorageBuffer(&env.blocks), Bind::StorageBuffer(&env.angles), Bind::StorageBuffer(&env.weighted)];
+        super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)
     }
 }

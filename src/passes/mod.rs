@@ -4,6 +4,7 @@
 
 pub mod env_irradiance;
 pub mod gbuffer;
+pub mod probe;
 pub mod readback;
 pub mod resolve;
 pub mod tonemap;

@@ -1,0 +1,66 @@
+//! Probes: run a shader at arbitrary world normals, outside the frame, and
+//! read the values back. How tests (and `dirocc prefilter --at`) see exactly
+//! what the frame's passes compute.
+
+use crate::error::Result;
+use crate::gpu::{
+    vk, Bind, BindingKind, Buffer, DescriptorArena, Gpu, Image, MemoryLocation, Pipeline, Recorder, SamplerKind,
+};
+use crate::shaders::Shaders;
+
+/// Binds `binds`, then the normals (vec4) and value (vec4) buffers, and runs
+/// `pipeline` with one invocation per normal (local size 64).
+pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+    let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
+    let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let input = Buffer::with_data(gpu, "probe normals", bytemuck::cast_slice(&n4), usage)?;
+    let output = Buffer::new(gpu, "probe values", (n4.len() * 16) as u64, usage, MemoryLocation::GpuToCpu)?;
+    let mut all: Vec<Bind> = binds.iter().map(|b| b.clone_ref()).collect();
+    all.push(Bind::StorageBuffer(&input));
+    all.push(Bind::StorageBuffer(&output));
+    let mut arena = DescriptorArena::new(gpu)?;
+    let mut result = Ok(());
+    gpu.one_shot(|cmd| {
+        let mut rec = Recorder::new(gpu, cmd, &mut arena);
+        result = rec.bind(pipeline, &all, push);
+        if result.is_ok() {
+            rec.dispatch_cover([normals.len() as u32, 1, 1], [64, 1, 1]);
+        }
+        let to_host = vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+            .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+            .dst_access_mask(vk::AccessFlags2::HOST_READ);
+        gpu.pipeline_barrier(cmd, &[], &[], &[to_host]);
+    })?;
+    result?;
+    let values: &[[f32; 4]] = bytemuck::cast_slice(&output.read()?[..n4.len() * 16]);
+    Ok(values.iter().map(|v| [v[0], v[1], v[2]]).collect())
+}
+
+/// Reads a prefiltered lat-long map (in READ_ONLY_OPTIMAL, written by an earlier,
+/// completed frame) the way the resolve reads it. Shader: `prefiltered_lookup.comp`.
+pub struct PrefilteredLookup {
+    pipeline: Pipeline,
+}
+
+impl PrefilteredLookup {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        use BindingKind::*;
+        let code = shaders.get("prefiltered_lookup.comp")?;
+        Ok(PrefilteredLookup {
+            pipeline: Pipeline::compute(
+                gpu,
+                "prefiltered_lookup",
+                &code,
+                &[SampledImage, StorageBuffer, StorageBuffer],
+                16,
+            )?,
+        })
+    }
+
+    pub fn sample(&self, gpu: &Gpu, map: &Image, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+        let push = [normals.len() as u32, 0, 0, 0];
+        run(gpu, &self.pipeline, &[Bind::Sampled(map, SamplerKind::LatLong)], bytemuck::bytes_of(&push), normals)
+    }
+}
