@@ -20,5 +20,6 @@ pub mod scene;
 pub mod scene_gpu;
 pub mod shader_compile;
 pub mod shaders;
+pub mod voxel;
 
 pub use error::{Error, Result};

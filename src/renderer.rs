@@ -130,7 +130,7 @@ impl Renderer {
     /// The irradiance map as the resolve reads it, at world normals. Needs a
     /// rendered frame (the map is prefiltered in the first one).
     pub fn sample_irradiance_map(&mut self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-        if self.irradiance_made.is_none() {
+        if !matches!(self.irradiance_made, Some((v, _)) if v == self.env_version) {
             return Err(Error::Invalid("the irradiance map is made by the first frame; render one first".into()));
         }
         self.wait_all()?;
@@ -156,7 +156,8 @@ impl Renderer {
         g.export(display);
         if readback {
             if let (Some(h), Some(d)) = (&self.hdr_readback, &self.display_readback) {
-                readback::add(&mut g, &[(hdr, h, "hdr readback"), (display, d, "display readback")]);
+                let copy = |image, buffer, name: &str| readback::Copy { image, mip: 0, buffer, name: name.into() };
+                readback::add(&mut g, states, vec![copy(hdr, h, "hdr readback"), copy(display, d, "display readback")]);
             }
         }
         g
@@ -174,28 +175,32 @@ impl Renderer {
         if readback {
             let [w, h] = self.settings.size;
             let px = w as u64 * h as u64;
+            if self.hdr_readback.as_ref().map(|b| b.size < px * 16).unwrap_or(false) {
+                // The old buffers may still be written by a frame in flight.
+                self.wait_all()?;
+            }
             readback::ensure(&self.gpu, &mut self.hdr_readback, "hdr readback", px * 16)?;
             readback::ensure(&self.gpu, &mut self.display_readback, "display readback", px * 4)?;
             self.readback_size = Some(self.settings.size);
         }
         let slot = (self.frame_index % FRAMES_IN_FLIGHT as u64) as usize;
         if let Some(done) = self.frames[slot].begin()? {
-            self.timings.push(timing(done));
+            self.timings.push(frame_timing(done));
         }
         let index = self.frame_index;
-        let prefilters = !matches!(self.irradiance_made, Some((v, _)) if v == self.env_version);
-        // The graph borrows the renderer's passes and resources; the slot and
-        // the state table it mutates are moved out for the duration.
+        // The graph borrows the renderer's passes and resources; the slot it
+        // records into is moved out for the duration.
         let mut frames = std::mem::take(&mut self.frames);
-        let mut states = std::mem::take(&mut self.states);
-        let result = self.build(&states, readback).execute(&self.gpu, &mut frames[slot], &mut states, index);
+        let result = self.build(&self.states, readback).execute(&self.gpu, &mut frames[slot], index);
         self.frames = frames;
-        self.states = states;
-        result?;
+        let (executed, states) = result?;
         self.frames[slot].slot.submit()?;
-        if prefilters {
+        // Only a submitted frame changes what the next one starts from.
+        if executed.passes.iter().any(|p| p == "env_irradiance") {
             self.irradiance_made = Some((self.env_version, index));
         }
+        self.states.commit(states);
+        self.frames[slot].pending = Some(executed);
         self.frame_index += 1;
         Ok(())
     }
@@ -208,7 +213,7 @@ impl Renderer {
         let mut done: Vec<FrameTiming> = Vec::new();
         for f in &mut self.frames {
             if let Some(d) = f.collect()? {
-                done.push(timing(d));
+                done.push(frame_timing(d));
             }
         }
         done.sort_by_key(|t| t.index);
@@ -238,7 +243,7 @@ impl Drop for Renderer {
     }
 }
 
-fn timing((frame, ms): (ExecutedFrame, Vec<f64>)) -> FrameTiming {
+pub(crate) fn frame_timing((frame, ms): (ExecutedFrame, Vec<f64>)) -> FrameTiming {
     FrameTiming {
         index: frame.index,
         gpu_total_ms: frame.gpu_total_ms,

@@ -39,6 +39,9 @@ pub struct DeviceInfo {
     pub max_image_dimension_3d: u32,
     pub max_compute_workgroup_invocations: u32,
     pub max_push_constants_size: u32,
+    /// VK_EXT_conservative_rasterization's largest extra overestimation (pixels).
+    pub max_extra_overestimation: f32,
+    pub storage_image_extended_formats: bool,
 }
 
 pub struct Context {
@@ -136,7 +139,17 @@ impl Context {
             .engine_name(c"dirocc")
             .api_version(vk::API_VERSION_1_3);
         let layer_names = if options.validate { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
-        let ext_names = if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        let mut ext_names = if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+        if options.validate {
+            // Newer layers want the extension named when its struct is chained.
+            // SAFETY: plain query on a loaded entry.
+            let layer_exts = unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }
+                .vk("vkEnumerateInstanceExtensionProperties")?;
+            let name = ash::ext::validation_features::NAME;
+            if layer_exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false)) {
+                ext_names.push(name.as_ptr());
+            }
+        }
         let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let mut instance_messenger = messenger_info(&validation);
@@ -170,8 +183,12 @@ impl Context {
         };
 
         let (index, physical) = choose_device(&instance, options.device.as_deref())?;
-        let info = query_info(&instance, physical, index)?;
+        let mut info = query_info(&instance, physical, index)?;
         let queue_family = find_queue_family(&instance, physical, &info)?;
+        // SAFETY: valid physical device.
+        info.timestamp_valid_bits = unsafe { instance.get_physical_device_queue_family_properties(physical) }
+            [queue_family as usize]
+            .timestamp_valid_bits;
 
         let device = create_device(&instance, physical, queue_family, &info)?;
         // SAFETY: family and index 0 exist, they were requested at device creation.
@@ -302,6 +319,16 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
         max_image_dimension_3d: p.limits.max_image_dimension3_d,
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
         max_push_constants_size: p.limits.max_push_constants_size,
+        max_extra_overestimation: if has(CONSERVATIVE_RASTER) {
+            let mut cr = vk::PhysicalDeviceConservativeRasterizationPropertiesEXT::default();
+            let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut cr);
+            // SAFETY: the extension is supported, so its struct may be chained.
+            unsafe { instance.get_physical_device_properties2(pd, &mut p2) };
+            cr.max_extra_primitive_overestimation_size
+        } else {
+            0.0
+        },
+        storage_image_extended_formats: features.shader_storage_image_extended_formats == vk::TRUE,
     })
 }
 
@@ -346,7 +373,8 @@ fn create_device(
     let enable = vk::PhysicalDeviceFeatures::default()
         .geometry_shader(base.geometry_shader == vk::TRUE)
         .fragment_stores_and_atomics(base.fragment_stores_and_atomics == vk::TRUE)
-        .shader_storage_image_write_without_format(base.shader_storage_image_write_without_format == vk::TRUE);
+        .shader_storage_image_write_without_format(base.shader_storage_image_write_without_format == vk::TRUE)
+        .shader_storage_image_extended_formats(base.shader_storage_image_extended_formats == vk::TRUE);
     let mut enable2 = vk::PhysicalDeviceFeatures2::default().features(enable).push_next(&mut enable13);
     let mut ext_names = vec![];
     if info.conservative_rasterization {

@@ -78,6 +78,9 @@ pub struct GraphicsDesc<'a> {
     pub color_formats: &'a [vk::Format],
     pub depth_format: Option<vk::Format>,
     pub cull: vk::CullModeFlags,
+    /// Hardware conservative rasterization (VK_EXT_conservative_rasterization),
+    /// overestimating, with this extra size in pixels.
+    pub conservative: Option<f32>,
 }
 
 fn shader_module(ctx: &Gpu, name: &str, code: &[u32]) -> Result<vk::ShaderModule> {
@@ -188,11 +191,17 @@ impl Pipeline {
             .vertex_attribute_descriptions(&attrs);
         let input = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
         let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
-        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        let mut conservative = vk::PipelineRasterizationConservativeStateCreateInfoEXT::default()
+            .conservative_rasterization_mode(vk::ConservativeRasterizationModeEXT::OVERESTIMATE)
+            .extra_primitive_overestimation_size(desc.conservative.unwrap_or(0.0));
+        let mut raster = vk::PipelineRasterizationStateCreateInfo::default()
             .polygon_mode(vk::PolygonMode::FILL)
             .cull_mode(desc.cull)
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
             .line_width(1.0);
+        if desc.conservative.is_some() {
+            raster = raster.push_next(&mut conservative);
+        }
         let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(desc.depth_format.is_some())

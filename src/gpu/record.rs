@@ -50,7 +50,7 @@ impl<'r> Recorder<'r> {
             .map(|c| {
                 vk::RenderingAttachmentInfo::default()
                     .image_view(c.image.view)
-                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .image_layout(vk::ImageLayout::ATTACHMENT_OPTIMAL)
                     .load_op(vk::AttachmentLoadOp::CLEAR)
                     .store_op(vk::AttachmentStoreOp::STORE)
                     .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: c.clear } })
@@ -59,7 +59,7 @@ impl<'r> Recorder<'r> {
         let depth_info = depth.map(|d| {
             vk::RenderingAttachmentInfo::default()
                 .image_view(d.view)
-                .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .image_layout(vk::ImageLayout::ATTACHMENT_OPTIMAL)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } })
@@ -74,6 +74,30 @@ impl<'r> Recorder<'r> {
             vk::Viewport { x: 0.0, y: h as f32, width: w as f32, height: -(h as f32), min_depth: 0.0, max_depth: 1.0 };
         // SAFETY: `cmd` is recording outside rendering; attachments are in the
         // layouts named above (the graph transitioned them before this step).
+        unsafe {
+            self.gpu.device.cmd_begin_rendering(self.cmd, &info);
+            self.gpu.device.cmd_set_viewport(self.cmd, 0, &[viewport]);
+            self.gpu.device.cmd_set_scissor(self.cmd, 0, &[area]);
+        }
+    }
+
+    /// Begins rendering with no attachments over `size` pixels, viewport not
+    /// flipped: framebuffer (x, y) = clip ((x, y) + 1) / 2 · size.
+    pub fn begin_rendering_empty(&mut self, size: [u32; 2]) {
+        let area = vk::Rect2D {
+            offset: vk::Offset2D { x: 0, y: 0 },
+            extent: vk::Extent2D { width: size[0], height: size[1] },
+        };
+        let info = vk::RenderingInfo::default().render_area(area).layer_count(1);
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: size[0] as f32,
+            height: size[1] as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        // SAFETY: `cmd` is recording outside rendering; no attachments to transition.
         unsafe {
             self.gpu.device.cmd_begin_rendering(self.cmd, &info);
             self.gpu.device.cmd_set_viewport(self.cmd, 0, &[viewport]);

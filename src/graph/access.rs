@@ -32,6 +32,9 @@ pub enum Access {
     StorageWrite(Stage),
     /// Read and written by the same shader (atomics, read-modify-write).
     StorageReadWrite(Stage),
+    /// Writes some texels and keeps the others (scattered stores into a
+    /// cleared image): previous contents matter, nothing is read.
+    StorageUpdate(Stage),
     UniformRead(Stage),
     /// Vertex and index buffers.
     VertexInput,
@@ -49,6 +52,7 @@ impl Access {
             self,
             Access::StorageWrite(_)
                 | Access::StorageReadWrite(_)
+                | Access::StorageUpdate(_)
                 | Access::ColorAttachment
                 | Access::DepthAttachment
                 | Access::TransferWrite
@@ -70,6 +74,7 @@ impl Access {
             | Access::StorageRead(s)
             | Access::StorageWrite(s)
             | Access::StorageReadWrite(s)
+            | Access::StorageUpdate(s)
             | Access::UniformRead(s) => s.flags(),
             Access::VertexInput => S::VERTEX_ATTRIBUTE_INPUT | S::INDEX_INPUT,
             Access::ColorAttachment => S::COLOR_ATTACHMENT_OUTPUT,
@@ -86,6 +91,7 @@ impl Access {
             Access::StorageRead(_) => A::SHADER_STORAGE_READ,
             Access::StorageWrite(_) => A::SHADER_STORAGE_WRITE,
             Access::StorageReadWrite(_) => A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+            Access::StorageUpdate(_) => A::SHADER_STORAGE_WRITE,
             Access::UniformRead(_) => A::UNIFORM_READ,
             Access::VertexInput => A::VERTEX_ATTRIBUTE_READ | A::INDEX_READ,
             // Cleared on load: a write, but blending/loads would add READ.
@@ -104,9 +110,12 @@ impl Access {
             Access::Sampled(_) | Access::UniformRead(_) | Access::VertexInput | Access::HostRead => {
                 L::READ_ONLY_OPTIMAL
             }
-            Access::StorageRead(_) | Access::StorageWrite(_) | Access::StorageReadWrite(_) => L::GENERAL,
-            Access::ColorAttachment => L::COLOR_ATTACHMENT_OPTIMAL,
-            Access::DepthAttachment => L::DEPTH_ATTACHMENT_OPTIMAL,
+            Access::StorageRead(_)
+            | Access::StorageWrite(_)
+            | Access::StorageReadWrite(_)
+            | Access::StorageUpdate(_) => L::GENERAL,
+            // synchronization2's aspect-agnostic layout: no separateDepthStencilLayouts needed.
+            Access::ColorAttachment | Access::DepthAttachment => L::ATTACHMENT_OPTIMAL,
             Access::TransferRead => L::TRANSFER_SRC_OPTIMAL,
             Access::TransferWrite => L::TRANSFER_DST_OPTIMAL,
         }
@@ -117,7 +126,10 @@ impl Access {
         use vk::ImageUsageFlags as U;
         match self {
             Access::Sampled(_) => U::SAMPLED,
-            Access::StorageRead(_) | Access::StorageWrite(_) | Access::StorageReadWrite(_) => U::STORAGE,
+            Access::StorageRead(_)
+            | Access::StorageWrite(_)
+            | Access::StorageReadWrite(_)
+            | Access::StorageUpdate(_) => U::STORAGE,
             Access::ColorAttachment => U::COLOR_ATTACHMENT,
             Access::DepthAttachment => U::DEPTH_STENCIL_ATTACHMENT,
             Access::TransferRead => U::TRANSFER_SRC,

@@ -22,6 +22,8 @@ pub enum GraphError {
     UnknownResource { pass: String, id: usize },
     #[error("two passes are named {0:?}; names identify passes in profiles")]
     DuplicatePass(String),
+    #[error("two resources are named {0:?}; names key transients and carried states")]
+    DuplicateResource(String),
     #[error("pass {pass:?}: {what}")]
     Declaration { pass: String, what: String },
 }
@@ -71,8 +73,8 @@ impl Compiled {
 
 pub fn compile(desc: &GraphDesc) -> Result<Compiled, GraphError> {
     validate(desc)?;
-    let edges = check_defined(desc)?;
     let (keep, culled) = cull(desc);
+    let edges = check_defined(desc, &keep)?;
     let mut states: Vec<Vec<SubState>> = desc.resources.iter().map(|r| r.initial.clone()).collect();
     let mut passes = Vec::new();
     for (index, pass) in desc.passes.iter().enumerate().filter(|(i, _)| keep[*i]) {
@@ -104,6 +106,13 @@ pub fn compile(desc: &GraphDesc) -> Result<Compiled, GraphError> {
 }
 
 fn validate(desc: &GraphDesc) -> Result<(), GraphError> {
+    let mut resource_names = std::collections::HashSet::new();
+    for r in &desc.resources {
+        // Transients and carried states are keyed by name.
+        if !resource_names.insert(r.name.as_str()) {
+            return Err(GraphError::DuplicateResource(r.name.clone()));
+        }
+    }
     let mut names = std::collections::HashSet::new();
     for pass in &desc.passes {
         if !names.insert(pass.name.as_str()) {
@@ -145,12 +154,12 @@ fn validate(desc: &GraphDesc) -> Result<(), GraphError> {
 }
 
 /// Every read must see defined contents; returns the data-flow edges.
-fn check_defined(desc: &GraphDesc) -> Result<Vec<(usize, usize, ResourceId)>, GraphError> {
+fn check_defined(desc: &GraphDesc, keep: &[bool]) -> Result<Vec<(usize, usize, ResourceId)>, GraphError> {
     let mut writer: Vec<Vec<Option<usize>>> = desc.resources.iter().map(|r| vec![None; r.initial.len()]).collect();
     let mut defined: Vec<Vec<bool>> =
         desc.resources.iter().map(|r| r.initial.iter().map(|s| s.initialized).collect()).collect();
     let mut edges = Vec::new();
-    for (p, pass) in desc.passes.iter().enumerate() {
+    for (p, pass) in desc.passes.iter().enumerate().filter(|(p, _)| keep[*p]) {
         for step in &pass.steps {
             for u in step.uses.iter().filter(|u| u.access.reads()) {
                 for mip in u.mips.clone() {
@@ -217,6 +226,7 @@ fn cull(desc: &GraphDesc) -> (Vec<bool>, Vec<Culled>) {
                 .filter(|u| u.access.writes())
                 .map(|u| desc.resources[u.resource.0].name.as_str())
                 .collect();
+            outs.sort_unstable();
             outs.dedup();
             Culled {
                 name: pass.name.clone(),

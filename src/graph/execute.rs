@@ -1,7 +1,7 @@
 //! Replays a compiled graph into a frame slot's command buffer: transients,
 //! barriers, labels, timestamps, then each step's recording.
 
-use super::compile::{Barrier, Compiled, Culled};
+use super::compile::{Barrier, Culled};
 use super::desc::{ResourceId, ResourceKind, SubState};
 use super::{Bound, FrameGraph};
 use crate::error::{Error, Result};
@@ -108,6 +108,10 @@ impl ResourceStates {
     pub fn forget(&mut self, name: &str) {
         self.0.remove(name);
     }
+    /// Takes over the states a submitted frame left its imports in.
+    pub fn commit(&mut self, other: ResourceStates) {
+        self.0.extend(other.0);
+    }
 }
 
 /// What a step's recording sees: the command recorder and the graph's resources.
@@ -130,14 +134,14 @@ impl<'r> PassContext<'r> {
 
 impl FrameGraph<'_> {
     /// Records the frame into `frame.slot.cmd` (which `FrameResources::begin`
-    /// readied) and stores the states imports leave behind in `states`.
+    /// readied). Returns what ran and the states the imports are left in;
+    /// the caller commits both only once the submission succeeded.
     pub fn execute(
         mut self,
         gpu: &Gpu,
         frame: &mut FrameResources,
-        states: &mut ResourceStates,
         index: u64,
-    ) -> Result<Compiled> {
+    ) -> Result<(ExecutedFrame, ResourceStates)> {
         let t0 = Instant::now();
         let compiled = self.compile()?;
         let needed = 2 * compiled.passes.len() as u32;
@@ -153,13 +157,16 @@ impl FrameGraph<'_> {
         for (id, r) in self.desc.resources.iter().enumerate() {
             if let (Bound::Transient, ResourceKind::Image { format, extent, mip_levels }) = (&self.bound[id], &r.kind) {
                 if !usage[id].is_empty() {
+                    // Always copyable: a readback on some frames must not
+                    // change the image's description and force a new one.
+                    usage[id] |= vk::ImageUsageFlags::TRANSFER_SRC;
                     let desc =
                         ImageDesc { format: *format, extent: *extent, mip_levels: *mip_levels, usage: usage[id] };
                     frame.transients.ensure(gpu, &r.name, desc)?;
                 }
             }
         }
-        let FrameResources { slot, arena, timestamps, transients, pending } = frame;
+        let FrameResources { slot, arena, timestamps, transients, .. } = frame;
         let images: Vec<Option<&Image>> = self
             .bound
             .iter()
@@ -193,6 +200,7 @@ impl FrameGraph<'_> {
         }
         record_barriers(gpu, cmd, compiled.final_barriers.iter().map(to_vk));
 
+        let mut states = ResourceStates::default();
         for (id, r) in self.desc.resources.iter().enumerate() {
             if r.imported {
                 states.0.insert(r.name.clone(), compiled.final_states[id].clone());
@@ -200,14 +208,14 @@ impl FrameGraph<'_> {
         }
         let mut culled = std::mem::take(&mut self.skipped);
         culled.extend(compiled.culled.iter().cloned());
-        *pending = Some(ExecutedFrame {
+        let executed = ExecutedFrame {
             index,
             passes: compiled.passes.iter().map(|p| self.desc.passes[p.index].name.clone()).collect(),
             culled,
             cpu_record_ms: t0.elapsed().as_secs_f64() * 1e3,
             gpu_total_ms: 0.0,
-        });
-        Ok(compiled)
+        };
+        Ok((executed, states))
     }
 }
 

@@ -46,6 +46,7 @@ impl GBufferPass {
             depth_format: Some(DEPTH_FORMAT),
             // Two-sided: thin walls and planes are seen from both sides.
             cull: vk::CullModeFlags::NONE,
+            conservative: None,
         };
         let pipeline = Pipeline::graphics(
             gpu,

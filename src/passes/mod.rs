@@ -8,6 +8,8 @@ pub mod probe;
 pub mod readback;
 pub mod resolve;
 pub mod tonemap;
+pub mod voxel_mips;
+pub mod voxelize;
 
 /// Bytes of a `#[repr(C)]` push-constant block.
 pub fn push_bytes<T: bytemuck::Pod>(value: &T) -> Vec<u8> {

@@ -3,7 +3,7 @@
 
 use crate::error::Result;
 use crate::gpu::{vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId};
+use crate::graph::{Access, FrameGraph, Queue, ResourceId, ResourceStates};
 
 /// A host buffer sized for `bytes`, reused while large enough.
 pub fn ensure(gpu: &Gpu, slot: &mut Option<Buffer>, name: &str, bytes: u64) -> Result<()> {
@@ -13,23 +13,32 @@ pub fn ensure(gpu: &Gpu, slot: &mut Option<Buffer>, name: &str, bytes: u64) -> R
     Ok(())
 }
 
-/// Adds one pass copying each `(image, buffer)` pair.
-pub fn add<'a>(g: &mut FrameGraph<'a>, copies: &[(ResourceId, &'a Buffer, &str)]) {
-    let targets: Vec<(ResourceId, ResourceId)> = copies
+/// One copy: mip `mip` of an image into a host buffer named `name`.
+pub struct Copy<'a> {
+    pub image: ResourceId,
+    pub mip: u32,
+    pub buffer: &'a Buffer,
+    pub name: String,
+}
+
+/// Adds one pass making every copy. The buffers keep their state across
+/// frames (`states`), so back-to-back readbacks are ordered.
+pub fn add<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, copies: Vec<Copy<'a>>) {
+    let targets: Vec<(ResourceId, u32, ResourceId)> = copies
         .iter()
-        .map(|(img, buf, name)| {
-            let b = g.import_buffer(name, buf, ImportState::Undefined);
+        .map(|c| {
+            let b = g.import_buffer(&c.name, c.buffer, states.import(&c.name));
             g.readback(b);
-            (*img, b)
+            (c.image, c.mip, b)
         })
         .collect();
     let mut pass = g.pass("readback", Queue::Transfer);
-    for (img, buf) in &targets {
-        pass = pass.read(*img, Access::TransferRead).write(*buf, Access::TransferWrite);
+    for &(img, mip, buf) in &targets {
+        pass = pass.read_mips(img, Access::TransferRead, mip..mip + 1).write(buf, Access::TransferWrite);
     }
     pass.record(move |cx| {
-        for (img, buf) in &targets {
-            cx.rec.copy_image_to_buffer(cx.image(*img), 0, cx.buffer(*buf));
+        for &(img, mip, buf) in &targets {
+            cx.rec.copy_image_to_buffer(cx.image(img), mip, cx.buffer(buf));
         }
         Ok(())
     });

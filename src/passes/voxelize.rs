@@ -1,0 +1,133 @@
+//! `voxel_clear` (transfer) and `voxelize` (raster, conservative): surface
+//! occupancy of the scene in level 0 of the voxel image.
+//! Shaders: `voxelize.vert`, `voxelize.geom`, `voxelize.frag` (+ `voxel_common.glsl`).
+//!
+//! Storage: R8_UNORM, 16 MiB at 256³. Occupancy is binary at level 0, and the
+//! mips hold coverage fractions that the cone tracer filters trilinearly, so
+//! unorm (sampleable, filterable) beats a uint format; 8 bits are plenty for
+//! an opacity that the mips average (rounding error ≤ 1/510 per level).
+
+use crate::error::{Error, Result};
+use crate::gpu::{vk, Bind, BindingKind, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
+use crate::scene_gpu::SceneGpu;
+use crate::shaders::Shaders;
+use crate::voxel::VoxelGrid;
+
+pub const VOXEL_FORMAT: vk::Format = vk::Format::R8_UNORM;
+
+/// `--voxelizer`: how conservative rasterization is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VoxelizerChoice {
+    /// Hardware when the device has VK_EXT_conservative_rasterization, else emulated.
+    #[default]
+    Auto,
+    /// VK_EXT_conservative_rasterization, overestimating.
+    Hardware,
+    /// Geometry-shader triangle expansion + fragment clipping (any device).
+    Emulated,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    grid: [f32; 4],
+    params: [u32; 4],
+}
+
+pub struct VoxelizePass {
+    pipeline: Pipeline,
+    /// `Hardware` or `Emulated`, never `Auto`.
+    pub kind: VoxelizerChoice,
+}
+
+impl VoxelizePass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders, choice: VoxelizerChoice) -> Result<Self> {
+        let info = &gpu.info;
+        let missing = |what: &str| Error::MissingFeature { device: info.name.clone(), what: what.into() };
+        if !info.geometry_shader {
+            return Err(missing("geometryShader (the voxelizer projects each triangle in a geometry shader)"));
+        }
+        if !info.fragment_stores_and_atomics {
+            return Err(missing("fragmentStoresAndAtomics (the voxelizer stores from fragment shaders)"));
+        }
+        if !info.storage_image_extended_formats {
+            return Err(missing("shaderStorageImageExtendedFormats (r8 storage images)"));
+        }
+        let kind = match choice {
+            VoxelizerChoice::Auto if info.conservative_rasterization => VoxelizerChoice::Hardware,
+            VoxelizerChoice::Auto => VoxelizerChoice::Emulated,
+            VoxelizerChoice::Hardware if !info.conservative_rasterization => {
+                return Err(missing(
+                    "VK_EXT_conservative_rasterization (--voxelizer hardware); use --voxelizer emulated",
+                ))
+            }
+            other => other,
+        };
+        let (vert, geom, frag) =
+            (shaders.get("voxelize.vert")?, shaders.get("voxelize.geom")?, shaders.get("voxelize.frag")?);
+        let desc = GraphicsDesc {
+            vertex: &vert,
+            fragment: &frag,
+            geometry: Some(&geom),
+            vertex_stride: 24,
+            attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0)],
+            color_formats: &[],
+            depth_format: None,
+            cull: vk::CullModeFlags::NONE,
+            // A little extra so faces exactly on pixel borders are covered;
+            // the fragment shader's exact edge tests remove the surplus.
+            conservative: (kind == VoxelizerChoice::Hardware).then(|| info.max_extra_overestimation.min(0.0625)),
+        };
+        let bindings = [BindingKind::StorageBuffer, BindingKind::StorageImage];
+        let pipeline = Pipeline::graphics(gpu, "voxelize", &desc, &bindings, std::mem::size_of::<Push>() as u32)?;
+        Ok(VoxelizePass { pipeline, kind })
+    }
+
+    pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
+        let r = grid.resolution;
+        let usage = vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_DST
+            | vk::ImageUsageFlags::TRANSFER_SRC;
+        let desc = ImageDesc { format: VOXEL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels(), usage };
+        Image::new(gpu, "voxels", desc)
+    }
+
+    /// Adds `voxel_clear` and `voxelize` writing level 0 of `voxels`.
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, scene: &'a SceneGpu, grid: VoxelGrid, voxels: ResourceId) {
+        g.pass("voxel_clear", Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
+            cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
+            Ok(())
+        });
+        let vertices = g.import_buffer("vertices", &scene.vertices, ImportState::Ready);
+        let indices = g.import_buffer("indices", &scene.indices, ImportState::Ready);
+        let instances = g.import_buffer("instances", &scene.instances, ImportState::Ready);
+        let r = grid.resolution;
+        let emulated = (self.kind == VoxelizerChoice::Emulated) as u32;
+        let mut push = Push {
+            grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
+            params: [r, 0, emulated, 0],
+        };
+        let pipeline = &self.pipeline;
+        g.pass("voxelize", Queue::Graphics)
+            .read(vertices, Access::VertexInput)
+            .read(indices, Access::VertexInput)
+            .read(instances, Access::StorageRead(Stage::Vertex))
+            .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
+            .record(move |cx| {
+                let binds = [Bind::StorageBuffer(cx.buffer(instances)), Bind::StorageImage(cx.image(voxels), 0)];
+                cx.rec.begin_rendering_empty([r, r]);
+                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
+                cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
+                for d in &scene.draws {
+                    push.params[1] = d.instance;
+                    cx.rec.push(pipeline, bytemuck::bytes_of(&push));
+                    cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
+                }
+                cx.rec.end_rendering();
+                Ok(())
+            });
+    }
+}
