@@ -28,8 +28,8 @@ fn main() {
         }
     }
     if !errors.is_empty() {
-        for e in &errors {
-            println!("cargo:warning={}", e.lines().next().unwrap_or_default());
+        for line in errors.iter().flat_map(|e| e.lines()).filter(|l| !l.trim().is_empty()) {
+            println!("cargo:warning={line}");
         }
         panic!("shader compilation failed:\n{}", errors.join("\n"));
     }

@@ -7,8 +7,9 @@ use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
 use crate::output::write_image;
 use crate::passes::resolve::OutputQuantity;
+use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::{profile_json, table, trace_json, ProfileSettings};
-use crate::renderer::{RenderSettings, Renderer};
+use crate::renderer::{DebugView, RenderSettings, Renderer};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
 use clap::{Args, Parser, Subcommand};
@@ -33,6 +34,9 @@ pub enum Command {
     /// Print the Vulkan devices, the chosen one's driver, limits and the
     /// optional features later passes use.
     Info(DeviceArgs),
+    /// Voxelize a scene and write level 0 as a NumPy uint8 array `[z][y][x]`
+    /// (1 = occupied) with a JSON sidecar `{origin, voxel_size, resolution}`.
+    Voxelize(VoxelizeArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -41,6 +45,35 @@ pub enum Command {
         #[command(flatten)]
         render: RenderArgs,
     },
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct VoxelizeArgs {
+    /// glTF scene; default: the embedded procedural scene.
+    #[arg(long, value_name = "PATH")]
+    pub scene: Option<PathBuf>,
+    /// Grid resolution per axis.
+    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    pub voxels: u32,
+    #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
+    pub voxelizer: VoxelizerChoice,
+    /// Output .npy; the sidecar is the same path with .json.
+    #[arg(long, value_name = "FILE.npy")]
+    pub out: PathBuf,
+    /// Write the exact CPU reference (f64 triangle/box overlap) instead.
+    #[arg(long)]
+    pub reference: bool,
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
+    let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if crate::voxel::RESOLUTIONS.contains(&r) {
+        Ok(r)
+    } else {
+        Err(format!("{r}: expected one of {:?}", crate::voxel::RESOLUTIONS))
+    }
 }
 
 #[derive(Args, Debug, Clone, Default)]
@@ -95,6 +128,18 @@ pub struct RenderArgs {
     /// Chrome trace-event JSON of the same timestamps (opens in Perfetto).
     #[arg(long, value_name = "PATH")]
     pub trace: Option<PathBuf>,
+    /// Voxel grid resolution per axis (used by passes that need voxels).
+    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
+    pub voxels: u32,
+    /// Conservative rasterization for voxelization: hardware when available.
+    #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
+    pub voxelizer: VoxelizerChoice,
+    /// Show an intermediate image instead of the shaded frame.
+    #[arg(long, value_enum, value_name = "VIEW")]
+    pub debug_view: Option<DebugView>,
+    /// Mip level for `--debug-view voxels` (0 = full resolution).
+    #[arg(long, default_value_t = 0)]
+    pub debug_level: u32,
     /// Compile GLSL from this directory at start-up instead of the embedded SPIR-V.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
@@ -128,6 +173,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command.unwrap_or_else(|| Command::Render(RenderArgs::default())) {
         Command::Render(args) => render(&args).map(|_| ()),
         Command::Info(args) => info(&args),
+        Command::Voxelize(args) => voxelize(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -195,12 +241,12 @@ impl Loaded {
     }
 
     pub fn renderer(&self, args: &RenderArgs) -> Result<Renderer> {
-        let settings = RenderSettings {
-            size: [args.width, args.height],
-            camera: self.camera(args),
-            quantity: args.output_quantity,
-            exposure: args.exposure,
-        };
+        let mut settings = RenderSettings::new([args.width, args.height], self.camera(args), args.output_quantity);
+        settings.exposure = args.exposure;
+        settings.voxels = args.voxels;
+        settings.voxelizer = args.voxelizer;
+        settings.debug_view = args.debug_view;
+        settings.debug_level = args.debug_level;
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
 }
@@ -232,14 +278,14 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         method: "irradiance-map".into(),
         sectors: None,
         cones: None,
-        voxels: None,
+        voxels: r.voxel_setup().map(|(g, _)| g.resolution),
         trace_scale: None,
         width: args.width,
         height: args.height,
         scene: loaded.scene_name.clone(),
         env: loaded.env.name.clone(),
         triangles: r.triangles(),
-        voxelizer: None,
+        voxelizer: r.voxel_setup().map(|(_, k)| format!("{k:?}").to_lowercase()),
         output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
         frames: args.frames,
     };
@@ -263,6 +309,48 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         }
     }
     Ok(r)
+}
+
+fn voxelize(args: &VoxelizeArgs) -> Result<()> {
+    if args.out.extension().and_then(|e| e.to_str()) != Some("npy") {
+        return Err(Error::file(&args.out, "voxel output must end in .npy"));
+    }
+    let scene = match &args.scene {
+        Some(p) => Scene::load(p)?,
+        None => Scene::default_scene(),
+    };
+    let grid = crate::voxel::VoxelGrid::enclosing(scene.bounds(), args.voxels).map_err(Error::Invalid)?;
+    let t0 = std::time::Instant::now();
+    let (occupancy, source) = if args.reference {
+        let v = crate::voxel::reference::voxelize(&scene, &grid);
+        println!("reference: {} triangles, {} zero-area skipped", v.triangles, v.skipped_degenerate);
+        (v.occupied, "reference".to_string())
+    } else {
+        let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+        let v = crate::voxel::run::voxelize_on_gpu(&gpu, &Shaders::embedded(), &scene, grid, args.voxelizer)?;
+        println!("{}", table(std::slice::from_ref(&v.timing)));
+        if gpu.validation_enabled && gpu.validation_messages() > 0 {
+            return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
+        }
+        (v.occupancy(), format!("{:?}", v.voxelizer).to_lowercase())
+    };
+    let occupied = occupancy.iter().filter(|v| **v != 0).count();
+    let r = grid.resolution as usize;
+    let tmp = args.out.with_extension("npy.partial");
+    crate::voxel::npy::write_u8(&tmp, [r, r, r], &occupancy).map_err(|e| Error::file(&tmp, e))?;
+    std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
+    let sidecar = serde_json::json!({
+        "origin": grid.origin, "voxel_size": grid.voxel_size, "resolution": grid.resolution,
+        "voxelizer": source, "occupied": occupied, "index_order": "[z][y][x]",
+    });
+    write_json(&args.out.with_extension("json"), &sidecar)?;
+    println!(
+        "wrote {} ({occupied} of {} voxels occupied, {source}, {:.2} s)",
+        args.out.display(),
+        grid.voxel_count(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {

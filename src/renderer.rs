@@ -12,9 +12,13 @@ use crate::passes::gbuffer::GBufferPass;
 use crate::passes::readback;
 use crate::passes::resolve::{OutputQuantity, ResolvePass};
 use crate::passes::tonemap::TonemapPass;
+use crate::passes::voxel_debug::VoxelDebugPass;
+use crate::passes::voxel_mips::VoxelMipsPass;
+use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
+use crate::voxel::VoxelGrid;
 
 pub const FRAMES_IN_FLIGHT: usize = 2;
 /// Timestamp pool capacity, in passes per frame.
@@ -26,6 +30,46 @@ pub struct RenderSettings {
     pub camera: Camera,
     pub quantity: OutputQuantity,
     pub exposure: f32,
+    /// Voxel grid resolution per axis.
+    pub voxels: u32,
+    pub voxelizer: VoxelizerChoice,
+    pub debug_view: Option<DebugView>,
+    /// Mip level the voxel debug view marches.
+    pub debug_level: u32,
+}
+
+impl RenderSettings {
+    pub fn new(size: [u32; 2], camera: Camera, quantity: OutputQuantity) -> Self {
+        RenderSettings {
+            size,
+            camera,
+            quantity,
+            exposure: 1.0,
+            voxels: 256,
+            voxelizer: VoxelizerChoice::Auto,
+            debug_view: None,
+            debug_level: 0,
+        }
+    }
+}
+
+/// `--debug-view`: an intermediate image instead of the shaded frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DebugView {
+    /// Ray-march the voxel grid (level `--debug-level`).
+    Voxels,
+}
+
+/// The voxel grid of the scene and the passes that fill and show it.
+struct Voxels {
+    grid: VoxelGrid,
+    image: Image,
+    voxelize: VoxelizePass,
+    mips: VoxelMipsPass,
+    debug: VoxelDebugPass,
+    /// Frame that voxelized the (static) scene.
+    made: Option<u64>,
 }
 
 #[derive(Clone, Debug)]
@@ -71,6 +115,7 @@ pub struct Renderer {
     hdr_readback: Option<Buffer>,
     display_readback: Option<Buffer>,
     readback_size: Option<[u32; 2]>,
+    voxels: Option<Voxels>,
     pub timings: Vec<FrameTiming>,
     pub settings: RenderSettings,
 }
@@ -85,6 +130,22 @@ impl Renderer {
     ) -> Result<Renderer> {
         check_settings(&settings)?;
         let frames = (0..FRAMES_IN_FLIGHT).map(|i| FrameResources::new(gpu, i, MAX_PASSES)).collect::<Result<_>>()?;
+        // Only what a pass will read is built: voxels serve the voxel view
+        // (and, with cone tracing, occlusion).
+        let voxels = match settings.debug_view {
+            Some(DebugView::Voxels) => {
+                let grid = VoxelGrid::enclosing(scene.bounds(), settings.voxels).map_err(Error::Invalid)?;
+                Some(Voxels {
+                    grid,
+                    image: VoxelizePass::create_volume(gpu, &grid)?,
+                    voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
+                    mips: VoxelMipsPass::new(gpu, shaders)?,
+                    debug: VoxelDebugPass::new(gpu, shaders)?,
+                    made: None,
+                })
+            }
+            None => None,
+        };
         Ok(Renderer {
             gpu: gpu.clone(),
             gbuffer: GBufferPass::new(gpu, shaders)?,
@@ -102,6 +163,7 @@ impl Renderer {
             hdr_readback: None,
             display_readback: None,
             readback_size: None,
+            voxels,
             timings: Vec::new(),
             settings,
         })
@@ -109,6 +171,11 @@ impl Renderer {
 
     pub fn triangles(&self) -> usize {
         self.scene.triangles
+    }
+
+    /// The voxel grid and which conservative rasterization fills it, if the frame uses voxels.
+    pub fn voxel_setup(&self) -> Option<(VoxelGrid, VoxelizerChoice)> {
+        self.voxels.as_ref().map(|v| (v.grid, v.voxelize.kind))
     }
 
     /// Replaces the environment; the next frame prefilters it again.
@@ -150,8 +217,27 @@ impl Renderer {
             }
             _ => self.env_irradiance.add(&mut g, &self.env, irradiance),
         }
-        let gb = self.gbuffer.add(&mut g, &self.scene, &s.camera, s.size);
-        let hdr = self.resolve.add(&mut g, gb, irradiance, env, &s.camera, s.size, s.quantity);
+        let scene = self.scene.import(&mut g);
+        let gb = self.gbuffer.add(&mut g, &self.scene, scene, &s.camera, s.size);
+        let mut hdr = self.resolve.add(&mut g, gb, irradiance, env, &s.camera, s.size, s.quantity);
+        match &self.voxels {
+            Some(v) => {
+                let image = g.import_image("voxels", &v.image, states.import("voxels"));
+                match v.made {
+                    Some(frame) => g.skip("voxelize", format!("scene static since frame {frame}")),
+                    None => {
+                        v.voxelize.add(&mut g, &self.scene, scene, v.grid, image);
+                        v.mips.add(&mut g, v.grid, image);
+                    }
+                }
+                if s.debug_view == Some(DebugView::Voxels) {
+                    // The shaded image is no longer a sink: the graph culls
+                    // gbuffer, env_irradiance and resolve.
+                    hdr = v.debug.add(&mut g, image, v.grid, s.debug_level, &s.camera, s.size);
+                }
+            }
+            None => g.skip("voxelize", "no pass reads voxels (no occlusion and no voxel view)"),
+        }
         let display = self.tonemap.add(&mut g, hdr, s.size, s.exposure);
         g.export(display);
         if readback {
@@ -198,6 +284,9 @@ impl Renderer {
         // Only a submitted frame changes what the next one starts from.
         if executed.passes.iter().any(|p| p == "env_irradiance") {
             self.irradiance_made = Some((self.env_version, index));
+        }
+        if let Some(v) = self.voxels.as_mut().filter(|_| executed.passes.iter().any(|p| p == "voxelize")) {
+            v.made = Some(index);
         }
         self.states.commit(states);
         self.frames[slot].pending = Some(executed);

@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
+use crate::graph::{FrameGraph, ImportState, ResourceId};
 use crate::scene::Scene;
 
 #[repr(C)]
@@ -23,6 +24,15 @@ pub struct Draw {
     pub vertex_offset: i32,
 }
 
+/// The scene buffers as frame-graph resources (imported once per frame,
+/// shared by every pass that draws the scene).
+#[derive(Clone, Copy, Debug)]
+pub struct SceneResources {
+    pub vertices: ResourceId,
+    pub indices: ResourceId,
+    pub instances: ResourceId,
+}
+
 pub struct SceneGpu {
     pub vertices: Buffer,
     pub indices: Buffer,
@@ -32,6 +42,14 @@ pub struct SceneGpu {
 }
 
 impl SceneGpu {
+    pub fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
+        SceneResources {
+            vertices: g.import_buffer("vertices", &self.vertices, ImportState::Ready),
+            indices: g.import_buffer("indices", &self.indices, ImportState::Ready),
+            instances: g.import_buffer("instances", &self.instances, ImportState::Ready),
+        }
+    }
+
     pub fn upload(gpu: &Gpu, scene: &Scene) -> Result<SceneGpu> {
         let mut vertices: Vec<f32> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();

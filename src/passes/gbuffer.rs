@@ -4,8 +4,8 @@
 use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::{vk, Bind, BindingKind, ColorTarget, Gpu, GraphicsDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
-use crate::scene_gpu::SceneGpu;
+use crate::graph::{Access, FrameGraph, Queue, ResourceId, Stage};
+use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
@@ -58,16 +58,21 @@ impl GBufferPass {
         Ok(GBufferPass { pipeline })
     }
 
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, scene: &'a SceneGpu, camera: &Camera, size: [u32; 2]) -> GBuffer {
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        scene: &'a SceneGpu,
+        ids: SceneResources,
+        camera: &Camera,
+        size: [u32; 2],
+    ) -> GBuffer {
         let extent = [size[0], size[1], 1];
         let out = GBuffer {
             depth: g.transient_image("depth", DEPTH_FORMAT, extent, 1),
             normal: g.transient_image("normal", NORMAL_FORMAT, extent, 1),
             albedo: g.transient_image("albedo", ALBEDO_FORMAT, extent, 1),
         };
-        let vertices = g.import_buffer("vertices", &scene.vertices, ImportState::Ready);
-        let indices = g.import_buffer("indices", &scene.indices, ImportState::Ready);
-        let instances = g.import_buffer("instances", &scene.instances, ImportState::Ready);
+        let SceneResources { vertices, indices, instances } = ids;
         let view_proj = camera.view_proj(size[0] as f32 / size[1] as f32);
         let eye = camera.eye.extend(1.0).to_array();
         let pipeline = &self.pipeline;

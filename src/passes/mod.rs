@@ -8,6 +8,7 @@ pub mod probe;
 pub mod readback;
 pub mod resolve;
 pub mod tonemap;
+pub mod voxel_debug;
 pub mod voxel_mips;
 pub mod voxelize;
 

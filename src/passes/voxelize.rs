@@ -9,8 +9,8 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Bind, BindingKind, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
-use crate::scene_gpu::SceneGpu;
+use crate::graph::{Access, FrameGraph, Queue, ResourceId, Stage};
+use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 use crate::voxel::VoxelGrid;
 
@@ -96,14 +96,19 @@ impl VoxelizePass {
     }
 
     /// Adds `voxel_clear` and `voxelize` writing level 0 of `voxels`.
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, scene: &'a SceneGpu, grid: VoxelGrid, voxels: ResourceId) {
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        scene: &'a SceneGpu,
+        ids: SceneResources,
+        grid: VoxelGrid,
+        voxels: ResourceId,
+    ) {
         g.pass("voxel_clear", Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
             cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
             Ok(())
         });
-        let vertices = g.import_buffer("vertices", &scene.vertices, ImportState::Ready);
-        let indices = g.import_buffer("indices", &scene.indices, ImportState::Ready);
-        let instances = g.import_buffer("instances", &scene.instances, ImportState::Ready);
+        let SceneResources { vertices, indices, instances } = ids;
         let r = grid.resolution;
         let emulated = (self.kind == VoxelizerChoice::Emulated) as u32;
         let mut push = Push {

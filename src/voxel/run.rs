@@ -58,7 +58,8 @@ pub fn voxelize_on_gpu(
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
     let voxels = g.import_image("voxels", &image, ImportState::Undefined);
-    voxelize.add(&mut g, &scene_gpu, grid, voxels);
+    let ids = scene_gpu.import(&mut g);
+    voxelize.add(&mut g, &scene_gpu, ids, grid, voxels);
     mips.add(&mut g, grid, voxels);
     let copies = buffers
         .iter()
