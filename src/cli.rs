@@ -49,9 +49,9 @@ pub enum Command {
 
 #[derive(Args, Debug, Clone)]
 pub struct VoxelizeArgs {
-    /// glTF scene; default: the embedded procedural scene.
-    #[arg(long, value_name = "PATH")]
-    pub scene: Option<PathBuf>,
+    /// glTF scene or `generated:N`; default: the embedded procedural scene.
+    #[arg(long, value_name = "PATH|generated:N")]
+    pub scene: Option<String>,
     /// Grid resolution per axis.
     #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
     pub voxels: u32,
@@ -89,9 +89,10 @@ pub struct DeviceArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
-    /// glTF 2.0 scene (.glb/.gltf). Default: the embedded procedural scene.
-    #[arg(long, value_name = "PATH")]
-    pub scene: Option<PathBuf>,
+    /// glTF 2.0 scene (.glb/.gltf), or `generated:N` (a field of spheres of
+    /// about N triangles). Default: the embedded procedural scene.
+    #[arg(long, value_name = "PATH|generated:N")]
+    pub scene: Option<String>,
     /// Lat-long OpenEXR environment. Default: assets/env/sky.exr.
     #[arg(long, value_name = "PATH")]
     pub env: Option<PathBuf>,
@@ -206,7 +207,7 @@ pub struct Loaded {
 impl Loaded {
     pub fn new(args: &RenderArgs) -> Result<Loaded> {
         let (scene, scene_name) = match &args.scene {
-            Some(p) => (Scene::load(p)?, p.display().to_string()),
+            Some(p) => (Scene::from_spec(p)?, p.clone()),
             None => (Scene::default_scene(), "default".to_string()),
         };
         let env_path = args.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
@@ -316,7 +317,7 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
         return Err(Error::file(&args.out, "voxel output must end in .npy"));
     }
     let scene = match &args.scene {
-        Some(p) => Scene::load(p)?,
+        Some(p) => Scene::from_spec(p)?,
         None => Scene::default_scene(),
     };
     let grid = crate::voxel::VoxelGrid::enclosing(scene.bounds(), args.voxels).map_err(Error::Invalid)?;

@@ -96,7 +96,7 @@ fn irradiance_map_lookup_error_is_bounded() {
     let shaders = Shaders::embedded();
     let scene = dirocc::scene::Scene::default_scene();
     let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
-    let settings = RenderSettings { size: [8, 8], camera, quantity: OutputQuantity::Irradiance, exposure: 1.0 };
+    let settings = RenderSettings::new([8, 8], camera, OutputQuantity::Irradiance);
     let ns = normals();
     let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
     let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();

@@ -48,7 +48,7 @@ fn furnace(level: f32) {
     let env = EnvMap::constant(256, 128, [level; 3]);
     let b = scene.bounds();
     let camera = Camera::framing(b.min, b.max);
-    let settings = RenderSettings { size: [160, 90], camera, quantity: OutputQuantity::Irradiance, exposure: 1.0 };
+    let settings = RenderSettings::new([160, 90], camera, OutputQuantity::Irradiance);
     let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, settings).unwrap();
     r.render_frame(true).unwrap();
     let img = r.read_images().unwrap();
@@ -158,4 +158,63 @@ fn bad_inputs_fail_with_the_file_named() {
     args.eye = Some(Vec3::ZERO);
     args.target = Some(Vec3::ZERO);
     assert!(render(&args).err().unwrap().to_string().contains("coincide"));
+}
+
+#[test]
+fn voxel_debug_view_culls_the_shading_passes() {
+    let _l = common::lock();
+    let mut args = small_args("voxels.png");
+    args.debug_view = Some(dirocc::renderer::DebugView::Voxels);
+    args.voxels = 64;
+    args.frames = 2;
+    let mut r = render(&args).unwrap();
+    common::assert_no_validation_messages(&r.gpu);
+    let img = r.read_images().unwrap();
+    common::assert_all_finite(&img.hdr);
+    let hit = img.hdr.iter().filter(|p| p[3] == 1.0).count();
+    assert!(hit > img.hdr.len() / 10 && hit < img.hdr.len(), "voxels cover {hit} of {} pixels", img.hdr.len());
+    let first: Vec<&str> = r.timings[0].passes.iter().map(|p| p.name.as_str()).collect();
+    assert!(
+        first.contains(&"voxelize") && first.contains(&"voxel_mips") && first.contains(&"voxel_debug"),
+        "{first:?}"
+    );
+    for name in ["gbuffer", "resolve", "env_irradiance"] {
+        assert!(!first.contains(&name), "{name} should be culled: {first:?}");
+        assert!(r.timings[0].culled.iter().any(|c| c.name == name));
+    }
+    let second = &r.timings[1];
+    assert!(!second.passes.iter().any(|p| p.name == "voxelize"));
+    assert!(second.culled.iter().any(|c| c.name == "voxelize" && c.reason.contains("static")));
+}
+
+#[test]
+fn voxelize_command_writes_npy_and_sidecar() {
+    let _l = common::lock();
+    let out = common::temp_path("vox.npy");
+    let run = |reference: bool| {
+        let cli = dirocc::cli::Cli {
+            command: Some(dirocc::cli::Command::Voxelize(dirocc::cli::VoxelizeArgs {
+                scene: None,
+                voxels: 32,
+                voxelizer: dirocc::passes::voxelize::VoxelizerChoice::Emulated,
+                out: out.clone(),
+                reference,
+                gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
+            })),
+        };
+        dirocc::cli::run(cli).unwrap();
+        let bytes = std::fs::read(&out).unwrap();
+        let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+        let data = bytes[10 + header_len..].to_vec();
+        assert_eq!(data.len(), 32 * 32 * 32);
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+        assert_eq!(meta["resolution"], 32);
+        assert!(meta["voxel_size"].as_f64().unwrap() > 0.0);
+        data
+    };
+    let gpu = run(false);
+    let cpu = run(true);
+    assert!(cpu.iter().zip(&gpu).all(|(c, g)| *c == 0 || *g == 1), "GPU ⊇ CPU in the written arrays");
+    assert!(cpu.iter().filter(|v| **v == 1).count() > 100);
 }

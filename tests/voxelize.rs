@@ -111,7 +111,9 @@ fn real_meshes_have_no_missed_voxels() {
     ] {
         let grid = VoxelGrid::enclosing(scene.bounds(), r).unwrap();
         let o = check(&gpu, name, &scene, grid);
-        assert!(o.extra_share() < 1.0, "{name}: overestimate {:.1}% of the exact set", 100.0 * o.extra_share());
+        // Measured on lavapipe (emulated): default scene 0.1 %, bunny 4.1 %,
+        // Suzanne 3.3 % more voxels than the exact set.
+        assert!(o.extra_share() < 0.10, "{name}: overestimate {:.1}% of the exact set", 100.0 * o.extra_share());
     }
     common::assert_no_validation_messages(&gpu);
 }
@@ -143,7 +145,8 @@ fn hard_cases_have_no_missed_voxels() {
             dirocc::scene::procedural::Facing::Outward,
         );
         let scene = single("wall", mesh, Mat4::from_rotation_translation(rot, rng.v(25.0, 35.0)));
-        check(&gpu, &format!("thin wall, tilt {i}"), &scene, grid);
+        let o = check(&gpu, &format!("thin wall, tilt {i}"), &scene, grid);
+        assert!(o.extra_share() < 0.15, "thin wall: overestimate {:.1}%", 100.0 * o.extra_share());
     }
 
     // Long slivers (width 1e-3 voxel) in random directions.

@@ -77,6 +77,19 @@ impl Scene {
     /// Loads a `.glb` or `.gltf` file: the default scene (or the first one),
     /// with node transforms composed down the hierarchy. Only triangle-list
     /// primitives are kept; others are skipped with a warning.
+    /// A scene by name: `generated:N` (about N triangles, see
+    /// `procedural::generated`) or a glTF path.
+    pub fn from_spec(spec: &str) -> Result<Scene, SceneError> {
+        if let Some(n) = spec.strip_prefix("generated:") {
+            let count = n.trim().parse::<usize>().map_err(|e| SceneError::Parse {
+                path: PathBuf::from(spec),
+                reason: format!("generated:N needs a triangle count: {e}"),
+            })?;
+            return Ok(procedural::generated(count));
+        }
+        Scene::load(Path::new(spec))
+    }
+
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         gltf_load::load(path)
     }

@@ -165,3 +165,35 @@ pub fn default_scene() -> Scene {
     }
     scene
 }
+
+/// A benchmark scene of about `triangles` triangles: a square field of
+/// spheres (one shared mesh, instanced) on a ground plane. Timings against
+/// triangle count use it (`--scene generated:267000`, the paper's count).
+pub fn generated(triangles: usize) -> Scene {
+    let sphere = uv_sphere("sphere", 0.45, 48, 24);
+    let per_sphere = sphere.triangle_count().max(1);
+    let ground = quad_grid("ground", Vec2::splat(1.0), [4, 4]);
+    let count = triangles.saturating_sub(ground.triangle_count()).div_ceil(per_sphere).max(1);
+    let side = (count as f64).sqrt().ceil() as usize;
+    let extent = side as f32 * 1.2;
+    let mut scene =
+        Scene { name: format!("generated:{triangles}"), meshes: vec![ground, sphere], instances: Vec::new() };
+    scene.instances.push(Instance {
+        name: "ground".into(),
+        mesh: 0,
+        transform: Mat4::from_scale(Vec3::new(extent + 1.0, 1.0, extent + 1.0)),
+        base_color: [0.8, 0.8, 0.8, 1.0],
+    });
+    for i in 0..count {
+        let (x, z) = ((i % side) as f32, (i / side) as f32);
+        let at = Vec3::new((x + 0.5) * 1.2 - extent * 0.5, 0.5, (z + 0.5) * 1.2 - extent * 0.5);
+        let tint = 0.5 + 0.4 * ((i * 7919) % 11) as f32 / 10.0;
+        scene.instances.push(Instance {
+            name: format!("sphere {i}"),
+            mesh: 1,
+            transform: Mat4::from_translation(at),
+            base_color: [tint, 0.6, 1.0 - tint * 0.5, 1.0],
+        });
+    }
+    scene
+}
