@@ -12,6 +12,7 @@ pub mod env;
 pub mod error;
 pub mod gpu;
 pub mod graph;
+pub mod hemisphere;
 pub mod output;
 pub mod passes;
 pub mod profile;

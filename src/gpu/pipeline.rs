@@ -137,18 +137,9 @@ impl Pipeline {
         // SAFETY: module and layout are valid; the module is destroyed after creation.
         let result = unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) };
         unsafe { ctx.device.destroy_shader_module(module, None) };
-        let raw = result.map_err(|(_, e)| e).vk("vkCreateComputePipelines")?[0];
-        ctx.name(raw, name);
-        Ok(Pipeline {
-            ctx: ctx.clone(),
-            raw,
-            layout,
-            set_layout,
-            bind_point: vk::PipelineBindPoint::COMPUTE,
-            bindings: bindings.to_vec(),
-            push_size,
-            name: name.into(),
-        })
+        let layouts = (set_layout, layout);
+        let raw = result.map_err(|(_, e)| e).vk("vkCreateComputePipelines");
+        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::COMPUTE, bindings, push_size)
     }
 
     pub fn graphics(
@@ -235,14 +226,41 @@ impl Pipeline {
         for (_, m) in modules {
             unsafe { ctx.device.destroy_shader_module(m, None) };
         }
-        let raw = result.map_err(|(_, e)| e).vk("vkCreateGraphicsPipelines")?[0];
+        let layouts = (set_layout, layout);
+        let raw = result.map_err(|(_, e)| e).vk("vkCreateGraphicsPipelines");
+        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::GRAPHICS, bindings, push_size)
+    }
+}
+
+impl Pipeline {
+    /// Wraps a created pipeline, or releases the layouts if creation failed.
+    fn finish(
+        ctx: &Gpu,
+        name: &str,
+        raw: Result<Vec<vk::Pipeline>>,
+        (set_layout, layout): (vk::DescriptorSetLayout, vk::PipelineLayout),
+        bind_point: vk::PipelineBindPoint,
+        bindings: &[BindingKind],
+        push_size: u32,
+    ) -> Result<Pipeline> {
+        let raw = match raw {
+            Ok(p) => p[0],
+            Err(e) => {
+                // SAFETY: the layouts were created for this pipeline only and never used.
+                unsafe {
+                    ctx.device.destroy_pipeline_layout(layout, None);
+                    ctx.device.destroy_descriptor_set_layout(set_layout, None);
+                }
+                return Err(e);
+            }
+        };
         ctx.name(raw, name);
         Ok(Pipeline {
             ctx: ctx.clone(),
             raw,
             layout,
             set_layout,
-            bind_point: vk::PipelineBindPoint::GRAPHICS,
+            bind_point,
             bindings: bindings.to_vec(),
             push_size,
             name: name.into(),

@@ -11,10 +11,23 @@ use crate::shaders::Shaders;
 /// Binds `binds`, then the normals (vec4) and value (vec4) buffers, and runs
 /// `pipeline` with one invocation per normal (local size 64).
 pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+    Ok(run_values(gpu, pipeline, binds, push, normals, 1)?.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+}
+
+/// As `run`, with `per_normal` vec4 values written per normal.
+pub fn run_values(
+    gpu: &Gpu,
+    pipeline: &Pipeline,
+    binds: &[Bind],
+    push: &[u8],
+    normals: &[[f32; 3]],
+    per_normal: usize,
+) -> Result<Vec<[f32; 4]>> {
     let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
     let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let input = Buffer::with_data(gpu, "probe normals", bytemuck::cast_slice(&n4), usage)?;
-    let output = Buffer::new(gpu, "probe values", (n4.len() * 16) as u64, usage, MemoryLocation::GpuToCpu)?;
+    let out_bytes = n4.len() * 16 * per_normal;
+    let output = Buffer::new(gpu, "probe values", out_bytes as u64, usage, MemoryLocation::GpuToCpu)?;
     let mut all: Vec<Bind> = binds.iter().map(|b| b.clone_ref()).collect();
     all.push(Bind::StorageBuffer(&input));
     all.push(Bind::StorageBuffer(&output));
@@ -34,8 +47,27 @@ pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals:
         gpu.pipeline_barrier(cmd, &[], &[], &[to_host]);
     })?;
     result?;
-    let values: &[[f32; 4]] = bytemuck::cast_slice(&output.read()?[..n4.len() * 16]);
-    Ok(values.iter().map(|v| [v[0], v[1], v[2]]).collect())
+    Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&output.read()?[..out_bytes]).to_vec())
+}
+
+/// The GLSL tangent frame (`frame.glsl`) at arbitrary normals, as (t, b).
+/// Shader: `tangent_frame_probe.comp`.
+pub struct FrameProbe {
+    pipeline: Pipeline,
+}
+
+impl FrameProbe {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        let code = shaders.get("tangent_frame_probe.comp")?;
+        let bindings = [BindingKind::StorageBuffer, BindingKind::StorageBuffer];
+        Ok(FrameProbe { pipeline: Pipeline::compute(gpu, "tangent_frame_probe", &code, &bindings, 16)? })
+    }
+
+    pub fn frames(&self, gpu: &Gpu, normals: &[[f32; 3]]) -> Result<Vec<([f32; 3], [f32; 3])>> {
+        let push = [normals.len() as u32, 0, 0, 0];
+        let v = run_values(gpu, &self.pipeline, &[], bytemuck::bytes_of(&push), normals, 2)?;
+        Ok(v.chunks(2).map(|c| ([c[0][0], c[0][1], c[0][2]], [c[1][0], c[1][1], c[1][2]])).collect())
+    }
 }
 
 /// Reads a prefiltered lat-long map (in READ_ONLY_OPTIMAL, written by an earlier,
