@@ -2,6 +2,8 @@
 //! live in (DESIGN.md §3). The GLSL twin is `shaders/frame.glsl`; both must
 //! stay the same formula (tests/frame.rs compares them on the GPU).
 
+pub mod cones;
 pub mod frame;
 
+pub use cones::{nearest_cone, ConeSet, SectorLayout};
 pub use frame::{tangent_frame, Frame, FRAME_EPS};
