@@ -31,7 +31,12 @@ vec3 sample_latlong(sampler2D map, vec3 d) {
 // a clamped row 0.7° away, and every other normal interpolates between two
 // rows that bracket it.
 vec3 prefiltered_dir(uvec2 texel, uvec2 size) {
-    return uv_to_dir(vec2((float(texel.x) + 0.5) / float(size.x), float(texel.y) / float(size.y - 1u)));
+    vec3 d = uv_to_dir(vec2((float(texel.x) + 0.5) / float(size.x), float(texel.y) / float(size.y - 1u)));
+    // The pole rows are exactly ±Y: sin(π) rounds to 1e-7, and at −Y the
+    // tangent frame turns with the direction of approach, so every texel of
+    // the row would get a different frame. Exact −Y takes the fixed one.
+    bool pole = texel.y == 0u || texel.y == size.y - 1u;
+    return pole ? vec3(0.0, texel.y == 0u ? 1.0 : -1.0, 0.0) : d;
 }
 
 // The one way the resolve (and the probes) read a prefiltered map.

@@ -24,7 +24,8 @@ layout(std430, set = 0, binding = 2) readonly buffer Weighted { vec4 weighted[];
 
 layout(push_constant) uniform Push {
     uvec4 env;   // width, height, coarse blocks x, coarse blocks y
-    uvec4 map;   // width, height, fine blocks x, count of probe normals
+    uvec4 map;   // width, height (one tile), fine blocks x, count of probe normals
+    uvec4 set;   // sectors.glsl only: cones K, sectors N
 } pc;
 
 // Two levels: coarse blocks of COARSE² texels, each made of (COARSE/FINE)²

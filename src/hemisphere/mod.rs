@@ -4,6 +4,7 @@
 
 pub mod cones;
 pub mod frame;
+pub mod reference;
 
 pub use cones::{nearest_cone, ConeSet, SectorLayout};
 pub use frame::{tangent_frame, Frame, FRAME_EPS};

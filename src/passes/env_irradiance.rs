@@ -37,18 +37,20 @@ const _: () = assert!(std::mem::size_of::<Block>() == 64);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
+pub(crate) struct Push {
     env: [u32; 4],
     map: [u32; 4],
+    /// Sector passes only: cones K, sectors N.
+    set: [u32; 4],
 }
 
 /// The environment on the GPU: the texels as a sampled image (for the sky
 /// and the prefilter) and the block table.
 pub struct EnvGpu {
     pub image: Image,
-    blocks: Buffer,
-    angles: Buffer,
-    weighted: Buffer,
+    pub(crate) blocks: Buffer,
+    pub(crate) angles: Buffer,
+    pub(crate) weighted: Buffer,
     /// Coarse blocks x, y; fine blocks x.
     blocks_xy: [u32; 4],
     pub size: [u32; 2],
@@ -81,11 +83,21 @@ impl EnvGpu {
         Ok(EnvGpu { image, blocks, angles, weighted, blocks_xy, size: [env.width, env.height] })
     }
 
-    fn push(&self, map: [u32; 2], probes: u32) -> Push {
+    pub(crate) fn push(&self, map: [u32; 2], probes: u32, set: [u32; 2]) -> Push {
         Push {
             env: [self.size[0], self.size[1], self.blocks_xy[0], self.blocks_xy[1]],
             map: [map[0], map[1], self.blocks_xy[2], probes],
+            set: [set[0], set[1], 0, 0],
         }
+    }
+
+    /// The prefilter tables as graph resources: blocks, angles, weighted.
+    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> [ResourceId; 3] {
+        [
+            g.import_buffer("env blocks", &self.blocks, ImportState::Ready),
+            g.import_buffer("env angles", &self.angles, ImportState::Ready),
+            g.import_buffer("env weighted", &self.weighted, ImportState::Ready),
+        ]
     }
 }
 
@@ -204,15 +216,12 @@ impl EnvIrradiancePass {
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, map: ResourceId) {
-        let blocks = g.import_buffer("env blocks", &env.blocks, ImportState::Ready);
-        let angles = g.import_buffer("env angles", &env.angles, ImportState::Ready);
-        let weighted = g.import_buffer("env weighted", &env.weighted, ImportState::Ready);
-        let push = env.push(MAP_SIZE, 0);
+        let [blocks, angles, weighted] = env.import(g);
+        let push = env.push(MAP_SIZE, 0, [0, 0]);
         let pipeline = &self.map_pipeline;
         g.pass("env_irradiance", Queue::Compute)
             .read(weighted, Access::StorageRead(Stage::Compute))
             .read(blocks, Access::StorageRead(Stage::Compute))
-            .read(angles, Access::StorageRead(Stage::Compute))
             .read(angles, Access::StorageRead(Stage::Compute))
             .write(map, Access::StorageWrite(Stage::Compute))
             .record(move |cx| {
@@ -230,7 +239,7 @@ impl EnvIrradiancePass {
 
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
     pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-        let push = env.push(MAP_SIZE, normals.len() as u32);
+        let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0]);
         let binds =
             [Bind::StorageBuffer(&env.blocks), Bind::StorageBuffer(&env.angles), Bind::StorageBuffer(&env.weighted)];
         super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)

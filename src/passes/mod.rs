@@ -3,6 +3,7 @@
 //! reads and writes; it never issues barriers.
 
 pub mod env_irradiance;
+pub mod env_sectors;
 pub mod gbuffer;
 pub mod probe;
 pub mod readback;

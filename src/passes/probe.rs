@@ -11,10 +11,11 @@ use crate::shaders::Shaders;
 /// Binds `binds`, then the normals (vec4) and value (vec4) buffers, and runs
 /// `pipeline` with one invocation per normal (local size 64).
 pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-    Ok(run_values(gpu, pipeline, binds, push, normals, 1)?.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+    Ok(run_values(gpu, pipeline, binds, push, normals, 1, 1)?.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
 }
 
-/// As `run`, with `per_normal` vec4 values written per normal.
+/// As `run`, with `per_normal` vec4 values per normal, written by
+/// `threads_per_normal` invocations each normal (1, or `per_normal`).
 pub fn run_values(
     gpu: &Gpu,
     pipeline: &Pipeline,
@@ -22,6 +23,7 @@ pub fn run_values(
     push: &[u8],
     normals: &[[f32; 3]],
     per_normal: usize,
+    threads_per_normal: usize,
 ) -> Result<Vec<[f32; 4]>> {
     let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
     let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -37,7 +39,7 @@ pub fn run_values(
         let mut rec = Recorder::new(gpu, cmd, &mut arena);
         result = rec.bind(pipeline, &all, push);
         if result.is_ok() {
-            rec.dispatch_cover([normals.len() as u32, 1, 1], [64, 1, 1]);
+            rec.dispatch_cover([(normals.len() * threads_per_normal) as u32, 1, 1], [64, 1, 1]);
         }
         let to_host = vk::MemoryBarrier2::default()
             .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
@@ -65,7 +67,7 @@ impl FrameProbe {
 
     pub fn frames(&self, gpu: &Gpu, normals: &[[f32; 3]]) -> Result<Vec<([f32; 3], [f32; 3])>> {
         let push = [normals.len() as u32, 0, 0, 0];
-        let v = run_values(gpu, &self.pipeline, &[], bytemuck::bytes_of(&push), normals, 2)?;
+        let v = run_values(gpu, &self.pipeline, &[], bytemuck::bytes_of(&push), normals, 2, 1)?;
         Ok(v.chunks(2).map(|c| ([c[0][0], c[0][1], c[0][2]], [c[1][0], c[1][1], c[1][2]])).collect())
     }
 }

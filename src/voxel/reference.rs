@@ -139,8 +139,12 @@ mod tests {
         assert!(!triangle_box_overlap(&tri([-5.0, -5.0, 2.5], [5.0, -5.0, 2.5], [0.0, 5.0, 2.5]), c, 0.5));
         // Big triangle slicing through the box without any vertex inside.
         assert!(triangle_box_overlap(&tri([-5.0, -5.0, 0.5], [5.0, -5.0, 0.5], [0.0, 5.0, 0.5]), c, 0.5));
-        // Edge-axis separation: a triangle near a box edge, outside along (1,1,0).
-        assert!(!triangle_box_overlap(&tri([1.6, 0.0, -1.0], [0.0, 1.6, -1.0], [1.6, 0.0, 2.0]), c, 0.5));
+        // A vertical triangle in the plane x + y = 1.6 cuts the box's corner
+        // region (x + y reaches 2 there); in x + y = 2.2 it clears it.
+        assert!(triangle_box_overlap(&tri([1.6, 0.0, -1.0], [0.0, 1.6, -1.0], [1.6, 0.0, 2.0]), c, 0.5));
+        assert!(!triangle_box_overlap(&tri([2.2, 0.0, -1.0], [0.0, 2.2, -1.0], [2.2, 0.0, 2.0]), c, 0.5));
+        // Beyond the box's (1, 1, z) edge.
+        assert!(!triangle_box_overlap(&tri([1.3, 2.0, 0.5], [2.0, 1.3, 0.5], [5.0, 5.0, 5.0]), c, 0.5));
     }
 
     #[test]

@@ -1,0 +1,183 @@
+//! `env_sectors` (compute, only when the environment or the layout changed):
+//! the N multi-irradiance maps E_i(n), lat-long RGBA32F tiles stacked
+//! vertically in one image (tile i = rows [i·H, (i+1)·H), pole-aligned rows
+//! like the classic map, so bilinear lookups never cross tiles).
+//! Shaders: `env_sectors.comp`, `env_sectors_probe.comp` (`sectors.glsl`).
+
+use super::env_irradiance::{EnvGpu, Push};
+use crate::error::{Error, Result};
+use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
+use crate::graph::{Access, FrameGraph, FrameResources, ImportState, Queue, ResourceId, ResourceStates, Stage};
+use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::renderer::{frame_timing, FrameTiming};
+use crate::shaders::Shaders;
+
+/// Tile size of one sector map. Each texel classifies the env texels near
+/// sector borders, so a tile costs more than the classic map's texels; 64×32
+/// keeps lavapipe's prefilter of 15 tiles within seconds. The lookup error
+/// it leaves is measured in tests/sectors.rs.
+pub const SECTOR_MAP_SIZE: [u32; 2] = [64, 32];
+
+/// `MAX_CONES` in `sectors.glsl`.
+pub const MAX_CONES: usize = 32;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuCone {
+    axis: [f32; 4],
+    sector: [u32; 4],
+}
+// Must match `struct Cone` in sectors.glsl (std430).
+const _: () = assert!(std::mem::size_of::<GpuCone>() == 32);
+
+/// A cone set and sector layout as the shaders see them.
+pub struct ConeTable {
+    buffer: Buffer,
+    pub cones: u32,
+    pub sectors: u32,
+}
+
+impl ConeTable {
+    pub fn upload(gpu: &Gpu, cones: &ConeSet, layout: &SectorLayout) -> Result<ConeTable> {
+        if cones.len() > MAX_CONES || layout.sector_of_cone.len() != cones.len() {
+            return Err(Error::Invalid(format!("{} cones: the shaders take at most {MAX_CONES}", cones.len())));
+        }
+        // Padded to MAX_CONES: the shader declares a fixed-size uniform array.
+        let mut data: Vec<GpuCone> = (0..cones.len())
+            .map(|j| {
+                let a = cones.axes[j];
+                GpuCone {
+                    axis: [a.x as f32, a.y as f32, a.z as f32, cones.weights[j] as f32],
+                    sector: [layout.sector_of_cone[j], 0, 0, 0],
+                }
+            })
+            .collect();
+        data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], sector: [0; 4] });
+        let buffer = upload_buffer(gpu, "cones", bytemuck::cast_slice(&data), vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        Ok(ConeTable { buffer, cones: cones.len() as u32, sectors: layout.sectors as u32 })
+    }
+}
+
+pub struct EnvSectorsPass {
+    map_pipeline: Pipeline,
+    probe_pipeline: Pipeline,
+}
+
+/// The sector maps read back: `sectors` tiles of `size`, tile-major.
+pub struct SectorMaps {
+    pub size: [u32; 2],
+    pub sectors: u32,
+    pub texels: Vec<[f32; 4]>,
+    pub timing: FrameTiming,
+}
+
+impl SectorMaps {
+    pub fn texel(&self, sector: u32, x: u32, y: u32) -> [f32; 4] {
+        self.texels[((sector * self.size[1] + y) * self.size[0] + x) as usize]
+    }
+}
+
+impl EnvSectorsPass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        use BindingKind::*;
+        let push = std::mem::size_of::<Push>() as u32;
+        let tables = [StorageBuffer, StorageBuffer, StorageBuffer, UniformBuffer];
+        Ok(EnvSectorsPass {
+            map_pipeline: Pipeline::compute(
+                gpu,
+                "env_sectors",
+                &shaders.get("env_sectors.comp")?,
+                &[&tables[..], &[StorageImage]].concat(),
+                push,
+            )?,
+            probe_pipeline: Pipeline::compute(
+                gpu,
+                "env_sectors_probe",
+                &shaders.get("env_sectors_probe.comp")?,
+                &[StorageBuffer, StorageBuffer, StorageBuffer, UniformBuffer, StorageBuffer, StorageBuffer],
+                push,
+            )?,
+        })
+    }
+
+    pub fn create_maps(gpu: &Gpu, sectors: u32) -> Result<Image> {
+        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+        let [w, h] = SECTOR_MAP_SIZE;
+        Image::new(gpu, "sector maps", ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, w, h * sectors, usage))
+    }
+
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, cones: &'a ConeTable, maps: ResourceId) {
+        let [blocks, angles, weighted] = env.import(g);
+        let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
+        let push = env.push(SECTOR_MAP_SIZE, 0, [cones.cones, cones.sectors]);
+        let pipeline = &self.map_pipeline;
+        let [w, h] = SECTOR_MAP_SIZE;
+        let sectors = cones.sectors;
+        let read = Access::StorageRead(Stage::Compute);
+        g.pass("env_sectors", Queue::Compute)
+            .read(blocks, read)
+            .read(angles, read)
+            .read(weighted, read)
+            .read(table, Access::UniformRead(Stage::Compute))
+            .write(maps, Access::StorageWrite(Stage::Compute))
+            .record(move |cx| {
+                let binds = [
+                    Bind::StorageBuffer(cx.buffer(blocks)),
+                    Bind::StorageBuffer(cx.buffer(angles)),
+                    Bind::StorageBuffer(cx.buffer(weighted)),
+                    Bind::Uniform(cx.buffer(table)),
+                    Bind::StorageImage(cx.image(maps), 0),
+                ];
+                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
+                cx.rec.dispatch_cover([w, h, sectors], [8, 8, 1]);
+                Ok(())
+            });
+    }
+
+    /// E_i at arbitrary world normals: per normal, N values.
+    pub fn probe(
+        &self,
+        gpu: &Gpu,
+        env: &EnvGpu,
+        cones: &ConeTable,
+        normals: &[[f32; 3]],
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
+        let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors]);
+        let binds = [
+            Bind::StorageBuffer(&env.blocks),
+            Bind::StorageBuffer(&env.angles),
+            Bind::StorageBuffer(&env.weighted),
+            Bind::Uniform(&cones.buffer),
+        ];
+        let n = cones.sectors as usize;
+        let v = super::probe::run_values(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals, n, n)?;
+        Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
+    }
+
+    /// Prefilters the maps in a frame of their own and reads them back.
+    pub fn render_maps(&self, gpu: &Gpu, env: &EnvGpu, cones: &ConeTable) -> Result<SectorMaps> {
+        let image = Self::create_maps(gpu, cones.sectors)?;
+        let [w, h] = SECTOR_MAP_SIZE;
+        let bytes = (w * h * cones.sectors) as u64 * 16;
+        let buffer = Buffer::new(
+            gpu,
+            "sector maps readback",
+            bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let mut frame = FrameResources::new(gpu, 0, 4)?;
+        frame.begin()?;
+        let mut g = FrameGraph::new();
+        let maps = g.import_image("sector maps", &image, ImportState::Undefined);
+        self.add(&mut g, env, cones, maps);
+        let copy = super::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
+        super::readback::add(&mut g, &ResourceStates::default(), vec![copy]);
+        let (executed, _) = g.execute(gpu, &mut frame, 0)?;
+        frame.slot.submit()?;
+        frame.pending = Some(executed);
+        let done = frame.collect()?.expect("the frame just submitted");
+        let texels = bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec();
+        Ok(SectorMaps { size: SECTOR_MAP_SIZE, sectors: cones.sectors, texels, timing: frame_timing(done) })
+    }
+}

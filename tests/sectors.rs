@@ -1,0 +1,125 @@
+//! The multi-irradiance maps: GPU prefilter against the f64 reference, the
+//! partition Σ_i E_i = E, and N = 1 against the classic map.
+
+mod common;
+
+use dirocc::env::{irradiance_reference, uv_to_direction, EnvMap};
+use dirocc::hemisphere::reference::sector_irradiance;
+use dirocc::hemisphere::{ConeSet, SectorLayout};
+use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::shaders::Shaders;
+use glam::{DVec2, DVec3};
+
+fn asset(name: &str) -> EnvMap {
+    EnvMap::load_exr(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr")))
+        .unwrap()
+}
+
+fn normals() -> Vec<[f32; 3]> {
+    let mut n: Vec<DVec3> = common::random_normals(40, 0x5ec7_0125);
+    n.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
+    n.extend(
+        [DVec3::new(1e-3, -1.0, 0.0), DVec3::new(0.0, -1.0, 1e-5), DVec3::new(-0.02, -1.0, 0.01)]
+            .map(|v| v.normalize()),
+    );
+    n.iter().map(|v| v.as_vec3().to_array()).collect()
+}
+
+fn d(n: &[f32; 3]) -> DVec3 {
+    DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64)
+}
+
+/// Per cone (the N = K layout), then grouped for any layout.
+fn group(per_cone: &[DVec3], by_cone: &SectorLayout, layout: &SectorLayout) -> Vec<DVec3> {
+    let mut out = vec![DVec3::ZERO; layout.sectors];
+    for (j, s) in layout.sector_of_cone.iter().enumerate() {
+        out[*s as usize] += per_cone[by_cone.sector_of_cone[j] as usize];
+    }
+    out
+}
+
+#[test]
+fn sector_prefilter_matches_f64_and_partitions_e() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let sectors = EnvSectorsPass::new(&gpu, &shaders).unwrap();
+    let classic = EnvIrradiancePass::new(&gpu, &shaders).unwrap();
+    let cones = ConeSet::new(15).unwrap();
+    let by_cone = SectorLayout::new(&cones, 15).unwrap();
+    let ns = normals();
+    for name in ["sky", "city"] {
+        let env = asset(name);
+        let env_gpu = EnvGpu::upload(&gpu, &env).unwrap();
+        let reference: Vec<Vec<DVec3>> = ns.iter().map(|n| sector_irradiance(&env, &cones, &by_cone, d(n))).collect();
+        let e_gpu = classic.probe(&gpu, &env_gpu, &ns).unwrap();
+        for n_sectors in [1usize, 3, 5, 15] {
+            let layout = SectorLayout::new(&cones, n_sectors).unwrap();
+            let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
+            let got = sectors.probe(&gpu, &env_gpu, &table, &ns).unwrap();
+            let (mut worst, mut worst_sum) = (0.0f64, 0.0f64);
+            for (i, n) in ns.iter().enumerate() {
+                let want = group(&reference[i], &by_cone, &layout);
+                let e = irradiance_reference(&env, d(n)).max_element().max(1e-30);
+                let mut sum = [0.0f64; 3];
+                for (s, g) in got[i].iter().enumerate() {
+                    for c in 0..3 {
+                        assert!(g[c].is_finite(), "{name} N={n_sectors}: non-finite E_{s} at {n:?}");
+                        // Relative to E(n): a sector may be nearly dark.
+                        worst = worst.max((g[c] as f64 - want[s][c]).abs() / e);
+                        sum[c] += g[c] as f64;
+                    }
+                }
+                for c in 0..3 {
+                    let classic = e_gpu[i][c] as f64;
+                    worst_sum = worst_sum.max((sum[c] - classic).abs() / classic.max(1e-30));
+                }
+            }
+            println!(
+                "{name} N={n_sectors:<2}: worst |E_i − ref| / E = {worst:.2e}, worst |Σ E_i − E| / E = {worst_sum:.2e}"
+            );
+            assert!(worst <= 1e-3, "{name} N={n_sectors}: {worst:e}");
+            assert!(worst_sum <= 1e-4, "{name} N={n_sectors}: Σ E_i vs E {worst_sum:e}");
+        }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+#[test]
+fn sector_maps_per_texel_match_f64() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let pass = EnvSectorsPass::new(&gpu, &shaders).unwrap();
+    let cones = ConeSet::new(15).unwrap();
+    let layout = SectorLayout::new(&cones, 5).unwrap();
+    let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
+    let env = asset("esplanade");
+    let maps = pass.render_maps(&gpu, &EnvGpu::upload(&gpu, &env).unwrap(), &table).unwrap();
+    let [w, h] = maps.size;
+    let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
+    let mut worst = 0.0f64;
+    for r in rng.drain(..) {
+        let (x, y) = (((r.x + 1.0) * 0.5 * w as f64) as u32 % w, ((r.y + 1.0) * 0.5 * h as f64) as u32 % h);
+        // Pole-aligned rows: v = y / (H − 1), the pole rows exactly ±Y.
+        let n = match y {
+            0 => DVec3::Y,
+            y if y == h - 1 => -DVec3::Y,
+            _ => uv_to_direction(DVec2::new((x as f64 + 0.5) / w as f64, y as f64 / (h - 1) as f64)),
+        };
+        let n32 = n.as_vec3().as_dvec3();
+        let want = sector_irradiance(&env, &cones, &layout, n32);
+        let e = irradiance_reference(&env, n32).max_element().max(1e-30);
+        for s in 0..5u32 {
+            let g = maps.texel(s, x, y);
+            for c in 0..3 {
+                worst = worst.max((g[c] as f64 - want[s as usize][c]).abs() / e);
+            }
+        }
+    }
+    let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+    println!("esplanade N=5 maps {w}x{h}: worst per-texel |E_i − ref| / E = {worst:.2e} (env_sectors {ms:.0} ms)");
+    assert!(worst <= 1e-3, "{worst:e}");
+    common::assert_no_validation_messages(&gpu);
+}
