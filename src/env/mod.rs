@@ -3,6 +3,7 @@
 
 mod clamp;
 mod exr_io;
+pub mod lights;
 mod mapping;
 mod reference;
 
