@@ -47,4 +47,14 @@ vec3 sample_prefiltered(sampler2D map, vec3 n) {
     return textureLod(map, uv, 0.0).rgb;
 }
 
+// Tile `tile` of `tiles` prefiltered maps stacked vertically in one image
+// (the sector maps): the same lookup, rows offset into the tile.
+vec3 sample_prefiltered_tile(sampler2D map, vec3 n, uint tile, uint tiles) {
+    vec2 size = vec2(textureSize(map, 0));
+    float h = size.y / float(tiles);
+    vec2 uv = dir_to_uv(n);
+    uv.y = (float(tile) * h + uv.y * (h - 1.0) + 0.5) / size.y;
+    return textureLod(map, uv, 0.0).rgb;
+}
+
 #endif

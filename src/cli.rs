@@ -37,6 +37,9 @@ pub enum Command {
     /// Voxelize a scene and write level 0 as a NumPy uint8 array `[z][y][x]`
     /// (1 = occupied) with a JSON sidecar `{origin, voxel_size, resolution}`.
     Voxelize(VoxelizeArgs),
+    /// Prefilter an environment into N multi-irradiance maps and write them,
+    /// with the cone and sector tables, as a NumPy .npz.
+    Prefilter(PrefilterArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -63,6 +66,34 @@ pub struct VoxelizeArgs {
     /// Write the exact CPU reference (f64 triangle/box overlap) instead.
     #[arg(long)]
     pub reference: bool,
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct PrefilterArgs {
+    /// Lat-long OpenEXR environment.
+    #[arg(long, value_name = "PATH")]
+    pub env: PathBuf,
+    #[arg(long, default_value_t = 5)]
+    pub sectors: usize,
+    #[arg(long, default_value_t = 15)]
+    pub cones: usize,
+    /// Output .npz: `maps` (N×H×W×3), `cone_axes` (K×3, local frame z = n),
+    /// `cone_half_angles`, `cone_weights`, `sector_of_cone` (K).
+    #[arg(long, value_name = "FILE.npz")]
+    pub out: PathBuf,
+    /// Write the f64 CPU maps instead of the GPU ones.
+    #[arg(long)]
+    pub reference: bool,
+    /// M×3 float32 world normals: also write `values` (M×(N+1)×3: E of the
+    /// original map, then E_1..E_N) and `light_irradiance` (M×3), sampled
+    /// from the GPU maps the way the resolve samples them.
+    #[arg(long, value_name = "NORMALS.npy")]
+    pub at: Option<PathBuf>,
+    /// Write the extracted lights as JSON (an empty list, with the reason, if none).
+    #[arg(long, value_name = "FILE.json")]
+    pub lights: Option<PathBuf>,
     #[command(flatten)]
     pub gpu: DeviceArgs,
 }
@@ -175,6 +206,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => render(&args).map(|_| ()),
         Command::Info(args) => info(&args),
         Command::Voxelize(args) => voxelize(&args),
+        Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -338,7 +370,7 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
     let occupied = occupancy.iter().filter(|v| **v != 0).count();
     let r = grid.resolution as usize;
     let tmp = args.out.with_extension("npy.partial");
-    crate::voxel::npy::write_u8(&tmp, [r, r, r], &occupancy).map_err(|e| Error::file(&tmp, e))?;
+    crate::npy::write_u8(&tmp, [r, r, r], &occupancy).map_err(|e| Error::file(&tmp, e))?;
     std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
     let sidecar = serde_json::json!({
         "origin": grid.origin, "voxel_size": grid.voxel_size, "resolution": grid.resolution,

@@ -123,3 +123,44 @@ fn sector_maps_per_texel_match_f64() {
     assert!(worst <= 1e-3, "{worst:e}");
     common::assert_no_validation_messages(&gpu);
 }
+
+#[test]
+fn prefilter_command_writes_npz_tables_values_and_lights() {
+    let _l = common::lock();
+    let out = common::temp_path("prefilter.npz");
+    let normals = common::temp_path("normals.npy");
+    let rows: Vec<u8> = [[0.0f32, 1.0, 0.0], [0.6, -0.8, 0.0], [0.0, 0.0, -1.0]]
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(&normals, dirocc::npy::npy_bytes("<f4", &[3, 3], &rows)).unwrap();
+    let lights = common::temp_path("lights.json");
+    let args = dirocc::cli::PrefilterArgs {
+        env: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env/city.exr"),
+        sectors: 1,
+        cones: 15,
+        out: out.clone(),
+        reference: false,
+        at: Some(normals),
+        lights: Some(lights.clone()),
+        gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
+    };
+    dirocc::cli::run(dirocc::cli::Cli { command: Some(dirocc::cli::Command::Prefilter(args)) }).unwrap();
+    let zip = std::fs::read(&out).unwrap();
+    for name in [
+        "maps.npy",
+        "cone_axes.npy",
+        "cone_half_angles.npy",
+        "cone_weights.npy",
+        "sector_of_cone.npy",
+        "values.npy",
+        "light_irradiance.npy",
+    ] {
+        assert!(zip.windows(name.len()).any(|w| w == name.as_bytes()), "{name} missing");
+    }
+    assert!(zip.windows(17).any(|w| w == b"'shape': (3, 2, 3".as_slice()), "values are M×(N+1)×3");
+    let l: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(lights).unwrap()).unwrap();
+    assert_eq!(l["lights"].as_array().unwrap().len(), 0, "city calls for no light");
+    assert!(l["reason"].as_str().unwrap().contains("no concentrated source"));
+}

@@ -122,6 +122,15 @@ impl<'a> FrameGraph<'a> {
         self.desc.resources[id.0].host_readback = true;
     }
 
+    /// Leaves `id` in the state `access` needs, for work recorded outside
+    /// the graph after the frame (a probe sampling a prefiltered map): a
+    /// pass with no commands, kept as a side effect, whose declared read
+    /// makes the graph emit the transition.
+    pub fn release(&mut self, id: ResourceId, access: Access) {
+        let name = format!("release {}", self.desc.resources[id.0].name);
+        self.pass(&name, Queue::Compute).read(id, access).side_effect();
+    }
+
     /// Records that the scene analysis left a pass out, and why.
     pub fn skip(&mut self, name: &str, reason: impl Into<String>) {
         self.skipped.push(Culled { name: name.into(), reason: reason.into() });

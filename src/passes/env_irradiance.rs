@@ -237,6 +237,23 @@ impl EnvIrradiancePass {
             });
     }
 
+    /// Prefilters the classic map in a frame of its own, leaving it ready to
+    /// sample (for probes and exports outside the renderer).
+    pub fn render_map(&self, gpu: &Gpu, env: &EnvGpu) -> Result<Image> {
+        let image = Self::create_map(gpu)?;
+        let mut frame = crate::graph::FrameResources::new(gpu, 0, 4)?;
+        frame.begin()?;
+        let mut g = FrameGraph::new();
+        let map = g.import_image("irradiance_map", &image, ImportState::Undefined);
+        self.add(&mut g, env, map);
+        g.release(map, Access::Sampled(Stage::Compute));
+        let (executed, _) = g.execute(gpu, &mut frame, 0)?;
+        frame.slot.submit()?;
+        frame.pending = Some(executed);
+        frame.collect()?;
+        Ok(image)
+    }
+
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
     pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
         let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0]);

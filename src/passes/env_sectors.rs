@@ -65,6 +65,8 @@ pub struct EnvSectorsPass {
 
 /// The sector maps read back: `sectors` tiles of `size`, tile-major.
 pub struct SectorMaps {
+    /// The maps on the GPU (READ_ONLY_OPTIMAL after the readback frame).
+    pub image: Image,
     pub size: [u32; 2],
     pub sectors: u32,
     pub texels: Vec<[f32; 4]>,
@@ -173,11 +175,12 @@ impl EnvSectorsPass {
         self.add(&mut g, env, cones, maps);
         let copy = super::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         super::readback::add(&mut g, &ResourceStates::default(), vec![copy]);
+        g.release(maps, Access::Sampled(Stage::Compute));
         let (executed, _) = g.execute(gpu, &mut frame, 0)?;
         frame.slot.submit()?;
         frame.pending = Some(executed);
         let done = frame.collect()?.expect("the frame just submitted");
         let texels = bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec();
-        Ok(SectorMaps { size: SECTOR_MAP_SIZE, sectors: cones.sectors, texels, timing: frame_timing(done) })
+        Ok(SectorMaps { image, size: SECTOR_MAP_SIZE, sectors: cones.sectors, texels, timing: frame_timing(done) })
     }
 }

@@ -98,3 +98,41 @@ impl PrefilteredLookup {
         run(gpu, &self.pipeline, &[Bind::Sampled(map, SamplerKind::LatLong)], bytemuck::bytes_of(&push), normals)
     }
 }
+
+/// Reads each of `tiles` stacked prefiltered maps (sector maps) at normals.
+/// Shader: `prefiltered_tiles_lookup.comp`.
+pub struct TilesLookup {
+    pipeline: Pipeline,
+}
+
+impl TilesLookup {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        use BindingKind::*;
+        let code = shaders.get("prefiltered_tiles_lookup.comp")?;
+        Ok(TilesLookup {
+            pipeline: Pipeline::compute(
+                gpu,
+                "prefiltered_tiles_lookup",
+                &code,
+                &[SampledImage, StorageBuffer, StorageBuffer],
+                16,
+            )?,
+        })
+    }
+
+    /// Per normal, `tiles` values.
+    pub fn sample(&self, gpu: &Gpu, map: &Image, tiles: u32, normals: &[[f32; 3]]) -> Result<Vec<Vec<[f32; 3]>>> {
+        let push = [normals.len() as u32, tiles, 0, 0];
+        let n = tiles as usize;
+        let v = run_values(
+            gpu,
+            &self.pipeline,
+            &[Bind::Sampled(map, SamplerKind::LatLong)],
+            bytemuck::bytes_of(&push),
+            normals,
+            n,
+            n,
+        )?;
+        Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
+    }
+}

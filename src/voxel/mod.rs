@@ -11,7 +11,6 @@
 //! Image texel (x, y, z) of the 3D image is voxel (i, j, k) = (x, y, z);
 //! `.npy` exports are indexed `[z][y][x]`.
 
-pub mod npy;
 pub mod reference;
 pub mod run;
 

@@ -1,0 +1,118 @@
+//! `dirocc prefilter`: the multi-irradiance maps and their tables as a
+//! NumPy .npz, so anyone can check them against their own integration.
+
+use crate::cli::PrefilterArgs;
+use crate::env::lights::extract;
+use crate::env::{uv_to_direction, EnvMap};
+use crate::error::{Error, Result};
+use crate::gpu::{Context, GpuOptions};
+use crate::hemisphere::reference::sector_irradiance;
+use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
+use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
+use crate::passes::probe::{PrefilteredLookup, TilesLookup};
+use crate::shaders::Shaders;
+use glam::{DVec2, DVec3};
+
+fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    v.into_iter().flat_map(|x| (x as f32).to_le_bytes()).collect()
+}
+
+/// The normal of sector-map texel (x, y): pole-aligned rows, poles exact.
+fn map_normal(x: u32, y: u32, [w, h]: [u32; 2]) -> DVec3 {
+    match y {
+        0 => DVec3::Y,
+        y if y == h - 1 => -DVec3::Y,
+        _ => uv_to_direction(DVec2::new((x as f64 + 0.5) / w as f64, y as f64 / (h - 1) as f64)),
+    }
+}
+
+pub fn run(args: &PrefilterArgs) -> Result<()> {
+    if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
+        return Err(Error::file(&args.out, "prefilter output must end in .npz"));
+    }
+    let env = EnvMap::load_exr(&args.env)?;
+    let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
+    let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
+    let at = match &args.at {
+        Some(p) => Some(read_f32_rows3(p).map_err(|e| Error::file(p, e))?),
+        None => None,
+    };
+    let extraction = extract(&env);
+    println!("lights: {}", extraction.reason);
+    let (n, k) = (layout.sectors, cones.len());
+    let [w, h] = SECTOR_MAP_SIZE;
+
+    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+    let shaders = Shaders::embedded();
+    let sectors = EnvSectorsPass::new(&gpu, &shaders)?;
+    let table = ConeTable::upload(&gpu, &cones, &layout)?;
+    let residual_gpu = EnvGpu::upload(&gpu, &extraction.residual)?;
+    let maps = sectors.render_maps(&gpu, &residual_gpu, &table)?;
+    let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(0.0);
+    println!("env_sectors: {n} maps of {w}x{h} in {ms:.1} ms (GPU)");
+
+    // maps[s][y][x][c]
+    let mut map_values = Vec::with_capacity((n * (w * h) as usize) * 3);
+    if args.reference {
+        let mut cpu = vec![DVec3::ZERO; n * (w * h) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let e = sector_irradiance(&extraction.residual, &cones, &layout, map_normal(x, y, [w, h]));
+                for (s, v) in e.iter().enumerate() {
+                    cpu[(s * h as usize + y as usize) * w as usize + x as usize] = *v;
+                }
+            }
+        }
+        map_values.extend(cpu.iter().flat_map(|v| [v.x, v.y, v.z]));
+    } else {
+        map_values.extend(maps.texels.iter().flat_map(|t| [t[0] as f64, t[1] as f64, t[2] as f64]));
+    }
+    let mut entries = vec![
+        ("maps", npy_bytes("<f4", &[n, h as usize, w as usize, 3], &f32_bytes(map_values))),
+        ("cone_axes", npy_bytes("<f4", &[k, 3], &f32_bytes(cones.axes.iter().flat_map(|a| [a.x, a.y, a.z])))),
+        ("cone_half_angles", npy_bytes("<f4", &[k], &f32_bytes(cones.half_angles.iter().copied()))),
+        ("cone_weights", npy_bytes("<f4", &[k], &f32_bytes(cones.weights.iter().copied()))),
+        (
+            "sector_of_cone",
+            npy_bytes("<u4", &[k], &layout.sector_of_cone.iter().flat_map(|s| s.to_le_bytes()).collect::<Vec<u8>>()),
+        ),
+    ];
+    if let Some(normals) = &at {
+        let classic = EnvIrradiancePass::new(&gpu, &shaders)?;
+        let classic_map = classic.render_map(&gpu, &EnvGpu::upload(&gpu, &env)?)?;
+        let e = PrefilteredLookup::new(&gpu, &shaders)?.sample(&gpu, &classic_map, normals)?;
+        let parts = TilesLookup::new(&gpu, &shaders)?.sample(&gpu, &maps.image, n as u32, normals)?;
+        let mut values = Vec::new();
+        let mut lights = Vec::new();
+        for (i, nrm) in normals.iter().enumerate() {
+            values.extend(e[i].iter().map(|c| *c as f64));
+            values.extend(parts[i].iter().flatten().map(|c| *c as f64));
+            let d = DVec3::new(nrm[0] as f64, nrm[1] as f64, nrm[2] as f64);
+            let l: DVec3 = extraction.lights.iter().map(|l| l.irradiance(d)).sum();
+            lights.extend([l.x, l.y, l.z]);
+        }
+        entries.push(("values", npy_bytes("<f4", &[normals.len(), n + 1, 3], &f32_bytes(values))));
+        entries.push(("light_irradiance", npy_bytes("<f4", &[normals.len(), 3], &f32_bytes(lights))));
+    }
+    if gpu.validation_enabled && gpu.validation_messages() > 0 {
+        return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
+    }
+    let tmp = args.out.with_extension("npz.partial");
+    write_npz(&tmp, &entries).map_err(|e| Error::file(&tmp, e))?;
+    std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
+    if let Some(p) = &args.lights {
+        let json = serde_json::json!({ "lights": extraction.lights, "reason": extraction.reason });
+        let text = serde_json::to_string_pretty(&json).map_err(|e| Error::file(p, e))?;
+        std::fs::write(p, text).map_err(|e| Error::file(p, e))?;
+    }
+    println!(
+        "wrote {} ({} maps, {} cones{})",
+        args.out.display(),
+        n,
+        k,
+        if args.reference { ", f64 reference" } else { "" }
+    );
+    Ok(())
+}
