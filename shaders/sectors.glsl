@@ -14,8 +14,10 @@ struct Cone {
 // Cone loops run to this constant bound and test j < K inside: with the
 // push constant K as the bound, inside per-lane branches, llvmpipe (Mesa
 // 22.3) loses contributions (tests/sectors.rs fails by ~10 % even for N = 1).
-// The table is a fixed-size uniform array to match.
-const uint MAX_CONES = 32u;
+// The table is a fixed-size uniform array to match. (One traversal filling
+// an array of N per-sector sums was tried: on the same driver it lost ~4e-4
+// of the energy, so each invocation integrates one sector.)
+const uint MAX_CONES = 24u;
 layout(std140, set = 0, binding = 3) uniform Cones { Cone cones[MAX_CONES]; };
 
 uint nearest_cone(vec3 local) {

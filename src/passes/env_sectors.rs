@@ -19,7 +19,7 @@ use crate::shaders::Shaders;
 pub const SECTOR_MAP_SIZE: [u32; 2] = [64, 32];
 
 /// `MAX_CONES` in `sectors.glsl`.
-pub const MAX_CONES: usize = 32;
+pub const MAX_CONES: usize = 24;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
