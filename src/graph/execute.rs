@@ -219,6 +219,20 @@ impl FrameGraph<'_> {
     }
 }
 
+impl FrameGraph<'_> {
+    /// Runs this graph as a frame of its own (no frames in flight) and
+    /// waits: the path of commands and tests that prefilter, voxelize or
+    /// probe outside the renderer. Returns what ran and its pass times.
+    pub fn run_once(self, gpu: &Gpu) -> Result<(ExecutedFrame, Vec<f64>)> {
+        let mut frame = FrameResources::new(gpu, 0, 16)?;
+        frame.begin()?;
+        let (executed, _) = self.execute(gpu, &mut frame, 0)?;
+        frame.slot.submit()?;
+        frame.pending = Some(executed);
+        frame.collect()?.ok_or_else(|| Error::Invalid("the frame just submitted left no timings".into()))
+    }
+}
+
 enum VkBarrier<'a> {
     Image(vk::ImageMemoryBarrier2<'a>),
     Buffer(vk::BufferMemoryBarrier2<'a>),

@@ -241,16 +241,11 @@ impl EnvIrradiancePass {
     /// sample (for probes and exports outside the renderer).
     pub fn render_map(&self, gpu: &Gpu, env: &EnvGpu) -> Result<Image> {
         let image = Self::create_map(gpu)?;
-        let mut frame = crate::graph::FrameResources::new(gpu, 0, 4)?;
-        frame.begin()?;
         let mut g = FrameGraph::new();
         let map = g.import_image("irradiance_map", &image, ImportState::Undefined);
         self.add(&mut g, env, map);
         g.release(map, Access::Sampled(Stage::Compute));
-        let (executed, _) = g.execute(gpu, &mut frame, 0)?;
-        frame.slot.submit()?;
-        frame.pending = Some(executed);
-        frame.collect()?;
+        g.run_once(gpu)?;
         Ok(image)
     }
 

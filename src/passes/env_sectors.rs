@@ -7,7 +7,7 @@
 use super::env_irradiance::{EnvGpu, Push};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
-use crate::graph::{Access, FrameGraph, FrameResources, ImportState, Queue, ResourceId, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::renderer::{frame_timing, FrameTiming};
 use crate::shaders::Shaders;
@@ -168,18 +168,13 @@ impl EnvSectorsPass {
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
-        let mut frame = FrameResources::new(gpu, 0, 4)?;
-        frame.begin()?;
         let mut g = FrameGraph::new();
         let maps = g.import_image("sector maps", &image, ImportState::Undefined);
         self.add(&mut g, env, cones, maps);
         let copy = super::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         super::readback::add(&mut g, &ResourceStates::default(), vec![copy]);
         g.release(maps, Access::Sampled(Stage::Compute));
-        let (executed, _) = g.execute(gpu, &mut frame, 0)?;
-        frame.slot.submit()?;
-        frame.pending = Some(executed);
-        let done = frame.collect()?.expect("the frame just submitted");
+        let done = g.run_once(gpu)?;
         let texels = bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec();
         Ok(SectorMaps { image, size: SECTOR_MAP_SIZE, sectors: cones.sectors, texels, timing: frame_timing(done) })
     }

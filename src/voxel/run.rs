@@ -5,7 +5,7 @@
 use super::VoxelGrid;
 use crate::error::Result;
 use crate::gpu::{vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{FrameGraph, FrameResources, ImportState, ResourceStates};
+use crate::graph::{FrameGraph, ImportState, ResourceStates};
 use crate::passes::readback;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
@@ -53,8 +53,6 @@ pub fn voxelize_on_gpu(
             )
         })
         .collect::<Result<_>>()?;
-    let mut frame = FrameResources::new(gpu, 0, 8)?;
-    frame.begin()?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
     let voxels = g.import_image("voxels", &image, ImportState::Undefined);
@@ -67,10 +65,7 @@ pub fn voxelize_on_gpu(
         .map(|(k, b)| readback::Copy { image: voxels, mip: k as u32, buffer: b, name: b.name.clone() })
         .collect();
     readback::add(&mut g, &states, copies);
-    let (executed, _) = g.execute(gpu, &mut frame, 0)?;
-    frame.slot.submit()?;
-    frame.pending = Some(executed);
-    let done = frame.collect()?.expect("the frame just submitted");
+    let done = g.run_once(gpu)?;
     let levels = buffers
         .iter()
         .enumerate()
