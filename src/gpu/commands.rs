@@ -147,6 +147,8 @@ impl FrameSlot {
         let cmd = unsafe { ctx.device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
         let fence = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
         ctx.name(cmd, &format!("frame slot {index}"));
+        ctx.name(pool, &format!("frame slot {index} commands"));
+        ctx.name(fence, &format!("frame slot {index} done"));
         Ok(FrameSlot { ctx: ctx.clone(), pool, cmd, fence, submitted: false })
     }
 

@@ -210,6 +210,13 @@ impl Context {
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: valid device and create info.
         let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        if let Some(d) = &debug_device {
+            let info = vk::DebugUtilsObjectNameInfoEXT::default()
+                .object_handle(command_pool)
+                .object_name(c"one-shot commands");
+            // SAFETY: the pool was just created on this device.
+            let _ = unsafe { d.set_debug_utils_object_name(&info) };
+        }
         let samplers = super::resources::create_samplers(&device)?;
 
         let ctx = Context {

@@ -307,6 +307,7 @@ impl DescriptorArena {
         let info = vk::DescriptorPoolCreateInfo::default().max_sets(512).pool_sizes(&sizes);
         // SAFETY: valid device and create info.
         let pool = unsafe { ctx.device.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")?;
+        ctx.name(pool, "frame descriptors");
         Ok(DescriptorArena { ctx: ctx.clone(), pool })
     }
 
