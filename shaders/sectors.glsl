@@ -18,7 +18,12 @@ struct Cone {
 // an array of N per-sector sums was tried: on the same driver it lost ~4e-4
 // of the energy, so each invocation integrates one sector.)
 const uint MAX_CONES = 24u;
-layout(std140, set = 0, binding = 3) uniform Cones { Cone cones[MAX_CONES]; };
+layout(std140, set = 0, binding = 3) uniform Cones {
+    Cone cones[MAX_CONES];
+    // Unit normal of the bisector plane between cones i and j, (a_i − a_j)/|a_i − a_j|,
+    // at [i·MAX_CONES + j]: tabulated so the block test needs no sqrt.
+    vec4 bisectors[MAX_CONES * MAX_CONES];
+};
 
 uint nearest_cone(vec3 local) {
     uint best = 0u;
@@ -39,12 +44,10 @@ int block_sector(vec3 t, vec3 b, vec3 n, vec4 cap) {
     vec3 c = vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz));
     uint j0 = nearest_cone(c);
     uint s0 = cones[j0].sector.x;
-    vec3 a0 = cones[j0].axis.xyz;
     bool inside = true;
     for (uint j = 0u; j < MAX_CONES; ++j) {
         if (j < pc.set.x && cones[j].sector.x != s0) {
-            vec3 m = a0 - cones[j].axis.xyz;
-            inside = inside && dot(c, m) >= (cap.w + 1e-5) * length(m);
+            inside = inside && dot(c, bisectors[j0 * MAX_CONES + j].xyz) >= cap.w + 1e-5;
         }
     }
     return inside ? int(s0) : -1;

@@ -53,7 +53,18 @@ impl ConeTable {
             })
             .collect();
         data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], sector: [0; 4] });
-        let buffer = upload_buffer(gpu, "cones", bytemuck::cast_slice(&data), vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        let mut bytes: Vec<u8> = bytemuck::cast_slice(&data).to_vec();
+        for i in 0..MAX_CONES {
+            for j in 0..MAX_CONES {
+                let m = if i < cones.len() && j < cones.len() && i != j {
+                    (cones.axes[i] - cones.axes[j]).normalize().as_vec3().extend(0.0).to_array()
+                } else {
+                    [0.0; 4]
+                };
+                bytes.extend_from_slice(bytemuck::cast_slice(&m));
+            }
+        }
+        let buffer = upload_buffer(gpu, "cones", &bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
         Ok(ConeTable { buffer, cones: cones.len() as u32, sectors: layout.sectors as u32 })
     }
 }
