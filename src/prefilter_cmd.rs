@@ -3,7 +3,7 @@
 
 use crate::cli::PrefilterArgs;
 use crate::env::lights::extract;
-use crate::env::{uv_to_direction, EnvMap};
+use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{Context, GpuOptions};
 use crate::hemisphere::reference::sector_irradiance;
@@ -13,19 +13,10 @@ use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
 use crate::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
 use crate::shaders::Shaders;
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 
 fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
     v.into_iter().flat_map(|x| (x as f32).to_le_bytes()).collect()
-}
-
-/// The normal of sector-map texel (x, y): pole-aligned rows, poles exact.
-fn map_normal(x: u32, y: u32, [w, h]: [u32; 2]) -> DVec3 {
-    match y {
-        0 => DVec3::Y,
-        y if y == h - 1 => -DVec3::Y,
-        _ => uv_to_direction(DVec2::new((x as f64 + 0.5) / w as f64, y as f64 / (h - 1) as f64)),
-    }
 }
 
 pub fn run(args: &PrefilterArgs) -> Result<()> {
@@ -59,7 +50,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         let mut cpu = vec![DVec3::ZERO; n * (w * h) as usize];
         for y in 0..h {
             for x in 0..w {
-                let e = sector_irradiance(&extraction.residual, &cones, &layout, map_normal(x, y, [w, h]));
+                let e = sector_irradiance(&extraction.residual, &cones, &layout, prefiltered_direction(w, h, x, y));
                 for (s, v) in e.iter().enumerate() {
                     cpu[(s * h as usize + y as usize) * w as usize + x as usize] = *v;
                 }

@@ -3,13 +3,13 @@
 
 mod common;
 
-use dirocc::env::{irradiance_reference, uv_to_direction, EnvMap};
+use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
 use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
 use dirocc::shaders::Shaders;
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 
 fn asset(name: &str) -> EnvMap {
     EnvMap::load_exr(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr")))
@@ -102,12 +102,7 @@ fn sector_maps_per_texel_match_f64() {
     let mut worst = 0.0f64;
     for r in rng.drain(..) {
         let (x, y) = (((r.x + 1.0) * 0.5 * w as f64) as u32 % w, ((r.y + 1.0) * 0.5 * h as f64) as u32 % h);
-        // Pole-aligned rows: v = y / (H − 1), the pole rows exactly ±Y.
-        let n = match y {
-            0 => DVec3::Y,
-            y if y == h - 1 => -DVec3::Y,
-            _ => uv_to_direction(DVec2::new((x as f64 + 0.5) / w as f64, y as f64 / (h - 1) as f64)),
-        };
+        let n = prefiltered_direction(w, h, x, y);
         let n32 = n.as_vec3().as_dvec3();
         let want = sector_irradiance(&env, &cones, &layout, n32);
         let e = irradiance_reference(&env, n32).max_element().max(1e-30);

@@ -33,6 +33,18 @@ pub fn texel_direction(width: u32, height: u32, x: u32, y: u32) -> DVec3 {
     uv_to_direction(uv)
 }
 
+/// Normal of texel (x, y) of a prefiltered lat-long map (the classic and
+/// sector maps): rows sit on θ = y·π/(H−1), so the first and last rows are
+/// the poles, taken exactly as ±Y. CPU twin of `prefiltered_dir` in
+/// shaders/common.glsl.
+pub fn prefiltered_direction(width: u32, height: u32, x: u32, y: u32) -> DVec3 {
+    match y {
+        0 => DVec3::Y,
+        y if y + 1 == height => -DVec3::Y,
+        _ => uv_to_direction(DVec2::new((x as f64 + 0.5) / width as f64, y as f64 / (height - 1) as f64)),
+    }
+}
+
 /// Exact solid angle of one texel in row `row`: `(2π/W)(cos θ0 − cos θ1)`.
 pub fn row_solid_angle(width: u32, height: u32, row: u32) -> f64 {
     let theta0 = row as f64 * PI / height as f64;

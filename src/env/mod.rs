@@ -10,7 +10,7 @@ mod reference;
 use std::path::PathBuf;
 
 pub use clamp::ClampReport;
-pub use mapping::{direction_to_uv, row_solid_angle, texel_direction, uv_to_direction};
+pub use mapping::{direction_to_uv, prefiltered_direction, row_solid_angle, texel_direction, uv_to_direction};
 pub use reference::{irradiance_reference, irradiance_reference_many};
 
 /// Largest map accepted, in texels: 16384 x 16384. A corrupt header can

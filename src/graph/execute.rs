@@ -102,12 +102,6 @@ impl ResourceStates {
             None => super::ImportState::Undefined,
         }
     }
-    pub fn set_ready(&mut self, name: &str, mips: usize) {
-        self.0.insert(name.into(), vec![SubState::READY; mips]);
-    }
-    pub fn forget(&mut self, name: &str) {
-        self.0.remove(name);
-    }
     /// Takes over the states a submitted frame left its imports in.
     pub fn commit(&mut self, other: ResourceStates) {
         self.0.extend(other.0);

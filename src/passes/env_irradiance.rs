@@ -91,6 +91,12 @@ impl EnvGpu {
         }
     }
 
+    /// The prefilter tables bound directly (probes outside the graph), in
+    /// binding order 0..3 of irradiance_integrate.glsl.
+    pub(crate) fn table_binds(&self) -> [Bind<'_>; 3] {
+        [Bind::StorageBuffer(&self.blocks), Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.weighted)]
+    }
+
     /// The prefilter tables as graph resources: blocks, angles, weighted.
     pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> [ResourceId; 3] {
         [
@@ -252,8 +258,7 @@ impl EnvIrradiancePass {
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
     pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
         let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0]);
-        let binds =
-            [Bind::StorageBuffer(&env.blocks), Bind::StorageBuffer(&env.angles), Bind::StorageBuffer(&env.weighted)];
+        let binds = env.table_binds();
         super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)
     }
 }

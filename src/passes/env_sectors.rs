@@ -156,12 +156,8 @@ impl EnvSectorsPass {
         normals: &[[f32; 3]],
     ) -> Result<Vec<Vec<[f32; 3]>>> {
         let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors]);
-        let binds = [
-            Bind::StorageBuffer(&env.blocks),
-            Bind::StorageBuffer(&env.angles),
-            Bind::StorageBuffer(&env.weighted),
-            Bind::Uniform(&cones.buffer),
-        ];
+        let [blocks, angles, weighted] = env.table_binds();
+        let binds = [blocks, angles, weighted, Bind::Uniform(&cones.buffer)];
         let n = cones.sectors as usize;
         let v = super::probe::run_values(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals, n, n)?;
         Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
