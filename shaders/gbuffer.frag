@@ -12,6 +12,7 @@ layout(location = 2) flat in vec4 v_albedo;
 
 layout(location = 0) out vec4 out_normal; // xyz world normal, w = 1 on geometry
 layout(location = 1) out vec4 out_albedo;
+layout(location = 2) out vec4 out_position; // xyz world, w = 1 on geometry
 
 void main() {
     vec3 n = v_normal;
@@ -25,4 +26,5 @@ void main() {
     }
     out_normal = vec4(n, 1.0);
     out_albedo = v_albedo;
+    out_position = vec4(v_world, 1.0);
 }

@@ -1,20 +1,55 @@
 #version 460
-// Shading: radiance = albedo/π · E(n) on geometry, the environment behind it.
+// Shading: radiance = albedo/π · E on geometry, the environment behind it.
+// E by method (DESIGN.md §3, issue "directional occlusion end to end"):
+//   none         E(n)
+//   ao           E(n) · AO
+//   bent-normal  E(bent) · AO
+//   multi        Σ_i V_i E_i(n) + Σ_l V_l E_l(n)   (sector maps + cap lights)
+// The baselines read the classic map of the original environment; multi
+// reads the sector maps of the environment with its lights cut out.
+#define LIGHTS_BINDING 7
 #include "common.glsl"
+#include "lights.glsl"
+#include "trace_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2D depth_tex;
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler2D albedo_tex;
-layout(set = 0, binding = 3) uniform sampler2D irradiance_map;
+layout(set = 0, binding = 3) uniform sampler2D irradiance_maps; // classic map, or N stacked sector maps
 layout(set = 0, binding = 4) uniform sampler2D env_map;
 layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D hdr;
+layout(set = 0, binding = 6) uniform sampler2D vis; // full-resolution visibility tiles
 
 layout(push_constant) uniform Push {
     mat4 inv_view_proj;
     vec4 eye;
-    uvec4 size; // width, height, output quantity (0 radiance, 1 irradiance)
+    uvec4 size;   // width, height, output quantity (0 radiance, 1 irradiance), method
+    uvec4 set;    // map tiles N, lights L, debug view, debug index
 } pc;
+
+const uint METHOD_NONE = 0u, METHOD_AO = 1u, METHOD_BENT = 2u, METHOD_MULTI = 3u;
+const uint VIEW_SHADED = 0u, VIEW_AO = 1u, VIEW_SECTOR = 2u, VIEW_BENT = 3u, VIEW_LIGHTS = 4u;
+
+// ∫_cap max(n·l, 0) dl for a cap of half-angle α at angle θ from n, horizon
+// clipped — the GLSL twin of env::lights::cap_irradiance.
+float cap_irradiance(float cos_theta, float alpha) {
+    cos_theta = clamp(cos_theta, -1.0, 1.0);
+    float sin_a = sin(alpha);
+    float sin2 = sin_a * sin_a;
+    float theta = acos(cos_theta);
+    if (theta <= 0.5 * PI - alpha) return PI * sin2 * cos_theta;
+    if (theta >= 0.5 * PI + alpha) return 0.0;
+    float sin_theta = sqrt(max(1.0 - cos_theta * cos_theta, 0.0));
+    float x = sqrt(max(1.0 / sin2 - 1.0, 0.0));
+    float y = clamp(-x * cos_theta / max(sin_theta, 1e-30), -1.0, 1.0);
+    float s = sin_theta * sqrt(max(1.0 - y * y, 0.0));
+    return max(sin2 * (cos_theta * acos(y) - x * s) + atan(s, x), 0.0);
+}
+
+float tile_value(ivec2 ip, uint tile, uint channel) {
+    return texelFetch(vis, ivec2(ip.x, ip.y + int(tile * pc.size.y)), 0)[channel];
+}
 
 void main() {
     uvec2 p = gl_GlobalInvocationID.xy;
@@ -22,18 +57,49 @@ void main() {
     ivec2 ip = ivec2(p);
     float depth = texelFetch(depth_tex, ip, 0).r;
     if (depth >= 1.0) {
-        // Pixel row 0 is the top of the image: NDC y = +1 (flipped viewport).
-        vec2 ndc = vec2((float(p.x) + 0.5) / float(pc.size.x) * 2.0 - 1.0,
-                        1.0 - (float(p.y) + 0.5) / float(pc.size.y) * 2.0);
-        vec4 far_point = pc.inv_view_proj * vec4(ndc, 1.0, 1.0);
-        vec3 dir = normalize(far_point.xyz / far_point.w - pc.eye.xyz);
-        vec3 sky = sample_latlong(env_map, dir);
-        imageStore(hdr, ip, vec4(sky, 0.0));
+        vec3 far_point = unproject(pc.inv_view_proj, vec2(p), vec2(pc.size.xy), 1.0);
+        vec3 sky = sample_latlong(env_map, normalize(far_point - pc.eye.xyz));
+        imageStore(hdr, ip, vec4(pc.set.z == VIEW_SHADED ? sky : vec3(0.0), 0.0));
         return;
     }
     vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
-    vec3 e = sample_prefiltered(irradiance_map, n);
-    vec3 albedo = texelFetch(albedo_tex, ip, 0).rgb;
-    vec3 value = pc.size.z == 1u ? e / PI : albedo / PI * e;
+    uint method = pc.size.w, maps = pc.set.x, lights = pc.set.y;
+    vec4 ao_bent = method == METHOD_NONE ? vec4(1.0, n) : texelFetch(vis, ip, 0);
+    vec3 e = vec3(0.0);
+    vec3 light_e = vec3(0.0);
+    float light_unoccluded = 0.0, light_visible = 0.0;
+    if (method == METHOD_MULTI) {
+        for (uint i = 0u; i < 24u; ++i) {
+            if (i < maps) e += tile_value(ip, 1u + i / 4u, i % 4u) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
+        }
+        for (uint l = 0u; l < MAX_LIGHTS; ++l) {
+            if (l < lights) {
+                float el = cap_irradiance(dot(n, light_dir[l].xyz), light_dir[l].w);
+                float v = tile_value(ip, 1u + sector_tiles(maps) + l / 4u, l % 4u);
+                light_e += v * el * light_radiance[l].rgb;
+                light_unoccluded += el;
+                light_visible += v * el;
+            }
+        }
+        e += light_e;
+    } else {
+        vec3 lookup = method == METHOD_BENT ? ao_bent.yzw : n;
+        e = sample_prefiltered(irradiance_maps, lookup) * ao_bent.x;
+    }
+    vec3 value;
+    uint view = pc.set.z;
+    if (view == VIEW_AO) {
+        value = vec3(ao_bent.x);
+    } else if (view == VIEW_SECTOR) {
+        value = vec3(tile_value(ip, 1u + pc.set.w / 4u, pc.set.w % 4u));
+    } else if (view == VIEW_BENT) {
+        value = ao_bent.yzw * 0.5 + 0.5;
+    } else if (view == VIEW_LIGHTS) {
+        // Shadow mask: the lit share of the lights' unoccluded irradiance.
+        value = vec3(light_unoccluded > 0.0 ? light_visible / light_unoccluded : 0.0);
+    } else {
+        vec3 albedo = texelFetch(albedo_tex, ip, 0).rgb;
+        value = pc.size.z == 1u ? e / PI : albedo / PI * e;
+    }
     imageStore(hdr, ip, vec4(value, 1.0));
 }

@@ -5,11 +5,13 @@ use crate::camera::Camera;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
+use crate::occlusion::{Method, TraceParams};
 use crate::output::write_image;
+use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
 use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::{profile_json, table, trace_json, ProfileSettings};
-use crate::renderer::{DebugView, RenderSettings, Renderer};
+use crate::renderer::{DebugView, RenderSettings, Renderer, DEFAULT_SECTORS};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
 use clap::{Args, Parser, Subcommand};
@@ -166,8 +168,31 @@ pub struct RenderArgs {
     /// Conservative rasterization for voxelization: hardware when available.
     #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
     pub voxelizer: VoxelizerChoice,
-    /// Show an intermediate image instead of the shaded frame.
-    #[arg(long, value_enum, value_name = "VIEW")]
+    /// Occlusion method: none, ao (E(n)·AO), bent-normal (E(bent)·AO) or
+    /// multi (Σ V_i E_i(n) + extracted lights). All trace the same cones.
+    #[arg(long, value_enum, default_value_t = Method::Multi)]
+    pub method: Method,
+    /// Sector count N for multi (must divide --cones).
+    #[arg(long, default_value_t = DEFAULT_SECTORS)]
+    pub sectors: usize,
+    /// Cone count K: 6, 9, 15 or 24.
+    #[arg(long, default_value_t = 15)]
+    pub cones: usize,
+    /// Cone-tracing resolution per axis: 1, 0.5 (a quarter of the pixels, as
+    /// in the paper) or 0.25. Below 1 a depth-aware upsample follows.
+    #[arg(long, default_value_t = 0.5)]
+    pub trace_scale: f32,
+    /// Cone step as a fraction of the cone footprint (diameter).
+    #[arg(long, default_value_t = TraceParams::default().step)]
+    pub cone_step: f32,
+    /// Cone opacity model: 0 = coverage (classic), σ > 0 = density with
+    /// optical depth σ per voxel of surface (thin walls stay opaque at
+    /// coarse mips).
+    #[arg(long, default_value_t = TraceParams::default().density)]
+    pub cone_density: f32,
+    /// Show an intermediate image instead of the shaded frame: voxels, ao,
+    /// sector:I, bent-normal, lights.
+    #[arg(long, value_name = "VIEW")]
     pub debug_view: Option<DebugView>,
     /// Mip level for `--debug-view voxels` (0 = full resolution).
     #[arg(long, default_value_t = 0)]
@@ -280,6 +305,12 @@ impl Loaded {
         settings.voxelizer = args.voxelizer;
         settings.debug_view = args.debug_view;
         settings.debug_level = args.debug_level;
+        settings.method = args.method;
+        settings.sectors = args.sectors;
+        settings.cones = args.cones;
+        settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
+        settings.trace.step = args.cone_step;
+        settings.trace.density = args.cone_density;
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
 }
@@ -308,11 +339,11 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     let images = r.read_images()?;
     write_image(&args.out, &images)?;
     let settings = ProfileSettings {
-        method: "irradiance-map".into(),
-        sectors: None,
-        cones: None,
+        method: args.method.name().into(),
+        sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
+        cones: args.method.traces().then_some(args.cones as u32),
         voxels: r.voxel_setup().map(|(g, _)| g.resolution),
-        trace_scale: None,
+        trace_scale: args.method.traces().then_some(args.trace_scale),
         width: args.width,
         height: args.height,
         scene: loaded.scene_name.clone(),

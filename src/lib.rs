@@ -14,6 +14,7 @@ pub mod gpu;
 pub mod graph;
 pub mod hemisphere;
 pub mod npy;
+pub mod occlusion;
 pub mod output;
 pub mod passes;
 pub mod prefilter_cmd;

@@ -1,17 +1,28 @@
-//! Builds, each frame, the frame graph the scene calls for, and runs it with
-//! two frames in flight. Passes whose inputs did not change are left out
-//! with their reason (the environment prefilter after the first frame).
+//! Builds, each frame, the frame graph the scene and the method call for,
+//! and runs it with two frames in flight. Passes whose inputs did not change
+//! are left out with their reason (the prefilters after the first frame, the
+//! voxelization of a static scene), and so are passes the method does not
+//! need (no voxels without occlusion, no upsample at trace-scale 1).
 
 use crate::camera::Camera;
+use crate::env::lights::{extract, Light};
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
-use crate::gpu::{Buffer, Gpu, Image};
-use crate::graph::{to_dot, Culled, ExecutedFrame, FrameGraph, FrameResources, ImportState, ResourceStates};
+use crate::gpu::{upload_image, vk, Buffer, Gpu, Image, ImageDesc};
+use crate::graph::{
+    to_dot, Culled, ExecutedFrame, FrameGraph, FrameResources, ImportState, ResourceId, ResourceStates,
+};
+use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::occlusion::{visibility_tiles, Method, TraceParams};
+use crate::passes::cone_trace::{ConeTracePass, LightTable, TraceJob, VISIBILITY_FORMAT};
 use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::env_sectors::{ConeTable, EnvSectorsPass};
 use crate::passes::gbuffer::GBufferPass;
+use crate::passes::gbuffer_downsample::GBufferDownsamplePass;
 use crate::passes::readback;
-use crate::passes::resolve::{OutputQuantity, ResolvePass};
+use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolvePass, ResolveView};
 use crate::passes::tonemap::TonemapPass;
+use crate::passes::upsample::UpsamplePass;
 use crate::passes::voxel_debug::VoxelDebugPass;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
@@ -36,6 +47,17 @@ pub struct RenderSettings {
     pub debug_view: Option<DebugView>,
     /// Mip level the voxel debug view marches.
     pub debug_level: u32,
+    pub method: Method,
+    /// Cone count K (`--cones`).
+    pub cones: usize,
+    /// Sector count N (`--sectors`, multi only).
+    pub sectors: usize,
+    /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
+    pub trace_factor: u32,
+    pub trace: TraceParams,
+    /// Copy the voxels and the trace inputs and outputs back with the final
+    /// frame (`Renderer::read_capture`): for tests and tools.
+    pub capture: bool,
 }
 
 impl RenderSettings {
@@ -49,27 +71,86 @@ impl RenderSettings {
             voxelizer: VoxelizerChoice::Auto,
             debug_view: None,
             debug_level: 0,
+            method: Method::default(),
+            cones: 15,
+            sectors: DEFAULT_SECTORS,
+            trace_factor: 2,
+            trace: TraceParams::default(),
+            capture: false,
         }
     }
 }
 
+/// `--sectors` default: see the README (what the measurements justify).
+pub const DEFAULT_SECTORS: usize = 5;
+
 /// `--debug-view`: an intermediate image instead of the shaded frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DebugView {
     /// Ray-march the voxel grid (level `--debug-level`).
     Voxels,
+    /// Ambient occlusion (grey).
+    Ao,
+    /// Visibility V_i of sector i (grey).
+    Sector(u32),
+    /// The bent normal, xyz · 0.5 + 0.5.
+    BentNormal,
+    /// The lit share of the extracted lights' irradiance (a shadow mask).
+    Lights,
 }
 
-/// The voxel grid of the scene and the passes that fill and show it.
+impl std::str::FromStr for DebugView {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "voxels" => Ok(DebugView::Voxels),
+            "ao" => Ok(DebugView::Ao),
+            "bent-normal" => Ok(DebugView::BentNormal),
+            "lights" => Ok(DebugView::Lights),
+            _ => match s.strip_prefix("sector:").map(str::parse::<u32>) {
+                Some(Ok(i)) => Ok(DebugView::Sector(i)),
+                _ => Err(format!("--debug-view {s:?}: expected voxels, ao, sector:I, bent-normal or lights")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for DebugView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DebugView::Voxels => write!(f, "voxels"),
+            DebugView::Ao => write!(f, "ao"),
+            DebugView::Sector(i) => write!(f, "sector:{i}"),
+            DebugView::BentNormal => write!(f, "bent-normal"),
+            DebugView::Lights => write!(f, "lights"),
+        }
+    }
+}
+
+/// The voxel grid of the scene and the passes that fill, show and trace it.
 struct Voxels {
     grid: VoxelGrid,
     image: Image,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
     debug: VoxelDebugPass,
+    downsample: GBufferDownsamplePass,
+    trace: ConeTracePass,
+    upsample: UpsamplePass,
     /// Frame that voxelized the (static) scene.
     made: Option<u64>,
+}
+
+/// The multi-irradiance maps of `multi`, prefiltered from the environment
+/// with its lights cut out.
+struct SectorMaps {
+    pass: EnvSectorsPass,
+    image: Image,
+    /// The environment they integrate: the residual when lights were
+    /// extracted (else the original's tables are used).
+    residual: Option<EnvGpu>,
+    /// (environment version, frame) of the last prefilter.
+    made: Option<(u64, u64)>,
 }
 
 #[derive(Clone, Debug)]
@@ -97,6 +178,64 @@ pub struct FrameImages {
     pub display: Vec<u8>,
 }
 
+/// What `settings.capture` copies back (one host buffer each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CaptureItem {
+    VoxelLevel(u32),
+    Position,
+    TracePosition,
+    TraceNormal,
+    TraceVisibility,
+    Visibility,
+}
+
+/// The cone tracer's inputs and outputs of the last captured frame.
+pub struct TraceCapture {
+    pub grid: VoxelGrid,
+    /// Every voxel level, `[z][y][x]` unorm8.
+    pub voxel_levels: Vec<Vec<u8>>,
+    pub trace_size: [u32; 2],
+    pub factor: u32,
+    pub tiles: u32,
+    /// Full-resolution world position (the G-buffer's; w = 1 on geometry).
+    pub position: Vec<[f32; 4]>,
+    /// Trace-resolution world position (xyz, w = 1 on geometry) and normal
+    /// (xyz, w = kept pixel of the block).
+    pub trace_position: Vec<[f32; 4]>,
+    pub trace_normal: Vec<[f32; 4]>,
+    /// Visibility tiles at the trace resolution and at full resolution.
+    pub trace_visibility: Vec<[f32; 4]>,
+    pub visibility: Vec<[f32; 4]>,
+}
+
+/// IEEE half → f32 (the trace normal image is RGBA16F).
+fn half_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = ((h >> 10) & 0x1f) as i32;
+    let frac = (h & 0x3ff) as f32;
+    sign * match exp {
+        0 => frac * 2f32.powi(-24),
+        31 if frac == 0.0 => f32::INFINITY,
+        31 => f32::NAN,
+        e => (1.0 + frac / 1024.0) * 2f32.powi(e - 15),
+    }
+}
+
+fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|i| half_to_f32(u16::from_le_bytes([c[2 * i], c[2 * i + 1]]))))
+        .collect()
+}
+
+/// RGBA16 snorm → f32 (the visibility images).
+fn snorm16_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|i| (i16::from_le_bytes([c[2 * i], c[2 * i + 1]]) as f32 / 32767.0).max(-1.0)))
+        .collect()
+}
+
 pub struct Renderer {
     pub gpu: Gpu,
     gbuffer: GBufferPass,
@@ -116,6 +255,18 @@ pub struct Renderer {
     display_readback: Option<Buffer>,
     readback_size: Option<[u32; 2]>,
     voxels: Option<Voxels>,
+    sector_maps: Option<SectorMaps>,
+    /// The cones and the sector layout traced (N = 1 for the baselines) and
+    /// prefiltered.
+    cone_table: ConeTable,
+    lights: Vec<Light>,
+    light_table: LightTable,
+    /// Why lights were (not) extracted.
+    pub light_reason: String,
+    /// 1×1 visibility of ones: what the resolve reads when nothing is traced.
+    unit_visibility: Image,
+    /// Host buffers of `settings.capture`, by resource.
+    capture_buffers: Vec<(CaptureItem, Buffer)>,
     pub timings: Vec<FrameTiming>,
     pub settings: RenderSettings,
 }
@@ -130,23 +281,44 @@ impl Renderer {
     ) -> Result<Renderer> {
         check_settings(&settings)?;
         let frames = (0..FRAMES_IN_FLIGHT).map(|i| FrameResources::new(gpu, i, MAX_PASSES)).collect::<Result<_>>()?;
-        // Only what a pass will read is built: voxels serve the voxel view
-        // (and, with cone tracing, occlusion).
-        let voxels = match settings.debug_view {
-            Some(DebugView::Voxels) => {
-                let grid = VoxelGrid::enclosing(scene.bounds(), settings.voxels).map_err(Error::Invalid)?;
-                Some(Voxels {
-                    grid,
-                    image: VoxelizePass::create_volume(gpu, &grid)?,
-                    voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
-                    mips: VoxelMipsPass::new(gpu, shaders)?,
-                    debug: VoxelDebugPass::new(gpu, shaders)?,
-                    made: None,
-                })
+        let traces = settings.traces();
+        let cone_set = ConeSet::new(settings.cones).map_err(Error::Invalid)?;
+        // The baselines trace the same cones as one sector.
+        let trace_sectors = if settings.method == Method::Multi { settings.sectors } else { 1 };
+        let layout = SectorLayout::new(&cone_set, trace_sectors).map_err(Error::Invalid)?;
+        if let Some(DebugView::Sector(i)) = settings.debug_view {
+            if i as usize >= trace_sectors {
+                return Err(Error::Invalid(format!(
+                    "--debug-view sector:{i}: the {} method traces {trace_sectors} sector(s)",
+                    settings.method_name()
+                )));
             }
-            None => None,
+        }
+        // Only what a pass will read is built: voxels serve occlusion and the voxel view.
+        let voxels = if traces || settings.debug_view == Some(DebugView::Voxels) {
+            let grid = VoxelGrid::enclosing(scene.bounds(), settings.voxels).map_err(Error::Invalid)?;
+            Some(Voxels {
+                grid,
+                image: VoxelizePass::create_volume(gpu, &grid)?,
+                voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
+                mips: VoxelMipsPass::new(gpu, shaders)?,
+                debug: VoxelDebugPass::new(gpu, shaders)?,
+                downsample: GBufferDownsamplePass::new(gpu, shaders)?,
+                trace: ConeTracePass::new(gpu, shaders)?,
+                upsample: UpsamplePass::new(gpu, shaders)?,
+                made: None,
+            })
+        } else {
+            None
         };
-        Ok(Renderer {
+        let unit_visibility = Image::new(
+            gpu,
+            "unit visibility",
+            ImageDesc::d2(VISIBILITY_FORMAT, 1, 1, vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST),
+        )?;
+        // snorm16 ones.
+        upload_image(gpu, &unit_visibility, bytemuck::cast_slice(&[0x7fffu16; 4]))?;
+        let mut r = Renderer {
             gpu: gpu.clone(),
             gbuffer: GBufferPass::new(gpu, shaders)?,
             env_irradiance: EnvIrradiancePass::new(gpu, shaders)?,
@@ -164,9 +336,56 @@ impl Renderer {
             display_readback: None,
             readback_size: None,
             voxels,
+            sector_maps: None,
+            cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
+            lights: Vec::new(),
+            light_table: LightTable::upload(gpu, &[])?,
+            light_reason: String::new(),
+            unit_visibility,
+            capture_buffers: Vec::new(),
             timings: Vec::new(),
             settings,
-        })
+        };
+        r.prepare_lighting(shaders, env)?;
+        Ok(r)
+    }
+
+    /// Light extraction and the sector maps for `multi`; the baselines light
+    /// with the classic map of the original environment.
+    fn prepare_lighting(&mut self, shaders: &Shaders, env: &EnvMap) -> Result<()> {
+        let s = &self.settings;
+        if s.method != Method::Multi {
+            self.lights.clear();
+            self.light_reason = format!("{}: lit by the classic map of the original environment", s.method_name());
+            self.light_table = LightTable::upload(&self.gpu, &[])?;
+            self.sector_maps = None;
+            return Ok(());
+        }
+        let extraction = extract(env);
+        self.light_reason = extraction.reason.clone();
+        self.light_table = LightTable::upload(&self.gpu, &extraction.lights)?;
+        self.lights = extraction.lights;
+        // N = 1 without lights: the one sector map is the classic map.
+        self.sector_maps = if s.sectors == 1 && self.lights.is_empty() {
+            None
+        } else {
+            let residual = match self.lights.is_empty() {
+                true => None,
+                false => Some(EnvGpu::upload(&self.gpu, &extraction.residual)?),
+            };
+            Some(SectorMaps {
+                pass: EnvSectorsPass::new(&self.gpu, shaders)?,
+                image: EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32)?,
+                residual,
+                made: None,
+            })
+        };
+        Ok(())
+    }
+
+    /// The extracted lights `multi` adds explicitly (empty for the baselines).
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
     }
 
     pub fn triangles(&self) -> usize {
@@ -179,11 +398,11 @@ impl Renderer {
     }
 
     /// Replaces the environment; the next frame prefilters it again.
-    pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {
+    pub fn set_env(&mut self, shaders: &Shaders, env: &EnvMap) -> Result<()> {
         self.wait_all()?;
         self.env = EnvGpu::upload(&self.gpu, env)?;
         self.env_version += 1;
-        Ok(())
+        self.prepare_lighting(shaders, env)
     }
 
     pub fn env_gpu(&self) -> &EnvGpu {
@@ -217,9 +436,10 @@ impl Renderer {
             }
             _ => self.env_irradiance.add(&mut g, &self.env, irradiance),
         }
+        let (maps, map_tiles) = self.add_sector_maps(&mut g, states, irradiance);
         let scene = self.scene.import(&mut g);
         let gb = self.gbuffer.add(&mut g, &self.scene, scene, &s.camera, s.size);
-        let mut hdr = self.resolve.add(&mut g, gb, irradiance, env, &s.camera, s.size, s.quantity);
+        let mut voxel_image = None;
         match &self.voxels {
             Some(v) => {
                 let image = g.import_image("voxels", &v.image, states.import("voxels"));
@@ -230,23 +450,112 @@ impl Renderer {
                         v.mips.add(&mut g, v.grid, image);
                     }
                 }
-                if s.debug_view == Some(DebugView::Voxels) {
-                    // The shaded image is no longer a sink: the graph culls
-                    // gbuffer, env_irradiance and resolve.
-                    hdr = v.debug.add(&mut g, image, v.grid, s.debug_level, &s.camera, s.size);
-                }
+                voxel_image = Some((v, image));
             }
-            None => g.skip("voxelize", "no pass reads voxels (no occlusion and no voxel view)"),
+            None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
+        }
+        let mut captured: Vec<(CaptureItem, ResourceId, u32)> = Vec::new();
+        let visibility = match voxel_image.filter(|_| s.traces()) {
+            Some((v, image)) => {
+                let inputs = v.downsample.add(&mut g, gb, s.size, s.trace_factor);
+                captured.push((CaptureItem::Position, gb.position, 0));
+                captured.push((CaptureItem::TracePosition, inputs.position, 0));
+                captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
+                for k in 0..v.grid.mip_levels() {
+                    captured.push((CaptureItem::VoxelLevel(k), image, k));
+                }
+                let job = TraceJob {
+                    inputs,
+                    voxels: image,
+                    grid: v.grid,
+                    cones: &self.cone_table,
+                    lights: &self.light_table,
+                    params: s.trace,
+                };
+                let low = v.trace.add(&mut g, job);
+                let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
+                let full = v.upsample.add(&mut g, gb, inputs, low, tiles, s.camera.eye, s.size);
+                captured.push((CaptureItem::TraceVisibility, low, 0));
+                captured.push((CaptureItem::Visibility, full, 0));
+                full
+            }
+            None => {
+                g.skip("cone_trace", "method none: nothing is occluded");
+                g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready)
+            }
+        };
+        let view = match s.debug_view {
+            Some(DebugView::Ao) => ResolveView::Ao,
+            Some(DebugView::Sector(i)) => ResolveView::Sector(i),
+            Some(DebugView::BentNormal) => ResolveView::BentNormal,
+            Some(DebugView::Lights) => ResolveView::Lights,
+            Some(DebugView::Voxels) | None => ResolveView::Shaded,
+        };
+        let job = ResolveJob {
+            gb,
+            maps,
+            map_tiles,
+            env,
+            visibility,
+            lights: &self.light_table,
+            method: s.method,
+            view,
+            camera: &s.camera,
+            size: s.size,
+            quantity: s.quantity,
+        };
+        let mut hdr = self.resolve.add(&mut g, job);
+        if let (Some(DebugView::Voxels), Some((v, image))) = (s.debug_view, voxel_image) {
+            // The shaded image is no longer a sink: the graph culls the
+            // shading passes.
+            hdr = v.debug.add(&mut g, image, v.grid, s.debug_level, &s.camera, s.size);
         }
         let display = self.tonemap.add(&mut g, hdr, s.size, s.exposure);
         g.export(display);
         if readback {
             if let (Some(h), Some(d)) = (&self.hdr_readback, &self.display_readback) {
                 let copy = |image, buffer, name: &str| readback::Copy { image, mip: 0, buffer, name: name.into() };
-                readback::add(&mut g, states, vec![copy(hdr, h, "hdr readback"), copy(display, d, "display readback")]);
+                let mut copies = vec![copy(hdr, h, "hdr readback"), copy(display, d, "display readback")];
+                for (item, buffer) in &self.capture_buffers {
+                    if let Some(&(_, image, mip)) = captured.iter().find(|c| c.0 == *item) {
+                        copies.push(readback::Copy { image, mip, buffer, name: buffer.name.clone() });
+                    }
+                }
+                readback::add(&mut g, states, copies);
             }
         }
         g
+    }
+
+    /// The irradiance maps the resolve reads and their tile count: the
+    /// classic map for the baselines (and for multi with N = 1 and no
+    /// lights), else the sector maps, prefiltered when the environment changed.
+    fn add_sector_maps<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        states: &ResourceStates,
+        irradiance: ResourceId,
+    ) -> (ResourceId, u32) {
+        let s = &self.settings;
+        if s.method == Method::Multi && self.lights.is_empty() {
+            g.skip("light_extract", self.light_reason.clone());
+        }
+        let Some(m) = self.sector_maps.as_ref().filter(|_| s.method == Method::Multi) else {
+            let reason = match s.method {
+                Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
+                other => format!("method {}: the classic map only", Method::name(other)),
+            };
+            g.skip("env_sectors", reason);
+            return (irradiance, 1);
+        };
+        let maps = g.import_image("sector_maps", &m.image, states.import("sector_maps"));
+        match m.made {
+            Some((version, frame)) if version == self.env_version => {
+                g.skip("env_sectors", format!("environment and layout unchanged since frame {frame}"));
+            }
+            _ => m.pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps),
+        }
+        (maps, self.cone_table.sectors)
     }
 
     /// The compiled graph of the next frame, as Graphviz DOT.
@@ -268,6 +577,9 @@ impl Renderer {
             readback::ensure(&self.gpu, &mut self.hdr_readback, "hdr readback", px * 16)?;
             readback::ensure(&self.gpu, &mut self.display_readback, "display readback", px * 4)?;
             self.readback_size = Some(self.settings.size);
+            if self.settings.capture && self.capture_buffers.is_empty() {
+                self.capture_buffers = self.make_capture_buffers()?;
+            }
         }
         let slot = (self.frame_index % FRAMES_IN_FLIGHT as u64) as usize;
         if let Some(done) = self.frames[slot].begin()? {
@@ -285,6 +597,9 @@ impl Renderer {
         if executed.passes.iter().any(|p| p == "env_irradiance") {
             self.irradiance_made = Some((self.env_version, index));
         }
+        if let Some(m) = self.sector_maps.as_mut().filter(|_| executed.passes.iter().any(|p| p == "env_sectors")) {
+            m.made = Some((self.env_version, index));
+        }
         if let Some(v) = self.voxels.as_mut().filter(|_| executed.passes.iter().any(|p| p == "voxelize")) {
             v.made = Some(index);
         }
@@ -292,6 +607,76 @@ impl Renderer {
         self.frames[slot].pending = Some(executed);
         self.frame_index += 1;
         Ok(())
+    }
+
+    fn capture_sizes(&self) -> Vec<(CaptureItem, u64)> {
+        let s = &self.settings;
+        let Some(v) = self.voxels.as_ref().filter(|_| s.traces()) else { return Vec::new() };
+        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor);
+        let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count) as u64;
+        let (t, f) = (tw as u64 * th as u64, s.size[0] as u64 * s.size[1] as u64);
+        let mut sizes: Vec<(CaptureItem, u64)> = (0..v.grid.mip_levels())
+            .map(|k| (CaptureItem::VoxelLevel(k), ((v.grid.resolution >> k).max(1) as u64).pow(3).max(4)))
+            .collect();
+        // At trace-scale 1 the trace inputs are the G-buffer's own images (same formats).
+        sizes.extend([
+            (CaptureItem::Position, f * 16),
+            (CaptureItem::TracePosition, t * 16),
+            (CaptureItem::TraceNormal, t * 8),
+            (CaptureItem::TraceVisibility, t * tiles * 8),
+            (CaptureItem::Visibility, f * tiles * 8),
+        ]);
+        sizes
+    }
+
+    fn make_capture_buffers(&self) -> Result<Vec<(CaptureItem, Buffer)>> {
+        self.capture_sizes()
+            .into_iter()
+            .map(|(item, bytes)| {
+                let name = format!("capture {item:?}");
+                Buffer::new(
+                    &self.gpu,
+                    &name,
+                    bytes,
+                    vk::BufferUsageFlags::TRANSFER_DST,
+                    crate::gpu::MemoryLocation::GpuToCpu,
+                )
+                .map(|b| (item, b))
+            })
+            .collect()
+    }
+
+    /// The trace inputs and outputs of the last frame rendered with readback
+    /// and `settings.capture`.
+    pub fn read_capture(&mut self) -> Result<TraceCapture> {
+        self.wait_all()?;
+        let (Some(v), false) = (self.voxels.as_ref(), self.capture_buffers.is_empty()) else {
+            return Err(Error::Invalid("no frame was captured (settings.capture, a tracing method, readback)".into()));
+        };
+        let s = &self.settings;
+        let read = |item: CaptureItem| -> Result<Vec<u8>> {
+            let (_, b) = self.capture_buffers.iter().find(|(i, _)| *i == item).expect("capture buffer");
+            let size = self.capture_sizes().into_iter().find(|(i, _)| *i == item).map(|(_, n)| n).unwrap_or(0);
+            Ok(b.read()?[..size as usize].to_vec())
+        };
+        let voxel_levels = (0..v.grid.mip_levels())
+            .map(|k| {
+                let r = (v.grid.resolution >> k).max(1) as usize;
+                read(CaptureItem::VoxelLevel(k)).map(|d| d[..r * r * r].to_vec())
+            })
+            .collect::<Result<_>>()?;
+        Ok(TraceCapture {
+            grid: v.grid,
+            voxel_levels,
+            trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
+            factor: s.trace_factor,
+            tiles: visibility_tiles(self.cone_table.sectors, self.light_table.count),
+            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),
+            trace_position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::TracePosition)?),
+            trace_normal: halves_to_rgba(&read(CaptureItem::TraceNormal)?),
+            trace_visibility: snorm16_to_rgba(&read(CaptureItem::TraceVisibility)?),
+            visibility: snorm16_to_rgba(&read(CaptureItem::Visibility)?),
+        })
     }
 
     /// Waits for every frame in flight and collects its timings.
@@ -342,6 +727,21 @@ pub(crate) fn frame_timing((frame, ms): (ExecutedFrame, Vec<f64>)) -> FrameTimin
     }
 }
 
+impl RenderSettings {
+    /// Whether the frame traces cones (a method or a debug view needs visibility).
+    pub fn traces(&self) -> bool {
+        self.method.traces()
+            || matches!(
+                self.debug_view,
+                Some(DebugView::Ao | DebugView::Sector(_) | DebugView::BentNormal | DebugView::Lights)
+            )
+    }
+
+    pub fn method_name(&self) -> &'static str {
+        self.method.name()
+    }
+}
+
 fn check_settings(s: &RenderSettings) -> Result<()> {
     let [w, h] = s.size;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
@@ -350,6 +750,10 @@ fn check_settings(s: &RenderSettings) -> Result<()> {
     s.camera.validate().map_err(Error::Invalid)?;
     if !(s.exposure.is_finite() && s.exposure > 0.0) {
         return Err(Error::Invalid(format!("exposure {} must be positive and finite", s.exposure)));
+    }
+    s.trace.validate().map_err(Error::Invalid)?;
+    if ![1, 2, 4].contains(&s.trace_factor) {
+        return Err(Error::Invalid(format!("trace factor {}: expected 1, 2 or 4", s.trace_factor)));
     }
     Ok(())
 }

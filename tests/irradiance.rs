@@ -96,13 +96,15 @@ fn irradiance_map_lookup_error_is_bounded() {
     let shaders = Shaders::embedded();
     let scene = dirocc::scene::Scene::default_scene();
     let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
-    let settings = RenderSettings::new([8, 8], camera, OutputQuantity::Irradiance);
+    let mut settings = RenderSettings::new([8, 8], camera, OutputQuantity::Irradiance);
+    // The classic map is what the baselines (and `none`) read.
+    settings.method = dirocc::occlusion::Method::None;
     let ns = normals();
     let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
     let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
     for name in ["city", "venice", "apartment", "sky", "esplanade", "studio"] {
         let env = asset(name);
-        r.set_env(&env).unwrap();
+        r.set_env(&shaders, &env).unwrap();
         r.render_frame(false).unwrap();
         let got = r.sample_irradiance_map(&shaders, &input).unwrap();
         let (mut worst, mut sum) = (0.0f64, 0.0f64);

@@ -17,14 +17,24 @@ fn small_args(out: &str) -> RenderArgs {
     args.height = 90;
     args.out = common::temp_path(out);
     args.gpu.validate = true;
+    // The plumbing tests run without occlusion; tests/occlusion.rs covers it.
+    args.method = dirocc::occlusion::Method::None;
     args
 }
 
 #[test]
 fn default_scene_renders_cleanly() {
     let _l = common::lock();
-    let args = small_args("default.png");
+    let mut args = small_args("default.png");
+    // The default method (multi) on the default scene and sun sky, smaller grid.
+    args.method = dirocc::occlusion::Method::default();
+    args.voxels = 64;
     let mut r = render(&args).expect("default render");
+    let names: Vec<&str> = r.timings[0].passes.iter().map(|p| p.name.as_str()).collect();
+    for pass in ["env_sectors", "voxelize", "voxel_mips", "gbuffer_downsample", "cone_trace", "upsample", "resolve"] {
+        assert!(names.contains(&pass), "{pass} missing: {names:?}");
+    }
+    assert!(!r.lights().is_empty(), "the sky's sun is extracted: {}", r.light_reason);
     common::assert_no_validation_messages(&r.gpu);
     let img = r.read_images().unwrap();
     common::assert_all_finite(&img.hdr);
@@ -48,7 +58,9 @@ fn furnace(level: f32) {
     let env = EnvMap::constant(256, 128, [level; 3]);
     let b = scene.bounds();
     let camera = Camera::framing(b.min, b.max);
-    let settings = RenderSettings::new([160, 90], camera, OutputQuantity::Irradiance);
+    let mut settings = RenderSettings::new([160, 90], camera, OutputQuantity::Irradiance);
+    // The irradiance map alone (the occluded furnace is in tests/occlusion.rs).
+    settings.method = dirocc::occlusion::Method::None;
     let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, settings).unwrap();
     r.render_frame(true).unwrap();
     let img = r.read_images().unwrap();

@@ -60,7 +60,7 @@ pub struct Context {
     validation: Box<ValidationLog>,
     pub(super) allocator: ManuallyDrop<Mutex<Allocator>>,
     pub(super) command_pool: vk::CommandPool,
-    pub(super) samplers: [vk::Sampler; 3],
+    pub(super) samplers: [vk::Sampler; 4],
 }
 
 pub type Gpu = Arc<Context>;

@@ -17,14 +17,17 @@ pub enum SamplerKind {
     LinearClamp = 1,
     /// Bilinear, wrapping in u (longitude) and clamped in v: lat-long maps.
     LatLong = 2,
+    /// Trilinear (linear within and between mip levels), clamped: the voxel
+    /// pyramid read by the cone tracer.
+    Trilinear = 3,
 }
 
-pub(super) fn create_samplers(device: &ash::Device) -> Result<[vk::Sampler; 3]> {
-    let make = |filter: vk::Filter, u: vk::SamplerAddressMode| {
+pub(super) fn create_samplers(device: &ash::Device) -> Result<[vk::Sampler; 4]> {
+    let make = |filter: vk::Filter, u: vk::SamplerAddressMode, mip: vk::SamplerMipmapMode| {
         let info = vk::SamplerCreateInfo::default()
             .mag_filter(filter)
             .min_filter(filter)
-            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .mipmap_mode(mip)
             .address_mode_u(u)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
@@ -33,9 +36,10 @@ pub(super) fn create_samplers(device: &ash::Device) -> Result<[vk::Sampler; 3]> 
         unsafe { device.create_sampler(&info, None) }.vk("vkCreateSampler")
     };
     Ok([
-        make(vk::Filter::NEAREST, vk::SamplerAddressMode::CLAMP_TO_EDGE)?,
-        make(vk::Filter::LINEAR, vk::SamplerAddressMode::CLAMP_TO_EDGE)?,
-        make(vk::Filter::LINEAR, vk::SamplerAddressMode::REPEAT)?,
+        make(vk::Filter::NEAREST, vk::SamplerAddressMode::CLAMP_TO_EDGE, vk::SamplerMipmapMode::NEAREST)?,
+        make(vk::Filter::LINEAR, vk::SamplerAddressMode::CLAMP_TO_EDGE, vk::SamplerMipmapMode::NEAREST)?,
+        make(vk::Filter::LINEAR, vk::SamplerAddressMode::REPEAT, vk::SamplerMipmapMode::NEAREST)?,
+        make(vk::Filter::LINEAR, vk::SamplerAddressMode::CLAMP_TO_EDGE, vk::SamplerMipmapMode::LINEAR)?,
     ])
 }
 

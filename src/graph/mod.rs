@@ -97,7 +97,17 @@ impl<'a> FrameGraph<'a> {
         self.add(name, kind, true, Self::initial(state, d.mip_levels), Bound::Image(image))
     }
 
+    /// Imports a buffer. Importing the same buffer again under the same name
+    /// returns the first id (two passes sharing a read-only table, e.g. the
+    /// environment's prefilter tables, need not coordinate).
     pub fn import_buffer(&mut self, name: &str, buffer: &'a Buffer, state: ImportState) -> ResourceId {
+        let same = |(i, b): (usize, &Bound)| match b {
+            Bound::Buffer(other) if std::ptr::eq(*other, buffer) && self.desc.resources[i].name == name => Some(i),
+            _ => None,
+        };
+        if let Some(i) = self.bound.iter().enumerate().find_map(same) {
+            return ResourceId(i);
+        }
         let mut initial = Self::initial(state, 1);
         for s in &mut initial {
             s.layout = vk::ImageLayout::UNDEFINED;

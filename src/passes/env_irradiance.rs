@@ -100,9 +100,9 @@ impl EnvGpu {
     /// The prefilter tables as graph resources: blocks, angles, weighted.
     pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> [ResourceId; 3] {
         [
-            g.import_buffer("env blocks", &self.blocks, ImportState::Ready),
-            g.import_buffer("env angles", &self.angles, ImportState::Ready),
-            g.import_buffer("env weighted", &self.weighted, ImportState::Ready),
+            g.import_buffer(&format!("{} blocks", self.image.name), &self.blocks, ImportState::Ready),
+            g.import_buffer(&format!("{} angles", self.image.name), &self.angles, ImportState::Ready),
+            g.import_buffer(&format!("{} weighted", self.image.name), &self.weighted, ImportState::Ready),
         ]
     }
 }

@@ -25,14 +25,15 @@ pub const MAX_CONES: usize = 24;
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct GpuCone {
     axis: [f32; 4],
+    shape: [f32; 4],
     sector: [u32; 4],
 }
-// Must match `struct Cone` in sectors.glsl (std430).
-const _: () = assert!(std::mem::size_of::<GpuCone>() == 32);
+// Must match `struct Cone` in cones.glsl (std140).
+const _: () = assert!(std::mem::size_of::<GpuCone>() == 48);
 
 /// A cone set and sector layout as the shaders see them.
 pub struct ConeTable {
-    buffer: Buffer,
+    pub(crate) buffer: Buffer,
     pub cones: u32,
     pub sectors: u32,
 }
@@ -48,11 +49,12 @@ impl ConeTable {
                 let a = cones.axes[j];
                 GpuCone {
                     axis: [a.x as f32, a.y as f32, a.z as f32, cones.weights[j] as f32],
+                    shape: [cones.half_angles[j].tan() as f32, 0.0, 0.0, 0.0],
                     sector: [layout.sector_of_cone[j], 0, 0, 0],
                 }
             })
             .collect();
-        data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], sector: [0; 4] });
+        data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], shape: [0.0; 4], sector: [0; 4] });
         let mut bytes: Vec<u8> = bytemuck::cast_slice(&data).to_vec();
         for i in 0..MAX_CONES {
             for j in 0..MAX_CONES {

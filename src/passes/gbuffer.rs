@@ -1,4 +1,8 @@
-//! `gbuffer` (raster): depth, world normal and albedo at full resolution.
+//! `gbuffer` (raster): depth, world normal, albedo and world position at
+//! full resolution. The position is written, not reconstructed from depth:
+//! with the near plane at 1e-3 of the target distance, unprojecting an f32
+//! depth loses ~1e-4 of the distance (a few hundredths of a voxel), and the
+//! cone tracer's start point would wobble by that much.
 //! Shaders: `gbuffer.vert`, `gbuffer.frag`.
 
 use crate::camera::Camera;
@@ -11,6 +15,8 @@ use crate::shaders::Shaders;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 pub const NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+/// xyz world position, w = 1 on geometry (0 where cleared: background).
+pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -30,6 +36,7 @@ pub struct GBuffer {
     pub depth: ResourceId,
     pub normal: ResourceId,
     pub albedo: ResourceId,
+    pub position: ResourceId,
 }
 
 impl GBufferPass {
@@ -42,7 +49,7 @@ impl GBufferPass {
             geometry: None,
             vertex_stride: 24,
             attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0), (1, vk::Format::R32G32B32_SFLOAT, 12)],
-            color_formats: &[NORMAL_FORMAT, ALBEDO_FORMAT],
+            color_formats: &[NORMAL_FORMAT, ALBEDO_FORMAT, POSITION_FORMAT],
             depth_format: Some(DEPTH_FORMAT),
             // Two-sided: thin walls and planes are seen from both sides.
             cull: vk::CullModeFlags::NONE,
@@ -71,6 +78,7 @@ impl GBufferPass {
             depth: g.transient_image("depth", DEPTH_FORMAT, extent, 1),
             normal: g.transient_image("normal", NORMAL_FORMAT, extent, 1),
             albedo: g.transient_image("albedo", ALBEDO_FORMAT, extent, 1),
+            position: g.transient_image("position", POSITION_FORMAT, extent, 1),
         };
         let SceneResources { vertices, indices, instances } = ids;
         let view_proj = camera.view_proj(size[0] as f32 / size[1] as f32);
@@ -83,10 +91,12 @@ impl GBufferPass {
             .write(out.depth, Access::DepthAttachment)
             .write(out.normal, Access::ColorAttachment)
             .write(out.albedo, Access::ColorAttachment)
+            .write(out.position, Access::ColorAttachment)
             .record(move |cx| {
                 let colors = [
                     ColorTarget { image: cx.image(out.normal), clear: [0.0; 4] },
                     ColorTarget { image: cx.image(out.albedo), clear: [0.0; 4] },
+                    ColorTarget { image: cx.image(out.position), clear: [0.0; 4] },
                 ];
                 let depth = cx.image(out.depth);
                 let (vb, ib, inst) = (cx.buffer(vertices), cx.buffer(indices), cx.buffer(instances));

@@ -2,13 +2,16 @@
 //! its pipelines and adds itself to a frame graph with the resources it
 //! reads and writes; it never issues barriers.
 
+pub mod cone_trace;
 pub mod env_irradiance;
 pub mod env_sectors;
 pub mod gbuffer;
+pub mod gbuffer_downsample;
 pub mod probe;
 pub mod readback;
 pub mod resolve;
 pub mod tonemap;
+pub mod upsample;
 pub mod voxel_debug;
 pub mod voxel_mips;
 pub mod voxelize;

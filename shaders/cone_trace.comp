@@ -1,0 +1,180 @@
+#version 460
+// `cone_trace`: per trace pixel, the K cones of the layout through the voxel
+// mip pyramid, one shadow cone per extracted light, written as visibility
+// tiles (trace_common.glsl). The CPU twin is src/occlusion/reference.rs:
+// any change here changes it too.
+//
+// A cone with half-angle α starts at the surface point lifted along n and
+// samples at distance t (voxels) with footprint c = 2 t tan α: the mip level
+// is log2(c), the step is Δ = `step`·c, and each sample's coverage a becomes
+// an opacity for that step, then accumulates front to back. Two models:
+//   coverage (σ = 0):  1 − (1 − a)^step — a is the opacity of a path of
+//                      length c (the classic correction);
+//   density (σ > 0):   1 − exp(−σ·a·Δ) — a is the occupied fraction, so a
+//                      one-voxel wall keeps its optical depth σ at every mip
+//                      level instead of fading as 2^−level (thin walls do
+//                      not leak through coarse samples).
+// It stops when the accumulated opacity reaches `opaque` or the sample
+// leaves the grid (the environment is at infinity: no distance falloff).
+//
+// Self-occlusion guard: the voxels a surface itself fills have their
+// centres within ½‖n‖₁ of its tangent plane (+ a margin for interpolated
+// normals). A trilinear sample on a level of cell size s reads level-0 voxel
+// centres less than (1.5s − ½)‖n‖₁ below its own centre along n, and a
+// footprint c between levels blends in the coarser one (s < 2c), so c is
+// capped at (h − margin) / (3‖n‖₁) at height h; c = 1 reads level 0 alone,
+// and the start is lifted to h = 1.5‖n‖₁ + margin, where it clears: flat and convex
+// surfaces do not occlude themselves (V = 1 under an open sky, which the
+// furnace test checks), at the price of finer (more) samples for cones near
+// the horizon and no contact occlusion closer than the lift.
+#define CONES_BINDING 3
+#define LIGHTS_BINDING 4
+#include "frame.glsl"
+#include "cones.glsl"
+#include "lights.glsl"
+#include "trace_common.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1 on geometry
+layout(set = 0, binding = 1) uniform sampler2D normal_tex;
+layout(set = 0, binding = 2) uniform sampler3D voxels;
+layout(set = 0, binding = 5, rgba16_snorm) uniform writeonly image2D vis;
+
+layout(push_constant) uniform Push {
+    vec4 grid;    // origin xyz, voxel size (level 0)
+    uvec4 size;   // trace width, height
+    uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
+    vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
+} pc;
+
+// Loops run to constant bounds (see MAX_CONES in cones.glsl). 4096 steps of
+// at least half a voxel cross the diagonal of a 512³ grid.
+const uint MAX_STEPS = 4096u;
+
+// Trilinear filtering as the Vulkan spec defines it for a LINEAR/LINEAR,
+// clamp-to-edge sampler, with float weights from texel fetches: the same
+// numbers as the f64 reference, where hardware filters quantize the weights
+// (8 fractional bits on common GPUs and on llvmpipe for 8-bit texels).
+float bilinear_level(int level, vec3 x) {
+    vec3 u = x / exp2(float(level)) - 0.5;
+    vec3 i0 = floor(u);
+    vec3 a = u - i0;
+    ivec3 base = ivec3(i0);
+    // Not textureSize(voxels, level): llvmpipe (Mesa 22.3) answers it for one
+    // lane's level when the level differs across lanes.
+    int r = max(textureSize(voxels, 0).x >> level, 1);
+    float sum = 0.0;
+    for (int k = 0; k < 8; ++k) {
+        ivec3 o = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+        vec3 w3 = mix(1.0 - a, a, vec3(o));
+        ivec3 c = clamp(base + o, ivec3(0), ivec3(r - 1));
+        sum += w3.x * w3.y * w3.z * texelFetch(voxels, c, level).r;
+    }
+    return sum;
+}
+
+float sample_voxels(vec3 x, float lod) {
+    float res = float(textureSize(voxels, 0).x);
+    if (pc.set.w == 0u) return textureLod(voxels, x / res, lod).r;
+    float q = float(textureQueryLevels(voxels) - 1);
+    lod = clamp(lod, 0.0, q);
+    float lo = floor(lod);
+    float d = lod - lo;
+    float a = bilinear_level(int(lo), x);
+    return d > 0.0 ? mix(a, bilinear_level(int(min(lo + 1.0, q)), x), d) : a;
+}
+
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, float res) {
+    float step_factor = pc.params.x;
+    float occ = 0.0;
+    float t = 1.0;
+    for (uint i = 0u; i < MAX_STEPS; ++i) {
+        vec3 x = start + dir * t;
+        if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
+        float h = lift + t * dn;
+        float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
+        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+        occ += (1.0 - occ) * a;
+        if (occ >= pc.params.y) break;
+        t += step_factor * c;
+    }
+    return 1.0 - occ;
+}
+
+void main() {
+    uvec2 p = gl_GlobalInvocationID.xy;
+    uint w = pc.size.x, h = pc.size.y;
+    if (p.x >= w || p.y >= h) return;
+    ivec2 ip = ivec2(p);
+    uint n_sec = pc.set.y, n_lights = pc.set.z;
+    uint tiles_s = sector_tiles(n_sec);
+    vec4 position = texelFetch(position_tex, ip, 0);
+    if (position.w < 0.5) {
+        // Background: nothing to occlude (the upsample ignores these).
+        imageStore(vis, ip, vec4(1.0, 0.0, 0.0, 0.0));
+        for (uint k = 0u; k < tiles_s + light_tiles(n_lights); ++k) {
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), vec4(1.0));
+        }
+        return;
+    }
+    vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
+    vec3 world = position.xyz;
+    float res = float(textureSize(voxels, 0).x);
+    float l1 = abs(n.x) + abs(n.y) + abs(n.z);
+    // Lifted so that the finest footprint (c = 1) already clears the guard.
+    float lift = 1.5 * l1 + pc.params.z;
+    vec3 start = (world - pc.grid.xyz) / pc.grid.w + n * lift;
+    vec3 t, b;
+    tangent_frame(n, t, b);
+
+    float sec_num[MAX_CONES];
+    float sec_den[MAX_CONES];
+    for (uint s = 0u; s < MAX_CONES; ++s) { sec_num[s] = 0.0; sec_den[s] = 0.0; }
+    float ao_num = 0.0, ao_den = 0.0;
+    vec3 bent = vec3(0.0);
+    for (uint j = 0u; j < MAX_CONES; ++j) {
+        if (j < pc.set.x) {
+            Cone cone = cones[j];
+            vec3 d = normalize(t * cone.axis.x + b * cone.axis.y + n * cone.axis.z);
+            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1, res);
+            float wj = cone.axis.w;
+            ao_num += wj * v;
+            ao_den += wj;
+            bent += wj * v * d;
+            uint s = cone.sector.x;
+            sec_num[s] += wj * v;
+            sec_den[s] += wj;
+        }
+    }
+    float ao = ao_num / max(ao_den, 1e-30);
+    float bl = length(bent);
+    vec3 bent_n = bl > 1e-6 ? bent / bl : n;
+    imageStore(vis, ip, vec4(ao, bent_n));
+    for (uint k = 0u; k < 6u; ++k) {
+        if (k < tiles_s) {
+            vec4 v = vec4(1.0);
+            for (uint c = 0u; c < 4u; ++c) {
+                uint s = 4u * k + c;
+                if (s < n_sec) v[c] = sec_num[s] / max(sec_den[s], 1e-30);
+            }
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), v);
+        }
+    }
+    for (uint k = 0u; k < 2u; ++k) {
+        if (k < light_tiles(n_lights)) {
+            vec4 v = vec4(0.0);
+            for (uint c = 0u; c < 4u; ++c) {
+                uint l = 4u * k + c;
+                if (l < n_lights) {
+                    vec3 d = light_dir[l].xyz;
+                    float dn = dot(d, n);
+                    // Below the horizon the light adds nothing; its cone would
+                    // only meet the surface itself.
+                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1, res) : 0.0;
+                }
+            }
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);
+        }
+    }
+}

@@ -1,0 +1,22 @@
+// What the cone tracer, the upsample and the resolve agree on: the camera
+// ray of a pixel and how the visibility tiles are laid out. A trace sample
+// is the world position of the G-buffer pixel `gbuffer_downsample` kept
+// (its index in the block is in the trace normal's w).
+#ifndef DIROCC_TRACE_COMMON_GLSL
+#define DIROCC_TRACE_COMMON_GLSL
+
+// World position of full-resolution pixel `fp` at depth `depth` (pixel row 0
+// is the top of the image: NDC y = +1, the flipped viewport).
+vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
+    vec2 ndc = vec2((fp.x + 0.5) / full.x * 2.0 - 1.0, 1.0 - (fp.y + 0.5) / full.y * 2.0);
+    vec4 w = inv_view_proj * vec4(ndc, depth, 1.0);
+    return w.xyz / w.w;
+}
+
+// Visibility tiles, stacked vertically (tile k = rows [k·H, (k+1)·H)):
+// tile 0 = (AO, bent normal xyz); then ceil(N/4) tiles of sector
+// visibilities V_i (4 per texel); then ceil(L/4) tiles of light visibilities.
+uint sector_tiles(uint sectors) { return (sectors + 3u) / 4u; }
+uint light_tiles(uint lights) { return (lights + 3u) / 4u; }
+
+#endif

@@ -1,0 +1,110 @@
+//! Directional occlusion: the methods the resolve offers, the cone-tracing
+//! parameters shared by the GPU tracer (`shaders/cone_trace.comp`) and its
+//! CPU f64 twin (`reference`).
+
+pub mod reference;
+
+/// `--method`: how the resolve turns visibility into irradiance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// No occlusion: E(n) from the classic irradiance map.
+    None,
+    /// Ambient occlusion: E(n) · AO (classic map of the original environment).
+    Ao,
+    /// Bent normal: E(bent) · AO (classic map of the original environment).
+    BentNormal,
+    /// Multi-irradiance mapping: Σ V_i E_i(n) + Σ V_l E_l(n).
+    #[default]
+    Multi,
+}
+
+impl Method {
+    /// The resolve's method code (`METHOD_*` in resolve.comp).
+    pub fn code(self) -> u32 {
+        match self {
+            Method::None => 0,
+            Method::Ao => 1,
+            Method::BentNormal => 2,
+            Method::Multi => 3,
+        }
+    }
+
+    /// The name `--method` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::None => "none",
+            Method::Ao => "ao",
+            Method::BentNormal => "bent-normal",
+            Method::Multi => "multi",
+        }
+    }
+
+    pub fn traces(self) -> bool {
+        self != Method::None
+    }
+}
+
+/// How cones march (DESIGN.md §3 and the header of `cone_trace.comp`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct TraceParams {
+    /// Step length as a fraction of the sample footprint (its diameter).
+    pub step: f32,
+    /// Accumulated opacity at which a cone stops (counts as that opaque).
+    pub opaque: f32,
+    /// Extra height, in voxels, that the self-occlusion guard adds to a
+    /// surface's own voxel slab (‖n‖₁ voxels), for interpolated normals.
+    pub guard_margin: f32,
+    /// Opacity model: 0 = coverage (1 − (1 − a)^step); σ > 0 = density
+    /// (1 − exp(−σ a Δ), Δ the step in voxels): see `cone_trace.comp`.
+    /// Default 0.5: a voxel a plane passes through stops about a third of
+    /// the random lines crossing it (Cauchy–Crofton: σ ≈ 0.6 per voxel), and
+    /// the analytic wall-foot case (tests/occlusion.rs) lands on AO = 0.497
+    /// with 0.5, where the coverage model leaks (0.68; a closed room lets in
+    /// 43 % of the sky against 7.5 %).
+    pub density: f32,
+    /// How the voxel pyramid is filtered.
+    pub filter: VoxelFilter,
+}
+
+/// `--voxel-filter`: trilinear voxel lookups by the texture unit, or
+/// computed from texel fetches with float weights (the reference's numbers;
+/// hardware filters quantize the weights, see `cone_trace.comp`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VoxelFilter {
+    #[default]
+    Hardware,
+    Exact,
+}
+
+impl Default for TraceParams {
+    fn default() -> Self {
+        TraceParams { step: 0.5, opaque: 0.995, guard_margin: 0.5, density: 0.5, filter: VoxelFilter::Hardware }
+    }
+}
+
+impl TraceParams {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.step.is_finite() && self.step >= 0.05 && self.step <= 4.0) {
+            return Err(format!("--cone-step {}: expected 0.05..=4 (a fraction of the cone footprint)", self.step));
+        }
+        if !(self.opaque > 0.0 && self.opaque <= 1.0) {
+            return Err(format!("opaque threshold {} outside (0, 1]", self.opaque));
+        }
+        if !(self.guard_margin.is_finite() && self.guard_margin >= 0.0) {
+            return Err(format!("guard margin {} must be ≥ 0", self.guard_margin));
+        }
+        if !(self.density.is_finite() && self.density >= 0.0) {
+            return Err(format!("--cone-density {}: expected ≥ 0 (0 = coverage model)", self.density));
+        }
+        Ok(())
+    }
+}
+
+/// Layout of the visibility tiles (`trace_common.glsl`): tile 0 holds AO and
+/// the bent normal, then ceil(N/4) tiles of sector visibilities, then
+/// ceil(L/4) tiles of light visibilities.
+pub fn visibility_tiles(sectors: u32, lights: u32) -> u32 {
+    1 + sectors.div_ceil(4) + lights.div_ceil(4)
+}

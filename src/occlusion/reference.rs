@@ -1,0 +1,154 @@
+//! The CPU twin of `shaders/cone_trace.comp`, in f64, over the same voxel
+//! mip data read back from the GPU: the same start lift, footprints, guard,
+//! step, opacity correction and termination, and trilinear filtering as the
+//! Vulkan spec defines it for a LINEAR/LINEAR, clamp-to-edge sampler.
+
+use super::TraceParams;
+use crate::hemisphere::{tangent_frame, ConeSet, SectorLayout};
+use crate::voxel::VoxelGrid;
+use glam::DVec3;
+
+/// Must equal `MAX_STEPS` in cone_trace.comp.
+pub const MAX_STEPS: usize = 4096;
+
+/// The voxel pyramid as the sampler sees it: level k holds (R >> k)³
+/// coverages in [0, 1], `[z][y][x]`.
+pub struct VoxelPyramid {
+    pub resolution: u32,
+    pub levels: Vec<Vec<f32>>,
+}
+
+impl VoxelPyramid {
+    /// From unorm8 levels (as read back).
+    pub fn from_unorm(resolution: u32, levels: &[Vec<u8>]) -> VoxelPyramid {
+        VoxelPyramid {
+            resolution,
+            levels: levels.iter().map(|l| l.iter().map(|&b| b as f32 / 255.0).collect()).collect(),
+        }
+    }
+
+    fn texel(&self, level: usize, i: [i64; 3]) -> f64 {
+        let r = (self.resolution as i64 >> level).max(1);
+        let c = |v: i64| v.clamp(0, r - 1);
+        let (x, y, z) = (c(i[0]), c(i[1]), c(i[2]));
+        self.levels[level][((z * r + y) * r + x) as usize] as f64
+    }
+
+    fn bilinear_level(&self, level: usize, x: DVec3) -> f64 {
+        let scale = (1u64 << level) as f64;
+        let u = x / scale - DVec3::splat(0.5);
+        let i0 = u.floor();
+        let a = u - i0;
+        let base = [i0.x as i64, i0.y as i64, i0.z as i64];
+        let mut sum = 0.0;
+        for k in 0..8 {
+            let o = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
+            let w = (0..3).map(|d| if o[d] == 1 { a[d] } else { 1.0 - a[d] }).product::<f64>();
+            sum += w * self.texel(level, [base[0] + o[0] as i64, base[1] + o[1] as i64, base[2] + o[2] as i64]);
+        }
+        sum
+    }
+
+    /// `textureLod(voxels, x / R, lod)` with x in level-0 voxel units.
+    pub fn sample(&self, x: DVec3, lod: f64) -> f64 {
+        let q = (self.levels.len() - 1) as f64;
+        let lod = lod.clamp(0.0, q);
+        let lo = lod.floor();
+        let hi = (lo + 1.0).min(q);
+        let d = lod - lo;
+        let a = self.bilinear_level(lo as usize, x);
+        if d == 0.0 {
+            return a;
+        }
+        (1.0 - d) * a + d * self.bilinear_level(hi as usize, x)
+    }
+}
+
+/// Everything one trace pixel yields.
+#[derive(Clone, Debug)]
+pub struct PixelVisibility {
+    pub cones: Vec<f64>,
+    pub ao: f64,
+    pub bent: DVec3,
+    pub sectors: Vec<f64>,
+    pub lights: Vec<f64>,
+}
+
+/// Where a pixel's cones start and how high above the tangent plane.
+struct Start {
+    origin: DVec3,
+    lift: f64,
+    margin: f64,
+    l1: f64,
+}
+
+fn start(grid: &VoxelGrid, params: &TraceParams, world: DVec3, n: DVec3) -> Start {
+    let l1 = n.x.abs() + n.y.abs() + n.z.abs();
+    let margin = params.guard_margin as f64;
+    let lift = 1.5 * l1 + margin;
+    Start { origin: grid.to_voxel(world) + n * lift, lift, margin, l1 }
+}
+
+fn trace_cone(voxels: &VoxelPyramid, params: &TraceParams, s: &Start, dir: DVec3, tan_half: f64, dn: f64) -> f64 {
+    let res = voxels.resolution as f64;
+    let step = params.step as f64;
+    let mut occ = 0.0;
+    let mut t = 1.0;
+    for _ in 0..MAX_STEPS {
+        let x = s.origin + dir * t;
+        if x.min_element() < 0.0 || x.max_element() > res {
+            break;
+        }
+        let h = s.lift + t * dn;
+        let c = (2.0 * t * tan_half).min((h - s.margin) / (3.0 * s.l1)).max(1.0);
+        let a = voxels.sample(x, c.log2()).clamp(0.0, 1.0);
+        let density = params.density as f64;
+        let a = if density > 0.0 { 1.0 - (-density * a * step * c).exp() } else { 1.0 - (1.0 - a).powf(step) };
+        occ += (1.0 - occ) * a;
+        if occ >= params.opaque as f64 {
+            break;
+        }
+        t += step * c;
+    }
+    1.0 - occ
+}
+
+/// Cone-traced visibility at a surface point (world position, unit normal),
+/// and toward each light (unit direction, half-angle).
+pub fn trace_pixel(
+    voxels: &VoxelPyramid,
+    grid: &VoxelGrid,
+    cones: &ConeSet,
+    layout: &SectorLayout,
+    params: &TraceParams,
+    world: DVec3,
+    n: DVec3,
+    lights: &[(DVec3, f64)],
+) -> PixelVisibility {
+    let n = n.normalize();
+    let s = start(grid, params, world, n);
+    let frame = tangent_frame(n);
+    let mut v = Vec::with_capacity(cones.len());
+    let mut bent = DVec3::ZERO;
+    for j in 0..cones.len() {
+        let d = frame.to_world(cones.axes[j]).normalize();
+        let vj = trace_cone(voxels, params, &s, d, cones.half_angles[j].tan(), d.dot(n));
+        bent += cones.weights[j] * vj * d;
+        v.push(vj);
+    }
+    let total: f64 = cones.weights.iter().sum();
+    let ao = cones.weights.iter().zip(&v).map(|(w, x)| w * x).sum::<f64>() / total;
+    let bent = if bent.length() > 1e-6 { bent.normalize() } else { n };
+    let lights = lights
+        .iter()
+        .map(|&(d, alpha)| {
+            let dn = d.dot(n);
+            if dn > 0.0 {
+                trace_cone(voxels, params, &s, d, alpha.tan(), dn)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    PixelVisibility { sectors: layout.sector_visibility(cones, &v), cones: v, ao, bent, lights }
+}

@@ -1,0 +1,83 @@
+//! `gbuffer_downsample` (compute): position and normal at the trace resolution,
+//! one full-resolution pixel kept per block — the nearest (see the shader's
+//! header for why). Shader: `gbuffer_downsample.comp`.
+
+use super::cone_trace::TraceInputs;
+use super::gbuffer::GBuffer;
+use crate::error::Result;
+use crate::gpu::{vk, Bind, BindingKind, Gpu, Pipeline, SamplerKind};
+use crate::graph::{Access, FrameGraph, Queue, Stage};
+use crate::shaders::Shaders;
+
+/// xyz world position, w = 1 on geometry.
+pub const TRACE_POSITION_FORMAT: vk::Format = super::gbuffer::POSITION_FORMAT;
+/// xyz normal, w: which pixel of the block was kept (an exact small integer).
+pub const TRACE_NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+/// `--trace-scale` values: trace pixels per full pixel, per axis, and the
+/// block size each stands for.
+pub const TRACE_SCALES: [(f32, u32); 3] = [(1.0, 1), (0.5, 2), (0.25, 4)];
+
+pub fn trace_factor(scale: f32) -> std::result::Result<u32, String> {
+    TRACE_SCALES
+        .iter()
+        .find(|(s, _)| (*s - scale).abs() < 1e-6)
+        .map(|(_, f)| *f)
+        .ok_or_else(|| format!("--trace-scale {scale}: expected one of 1, 0.5, 0.25"))
+}
+
+pub fn trace_size(full: [u32; 2], factor: u32) -> [u32; 2] {
+    [full[0].div_ceil(factor), full[1].div_ceil(factor)]
+}
+
+pub struct GBufferDownsamplePass {
+    pipeline: Pipeline,
+}
+
+impl GBufferDownsamplePass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        use BindingKind::*;
+        let pipeline = Pipeline::compute(
+            gpu,
+            "gbuffer_downsample",
+            &shaders.get("gbuffer_downsample.comp")?,
+            &[SampledImage, SampledImage, SampledImage, StorageImage, StorageImage],
+            32,
+        )?;
+        Ok(GBufferDownsamplePass { pipeline })
+    }
+
+    /// The trace inputs at `factor` (1: the G-buffer itself, no pass).
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, gb: GBuffer, full: [u32; 2], factor: u32) -> TraceInputs {
+        if factor == 1 {
+            g.skip("gbuffer_downsample", "trace-scale 1: the cone tracer reads the G-buffer itself");
+            return TraceInputs { position: gb.position, normal: gb.normal, size: full, factor };
+        }
+        let size = trace_size(full, factor);
+        let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
+        let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
+        let push = [size[0], size[1], full[0], full[1], factor, 0, 0, 0];
+        let pipeline = &self.pipeline;
+        let sampled = Access::Sampled(Stage::Compute);
+        let write = Access::StorageWrite(Stage::Compute);
+        g.pass("gbuffer_downsample", Queue::Compute)
+            .read(gb.depth, sampled)
+            .read(gb.normal, sampled)
+            .read(gb.position, sampled)
+            .write(position, write)
+            .write(normal, write)
+            .record(move |cx| {
+                let binds = [
+                    Bind::Sampled(cx.image(gb.depth), SamplerKind::Nearest),
+                    Bind::Sampled(cx.image(gb.normal), SamplerKind::Nearest),
+                    Bind::Sampled(cx.image(gb.position), SamplerKind::Nearest),
+                    Bind::StorageImage(cx.image(position), 0),
+                    Bind::StorageImage(cx.image(normal), 0),
+                ];
+                cx.rec.bind(pipeline, &binds, bytemuck::cast_slice(&push))?;
+                cx.rec.dispatch_cover([size[0], size[1], 1], [8, 8, 1]);
+                Ok(())
+            });
+        TraceInputs { position, normal, size, factor }
+    }
+}

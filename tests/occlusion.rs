@@ -1,0 +1,398 @@
+//! Directional occlusion end to end (lavapipe, validation on): the cone
+//! tracer against analytic cases and against its CPU twin, the upsample's
+//! hard cases, and the methods against each other.
+
+mod common;
+
+use dirocc::camera::Camera;
+use dirocc::env::EnvMap;
+use dirocc::hemisphere::{ConeSet, SectorLayout};
+use dirocc::occlusion::reference::{trace_pixel, VoxelPyramid};
+use dirocc::occlusion::Method;
+use dirocc::passes::resolve::OutputQuantity;
+use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
+use dirocc::scene::procedural::{box_mesh, quad_grid, uv_sphere, Facing};
+use dirocc::scene::{Instance, Mesh, Scene};
+use dirocc::shaders::Shaders;
+use glam::{DVec3, Mat4, Vec2, Vec3};
+
+fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
+    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new() };
+    for (mesh, at) in parts {
+        scene.instances.push(Instance {
+            name: mesh.name.clone(),
+            mesh: scene.meshes.len(),
+            transform: Mat4::from_translation(at),
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(mesh);
+    }
+    scene
+}
+
+fn camera(eye: Vec3, target: Vec3) -> Camera {
+    Camera { eye, target, up: Vec3::Y, fov_y_deg: 45.0 }
+}
+
+struct Frame {
+    images: FrameImages,
+    capture: Option<TraceCapture>,
+    culled: Vec<String>,
+}
+
+fn render_with(scene: &Scene, env: &EnvMap, mut settings: RenderSettings) -> Frame {
+    let gpu = common::gpu();
+    settings.capture = settings.method.traces();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, settings).expect("renderer");
+    r.render_frame(true).expect("frame");
+    let images = r.read_images().unwrap();
+    let capture = r.settings.capture.then(|| r.read_capture().unwrap());
+    let culled = r.timings.last().unwrap().culled.iter().map(|c| c.name.clone()).collect();
+    common::assert_all_finite(&images.hdr);
+    if let Some(c) = &capture {
+        common::assert_all_finite(&c.visibility);
+        common::assert_all_finite(&c.trace_visibility);
+    }
+    common::assert_no_validation_messages(&gpu);
+    Frame { images, capture, culled }
+}
+
+fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels: u32) -> RenderSettings {
+    let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
+    s.method = method;
+    s.sectors = sectors;
+    s.voxels = voxels;
+    s
+}
+
+/// World position and unit normal of trace pixel `p` (None: background).
+fn trace_position(c: &TraceCapture, p: [u32; 2]) -> Option<(DVec3, DVec3)> {
+    let i = (p[1] * c.trace_size[0] + p[0]) as usize;
+    let [x, y, z, w] = c.trace_position[i];
+    if w < 0.5 {
+        return None;
+    }
+    let nw = c.trace_normal[i];
+    let n = DVec3::new(nw[0] as f64, nw[1] as f64, nw[2] as f64).normalize();
+    Some((DVec3::new(x as f64, y as f64, z as f64), n))
+}
+
+fn tile(c: &TraceCapture, vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
+    let _ = c;
+    vis[((p[1] + tile * size[1]) * size[0] + p[0]) as usize]
+}
+
+/// Uniform sky, one convex object: nothing occludes, so V_i = 1 and every
+/// method gives the furnace value E/π = L — seen from above and from below
+/// (normals at and around −Y, the frame singularity).
+#[test]
+fn furnace_every_method_on_a_convex_object() {
+    let _l = common::lock();
+    let scene = scene_of(vec![(uv_sphere("sphere", 1.0, 48, 24), Vec3::ZERO)]);
+    // Fine enough that the prefilters' own discretization stays below 1e-3.
+    let env = EnvMap::constant(256, 128, [1.0; 3]);
+    let views = [camera(Vec3::new(1.5, 1.8, 2.8), Vec3::ZERO), camera(Vec3::new(0.4, -3.2, 0.9), Vec3::ZERO)];
+    let cases = [
+        (Method::None, 1),
+        (Method::Ao, 1),
+        (Method::BentNormal, 1),
+        (Method::Multi, 1),
+        (Method::Multi, 3),
+        (Method::Multi, 5),
+        (Method::Multi, 15),
+    ];
+    let gpu = common::gpu();
+    for (method, n) in cases {
+        let mut s = settings([96, 64], views[0], method, n, 64);
+        s.capture = method.traces();
+        let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
+        // One renderer per case, both views: the prefilters run once.
+        for cam in views {
+            r.settings.camera = cam;
+            r.render_frame(true).unwrap();
+            let images = r.read_images().unwrap();
+            common::assert_all_finite(&images.hdr);
+            let geometry: Vec<&[f32; 4]> = images.hdr.iter().filter(|p| p[3] == 1.0).collect();
+            assert!(geometry.len() > 1000, "{method:?}: {} geometry pixels", geometry.len());
+            let worst =
+                geometry.iter().flat_map(|p| p[..3].iter()).map(|v| (*v as f64 - 1.0).abs()).fold(0.0, f64::max);
+            let mut worst_v = 0.0f64;
+            if method.traces() {
+                let c = r.read_capture().unwrap();
+                common::assert_all_finite(&c.visibility);
+                for (i, v) in c.visibility.iter().enumerate() {
+                    if images.hdr[i % (96 * 64)][3] == 1.0 {
+                        // Tile 0 is (AO, bent normal); later tiles are visibilities.
+                        let ch = if i < 96 * 64 { 1 } else { 4 };
+                        worst_v = v[..ch].iter().map(|x| (1.0 - *x as f64).abs()).fold(worst_v, f64::max);
+                    }
+                }
+            }
+            println!(
+                "furnace {method:?} N={n} eye {:?}: {} px, worst |E/π − L| {worst:.2e}, worst |1 − V| {worst_v:.2e}",
+                cam.eye,
+                geometry.len()
+            );
+            assert!(worst <= 1e-3, "{method:?} N={n}: furnace error {worst:e}");
+            assert!(worst_v <= 1e-3, "{method:?} N={n}: visibility off 1 by {worst_v:e}");
+        }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+/// A closed room seen from inside: every cone ends in a wall.
+#[test]
+fn closed_box_is_dark() {
+    let _l = common::lock();
+    // Walls ~3 voxels thick (nested shells), so that at least the finest
+    // samples see solid occupancy.
+    let shells =
+        (0..6).map(|k| (box_mesh("room", Vec3::ZERO, Vec3::splat(1.0 + 0.02 * k as f32), Facing::Inward), Vec3::ZERO));
+    let scene = scene_of(shells.collect());
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let cam = camera(Vec3::new(0.5, 0.3, 0.6), Vec3::new(-0.8, -0.6, -0.9));
+    for method in [Method::Ao, Method::Multi] {
+        let f = render_with(&scene, &env, settings([96, 64], cam, method, 5, 64));
+        let geometry: Vec<&[f32; 4]> = f.images.hdr.iter().filter(|p| p[3] == 1.0).collect();
+        assert_eq!(geometry.len(), 96 * 64, "the camera sees only walls");
+        let max = geometry.iter().flat_map(|p| p[..3].iter()).fold(0.0f32, |m, v| m.max(*v));
+        let mean = geometry.iter().map(|p| p[0] as f64).sum::<f64>() / geometry.len() as f64;
+        println!("closed box {method:?}: E/(πL) max {max:.4}, mean {mean:.4}");
+        // Measured 0.075 (density model, σ = 0.5): see TraceParams::density.
+        assert!(max <= 0.1, "{method:?}: closed box lets in {max} of the sky");
+    }
+}
+
+/// A floor beside a tall wall under a uniform sky: the wall hides exactly
+/// the half of the hemisphere facing it (an infinite wall does so at any
+/// distance), so AO = 1/2 and E = πL/2.
+#[test]
+fn wall_foot_is_half_occluded() {
+    let _l = common::lock();
+    let floor = quad_grid("floor", Vec2::splat(8.0), [4, 4]);
+    let wall = box_mesh("wall", Vec3::new(0.0, 2.0, 0.0), Vec3::new(4.0, 2.0, 0.02), Facing::Outward);
+    let scene = scene_of(vec![(floor, Vec3::ZERO), (wall, Vec3::ZERO)]);
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let cam = camera(Vec3::new(0.3, 1.2, 1.6), Vec3::new(0.0, 0.0, 0.25));
+    let size = [128, 96];
+    let f = render_with(&scene, &env, settings(size, cam, Method::Ao, 1, 128));
+    let c = f.capture.as_ref().unwrap();
+    let vs = c.grid.voxel_size as f64;
+    let (mut sum, mut count, mut worst) = (0.0, 0, 0.0f64);
+    for y in 0..c.trace_size[1] {
+        for x in 0..c.trace_size[0] {
+            let Some((p, n)) = trace_position(c, [x, y]) else { continue };
+            // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
+            let d = (p.z - 0.02) / vs;
+            if n.y > 0.99 && p.y.abs() < 1e-3 && (4.0..12.0).contains(&d) && p.x.abs() < 2.0 {
+                let ao = tile(c, &c.trace_visibility, c.trace_size, 0, [x, y])[0] as f64;
+                sum += ao;
+                count += 1;
+                worst = worst.max((ao - 0.5).abs());
+            }
+        }
+    }
+    assert!(count >= 50, "only {count} floor samples near the wall");
+    let mean = sum / count as f64;
+    println!("wall foot: {count} samples, mean AO {mean:.4}, worst |AO − 1/2| {worst:.4}");
+    // Measured mean 0.497, worst 0.089 (15 cones, density σ = 0.5).
+    assert!((mean - 0.5).abs() <= 0.03 && worst <= 0.12, "AO near the wall: mean {mean}, worst {worst}");
+}
+
+/// N = 1 multi is AO by construction (one sector over all cones, the
+/// classic map when no light is extracted).
+#[test]
+fn multi_with_one_sector_equals_ao() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let env =
+        EnvMap::load_exr(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/city.exr"))).unwrap();
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let ao = render_with(&scene, &env, settings([128, 72], cam, Method::Ao, 1, 64));
+    let multi = render_with(&scene, &env, settings([128, 72], cam, Method::Multi, 1, 64));
+    let mut worst = 0.0f64;
+    let mut darker = 0;
+    let none = render_with(&scene, &env, settings([128, 72], cam, Method::None, 1, 64));
+    for ((a, m), u) in ao.images.hdr.iter().zip(&multi.images.hdr).zip(&none.images.hdr) {
+        for ch in 0..3 {
+            worst = worst.max((a[ch] as f64 - m[ch] as f64).abs() / (a[ch] as f64).abs().max(1e-6));
+        }
+        darker += (a[3] == 1.0 && a[0] < u[0] * 0.98) as usize;
+    }
+    println!("multi N=1 vs ao: worst relative difference {worst:.2e}; {darker} pixels occluded by > 2 %");
+    assert!(worst <= 1e-5, "multi N=1 differs from ao by {worst:e}");
+    assert!(darker > 100, "occlusion darkens only {darker} pixels: the test would not see a difference");
+}
+
+/// The GPU tracer against its f64 twin on the same voxels and the same
+/// trace inputs, at random visible pixels, with the lights' shadow cones.
+fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
+    let scene = Scene::default_scene();
+    let env =
+        EnvMap::load_exr(std::path::Path::new(&format!("{}/assets/env/{env_name}.exr", env!("CARGO_MANIFEST_DIR"))))
+            .unwrap();
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let size = [160, 90];
+    let mut s = settings(size, cam, Method::Multi, sectors, 64);
+    s.trace_factor = factor;
+    s.trace.filter = dirocc::occlusion::VoxelFilter::Exact;
+    let gpu = common::gpu();
+    s.capture = true;
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).unwrap();
+    r.render_frame(true).unwrap();
+    let c = r.read_capture().unwrap();
+    let lights: Vec<(DVec3, f64)> = r.lights().iter().map(|l| (DVec3::from(l.direction), l.half_angle())).collect();
+    common::assert_no_validation_messages(&gpu);
+    let voxels = VoxelPyramid::from_unorm(c.grid.resolution, &c.voxel_levels);
+    let cones = ConeSet::new(15).unwrap();
+    let layout = SectorLayout::new(&cones, sectors).unwrap();
+    let mut seed = 0x9e3779b97f4a7c15u64;
+    let (mut checked, mut worst, mut occluded) = (0, 0.0f64, 0);
+    let tiles_s = (sectors as u32).div_ceil(4);
+    while checked < 150 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let p = [(seed % c.trace_size[0] as u64) as u32, ((seed >> 20) % c.trace_size[1] as u64) as u32];
+        let Some((world, n)) = trace_position(&c, p) else { continue };
+        let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &lights);
+        let t0 = tile(&c, &c.trace_visibility, c.trace_size, 0, p);
+        let mut gpu_values = vec![t0[0] as f64];
+        let mut cpu_values = vec![cpu.ao];
+        for i in 0..sectors {
+            gpu_values.push(tile(&c, &c.trace_visibility, c.trace_size, 1 + i as u32 / 4, p)[i % 4] as f64);
+            cpu_values.push(cpu.sectors[i]);
+        }
+        for (l, v) in cpu.lights.iter().enumerate() {
+            gpu_values.push(tile(&c, &c.trace_visibility, c.trace_size, 1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
+            cpu_values.push(*v);
+        }
+        for (k, (g, e)) in gpu_values.iter().zip(&cpu_values).enumerate() {
+            if (g - e).abs() > worst {
+                worst = (g - e).abs();
+                println!("  new worst {worst:.2e} at pixel {p:?} value {k}: gpu {g} cpu {e}");
+            }
+        }
+        let bent = DVec3::new(t0[1] as f64, t0[2] as f64, t0[3] as f64);
+        assert!(
+            bent.dot(cpu.bent) > 0.999,
+            "pixel {p:?} n {n}: bent normal {bent} vs {}; V gpu {gpu_values:?} cpu {cpu_values:?}",
+            cpu.bent
+        );
+        occluded += (cpu.ao < 0.95) as usize;
+        checked += 1;
+    }
+    println!(
+        "GPU vs CPU tracer (factor {factor}, N={sectors}, {} lights): {checked} pixels ({occluded} occluded), worst |ΔV| {worst:.2e}",
+        lights.len()
+    );
+    assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
+    assert!(worst <= 1e-3, "GPU and CPU cone tracing differ by {worst:e}");
+}
+
+#[test]
+fn gpu_cone_trace_matches_cpu_reference_quarter_resolution() {
+    let _l = common::lock();
+    gpu_matches_cpu(2, 3, "sky");
+}
+
+#[test]
+fn gpu_cone_trace_matches_cpu_reference_full_resolution() {
+    let _l = common::lock();
+    gpu_matches_cpu(1, 5, "city");
+}
+
+/// The upsample never invents a value: each full pixel's visibility lies
+/// within its 2×2 trace samples', and where one sample alone matches its
+/// depth (silhouettes, single-pixel features) it takes that sample's value.
+#[test]
+fn upsample_respects_depth_edges_and_thin_features() {
+    let _l = common::lock();
+    let mut scene = Scene::default_scene();
+    // Poles a few millimetres thick (under a full pixel at this size),
+    // planted through the floor (their lowest cones start inside geometry).
+    for k in 0..5 {
+        let pole = box_mesh("pole", Vec3::new(0.0, 0.4, 0.0), Vec3::new(0.004, 0.5, 0.004), Facing::Outward);
+        scene.instances.push(Instance {
+            name: "pole".into(),
+            mesh: scene.meshes.len(),
+            transform: Mat4::from_translation(Vec3::new(-0.6 + 0.35 * k as f32, 0.0, 1.9)),
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(pole);
+    }
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let size = [160, 90];
+    let f = render_with(&scene, &env, settings(size, cam, Method::Ao, 1, 64));
+    let c = f.capture.as_ref().unwrap();
+    let positions: Vec<Option<(DVec3, DVec3)>> = (0..c.trace_size[0] * c.trace_size[1])
+        .map(|i| trace_position(c, [i % c.trace_size[0], i / c.trace_size[0]]))
+        .collect();
+    let eye = cam.eye.as_dvec3();
+    let (mut inside, mut edges, mut single) = (0, 0, 0);
+    for y in 0..size[1] {
+        for x in 0..size[0] {
+            let v = c.visibility[(y * size[0] + x) as usize][0];
+            let hdr = f.images.hdr[(y * size[0] + x) as usize];
+            if hdr[3] == 0.0 {
+                assert_eq!(v, 1.0, "background pixel {x},{y}");
+                continue;
+            }
+            let u = [(x as f64 + 0.5) / 2.0 - 0.5, (y as f64 + 0.5) / 2.0 - 0.5];
+            let i0 = [u[0].floor() as i64, u[1].floor() as i64];
+            let mut taps = Vec::new();
+            for o in 0..4 {
+                let s = [
+                    (i0[0] + (o & 1)).clamp(0, c.trace_size[0] as i64 - 1) as u32,
+                    (i0[1] + (o >> 1)).clamp(0, c.trace_size[1] as i64 - 1) as u32,
+                ];
+                if let Some((p, _)) = positions[(s[1] * c.trace_size[0] + s[0]) as usize] {
+                    taps.push(((p - eye).length(), tile(c, &c.trace_visibility, c.trace_size, 0, s)[0]));
+                }
+            }
+            assert!(!taps.is_empty(), "geometry pixel {x},{y} without a geometry trace sample");
+            let lo = taps.iter().map(|t| t.1).fold(f32::MAX, f32::min);
+            let hi = taps.iter().map(|t| t.1).fold(f32::MIN, f32::max);
+            assert!(v >= lo - 1e-3 && v <= hi + 1e-3, "pixel {x},{y}: {v} outside the taps' [{lo}, {hi}]");
+            inside += 1;
+            let pq = c.position[(y * size[0] + x) as usize];
+            let d = (DVec3::new(pq[0] as f64, pq[1] as f64, pq[2] as f64) - eye).length();
+            let matching: Vec<_> = taps.iter().filter(|t| (t.0 - d).abs() < 0.01 * d).collect();
+            let others_far = taps.iter().all(|t| (t.0 - d).abs() < 0.01 * d || (t.0 - d).abs() > 0.2 * d);
+            if taps.iter().any(|t| (t.0 - d).abs() > 0.2 * d) {
+                edges += 1;
+                // A pixel matching one tap's depth alone takes that tap's value.
+                if matching.len() == 1 && others_far {
+                    single += 1;
+                    assert!(
+                        (v - matching[0].1).abs() <= 2e-3,
+                        "edge pixel {x},{y}: {v} vs its depth match {}",
+                        matching[0].1
+                    );
+                }
+            }
+        }
+    }
+    println!(
+        "upsample: {inside} geometry pixels within their taps, {edges} at depth edges, {single} single-match checks"
+    );
+    assert!(edges > 50 && single >= 10, "too few edges ({edges}) or single matches ({single}) to test");
+}
+
+/// Trace-scale 1: the tracer reads the G-buffer and there is no upsample.
+#[test]
+fn full_resolution_trace_has_no_upsample() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let mut s = settings([96, 54], cam, Method::Ao, 1, 64);
+    s.trace_factor = 1;
+    let f = render_with(&scene, &env, s);
+    assert!(f.culled.iter().any(|n| n == "upsample"), "{:?}", f.culled);
+    assert!(f.culled.iter().any(|n| n == "gbuffer_downsample"), "{:?}", f.culled);
+    let c = f.capture.unwrap();
+    assert_eq!(c.trace_size, [96, 54]);
+    assert_eq!(c.visibility, c.trace_visibility);
+}
