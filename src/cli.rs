@@ -5,7 +5,7 @@ use crate::camera::Camera;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
-use crate::occlusion::{Method, TraceParams};
+use crate::occlusion::{Method, TraceParams, VoxelFilter};
 use crate::output::write_image;
 use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
@@ -190,6 +190,9 @@ pub struct RenderArgs {
     /// coarse mips).
     #[arg(long, default_value_t = TraceParams::default().density)]
     pub cone_density: f32,
+    /// Voxel lookups: hardware trilinear, or exact float weights from texel fetches.
+    #[arg(long, value_enum, default_value_t = VoxelFilter::Hardware)]
+    pub voxel_filter: VoxelFilter,
     /// Show an intermediate image instead of the shaded frame: voxels, ao,
     /// sector:I, bent-normal, lights.
     #[arg(long, value_name = "VIEW")]
@@ -311,6 +314,7 @@ impl Loaded {
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
         settings.trace.step = args.cone_step;
         settings.trace.density = args.cone_density;
+        settings.trace.filter = args.voxel_filter;
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
 }

@@ -288,6 +288,24 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
     );
     assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
     assert!(worst <= 1e-3, "GPU and CPU cone tracing differ by {worst:e}");
+    // What the texture unit's filtering (the default) changes, same frame.
+    r.settings.trace.filter = dirocc::occlusion::VoxelFilter::Hardware;
+    r.render_frame(true).unwrap();
+    let h = r.read_capture().unwrap();
+    common::assert_no_validation_messages(&gpu);
+    let (mut max, mut sum, mut count) = (0.0f64, 0.0, 0);
+    for (i, (a, b)) in c.trace_visibility.iter().zip(&h.trace_visibility).enumerate() {
+        if c.trace_position[i % c.trace_position.len()][3] > 0.5 && i >= c.trace_position.len() {
+            for k in 0..4 {
+                let d = (a[k] as f64 - b[k] as f64).abs();
+                max = max.max(d);
+                sum += d;
+                count += 1;
+            }
+        }
+    }
+    println!("hardware vs exact voxel filtering: max |ΔV| {max:.2e}, mean {:.2e}", sum / count.max(1) as f64);
+    assert!(max <= 0.05, "hardware filtering moves V by {max}");
 }
 
 #[test]

@@ -1,0 +1,191 @@
+//! What occlusion costs, per method, in one run: the per-pass GPU medians of
+//! `ao`, `bent-normal` and `multi` (N = 1, 3, 5, 15) on the same scene,
+//! camera and cones, the ratios multi/ao and multi/bent-normal, and the cost
+//! of each extra sector (least-squares slope over N).
+//!
+//!     cargo run --release --example method_costs -- --scene generated:267000 --frames 20 \
+//!         [--width 1280 --height 720] [--side-by-side docs/methods.png] [--json out.json]
+//!
+//! Every `dirocc render` flag is accepted (`--env`, `--voxels`, `--cones`,
+//! `--trace-scale`, ...); `--method` and `--sectors` are set per column.
+//! Frame medians skip frame 0, which also voxelizes and prefilters.
+
+use clap::Parser;
+use dirocc::cli::{Loaded, RenderArgs};
+use dirocc::occlusion::Method;
+use dirocc::profile::{median, summarize};
+use dirocc::renderer::FrameImages;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+struct Args {
+    #[command(flatten)]
+    render: RenderArgs,
+    /// Writes ao | bent-normal | multi (default N) side by side as a PNG.
+    #[arg(long, value_name = "PATH")]
+    side_by_side: Option<PathBuf>,
+    /// Writes every column's per-pass medians and the ratios as JSON.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// Sector counts of the multi columns.
+    #[arg(long, value_delimiter = ',', default_value = "1,3,5,15")]
+    multi: Vec<usize>,
+}
+
+struct Column {
+    label: String,
+    method: Method,
+    sectors: usize,
+    passes: Vec<(String, f64)>,
+    frame_ms: f64,
+    lights: usize,
+    image: FrameImages,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let args = Args::parse();
+    if args.render.frames < 2 {
+        return Err("--frames must be at least 2 (frame 0 also voxelizes and prefilters)".into());
+    }
+    let loaded = Loaded::new(&args.render)?;
+    let mut configs = vec![(Method::Ao, 1), (Method::BentNormal, 1)];
+    configs.extend(args.multi.iter().map(|&n| (Method::Multi, n)));
+    let mut columns = Vec::new();
+    for (method, sectors) in configs {
+        let mut render = args.render.clone();
+        render.method = method;
+        render.sectors = sectors;
+        let mut r = loaded.renderer(&render)?;
+        let label = if method == Method::Multi { format!("multi N={sectors}") } else { method.name().to_string() };
+        eprintln!("{label}: {} frames at {}x{} ...", render.frames, render.width, render.height);
+        for i in 0..render.frames {
+            r.render_frame(i + 1 == render.frames)?;
+        }
+        let image = r.read_images()?;
+        let steady = &r.timings[1..];
+        let passes = summarize(steady).into_iter().map(|p| (p.name, p.median_ms)).collect();
+        let frame_ms = median(&steady.iter().map(|f| f.gpu_total_ms).collect::<Vec<_>>());
+        if r.gpu.validation_enabled && r.gpu.validation_messages() > 0 {
+            return Err(format!("{label}: {} validation message(s)", r.gpu.validation_messages()).into());
+        }
+        columns.push(Column { label, method, sectors, passes, frame_ms, lights: r.lights().len(), image });
+    }
+    report(&loaded, &args, &columns)?;
+    if let Some(path) = &args.side_by_side {
+        let default_n = args.render.sectors;
+        let pick = |m: Method| columns.iter().find(|c| c.method == m && (m != Method::Multi || c.sectors == default_n));
+        let panels: Vec<&FrameImages> = [Method::Ao, Method::BentNormal, Method::Multi]
+            .into_iter()
+            .filter_map(|m| pick(m).map(|c| &c.image))
+            .collect();
+        write_side_by_side(path, &panels)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dyn std::error::Error>> {
+    let r = &args.render;
+    println!(
+        "device {} · scene {} ({} triangles) · env {} · {}x{} · voxels {} · cones {} · trace-scale {} · {} frames (medians of frames 1..)",
+        loaded.gpu.info.name,
+        loaded.scene_name,
+        loaded.scene.triangle_count(),
+        loaded.env.name,
+        r.width,
+        r.height,
+        r.voxels,
+        r.cones,
+        r.trace_scale,
+        r.frames
+    );
+    let mut names: Vec<String> = Vec::new();
+    for c in columns {
+        for (n, _) in &c.passes {
+            if !names.contains(n) {
+                names.push(n.clone());
+            }
+        }
+    }
+    print!("{:<20}", "pass (median ms)");
+    for c in columns {
+        print!("{:>13}", c.label);
+    }
+    println!();
+    for n in &names {
+        print!("{n:<20}");
+        for c in columns {
+            match c.passes.iter().find(|(p, _)| p == n) {
+                Some((_, ms)) => print!("{ms:>13.3}"),
+                None => print!("{:>13}", "-"),
+            }
+        }
+        println!();
+    }
+    print!("{:<20}", "frame (gpu)");
+    for c in columns {
+        print!("{:>13.3}", c.frame_ms);
+    }
+    println!();
+    print!("{:<20}", "lights traced");
+    for c in columns {
+        print!("{:>13}", if c.method == Method::Multi { c.lights } else { 0 });
+    }
+    println!();
+    let frame = |m: Method| columns.iter().find(|c| c.method == m).map(|c| c.frame_ms);
+    let (ao, bent) = (frame(Method::Ao).unwrap_or(f64::NAN), frame(Method::BentNormal).unwrap_or(f64::NAN));
+    let multi: Vec<&Column> = columns.iter().filter(|c| c.method == Method::Multi).collect();
+    for c in &multi {
+        println!("multi N={:<3} / ao = {:.3}   / bent-normal = {:.3}", c.sectors, c.frame_ms / ao, c.frame_ms / bent);
+    }
+    let mut slope = f64::NAN;
+    if multi.len() >= 2 {
+        // Least-squares slope of frame time over N.
+        let xs: Vec<f64> = multi.iter().map(|c| c.sectors as f64).collect();
+        let ys: Vec<f64> = multi.iter().map(|c| c.frame_ms).collect();
+        let (mx, my) = (xs.iter().sum::<f64>() / xs.len() as f64, ys.iter().sum::<f64>() / ys.len() as f64);
+        let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+        let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+        slope = sxy / sxx;
+        println!("each extra sector: {:.3} ms ({:.2} % of the ao frame)", slope, 100.0 * slope / ao);
+    }
+    if let Some(path) = &args.json {
+        let cols: Vec<serde_json::Value> = columns
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "label": c.label, "method": c.method.name(), "sectors": c.sectors, "frame_median_ms": c.frame_ms,
+                    "lights": c.lights,
+                    "passes": c.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "median_ms": ms})).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        let json = serde_json::json!({
+            "device": loaded.gpu.info.name, "scene": loaded.scene_name, "triangles": loaded.scene.triangle_count(),
+            "env": loaded.env.name, "width": r.width, "height": r.height, "frames": r.frames, "voxels": r.voxels,
+            "cones": r.cones, "trace_scale": r.trace_scale, "columns": cols, "ms_per_sector": slope,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)?;
+    }
+    Ok(())
+}
+
+fn write_side_by_side(path: &PathBuf, panels: &[&FrameImages]) -> Result<(), Box<dyn std::error::Error>> {
+    let (w, h) = (panels[0].width as usize, panels[0].height as usize);
+    let total = w * panels.len();
+    let mut rgba = vec![0u8; total * h * 4];
+    for (k, p) in panels.iter().enumerate() {
+        for y in 0..h {
+            let src = &p.display[y * w * 4..(y + 1) * w * 4];
+            let at = (y * total + k * w) * 4;
+            rgba[at..at + w * 4].copy_from_slice(src);
+        }
+    }
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut enc = png::Encoder::new(file, total as u32, h as u32);
+    enc.set_color(png::ColorType::Rgba);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()?.write_image_data(&rgba)?;
+    Ok(())
+}
