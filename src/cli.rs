@@ -96,8 +96,22 @@ pub struct PrefilterArgs {
     /// Write the extracted lights as JSON (an empty list, with the reason, if none).
     #[arg(long, value_name = "FILE.json")]
     pub lights: Option<PathBuf>,
+    /// Size of each sector map (lat-long, pole-aligned rows).
+    #[arg(long = "sector-map", value_name = "WxH", default_value = "64x32", value_parser = parse_size)]
+    pub map_size: [u32; 2],
     #[command(flatten)]
     pub gpu: DeviceArgs,
+}
+
+fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
+    let parts: Vec<&str> = s.split(['x', 'X']).collect();
+    match parts.as_slice() {
+        [w, h] => Ok([
+            w.trim().parse().map_err(|e| format!("{s:?}: {e}"))?,
+            h.trim().parse().map_err(|e| format!("{s:?}: {e}"))?,
+        ]),
+        _ => Err(format!("expected WxH, got {s:?}")),
+    }
 }
 
 fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
@@ -172,6 +186,9 @@ pub struct RenderArgs {
     /// multi (Σ V_i E_i(n) + extracted lights). All trace the same cones.
     #[arg(long, value_enum, default_value_t = Method::Multi)]
     pub method: Method,
+    /// Size of each sector map (lat-long, pole-aligned rows).
+    #[arg(long = "sector-map", value_name = "WxH", default_value = "64x32", value_parser = parse_size)]
+    pub sector_map: [u32; 2],
     /// Sector count N for multi (must divide --cones).
     #[arg(long, default_value_t = DEFAULT_SECTORS)]
     pub sectors: usize,
@@ -310,6 +327,7 @@ impl Loaded {
         settings.debug_level = args.debug_level;
         settings.method = args.method;
         settings.sectors = args.sectors;
+        settings.sector_map = args.sector_map;
         settings.cones = args.cones;
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
         settings.trace.step = args.cone_step;

@@ -10,7 +10,7 @@ use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
 use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
-use crate::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
+use crate::passes::env_sectors::{check_map_size, ConeTable, EnvSectorsPass};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
 use crate::shaders::Shaders;
 use glam::DVec3;
@@ -33,14 +33,15 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let extraction = extract(&env);
     println!("lights: {}", extraction.reason);
     let (n, k) = (layout.sectors, cones.len());
-    let [w, h] = SECTOR_MAP_SIZE;
+    check_map_size(args.map_size)?;
+    let [w, h] = args.map_size;
 
     let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
     let shaders = Shaders::embedded();
     let sectors = EnvSectorsPass::new(&gpu, &shaders)?;
     let table = ConeTable::upload(&gpu, &cones, &layout)?;
     let residual_gpu = EnvGpu::upload(&gpu, &extraction.residual)?;
-    let maps = sectors.render_maps(&gpu, &residual_gpu, &table)?;
+    let maps = sectors.render_maps(&gpu, &residual_gpu, &table, args.map_size)?;
     let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(0.0);
     println!("env_sectors: {n} maps of {w}x{h} in {ms:.1} ms (GPU)");
 

@@ -52,6 +52,8 @@ pub struct RenderSettings {
     pub cones: usize,
     /// Sector count N (`--sectors`, multi only).
     pub sectors: usize,
+    /// Tile size of each sector map (`--sector-map`).
+    pub sector_map: [u32; 2],
     /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
     pub trace_factor: u32,
     pub trace: TraceParams,
@@ -74,6 +76,7 @@ impl RenderSettings {
             method: Method::default(),
             cones: 15,
             sectors: DEFAULT_SECTORS,
+            sector_map: crate::passes::env_sectors::SECTOR_MAP_SIZE,
             trace_factor: 2,
             trace: TraceParams::default(),
             capture: false,
@@ -375,7 +378,7 @@ impl Renderer {
             };
             Some(SectorMaps {
                 pass: EnvSectorsPass::new(&self.gpu, shaders)?,
-                image: EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32)?,
+                image: EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?,
                 residual,
                 made: None,
             })
@@ -553,7 +556,7 @@ impl Renderer {
             Some((version, frame)) if version == self.env_version => {
                 g.skip("env_sectors", format!("environment and layout unchanged since frame {frame}"));
             }
-            _ => m.pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps),
+            _ => m.pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps, s.sector_map),
         }
         (maps, self.cone_table.sectors)
     }

@@ -7,7 +7,7 @@ use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
-use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 
@@ -96,7 +96,7 @@ fn sector_maps_per_texel_match_f64() {
     let layout = SectorLayout::new(&cones, 5).unwrap();
     let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
     let env = asset("esplanade");
-    let maps = pass.render_maps(&gpu, &EnvGpu::upload(&gpu, &env).unwrap(), &table).unwrap();
+    let maps = pass.render_maps(&gpu, &EnvGpu::upload(&gpu, &env).unwrap(), &table, SECTOR_MAP_SIZE).unwrap();
     let [w, h] = maps.size;
     let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
     let mut worst = 0.0f64;
@@ -139,6 +139,7 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         reference: false,
         at: Some(normals),
         lights: Some(lights.clone()),
+        map_size: SECTOR_MAP_SIZE,
         gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
     };
     dirocc::cli::run(dirocc::cli::Cli { command: Some(dirocc::cli::Command::Prefilter(args)) }).unwrap();

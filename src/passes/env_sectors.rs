@@ -12,11 +12,22 @@ use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::renderer::{frame_timing, FrameTiming};
 use crate::shaders::Shaders;
 
-/// Tile size of one sector map. Each texel classifies the env texels near
-/// sector borders, so a tile costs more than the classic map's texels; 64×32
-/// keeps lavapipe's prefilter of 15 tiles within seconds. The lookup error
-/// it leaves is measured in tests/sectors.rs.
+/// Default tile size of one sector map (`--sector-map WxH`). Each texel
+/// classifies the env texels near sector borders, so a tile costs more than
+/// the classic map's texels; 64×32 keeps lavapipe's prefilter of 5 tiles of
+/// a 512×256 map near 16 s. The lookup error it leaves is measured in
+/// tests/sectors.rs.
 pub const SECTOR_MAP_SIZE: [u32; 2] = [64, 32];
+
+/// Checks a `--sector-map` size: at least 8×4 (pole rows plus interior),
+/// at most 1024×512.
+pub fn check_map_size(size: [u32; 2]) -> Result<()> {
+    let [w, h] = size;
+    if !(8..=1024).contains(&w) || !(4..=512).contains(&h) {
+        return Err(Error::Invalid(format!("--sector-map {w}x{h}: expected 8x4 up to 1024x512")));
+    }
+    Ok(())
+}
 
 /// `MAX_CONES` in `sectors.glsl`.
 pub const MAX_CONES: usize = 24;
@@ -115,18 +126,28 @@ impl EnvSectorsPass {
         })
     }
 
-    pub fn create_maps(gpu: &Gpu, sectors: u32) -> Result<Image> {
+    /// N stacked tiles of `size`.
+    pub fn create_maps(gpu: &Gpu, sectors: u32, size: [u32; 2]) -> Result<Image> {
+        check_map_size(size)?;
         let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
-        let [w, h] = SECTOR_MAP_SIZE;
+        let [w, h] = size;
         Image::new(gpu, "sector maps", ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, w, h * sectors, usage))
     }
 
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, cones: &'a ConeTable, maps: ResourceId) {
+    /// Adds the prefilter writing `maps` (from `create_maps` with `size`).
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        env: &'a EnvGpu,
+        cones: &'a ConeTable,
+        maps: ResourceId,
+        size: [u32; 2],
+    ) {
         let [blocks, angles, weighted] = env.import(g);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
-        let push = env.push(SECTOR_MAP_SIZE, 0, [cones.cones, cones.sectors]);
+        let push = env.push(size, 0, [cones.cones, cones.sectors]);
         let pipeline = &self.map_pipeline;
-        let [w, h] = SECTOR_MAP_SIZE;
+        let [w, h] = size;
         let sectors = cones.sectors;
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_sectors", Queue::Compute)
@@ -166,9 +187,9 @@ impl EnvSectorsPass {
     }
 
     /// Prefilters the maps in a frame of their own and reads them back.
-    pub fn render_maps(&self, gpu: &Gpu, env: &EnvGpu, cones: &ConeTable) -> Result<SectorMaps> {
-        let image = Self::create_maps(gpu, cones.sectors)?;
-        let [w, h] = SECTOR_MAP_SIZE;
+    pub fn render_maps(&self, gpu: &Gpu, env: &EnvGpu, cones: &ConeTable, size: [u32; 2]) -> Result<SectorMaps> {
+        let image = Self::create_maps(gpu, cones.sectors, size)?;
+        let [w, h] = size;
         let bytes = (w * h * cones.sectors) as u64 * 16;
         let buffer = Buffer::new(
             gpu,
@@ -179,12 +200,12 @@ impl EnvSectorsPass {
         )?;
         let mut g = FrameGraph::new();
         let maps = g.import_image("sector maps", &image, ImportState::Undefined);
-        self.add(&mut g, env, cones, maps);
+        self.add(&mut g, env, cones, maps, size);
         let copy = super::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         super::readback::add(&mut g, &ResourceStates::default(), vec![copy]);
         g.release(maps, Access::Sampled(Stage::Compute));
         let done = g.run_once(gpu)?;
         let texels = bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec();
-        Ok(SectorMaps { image, size: SECTOR_MAP_SIZE, sectors: cones.sectors, texels, timing: frame_timing(done) })
+        Ok(SectorMaps { image, size, sectors: cones.sectors, texels, timing: frame_timing(done) })
     }
 }
