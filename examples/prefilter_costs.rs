@@ -58,7 +58,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let table = ConeTable::upload(&gpu, &cones, &layout)?;
             for &size in &sizes {
                 let maps = pass.render_maps(&gpu, &env_gpu, &table, size)?;
-                let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+                let ms =
+                    maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
                 let [w, h] = size;
                 let (mut max, mut sum, mut count) = (0.0f64, 0.0, 0);
                 let mut seed = 0x2545f4914f6cdd1du64;

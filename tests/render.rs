@@ -230,3 +230,34 @@ fn voxelize_command_writes_npy_and_sidecar() {
     assert!(cpu.iter().zip(&gpu).all(|(c, g)| *c == 0 || *g == 1), "GPU ⊇ CPU in the written arrays");
     assert!(cpu.iter().filter(|v| **v == 1).count() > 100);
 }
+
+#[test]
+fn passes_the_method_does_not_need_are_culled_with_reasons() {
+    let _l = common::lock();
+    let run = |method, env: &str, sectors| {
+        let mut args = small_args("culled.png");
+        args.method = method;
+        args.sectors = sectors;
+        args.voxels = 64;
+        args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));
+        let r = render(&args).unwrap();
+        common::assert_no_validation_messages(&r.gpu);
+        let f = &r.timings[0];
+        let ran: Vec<String> = f.passes.iter().map(|p| p.name.clone()).collect();
+        let culled: Vec<(String, String)> = f.culled.iter().map(|c| (c.name.clone(), c.reason.clone())).collect();
+        (ran, culled)
+    };
+    use dirocc::occlusion::Method;
+    // A diffuse map under multi: no light to extract, and N = 1 reads the classic map.
+    let (ran, culled) = run(Method::Multi, "city", 1);
+    let reason = |name: &str| culled.iter().find(|c| c.0 == name).map(|c| c.1.clone()).unwrap_or_default();
+    assert!(reason("light_extract").contains("no concentrated source"), "{culled:?}");
+    assert!(reason("env_sectors").contains("classic map"), "{culled:?}");
+    assert!(ran.contains(&"cone_trace".to_string()) && ran.contains(&"env_irradiance".to_string()), "{ran:?}");
+    // The baselines never prefilter sector maps; none traces nothing.
+    let (_, culled) = run(Method::Ao, "city", 5);
+    assert!(culled.iter().any(|c| c.0 == "env_sectors" && c.1.contains("method ao")), "{culled:?}");
+    let (ran, culled) = run(Method::None, "city", 5);
+    assert!(!ran.iter().any(|p| p == "cone_trace" || p == "voxelize"), "{ran:?}");
+    assert!(culled.iter().any(|c| c.0 == "cone_trace") && culled.iter().any(|c| c.0 == "voxelize"), "{culled:?}");
+}
