@@ -146,7 +146,7 @@ struct Voxels {
 
 /// The multi-irradiance maps of `multi`, prefiltered from the environment
 /// with its lights cut out.
-struct SectorMaps {
+struct SectorMapState {
     pass: EnvSectorsPass,
     image: Image,
     /// The environment they integrate: the residual when lights were
@@ -258,7 +258,7 @@ pub struct Renderer {
     display_readback: Option<Buffer>,
     readback_size: Option<[u32; 2]>,
     voxels: Option<Voxels>,
-    sector_maps: Option<SectorMaps>,
+    sector_maps: Option<SectorMapState>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and
     /// prefiltered.
     cone_table: ConeTable,
@@ -376,7 +376,7 @@ impl Renderer {
                 true => None,
                 false => Some(EnvGpu::upload(&self.gpu, &extraction.residual)?),
             };
-            Some(SectorMaps {
+            Some(SectorMapState {
                 pass: EnvSectorsPass::new(&self.gpu, shaders)?,
                 image: EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?,
                 residual,

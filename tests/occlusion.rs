@@ -77,8 +77,7 @@ fn trace_position(c: &TraceCapture, p: [u32; 2]) -> Option<(DVec3, DVec3)> {
     Some((DVec3::new(x as f64, y as f64, z as f64), n))
 }
 
-fn tile(c: &TraceCapture, vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
-    let _ = c;
+fn tile(vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
     vis[((p[1] + tile * size[1]) * size[0] + p[0]) as usize]
 }
 
@@ -185,7 +184,7 @@ fn wall_foot_is_half_occluded() {
             // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
             let d = (p.z - 0.02) / vs;
             if n.y > 0.99 && p.y.abs() < 1e-3 && (4.0..12.0).contains(&d) && p.x.abs() < 2.0 {
-                let ao = tile(c, &c.trace_visibility, c.trace_size, 0, [x, y])[0] as f64;
+                let ao = tile(&c.trace_visibility, c.trace_size, 0, [x, y])[0] as f64;
                 sum += ao;
                 count += 1;
                 worst = worst.max((ao - 0.5).abs());
@@ -256,15 +255,15 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
         let p = [(seed % c.trace_size[0] as u64) as u32, ((seed >> 20) % c.trace_size[1] as u64) as u32];
         let Some((world, n)) = trace_position(&c, p) else { continue };
         let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &lights);
-        let t0 = tile(&c, &c.trace_visibility, c.trace_size, 0, p);
+        let t0 = tile(&c.trace_visibility, c.trace_size, 0, p);
         let mut gpu_values = vec![t0[0] as f64];
         let mut cpu_values = vec![cpu.ao];
         for i in 0..sectors {
-            gpu_values.push(tile(&c, &c.trace_visibility, c.trace_size, 1 + i as u32 / 4, p)[i % 4] as f64);
+            gpu_values.push(tile(&c.trace_visibility, c.trace_size, 1 + i as u32 / 4, p)[i % 4] as f64);
             cpu_values.push(cpu.sectors[i]);
         }
         for (l, v) in cpu.lights.iter().enumerate() {
-            gpu_values.push(tile(&c, &c.trace_visibility, c.trace_size, 1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
+            gpu_values.push(tile(&c.trace_visibility, c.trace_size, 1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
             cpu_values.push(*v);
         }
         for (k, (g, e)) in gpu_values.iter().zip(&cpu_values).enumerate() {
@@ -366,7 +365,7 @@ fn upsample_respects_depth_edges_and_thin_features() {
                     (i0[1] + (o >> 1)).clamp(0, c.trace_size[1] as i64 - 1) as u32,
                 ];
                 if let Some((p, _)) = positions[(s[1] * c.trace_size[0] + s[0]) as usize] {
-                    taps.push(((p - eye).length(), tile(c, &c.trace_visibility, c.trace_size, 0, s)[0]));
+                    taps.push(((p - eye).length(), tile(&c.trace_visibility, c.trace_size, 0, s)[0]));
                 }
             }
             assert!(!taps.is_empty(), "geometry pixel {x},{y} without a geometry trace sample");
