@@ -413,3 +413,54 @@ fn full_resolution_trace_has_no_upsample() {
     assert_eq!(c.trace_size, [96, 54]);
     assert_eq!(c.visibility, c.trace_visibility);
 }
+
+/// The debug views show exactly the tracer's outputs.
+#[test]
+fn debug_views_show_the_visibility_tiles() {
+    use dirocc::renderer::DebugView;
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let scene = Scene::default_scene();
+    let env =
+        EnvMap::load_exr(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr"))).unwrap();
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let size = [96, 54];
+    let mut s = settings(size, cam, Method::Multi, 3, 64);
+    s.capture = true;
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
+    assert_eq!(r.lights().len(), 1, "{}", r.light_reason);
+    let px = (size[0] * size[1]) as usize;
+    for view in [DebugView::Ao, DebugView::Sector(2), DebugView::BentNormal, DebugView::Lights] {
+        r.settings.debug_view = Some(view);
+        r.render_frame(true).unwrap();
+        let img = r.read_images().unwrap();
+        let c = r.read_capture().unwrap();
+        common::assert_all_finite(&img.hdr);
+        let (mut worst, mut lit, mut shadowed) = (0.0f32, 0, 0);
+        for (i, p) in img.hdr.iter().enumerate().filter(|(_, p)| p[3] == 1.0) {
+            let t0 = c.visibility[i];
+            let want = match view {
+                DebugView::Ao => [t0[0]; 3],
+                DebugView::Sector(k) => [c.visibility[i + px * (1 + k as usize / 4)][k as usize % 4]; 3],
+                DebugView::BentNormal => [t0[1] * 0.5 + 0.5, t0[2] * 0.5 + 0.5, t0[3] * 0.5 + 0.5],
+                _ => {
+                    // One light: the shadow mask is its visibility where it is above the horizon.
+                    let v = c.visibility[i + px * 2][0];
+                    lit += (p[0] > 0.9) as usize;
+                    shadowed += (p[0] < 0.1) as usize;
+                    assert!((0.0..=1.0).contains(&p[0]), "mask {}", p[0]);
+                    [if p[0] > 0.0 { v } else { 0.0 }; 3]
+                }
+            };
+            for k in 0..3 {
+                worst = worst.max((p[k] - want[k]).abs());
+            }
+        }
+        println!("debug view {view}: worst |shown − tile| {worst:.2e}");
+        assert!(worst <= 1e-5, "{view}: {worst}");
+        if view == DebugView::Lights {
+            assert!(lit > 100 && shadowed > 20, "shadow mask: {lit} lit, {shadowed} shadowed");
+        }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
