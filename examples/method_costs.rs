@@ -171,21 +171,17 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     Ok(())
 }
 
-fn write_side_by_side(path: &PathBuf, panels: &[&FrameImages]) -> Result<(), Box<dyn std::error::Error>> {
+/// The panels next to each other, written like any render (atomically).
+fn write_side_by_side(path: &std::path::Path, panels: &[&FrameImages]) -> Result<(), Box<dyn std::error::Error>> {
     let (w, h) = (panels[0].width as usize, panels[0].height as usize);
-    let total = w * panels.len();
-    let mut rgba = vec![0u8; total * h * 4];
-    for (k, p) in panels.iter().enumerate() {
-        for y in 0..h {
-            let src = &p.display[y * w * 4..(y + 1) * w * 4];
-            let at = (y * total + k * w) * 4;
-            rgba[at..at + w * 4].copy_from_slice(src);
+    let mut joined =
+        FrameImages { width: (w * panels.len()) as u32, height: h as u32, hdr: Vec::new(), display: Vec::new() };
+    for y in 0..h {
+        for p in panels {
+            joined.hdr.extend_from_slice(&p.hdr[y * w..(y + 1) * w]);
+            joined.display.extend_from_slice(&p.display[y * w * 4..(y + 1) * w * 4]);
         }
     }
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    let mut enc = png::Encoder::new(file, total as u32, h as u32);
-    enc.set_color(png::ColorType::Rgba);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.write_header()?.write_image_data(&rgba)?;
+    dirocc::output::write_image(path, &joined)?;
     Ok(())
 }

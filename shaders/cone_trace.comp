@@ -51,6 +51,11 @@ layout(push_constant) uniform Push {
 // at least half a voxel cross the diagonal of a 512³ grid.
 const uint MAX_STEPS = 4096u;
 
+// The grid's resolution and top mip level, queried once per invocation in
+// main (not per sample).
+float grid_res;
+float top_level;
+
 // Trilinear filtering as the Vulkan spec defines it for a LINEAR/LINEAR,
 // clamp-to-edge sampler, with float weights from texel fetches: the same
 // numbers as the f64 reference, where hardware filters quantize the weights
@@ -62,7 +67,7 @@ float bilinear_level(int level, vec3 x) {
     ivec3 base = ivec3(i0);
     // Not textureSize(voxels, level): llvmpipe (Mesa 22.3) answers it for one
     // lane's level when the level differs across lanes.
-    int r = max(textureSize(voxels, 0).x >> level, 1);
+    int r = max(int(grid_res) >> level, 1);
     float sum = 0.0;
     for (int k = 0; k < 8; ++k) {
         ivec3 o = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
@@ -74,17 +79,16 @@ float bilinear_level(int level, vec3 x) {
 }
 
 float sample_voxels(vec3 x, float lod) {
-    float res = float(textureSize(voxels, 0).x);
-    if (pc.set.w == 0u) return textureLod(voxels, x / res, lod).r;
-    float q = float(textureQueryLevels(voxels) - 1);
-    lod = clamp(lod, 0.0, q);
+    if (pc.set.w == 0u) return textureLod(voxels, x / grid_res, lod).r;
+    lod = clamp(lod, 0.0, top_level);
     float lo = floor(lod);
     float d = lod - lo;
     float a = bilinear_level(int(lo), x);
-    return d > 0.0 ? mix(a, bilinear_level(int(min(lo + 1.0, q)), x), d) : a;
+    return d > 0.0 ? mix(a, bilinear_level(int(min(lo + 1.0, top_level)), x), d) : a;
 }
 
-float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, float res) {
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
+    float res = grid_res;
     float step_factor = pc.params.x;
     float occ = 0.0;
     float t = 1.0;
@@ -120,7 +124,8 @@ void main() {
     }
     vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
     vec3 world = position.xyz;
-    float res = float(textureSize(voxels, 0).x);
+    grid_res = float(textureSize(voxels, 0).x);
+    top_level = float(textureQueryLevels(voxels) - 1);
     float l1 = abs(n.x) + abs(n.y) + abs(n.z);
     // Lifted so that the finest footprint (c = 1) already clears the guard.
     float lift = 1.5 * l1 + pc.params.z;
@@ -137,7 +142,7 @@ void main() {
         if (j < pc.set.x) {
             Cone cone = cones[j];
             vec3 d = normalize(t * cone.axis.x + b * cone.axis.y + n * cone.axis.z);
-            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1, res);
+            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1);
             float wj = cone.axis.w;
             ao_num += wj * v;
             ao_den += wj;
@@ -151,7 +156,7 @@ void main() {
     float bl = length(bent);
     vec3 bent_n = bl > 1e-6 ? bent / bl : n;
     imageStore(vis, ip, vec4(ao, bent_n));
-    for (uint k = 0u; k < 6u; ++k) {
+    for (uint k = 0u; k < (MAX_SECTORS + 3u) / 4u; ++k) {
         if (k < tiles_s) {
             vec4 v = vec4(1.0);
             for (uint c = 0u; c < 4u; ++c) {
@@ -161,7 +166,7 @@ void main() {
             imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), v);
         }
     }
-    for (uint k = 0u; k < 2u; ++k) {
+    for (uint k = 0u; k < (MAX_LIGHTS + 3u) / 4u; ++k) {
         if (k < light_tiles(n_lights)) {
             vec4 v = vec4(0.0);
             for (uint c = 0u; c < 4u; ++c) {
@@ -171,7 +176,7 @@ void main() {
                     float dn = dot(d, n);
                     // Below the horizon the light adds nothing; its cone would
                     // only meet the surface itself.
-                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1, res) : 0.0;
+                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
                 }
             }
             imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);

@@ -69,7 +69,7 @@ void main() {
     vec3 light_e = vec3(0.0);
     float light_unoccluded = 0.0, light_visible = 0.0;
     if (method == METHOD_MULTI) {
-        for (uint i = 0u; i < 24u; ++i) {
+        for (uint i = 0u; i < MAX_SECTORS; ++i) {
             if (i < maps) e += tile_value(ip, 1u + i / 4u, i % 4u) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
         }
         for (uint l = 0u; l < MAX_LIGHTS; ++l) {

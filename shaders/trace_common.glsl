@@ -1,7 +1,6 @@
 // What the cone tracer, the upsample and the resolve agree on: the camera
 // ray of a pixel and how the visibility tiles are laid out. A trace sample
-// is the world position of the G-buffer pixel `gbuffer_downsample` kept
-// (its index in the block is in the trace normal's w).
+// is the world position of the G-buffer pixel `gbuffer_downsample` kept.
 #ifndef DIROCC_TRACE_COMMON_GLSL
 #define DIROCC_TRACE_COMMON_GLSL
 
@@ -18,5 +17,8 @@ vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
 // visibilities V_i (4 per texel); then ceil(L/4) tiles of light visibilities.
 uint sector_tiles(uint sectors) { return (sectors + 3u) / 4u; }
 uint light_tiles(uint lights) { return (lights + 3u) / 4u; }
+
+// At most one sector per cone: MAX_CONES of cones.glsl.
+const uint MAX_SECTORS = 24u;
 
 #endif

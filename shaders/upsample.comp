@@ -9,8 +9,6 @@
 // sample nearest in depth is taken as it is — no division by zero. The 2×2
 // always holds the pixel's own block, whose kept sample is the nearest of
 // the block, so a geometry pixel always has a geometry sample to fall back to.
-#include "trace_common.glsl"
-
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2D position_tex;     // full resolution; w = 1 on geometry
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;       // full resolution

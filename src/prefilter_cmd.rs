@@ -73,7 +73,12 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     ];
     if let Some(normals) = &at {
         let classic = EnvIrradiancePass::new(&gpu, &shaders)?;
-        let classic_map = classic.render_map(&gpu, &EnvGpu::upload(&gpu, &env)?)?;
+        // Without lights the residual is the original map: its tables serve both.
+        let original_gpu = match extraction.lights.is_empty() {
+            true => None,
+            false => Some(EnvGpu::upload(&gpu, &env)?),
+        };
+        let classic_map = classic.render_map(&gpu, original_gpu.as_ref().unwrap_or(&residual_gpu))?;
         let e = PrefilteredLookup::new(&gpu, &shaders)?.sample(&gpu, &classic_map, normals)?;
         let parts = TilesLookup::new(&gpu, &shaders)?.sample(&gpu, &maps.image, n as u32, normals)?;
         let mut values = Vec::new();

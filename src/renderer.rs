@@ -147,7 +147,6 @@ struct Voxels {
 /// The multi-irradiance maps of `multi`, prefiltered from the environment
 /// with its lights cut out.
 struct SectorMapState {
-    pass: EnvSectorsPass,
     image: Image,
     /// The environment they integrate: the residual when lights were
     /// extracted (else the original's tables are used).
@@ -198,12 +197,10 @@ pub struct TraceCapture {
     /// Every voxel level, `[z][y][x]` unorm8.
     pub voxel_levels: Vec<Vec<u8>>,
     pub trace_size: [u32; 2],
-    pub factor: u32,
-    pub tiles: u32,
     /// Full-resolution world position (the G-buffer's; w = 1 on geometry).
     pub position: Vec<[f32; 4]>,
     /// Trace-resolution world position (xyz, w = 1 on geometry) and normal
-    /// (xyz, w = kept pixel of the block).
+    /// (xyz, w = 1 on geometry).
     pub trace_position: Vec<[f32; 4]>,
     pub trace_normal: Vec<[f32; 4]>,
     /// Visibility tiles at the trace resolution and at full resolution.
@@ -211,24 +208,10 @@ pub struct TraceCapture {
     pub visibility: Vec<[f32; 4]>,
 }
 
-/// IEEE half → f32 (the trace normal image is RGBA16F).
-fn half_to_f32(h: u16) -> f32 {
-    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exp = ((h >> 10) & 0x1f) as i32;
-    let frac = (h & 0x3ff) as f32;
-    sign * match exp {
-        0 => frac * 2f32.powi(-24),
-        31 if frac == 0.0 => f32::INFINITY,
-        31 => f32::NAN,
-        e => (1.0 + frac / 1024.0) * 2f32.powi(e - 15),
-    }
-}
-
+/// RGBA16F → f32 (the trace normal image).
 fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
-    bytes
-        .chunks_exact(8)
-        .map(|c| std::array::from_fn(|i| half_to_f32(u16::from_le_bytes([c[2 * i], c[2 * i + 1]]))))
-        .collect()
+    let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
+    bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
 }
 
 /// RGBA16 snorm → f32 (the visibility images).
@@ -259,6 +242,8 @@ pub struct Renderer {
     readback_size: Option<[u32; 2]>,
     voxels: Option<Voxels>,
     sector_maps: Option<SectorMapState>,
+    /// The sector prefilter, for `multi` only.
+    env_sectors: Option<EnvSectorsPass>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and
     /// prefiltered.
     cone_table: ConeTable,
@@ -293,7 +278,7 @@ impl Renderer {
             if i as usize >= trace_sectors {
                 return Err(Error::Invalid(format!(
                     "--debug-view sector:{i}: the {} method traces {trace_sectors} sector(s)",
-                    settings.method_name()
+                    settings.method.name()
                 )));
             }
         }
@@ -340,6 +325,10 @@ impl Renderer {
             readback_size: None,
             voxels,
             sector_maps: None,
+            env_sectors: match settings.method {
+                Method::Multi => Some(EnvSectorsPass::new(gpu, shaders)?),
+                _ => None,
+            },
             cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
             lights: Vec::new(),
             light_table: LightTable::upload(gpu, &[])?,
@@ -349,19 +338,18 @@ impl Renderer {
             timings: Vec::new(),
             settings,
         };
-        r.prepare_lighting(shaders, env)?;
+        r.prepare_lighting(env)?;
         Ok(r)
     }
 
     /// Light extraction and the sector maps for `multi`; the baselines light
     /// with the classic map of the original environment.
-    fn prepare_lighting(&mut self, shaders: &Shaders, env: &EnvMap) -> Result<()> {
+    /// Called with no frame in flight (construction, `set_env`).
+    fn prepare_lighting(&mut self, env: &EnvMap) -> Result<()> {
         let s = &self.settings;
         if s.method != Method::Multi {
-            self.lights.clear();
-            self.light_reason = format!("{}: lit by the classic map of the original environment", s.method_name());
-            self.light_table = LightTable::upload(&self.gpu, &[])?;
-            self.sector_maps = None;
+            // The light table stays the empty one `new` uploaded.
+            self.light_reason = format!("{}: lit by the classic map of the original environment", s.method.name());
             return Ok(());
         }
         let extraction = extract(env);
@@ -369,20 +357,19 @@ impl Renderer {
         self.light_table = LightTable::upload(&self.gpu, &extraction.lights)?;
         self.lights = extraction.lights;
         // N = 1 without lights: the one sector map is the classic map.
-        self.sector_maps = if s.sectors == 1 && self.lights.is_empty() {
-            None
-        } else {
+        let previous = self.sector_maps.take();
+        if s.sectors > 1 || !self.lights.is_empty() {
             let residual = match self.lights.is_empty() {
                 true => None,
                 false => Some(EnvGpu::upload(&self.gpu, &extraction.residual)?),
             };
-            Some(SectorMapState {
-                pass: EnvSectorsPass::new(&self.gpu, shaders)?,
-                image: EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?,
-                residual,
-                made: None,
-            })
-        };
+            // Same N and tile size for every environment: the image is reused.
+            let image = match previous {
+                Some(m) => m.image,
+                None => EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?,
+            };
+            self.sector_maps = Some(SectorMapState { image, residual, made: None });
+        }
         Ok(())
     }
 
@@ -401,11 +388,11 @@ impl Renderer {
     }
 
     /// Replaces the environment; the next frame prefilters it again.
-    pub fn set_env(&mut self, shaders: &Shaders, env: &EnvMap) -> Result<()> {
+    pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {
         self.wait_all()?;
         self.env = EnvGpu::upload(&self.gpu, env)?;
         self.env_version += 1;
-        self.prepare_lighting(shaders, env)
+        self.prepare_lighting(env)
     }
 
     pub fn env_gpu(&self) -> &EnvGpu {
@@ -543,7 +530,7 @@ impl Renderer {
         if s.method == Method::Multi && self.lights.is_empty() {
             g.skip("light_extract", self.light_reason.clone());
         }
-        let Some(m) = self.sector_maps.as_ref().filter(|_| s.method == Method::Multi) else {
+        let (Some(m), Some(pass)) = (&self.sector_maps, &self.env_sectors) else {
             let reason = match s.method {
                 Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
                 other => format!("method {}: the classic map only", Method::name(other)),
@@ -556,7 +543,7 @@ impl Renderer {
             Some((version, frame)) if version == self.env_version => {
                 g.skip("env_sectors", format!("environment and layout unchanged since frame {frame}"));
             }
-            _ => m.pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps, s.sector_map),
+            _ => pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps, s.sector_map),
         }
         (maps, self.cone_table.sectors)
     }
@@ -657,9 +644,10 @@ impl Renderer {
             return Err(Error::Invalid("no frame was captured (settings.capture, a tracing method, readback)".into()));
         };
         let s = &self.settings;
+        let sizes = self.capture_sizes();
         let read = |item: CaptureItem| -> Result<Vec<u8>> {
             let (_, b) = self.capture_buffers.iter().find(|(i, _)| *i == item).expect("capture buffer");
-            let size = self.capture_sizes().into_iter().find(|(i, _)| *i == item).map(|(_, n)| n).unwrap_or(0);
+            let size = sizes.iter().find(|(i, _)| *i == item).map(|(_, n)| *n).unwrap_or(0);
             Ok(b.read()?[..size as usize].to_vec())
         };
         let voxel_levels = (0..v.grid.mip_levels())
@@ -672,8 +660,6 @@ impl Renderer {
             grid: v.grid,
             voxel_levels,
             trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
-            factor: s.trace_factor,
-            tiles: visibility_tiles(self.cone_table.sectors, self.light_table.count),
             position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),
             trace_position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::TracePosition)?),
             trace_normal: halves_to_rgba(&read(CaptureItem::TraceNormal)?),
@@ -739,10 +725,6 @@ impl RenderSettings {
                 Some(DebugView::Ao | DebugView::Sector(_) | DebugView::BentNormal | DebugView::Lights)
             )
     }
-
-    pub fn method_name(&self) -> &'static str {
-        self.method.name()
-    }
 }
 
 fn check_settings(s: &RenderSettings) -> Result<()> {
@@ -755,7 +737,7 @@ fn check_settings(s: &RenderSettings) -> Result<()> {
         return Err(Error::Invalid(format!("exposure {} must be positive and finite", s.exposure)));
     }
     s.trace.validate().map_err(Error::Invalid)?;
-    if ![1, 2, 4].contains(&s.trace_factor) {
+    if !crate::passes::gbuffer_downsample::TRACE_SCALES.iter().any(|(_, f)| *f == s.trace_factor) {
         return Err(Error::Invalid(format!("trace factor {}: expected 1, 2 or 4", s.trace_factor)));
     }
     Ok(())

@@ -104,7 +104,7 @@ fn irradiance_map_lookup_error_is_bounded() {
     let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
     for name in ["city", "venice", "apartment", "sky", "esplanade", "studio"] {
         let env = asset(name);
-        r.set_env(&shaders, &env).unwrap();
+        r.set_env(&env).unwrap();
         r.render_frame(false).unwrap();
         let got = r.sample_irradiance_map(&shaders, &input).unwrap();
         let (mut worst, mut sum) = (0.0f64, 0.0f64);

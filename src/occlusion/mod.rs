@@ -52,8 +52,9 @@ pub struct TraceParams {
     pub step: f32,
     /// Accumulated opacity at which a cone stops (counts as that opaque).
     pub opaque: f32,
-    /// Extra height, in voxels, that the self-occlusion guard adds to a
-    /// surface's own voxel slab (‖n‖₁ voxels), for interpolated normals.
+    /// Extra height, in voxels, that the self-occlusion guard adds to the
+    /// slab holding a surface's own voxel centres (½‖n‖₁ voxels from its
+    /// tangent plane), for interpolated normals.
     pub guard_margin: f32,
     /// Opacity model: 0 = coverage (1 − (1 − a)^step); σ > 0 = density
     /// (1 − exp(−σ a Δ), Δ the step in voxels): see `cone_trace.comp`.

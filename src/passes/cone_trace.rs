@@ -100,7 +100,8 @@ impl ConeTracePass {
         let TraceInputs { position, normal, size, .. } = job.inputs;
         let tiles = visibility_tiles(job.cones.sectors, job.lights.count);
         let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, [size[0], size[1] * tiles, 1], 1);
-        let cones = g.import_buffer("trace cones", &job.cones.buffer, ImportState::Ready);
+        // Same name as the sector prefilter's import: one resource in the graph.
+        let cones = g.import_buffer("cones", &job.cones.buffer, ImportState::Ready);
         let lights = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);
         let grid = job.grid;
         let push = Push {

@@ -11,7 +11,7 @@ use crate::shaders::Shaders;
 
 /// xyz world position, w = 1 on geometry.
 pub const TRACE_POSITION_FORMAT: vk::Format = super::gbuffer::POSITION_FORMAT;
-/// xyz normal, w: which pixel of the block was kept (an exact small integer).
+/// xyz normal, w = 1 on geometry (the G-buffer normal's convention).
 pub const TRACE_NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 /// `--trace-scale` values: trace pixels per full pixel, per axis, and the

@@ -118,7 +118,7 @@ impl ResolvePass {
         let pipeline = &self.pipeline;
         let sampled = Access::Sampled(Stage::Compute);
         let ResolveJob { gb, maps, env, visibility, .. } = job;
-        let light_table = g.import_buffer("resolve lights", &job.lights.buffer, ImportState::Ready);
+        let light_table = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);
         g.pass("resolve", Queue::Compute)
             .read(gb.depth, sampled)
             .read(gb.normal, sampled)
