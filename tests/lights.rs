@@ -53,9 +53,6 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
     for name in ["sky", "esplanade", "studio"] {
         let x = extract(&asset(name));
         let held: f64 = x.lights.iter().map(|l| l.energy_share).sum();
-        // esplanade's compact sun cores hold 45.6 %; the rest of its bright
-        // 0.5 % is a broad glow (~27× the mean radiance) left to the sectors.
-        let wanted = if name == "esplanade" { 0.45 } else { 0.5 };
         println!("{name}: {} light(s), {:.1}% of the energy; {}", x.lights.len(), 100.0 * held, x.reason);
         for l in &x.lights {
             println!(
@@ -65,7 +62,7 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
                 100.0 * l.energy_share
             );
         }
-        assert!(!x.lights.is_empty() && held >= wanted, "{name}: {held}");
+        assert!(!x.lights.is_empty() && held >= 0.5, "{name}: {held}");
         let worst = conservation(&asset(name));
         println!("    energy: worst |E_res + E_lights − E| / E = {worst:.2e}");
         assert!(worst <= 1e-2, "{name}: {worst}");

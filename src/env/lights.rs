@@ -12,7 +12,11 @@
 //! - bright texels have luminance ≥ max(`BRIGHT_OVER_MEAN` × mean radiance,
 //!   `BRIGHT_OVER_MAX` × the peak); bright regions (8-connected, wrapping
 //!   in longitude) become lights, the `MAX_LIGHTS` largest by energy, each kept
-//!   only if it holds ≥ `MIN_LIGHT_SHARE` of the energy.
+//!   only if it holds ≥ `MIN_LIGHT_SHARE` (1 %) of the energy. 1 %, not more:
+//!   esplanade's two suns hold 45 % and three sunlit patches 20–35° away
+//!   another 5 % at 300–550× the mean radiance; left in the residual, their
+//!   shadows would be averaged over a whole sector. Each light costs one
+//!   cone per trace pixel, so fainter patches stay in the residual.
 
 use super::{row_solid_angle, texel_direction, EnvMap};
 use glam::DVec3;
@@ -23,7 +27,7 @@ pub const CONCENTRATED_SHARE: f64 = 0.25;
 pub const BRIGHT_OVER_MEAN: f64 = 50.0;
 pub const BRIGHT_OVER_MAX: f64 = 0.002;
 pub const MAX_LIGHTS: usize = 8;
-pub const MIN_LIGHT_SHARE: f64 = 0.05;
+pub const MIN_LIGHT_SHARE: f64 = 0.01;
 pub const FILL_RING: usize = 3;
 pub const MAX_CAP_SOLID_ANGLE: f64 = 2.5e-3;
 
@@ -85,6 +89,11 @@ pub struct Extraction {
     pub reason: String,
     /// Energy share of the brightest `CONCENTRATED_SOLID_ANGLE` of the sphere.
     pub concentrated_share: f64,
+    /// Per texel (row-major): 0, or 1 + the index of the light whose texels
+    /// it was and whose fill replaced it (the `light_extract` pass's input).
+    pub labels: Vec<u8>,
+    /// Per light: the level its texels were filled with (RGB radiance).
+    pub fills: Vec<[f32; 3]>,
 }
 
 fn luminance(t: [f32; 4]) -> f64 {
@@ -102,6 +111,8 @@ pub fn extract(env: &EnvMap) -> Extraction {
         residual: env.clone(),
         reason,
         concentrated_share: share,
+        labels: vec![0; env.texels.len()],
+        fills: vec![],
     };
     if !(energy > 0.0) {
         return none("the environment has no energy".into(), 0.0);
@@ -138,15 +149,18 @@ pub fn extract(env: &EnvMap) -> Extraction {
     let bright: Vec<bool> = lum.iter().map(|l| *l >= threshold).collect();
     let mut regions: Vec<Vec<usize>> =
         components(&bright, w, h).into_iter().flat_map(|r| split_wide(r, &lum, &dw, w, h)).collect();
-    let region_energy = |r: &Vec<usize>| r.iter().map(|&i| lum[i] * dw[i / w as usize]).sum::<f64>();
+    let region_energy = |r: &[usize]| r.iter().map(|&i| lum[i] * dw[i / w as usize]).sum::<f64>();
     regions.sort_by(|a, b| region_energy(b).total_cmp(&region_energy(a)));
     let mut residual = env.clone();
     let mut lights = Vec::new();
+    let mut labels = vec![0u8; lum.len()];
+    let mut fills = Vec::new();
     for region in regions.into_iter().take(MAX_LIGHTS) {
         if region_energy(&region) < MIN_LIGHT_SHARE * energy {
             break;
         }
         let fill = ring_mean(&region, &bright, env);
+        fills.push(fill.as_vec3().to_array());
         let (mut rgb, mut axis, mut omega) = (DVec3::ZERO, DVec3::ZERO, 0.0);
         for &i in &region {
             let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
@@ -157,6 +171,7 @@ pub fn extract(env: &EnvMap) -> Extraction {
             axis += texel_direction(w, h, x, y) * (excess.element_sum() / 3.0 * d);
             omega += d;
             residual.texels[i] = [fill.x as f32, fill.y as f32, fill.z as f32, 1.0];
+            labels[i] = fills.len() as u8;
         }
         let direction = axis.normalize_or(DVec3::Y);
         lights.push(Light {
@@ -176,7 +191,7 @@ pub fn extract(env: &EnvMap) -> Extraction {
         100.0 * held
     );
     residual.name = format!("{} (lights removed)", env.name);
-    Extraction { lights, residual, reason, concentrated_share: share }
+    Extraction { lights, residual, reason, concentrated_share: share, labels, fills }
 }
 
 /// Splits a region wider than `MAX_CAP_SOLID_ANGLE` into compact parts
