@@ -9,8 +9,9 @@ use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
 use dirocc::gpu::{Context, GpuOptions};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::passes::env_irradiance::EnvGpu;
+use dirocc::passes::env_irradiance::EnvTables;
 use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::passes::light_extract::{LightExtractPass, Residual};
 use dirocc::shaders::Shaders;
 
 const PICKS: usize = 96;
@@ -44,20 +45,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let gpu = Context::new(&GpuOptions { device: None, validate: false })?;
     let shaders = Shaders::embedded();
     let pass = EnvSectorsPass::new(&gpu, &shaders)?;
+    let cutter = LightExtractPass::new(&gpu, &shaders)?;
     let cones = ConeSet::new(15)?;
     println!("device {} · 15 cones · {PICKS} random texels per map", gpu.info.name);
     println!("{:<10} {:>4} {:>9} {:>12} {:>12} {:>12}", "env", "N", "map", "GPU ms", "max rel", "mean rel");
     for name in &envs {
         let path = format!("{}/assets/env/{name}.exr", env!("CARGO_MANIFEST_DIR"));
         let env = EnvMap::load_exr(std::path::Path::new(&path))?;
-        // The maps the renderer's multi uses: the environment with its lights cut out.
-        let residual = extract(&env).residual;
-        let env_gpu = EnvGpu::upload(&gpu, &residual)?;
+        // The maps the renderer's multi uses: the environment with its lights
+        // cut out on the GPU (the f64 reference integrates the CPU's cut).
+        let extraction = extract(&env);
+        let original = EnvTables::upload(&gpu, &env)?;
+        let cut = Residual::new(&gpu, &env, &extraction)?;
+        if let Some(r) = &cut {
+            let timing = cutter.run_once(&gpu, &original, r)?;
+            let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+            println!("{name:<10} light_extract: {} light(s) in {ms:.1} ms", extraction.lights.len());
+        }
+        let env_gpu = cut.as_ref().map(|r| &r.tables).unwrap_or(&original);
+        let residual = extraction.residual;
         for &n in &sectors {
             let layout = SectorLayout::new(&cones, n)?;
             let table = ConeTable::upload(&gpu, &cones, &layout)?;
             for &size in &sizes {
-                let maps = pass.render_maps(&gpu, &env_gpu, &table, size)?;
+                let maps = pass.render_maps(&gpu, env_gpu, &table, size)?;
                 let ms =
                     maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
                 let [w, h] = size;

@@ -1,17 +1,12 @@
 // E(n) = Σ_texels L(l) max(n·l, 0) dω over the env texel centres, exactly
 // the sum the f64 reference computes, accelerated by a two-level block table
-// built on the CPU (src/passes/env_irradiance.rs): for a block of texels that
+// built on the CPU (src/passes/env_irradiance.rs; light_extract.comp writes a
+// residual's on the GPU): for a block of texels that
 // lies wholly above n's horizon the sum is linear in n, Σ L dω (n·l) = n·D,
 // so one dot product replaces the block; wholly below contributes 0; only
 // blocks that straddle the horizon are refined, down to single texels.
 #include "common.glsl"
-
-struct Block {
-    vec4 d_r;  // xyz: Σ L_r dω l over the block's texels
-    vec4 d_g;
-    vec4 d_b;
-    vec4 cone; // xyz: unit axis, w: sin of the angle that covers every texel centre
-};
+#include "env_tables.glsl"
 
 layout(std430, set = 0, binding = 0) readonly buffer Blocks { Block blocks[]; };
 // Texel-centre angles, tabulated in f64 on the CPU: rows[y] = (cos θ, sin θ,
@@ -27,11 +22,6 @@ layout(push_constant) uniform Push {
     uvec4 map;   // width, height (one tile), fine blocks x, count of probe normals
     uvec4 set;   // sectors.glsl only: cones K, sectors N
 } pc;
-
-// Two levels: coarse blocks of COARSE² texels, each made of (COARSE/FINE)²
-// fine blocks of FINE² texels (sizes mirrored in src/passes/env_irradiance.rs).
-const uint COARSE = 16u;
-const uint FINE = 4u;
 
 // -1: wholly below the horizon of n, 1: wholly above, 0: straddles.
 int side(vec3 n, vec4 cone) {
@@ -54,8 +44,7 @@ vec3 texel_sum(vec3 n, uint fx, uint fy) {
     for (uint y = fy * FINE; y < y1; ++y) {
         vec4 row = angles[y];
         for (uint x = fx * FINE; x < x1; ++x) {
-            vec2 col = angles[h + x].xy;
-            vec3 l = vec3(row.y * col.x, row.x, -row.y * col.y);
+            vec3 l = angle_dir(row, angles[h + x].xy);
             float c = dot(n, l);
             if (c > 0.0) {
                 sum += weighted[y * w + x].rgb * c;

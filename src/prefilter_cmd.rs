@@ -9,8 +9,9 @@ use crate::gpu::{Context, GpuOptions};
 use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
-use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
 use crate::passes::env_sectors::{check_map_size, ConeTable, EnvSectorsPass};
+use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
 use crate::shaders::Shaders;
 use glam::DVec3;
@@ -40,8 +41,16 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let shaders = Shaders::embedded();
     let sectors = EnvSectorsPass::new(&gpu, &shaders)?;
     let table = ConeTable::upload(&gpu, &cones, &layout)?;
-    let residual_gpu = EnvGpu::upload(&gpu, &extraction.residual)?;
-    let maps = sectors.render_maps(&gpu, &residual_gpu, &table, args.map_size)?;
+    let original = EnvTables::upload(&gpu, &env)?;
+    // The maps integrate the residual, cut on the GPU as the renderer does.
+    let residual = Residual::new(&gpu, &env, &extraction)?;
+    if let Some(r) = &residual {
+        let timing = LightExtractPass::new(&gpu, &shaders)?.run_once(&gpu, &original, r)?;
+        let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(0.0);
+        println!("light_extract: {} light(s) cut in {ms:.1} ms (GPU)", extraction.lights.len());
+    }
+    let integrated = residual.as_ref().map(|r| &r.tables).unwrap_or(&original);
+    let maps = sectors.render_maps(&gpu, integrated, &table, args.map_size)?;
     let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(0.0);
     println!("env_sectors: {n} maps of {w}x{h} in {ms:.1} ms (GPU)");
 
@@ -73,12 +82,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     ];
     if let Some(normals) = &at {
         let classic = EnvIrradiancePass::new(&gpu, &shaders)?;
-        // Without lights the residual is the original map: its tables serve both.
-        let original_gpu = match extraction.lights.is_empty() {
-            true => None,
-            false => Some(EnvGpu::upload(&gpu, &env)?),
-        };
-        let classic_map = classic.render_map(&gpu, original_gpu.as_ref().unwrap_or(&residual_gpu))?;
+        let classic_map = classic.render_map(&gpu, &original)?;
         let e = PrefilteredLookup::new(&gpu, &shaders)?.sample(&gpu, &classic_map, normals)?;
         let parts = TilesLookup::new(&gpu, &shaders)?.sample(&gpu, &maps.image, n as u32, normals)?;
         let mut values = Vec::new();

@@ -19,6 +19,7 @@ use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
 use crate::passes::env_sectors::{ConeTable, EnvSectorsPass};
 use crate::passes::gbuffer::GBufferPass;
 use crate::passes::gbuffer_downsample::GBufferDownsamplePass;
+use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::readback;
 use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolvePass, ResolveView};
 use crate::passes::tonemap::TonemapPass;
@@ -148,9 +149,9 @@ struct Voxels {
 /// with its lights cut out.
 struct SectorMapState {
     image: Image,
-    /// The environment they integrate: the residual when lights were
-    /// extracted (else the original's tables are used).
-    residual: Option<EnvGpu>,
+    /// The environment they integrate: the residual `light_extract` writes
+    /// when lights were extracted (else the original's tables are used).
+    residual: Option<Residual>,
     /// (environment version, frame) of the last prefilter.
     made: Option<(u64, u64)>,
 }
@@ -242,8 +243,9 @@ pub struct Renderer {
     readback_size: Option<[u32; 2]>,
     voxels: Option<Voxels>,
     sector_maps: Option<SectorMapState>,
-    /// The sector prefilter, for `multi` only.
+    /// The sector prefilter and the light cut before it, for `multi` only.
     env_sectors: Option<EnvSectorsPass>,
+    light_extract: Option<LightExtractPass>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and
     /// prefiltered.
     cone_table: ConeTable,
@@ -329,6 +331,10 @@ impl Renderer {
                 Method::Multi => Some(EnvSectorsPass::new(gpu, shaders)?),
                 _ => None,
             },
+            light_extract: match settings.method {
+                Method::Multi => Some(LightExtractPass::new(gpu, shaders)?),
+                _ => None,
+            },
             cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
             lights: Vec::new(),
             light_table: LightTable::upload(gpu, &[])?,
@@ -355,14 +361,10 @@ impl Renderer {
         let extraction = extract(env);
         self.light_reason = extraction.reason.clone();
         self.light_table = LightTable::upload(&self.gpu, &extraction.lights)?;
-        self.lights = extraction.lights;
         // N = 1 without lights: the one sector map is the classic map.
         let previous = self.sector_maps.take();
-        if s.sectors > 1 || !self.lights.is_empty() {
-            let residual = match self.lights.is_empty() {
-                true => None,
-                false => Some(EnvGpu::upload(&self.gpu, &extraction.residual)?),
-            };
+        if s.sectors > 1 || !extraction.lights.is_empty() {
+            let residual = Residual::new(&self.gpu, env, &extraction)?;
             // Same N and tile size for every environment: the image is reused.
             let image = match previous {
                 Some(m) => m.image,
@@ -370,6 +372,7 @@ impl Renderer {
             };
             self.sector_maps = Some(SectorMapState { image, residual, made: None });
         }
+        self.lights = extraction.lights;
         Ok(())
     }
 
@@ -424,7 +427,7 @@ impl Renderer {
             Some((version, frame)) if version == self.env_version => {
                 g.skip("env_irradiance", format!("environment unchanged since frame {frame}"));
             }
-            _ => self.env_irradiance.add(&mut g, &self.env, irradiance),
+            _ => self.env_irradiance.add(&mut g, &self.env.tables, states, irradiance),
         }
         let (maps, map_tiles) = self.add_sector_maps(&mut g, states, irradiance);
         let scene = self.scene.import(&mut g);
@@ -541,9 +544,22 @@ impl Renderer {
         let maps = g.import_image("sector_maps", &m.image, states.import("sector_maps"));
         match m.made {
             Some((version, frame)) if version == self.env_version => {
+                if m.residual.is_some() {
+                    g.skip("light_extract", format!("environment unchanged since frame {frame}"));
+                }
                 g.skip("env_sectors", format!("environment and layout unchanged since frame {frame}"));
             }
-            _ => pass.add(g, m.residual.as_ref().unwrap_or(&self.env), &self.cone_table, maps, s.sector_map),
+            _ => {
+                // Both run in the frame that (re)makes the maps.
+                let tables = match (&m.residual, &self.light_extract) {
+                    (Some(r), Some(cut)) => {
+                        cut.add(g, &self.env.tables, r, states);
+                        &r.tables
+                    }
+                    _ => &self.env.tables,
+                };
+                pass.add(g, tables, states, &self.cone_table, maps, s.sector_map);
+            }
         }
         (maps, self.cone_table.sectors)
     }

@@ -4,7 +4,7 @@
 mod common;
 
 use dirocc::env::{irradiance_reference, EnvMap};
-use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 
@@ -25,7 +25,7 @@ fn normals() -> Vec<DVec3> {
 /// Worst relative error per channel (relative to the largest channel of
 /// the reference, so a dark channel next to a bright one is not a 0/0).
 fn worst_error(env: &EnvMap, pass: &EnvIrradiancePass, gpu: &dirocc::gpu::Gpu) -> f64 {
-    let env_gpu = EnvGpu::upload(gpu, env).unwrap();
+    let env_gpu = EnvTables::upload(gpu, env).unwrap();
     let ns = normals();
     let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
     let got = pass.probe(gpu, &env_gpu, &input).unwrap();
@@ -69,7 +69,7 @@ fn prefilter_hard_cases_stay_finite_and_exact() {
     assert!(worst_error(&sun, &pass, &gpu) <= 1e-3);
     // All-zero environment: E = 0 exactly, no NaN from 0/0.
     let black = EnvMap::constant(64, 32, [0.0; 3]);
-    let env_gpu = EnvGpu::upload(&gpu, &black).unwrap();
+    let env_gpu = EnvTables::upload(&gpu, &black).unwrap();
     let got = pass.probe(&gpu, &env_gpu, &[[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]).unwrap();
     assert!(got.iter().all(|v| v.iter().all(|c| *c == 0.0)), "{got:?}");
     // NaN / Inf / negative texels are clamped by the loader before the GPU sees them.

@@ -6,6 +6,12 @@ mod common;
 use dirocc::env::irradiance_reference;
 use dirocc::env::lights::extract;
 use dirocc::env::EnvMap;
+use dirocc::hemisphere::reference::sector_irradiance;
+use dirocc::hemisphere::{ConeSet, SectorLayout};
+use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
+use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::passes::light_extract::{LightExtractPass, Residual};
+use dirocc::shaders::Shaders;
 use glam::DVec3;
 
 fn asset(name: &str) -> EnvMap {
@@ -93,4 +99,72 @@ fn hard_cases() {
     let c = conservation(&sun);
     println!("1e6 texel: conservation {c:.2e}");
     assert!(c <= 1e-2, "{c}");
+}
+
+/// The GPU cut (`light_extract`) against the CPU's: the residual tables it
+/// writes, read by both prefilters' probes, give the f64 irradiance and
+/// sector irradiance of the CPU-filled residual, and with the lights added
+/// back the original's irradiance. Sun maps, plus a lone 1e6 texel.
+#[test]
+fn gpu_cut_matches_the_cpu_residual() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let cut = LightExtractPass::new(&gpu, &shaders).unwrap();
+    let classic = EnvIrradiancePass::new(&gpu, &shaders).unwrap();
+    let sectors = EnvSectorsPass::new(&gpu, &shaders).unwrap();
+    let cones = ConeSet::new(15).unwrap();
+    let layout = SectorLayout::new(&cones, 5).unwrap();
+    let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
+    let mut normals = common::random_normals(60, 0xc07_11e);
+    normals.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
+    normals.extend([DVec3::new(1e-3, -1.0, 0.0), DVec3::new(0.0, -1.0, 1e-5)].map(|v| v.normalize()));
+    let ns: Vec<[f32; 3]> = normals.iter().map(|n| n.as_vec3().to_array()).collect();
+    let f64n = |n: &[f32; 3]| DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+    let (w, h) = (128u32, 64u32);
+    let mut rgb = vec![[0.01f32; 3]; (w * h) as usize];
+    rgb[(20 * w + 77) as usize] = [1e6, 5e5, 2e5];
+    let lone = EnvMap::from_rgb("lone 1e6 texel", w, h, &rgb).unwrap();
+    for env in [asset("sky"), asset("esplanade"), asset("studio"), lone] {
+        let x = extract(&env);
+        let original = EnvTables::upload(&gpu, &env).unwrap();
+        let residual = Residual::new(&gpu, &env, &x).unwrap().expect("a sun map yields lights");
+        let timing = cut.run_once(&gpu, &original, &residual).unwrap();
+        assert!(timing.passes.iter().any(|p| p.name == "light_extract"), "{:?}", timing.passes);
+        let e_res = classic.probe(&gpu, &residual.tables, &ns).unwrap();
+        let e_sec = sectors.probe(&gpu, &residual.tables, &table, &ns).unwrap();
+        let (mut worst_e, mut worst_sectors, mut worst_sum) = (0.0f64, 0.0f64, 0.0f64);
+        for (i, n) in ns.iter().enumerate() {
+            let d = f64n(n);
+            let want = irradiance_reference(&x.residual, d);
+            let scale = want.max_element().max(1e-30);
+            let want_sectors = sector_irradiance(&x.residual, &cones, &layout, d);
+            for c in 0..3 {
+                assert!(e_res[i][c].is_finite(), "{}: non-finite E at {n:?}", env.name);
+                worst_e = worst_e.max((e_res[i][c] as f64 - want[c]).abs() / scale);
+                for s in 0..5 {
+                    assert!(e_sec[i][s][c].is_finite(), "{}: non-finite E_{s} at {n:?}", env.name);
+                    worst_sectors = worst_sectors.max((e_sec[i][s][c] as f64 - want_sectors[s][c]).abs() / scale);
+                }
+            }
+            // Away from the lights' horizons, residual + lights = original.
+            if x.lights.iter().all(|l| d.dot(DVec3::from(l.direction)).abs() >= (l.half_angle() + 0.05).sin()) {
+                let lights: DVec3 = x.lights.iter().map(|l| l.irradiance(d)).sum();
+                let rebuilt = DVec3::new(e_res[i][0] as f64, e_res[i][1] as f64, e_res[i][2] as f64) + lights;
+                let original = irradiance_reference(&env, d);
+                worst_sum = worst_sum.max((rebuilt - original).abs().max_element() / original.max_element());
+            }
+        }
+        let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+        println!(
+            "{}: {} light(s) cut in {ms:.2} ms; residual E vs f64 {worst_e:.2e}, E_i (N=5) {worst_sectors:.2e}; \
+             E_res + E_lights vs E {worst_sum:.2e}",
+            env.name,
+            x.lights.len()
+        );
+        assert!(worst_e <= 1e-3, "{}: residual E {worst_e:e}", env.name);
+        assert!(worst_sectors <= 1e-3, "{}: residual E_i {worst_sectors:e}", env.name);
+        assert!(worst_sum <= 1e-2, "{}: conservation {worst_sum:e}", env.name);
+    }
+    common::assert_no_validation_messages(&gpu);
 }

@@ -234,19 +234,21 @@ fn voxelize_command_writes_npy_and_sidecar() {
 #[test]
 fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let _l = common::lock();
-    let run = |method, env: &str, sectors| {
+    let run_frame = |method, env: &str, sectors, frame: usize| {
         let mut args = small_args("culled.png");
         args.method = method;
         args.sectors = sectors;
         args.voxels = 64;
+        args.frames = frame as u32 + 1;
         args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));
         let r = render(&args).unwrap();
         common::assert_no_validation_messages(&r.gpu);
-        let f = &r.timings[0];
+        let f = &r.timings[frame];
         let ran: Vec<String> = f.passes.iter().map(|p| p.name.clone()).collect();
         let culled: Vec<(String, String)> = f.culled.iter().map(|c| (c.name.clone(), c.reason.clone())).collect();
         (ran, culled)
     };
+    let run = |method, env: &str, sectors| run_frame(method, env, sectors, 0);
     use dirocc::occlusion::Method;
     // A diffuse map under multi: no light to extract, and N = 1 reads the classic map.
     let (ran, culled) = run(Method::Multi, "city", 1);
@@ -260,4 +262,12 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let (ran, culled) = run(Method::None, "city", 5);
     assert!(!ran.iter().any(|p| p == "cone_trace" || p == "voxelize"), "{ran:?}");
     assert!(culled.iter().any(|c| c.0 == "cone_trace") && culled.iter().any(|c| c.0 == "voxelize"), "{culled:?}");
+    // A sun map under multi: the first frame cuts the sun out on the GPU
+    // before the sector prefilter; the next frame needs neither.
+    let (ran, _) = run(Method::Multi, "sky", 1);
+    let at = |name: &str| ran.iter().position(|p| p == name);
+    assert!(at("light_extract").is_some() && at("light_extract") < at("env_sectors"), "{ran:?}");
+    let (ran, culled) = run_frame(Method::Multi, "sky", 1, 1);
+    assert!(!ran.iter().any(|p| p == "light_extract" || p == "env_sectors"), "{ran:?}");
+    assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("unchanged since frame 0")), "{culled:?}");
 }

@@ -6,7 +6,7 @@ mod common;
 use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
 use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
@@ -51,7 +51,7 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
     let ns = normals();
     for name in ["sky", "city"] {
         let env = asset(name);
-        let env_gpu = EnvGpu::upload(&gpu, &env).unwrap();
+        let env_gpu = EnvTables::upload(&gpu, &env).unwrap();
         let reference: Vec<Vec<DVec3>> = ns.iter().map(|n| sector_irradiance(&env, &cones, &by_cone, d(n))).collect();
         let e_gpu = classic.probe(&gpu, &env_gpu, &ns).unwrap();
         for n_sectors in [1usize, 3, 5, 15] {
@@ -96,7 +96,7 @@ fn sector_maps_per_texel_match_f64() {
     let layout = SectorLayout::new(&cones, 5).unwrap();
     let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
     let env = asset("esplanade");
-    let maps = pass.render_maps(&gpu, &EnvGpu::upload(&gpu, &env).unwrap(), &table, SECTOR_MAP_SIZE).unwrap();
+    let maps = pass.render_maps(&gpu, &EnvTables::upload(&gpu, &env).unwrap(), &table, SECTOR_MAP_SIZE).unwrap();
     let [w, h] = maps.size;
     let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
     let mut worst = 0.0f64;

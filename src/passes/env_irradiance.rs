@@ -8,16 +8,18 @@
 
 use crate::env::{texel_direction, EnvMap};
 use crate::error::{Error, Result};
-use crate::gpu::{upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
+use crate::gpu::{
+    upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
+};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
 
 /// Block sides of the two-level acceleration table (`COARSE`/`FINE` in
 /// `irradiance_integrate.glsl`): few coarse blocks to visit per normal, and
 /// small fine blocks where the horizon cuts through.
-const COARSE: u32 = 16;
-const FINE: u32 = 4;
+pub(crate) const COARSE: u32 = 16;
+pub(crate) const FINE: u32 = 4;
 
 /// Irradiance map size. E(n) is a cosine convolution, smooth except at the
 /// horizon of a sun, so 128×64 bilinear texels keep the lookup error of real
@@ -27,7 +29,7 @@ pub const MAP_SIZE: [u32; 2] = [128, 64];
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Block {
+pub(crate) struct Block {
     d_r: [f32; 4],
     d_g: [f32; 4],
     d_b: [f32; 4],
@@ -44,16 +46,11 @@ pub(crate) struct Push {
     set: [u32; 4],
 }
 
-/// The environment on the GPU: the texels as a sampled image (for the sky
-/// and the prefilter) and the block table.
+/// The environment on the GPU: the texels as a sampled image (for the sky)
+/// and the prefilter tables.
 pub struct EnvGpu {
     pub image: Image,
-    pub(crate) blocks: Buffer,
-    pub(crate) angles: Buffer,
-    pub(crate) weighted: Buffer,
-    /// Coarse blocks x, y; fine blocks x.
-    blocks_xy: [u32; 4],
-    pub size: [u32; 2],
+    pub tables: EnvTables,
 }
 
 impl EnvGpu {
@@ -65,22 +62,56 @@ impl EnvGpu {
         let desc = ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, env.width, env.height, usage);
         let image = Image::new(gpu, &format!("env {}", env.name), desc)?;
         upload_image(gpu, &image, bytemuck::cast_slice(&env.texels))?;
+        Ok(EnvGpu { image, tables: EnvTables::upload(gpu, env)? })
+    }
+}
+
+/// What the prefilters integrate (`irradiance_integrate.glsl`): L·dω per
+/// texel, the texel-centre angles and the two-level block table. Built on
+/// the CPU for a loaded map, or written by `light_extract` for a residual.
+pub struct EnvTables {
+    pub name: String,
+    pub(crate) blocks: Buffer,
+    pub(crate) angles: Buffer,
+    pub(crate) weighted: Buffer,
+    /// Coarse blocks x, y; fine blocks x, y.
+    pub(crate) blocks_xy: [u32; 4],
+    pub size: [u32; 2],
+}
+
+impl EnvTables {
+    pub fn upload(gpu: &Gpu, env: &EnvMap) -> Result<EnvTables> {
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let (table, blocks_xy) = block_table(env);
-        let blocks =
-            upload_buffer(gpu, "env blocks", bytemuck::cast_slice(&table), vk::BufferUsageFlags::STORAGE_BUFFER)?;
-        let angles = upload_buffer(
-            gpu,
-            "env angles",
-            bytemuck::cast_slice(&angle_table(env)),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-        )?;
-        let weighted = upload_buffer(
-            gpu,
-            "env weighted",
-            bytemuck::cast_slice(&weighted(env)),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-        )?;
-        Ok(EnvGpu { image, blocks, angles, weighted, blocks_xy, size: [env.width, env.height] })
+        let name = format!("env {}", env.name);
+        Ok(EnvTables {
+            blocks: upload_buffer(gpu, &format!("{name} blocks"), bytemuck::cast_slice(&table), storage)?,
+            angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(env)), storage)?,
+            weighted: upload_buffer(gpu, &format!("{name} weighted"), bytemuck::cast_slice(&weighted(env)), storage)?,
+            name,
+            blocks_xy,
+            size: [env.width, env.height],
+        })
+    }
+
+    /// Tables of `name` with the layout of `like`'s map, for a pass to fill
+    /// in: the angles (geometry only) are uploaded, blocks and texels are not.
+    pub fn for_pass(gpu: &Gpu, name: &str, like: &EnvMap) -> Result<EnvTables> {
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let (w, h) = (like.width, like.height);
+        let blocks_xy = [w.div_ceil(COARSE), h.div_ceil(COARSE), w.div_ceil(FINE), h.div_ceil(FINE)];
+        let blocks = (blocks_xy[0] * blocks_xy[1] + blocks_xy[2] * blocks_xy[3]) as u64;
+        let device = |what: &str, bytes: u64| {
+            Buffer::new(gpu, &format!("{name} {what}"), bytes, storage, MemoryLocation::GpuOnly)
+        };
+        Ok(EnvTables {
+            blocks: device("blocks", blocks * std::mem::size_of::<Block>() as u64)?,
+            angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(like)), storage)?,
+            weighted: device("weighted", (w * h) as u64 * 16)?,
+            name: name.to_string(),
+            blocks_xy,
+            size: [w, h],
+        })
     }
 
     pub(crate) fn push(&self, map: [u32; 2], probes: u32, set: [u32; 2]) -> Push {
@@ -98,12 +129,14 @@ impl EnvGpu {
     }
 
     /// The prefilter tables as graph resources: blocks, angles, weighted.
-    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> [ResourceId; 3] {
-        [
-            g.import_buffer(&format!("{} blocks", self.image.name), &self.blocks, ImportState::Ready),
-            g.import_buffer(&format!("{} angles", self.image.name), &self.angles, ImportState::Ready),
-            g.import_buffer(&format!("{} weighted", self.image.name), &self.weighted, ImportState::Ready),
-        ]
+    /// They enter in the state an earlier frame left them in (`states`),
+    /// else ready: uploaded, or released by the one-off run that wrote them.
+    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [ResourceId; 3] {
+        let mut import = |what: &str, buffer: &'a Buffer| {
+            let name = format!("{} {what}", self.name);
+            g.import_buffer(&name, buffer, states.import_or_ready(&name))
+        };
+        [import("blocks", &self.blocks), import("angles", &self.angles), import("weighted", &self.weighted)]
     }
 }
 
@@ -141,8 +174,8 @@ fn angle_table(env: &EnvMap) -> Vec<[f32; 4]> {
 /// coarse and fine block counts along x and y.
 fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 4]) {
     let (coarse, cx, cy) = block_level(env, COARSE);
-    let (fine, fx, _) = block_level(env, FINE);
-    (coarse.into_iter().chain(fine).collect(), [cx, cy, fx, 0])
+    let (fine, fx, fy) = block_level(env, FINE);
+    (coarse.into_iter().chain(fine).collect(), [cx, cy, fx, fy])
 }
 
 /// Per block of `size`² texels: Σ L dω l per channel (f64, stored f32), and
@@ -221,8 +254,8 @@ impl EnvIrradiancePass {
     }
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvGpu, map: ResourceId) {
-        let [blocks, angles, weighted] = env.import(g);
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvTables, states: &ResourceStates, map: ResourceId) {
+        let [blocks, angles, weighted] = env.import(g, states);
         let push = env.push(MAP_SIZE, 0, [0, 0]);
         let pipeline = &self.map_pipeline;
         g.pass("env_irradiance", Queue::Compute)
@@ -245,18 +278,18 @@ impl EnvIrradiancePass {
 
     /// Prefilters the classic map in a frame of its own, leaving it ready to
     /// sample (for probes and exports outside the renderer).
-    pub fn render_map(&self, gpu: &Gpu, env: &EnvGpu) -> Result<Image> {
+    pub fn render_map(&self, gpu: &Gpu, env: &EnvTables) -> Result<Image> {
         let image = Self::create_map(gpu)?;
         let mut g = FrameGraph::new();
         let map = g.import_image("irradiance_map", &image, ImportState::Undefined);
-        self.add(&mut g, env, map);
+        self.add(&mut g, env, &ResourceStates::default(), map);
         g.release(map, Access::Sampled(Stage::Compute));
         g.run_once(gpu)?;
         Ok(image)
     }
 
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
-    pub fn probe(&self, gpu: &Gpu, env: &EnvGpu, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+    pub fn probe(&self, gpu: &Gpu, env: &EnvTables, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
         let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0]);
         let binds = env.table_binds();
         super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)

@@ -4,7 +4,7 @@
 //! like the classic map, so bilinear lookups never cross tiles).
 //! Shaders: `env_sectors.comp`, `env_sectors_probe.comp` (`sectors.glsl`).
 
-use super::env_irradiance::{EnvGpu, Push};
+use super::env_irradiance::{EnvTables, Push};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
@@ -138,12 +138,13 @@ impl EnvSectorsPass {
     pub fn add<'a>(
         &'a self,
         g: &mut FrameGraph<'a>,
-        env: &'a EnvGpu,
+        env: &'a EnvTables,
+        states: &ResourceStates,
         cones: &'a ConeTable,
         maps: ResourceId,
         size: [u32; 2],
     ) {
-        let [blocks, angles, weighted] = env.import(g);
+        let [blocks, angles, weighted] = env.import(g, states);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
         let push = env.push(size, 0, [cones.cones, cones.sectors]);
         let pipeline = &self.map_pipeline;
@@ -174,7 +175,7 @@ impl EnvSectorsPass {
     pub fn probe(
         &self,
         gpu: &Gpu,
-        env: &EnvGpu,
+        env: &EnvTables,
         cones: &ConeTable,
         normals: &[[f32; 3]],
     ) -> Result<Vec<Vec<[f32; 3]>>> {
@@ -187,7 +188,7 @@ impl EnvSectorsPass {
     }
 
     /// Prefilters the maps in a frame of their own and reads them back.
-    pub fn render_maps(&self, gpu: &Gpu, env: &EnvGpu, cones: &ConeTable, size: [u32; 2]) -> Result<SectorMaps> {
+    pub fn render_maps(&self, gpu: &Gpu, env: &EnvTables, cones: &ConeTable, size: [u32; 2]) -> Result<SectorMaps> {
         let image = Self::create_maps(gpu, cones.sectors, size)?;
         let [w, h] = size;
         let bytes = (w * h * cones.sectors) as u64 * 16;
@@ -200,7 +201,7 @@ impl EnvSectorsPass {
         )?;
         let mut g = FrameGraph::new();
         let maps = g.import_image("sector maps", &image, ImportState::Undefined);
-        self.add(&mut g, env, cones, maps, size);
+        self.add(&mut g, env, &ResourceStates::default(), cones, maps, size);
         let copy = super::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         super::readback::add(&mut g, &ResourceStates::default(), vec![copy]);
         g.release(maps, Access::Sampled(Stage::Compute));

@@ -7,6 +7,7 @@ pub mod env_irradiance;
 pub mod env_sectors;
 pub mod gbuffer;
 pub mod gbuffer_downsample;
+pub mod light_extract;
 pub mod probe;
 pub mod readback;
 pub mod resolve;

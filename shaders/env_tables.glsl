@@ -1,0 +1,22 @@
+// The layout of the environment's prefilter tables, shared by the
+// prefilters that read them (irradiance_integrate.glsl) and light_extract,
+// which writes a residual's (mirrored in src/passes/env_irradiance.rs).
+
+struct Block {
+    vec4 d_r;  // xyz: Σ L_r dω l over the block's texels
+    vec4 d_g;
+    vec4 d_b;
+    vec4 cone; // xyz: unit axis, w: sin of the angle that covers every texel centre
+};
+
+// Two levels: coarse blocks of COARSE² texels, each made of (COARSE/FINE)²
+// fine blocks of FINE² texels; the table holds every coarse block, then
+// every fine one, row-major.
+const uint COARSE = 16u;
+const uint FINE = 4u;
+
+// Texel-centre direction from the angle table: rows[y] = (cos θ, sin θ,
+// dω of the row, 0), cols[x] = (sin φ, cos φ, 0, 0); as uv_to_dir.
+vec3 angle_dir(vec4 row, vec2 col) {
+    return vec3(row.y * col.x, row.x, -row.y * col.y);
+}

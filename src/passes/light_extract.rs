@@ -1,0 +1,123 @@
+//! `light_extract` (compute, when the environment changed and its analysis
+//! found lights): cuts the extracted lights out of the environment on the
+//! GPU, writing the residual's prefilter tables that `env_sectors` then
+//! integrates. Shader: `light_extract.comp`.
+//!
+//! The analysis itself (which texels are lights, the fill level around
+//! each, the cap fits) runs on the CPU when the environment is set
+//! (`env::lights::extract`): it labels a few hundred bright texels by
+//! connected components and sorts them, work a compute pass does badly.
+//! What depends on every texel, the filled map and the block sums over all
+//! of it, is this pass.
+
+use super::env_irradiance::EnvTables;
+use crate::env::lights::Extraction;
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Pipeline};
+use crate::graph::{Access, FrameGraph, Queue, ResourceStates, Stage};
+use crate::renderer::{frame_timing, FrameTiming};
+use crate::shaders::Shaders;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    env: [u32; 4],
+    fine: [u32; 4],
+}
+
+/// The analysis' result as the pass reads it, and the residual tables it writes.
+pub struct Residual {
+    pub tables: EnvTables,
+    /// Per texel: 0, or 1 + the light it belonged to.
+    labels: Buffer,
+    /// Per light: its fill radiance (rgb, w unused).
+    fills: Buffer,
+}
+
+impl Residual {
+    /// `None` when the analysis extracted no light: the original's tables serve.
+    pub fn new(gpu: &Gpu, env: &EnvMap, extraction: &Extraction) -> Result<Option<Residual>> {
+        if extraction.lights.is_empty() {
+            return Ok(None);
+        }
+        if extraction.labels.len() != env.texels.len() || extraction.fills.len() != extraction.lights.len() {
+            return Err(Error::Invalid(format!("light extraction of {:?} does not match the map", env.name)));
+        }
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let labels: Vec<u32> = extraction.labels.iter().map(|&l| l as u32).collect();
+        let fills: Vec<[f32; 4]> = extraction.fills.iter().map(|f| [f[0], f[1], f[2], 0.0]).collect();
+        Ok(Some(Residual {
+            tables: EnvTables::for_pass(gpu, &format!("env {} (lights removed)", env.name), env)?,
+            labels: upload_buffer(gpu, "light labels", bytemuck::cast_slice(&labels), storage)?,
+            fills: upload_buffer(gpu, "light fills", bytemuck::cast_slice(&fills), storage)?,
+        }))
+    }
+}
+
+pub struct LightExtractPass {
+    pipeline: Pipeline,
+}
+
+impl LightExtractPass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        use BindingKind::StorageBuffer as S;
+        let push = std::mem::size_of::<Push>() as u32;
+        let pipeline = Pipeline::compute(gpu, "light_extract", &shaders.get("light_extract.comp")?, &[S; 7], push)?;
+        Ok(LightExtractPass { pipeline })
+    }
+
+    /// Adds the pass writing `residual.tables` from `source`'s.
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        source: &'a EnvTables,
+        residual: &'a Residual,
+        states: &ResourceStates,
+    ) {
+        // `Residual::new` sizes the tables from the map the source was built from.
+        debug_assert_eq!(
+            source.size, residual.tables.size,
+            "light_extract: {:?} vs {:?}",
+            source.name, residual.tables.name
+        );
+        let [src_blocks, angles, src_weighted] = source.import(g, states);
+        let [blocks, _, weighted] = residual.tables.import(g, states);
+        let labels = g.import_buffer("light labels", &residual.labels, states.import_or_ready("light labels"));
+        let fills = g.import_buffer("light fills", &residual.fills, states.import_or_ready("light fills"));
+        let [w, h] = source.size;
+        let b = source.blocks_xy;
+        let push = Push { env: [w, h, b[0], b[1]], fine: [b[2], b[3], 0, 0] };
+        let count = b[0] * b[1] + b[2] * b[3];
+        let pipeline = &self.pipeline;
+        let read = Access::StorageRead(Stage::Compute);
+        let write = Access::StorageWrite(Stage::Compute);
+        g.pass("light_extract", Queue::Compute)
+            .read(src_blocks, read)
+            .read(angles, read)
+            .read(src_weighted, read)
+            .read(labels, read)
+            .read(fills, read)
+            .write(blocks, write)
+            .write(weighted, write)
+            .record(move |cx| {
+                let binds = [src_blocks, angles, src_weighted, labels, fills, blocks, weighted]
+                    .map(|id| Bind::StorageBuffer(cx.buffer(id)));
+                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
+                cx.rec.dispatch_cover([count, 1, 1], [64, 1, 1]);
+                Ok(())
+            });
+    }
+
+    /// Writes the residual tables in a submission of their own and leaves
+    /// them ready for any later read (the prefilter command, tests).
+    pub fn run_once(&self, gpu: &Gpu, source: &EnvTables, residual: &Residual) -> Result<FrameTiming> {
+        let states = ResourceStates::default();
+        let mut g = FrameGraph::new();
+        self.add(&mut g, source, residual, &states);
+        let [blocks, _, weighted] = residual.tables.import(&mut g, &states);
+        g.release(blocks, Access::StorageRead(Stage::Compute));
+        g.release(weighted, Access::StorageRead(Stage::Compute));
+        Ok(frame_timing(g.run_once(gpu)?))
+    }
+}
