@@ -96,6 +96,10 @@ pub struct PrefilterArgs {
     /// Write the extracted lights as JSON (an empty list, with the reason, if none).
     #[arg(long, value_name = "FILE.json")]
     pub lights: Option<PathBuf>,
+    /// Most lights extracted from a map that calls for it (0..=8, 0 = off);
+    /// each adds one cone per trace pixel.
+    #[arg(long = "max-lights", value_name = "L", default_value_t = crate::env::lights::MAX_LIGHTS, value_parser = parse_max_lights)]
+    pub max_lights: usize,
     /// Size of each sector map (lat-long, pole-aligned rows).
     #[arg(long = "sector-map", value_name = "WxH", default_value = "64x32", value_parser = parse_size)]
     pub map_size: [u32; 2],
@@ -111,6 +115,14 @@ fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
             h.trim().parse().map_err(|e| format!("{s:?}: {e}"))?,
         ]),
         _ => Err(format!("expected WxH, got {s:?}")),
+    }
+}
+
+fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
+    let max = crate::env::lights::MAX_LIGHTS;
+    match s.parse::<usize>() {
+        Ok(n) if n <= max => Ok(n),
+        _ => Err(format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")),
     }
 }
 
@@ -192,6 +204,10 @@ pub struct RenderArgs {
     /// Sector count N for multi (must divide --cones).
     #[arg(long, default_value_t = DEFAULT_SECTORS)]
     pub sectors: usize,
+    /// Most lights extracted from a map that calls for it (0..=8, 0 = off);
+    /// each adds one cone per trace pixel.
+    #[arg(long = "max-lights", value_name = "L", default_value_t = crate::env::lights::MAX_LIGHTS, value_parser = parse_max_lights)]
+    pub max_lights: usize,
     /// Cone count K: 6, 9, 15 or 24.
     #[arg(long, default_value_t = 15)]
     pub cones: usize,
@@ -328,6 +344,7 @@ impl Loaded {
         settings.method = args.method;
         settings.sectors = args.sectors;
         settings.sector_map = args.sector_map;
+        settings.max_lights = args.max_lights;
         settings.cones = args.cones;
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
         settings.trace.step = args.cone_step;
@@ -363,6 +380,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     let settings = ProfileSettings {
         method: args.method.name().into(),
         sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
+        lights: (args.method == Method::Multi).then_some(r.lights().len() as u32),
         cones: args.method.traces().then_some(args.cones as u32),
         voxels: r.voxel_setup().map(|(g, _)| g.resolution),
         trace_scale: args.method.traces().then_some(args.trace_scale),

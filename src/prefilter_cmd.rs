@@ -2,7 +2,7 @@
 //! NumPy .npz, so anyone can check them against their own integration.
 
 use crate::cli::PrefilterArgs;
-use crate::env::lights::extract;
+use crate::env::lights::extract_up_to;
 use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{Context, GpuOptions};
@@ -31,7 +31,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         Some(p) => Some(read_f32_rows3(p).map_err(|e| Error::file(p, e))?),
         None => None,
     };
-    let extraction = extract(&env);
+    let extraction = extract_up_to(&env, args.max_lights);
     println!("lights: {}", extraction.reason);
     let (n, k) = (layout.sectors, cones.len());
     check_map_size(args.map_size)?;

@@ -5,7 +5,7 @@
 //! need (no voxels without occlusion, no upsample at trace-scale 1).
 
 use crate::camera::Camera;
-use crate::env::lights::{extract, Light};
+use crate::env::lights::{extract_up_to, Light};
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Buffer, Gpu, Image, ImageDesc};
@@ -55,6 +55,8 @@ pub struct RenderSettings {
     pub sectors: usize,
     /// Tile size of each sector map (`--sector-map`).
     pub sector_map: [u32; 2],
+    /// Most lights extracted for multi (`--max-lights`, 0 = off).
+    pub max_lights: usize,
     /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
     pub trace_factor: u32,
     pub trace: TraceParams,
@@ -78,6 +80,7 @@ impl RenderSettings {
             cones: 15,
             sectors: DEFAULT_SECTORS,
             sector_map: crate::passes::env_sectors::SECTOR_MAP_SIZE,
+            max_lights: crate::env::lights::MAX_LIGHTS,
             trace_factor: 2,
             trace: TraceParams::default(),
             capture: false,
@@ -358,7 +361,7 @@ impl Renderer {
             self.light_reason = format!("{}: lit by the classic map of the original environment", s.method.name());
             return Ok(());
         }
-        let extraction = extract(env);
+        let extraction = extract_up_to(env, s.max_lights);
         self.light_reason = extraction.reason.clone();
         self.light_table = LightTable::upload(&self.gpu, &extraction.lights)?;
         // N = 1 without lights: the one sector map is the classic map.

@@ -4,7 +4,7 @@
 mod common;
 
 use dirocc::env::irradiance_reference;
-use dirocc::env::lights::extract;
+use dirocc::env::lights::{extract, extract_up_to};
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
@@ -80,6 +80,22 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
         assert!(x.reason.contains("no concentrated source"));
         assert_eq!(x.residual.texels, asset(name).texels, "{name}: untouched");
     }
+}
+
+/// `--max-lights`: the brightest lights are kept, the rest stay in the
+/// residual (still conserving energy); 0 turns extraction off.
+#[test]
+fn max_lights_keeps_the_brightest() {
+    let env = asset("esplanade");
+    let all = extract(&env);
+    let two = extract_up_to(&env, 2);
+    assert_eq!(two.lights, all.lights[..2].to_vec());
+    assert!(two.labels.iter().all(|&l| l <= 2) && two.fills.len() == 2);
+    let off = extract_up_to(&env, 0);
+    assert!(off.lights.is_empty() && off.reason.contains("off"), "{}", off.reason);
+    assert_eq!(off.residual.texels, env.texels);
+    let held = |x: &dirocc::env::lights::Extraction| x.lights.iter().map(|l| l.energy_share).sum::<f64>();
+    println!("esplanade: all {:.1}%, two {:.1}%", 100.0 * held(&all), 100.0 * held(&two));
 }
 
 #[test]

@@ -270,4 +270,16 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let (ran, culled) = run_frame(Method::Multi, "sky", 1, 1);
     assert!(!ran.iter().any(|p| p == "light_extract" || p == "env_sectors"), "{ran:?}");
     assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("unchanged since frame 0")), "{culled:?}");
+    // --max-lights 0: the sun stays in the sector maps.
+    let mut args = small_args("no-lights.png");
+    args.method = Method::Multi;
+    args.sectors = 1;
+    args.voxels = 64;
+    args.max_lights = 0;
+    args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env/sky.exr"));
+    let r = render(&args).unwrap();
+    common::assert_no_validation_messages(&r.gpu);
+    assert!(r.lights().is_empty());
+    let culled = &r.timings[0].culled;
+    assert!(culled.iter().any(|c| c.name == "light_extract" && c.reason.contains("off")), "{culled:?}");
 }

@@ -139,6 +139,7 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         reference: false,
         at: Some(normals),
         lights: Some(lights.clone()),
+        max_lights: dirocc::env::lights::MAX_LIGHTS,
         map_size: SECTOR_MAP_SIZE,
         gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
     };

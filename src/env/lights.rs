@@ -100,7 +100,16 @@ fn luminance(t: [f32; 4]) -> f64 {
     (t[0] as f64 + t[1] as f64 + t[2] as f64) / 3.0
 }
 
+/// `extract_up_to` with the most lights the shaders take.
 pub fn extract(env: &EnvMap) -> Extraction {
+    extract_up_to(env, MAX_LIGHTS)
+}
+
+/// The analysis, keeping at most `max_lights` (≤ `MAX_LIGHTS`) lights: each
+/// costs one cone per trace pixel, so this is what a cost/accuracy sweep
+/// varies. 0 turns extraction off.
+pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
+    let max_lights = max_lights.min(MAX_LIGHTS);
     let (w, h) = (env.width, env.height);
     let dw: Vec<f64> = (0..h).map(|y| row_solid_angle(w, h, y)).collect();
     let lum: Vec<f64> = env.texels.iter().map(|t| luminance(*t)).collect();
@@ -116,6 +125,9 @@ pub fn extract(env: &EnvMap) -> Extraction {
     };
     if !(energy > 0.0) {
         return none("the environment has no energy".into(), 0.0);
+    }
+    if max_lights == 0 {
+        return none("light extraction is off (at most 0 lights)".into(), 0.0);
     }
     // Energy in the brightest part of the sphere.
     let mut order: Vec<usize> = (0..lum.len()).collect();
@@ -155,7 +167,7 @@ pub fn extract(env: &EnvMap) -> Extraction {
     let mut lights = Vec::new();
     let mut labels = vec![0u8; lum.len()];
     let mut fills = Vec::new();
-    for region in regions.into_iter().take(MAX_LIGHTS) {
+    for region in regions.into_iter().take(max_lights) {
         if region_energy(&region) < MIN_LIGHT_SHARE * energy {
             break;
         }
