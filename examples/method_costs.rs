@@ -8,6 +8,8 @@
 //!
 //! Every `dirocc render` flag is accepted (`--env`, `--voxels`, `--cones`,
 //! `--trace-scale`, ...); `--method` and `--sectors` are set per column.
+//! `--light-counts 0,2,8` adds multi columns at `--sectors` N with at most
+//! that many lights each, and the cost of each extra light traced.
 //! Frame medians skip frame 0, which also voxelizes and prefilters.
 
 use clap::Parser;
@@ -30,12 +32,17 @@ struct Args {
     /// Sector counts of the multi columns.
     #[arg(long, value_delimiter = ',', default_value = "1,3,5,15")]
     multi: Vec<usize>,
+    /// `--max-lights` of extra multi columns at `--sectors` N.
+    #[arg(long, value_delimiter = ',')]
+    light_counts: Vec<usize>,
 }
 
 struct Column {
     label: String,
     method: Method,
     sectors: usize,
+    /// Set on the `--light-counts` columns.
+    max_lights: Option<usize>,
     passes: Vec<(String, f64)>,
     frame_ms: f64,
     lights: usize,
@@ -49,15 +56,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("--frames must be at least 2 (frame 0 also voxelizes and prefilters)".into());
     }
     let loaded = Loaded::new(&args.render)?;
-    let mut configs = vec![(Method::Ao, 1), (Method::BentNormal, 1)];
-    configs.extend(args.multi.iter().map(|&n| (Method::Multi, n)));
+    let mut configs = vec![(Method::Ao, 1, None), (Method::BentNormal, 1, None)];
+    configs.extend(args.multi.iter().map(|&n| (Method::Multi, n, None)));
+    configs.extend(args.light_counts.iter().map(|&l| (Method::Multi, args.render.sectors, Some(l))));
     let mut columns = Vec::new();
-    for (method, sectors) in configs {
+    for (method, sectors, max_lights) in configs {
         let mut render = args.render.clone();
         render.method = method;
         render.sectors = sectors;
+        render.max_lights = max_lights.unwrap_or(render.max_lights);
         let mut r = loaded.renderer(&render)?;
-        let label = if method == Method::Multi { format!("multi N={sectors}") } else { method.name().to_string() };
+        let label = match (method, max_lights) {
+            (Method::Multi, Some(l)) => format!("N={sectors} L<={l}"),
+            (Method::Multi, None) => format!("multi N={sectors}"),
+            _ => method.name().to_string(),
+        };
         eprintln!("{label}: {} frames at {}x{} ...", render.frames, render.width, render.height);
         for i in 0..render.frames {
             r.render_frame(i + 1 == render.frames)?;
@@ -69,12 +82,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if r.gpu.validation_enabled && r.gpu.validation_messages() > 0 {
             return Err(format!("{label}: {} validation message(s)", r.gpu.validation_messages()).into());
         }
-        columns.push(Column { label, method, sectors, passes, frame_ms, lights: r.lights().len(), image });
+        let lights = r.lights().len();
+        columns.push(Column { label, method, sectors, max_lights, passes, frame_ms, lights, image });
     }
     report(&loaded, &args, &columns)?;
     if let Some(path) = &args.side_by_side {
         let default_n = args.render.sectors;
-        let pick = |m: Method| columns.iter().find(|c| c.method == m && (m != Method::Multi || c.sectors == default_n));
+        let pick = |m: Method| {
+            columns
+                .iter()
+                .find(|c| c.method == m && c.max_lights.is_none() && (m != Method::Multi || c.sectors == default_n))
+        };
         let panels: Vec<&FrameImages> = [Method::Ao, Method::BentNormal, Method::Multi]
             .into_iter()
             .filter_map(|m| pick(m).map(|c| &c.image))
@@ -135,20 +153,18 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     println!();
     let frame = |m: Method| columns.iter().find(|c| c.method == m).map(|c| c.frame_ms);
     let (ao, bent) = (frame(Method::Ao).unwrap_or(f64::NAN), frame(Method::BentNormal).unwrap_or(f64::NAN));
-    let multi: Vec<&Column> = columns.iter().filter(|c| c.method == Method::Multi).collect();
-    for c in &multi {
-        println!("multi N={:<3} / ao = {:.3}   / bent-normal = {:.3}", c.sectors, c.frame_ms / ao, c.frame_ms / bent);
+    for c in columns.iter().filter(|c| c.method == Method::Multi) {
+        println!("{:<14} / ao = {:.3}   / bent-normal = {:.3}", c.label, c.frame_ms / ao, c.frame_ms / bent);
     }
-    let mut slope = f64::NAN;
+    let multi: Vec<&Column> = columns.iter().filter(|c| c.method == Method::Multi && c.max_lights.is_none()).collect();
+    let slope = least_squares_slope(&multi, |c| c.sectors as f64);
     if multi.len() >= 2 {
-        // Least-squares slope of frame time over N.
-        let xs: Vec<f64> = multi.iter().map(|c| c.sectors as f64).collect();
-        let ys: Vec<f64> = multi.iter().map(|c| c.frame_ms).collect();
-        let (mx, my) = (xs.iter().sum::<f64>() / xs.len() as f64, ys.iter().sum::<f64>() / ys.len() as f64);
-        let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-        let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-        slope = sxy / sxx;
         println!("each extra sector: {:.3} ms ({:.2} % of the ao frame)", slope, 100.0 * slope / ao);
+    }
+    let by_light: Vec<&Column> = columns.iter().filter(|c| c.max_lights.is_some()).collect();
+    let light_slope = least_squares_slope(&by_light, |c| c.lights as f64);
+    if light_slope.is_finite() {
+        println!("each extra light: {:.3} ms ({:.2} % of the ao frame)", light_slope, 100.0 * light_slope / ao);
     }
     if let Some(path) = &args.json {
         let cols: Vec<serde_json::Value> = columns
@@ -156,7 +172,7 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
             .map(|c| {
                 serde_json::json!({
                     "label": c.label, "method": c.method.name(), "sectors": c.sectors, "frame_median_ms": c.frame_ms,
-                    "lights": c.lights,
+                    "lights": c.lights, "max_lights": c.max_lights,
                     "passes": c.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "median_ms": ms})).collect::<Vec<_>>(),
                 })
             })
@@ -165,10 +181,27 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
             "device": loaded.gpu.info.name, "scene": loaded.scene_name, "triangles": loaded.scene.triangle_count(),
             "env": loaded.env.name, "width": r.width, "height": r.height, "frames": r.frames, "voxels": r.voxels,
             "cones": r.cones, "trace_scale": r.trace_scale, "columns": cols, "ms_per_sector": slope,
+            "ms_per_light": light_slope,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)?;
     }
     Ok(())
+}
+
+/// Least-squares slope of the columns' frame time over `x` (NaN without
+/// two distinct x).
+fn least_squares_slope(columns: &[&Column], x: impl Fn(&Column) -> f64) -> f64 {
+    let xs: Vec<f64> = columns.iter().map(|c| x(c)).collect();
+    let ys: Vec<f64> = columns.iter().map(|c| c.frame_ms).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    if sxx > 0.0 {
+        sxy / sxx
+    } else {
+        f64::NAN
+    }
 }
 
 /// The panels next to each other, written like any render (atomically).
