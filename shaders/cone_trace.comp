@@ -51,7 +51,7 @@ layout(set = 0, binding = 5, rgba16_snorm) uniform writeonly image2D vis;
 
 layout(push_constant) uniform Push {
     vec4 grid;    // origin xyz, voxel size (level 0)
-    uvec4 size;   // trace width, height, skip empty cells (1) or not (0)
+    uvec4 size;   // trace width, height
     uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
 } pc;
@@ -131,9 +131,9 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
         float h = lift + t * dn;
         float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
         float lod = log2(c);
-        if (pc.size.z == 0u || !reads_within(x, lod, empty_lo, empty_hi)) {
+        if (!reads_within(x, lod, empty_lo, empty_hi)) {
             float raw = sample_voxels(x, lod);
-            if (raw <= 0.0 && pc.size.z != 0u) {
+            if (raw <= 0.0) {
                 empty_cell(x, lod, empty_lo, empty_hi);
             }
             float a = clamp(raw, 0.0, 1.0);

@@ -226,9 +226,6 @@ pub struct RenderArgs {
     /// Voxel lookups: hardware trilinear, or exact float weights from texel fetches.
     #[arg(long, value_enum, default_value_t = VoxelFilter::Hardware)]
     pub voxel_filter: VoxelFilter,
-    /// Skip cone samples in empty voxel cells (exact; `false` to measure the saving).
-    #[arg(long, value_name = "BOOL", default_value_t = true, action = clap::ArgAction::Set)]
-    pub empty_skip: bool,
     /// Show an intermediate image instead of the shaded frame: voxels, ao,
     /// sector:I, bent-normal, lights.
     #[arg(long, value_name = "VIEW")]
@@ -353,7 +350,6 @@ impl Loaded {
         settings.trace.step = args.cone_step;
         settings.trace.density = args.cone_density;
         settings.trace.filter = args.voxel_filter;
-        settings.trace.skip_empty = args.empty_skip;
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
 }

@@ -464,29 +464,3 @@ fn debug_views_show_the_visibility_tiles() {
     }
     common::assert_no_validation_messages(&gpu);
 }
-
-/// Empty-space skipping leaves out only samples that read 0: the trace
-/// output is bit for bit the full march's, for both voxel filters, on the
-/// default scene under esplanade (five narrow light cones across open sky).
-#[test]
-fn empty_space_skipping_changes_nothing() {
-    let _l = common::lock();
-    let scene = Scene::default_scene();
-    let env = EnvMap::load_exr(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/esplanade.exr")))
-        .unwrap();
-    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
-    for filter in [dirocc::occlusion::VoxelFilter::Hardware, dirocc::occlusion::VoxelFilter::Exact] {
-        let trace = |skip: bool| {
-            let mut s = settings([128, 72], cam, Method::Multi, 3, 64);
-            s.trace.filter = filter;
-            s.trace.skip_empty = skip;
-            render_with(&scene, &env, s).capture.unwrap()
-        };
-        let (skipped, full) = (trace(true), trace(false));
-        let differing = skipped.trace_visibility.iter().zip(&full.trace_visibility).filter(|(a, b)| a != b).count();
-        let occluded = full.trace_visibility.iter().filter(|v| v[0] < 0.99).count();
-        println!("{filter:?}: {differing} of {} trace texels differ; {occluded} occluded", full.trace_visibility.len());
-        assert!(occluded > 100, "the scene occludes something");
-        assert_eq!(differing, 0, "{filter:?}: skipping changed the visibility");
-    }
-}

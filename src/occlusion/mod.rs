@@ -66,9 +66,6 @@ pub struct TraceParams {
     pub density: f32,
     /// How the voxel pyramid is filtered.
     pub filter: VoxelFilter,
-    /// Skip the samples that fall in empty cells (exact: same result, fewer
-    /// texel fetches; off to measure what it saves).
-    pub skip_empty: bool,
 }
 
 /// `--voxel-filter`: trilinear voxel lookups by the texture unit, or
@@ -84,14 +81,7 @@ pub enum VoxelFilter {
 
 impl Default for TraceParams {
     fn default() -> Self {
-        TraceParams {
-            step: 0.5,
-            opaque: 0.995,
-            guard_margin: 0.5,
-            density: 0.5,
-            filter: VoxelFilter::Hardware,
-            skip_empty: true,
-        }
+        TraceParams { step: 0.5, opaque: 0.995, guard_margin: 0.5, density: 0.5, filter: VoxelFilter::Hardware }
     }
 }
 

@@ -106,7 +106,7 @@ impl ConeTracePass {
         let grid = job.grid;
         let push = Push {
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
-            size: [size[0], size[1], job.params.skip_empty as u32, 0],
+            size: [size[0], size[1], 0, 0],
             set: [job.cones.cones, job.cones.sectors, job.lights.count, job.params.filter as u32],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
         };
