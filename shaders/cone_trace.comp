@@ -27,15 +27,6 @@
 // surfaces do not occlude themselves (V = 1 under an open sky, which the
 // furnace test checks), at the price of finer (more) samples for cones near
 // the horizon and no contact occlusion closer than the lift.
-//
-// Empty-space skipping, exact: the mips round up (voxel_mips.comp), so a
-// voxel of any level is 0 only if every voxel below it is. When a sample
-// reads 0, the coarsest empty cell around it is found by climbing the
-// pyramid, and later samples whose texel reads all fall inside that cell
-// are not taken: they would read 0 and add no opacity. The steps are the
-// same, so the result is bit for bit the unskipped march's (the CPU twin
-// does not skip); what is saved is the texel fetches, most for narrow light
-// cones crossing empty sky.
 #define CONES_BINDING 3
 #define LIGHTS_BINDING 4
 #include "frame.glsl"
@@ -96,51 +87,20 @@ float sample_voxels(vec3 x, float lod) {
     return d > 0.0 ? mix(a, bilinear_level(int(min(lo + 1.0, top_level)), x), d) : a;
 }
 
-// Whether every texel a sample at (x, lod) reads lies in the box [lo, hi]
-// (level-0 units): a trilinear read at level j stays within x ± 1.5·2^j,
-// and the coarser of the two levels bounds the finer one's reads.
-bool reads_within(vec3 x, float lod, vec3 lo, vec3 hi) {
-    float reach = 1.5 * exp2(min(ceil(lod), top_level));
-    return all(greaterThanEqual(x - reach, lo)) && all(lessThanEqual(x + reach, hi));
-}
-
-// The coarsest cell containing x whose voxel is 0, from level floor(lod)
-// up; an empty box (lo > hi) if x's own texel at that level is occupied.
-void empty_cell(vec3 x, float lod, out vec3 lo, out vec3 hi) {
-    lo = vec3(1.0);
-    hi = vec3(0.0);
-    for (int k = int(floor(min(lod, top_level))); k <= int(top_level); ++k) {
-        float s = exp2(float(k));
-        int r = max(int(grid_res) >> k, 1);
-        ivec3 cell = clamp(ivec3(floor(x / s)), ivec3(0), ivec3(r - 1));
-        if (texelFetch(voxels, cell, k).r > 0.0) return;
-        lo = vec3(cell) * s;
-        hi = lo + s;
-    }
-}
-
 float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float res = grid_res;
     float step_factor = pc.params.x;
     float occ = 0.0;
     float t = 1.0;
-    vec3 empty_lo = vec3(1.0), empty_hi = vec3(0.0);
     for (uint i = 0u; i < MAX_STEPS; ++i) {
         vec3 x = start + dir * t;
         if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
         float h = lift + t * dn;
         float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
-        float lod = log2(c);
-        if (!reads_within(x, lod, empty_lo, empty_hi)) {
-            float raw = sample_voxels(x, lod);
-            if (raw <= 0.0) {
-                empty_cell(x, lod, empty_lo, empty_hi);
-            }
-            float a = clamp(raw, 0.0, 1.0);
-            a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
-            occ += (1.0 - occ) * a;
-            if (occ >= pc.params.y) break;
-        }
+        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+        occ += (1.0 - occ) * a;
+        if (occ >= pc.params.y) break;
         t += step_factor * c;
     }
     return 1.0 - occ;

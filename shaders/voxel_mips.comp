@@ -1,8 +1,6 @@
 #version 460
-// One mip level: each voxel is the average of its 2×2×2 children as unorm8
-// integers, rounded up, (Σ + 7) / 8 — exactly `voxel::reference::mip_down`.
-// Rounded up so that 0 means "every descendant is empty" (cone_trace.comp
-// skips such cells).
+// One mip level: each voxel is the rounded average of its 2×2×2 children as
+// unorm8 integers, (Σ + 4) / 8 — exactly `voxel::reference::mip_down`.
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 layout(set = 0, binding = 0, r8) uniform readonly image3D src;
@@ -20,5 +18,5 @@ void main() {
         ivec3 c = 2 * p + ivec3(i & 1, (i >> 1) & 1, (i >> 2) & 1);
         sum += uint(round(imageLoad(src, c).r * 255.0));
     }
-    imageStore(dst, p, vec4(float((sum + 7u) / 8u) / 255.0));
+    imageStore(dst, p, vec4(float((sum + 4u) / 8u) / 255.0));
 }
