@@ -140,12 +140,19 @@ struct Voxels {
     image: Image,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
-    debug: VoxelDebugPass,
+    /// The voxel view (`--debug-view voxels`) only.
+    debug: Option<VoxelDebugPass>,
+    /// Methods that trace only.
+    tracing: Option<TracingPasses>,
+    /// Frame that voxelized the (static) scene.
+    made: Option<u64>,
+}
+
+/// Downsample, trace and upsample: what an occlusion method adds.
+struct TracingPasses {
     downsample: GBufferDownsamplePass,
     trace: ConeTracePass,
     upsample: UpsamplePass,
-    /// Frame that voxelized the (static) scene.
-    made: Option<u64>,
 }
 
 /// The multi-irradiance maps of `multi`, prefiltered from the environment
@@ -295,10 +302,18 @@ impl Renderer {
                 image: VoxelizePass::create_volume(gpu, &grid)?,
                 voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
                 mips: VoxelMipsPass::new(gpu, shaders)?,
-                debug: VoxelDebugPass::new(gpu, shaders)?,
-                downsample: GBufferDownsamplePass::new(gpu, shaders)?,
-                trace: ConeTracePass::new(gpu, shaders)?,
-                upsample: UpsamplePass::new(gpu, shaders)?,
+                debug: match settings.debug_view {
+                    Some(DebugView::Voxels) => Some(VoxelDebugPass::new(gpu, shaders)?),
+                    _ => None,
+                },
+                tracing: match traces {
+                    true => Some(TracingPasses {
+                        downsample: GBufferDownsamplePass::new(gpu, shaders)?,
+                        trace: ConeTracePass::new(gpu, shaders)?,
+                        upsample: UpsamplePass::new(gpu, shaders)?,
+                    }),
+                    false => None,
+                },
                 made: None,
             })
         } else {
@@ -451,9 +466,10 @@ impl Renderer {
             None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
         }
         let mut captured: Vec<(CaptureItem, ResourceId, u32)> = Vec::new();
-        let visibility = match voxel_image.filter(|_| s.traces()) {
-            Some((v, image)) => {
-                let inputs = v.downsample.add(&mut g, gb, s.size, s.trace_factor);
+        let tracing = voxel_image.and_then(|(v, image)| v.tracing.as_ref().map(|t| (v, t, image)));
+        let visibility = match tracing {
+            Some((v, t, image)) => {
+                let inputs = t.downsample.add(&mut g, gb, s.size, s.trace_factor);
                 captured.push((CaptureItem::Position, gb.position, 0));
                 captured.push((CaptureItem::TracePosition, inputs.position, 0));
                 captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
@@ -468,9 +484,9 @@ impl Renderer {
                     lights: &self.light_table,
                     params: s.trace,
                 };
-                let low = v.trace.add(&mut g, job);
+                let low = t.trace.add(&mut g, job);
                 let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
-                let full = v.upsample.add(&mut g, gb, inputs, low, tiles, s.camera.eye, s.size);
+                let full = t.upsample.add(&mut g, gb, inputs, low, tiles, s.camera.eye, s.size);
                 captured.push((CaptureItem::TraceVisibility, low, 0));
                 captured.push((CaptureItem::Visibility, full, 0));
                 full
@@ -501,10 +517,10 @@ impl Renderer {
             quantity: s.quantity,
         };
         let mut hdr = self.resolve.add(&mut g, job);
-        if let (Some(DebugView::Voxels), Some((v, image))) = (s.debug_view, voxel_image) {
-            // The shaded image is no longer a sink: the graph culls the
-            // shading passes.
-            hdr = v.debug.add(&mut g, image, v.grid, s.debug_level, &s.camera, s.size);
+        // Built only for the voxel view. The shaded image is then no longer
+        // a sink: the graph culls the shading passes.
+        if let Some((v, debug, image)) = voxel_image.and_then(|(v, image)| v.debug.as_ref().map(|d| (v, d, image))) {
+            hdr = debug.add(&mut g, image, v.grid, s.debug_level, &s.camera, s.size);
         }
         let display = self.tonemap.add(&mut g, hdr, s.size, s.exposure);
         g.export(display);
