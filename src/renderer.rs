@@ -155,6 +155,23 @@ struct TracingPasses {
     upsample: UpsamplePass,
 }
 
+/// What makes the maps of `multi`: the light cut and the sector prefilter.
+struct SectorPasses {
+    cut: LightExtractPass,
+    prefilter: EnvSectorsPass,
+}
+
+/// What `prepare_lighting` derives from an environment, applied only once
+/// all of it was made (a failed `set_env` leaves the old lighting whole).
+struct Lighting {
+    reason: String,
+    lights: Vec<Light>,
+    table: LightTable,
+    /// The maps' state for multi with N > 1 or lights; `image` is new only
+    /// when the renderer had none.
+    maps: Option<(Option<Image>, Option<Residual>)>,
+}
+
 /// The multi-irradiance maps of `multi`, prefiltered from the environment
 /// with its lights cut out.
 struct SectorMapState {
@@ -254,8 +271,7 @@ pub struct Renderer {
     voxels: Option<Voxels>,
     sector_maps: Option<SectorMapState>,
     /// The sector prefilter and the light cut before it, for `multi` only.
-    env_sectors: Option<EnvSectorsPass>,
-    light_extract: Option<LightExtractPass>,
+    env_sectors: Option<SectorPasses>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and
     /// prefiltered.
     cone_table: ConeTable,
@@ -268,7 +284,10 @@ pub struct Renderer {
     /// Host buffers of `settings.capture`, by resource.
     capture_buffers: Vec<(CaptureItem, Buffer)>,
     pub timings: Vec<FrameTiming>,
+    /// Size, camera, trace parameters and the visibility views may change
+    /// between frames; what `MadeFor` lists may not (`render_frame` says so).
     pub settings: RenderSettings,
+    made_for: MadeFor,
 }
 
 impl Renderer {
@@ -346,11 +365,10 @@ impl Renderer {
             voxels,
             sector_maps: None,
             env_sectors: match settings.method {
-                Method::Multi => Some(EnvSectorsPass::new(gpu, shaders)?),
-                _ => None,
-            },
-            light_extract: match settings.method {
-                Method::Multi => Some(LightExtractPass::new(gpu, shaders)?),
+                Method::Multi => Some(SectorPasses {
+                    prefilter: EnvSectorsPass::new(gpu, shaders)?,
+                    cut: LightExtractPass::new(gpu, shaders)?,
+                }),
                 _ => None,
             },
             cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
@@ -360,6 +378,7 @@ impl Renderer {
             unit_visibility,
             capture_buffers: Vec::new(),
             timings: Vec::new(),
+            made_for: MadeFor::of(&settings),
             settings,
         };
         r.prepare_lighting(env)?;
@@ -370,28 +389,56 @@ impl Renderer {
     /// with the classic map of the original environment.
     /// Called with no frame in flight (construction, `set_env`).
     fn prepare_lighting(&mut self, env: &EnvMap) -> Result<()> {
+        let lighting = self.lighting_for(env)?;
+        self.apply(lighting);
+        Ok(())
+    }
+
+    fn lighting_for(&self, env: &EnvMap) -> Result<Lighting> {
         let s = &self.settings;
         if s.method != Method::Multi {
-            // The light table stays the empty one `new` uploaded.
-            self.light_reason = format!("{}: lit by the classic map of the original environment", s.method.name());
-            return Ok(());
+            return Ok(Lighting {
+                reason: format!("{}: lit by the classic map of the original environment", s.method.name()),
+                lights: Vec::new(),
+                table: LightTable::upload(&self.gpu, &[])?,
+                maps: None,
+            });
         }
         let extraction = extract_up_to(env, s.max_lights);
-        self.light_reason = extraction.reason.clone();
-        self.light_table = LightTable::upload(&self.gpu, &extraction.lights)?;
+        let table = LightTable::upload(&self.gpu, &extraction.lights)?;
         // N = 1 without lights: the one sector map is the classic map.
+        let maps = match s.sectors > 1 || !extraction.lights.is_empty() {
+            true => {
+                let residual = Residual::new(&self.gpu, env, &extraction)?;
+                // Same N and tile size for every environment: an image is reused.
+                let image = match &self.sector_maps {
+                    Some(_) => None,
+                    None => Some(EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?),
+                };
+                Some((image, residual))
+            }
+            false => None,
+        };
+        Ok(Lighting { reason: extraction.reason, lights: extraction.lights, table, maps })
+    }
+
+    fn apply(&mut self, lighting: Lighting) {
         let previous = self.sector_maps.take();
-        if s.sectors > 1 || !extraction.lights.is_empty() {
-            let residual = Residual::new(&self.gpu, env, &extraction)?;
-            // Same N and tile size for every environment: the image is reused.
-            let image = match previous {
-                Some(m) => m.image,
-                None => EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?,
-            };
-            self.sector_maps = Some(SectorMapState { image, residual, made: None });
+        if let Some(r) = previous.as_ref().and_then(|m| m.residual.as_ref()) {
+            // New buffers may take the old residual's names.
+            for name in r.tables.resource_names() {
+                self.states.forget(&name);
+            }
         }
-        self.lights = extraction.lights;
-        Ok(())
+        self.sector_maps = match (lighting.maps, previous) {
+            (Some((Some(image), residual)), _) | (Some((None, residual)), Some(SectorMapState { image, .. })) => {
+                Some(SectorMapState { image, residual, made: None })
+            }
+            (Some((None, _)), None) | (None, _) => None,
+        };
+        self.light_reason = lighting.reason;
+        self.lights = lighting.lights;
+        self.light_table = lighting.table;
     }
 
     /// The extracted lights `multi` adds explicitly (empty for the baselines).
@@ -409,11 +456,15 @@ impl Renderer {
     }
 
     /// Replaces the environment; the next frame prefilters it again.
+    /// On error the renderer keeps the old environment.
     pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {
         self.wait_all()?;
-        self.env = EnvGpu::upload(&self.gpu, env)?;
+        let gpu_env = EnvGpu::upload(&self.gpu, env)?;
+        let lighting = self.lighting_for(env)?;
+        self.env = gpu_env;
         self.env_version += 1;
-        self.prepare_lighting(env)
+        self.apply(lighting);
+        Ok(())
     }
 
     pub fn env_gpu(&self) -> &EnvGpu {
@@ -552,7 +603,7 @@ impl Renderer {
         if s.method == Method::Multi && self.lights.is_empty() {
             g.skip("light_extract", self.light_reason.clone());
         }
-        let (Some(m), Some(pass)) = (&self.sector_maps, &self.env_sectors) else {
+        let (Some(m), Some(passes)) = (&self.sector_maps, &self.env_sectors) else {
             let reason = match s.method {
                 Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
                 other => format!("method {}: the classic map only", Method::name(other)),
@@ -570,14 +621,14 @@ impl Renderer {
             }
             _ => {
                 // Both run in the frame that (re)makes the maps.
-                let tables = match (&m.residual, &self.light_extract) {
-                    (Some(r), Some(cut)) => {
-                        cut.add(g, &self.env.tables, r, states);
+                let tables = match &m.residual {
+                    Some(r) => {
+                        passes.cut.add(g, &self.env.tables, r, states);
                         &r.tables
                     }
-                    _ => &self.env.tables,
+                    None => &self.env.tables,
                 };
-                pass.add(g, tables, states, &self.cone_table, maps, s.sector_map);
+                passes.prefilter.add(g, tables, states, &self.cone_table, maps, s.sector_map);
             }
         }
         (maps, self.cone_table.sectors)
@@ -592,6 +643,15 @@ impl Renderer {
 
     /// Records and submits one frame; returns without waiting for the GPU.
     pub fn render_frame(&mut self, readback: bool) -> Result<()> {
+        if MadeFor::of(&self.settings) != self.made_for {
+            return Err(Error::Invalid(format!(
+                "settings changed after the renderer was made: it was made for {:?}, the frame asks for {:?}; \
+                 make a new Renderer for these",
+                self.made_for,
+                MadeFor::of(&self.settings)
+            )));
+        }
+        check_settings(&self.settings)?;
         if readback {
             let [w, h] = self.settings.size;
             let px = w as u64 * h as u64;
@@ -762,7 +822,44 @@ impl RenderSettings {
     }
 }
 
+/// The settings a renderer's passes and tables are made for at
+/// construction; the others (size, camera, trace parameters, views that
+/// read the visibility) may change between frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MadeFor {
+    method: Method,
+    cones: usize,
+    sectors: usize,
+    sector_map: [u32; 2],
+    max_lights: usize,
+    voxels: u32,
+    voxelizer: VoxelizerChoice,
+    voxel_view: bool,
+}
+
+impl MadeFor {
+    fn of(s: &RenderSettings) -> MadeFor {
+        MadeFor {
+            method: s.method,
+            cones: s.cones,
+            sectors: s.sectors,
+            sector_map: s.sector_map,
+            max_lights: s.max_lights,
+            voxels: s.voxels,
+            voxelizer: s.voxelizer,
+            voxel_view: s.debug_view == Some(DebugView::Voxels),
+        }
+    }
+}
+
 fn check_settings(s: &RenderSettings) -> Result<()> {
+    if s.max_lights > crate::env::lights::MAX_LIGHTS {
+        return Err(Error::Invalid(format!(
+            "max lights {}: the shaders take at most {}",
+            s.max_lights,
+            crate::env::lights::MAX_LIGHTS
+        )));
+    }
     let [w, h] = s.size;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
         return Err(Error::Invalid(format!("image size {w}x{h} is outside 1..=16384")));

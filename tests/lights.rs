@@ -8,7 +8,7 @@ use dirocc::env::lights::{extract, extract_up_to};
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
+use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables, TableData};
 use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
 use dirocc::passes::light_extract::{LightExtractPass, Residual};
 use dirocc::shaders::Shaders;
@@ -26,7 +26,10 @@ fn asset(name: &str) -> EnvMap {
 /// legitimately differ (by up to ~0.4 α of the light's peak irradiance);
 /// that band is checked against that bound instead.
 fn conservation(env: &EnvMap) -> f64 {
-    let x = extract(env);
+    conservation_of(env, &extract(env))
+}
+
+fn conservation_of(env: &EnvMap, x: &dirocc::env::lights::Extraction) -> f64 {
     let texel = std::f64::consts::PI / env.height as f64;
     let mut normals = common::random_normals(120, 0x11_9e7);
     normals.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
@@ -82,6 +85,22 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
     }
 }
 
+/// The labels and fills the GPU cut reads say what the CPU residual holds:
+/// unlabelled texels are the original's, labelled ones their light's fill.
+fn assert_labels_match_residual(env: &EnvMap, x: &dirocc::env::lights::Extraction) {
+    assert_eq!(x.fills.len(), x.lights.len());
+    for (i, &label) in x.labels.iter().enumerate() {
+        let want = match label {
+            0 => env.texels[i],
+            k => {
+                let f = x.fills[k as usize - 1];
+                [f[0], f[1], f[2], 1.0]
+            }
+        };
+        assert_eq!(x.residual.texels[i], want, "{}: texel {i} (label {label})", env.name);
+    }
+}
+
 /// `--max-lights`: the brightest lights are kept, the rest stay in the
 /// residual (still conserving energy); 0 turns extraction off.
 #[test]
@@ -91,6 +110,10 @@ fn max_lights_keeps_the_brightest() {
     let two = extract_up_to(&env, 2);
     assert_eq!(two.lights, all.lights[..2].to_vec());
     assert!(two.labels.iter().all(|&l| l <= 2) && two.fills.len() == 2);
+    assert_labels_match_residual(&env, &all);
+    assert_labels_match_residual(&env, &two);
+    let worst = conservation_of(&env, &two);
+    assert!(worst <= 1e-2, "two lights: E_res + E_lights vs E {worst:e}");
     let off = extract_up_to(&env, 0);
     assert!(off.lights.is_empty() && off.reason.contains("off"), "{}", off.reason);
     assert_eq!(off.residual.texels, env.texels);
@@ -141,12 +164,23 @@ fn gpu_cut_matches_the_cpu_residual() {
     let mut rgb = vec![[0.01f32; 3]; (w * h) as usize];
     rgb[(20 * w + 77) as usize] = [1e6, 5e5, 2e5];
     let lone = EnvMap::from_rgb("lone 1e6 texel", w, h, &rgb).unwrap();
-    for env in [asset("sky"), asset("esplanade"), asset("studio"), lone] {
+    // 100×50: neither side a multiple of the 16- and 4-texel blocks, so the
+    // edge blocks are partial; two suns on a sky gradient.
+    let (w, h) = (100u32, 50u32);
+    let mut rgb: Vec<[f32; 3]> = (0..w * h).map(|i| [0.2 + 0.01 * (i / w) as f32, 0.3, 0.5]).collect();
+    for (x, y, l) in [(97u32, 9u32, 4e4f32), (13, 30, 2e4)] {
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            rgb[((y + dy) * w + (x + dx) % w) as usize] = [l, 0.9 * l, 0.7 * l];
+        }
+    }
+    let odd = EnvMap::from_rgb("100x50 two suns", w, h, &rgb).unwrap();
+    for env in [asset("sky"), asset("esplanade"), asset("studio"), lone, odd] {
         let x = extract(&env);
         let original = EnvTables::upload(&gpu, &env).unwrap();
         let residual = Residual::new(&gpu, &env, &x).unwrap().expect("a sun map yields lights");
         let timing = cut.run_once(&gpu, &original, &residual).unwrap();
         assert!(timing.passes.iter().any(|p| p.name == "light_extract"), "{:?}", timing.passes);
+        let table_error = compare_tables(&residual.tables.read_back(&gpu).unwrap(), &TableData::of(&x.residual));
         let e_res = classic.probe(&gpu, &residual.tables, &ns).unwrap();
         let e_sec = sectors.probe(&gpu, &residual.tables, &table, &ns).unwrap();
         let (mut worst_e, mut worst_sectors, mut worst_sum) = (0.0f64, 0.0f64, 0.0f64);
@@ -173,14 +207,39 @@ fn gpu_cut_matches_the_cpu_residual() {
         }
         let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
         println!(
-            "{}: {} light(s) cut in {ms:.2} ms; residual E vs f64 {worst_e:.2e}, E_i (N=5) {worst_sectors:.2e}; \
-             E_res + E_lights vs E {worst_sum:.2e}",
+            "{}: {} light(s) cut in {ms:.2} ms; tables vs CPU {table_error:.2e}; residual E vs f64 {worst_e:.2e}, \
+             E_i (N=5) {worst_sectors:.2e}; E_res + E_lights vs E {worst_sum:.2e}",
             env.name,
             x.lights.len()
         );
+        assert!(table_error <= 2e-5, "{}: tables {table_error:e}", env.name);
         assert!(worst_e <= 1e-3, "{}: residual E {worst_e:e}", env.name);
         assert!(worst_sectors <= 1e-3, "{}: residual E_i {worst_sectors:e}", env.name);
         assert!(worst_sum <= 1e-2, "{}: conservation {worst_sum:e}", env.name);
     }
     common::assert_no_validation_messages(&gpu);
+}
+
+/// Worst difference of the GPU-written tables from the CPU's, relative to
+/// the size of each entry: a block's Σ L dω l per channel against its
+/// length (the GPU sums in f32, the CPU in f64), its cone exactly (copied
+/// geometry), and each texel's L·dω per channel.
+fn compare_tables(gpu: &TableData, cpu: &TableData) -> f64 {
+    assert_eq!(gpu.blocks.len(), cpu.blocks.len());
+    assert_eq!(gpu.weighted.len(), cpu.weighted.len());
+    let mut worst = 0.0f64;
+    for (i, (g, c)) in gpu.blocks.iter().zip(&cpu.blocks).enumerate() {
+        assert_eq!(g[3], c[3], "block {i}: cone");
+        for ch in 0..3 {
+            let len = c[ch][..3].iter().map(|v| (*v as f64).powi(2)).sum::<f64>().sqrt();
+            let diff = (0..3).map(|k| (g[ch][k] as f64 - c[ch][k] as f64).powi(2)).sum::<f64>().sqrt();
+            worst = worst.max(diff / len.max(1e-30));
+        }
+    }
+    for (g, c) in gpu.weighted.iter().zip(&cpu.weighted) {
+        for ch in 0..3 {
+            worst = worst.max((g[ch] as f64 - c[ch] as f64).abs() / (c[ch] as f64).abs().max(1e-30));
+        }
+    }
+    worst
 }

@@ -270,7 +270,8 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let (ran, culled) = run_frame(Method::Multi, "sky", 1, 1);
     assert!(!ran.iter().any(|p| p == "light_extract" || p == "env_sectors"), "{ran:?}");
     assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("unchanged since frame 0")), "{culled:?}");
-    // --max-lights 0: the sun stays in the sector maps.
+    // --max-lights 0: the sun stays in the environment (here, with N = 1
+    // and no light, the classic map).
     let mut args = small_args("no-lights.png");
     args.method = Method::Multi;
     args.sectors = 1;

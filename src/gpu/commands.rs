@@ -128,6 +128,36 @@ pub fn upload_buffer(ctx: &Gpu, name: &str, data: &[u8], usage: vk::BufferUsageF
     Ok(buffer)
 }
 
+/// The bytes of a device-local buffer (made with TRANSFER_SRC), copied back
+/// after every earlier submission's writes to it (tests, exports).
+pub fn download_buffer(ctx: &Gpu, buffer: &Buffer) -> Result<Vec<u8>> {
+    let staging = Buffer::new(
+        ctx,
+        &format!("{} download", buffer.name),
+        buffer.size,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )?;
+    ctx.one_shot(|cmd| {
+        let before = vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .src_access_mask(vk::AccessFlags2::MEMORY_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::COPY)
+            .dst_access_mask(vk::AccessFlags2::TRANSFER_READ);
+        ctx.pipeline_barrier(cmd, &[], &[], &[before]);
+        let region = vk::BufferCopy { src_offset: 0, dst_offset: 0, size: buffer.size };
+        // SAFETY: the staging buffer has the source's size.
+        unsafe { ctx.device.cmd_copy_buffer(cmd, buffer.raw, staging.raw, &[region]) };
+        let to_host = vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::COPY)
+            .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+            .dst_access_mask(vk::AccessFlags2::HOST_READ);
+        ctx.pipeline_barrier(cmd, &[], &[], &[to_host]);
+    })?;
+    Ok(staging.read()?.to_vec())
+}
+
 /// One frame-in-flight slot: a command buffer, the fence that says it is
 /// done, and whether it was ever submitted.
 pub struct FrameSlot {

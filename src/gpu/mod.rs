@@ -11,7 +11,7 @@ mod resources;
 mod timestamps;
 
 pub use ash::vk;
-pub use commands::{upload_buffer, upload_image, FrameSlot};
+pub use commands::{download_buffer, upload_buffer, upload_image, FrameSlot};
 pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions};
 pub use gpu_allocator::MemoryLocation;
 pub use pipeline::{Bind, BindingKind, DescriptorArena, GraphicsDesc, Pipeline};

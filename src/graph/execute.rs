@@ -102,13 +102,9 @@ impl ResourceStates {
             None => super::ImportState::Undefined,
         }
     }
-    /// As `import`, but a resource no frame has tracked yet is ready
-    /// (uploaded, or left visible by the one-off submission that wrote it).
-    pub fn import_or_ready(&self, name: &str) -> super::ImportState {
-        match self.0.get(name) {
-            Some(s) => super::ImportState::Tracked(s.clone()),
-            None => super::ImportState::Ready,
-        }
+    /// Drops what is known of a resource (its buffer or image was replaced).
+    pub fn forget(&mut self, name: &str) {
+        self.0.remove(name);
     }
     /// Takes over the states a submitted frame left its imports in.
     pub fn commit(&mut self, other: ResourceStates) {

@@ -9,11 +9,13 @@
 use crate::env::{texel_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{
-    upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
+    download_buffer, upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation,
+    Pipeline,
 };
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Block sides of the two-level acceleration table (`COARSE`/`FINE` in
 /// `irradiance_integrate.glsl`): few coarse blocks to visit per normal, and
@@ -55,15 +57,20 @@ pub struct EnvGpu {
 
 impl EnvGpu {
     pub fn upload(gpu: &Gpu, env: &EnvMap) -> Result<EnvGpu> {
-        if env.width == 0 || env.height == 0 || env.texels.len() != (env.width * env.height) as usize {
-            return Err(Error::Invalid(format!("environment {:?} has no texels", env.name)));
-        }
+        check_texels(env)?;
         let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
         let desc = ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, env.width, env.height, usage);
         let image = Image::new(gpu, &format!("env {}", env.name), desc)?;
         upload_image(gpu, &image, bytemuck::cast_slice(&env.texels))?;
         Ok(EnvGpu { image, tables: EnvTables::upload(gpu, env)? })
     }
+}
+
+fn check_texels(env: &EnvMap) -> Result<()> {
+    if env.width == 0 || env.height == 0 || env.texels.len() != (env.width * env.height) as usize {
+        return Err(Error::Invalid(format!("environment {:?} has no texels", env.name)));
+    }
+    Ok(())
 }
 
 /// What the prefilters integrate (`irradiance_integrate.glsl`): L·dω per
@@ -77,10 +84,30 @@ pub struct EnvTables {
     /// Coarse blocks x, y; fine blocks x, y.
     pub(crate) blocks_xy: [u32; 4],
     pub size: [u32; 2],
+    /// Holds contents outside any frame graph: uploaded, or written and
+    /// released by a one-off run. Pass-written tables start without.
+    ready: AtomicBool,
+}
+
+/// The tables' contents as the shaders see them (one `Block` = 4 vec4:
+/// Σ L_r dω l, Σ L_g dω l, Σ L_b dω l, covering cone).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableData {
+    pub blocks: Vec<[[f32; 4]; 4]>,
+    pub weighted: Vec<[f32; 4]>,
+}
+
+impl TableData {
+    /// What `EnvTables::upload` builds for `env`, on the CPU.
+    pub fn of(env: &EnvMap) -> TableData {
+        let blocks = block_table(env).0.iter().map(|b| [b.d_r, b.d_g, b.d_b, b.cone]).collect();
+        TableData { blocks, weighted: weighted(env) }
+    }
 }
 
 impl EnvTables {
     pub fn upload(gpu: &Gpu, env: &EnvMap) -> Result<EnvTables> {
+        check_texels(env)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let (table, blocks_xy) = block_table(env);
         let name = format!("env {}", env.name);
@@ -91,13 +118,17 @@ impl EnvTables {
             name,
             blocks_xy,
             size: [env.width, env.height],
+            ready: AtomicBool::new(true),
         })
     }
 
     /// Tables of `name` with the layout of `like`'s map, for a pass to fill
-    /// in: the angles (geometry only) are uploaded, blocks and texels are not.
-    pub fn for_pass(gpu: &Gpu, name: &str, like: &EnvMap) -> Result<EnvTables> {
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    /// in: the angles (geometry only) are uploaded, blocks and texels are
+    /// not, and the graph rejects a read before the pass has written them.
+    pub(crate) fn for_pass(gpu: &Gpu, name: &str, like: &EnvMap) -> Result<EnvTables> {
+        check_texels(like)?;
+        // TRANSFER_SRC: `read_back` (tests compare them with `TableData::of`).
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
         let (w, h) = (like.width, like.height);
         let blocks_xy = [w.div_ceil(COARSE), h.div_ceil(COARSE), w.div_ceil(FINE), h.div_ceil(FINE)];
         let blocks = (blocks_xy[0] * blocks_xy[1] + blocks_xy[2] * blocks_xy[3]) as u64;
@@ -111,6 +142,22 @@ impl EnvTables {
             name: name.to_string(),
             blocks_xy,
             size: [w, h],
+            ready: AtomicBool::new(false),
+        })
+    }
+
+    /// After a one-off submission wrote and released the tables.
+    pub(crate) fn mark_ready(&self) {
+        self.ready.store(true, Ordering::Release);
+    }
+
+    /// The pass-written tables' contents (see `TableData::of` for the CPU's).
+    pub fn read_back(&self, gpu: &Gpu) -> Result<TableData> {
+        let blocks = download_buffer(gpu, &self.blocks)?;
+        let weighted = download_buffer(gpu, &self.weighted)?;
+        Ok(TableData {
+            blocks: bytemuck::cast_slice::<u8, [[f32; 4]; 4]>(&blocks).to_vec(),
+            weighted: bytemuck::cast_slice::<u8, [f32; 4]>(&weighted).to_vec(),
         })
     }
 
@@ -128,13 +175,25 @@ impl EnvTables {
         [Bind::StorageBuffer(&self.blocks), Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.weighted)]
     }
 
+    /// Names of the resources `import` declares.
+    pub(crate) fn resource_names(&self) -> [String; 3] {
+        ["blocks", "angles", "weighted"].map(|what| format!("{} {what}", self.name))
+    }
+
     /// The prefilter tables as graph resources: blocks, angles, weighted.
     /// They enter in the state an earlier frame left them in (`states`),
-    /// else ready: uploaded, or released by the one-off run that wrote them.
+    /// else ready if they hold contents, else undefined (a pass must write
+    /// them first). The angles are always uploaded.
     pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [ResourceId; 3] {
+        let ready = self.ready.load(Ordering::Acquire);
         let mut import = |what: &str, buffer: &'a Buffer| {
             let name = format!("{} {what}", self.name);
-            g.import_buffer(&name, buffer, states.import_or_ready(&name))
+            let state = match states.0.get(&name) {
+                Some(s) => ImportState::Tracked(s.clone()),
+                None if ready || what == "angles" => ImportState::Ready,
+                None => ImportState::Undefined,
+            };
+            g.import_buffer(&name, buffer, state)
         };
         [import("blocks", &self.blocks), import("angles", &self.angles), import("weighted", &self.weighted)]
     }

@@ -5,17 +5,18 @@
 //!
 //! The analysis itself (which texels are lights, the fill level around
 //! each, the cap fits) runs on the CPU when the environment is set
-//! (`env::lights::extract`): it labels a few hundred bright texels by
-//! connected components and sorts them, work a compute pass does badly.
-//! What depends on every texel, the filled map and the block sums over all
-//! of it, is this pass.
+//! (`env::lights::extract`): connected components over the bright texels
+//! and a sort, work a compute pass does badly. It also fills a CPU copy of
+//! the map (`Extraction::residual`), which the f64 references integrate.
+//! The tables the prefilters read, L·dω of every texel and the block sums
+//! over all of them, are this pass's.
 
 use super::env_irradiance::EnvTables;
 use crate::env::lights::Extraction;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Pipeline};
-use crate::graph::{Access, FrameGraph, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceStates, Stage};
 use crate::renderer::{frame_timing, FrameTiming};
 use crate::shaders::Shaders;
 
@@ -83,8 +84,9 @@ impl LightExtractPass {
         );
         let [src_blocks, angles, src_weighted] = source.import(g, states);
         let [blocks, _, weighted] = residual.tables.import(g, states);
-        let labels = g.import_buffer("light labels", &residual.labels, states.import_or_ready("light labels"));
-        let fills = g.import_buffer("light fills", &residual.fills, states.import_or_ready("light fills"));
+        // Uploaded, never written by a pass.
+        let labels = g.import_buffer("light labels", &residual.labels, ImportState::Ready);
+        let fills = g.import_buffer("light fills", &residual.fills, ImportState::Ready);
         let [w, h] = source.size;
         let b = source.blocks_xy;
         let push = Push { env: [w, h, b[0], b[1]], fine: [b[2], b[3], 0, 0] };
@@ -109,15 +111,24 @@ impl LightExtractPass {
             });
     }
 
-    /// Writes the residual tables in a submission of their own and leaves
-    /// them ready for any later read (the prefilter command, tests).
+    /// Writes the residual tables in a submission of their own and releases
+    /// them to compute-shader reads, which is how the prefilters and their
+    /// probes read them (the prefilter command, tests).
     pub fn run_once(&self, gpu: &Gpu, source: &EnvTables, residual: &Residual) -> Result<FrameTiming> {
+        if source.size != residual.tables.size {
+            return Err(Error::Invalid(format!(
+                "light_extract: source {:?} is {:?}, residual {:?} is {:?}",
+                source.name, source.size, residual.tables.name, residual.tables.size
+            )));
+        }
         let states = ResourceStates::default();
         let mut g = FrameGraph::new();
         self.add(&mut g, source, residual, &states);
         let [blocks, _, weighted] = residual.tables.import(&mut g, &states);
         g.release(blocks, Access::StorageRead(Stage::Compute));
         g.release(weighted, Access::StorageRead(Stage::Compute));
-        Ok(frame_timing(g.run_once(gpu)?))
+        let timing = frame_timing(g.run_once(gpu)?);
+        residual.tables.mark_ready();
+        Ok(timing)
     }
 }
