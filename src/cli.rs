@@ -381,6 +381,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         method: args.method.name().into(),
         sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
         lights: (args.method == Method::Multi).then_some(r.lights().len() as u32),
+        max_lights: (args.method == Method::Multi).then_some(args.max_lights as u32),
         cones: args.method.traces().then_some(args.cones as u32),
         voxels: r.voxel_setup().map(|(g, _)| g.resolution),
         trace_scale: args.method.traces().then_some(args.trace_scale),

@@ -11,8 +11,9 @@ use serde_json::{json, Value};
 pub struct ProfileSettings {
     pub method: String,
     pub sectors: Option<u32>,
-    /// Lights extracted and traced (multi only).
+    /// Lights extracted and traced, and the `--max-lights` cap (multi only).
     pub lights: Option<u32>,
+    pub max_lights: Option<u32>,
     pub cones: Option<u32>,
     pub voxels: Option<u32>,
     pub trace_scale: Option<f32>,
