@@ -485,6 +485,24 @@ impl Renderer {
         crate::passes::probe::PrefilteredLookup::new(&self.gpu, shaders)?.sample(&self.gpu, &self.irradiance, normals)
     }
 
+    /// The sector maps as the resolve reads them, E_1..E_N per normal; None
+    /// where the resolve reads the classic map instead (the baselines, and
+    /// multi with N = 1 and no light). Needs a rendered frame.
+    pub fn sample_sector_maps(
+        &mut self,
+        shaders: &Shaders,
+        normals: &[[f32; 3]],
+    ) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
+        let Some(m) = &self.sector_maps else { return Ok(None) };
+        if !matches!(m.made, Some((v, _)) if v == self.env_version) {
+            return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
+        }
+        self.wait_all()?;
+        let lookup = crate::passes::probe::TilesLookup::new(&self.gpu, shaders)?;
+        let m = self.sector_maps.as_ref().expect("checked above");
+        lookup.sample(&self.gpu, &m.image, self.cone_table.sectors, normals).map(Some)
+    }
+
     /// Builds this frame's graph. `readback` adds the copy of the HDR and
     /// display images for the CPU.
     fn build<'a>(&'a self, states: &ResourceStates, readback: bool) -> FrameGraph<'a> {

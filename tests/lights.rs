@@ -243,3 +243,59 @@ fn compare_tables(gpu: &TableData, cpu: &TableData) -> f64 {
     }
     worst
 }
+
+/// One renderer under multi (N = 1) taken through sun and diffuse maps with
+/// `set_env`: each frame 0 cuts the new map's lights on the GPU, and the
+/// sector map the resolve reads plus the lights' irradiance gives the
+/// original map's E (away from the lights' horizons); a diffuse map needs
+/// neither pass.
+#[test]
+fn set_env_recuts_each_map() {
+    use dirocc::camera::Camera;
+    use dirocc::passes::resolve::OutputQuantity;
+    use dirocc::renderer::{RenderSettings, Renderer};
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let scene = dirocc::scene::Scene::default_scene();
+    let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
+    let mut settings = RenderSettings::new([16, 16], camera, OutputQuantity::Irradiance);
+    settings.method = dirocc::occlusion::Method::Multi;
+    settings.sectors = 1;
+    settings.voxels = 32;
+    let normals = common::random_normals(80, 0x5e7_e4f);
+    let input: Vec<[f32; 3]> = normals.iter().map(|n| n.as_vec3().to_array()).collect();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
+    for name in ["sky", "esplanade", "city", "studio", "sky"] {
+        let env = asset(name);
+        r.set_env(&env).unwrap();
+        r.render_frame(false).unwrap();
+        r.wait_all().unwrap();
+        let ran: Vec<String> = r.timings.last().unwrap().passes.iter().map(|p| p.name.clone()).collect();
+        let lights = r.lights().to_vec();
+        assert_eq!(ran.contains(&"light_extract".to_string()), !lights.is_empty(), "{name}: {ran:?}");
+        let Some(maps) = r.sample_sector_maps(&shaders, &input).unwrap() else {
+            assert!(lights.is_empty(), "{name}: lights but no sector map");
+            println!("{name}: no light, the classic map serves");
+            continue;
+        };
+        let (mut worst, mut checked) = (0.0f64, 0);
+        for (i, n) in normals.iter().enumerate() {
+            if lights.iter().any(|l| n.dot(DVec3::from(l.direction)).abs() < (l.half_angle() + 0.1).sin()) {
+                continue;
+            }
+            let e1 = maps[i][0];
+            let rebuilt = DVec3::new(e1[0] as f64, e1[1] as f64, e1[2] as f64)
+                + lights.iter().map(|l| l.irradiance(*n)).sum::<DVec3>();
+            let want = irradiance_reference(&env, *n);
+            worst = worst.max((rebuilt - want).abs().max_element() / want.max_element());
+            checked += 1;
+        }
+        println!("{name}: {} light(s), map + lights vs E at {checked} normals: {worst:.2e}", lights.len());
+        // The bound is the 64×32 map's bilinear lookup error: measured 1.4e-3
+        // (sky), 4.9e-3 (esplanade) and 1.9e-2 (studio, whose residual keeps
+        // the softboxes' sharp-edged 8° glow).
+        assert!(checked >= 30 && worst <= 5e-2, "{name}: {worst:e} at {checked} normals");
+    }
+    common::assert_no_validation_messages(&gpu);
+}
