@@ -56,10 +56,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // cut out on the GPU (the f64 reference integrates the CPU's cut).
         let extraction = extract(&env);
         let original = EnvTables::upload(&gpu, &env)?;
-        let cut = Residual::new(&gpu, &env, &extraction)?;
-        if let Some(r) = &cut {
+        let mut cut = Residual::new(&gpu, &env, &extraction)?;
+        if let Some(r) = &mut cut {
             let timing = cutter.run_once(&gpu, &original, r)?;
-            let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+            let ms = timing.pass_ms("light_extract").unwrap_or(f64::NAN);
             println!("{name:<10} light_extract: {} light(s) in {ms:.1} ms", extraction.lights.len());
         }
         let env_gpu = cut.as_ref().map(|r| &r.tables).unwrap_or(&original);
@@ -69,8 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let table = ConeTable::upload(&gpu, &cones, &layout)?;
             for &size in &sizes {
                 let maps = pass.render_maps(&gpu, env_gpu, &table, size)?;
-                let ms =
-                    maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+                let ms = maps.timing.pass_ms("env_sectors").unwrap_or(f64::NAN);
                 let [w, h] = size;
                 let (mut max, mut sum, mut count) = (0.0f64, 0.0, 0);
                 let mut seed = 0x2545f4914f6cdd1du64;

@@ -43,15 +43,15 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let table = ConeTable::upload(&gpu, &cones, &layout)?;
     let original = EnvTables::upload(&gpu, &env)?;
     // The maps integrate the residual, cut on the GPU as the renderer does.
-    let residual = Residual::new(&gpu, &env, &extraction)?;
-    if let Some(r) = &residual {
+    let mut residual = Residual::new(&gpu, &env, &extraction)?;
+    if let Some(r) = &mut residual {
         let timing = LightExtractPass::new(&gpu, &shaders)?.run_once(&gpu, &original, r)?;
-        let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(0.0);
+        let ms = timing.pass_ms("light_extract").unwrap_or(0.0);
         println!("light_extract: {} light(s) cut in {ms:.1} ms (GPU)", extraction.lights.len());
     }
     let integrated = residual.as_ref().map(|r| &r.tables).unwrap_or(&original);
     let maps = sectors.render_maps(&gpu, integrated, &table, args.map_size)?;
-    let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(0.0);
+    let ms = maps.timing.pass_ms("env_sectors").unwrap_or(0.0);
     println!("env_sectors: {n} maps of {w}x{h} in {ms:.1} ms (GPU)");
 
     // maps[s][y][x][c]

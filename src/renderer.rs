@@ -155,32 +155,30 @@ struct TracingPasses {
     upsample: UpsamplePass,
 }
 
-/// What makes the maps of `multi`: the light cut and the sector prefilter.
-struct SectorPasses {
+/// The multi-irradiance maps of `multi` and the passes that make them:
+/// built at construction, since N and the tile size are fixed then.
+struct SectorMaps {
     cut: LightExtractPass,
     prefilter: EnvSectorsPass,
-}
-
-/// What `prepare_lighting` derives from an environment, applied only once
-/// all of it was made (a failed `set_env` leaves the old lighting whole).
-struct Lighting {
-    reason: String,
-    lights: Vec<Light>,
-    table: LightTable,
-    /// The maps' state for multi with N > 1 or lights; `image` is new only
-    /// when the renderer had none.
-    maps: Option<(Option<Image>, Option<Residual>)>,
-}
-
-/// The multi-irradiance maps of `multi`, prefiltered from the environment
-/// with its lights cut out.
-struct SectorMapState {
     image: Image,
+    /// Whether the resolve reads them for this environment (N > 1, or
+    /// lights were extracted); else the classic map serves.
+    in_use: bool,
     /// The environment they integrate: the residual `light_extract` writes
     /// when lights were extracted (else the original's tables are used).
     residual: Option<Residual>,
     /// (environment version, frame) of the last prefilter.
     made: Option<(u64, u64)>,
+}
+
+/// What `lighting_for` derives from an environment, applied only once all
+/// of it was made (a failed `set_env` leaves the old lighting whole).
+struct Lighting {
+    reason: String,
+    lights: Vec<Light>,
+    table: LightTable,
+    uses_maps: bool,
+    residual: Option<Residual>,
 }
 
 #[derive(Clone, Debug)]
@@ -196,6 +194,13 @@ pub struct FrameTiming {
     pub cpu_record_ms: f64,
     pub passes: Vec<PassTiming>,
     pub culled: Vec<Culled>,
+}
+
+impl FrameTiming {
+    /// GPU time of the pass `name`, if it ran in this frame.
+    pub fn pass_ms(&self, name: &str) -> Option<f64> {
+        self.passes.iter().find(|p| p.name == name).map(|p| p.gpu_ms)
+    }
 }
 
 /// What the final frame's readback holds.
@@ -269,9 +274,8 @@ pub struct Renderer {
     display_readback: Option<Buffer>,
     readback_size: Option<[u32; 2]>,
     voxels: Option<Voxels>,
-    sector_maps: Option<SectorMapState>,
-    /// The sector prefilter and the light cut before it, for `multi` only.
-    env_sectors: Option<SectorPasses>,
+    /// `multi` only.
+    sector_maps: Option<SectorMaps>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and
     /// prefiltered.
     cone_table: ConeTable,
@@ -363,11 +367,14 @@ impl Renderer {
             display_readback: None,
             readback_size: None,
             voxels,
-            sector_maps: None,
-            env_sectors: match settings.method {
-                Method::Multi => Some(SectorPasses {
-                    prefilter: EnvSectorsPass::new(gpu, shaders)?,
+            sector_maps: match settings.method {
+                Method::Multi => Some(SectorMaps {
                     cut: LightExtractPass::new(gpu, shaders)?,
+                    prefilter: EnvSectorsPass::new(gpu, shaders)?,
+                    image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
+                    in_use: false,
+                    residual: None,
+                    made: None,
                 }),
                 _ => None,
             },
@@ -401,41 +408,33 @@ impl Renderer {
                 reason: format!("{}: lit by the classic map of the original environment", s.method.name()),
                 lights: Vec::new(),
                 table: LightTable::upload(&self.gpu, &[])?,
-                maps: None,
+                uses_maps: false,
+                residual: None,
             });
         }
         let extraction = extract_up_to(env, s.max_lights);
-        let table = LightTable::upload(&self.gpu, &extraction.lights)?;
-        // N = 1 without lights: the one sector map is the classic map.
-        let maps = match s.sectors > 1 || !extraction.lights.is_empty() {
-            true => {
-                let residual = Residual::new(&self.gpu, env, &extraction)?;
-                // Same N and tile size for every environment: an image is reused.
-                let image = match &self.sector_maps {
-                    Some(_) => None,
-                    None => Some(EnvSectorsPass::create_maps(&self.gpu, s.sectors as u32, s.sector_map)?),
-                };
-                Some((image, residual))
-            }
-            false => None,
-        };
-        Ok(Lighting { reason: extraction.reason, lights: extraction.lights, table, maps })
+        Ok(Lighting {
+            table: LightTable::upload(&self.gpu, &extraction.lights)?,
+            residual: Residual::new(&self.gpu, env, &extraction)?,
+            // N = 1 without lights: the one sector map is the classic map.
+            uses_maps: s.sectors > 1 || !extraction.lights.is_empty(),
+            reason: extraction.reason,
+            lights: extraction.lights,
+        })
     }
 
     fn apply(&mut self, lighting: Lighting) {
-        let previous = self.sector_maps.take();
-        if let Some(r) = previous.as_ref().and_then(|m| m.residual.as_ref()) {
-            // New buffers may take the old residual's names.
-            for name in r.tables.resource_names() {
-                self.states.forget(&name);
+        if let Some(m) = &mut self.sector_maps {
+            if let Some(old) = m.residual.take() {
+                // New buffers may take the old residual's names.
+                for name in old.tables.resource_names() {
+                    self.states.forget(&name);
+                }
             }
+            m.in_use = lighting.uses_maps;
+            m.residual = lighting.residual;
+            m.made = None;
         }
-        self.sector_maps = match (lighting.maps, previous) {
-            (Some((Some(image), residual)), _) | (Some((None, residual)), Some(SectorMapState { image, .. })) => {
-                Some(SectorMapState { image, residual, made: None })
-            }
-            (Some((None, _)), None) | (None, _) => None,
-        };
         self.light_reason = lighting.reason;
         self.lights = lighting.lights;
         self.light_table = lighting.table;
@@ -493,7 +492,7 @@ impl Renderer {
         shaders: &Shaders,
         normals: &[[f32; 3]],
     ) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
-        let Some(m) = &self.sector_maps else { return Ok(None) };
+        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else { return Ok(None) };
         if !matches!(m.made, Some((v, _)) if v == self.env_version) {
             return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
         }
@@ -621,7 +620,7 @@ impl Renderer {
         if s.method == Method::Multi && self.lights.is_empty() {
             g.skip("light_extract", self.light_reason.clone());
         }
-        let (Some(m), Some(passes)) = (&self.sector_maps, &self.env_sectors) else {
+        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else {
             let reason = match s.method {
                 Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
                 other => format!("method {}: the classic map only", Method::name(other)),
@@ -641,12 +640,12 @@ impl Renderer {
                 // Both run in the frame that (re)makes the maps.
                 let tables = match &m.residual {
                     Some(r) => {
-                        passes.cut.add(g, &self.env.tables, r, states);
+                        m.cut.add(g, &self.env.tables, r, states);
                         &r.tables
                     }
                     None => &self.env.tables,
                 };
-                passes.prefilter.add(g, tables, states, &self.cone_table, maps, s.sector_map);
+                m.prefilter.add(g, tables, states, &self.cone_table, maps, s.sector_map);
             }
         }
         (maps, self.cone_table.sectors)

@@ -8,11 +8,6 @@ use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 
-fn asset(name: &str) -> EnvMap {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr"));
-    EnvMap::load_exr(&p).unwrap()
-}
-
 /// Normals the test did not choose: random, plus the axes and the −Y neighbourhood.
 fn normals() -> Vec<DVec3> {
     let mut n = common::random_normals(64, 0x5eed_1234);
@@ -48,7 +43,7 @@ fn prefilter_matches_f64_on_real_hdris() {
     let gpu = common::gpu();
     let pass = EnvIrradiancePass::new(&gpu, &Shaders::embedded()).unwrap();
     for name in ["sky", "esplanade", "studio", "city", "venice", "apartment"] {
-        let env = asset(name);
+        let env = common::env_asset(name);
         let worst = worst_error(&env, &pass, &gpu);
         println!("{name}: worst relative error of E over {} normals: {worst:.2e}", normals().len());
         assert!(worst <= 1e-3, "{name}: {worst:e}");
@@ -101,9 +96,9 @@ fn irradiance_map_lookup_error_is_bounded() {
     settings.method = dirocc::occlusion::Method::None;
     let ns = normals();
     let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
-    let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), settings).unwrap();
     for name in ["city", "venice", "apartment", "sky", "esplanade", "studio"] {
-        let env = asset(name);
+        let env = common::env_asset(name);
         r.set_env(&env).unwrap();
         r.render_frame(false).unwrap();
         let got = r.sample_irradiance_map(&shaders, &input).unwrap();

@@ -14,11 +14,6 @@ use dirocc::passes::light_extract::{LightExtractPass, Residual};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 
-fn asset(name: &str) -> EnvMap {
-    EnvMap::load_exr(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr")))
-        .unwrap()
-}
-
 /// Worst |E(residual) + E(lights) − E(original)| / E(original) over normals
 /// the test does not choose (and the axes). Normals whose horizon passes
 /// within a light's radius (+ one texel) are left out of the 1 % check:
@@ -60,7 +55,7 @@ fn conservation_of(env: &EnvMap, x: &dirocc::env::lights::Extraction) -> f64 {
 #[test]
 fn sun_maps_yield_lights_and_diffuse_maps_none() {
     for name in ["sky", "esplanade", "studio"] {
-        let x = extract(&asset(name));
+        let x = extract(&common::env_asset(name));
         let held: f64 = x.lights.iter().map(|l| l.energy_share).sum();
         println!("{name}: {} light(s), {:.1}% of the energy; {}", x.lights.len(), 100.0 * held, x.reason);
         for l in &x.lights {
@@ -72,16 +67,16 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
             );
         }
         assert!(!x.lights.is_empty() && held >= 0.5, "{name}: {held}");
-        let worst = conservation(&asset(name));
+        let worst = conservation(&common::env_asset(name));
         println!("    energy: worst |E_res + E_lights − E| / E = {worst:.2e}");
         assert!(worst <= 1e-2, "{name}: {worst}");
     }
     for name in ["city", "venice", "apartment"] {
-        let x = extract(&asset(name));
+        let x = extract(&common::env_asset(name));
         println!("{name}: {}", x.reason);
         assert!(x.lights.is_empty(), "{name}");
         assert!(x.reason.contains("no concentrated source"));
-        assert_eq!(x.residual.texels, asset(name).texels, "{name}: untouched");
+        assert_eq!(x.residual.texels, common::env_asset(name).texels, "{name}: untouched");
     }
 }
 
@@ -105,7 +100,7 @@ fn assert_labels_match_residual(env: &EnvMap, x: &dirocc::env::lights::Extractio
 /// residual (still conserving energy); 0 turns extraction off.
 #[test]
 fn max_lights_keeps_the_brightest() {
-    let env = asset("esplanade");
+    let env = common::env_asset("esplanade");
     let all = extract(&env);
     let two = extract_up_to(&env, 2);
     assert_eq!(two.lights, all.lights[..2].to_vec());
@@ -174,11 +169,11 @@ fn gpu_cut_matches_the_cpu_residual() {
         }
     }
     let odd = EnvMap::from_rgb("100x50 two suns", w, h, &rgb).unwrap();
-    for env in [asset("sky"), asset("esplanade"), asset("studio"), lone, odd] {
+    for env in [common::env_asset("sky"), common::env_asset("esplanade"), common::env_asset("studio"), lone, odd] {
         let x = extract(&env);
         let original = EnvTables::upload(&gpu, &env).unwrap();
-        let residual = Residual::new(&gpu, &env, &x).unwrap().expect("a sun map yields lights");
-        let timing = cut.run_once(&gpu, &original, &residual).unwrap();
+        let mut residual = Residual::new(&gpu, &env, &x).unwrap().expect("a sun map yields lights");
+        let timing = cut.run_once(&gpu, &original, &mut residual).unwrap();
         assert!(timing.passes.iter().any(|p| p.name == "light_extract"), "{:?}", timing.passes);
         let table_error = compare_tables(&residual.tables.read_back(&gpu).unwrap(), &TableData::of(&x.residual));
         let e_res = classic.probe(&gpu, &residual.tables, &ns).unwrap();
@@ -205,7 +200,7 @@ fn gpu_cut_matches_the_cpu_residual() {
                 worst_sum = worst_sum.max((rebuilt - original).abs().max_element() / original.max_element());
             }
         }
-        let ms = timing.passes.iter().find(|p| p.name == "light_extract").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+        let ms = timing.pass_ms("light_extract").unwrap_or(f64::NAN);
         println!(
             "{}: {} light(s) cut in {ms:.2} ms; tables vs CPU {table_error:.2e}; residual E vs f64 {worst_e:.2e}, \
              E_i (N=5) {worst_sectors:.2e}; E_res + E_lights vs E {worst_sum:.2e}",
@@ -265,9 +260,9 @@ fn set_env_recuts_each_map() {
     settings.voxels = 32;
     let normals = common::random_normals(80, 0x5e7_e4f);
     let input: Vec<[f32; 3]> = normals.iter().map(|n| n.as_vec3().to_array()).collect();
-    let mut r = Renderer::new(&gpu, &shaders, &scene, &asset("city"), settings).unwrap();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), settings).unwrap();
     for name in ["sky", "esplanade", "city", "studio", "sky"] {
-        let env = asset(name);
+        let env = common::env_asset(name);
         r.set_env(&env).unwrap();
         r.render_frame(false).unwrap();
         r.wait_all().unwrap();

@@ -204,8 +204,7 @@ fn wall_foot_is_half_occluded() {
 fn multi_with_one_sector_equals_ao() {
     let _l = common::lock();
     let scene = Scene::default_scene();
-    let env =
-        EnvMap::load_exr(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/city.exr"))).unwrap();
+    let env = common::env_asset("city");
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let ao = render_with(&scene, &env, settings([128, 72], cam, Method::Ao, 1, 64));
     let multi = render_with(&scene, &env, settings([128, 72], cam, Method::Multi, 1, 64));
@@ -227,9 +226,7 @@ fn multi_with_one_sector_equals_ao() {
 /// trace inputs, at random visible pixels, with the lights' shadow cones.
 fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
     let scene = Scene::default_scene();
-    let env =
-        EnvMap::load_exr(std::path::Path::new(&format!("{}/assets/env/{env_name}.exr", env!("CARGO_MANIFEST_DIR"))))
-            .unwrap();
+    let env = common::env_asset(env_name);
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let size = [160, 90];
     let mut s = settings(size, cam, Method::Multi, sectors, 64);
@@ -421,8 +418,7 @@ fn debug_views_show_the_visibility_tiles() {
     let _l = common::lock();
     let gpu = common::gpu();
     let scene = Scene::default_scene();
-    let env =
-        EnvMap::load_exr(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr"))).unwrap();
+    let env = common::env_asset("sky");
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let size = [96, 54];
     let mut s = settings(size, cam, Method::Multi, 3, 64);

@@ -234,21 +234,29 @@ fn voxelize_command_writes_npy_and_sidecar() {
 #[test]
 fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let _l = common::lock();
-    let run_frame = |method, env: &str, sectors, frame: usize| {
+    // Per frame: the passes that ran and the culled ones with their reasons.
+    type Frames = Vec<(Vec<String>, Vec<(String, String)>)>;
+    let run_with = |method, env: &str, sectors, max_lights, frames: u32| -> Frames {
         let mut args = small_args("culled.png");
         args.method = method;
         args.sectors = sectors;
+        args.max_lights = max_lights;
         args.voxels = 64;
-        args.frames = frame as u32 + 1;
+        args.frames = frames;
         args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));
         let r = render(&args).unwrap();
         common::assert_no_validation_messages(&r.gpu);
-        let f = &r.timings[frame];
-        let ran: Vec<String> = f.passes.iter().map(|p| p.name.clone()).collect();
-        let culled: Vec<(String, String)> = f.culled.iter().map(|c| (c.name.clone(), c.reason.clone())).collect();
-        (ran, culled)
+        assert!(max_lights > 0 || r.lights().is_empty());
+        r.timings
+            .iter()
+            .map(|f| {
+                let ran = f.passes.iter().map(|p| p.name.clone()).collect();
+                (ran, f.culled.iter().map(|c| (c.name.clone(), c.reason.clone())).collect())
+            })
+            .collect()
     };
-    let run = |method, env: &str, sectors| run_frame(method, env, sectors, 0);
+    let max = dirocc::env::lights::MAX_LIGHTS;
+    let run = |method, env: &str, sectors| run_with(method, env, sectors, max, 1).remove(0);
     use dirocc::occlusion::Method;
     // A diffuse map under multi: no light to extract, and N = 1 reads the classic map.
     let (ran, culled) = run(Method::Multi, "city", 1);
@@ -264,23 +272,15 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     assert!(culled.iter().any(|c| c.0 == "cone_trace") && culled.iter().any(|c| c.0 == "voxelize"), "{culled:?}");
     // A sun map under multi: the first frame cuts the sun out on the GPU
     // before the sector prefilter; the next frame needs neither.
-    let (ran, _) = run(Method::Multi, "sky", 1);
+    let frames = run_with(Method::Multi, "sky", 1, max, 2);
+    let ran = &frames[0].0;
     let at = |name: &str| ran.iter().position(|p| p == name);
     assert!(at("light_extract").is_some() && at("light_extract") < at("env_sectors"), "{ran:?}");
-    let (ran, culled) = run_frame(Method::Multi, "sky", 1, 1);
+    let (ran, culled) = &frames[1];
     assert!(!ran.iter().any(|p| p == "light_extract" || p == "env_sectors"), "{ran:?}");
     assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("unchanged since frame 0")), "{culled:?}");
     // --max-lights 0: the sun stays in the environment (here, with N = 1
-    // and no light, the classic map).
-    let mut args = small_args("no-lights.png");
-    args.method = Method::Multi;
-    args.sectors = 1;
-    args.voxels = 64;
-    args.max_lights = 0;
-    args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env/sky.exr"));
-    let r = render(&args).unwrap();
-    common::assert_no_validation_messages(&r.gpu);
-    assert!(r.lights().is_empty());
-    let culled = &r.timings[0].culled;
-    assert!(culled.iter().any(|c| c.name == "light_extract" && c.reason.contains("off")), "{culled:?}");
+    // and no light, the classic map); `run_with` checks no light is kept.
+    let (_, culled) = run_with(Method::Multi, "sky", 1, 0, 1).remove(0);
+    assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("off")), "{culled:?}");
 }

@@ -3,18 +3,13 @@
 
 mod common;
 
-use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
+use dirocc::env::{irradiance_reference, prefiltered_direction};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
 use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
 use dirocc::shaders::Shaders;
 use glam::DVec3;
-
-fn asset(name: &str) -> EnvMap {
-    EnvMap::load_exr(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr")))
-        .unwrap()
-}
 
 fn normals() -> Vec<[f32; 3]> {
     let mut n: Vec<DVec3> = common::random_normals(40, 0x5ec7_0125);
@@ -50,7 +45,7 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
     let by_cone = SectorLayout::new(&cones, 15).unwrap();
     let ns = normals();
     for name in ["sky", "city"] {
-        let env = asset(name);
+        let env = common::env_asset(name);
         let env_gpu = EnvTables::upload(&gpu, &env).unwrap();
         let reference: Vec<Vec<DVec3>> = ns.iter().map(|n| sector_irradiance(&env, &cones, &by_cone, d(n))).collect();
         let e_gpu = classic.probe(&gpu, &env_gpu, &ns).unwrap();
@@ -95,7 +90,7 @@ fn sector_maps_per_texel_match_f64() {
     let cones = ConeSet::new(15).unwrap();
     let layout = SectorLayout::new(&cones, 5).unwrap();
     let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
-    let env = asset("esplanade");
+    let env = common::env_asset("esplanade");
     let maps = pass.render_maps(&gpu, &EnvTables::upload(&gpu, &env).unwrap(), &table, SECTOR_MAP_SIZE).unwrap();
     let [w, h] = maps.size;
     let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
@@ -113,7 +108,7 @@ fn sector_maps_per_texel_match_f64() {
             }
         }
     }
-    let ms = maps.timing.passes.iter().find(|p| p.name == "env_sectors").map(|p| p.gpu_ms).unwrap_or(f64::NAN);
+    let ms = maps.timing.pass_ms("env_sectors").unwrap_or(f64::NAN);
     println!("esplanade N=5 maps {w}x{h}: worst per-texel |E_i − ref| / E = {worst:.2e} (env_sectors {ms:.0} ms)");
     assert!(worst <= 1e-3, "{worst:e}");
     common::assert_no_validation_messages(&gpu);

@@ -57,7 +57,7 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
         100.0 * out.extra_share(),
         out.skipped,
         got.voxelizer,
-        got.timing.passes.iter().find(|p| p.name == "voxelize").map(|p| p.gpu_ms).unwrap_or(f64::NAN),
+        got.timing.pass_ms("voxelize").unwrap_or(f64::NAN),
     );
     assert_eq!(out.missed, 0, "{name}: GPU missed voxels (x, y, z) {first:?}");
     out

@@ -15,7 +15,6 @@ use crate::gpu::{
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Block sides of the two-level acceleration table (`COARSE`/`FINE` in
 /// `irradiance_integrate.glsl`): few coarse blocks to visit per normal, and
@@ -86,7 +85,7 @@ pub struct EnvTables {
     pub size: [u32; 2],
     /// Holds contents outside any frame graph: uploaded, or written and
     /// released by a one-off run. Pass-written tables start without.
-    ready: AtomicBool,
+    ready: bool,
 }
 
 /// The tables' contents as the shaders see them (one `Block` = 4 vec4:
@@ -118,7 +117,7 @@ impl EnvTables {
             name,
             blocks_xy,
             size: [env.width, env.height],
-            ready: AtomicBool::new(true),
+            ready: true,
         })
     }
 
@@ -130,7 +129,7 @@ impl EnvTables {
         // TRANSFER_SRC: `read_back` (tests compare them with `TableData::of`).
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
         let (w, h) = (like.width, like.height);
-        let blocks_xy = [w.div_ceil(COARSE), h.div_ceil(COARSE), w.div_ceil(FINE), h.div_ceil(FINE)];
+        let blocks_xy = block_counts(w, h);
         let blocks = (blocks_xy[0] * blocks_xy[1] + blocks_xy[2] * blocks_xy[3]) as u64;
         let device = |what: &str, bytes: u64| {
             Buffer::new(gpu, &format!("{name} {what}"), bytes, storage, MemoryLocation::GpuOnly)
@@ -142,13 +141,13 @@ impl EnvTables {
             name: name.to_string(),
             blocks_xy,
             size: [w, h],
-            ready: AtomicBool::new(false),
+            ready: false,
         })
     }
 
     /// After a one-off submission wrote and released the tables.
-    pub(crate) fn mark_ready(&self) {
-        self.ready.store(true, Ordering::Release);
+    pub(crate) fn mark_ready(&mut self) {
+        self.ready = true;
     }
 
     /// The pass-written tables' contents (see `TableData::of` for the CPU's).
@@ -175,7 +174,7 @@ impl EnvTables {
         [Bind::StorageBuffer(&self.blocks), Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.weighted)]
     }
 
-    /// Names of the resources `import` declares.
+    /// Names of the resources `import` declares, in its order.
     pub(crate) fn resource_names(&self) -> [String; 3] {
         ["blocks", "angles", "weighted"].map(|what| format!("{} {what}", self.name))
     }
@@ -185,17 +184,20 @@ impl EnvTables {
     /// else ready if they hold contents, else undefined (a pass must write
     /// them first). The angles are always uploaded.
     pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [ResourceId; 3] {
-        let ready = self.ready.load(Ordering::Acquire);
-        let mut import = |what: &str, buffer: &'a Buffer| {
-            let name = format!("{} {what}", self.name);
+        let [blocks, angles, weighted] = self.resource_names();
+        let mut import = |name: String, buffer: &'a Buffer, ready: bool| {
             let state = match states.0.get(&name) {
                 Some(s) => ImportState::Tracked(s.clone()),
-                None if ready || what == "angles" => ImportState::Ready,
+                None if ready => ImportState::Ready,
                 None => ImportState::Undefined,
             };
             g.import_buffer(&name, buffer, state)
         };
-        [import("blocks", &self.blocks), import("angles", &self.angles), import("weighted", &self.weighted)]
+        [
+            import(blocks, &self.blocks, self.ready),
+            import(angles, &self.angles, true),
+            import(weighted, &self.weighted, self.ready),
+        ]
     }
 }
 
@@ -232,14 +234,19 @@ fn angle_table(env: &EnvMap) -> Vec<[f32; 4]> {
 /// Both levels of the block table, coarse first: returns the table and the
 /// coarse and fine block counts along x and y.
 fn block_table(env: &EnvMap) -> (Vec<Block>, [u32; 4]) {
-    let (coarse, cx, cy) = block_level(env, COARSE);
-    let (fine, fx, fy) = block_level(env, FINE);
-    (coarse.into_iter().chain(fine).collect(), [cx, cy, fx, fy])
+    let blocks = block_level(env, COARSE).into_iter().chain(block_level(env, FINE)).collect();
+    (blocks, block_counts(env.width, env.height))
+}
+
+/// Coarse blocks along x and y, then fine blocks along x and y, of a
+/// `w`×`h` map (edge blocks may be partial).
+fn block_counts(w: u32, h: u32) -> [u32; 4] {
+    [w.div_ceil(COARSE), h.div_ceil(COARSE), w.div_ceil(FINE), h.div_ceil(FINE)]
 }
 
 /// Per block of `size`² texels: Σ L dω l per channel (f64, stored f32), and
 /// a cone around the block's texel centres.
-fn block_level(env: &EnvMap, size: u32) -> (Vec<Block>, u32, u32) {
+fn block_level(env: &EnvMap, size: u32) -> Vec<Block> {
     let (w, h) = (env.width, env.height);
     let (bx, by) = (w.div_ceil(size), h.div_ceil(size));
     let mut out = Vec::with_capacity((bx * by) as usize);
@@ -273,7 +280,7 @@ fn block_level(env: &EnvMap, size: u32) -> (Vec<Block>, u32, u32) {
             });
         }
     }
-    (out, bx, by)
+    out
 }
 
 pub struct EnvIrradiancePass {

@@ -76,12 +76,9 @@ impl LightExtractPass {
         residual: &'a Residual,
         states: &ResourceStates,
     ) {
-        // `Residual::new` sizes the tables from the map the source was built from.
-        debug_assert_eq!(
-            source.size, residual.tables.size,
-            "light_extract: {:?} vs {:?}",
-            source.name, residual.tables.name
-        );
+        // A mismatch would read past the source's buffers on the GPU. Both
+        // callers build the two from the same map; `run_once` checks.
+        assert_eq!(source.size, residual.tables.size, "light_extract: {:?} vs {:?}", source.name, residual.tables.name);
         let [src_blocks, angles, src_weighted] = source.import(g, states);
         let [blocks, _, weighted] = residual.tables.import(g, states);
         // Uploaded, never written by a pass.
@@ -114,7 +111,7 @@ impl LightExtractPass {
     /// Writes the residual tables in a submission of their own and releases
     /// them to compute-shader reads, which is how the prefilters and their
     /// probes read them (the prefilter command, tests).
-    pub fn run_once(&self, gpu: &Gpu, source: &EnvTables, residual: &Residual) -> Result<FrameTiming> {
+    pub fn run_once(&self, gpu: &Gpu, source: &EnvTables, residual: &mut Residual) -> Result<FrameTiming> {
         if source.size != residual.tables.size {
             return Err(Error::Invalid(format!(
                 "light_extract: source {:?} is {:?}, residual {:?} is {:?}",

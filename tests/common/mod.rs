@@ -53,3 +53,9 @@ pub fn temp_path(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
+
+/// A committed HDRI, `assets/env/NAME.exr`.
+pub fn env_asset(name: &str) -> dirocc::env::EnvMap {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr"));
+    dirocc::env::EnvMap::load_exr(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
