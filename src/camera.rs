@@ -32,8 +32,10 @@ impl Camera {
 
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
         let (near, far) = self.planes();
-        let proj = Mat4::perspective_rh(self.fov_y_deg.to_radians(), aspect, near, far);
-        let view = Mat4::look_at_rh(self.eye, self.target, self.up);
+        // Depth 0..1 with +Y up in clip space (glam's "directx" convention,
+        // the former `Mat4::perspective_rh`); the viewport handles Vulkan's y.
+        let proj = glam::camera::rh::proj::directx::perspective(self.fov_y_deg.to_radians(), aspect, near, far);
+        let view = glam::camera::rh::view::look_at_mat4(self.eye, self.target, self.up);
         proj * view
     }
 

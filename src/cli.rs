@@ -42,6 +42,9 @@ pub enum Command {
     /// Prefilter an environment into N multi-irradiance maps and write them,
     /// with the cone and sector tables, as a NumPy .npz.
     Prefilter(PrefilterArgs),
+    /// Ray-traced ground truth (E/π with exact visibility) at the G-buffer
+    /// a `render` with the same flags shades; EXR plus per-pixel standard error.
+    Reference(crate::reference_cmd::ReferenceArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -107,7 +110,7 @@ pub struct PrefilterArgs {
     pub gpu: DeviceArgs,
 }
 
-fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
+pub fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
     let parts: Vec<&str> = s.split(['x', 'X']).collect();
     match parts.as_slice() {
         [w, h] => Ok([
@@ -166,11 +169,12 @@ pub struct RenderArgs {
     /// Point looked at (default: the centre of the scene bounds).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
     pub target: Option<Vec3>,
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, default_value = "0,1,0")]
-    pub up: Vec3,
-    /// Vertical field of view in degrees.
-    #[arg(long, value_name = "DEG", default_value_t = 45.0)]
-    pub fov_y: f32,
+    /// Camera up vector (default: the glTF camera's, else 0,1,0).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    pub up: Option<Vec3>,
+    /// Vertical field of view in degrees (default: the glTF camera's, else 45).
+    #[arg(long, value_name = "DEG")]
+    pub fov_y: Option<f32>,
     /// Frames to render (timings are medians over them).
     #[arg(long, default_value_t = 1)]
     pub frames: u32,
@@ -268,6 +272,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Info(args) => info(&args),
         Command::Voxelize(args) => voxelize(&args),
         Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
+        Command::Reference(args) => crate::reference_cmd::run(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -317,14 +322,23 @@ impl Loaded {
         let b = self.scene.bounds();
         let (min, max) = if b.is_empty() { (Vec3::splat(-1.0), Vec3::splat(1.0)) } else { (b.min, b.max) };
         let mut cam = Camera::framing(min, max);
-        if args.scene.is_none() {
+        if let Some(v) = self.scene.view {
+            // The file's own camera; the target only sets the look-at and the
+            // depth range, so it sits at the scene centre's distance.
+            let distance = (b.center() - v.eye).dot(v.forward).abs().max((max - min).length() * 0.1).max(1e-3);
+            cam = Camera { eye: v.eye, target: v.eye + v.forward * distance, up: v.up, fov_y_deg: v.fov_y_deg };
+        } else if args.scene.is_none() {
             // The default scene's objects sit in the middle of an 8 m ground
             // plane; framing the whole plane would leave them small.
             cam.eye = Vec3::new(2.8, 2.3, 4.4);
             cam.target = Vec3::new(0.0, 0.45, 0.2);
         }
-        cam.fov_y_deg = args.fov_y;
-        cam.up = args.up;
+        if let Some(fov) = args.fov_y {
+            cam.fov_y_deg = fov;
+        }
+        if let Some(up) = args.up {
+            cam.up = up;
+        }
         if let Some(t) = args.target {
             cam.target = t;
         }
@@ -458,7 +472,7 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(|e| Error::file(path, e))?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;

@@ -19,6 +19,8 @@ pub mod output;
 pub mod passes;
 pub mod prefilter_cmd;
 pub mod profile;
+pub mod reference;
+pub mod reference_cmd;
 pub mod renderer;
 pub mod scene;
 pub mod scene_gpu;

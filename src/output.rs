@@ -29,16 +29,35 @@ fn temp_path(path: &Path) -> PathBuf {
 
 /// Writes `images` to `path`, in the format its extension names.
 pub fn write_image(path: &Path, images: &FrameImages) -> Result<()> {
-    let format = ImageFormat::from_path(path)?;
+    match ImageFormat::from_path(path)? {
+        ImageFormat::Png => write_atomically(path, |tmp| write_png(tmp, images)),
+        ImageFormat::Exr => write_exr_rgba(path, images.width, images.height, &images.hdr),
+    }
+}
+
+/// Writes linear RGBA float pixels (row-major, row 0 at the top) as OpenEXR.
+pub fn write_exr_rgba(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> Result<()> {
+    if pixels.len() != width as usize * height as usize {
+        return Err(Error::file(path, format!("{} pixels for a {width}x{height} image", pixels.len())));
+    }
+    write_atomically(path, |tmp| {
+        let w = width as usize;
+        exr::prelude::write_rgba_file(tmp, w, height as usize, |x, y| {
+            let p = pixels[y * w + x];
+            (p[0], p[1], p[2], p[3])
+        })
+        .map_err(|e| e.to_string())
+    })
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it into
+/// place; on failure the temporary file is removed and `path` is untouched.
+fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), String>) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("cannot create directory: {e}")))?;
     }
     let tmp = temp_path(path);
-    let result = match format {
-        ImageFormat::Png => write_png(&tmp, images),
-        ImageFormat::Exr => write_exr(&tmp, images),
-    };
-    match result {
+    match write(&tmp) {
         Ok(()) => std::fs::rename(&tmp, path).map_err(|e| Error::file(path, format!("cannot move into place: {e}"))),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
@@ -55,13 +74,4 @@ fn write_png(path: &Path, images: &FrameImages) -> std::result::Result<(), Strin
     let mut w = enc.write_header().map_err(|e| e.to_string())?;
     w.write_image_data(&images.display).map_err(|e| e.to_string())?;
     w.finish().map_err(|e| e.to_string())
-}
-
-fn write_exr(path: &Path, images: &FrameImages) -> std::result::Result<(), String> {
-    let (w, h) = (images.width as usize, images.height as usize);
-    exr::prelude::write_rgba_file(path, w, h, |x, y| {
-        let p = images.hdr[y * w + x];
-        (p[0], p[1], p[2], p[3])
-    })
-    .map_err(|e| e.to_string())
 }

@@ -60,8 +60,10 @@ pub struct RenderSettings {
     /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
     pub trace_factor: u32,
     pub trace: TraceParams,
-    /// Copy the voxels and the trace inputs and outputs back with the final
-    /// frame (`Renderer::read_capture`): for tests and tools.
+    /// Copy the G-buffer (`Renderer::read_gbuffer`, any method) and, when
+    /// tracing, the voxels and the trace inputs and outputs
+    /// (`Renderer::read_capture`) back with the final frame: for tests,
+    /// tools and the ray-traced reference.
     pub capture: bool,
 }
 
@@ -218,6 +220,7 @@ pub struct FrameImages {
 enum CaptureItem {
     VoxelLevel(u32),
     Position,
+    Normal,
     TracePosition,
     TraceNormal,
     TraceVisibility,
@@ -241,7 +244,17 @@ pub struct TraceCapture {
     pub visibility: Vec<[f32; 4]>,
 }
 
-/// RGBA16F → f32 (the trace normal image).
+/// The G-buffer of the last captured frame (`settings.capture`, any method):
+/// what every pixel is shaded at, for references computed outside the GPU.
+pub struct GBufferCapture {
+    pub size: [u32; 2],
+    /// World position (xyz, w = 1 on geometry, 0 on background).
+    pub position: Vec<[f32; 4]>,
+    /// Shading normal as the resolve reads it (RGBA16F: unit to ~1e-3, facing the camera).
+    pub normal: Vec<[f32; 4]>,
+}
+
+/// RGBA16F → f32 (the normal images).
 fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
     let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
     bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
@@ -533,12 +546,12 @@ impl Renderer {
             }
             None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
         }
-        let mut captured: Vec<(CaptureItem, ResourceId, u32)> = Vec::new();
+        let mut captured: Vec<(CaptureItem, ResourceId, u32)> =
+            vec![(CaptureItem::Position, gb.position, 0), (CaptureItem::Normal, gb.normal, 0)];
         let tracing = voxel_image.and_then(|(v, image)| v.tracing.as_ref().map(|t| (v, t, image)));
         let visibility = match tracing {
             Some((v, t, image)) => {
                 let inputs = t.downsample.add(&mut g, gb, s.size, s.trace_factor);
-                captured.push((CaptureItem::Position, gb.position, 0));
                 captured.push((CaptureItem::TracePosition, inputs.position, 0));
                 captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
                 for k in 0..v.grid.mip_levels() {
@@ -713,16 +726,18 @@ impl Renderer {
 
     fn capture_sizes(&self) -> Vec<(CaptureItem, u64)> {
         let s = &self.settings;
-        let Some(v) = self.voxels.as_ref().filter(|_| s.traces()) else { return Vec::new() };
+        let f = s.size[0] as u64 * s.size[1] as u64;
+        let mut sizes = vec![(CaptureItem::Position, f * 16), (CaptureItem::Normal, f * 8)];
+        let Some(v) = self.voxels.as_ref().filter(|_| s.traces()) else { return sizes };
         let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor);
         let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count) as u64;
-        let (t, f) = (tw as u64 * th as u64, s.size[0] as u64 * s.size[1] as u64);
-        let mut sizes: Vec<(CaptureItem, u64)> = (0..v.grid.mip_levels())
-            .map(|k| (CaptureItem::VoxelLevel(k), ((v.grid.resolution >> k).max(1) as u64).pow(3).max(4)))
-            .collect();
+        let t = tw as u64 * th as u64;
+        sizes.extend(
+            (0..v.grid.mip_levels())
+                .map(|k| (CaptureItem::VoxelLevel(k), ((v.grid.resolution >> k).max(1) as u64).pow(3).max(4))),
+        );
         // At trace-scale 1 the trace inputs are the G-buffer's own images (same formats).
         sizes.extend([
-            (CaptureItem::Position, f * 16),
             (CaptureItem::TracePosition, t * 16),
             (CaptureItem::TraceNormal, t * 8),
             (CaptureItem::TraceVisibility, t * tiles * 8),
@@ -748,6 +763,26 @@ impl Renderer {
             .collect()
     }
 
+    /// The bytes of one captured item of the last captured frame.
+    fn read_captured(&self, item: CaptureItem) -> Result<Vec<u8>> {
+        let size = self.capture_sizes().iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
+        let buffer = self.capture_buffers.iter().find(|(i, _)| *i == item).map(|(_, b)| b);
+        match (size, buffer) {
+            (Some(size), Some(b)) => Ok(b.read()?[..size as usize].to_vec()),
+            _ => Err(Error::Invalid(format!("{item:?} was not captured (settings.capture and readback)"))),
+        }
+    }
+
+    /// The G-buffer of the last frame rendered with readback and `settings.capture`.
+    pub fn read_gbuffer(&mut self) -> Result<GBufferCapture> {
+        self.wait_all()?;
+        Ok(GBufferCapture {
+            size: self.readback_size.unwrap_or(self.settings.size),
+            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&self.read_captured(CaptureItem::Position)?),
+            normal: halves_to_rgba(&self.read_captured(CaptureItem::Normal)?),
+        })
+    }
+
     /// The trace inputs and outputs of the last frame rendered with readback
     /// and `settings.capture`.
     pub fn read_capture(&mut self) -> Result<TraceCapture> {
@@ -756,12 +791,7 @@ impl Renderer {
             return Err(Error::Invalid("no frame was captured (settings.capture, a tracing method, readback)".into()));
         };
         let s = &self.settings;
-        let sizes = self.capture_sizes();
-        let read = |item: CaptureItem| -> Result<Vec<u8>> {
-            let (_, b) = self.capture_buffers.iter().find(|(i, _)| *i == item).expect("capture buffer");
-            let size = sizes.iter().find(|(i, _)| *i == item).map(|(_, n)| *n).unwrap_or(0);
-            Ok(b.read()?[..size as usize].to_vec())
-        };
+        let read = |item: CaptureItem| self.read_captured(item);
         let voxel_levels = (0..v.grid.mip_levels())
             .map(|k| {
                 let r = (v.grid.resolution >> k).max(1) as usize;

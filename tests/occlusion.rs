@@ -17,7 +17,7 @@ use dirocc::shaders::Shaders;
 use glam::{DVec3, Mat4, Vec2, Vec3};
 
 fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
-    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new() };
+    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
     for (mesh, at) in parts {
         scene.instances.push(Instance {
             name: mesh.name.clone(),

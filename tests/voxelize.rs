@@ -68,6 +68,7 @@ fn single(name: &str, mesh: Mesh, transform: Mat4) -> Scene {
         name: name.into(),
         meshes: vec![mesh],
         instances: vec![Instance { name: name.into(), mesh: 0, transform, base_color: [1.0; 4] }],
+        view: None,
     }
 }
 
@@ -195,7 +196,7 @@ fn tiny_huge_and_empty_scenes() {
         let grid = VoxelGrid::enclosing(s.bounds(), 64).unwrap();
         check(&gpu, &format!("bunny at scale {scale:e}"), &s, grid);
     }
-    let empty = Scene { name: "empty".into(), meshes: vec![], instances: vec![] };
+    let empty = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None };
     let grid = VoxelGrid::enclosing(empty.bounds(), 32).unwrap();
     let got = voxelize_on_gpu(&gpu, &Shaders::embedded(), &empty, grid, VoxelizerChoice::Auto).unwrap();
     assert!(got.levels.iter().all(|l| l.iter().all(|v| *v == 0)), "empty scene → all-zero grid");

@@ -55,7 +55,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     let mut builder = Builder {
         path,
         buffers: &buffers,
-        scene: Scene { name, meshes: Vec::new(), instances: Vec::new() },
+        scene: Scene { name, meshes: Vec::new(), instances: Vec::new(), view: None },
         mesh_slots: HashMap::new(),
         skipped: 0,
     };
@@ -82,6 +82,9 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
         if let Some(mesh) = node.mesh() {
             builder.add_instances(&node, &mesh, world)?;
         }
+        if builder.scene.view.is_none() {
+            builder.scene.view = node.camera().and_then(|c| view_of(&c, world));
+        }
         let first_child = stack.len();
         stack.extend(node.children().map(|c| (c, world)));
         stack[first_child..].reverse();
@@ -95,6 +98,20 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
         );
     }
     Ok(builder.scene)
+}
+
+/// A perspective camera at `world`; orthographic ones and degenerate
+/// placements are skipped (the default framing applies).
+fn view_of(camera: &gltf::Camera, world: Mat4) -> Option<super::SceneView> {
+    let gltf::camera::Projection::Perspective(p) = camera.projection() else {
+        log::warn!("camera {}: orthographic cameras are not supported; framing the scene instead", camera.index());
+        return None;
+    };
+    let forward = world.transform_vector3(-Vec3::Z).normalize_or_zero();
+    let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+    let fov_y_deg = p.yfov().to_degrees();
+    let usable = forward != Vec3::ZERO && up != Vec3::ZERO && fov_y_deg > 0.0 && fov_y_deg < 180.0;
+    usable.then(|| super::SceneView { eye: world.transform_point3(Vec3::ZERO), forward, up, fov_y_deg })
 }
 
 struct Builder<'a> {

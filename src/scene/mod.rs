@@ -71,6 +71,18 @@ pub struct Scene {
     pub name: String,
     pub meshes: Vec<Mesh>,
     pub instances: Vec<Instance>,
+    /// The file's first camera node, if any: the view the scene was made for.
+    pub view: Option<SceneView>,
+}
+
+/// A glTF perspective camera placed in the world (it looks down its local −Z).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneView {
+    pub eye: Vec3,
+    /// Unit viewing direction and up vector.
+    pub forward: Vec3,
+    pub up: Vec3,
+    pub fov_y_deg: f32,
 }
 
 impl Scene {

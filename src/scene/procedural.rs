@@ -153,7 +153,7 @@ pub fn default_scene() -> Scene {
         (uv_sphere("sphere", 0.5, 48, 24), Vec3::new(0.1, 0.5, 0.9), [0.8, 0.8, 0.8]),
     ];
 
-    let mut scene = Scene { name: "default".to_string(), meshes: Vec::new(), instances: Vec::new() };
+    let mut scene = Scene { name: "default".to_string(), meshes: Vec::new(), instances: Vec::new(), view: None };
     for (mesh, at, rgb) in objects {
         scene.instances.push(Instance {
             name: mesh.name.clone(),
@@ -177,7 +177,7 @@ pub fn generated(triangles: usize) -> Scene {
     let side = (count as f64).sqrt().ceil() as usize;
     let extent = side as f32 * 1.2;
     let mut scene =
-        Scene { name: format!("generated:{triangles}"), meshes: vec![ground, sphere], instances: Vec::new() };
+        Scene { name: format!("generated:{triangles}"), meshes: vec![ground, sphere], instances: Vec::new(), view: None };
     scene.instances.push(Instance {
         name: "ground".into(),
         mesh: 0,

@@ -145,6 +145,7 @@ fn world_triangles_follow_instances_and_mirroring() {
                 base_color: [1.0; 4],
             },
         ],
+        view: None,
     };
     assert!(scene.instances[1].flips_winding());
     let tris = scene.world_triangles();
