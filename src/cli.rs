@@ -45,6 +45,9 @@ pub enum Command {
     /// Ray-traced ground truth (E/π with exact visibility) at the G-buffer
     /// a `render` with the same flags shades; EXR plus per-pixel standard error.
     Reference(crate::reference_cmd::ReferenceArgs),
+    /// The error of a multi frame split by stage (lighting, sectors, cones,
+    /// voxels, tracing, upsample) against the ray-traced reference.
+    Decompose(crate::accuracy::decompose_cmd::DecomposeArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -273,6 +276,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Voxelize(args) => voxelize(&args),
         Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
         Command::Reference(args) => crate::reference_cmd::run(&args),
+        Command::Decompose(args) => crate::accuracy::decompose_cmd::run(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;

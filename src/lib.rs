@@ -6,6 +6,7 @@
 //! `renderer` (builds the frame graph a scene calls for), and the front ends
 //! (`cli`, `profile`, `output`).
 
+pub mod accuracy;
 pub mod camera;
 pub mod cli;
 pub mod env;

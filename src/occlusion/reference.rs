@@ -82,6 +82,12 @@ struct Start {
     l1: f64,
 }
 
+/// Where a pixel's cones start, in voxel coordinates: lifted off the
+/// surface by the self-occlusion guard (the voxel oracle starts its rays here too).
+pub fn cone_origin(grid: &VoxelGrid, params: &TraceParams, world: DVec3, n: DVec3) -> DVec3 {
+    start(grid, params, world, n).origin
+}
+
 fn start(grid: &VoxelGrid, params: &TraceParams, world: DVec3, n: DVec3) -> Start {
     let l1 = n.x.abs() + n.y.abs() + n.z.abs();
     let margin = params.guard_margin as f64;

@@ -11,8 +11,10 @@
 
 pub mod env_sampling;
 mod image;
+pub mod oracle;
 pub mod rays;
 pub mod sampling;
+pub mod voxel_rays;
 
 pub use env_sampling::{luminance, EnvSampler};
 pub use image::{par_pixels, trace_image, ImageEstimate};

@@ -1,0 +1,180 @@
+//! The error of a `multi` frame split by stage. One renderer draws the
+//! frame at trace scale 1 (capturing its G-buffer, voxels and sector maps)
+//! and again at the requested scale; rays then measure, per pixel, the
+//! truth and each oracle (`reference::oracle`), and each stage's image is
+//! the multi resolve with everything before it exact:
+//!
+//!   lighting  V_i light-weighted, exact: maps and light caps alone
+//!   sectors   V_i cosine-weighted, exact: the multi-irradiance approximation
+//!   cones     the K cones' visibility (rays), grouped into sectors
+//!   voxels    the same rays against the level-0 voxel grid
+//!   tracing   the cone tracer (mips, opacity, filtering) at trace scale 1
+//!   upsample  the tracer at the requested scale with the depth-aware upsample
+
+use super::metrics::{compare, ErrorStats};
+use crate::cli::{Loaded, RenderArgs};
+use crate::env::lights::extract_up_to;
+use crate::error::{Error, Result};
+use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::occlusion::Method;
+use crate::passes::gbuffer_downsample::trace_factor;
+use crate::passes::resolve::OutputQuantity;
+use crate::reference::oracle::{resolve, Oracles, PixelOracle};
+use crate::reference::voxel_rays::VoxelRays;
+use crate::reference::{par_pixels, EnvSampler, Estimate, ImageEstimate, Reference, SceneRays};
+use crate::reference_cmd::surfaces_of;
+use glam::DVec3;
+
+/// The stages, in pipeline order, with what each adds.
+pub const STAGES: [(&str, &str); 6] = [
+    ("lighting", "sector maps and light caps, with exact light-weighted visibility"),
+    ("sectors", "N sectors with exact cosine-weighted visibility (the multi-irradiance approximation)"),
+    ("cones", "K cones' ray-traced visibility instead of the sectors' cells"),
+    ("voxels", "the same rays against the level-0 voxel grid, from the tracer's lifted start"),
+    ("tracing", "cone tracing through the voxel mips (opacity model, step, filter) at trace scale 1"),
+    ("upsample", "tracing at the requested trace scale plus the depth-aware upsample"),
+];
+
+pub struct StageResult {
+    pub name: &'static str,
+    pub image: Vec<[f32; 4]>,
+    pub error: ErrorStats,
+}
+
+pub struct Decomposition {
+    pub truth: ImageEstimate,
+    pub stages: Vec<StageResult>,
+    pub lights: usize,
+    pub seconds: f64,
+}
+
+pub struct DecomposeOptions {
+    pub spp: u32,
+    pub seed: u64,
+    /// Rays per cone and per light for the cone and voxel oracles.
+    pub cone_rays: u32,
+}
+
+pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) -> Result<Decomposition> {
+    if args.method != Method::Multi {
+        return Err(Error::Invalid(format!("the decomposition is of method multi, not {}", args.method.name())));
+    }
+    let t0 = std::time::Instant::now();
+    let mut full = args.clone();
+    full.trace_scale = 1.0;
+    full.output_quantity = OutputQuantity::Irradiance;
+    full.debug_view = None;
+    let mut r = loaded.renderer(&full)?;
+    r.settings.capture = true;
+    r.render_frame(true)?;
+    let traced_full = r.read_images()?.hdr;
+    let capture = r.read_capture()?;
+    let gb = r.read_gbuffer()?;
+    let surfaces = surfaces_of(&gb);
+    let normals: Vec<[f32; 3]> = surfaces.iter().flatten().map(|s| s.normal.as_vec3().to_array()).collect();
+    let maps: Vec<Vec<[f32; 3]>> = match r.sample_sector_maps(&loaded.shaders, &normals)? {
+        Some(m) => m,
+        None => r.sample_irradiance_map(&loaded.shaders, &normals)?.into_iter().map(|e| vec![e]).collect(),
+    };
+    let lights = r.lights().to_vec();
+    // The trace factor may change between frames: no second voxelization or prefilter.
+    r.settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
+    let upsampled = if r.settings.trace_factor != 1 {
+        r.render_frame(true)?;
+        Some(r.read_images()?.hdr)
+    } else {
+        None
+    };
+    if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
+        return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
+    }
+
+    let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
+    let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
+    let residual = extract_up_to(&loaded.env, args.max_lights).residual;
+    let rays = SceneRays::new(&loaded.scene);
+    let env = EnvSampler::new(&loaded.env);
+    let residual = EnvSampler::new(&residual);
+    let level0 = capture.voxel_levels.into_iter().next().unwrap_or_default();
+    let voxels = VoxelRays::new(capture.grid, level0);
+    let oracles = Oracles {
+        reference: Reference { rays: &rays, env: &env },
+        residual: &residual,
+        cones: &cones,
+        layout: &layout,
+        lights: &lights,
+        voxels: Some((&voxels, r.settings.trace)),
+        cone_rays: opts.cone_rays,
+        cells: false,
+    };
+    let label = format!("oracles {}x{} @ {} spp", gb.size[0], gb.size[1], opts.spp);
+    let (pixels, ray_count, seconds) =
+        par_pixels(&surfaces, gb.size[0], opts.seed, &label, |s, rng| oracles.pixel(s, opts.spp, rng));
+    let truths: Vec<Option<Estimate>> = pixels.iter().map(|p| p.as_ref().map(|p| p.truth)).collect();
+    let truth = ImageEstimate::from_estimates(gb.size[0], &truths, ray_count, seconds);
+
+    let light_e = |n: DVec3| -> Vec<DVec3> { lights.iter().map(|l| l.irradiance(n)).collect() };
+    let stage_image = |v: &dyn Fn(&PixelOracle) -> (Vec<f64>, Vec<f64>)| -> Vec<[f32; 4]> {
+        let mut covered = 0;
+        pixels
+            .iter()
+            .zip(&surfaces)
+            .map(|(p, s)| match (p, s) {
+                (Some(p), Some(s)) => {
+                    let e_i: Vec<DVec3> = maps[covered].iter().map(|e| DVec3::from(e.map(|c| c as f64))).collect();
+                    covered += 1;
+                    let (sector_v, light_v) = v(p);
+                    let x = resolve(&e_i, &sector_v, &light_e(s.normal), &light_v);
+                    [x.x as f32, x.y as f32, x.z as f32, 1.0]
+                }
+                _ => [0.0; 4],
+            })
+            .collect()
+    };
+    let mut images = vec![
+        stage_image(&|p| (p.sector_lit.clone(), p.lights_tri.clone())),
+        stage_image(&|p| (p.sector_cos.clone(), p.lights_tri.clone())),
+        stage_image(&|p| (layout.sector_visibility(&cones, &p.cones_tri), p.lights_tri.clone())),
+        stage_image(&|p| (layout.sector_visibility(&cones, &p.cones_vox), p.lights_vox.clone())),
+        traced_full,
+    ];
+    images.extend(upsampled);
+    let stages = images
+        .into_iter()
+        .zip(STAGES)
+        .map(|(image, (name, _))| StageResult { name, error: compare(&image, &truth.mean), image })
+        .collect();
+    Ok(Decomposition { truth, stages, lights: lights.len(), seconds: t0.elapsed().as_secs_f64() })
+}
+
+impl Decomposition {
+    /// A markdown table: each stage's error against the truth and what it adds.
+    pub fn table(&self) -> String {
+        let mut out = String::from("| stage | rRMSE | added | bias | mean abs | what it adds |\n|---|---|---|---|---|---|\n");
+        let mut previous = 0.0;
+        for s in &self.stages {
+            let what = STAGES.iter().find(|(n, _)| *n == s.name).map(|(_, w)| *w).unwrap_or("");
+            out += &format!(
+                "| {} | {:.2} % | {:+.2} % | {:+.2} % | {:.2} % | {what} |\n",
+                s.name,
+                100.0 * s.error.rrmse,
+                100.0 * (s.error.rrmse - previous),
+                100.0 * s.error.bias,
+                100.0 * s.error.rel_mean_abs
+            );
+            previous = s.error.rrmse;
+        }
+        out + &format!("\nreference noise (RMS stderr / mean): {:.2} %\n", 100.0 * self.truth.relative_error())
+    }
+
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "noise": self.truth.relative_error(),
+            "lights": self.lights,
+            "rays": self.truth.rays,
+            "trace_seconds": self.truth.seconds,
+            "seconds": self.seconds,
+            "stages": self.stages.iter().map(|s| serde_json::json!({"name": s.name, "error": s.error})).collect::<Vec<_>>(),
+        })
+    }
+}

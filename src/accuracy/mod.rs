@@ -1,0 +1,6 @@
+//! Accuracy: the renderer's error against the ray-traced reference — split
+//! by stage (`decompose`) and across settings (`sweep`).
+
+pub mod decompose;
+pub mod decompose_cmd;
+pub mod metrics;
