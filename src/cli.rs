@@ -48,6 +48,9 @@ pub enum Command {
     /// The error of a multi frame split by stage (lighting, sectors, cones,
     /// voxels, tracing, upsample) against the ray-traced reference.
     Decompose(crate::accuracy::decompose_cmd::DecomposeArgs),
+    /// Scenes × environments × methods × settings: GPU time and error
+    /// against cached references, as CSV, JSON, plots and a markdown report.
+    Sweep(crate::accuracy::sweep::SweepArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -277,6 +280,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
         Command::Reference(args) => crate::reference_cmd::run(&args),
         Command::Decompose(args) => crate::accuracy::decompose_cmd::run(&args),
+        Command::Sweep(args) => crate::accuracy::sweep::run(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;

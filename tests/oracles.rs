@@ -187,3 +187,48 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
     }
     common::assert_no_validation_messages(&gpu);
 }
+
+/// A two-row sweep on a tiny frame writes every file, with no NaN, and a
+/// second run adds no row.
+#[test]
+fn two_row_sweep_writes_csv_json_plots_and_report() {
+    let _lock = common::lock();
+    #[derive(clap::Parser)]
+    struct Wrapper {
+        #[command(flatten)]
+        args: dirocc::accuracy::sweep::SweepArgs,
+    }
+    let out = common::temp_path("sweep");
+    let cache = common::temp_path("sweep-cache");
+    let mut w = <Wrapper as clap::Parser>::parse_from([
+        "sweep", "--scenes", "default", "--envs", "city", "--methods", "ao,multi", "--width", "40", "--height", "24",
+        "--spp", "8", "--frames", "2", "--validate", "--out", out.to_str().unwrap(), "--cache", cache.to_str().unwrap(),
+    ]);
+    let a = &mut w.args;
+    a.sectors.clear();
+    a.cones.clear();
+    a.voxels.clear();
+    a.trace_scales.clear();
+    a.cone_steps.clear();
+    a.densities.clear();
+    a.filters.clear();
+    a.sector_maps.clear();
+    a.max_lights.clear();
+    dirocc::accuracy::sweep::run(a).unwrap();
+    let csv = std::fs::read_to_string(out.join("rows.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(!csv.to_lowercase().contains("nan"), "{csv}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(out.join("rows.json")).unwrap()).unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert!(r["error"]["rrmse"].as_f64().unwrap().is_finite() && r["frame_ms"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    for f in ["report.md", "error-vs-n.svg", "time-vs-n.svg", "pareto-default-city.svg"] {
+        assert!(out.join(f).metadata().unwrap().len() > 100, "{f}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## default / city") && report.contains("| stage |"), "{report}");
+    a.decompose = false;
+    dirocc::accuracy::sweep::run(a).unwrap();
+    assert_eq!(std::fs::read_to_string(out.join("rows.jsonl")).unwrap().lines().count(), 2, "resumed sweep re-ran rows");
+}

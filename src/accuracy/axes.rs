@@ -1,0 +1,99 @@
+//! The settings a sweep varies, one at a time around the defaults: each row
+//! is the defaults with one setting changed (or none, the `default` row).
+
+use crate::cli::RenderArgs;
+use crate::occlusion::{Method, VoxelFilter};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Setting {
+    Default,
+    Sectors(usize),
+    Cones(usize),
+    Voxels(u32),
+    TraceScale(f32),
+    ConeStep(f32),
+    Density(f32),
+    Filter(VoxelFilter),
+    SectorMap([u32; 2]),
+    MaxLights(usize),
+}
+
+impl Setting {
+    /// The column name of the setting varied.
+    pub fn axis(&self) -> &'static str {
+        match self {
+            Setting::Default => "default",
+            Setting::Sectors(_) => "sectors",
+            Setting::Cones(_) => "cones",
+            Setting::Voxels(_) => "voxels",
+            Setting::TraceScale(_) => "trace_scale",
+            Setting::ConeStep(_) => "cone_step",
+            Setting::Density(_) => "cone_density",
+            Setting::Filter(_) => "voxel_filter",
+            Setting::SectorMap(_) => "sector_map",
+            Setting::MaxLights(_) => "max_lights",
+        }
+    }
+
+    pub fn value(&self) -> String {
+        match self {
+            Setting::Default => String::new(),
+            Setting::Sectors(v) | Setting::Cones(v) | Setting::MaxLights(v) => v.to_string(),
+            Setting::Voxels(v) => v.to_string(),
+            Setting::TraceScale(v) | Setting::ConeStep(v) | Setting::Density(v) => v.to_string(),
+            Setting::Filter(f) => format!("{f:?}").to_lowercase(),
+            Setting::SectorMap([w, h]) => format!("{w}x{h}"),
+        }
+    }
+
+    /// Settings of the sector maps and lights mean something for multi only.
+    pub fn applies_to(&self, method: Method) -> bool {
+        match self {
+            Setting::Sectors(_) | Setting::SectorMap(_) | Setting::MaxLights(_) => method == Method::Multi,
+            _ => method.traces(),
+        }
+    }
+
+    /// `base` with this setting applied. For multi, a cone count the sector
+    /// count does not divide takes the largest sector count that divides it
+    /// and is not above the base's.
+    pub fn apply(&self, base: &RenderArgs) -> RenderArgs {
+        let mut a = base.clone();
+        match *self {
+            Setting::Default => {}
+            Setting::Sectors(n) => a.sectors = n,
+            Setting::Cones(k) => {
+                a.cones = k;
+                a.sectors = (1..=a.sectors.min(k)).rev().find(|n| k % n == 0).unwrap_or(1);
+            }
+            Setting::Voxels(r) => a.voxels = r,
+            Setting::TraceScale(s) => a.trace_scale = s,
+            Setting::ConeStep(s) => a.cone_step = s,
+            Setting::Density(d) => a.cone_density = d,
+            Setting::Filter(f) => a.voxel_filter = f,
+            Setting::SectorMap(m) => a.sector_map = m,
+            Setting::MaxLights(l) => a.max_lights = l,
+        }
+        a
+    }
+}
+
+/// The rows for one method: the default, then every listed value that
+/// differs from the default (`base`) on each axis that applies.
+pub fn rows_for(method: Method, base: &RenderArgs, grid: &[Setting]) -> Vec<Setting> {
+    if !method.traces() {
+        return vec![Setting::Default];
+    }
+    let mut rows = vec![Setting::Default];
+    for s in grid.iter().filter(|s| s.applies_to(method)) {
+        let changed = s.apply(base);
+        let same = (changed.sectors, changed.cones, changed.voxels, changed.sector_map, changed.max_lights)
+            == (base.sectors, base.cones, base.voxels, base.sector_map, base.max_lights)
+            && (changed.trace_scale, changed.cone_step, changed.cone_density) == (base.trace_scale, base.cone_step, base.cone_density)
+            && changed.voxel_filter == base.voxel_filter;
+        if !same && !rows.contains(s) {
+            rows.push(*s);
+        }
+    }
+    rows
+}

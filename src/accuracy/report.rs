@@ -1,0 +1,124 @@
+//! The sweep's files: rows as CSV and JSON, the plots, and a markdown
+//! report that reads top-down: the bar, then each case (figure, error by
+//! stage, every row with its Pareto membership), then N.
+
+use super::figures::{pareto, pareto_plot, versus_n};
+use super::sweep::{Case, Row, SweepArgs};
+use crate::error::{Error, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+
+const PASS_COLUMNS: [&str; 6] = ["gbuffer", "gbuffer_downsample", "cone_trace", "upsample", "resolve", "tonemap"];
+
+fn csv(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "scene,env,method,axis,value,sectors,cones,voxels,trace_scale,cone_step,cone_density,voxel_filter,sector_map,max_lights,lights,frame_ms",
+    );
+    for p in PASS_COLUMNS {
+        out += &format!(",{p}_ms");
+    }
+    out += ",rrmse,rel_mean_abs,rel_max_abs,bias,flip,pixels\n";
+    for r in rows {
+        let _ = write!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
+            r.scene, r.env, r.method, r.axis, r.value, r.sectors, r.cones, r.voxels, r.trace_scale, r.cone_step,
+            r.cone_density, r.voxel_filter, r.sector_map, r.max_lights, r.lights, r.frame_ms
+        );
+        for p in PASS_COLUMNS {
+            let _ = write!(out, ",{}", r.passes.get(p).map(|v| format!("{v:.3}")).unwrap_or_default());
+        }
+        let e = &r.error;
+        let _ = writeln!(out, ",{:.5},{:.5},{:.5},{:.5},{:.5},{}", e.rrmse, e.rel_mean_abs, e.rel_max_abs, e.bias, r.flip, e.pixels);
+    }
+    out
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::file(path, e))
+}
+
+fn setting(r: &Row) -> String {
+    if r.axis == "default" {
+        "defaults".into()
+    } else {
+        format!("{} = {}", r.axis, r.value)
+    }
+}
+
+pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, seconds: f64) -> Result<()> {
+    write(&out.join("rows.csv"), &csv(rows))?;
+    write(&out.join("rows.json"), &serde_json::to_string_pretty(rows).expect("rows serialize"))?;
+    versus_n(&out.join("error-vs-n.svg"), "rRMSE vs reference", rows, |r| r.error.rrmse)?;
+    versus_n(&out.join("time-vs-n.svg"), "frame GPU ms (median)", rows, |r| r.frame_ms)?;
+
+    let mut md = String::from("# Accuracy sweep\n\n");
+    let _ = writeln!(
+        md,
+        "Written by `dirocc sweep` ({}×{}, {} frames per row, references at {} spp) in {:.0} s. \
+         Errors are on luminance over the pixels with geometry, against the ray-traced reference \
+         (`dirocc reference`): rRMSE = √mean((a − t)²) / mean(t); bias = mean(a)/mean(t) − 1; \
+         FLIP = mean FLIP error of both images through the same display mapping. Times are GPU \
+         timestamps, medians over the frames after the first, on the device that ran the sweep; \
+         compare them as ratios.\n",
+        args.width, args.height, args.frames, args.spp, seconds
+    );
+    md += "## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n";
+    md += "| case | multi rRMSE | ao | bent-normal | multi/ao | multi/bent | time multi/ao | met |\n|---|---|---|---|---|---|---|---|\n";
+    for c in cases {
+        let pick = |m: &str| rows.iter().find(|r| r.scene == c.scene && r.env == c.env && r.method == m && r.axis == "default");
+        if let (Some(m), Some(a), Some(b)) = (pick("multi"), pick("ao"), pick("bent-normal")) {
+            let (ra, rb, t) = (m.error.rrmse / a.error.rrmse, m.error.rrmse / b.error.rrmse, m.frame_ms / a.frame_ms);
+            let met = m.sectors >= 5 && ra <= 0.33 && rb <= 0.5 && t <= 1.05;
+            let _ = writeln!(
+                md,
+                "| {} / {} | {:.2} % | {:.2} % | {:.2} % | {ra:.2} | {rb:.2} | {t:.3} | {} |",
+                c.scene, c.env, 100.0 * m.error.rrmse, 100.0 * a.error.rrmse, 100.0 * b.error.rrmse, if met { "yes" } else { "no" }
+            );
+        }
+    }
+    md += "\n";
+    for c in cases {
+        let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == c.scene && r.env == c.env).collect();
+        let tag = format!("{}-{}", c.scene, c.env);
+        pareto_plot(&out.join(format!("pareto-{tag}.svg")), &format!("{} / {}", c.scene, c.env), &mine)?;
+        let _ = writeln!(md, "## {} / {}\n", c.scene, c.env);
+        let _ = writeln!(
+            md,
+            "Reference noise (RMS standard error / mean): {:.2} %; {:.2} Mrays/s.\n",
+            100.0 * c.reference_noise,
+            c.reference_rays_per_second / 1e6
+        );
+        if let Some(f) = &c.figure {
+            let _ = writeln!(md, "![ao | bent-normal | multi | reference, and below each its error |a − t| / mean(t) on 0..0.5 (under the reference: its standard error)]({f})\n");
+        }
+        let _ = writeln!(md, "![error vs time](pareto-{tag}.svg)\n");
+        if let Some(d) = &c.decomposition {
+            md += "Error of the default multi frame by stage (each row: everything before it exact):\n\n";
+            md += d;
+            md += "\n";
+        }
+        md += "| method | setting | frame ms | cone_trace ms | rRMSE | bias | FLIP | Pareto |\n|---|---|---|---|---|---|---|---|\n";
+        for method in ["ao", "bent-normal", "multi"] {
+            let of: Vec<&Row> = mine.iter().copied().filter(|r| r.method == method).collect();
+            let front = pareto(&of);
+            for r in &of {
+                let on = front.iter().any(|f| f.key == r.key);
+                let _ = writeln!(
+                    md,
+                    "| {method} | {} | {:.1} | {} | {:.2} % | {:+.2} % | {:.4} | {} |",
+                    setting(r),
+                    r.frame_ms,
+                    r.passes.get("cone_trace").map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into()),
+                    100.0 * r.error.rrmse,
+                    100.0 * r.error.bias,
+                    r.flip,
+                    if on { "●" } else { "" }
+                );
+            }
+        }
+        md += "\n";
+    }
+    md += "## N\n\n![rRMSE vs N](error-vs-n.svg)\n\n![frame time vs N](time-vs-n.svg)\n";
+    write(&out.join("report.md"), &md)
+}

@@ -1,0 +1,384 @@
+//! `dirocc sweep`: scenes × environments × methods × settings, each row's
+//! per-pass GPU medians and its error against the cached ray-traced
+//! reference; CSV, JSON, plots, a Fig. 1-style figure and a markdown
+//! report. Resumable: rows already in `rows.jsonl` are not run again.
+
+use super::axes::{rows_for, Setting};
+use super::cache::{content_hash, ReferenceCache};
+use super::decompose::{decompose, DecomposeOptions};
+use super::metrics::{compare, ErrorStats};
+use super::{figures, report};
+use crate::cli::{Loaded, RenderArgs};
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{Context, GpuOptions};
+use crate::occlusion::{Method, VoxelFilter};
+use crate::passes::resolve::OutputQuantity;
+use crate::profile::median;
+use crate::reference::{trace_image, EnvSampler, ImageEstimate, Reference, SceneRays};
+use crate::reference_cmd::{gbuffer, surfaces_of};
+use crate::scene::Scene;
+use crate::shaders::Shaders;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug, Clone)]
+pub struct SweepArgs {
+    /// Scenes: `default`, `generated:N` or glTF paths (default: the
+    /// default scene and every assets/scenes/*.glb).
+    #[arg(long, value_delimiter = ',')]
+    pub scenes: Vec<String>,
+    /// Environments: names of assets/env/NAME.exr or paths.
+    #[arg(long, value_delimiter = ',', default_value = "sky,city")]
+    pub envs: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "ao,bent-normal,multi")]
+    pub methods: Vec<Method>,
+    #[arg(long, value_delimiter = ',', default_value = "1,3,15")]
+    pub sectors: Vec<usize>,
+    #[arg(long, value_delimiter = ',', default_value = "9,24")]
+    pub cones: Vec<usize>,
+    #[arg(long, value_delimiter = ',', default_value = "128")]
+    pub voxels: Vec<u32>,
+    #[arg(long = "trace-scales", value_delimiter = ',', default_value = "1,0.25")]
+    pub trace_scales: Vec<f32>,
+    #[arg(long = "cone-steps", value_delimiter = ',', default_value = "0.25,1")]
+    pub cone_steps: Vec<f32>,
+    #[arg(long = "densities", value_delimiter = ',', default_value = "0,0.25,1,2")]
+    pub densities: Vec<f32>,
+    #[arg(long = "filters", value_delimiter = ',', default_value = "exact")]
+    pub filters: Vec<VoxelFilter>,
+    #[arg(long = "sector-maps", value_delimiter = ',', default_value = "32x16,128x64", value_parser = crate::cli::parse_size)]
+    pub sector_maps: Vec<[u32; 2]>,
+    #[arg(long = "max-lights-values", value_delimiter = ',', default_value = "0,2")]
+    pub max_lights: Vec<usize>,
+    #[arg(long, default_value_t = 320)]
+    pub width: u32,
+    #[arg(long, default_value_t = 180)]
+    pub height: u32,
+    /// Frames per row; timings are medians over all but the first (which
+    /// voxelizes and prefilters).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(2..=1000))]
+    pub frames: u32,
+    /// Samples per pixel of the references.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub spp: u32,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also split each scene × environment's default multi error by stage.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub decompose: bool,
+    /// Output directory: rows.jsonl, rows.csv, rows.json, *.svg, fig1-*.png, report.md.
+    #[arg(long, value_name = "DIR", default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Reference cache directory.
+    #[arg(long, value_name = "DIR", default_value = "out/reference-cache")]
+    pub cache: PathBuf,
+    #[command(flatten)]
+    pub gpu: crate::cli::DeviceArgs,
+}
+
+/// One row of the sweep.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Row {
+    pub key: String,
+    pub scene: String,
+    pub env: String,
+    pub method: String,
+    pub axis: String,
+    pub value: String,
+    pub sectors: usize,
+    pub cones: usize,
+    pub voxels: u32,
+    pub trace_scale: f32,
+    pub cone_step: f32,
+    pub cone_density: f32,
+    pub voxel_filter: String,
+    pub sector_map: String,
+    pub max_lights: usize,
+    pub lights: usize,
+    pub frame_ms: f64,
+    pub passes: BTreeMap<String, f64>,
+    pub error: ErrorStatsRow,
+    pub flip: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct ErrorStatsRow {
+    pub rrmse: f64,
+    pub rel_mean_abs: f64,
+    pub rel_max_abs: f64,
+    pub bias: f64,
+    pub pixels: usize,
+}
+
+impl From<ErrorStats> for ErrorStatsRow {
+    fn from(e: ErrorStats) -> Self {
+        ErrorStatsRow { rrmse: e.rrmse, rel_mean_abs: e.rel_mean_abs, rel_max_abs: e.rel_max_abs, bias: e.bias, pixels: e.pixels }
+    }
+}
+
+/// What the report shows per scene × environment.
+pub struct Case {
+    pub scene: String,
+    pub env: String,
+    pub reference_noise: f64,
+    pub reference_rays_per_second: f64,
+    pub decomposition: Option<String>,
+    pub figure: Option<String>,
+}
+
+fn env_path(name: &str) -> PathBuf {
+    let p = PathBuf::from(name);
+    if p.extension().is_some() {
+        p
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr"))
+    }
+}
+
+fn default_scenes() -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    let mut found: Vec<String> = std::fs::read_dir(&dir)
+        .map(|d| d.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "glb")).map(|p| p.display().to_string()).collect())
+        .unwrap_or_default();
+    found.sort();
+    std::iter::once("default".to_string()).chain(found).collect()
+}
+
+fn short_name(spec: &str) -> String {
+    Path::new(spec).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| spec.to_string())
+}
+
+fn grid(args: &SweepArgs) -> Vec<Setting> {
+    let mut g = Vec::new();
+    g.extend(args.sectors.iter().map(|&v| Setting::Sectors(v)));
+    g.extend(args.cones.iter().map(|&v| Setting::Cones(v)));
+    g.extend(args.voxels.iter().map(|&v| Setting::Voxels(v)));
+    g.extend(args.trace_scales.iter().map(|&v| Setting::TraceScale(v)));
+    g.extend(args.cone_steps.iter().map(|&v| Setting::ConeStep(v)));
+    g.extend(args.densities.iter().map(|&v| Setting::Density(v)));
+    g.extend(args.filters.iter().map(|&v| Setting::Filter(v)));
+    g.extend(args.sector_maps.iter().map(|&v| Setting::SectorMap(v)));
+    g.extend(args.max_lights.iter().map(|&v| Setting::MaxLights(v)));
+    g
+}
+
+fn row_key(scene: &str, env: &str, a: &RenderArgs) -> String {
+    format!(
+        "{scene}#{:016x}|{env}#{:016x}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}",
+        content_hash(scene),
+        content_hash(&env_path(env).display().to_string()),
+        a.width,
+        a.height,
+        a.method.name(),
+        a.sectors,
+        a.cones,
+        a.voxels,
+        a.trace_scale,
+        a.cone_step,
+        a.cone_density,
+        a.voxel_filter,
+        a.sector_map[0],
+        a.sector_map[1],
+        a.max_lights
+    )
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    let scenes = if args.scenes.is_empty() { default_scenes() } else { args.scenes.clone() };
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, e))?;
+    let rows_path = args.out.join("rows.jsonl");
+    let mut rows: Vec<Row> = std::fs::read_to_string(&rows_path)
+        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+        .unwrap_or_default();
+    let done: std::collections::HashSet<String> = rows.iter().map(|r| r.key.clone()).collect();
+    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(&rows_path).map_err(|e| Error::file(&rows_path, e))?;
+    let cache = ReferenceCache { dir: args.cache.clone() };
+    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+    let grid = grid(args);
+    let started = std::time::Instant::now();
+
+    // Every row up front, so the bar knows the total.
+    let mut base = RenderArgs::default();
+    (base.width, base.height) = (args.width, args.height);
+    base.output_quantity = OutputQuantity::Irradiance;
+    let plan: Vec<(Method, Setting)> =
+        args.methods.iter().flat_map(|&m| rows_for(m, &RenderArgs { method: m, ..base.clone() }, &grid).into_iter().map(move |s| (m, s))).collect();
+    let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut cases = Vec::new();
+    for scene_spec in &scenes {
+        let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
+        for env_name in &args.envs {
+            let env = EnvMap::load_exr(&env_path(env_name))?;
+            let loaded = Loaded { gpu: gpu.clone(), shaders: Shaders::embedded(), scene: scene.clone(), scene_name: short_name(scene_spec), env };
+            let mut scene_args = base.clone();
+            if scene_spec != "default" {
+                scene_args.scene = Some(scene_spec.clone());
+            }
+            bar.set_message(format!("reference {} / {env_name}", short_name(scene_spec)));
+            let reference = reference_for(&loaded, &scene_args, &cache, scene_spec, env_name, args)?;
+            let mut images: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
+            // Each method's default renderer, reused by rows that only change
+            // what may change between frames (trace scale, step, density,
+            // filter): no second voxelization or prefilter.
+            let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
+            for (method, setting) in &plan {
+                let a = setting.apply(&RenderArgs { method: *method, ..scene_args.clone() });
+                let key = row_key(scene_spec, env_name, &a);
+                bar.set_message(format!("{} / {env_name}: {} {}={}", short_name(scene_spec), method.name(), setting.axis(), setting.value()));
+                let needs_image = *setting == Setting::Default;
+                if done.contains(&key) && !needs_image {
+                    bar.inc(1);
+                    continue;
+                }
+                let made = made_key(&a);
+                let mut fresh = None;
+                let r = match renderers.get_mut(&made) {
+                    Some(r) => r,
+                    None => fresh.insert(loaded.renderer(&a)?),
+                };
+                let (row, image) = run_row(r, &loaded, &a, *setting, args.frames, &reference, &key)?;
+                if let (Setting::Default, Some(r)) = (*setting, fresh) {
+                    renderers.insert(made, r);
+                }
+                if needs_image {
+                    images.insert(method.name().to_string(), image);
+                }
+                if !done.contains(&key) {
+                    writeln!(log, "{}", serde_json::to_string(&row).expect("row serializes")).map_err(|e| Error::file(&rows_path, e))?;
+                    rows.push(row);
+                }
+                bar.inc(1);
+            }
+            let tag = format!("{}-{}", short_name(scene_spec), short_name(env_name));
+            let figure = figures::fig1(&args.out.join(format!("fig1-{tag}.png")), &reference, &images)?;
+            let decomposition = if args.decompose && args.methods.contains(&Method::Multi) {
+                bar.set_message(format!("decompose {tag}"));
+                let multi = RenderArgs { method: Method::Multi, ..scene_args.clone() };
+                let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32 };
+                Some(bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
+            } else {
+                None
+            };
+            cases.push(Case {
+                scene: short_name(scene_spec),
+                env: short_name(env_name),
+                reference_noise: reference.relative_error(),
+                reference_rays_per_second: reference.rays_per_second(),
+                decomposition,
+                figure: figure.map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()),
+            });
+        }
+    }
+    bar.finish_and_clear();
+    if gpu.validation_enabled && gpu.validation_messages() > 0 {
+        return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
+    }
+    let rows: Vec<Row> = rows.into_iter().filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env)).collect();
+    report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64())?;
+    println!("sweep: {} rows over {} scene(s) × {} env(s) in {:.0} s; wrote {}", rows.len(), scenes.len(), args.envs.len(), started.elapsed().as_secs_f64(), args.out.display());
+    Ok(())
+}
+
+fn reference_for(
+    loaded: &Loaded,
+    a: &RenderArgs,
+    cache: &ReferenceCache,
+    scene: &str,
+    env: &str,
+    args: &SweepArgs,
+) -> Result<ImageEstimate> {
+    let cam = loaded.camera(a);
+    let key = format!(
+        "v1|{scene}#{:016x}|{env}#{:016x}|{}x{}|eye{:?}|target{:?}|up{:?}|fov{}|spp{}|seed{}",
+        content_hash(scene),
+        content_hash(&env_path(env).display().to_string()),
+        a.width,
+        a.height,
+        cam.eye.to_array(),
+        cam.target.to_array(),
+        cam.up.to_array(),
+        cam.fov_y_deg,
+        args.spp,
+        args.seed
+    );
+    if let Some(image) = cache.load(&key) {
+        return Ok(image);
+    }
+    let gb = gbuffer(loaded, a)?;
+    let rays = SceneRays::new(&loaded.scene);
+    let env_sampler = EnvSampler::new(&loaded.env);
+    let label = format!("reference {} / {env}", short_name(scene));
+    let image = trace_image(&Reference { rays: &rays, env: &env_sampler }, &surfaces_of(&gb), gb.size[0], args.spp, args.seed, &label);
+    cache.store(&key, &image)?;
+    Ok(image)
+}
+
+/// What a renderer is made for (`MadeFor`): rows that agree on it can share one.
+fn made_key(a: &RenderArgs) -> String {
+    format!("{:?}|{}|{}|{:?}|{}|{}|{:?}", a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer)
+}
+
+fn run_row(
+    r: &mut crate::renderer::Renderer,
+    loaded: &Loaded,
+    a: &RenderArgs,
+    setting: Setting,
+    frames: u32,
+    reference: &ImageEstimate,
+    key: &str,
+) -> Result<(Row, Vec<[f32; 4]>)> {
+    r.settings.trace_factor = crate::passes::gbuffer_downsample::trace_factor(a.trace_scale).map_err(Error::Invalid)?;
+    r.settings.trace.step = a.cone_step;
+    r.settings.trace.density = a.cone_density;
+    r.settings.trace.filter = a.voxel_filter;
+    r.wait_all()?;
+    let first = r.timings.len();
+    for i in 0..frames {
+        r.render_frame(i + 1 == frames)?;
+    }
+    let image = r.read_images()?.hdr;
+    r.wait_all()?;
+    // The first frame of a new renderer voxelizes and prefilters once;
+    // the steady frames follow (one is dropped either way).
+    let steady = &r.timings[(first + 1).min(r.timings.len())..];
+    let mut passes: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for f in steady {
+        for p in &f.passes {
+            passes.entry(p.name.clone()).or_default().push(p.gpu_ms);
+        }
+    }
+    let frame_ms = median(&steady.iter().map(|f| f.gpu_total_ms).collect::<Vec<_>>());
+    let row = Row {
+        key: key.to_string(),
+        scene: loaded.scene_name.clone(),
+        env: short_name(&loaded.env.name),
+        method: a.method.name().to_string(),
+        axis: setting.axis().to_string(),
+        value: setting.value(),
+        sectors: if a.method == Method::Multi { a.sectors } else { 1 },
+        cones: a.cones,
+        voxels: a.voxels,
+        trace_scale: a.trace_scale,
+        cone_step: a.cone_step,
+        cone_density: a.cone_density,
+        voxel_filter: format!("{:?}", a.voxel_filter).to_lowercase(),
+        sector_map: format!("{}x{}", a.sector_map[0], a.sector_map[1]),
+        max_lights: a.max_lights,
+        lights: r.lights().len(),
+        frame_ms,
+        passes: passes.into_iter().map(|(k, v)| (k, median(&v))).collect(),
+        error: compare(&image, &reference.mean).into(),
+        flip: figures::flip_mean(&image, &reference.mean, reference.width),
+    };
+    Ok((row, image))
+}
