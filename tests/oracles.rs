@@ -29,6 +29,42 @@ fn floor_box_wall() -> Scene {
     scene_of(vec![(floor, Mat4::IDENTITY), (block, Mat4::IDENTITY), (wall, Mat4::IDENTITY)])
 }
 
+/// `floor_box_wall` under a uniform sky, with 15 cones in N sectors.
+struct Bench {
+    scene: Scene,
+    rays: SceneRays,
+    sky: EnvSampler,
+    cones: ConeSet,
+    layout: SectorLayout,
+}
+
+impl Bench {
+    fn new(sectors: usize) -> Bench {
+        let scene = floor_box_wall();
+        let cones = ConeSet::new(15).unwrap();
+        Bench {
+            rays: SceneRays::new(&scene),
+            sky: EnvSampler::new(&dirocc::env::EnvMap::constant(32, 16, [1.0; 3])),
+            layout: SectorLayout::new(&cones, sectors).unwrap(),
+            cones,
+            scene,
+        }
+    }
+
+    fn oracles<'a>(&'a self, voxels: Option<(&'a VoxelRays, TraceParams)>, cone_rays: u32, cells: bool) -> Oracles<'a> {
+        Oracles {
+            reference: Reference { rays: &self.rays, env: &self.sky },
+            residual: &self.sky,
+            cones: &self.cones,
+            layout: &self.layout,
+            lights: &[],
+            voxels,
+            cone_rays,
+            cells,
+        }
+    }
+}
+
 /// Nothing occludes a point on top of a lone box facing up or sideways:
 /// every oracle's visibility is exactly 1 (the ratio estimators' property
 /// the `sectors` stage relies on to equal `none`).
@@ -70,12 +106,7 @@ fn every_oracle_is_one_where_nothing_occludes() {
 /// mean |v_vox − v_tri| over cones and floor points falls from 64³ to 512³.
 #[test]
 fn voxel_oracle_approaches_the_triangles_as_voxels_shrink() {
-    let scene = floor_box_wall();
-    let env = dirocc::env::EnvMap::constant(32, 16, [1.0; 3]);
-    let rays = SceneRays::new(&scene);
-    let sampler = EnvSampler::new(&env);
-    let cones = ConeSet::new(15).unwrap();
-    let layout = SectorLayout::new(&cones, 5).unwrap();
+    let bench = Bench::new(5);
     let points: Vec<Surface> = (0..24)
         .map(|i| {
             let t = i as f64 / 23.0;
@@ -85,18 +116,9 @@ fn voxel_oracle_approaches_the_triangles_as_voxels_shrink() {
         .collect();
     let mut errors = Vec::new();
     for r in [64u32, 128, 512] {
-        let grid = VoxelGrid::enclosing(scene.bounds(), r).unwrap();
-        let voxels = VoxelRays::new(grid, dirocc::voxel::reference::voxelize(&scene, &grid).occupied);
-        let oracles = Oracles {
-            reference: Reference { rays: &rays, env: &sampler },
-            residual: &sampler,
-            cones: &cones,
-            layout: &layout,
-            lights: &[],
-            voxels: Some((&voxels, TraceParams::default())),
-            cone_rays: 64,
-            cells: false,
-        };
+        let grid = VoxelGrid::enclosing(bench.scene.bounds(), r).unwrap();
+        let voxels = VoxelRays::new(grid, dirocc::voxel::reference::voxelize(&bench.scene, &grid).occupied);
+        let oracles = bench.oracles(Some((&voxels, TraceParams::default())), 64, false);
         let mut sum = 0.0;
         for (i, s) in points.iter().enumerate() {
             let (o, _) = oracles.pixel(s, 1, &mut Pcg32::new(5, i as u64));
@@ -114,26 +136,13 @@ fn voxel_oracle_approaches_the_triangles_as_voxels_shrink() {
 /// within their noise at occluded points.
 #[test]
 fn with_n_equal_k_the_sector_oracle_matches_the_cone_cells() {
-    let scene = floor_box_wall();
-    let env = dirocc::env::EnvMap::constant(32, 16, [1.0; 3]);
-    let rays = SceneRays::new(&scene);
-    let sampler = EnvSampler::new(&env);
-    let cones = ConeSet::new(15).unwrap();
-    let layout = SectorLayout::new(&cones, 15).unwrap();
-    let oracles = Oracles {
-        reference: Reference { rays: &rays, env: &sampler },
-        residual: &sampler,
-        cones: &cones,
-        layout: &layout,
-        lights: &[],
-        voxels: None,
-        cone_rays: 400,
-        cells: true,
-    };
+    let bench = Bench::new(15);
+    let (cones, layout) = (&bench.cones, &bench.layout);
+    let oracles = bench.oracles(None, 400, true);
     let (mut worst, mut partial) = (0.0f64, 0);
     for (i, p) in [DVec3::new(-0.45, 0.0, 0.2), DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.55, 0.0, 0.5)].iter().enumerate() {
         let (o, _) = oracles.pixel(&Surface { position: *p, normal: DVec3::Y }, 6000, &mut Pcg32::new(8, i as u64));
-        let cells = layout.sector_visibility(&cones, &o.cones_tri);
+        let cells = layout.sector_visibility(cones, &o.cones_tri);
         for (a, b) in o.sector_cos.iter().zip(&cells) {
             // Binomial noise of both estimates (6000·w/π and 400 samples).
             worst = worst.max((a - b).abs());
