@@ -103,7 +103,12 @@ pub fn run(args: &ReferenceArgs) -> Result<()> {
         rayon::current_num_threads(),
         100.0 * image.relative_error()
     );
-    println!("wrote {} (E/π), {} and {}", out.display(), sibling(&out, "stderr.exr").display(), sibling(&out, "json").display());
+    println!(
+        "wrote {} (E/π), {} and {}",
+        out.display(),
+        sibling(&out, "stderr.exr").display(),
+        sibling(&out, "json").display()
+    );
     Ok(())
 }
 

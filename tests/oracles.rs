@@ -23,9 +23,20 @@ fn scene_of(parts: Vec<(Mesh, Mat4)>) -> Scene {
 
 /// A floor, a box on it and a wall behind: occluders of several sizes.
 fn floor_box_wall() -> Scene {
-    let floor = procedural::box_mesh("floor", Vec3::new(0.0, -0.05, 0.0), Vec3::new(2.0, 0.05, 2.0), procedural::Facing::Outward);
-    let block = procedural::box_mesh("block", Vec3::new(0.3, 0.25, 0.0), Vec3::new(0.2, 0.25, 0.4), procedural::Facing::Outward);
-    let wall = procedural::box_mesh("wall", Vec3::new(-0.6, 0.6, 0.0), Vec3::new(0.05, 0.6, 1.5), procedural::Facing::Outward);
+    let floor = procedural::box_mesh(
+        "floor",
+        Vec3::new(0.0, -0.05, 0.0),
+        Vec3::new(2.0, 0.05, 2.0),
+        procedural::Facing::Outward,
+    );
+    let block = procedural::box_mesh(
+        "block",
+        Vec3::new(0.3, 0.25, 0.0),
+        Vec3::new(0.2, 0.25, 0.4),
+        procedural::Facing::Outward,
+    );
+    let wall =
+        procedural::box_mesh("wall", Vec3::new(-0.6, 0.6, 0.0), Vec3::new(0.05, 0.6, 1.5), procedural::Facing::Outward);
     scene_of(vec![(floor, Mat4::IDENTITY), (block, Mat4::IDENTITY), (wall, Mat4::IDENTITY)])
 }
 
@@ -140,7 +151,9 @@ fn with_n_equal_k_the_sector_oracle_matches_the_cone_cells() {
     let (cones, layout) = (&bench.cones, &bench.layout);
     let oracles = bench.oracles(None, 400, true);
     let (mut worst, mut partial) = (0.0f64, 0);
-    for (i, p) in [DVec3::new(-0.45, 0.0, 0.2), DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.55, 0.0, 0.5)].iter().enumerate() {
+    for (i, p) in
+        [DVec3::new(-0.45, 0.0, 0.2), DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.55, 0.0, 0.5)].iter().enumerate()
+    {
         let (o, _) = oracles.pixel(&Surface { position: *p, normal: DVec3::Y }, 6000, &mut Pcg32::new(8, i as u64));
         let cells = layout.sector_visibility(cones, &o.cones_tri);
         for (a, b) in o.sector_cos.iter().zip(&cells) {
@@ -210,8 +223,26 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     let out = common::temp_path("sweep");
     let cache = common::temp_path("sweep-cache");
     let mut w = <Wrapper as clap::Parser>::parse_from([
-        "sweep", "--scenes", "default", "--envs", "city", "--methods", "ao,multi", "--width", "40", "--height", "24",
-        "--spp", "8", "--frames", "2", "--validate", "--out", out.to_str().unwrap(), "--cache", cache.to_str().unwrap(),
+        "sweep",
+        "--scenes",
+        "default",
+        "--envs",
+        "city",
+        "--methods",
+        "ao,multi",
+        "--width",
+        "40",
+        "--height",
+        "24",
+        "--spp",
+        "8",
+        "--frames",
+        "2",
+        "--validate",
+        "--out",
+        out.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
     ]);
     let a = &mut w.args;
     a.sectors.clear();
@@ -227,7 +258,8 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     let csv = std::fs::read_to_string(out.join("rows.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     assert!(!csv.to_lowercase().contains("nan"), "{csv}");
-    let rows: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(out.join("rows.json")).unwrap()).unwrap();
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("rows.json")).unwrap()).unwrap();
     assert_eq!(rows.len(), 2);
     for r in &rows {
         assert!(r["error"]["rrmse"].as_f64().unwrap().is_finite() && r["frame_ms"].as_f64().unwrap() > 0.0, "{r}");
@@ -239,5 +271,9 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     assert!(report.contains("## default / city") && report.contains("| stage |"), "{report}");
     a.decompose = false;
     dirocc::accuracy::sweep::run(a).unwrap();
-    assert_eq!(std::fs::read_to_string(out.join("rows.jsonl")).unwrap().lines().count(), 2, "resumed sweep re-ran rows");
+    assert_eq!(
+        std::fs::read_to_string(out.join("rows.jsonl")).unwrap().lines().count(),
+        2,
+        "resumed sweep re-ran rows"
+    );
 }

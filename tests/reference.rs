@@ -220,7 +220,8 @@ fn convex_object_matches_the_f64_irradiance_at_every_pixel() {
             };
             let want = irradiance_reference(&env, s.normal) / PI;
             let got = DVec3::new(m[0] as f64, m[1] as f64, m[2] as f64);
-            let se = luminance(DVec3::new(image.stderr[i][0] as f64, image.stderr[i][1] as f64, image.stderr[i][2] as f64));
+            let se =
+                luminance(DVec3::new(image.stderr[i][0] as f64, image.stderr[i][1] as f64, image.stderr[i][2] as f64));
             let diff = luminance(got) - luminance(want);
             if diff.abs() > 4.5 * se + 1e-3 * luminance(want) {
                 outliers += 1;
@@ -259,7 +260,16 @@ fn reference_command_writes_image_error_and_summary() {
     let _lock = common::lock();
     let out = common::temp_path("ref.exr");
     let cli = <dirocc::cli::Cli as clap::Parser>::parse_from([
-        "dirocc", "reference", "--width", "48", "--height", "27", "--spp", "4", "--validate", "--out",
+        "dirocc",
+        "reference",
+        "--width",
+        "48",
+        "--height",
+        "27",
+        "--spp",
+        "4",
+        "--validate",
+        "--out",
         out.to_str().unwrap(),
     ]);
     dirocc::cli::run(cli).unwrap();

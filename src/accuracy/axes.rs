@@ -89,7 +89,8 @@ pub fn rows_for(method: Method, base: &RenderArgs, grid: &[Setting]) -> Vec<Sett
         let changed = s.apply(base);
         let same = (changed.sectors, changed.cones, changed.voxels, changed.sector_map, changed.max_lights)
             == (base.sectors, base.cones, base.voxels, base.sector_map, base.max_lights)
-            && (changed.trace_scale, changed.cone_step, changed.cone_density) == (base.trace_scale, base.cone_step, base.cone_density)
+            && (changed.trace_scale, changed.cone_step, changed.cone_density)
+                == (base.trace_scale, base.cone_step, base.cone_density)
             && changed.voxel_filter == base.voxel_filter;
         if !same && !rows.contains(s) {
             rows.push(*s);

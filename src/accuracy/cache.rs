@@ -29,7 +29,8 @@ impl ReferenceCache {
     /// The cached image for `key`, if present and written for that key.
     pub fn load(&self, key: &str) -> Option<ImageEstimate> {
         let path = self.path(key);
-        let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(sibling(&path, "json")).ok()?).ok()?;
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(sibling(&path, "json")).ok()?).ok()?;
         if meta["key"].as_str() != Some(key) {
             return None;
         }

@@ -150,7 +150,8 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
 impl Decomposition {
     /// A markdown table: each stage's error against the truth and what it adds.
     pub fn table(&self) -> String {
-        let mut out = String::from("| stage | rRMSE | added | bias | mean abs | what it adds |\n|---|---|---|---|---|---|\n");
+        let mut out =
+            String::from("| stage | rRMSE | added | bias | mean abs | what it adds |\n|---|---|---|---|---|---|\n");
         let mut previous = 0.0;
         for s in &self.stages {
             let what = STAGES.iter().find(|(n, _)| *n == s.name).map(|(_, w)| *w).unwrap_or("");

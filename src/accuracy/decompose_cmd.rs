@@ -48,7 +48,10 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
     json["cones"] = args.render.cones.into();
     json["trace_scale"] = args.render.trace_scale.into();
     write_json(&args.report.join("decomposition.json"), &json)?;
-    println!("{} under {} at {w}x{h}, multi N = {}, {} light(s):\n", loaded.scene_name, loaded.env.name, args.render.sectors, d.lights);
+    println!(
+        "{} under {} at {w}x{h}, multi N = {}, {} light(s):\n",
+        loaded.scene_name, loaded.env.name, args.render.sectors, d.lights
+    );
     println!("{}", d.table());
     println!(
         "{:.1} s in all; {} rays in {:.1} s ({:.2} Mrays/s); wrote {}",

@@ -59,7 +59,11 @@ pub fn flip_mean(test: &[[f32; 4]], truth: &[[f32; 4]], width: u32) -> f64 {
 }
 
 /// Writes the strip if the three default images are there.
-pub fn fig1(path: &Path, reference: &ImageEstimate, images: &BTreeMap<String, Vec<[f32; 4]>>) -> Result<Option<PathBuf>> {
+pub fn fig1(
+    path: &Path,
+    reference: &ImageEstimate,
+    images: &BTreeMap<String, Vec<[f32; 4]>>,
+) -> Result<Option<PathBuf>> {
     let order = ["ao", "bent-normal", "multi"];
     let Some(panels) = order.iter().map(|m| images.get(*m)).collect::<Option<Vec<_>>>() else { return Ok(None) };
     let (w, h) = (reference.width as usize, reference.height as usize);
@@ -103,7 +107,9 @@ pub fn pareto<'a>(rows: &[&'a Row]) -> Vec<&'a Row> {
         .copied()
         .filter(|r| {
             !rows.iter().any(|o| {
-                o.frame_ms <= r.frame_ms && o.error.rrmse <= r.error.rrmse && (o.frame_ms < r.frame_ms || o.error.rrmse < r.error.rrmse)
+                o.frame_ms <= r.frame_ms
+                    && o.error.rrmse <= r.error.rrmse
+                    && (o.frame_ms < r.frame_ms || o.error.rrmse < r.error.rrmse)
             })
         })
         .collect();
@@ -133,7 +139,12 @@ pub fn pareto_plot(path: &Path, title: &str, rows: &[&Row]) -> Result<()> {
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..x_max, 0.0..y_max)
         .map_err(&err)?;
-    chart.configure_mesh().x_desc("frame GPU time (ms, median)").y_desc("rRMSE vs reference (%)").draw().map_err(&err)?;
+    chart
+        .configure_mesh()
+        .x_desc("frame GPU time (ms, median)")
+        .y_desc("rRMSE vs reference (%)")
+        .draw()
+        .map_err(&err)?;
     for (method, colour) in METHOD_COLOURS {
         let mine: Vec<&Row> = rows.iter().copied().filter(|r| r.method == method).collect();
         if mine.is_empty() {

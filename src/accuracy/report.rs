@@ -22,14 +22,32 @@ fn csv(rows: &[Row]) -> String {
         let _ = write!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
-            r.scene, r.env, r.method, r.axis, r.value, r.sectors, r.cones, r.voxels, r.trace_scale, r.cone_step,
-            r.cone_density, r.voxel_filter, r.sector_map, r.max_lights, r.lights, r.frame_ms
+            r.scene,
+            r.env,
+            r.method,
+            r.axis,
+            r.value,
+            r.sectors,
+            r.cones,
+            r.voxels,
+            r.trace_scale,
+            r.cone_step,
+            r.cone_density,
+            r.voxel_filter,
+            r.sector_map,
+            r.max_lights,
+            r.lights,
+            r.frame_ms
         );
         for p in PASS_COLUMNS {
             let _ = write!(out, ",{}", r.passes.get(p).map(|v| format!("{v:.3}")).unwrap_or_default());
         }
         let e = &r.error;
-        let _ = writeln!(out, ",{:.5},{:.5},{:.5},{:.5},{:.5},{}", e.rrmse, e.rel_mean_abs, e.rel_max_abs, e.bias, r.flip, e.pixels);
+        let _ = writeln!(
+            out,
+            ",{:.5},{:.5},{:.5},{:.5},{:.5},{}",
+            e.rrmse, e.rel_mean_abs, e.rel_max_abs, e.bias, r.flip, e.pixels
+        );
     }
     out
 }
@@ -66,14 +84,21 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
     md += "## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n";
     md += "| case | multi rRMSE | ao | bent-normal | multi/ao | multi/bent | time multi/ao | met |\n|---|---|---|---|---|---|---|---|\n";
     for c in cases {
-        let pick = |m: &str| rows.iter().find(|r| r.scene == c.scene && r.env == c.env && r.method == m && r.axis == "default");
+        let pick = |m: &str| {
+            rows.iter().find(|r| r.scene == c.scene && r.env == c.env && r.method == m && r.axis == "default")
+        };
         if let (Some(m), Some(a), Some(b)) = (pick("multi"), pick("ao"), pick("bent-normal")) {
             let (ra, rb, t) = (m.error.rrmse / a.error.rrmse, m.error.rrmse / b.error.rrmse, m.frame_ms / a.frame_ms);
             let met = m.sectors >= 5 && ra <= 0.33 && rb <= 0.5 && t <= 1.05;
             let _ = writeln!(
                 md,
                 "| {} / {} | {:.2} % | {:.2} % | {:.2} % | {ra:.2} | {rb:.2} | {t:.3} | {} |",
-                c.scene, c.env, 100.0 * m.error.rrmse, 100.0 * a.error.rrmse, 100.0 * b.error.rrmse, if met { "yes" } else { "no" }
+                c.scene,
+                c.env,
+                100.0 * m.error.rrmse,
+                100.0 * a.error.rrmse,
+                100.0 * b.error.rrmse,
+                if met { "yes" } else { "no" }
             );
         }
     }

@@ -116,7 +116,13 @@ pub struct ErrorStatsRow {
 
 impl From<ErrorStats> for ErrorStatsRow {
     fn from(e: ErrorStats) -> Self {
-        ErrorStatsRow { rrmse: e.rrmse, rel_mean_abs: e.rel_mean_abs, rel_max_abs: e.rel_max_abs, bias: e.bias, pixels: e.pixels }
+        ErrorStatsRow {
+            rrmse: e.rrmse,
+            rel_mean_abs: e.rel_mean_abs,
+            rel_max_abs: e.rel_max_abs,
+            bias: e.bias,
+            pixels: e.pixels,
+        }
     }
 }
 
@@ -142,7 +148,13 @@ fn env_path(name: &str) -> PathBuf {
 fn default_scenes() -> Vec<String> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
     let mut found: Vec<String> = std::fs::read_dir(&dir)
-        .map(|d| d.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "glb")).map(|p| p.display().to_string()).collect())
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|e| e == "glb"))
+                .map(|p| p.display().to_string())
+                .collect()
+        })
         .unwrap_or_default();
     found.sort();
     std::iter::once("default".to_string()).chain(found).collect()
@@ -195,7 +207,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
         .unwrap_or_default();
     let done: std::collections::HashSet<String> = rows.iter().map(|r| r.key.clone()).collect();
-    let mut log = std::fs::OpenOptions::new().create(true).append(true).open(&rows_path).map_err(|e| Error::file(&rows_path, e))?;
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&rows_path)
+        .map_err(|e| Error::file(&rows_path, e))?;
     let cache = ReferenceCache { dir: args.cache.clone() };
     let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
     let grid = grid(args);
@@ -205,8 +221,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
     base.output_quantity = OutputQuantity::Irradiance;
-    let plan: Vec<(Method, Setting)> =
-        args.methods.iter().flat_map(|&m| rows_for(m, &RenderArgs { method: m, ..base.clone() }, &grid).into_iter().map(move |s| (m, s))).collect();
+    let plan: Vec<(Method, Setting)> = args
+        .methods
+        .iter()
+        .flat_map(|&m| rows_for(m, &RenderArgs { method: m, ..base.clone() }, &grid).into_iter().map(move |s| (m, s)))
+        .collect();
     let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -219,7 +238,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
         for env_name in &args.envs {
             let env = EnvMap::load_exr(&env_path(env_name))?;
-            let loaded = Loaded { gpu: gpu.clone(), shaders: Shaders::embedded(), scene: scene.clone(), scene_name: short_name(scene_spec), env };
+            let loaded = Loaded {
+                gpu: gpu.clone(),
+                shaders: Shaders::embedded(),
+                scene: scene.clone(),
+                scene_name: short_name(scene_spec),
+                env,
+            };
             let mut scene_args = base.clone();
             if scene_spec != "default" {
                 scene_args.scene = Some(scene_spec.clone());
@@ -234,7 +259,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             for (method, setting) in &plan {
                 let a = setting.apply(&RenderArgs { method: *method, ..scene_args.clone() });
                 let key = row_key(scene_spec, env_name, &a);
-                bar.set_message(format!("{} / {env_name}: {} {}={}", short_name(scene_spec), method.name(), setting.axis(), setting.value()));
+                bar.set_message(format!(
+                    "{} / {env_name}: {} {}={}",
+                    short_name(scene_spec),
+                    method.name(),
+                    setting.axis(),
+                    setting.value()
+                ));
                 let needs_image = *setting == Setting::Default;
                 if done.contains(&key) && !needs_image {
                     bar.inc(1);
@@ -254,7 +285,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     images.insert(method.name().to_string(), image);
                 }
                 if !done.contains(&key) {
-                    writeln!(log, "{}", serde_json::to_string(&row).expect("row serializes")).map_err(|e| Error::file(&rows_path, e))?;
+                    writeln!(log, "{}", serde_json::to_string(&row).expect("row serializes"))
+                        .map_err(|e| Error::file(&rows_path, e))?;
                     rows.push(row);
                 }
                 bar.inc(1);
@@ -283,9 +315,19 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
         return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
     }
-    let rows: Vec<Row> = rows.into_iter().filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env)).collect();
+    let rows: Vec<Row> = rows
+        .into_iter()
+        .filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env))
+        .collect();
     report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64())?;
-    println!("sweep: {} rows over {} scene(s) × {} env(s) in {:.0} s; wrote {}", rows.len(), scenes.len(), args.envs.len(), started.elapsed().as_secs_f64(), args.out.display());
+    println!(
+        "sweep: {} rows over {} scene(s) × {} env(s) in {:.0} s; wrote {}",
+        rows.len(),
+        scenes.len(),
+        args.envs.len(),
+        started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
     Ok(())
 }
 
@@ -318,14 +360,24 @@ fn reference_for(
     let rays = SceneRays::new(&loaded.scene);
     let env_sampler = EnvSampler::new(&loaded.env);
     let label = format!("reference {} / {env}", short_name(scene));
-    let image = trace_image(&Reference { rays: &rays, env: &env_sampler }, &surfaces_of(&gb), gb.size[0], args.spp, args.seed, &label);
+    let image = trace_image(
+        &Reference { rays: &rays, env: &env_sampler },
+        &surfaces_of(&gb),
+        gb.size[0],
+        args.spp,
+        args.seed,
+        &label,
+    );
     cache.store(&key, &image)?;
     Ok(image)
 }
 
 /// What a renderer is made for (`MadeFor`): rows that agree on it can share one.
 fn made_key(a: &RenderArgs) -> String {
-    format!("{:?}|{}|{}|{:?}|{}|{}|{:?}", a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer)
+    format!(
+        "{:?}|{}|{}|{:?}|{}|{}|{:?}",
+        a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer
+    )
 }
 
 fn run_row(

@@ -35,7 +35,8 @@ pub struct EnvSample {
 impl EnvSampler {
     pub fn new(env: &EnvMap) -> EnvSampler {
         let (w, h) = (env.width, env.height);
-        let radiance: Vec<DVec3> = env.texels.iter().map(|t| DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64)).collect();
+        let radiance: Vec<DVec3> =
+            env.texels.iter().map(|t| DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64)).collect();
         let mut col_cdf = Vec::with_capacity(((w + 1) * h) as usize);
         let mut row_weight = Vec::with_capacity(h as usize);
         for y in 0..h {

@@ -73,7 +73,8 @@ impl Oracles<'_> {
         let n = s.normal;
         let frame = tangent_frame(n);
         let sectors = self.layout.sectors;
-        let sector_of = |dir: DVec3| self.layout.sector_of_cone[nearest_cone(&self.cones.axes, frame.to_local(dir))] as usize;
+        let sector_of =
+            |dir: DVec3| self.layout.sector_of_cone[nearest_cone(&self.cones.axes, frame.to_local(dir))] as usize;
         let mut truth = Welford::default();
         let mut traced = 0u64;
         // Light-weighted (residual) and cosine-weighted sector sums.
@@ -155,8 +156,15 @@ impl Oracles<'_> {
             cones_vox.clear();
             lights_vox.clear();
         }
-        let oracle =
-            PixelOracle { truth: truth.estimate(), sector_lit, sector_cos, cones_tri, cones_vox, lights_tri, lights_vox };
+        let oracle = PixelOracle {
+            truth: truth.estimate(),
+            sector_lit,
+            sector_cos,
+            cones_tri,
+            cones_vox,
+            lights_tri,
+            lights_vox,
+        };
         (oracle, traced)
     }
 }

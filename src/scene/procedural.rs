@@ -176,8 +176,12 @@ pub fn generated(triangles: usize) -> Scene {
     let count = triangles.saturating_sub(ground.triangle_count()).div_ceil(per_sphere).max(1);
     let side = (count as f64).sqrt().ceil() as usize;
     let extent = side as f32 * 1.2;
-    let mut scene =
-        Scene { name: format!("generated:{triangles}"), meshes: vec![ground, sphere], instances: Vec::new(), view: None };
+    let mut scene = Scene {
+        name: format!("generated:{triangles}"),
+        meshes: vec![ground, sphere],
+        instances: Vec::new(),
+        view: None,
+    };
     scene.instances.push(Instance {
         name: "ground".into(),
         mesh: 0,
