@@ -15,12 +15,11 @@ use crate::gpu::{Context, GpuOptions};
 use crate::occlusion::{Method, VoxelFilter};
 use crate::passes::resolve::OutputQuantity;
 use crate::profile::median;
-use crate::reference::{trace_image, EnvSampler, ImageEstimate, Reference, SceneRays};
+use crate::reference::{progress_bar, trace_image, EnvSampler, ImageEstimate, Reference, SceneRays};
 use crate::reference_cmd::{gbuffer, surfaces_of};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -178,11 +177,15 @@ fn grid(args: &SweepArgs) -> Vec<Setting> {
     g
 }
 
-fn row_key(scene: &str, env: &str, a: &RenderArgs) -> String {
+/// `SCENE#hash|ENV#hash`: what every key of a case starts with (the
+/// files' contents hashed once per case, not once per row).
+fn case_id(scene: &str, env: &str) -> String {
+    format!("{scene}#{:016x}|{env}#{:016x}", content_hash(scene), content_hash(&env_path(env).display().to_string()))
+}
+
+fn row_key(case: &str, a: &RenderArgs) -> String {
     format!(
-        "{scene}#{:016x}|{env}#{:016x}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}",
-        content_hash(scene),
-        content_hash(&env_path(env).display().to_string()),
+        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}",
         a.width,
         a.height,
         a.method.name(),
@@ -227,12 +230,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .flat_map(|&m| rows_for(m, &RenderArgs { method: m, ..base.clone() }, &grid).into_iter().map(move |s| (m, s)))
         .collect();
     let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    let bar = progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}");
     let mut cases = Vec::new();
     for scene_spec in &scenes {
         let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
@@ -250,7 +248,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 scene_args.scene = Some(scene_spec.clone());
             }
             bar.set_message(format!("reference {} / {env_name}", short_name(scene_spec)));
-            let reference = reference_for(&loaded, &scene_args, &cache, scene_spec, env_name, args)?;
+            let case = case_id(scene_spec, env_name);
+            let reference = reference_for(&loaded, &scene_args, &cache, &case, scene_spec, env_name, args)?;
             let mut images: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
             // Each method's default renderer, reused by rows that only change
             // what may change between frames (trace scale, step, density,
@@ -258,7 +257,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
             for (method, setting) in &plan {
                 let a = setting.apply(&RenderArgs { method: *method, ..scene_args.clone() });
-                let key = row_key(scene_spec, env_name, &a);
+                let key = row_key(&case, &a);
                 bar.set_message(format!(
                     "{} / {env_name}: {} {}={}",
                     short_name(scene_spec),
@@ -335,15 +334,14 @@ fn reference_for(
     loaded: &Loaded,
     a: &RenderArgs,
     cache: &ReferenceCache,
+    case: &str,
     scene: &str,
     env: &str,
     args: &SweepArgs,
 ) -> Result<ImageEstimate> {
     let cam = loaded.camera(a);
     let key = format!(
-        "v1|{scene}#{:016x}|{env}#{:016x}|{}x{}|eye{:?}|target{:?}|up{:?}|fov{}|spp{}|seed{}",
-        content_hash(scene),
-        content_hash(&env_path(env).display().to_string()),
+        "v1|{case}|{}x{}|eye{:?}|target{:?}|up{:?}|fov{}|spp{}|seed{}",
         a.width,
         a.height,
         cam.eye.to_array(),

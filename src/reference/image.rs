@@ -41,6 +41,12 @@ impl ImageEstimate {
     }
 }
 
+/// A progress bar on stderr in the crate's style (hidden when stderr is not a terminal).
+pub fn progress_bar(len: u64, template: &str) -> ProgressBar {
+    let style = ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar());
+    ProgressBar::new(len).with_style(style.progress_chars("=> "))
+}
+
 /// Runs `f` at every covered pixel of `surfaces` (row-major, `width` per
 /// row; None = background) on all cores, with one random stream per pixel
 /// from `seed` and a progress bar labelled `label`. `f` returns its value
@@ -53,12 +59,8 @@ pub fn par_pixels<T: Send>(
     f: impl Fn(&Surface, &mut Pcg32) -> (T, u64) + Sync,
 ) -> (Vec<Option<T>>, u64, f64) {
     let height = surfaces.len() / width.max(1) as usize;
-    let bar = ProgressBar::new(height as u64).with_message(label.to_string());
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    let bar = progress_bar(height as u64, "{msg} [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta})")
+        .with_message(label.to_string());
     let rays = AtomicU64::new(0);
     let start = Instant::now();
     let rows: Vec<Vec<Option<T>>> = surfaces

@@ -17,7 +17,7 @@ pub mod sampling;
 pub mod voxel_rays;
 
 pub use env_sampling::{luminance, EnvSampler};
-pub use image::{par_pixels, trace_image, ImageEstimate};
+pub use image::{par_pixels, progress_bar, trace_image, ImageEstimate};
 pub use rays::SceneRays;
 
 use glam::DVec3;
