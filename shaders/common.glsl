@@ -1,4 +1,4 @@
-// Conventions shared by every shader (DESIGN.md §3). The Rust side mirrors
+// Conventions shared by every shader (design.md §3). The Rust side mirrors
 // these in src/env (direction_to_uv / uv_to_direction).
 #ifndef DIROCC_COMMON_GLSL
 #define DIROCC_COMMON_GLSL

@@ -1,4 +1,4 @@
-// The tangent frame of DESIGN.md §3 — the GLSL twin of
+// The tangent frame of design.md §3 — the GLSL twin of
 // src/hemisphere/frame.rs (same formula, same fallback; tests/frame.rs
 // compares the two). Local (x, y, z) ↦ world (t, b, n).
 #ifndef DIROCC_FRAME_GLSL

@@ -1,6 +1,6 @@
 #version 460
 // Shading: radiance = albedo/π · E on geometry, the environment behind it.
-// E by method (DESIGN.md §3, issue "directional occlusion end to end"):
+// E by method (design.md §3, issue "directional occlusion end to end"):
 //   none         E(n)
 //   ao           E(n) · AO
 //   bent-normal  E(bent) · AO

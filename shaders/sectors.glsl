@@ -1,7 +1,7 @@
 // The multi-irradiance integral: E_i(n) = Σ over the env texels l in sector
 // i of n's tangent frame of L(l) max(n·l, 0) dω — the classic sum of
 // irradiance_integrate.glsl, restricted to one sector. A direction belongs
-// to the sector of its nearest cone (DESIGN.md §3). Blocks are added whole
+// to the sector of its nearest cone (design.md §3). Blocks are added whole
 // when they lie above the horizon and inside one sector, skipped when they
 // lie inside another, and refined otherwise.
 #include "irradiance_integrate.glsl"

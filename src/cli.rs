@@ -192,7 +192,7 @@ pub struct RenderArgs {
     /// Exposure multiplier applied before tonemapping (PNG only).
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
-    /// Per-frame, per-pass GPU timings as JSON (DESIGN.md §6).
+    /// Per-frame, per-pass GPU timings as JSON (design.md §6).
     #[arg(long, value_name = "PATH")]
     pub profile: Option<PathBuf>,
     /// Chrome trace-event JSON of the same timestamps (opens in Perfetto).

@@ -1,4 +1,4 @@
-//! Timing reports from GPU timestamps: the DESIGN.md §6 profile JSON, a
+//! Timing reports from GPU timestamps: the design.md §6 profile JSON, a
 //! Chrome trace (opens in Perfetto) and the console table. Medians over frames.
 
 use crate::gpu::DeviceInfo;

@@ -1,4 +1,4 @@
-//! DESIGN.md §3 equirectangular mapping in f64. Shaders mirror these
+//! design.md §3 equirectangular mapping in f64. Shaders mirror these
 //! formulas; tests compare against them, so they live in exactly one place.
 
 use glam::{DVec2, DVec3};

@@ -1,5 +1,5 @@
 //! Environment maps: equirectangular (lat-long) linear radiance, with the
-//! direction mapping of DESIGN.md §3 kept here as the single CPU source.
+//! direction mapping of design.md §3 kept here as the single CPU source.
 
 mod clamp;
 mod exr_io;

@@ -263,7 +263,7 @@ mod tests {
 
     #[test]
     fn one_sector_is_ambient_occlusion() {
-        // N = 1: V_1 = Σ w_j v_j / Σ w_j, the AO of DESIGN.md §3.
+        // N = 1: V_1 = Σ w_j v_j / Σ w_j, the AO of design.md §3.
         let c = ConeSet::new(15).unwrap();
         let v: Vec<f64> = (0..15).map(|j| (j as f64 * 0.37).fract()).collect();
         let ao = c.weights.iter().zip(&v).map(|(w, v)| w * v).sum::<f64>() / PI;

@@ -1,5 +1,5 @@
 //! The hemisphere around a normal: the tangent frame that cones and sectors
-//! live in (DESIGN.md §3). The GLSL twin is `shaders/frame.glsl`; both must
+//! live in (design.md §3). The GLSL twin is `shaders/frame.glsl`; both must
 //! stay the same formula (tests/frame.rs compares them on the GPU).
 
 pub mod cones;

@@ -45,7 +45,7 @@ impl Method {
     }
 }
 
-/// How cones march (DESIGN.md §3 and the header of `cone_trace.comp`).
+/// How cones march (design.md §3 and the header of `cone_trace.comp`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct TraceParams {
     /// Step length as a fraction of the sample footprint (its diameter).
