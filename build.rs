@@ -3,6 +3,9 @@
 
 #[path = "src/shader_compile.rs"]
 mod shader_compile;
+#[path = "src/shared.rs"]
+#[allow(dead_code)]
+mod shared;
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -11,6 +14,7 @@ fn main() {
     let dir = Path::new("shaders");
     println!("cargo:rerun-if-changed=shaders");
     println!("cargo:rerun-if-changed=src/shader_compile.rs");
+    println!("cargo:rerun-if-changed=src/shared.rs");
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let files = shader_compile::shader_files(dir).unwrap_or_else(|e| panic!("{e}"));
     let mut table = String::from("pub const EMBEDDED: &[(&str, &[u8])] = &[\n");

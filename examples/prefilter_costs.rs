@@ -10,8 +10,9 @@ use dirocc::gpu::{Context, GpuOptions};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::EnvTables;
-use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::passes::env_sectors::EnvSectorsPass;
 use dirocc::passes::light_extract::{LightExtractPass, Residual};
+use dirocc::passes::tables::ConeTable;
 use dirocc::shaders::Shaders;
 
 const PICKS: usize = 96;

@@ -15,7 +15,7 @@ use dirocc::scene::Scene;
 use dirocc::shaders::Shaders;
 use dirocc::voxel::{run::voxelize_on_gpu, VoxelGrid};
 
-fn pass_ms(timings: &[dirocc::renderer::FrameTiming], name: &str) -> f64 {
+fn pass_ms(timings: &[dirocc::profile::FrameTiming], name: &str) -> f64 {
     median(&timings.iter().flat_map(|f| &f.passes).filter(|p| p.name == name).map(|p| p.gpu_ms).collect::<Vec<_>>())
 }
 

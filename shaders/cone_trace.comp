@@ -47,9 +47,8 @@ layout(push_constant) uniform Push {
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
 } pc;
 
-// Loops run to constant bounds (see MAX_CONES in cones.glsl). 4096 steps of
-// at least half a voxel cross the diagonal of a 512³ grid.
-const uint MAX_STEPS = 4096u;
+// Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shared.rs). 4096
+// steps of at least half a voxel cross the diagonal of a 512³ grid.
 
 // The grid's resolution and top mip level, queried once per invocation in
 // main (not per sample).

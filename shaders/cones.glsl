@@ -15,7 +15,6 @@ struct Cone {
 // The table is a fixed-size uniform array to match. (One traversal filling
 // an array of N per-sector sums was tried: on the same driver it lost ~4e-4
 // of the energy, so each prefilter invocation integrates one sector.)
-const uint MAX_CONES = 24u;
 layout(std140, set = 0, binding = CONES_BINDING) uniform Cones {
     Cone cones[MAX_CONES];
     // Unit normal of the bisector plane between cones i and j, (a_i − a_j)/|a_i − a_j|,

@@ -12,8 +12,6 @@ struct Block {
 // Two levels: coarse blocks of COARSE² texels, each made of (COARSE/FINE)²
 // fine blocks of FINE² texels; the table holds every coarse block, then
 // every fine one, row-major.
-const uint COARSE = 16u;
-const uint FINE = 4u;
 
 // Texel-centre direction from the angle table: rows[y] = (cos θ, sin θ,
 // dω of the row, 0), cols[x] = (sin φ, cos φ, 0, 0); as uv_to_dir.

@@ -4,7 +4,6 @@
 #ifndef DIROCC_LIGHTS_GLSL
 #define DIROCC_LIGHTS_GLSL
 
-const uint MAX_LIGHTS = 8u;
 layout(std140, set = 0, binding = LIGHTS_BINDING) uniform Lights {
     vec4 light_dir[MAX_LIGHTS];      // unit direction to the centre; w: half-angle α
     vec4 light_radiance[MAX_LIGHTS]; // rgb; w: tan α

@@ -7,7 +7,7 @@
 //   multi        Σ_i V_i E_i(n) + Σ_l V_l E_l(n)   (sector maps + cap lights)
 // The baselines read the classic map of the original environment; multi
 // reads the sector maps of the environment with its lights cut out.
-#define LIGHTS_BINDING 7
+#define LIGHTS_BINDING 6
 #include "common.glsl"
 #include "lights.glsl"
 #include "trace_common.glsl"
@@ -18,8 +18,8 @@ layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler2D albedo_tex;
 layout(set = 0, binding = 3) uniform sampler2D irradiance_maps; // classic map, or N stacked sector maps
 layout(set = 0, binding = 4) uniform sampler2D env_map;
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D hdr;
-layout(set = 0, binding = 6) uniform sampler2D vis; // full-resolution visibility tiles
+layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D hdr;
+layout(set = 0, binding = 5) uniform sampler2D vis; // full-resolution visibility tiles
 
 layout(push_constant) uniform Push {
     mat4 inv_view_proj;
@@ -28,8 +28,6 @@ layout(push_constant) uniform Push {
     uvec4 set;    // map tiles N, lights L, debug view, debug index
 } pc;
 
-const uint METHOD_NONE = 0u, METHOD_AO = 1u, METHOD_BENT = 2u, METHOD_MULTI = 3u;
-const uint VIEW_SHADED = 0u, VIEW_AO = 1u, VIEW_SECTOR = 2u, VIEW_BENT = 3u, VIEW_LIGHTS = 4u;
 
 // ∫_cap max(n·l, 0) dl for a cap of half-angle α at angle θ from n, horizon
 // clipped — the GLSL twin of env::lights::cap_irradiance.
@@ -98,8 +96,8 @@ void main() {
         // Shadow mask: the lit share of the lights' unoccluded irradiance.
         value = vec3(light_unoccluded > 0.0 ? light_visible / light_unoccluded : 0.0);
     } else {
-        vec3 albedo = texelFetch(albedo_tex, ip, 0).rgb;
-        value = pc.size.z == 1u ? e / PI : albedo / PI * e;
+        // Only radiance reads the albedo: a host without one binds a 1×1 stand-in.
+        value = pc.size.z == 1u ? e / PI : texelFetch(albedo_tex, ip, 0).rgb / PI * e;
     }
     imageStore(hdr, ip, vec4(value, 1.0));
 }

@@ -18,7 +18,7 @@ vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
 uint sector_tiles(uint sectors) { return (sectors + 3u) / 4u; }
 uint light_tiles(uint lights) { return (lights + 3u) / 4u; }
 
-// At most one sector per cone: MAX_CONES of cones.glsl.
-const uint MAX_SECTORS = 24u;
+// MAX_CONES, MAX_SECTORS, MAX_LIGHTS, MAX_STEPS, the METHOD_* and VIEW_*
+// codes and the env block sizes are defined by the compiler from src/shared.rs.
 
 #endif

@@ -3,6 +3,15 @@
 
 use glam::{Mat4, Vec3};
 
+/// What the passes after the G-buffer need of a camera: the matrix the
+/// G-buffer was drawn with and the eye. A host engine passes its own.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// World → clip, depth 0..1, +Y up in clip space (the viewport flips y).
+    pub view_proj: Mat4,
+    pub eye: Vec3,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vec3,
@@ -37,6 +46,11 @@ impl Camera {
         let proj = glam::camera::rh::proj::directx::perspective(self.fov_y_deg.to_radians(), aspect, near, far);
         let view = glam::camera::rh::view::look_at_mat4(self.eye, self.target, self.up);
         proj * view
+    }
+
+    /// The view of an image of `size` pixels.
+    pub fn view(&self, size: [u32; 2]) -> View {
+        View { view_proj: self.view_proj(size[0] as f32 / size[1].max(1) as f32), eye: self.eye }
     }
 
     pub fn validate(&self) -> Result<(), String> {

@@ -1,32 +1,74 @@
 //! dirocc: directional occlusion via multi-irradiance mapping, on raw Vulkan.
 //!
+//! # The API hosts use
+//!
+//! The occlusion core (`OcclusionCore`) is created on a host engine's
+//! Vulkan device and records its passes into the host's command buffers;
+//! docs/integration.md shows the calls, the layouts and the
+//! synchronization. Those types are re-exported here.
+//!
+//! # Everything else
+//!
 //! Layers, from the bottom: `gpu` (every Vulkan call and all `unsafe`),
-//! `graph` (the frame graph: declarations, compilation to barriers, execution),
-//! `passes` (one module per pass, each with its shader in `shaders/`),
-//! `renderer` (builds the frame graph a scene calls for), and the front ends
-//! (`cli`, `profile`, `output`).
+//! `graph` (the frame graph: declarations, compilation to barriers,
+//! execution), `passes` (one module per pass, each with its shader in
+//! `shaders/`), `occlusion_core` (the passes a frame calls for, wired into a
+//! graph), `renderer` (the CLI's host of the core) and the front ends (`cli`,
+//! `profile`, `output`, the reference and the accuracy study). These modules
+//! are public for the project's own tests, examples and tools (they check
+//! every stage against its CPU twin), not as a stable API: they are hidden
+//! from the documentation.
 
-pub mod accuracy;
-pub mod camera;
-pub mod cli;
-pub mod env;
-pub mod error;
-pub mod gpu;
-pub mod graph;
-pub mod hemisphere;
-pub mod npy;
-pub mod occlusion;
-pub mod output;
-pub mod passes;
-pub mod prefilter_cmd;
-pub mod profile;
-pub mod reference;
-pub mod reference_cmd;
-pub mod renderer;
-pub mod scene;
-pub mod scene_gpu;
-pub mod shader_compile;
-pub mod shaders;
-pub mod voxel;
-
+pub use camera::{Camera, View};
+pub use env::EnvMap;
 pub use error::{Error, Result};
+pub use occlusion::{Method, TraceParams};
+pub use occlusion_core::{CoreSettings, FrameInputs, HostDevice, HostImage, OcclusionCore};
+pub use passes::resolve::OutputQuantity;
+pub use profile::{FrameTiming, PassTiming};
+pub use scene::Scene;
+
+#[doc(hidden)]
+pub mod accuracy;
+#[doc(hidden)]
+pub mod camera;
+#[doc(hidden)]
+pub mod cli;
+#[doc(hidden)]
+pub mod env;
+#[doc(hidden)]
+pub mod error;
+#[doc(hidden)]
+pub mod gpu;
+#[doc(hidden)]
+pub mod graph;
+#[doc(hidden)]
+pub mod hemisphere;
+#[doc(hidden)]
+pub mod npy;
+#[doc(hidden)]
+pub mod occlusion;
+pub mod occlusion_core;
+#[doc(hidden)]
+pub mod output;
+#[doc(hidden)]
+pub mod passes;
+#[doc(hidden)]
+pub mod prefilter_cmd;
+#[doc(hidden)]
+pub mod profile;
+#[doc(hidden)]
+pub mod reference;
+#[doc(hidden)]
+pub mod reference_cmd;
+#[doc(hidden)]
+pub mod renderer;
+#[doc(hidden)]
+pub mod scene;
+mod scene_gpu;
+mod shader_compile;
+#[doc(hidden)]
+pub mod shaders;
+mod shared;
+#[doc(hidden)]
+pub mod voxel;

@@ -10,9 +10,10 @@ use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
 use crate::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
-use crate::passes::env_sectors::{check_map_size, ConeTable, EnvSectorsPass};
+use crate::passes::env_sectors::{check_map_size, EnvSectorsPass};
 use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
+use crate::passes::tables::ConeTable;
 use crate::shaders::Shaders;
 use glam::DVec3;
 

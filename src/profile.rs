@@ -3,9 +3,30 @@
 
 use crate::gpu::DeviceInfo;
 use crate::graph::Culled;
-use crate::renderer::FrameTiming;
 use serde::Serialize;
 use serde_json::{json, Value};
+
+#[derive(Clone, Debug)]
+pub struct PassTiming {
+    pub name: String,
+    pub gpu_ms: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct FrameTiming {
+    pub index: u64,
+    pub gpu_total_ms: f64,
+    pub cpu_record_ms: f64,
+    pub passes: Vec<PassTiming>,
+    pub culled: Vec<Culled>,
+}
+
+impl FrameTiming {
+    /// GPU time of the pass `name`, if it ran in this frame.
+    pub fn pass_ms(&self, name: &str) -> Option<f64> {
+        self.passes.iter().find(|p| p.name == name).map(|p| p.gpu_ms)
+    }
+}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct ProfileSettings {

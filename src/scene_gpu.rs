@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
-use crate::graph::{FrameGraph, ImportState, ResourceId};
+use crate::graph::{BufferId, FrameGraph, ImportState};
 use crate::scene::Scene;
 
 #[repr(C)]
@@ -28,9 +28,9 @@ pub struct Draw {
 /// shared by every pass that draws the scene).
 #[derive(Clone, Copy, Debug)]
 pub struct SceneResources {
-    pub vertices: ResourceId,
-    pub indices: ResourceId,
-    pub instances: ResourceId,
+    pub vertices: BufferId,
+    pub indices: BufferId,
+    pub instances: BufferId,
 }
 
 pub struct SceneGpu {

@@ -22,7 +22,13 @@ pub fn compile_file(dir: &Path, file: &str) -> Result<Vec<u32>, String> {
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_3 as u32);
     options.set_target_spirv(shaderc::SpirvVersion::V1_6);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    // Keeps OpName, so a refused binding is named as the GLSL names it.
+    options.set_generate_debug_info();
     options.set_warnings_as_errors();
+    // The limits and codes the Rust side shares with the shaders (one source).
+    for (name, value) in super::shared::DEFINES {
+        options.add_macro_definition(name, Some(&format!("{value}u")));
+    }
     let include_dir = dir.to_path_buf();
     options.set_include_callback(move |name, _kind, from, _depth| {
         let p = include_dir.join(name);

@@ -2,6 +2,7 @@
 //! directory at start-up (`--shader-dir`) so a shader experiment needs no rebuild.
 
 use crate::error::{Error, Result};
+use crate::gpu::Spirv;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -36,7 +37,13 @@ impl Shaders {
         Ok(Shaders { dir: Some(dir), cache: Mutex::new(cache) })
     }
 
-    pub fn get(&self, name: &str) -> Result<Vec<u32>> {
+    /// The SPIR-V of shader file `name` (e.g. `resolve.comp`).
+    pub fn get(&self, name: &str) -> Result<Spirv> {
+        let words = self.words(name)?;
+        Ok(Spirv { name: name.into(), words })
+    }
+
+    fn words(&self, name: &str) -> Result<Vec<u32>> {
         if let Some(words) = self.cache.lock().ok().and_then(|c| c.get(name).cloned()) {
             return Ok(words);
         }

@@ -9,8 +9,9 @@ use dirocc::env::EnvMap;
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables, TableData};
-use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass};
+use dirocc::passes::env_sectors::EnvSectorsPass;
 use dirocc::passes::light_extract::{LightExtractPass, Residual};
+use dirocc::passes::tables::ConeTable;
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 

@@ -424,7 +424,7 @@ fn debug_views_show_the_visibility_tiles() {
     let mut s = settings(size, cam, Method::Multi, 3, 64);
     s.capture = true;
     let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
-    assert_eq!(r.lights().len(), 1, "{}", r.light_reason);
+    assert_eq!(r.lights().len(), 1, "{}", r.light_reason());
     let px = (size[0] * size[1]) as usize;
     for view in [DebugView::Ao, DebugView::Sector(2), DebugView::BentNormal, DebugView::Lights] {
         r.settings.debug_view = Some(view);

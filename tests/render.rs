@@ -34,7 +34,7 @@ fn default_scene_renders_cleanly() {
     for pass in ["env_sectors", "voxelize", "voxel_mips", "gbuffer_downsample", "cone_trace", "upsample", "resolve"] {
         assert!(names.contains(&pass), "{pass} missing: {names:?}");
     }
-    assert!(!r.lights().is_empty(), "the sky's sun is extracted: {}", r.light_reason);
+    assert!(!r.lights().is_empty(), "the sky's sun is extracted: {}", r.light_reason());
     common::assert_no_validation_messages(&r.gpu);
     let img = r.read_images().unwrap();
     common::assert_all_finite(&img.hdr);
@@ -143,6 +143,73 @@ fn shader_dir_compiles_at_start_up() {
     let mut bad = small_args("bad.png");
     bad.shader_dir = Some(common::temp_path("no-such-dir"));
     assert!(render(&bad).is_err());
+}
+
+/// A copy of `shaders/` with `tonemap.comp` edited by `edit`.
+fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
+    let src = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let dir = common::temp_path(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+    }
+    let tonemap = dir.join("tonemap.comp");
+    let text = std::fs::read_to_string(&tonemap).unwrap();
+    let edited = edit(&text);
+    assert_ne!(edited, text, "the edit changed nothing");
+    std::fs::write(&tonemap, edited).unwrap();
+    dir
+}
+
+/// A shader that compiles but does not match what its pass binds is refused
+/// before anything is recorded: exit 1 with the shader, the binding and both
+/// sides' types named, never a crash (it used to be SIGSEGV in about a third
+/// of runs, since the set layout was built from the Rust side).
+#[test]
+fn mismatched_shader_is_refused_with_both_sides_named() {
+    let _l = common::lock();
+    let renumbered = shader_dir_with_tonemap("shaders-renumbered", |t| {
+        t.replace(
+            "binding = 0, rgba32f) uniform readonly image2D hdr",
+            "binding = 7, rgba32f) uniform readonly image2D hdr",
+        )
+    });
+    let retyped = shader_dir_with_tonemap("shaders-retyped", |t| {
+        t.replace(
+            "layout(set = 0, binding = 0, rgba32f) uniform readonly image2D hdr;",
+            "layout(set = 0, binding = 0) uniform sampler2D hdr;",
+        )
+        .replace("imageLoad(hdr, ivec2(p))", "texelFetch(hdr, ivec2(p), 0)")
+    });
+    let extra = shader_dir_with_tonemap("shaders-extra", |t| {
+        t.replace("void main() {", "layout(set = 0, binding = 2) uniform Extra { vec4 x; } extra;\nvoid main() {")
+            .replace("* pc.params.x;", "* pc.params.x * extra.x.x;")
+    });
+    let cases = [
+        (renumbered, vec!["tonemap.comp", "numbered 0..2", "found 1, 7"]),
+        (retyped, vec!["tonemap.comp", "binding 0", "combined image sampler in the shader", "as a storage image"]),
+        (extra, vec!["tonemap.comp", "binding 2", "uniform buffer", "bound by nothing"]),
+    ];
+    for (dir, wanted) in cases {
+        let out = common::temp_path("mismatch.png");
+        let _ = std::fs::remove_file(&out);
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_dirocc"))
+            .args(["render", "--width", "32", "--height", "18", "--method", "none", "--validate"])
+            .arg("--shader-dir")
+            .arg(&dir)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{}: exit {:?} (a signal if None)\n{stderr}", dir.display(), run.status);
+        for w in wanted {
+            assert!(stderr.contains(w), "{}: stderr lacks {w:?}:\n{stderr}", dir.display());
+        }
+        assert!(!out.exists(), "nothing is written when a shader is refused");
+    }
 }
 
 #[test]

@@ -7,7 +7,8 @@ use dirocc::env::{irradiance_reference, prefiltered_direction};
 use dirocc::hemisphere::reference::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
-use dirocc::passes::env_sectors::{ConeTable, EnvSectorsPass, SECTOR_MAP_SIZE};
+use dirocc::passes::env_sectors::{EnvSectorsPass, SECTOR_MAP_SIZE};
+use dirocc::passes::tables::ConeTable;
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 

@@ -58,12 +58,34 @@ pub struct Context {
     messenger: vk::DebugUtilsMessengerEXT,
     // Boxed so the messenger's user-data pointer stays valid; dropped last.
     validation: Box<ValidationLog>,
-    pub(super) allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// Shared with the host when it brought its own (`HostDevice::allocator`).
+    pub(super) allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
+    /// False when the instance and device are a host's: they are not destroyed here.
+    owns_device: bool,
     pub(super) command_pool: vk::CommandPool,
     pub(super) samplers: [vk::Sampler; 4],
 }
 
 pub type Gpu = Arc<Context>;
+
+/// A host engine's Vulkan objects, for running dirocc on them
+/// (`Context::from_host`). The host keeps ownership: dirocc never destroys
+/// the instance or device. See docs/integration.md for what the device
+/// must have enabled.
+pub struct HostDevice {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue_family: u32,
+    /// Used only for one-off uploads while setting up (and on an
+    /// environment change), each waited on its own fence; never per frame.
+    pub queue: vk::Queue,
+    /// The host's allocator, shared; `None`: dirocc makes its own.
+    pub allocator: Option<Arc<Mutex<Allocator>>>,
+    /// Whether the host enabled VK_EXT_conservative_rasterization on `device`.
+    pub conservative_rasterization: bool,
+}
 
 fn api_string(v: u32) -> String {
     format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
@@ -232,7 +254,8 @@ impl Context {
             debug_device,
             messenger,
             validation,
-            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            allocator: ManuallyDrop::new(Arc::new(Mutex::new(allocator))),
+            owns_device: true,
             command_pool,
             samplers,
         };
@@ -248,6 +271,79 @@ impl Context {
             ctx.info.api_version
         );
         Ok(Arc::new(ctx))
+    }
+
+    /// A context on a host's instance and device (the occlusion core as a
+    /// library). Validation is the host's: its messenger sees dirocc's calls.
+    pub fn from_host(host: HostDevice) -> Result<Gpu> {
+        let HostDevice {
+            entry,
+            instance,
+            physical,
+            device,
+            queue_family,
+            queue,
+            allocator,
+            conservative_rasterization,
+        } = host;
+        // SAFETY: the host vouches that `physical` belongs to `instance`.
+        let devices = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+        let index = devices.iter().position(|d| *d == physical).ok_or_else(|| {
+            Error::Invalid("HostDevice::physical is not a physical device of HostDevice::instance".into())
+        })?;
+        let mut info = query_info(&instance, physical, index)?;
+        // SAFETY: valid physical device.
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+        let family = families.get(queue_family as usize).ok_or_else(|| {
+            Error::Invalid(format!("HostDevice::queue_family {queue_family}: the device has {}", families.len()))
+        })?;
+        let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+        if !family.queue_flags.contains(wanted) || family.timestamp_valid_bits == 0 {
+            return Err(Error::MissingFeature {
+                device: info.name.clone(),
+                what: format!("queue family {queue_family} with graphics, compute and timestamps"),
+            });
+        }
+        info.timestamp_valid_bits = family.timestamp_valid_bits;
+        info.conservative_rasterization &= conservative_rasterization;
+        let allocator = match allocator {
+            Some(a) => a,
+            None => Arc::new(Mutex::new(
+                Allocator::new(&AllocatorCreateDesc {
+                    instance: instance.clone(),
+                    device: device.clone(),
+                    physical_device: physical,
+                    debug_settings: Default::default(),
+                    buffer_device_address: false,
+                    allocation_sizes: Default::default(),
+                })
+                .map_err(|source| Error::Alloc { name: "allocator".into(), source })?,
+            )),
+        };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: the host's device is valid; the pool is dirocc's own.
+        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let samplers = super::resources::create_samplers(&device)?;
+        Ok(Arc::new(Context {
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            queue_family,
+            info,
+            validation_enabled: false,
+            debug_instance: None,
+            debug_device: None,
+            messenger: vk::DebugUtilsMessengerEXT::null(),
+            validation: Box::default(),
+            allocator: ManuallyDrop::new(allocator),
+            owns_device: false,
+            command_pool,
+            samplers,
+        }))
     }
 
     /// Number of validation warnings and errors seen so far.
@@ -407,12 +503,19 @@ impl Drop for Context {
         // SAFETY: every resource holding an `Arc<Context>` is gone (we are its last
         // owner), so nothing refers to the pool, samplers or allocator any more.
         unsafe {
-            let _ = self.device.device_wait_idle();
+            if self.owns_device {
+                let _ = self.device.device_wait_idle();
+            }
             for s in self.samplers {
                 self.device.destroy_sampler(s, None);
             }
             self.device.destroy_command_pool(self.command_pool, None);
+            // A shared allocator lives on in the host.
             ManuallyDrop::drop(&mut self.allocator);
+            if !self.owns_device {
+                // The host destroys its device and instance.
+                return;
+            }
             self.device.destroy_device(None);
             if let Some(di) = &self.debug_instance {
                 if self.messenger != vk::DebugUtilsMessengerEXT::null() {

@@ -7,14 +7,16 @@ mod context;
 mod debug;
 mod pipeline;
 mod record;
+pub mod reflect;
 mod resources;
 mod timestamps;
 
 pub use ash::vk;
 pub use commands::{download_buffer, upload_buffer, upload_image, FrameSlot};
-pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions};
+pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions, HostDevice};
 pub use gpu_allocator::MemoryLocation;
-pub use pipeline::{Bind, BindingKind, DescriptorArena, GraphicsDesc, Pipeline};
+pub use pipeline::{named, Bind, DescriptorArena, GraphicsDesc, Pipeline, Spirv};
 pub use record::{ColorTarget, Recorder};
+pub use reflect::{DescriptorKind, ReflectedBinding};
 pub use resources::{Buffer, Image, ImageDesc, SamplerKind};
 pub use timestamps::TimestampPool;

@@ -1,28 +1,19 @@
-//! Pipelines and descriptor sets. A pipeline knows its binding kinds, so a
-//! pass binds resources by position and a mismatch is an error, not UB.
+//! Pipelines and descriptor sets. A pipeline's descriptor set layout, push
+//! constant size and workgroup size come from its SPIR-V (`reflect`), so the
+//! shader is the one statement of its bindings; what a pass binds is checked
+//! against it and a mismatch is an error naming both sides, never UB.
 
 use super::context::Gpu;
+use super::reflect::{self, DescriptorKind, ReflectedBinding, Reflection};
 use super::resources::{Buffer, Image, SamplerKind};
 use crate::error::{Error, Result, VkContext};
 use ash::vk;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BindingKind {
-    StorageImage,
-    SampledImage,
-    StorageBuffer,
-    UniformBuffer,
-}
-
-impl BindingKind {
-    fn descriptor_type(self) -> vk::DescriptorType {
-        match self {
-            BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
-            BindingKind::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
-            BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
-        }
-    }
+/// The SPIR-V of one shader file, with the file name errors report.
+#[derive(Clone, Debug)]
+pub struct Spirv {
+    pub name: String,
+    pub words: Vec<u32>,
 }
 
 /// A resource bound at binding `i` of set 0, in declaration order.
@@ -46,13 +37,38 @@ impl<'a> Bind<'a> {
         }
     }
 
-    fn kind(&self) -> BindingKind {
+    pub fn kind(&self) -> DescriptorKind {
         match self {
-            Bind::StorageImage(..) => BindingKind::StorageImage,
-            Bind::Sampled(..) => BindingKind::SampledImage,
-            Bind::StorageBuffer(_) => BindingKind::StorageBuffer,
-            Bind::Uniform(_) => BindingKind::UniformBuffer,
+            Bind::StorageImage(..) => DescriptorKind::StorageImage,
+            Bind::Sampled(..) => DescriptorKind::CombinedImageSampler,
+            Bind::StorageBuffer(_) => DescriptorKind::StorageBuffer,
+            Bind::Uniform(_) => DescriptorKind::UniformBuffer,
         }
+    }
+
+    fn what(&self) -> &str {
+        match self {
+            Bind::StorageImage(i, _) | Bind::Sampled(i, _) => &i.name,
+            Bind::StorageBuffer(b) | Bind::Uniform(b) => &b.name,
+        }
+    }
+}
+
+/// " `name`" where the SPIR-V kept the variable's name, else nothing.
+pub fn named(name: &str) -> String {
+    if name.is_empty() {
+        String::new()
+    } else {
+        format!(" `{name}`")
+    }
+}
+
+fn descriptor_type(kind: DescriptorKind) -> vk::DescriptorType {
+    match kind {
+        DescriptorKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
+        DescriptorKind::CombinedImageSampler => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        DescriptorKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
+        DescriptorKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
     }
 }
 
@@ -62,16 +78,22 @@ pub struct Pipeline {
     pub layout: vk::PipelineLayout,
     pub set_layout: vk::DescriptorSetLayout,
     pub bind_point: vk::PipelineBindPoint,
-    pub bindings: Vec<BindingKind>,
+    /// Set 0 as the shader declares it: binding `i` at index `i`.
+    pub bindings: Vec<ReflectedBinding>,
+    /// Bytes of the shader's push-constant block (0: none).
     pub push_size: u32,
+    /// Compute shaders' workgroup size ([1, 1, 1] for graphics).
+    pub local_size: [u32; 3],
     pub name: String,
+    /// The shader file(s), for errors.
+    pub shaders: String,
 }
 
 /// Fixed-function state of a raster pipeline (dynamic rendering, no render pass).
 pub struct GraphicsDesc<'a> {
-    pub vertex: &'a [u32],
-    pub fragment: &'a [u32],
-    pub geometry: Option<&'a [u32]>,
+    pub vertex: &'a Spirv,
+    pub fragment: &'a Spirv,
+    pub geometry: Option<&'a Spirv>,
     pub vertex_stride: u32,
     /// `(location, format, offset)` of each vertex attribute in binding 0.
     pub attributes: &'a [(u32, vk::Format, u32)],
@@ -91,19 +113,65 @@ fn shader_module(ctx: &Gpu, name: &str, code: &[u32]) -> Result<vk::ShaderModule
     Ok(m)
 }
 
+/// Set 0 of a reflected shader as the layout: one descriptor per binding,
+/// numbered 0..n in the order its pass declares them (the rule that lets a
+/// pass bind by declaration order, so nothing restates the numbers).
+fn set_zero(shaders: &str, r: &Reflection) -> Result<Vec<ReflectedBinding>> {
+    let refuse = |what: String| Error::Shader(format!("{shaders}: {what}"));
+    for (i, b) in r.bindings.iter().enumerate() {
+        if b.set != 0 {
+            return Err(refuse(format!(
+                "binding {}{} is in set {}; dirocc's passes use set 0 only",
+                b.binding,
+                named(&b.name),
+                b.set
+            )));
+        }
+        if b.binding != i as u32 {
+            let numbers: Vec<String> = r.bindings.iter().map(|b| b.binding.to_string()).collect();
+            return Err(refuse(format!(
+                "bindings must be numbered 0..{} in the order the pass declares them; found {} (binding {}{})",
+                r.bindings.len(),
+                numbers.join(", "),
+                b.binding,
+                named(&b.name)
+            )));
+        }
+        if b.count != 1 {
+            return Err(refuse(format!(
+                "binding {}{} is an array of {}; passes bind single descriptors",
+                b.binding,
+                named(&b.name),
+                b.count
+            )));
+        }
+    }
+    Ok(r.bindings.clone())
+}
+
+fn reflect_stages(stages: &[&Spirv]) -> Result<(String, Reflection)> {
+    let names: Vec<&str> = stages.iter().map(|s| s.name.as_str()).collect();
+    let names = names.join("+");
+    let each = stages
+        .iter()
+        .map(|s| reflect::reflect(&s.words).map_err(|e| Error::Shader(format!("{}: unreadable SPIR-V: {e}", s.name))))
+        .collect::<Result<Vec<_>>>()?;
+    let merged = reflect::merge(&each).map_err(|e| Error::Shader(format!("{names}: {e}")))?;
+    Ok((names, merged))
+}
+
 fn layouts(
     ctx: &Gpu,
     name: &str,
-    bindings: &[BindingKind],
+    bindings: &[ReflectedBinding],
     push_size: u32,
 ) -> Result<(vk::DescriptorSetLayout, vk::PipelineLayout)> {
     let b: Vec<_> = bindings
         .iter()
-        .enumerate()
-        .map(|(i, k)| {
+        .map(|r| {
             vk::DescriptorSetLayoutBinding::default()
-                .binding(i as u32)
-                .descriptor_type(k.descriptor_type())
+                .binding(r.binding)
+                .descriptor_type(descriptor_type(r.kind))
                 .descriptor_count(1)
                 .stage_flags(vk::ShaderStageFlags::ALL)
         })
@@ -124,11 +192,35 @@ fn layouts(
     Ok((set_layout, layout))
 }
 
+/// What reflection says about a pipeline, before any Vulkan object exists.
+struct Interface {
+    shaders: String,
+    bindings: Vec<ReflectedBinding>,
+    push_size: u32,
+    local_size: [u32; 3],
+}
+
+impl Interface {
+    fn of(ctx: &Gpu, stages: &[&Spirv]) -> Result<Interface> {
+        let (shaders, r) = reflect_stages(stages)?;
+        let bindings = set_zero(&shaders, &r)?;
+        let push_size = r.push_constant_size.unwrap_or(0);
+        check_push(ctx, &shaders, push_size)?;
+        Ok(Interface { shaders, bindings, push_size, local_size: r.local_size.unwrap_or([1, 1, 1]) })
+    }
+}
+
 impl Pipeline {
-    pub fn compute(ctx: &Gpu, name: &str, code: &[u32], bindings: &[BindingKind], push_size: u32) -> Result<Pipeline> {
-        check_push(ctx, name, push_size)?;
-        let (set_layout, layout) = layouts(ctx, name, bindings, push_size)?;
-        let module = shader_module(ctx, name, code)?;
+    /// A compute pipeline named after its shader file (`resolve.comp` → `resolve`).
+    pub fn compute(ctx: &Gpu, shader: &Spirv) -> Result<Pipeline> {
+        let name = shader.name.rsplit_once('.').map(|(stem, _)| stem).unwrap_or(&shader.name).to_string();
+        let name = name.as_str();
+        let iface = Interface::of(ctx, &[shader])?;
+        if iface.local_size == [1, 1, 1] && shader.name.ends_with(".comp") {
+            log::debug!("{}: workgroup size 1×1×1", shader.name);
+        }
+        let (set_layout, layout) = layouts(ctx, name, &iface.bindings, iface.push_size)?;
+        let module = shader_module(ctx, name, &shader.words)?;
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
@@ -139,24 +231,20 @@ impl Pipeline {
         unsafe { ctx.device.destroy_shader_module(module, None) };
         let layouts = (set_layout, layout);
         let raw = result.map_err(|(_, e)| e).vk("vkCreateComputePipelines");
-        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::COMPUTE, bindings, push_size)
+        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::COMPUTE, iface)
     }
 
-    pub fn graphics(
-        ctx: &Gpu,
-        name: &str,
-        desc: &GraphicsDesc,
-        bindings: &[BindingKind],
-        push_size: u32,
-    ) -> Result<Pipeline> {
-        check_push(ctx, name, push_size)?;
-        let (set_layout, layout) = layouts(ctx, name, bindings, push_size)?;
+    pub fn graphics(ctx: &Gpu, name: &str, desc: &GraphicsDesc) -> Result<Pipeline> {
+        let mut stages = vec![desc.vertex, desc.fragment];
+        stages.extend(desc.geometry);
+        let iface = Interface::of(ctx, &stages)?;
+        let (set_layout, layout) = layouts(ctx, name, &iface.bindings, iface.push_size)?;
         let mut modules = vec![
-            (vk::ShaderStageFlags::VERTEX, shader_module(ctx, name, desc.vertex)?),
-            (vk::ShaderStageFlags::FRAGMENT, shader_module(ctx, name, desc.fragment)?),
+            (vk::ShaderStageFlags::VERTEX, shader_module(ctx, name, &desc.vertex.words)?),
+            (vk::ShaderStageFlags::FRAGMENT, shader_module(ctx, name, &desc.fragment.words)?),
         ];
         if let Some(g) = desc.geometry {
-            modules.push((vk::ShaderStageFlags::GEOMETRY, shader_module(ctx, name, g)?));
+            modules.push((vk::ShaderStageFlags::GEOMETRY, shader_module(ctx, name, &g.words)?));
         }
         let stages: Vec<_> = modules
             .iter()
@@ -228,7 +316,7 @@ impl Pipeline {
         }
         let layouts = (set_layout, layout);
         let raw = result.map_err(|(_, e)| e).vk("vkCreateGraphicsPipelines");
-        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::GRAPHICS, bindings, push_size)
+        Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::GRAPHICS, iface)
     }
 }
 
@@ -240,8 +328,7 @@ impl Pipeline {
         raw: Result<Vec<vk::Pipeline>>,
         (set_layout, layout): (vk::DescriptorSetLayout, vk::PipelineLayout),
         bind_point: vk::PipelineBindPoint,
-        bindings: &[BindingKind],
-        push_size: u32,
+        iface: Interface,
     ) -> Result<Pipeline> {
         let raw = match raw {
             Ok(p) => p[0],
@@ -261,9 +348,11 @@ impl Pipeline {
             layout,
             set_layout,
             bind_point,
-            bindings: bindings.to_vec(),
-            push_size,
+            bindings: iface.bindings,
+            push_size: iface.push_size,
+            local_size: iface.local_size,
             name: name.into(),
+            shaders: iface.shaders,
         })
     }
 }
@@ -276,6 +365,47 @@ fn check_push(ctx: &Gpu, name: &str, size: u32) -> Result<()> {
         });
     }
     Ok(())
+}
+
+impl Pipeline {
+    /// Refuses a bind list that does not match the shader's bindings, naming
+    /// the shader, the binding and both sides' types.
+    pub fn check_binds(&self, binds: &[Bind]) -> Result<()> {
+        for (i, b) in binds.iter().enumerate() {
+            match self.bindings.get(i) {
+                None => return Err(Error::Shader(format!(
+                    "{}: the pass binds {} resources, the shader declares {} bindings (the first extra: `{}`, a {})",
+                    self.shaders,
+                    binds.len(),
+                    self.bindings.len(),
+                    b.what(),
+                    b.kind()
+                ))),
+                Some(r) if r.kind != b.kind() => {
+                    return Err(Error::Shader(format!(
+                        "{}: binding {i}{} is a {} in the shader, the pass binds `{}` there as a {}",
+                        self.shaders,
+                        named(&r.name),
+                        r.kind,
+                        b.what(),
+                        b.kind()
+                    )))
+                }
+                Some(_) => {}
+            }
+        }
+        if let Some(r) = self.bindings.get(binds.len()) {
+            return Err(Error::Shader(format!(
+                "{}: binding {}{} ({}) is not bound: the pass binds {} resources",
+                self.shaders,
+                r.binding,
+                named(&r.name),
+                r.kind,
+                binds.len()
+            )));
+        }
+        Ok(())
+    }
 }
 
 impl Drop for Pipeline {
@@ -320,20 +450,13 @@ impl DescriptorArena {
 
     /// Binds `pipeline` and a fresh set holding `binds`, then pushes `push`.
     pub fn bind(&mut self, cmd: vk::CommandBuffer, pipeline: &Pipeline, binds: &[Bind], push: &[u8]) -> Result<()> {
-        if binds.len() != pipeline.bindings.len() || binds.iter().zip(&pipeline.bindings).any(|(b, k)| b.kind() != *k) {
-            return Err(Error::Invalid(format!(
-                "pipeline {}: bindings {:?} do not match its layout {:?}",
-                pipeline.name,
-                binds.iter().map(|b| b.kind()).collect::<Vec<_>>(),
-                pipeline.bindings
-            )));
-        }
+        pipeline.check_binds(binds)?;
         if push.len() as u32 != pipeline.push_size {
-            return Err(Error::Invalid(format!(
-                "pipeline {}: {} bytes of push constants, layout has {}",
-                pipeline.name,
-                push.len(),
-                pipeline.push_size
+            return Err(Error::Shader(format!(
+                "{}: its push-constant block is {} bytes, the pass pushes {}",
+                pipeline.shaders,
+                pipeline.push_size,
+                push.len()
             )));
         }
         let layouts = [pipeline.set_layout];
@@ -368,7 +491,7 @@ impl DescriptorArena {
                 let w = vk::WriteDescriptorSet::default()
                     .dst_set(set)
                     .dst_binding(i as u32)
-                    .descriptor_type(b.kind().descriptor_type());
+                    .descriptor_type(descriptor_type(b.kind()));
                 match b {
                     Bind::StorageImage(..) | Bind::Sampled(..) => {
                         ii += 1;

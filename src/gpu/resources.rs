@@ -191,6 +191,8 @@ pub struct Image {
     pub desc: ImageDesc,
     pub name: String,
     allocation: Option<Allocation>,
+    /// False for a host's image (`Image::external`): image and view are the host's.
+    owned: bool,
 }
 
 impl Image {
@@ -244,7 +246,31 @@ impl Image {
             ctx.name(v, &format!("{name}[mip {level}]"));
             mip_views.push(v);
         }
-        Ok(Image { ctx: Arc::clone(ctx), raw, view, mip_views, desc, name: name.into(), allocation: Some(allocation) })
+        Ok(Image {
+            ctx: Arc::clone(ctx),
+            raw,
+            view,
+            mip_views,
+            desc,
+            name: name.into(),
+            allocation: Some(allocation),
+            owned: true,
+        })
+    }
+
+    /// A host's single-level 2D image and its view, for the frame graph to
+    /// transition and bind; never destroyed here.
+    pub fn external(ctx: &Gpu, name: &str, desc: ImageDesc, raw: vk::Image, view: vk::ImageView) -> Image {
+        Image {
+            ctx: Arc::clone(ctx),
+            raw,
+            view,
+            mip_views: vec![view],
+            desc,
+            name: name.into(),
+            allocation: None,
+            owned: false,
+        }
     }
 
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
@@ -260,6 +286,9 @@ impl Image {
 
 impl Drop for Image {
     fn drop(&mut self) {
+        if !self.owned {
+            return;
+        }
         // SAFETY: as for `Buffer`: no pending GPU work uses the image any more.
         unsafe {
             for v in &self.mip_views {

@@ -1,6 +1,7 @@
 //! How a pass touches a resource, and what that means to Vulkan: pipeline
 //! stage, access mask, image layout. The only table of its kind.
 
+use crate::gpu::DescriptorKind;
 use ash::vk;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -44,6 +45,9 @@ pub enum Access {
     TransferWrite,
     /// Mapped and read by the CPU after the frame's fence.
     HostRead,
+    /// Handed back to a host engine in this layout: everything before is
+    /// finished and visible to anything after (the end of a core frame).
+    Handover(vk::ImageLayout),
 }
 
 impl Access {
@@ -56,6 +60,7 @@ impl Access {
                 | Access::ColorAttachment
                 | Access::DepthAttachment
                 | Access::TransferWrite
+                | Access::Handover(_)
         )
     }
 
@@ -81,6 +86,7 @@ impl Access {
             Access::DepthAttachment => S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS,
             Access::TransferRead | Access::TransferWrite => S::ALL_TRANSFER,
             Access::HostRead => S::HOST,
+            Access::Handover(_) => S::ALL_COMMANDS,
         }
     }
 
@@ -100,6 +106,7 @@ impl Access {
             Access::TransferRead => A::TRANSFER_READ,
             Access::TransferWrite => A::TRANSFER_WRITE,
             Access::HostRead => A::HOST_READ,
+            Access::Handover(_) => A::MEMORY_READ | A::MEMORY_WRITE,
         }
     }
 
@@ -118,7 +125,33 @@ impl Access {
             Access::ColorAttachment | Access::DepthAttachment => L::ATTACHMENT_OPTIMAL,
             Access::TransferRead => L::TRANSFER_SRC_OPTIMAL,
             Access::TransferWrite => L::TRANSFER_DST_OPTIMAL,
+            Access::Handover(layout) => layout,
         }
+    }
+
+    /// Whether the access goes through a descriptor (and so takes the next
+    /// binding of the step's pipeline).
+    pub fn is_descriptor(self) -> bool {
+        matches!(
+            self,
+            Access::Sampled(_)
+                | Access::StorageRead(_)
+                | Access::StorageWrite(_)
+                | Access::StorageReadWrite(_)
+                | Access::StorageUpdate(_)
+                | Access::UniformRead(_)
+        )
+    }
+
+    /// The descriptor this access binds a resource as (`None`: not a descriptor).
+    pub fn descriptor(self, image: bool) -> Option<DescriptorKind> {
+        Some(match self {
+            Access::Sampled(_) => DescriptorKind::CombinedImageSampler,
+            Access::UniformRead(_) => DescriptorKind::UniformBuffer,
+            a if a.is_descriptor() && image => DescriptorKind::StorageImage,
+            a if a.is_descriptor() => DescriptorKind::StorageBuffer,
+            _ => return None,
+        })
     }
 
     /// Image usage bits an image needs for this access.
@@ -134,7 +167,7 @@ impl Access {
             Access::DepthAttachment => U::DEPTH_STENCIL_ATTACHMENT,
             Access::TransferRead => U::TRANSFER_SRC,
             Access::TransferWrite => U::TRANSFER_DST,
-            Access::UniformRead(_) | Access::VertexInput | Access::HostRead => U::empty(),
+            Access::UniformRead(_) | Access::VertexInput | Access::HostRead | Access::Handover(_) => U::empty(),
         }
     }
 }

@@ -2,6 +2,7 @@
 //! uses that connect them. Plain data, so compilation is testable without a GPU.
 
 use super::access::Access;
+use crate::gpu::SamplerKind;
 use ash::vk;
 use std::ops::Range;
 
@@ -104,6 +105,17 @@ pub struct Use {
 #[derive(Clone, Debug, Default)]
 pub struct StepDecl {
     pub uses: Vec<Use>,
+    /// The uses bound as descriptors, in declaration order: binding `i` of
+    /// the step's pipeline is `uses[binds[i].use_index]`.
+    pub binds: Vec<BindDecl>,
+}
+
+/// A use that is also a descriptor binding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BindDecl {
+    pub use_index: usize,
+    /// Sampled images only.
+    pub sampler: SamplerKind,
 }
 
 #[derive(Clone, Debug)]

@@ -2,10 +2,14 @@
 //! barriers, labels, timestamps, then each step's recording.
 
 use super::compile::{Barrier, Culled};
-use super::desc::{ResourceId, ResourceKind, SubState};
-use super::{Bound, FrameGraph};
+use super::desc::{ResourceKind, StepDecl, SubState};
+use super::{Bound, BufferId, FrameGraph, ImageId};
 use crate::error::{Error, Result};
-use crate::gpu::{vk, Buffer, DescriptorArena, FrameSlot, Gpu, Image, ImageDesc, Recorder, TimestampPool};
+use crate::gpu::{
+    vk, Bind, Buffer, DescriptorArena, DescriptorKind, FrameSlot, Gpu, Image, ImageDesc, Pipeline, Recorder,
+    TimestampPool,
+};
+use crate::profile::{FrameTiming, PassTiming};
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -33,9 +37,9 @@ impl TransientPool {
     }
 }
 
-/// Everything one frame in flight owns.
+/// What the graph needs per frame in flight, besides the command buffer
+/// (the host's, or a `FrameSlot`'s): descriptors, timestamps, transients.
 pub struct FrameResources {
-    pub slot: FrameSlot,
     pub arena: DescriptorArena,
     pub timestamps: TimestampPool,
     pub transients: TransientPool,
@@ -44,9 +48,8 @@ pub struct FrameResources {
 }
 
 impl FrameResources {
-    pub fn new(gpu: &Gpu, index: usize, max_passes: u32) -> Result<Self> {
+    pub fn new(gpu: &Gpu, max_passes: u32) -> Result<Self> {
         Ok(FrameResources {
-            slot: FrameSlot::new(gpu, index)?,
             arena: DescriptorArena::new(gpu)?,
             timestamps: TimestampPool::new(gpu, 2 * max_passes)?,
             transients: TransientPool::default(),
@@ -54,27 +57,38 @@ impl FrameResources {
         })
     }
 
-    /// Waits for the slot, returns the timings of what it ran last, and
-    /// readies it for recording.
-    pub fn begin(&mut self) -> Result<Option<(ExecutedFrame, Vec<f64>)>> {
+    /// The timings of the last frame recorded with these resources, and
+    /// readies them for the next. The caller guarantees that frame's
+    /// submission completed (its fence was waited for).
+    pub fn begin(&mut self) -> Result<Option<FrameTiming>> {
         let done = self.collect()?;
         self.arena.reset()?;
-        self.slot.begin()?;
         Ok(done)
     }
 
-    /// Waits for the slot and returns the timings of its last submission.
-    pub fn collect(&mut self) -> Result<Option<(ExecutedFrame, Vec<f64>)>> {
-        self.slot.wait()?;
+    /// The timings of the last frame recorded with these resources; the
+    /// caller guarantees its submission completed.
+    pub fn collect(&mut self) -> Result<Option<FrameTiming>> {
         Ok(match self.pending.take() {
             Some(frame) => {
                 let raw = self.timestamps.read(2 * frame.passes.len() as u32)?;
-                let ms = raw.chunks(2).map(|c| self.timestamps.delta_ms(c[0], c[1])).collect();
+                let ms: Vec<f64> = raw.chunks(2).map(|c| self.timestamps.delta_ms(c[0], c[1])).collect();
                 let total = match (raw.first(), raw.last()) {
                     (Some(a), Some(b)) => self.timestamps.delta_ms(*a, *b),
                     _ => 0.0,
                 };
-                Some((ExecutedFrame { gpu_total_ms: total, ..frame }, ms))
+                Some(FrameTiming {
+                    index: frame.index,
+                    gpu_total_ms: total,
+                    cpu_record_ms: frame.cpu_record_ms,
+                    passes: frame
+                        .passes
+                        .into_iter()
+                        .zip(ms)
+                        .map(|(name, gpu_ms)| PassTiming { name, gpu_ms })
+                        .collect(),
+                    culled: frame.culled,
+                })
             }
             None => None,
         })
@@ -88,7 +102,6 @@ pub struct ExecutedFrame {
     pub passes: Vec<String>,
     pub culled: Vec<Culled>,
     pub cpu_record_ms: f64,
-    pub gpu_total_ms: f64,
 }
 
 /// States of imported resources carried from frame to frame, by name.
@@ -112,32 +125,85 @@ impl ResourceStates {
     }
 }
 
-/// What a step's recording sees: the command recorder and the graph's resources.
+/// What a step's recording sees: the command recorder, the graph's
+/// resources, and the step's pipeline with its declared bindings.
 pub struct PassContext<'r> {
     pub rec: Recorder<'r>,
     images: &'r [Option<&'r Image>],
     buffers: &'r [Option<&'r Buffer>],
+    pipeline: Option<&'r Pipeline>,
+    binds: Vec<Bind<'r>>,
 }
 
 impl<'r> PassContext<'r> {
     /// The references outlive the context borrow, so a pass can hold them
     /// while recording through `rec`.
-    pub fn image(&self, id: ResourceId) -> &'r Image {
-        self.images[id.0].expect("resource declared as an image")
+    pub fn image(&self, id: ImageId) -> &'r Image {
+        self.images[id.0 .0].expect("an ImageId names an image")
     }
-    pub fn buffer(&self, id: ResourceId) -> &'r Buffer {
-        self.buffers[id.0].expect("resource declared as a buffer")
+    pub fn buffer(&self, id: BufferId) -> &'r Buffer {
+        self.buffers[id.0 .0].expect("a BufferId names a buffer")
+    }
+
+    fn pipeline(&self) -> Result<&'r Pipeline> {
+        self.pipeline.ok_or_else(|| Error::Invalid("the step binds without declaring a pipeline".into()))
+    }
+
+    /// Binds the step's pipeline with its declared descriptors and `push`.
+    pub fn bind(&mut self, push: &[u8]) -> Result<()> {
+        let pipeline = self.pipeline()?;
+        self.rec.bind(pipeline, &self.binds, push)
+    }
+
+    /// Pushes constants to the bound pipeline (between draws).
+    pub fn push(&mut self, push: &[u8]) -> Result<()> {
+        let pipeline = self.pipeline()?;
+        self.rec.push(pipeline, push);
+        Ok(())
+    }
+
+    /// Dispatches enough of the pipeline's workgroups to cover `size` threads.
+    pub fn dispatch_cover(&mut self, size: [u32; 3]) -> Result<()> {
+        let local = self.pipeline()?.local_size;
+        self.rec.dispatch_cover(size, local);
+        Ok(())
     }
 }
 
+/// The descriptors a step declared, as the resources of this frame.
+fn step_binds<'r>(
+    step: &StepDecl,
+    resources: &[super::desc::ResourceDecl],
+    images: &[Option<&'r Image>],
+    buffers: &[Option<&'r Buffer>],
+) -> Vec<Bind<'r>> {
+    step.binds
+        .iter()
+        .filter_map(|b| {
+            let u = &step.uses[b.use_index];
+            let image = images[u.resource.0];
+            let buffer = buffers[u.resource.0];
+            match (u.access.descriptor(resources[u.resource.0].kind.is_image())?, image, buffer) {
+                (DescriptorKind::CombinedImageSampler, Some(i), _) => Some(Bind::Sampled(i, b.sampler)),
+                (DescriptorKind::StorageImage, Some(i), _) => Some(Bind::StorageImage(i, u.mips.start)),
+                (DescriptorKind::StorageBuffer, _, Some(x)) => Some(Bind::StorageBuffer(x)),
+                (DescriptorKind::UniformBuffer, _, Some(x)) => Some(Bind::Uniform(x)),
+                _ => None,
+            }
+        })
+        .collect()
+}
+
 impl FrameGraph<'_> {
-    /// Records the frame into `frame.slot.cmd` (which `FrameResources::begin`
-    /// readied). Returns what ran and the states the imports are left in;
-    /// the caller commits both only once the submission succeeded.
+    /// Records the frame into `cmd` (recording, outside any rendering) with
+    /// `frame`'s resources (readied by `FrameResources::begin`). Returns what
+    /// ran and the states the imports are left in; the caller commits both
+    /// only once the submission succeeded.
     pub fn execute(
         mut self,
         gpu: &Gpu,
         frame: &mut FrameResources,
+        cmd: vk::CommandBuffer,
         index: u64,
     ) -> Result<(ExecutedFrame, ResourceStates)> {
         let t0 = Instant::now();
@@ -164,7 +230,7 @@ impl FrameGraph<'_> {
                 }
             }
         }
-        let FrameResources { slot, arena, timestamps, transients, .. } = frame;
+        let FrameResources { arena, timestamps, transients, .. } = frame;
         let images: Vec<Option<&Image>> = self
             .bound
             .iter()
@@ -177,7 +243,6 @@ impl FrameGraph<'_> {
             .collect();
         let buffers: Vec<Option<&Buffer>> =
             self.bound.iter().map(|b| if let Bound::Buffer(x) = b { Some(*x) } else { None }).collect();
-        let cmd = slot.cmd;
         let to_vk = |b: &Barrier| barrier_to_vk(b, &images, &buffers);
 
         timestamps.reset(cmd);
@@ -188,8 +253,14 @@ impl FrameGraph<'_> {
             for (s, barriers) in cp.step_barriers.iter().enumerate() {
                 record_barriers(gpu, cmd, barriers.iter().map(to_vk));
                 if let Some(f) = self.records[cp.index][s].take() {
-                    let mut cx =
-                        PassContext { rec: Recorder::new(gpu, cmd, arena), images: &images, buffers: &buffers };
+                    let step = &self.desc.passes[cp.index].steps[s];
+                    let mut cx = PassContext {
+                        rec: Recorder::new(gpu, cmd, arena),
+                        images: &images,
+                        buffers: &buffers,
+                        pipeline: self.pipelines[cp.index][s],
+                        binds: step_binds(step, &self.desc.resources, &images, &buffers),
+                    };
                     f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;
                 }
             }
@@ -211,7 +282,6 @@ impl FrameGraph<'_> {
             passes: compiled.passes.iter().map(|p| self.desc.passes[p.index].name.clone()).collect(),
             culled,
             cpu_record_ms: t0.elapsed().as_secs_f64() * 1e3,
-            gpu_total_ms: 0.0,
         };
         Ok((executed, states))
     }
@@ -221,11 +291,13 @@ impl FrameGraph<'_> {
     /// Runs this graph as a frame of its own (no frames in flight) and
     /// waits: the path of commands and tests that prefilter, voxelize or
     /// probe outside the renderer. Returns what ran and its pass times.
-    pub fn run_once(self, gpu: &Gpu) -> Result<(ExecutedFrame, Vec<f64>)> {
-        let mut frame = FrameResources::new(gpu, 0, 16)?;
-        frame.begin()?;
-        let (executed, _) = self.execute(gpu, &mut frame, 0)?;
-        frame.slot.submit()?;
+    pub fn run_once(self, gpu: &Gpu) -> Result<FrameTiming> {
+        let mut frame = FrameResources::new(gpu, 16)?;
+        let mut slot = FrameSlot::new(gpu, 0)?;
+        slot.begin()?;
+        let (executed, _) = self.execute(gpu, &mut frame, slot.cmd, 0)?;
+        slot.submit()?;
+        slot.wait()?;
         frame.pending = Some(executed);
         frame.collect()?.ok_or_else(|| Error::Invalid("the frame just submitted left no timings".into()))
     }

@@ -2,14 +2,20 @@
 //! graph validates, culls what reaches no sink, derives barriers and layout
 //! transitions, allocates transients and brackets each pass with timestamps.
 //!
-//! A pass reads in the order data flows:
+//! A pass names its pipeline, then declares its uses in the order data
+//! flows; each use that goes through a descriptor takes the pipeline's next
+//! binding (the shader numbers its bindings in that order), so the
+//! declaration is the binding list and the graph binds it:
 //! ```ignore
 //! g.pass("resolve", Queue::Compute)
-//!     .read(depth, Access::Sampled(Stage::Compute))
-//!     .read(irradiance, Access::Sampled(Stage::Compute))
-//!     .write(hdr, Access::StorageWrite(Stage::Compute))
-//!     .record(move |cx| { /* bind, push, dispatch */ Ok(()) });
+//!     .pipeline(&self.pipeline)
+//!     .sample(depth, SamplerKind::Nearest)             // binding 0
+//!     .sample(irradiance, SamplerKind::LatLong)        // binding 1
+//!     .write(hdr, Access::StorageWrite(Stage::Compute)) // binding 2
+//!     .dispatch(&push, [width, height, 1]);
 //! ```
+//! A shader whose bindings do not match is refused when the graph compiles,
+//! before anything is recorded.
 
 mod access;
 mod compile;
@@ -19,14 +25,35 @@ mod execute;
 
 pub use access::{Access, Stage};
 pub use compile::{compile, Barrier, Compiled, CompiledPass, Culled, GraphError};
-pub use desc::{GraphDesc, PassDecl, Queue, ResourceDecl, ResourceId, ResourceKind, StepDecl, SubState, Use};
+pub use desc::{BindDecl, GraphDesc, PassDecl, Queue, ResourceDecl, ResourceId, ResourceKind, StepDecl, SubState, Use};
 pub use dot::to_dot;
 pub use execute::{ExecutedFrame, FrameResources, PassContext, ResourceStates, TransientPool};
 
-use crate::error::Result;
-use crate::gpu::{Buffer, Image};
+use crate::error::{Error, Result};
+use crate::gpu::{Buffer, Image, Pipeline, SamplerKind};
 use ash::vk;
 use std::ops::Range;
+
+/// An image of the graph: what `import_image` and `transient_image` return,
+/// the only way a pass reaches the image (`PassContext::image`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ImageId(pub ResourceId);
+
+/// A buffer of the graph: what `import_buffer` returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct BufferId(pub ResourceId);
+
+impl From<ImageId> for ResourceId {
+    fn from(id: ImageId) -> ResourceId {
+        id.0
+    }
+}
+
+impl From<BufferId> for ResourceId {
+    fn from(id: BufferId) -> ResourceId {
+        id.0
+    }
+}
 
 pub type RecordFn<'a> = Box<dyn FnOnce(&mut PassContext) -> Result<()> + 'a>;
 
@@ -39,6 +66,8 @@ pub enum ImportState {
     Ready,
     /// The state a previous frame left it in.
     Tracked(Vec<SubState>),
+    /// A host engine's image in this layout, written by anything before.
+    External(vk::ImageLayout),
 }
 
 pub(crate) enum Bound<'a> {
@@ -52,6 +81,8 @@ pub struct FrameGraph<'a> {
     pub desc: GraphDesc,
     pub(crate) bound: Vec<Bound<'a>>,
     pub(crate) records: Vec<Vec<Option<RecordFn<'a>>>>,
+    /// The pipeline each step binds its declared descriptors to.
+    pub(crate) pipelines: Vec<Vec<Option<&'a Pipeline>>>,
     /// Passes the scene analysis left out before the graph was built.
     pub skipped: Vec<Culled>,
     errors: Vec<GraphError>,
@@ -88,47 +119,59 @@ impl<'a> FrameGraph<'a> {
             ImportState::Ready => vec![SubState::READY; count as usize],
             ImportState::Tracked(v) if v.len() == count as usize => v,
             ImportState::Tracked(_) => vec![SubState::UNDEFINED; count as usize],
+            ImportState::External(layout) => vec![
+                SubState {
+                    layout,
+                    write_stages: vk::PipelineStageFlags2::ALL_COMMANDS,
+                    write_access: vk::AccessFlags2::MEMORY_WRITE,
+                    initialized: true,
+                    ..SubState::UNDEFINED
+                };
+                count as usize
+            ],
         }
     }
 
-    pub fn import_image(&mut self, name: &str, image: &'a Image, state: ImportState) -> ResourceId {
+    pub fn import_image(&mut self, name: &str, image: &'a Image, state: ImportState) -> ImageId {
         let d = image.desc;
         let kind = ResourceKind::Image { format: d.format, extent: d.extent, mip_levels: d.mip_levels };
-        self.add(name, kind, true, Self::initial(state, d.mip_levels), Bound::Image(image))
+        ImageId(self.add(name, kind, true, Self::initial(state, d.mip_levels), Bound::Image(image)))
     }
 
     /// Imports a buffer. Importing the same buffer again under the same name
     /// returns the first id (two passes sharing a read-only table, e.g. the
     /// environment's prefilter tables, need not coordinate).
-    pub fn import_buffer(&mut self, name: &str, buffer: &'a Buffer, state: ImportState) -> ResourceId {
+    pub fn import_buffer(&mut self, name: &str, buffer: &'a Buffer, state: ImportState) -> BufferId {
         let same = |(i, b): (usize, &Bound)| match b {
             Bound::Buffer(other) if std::ptr::eq(*other, buffer) && self.desc.resources[i].name == name => Some(i),
             _ => None,
         };
         if let Some(i) = self.bound.iter().enumerate().find_map(same) {
-            return ResourceId(i);
+            return BufferId(ResourceId(i));
         }
         let mut initial = Self::initial(state, 1);
         for s in &mut initial {
             s.layout = vk::ImageLayout::UNDEFINED;
         }
-        self.add(name, ResourceKind::Buffer { size: buffer.size }, true, initial, Bound::Buffer(buffer))
+        BufferId(self.add(name, ResourceKind::Buffer { size: buffer.size }, true, initial, Bound::Buffer(buffer)))
     }
 
     /// An image that lives for this frame only; allocated (and reused across
     /// frames of the same slot) by the graph, with usage derived from its uses.
-    pub fn transient_image(&mut self, name: &str, format: vk::Format, extent: [u32; 3], mip_levels: u32) -> ResourceId {
+    pub fn transient_image(&mut self, name: &str, format: vk::Format, extent: [u32; 3], mip_levels: u32) -> ImageId {
         let kind = ResourceKind::Image { format, extent, mip_levels };
-        self.add(name, kind, false, vec![SubState::UNDEFINED; mip_levels as usize], Bound::Transient)
+        ImageId(self.add(name, kind, false, vec![SubState::UNDEFINED; mip_levels as usize], Bound::Transient))
     }
 
     /// Marks a resource as a sink: whatever produces it is kept.
-    pub fn export(&mut self, id: ResourceId) {
+    pub fn export(&mut self, id: impl Into<ResourceId>) {
+        let id = id.into();
         self.desc.resources[id.0].export = true;
     }
 
     /// A sink the CPU reads after the frame's fence.
-    pub fn readback(&mut self, id: ResourceId) {
+    pub fn readback(&mut self, id: BufferId) {
+        let id = id.0;
         self.desc.resources[id.0].host_readback = true;
     }
 
@@ -136,9 +179,17 @@ impl<'a> FrameGraph<'a> {
     /// the graph after the frame (a probe sampling a prefiltered map): a
     /// pass with no commands, kept as a side effect, whose declared read
     /// makes the graph emit the transition.
-    pub fn release(&mut self, id: ResourceId, access: Access) {
+    pub fn release(&mut self, id: impl Into<ResourceId>, access: Access) {
+        let id = id.into();
         let name = format!("release {}", self.desc.resources[id.0].name);
         self.pass(&name, Queue::Compute).read(id, access).side_effect();
+    }
+
+    /// Hands `id` back to a host engine in `layout`, after everything the
+    /// frame did with it (a barrier to all later commands).
+    pub fn hand_back(&mut self, id: ImageId, layout: vk::ImageLayout) {
+        let name = format!("hand back {}", self.desc.resources[id.0 .0].name);
+        self.pass(&name, Queue::Compute).write(id, Access::Handover(layout)).side_effect();
     }
 
     /// Records that the scene analysis left a pass out, and why.
@@ -154,6 +205,7 @@ impl<'a> FrameGraph<'a> {
             side_effect: false,
         });
         self.records.push(vec![None]);
+        self.pipelines.push(vec![None]);
         let pass = self.desc.passes.len() - 1;
         PassBuilder { graph: self, pass }
     }
@@ -162,7 +214,60 @@ impl<'a> FrameGraph<'a> {
         if let Some(e) = self.errors.first() {
             return Err(e.clone().into());
         }
+        self.check_bindings()?;
         Ok(compile(&self.desc)?)
+    }
+
+    /// Each step's declared descriptors against its pipeline's reflected
+    /// bindings: same count, same kind at every position.
+    fn check_bindings(&self) -> Result<()> {
+        use crate::gpu::named;
+        for (p, pass) in self.desc.passes.iter().enumerate() {
+            for (s, step) in pass.steps.iter().enumerate() {
+                let Some(pipeline) = self.pipelines[p][s] else { continue };
+                let declared: Vec<(String, crate::gpu::DescriptorKind)> = step
+                    .binds
+                    .iter()
+                    .filter_map(|b| {
+                        let u = &step.uses[b.use_index];
+                        let r = &self.desc.resources[u.resource.0];
+                        u.access.descriptor(r.kind.is_image()).map(|k| (r.name.clone(), k))
+                    })
+                    .collect();
+                let refuse = |what: String| Error::Shader(format!("pass {}: {}: {what}", pass.name, pipeline.shaders));
+                for (i, (name, kind)) in declared.iter().enumerate() {
+                    match pipeline.bindings.get(i) {
+                        Some(r) if r.kind == *kind => {}
+                        Some(r) => {
+                            return Err(refuse(format!(
+                                "binding {i}{} is a {} in the shader; the pass binds `{name}` there as a {kind}",
+                                named(&r.name),
+                                r.kind
+                            )))
+                        }
+                        None => {
+                            return Err(refuse(format!(
+                                "the pass binds {} resources, the shader declares {} bindings (0..{}); \
+                                 `{name}` ({kind}) has no binding {i}",
+                                declared.len(),
+                                pipeline.bindings.len(),
+                                pipeline.bindings.len()
+                            )))
+                        }
+                    }
+                }
+                if let Some(r) = pipeline.bindings.get(declared.len()) {
+                    return Err(refuse(format!(
+                        "binding {}{} ({}) is bound by nothing: the pass declares {} descriptor uses",
+                        r.binding,
+                        named(&r.name),
+                        r.kind,
+                        declared.len()
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -183,20 +288,59 @@ impl<'a> PassBuilder<'_, 'a> {
         }
         let step = pass.steps.last_mut().expect("a pass starts with one step");
         step.uses.push(Use { resource: id, access, mips: mips.unwrap_or(0..levels) });
+        if access.is_descriptor() {
+            step.binds.push(BindDecl { use_index: step.uses.len() - 1, sampler: SamplerKind::Nearest });
+        }
         self
     }
 
-    pub fn read(self, id: ResourceId, access: Access) -> Self {
-        self.uses(id, access, None, false)
+    /// The pipeline this step binds its descriptor uses to (declare it first).
+    pub fn pipeline(self, pipeline: &'a Pipeline) -> Self {
+        *self.graph.pipelines[self.pass].last_mut().expect("a pass starts with one step") = Some(pipeline);
+        self
     }
-    pub fn write(self, id: ResourceId, access: Access) -> Self {
-        self.uses(id, access, None, true)
+
+    /// The stage the step's pipeline reads descriptors in: compute, or the
+    /// fragment stage of a raster pipeline.
+    fn shader_stage(&self) -> Stage {
+        match self.graph.pipelines[self.pass].last().copied().flatten() {
+            Some(p) if p.bind_point == ash::vk::PipelineBindPoint::GRAPHICS => Stage::Fragment,
+            _ => Stage::Compute,
+        }
     }
-    pub fn read_mips(self, id: ResourceId, access: Access, mips: Range<u32>) -> Self {
-        self.uses(id, access, Some(mips), false)
+
+    /// Reads every mip level of `id` through `sampler` (the next binding).
+    pub fn sample(self, id: ImageId, sampler: SamplerKind) -> Self {
+        let stage = self.shader_stage();
+        let b = self.uses(id.0, Access::Sampled(stage), None, false);
+        let step = b.graph.desc.passes[b.pass].steps.last_mut().expect("a pass starts with one step");
+        if let Some(last) = step.binds.last_mut() {
+            last.sampler = sampler;
+        }
+        b
     }
-    pub fn write_mips(self, id: ResourceId, access: Access, mips: Range<u32>) -> Self {
-        self.uses(id, access, Some(mips), true)
+
+    /// Binds the declared descriptors, pushes `push` and dispatches enough
+    /// workgroups (the shader's own size) to cover `size` threads.
+    pub fn dispatch<P: bytemuck::Pod>(self, push: &P, size: [u32; 3]) -> Self {
+        let bytes = bytemuck::bytes_of(push).to_vec();
+        self.record(move |cx| {
+            cx.bind(&bytes)?;
+            cx.dispatch_cover(size)
+        })
+    }
+
+    pub fn read(self, id: impl Into<ResourceId>, access: Access) -> Self {
+        self.uses(id.into(), access, None, false)
+    }
+    pub fn write(self, id: impl Into<ResourceId>, access: Access) -> Self {
+        self.uses(id.into(), access, None, true)
+    }
+    pub fn read_mips(self, id: ImageId, access: Access, mips: Range<u32>) -> Self {
+        self.uses(id.0, access, Some(mips), false)
+    }
+    pub fn write_mips(self, id: ImageId, access: Access, mips: Range<u32>) -> Self {
+        self.uses(id.0, access, Some(mips), true)
     }
 
     /// Kept even when nothing reads its outputs.
@@ -217,6 +361,7 @@ impl<'a> PassBuilder<'_, 'a> {
     pub fn next_step(self) -> Self {
         self.graph.desc.passes[self.pass].steps.push(StepDecl::default());
         self.graph.records[self.pass].push(None);
+        self.graph.pipelines[self.pass].push(None);
         self
     }
 }

@@ -20,13 +20,14 @@ pub enum Method {
 }
 
 impl Method {
-    /// The resolve's method code (`METHOD_*` in resolve.comp).
+    /// The resolve's method code (`src/shared.rs`).
     pub fn code(self) -> u32 {
+        use crate::shared::*;
         match self {
-            Method::None => 0,
-            Method::Ao => 1,
-            Method::BentNormal => 2,
-            Method::Multi => 3,
+            Method::None => METHOD_NONE,
+            Method::Ao => METHOD_AO,
+            Method::BentNormal => METHOD_BENT,
+            Method::Multi => METHOD_MULTI,
         }
     }
 

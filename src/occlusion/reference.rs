@@ -8,8 +8,8 @@ use crate::hemisphere::{tangent_frame, ConeSet, SectorLayout};
 use crate::voxel::VoxelGrid;
 use glam::DVec3;
 
-/// Must equal `MAX_STEPS` in cone_trace.comp.
-pub const MAX_STEPS: usize = 4096;
+/// The GPU tracer's step bound (`src/shared.rs`).
+pub const MAX_STEPS: usize = crate::shared::MAX_STEPS as usize;
 
 /// The voxel pyramid as the sampler sees it: level k holds (R >> k)³
 /// coverages in [0, 1], `[z][y][x]`.

@@ -9,18 +9,17 @@
 use crate::env::{texel_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{
-    download_buffer, upload_buffer, upload_image, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation,
-    Pipeline,
+    download_buffer, upload_buffer, upload_image, vk, Bind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline,
 };
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
+use crate::graph::{Access, BufferId, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
 use crate::shaders::Shaders;
 use glam::DVec3;
 
 /// Block sides of the two-level acceleration table (`COARSE`/`FINE` in
 /// `irradiance_integrate.glsl`): few coarse blocks to visit per normal, and
 /// small fine blocks where the horizon cuts through.
-pub(crate) const COARSE: u32 = 16;
-pub(crate) const FINE: u32 = 4;
+pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
+pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
 
 /// Irradiance map size. E(n) is a cosine convolution, smooth except at the
 /// horizon of a sun, so 128×64 bilinear texels keep the lookup error of real
@@ -183,7 +182,7 @@ impl EnvTables {
     /// They enter in the state an earlier frame left them in (`states`),
     /// else ready if they hold contents, else undefined (a pass must write
     /// them first). The angles are always uploaded.
-    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [ResourceId; 3] {
+    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 3] {
         let [blocks, angles, weighted] = self.resource_names();
         let mut import = |name: String, buffer: &'a Buffer, ready: bool| {
             let state = match states.0.get(&name) {
@@ -290,23 +289,9 @@ pub struct EnvIrradiancePass {
 
 impl EnvIrradiancePass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        let push = std::mem::size_of::<Push>() as u32;
-        use BindingKind::*;
         Ok(EnvIrradiancePass {
-            map_pipeline: Pipeline::compute(
-                gpu,
-                "env_irradiance",
-                &shaders.get("env_irradiance.comp")?,
-                &[StorageBuffer, StorageBuffer, StorageBuffer, StorageImage],
-                push,
-            )?,
-            probe_pipeline: Pipeline::compute(
-                gpu,
-                "env_irradiance_probe",
-                &shaders.get("env_irradiance_probe.comp")?,
-                &[StorageBuffer, StorageBuffer, StorageBuffer, StorageBuffer, StorageBuffer],
-                push,
-            )?,
+            map_pipeline: Pipeline::compute(gpu, &shaders.get("env_irradiance.comp")?)?,
+            probe_pipeline: Pipeline::compute(gpu, &shaders.get("env_irradiance_probe.comp")?)?,
         })
     }
 
@@ -320,26 +305,17 @@ impl EnvIrradiancePass {
     }
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvTables, states: &ResourceStates, map: ResourceId) {
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvTables, states: &ResourceStates, map: ImageId) {
         let [blocks, angles, weighted] = env.import(g, states);
         let push = env.push(MAP_SIZE, 0, [0, 0]);
-        let pipeline = &self.map_pipeline;
+        let read = Access::StorageRead(Stage::Compute);
         g.pass("env_irradiance", Queue::Compute)
-            .read(weighted, Access::StorageRead(Stage::Compute))
-            .read(blocks, Access::StorageRead(Stage::Compute))
-            .read(angles, Access::StorageRead(Stage::Compute))
+            .pipeline(&self.map_pipeline)
+            .read(blocks, read)
+            .read(angles, read)
+            .read(weighted, read)
             .write(map, Access::StorageWrite(Stage::Compute))
-            .record(move |cx| {
-                let binds = [
-                    Bind::StorageBuffer(cx.buffer(blocks)),
-                    Bind::StorageBuffer(cx.buffer(angles)),
-                    Bind::StorageBuffer(cx.buffer(weighted)),
-                    Bind::StorageImage(cx.image(map), 0),
-                ];
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
-                cx.rec.dispatch_cover([MAP_SIZE[0], MAP_SIZE[1], 1], [8, 8, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [MAP_SIZE[0], MAP_SIZE[1], 1]);
     }
 
     /// Prefilters the classic map in a frame of its own, leaving it ready to

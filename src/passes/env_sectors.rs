@@ -4,12 +4,12 @@
 //! like the classic map, so bilinear lookups never cross tiles).
 //! Shaders: `env_sectors.comp`, `env_sectors_probe.comp` (`sectors.glsl`).
 
-use super::env_irradiance::{EnvTables, Push};
+use super::env_irradiance::EnvTables;
+use super::tables::ConeTable;
 use crate::error::{Error, Result};
-use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, ResourceStates, Stage};
-use crate::hemisphere::{ConeSet, SectorLayout};
-use crate::renderer::{frame_timing, FrameTiming};
+use crate::gpu::{vk, Bind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
+use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
 /// Default tile size of one sector map (`--sector-map WxH`). Each texel
@@ -27,59 +27,6 @@ pub fn check_map_size(size: [u32; 2]) -> Result<()> {
         return Err(Error::Invalid(format!("--sector-map {w}x{h}: expected 8x4 up to 1024x512")));
     }
     Ok(())
-}
-
-/// `MAX_CONES` in `sectors.glsl`.
-pub const MAX_CONES: usize = 24;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuCone {
-    axis: [f32; 4],
-    shape: [f32; 4],
-    sector: [u32; 4],
-}
-// Must match `struct Cone` in cones.glsl (std140).
-const _: () = assert!(std::mem::size_of::<GpuCone>() == 48);
-
-/// A cone set and sector layout as the shaders see them.
-pub struct ConeTable {
-    pub(crate) buffer: Buffer,
-    pub cones: u32,
-    pub sectors: u32,
-}
-
-impl ConeTable {
-    pub fn upload(gpu: &Gpu, cones: &ConeSet, layout: &SectorLayout) -> Result<ConeTable> {
-        if cones.len() > MAX_CONES || layout.sector_of_cone.len() != cones.len() {
-            return Err(Error::Invalid(format!("{} cones: the shaders take at most {MAX_CONES}", cones.len())));
-        }
-        // Padded to MAX_CONES: the shader declares a fixed-size uniform array.
-        let mut data: Vec<GpuCone> = (0..cones.len())
-            .map(|j| {
-                let a = cones.axes[j];
-                GpuCone {
-                    axis: [a.x as f32, a.y as f32, a.z as f32, cones.weights[j] as f32],
-                    shape: [cones.half_angles[j].tan() as f32, 0.0, 0.0, 0.0],
-                    sector: [layout.sector_of_cone[j], 0, 0, 0],
-                }
-            })
-            .collect();
-        data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], shape: [0.0; 4], sector: [0; 4] });
-        let mut bytes: Vec<u8> = bytemuck::cast_slice(&data).to_vec();
-        for i in 0..MAX_CONES {
-            for j in 0..MAX_CONES {
-                let m = if i < cones.len() && j < cones.len() && i != j {
-                    (cones.axes[i] - cones.axes[j]).normalize().as_vec3().extend(0.0).to_array()
-                } else {
-                    [0.0; 4]
-                };
-                bytes.extend_from_slice(bytemuck::cast_slice(&m));
-            }
-        }
-        let buffer = upload_buffer(gpu, "cones", &bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
-        Ok(ConeTable { buffer, cones: cones.len() as u32, sectors: layout.sectors as u32 })
-    }
 }
 
 pub struct EnvSectorsPass {
@@ -105,24 +52,9 @@ impl SectorMaps {
 
 impl EnvSectorsPass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let push = std::mem::size_of::<Push>() as u32;
-        let tables = [StorageBuffer, StorageBuffer, StorageBuffer, UniformBuffer];
         Ok(EnvSectorsPass {
-            map_pipeline: Pipeline::compute(
-                gpu,
-                "env_sectors",
-                &shaders.get("env_sectors.comp")?,
-                &[&tables[..], &[StorageImage]].concat(),
-                push,
-            )?,
-            probe_pipeline: Pipeline::compute(
-                gpu,
-                "env_sectors_probe",
-                &shaders.get("env_sectors_probe.comp")?,
-                &[StorageBuffer, StorageBuffer, StorageBuffer, UniformBuffer, StorageBuffer, StorageBuffer],
-                push,
-            )?,
+            map_pipeline: Pipeline::compute(gpu, &shaders.get("env_sectors.comp")?)?,
+            probe_pipeline: Pipeline::compute(gpu, &shaders.get("env_sectors_probe.comp")?)?,
         })
     }
 
@@ -141,34 +73,22 @@ impl EnvSectorsPass {
         env: &'a EnvTables,
         states: &ResourceStates,
         cones: &'a ConeTable,
-        maps: ResourceId,
+        maps: ImageId,
         size: [u32; 2],
     ) {
         let [blocks, angles, weighted] = env.import(g, states);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
         let push = env.push(size, 0, [cones.cones, cones.sectors]);
-        let pipeline = &self.map_pipeline;
         let [w, h] = size;
-        let sectors = cones.sectors;
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_sectors", Queue::Compute)
+            .pipeline(&self.map_pipeline)
             .read(blocks, read)
             .read(angles, read)
             .read(weighted, read)
             .read(table, Access::UniformRead(Stage::Compute))
             .write(maps, Access::StorageWrite(Stage::Compute))
-            .record(move |cx| {
-                let binds = [
-                    Bind::StorageBuffer(cx.buffer(blocks)),
-                    Bind::StorageBuffer(cx.buffer(angles)),
-                    Bind::StorageBuffer(cx.buffer(weighted)),
-                    Bind::Uniform(cx.buffer(table)),
-                    Bind::StorageImage(cx.image(maps), 0),
-                ];
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
-                cx.rec.dispatch_cover([w, h, sectors], [8, 8, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [w, h, cones.sectors]);
     }
 
     /// E_i at arbitrary world normals: per normal, N values.
@@ -207,6 +127,6 @@ impl EnvSectorsPass {
         g.release(maps, Access::Sampled(Stage::Compute));
         let done = g.run_once(gpu)?;
         let texels = bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec();
-        Ok(SectorMaps { image, size, sectors: cones.sectors, texels, timing: frame_timing(done) })
+        Ok(SectorMaps { image, size, sectors: cones.sectors, texels, timing: done })
     }
 }

@@ -5,10 +5,10 @@
 //! cone tracer's start point would wobble by that much.
 //! Shaders: `gbuffer.vert`, `gbuffer.frag`.
 
-use crate::camera::Camera;
+use crate::camera::View;
 use crate::error::Result;
-use crate::gpu::{vk, Bind, BindingKind, ColorTarget, Gpu, GraphicsDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, Queue, ResourceId, Stage};
+use crate::gpu::{vk, ColorTarget, Gpu, GraphicsDesc, Pipeline};
+use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 
@@ -33,10 +33,10 @@ pub struct GBufferPass {
 
 #[derive(Clone, Copy, Debug)]
 pub struct GBuffer {
-    pub depth: ResourceId,
-    pub normal: ResourceId,
-    pub albedo: ResourceId,
-    pub position: ResourceId,
+    pub depth: ImageId,
+    pub normal: ImageId,
+    pub albedo: ImageId,
+    pub position: ImageId,
 }
 
 impl GBufferPass {
@@ -55,13 +55,7 @@ impl GBufferPass {
             cull: vk::CullModeFlags::NONE,
             conservative: None,
         };
-        let pipeline = Pipeline::graphics(
-            gpu,
-            "gbuffer",
-            &desc,
-            &[BindingKind::StorageBuffer],
-            std::mem::size_of::<Push>() as u32,
-        )?;
+        let pipeline = Pipeline::graphics(gpu, "gbuffer", &desc)?;
         Ok(GBufferPass { pipeline })
     }
 
@@ -70,7 +64,7 @@ impl GBufferPass {
         g: &mut FrameGraph<'a>,
         scene: &'a SceneGpu,
         ids: SceneResources,
-        camera: &Camera,
+        view: View,
         size: [u32; 2],
     ) -> GBuffer {
         let extent = [size[0], size[1], 1];
@@ -81,10 +75,10 @@ impl GBufferPass {
             position: g.transient_image("position", POSITION_FORMAT, extent, 1),
         };
         let SceneResources { vertices, indices, instances } = ids;
-        let view_proj = camera.view_proj(size[0] as f32 / size[1] as f32);
-        let eye = camera.eye.extend(1.0).to_array();
-        let pipeline = &self.pipeline;
+        let view_proj = view.view_proj;
+        let eye = view.eye.extend(1.0).to_array();
         g.pass("gbuffer", Queue::Graphics)
+            .pipeline(&self.pipeline)
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
@@ -99,14 +93,14 @@ impl GBufferPass {
                     ColorTarget { image: cx.image(out.position), clear: [0.0; 4] },
                 ];
                 let depth = cx.image(out.depth);
-                let (vb, ib, inst) = (cx.buffer(vertices), cx.buffer(indices), cx.buffer(instances));
+                let (vb, ib) = (cx.buffer(vertices), cx.buffer(indices));
                 let mut push = Push { view_proj: view_proj.to_cols_array(), eye, instance: [0; 4] };
                 cx.rec.begin_rendering(&colors, Some(depth));
-                cx.rec.bind(pipeline, &[Bind::StorageBuffer(inst)], bytemuck::bytes_of(&push))?;
+                cx.bind(bytemuck::bytes_of(&push))?;
                 cx.rec.bind_geometry(vb, ib);
                 for d in &scene.draws {
                     push.instance[0] = d.instance;
-                    cx.rec.push(pipeline, bytemuck::bytes_of(&push));
+                    cx.push(bytemuck::bytes_of(&push))?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
                 cx.rec.end_rendering();

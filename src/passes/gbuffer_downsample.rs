@@ -2,10 +2,10 @@
 //! one full-resolution pixel kept per block — the nearest (see the shader's
 //! header for why). Shader: `gbuffer_downsample.comp`.
 
-use super::cone_trace::TraceInputs;
 use super::gbuffer::GBuffer;
+use super::tables::TraceInputs;
 use crate::error::Result;
-use crate::gpu::{vk, Bind, BindingKind, Gpu, Pipeline, SamplerKind};
+use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, Queue, Stage};
 use crate::shaders::Shaders;
 
@@ -36,15 +36,7 @@ pub struct GBufferDownsamplePass {
 
 impl GBufferDownsamplePass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let pipeline = Pipeline::compute(
-            gpu,
-            "gbuffer_downsample",
-            &shaders.get("gbuffer_downsample.comp")?,
-            &[SampledImage, SampledImage, SampledImage, StorageImage, StorageImage],
-            32,
-        )?;
-        Ok(GBufferDownsamplePass { pipeline })
+        Ok(GBufferDownsamplePass { pipeline: Pipeline::compute(gpu, &shaders.get("gbuffer_downsample.comp")?)? })
     }
 
     /// The trace inputs at `factor` (1: the G-buffer itself, no pass).
@@ -57,27 +49,15 @@ impl GBufferDownsamplePass {
         let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
         let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
         let push = [size[0], size[1], full[0], full[1], factor, 0, 0, 0];
-        let pipeline = &self.pipeline;
-        let sampled = Access::Sampled(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
         g.pass("gbuffer_downsample", Queue::Compute)
-            .read(gb.depth, sampled)
-            .read(gb.normal, sampled)
-            .read(gb.position, sampled)
+            .pipeline(&self.pipeline)
+            .sample(gb.depth, SamplerKind::Nearest)
+            .sample(gb.normal, SamplerKind::Nearest)
+            .sample(gb.position, SamplerKind::Nearest)
             .write(position, write)
             .write(normal, write)
-            .record(move |cx| {
-                let binds = [
-                    Bind::Sampled(cx.image(gb.depth), SamplerKind::Nearest),
-                    Bind::Sampled(cx.image(gb.normal), SamplerKind::Nearest),
-                    Bind::Sampled(cx.image(gb.position), SamplerKind::Nearest),
-                    Bind::StorageImage(cx.image(position), 0),
-                    Bind::StorageImage(cx.image(normal), 0),
-                ];
-                cx.rec.bind(pipeline, &binds, bytemuck::cast_slice(&push))?;
-                cx.rec.dispatch_cover([size[0], size[1], 1], [8, 8, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [size[0], size[1], 1]);
         TraceInputs { position, normal, size, factor }
     }
 }

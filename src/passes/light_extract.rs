@@ -15,9 +15,9 @@ use super::env_irradiance::EnvTables;
 use crate::env::lights::Extraction;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
-use crate::gpu::{upload_buffer, vk, Bind, BindingKind, Buffer, Gpu, Pipeline};
+use crate::gpu::{upload_buffer, vk, Buffer, Gpu, Pipeline};
 use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceStates, Stage};
-use crate::renderer::{frame_timing, FrameTiming};
+use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
 #[repr(C)]
@@ -62,10 +62,7 @@ pub struct LightExtractPass {
 
 impl LightExtractPass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::StorageBuffer as S;
-        let push = std::mem::size_of::<Push>() as u32;
-        let pipeline = Pipeline::compute(gpu, "light_extract", &shaders.get("light_extract.comp")?, &[S; 7], push)?;
-        Ok(LightExtractPass { pipeline })
+        Ok(LightExtractPass { pipeline: Pipeline::compute(gpu, &shaders.get("light_extract.comp")?)? })
     }
 
     /// Adds the pass writing `residual.tables` from `source`'s.
@@ -88,10 +85,10 @@ impl LightExtractPass {
         let b = source.blocks_xy;
         let push = Push { env: [w, h, b[0], b[1]], fine: [b[2], b[3], 0, 0] };
         let count = b[0] * b[1] + b[2] * b[3];
-        let pipeline = &self.pipeline;
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
         g.pass("light_extract", Queue::Compute)
+            .pipeline(&self.pipeline)
             .read(src_blocks, read)
             .read(angles, read)
             .read(src_weighted, read)
@@ -99,13 +96,7 @@ impl LightExtractPass {
             .read(fills, read)
             .write(blocks, write)
             .write(weighted, write)
-            .record(move |cx| {
-                let binds = [src_blocks, angles, src_weighted, labels, fills, blocks, weighted]
-                    .map(|id| Bind::StorageBuffer(cx.buffer(id)));
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
-                cx.rec.dispatch_cover([count, 1, 1], [64, 1, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [count, 1, 1]);
     }
 
     /// Writes the residual tables in a submission of their own and releases
@@ -124,7 +115,7 @@ impl LightExtractPass {
         let [blocks, _, weighted] = residual.tables.import(&mut g, &states);
         g.release(blocks, Access::StorageRead(Stage::Compute));
         g.release(weighted, Access::StorageRead(Stage::Compute));
-        let timing = frame_timing(g.run_once(gpu)?);
+        let timing = g.run_once(gpu)?;
         residual.tables.mark_ready();
         Ok(timing)
     }

@@ -3,13 +3,11 @@
 //! what the frame's passes compute.
 
 use crate::error::Result;
-use crate::gpu::{
-    vk, Bind, BindingKind, Buffer, DescriptorArena, Gpu, Image, MemoryLocation, Pipeline, Recorder, SamplerKind,
-};
+use crate::gpu::{vk, Bind, Buffer, DescriptorArena, Gpu, Image, MemoryLocation, Pipeline, Recorder, SamplerKind};
 use crate::shaders::Shaders;
 
 /// Binds `binds`, then the normals (vec4) and value (vec4) buffers, and runs
-/// `pipeline` with one invocation per normal (local size 64).
+/// `pipeline` with one invocation per normal.
 pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
     Ok(run_values(gpu, pipeline, binds, push, normals, 1, 1)?.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
 }
@@ -39,7 +37,7 @@ pub fn run_values(
         let mut rec = Recorder::new(gpu, cmd, &mut arena);
         result = rec.bind(pipeline, &all, push);
         if result.is_ok() {
-            rec.dispatch_cover([(normals.len() * threads_per_normal) as u32, 1, 1], [64, 1, 1]);
+            rec.dispatch_cover([(normals.len() * threads_per_normal) as u32, 1, 1], pipeline.local_size);
         }
         let to_host = vk::MemoryBarrier2::default()
             .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
@@ -60,9 +58,7 @@ pub struct FrameProbe {
 
 impl FrameProbe {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        let code = shaders.get("tangent_frame_probe.comp")?;
-        let bindings = [BindingKind::StorageBuffer, BindingKind::StorageBuffer];
-        Ok(FrameProbe { pipeline: Pipeline::compute(gpu, "tangent_frame_probe", &code, &bindings, 16)? })
+        Ok(FrameProbe { pipeline: Pipeline::compute(gpu, &shaders.get("tangent_frame_probe.comp")?)? })
     }
 
     pub fn frames(&self, gpu: &Gpu, normals: &[[f32; 3]]) -> Result<Vec<([f32; 3], [f32; 3])>> {
@@ -80,17 +76,7 @@ pub struct PrefilteredLookup {
 
 impl PrefilteredLookup {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let code = shaders.get("prefiltered_lookup.comp")?;
-        Ok(PrefilteredLookup {
-            pipeline: Pipeline::compute(
-                gpu,
-                "prefiltered_lookup",
-                &code,
-                &[SampledImage, StorageBuffer, StorageBuffer],
-                16,
-            )?,
-        })
+        Ok(PrefilteredLookup { pipeline: Pipeline::compute(gpu, &shaders.get("prefiltered_lookup.comp")?)? })
     }
 
     pub fn sample(&self, gpu: &Gpu, map: &Image, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
@@ -107,17 +93,7 @@ pub struct TilesLookup {
 
 impl TilesLookup {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let code = shaders.get("prefiltered_tiles_lookup.comp")?;
-        Ok(TilesLookup {
-            pipeline: Pipeline::compute(
-                gpu,
-                "prefiltered_tiles_lookup",
-                &code,
-                &[SampledImage, StorageBuffer, StorageBuffer],
-                16,
-            )?,
-        })
+        Ok(TilesLookup { pipeline: Pipeline::compute(gpu, &shaders.get("prefiltered_tiles_lookup.comp")?)? })
     }
 
     /// Per normal, `tiles` values.

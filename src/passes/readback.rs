@@ -3,7 +3,7 @@
 
 use crate::error::Result;
 use crate::gpu::{vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{Access, FrameGraph, Queue, ResourceId, ResourceStates};
+use crate::graph::{Access, BufferId, FrameGraph, ImageId, Queue, ResourceStates};
 
 /// A host buffer sized for `bytes`, reused while large enough.
 pub fn ensure(gpu: &Gpu, slot: &mut Option<Buffer>, name: &str, bytes: u64) -> Result<()> {
@@ -15,7 +15,7 @@ pub fn ensure(gpu: &Gpu, slot: &mut Option<Buffer>, name: &str, bytes: u64) -> R
 
 /// One copy: mip `mip` of an image into a host buffer named `name`.
 pub struct Copy<'a> {
-    pub image: ResourceId,
+    pub image: ImageId,
     pub mip: u32,
     pub buffer: &'a Buffer,
     pub name: String,
@@ -24,7 +24,7 @@ pub struct Copy<'a> {
 /// Adds one pass making every copy. The buffers keep their state across
 /// frames (`states`), so back-to-back readbacks are ordered.
 pub fn add<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, copies: Vec<Copy<'a>>) {
-    let targets: Vec<(ResourceId, u32, ResourceId)> = copies
+    let targets: Vec<(ImageId, u32, BufferId)> = copies
         .iter()
         .map(|c| {
             let b = g.import_buffer(&c.name, c.buffer, states.import(&c.name));

@@ -3,12 +3,12 @@
 //! E by `--method` (none, ao, bent-normal, multi), or a debug view.
 //! Shader: `resolve.comp`.
 
-use super::cone_trace::LightTable;
 use super::gbuffer::GBuffer;
-use crate::camera::Camera;
+use super::tables::LightTable;
+use crate::camera::View;
 use crate::error::Result;
-use crate::gpu::{vk, Bind, BindingKind, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceId, Stage};
+use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
 use crate::occlusion::Method;
 use crate::shaders::Shaders;
 
@@ -35,7 +35,7 @@ struct Push {
 const _: () = assert!(std::mem::size_of::<Push>() == 112);
 
 /// What the resolve shows: the shaded image, or one intermediate (codes:
-/// `VIEW_*` in resolve.comp).
+/// `VIEW_*` in src/shared.rs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ResolveView {
     #[default]
@@ -48,12 +48,13 @@ pub enum ResolveView {
 
 impl ResolveView {
     fn codes(self) -> [u32; 2] {
+        use crate::shared::*;
         match self {
-            ResolveView::Shaded => [0, 0],
-            ResolveView::Ao => [1, 0],
-            ResolveView::Sector(i) => [2, i],
-            ResolveView::BentNormal => [3, 0],
-            ResolveView::Lights => [4, 0],
+            ResolveView::Shaded => [VIEW_SHADED, 0],
+            ResolveView::Ao => [VIEW_AO, 0],
+            ResolveView::Sector(i) => [VIEW_SECTOR, i],
+            ResolveView::BentNormal => [VIEW_BENT, 0],
+            ResolveView::Lights => [VIEW_LIGHTS, 0],
         }
     }
 }
@@ -62,17 +63,20 @@ impl ResolveView {
 pub struct ResolveJob<'a> {
     pub gb: GBuffer,
     /// The classic irradiance map (baselines), or the N stacked sector maps (multi).
-    pub maps: ResourceId,
+    pub maps: ImageId,
     pub map_tiles: u32,
-    pub env: ResourceId,
+    pub env: ImageId,
     /// Full-resolution visibility tiles (a 1×1 image of ones for `none`).
-    pub visibility: ResourceId,
+    pub visibility: ImageId,
     pub lights: &'a LightTable,
     pub method: Method,
     pub view: ResolveView,
-    pub camera: &'a Camera,
+    pub view_of: View,
     pub size: [u32; 2],
     pub quantity: OutputQuantity,
+    /// Where to write (an imported RGBA32F storage image of `size`, a host's
+    /// output); `None`: a transient of the frame.
+    pub target: Option<ImageId>,
 }
 
 pub struct ResolvePass {
@@ -81,68 +85,35 @@ pub struct ResolvePass {
 
 impl ResolvePass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let bindings = [
-            SampledImage,
-            SampledImage,
-            SampledImage,
-            SampledImage,
-            SampledImage,
-            StorageImage,
-            SampledImage,
-            UniformBuffer,
-        ];
-        let pipeline = Pipeline::compute(
-            gpu,
-            "resolve",
-            &shaders.get("resolve.comp")?,
-            &bindings,
-            std::mem::size_of::<Push>() as u32,
-        )?;
-        Ok(ResolvePass { pipeline })
+        Ok(ResolvePass { pipeline: Pipeline::compute(gpu, &shaders.get("resolve.comp")?)? })
     }
 
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: ResolveJob<'a>) -> ResourceId {
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: ResolveJob<'a>) -> ImageId {
         let size = job.size;
-        let hdr = g.transient_image("hdr", HDR_FORMAT, [size[0], size[1], 1], 1);
-        let inv = job.camera.view_proj(size[0] as f32 / size[1] as f32).inverse();
+        let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", HDR_FORMAT, [size[0], size[1], 1], 1));
+        let inv = job.view_of.view_proj.inverse();
         // Only multi adds the extracted lights.
         let lights = if job.method == Method::Multi { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();
         let push = Push {
             inv_view_proj: inv.to_cols_array(),
-            eye: job.camera.eye.extend(1.0).to_array(),
+            eye: job.view_of.eye.extend(1.0).to_array(),
             size: [size[0], size[1], (job.quantity == OutputQuantity::Irradiance) as u32, job.method.code()],
             set: [job.map_tiles, lights, view, index],
         };
-        let pipeline = &self.pipeline;
-        let sampled = Access::Sampled(Stage::Compute);
         let ResolveJob { gb, maps, env, visibility, .. } = job;
         let light_table = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);
         g.pass("resolve", Queue::Compute)
-            .read(gb.depth, sampled)
-            .read(gb.normal, sampled)
-            .read(gb.albedo, sampled)
-            .read(maps, sampled)
-            .read(env, sampled)
-            .read(visibility, sampled)
+            .pipeline(&self.pipeline)
+            .sample(gb.depth, SamplerKind::Nearest)
+            .sample(gb.normal, SamplerKind::Nearest)
+            .sample(gb.albedo, SamplerKind::Nearest)
+            .sample(maps, SamplerKind::LatLong)
+            .sample(env, SamplerKind::LatLong)
+            .sample(visibility, SamplerKind::Nearest)
             .read(light_table, Access::UniformRead(Stage::Compute))
             .write(hdr, Access::StorageWrite(Stage::Compute))
-            .record(move |cx| {
-                let binds = [
-                    Bind::Sampled(cx.image(gb.depth), SamplerKind::Nearest),
-                    Bind::Sampled(cx.image(gb.normal), SamplerKind::Nearest),
-                    Bind::Sampled(cx.image(gb.albedo), SamplerKind::Nearest),
-                    Bind::Sampled(cx.image(maps), SamplerKind::LatLong),
-                    Bind::Sampled(cx.image(env), SamplerKind::LatLong),
-                    Bind::StorageImage(cx.image(hdr), 0),
-                    Bind::Sampled(cx.image(visibility), SamplerKind::Nearest),
-                    Bind::Uniform(cx.buffer(light_table)),
-                ];
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
-                cx.rec.dispatch_cover([size[0], size[1], 1], [8, 8, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [size[0], size[1], 1]);
         hdr
     }
 }

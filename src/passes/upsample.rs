@@ -3,11 +3,12 @@
 //! fallback (see the shader's header). Absent at trace-scale 1.
 //! Shader: `upsample.comp`.
 
-use super::cone_trace::{TraceInputs, VISIBILITY_FORMAT};
+use super::cone_trace::VISIBILITY_FORMAT;
 use super::gbuffer::GBuffer;
+use super::tables::TraceInputs;
 use crate::error::Result;
-use crate::gpu::{Bind, BindingKind, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, Queue, ResourceId, Stage};
+use crate::gpu::{Gpu, Pipeline, SamplerKind};
+use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::shaders::Shaders;
 
 /// Depth similarity scale: a trace sample whose position lies this fraction
@@ -28,15 +29,7 @@ pub struct UpsamplePass {
 
 impl UpsamplePass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        use BindingKind::*;
-        let pipeline = Pipeline::compute(
-            gpu,
-            "upsample",
-            &shaders.get("upsample.comp")?,
-            &[SampledImage, SampledImage, SampledImage, SampledImage, SampledImage, StorageImage],
-            std::mem::size_of::<Push>() as u32,
-        )?;
-        Ok(UpsamplePass { pipeline })
+        Ok(UpsamplePass { pipeline: Pipeline::compute(gpu, &shaders.get("upsample.comp")?)? })
     }
 
     /// Full-resolution tiles from `vis` (trace resolution); at factor 1 the
@@ -47,11 +40,11 @@ impl UpsamplePass {
         g: &mut FrameGraph<'a>,
         gb: GBuffer,
         trace: TraceInputs,
-        vis: ResourceId,
+        vis: ImageId,
         tiles: u32,
         eye: glam::Vec3,
         full: [u32; 2],
-    ) -> ResourceId {
+    ) -> ImageId {
         if trace.factor == 1 {
             g.skip("upsample", "trace-scale 1: visibility is traced at full resolution");
             return vis;
@@ -62,29 +55,15 @@ impl UpsamplePass {
             size: [trace.size[0], trace.size[1], full[0], full[1]],
             set: [tiles, trace.factor, 0, 0],
         };
-        let pipeline = &self.pipeline;
-        let sampled = Access::Sampled(Stage::Compute);
         g.pass("upsample", Queue::Compute)
-            .read(gb.position, sampled)
-            .read(gb.normal, sampled)
-            .read(trace.position, sampled)
-            .read(trace.normal, sampled)
-            .read(vis, sampled)
+            .pipeline(&self.pipeline)
+            .sample(gb.position, SamplerKind::Nearest)
+            .sample(gb.normal, SamplerKind::Nearest)
+            .sample(trace.position, SamplerKind::Nearest)
+            .sample(trace.normal, SamplerKind::Nearest)
+            .sample(vis, SamplerKind::Nearest)
             .write(out, Access::StorageWrite(Stage::Compute))
-            .record(move |cx| {
-                let nearest = |id| Bind::Sampled(cx.image(id), SamplerKind::Nearest);
-                let binds = [
-                    nearest(gb.position),
-                    nearest(gb.normal),
-                    nearest(trace.position),
-                    nearest(trace.normal),
-                    nearest(vis),
-                    Bind::StorageImage(cx.image(out), 0),
-                ];
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
-                cx.rec.dispatch_cover([full[0], full[1], 1], [8, 8, 1]);
-                Ok(())
-            });
+            .dispatch(&push, [full[0], full[1], 1]);
         out
     }
 }

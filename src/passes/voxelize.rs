@@ -8,8 +8,8 @@
 //! an opacity that the mips average (rounding error ≤ 1/510 per level).
 
 use crate::error::{Error, Result};
-use crate::gpu::{vk, Bind, BindingKind, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, Queue, ResourceId, Stage};
+use crate::gpu::{vk, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
+use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 use crate::voxel::VoxelGrid;
@@ -80,8 +80,7 @@ impl VoxelizePass {
             // the fragment shader's exact edge tests remove the surplus.
             conservative: (kind == VoxelizerChoice::Hardware).then(|| info.max_extra_overestimation.min(0.0625)),
         };
-        let bindings = [BindingKind::StorageBuffer, BindingKind::StorageImage];
-        let pipeline = Pipeline::graphics(gpu, "voxelize", &desc, &bindings, std::mem::size_of::<Push>() as u32)?;
+        let pipeline = Pipeline::graphics(gpu, "voxelize", &desc)?;
         Ok(VoxelizePass { pipeline, kind })
     }
 
@@ -102,7 +101,7 @@ impl VoxelizePass {
         scene: &'a SceneGpu,
         ids: SceneResources,
         grid: VoxelGrid,
-        voxels: ResourceId,
+        voxels: ImageId,
     ) {
         g.pass("voxel_clear", Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
             cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
@@ -115,20 +114,19 @@ impl VoxelizePass {
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
             params: [r, 0, emulated, 0],
         };
-        let pipeline = &self.pipeline;
         g.pass("voxelize", Queue::Graphics)
+            .pipeline(&self.pipeline)
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
             .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
             .record(move |cx| {
-                let binds = [Bind::StorageBuffer(cx.buffer(instances)), Bind::StorageImage(cx.image(voxels), 0)];
                 cx.rec.begin_rendering_empty([r, r]);
-                cx.rec.bind(pipeline, &binds, bytemuck::bytes_of(&push))?;
+                cx.bind(bytemuck::bytes_of(&push))?;
                 cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
                 for d in &scene.draws {
                     push.params[1] = d.instance;
-                    cx.rec.push(pipeline, bytemuck::bytes_of(&push));
+                    cx.push(bytemuck::bytes_of(&push))?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
                 cx.rec.end_rendering();

@@ -9,7 +9,7 @@ use crate::graph::{FrameGraph, ImportState, ResourceStates};
 use crate::passes::readback;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
-use crate::renderer::{frame_timing, FrameTiming};
+use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
@@ -75,5 +75,5 @@ pub fn voxelize_on_gpu(
             b.read().map(|d| d[..r * r * r].to_vec())
         })
         .collect::<Result<_>>()?;
-    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, timing: frame_timing(done) })
+    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, timing: done })
 }

@@ -1,0 +1,166 @@
+//! What a host engine hands the core each frame, and `record`: the core's
+//! passes into the host's command buffer, with the barriers into and out of
+//! the host's layouts. Never submits, never waits.
+
+use super::{FrameRequest, OcclusionCore};
+use crate::camera::View;
+use crate::error::{Error, Result};
+use crate::gpu::{vk, Image, ImageDesc};
+use crate::graph::{FrameGraph, ImageId, ImportState};
+use crate::occlusion::TraceParams;
+use crate::passes::gbuffer::GBuffer;
+use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
+
+/// One of the host's images: a single-level 2D image, a view of it, and
+/// the layout it is in when the core's commands start (`layout`) and must
+/// be in when they end (`final_layout`).
+#[derive(Clone, Copy, Debug)]
+pub struct HostImage {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+    pub format: vk::Format,
+    pub extent: [u32; 2],
+    pub layout: vk::ImageLayout,
+    pub final_layout: vk::ImageLayout,
+}
+
+/// Everything a frame needs from the host.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInputs {
+    /// The matrix the G-buffer was drawn with (world → clip, depth 0..1,
+    /// +Y up in clip space, pixel row 0 at the top) and the eye.
+    pub view: View,
+    /// Depth in 0..1, 1 on background; sampled (SAMPLED usage).
+    pub depth: HostImage,
+    /// World normal in xyz (facing the camera), w = 1 on geometry; sampled.
+    pub normal: HostImage,
+    /// World position in xyz, w = 1 on geometry, RGBA32F; sampled. `None`:
+    /// the core reconstructs it from depth (~1e-4 of the view distance less
+    /// precise, see docs/integration.md).
+    pub position: Option<HostImage>,
+    /// Base colour in rgb, sampled; only `OutputQuantity::Radiance` reads it.
+    pub albedo: Option<HostImage>,
+    /// Written by the core: RGBA32F with STORAGE usage, the G-buffer's size.
+    /// E/π (irradiance) or albedo/π · E (radiance) on geometry with A = 1,
+    /// the environment's radiance with A = 0 elsewhere.
+    pub output: HostImage,
+    pub quantity: OutputQuantity,
+    pub trace: TraceParams,
+    /// Full-resolution pixels per traced pixel per axis: 1, 2 (the paper's
+    /// quarter resolution) or 4.
+    pub trace_factor: u32,
+}
+
+impl OcclusionCore {
+    /// Records one frame into `cmd` (recording, outside any rendering).
+    /// `slot` is the host's frame-in-flight index (`0..frames_in_flight`):
+    /// the host guarantees that the frame it last recorded with this slot
+    /// has completed (its fence was waited for), which is when the core
+    /// reads that frame's timings (`take_timings`). The host submits `cmd`.
+    pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
+        let size = inputs.output.extent;
+        check_inputs(inputs)?;
+        self.begin_slot(slot)?;
+        let wrap = |name: &str, h: &HostImage, usage| {
+            let desc = ImageDesc { format: h.format, extent: [h.extent[0], h.extent[1], 1], mip_levels: 1, usage };
+            Image::external(&self.gpu, name, desc, h.image, h.view)
+        };
+        let sampled = vk::ImageUsageFlags::SAMPLED;
+        let depth = wrap("host depth", &inputs.depth, sampled);
+        let normal = wrap("host normal", &inputs.normal, sampled);
+        let position = inputs.position.map(|p| wrap("host position", &p, sampled));
+        let albedo = inputs.albedo.map(|a| wrap("host albedo", &a, sampled));
+        let output = wrap("host output", &inputs.output, vk::ImageUsageFlags::STORAGE);
+        let index = self.next_index();
+        let mut frames = self.take_frames();
+        let result = (|| {
+            let mut g = FrameGraph::new();
+            fn import<'a>(g: &mut FrameGraph<'a>, image: &'a Image, h: &HostImage) -> ImageId {
+                g.import_image(&image.name, image, ImportState::External(h.layout))
+            }
+            let depth_id = import(&mut g, &depth, &inputs.depth);
+            let normal_id = import(&mut g, &normal, &inputs.normal);
+            let position_id = match (&position, &inputs.position) {
+                (Some(p), Some(h)) => import(&mut g, p, h),
+                _ => self.position_from_depth.add(&mut g, depth_id, inputs.view, size),
+            };
+            let albedo_id = match (&albedo, &inputs.albedo) {
+                (Some(a), Some(h)) => import(&mut g, a, h),
+                _ => self.unit_albedo(&mut g),
+            };
+            let output_id = import(&mut g, &output, &inputs.output);
+            let gb = GBuffer { depth: depth_id, normal: normal_id, albedo: albedo_id, position: position_id };
+            let request = FrameRequest {
+                view: inputs.view,
+                size,
+                quantity: inputs.quantity,
+                debug_view: None,
+                debug_level: 0,
+                trace: inputs.trace,
+                trace_factor: inputs.trace_factor,
+                target: Some(output_id),
+            };
+            self.add_frame(&mut g, gb, &request)?;
+            let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
+            if let Some(h) = inputs.position {
+                hand_back.push((position_id, h));
+            }
+            if let Some(h) = inputs.albedo {
+                hand_back.push((albedo_id, h));
+            }
+            for (id, h) in hand_back {
+                g.hand_back(id, h.final_layout);
+            }
+            g.execute(&self.gpu, &mut frames[slot], cmd, index)
+        })();
+        match result {
+            Ok(executed) => {
+                // Counted as submitted: the host submits what it recorded
+                // (a frame it drops must not be followed by one that assumes
+                // its cached work; see docs/integration.md).
+                self.finish_frame(frames, slot, Some(executed));
+                Ok(())
+            }
+            Err(e) => {
+                self.finish_frame(frames, slot, None);
+                Err(e)
+            }
+        }
+    }
+}
+
+fn check_inputs(inputs: &FrameInputs) -> Result<()> {
+    let size = inputs.output.extent;
+    if size[0] == 0 || size[1] == 0 || size[0] > 16384 || size[1] > 16384 {
+        return Err(Error::Invalid(format!("output size {}x{} is outside 1..=16384", size[0], size[1])));
+    }
+    if inputs.output.format != HDR_FORMAT {
+        return Err(Error::Invalid(format!(
+            "FrameInputs::output is {:?}; the resolve writes {HDR_FORMAT:?} (storage)",
+            inputs.output.format
+        )));
+    }
+    let mut named = vec![("depth", inputs.depth), ("normal", inputs.normal)];
+    named.extend(inputs.position.map(|p| ("position", p)));
+    named.extend(inputs.albedo.map(|a| ("albedo", a)));
+    for (name, h) in named {
+        if h.extent != size {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::{name} is {}x{}, the output {}x{}: the G-buffer and the output share one size",
+                h.extent[0], h.extent[1], size[0], size[1]
+            )));
+        }
+    }
+    if let Some(p) = inputs.position {
+        if p.format != crate::passes::gbuffer::POSITION_FORMAT {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::position is {:?}; expected R32G32B32A32_SFLOAT",
+                p.format
+            )));
+        }
+    }
+    if inputs.quantity == OutputQuantity::Radiance && inputs.albedo.is_none() {
+        return Err(Error::Invalid("radiance output needs FrameInputs::albedo (or ask for irradiance)".into()));
+    }
+    Ok(())
+}

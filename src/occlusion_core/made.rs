@@ -1,0 +1,71 @@
+//! Work done once and reused while what it depends on stays the same: the
+//! classic irradiance map and the sector maps (the environment), the voxel
+//! grid (the scene). Each entry knows the pass that makes it and the input
+//! version it was made for; a frame that schedules the pass marks the entry
+//! only once that pass really ran (it may still be culled) and the frame
+//! was submitted.
+
+/// What a cached product depends on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Product {
+    /// `env_irradiance`: the classic map of the environment.
+    IrradianceMap,
+    /// `env_sectors` (with `light_extract` before it): the sector maps.
+    SectorMaps,
+    /// `voxelize` + `voxel_mips`: the voxel pyramid of the (static) scene.
+    Voxels,
+}
+
+impl Product {
+    /// The pass whose run makes the product.
+    pub(crate) fn pass(self) -> &'static str {
+        match self {
+            Product::IrradianceMap => "env_irradiance",
+            Product::SectorMaps => "env_sectors",
+            Product::Voxels => "voxelize",
+        }
+    }
+
+    const ALL: [Product; 3] = [Product::IrradianceMap, Product::SectorMaps, Product::Voxels];
+}
+
+/// (input version, frame) per product, and the inputs' current versions.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Made {
+    made: [Option<(u64, u64)>; 3],
+    /// Bumped by `set_environment`.
+    pub env_version: u64,
+    /// Bumped when the geometry changes (today: never after construction).
+    pub scene_version: u64,
+}
+
+impl Made {
+    fn version(&self, p: Product) -> u64 {
+        match p {
+            Product::IrradianceMap | Product::SectorMaps => self.env_version,
+            Product::Voxels => self.scene_version,
+        }
+    }
+
+    /// The frame that made `p` for the current inputs, if it is fresh.
+    pub(crate) fn fresh(&self, p: Product) -> Option<u64> {
+        match self.made[p as usize] {
+            Some((version, frame)) if version == self.version(p) => Some(frame),
+            _ => None,
+        }
+    }
+
+    /// Marks every product whose pass ran in the submitted frame `index`.
+    pub(crate) fn ran(&mut self, passes: &[String], index: u64) {
+        for p in Product::ALL {
+            if passes.iter().any(|name| name == p.pass()) {
+                self.made[p as usize] = Some((self.version(p), index));
+            }
+        }
+    }
+
+    /// Forgets `p` (its image was replaced).
+    pub(crate) fn forget(&mut self, p: Product) {
+        self.made[p as usize] = None;
+    }
+}

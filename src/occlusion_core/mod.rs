@@ -1,0 +1,500 @@
+//! The occlusion core: everything between a G-buffer and the irradiance it
+//! is lit by — the voxel pyramid, the prefiltered maps and extracted lights,
+//! cone tracing, the upsample and the resolve — as a library. A host engine
+//! records it into its own command buffer (`OcclusionCore::record`, see
+//! docs/integration.md); the CLI renderer is another host, which wires it
+//! into its own frame graph beside its G-buffer pass (`wiring`).
+//!
+//! Work done once per scene or environment is cached (`made`) and left out
+//! of later frames with its reason.
+
+mod host;
+mod made;
+mod wiring;
+
+pub use crate::gpu::HostDevice;
+pub use host::{FrameInputs, HostImage};
+pub(crate) use made::{Made, Product};
+pub(crate) use wiring::{CaptureItem, FrameRequest};
+
+use crate::env::lights::{extract_up_to, Light};
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc};
+use crate::graph::{ExecutedFrame, FrameResources, ResourceStates};
+use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::occlusion::Method;
+use crate::passes::cone_trace::{ConeTracePass, VISIBILITY_FORMAT};
+use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::env_sectors::EnvSectorsPass;
+use crate::passes::gbuffer_downsample::GBufferDownsamplePass;
+use crate::passes::light_extract::{LightExtractPass, Residual};
+use crate::passes::position_from_depth::PositionFromDepthPass;
+use crate::passes::resolve::ResolvePass;
+use crate::passes::tables::{ConeTable, LightTable};
+use crate::passes::upsample::UpsamplePass;
+use crate::passes::voxel_debug::VoxelDebugPass;
+use crate::passes::voxel_mips::VoxelMipsPass;
+use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
+use crate::profile::FrameTiming;
+use crate::scene::Scene;
+use crate::scene_gpu::SceneGpu;
+use crate::shaders::Shaders;
+use crate::voxel::VoxelGrid;
+
+/// Timestamp pool capacity, in passes per frame.
+const MAX_PASSES: u32 = 40;
+
+/// `--sectors` default: see the README (what the measurements justify).
+pub const DEFAULT_SECTORS: usize = 5;
+
+/// What a core is made for: its passes, tables and images follow from these
+/// and do not change after construction (per-frame settings are in
+/// `FrameRequest` / `FrameInputs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoreSettings {
+    pub method: Method,
+    /// Cone count K (`--cones`).
+    pub cones: usize,
+    /// Sector count N (`--sectors`, multi only).
+    pub sectors: usize,
+    /// Tile size of each sector map (`--sector-map`).
+    pub sector_map: [u32; 2],
+    /// Most lights extracted for multi (`--max-lights`, 0 = off).
+    pub max_lights: usize,
+    /// Voxel grid resolution per axis.
+    pub voxels: u32,
+    pub voxelizer: VoxelizerChoice,
+    /// Whether frames may show the voxel view (builds its pass).
+    pub voxel_view: bool,
+    /// Whether frames may show a visibility view with method none (builds the tracer).
+    pub visibility_view: bool,
+    /// Frames the host keeps in flight (slots of `record`'s `frame`).
+    pub frames_in_flight: usize,
+}
+
+impl Default for CoreSettings {
+    fn default() -> Self {
+        CoreSettings {
+            method: Method::default(),
+            cones: 15,
+            sectors: DEFAULT_SECTORS,
+            sector_map: crate::passes::env_sectors::SECTOR_MAP_SIZE,
+            max_lights: crate::env::lights::MAX_LIGHTS,
+            voxels: 256,
+            voxelizer: VoxelizerChoice::Auto,
+            voxel_view: false,
+            visibility_view: false,
+            frames_in_flight: 2,
+        }
+    }
+}
+
+impl CoreSettings {
+    /// Whether frames trace cones (the method, or a view of the visibility).
+    pub fn traces(&self) -> bool {
+        self.method.traces() || self.visibility_view
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.max_lights > crate::env::lights::MAX_LIGHTS {
+            return Err(Error::Invalid(format!(
+                "max lights {}: the shaders take at most {}",
+                self.max_lights,
+                crate::env::lights::MAX_LIGHTS
+            )));
+        }
+        if !(1..=8).contains(&self.frames_in_flight) {
+            return Err(Error::Invalid(format!("{} frames in flight: expected 1..=8", self.frames_in_flight)));
+        }
+        Ok(())
+    }
+}
+
+/// `--debug-view`: an intermediate image instead of the shaded frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DebugView {
+    /// Ray-march the voxel grid (level `--debug-level`).
+    Voxels,
+    /// Ambient occlusion (grey).
+    Ao,
+    /// Visibility V_i of sector i (grey).
+    Sector(u32),
+    /// The bent normal, xyz · 0.5 + 0.5.
+    BentNormal,
+    /// The lit share of the extracted lights' irradiance (a shadow mask).
+    Lights,
+}
+
+impl DebugView {
+    /// Whether the view shows traced visibility.
+    pub fn reads_visibility(self) -> bool {
+        !matches!(self, DebugView::Voxels)
+    }
+}
+
+impl std::str::FromStr for DebugView {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "voxels" => Ok(DebugView::Voxels),
+            "ao" => Ok(DebugView::Ao),
+            "bent-normal" => Ok(DebugView::BentNormal),
+            "lights" => Ok(DebugView::Lights),
+            _ => match s.strip_prefix("sector:").map(str::parse::<u32>) {
+                Some(Ok(i)) => Ok(DebugView::Sector(i)),
+                _ => Err(format!("--debug-view {s:?}: expected voxels, ao, sector:I, bent-normal or lights")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for DebugView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DebugView::Voxels => write!(f, "voxels"),
+            DebugView::Ao => write!(f, "ao"),
+            DebugView::Sector(i) => write!(f, "sector:{i}"),
+            DebugView::BentNormal => write!(f, "bent-normal"),
+            DebugView::Lights => write!(f, "lights"),
+        }
+    }
+}
+
+/// The voxel grid of the scene and the passes that fill, show and trace it.
+struct Voxels {
+    grid: VoxelGrid,
+    image: Image,
+    voxelize: VoxelizePass,
+    mips: VoxelMipsPass,
+    /// The voxel view only.
+    debug: Option<VoxelDebugPass>,
+    /// Methods and views that trace only.
+    tracing: Option<TracingPasses>,
+}
+
+/// Downsample, trace and upsample: what an occlusion method adds.
+struct TracingPasses {
+    downsample: GBufferDownsamplePass,
+    trace: ConeTracePass,
+    upsample: UpsamplePass,
+}
+
+/// The multi-irradiance maps of `multi` and the passes that make them.
+struct SectorMaps {
+    cut: LightExtractPass,
+    prefilter: EnvSectorsPass,
+    image: Image,
+    /// Whether the resolve reads them for this environment (N > 1, or
+    /// lights were extracted); else the classic map serves.
+    in_use: bool,
+    /// The environment they integrate: the residual `light_extract` writes
+    /// when lights were extracted (else the original's tables are used).
+    residual: Option<Residual>,
+}
+
+/// What `lighting_for` derives from an environment, applied only once all
+/// of it was made (a failed `set_environment` leaves the old lighting whole).
+struct Lighting {
+    reason: String,
+    lights: Vec<Light>,
+    table: LightTable,
+    uses_maps: bool,
+    residual: Option<Residual>,
+}
+
+pub struct OcclusionCore {
+    pub gpu: Gpu,
+    settings: CoreSettings,
+    env_irradiance: EnvIrradiancePass,
+    resolve: ResolvePass,
+    /// Hosts whose G-buffer has no position image.
+    position_from_depth: PositionFromDepthPass,
+    scene: SceneGpu,
+    env: EnvGpu,
+    irradiance: Image,
+    made: Made,
+    states: ResourceStates,
+    frames: Vec<FrameResources>,
+    frame_index: u64,
+    voxels: Option<Voxels>,
+    /// `multi` only.
+    sector_maps: Option<SectorMaps>,
+    /// The cones and the sector layout traced (N = 1 for the baselines) and prefiltered.
+    cone_table: ConeTable,
+    lights: Vec<Light>,
+    light_table: LightTable,
+    /// Why lights were (not) extracted.
+    light_reason: String,
+    /// 1×1 visibility of ones: what the resolve reads when nothing is traced.
+    unit_visibility: Image,
+    /// 1×1 white: the albedo of a host that has none (irradiance output).
+    unit_albedo: Image,
+    /// Timings of completed frames not yet taken.
+    timings: Vec<FrameTiming>,
+}
+
+impl OcclusionCore {
+    /// A core on a host engine's device (the library's entry point).
+    /// `scene` is uploaded (the upload helper); `env` is a lat-long map
+    /// (`EnvMap::load` reads an EXR path).
+    pub fn new(host: HostDevice, scene: &Scene, env: &EnvMap, settings: CoreSettings) -> Result<OcclusionCore> {
+        let gpu = crate::gpu::Context::from_host(host)?;
+        OcclusionCore::on(&gpu, &Shaders::embedded(), scene, env, settings)
+    }
+
+    /// A core on a dirocc context (the CLI renderer's path).
+    pub fn on(gpu: &Gpu, shaders: &Shaders, scene: &Scene, env: &EnvMap, settings: CoreSettings) -> Result<Self> {
+        settings.check()?;
+        let frames =
+            (0..settings.frames_in_flight).map(|_| FrameResources::new(gpu, MAX_PASSES)).collect::<Result<_>>()?;
+        let cone_set = ConeSet::new(settings.cones).map_err(Error::Invalid)?;
+        // The baselines trace the same cones as one sector.
+        let trace_sectors = if settings.method == Method::Multi { settings.sectors } else { 1 };
+        let layout = SectorLayout::new(&cone_set, trace_sectors).map_err(Error::Invalid)?;
+        let traces = settings.traces();
+        // Only what a pass will read is built: voxels serve occlusion and the voxel view.
+        let voxels = if traces || settings.voxel_view {
+            let grid = VoxelGrid::enclosing(scene.bounds(), settings.voxels).map_err(Error::Invalid)?;
+            Some(Voxels {
+                grid,
+                image: VoxelizePass::create_volume(gpu, &grid)?,
+                voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
+                mips: VoxelMipsPass::new(gpu, shaders)?,
+                debug: match settings.voxel_view {
+                    true => Some(VoxelDebugPass::new(gpu, shaders)?),
+                    false => None,
+                },
+                tracing: match traces {
+                    true => Some(TracingPasses {
+                        downsample: GBufferDownsamplePass::new(gpu, shaders)?,
+                        trace: ConeTracePass::new(gpu, shaders)?,
+                        upsample: UpsamplePass::new(gpu, shaders)?,
+                    }),
+                    false => None,
+                },
+            })
+        } else {
+            None
+        };
+        let stand_in = |name: &str, format, texel: &[u8]| -> Result<Image> {
+            let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+            let image = Image::new(gpu, name, ImageDesc::d2(format, 1, 1, usage))?;
+            upload_image(gpu, &image, texel)?;
+            Ok(image)
+        };
+        let mut core = OcclusionCore {
+            gpu: gpu.clone(),
+            settings,
+            env_irradiance: EnvIrradiancePass::new(gpu, shaders)?,
+            resolve: ResolvePass::new(gpu, shaders)?,
+            position_from_depth: PositionFromDepthPass::new(gpu, shaders)?,
+            scene: SceneGpu::upload(gpu, scene)?,
+            env: EnvGpu::upload(gpu, env)?,
+            irradiance: EnvIrradiancePass::create_map(gpu)?,
+            made: Made::default(),
+            states: ResourceStates::default(),
+            frames,
+            frame_index: 0,
+            voxels,
+            sector_maps: match settings.method {
+                Method::Multi => Some(SectorMaps {
+                    cut: LightExtractPass::new(gpu, shaders)?,
+                    prefilter: EnvSectorsPass::new(gpu, shaders)?,
+                    image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
+                    in_use: false,
+                    residual: None,
+                }),
+                _ => None,
+            },
+            cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
+            lights: Vec::new(),
+            light_table: LightTable::upload(gpu, &[])?,
+            light_reason: String::new(),
+            // snorm16 ones.
+            unit_visibility: stand_in("unit visibility", VISIBILITY_FORMAT, bytemuck::cast_slice(&[0x7fffu16; 4]))?,
+            unit_albedo: stand_in("unit albedo", crate::passes::gbuffer::ALBEDO_FORMAT, &[255; 4])?,
+            timings: Vec::new(),
+        };
+        let lighting = core.lighting_for(env)?;
+        core.apply(lighting);
+        Ok(core)
+    }
+
+    pub fn settings(&self) -> &CoreSettings {
+        &self.settings
+    }
+
+    fn lighting_for(&self, env: &EnvMap) -> Result<Lighting> {
+        let s = &self.settings;
+        if s.method != Method::Multi {
+            return Ok(Lighting {
+                reason: format!("{}: lit by the classic map of the original environment", s.method.name()),
+                lights: Vec::new(),
+                table: LightTable::upload(&self.gpu, &[])?,
+                uses_maps: false,
+                residual: None,
+            });
+        }
+        let extraction = extract_up_to(env, s.max_lights);
+        Ok(Lighting {
+            table: LightTable::upload(&self.gpu, &extraction.lights)?,
+            residual: Residual::new(&self.gpu, env, &extraction)?,
+            // N = 1 without lights: the one sector map is the classic map.
+            uses_maps: s.sectors > 1 || !extraction.lights.is_empty(),
+            reason: extraction.reason,
+            lights: extraction.lights,
+        })
+    }
+
+    fn apply(&mut self, lighting: Lighting) {
+        if let Some(m) = &mut self.sector_maps {
+            if let Some(old) = m.residual.take() {
+                // New buffers may take the old residual's names.
+                for name in old.tables.resource_names() {
+                    self.states.forget(&name);
+                }
+            }
+            m.in_use = lighting.uses_maps;
+            m.residual = lighting.residual;
+        }
+        self.made.forget(Product::SectorMaps);
+        self.light_reason = lighting.reason;
+        self.lights = lighting.lights;
+        self.light_table = lighting.table;
+    }
+
+    /// Replaces the environment; the next frame prefilters it again. No
+    /// frame of this core may be in flight (the host waited for them). On
+    /// error the core keeps the old environment.
+    pub fn set_environment(&mut self, env: &EnvMap) -> Result<()> {
+        let gpu_env = EnvGpu::upload(&self.gpu, env)?;
+        let lighting = self.lighting_for(env)?;
+        self.env = gpu_env;
+        self.made.env_version += 1;
+        self.apply(lighting);
+        Ok(())
+    }
+
+    /// The extracted lights `multi` adds explicitly (empty for the baselines).
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
+    }
+
+    /// Why lights were (not) extracted.
+    pub fn light_reason(&self) -> &str {
+        &self.light_reason
+    }
+
+    pub fn triangles(&self) -> usize {
+        self.scene.triangles
+    }
+
+    /// The voxel grid and which conservative rasterization fills it, if frames use voxels.
+    pub fn voxel_setup(&self) -> Option<(VoxelGrid, VoxelizerChoice)> {
+        self.voxels.as_ref().map(|v| (v.grid, v.voxelize.kind))
+    }
+
+    pub(crate) fn scene(&self) -> &SceneGpu {
+        &self.scene
+    }
+
+    pub fn env_gpu(&self) -> &EnvGpu {
+        &self.env
+    }
+
+    pub fn env_irradiance_pass(&self) -> &EnvIrradiancePass {
+        &self.env_irradiance
+    }
+
+    /// Sector count of the traced layout (1 for the baselines).
+    pub fn traced_sectors(&self) -> u32 {
+        self.cone_table.sectors
+    }
+
+    /// Takes the timings of the frames whose completion is known so far
+    /// (a slot's previous frame, when `record` reuses the slot).
+    pub fn take_timings(&mut self) -> Vec<FrameTiming> {
+        std::mem::take(&mut self.timings)
+    }
+
+    /// Tells the core that the frame last recorded in `slot` has completed
+    /// (its fence passed), so its timings can be read now rather than when
+    /// the slot is next recorded.
+    pub fn frame_completed(&mut self, slot: usize) -> Result<()> {
+        let frame = self.slot(slot)?;
+        if let Some(t) = frame.collect()? {
+            self.timings.push(t);
+        }
+        Ok(())
+    }
+
+    fn slot(&mut self, slot: usize) -> Result<&mut FrameResources> {
+        let n = self.frames.len();
+        self.frames
+            .get_mut(slot)
+            .ok_or_else(|| Error::Invalid(format!("frame slot {slot}: the core was made for {n} frames in flight")))
+    }
+
+    /// Readies `slot` for recording: its previous frame completed (the
+    /// caller waited for it), so its timings are read and its descriptors reset.
+    pub(crate) fn begin_slot(&mut self, slot: usize) -> Result<()> {
+        let frame = self.slot(slot)?;
+        if let Some(t) = frame.begin()? {
+            self.timings.push(t);
+        }
+        Ok(())
+    }
+
+    /// The index the next recorded frame gets.
+    pub(crate) fn next_index(&self) -> u64 {
+        self.frame_index
+    }
+
+    /// Moves the per-slot resources out while a graph borrowing the core records.
+    pub(crate) fn take_frames(&mut self) -> Vec<FrameResources> {
+        std::mem::take(&mut self.frames)
+    }
+
+    /// Takes back the per-slot resources; after a successful submission
+    /// (`executed` is `Some`), the frame's states and cached products count.
+    pub(crate) fn finish_frame(
+        &mut self,
+        mut frames: Vec<FrameResources>,
+        slot: usize,
+        executed: Option<(ExecutedFrame, ResourceStates)>,
+    ) {
+        if let Some((executed, states)) = executed {
+            self.made.ran(&executed.passes, executed.index);
+            self.states.commit(states);
+            frames[slot].pending = Some(executed);
+            self.frame_index += 1;
+        }
+        self.frames = frames;
+    }
+
+    pub(crate) fn states(&self) -> &ResourceStates {
+        &self.states
+    }
+
+    /// The irradiance map as the resolve reads it, at world normals. Needs a
+    /// completed frame (the map is prefiltered in the first one).
+    pub fn sample_irradiance_map(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+        if self.made.fresh(Product::IrradianceMap).is_none() {
+            return Err(Error::Invalid("the irradiance map is made by the first frame; render one first".into()));
+        }
+        crate::passes::probe::PrefilteredLookup::new(&self.gpu, shaders)?.sample(&self.gpu, &self.irradiance, normals)
+    }
+
+    /// The sector maps as the resolve reads them, E_1..E_N per normal; None
+    /// where the resolve reads the classic map instead (the baselines, and
+    /// multi with N = 1 and no light). Needs a completed frame.
+    pub fn sample_sector_maps(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
+        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else { return Ok(None) };
+        if self.made.fresh(Product::SectorMaps).is_none() {
+            return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
+        }
+        let lookup = crate::passes::probe::TilesLookup::new(&self.gpu, shaders)?;
+        lookup.sample(&self.gpu, &m.image, self.cone_table.sectors, normals).map(Some)
+    }
+}

@@ -1,0 +1,209 @@
+//! The core's part of a frame graph: from a G-buffer (the host's or the
+//! CLI's) to the resolved image, adding only the passes the frame needs and
+//! listing the others with their reason.
+
+use super::{DebugView, OcclusionCore, Product};
+use crate::camera::View;
+use crate::error::{Error, Result};
+use crate::graph::{FrameGraph, ImageId, ImportState};
+use crate::occlusion::{visibility_tiles, Method, TraceParams};
+use crate::passes::cone_trace::TraceJob;
+use crate::passes::gbuffer::GBuffer;
+use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolveView};
+
+/// Per-frame settings: these may change between frames at no cost beyond
+/// the frame's own passes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FrameRequest {
+    pub view: View,
+    pub size: [u32; 2],
+    pub quantity: OutputQuantity,
+    pub debug_view: Option<DebugView>,
+    /// Mip level the voxel view marches.
+    pub debug_level: u32,
+    pub trace: TraceParams,
+    /// Full-resolution pixels per trace pixel, per axis.
+    pub trace_factor: u32,
+    /// Where the resolve writes (a host's output); `None`: a transient.
+    pub target: Option<ImageId>,
+}
+
+/// What the frame's capture can copy back (one host buffer each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum CaptureItem {
+    VoxelLevel(u32),
+    Position,
+    Normal,
+    TracePosition,
+    TraceNormal,
+    TraceVisibility,
+    Visibility,
+}
+
+pub(crate) struct FrameOutputs {
+    /// The resolved image (or the voxel view).
+    pub hdr: ImageId,
+    /// (item, image, mip) of everything a capture may copy.
+    pub captured: Vec<(CaptureItem, ImageId, u32)>,
+}
+
+impl OcclusionCore {
+    pub(crate) fn check_request(&self, r: &FrameRequest) -> Result<()> {
+        if let Some(DebugView::Sector(i)) = r.debug_view {
+            let n = self.cone_table.sectors;
+            if i >= n {
+                return Err(Error::Invalid(format!(
+                    "--debug-view sector:{i}: the {} method traces {n} sector(s)",
+                    self.settings.method.name()
+                )));
+            }
+        }
+        r.trace.validate().map_err(Error::Invalid)?;
+        if !crate::passes::gbuffer_downsample::TRACE_SCALES.iter().any(|(_, f)| *f == r.trace_factor) {
+            return Err(Error::Invalid(format!("trace factor {}: expected 1, 2 or 4", r.trace_factor)));
+        }
+        if !(r.view.view_proj.is_finite() && r.view.eye.is_finite()) {
+            return Err(Error::Invalid("the view matrix and eye must be finite".into()));
+        }
+        Ok(())
+    }
+
+    /// Adds the frame's occlusion and resolve to `g`, reading the G-buffer `gb`.
+    pub(crate) fn add_frame<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        gb: GBuffer,
+        r: &FrameRequest,
+    ) -> Result<FrameOutputs> {
+        self.check_request(r)?;
+        let states = &self.states;
+        let env = g.import_image("env", &self.env.image, ImportState::Ready);
+        let irradiance = g.import_image("irradiance_map", &self.irradiance, states.import("irradiance_map"));
+        match self.made.fresh(Product::IrradianceMap) {
+            Some(frame) => g.skip("env_irradiance", format!("environment unchanged since frame {frame}")),
+            None => self.env_irradiance.add(g, &self.env.tables, states, irradiance),
+        }
+        let (maps, map_tiles) = self.add_sector_maps(g, irradiance);
+        let mut captured = vec![(CaptureItem::Position, gb.position, 0), (CaptureItem::Normal, gb.normal, 0)];
+        let mut voxel_image = None;
+        match &self.voxels {
+            Some(v) => {
+                let image = g.import_image("voxels", &v.image, states.import("voxels"));
+                match self.made.fresh(Product::Voxels) {
+                    Some(frame) => g.skip("voxelize", format!("scene static since frame {frame}")),
+                    None => {
+                        let scene = self.scene.import(g);
+                        v.voxelize.add(g, &self.scene, scene, v.grid, image);
+                        v.mips.add(g, v.grid, image);
+                    }
+                }
+                for k in 0..v.grid.mip_levels() {
+                    captured.push((CaptureItem::VoxelLevel(k), image, k));
+                }
+                voxel_image = Some((v, image));
+            }
+            None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
+        }
+        let tracing = voxel_image.and_then(|(v, image)| v.tracing.as_ref().map(|t| (v, t, image)));
+        let visibility = match tracing {
+            Some((v, t, image)) => {
+                let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
+                captured.push((CaptureItem::TracePosition, inputs.position, 0));
+                captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
+                let job = TraceJob {
+                    inputs,
+                    voxels: image,
+                    grid: v.grid,
+                    cones: &self.cone_table,
+                    lights: &self.light_table,
+                    params: r.trace,
+                };
+                let low = t.trace.add(g, job);
+                let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
+                let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
+                captured.push((CaptureItem::TraceVisibility, low, 0));
+                captured.push((CaptureItem::Visibility, full, 0));
+                full
+            }
+            None => {
+                g.skip("cone_trace", "method none: nothing is occluded");
+                g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready)
+            }
+        };
+        let view = match r.debug_view {
+            Some(DebugView::Ao) => ResolveView::Ao,
+            Some(DebugView::Sector(i)) => ResolveView::Sector(i),
+            Some(DebugView::BentNormal) => ResolveView::BentNormal,
+            Some(DebugView::Lights) => ResolveView::Lights,
+            Some(DebugView::Voxels) | None => ResolveView::Shaded,
+        };
+        let job = ResolveJob {
+            gb,
+            maps,
+            map_tiles,
+            env,
+            visibility,
+            lights: &self.light_table,
+            method: self.settings.method,
+            view,
+            view_of: r.view,
+            size: r.size,
+            quantity: r.quantity,
+            target: r.target,
+        };
+        let mut hdr = self.resolve.add(g, job);
+        // Built only for the voxel view. The shaded image is then no longer
+        // a sink: the graph culls the shading passes.
+        if r.debug_view == Some(DebugView::Voxels) {
+            if let Some((v, debug, image)) = voxel_image.and_then(|(v, i)| v.debug.as_ref().map(|d| (v, d, i))) {
+                hdr = debug.add(g, image, v.grid, r.debug_level, r.view, r.size);
+            }
+        }
+        Ok(FrameOutputs { hdr, captured })
+    }
+
+    /// A 1×1 white albedo for hosts without one (their output is irradiance).
+    pub(crate) fn unit_albedo<'a>(&'a self, g: &mut FrameGraph<'a>) -> ImageId {
+        g.import_image("unit albedo", &self.unit_albedo, ImportState::Ready)
+    }
+
+    /// The irradiance maps the resolve reads and their tile count: the
+    /// classic map for the baselines (and for multi with N = 1 and no
+    /// lights), else the sector maps, prefiltered when the environment changed.
+    fn add_sector_maps<'a>(&'a self, g: &mut FrameGraph<'a>, irradiance: ImageId) -> (ImageId, u32) {
+        let method = self.settings.method;
+        let states = &self.states;
+        if method == Method::Multi && self.lights.is_empty() {
+            g.skip("light_extract", self.light_reason.clone());
+        }
+        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else {
+            let reason = match method {
+                Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
+                other => format!("method {}: the classic map only", Method::name(other)),
+            };
+            g.skip("env_sectors", reason);
+            return (irradiance, 1);
+        };
+        let maps = g.import_image("sector_maps", &m.image, states.import("sector_maps"));
+        match self.made.fresh(Product::SectorMaps) {
+            Some(frame) => {
+                if m.residual.is_some() {
+                    g.skip("light_extract", format!("environment unchanged since frame {frame}"));
+                }
+                g.skip("env_sectors", format!("environment and layout unchanged since frame {frame}"));
+            }
+            None => {
+                // Both run in the frame that (re)makes the maps.
+                let tables = match &m.residual {
+                    Some(res) => {
+                        m.cut.add(g, &self.env.tables, res, states);
+                        &res.tables
+                    }
+                    None => &self.env.tables,
+                };
+                m.prefilter.add(g, tables, states, &self.cone_table, maps, self.settings.sector_map);
+            }
+        }
+        (maps, self.cone_table.sectors)
+    }
+}

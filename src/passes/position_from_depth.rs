@@ -1,0 +1,39 @@
+//! `position_from_depth` (compute): world position from a host's depth and
+//! its inverse view-projection, for G-buffers without a position target.
+//! Shader: `position_from_depth.comp`.
+
+use super::gbuffer::POSITION_FORMAT;
+use crate::camera::View;
+use crate::error::Result;
+use crate::gpu::{Gpu, Pipeline, SamplerKind};
+use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::shaders::Shaders;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    inv_view_proj: [f32; 16],
+    size: [u32; 4],
+}
+
+pub struct PositionFromDepthPass {
+    pipeline: Pipeline,
+}
+
+impl PositionFromDepthPass {
+    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
+        Ok(PositionFromDepthPass { pipeline: Pipeline::compute(gpu, &shaders.get("position_from_depth.comp")?)? })
+    }
+
+    /// The world-position image of `depth` (`size` pixels).
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, depth: ImageId, view: View, size: [u32; 2]) -> ImageId {
+        let position = g.transient_image("position", POSITION_FORMAT, [size[0], size[1], 1], 1);
+        let push = Push { inv_view_proj: view.view_proj.inverse().to_cols_array(), size: [size[0], size[1], 0, 0] };
+        g.pass("position_from_depth", Queue::Compute)
+            .pipeline(&self.pipeline)
+            .sample(depth, SamplerKind::Nearest)
+            .write(position, Access::StorageWrite(Stage::Compute))
+            .dispatch(&push, [size[0], size[1], 1]);
+        position
+    }
+}

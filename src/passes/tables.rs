@@ -1,0 +1,101 @@
+//! The tables several passes read, as the shaders see them: the cone set
+//! and sector layout (`cones.glsl`), the extracted lights (`lights.glsl`),
+//! and the trace-resolution inputs. Their size limits come from
+//! `src/shared.rs`, which the shaders receive as defines.
+
+use crate::env::lights::{Light, MAX_LIGHTS};
+use crate::error::{Error, Result};
+use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
+use crate::graph::ImageId;
+use crate::hemisphere::{ConeSet, SectorLayout};
+
+/// The cone table's size (`src/shared.rs`).
+pub const MAX_CONES: usize = crate::shared::MAX_CONES as usize;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuCone {
+    axis: [f32; 4],
+    shape: [f32; 4],
+    sector: [u32; 4],
+}
+// Must match `struct Cone` in cones.glsl (std140).
+const _: () = assert!(std::mem::size_of::<GpuCone>() == 48);
+
+/// A cone set and sector layout as the shaders see them.
+pub struct ConeTable {
+    pub(crate) buffer: Buffer,
+    pub cones: u32,
+    pub sectors: u32,
+}
+
+impl ConeTable {
+    pub fn upload(gpu: &Gpu, cones: &ConeSet, layout: &SectorLayout) -> Result<ConeTable> {
+        if cones.len() > MAX_CONES || layout.sector_of_cone.len() != cones.len() {
+            return Err(Error::Invalid(format!("{} cones: the shaders take at most {MAX_CONES}", cones.len())));
+        }
+        // Padded to MAX_CONES: the shader declares a fixed-size uniform array.
+        let mut data: Vec<GpuCone> = (0..cones.len())
+            .map(|j| {
+                let a = cones.axes[j];
+                GpuCone {
+                    axis: [a.x as f32, a.y as f32, a.z as f32, cones.weights[j] as f32],
+                    shape: [cones.half_angles[j].tan() as f32, 0.0, 0.0, 0.0],
+                    sector: [layout.sector_of_cone[j], 0, 0, 0],
+                }
+            })
+            .collect();
+        data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], shape: [0.0; 4], sector: [0; 4] });
+        let mut bytes: Vec<u8> = bytemuck::cast_slice(&data).to_vec();
+        for i in 0..MAX_CONES {
+            for j in 0..MAX_CONES {
+                let m = if i < cones.len() && j < cones.len() && i != j {
+                    (cones.axes[i] - cones.axes[j]).normalize().as_vec3().extend(0.0).to_array()
+                } else {
+                    [0.0; 4]
+                };
+                bytes.extend_from_slice(bytemuck::cast_slice(&m));
+            }
+        }
+        let buffer = upload_buffer(gpu, "cones", &bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        Ok(ConeTable { buffer, cones: cones.len() as u32, sectors: layout.sectors as u32 })
+    }
+}
+
+/// The extracted lights as the shaders see them (`lights.glsl`).
+pub struct LightTable {
+    pub(crate) buffer: Buffer,
+    pub count: u32,
+}
+
+impl LightTable {
+    pub fn upload(gpu: &Gpu, lights: &[Light]) -> Result<LightTable> {
+        if lights.len() > MAX_LIGHTS {
+            return Err(Error::Invalid(format!("{} lights: the shaders take at most {MAX_LIGHTS}", lights.len())));
+        }
+        let mut dirs = [[0f32; 4]; MAX_LIGHTS];
+        let mut radiance = [[0f32; 4]; MAX_LIGHTS];
+        for (i, l) in lights.iter().enumerate() {
+            let a = l.half_angle();
+            let d = l.direction;
+            dirs[i] = [d[0] as f32, d[1] as f32, d[2] as f32, a as f32];
+            radiance[i] = [l.radiance[0] as f32, l.radiance[1] as f32, l.radiance[2] as f32, a.tan() as f32];
+        }
+        let mut bytes: Vec<u8> = bytemuck::cast_slice(&dirs).to_vec();
+        bytes.extend_from_slice(bytemuck::cast_slice(&radiance));
+        let buffer = upload_buffer(gpu, "lights", &bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        Ok(LightTable { buffer, count: lights.len() as u32 })
+    }
+}
+
+/// Position and normal at the trace resolution (`gbuffer_downsample`, or the
+/// G-buffer itself at trace-scale 1).
+#[derive(Clone, Copy, Debug)]
+pub struct TraceInputs {
+    pub position: ImageId,
+    pub normal: ImageId,
+    /// Trace resolution.
+    pub size: [u32; 2],
+    /// Full-resolution pixels per trace pixel, per axis.
+    pub factor: u32,
+}

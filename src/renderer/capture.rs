@@ -1,0 +1,156 @@
+//! Copies of the final frame for the CPU: the tonemapped and HDR images, and
+//! with `settings.capture` the G-buffer, the voxels and the tracer's inputs
+//! and outputs (tests, tools, the ray-traced reference).
+
+use super::Renderer;
+use crate::error::{Error, Result};
+use crate::gpu::{vk, Buffer, MemoryLocation};
+use crate::occlusion::visibility_tiles;
+use crate::occlusion_core::CaptureItem;
+use crate::voxel::VoxelGrid;
+
+/// What the final frame's readback holds.
+pub struct FrameImages {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGBA, A = 1 on geometry and 0 on background.
+    pub hdr: Vec<[f32; 4]>,
+    /// Tonemapped sRGB RGBA8.
+    pub display: Vec<u8>,
+}
+
+/// The cone tracer's inputs and outputs of the last captured frame.
+pub struct TraceCapture {
+    pub grid: VoxelGrid,
+    /// Every voxel level, `[z][y][x]` unorm8.
+    pub voxel_levels: Vec<Vec<u8>>,
+    pub trace_size: [u32; 2],
+    /// Full-resolution world position (the G-buffer's; w = 1 on geometry).
+    pub position: Vec<[f32; 4]>,
+    /// Trace-resolution world position (xyz, w = 1 on geometry) and normal
+    /// (xyz, w = 1 on geometry).
+    pub trace_position: Vec<[f32; 4]>,
+    pub trace_normal: Vec<[f32; 4]>,
+    /// Visibility tiles at the trace resolution and at full resolution.
+    pub trace_visibility: Vec<[f32; 4]>,
+    pub visibility: Vec<[f32; 4]>,
+}
+
+/// The G-buffer of the last captured frame (`settings.capture`, any method):
+/// what every pixel is shaded at, for references computed outside the GPU.
+pub struct GBufferCapture {
+    pub size: [u32; 2],
+    /// World position (xyz, w = 1 on geometry, 0 on background).
+    pub position: Vec<[f32; 4]>,
+    /// Shading normal as the resolve reads it (RGBA16F: unit to ~1e-3, facing the camera).
+    pub normal: Vec<[f32; 4]>,
+}
+
+/// RGBA16F → f32 (the normal images).
+fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
+    let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
+    bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
+}
+
+/// RGBA16 snorm → f32 (the visibility images).
+fn snorm16_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| std::array::from_fn(|i| (i16::from_le_bytes([c[2 * i], c[2 * i + 1]]) as f32 / 32767.0).max(-1.0)))
+        .collect()
+}
+
+impl Renderer {
+    pub(super) fn capture_sizes(&self) -> Vec<(CaptureItem, u64)> {
+        let s = &self.settings;
+        let f = s.size[0] as u64 * s.size[1] as u64;
+        let mut sizes = vec![(CaptureItem::Position, f * 16), (CaptureItem::Normal, f * 8)];
+        let Some((grid, _)) = self.core.voxel_setup().filter(|_| s.traces()) else { return sizes };
+        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor);
+        let tiles = visibility_tiles(self.core.traced_sectors(), self.core.lights().len() as u32) as u64;
+        let t = tw as u64 * th as u64;
+        sizes.extend(
+            (0..grid.mip_levels())
+                .map(|k| (CaptureItem::VoxelLevel(k), ((grid.resolution >> k).max(1) as u64).pow(3).max(4))),
+        );
+        // At trace-scale 1 the trace inputs are the G-buffer's own images (same formats).
+        sizes.extend([
+            (CaptureItem::TracePosition, t * 16),
+            (CaptureItem::TraceNormal, t * 8),
+            (CaptureItem::TraceVisibility, t * tiles * 8),
+            (CaptureItem::Visibility, f * tiles * 8),
+        ]);
+        sizes
+    }
+
+    pub(super) fn make_capture_buffers(&self) -> Result<Vec<(CaptureItem, Buffer)>> {
+        self.capture_sizes()
+            .into_iter()
+            .map(|(item, bytes)| {
+                let name = format!("capture {item:?}");
+                Buffer::new(&self.gpu, &name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)
+                    .map(|b| (item, b))
+            })
+            .collect()
+    }
+
+    /// The bytes of one captured item of the last captured frame.
+    fn read_captured(&self, item: CaptureItem) -> Result<Vec<u8>> {
+        let size = self.capture_sizes().iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
+        let buffer = self.capture_buffers.iter().find(|(i, _)| *i == item).map(|(_, b)| b);
+        match (size, buffer) {
+            (Some(size), Some(b)) => Ok(b.read()?[..size as usize].to_vec()),
+            _ => Err(Error::Invalid(format!("{item:?} was not captured (settings.capture and readback)"))),
+        }
+    }
+
+    /// The G-buffer of the last frame rendered with readback and `settings.capture`.
+    pub fn read_gbuffer(&mut self) -> Result<GBufferCapture> {
+        self.wait_all()?;
+        Ok(GBufferCapture {
+            size: self.readback_size.unwrap_or(self.settings.size),
+            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&self.read_captured(CaptureItem::Position)?),
+            normal: halves_to_rgba(&self.read_captured(CaptureItem::Normal)?),
+        })
+    }
+
+    /// The trace inputs and outputs of the last frame rendered with readback
+    /// and `settings.capture`.
+    pub fn read_capture(&mut self) -> Result<TraceCapture> {
+        self.wait_all()?;
+        let (Some((grid, _)), false) = (self.core.voxel_setup(), self.capture_buffers.is_empty()) else {
+            return Err(Error::Invalid("no frame was captured (settings.capture, a tracing method, readback)".into()));
+        };
+        let s = &self.settings;
+        let read = |item: CaptureItem| self.read_captured(item);
+        let voxel_levels = (0..grid.mip_levels())
+            .map(|k| {
+                let r = (grid.resolution >> k).max(1) as usize;
+                read(CaptureItem::VoxelLevel(k)).map(|d| d[..r * r * r].to_vec())
+            })
+            .collect::<Result<_>>()?;
+        Ok(TraceCapture {
+            grid,
+            voxel_levels,
+            trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
+            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),
+            trace_position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::TracePosition)?),
+            trace_normal: halves_to_rgba(&read(CaptureItem::TraceNormal)?),
+            trace_visibility: snorm16_to_rgba(&read(CaptureItem::TraceVisibility)?),
+            visibility: snorm16_to_rgba(&read(CaptureItem::Visibility)?),
+        })
+    }
+
+    /// The images of the last frame rendered with `readback`.
+    pub fn read_images(&mut self) -> Result<FrameImages> {
+        self.wait_all()?;
+        let ([w, h], Some(hb), Some(db)) =
+            (self.readback_size.unwrap_or([0, 0]), &self.hdr_readback, &self.display_readback)
+        else {
+            return Err(Error::Invalid("no frame was rendered with readback".into()));
+        };
+        let px = (w * h) as usize;
+        let hdr: &[[f32; 4]] = bytemuck::cast_slice(&hb.read()?[..px * 16]);
+        Ok(FrameImages { width: w, height: h, hdr: hdr.to_vec(), display: db.read()?[..px * 4].to_vec() })
+    }
+}

@@ -1,0 +1,342 @@
+//! The CLI's host of the occlusion core: its own device, G-buffer pass,
+//! tonemap and readback, two frames in flight. Each frame it builds one
+//! graph — G-buffer, the core's passes (`OcclusionCore::add_frame`),
+//! tonemap — and submits it. Passes whose inputs did not change are left
+//! out with their reason (the prefilters after the first frame, the
+//! voxelization of a static scene), and so are passes the method does not
+//! need (no voxels without occlusion, no upsample at trace-scale 1).
+
+mod capture;
+
+pub use crate::occlusion_core::{DebugView, DEFAULT_SECTORS};
+pub use capture::{FrameImages, GBufferCapture, TraceCapture};
+
+use crate::camera::Camera;
+use crate::env::lights::Light;
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{Buffer, FrameSlot, Gpu};
+use crate::graph::{to_dot, FrameGraph, ImageId};
+use crate::occlusion::{Method, TraceParams};
+use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, OcclusionCore};
+use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::gbuffer::GBufferPass;
+use crate::passes::readback;
+use crate::passes::resolve::OutputQuantity;
+use crate::passes::tonemap::TonemapPass;
+use crate::passes::voxelize::VoxelizerChoice;
+use crate::profile::FrameTiming;
+use crate::scene::Scene;
+use crate::shaders::Shaders;
+use crate::voxel::VoxelGrid;
+
+pub const FRAMES_IN_FLIGHT: usize = 2;
+
+#[derive(Clone, Debug)]
+pub struct RenderSettings {
+    pub size: [u32; 2],
+    pub camera: Camera,
+    pub quantity: OutputQuantity,
+    pub exposure: f32,
+    /// Voxel grid resolution per axis.
+    pub voxels: u32,
+    pub voxelizer: VoxelizerChoice,
+    pub debug_view: Option<DebugView>,
+    /// Mip level the voxel debug view marches.
+    pub debug_level: u32,
+    pub method: Method,
+    /// Cone count K (`--cones`).
+    pub cones: usize,
+    /// Sector count N (`--sectors`, multi only).
+    pub sectors: usize,
+    /// Tile size of each sector map (`--sector-map`).
+    pub sector_map: [u32; 2],
+    /// Most lights extracted for multi (`--max-lights`, 0 = off).
+    pub max_lights: usize,
+    /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
+    pub trace_factor: u32,
+    pub trace: TraceParams,
+    /// Copy the G-buffer (`Renderer::read_gbuffer`, any method) and, when
+    /// tracing, the voxels and the trace inputs and outputs
+    /// (`Renderer::read_capture`) back with the final frame: for tests,
+    /// tools and the ray-traced reference.
+    pub capture: bool,
+}
+
+impl RenderSettings {
+    pub fn new(size: [u32; 2], camera: Camera, quantity: OutputQuantity) -> Self {
+        let core = CoreSettings::default();
+        RenderSettings {
+            size,
+            camera,
+            quantity,
+            exposure: 1.0,
+            voxels: core.voxels,
+            voxelizer: core.voxelizer,
+            debug_view: None,
+            debug_level: 0,
+            method: core.method,
+            cones: core.cones,
+            sectors: core.sectors,
+            sector_map: core.sector_map,
+            max_lights: core.max_lights,
+            trace_factor: 2,
+            trace: TraceParams::default(),
+            capture: false,
+        }
+    }
+
+    /// Whether the frame traces cones (a method or a debug view needs visibility).
+    pub fn traces(&self) -> bool {
+        self.method.traces() || self.debug_view.is_some_and(DebugView::reads_visibility)
+    }
+
+    /// The settings the core is made for; the others may change between frames.
+    fn core(&self) -> CoreSettings {
+        CoreSettings {
+            method: self.method,
+            cones: self.cones,
+            sectors: self.sectors,
+            sector_map: self.sector_map,
+            max_lights: self.max_lights,
+            voxels: self.voxels,
+            voxelizer: self.voxelizer,
+            voxel_view: self.debug_view == Some(DebugView::Voxels),
+            // A view of the visibility builds the tracer only where the
+            // method does not (so switching views under multi is free).
+            visibility_view: !self.method.traces() && self.debug_view.is_some_and(DebugView::reads_visibility),
+            frames_in_flight: FRAMES_IN_FLIGHT,
+        }
+    }
+
+    fn check(&self) -> Result<()> {
+        let [w, h] = self.size;
+        if w == 0 || h == 0 || w > 16384 || h > 16384 {
+            return Err(Error::Invalid(format!("image size {w}x{h} is outside 1..=16384")));
+        }
+        self.camera.validate().map_err(Error::Invalid)?;
+        if !(self.exposure.is_finite() && self.exposure > 0.0) {
+            return Err(Error::Invalid(format!("exposure {} must be positive and finite", self.exposure)));
+        }
+        Ok(())
+    }
+
+    fn request(&self) -> FrameRequest {
+        FrameRequest {
+            view: self.camera.view(self.size),
+            size: self.size,
+            quantity: self.quantity,
+            debug_view: self.debug_view,
+            debug_level: self.debug_level,
+            trace: self.trace,
+            trace_factor: self.trace_factor,
+            target: None,
+        }
+    }
+}
+
+pub struct Renderer {
+    pub gpu: Gpu,
+    gbuffer: GBufferPass,
+    tonemap: TonemapPass,
+    core: OcclusionCore,
+    slots: Vec<FrameSlot>,
+    hdr_readback: Option<Buffer>,
+    display_readback: Option<Buffer>,
+    readback_size: Option<[u32; 2]>,
+    /// Host buffers of `settings.capture`, by resource.
+    capture_buffers: Vec<(CaptureItem, Buffer)>,
+    pub timings: Vec<FrameTiming>,
+    /// Size, camera, trace parameters and the visibility views may change
+    /// between frames; what `CoreSettings` lists may not (`render_frame` says so).
+    pub settings: RenderSettings,
+    made_for: CoreSettings,
+}
+
+impl Renderer {
+    pub fn new(
+        gpu: &Gpu,
+        shaders: &Shaders,
+        scene: &Scene,
+        env: &EnvMap,
+        settings: RenderSettings,
+    ) -> Result<Renderer> {
+        settings.check()?;
+        let made_for = settings.core();
+        let core = OcclusionCore::on(gpu, shaders, scene, env, made_for)?;
+        // The core checks the per-frame half when a frame asks for it; a
+        // constructor should refuse what the first frame would.
+        core.check_request(&settings.request())?;
+        Ok(Renderer {
+            gpu: gpu.clone(),
+            gbuffer: GBufferPass::new(gpu, shaders)?,
+            tonemap: TonemapPass::new(gpu, shaders)?,
+            core,
+            slots: (0..FRAMES_IN_FLIGHT).map(|i| FrameSlot::new(gpu, i)).collect::<Result<_>>()?,
+            hdr_readback: None,
+            display_readback: None,
+            readback_size: None,
+            capture_buffers: Vec::new(),
+            timings: Vec::new(),
+            settings,
+            made_for,
+        })
+    }
+
+    /// The extracted lights `multi` adds explicitly (empty for the baselines).
+    pub fn lights(&self) -> &[Light] {
+        self.core.lights()
+    }
+
+    /// Why lights were (not) extracted.
+    pub fn light_reason(&self) -> &str {
+        self.core.light_reason()
+    }
+
+    pub fn triangles(&self) -> usize {
+        self.core.triangles()
+    }
+
+    /// The voxel grid and which conservative rasterization fills it, if the frame uses voxels.
+    pub fn voxel_setup(&self) -> Option<(VoxelGrid, VoxelizerChoice)> {
+        self.core.voxel_setup()
+    }
+
+    /// Replaces the environment; the next frame prefilters it again.
+    /// On error the renderer keeps the old environment.
+    pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {
+        self.wait_all()?;
+        self.core.set_environment(env)
+    }
+
+    pub fn env_gpu(&self) -> &EnvGpu {
+        self.core.env_gpu()
+    }
+
+    pub fn env_irradiance_pass(&self) -> &EnvIrradiancePass {
+        self.core.env_irradiance_pass()
+    }
+
+    /// The irradiance map as the resolve reads it, at world normals. Needs a
+    /// rendered frame (the map is prefiltered in the first one).
+    pub fn sample_irradiance_map(&mut self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+        self.wait_all()?;
+        self.core.sample_irradiance_map(shaders, normals)
+    }
+
+    /// The sector maps as the resolve reads them, E_1..E_N per normal; None
+    /// where the resolve reads the classic map instead. Needs a rendered frame.
+    pub fn sample_sector_maps(
+        &mut self,
+        shaders: &Shaders,
+        normals: &[[f32; 3]],
+    ) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
+        self.wait_all()?;
+        self.core.sample_sector_maps(shaders, normals)
+    }
+
+    /// Builds this frame's graph. `readback` adds the copy of the HDR and
+    /// display images for the CPU.
+    fn build(&self, readback: bool) -> Result<FrameGraph<'_>> {
+        let s = &self.settings;
+        let mut g = FrameGraph::new();
+        let scene = self.core.scene().import(&mut g);
+        let gb = self.gbuffer.add(&mut g, self.core.scene(), scene, s.camera.view(s.size), s.size);
+        let out = self.core.add_frame(&mut g, gb, &s.request())?;
+        let display = self.tonemap.add(&mut g, out.hdr, s.size, s.exposure);
+        g.export(display);
+        if readback {
+            if let (Some(h), Some(d)) = (&self.hdr_readback, &self.display_readback) {
+                let copy = |image, buffer, name: &str| readback::Copy { image, mip: 0, buffer, name: name.into() };
+                let mut copies = vec![copy(out.hdr, h, "hdr readback"), copy(display, d, "display readback")];
+                for (item, buffer) in &self.capture_buffers {
+                    let found: Option<&(CaptureItem, ImageId, u32)> = out.captured.iter().find(|c| c.0 == *item);
+                    if let Some(&(_, image, mip)) = found {
+                        copies.push(readback::Copy { image, mip, buffer, name: buffer.name.clone() });
+                    }
+                }
+                readback::add(&mut g, self.core.states(), copies);
+            }
+        }
+        Ok(g)
+    }
+
+    /// The compiled graph of the next frame, as Graphviz DOT.
+    pub fn dot(&self) -> Result<String> {
+        let g = self.build(false)?;
+        let compiled = g.compile()?;
+        Ok(to_dot(&g.desc, &compiled, &g.skipped))
+    }
+
+    /// Records and submits one frame; returns without waiting for the GPU.
+    pub fn render_frame(&mut self, readback: bool) -> Result<()> {
+        if self.settings.core() != self.made_for {
+            return Err(Error::Invalid(format!(
+                "settings changed after the renderer was made: it was made for {:?}, the frame asks for {:?}; \
+                 make a new Renderer for these",
+                self.made_for,
+                self.settings.core()
+            )));
+        }
+        self.settings.check()?;
+        if readback {
+            let [w, h] = self.settings.size;
+            let px = w as u64 * h as u64;
+            if self.hdr_readback.as_ref().map(|b| b.size < px * 16).unwrap_or(false) {
+                // The old buffers may still be written by a frame in flight.
+                self.wait_all()?;
+            }
+            readback::ensure(&self.gpu, &mut self.hdr_readback, "hdr readback", px * 16)?;
+            readback::ensure(&self.gpu, &mut self.display_readback, "display readback", px * 4)?;
+            self.readback_size = Some(self.settings.size);
+            if self.settings.capture && self.capture_buffers.is_empty() {
+                self.capture_buffers = self.make_capture_buffers()?;
+            }
+        }
+        let index = self.core.next_index();
+        let slot = (index % FRAMES_IN_FLIGHT as u64) as usize;
+        self.slots[slot].wait()?;
+        self.core.begin_slot(slot)?;
+        self.timings.extend(self.core.take_timings());
+        self.slots[slot].begin()?;
+        // The graph borrows the renderer's passes and the core; the core's
+        // per-slot resources it records with are moved out for the duration.
+        let mut frames = self.core.take_frames();
+        let cmd = self.slots[slot].cmd;
+        let recorded = self.build(readback).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
+        let submitted = recorded.and_then(|r| self.slots[slot].submit().map(|_| r));
+        match submitted {
+            Ok(executed) => {
+                // Only a submitted frame changes what the next one starts from.
+                self.core.finish_frame(frames, slot, Some(executed));
+                Ok(())
+            }
+            Err(e) => {
+                self.core.finish_frame(frames, slot, None);
+                Err(e)
+            }
+        }
+    }
+
+    /// Waits for every frame in flight and collects its timings.
+    pub fn wait_all(&mut self) -> Result<()> {
+        for s in &mut self.slots {
+            s.wait()?;
+        }
+        for slot in 0..self.slots.len() {
+            self.core.frame_completed(slot)?;
+        }
+        let mut done = self.core.take_timings();
+        done.sort_by_key(|t| t.index);
+        self.timings.extend(done);
+        Ok(())
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        // The core's passes and resources are dropped before the slots
+        // (field order); the GPU must be done with them first.
+        let _ = self.wait_all();
+    }
+}

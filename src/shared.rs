@@ -1,0 +1,51 @@
+//! Limits and codes that the Rust side and the shaders share, stated once.
+//! The shaders receive every entry of `DEFINES` as a preprocessor macro
+//! (`shader_compile` adds them to each compilation, the build script's and
+//! `--shader-dir`'s alike), so no GLSL file restates a number and a change
+//! here reaches both sides. Plain constants only: `build.rs` includes this
+//! file on its own.
+
+/// Most cones in a set (the largest built-in set, K = 24): the size of the
+/// cone uniform table.
+pub const MAX_CONES: u32 = 24;
+/// Most sectors N (one cone each at most).
+pub const MAX_SECTORS: u32 = 24;
+/// Most lights extracted and traced (`--max-lights`): the light table's size.
+pub const MAX_LIGHTS: u32 = 8;
+/// Marching steps per cone: loops run to constant bounds.
+pub const MAX_STEPS: u32 = 4096;
+/// Block sides (texels) of the environment's two-level acceleration table.
+pub const ENV_COARSE_BLOCK: u32 = 16;
+pub const ENV_FINE_BLOCK: u32 = 4;
+
+/// The resolve's method codes (`Method::code`).
+pub const METHOD_NONE: u32 = 0;
+pub const METHOD_AO: u32 = 1;
+pub const METHOD_BENT: u32 = 2;
+pub const METHOD_MULTI: u32 = 3;
+
+/// The resolve's views (`ResolveView`).
+pub const VIEW_SHADED: u32 = 0;
+pub const VIEW_AO: u32 = 1;
+pub const VIEW_SECTOR: u32 = 2;
+pub const VIEW_BENT: u32 = 3;
+pub const VIEW_LIGHTS: u32 = 4;
+
+/// Every shared constant as the shaders see it: `NAME` → `<value>u`.
+pub const DEFINES: &[(&str, u32)] = &[
+    ("MAX_CONES", MAX_CONES),
+    ("MAX_SECTORS", MAX_SECTORS),
+    ("MAX_LIGHTS", MAX_LIGHTS),
+    ("MAX_STEPS", MAX_STEPS),
+    ("COARSE", ENV_COARSE_BLOCK),
+    ("FINE", ENV_FINE_BLOCK),
+    ("METHOD_NONE", METHOD_NONE),
+    ("METHOD_AO", METHOD_AO),
+    ("METHOD_BENT", METHOD_BENT),
+    ("METHOD_MULTI", METHOD_MULTI),
+    ("VIEW_SHADED", VIEW_SHADED),
+    ("VIEW_AO", VIEW_AO),
+    ("VIEW_SECTOR", VIEW_SECTOR),
+    ("VIEW_BENT", VIEW_BENT),
+    ("VIEW_LIGHTS", VIEW_LIGHTS),
+];
