@@ -22,8 +22,9 @@ pub fn compile_file(dir: &Path, file: &str) -> Result<Vec<u32>, String> {
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_3 as u32);
     options.set_target_spirv(shaderc::SpirvVersion::V1_6);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
-    // Keeps OpName, so a refused binding is named as the GLSL names it.
-    options.set_generate_debug_info();
+    // No debug info: with it the optimizer keeps debug-friendly code and
+    // lavapipe's resolve ran 9× slower (measured 2026-12-16), so refusals
+    // name bindings by number and kind (names where the SPIR-V kept them).
     options.set_warnings_as_errors();
     // The limits and codes the Rust side shares with the shaders (one source).
     for (name, value) in super::shared::DEFINES {

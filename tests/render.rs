@@ -145,6 +145,32 @@ fn shader_dir_compiles_at_start_up() {
     assert!(render(&bad).is_err());
 }
 
+/// Every compute pipeline dispatches with its shader's own workgroup size
+/// (once, a merge of the one stage's reflection dropped it and every pass
+/// launched 64× the groups of an 8×8 shader: 10–50× slower, same image).
+#[test]
+fn compute_pipelines_take_the_shader_s_workgroup_size() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        if !name.ends_with(".comp") {
+            continue;
+        }
+        let spirv = shaders.get(&name).unwrap();
+        let declared = dirocc::gpu::reflect::reflect(&spirv.words).unwrap().local_size.unwrap();
+        let pipeline = dirocc::gpu::Pipeline::compute(&gpu, &spirv).unwrap();
+        assert_eq!(pipeline.local_size, declared, "{name}");
+        assert!(declared.iter().product::<u32>() >= 16, "{name}: {declared:?}");
+        seen += 1;
+    }
+    assert!(seen >= 15, "{seen} compute shaders");
+    common::assert_no_validation_messages(&gpu);
+}
+
 /// A copy of `shaders/` with `tonemap.comp` edited by `edit`.
 fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
     let src = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");

@@ -156,7 +156,12 @@ fn reflect_stages(stages: &[&Spirv]) -> Result<(String, Reflection)> {
         .iter()
         .map(|s| reflect::reflect(&s.words).map_err(|e| Error::Shader(format!("{}: unreadable SPIR-V: {e}", s.name))))
         .collect::<Result<Vec<_>>>()?;
-    let merged = reflect::merge(&each).map_err(|e| Error::Shader(format!("{names}: {e}")))?;
+    let mut merged = reflect::merge(&each).map_err(|e| Error::Shader(format!("{names}: {e}")))?;
+    // `merge` leaves the workgroup size out (a raster pipeline has none);
+    // a compute pipeline is its one stage.
+    if let [one] = each.as_slice() {
+        merged.local_size = one.local_size;
+    }
     Ok((names, merged))
 }
 
@@ -197,7 +202,7 @@ struct Interface {
     shaders: String,
     bindings: Vec<ReflectedBinding>,
     push_size: u32,
-    local_size: [u32; 3],
+    local_size: Option<[u32; 3]>,
 }
 
 impl Interface {
@@ -206,7 +211,7 @@ impl Interface {
         let bindings = set_zero(&shaders, &r)?;
         let push_size = r.push_constant_size.unwrap_or(0);
         check_push(ctx, &shaders, push_size)?;
-        Ok(Interface { shaders, bindings, push_size, local_size: r.local_size.unwrap_or([1, 1, 1]) })
+        Ok(Interface { shaders, bindings, push_size, local_size: r.local_size })
     }
 }
 
@@ -216,8 +221,8 @@ impl Pipeline {
         let name = shader.name.rsplit_once('.').map(|(stem, _)| stem).unwrap_or(&shader.name).to_string();
         let name = name.as_str();
         let iface = Interface::of(ctx, &[shader])?;
-        if iface.local_size == [1, 1, 1] && shader.name.ends_with(".comp") {
-            log::debug!("{}: workgroup size 1×1×1", shader.name);
+        if iface.local_size.is_none() {
+            return Err(Error::Shader(format!("{}: a compute shader without a workgroup size", shader.name)));
         }
         let (set_layout, layout) = layouts(ctx, name, &iface.bindings, iface.push_size)?;
         let module = shader_module(ctx, name, &shader.words)?;
@@ -350,7 +355,8 @@ impl Pipeline {
             bind_point,
             bindings: iface.bindings,
             push_size: iface.push_size,
-            local_size: iface.local_size,
+            // Raster pipelines have none; dispatches need a compute pipeline.
+            local_size: iface.local_size.unwrap_or([1, 1, 1]),
             name: name.into(),
             shaders: iface.shaders,
         })
@@ -373,14 +379,16 @@ impl Pipeline {
     pub fn check_binds(&self, binds: &[Bind]) -> Result<()> {
         for (i, b) in binds.iter().enumerate() {
             match self.bindings.get(i) {
-                None => return Err(Error::Shader(format!(
+                None => {
+                    return Err(Error::Shader(format!(
                     "{}: the pass binds {} resources, the shader declares {} bindings (the first extra: `{}`, a {})",
                     self.shaders,
                     binds.len(),
                     self.bindings.len(),
                     b.what(),
                     b.kind()
-                ))),
+                )))
+                }
                 Some(r) if r.kind != b.kind() => {
                     return Err(Error::Shader(format!(
                         "{}: binding {i}{} is a {} in the shader, the pass binds `{}` there as a {}",

@@ -185,11 +185,14 @@ impl<'a> FrameGraph<'a> {
         self.pass(&name, Queue::Compute).read(id, access).side_effect();
     }
 
-    /// Hands `id` back to a host engine in `layout`, after everything the
-    /// frame did with it (a barrier to all later commands).
-    pub fn hand_back(&mut self, id: ImageId, layout: vk::ImageLayout) {
-        let name = format!("hand back {}", self.desc.resources[id.0 .0].name);
-        self.pass(&name, Queue::Compute).write(id, Access::Handover(layout)).side_effect();
+    /// Hands images back to a host engine, each in its layout, after
+    /// everything the frame did with them (barriers to all later commands):
+    /// one pass with no commands, so a host's per-pass report has one line.
+    pub fn hand_back(&mut self, images: &[(ImageId, vk::ImageLayout)]) {
+        let mut pass = self.pass("hand_back", Queue::Compute).side_effect();
+        for &(id, layout) in images {
+            pass = pass.write(id, Access::Handover(layout));
+        }
     }
 
     /// Records that the scene analysis left a pass out, and why.

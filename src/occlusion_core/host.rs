@@ -108,9 +108,8 @@ impl OcclusionCore {
             if let Some(h) = inputs.albedo {
                 hand_back.push((albedo_id, h));
             }
-            for (id, h) in hand_back {
-                g.hand_back(id, h.final_layout);
-            }
+            let layouts: Vec<_> = hand_back.iter().map(|(id, h)| (*id, h.final_layout)).collect();
+            g.hand_back(&layouts);
             g.execute(&self.gpu, &mut frames[slot], cmd, index)
         })();
         match result {

@@ -1,0 +1,133 @@
+//! The occlusion core recorded by two hosts: the CLI renderer (its own
+//! device and G-buffer pass, dirocc's frame graph) and
+//! `examples/engine_integration.rs` (a separate host: its own instance,
+//! device, G-buffer, frames in flight, no dirocc renderer code). Same scene,
+//! camera and settings: the outputs must agree. Validation and
+//! synchronization validation on in both.
+
+mod common;
+
+#[path = "../examples/engine_integration.rs"]
+#[allow(dead_code)]
+mod host;
+
+use dirocc::cli::{render, RenderArgs, DEFAULT_ENV};
+use dirocc::occlusion::Method;
+use dirocc::passes::resolve::OutputQuantity;
+use std::path::PathBuf;
+
+const VOXELS: u32 = 64;
+
+fn cli_irradiance(size: [u32; 2], env: Option<PathBuf>, method: Method) -> Vec<[f32; 4]> {
+    let mut args = RenderArgs::default();
+    args.width = size[0];
+    args.height = size[1];
+    args.env = env;
+    args.voxels = VOXELS;
+    args.method = method;
+    args.output_quantity = OutputQuantity::Irradiance;
+    args.out = common::temp_path("integration-cli.exr");
+    args.gpu.validate = true;
+    let mut r = render(&args).expect("CLI render");
+    common::assert_no_validation_messages(&r.gpu);
+    r.read_images().unwrap().hdr
+}
+
+fn host_options(size: [u32; 2]) -> host::HostOptions {
+    host::HostOptions {
+        size,
+        frames: 2,
+        validate: true,
+        voxels: VOXELS,
+        method: Method::Multi,
+        quantity: OutputQuantity::Irradiance,
+        ..Default::default()
+    }
+}
+
+/// Largest |a − b| relative to max(|b|, floor) over every channel, where
+/// `floor` is 1e-3 of the image's mean magnitude (so a pixel near zero does
+/// not turn rounding into a large ratio).
+fn max_relative(a: &[[f32; 4]], b: &[[f32; 4]]) -> (f64, usize) {
+    assert_eq!(a.len(), b.len());
+    let mean = b.iter().flat_map(|p| p[..3].iter()).map(|v| v.abs() as f64).sum::<f64>() / (3 * b.len()) as f64;
+    let floor = 1e-3 * mean.max(1e-12);
+    let mut worst = (0.0, 0);
+    for (i, (pa, pb)) in a.iter().zip(b).enumerate() {
+        assert_eq!(pa[3], pb[3], "pixel {i}: geometry mask differs ({} vs {})", pa[3], pb[3]);
+        for c in 0..3 {
+            let r = (pa[c] as f64 - pb[c] as f64).abs() / (pb[c].abs() as f64).max(floor);
+            if r > worst.0 {
+                worst = (r, i);
+            }
+        }
+    }
+    worst
+}
+
+fn run_host(opts: &host::HostOptions) -> host::HostOutput {
+    let out = host::run_host(opts).expect("engine_integration host");
+    assert!(out.validation_messages.is_empty(), "host validation: {:#?}", out.validation_messages);
+    common::assert_all_finite(&out.pixels);
+    out
+}
+
+#[test]
+fn both_hosts_agree_with_the_host_s_position() {
+    let _l = common::lock();
+    let size = [128, 72];
+    let host = run_host(&host_options(size));
+    assert_eq!(host.size, size);
+    let cli = cli_irradiance(size, None, Method::Multi);
+    let (worst, at) = max_relative(&host.pixels, &cli);
+    assert!(worst <= 1e-5, "host vs CLI: max relative difference {worst:.3e} at pixel {at}");
+    // Timings come back once a slot is reused or waited for: every pass of
+    // the first frame is there, and the second frame leaves the prefilters out.
+    let first = &host.timings[0];
+    for pass in ["env_sectors", "voxelize", "cone_trace", "upsample", "resolve"] {
+        assert!(first.pass_ms(pass).is_some(), "{pass} missing from {:?}", first.passes);
+    }
+    let second = &host.timings[1];
+    assert!(second.pass_ms("voxelize").is_none() && second.culled.iter().any(|c| c.name == "voxelize"));
+}
+
+#[test]
+fn host_survives_a_resize_and_an_environment_change() {
+    let _l = common::lock();
+    let env = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/env/city.exr");
+    let mut opts = host_options([128, 72]);
+    opts.frames = 4;
+    opts.resize_at = Some((2, [96, 54]));
+    opts.env_at = Some((3, env.clone()));
+    let host = run_host(&opts);
+    assert_eq!(host.size, [96, 54]);
+    // The environment change re-ran the prefilters and only them.
+    let last = host.timings.last().unwrap();
+    assert!(last.pass_ms("env_sectors").is_some(), "{:?}", last.passes);
+    assert!(last.pass_ms("voxelize").is_none());
+    let cli = cli_irradiance([96, 54], Some(env), Method::Multi);
+    let (worst, at) = max_relative(&host.pixels, &cli);
+    assert!(worst <= 1e-5, "after resize and env change: {worst:.3e} at pixel {at}");
+}
+
+/// Without a position image the core unprojects depth (`position_from_depth`).
+/// With the near plane at 1e-3 of the target distance an f32 depth keeps
+/// the position to ~1e-4 of the view distance, a few hundredths of a voxel
+/// at the cone starts, so the output moves by a few 1e-3 relative where the
+/// occlusion changes fast: measured 4.6e-3 (multi) and 2.8e-3 (ao) at
+/// 128×72 with 64³ voxels; the bound is twice the larger.
+#[test]
+fn reconstructed_position_agrees_to_depth_precision() {
+    let _l = common::lock();
+    let size = [128, 72];
+    let mut opts = host_options(size);
+    opts.method = Method::Ao;
+    opts.provide_position = false;
+    let host = run_host(&opts);
+    let cli = cli_irradiance(size, None, Method::Ao);
+    let (worst, at) = max_relative(&host.pixels, &cli);
+    println!("reconstructed position: max relative difference {worst:.3e} at pixel {at}");
+    assert!(worst > 0.0, "unprojected depth cannot match the rasterized position exactly");
+    assert!(worst <= 1e-2, "reconstructed position: {worst:.3e} at pixel {at}");
+    let _ = DEFAULT_ENV;
+}
