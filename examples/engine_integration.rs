@@ -14,7 +14,9 @@ use ash::vk;
 use dirocc::camera::{Camera, View};
 use dirocc::env::EnvMap;
 use dirocc::occlusion::{Method, TraceParams};
-use dirocc::occlusion_core::{CoreSettings, FrameInputs, HostDevice, HostImage, OcclusionCore};
+use dirocc::occlusion_core::{
+    CoreSettings, FrameInputs, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+};
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::profile::FrameTiming;
 use dirocc::scene::Scene;
@@ -42,6 +44,9 @@ pub struct HostOptions {
     pub env_at: Option<(u32, PathBuf)>,
     /// Whether the G-buffer writes world positions (else the core reconstructs them from depth).
     pub provide_position: bool,
+    /// Hand the core this host's own vertex and index buffers and transforms
+    /// (`Geometry::Host`) instead of the `Scene` (the core's upload helper).
+    pub host_geometry: bool,
     /// Khronos validation with synchronization validation.
     pub validate: bool,
     pub method: Method,
@@ -60,6 +65,7 @@ impl Default for HostOptions {
             resize_at: None,
             env_at: None,
             provide_position: true,
+            host_geometry: false,
             validate: false,
             method: Method::default(),
             quantity: OutputQuantity::Irradiance,
@@ -825,6 +831,8 @@ struct SceneBuffers {
     indices: GpuBuffer,
     instances: GpuBuffer,
     draws: Vec<Draw>,
+    vertex_bytes: u64,
+    index_bytes: u64,
 }
 
 /// The scene flattened for upload, in the scene's instance order (the depth
@@ -894,7 +902,14 @@ impl SceneBuffers {
         }
         let mut made = made.into_iter();
         let mut next = || made.next().expect("one buffer per upload");
-        Ok(SceneBuffers { vertices: next(), indices: next(), instances: next(), draws: flat.draws })
+        Ok(SceneBuffers {
+            vertices: next(),
+            indices: next(),
+            instances: next(),
+            draws: flat.draws,
+            vertex_bytes: flat.vertices.len() as u64 * 4,
+            index_bytes: flat.indices.len() as u64 * 4,
+        })
     }
 
     fn destroy(self, s: &Session) {
@@ -1396,6 +1411,32 @@ struct Rendered {
     timings: Vec<FrameTiming>,
 }
 
+/// This host's buffers as the core's geometry: the drawn instances (the
+/// ones `flatten_scene` kept, in its order) with their transforms.
+fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
+    let drawn = scene.instances.iter().filter(|i| scene.meshes.get(i.mesh).is_some_and(|m| !m.indices.is_empty()));
+    let draws = drawn
+        .zip(&buffers.draws)
+        .map(|(inst, d)| HostDraw {
+            transform: inst.transform,
+            first_index: d.first_index,
+            index_count: d.index_count,
+            vertex_offset: d.vertex_offset,
+        })
+        .collect();
+    HostGeometry {
+        vertices: buffers.vertices.raw,
+        vertex_bytes: buffers.vertex_bytes,
+        // Interleaved position and normal: the position first.
+        vertex_stride: VERTEX_STRIDE,
+        position_offset: 0,
+        indices: buffers.indices.raw,
+        index_bytes: buffers.index_bytes,
+        draws,
+        bounds: scene.bounds(),
+    }
+}
+
 fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Rendered, BoxError> {
     let scene = load_scene(opts)?;
     let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(dirocc::cli::DEFAULT_ENV));
@@ -1413,7 +1454,11 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
         frames_in_flight: FRAMES_IN_FLIGHT,
         ..Default::default()
     };
-    let core = OcclusionCore::new(s.host_device(), &scene, &env, settings)?;
+    let geometry = match (&engine.scene, opts.host_geometry) {
+        (Some(buffers), true) => Geometry::Host(host_geometry(&scene, buffers)),
+        _ => Geometry::Scene(&scene),
+    };
+    let core = OcclusionCore::new(s.host_device(), geometry, &env, settings)?;
     let mut core = IdleCore { core, device: &s.device };
 
     let mut size = opts.size;
@@ -1487,6 +1532,7 @@ Options:
   --resize-at K:WxH     switch to WxH before frame K
   --env-at K:PATH       switch the environment before frame K
   --no-position         no position target: the core reconstructs positions from depth
+  --host-geometry       voxelize this host's own vertex/index buffers (else the core uploads the scene)
   --method M            none | ao | bent-normal | multi (default multi)
   --quantity Q          irradiance | radiance (default irradiance)
   --trace-factor N      1, 2 or 4 full-resolution pixels per traced pixel per axis (default 2)
@@ -1554,6 +1600,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 opts.env_at = Some((k, path.into()));
             }
             "--no-position" => opts.provide_position = false,
+            "--host-geometry" => opts.host_geometry = true,
             "--validate" => opts.validate = true,
             "--method" => opts.method = parse_method(&value()?)?,
             "--quantity" => {

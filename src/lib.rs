@@ -23,7 +23,9 @@ pub use camera::{Camera, View};
 pub use env::EnvMap;
 pub use error::{Error, Result};
 pub use occlusion::{Method, TraceParams};
-pub use occlusion_core::{CoreSettings, FrameInputs, HostDevice, HostImage, OcclusionCore};
+pub use occlusion_core::{
+    CoreSettings, FrameInputs, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+};
 pub use passes::resolve::OutputQuantity;
 pub use profile::{FrameTiming, PassTiming};
 pub use scene::Scene;

@@ -1,9 +1,12 @@
 //! The scene on the GPU: one vertex and one index buffer for all meshes,
 //! an instance table (transform, normal matrix, base colour) and the draws.
+//! Uploaded from a `Scene`, or a host engine's own vertex and index buffers
+//! with an instance table made from its transforms (`HostGeometry`).
 
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
 use crate::graph::{BufferId, FrameGraph, ImportState};
+use crate::scene::Aabb;
 use crate::scene::Scene;
 
 #[repr(C)]
@@ -39,15 +42,109 @@ pub struct SceneGpu {
     pub instances: Buffer,
     pub draws: Vec<Draw>,
     pub triangles: usize,
+    /// Bytes per vertex and where its position (3 × f32) starts.
+    pub vertex_stride: u32,
+    pub position_offset: u32,
+    /// World-space bounds of every drawn vertex.
+    pub bounds: Aabb,
+    /// The vertex and index buffers are a host's (written before, by anything).
+    host_buffers: bool,
+}
+
+/// A host engine's geometry: its vertex and index buffers (kept alive and
+/// unchanged for the core's lifetime) and what to draw from them.
+#[derive(Clone, Debug)]
+pub struct HostGeometry {
+    /// VERTEX_BUFFER usage; each vertex `vertex_stride` bytes with its
+    /// object-space position as three f32 at `position_offset`.
+    pub vertices: vk::Buffer,
+    pub vertex_bytes: u64,
+    pub vertex_stride: u32,
+    pub position_offset: u32,
+    /// INDEX_BUFFER usage, u32 indices.
+    pub indices: vk::Buffer,
+    pub index_bytes: u64,
+    pub draws: Vec<HostDraw>,
+    /// World-space bounds of the drawn geometry: the voxel grid encloses them.
+    pub bounds: Aabb,
+}
+
+/// One indexed draw of a host's geometry.
+#[derive(Clone, Copy, Debug)]
+pub struct HostDraw {
+    /// Object → world.
+    pub transform: glam::Mat4,
+    pub first_index: u32,
+    pub index_count: u32,
+    pub vertex_offset: i32,
 }
 
 impl SceneGpu {
     pub fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
+        let host =
+            if self.host_buffers { ImportState::External(vk::ImageLayout::UNDEFINED) } else { ImportState::Ready };
         SceneResources {
-            vertices: g.import_buffer("vertices", &self.vertices, ImportState::Ready),
-            indices: g.import_buffer("indices", &self.indices, ImportState::Ready),
+            vertices: g.import_buffer("vertices", &self.vertices, host.clone()),
+            indices: g.import_buffer("indices", &self.indices, host),
             instances: g.import_buffer("instances", &self.instances, ImportState::Ready),
         }
+    }
+
+    /// A host's buffers, with an instance table of its transforms.
+    pub fn from_host(gpu: &Gpu, geometry: &HostGeometry) -> Result<SceneGpu> {
+        let g = geometry;
+        if g.vertex_stride < 12 || g.position_offset > g.vertex_stride - 12 {
+            return Err(Error::Invalid(format!(
+                "HostGeometry: a position of 12 bytes at offset {} does not fit a vertex of {} bytes",
+                g.position_offset, g.vertex_stride
+            )));
+        }
+        if !(g.bounds.min.is_finite() && g.bounds.max.is_finite()) || g.bounds.min.cmpgt(g.bounds.max).any() {
+            return Err(Error::Invalid(format!("HostGeometry::bounds {:?} is not a box", g.bounds)));
+        }
+        let index_capacity = g.index_bytes / 4;
+        let mut instances = Vec::new();
+        let mut draws = Vec::new();
+        let mut triangles = 0;
+        for (i, d) in g.draws.iter().enumerate() {
+            if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
+                return Err(Error::Invalid(format!(
+                    "HostGeometry draw {i}: indices {}..+{} in a buffer of {index_capacity} (and a multiple of 3)",
+                    d.first_index, d.index_count
+                )));
+            }
+            if d.index_count == 0 {
+                continue;
+            }
+            draws.push(Draw {
+                instance: instances.len() as u32,
+                index_count: d.index_count,
+                first_index: d.first_index,
+                vertex_offset: d.vertex_offset,
+            });
+            instances.push(GpuInstance {
+                model: d.transform.to_cols_array(),
+                normal_matrix: d.transform.inverse().transpose().to_cols_array(),
+                base_color: [1.0; 4],
+            });
+            triangles += d.index_count as usize / 3;
+        }
+        Ok(SceneGpu {
+            vertices: Buffer::external(gpu, "host vertices", g.vertices, g.vertex_bytes),
+            indices: Buffer::external(gpu, "host indices", g.indices, g.index_bytes),
+            instances: upload_buffer(
+                gpu,
+                "instances",
+                bytemuck::cast_slice(&instances),
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            )?,
+            draws,
+            triangles,
+            vertex_stride: g.vertex_stride,
+            position_offset: g.position_offset,
+            bounds: g.bounds,
+            host_buffers: true,
+        })
     }
 
     pub fn upload(gpu: &Gpu, scene: &Scene) -> Result<SceneGpu> {
@@ -109,6 +206,10 @@ impl SceneGpu {
             )?,
             draws,
             triangles,
+            vertex_stride: 24,
+            position_offset: 0,
+            bounds: scene.bounds(),
+            host_buffers: false,
         })
     }
 }

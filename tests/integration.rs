@@ -110,6 +110,23 @@ fn host_survives_a_resize_and_an_environment_change() {
     assert!(worst <= 1e-5, "after resize and env change: {worst:.3e} at pixel {at}");
 }
 
+/// The core voxelizes the host's own vertex and index buffers (its stride,
+/// its transforms): the same triangles give the same voxels and image.
+#[test]
+fn host_geometry_voxelizes_like_the_upload_helper() {
+    let _l = common::lock();
+    let size = [128, 72];
+    let mut opts = host_options(size);
+    opts.method = Method::Ao;
+    opts.host_geometry = true;
+    let host = run_host(&opts);
+    let first = &host.timings[0];
+    assert!(first.pass_ms("voxelize").is_some(), "{:?}", first.passes);
+    let cli = cli_irradiance(size, None, Method::Ao);
+    let (worst, at) = max_relative(&host.pixels, &cli);
+    assert!(worst <= 1e-5, "host geometry: {worst:.3e} at pixel {at}");
+}
+
 /// Without a position image the core unprojects depth (`position_from_depth`).
 /// With the near plane at 1e-3 of the target distance an f32 depth keeps
 /// the position to ~1e-4 of the view distance, a few hundredths of a voxel

@@ -4,7 +4,8 @@
 mod common;
 
 use dirocc::env::{irradiance_reference, EnvMap};
-use dirocc::passes::env_irradiance::{EnvIrradiancePass, EnvTables};
+use dirocc::passes::env_irradiance::EnvIrradiancePass;
+use dirocc::passes::env_tables::EnvTables;
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 

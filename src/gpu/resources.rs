@@ -79,9 +79,17 @@ pub struct Buffer {
     pub size: u64,
     pub name: String,
     allocation: Option<Allocation>,
+    /// False for a host's buffer (`Buffer::external`), never destroyed here.
+    owned: bool,
 }
 
 impl Buffer {
+    /// A host's buffer of `size` bytes, for the frame graph to bind and
+    /// order; never destroyed here.
+    pub fn external(ctx: &Gpu, name: &str, raw: vk::Buffer, size: u64) -> Buffer {
+        Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: None, owned: false }
+    }
+
     pub fn new(
         ctx: &Gpu,
         name: &str,
@@ -106,7 +114,7 @@ impl Buffer {
         unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
             .vk("vkBindBufferMemory")?;
         ctx.name(raw, name);
-        Ok(Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: Some(allocation) })
+        Ok(Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: Some(allocation), owned: true })
     }
 
     /// A host-visible buffer filled with `data` (meshes, tables, staging).
@@ -145,6 +153,9 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        if !self.owned {
+            return;
+        }
         // SAFETY: owners drop buffers only after the frames using them completed
         // (frame fences are waited for before resources are released).
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };

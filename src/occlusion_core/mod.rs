@@ -13,6 +13,7 @@ mod made;
 mod wiring;
 
 pub use crate::gpu::HostDevice;
+pub use crate::scene_gpu::{HostDraw, HostGeometry};
 pub use host::{FrameInputs, HostImage};
 pub(crate) use made::{Made, Product};
 pub(crate) use wiring::{CaptureItem, FrameRequest};
@@ -25,8 +26,9 @@ use crate::graph::{ExecutedFrame, FrameResources, ResourceStates};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::Method;
 use crate::passes::cone_trace::{ConeTracePass, VISIBILITY_FORMAT};
-use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::EnvSectorsPass;
+use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer_downsample::GBufferDownsamplePass;
 use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::position_from_depth::PositionFromDepthPass;
@@ -203,6 +205,14 @@ struct Lighting {
     residual: Option<Residual>,
 }
 
+/// Where the voxelized geometry comes from.
+pub enum Geometry<'a> {
+    /// Uploaded by the core (the upload helper).
+    Scene(&'a Scene),
+    /// The host's own vertex and index buffers and transforms.
+    Host(HostGeometry),
+}
+
 pub struct OcclusionCore {
     pub gpu: Gpu,
     settings: CoreSettings,
@@ -238,14 +248,18 @@ impl OcclusionCore {
     /// A core on a host engine's device (the library's entry point).
     /// `scene` is uploaded (the upload helper); `env` is a lat-long map
     /// (`EnvMap::load` reads an EXR path).
-    pub fn new(host: HostDevice, scene: &Scene, env: &EnvMap, settings: CoreSettings) -> Result<OcclusionCore> {
+    pub fn new(host: HostDevice, geometry: Geometry, env: &EnvMap, settings: CoreSettings) -> Result<OcclusionCore> {
         let gpu = crate::gpu::Context::from_host(host)?;
-        OcclusionCore::on(&gpu, &Shaders::embedded(), scene, env, settings)
+        OcclusionCore::on(&gpu, &Shaders::embedded(), geometry, env, settings)
     }
 
     /// A core on a dirocc context (the CLI renderer's path).
-    pub fn on(gpu: &Gpu, shaders: &Shaders, scene: &Scene, env: &EnvMap, settings: CoreSettings) -> Result<Self> {
+    pub fn on(gpu: &Gpu, shaders: &Shaders, geometry: Geometry, env: &EnvMap, settings: CoreSettings) -> Result<Self> {
         settings.check()?;
+        let scene = match &geometry {
+            Geometry::Scene(scene) => SceneGpu::upload(gpu, scene)?,
+            Geometry::Host(host) => SceneGpu::from_host(gpu, host)?,
+        };
         let frames =
             (0..settings.frames_in_flight).map(|_| FrameResources::new(gpu, MAX_PASSES)).collect::<Result<_>>()?;
         let cone_set = ConeSet::new(settings.cones).map_err(Error::Invalid)?;
@@ -255,11 +269,17 @@ impl OcclusionCore {
         let traces = settings.traces();
         // Only what a pass will read is built: voxels serve occlusion and the voxel view.
         let voxels = if traces || settings.voxel_view {
-            let grid = VoxelGrid::enclosing(scene.bounds(), settings.voxels).map_err(Error::Invalid)?;
+            let grid = VoxelGrid::enclosing(scene.bounds, settings.voxels).map_err(Error::Invalid)?;
             Some(Voxels {
                 grid,
                 image: VoxelizePass::create_volume(gpu, &grid)?,
-                voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer)?,
+                voxelize: VoxelizePass::new(
+                    gpu,
+                    shaders,
+                    settings.voxelizer,
+                    scene.vertex_stride,
+                    scene.position_offset,
+                )?,
                 mips: VoxelMipsPass::new(gpu, shaders)?,
                 debug: match settings.voxel_view {
                     true => Some(VoxelDebugPass::new(gpu, shaders)?),
@@ -289,7 +309,7 @@ impl OcclusionCore {
             env_irradiance: EnvIrradiancePass::new(gpu, shaders)?,
             resolve: ResolvePass::new(gpu, shaders)?,
             position_from_depth: PositionFromDepthPass::new(gpu, shaders)?,
-            scene: SceneGpu::upload(gpu, scene)?,
+            scene,
             env: EnvGpu::upload(gpu, env)?,
             irradiance: EnvIrradiancePass::create_map(gpu)?,
             made: Made::default(),

@@ -4,7 +4,7 @@
 //! like the classic map, so bilinear lookups never cross tiles).
 //! Shaders: `env_sectors.comp`, `env_sectors_probe.comp` (`sectors.glsl`).
 
-use super::env_irradiance::EnvTables;
+use super::env_tables::EnvTables;
 use super::tables::ConeTable;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Bind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};

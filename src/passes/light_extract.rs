@@ -11,7 +11,7 @@
 //! The tables the prefilters read, L·dω of every texel and the block sums
 //! over all of them, are this pass's.
 
-use super::env_irradiance::EnvTables;
+use super::env_tables::EnvTables;
 use crate::env::lights::Extraction;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};

@@ -5,6 +5,7 @@
 pub mod cone_trace;
 pub mod env_irradiance;
 pub mod env_sectors;
+pub mod env_tables;
 pub mod gbuffer;
 pub mod gbuffer_downsample;
 pub mod light_extract;

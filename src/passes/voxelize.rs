@@ -43,7 +43,15 @@ pub struct VoxelizePass {
 }
 
 impl VoxelizePass {
-    pub fn new(gpu: &Gpu, shaders: &Shaders, choice: VoxelizerChoice) -> Result<Self> {
+    /// For vertices of `vertex_stride` bytes with the position (3 × f32) at
+    /// `position_offset` (dirocc's own scene upload: 24 and 0).
+    pub fn new(
+        gpu: &Gpu,
+        shaders: &Shaders,
+        choice: VoxelizerChoice,
+        vertex_stride: u32,
+        position_offset: u32,
+    ) -> Result<Self> {
         let info = &gpu.info;
         let missing = |what: &str| Error::MissingFeature { device: info.name.clone(), what: what.into() };
         if !info.geometry_shader {
@@ -71,8 +79,8 @@ impl VoxelizePass {
             vertex: &vert,
             fragment: &frag,
             geometry: Some(&geom),
-            vertex_stride: 24,
-            attributes: &[(0, vk::Format::R32G32B32_SFLOAT, 0)],
+            vertex_stride,
+            attributes: &[(0, vk::Format::R32G32B32_SFLOAT, position_offset)],
             color_formats: &[],
             depth_format: None,
             cull: vk::CullModeFlags::NONE,

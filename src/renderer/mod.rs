@@ -18,8 +18,9 @@ use crate::error::{Error, Result};
 use crate::gpu::{Buffer, FrameSlot, Gpu};
 use crate::graph::{to_dot, FrameGraph, ImageId};
 use crate::occlusion::{Method, TraceParams};
-use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, OcclusionCore};
-use crate::passes::env_irradiance::{EnvGpu, EnvIrradiancePass};
+use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, Geometry, OcclusionCore};
+use crate::passes::env_irradiance::EnvIrradiancePass;
+use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer::GBufferPass;
 use crate::passes::readback;
 use crate::passes::resolve::OutputQuantity;
@@ -163,7 +164,7 @@ impl Renderer {
     ) -> Result<Renderer> {
         settings.check()?;
         let made_for = settings.core();
-        let core = OcclusionCore::on(gpu, shaders, scene, env, made_for)?;
+        let core = OcclusionCore::on(gpu, shaders, Geometry::Scene(scene), env, made_for)?;
         // The core checks the per-frame half when a frame asks for it; a
         // constructor should refuse what the first frame would.
         core.check_request(&settings.request())?;

@@ -38,7 +38,7 @@ pub fn voxelize_on_gpu(
     choice: VoxelizerChoice,
 ) -> Result<GpuVoxels> {
     let scene_gpu = SceneGpu::upload(gpu, scene)?;
-    let voxelize = VoxelizePass::new(gpu, shaders, choice)?;
+    let voxelize = VoxelizePass::new(gpu, shaders, choice, 24, 0)?;
     let mips = VoxelMipsPass::new(gpu, shaders)?;
     let image = VoxelizePass::create_volume(gpu, &grid)?;
     let buffers: Vec<Buffer> = (0..grid.mip_levels())
