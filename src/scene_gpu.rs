@@ -19,6 +19,20 @@ pub struct GpuInstance {
 // Must match `struct Instance` in gbuffer.vert (std430).
 const _: () = assert!(std::mem::size_of::<GpuInstance>() == 144);
 
+impl GpuInstance {
+    fn new(model: glam::Mat4, base_color: [f32; 4]) -> GpuInstance {
+        GpuInstance {
+            model: model.to_cols_array(),
+            normal_matrix: model.inverse().transpose().to_cols_array(),
+            base_color,
+        }
+    }
+}
+
+fn upload_instances(gpu: &Gpu, instances: &[GpuInstance]) -> Result<Buffer> {
+    upload_buffer(gpu, "instances", bytemuck::cast_slice(instances), vk::BufferUsageFlags::STORAGE_BUFFER)
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct Draw {
     pub instance: u32,
@@ -122,22 +136,13 @@ impl SceneGpu {
                 first_index: d.first_index,
                 vertex_offset: d.vertex_offset,
             });
-            instances.push(GpuInstance {
-                model: d.transform.to_cols_array(),
-                normal_matrix: d.transform.inverse().transpose().to_cols_array(),
-                base_color: [1.0; 4],
-            });
+            instances.push(GpuInstance::new(d.transform, [1.0; 4]));
             triangles += d.index_count as usize / 3;
         }
         Ok(SceneGpu {
             vertices: Buffer::external(gpu, "host vertices", g.vertices, g.vertex_bytes),
             indices: Buffer::external(gpu, "host indices", g.indices, g.index_bytes),
-            instances: upload_buffer(
-                gpu,
-                "instances",
-                bytemuck::cast_slice(&instances),
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-            )?,
+            instances: upload_instances(gpu, &instances)?,
             draws,
             triangles,
             vertex_stride: g.vertex_stride,
@@ -184,13 +189,8 @@ impl SceneGpu {
             if count == 0 {
                 continue;
             }
-            let normal_matrix = inst.transform.inverse().transpose();
             draws.push(Draw { instance: instances.len() as u32, index_count: count, first_index, vertex_offset });
-            instances.push(GpuInstance {
-                model: inst.transform.to_cols_array(),
-                normal_matrix: normal_matrix.to_cols_array(),
-                base_color: inst.base_color,
-            });
+            instances.push(GpuInstance::new(inst.transform, inst.base_color));
             triangles += count as usize / 3;
         }
         let usage_v = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -198,12 +198,7 @@ impl SceneGpu {
         Ok(SceneGpu {
             vertices: upload_buffer(gpu, "vertices", bytemuck::cast_slice(&vertices), usage_v)?,
             indices: upload_buffer(gpu, "indices", bytemuck::cast_slice(&indices), usage_i)?,
-            instances: upload_buffer(
-                gpu,
-                "instances",
-                bytemuck::cast_slice(&instances),
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-            )?,
+            instances: upload_instances(gpu, &instances)?,
             draws,
             triangles,
             vertex_stride: 24,

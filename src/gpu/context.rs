@@ -217,21 +217,8 @@ impl Context {
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let debug_device = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
 
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        })
-        .map_err(|source| Error::Alloc { name: "allocator".into(), source })?;
-
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        // SAFETY: valid device and create info.
-        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let allocator = new_allocator(&instance, &device, physical)?;
+        let command_pool = one_shot_pool(&device, queue_family)?;
         if let Some(d) = &debug_device {
             let info = vk::DebugUtilsObjectNameInfoEXT::default()
                 .object_handle(command_pool)
@@ -308,23 +295,9 @@ impl Context {
         info.conservative_rasterization &= conservative_rasterization;
         let allocator = match allocator {
             Some(a) => a,
-            None => Arc::new(Mutex::new(
-                Allocator::new(&AllocatorCreateDesc {
-                    instance: instance.clone(),
-                    device: device.clone(),
-                    physical_device: physical,
-                    debug_settings: Default::default(),
-                    buffer_device_address: false,
-                    allocation_sizes: Default::default(),
-                })
-                .map_err(|source| Error::Alloc { name: "allocator".into(), source })?,
-            )),
+            None => Arc::new(Mutex::new(new_allocator(&instance, &device, physical)?)),
         };
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        // SAFETY: the host's device is valid; the pool is dirocc's own.
-        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let command_pool = one_shot_pool(&device, queue_family)?;
         let samplers = super::resources::create_samplers(&device)?;
         Ok(Arc::new(Context {
             entry,
@@ -385,6 +358,27 @@ impl Context {
         // SAFETY: valid device.
         unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
     }
+}
+
+fn new_allocator(instance: &ash::Instance, device: &ash::Device, physical: vk::PhysicalDevice) -> Result<Allocator> {
+    Allocator::new(&AllocatorCreateDesc {
+        instance: instance.clone(),
+        device: device.clone(),
+        physical_device: physical,
+        debug_settings: Default::default(),
+        buffer_device_address: false,
+        allocation_sizes: Default::default(),
+    })
+    .map_err(|source| Error::Alloc { name: "allocator".into(), source })
+}
+
+/// The pool of `Context::one_shot` (uploads), dirocc's own on any device.
+fn one_shot_pool(device: &ash::Device, queue_family: u32) -> Result<vk::CommandPool> {
+    let pool_info = vk::CommandPoolCreateInfo::default()
+        .queue_family_index(queue_family)
+        .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+    // SAFETY: valid device and create info.
+    unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")
 }
 
 fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) -> Result<DeviceInfo> {
