@@ -12,6 +12,11 @@ pub struct View {
     pub eye: Vec3,
 }
 
+/// Largest magnitude of an eye, target or up coordinate: squared distances
+/// (and the far plane, 1000 times the distance to the target) stay finite in
+/// f32, so the view matrix does too.
+pub const MAX_COORDINATE: f32 = 1e18;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vec3,
@@ -54,12 +59,25 @@ impl Camera {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        let forward = self.target - self.eye;
-        if !(self.eye.is_finite() && self.target.is_finite() && self.up.is_finite()) {
-            return Err("camera eye, target and up must be finite".into());
+        let xyz = |v: Vec3| format!("{:?},{:?},{:?}", v.x, v.y, v.z);
+        for (name, v) in [("eye", self.eye), ("target", self.target), ("up vector", self.up)] {
+            if !v.abs().cmple(Vec3::splat(MAX_COORDINATE)).all() {
+                return Err(format!(
+                    "camera {name} {} is out of range: each coordinate must be finite and at most {MAX_COORDINATE:e} in magnitude",
+                    xyz(v)
+                ));
+            }
         }
+        let forward = self.target - self.eye;
         if forward.length() < 1e-9 {
             return Err("camera eye and target coincide".into());
+        }
+        // Too short to square in f32 is as good as zero: it gives no direction.
+        if self.up.length_squared() == 0.0 {
+            return Err(format!(
+                "camera up vector {} is zero; it must point up in the image, e.g. 0,1,0",
+                xyz(self.up)
+            ));
         }
         if forward.cross(self.up).length() < 1e-9 * forward.length() * self.up.length().max(1e-9) {
             return Err("camera up vector is parallel to the viewing direction".into());
@@ -68,5 +86,50 @@ impl Camera {
             return Err(format!("vertical field of view {} is not in (0, 180) degrees", self.fov_y_deg));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera(eye: Vec3, target: Vec3, up: Vec3) -> Camera {
+        Camera { eye, target, up, fov_y_deg: 45.0 }
+    }
+
+    #[test]
+    fn validate_names_the_bad_vector() {
+        let (eye, target, up) = (Vec3::new(0.0, 1.0, 4.0), Vec3::ZERO, Vec3::Y);
+        assert_eq!(camera(eye, target, up).validate(), Ok(()));
+        let far = Vec3::new(1e30, 0.0, 0.0);
+        for (cam, name) in [
+            (camera(far, target, up), "camera eye 1e30,0.0,0.0"),
+            (camera(eye, -far, up), "camera target -1e30,-0.0,-0.0"),
+            (camera(eye, target, far), "camera up vector 1e30,0.0,0.0"),
+            (camera(Vec3::new(f32::NAN, 0.0, 0.0), target, up), "camera eye NaN,0.0,0.0"),
+            (camera(eye, Vec3::new(0.0, f32::INFINITY, 0.0), up), "camera target 0.0,inf,0.0"),
+        ] {
+            let err = cam.validate().unwrap_err();
+            assert_eq!(
+                err,
+                format!("{name} is out of range: each coordinate must be finite and at most 1e18 in magnitude")
+            );
+        }
+        // At the limit the view is still finite.
+        let edge = camera(Vec3::splat(1e18), Vec3::splat(-1e18), Vec3::new(-1e18, 1e18, 0.0));
+        assert_eq!(edge.validate(), Ok(()));
+        assert!(edge.view_proj(1.5).is_finite());
+    }
+
+    #[test]
+    fn validate_calls_a_zero_up_vector_zero() {
+        let (eye, target) = (Vec3::new(0.0, 1.0, 4.0), Vec3::ZERO);
+        for up in [Vec3::ZERO, Vec3::new(0.0, -0.0, 0.0), Vec3::new(1e-30, 0.0, 0.0)] {
+            let err = camera(eye, target, up).validate().unwrap_err();
+            assert!(err.starts_with("camera up vector ") && err.contains("is zero"), "{err}");
+            assert!(!err.contains("parallel"), "{err}");
+        }
+        let err = camera(eye, target, Vec3::new(0.0, -1.0, -4.0)).validate().unwrap_err();
+        assert!(err.contains("parallel"), "{err}");
     }
 }

@@ -170,13 +170,13 @@ pub struct RenderArgs {
     pub height: u32,
     /// Camera position (default: framing the scene bounds; for the default
     /// scene 2.8,2.3,4.4 looking at 0,0.45,0.2).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub eye: Option<Vec3>,
     /// Point looked at (default: the centre of the scene bounds).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub target: Option<Vec3>,
     /// Camera up vector (default: the glTF camera's, else 0,1,0).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub up: Option<Vec3>,
     /// Vertical field of view in degrees (default: the glTF camera's, else 45).
     #[arg(long, value_name = "DEG")]
@@ -286,18 +286,24 @@ pub fn run(cli: Cli) -> Result<()> {
             let renderer = loaded.renderer(&render)?;
             let text = renderer.dot()?;
             if dot {
-                print!("{text}");
+                print_stdout(&text)
             } else {
-                println!(
-                    "{}",
-                    text.lines()
-                        .filter(|l| l.contains("label=\"") && l.contains("shape=box"))
-                        .collect::<Vec<_>>()
-                        .join("\n")
-                );
+                let boxes: Vec<&str> =
+                    text.lines().filter(|l| l.contains("label=\"") && l.contains("shape=box")).collect();
+                print_stdout(&(boxes.join("\n") + "\n"))
             }
-            Ok(())
         }
+    }
+}
+
+/// Writes `text` to stdout. A reader that has gone away (`dirocc graph --dot
+/// | head -1`) ends the output quietly; `print!` would panic.
+fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::file("stdout", e)),
+        _ => Ok(()),
     }
 }
 
@@ -518,5 +524,34 @@ fn yes(b: bool) -> &'static str {
         "yes"
     } else {
         "no"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn render_args(args: &[&str]) -> std::result::Result<RenderArgs, clap::Error> {
+        let argv = ["dirocc", "render"].iter().chain(args).copied();
+        match Cli::try_parse_from(argv)?.command {
+            Some(Command::Render(a)) => Ok(a),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn vector_flags_take_negative_components() {
+        let a = render_args(&["--eye", "-1,-2,-3e-1", "--target", "-0.3,0.5,-0.5", "--up", "-0,-1,0"]).unwrap();
+        assert_eq!(a.eye, Some(Vec3::new(-1.0, -2.0, -0.3)));
+        assert_eq!(a.target, Some(Vec3::new(-0.3, 0.5, -0.5)));
+        assert_eq!(a.up, Some(Vec3::new(-0.0, -1.0, 0.0)));
+        // The flags after a vector are still flags.
+        let a = render_args(&["--target", "-1,0,0", "--width", "64"]).unwrap();
+        assert_eq!((a.target, a.width), (Some(Vec3::new(-1.0, 0.0, 0.0)), 64));
+        // A flag where the vector should be is taken as the value, and refused.
+        let err = render_args(&["--eye", "--validate"]).unwrap_err().to_string();
+        assert!(err.contains("--eye") && err.contains("\"--validate\""), "{err}");
+        let err = render_args(&["--up", "-x,0,0"]).unwrap_err().to_string();
+        assert!(err.contains("--up") && err.contains("\"-x\""), "{err}");
     }
 }

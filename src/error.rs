@@ -2,7 +2,7 @@
 //! which pass, which limit, which package to install.
 
 use ash::vk;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -64,4 +64,33 @@ impl Error {
     pub fn file(path: impl Into<PathBuf>, msg: impl std::fmt::Display) -> Self {
         Error::File { path: path.into(), msg: msg.to_string() }
     }
+}
+
+/// Why an input `path` is refused before it is opened, if it exists but is
+/// not a regular file (symbolic links followed): reading a FIFO blocks until
+/// something writes to it, and a device need never end. `wanted` names what
+/// a file there should be ("a glTF file"). `None` for a regular file, or for
+/// a path whose metadata cannot be read (opening it reports why).
+pub fn not_a_regular_file(path: &Path, wanted: &str) -> Option<String> {
+    let kind = std::fs::metadata(path).ok()?.file_type();
+    if kind.is_file() {
+        return None;
+    }
+    if kind.is_dir() {
+        return Some(format!("is a directory, not {wanted}"));
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let what = [
+            (kind.is_fifo(), "a FIFO"),
+            (kind.is_char_device(), "a character device"),
+            (kind.is_block_device(), "a block device"),
+            (kind.is_socket(), "a socket"),
+        ];
+        if let Some((_, what)) = what.iter().find(|(is, _)| *is) {
+            return Some(format!("is not a regular file ({what})"));
+        }
+    }
+    Some("is not a regular file".to_string())
 }

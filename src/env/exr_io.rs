@@ -17,6 +17,9 @@ impl EnvMap {
     /// uint; alpha and other channels are ignored), then clamps as
     /// [`EnvMap::from_rgb`] does.
     pub fn load_exr(path: &Path) -> Result<EnvMap, EnvError> {
+        if let Some(what) = crate::error::not_a_regular_file(path, "an OpenEXR file") {
+            return Err(EnvError::NotAFile { path: path.to_path_buf(), what });
+        }
         // The decoder indexes with header-provided sizes; a malformed file
         // must become an error, not take the renderer down.
         let (width, height, rgb) = catch_unwind(AssertUnwindSafe(|| read_rgb(path))).unwrap_or_else(|payload| {
@@ -213,5 +216,17 @@ mod tests {
         std::fs::remove_file(&path).ok();
         assert!(matches!(err, EnvError::MissingChannels { .. }), "{err}");
         assert!(err.to_string().contains("Y"), "{err}");
+    }
+
+    #[test]
+    fn paths_that_are_not_regular_files_are_refused_up_front() {
+        let dir = temp_path("dir", "exr");
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = EnvMap::load_exr(&dir).unwrap_err().to_string();
+        std::fs::remove_dir(&dir).ok();
+        assert_eq!(err, format!("env {}: is a directory, not an OpenEXR file", dir.display()));
+
+        let err = EnvMap::load_exr(Path::new("/dev/null")).unwrap_err().to_string();
+        assert_eq!(err, "env /dev/null: is not a regular file (a character device)");
     }
 }

@@ -33,6 +33,8 @@ pub enum EnvError {
     SizeMismatch { name: String, width: u32, height: u32, expected: usize, got: usize },
     #[error("env {}: cannot write OpenEXR: {reason}", path.display())]
     Write { path: PathBuf, reason: String },
+    #[error("env {}: {what}", path.display())]
+    NotAFile { path: PathBuf, what: String },
 }
 
 /// An equirectangular environment map. Row 0 is the top (+Y); texels are

@@ -16,6 +16,9 @@ fn is_tolerated_extension(name: &str) -> bool {
 }
 
 pub(super) fn load(path: &Path) -> Result<Scene, SceneError> {
+    if let Some(what) = crate::error::not_a_regular_file(path, "a glTF file") {
+        return Err(SceneError::NotAFile { path: path.to_path_buf(), what });
+    }
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
     // The gltf crate indexes buffers with file-provided offsets and has
     // `unreachable!` arms for invalid enums; a bad file must stay an error.

@@ -203,3 +203,15 @@ fn node_cycle_is_an_error_not_a_hang() {
     let err = result.unwrap_err();
     assert!(matches!(err, SceneError::BadNode { .. }), "{err}");
 }
+
+#[test]
+fn paths_that_are_not_regular_files_are_refused_up_front() {
+    let dir = temp_path("dir", "glb");
+    std::fs::create_dir_all(&dir).unwrap();
+    let err = Scene::load(&dir).unwrap_err().to_string();
+    std::fs::remove_dir(&dir).ok();
+    assert_eq!(err, format!("scene {}: is a directory, not a glTF file", dir.display()));
+
+    let err = Scene::load(std::path::Path::new("/dev/null")).unwrap_err().to_string();
+    assert_eq!(err, "scene /dev/null: is not a regular file (a character device)");
+}

@@ -30,6 +30,10 @@ pub enum SceneError {
     BadNode { path: PathBuf, node: usize, reason: String },
     #[error("scene {}: mesh {mesh} primitive {primitive}: {reason}", path.display())]
     BadPrimitive { path: PathBuf, mesh: usize, primitive: usize, reason: String },
+    #[error("scene {}: {what}", path.display())]
+    NotAFile { path: PathBuf, what: String },
+    #[error("scene {spec}: {reason}")]
+    Generated { spec: String, reason: String },
 }
 
 /// Triangle mesh in object space. `normals` has one unit vector per
@@ -93,10 +97,15 @@ impl Scene {
     /// `procedural::generated`) or a glTF path.
     pub fn from_spec(spec: &str) -> Result<Scene, SceneError> {
         if let Some(n) = spec.strip_prefix("generated:") {
-            let count = n.trim().parse::<usize>().map_err(|e| SceneError::Parse {
-                path: PathBuf::from(spec),
-                reason: format!("generated:N needs a triangle count: {e}"),
-            })?;
+            let max = procedural::MAX_GENERATED_TRIANGLES;
+            let error = |reason: String| SceneError::Generated { spec: spec.to_string(), reason };
+            let count = n
+                .trim()
+                .parse::<usize>()
+                .map_err(|e| error(format!("generated:N needs a triangle count from 0 to {max}: {e}")))?;
+            if count > max {
+                return Err(error(format!("generated:N makes at most {max} triangles, not {count}")));
+            }
             return Ok(procedural::generated(count));
         }
         Scene::load(Path::new(spec))

@@ -166,6 +166,12 @@ pub fn default_scene() -> Scene {
     scene
 }
 
+/// Most triangles `generated:N` builds: about 9,000 sphere instances, each a
+/// draw and an instance-table entry (the paper's 267,000 is 121 of them).
+/// The count comes from the command line, so it is bounded before anything
+/// is allocated.
+pub const MAX_GENERATED_TRIANGLES: usize = 20_000_000;
+
 /// A benchmark scene of about `triangles` triangles: a square field of
 /// spheres (one shared mesh, instanced) on a ground plane. Timings against
 /// triangle count use it (`--scene generated:267000`, the paper's count).

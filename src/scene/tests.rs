@@ -179,3 +179,17 @@ fn asset_models_load_when_present() {
         }
     }
 }
+
+#[test]
+fn generated_count_is_bounded_before_anything_is_built() {
+    for spec in ["generated:18446744073709551615", "generated:20000001"] {
+        let err = Scene::from_spec(spec).expect_err(spec).to_string();
+        assert!(err.contains(spec) && err.contains("at most 20000000 triangles"), "{err}");
+        assert!(!err.contains("glTF"), "{err}");
+    }
+    let err = Scene::from_spec("generated:lots").unwrap_err().to_string();
+    assert!(err.contains("generated:lots") && err.contains("triangle count") && !err.contains("glTF"), "{err}");
+    // The paper's count and the limit itself still build.
+    assert!(Scene::from_spec("generated:267000").unwrap().triangle_count() >= 267_000);
+    assert!(Scene::from_spec("generated:20000000").unwrap().triangle_count() >= 20_000_000);
+}

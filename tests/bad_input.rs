@@ -1,0 +1,302 @@
+//! Bad input at the command line (issue 13): each case runs the binary as a
+//! child under a timeout, so a regression that blocks (a FIFO read) fails the
+//! test instead of hanging it, and checks that the error names the flag or
+//! file and the fault, and that nothing was written to `--out`.
+
+mod common;
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+struct Run {
+    status: ExitStatus,
+    stdout: String,
+    stderr: String,
+}
+
+fn dirocc(args: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_dirocc"));
+    cmd.args(args).env("RUST_BACKTRACE", "0");
+    cmd
+}
+
+/// Waits up to `TIMEOUT` for `child`, killing it and failing past that.
+fn wait_or_kill(child: &mut Child, what: &str) -> ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if start.elapsed() > TIMEOUT {
+            child.kill().ok();
+            child.wait().ok();
+            panic!("{what}: still running after {TIMEOUT:?}; killed");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Drains a pipe on its own thread so that the child never blocks on a full one.
+fn drain(pipe: Option<impl Read + Send + 'static>) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut text = String::new();
+        if let Some(mut p) = pipe {
+            let mut bytes = Vec::new();
+            p.read_to_end(&mut bytes).ok();
+            text = String::from_utf8_lossy(&bytes).into_owned();
+        }
+        text
+    })
+}
+
+fn run(args: &[&str]) -> Run {
+    let what = format!("dirocc {}", args.join(" "));
+    let mut child = dirocc(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let (out, err) = (drain(child.stdout.take()), drain(child.stderr.take()));
+    let status = wait_or_kill(&mut child, &what);
+    Run { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
+}
+
+/// A fresh output path under the test directory, removed if a previous run left it.
+fn out_path(name: &str) -> PathBuf {
+    let p = common::temp_path(name);
+    let _ = std::fs::remove_file(&p);
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Exit status 1 (an `error:` line, not a panic or a signal), every `wanted`
+/// piece in stderr, none of `unwanted`, and no `out` file.
+fn assert_refused(r: &Run, out: &Path, wanted: &[&str], unwanted: &[&str]) {
+    let err = &r.stderr;
+    assert_eq!(r.status.code(), Some(1), "exit {:?} (a signal if None)\nstderr:\n{err}", r.status);
+    assert!(err.contains("error: "), "no error line:\n{err}");
+    assert!(!err.contains("panicked"), "panicked:\n{err}");
+    for w in wanted {
+        assert!(err.contains(w), "stderr lacks {w:?}:\n{err}");
+    }
+    for u in unwanted {
+        assert!(!err.contains(u), "stderr has {u:?}:\n{err}");
+    }
+    assert!(!out.exists(), "{} was written on failure", out.display());
+}
+
+const SMALL: [&str; 8] = ["--width", "32", "--height", "18", "--voxels", "32", "--trace-scale", "1"];
+
+fn render_args<'a>(extra: &[&'a str], out: &'a Path) -> Vec<&'a str> {
+    let mut args = vec!["render"];
+    args.extend_from_slice(&SMALL);
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", s(out)]);
+    args
+}
+
+// 1. `generated:N` is bounded before anything is allocated.
+
+#[test]
+fn generated_scene_count_is_bounded() {
+    let out = out_path("generated-huge.png");
+    let r = run(&render_args(&["--scene", "generated:18446744073709551615"], &out));
+    assert_refused(&r, &out, &["generated:18446744073709551615", "at most 20000000 triangles"], &["glTF"]);
+
+    let out = out_path("generated-voxelize.npy");
+    let r = run(&["voxelize", "--reference", "--voxels", "32", "--scene", "generated:20000001", "--out", s(&out)]);
+    assert_refused(&r, &out, &["generated:20000001", "at most 20000000 triangles"], &[]);
+}
+
+// 2. Paths that are not regular files are refused before they are opened.
+
+fn fifo(name: &str) -> PathBuf {
+    let path = common::temp_path(name);
+    let _ = std::fs::remove_file(&path);
+    let status = Command::new("mkfifo").arg(&path).status().expect("mkfifo (coreutils)");
+    assert!(status.success(), "mkfifo {}: {status}", path.display());
+    path
+}
+
+#[test]
+fn fifo_scene_is_refused_without_blocking() {
+    let pipe = fifo("scene-fifo.glb");
+    let out = out_path("scene-fifo.png");
+    let r = run(&render_args(&["--scene", s(&pipe)], &out));
+    std::fs::remove_file(&pipe).ok();
+    assert_refused(&r, &out, &["scene", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+}
+
+#[test]
+fn fifo_env_is_refused_without_blocking() {
+    let pipe = fifo("env-fifo.exr");
+    let out = out_path("env-fifo.png");
+    let r = run(&render_args(&["--env", s(&pipe)], &out));
+    assert_refused(&r, &out, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+
+    let out = out_path("env-fifo.npz");
+    let r = run(&["prefilter", "--reference", "--env", s(&pipe), "--out", s(&out)]);
+    std::fs::remove_file(&pipe).ok();
+    assert_refused(&r, &out, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+}
+
+#[test]
+fn directory_scene_and_env_are_refused() {
+    let dir = common::temp_path("not-a-file.d");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = out_path("dir-scene.png");
+    let r = run(&render_args(&["--scene", s(&dir)], &out));
+    assert_refused(&r, &out, &["scene", s(&dir), ": is a directory"], &["os error"]);
+
+    let out = out_path("dir-env.png");
+    let r = run(&render_args(&["--env", s(&dir)], &out));
+    assert_refused(&r, &out, &["env", s(&dir), ": is a directory"], &["os error"]);
+}
+
+// 3. and 4. Camera vectors: negative components parse; bad ones are named.
+
+#[test]
+fn negative_vector_components_are_accepted() {
+    let out = out_path("negative.png");
+    let r = run(&render_args(
+        &["--method", "none", "--eye", "-2.8,2.3,-4.4", "--target", "-0.3,0.5,-0.5", "--up", "-0,1,0"],
+        &out,
+    ));
+    assert!(r.status.success(), "exit {:?}\nstdout:\n{}\nstderr:\n{}", r.status, r.stdout, r.stderr);
+    assert!(out.exists(), "{} not written", out.display());
+    std::fs::remove_file(&out).ok();
+
+    // A value that is still not a vector is refused by clap, naming the flag.
+    let out = out_path("negative-bad.png");
+    let r = run(&render_args(&["--target", "-x,0,0"], &out));
+    assert_eq!(r.status.code(), Some(2), "{:?}\n{}", r.status, r.stderr);
+    assert!(r.stderr.contains("--target") && r.stderr.contains("\"-x\""), "{}", r.stderr);
+    assert!(!out.exists());
+}
+
+#[test]
+fn zero_up_vector_is_called_zero() {
+    let out = out_path("zero-up.png");
+    let r = run(&render_args(&["--up", "0,0,0"], &out));
+    assert_refused(&r, &out, &["camera up vector", "zero"], &["parallel"]);
+}
+
+#[test]
+fn out_of_range_camera_vector_is_named() {
+    for (flag, value, name) in [
+        ("--eye", "1e30,0,0", "camera eye"),
+        ("--target", "0,-1e30,0", "camera target"),
+        ("--up", "0,1e30,0", "camera up"),
+    ] {
+        let out = out_path("far.png");
+        let r = run(&render_args(&[flag, value], &out));
+        assert_refused(&r, &out, &[name, "out of range", "1e18"], &["view matrix"]);
+    }
+}
+
+// 5. A closed stdout ends `graph` quietly.
+
+#[test]
+fn graph_to_a_closed_pipe_does_not_panic() {
+    for dot in [true, false] {
+        let out = out_path("graph.png");
+        let mut args = vec!["graph"];
+        if dot {
+            args.push("--dot");
+        }
+        args.extend_from_slice(&["--out", s(&out)]);
+        let what = format!("dirocc {}", args.join(" "));
+        let mut child =
+            dirocc(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        // The reader goes away before the graph is printed (`dirocc graph --dot | true`);
+        // `| head -1` does the same once the output outgrows the pipe's buffer.
+        drop(child.stdout.take());
+        let err = drain(child.stderr.take());
+        let status = wait_or_kill(&mut child, &what);
+        let err = err.join().unwrap();
+        assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
+        assert!(status.success(), "{what}: exit {status:?}\n{err}");
+        assert!(!out.exists(), "graph wrote {}", out.display());
+    }
+
+    // Reading the first line, then closing (`dirocc graph --dot | head -1`).
+    let mut child =
+        dirocc(&["graph", "--dot"]).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let err = drain(child.stderr.take());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(child.stdout.take().unwrap()), &mut line).unwrap();
+    let status = wait_or_kill(&mut child, "dirocc graph --dot | head -1");
+    let err = err.join().unwrap();
+    assert_eq!(line.trim_end(), "digraph frame {");
+    assert!(!err.contains("panicked"), "panicked:\n{err}");
+    assert_ne!(status.code(), Some(101), "{status:?}\n{err}");
+}
+
+// 6. `rust-version` is at least every locked dependency's.
+
+/// `1.88` as `[1, 88, 0]`, so that it compares equal to `1.88.0`.
+fn version(text: &str) -> [u32; 3] {
+    let mut v = [0; 3];
+    for (slot, part) in v.iter_mut().zip(text.split('.')) {
+        *slot = part.trim().parse().unwrap_or(0);
+    }
+    v
+}
+
+/// `key = "value"` from a manifest's `[package]` table.
+fn package_field(manifest: &str, key: &str) -> Option<String> {
+    let mut in_package = false;
+    for line in manifest.lines().map(str::trim) {
+        if line.starts_with('[') {
+            in_package = line == "[package]";
+        } else if in_package {
+            if let Some((k, v)) = line.split_once('=') {
+                if k.trim() == key {
+                    return Some(v.trim().trim_matches('"').to_string());
+                }
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn rust_version_covers_the_locked_dependencies() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ours = package_field(&std::fs::read_to_string(root.join("Cargo.toml")).unwrap(), "rust-version")
+        .expect("Cargo.toml declares rust-version");
+    let cargo_home = std::env::var_os("CARGO_HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cargo"));
+    let registries: Vec<PathBuf> = std::fs::read_dir(cargo_home.join("registry/src"))
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()).collect())
+        .unwrap_or_default();
+    let lock = std::fs::read_to_string(root.join("Cargo.lock")).unwrap();
+    let (mut checked, mut newest): (usize, Option<([u32; 3], String)>) = (0, None);
+    for block in lock.split("[[package]]").skip(1) {
+        let field = |k: &str| package_field(&format!("[package]\n{block}"), k);
+        let (Some(name), Some(ver), Some(_)) = (field("name"), field("version"), field("source")) else {
+            continue;
+        };
+        let Some(manifest) =
+            registries.iter().find_map(|r| std::fs::read_to_string(r.join(format!("{name}-{ver}/Cargo.toml"))).ok())
+        else {
+            continue;
+        };
+        checked += 1;
+        if let Some(rv) = package_field(&manifest, "rust-version") {
+            if newest.as_ref().is_none_or(|(v, _)| version(&rv) > *v) {
+                newest = Some((version(&rv), format!("{name} {ver} (rust-version {rv})")));
+            }
+        }
+    }
+    if checked == 0 {
+        eprintln!("no locked dependency's sources under {}; nothing to compare", cargo_home.display());
+        return;
+    }
+    let (needed, by) = newest.expect("some dependency declares rust-version");
+    assert!(version(&ours) >= needed, "Cargo.toml: rust-version = {ours:?} is older than {by} needs");
+}
