@@ -389,6 +389,10 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         return Err(Error::Invalid("--frames must be at least 1".into()));
     }
     crate::output::ImageFormat::from_path(&args.out)?;
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
+    outputs.extend(args.trace.as_deref().map(|p| ("--trace", p)));
+    crate::output::check_outputs(&outputs)?;
     let loaded = Loaded::new(args)?;
     let mut r = loaded.renderer(args)?;
     log::info!(

@@ -22,6 +22,33 @@ impl ImageFormat {
     }
 }
 
+/// Checks a command's output paths before any work: none is an existing
+/// directory, each one's folder exists, and no two flags name one file
+/// (`--profile X --out X` used to leave JSON where the image was). A
+/// failure then costs nothing and writes nothing.
+pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
+    for (i, (flag, path)) in outputs.iter().enumerate() {
+        if path.is_dir() {
+            return Err(Error::file(path, format!("{flag} names a directory; give a file path")));
+        }
+        let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !folder.is_dir() {
+            return Err(Error::file(path, format!("{flag}: the folder {} does not exist", folder.display())));
+        }
+        let same = |other: &Path| {
+            other == *path
+                || matches!((other.canonicalize(), path.canonicalize()), (Ok(a), Ok(b)) if a == b)
+                || (other.file_name() == path.file_name()
+                    && matches!((other.parent().map(|p| p.canonicalize()), folder.canonicalize()),
+                        (Some(Ok(a)), Ok(b)) if a == b))
+        };
+        if let Some((other_flag, _)) = outputs[..i].iter().find(|(_, other)| same(other)) {
+            return Err(Error::file(path, format!("{other_flag} and {flag} name the same file")));
+        }
+    }
+    Ok(())
+}
+
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.partial"))

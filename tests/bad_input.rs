@@ -300,3 +300,33 @@ fn rust_version_covers_the_locked_dependencies() {
     let (needed, by) = newest.expect("some dependency declares rust-version");
     assert!(version(&ours) >= needed, "Cargo.toml: rust-version = {ours:?} is older than {by} needs");
 }
+
+// 7. Output paths are checked before any work: a directory, a missing
+// folder, or two flags naming one file is refused and nothing is written
+// (the image used to be written first, then `--profile DIR` failed, and
+// `--profile X --out X` left JSON where the image was).
+
+#[test]
+fn output_paths_are_checked_before_rendering() {
+    let out = out_path("checked.png");
+    let dir = common::temp_path("an-output-dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    let r = run(&render_args(&["--method", "none", "--profile", s(&dir)], &out));
+    assert_refused(&r, &out, &["--profile names a directory", "an-output-dir"], &[".partial"]);
+    let r = run(&render_args(&["--method", "none", "--trace", s(&dir)], &out));
+    assert_refused(&r, &out, &["--trace names a directory"], &[]);
+
+    let r = run(&render_args(&["--method", "none", "--profile", s(&out)], &out));
+    assert_refused(&r, &out, &["--out and --profile name the same file"], &[]);
+
+    let missing = common::temp_path("no-such-folder").join("x.png");
+    let r = run(&render_args(&["--method", "none"], &missing));
+    assert_refused(&r, &missing, &["--out: the folder", "no-such-folder", "does not exist"], &[".partial"]);
+
+    let png_dir = common::temp_path("a-directory.png");
+    std::fs::create_dir_all(&png_dir).unwrap();
+    let r = run(&render_args(&["--method", "none"], &png_dir));
+    assert_refused(&r, &out, &["--out names a directory"], &[]);
+    let stray = png_dir.with_file_name(".a-directory.png.partial");
+    assert!(!stray.exists(), "a stray {} was left", stray.display());
+}
