@@ -452,6 +452,8 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("npy") {
         return Err(Error::file(&args.out, "voxel output must end in .npy"));
     }
+    let sidecar_path = args.out.with_extension("json");
+    crate::output::check_outputs(&[("--out", &args.out), ("the --out sidecar", &sidecar_path)])?;
     let scene = match &args.scene {
         Some(p) => Scene::from_spec(p)?,
         None => Scene::default_scene(),
@@ -480,7 +482,7 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
         "origin": grid.origin, "voxel_size": grid.voxel_size, "resolution": grid.resolution,
         "voxelizer": source, "occupied": occupied, "index_order": "[z][y][x]",
     });
-    write_json(&args.out.with_extension("json"), &sidecar)?;
+    write_json(&sidecar_path, &sidecar)?;
     println!(
         "wrote {} ({occupied} of {} voxels occupied, {source}, {:.2} s)",
         args.out.display(),

@@ -26,6 +26,9 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
         return Err(Error::file(&args.out, "prefilter output must end in .npz"));
     }
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.lights.as_deref().map(|p| ("--lights", p)));
+    crate::output::check_outputs(&outputs)?;
     let env = EnvMap::load_exr(&args.env)?;
     let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;

@@ -330,3 +330,23 @@ fn output_paths_are_checked_before_rendering() {
     let stray = png_dir.with_file_name(".a-directory.png.partial");
     assert!(!stray.exists(), "a stray {} was left", stray.display());
 }
+
+/// The same check in `voxelize` (its `.json` sidecar) and `prefilter`
+/// (`--lights`): each used to write its main output and then fail.
+#[test]
+fn voxelize_and_prefilter_check_every_output_first() {
+    let out = out_path("vox-checked.npy");
+    let sidecar = out.with_extension("json");
+    let _ = std::fs::remove_file(&sidecar);
+    std::fs::create_dir_all(&sidecar).unwrap();
+    let r = run(&["voxelize", "--reference", "--voxels", "32", "--out", s(&out)]);
+    assert_refused(&r, &out, &["the --out sidecar names a directory", "vox-checked.json"], &[]);
+    std::fs::remove_dir(&sidecar).unwrap();
+
+    let npz = out_path("pre-checked.npz");
+    let dir = common::temp_path("lights-dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
+    let r = run(&["prefilter", "--env", &env, "--lights", s(&dir), "--out", s(&npz)]);
+    assert_refused(&r, &npz, &["--lights names a directory", "lights-dir"], &[]);
+}
