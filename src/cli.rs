@@ -432,12 +432,14 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     if let Some(p) = &args.trace {
         write_json(p, &trace_json(&r.timings))?;
     }
-    println!("{}", table(&r.timings));
-    let culled = r.timings.last().map(|f| f.culled.clone()).unwrap_or_default();
-    for c in culled {
-        println!("left out: {} ({})", c.name, c.reason);
+    // Through print_stdout: `dirocc render | head` must not panic after
+    // the image is written.
+    let mut report = format!("{}\n", table(&r.timings));
+    for c in r.timings.last().map(|f| f.culled.clone()).unwrap_or_default() {
+        report += &format!("left out: {} ({})\n", c.name, c.reason);
     }
-    println!("wrote {}", args.out.display());
+    report += &format!("wrote {}\n", args.out.display());
+    print_stdout(&report)?;
     if r.gpu.validation_enabled {
         let n = r.gpu.validation_messages();
         println!("validation: {n} message(s)");

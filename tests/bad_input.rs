@@ -350,3 +350,20 @@ fn voxelize_and_prefilter_check_every_output_first() {
     let r = run(&["prefilter", "--env", &env, "--lights", s(&dir), "--out", s(&npz)]);
     assert_refused(&r, &npz, &["--lights names a directory", "lights-dir"], &[]);
 }
+
+/// `dirocc render | true`: the report after the image must not panic on the
+/// closed pipe (it did, exit 101, with the image already written).
+#[test]
+fn render_to_a_closed_pipe_does_not_panic() {
+    let out = out_path("piped.png");
+    let args = render_args(&["--method", "none"], &out);
+    let what = format!("dirocc {}", args.join(" "));
+    let mut child = dirocc(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    let err = drain(child.stderr.take());
+    let status = wait_or_kill(&mut child, &what);
+    let err = err.join().unwrap();
+    assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
+    assert!(status.success(), "{what}: exit {status:?}\n{err}");
+    assert!(out.exists(), "the image is written");
+}
