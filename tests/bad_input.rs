@@ -61,6 +61,19 @@ fn run(args: &[&str]) -> Run {
     Run { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
 }
 
+/// Runs `args` with stdout closed before anything is printed (`dirocc … |
+/// true`): no panic, exit 0.
+fn run_into_closed_pipe(args: &[&str]) {
+    let what = format!("dirocc {}", args.join(" "));
+    let mut child = dirocc(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    let err = drain(child.stderr.take());
+    let status = wait_or_kill(&mut child, &what);
+    let err = err.join().unwrap();
+    assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
+    assert!(status.success(), "{what}: exit {status:?}\n{err}");
+}
+
 /// A fresh output path under the test directory, removed if a previous run left it.
 fn out_path(name: &str) -> PathBuf {
     let p = common::temp_path(name);
@@ -208,17 +221,9 @@ fn graph_to_a_closed_pipe_does_not_panic() {
             args.push("--dot");
         }
         args.extend_from_slice(&["--out", s(&out)]);
-        let what = format!("dirocc {}", args.join(" "));
-        let mut child =
-            dirocc(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
         // The reader goes away before the graph is printed (`dirocc graph --dot | true`);
         // `| head -1` does the same once the output outgrows the pipe's buffer.
-        drop(child.stdout.take());
-        let err = drain(child.stderr.take());
-        let status = wait_or_kill(&mut child, &what);
-        let err = err.join().unwrap();
-        assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
-        assert!(status.success(), "{what}: exit {status:?}\n{err}");
+        run_into_closed_pipe(&args);
         assert!(!out.exists(), "graph wrote {}", out.display());
     }
 
@@ -356,14 +361,6 @@ fn voxelize_and_prefilter_check_every_output_first() {
 #[test]
 fn render_to_a_closed_pipe_does_not_panic() {
     let out = out_path("piped.png");
-    let args = render_args(&["--method", "none"], &out);
-    let what = format!("dirocc {}", args.join(" "));
-    let mut child = dirocc(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
-    drop(child.stdout.take());
-    let err = drain(child.stderr.take());
-    let status = wait_or_kill(&mut child, &what);
-    let err = err.join().unwrap();
-    assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
-    assert!(status.success(), "{what}: exit {status:?}\n{err}");
+    run_into_closed_pipe(&render_args(&["--method", "none"], &out));
     assert!(out.exists(), "the image is written");
 }

@@ -377,42 +377,45 @@ impl Pipeline {
     /// Refuses a bind list that does not match the shader's bindings, naming
     /// the shader, the binding and both sides' types.
     pub fn check_binds(&self, binds: &[Bind]) -> Result<()> {
-        for (i, b) in binds.iter().enumerate() {
+        let declared: Vec<(&str, DescriptorKind)> = binds.iter().map(|b| (b.what(), b.kind())).collect();
+        self.check_interface(&declared).map_err(|what| Error::Shader(format!("{}: {what}", self.shaders)))
+    }
+
+    /// The one comparison of what a pass binds, `(resource, kind)` in
+    /// binding order, with the shader's reflected bindings; the error says
+    /// what differs (the caller adds where).
+    pub fn check_interface(&self, declared: &[(&str, DescriptorKind)]) -> std::result::Result<(), String> {
+        for (i, (name, kind)) in declared.iter().enumerate() {
             match self.bindings.get(i) {
-                None => {
-                    return Err(Error::Shader(format!(
-                    "{}: the pass binds {} resources, the shader declares {} bindings (the first extra: `{}`, a {})",
-                    self.shaders,
-                    binds.len(),
-                    self.bindings.len(),
-                    b.what(),
-                    b.kind()
-                )))
-                }
-                Some(r) if r.kind != b.kind() => {
-                    return Err(Error::Shader(format!(
-                        "{}: binding {i}{} is a {} in the shader, the pass binds `{}` there as a {}",
-                        self.shaders,
+                Some(r) if r.kind == *kind => {}
+                Some(r) => {
+                    return Err(format!(
+                        "binding {i}{} is a {} in the shader; the pass binds `{name}` there as a {kind}",
                         named(&r.name),
-                        r.kind,
-                        b.what(),
-                        b.kind()
-                    )))
+                        r.kind
+                    ))
                 }
-                Some(_) => {}
+                None => {
+                    return Err(format!(
+                        "the pass binds {} resources, the shader declares {} bindings (0..{}); \
+                         `{name}` ({kind}) has no binding {i}",
+                        declared.len(),
+                        self.bindings.len(),
+                        self.bindings.len()
+                    ))
+                }
             }
         }
-        if let Some(r) = self.bindings.get(binds.len()) {
-            return Err(Error::Shader(format!(
-                "{}: binding {}{} ({}) is not bound: the pass binds {} resources",
-                self.shaders,
+        match self.bindings.get(declared.len()) {
+            Some(r) => Err(format!(
+                "binding {}{} ({}) is bound by nothing: the pass declares {} descriptor uses",
                 r.binding,
                 named(&r.name),
                 r.kind,
-                binds.len()
-            )));
+                declared.len()
+            )),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 

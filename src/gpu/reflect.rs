@@ -843,8 +843,8 @@ mod tests {
     #[test]
     fn workgroup_size_from_specialization_constant() {
         // local_size_x_id: SPIR-V 1.6 has LocalSizeId with a spec constant
-        // (its default: local_size_x); SPIR-V 1.0 has placeholder LocalSize
-        // literals and the true size in a WorkgroupSize built-in composite.
+        // (its default: local_size_x); SPIR-V 1.0 has LocalSize literals of
+        // 1 and the true size in a WorkgroupSize built-in composite.
         let source = r#"
             #version 460
             layout(local_size_x = 16, local_size_x_id = 0, local_size_y = 2) in;

@@ -78,16 +78,15 @@ pub struct Buffer {
     pub raw: vk::Buffer,
     pub size: u64,
     pub name: String,
+    /// `None` for a host's buffer (`Buffer::external`): never destroyed here.
     allocation: Option<Allocation>,
-    /// False for a host's buffer (`Buffer::external`), never destroyed here.
-    owned: bool,
 }
 
 impl Buffer {
     /// A host's buffer of `size` bytes, for the frame graph to bind and
     /// order; never destroyed here.
     pub fn external(ctx: &Gpu, name: &str, raw: vk::Buffer, size: u64) -> Buffer {
-        Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: None, owned: false }
+        Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: None }
     }
 
     pub fn new(
@@ -114,7 +113,7 @@ impl Buffer {
         unsafe { ctx.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
             .vk("vkBindBufferMemory")?;
         ctx.name(raw, name);
-        Ok(Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: Some(allocation), owned: true })
+        Ok(Buffer { ctx: Arc::clone(ctx), raw, size, name: name.into(), allocation: Some(allocation) })
     }
 
     /// A host-visible buffer filled with `data` (meshes, tables, staging).
@@ -153,15 +152,13 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
-        if !self.owned {
-            return;
-        }
+        let Some(allocation) = self.allocation.take() else {
+            return; // the host's
+        };
         // SAFETY: owners drop buffers only after the frames using them completed
         // (frame fences are waited for before resources are released).
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
-        if let Some(a) = self.allocation.take() {
-            self.ctx.free(a);
-        }
+        self.ctx.free(allocation);
     }
 }
 
@@ -201,9 +198,8 @@ pub struct Image {
     pub mip_views: Vec<vk::ImageView>,
     pub desc: ImageDesc,
     pub name: String,
+    /// `None` for a host's image (`Image::external`): image and view are the host's.
     allocation: Option<Allocation>,
-    /// False for a host's image (`Image::external`): image and view are the host's.
-    owned: bool,
 }
 
 impl Image {
@@ -257,31 +253,13 @@ impl Image {
             ctx.name(v, &format!("{name}[mip {level}]"));
             mip_views.push(v);
         }
-        Ok(Image {
-            ctx: Arc::clone(ctx),
-            raw,
-            view,
-            mip_views,
-            desc,
-            name: name.into(),
-            allocation: Some(allocation),
-            owned: true,
-        })
+        Ok(Image { ctx: Arc::clone(ctx), raw, view, mip_views, desc, name: name.into(), allocation: Some(allocation) })
     }
 
     /// A host's single-level 2D image and its view, for the frame graph to
     /// transition and bind; never destroyed here.
     pub fn external(ctx: &Gpu, name: &str, desc: ImageDesc, raw: vk::Image, view: vk::ImageView) -> Image {
-        Image {
-            ctx: Arc::clone(ctx),
-            raw,
-            view,
-            mip_views: vec![view],
-            desc,
-            name: name.into(),
-            allocation: None,
-            owned: false,
-        }
+        Image { ctx: Arc::clone(ctx), raw, view, mip_views: vec![view], desc, name: name.into(), allocation: None }
     }
 
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
@@ -297,9 +275,9 @@ impl Image {
 
 impl Drop for Image {
     fn drop(&mut self) {
-        if !self.owned {
-            return;
-        }
+        let Some(allocation) = self.allocation.take() else {
+            return; // the host's
+        };
         // SAFETY: as for `Buffer`: no pending GPU work uses the image any more.
         unsafe {
             for v in &self.mip_views {
@@ -308,8 +286,6 @@ impl Drop for Image {
             self.ctx.device.destroy_image_view(self.view, None);
             self.ctx.device.destroy_image(self.raw, None);
         }
-        if let Some(a) = self.allocation.take() {
-            self.ctx.free(a);
-        }
+        self.ctx.free(allocation);
     }
 }

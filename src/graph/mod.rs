@@ -224,50 +224,21 @@ impl<'a> FrameGraph<'a> {
     /// Each step's declared descriptors against its pipeline's reflected
     /// bindings: same count, same kind at every position.
     fn check_bindings(&self) -> Result<()> {
-        use crate::gpu::named;
         for (p, pass) in self.desc.passes.iter().enumerate() {
             for (s, step) in pass.steps.iter().enumerate() {
                 let Some(pipeline) = self.pipelines[p][s] else { continue };
-                let declared: Vec<(String, crate::gpu::DescriptorKind)> = step
+                let declared: Vec<(&str, crate::gpu::DescriptorKind)> = step
                     .binds
                     .iter()
                     .filter_map(|b| {
                         let u = &step.uses[b.use_index];
                         let r = &self.desc.resources[u.resource.0];
-                        u.access.descriptor(r.kind.is_image()).map(|k| (r.name.clone(), k))
+                        u.access.descriptor(r.kind.is_image()).map(|k| (r.name.as_str(), k))
                     })
                     .collect();
-                let refuse = |what: String| Error::Shader(format!("pass {}: {}: {what}", pass.name, pipeline.shaders));
-                for (i, (name, kind)) in declared.iter().enumerate() {
-                    match pipeline.bindings.get(i) {
-                        Some(r) if r.kind == *kind => {}
-                        Some(r) => {
-                            return Err(refuse(format!(
-                                "binding {i}{} is a {} in the shader; the pass binds `{name}` there as a {kind}",
-                                named(&r.name),
-                                r.kind
-                            )))
-                        }
-                        None => {
-                            return Err(refuse(format!(
-                                "the pass binds {} resources, the shader declares {} bindings (0..{}); \
-                                 `{name}` ({kind}) has no binding {i}",
-                                declared.len(),
-                                pipeline.bindings.len(),
-                                pipeline.bindings.len()
-                            )))
-                        }
-                    }
-                }
-                if let Some(r) = pipeline.bindings.get(declared.len()) {
-                    return Err(refuse(format!(
-                        "binding {}{} ({}) is bound by nothing: the pass declares {} descriptor uses",
-                        r.binding,
-                        named(&r.name),
-                        r.kind,
-                        declared.len()
-                    )));
-                }
+                pipeline
+                    .check_interface(&declared)
+                    .map_err(|what| Error::Shader(format!("pass {}: {}: {what}", pass.name, pipeline.shaders)))?;
             }
         }
         Ok(())
