@@ -14,6 +14,13 @@
 //                      one-voxel wall keeps its optical depth σ at every mip
 //                      level instead of fading as 2^−level (thin walls do
 //                      not leak through coarse samples).
+// The anisotropic pyramid (`mode.x` = PYRAMID_ANISOTROPIC,
+// src/voxel/directional.rs) keeps, above level 0, an extinction μ per
+// level-0 voxel along each axis; a sample weights the three by the squared
+// components of the cone's direction and blends levels like coverage:
+//   anisotropic:       1 − exp(−μ·Δ) — level 0 reads μ = σ·a (σ = 0:
+//                      opaque voxels, MAX_OPTICAL_DEPTH), the density
+//                      model's value, so both pyramids agree there.
 // It stops when the accumulated opacity reaches `opaque` or the sample
 // leaves the grid (the environment is at infinity: no distance falloff).
 //
@@ -27,8 +34,8 @@
 // surfaces do not occlude themselves (V = 1 under an open sky, which the
 // furnace test checks), at the price of finer (more) samples for cones near
 // the horizon and no contact occlusion closer than the lift.
-#define CONES_BINDING 3
-#define LIGHTS_BINDING 4
+#define CONES_BINDING 4
+#define LIGHTS_BINDING 5
 #include "frame.glsl"
 #include "cones.glsl"
 #include "lights.glsl"
@@ -37,14 +44,17 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1 on geometry
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
-layout(set = 0, binding = 2) uniform sampler3D voxels;
-layout(set = 0, binding = 5, rgba16_snorm) uniform writeonly image2D vis;
+layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
+layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
+layout(set = 0, binding = 6, rgba16_snorm) uniform writeonly image2D vis;
 
 layout(push_constant) uniform Push {
     vec4 grid;    // origin xyz, voxel size (level 0)
     uvec4 size;   // trace width, height
     uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
+    uvec4 mode;   // x: PYRAMID_ISOTROPIC or PYRAMID_ANISOTROPIC; y: f32 bits of
+                  // the optical depth of an occupied voxel (anisotropic)
 } pc;
 
 // Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shared.rs). 4096
@@ -54,25 +64,28 @@ layout(push_constant) uniform Push {
 // main (not per sample).
 float grid_res;
 float top_level;
+// Anisotropic: the optical depth of an occupied level-0 voxel.
+float voxel_depth;
 
 // Trilinear filtering as the Vulkan spec defines it for a LINEAR/LINEAR,
 // clamp-to-edge sampler, with float weights from texel fetches: the same
 // numbers as the f64 reference, where hardware filters quantize the weights
 // (8 fractional bits on common GPUs and on llvmpipe for 8-bit texels).
-float bilinear_level(int level, vec3 x) {
+// `x` is in units of the image's level-0 texels; `r0` is that level's size.
+vec4 bilinear_level(sampler3D image, int r0, int level, vec3 x) {
     vec3 u = x / exp2(float(level)) - 0.5;
     vec3 i0 = floor(u);
     vec3 a = u - i0;
     ivec3 base = ivec3(i0);
-    // Not textureSize(voxels, level): llvmpipe (Mesa 22.3) answers it for one
+    // Not textureSize(image, level): llvmpipe (Mesa 22.3) answers it for one
     // lane's level when the level differs across lanes.
-    int r = max(int(grid_res) >> level, 1);
-    float sum = 0.0;
+    int r = max(r0 >> level, 1);
+    vec4 sum = vec4(0.0);
     for (int k = 0; k < 8; ++k) {
         ivec3 o = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
         vec3 w3 = mix(1.0 - a, a, vec3(o));
         ivec3 c = clamp(base + o, ivec3(0), ivec3(r - 1));
-        sum += w3.x * w3.y * w3.z * texelFetch(voxels, c, level).r;
+        sum += w3.x * w3.y * w3.z * texelFetch(image, c, level);
     }
     return sum;
 }
@@ -82,13 +95,42 @@ float sample_voxels(vec3 x, float lod) {
     lod = clamp(lod, 0.0, top_level);
     float lo = floor(lod);
     float d = lod - lo;
-    float a = bilinear_level(int(lo), x);
-    return d > 0.0 ? mix(a, bilinear_level(int(min(lo + 1.0, top_level)), x), d) : a;
+    float a = bilinear_level(voxels, int(grid_res), int(lo), x).r;
+    return d > 0.0 ? mix(a, bilinear_level(voxels, int(grid_res), int(min(lo + 1.0, top_level)), x).r, d) : a;
+}
+
+// Anisotropic: one level's extinction seen along a direction with squared
+// components w (level 0: the occupancy times the voxel's depth).
+float directional_level(int level, vec3 x, vec3 w) {
+    if (level == 0) return voxel_depth * bilinear_level(voxels, int(grid_res), 0, x).r;
+    return dot(w, bilinear_level(directional, int(grid_res) / 2, level - 1, x / 2.0).rgb);
+}
+
+float directional_hardware(int level, vec3 x, vec3 w) {
+    if (level == 0) return voxel_depth * textureLod(voxels, x / grid_res, 0.0).r;
+    return dot(w, textureLod(directional, x / grid_res, float(level - 1)).rgb);
+}
+
+float sample_directional(vec3 x, float lod, vec3 w) {
+    lod = clamp(lod, 0.0, top_level);
+    // From level 1 up the texture unit blends the directional mips itself.
+    if (pc.set.w == 0u && lod >= 1.0) return dot(w, textureLod(directional, x / grid_res, lod - 1.0).rgb);
+    float lo = floor(lod);
+    float d = lod - lo;
+    int l0 = int(lo), l1 = int(min(lo + 1.0, top_level));
+    if (pc.set.w == 0u) {
+        float a = directional_hardware(l0, x, w);
+        return d > 0.0 ? mix(a, directional_hardware(l1, x, w), d) : a;
+    }
+    float a = directional_level(l0, x, w);
+    return d > 0.0 ? mix(a, directional_level(l1, x, w), d) : a;
 }
 
 float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float res = grid_res;
     float step_factor = pc.params.x;
+    bool aniso = pc.mode.x == PYRAMID_ANISOTROPIC;
+    vec3 w = dir * dir;
     float occ = 0.0;
     float t = 1.0;
     for (uint i = 0u; i < MAX_STEPS; ++i) {
@@ -96,8 +138,13 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
         if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
         float h = lift + t * dn;
         float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
-        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
-        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+        float a;
+        if (aniso) {
+            a = 1.0 - exp(-max(sample_directional(x, log2(c), w), 0.0) * step_factor * c);
+        } else {
+            a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+            a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+        }
         occ += (1.0 - occ) * a;
         if (occ >= pc.params.y) break;
         t += step_factor * c;
@@ -124,7 +171,10 @@ void main() {
     vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
     vec3 world = position.xyz;
     grid_res = float(textureSize(voxels, 0).x);
-    top_level = float(textureQueryLevels(voxels) - 1);
+    // The anisotropic pyramid's levels 1.. are the directional image's mips.
+    top_level = pc.mode.x == PYRAMID_ANISOTROPIC ? float(textureQueryLevels(directional))
+                                                 : float(textureQueryLevels(voxels) - 1);
+    voxel_depth = uintBitsToFloat(pc.mode.y);
     float l1 = abs(n.x) + abs(n.y) + abs(n.z);
     // Lifted so that the finest footprint (c = 1) already clears the guard.
     float lift = 1.5 * l1 + pc.params.z;

@@ -1,7 +1,8 @@
 #version 460
 // `--debug-view voxels`: ray-march one level of the voxel pyramid (3D DDA,
 // Amanatides & Woo) and shade the first occupied voxel by the face it was
-// entered through, brightness by its coverage.
+// entered through, brightness by its coverage (the anisotropic pyramid's
+// levels: the most opaque of their three directions; R8 levels read 0 in G, B).
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler3D voxels;
@@ -11,7 +12,7 @@ layout(push_constant) uniform Push {
     mat4 inv_view_proj;
     vec4 eye;
     vec4 grid;    // origin xyz, voxel size (level 0)
-    uvec4 size;   // width, height, level, level-0 resolution
+    uvec4 size;   // width, height, mip of the bound image, its mip-0 resolution
 } pc;
 
 void main() {
@@ -41,7 +42,8 @@ void main() {
         // The face entered through: the largest of the entry distances.
         int face = tmin.x >= tmin.y && tmin.x >= tmin.z ? 0 : (tmin.y >= tmin.z ? 1 : 2);
         for (int i = 0; i < 3 * r + 3; ++i) {
-            float v = texelFetch(voxels, c, level).r;
+            vec3 t = texelFetch(voxels, c, level).rgb;
+            float v = max(t.r, max(t.g, t.b));
             if (v > 0.0) {
                 vec3 n = vec3(0.0);
                 n[face] = -float(step_dir[face]);

@@ -14,6 +14,7 @@ use crate::profile::{profile_json, table, trace_json, ProfileSettings};
 use crate::renderer::{DebugView, RenderSettings, Renderer, DEFAULT_SECTORS};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
+use crate::voxel::VoxelMips;
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
@@ -236,6 +237,10 @@ pub struct RenderArgs {
     /// Voxel lookups: hardware trilinear, or exact float weights from texel fetches.
     #[arg(long, value_enum, default_value_t = VoxelFilter::Hardware)]
     pub voxel_filter: VoxelFilter,
+    /// Voxel pyramid above level 0: isotropic (one coverage per voxel) or
+    /// anisotropic (an opacity per axis, sampled by the cone's direction).
+    #[arg(long, value_enum, default_value_t = VoxelMips::default())]
+    pub voxel_mips: VoxelMips,
     /// Show an intermediate image instead of the shaded frame: voxels, ao,
     /// sector:I, bent-normal, lights.
     #[arg(long, value_name = "VIEW")]
@@ -367,6 +372,7 @@ impl Loaded {
         settings.exposure = args.exposure;
         settings.voxels = args.voxels;
         settings.voxelizer = args.voxelizer;
+        settings.voxel_mips = args.voxel_mips;
         settings.debug_view = args.debug_view;
         settings.debug_level = args.debug_level;
         settings.method = args.method;
@@ -423,6 +429,8 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         env: loaded.env.name.clone(),
         triangles: r.triangles(),
         voxelizer: r.voxel_setup().map(|(_, k)| format!("{k:?}").to_lowercase()),
+        voxel_mips: args.method.traces().then(|| args.voxel_mips.name().into()),
+        cone_density: args.method.traces().then_some(args.cone_density),
         output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
         frames: args.frames,
     };

@@ -44,6 +44,9 @@ pub struct ProfileSettings {
     pub env: String,
     pub triangles: usize,
     pub voxelizer: Option<String>,
+    /// `--voxel-mips` and `--cone-density` (tracing methods only).
+    pub voxel_mips: Option<String>,
+    pub cone_density: Option<f32>,
     pub output_quantity: String,
     pub frames: u32,
 }

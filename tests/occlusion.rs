@@ -7,13 +7,14 @@ mod common;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::{trace_pixel, VoxelPyramid};
+use dirocc::occlusion::reference::trace_pixel;
 use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, uv_sphere, Facing};
 use dirocc::scene::{Instance, Mesh, Scene};
 use dirocc::shaders::Shaders;
+use dirocc::voxel::VoxelMips;
 use glam::{DVec3, Mat4, Vec2, Vec3};
 
 fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
@@ -224,7 +225,7 @@ fn multi_with_one_sector_equals_ao() {
 
 /// The GPU tracer against its f64 twin on the same voxels and the same
 /// trace inputs, at random visible pixels, with the lights' shadow cones.
-fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
+fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips, density: f32) {
     let scene = Scene::default_scene();
     let env = common::env_asset(env_name);
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
@@ -232,6 +233,8 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
     let mut s = settings(size, cam, Method::Multi, sectors, 64);
     s.trace_factor = factor;
     s.trace.filter = dirocc::occlusion::VoxelFilter::Exact;
+    s.voxel_mips = mips;
+    s.trace.density = density;
     let gpu = common::gpu();
     s.capture = true;
     let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).unwrap();
@@ -239,7 +242,8 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
     let c = r.read_capture().unwrap();
     let lights: Vec<(DVec3, f64)> = r.lights().iter().map(|l| (DVec3::from(l.direction), l.half_angle())).collect();
     common::assert_no_validation_messages(&gpu);
-    let voxels = VoxelPyramid::from_unorm(c.grid.resolution, &c.voxel_levels);
+    let voxels = c.pyramid();
+    assert_eq!(voxels.directional.is_some(), mips == VoxelMips::Anisotropic);
     let cones = ConeSet::new(15).unwrap();
     let layout = SectorLayout::new(&cones, sectors).unwrap();
     let mut seed = 0x9e3779b97f4a7c15u64;
@@ -279,7 +283,7 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
         checked += 1;
     }
     println!(
-        "GPU vs CPU tracer (factor {factor}, N={sectors}, {} lights): {checked} pixels ({occluded} occluded), worst |ΔV| {worst:.2e}",
+        "GPU vs CPU tracer ({mips:?}, σ {density}, factor {factor}, N={sectors}, {} lights): {checked} pixels ({occluded} occluded), worst |ΔV| {worst:.2e}",
         lights.len()
     );
     assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
@@ -307,13 +311,21 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str) {
 #[test]
 fn gpu_cone_trace_matches_cpu_reference_quarter_resolution() {
     let _l = common::lock();
-    gpu_matches_cpu(2, 3, "sky");
+    gpu_matches_cpu(2, 3, "sky", VoxelMips::Isotropic, 0.5);
+}
+
+#[test]
+fn gpu_cone_trace_matches_cpu_reference_anisotropic() {
+    let _l = common::lock();
+    // Opaque voxels (σ = 0) and translucent ones (σ = 0.5: β = 100/255).
+    gpu_matches_cpu(2, 3, "sky", VoxelMips::Anisotropic, 0.0);
+    gpu_matches_cpu(2, 5, "city", VoxelMips::Anisotropic, 0.5);
 }
 
 #[test]
 fn gpu_cone_trace_matches_cpu_reference_full_resolution() {
     let _l = common::lock();
-    gpu_matches_cpu(1, 5, "city");
+    gpu_matches_cpu(1, 5, "city", VoxelMips::Isotropic, 0.5);
 }
 
 /// The upsample never invents a value: each full pixel's visibility lies

@@ -87,6 +87,16 @@ impl Default for TraceParams {
 }
 
 impl TraceParams {
+    /// The defaults for a pyramid: the density each is best at on the
+    /// accuracy sweep (README, "Voxel pyramids").
+    pub fn default_for(mips: crate::voxel::VoxelMips) -> TraceParams {
+        let density = match mips {
+            crate::voxel::VoxelMips::Isotropic => 0.5,
+            crate::voxel::VoxelMips::Anisotropic => 0.0,
+        };
+        TraceParams { density, ..TraceParams::default() }
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if !(self.step.is_finite() && self.step >= 0.05 && self.step <= 4.0) {
             return Err(format!("--cone-step {}: expected 0.05..=4 (a fraction of the cone footprint)", self.step));

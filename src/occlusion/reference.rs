@@ -1,7 +1,8 @@
 //! The CPU twin of `shaders/cone_trace.comp`, in f64, over the same voxel
 //! mip data read back from the GPU: the same start lift, footprints, guard,
 //! step, opacity correction and termination, and trilinear filtering as the
-//! Vulkan spec defines it for a LINEAR/LINEAR, clamp-to-edge sampler.
+//! Vulkan spec defines it for a LINEAR/LINEAR, clamp-to-edge sampler — of
+//! the isotropic pyramid or of the anisotropic one, weighted by direction.
 
 use super::TraceParams;
 use crate::hemisphere::{tangent_frame, ConeSet, SectorLayout};
@@ -11,11 +12,15 @@ use glam::DVec3;
 /// The GPU tracer's step bound (`src/shared.rs`).
 pub const MAX_STEPS: usize = crate::shared::MAX_STEPS as usize;
 
-/// The voxel pyramid as the sampler sees it: level k holds (R >> k)³
-/// coverages in [0, 1], `[z][y][x]`.
+/// The voxel pyramid as the sampler sees it, `[z][y][x]` per level.
 pub struct VoxelPyramid {
     pub resolution: u32,
+    /// Isotropic: level k holds (R >> k)³ coverages in [0, 1]. Anisotropic:
+    /// level 0 alone (the occupancy).
     pub levels: Vec<Vec<f32>>,
+    /// Anisotropic: levels 1.. as extinctions per voxel along x, y, z, and
+    /// the optical depth of an occupied level-0 voxel (src/voxel/directional.rs).
+    pub directional: Option<(Vec<Vec<[f32; 3]>>, f64)>,
 }
 
 impl VoxelPyramid {
@@ -24,17 +29,41 @@ impl VoxelPyramid {
         VoxelPyramid {
             resolution,
             levels: levels.iter().map(|l| l.iter().map(|&b| b as f32 / 255.0).collect()).collect(),
+            directional: None,
         }
     }
 
-    fn texel(&self, level: usize, i: [i64; 3]) -> f64 {
-        let r = (self.resolution as i64 >> level).max(1);
-        let c = |v: i64| v.clamp(0, r - 1);
-        let (x, y, z) = (c(i[0]), c(i[1]), c(i[2]));
-        self.levels[level][((z * r + y) * r + x) as usize] as f64
+    /// The anisotropic pyramid from its unorm8 level 0 and its levels 1.. (as read back).
+    pub fn anisotropic(resolution: u32, level0: &[u8], directional: &[Vec<[f32; 3]>], depth: f32) -> VoxelPyramid {
+        VoxelPyramid {
+            resolution,
+            levels: vec![level0.iter().map(|&b| b as f32 / 255.0).collect()],
+            directional: Some((directional.to_vec(), depth as f64)),
+        }
     }
 
-    fn bilinear_level(&self, level: usize, x: DVec3) -> f64 {
+    /// The highest level (1³).
+    fn top(&self) -> usize {
+        self.resolution.trailing_zeros() as usize
+    }
+
+    /// Texel `i` of level `level` (clamped to the edge), as the tracer reads it
+    /// for weights `w` (the squared direction; unused by isotropic levels).
+    fn texel(&self, level: usize, i: [i64; 3], w: DVec3) -> f64 {
+        let r = (self.resolution as i64 >> level).max(1);
+        let c = |v: i64| v.clamp(0, r - 1);
+        let at = ((c(i[2]) * r + c(i[1])) * r + c(i[0])) as usize;
+        match &self.directional {
+            Some((levels, _)) if level > 0 => {
+                let t = levels[level - 1][at];
+                w.x * t[0] as f64 + w.y * t[1] as f64 + w.z * t[2] as f64
+            }
+            Some((_, depth)) => depth * self.levels[0][at] as f64,
+            None => self.levels[level][at] as f64,
+        }
+    }
+
+    fn bilinear_level(&self, level: usize, x: DVec3, dir_w: DVec3) -> f64 {
         let scale = (1u64 << level) as f64;
         let u = x / scale - DVec3::splat(0.5);
         let i0 = u.floor();
@@ -44,23 +73,25 @@ impl VoxelPyramid {
         for k in 0..8 {
             let o = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
             let w = (0..3).map(|d| if o[d] == 1 { a[d] } else { 1.0 - a[d] }).product::<f64>();
-            sum += w * self.texel(level, [base[0] + o[0] as i64, base[1] + o[1] as i64, base[2] + o[2] as i64]);
+            sum += w * self.texel(level, [base[0] + o[0] as i64, base[1] + o[1] as i64, base[2] + o[2] as i64], dir_w);
         }
         sum
     }
 
-    /// `textureLod(voxels, x / R, lod)` with x in level-0 voxel units.
-    pub fn sample(&self, x: DVec3, lod: f64) -> f64 {
-        let q = (self.levels.len() - 1) as f64;
+    /// `textureLod(voxels, x / R, lod)` with x in level-0 voxel units; for
+    /// the anisotropic pyramid, the opacity seen along a direction whose
+    /// squared components are `w`.
+    pub fn sample(&self, x: DVec3, lod: f64, w: DVec3) -> f64 {
+        let q = self.top() as f64;
         let lod = lod.clamp(0.0, q);
         let lo = lod.floor();
         let hi = (lo + 1.0).min(q);
         let d = lod - lo;
-        let a = self.bilinear_level(lo as usize, x);
+        let a = self.bilinear_level(lo as usize, x, w);
         if d == 0.0 {
             return a;
         }
-        (1.0 - d) * a + d * self.bilinear_level(hi as usize, x)
+        (1.0 - d) * a + d * self.bilinear_level(hi as usize, x, w)
     }
 }
 
@@ -107,9 +138,18 @@ fn trace_cone(voxels: &VoxelPyramid, params: &TraceParams, s: &Start, dir: DVec3
         }
         let h = s.lift + t * dn;
         let c = (2.0 * t * tan_half).min((h - s.margin) / (3.0 * s.l1)).max(1.0);
-        let a = voxels.sample(x, c.log2()).clamp(0.0, 1.0);
-        let density = params.density as f64;
-        let a = if density > 0.0 { 1.0 - (-density * a * step * c).exp() } else { 1.0 - (1.0 - a).powf(step) };
+        let a = if voxels.directional.is_some() {
+            let mu = voxels.sample(x, c.log2(), dir * dir).max(0.0);
+            1.0 - (-mu * step * c).exp()
+        } else {
+            let a = voxels.sample(x, c.log2(), DVec3::ZERO).clamp(0.0, 1.0);
+            let density = params.density as f64;
+            if density > 0.0 {
+                1.0 - (-density * a * step * c).exp()
+            } else {
+                1.0 - (1.0 - a).powf(step)
+            }
+        };
         occ += (1.0 - occ) * a;
         if occ >= params.opaque as f64 {
             break;

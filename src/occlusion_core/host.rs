@@ -60,7 +60,7 @@ impl OcclusionCore {
     pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
         let size = inputs.output.extent;
         check_inputs(inputs)?;
-        self.begin_slot(slot)?;
+        self.begin_slot(slot, &inputs.trace)?;
         let wrap = |name: &str, h: &HostImage, usage| {
             let desc = ImageDesc { format: h.format, extent: [h.extent[0], h.extent[1], 1], mip_levels: 1, usage };
             Image::external(&self.gpu, name, desc, h.image, h.view)

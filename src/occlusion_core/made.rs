@@ -12,8 +12,11 @@ pub(crate) enum Product {
     IrradianceMap,
     /// `env_sectors` (with `light_extract` before it): the sector maps.
     SectorMaps,
-    /// `voxelize` + `voxel_mips`: the voxel pyramid of the (static) scene.
+    /// `voxelize`: level 0 of the voxel pyramid of the (static) scene.
     Voxels,
+    /// `voxel_mips`: the levels above 0, for the scene and the voxel
+    /// opacity they were built with (the anisotropic pyramid's β).
+    VoxelMips,
 }
 
 impl Product {
@@ -23,20 +26,25 @@ impl Product {
             Product::IrradianceMap => "env_irradiance",
             Product::SectorMaps => "env_sectors",
             Product::Voxels => "voxelize",
+            Product::VoxelMips => "voxel_mips",
         }
     }
 
-    const ALL: [Product; 3] = [Product::IrradianceMap, Product::SectorMaps, Product::Voxels];
+    const ALL: [Product; 4] = [Product::IrradianceMap, Product::SectorMaps, Product::Voxels, Product::VoxelMips];
 }
 
 /// (input version, frame) per product, and the inputs' current versions.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Made {
-    made: [Option<(u64, u64)>; 3],
+    made: [Option<(u64, u64)>; 4],
     /// Bumped by `set_environment`.
     pub env_version: u64,
     /// Bumped when the geometry changes (today: never after construction).
     pub scene_version: u64,
+    /// What the mips of the next frame are built with beyond the scene: the
+    /// f32 bits of the anisotropic pyramid's voxel depth (0 for the
+    /// isotropic pyramid, which has none).
+    pub mips_key: u32,
 }
 
 impl Made {
@@ -44,6 +52,7 @@ impl Made {
         match p {
             Product::IrradianceMap | Product::SectorMaps => self.env_version,
             Product::Voxels => self.scene_version,
+            Product::VoxelMips => self.scene_version << 32 | self.mips_key as u64,
         }
     }
 

@@ -24,7 +24,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc};
 use crate::graph::{ExecutedFrame, FrameResources, ResourceStates};
 use crate::hemisphere::{ConeSet, SectorLayout};
-use crate::occlusion::Method;
+use crate::occlusion::{Method, TraceParams};
 use crate::passes::cone_trace::{ConeTracePass, VISIBILITY_FORMAT};
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::EnvSectorsPass;
@@ -42,7 +42,7 @@ use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
-use crate::voxel::VoxelGrid;
+use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// Timestamp pool capacity, in passes per frame.
 const MAX_PASSES: u32 = 40;
@@ -67,6 +67,8 @@ pub struct CoreSettings {
     /// Voxel grid resolution per axis.
     pub voxels: u32,
     pub voxelizer: VoxelizerChoice,
+    /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
+    pub voxel_mips: VoxelMips,
     /// Whether frames may show the voxel view (builds its pass).
     pub voxel_view: bool,
     /// Whether frames may show a visibility view with method none (builds the tracer).
@@ -85,6 +87,7 @@ impl Default for CoreSettings {
             max_lights: crate::env::lights::MAX_LIGHTS,
             voxels: 256,
             voxelizer: VoxelizerChoice::Auto,
+            voxel_mips: VoxelMips::default(),
             voxel_view: false,
             visibility_view: false,
             frames_in_flight: 2,
@@ -166,7 +169,10 @@ impl std::fmt::Display for DebugView {
 /// The voxel grid of the scene and the passes that fill, show and trace it.
 struct Voxels {
     grid: VoxelGrid,
+    /// Level 0 (isotropic: every level).
     image: Image,
+    /// Anisotropic: levels 1.. (`VoxelMipsPass::create_directional`).
+    directional: Option<Image>,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
     /// The voxel view only.
@@ -270,9 +276,14 @@ impl OcclusionCore {
         // Only what a pass will read is built: voxels serve occlusion and the voxel view.
         let voxels = if traces || settings.voxel_view {
             let grid = VoxelGrid::enclosing(scene.bounds, settings.voxels).map_err(Error::Invalid)?;
+            let kind = settings.voxel_mips;
             Some(Voxels {
                 grid,
-                image: VoxelizePass::create_volume(gpu, &grid)?,
+                image: VoxelizePass::create_volume(gpu, &grid, VoxelMipsPass::voxel_image_levels(kind, &grid))?,
+                directional: match kind {
+                    VoxelMips::Isotropic => None,
+                    VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
+                },
                 voxelize: VoxelizePass::new(
                     gpu,
                     shaders,
@@ -280,7 +291,7 @@ impl OcclusionCore {
                     scene.vertex_stride,
                     scene.position_offset,
                 )?,
-                mips: VoxelMipsPass::new(gpu, shaders)?,
+                mips: VoxelMipsPass::new(gpu, shaders, kind)?,
                 debug: match settings.voxel_view {
                     true => Some(VoxelDebugPass::new(gpu, shaders)?),
                     false => None,
@@ -415,6 +426,12 @@ impl OcclusionCore {
         self.voxels.as_ref().map(|v| (v.grid, v.voxelize.kind))
     }
 
+    /// The anisotropic pyramid's voxel depth for a frame's density (None: isotropic).
+    pub(crate) fn voxel_depth(&self, trace: &TraceParams) -> Option<f32> {
+        (self.settings.voxel_mips == VoxelMips::Anisotropic)
+            .then(|| crate::voxel::directional::voxel_depth(trace.density))
+    }
+
     pub(crate) fn scene(&self) -> &SceneGpu {
         &self.scene
     }
@@ -456,9 +473,11 @@ impl OcclusionCore {
             .ok_or_else(|| Error::Invalid(format!("frame slot {slot}: the core was made for {n} frames in flight")))
     }
 
-    /// Readies `slot` for recording: its previous frame completed (the
-    /// caller waited for it), so its timings are read and its descriptors reset.
-    pub(crate) fn begin_slot(&mut self, slot: usize) -> Result<()> {
+    /// Readies `slot` for recording a frame traced with `trace`: its
+    /// previous frame completed (the caller waited for it), so its timings
+    /// are read and its descriptors reset.
+    pub(crate) fn begin_slot(&mut self, slot: usize, trace: &TraceParams) -> Result<()> {
+        self.made.mips_key = self.voxel_depth(trace).map_or(0, f32::to_bits);
         let frame = self.slot(slot)?;
         if let Some(t) = frame.begin()? {
             self.timings.push(t);

@@ -10,6 +10,7 @@ use crate::occlusion::{visibility_tiles, Method, TraceParams};
 use crate::passes::cone_trace::TraceJob;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolveView};
+use crate::passes::voxel_mips::Pyramid;
 
 /// Per-frame settings: these may change between frames at no cost beyond
 /// the frame's own passes.
@@ -31,7 +32,10 @@ pub(crate) struct FrameRequest {
 /// What the frame's capture can copy back (one host buffer each).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum CaptureItem {
+    /// Level k of the voxel image (isotropic: every level; anisotropic: 0).
     VoxelLevel(u32),
+    /// Level k ≥ 1 of the anisotropic pyramid.
+    DirectionalLevel(u32),
     Position,
     Normal,
     TracePosition,
@@ -85,34 +89,50 @@ impl OcclusionCore {
         }
         let (maps, map_tiles) = self.add_sector_maps(g, irradiance);
         let mut captured = vec![(CaptureItem::Position, gb.position, 0), (CaptureItem::Normal, gb.normal, 0)];
-        let mut voxel_image = None;
+        let mut voxel_pyramid = None;
         match &self.voxels {
             Some(v) => {
                 let image = g.import_image("voxels", &v.image, states.import("voxels"));
-                match self.made.fresh(Product::Voxels) {
+                for k in 0..v.image.desc.mip_levels {
+                    captured.push((CaptureItem::VoxelLevel(k), image, k));
+                }
+                let pyramid = match (&v.directional, self.voxel_depth(&r.trace)) {
+                    (Some(d), Some(depth)) => {
+                        let directional = g.import_image("voxel_directional", d, states.import("voxel_directional"));
+                        for k in 1..v.grid.mip_levels() {
+                            captured.push((CaptureItem::DirectionalLevel(k), directional, k - 1));
+                        }
+                        Pyramid::Anisotropic { voxels: image, directional, depth }
+                    }
+                    _ => Pyramid::Isotropic(image),
+                };
+                let voxelized = self.made.fresh(Product::Voxels);
+                match voxelized {
                     Some(frame) => g.skip("voxelize", format!("scene static since frame {frame}")),
                     None => {
                         let scene = self.scene.import(g);
                         v.voxelize.add(g, &self.scene, scene, v.grid, image);
-                        v.mips.add(g, v.grid, image);
                     }
                 }
-                for k in 0..v.grid.mip_levels() {
-                    captured.push((CaptureItem::VoxelLevel(k), image, k));
+                match (voxelized, self.made.fresh(Product::VoxelMips)) {
+                    (Some(_), Some(frame)) => {
+                        g.skip("voxel_mips", format!("scene and voxel opacity unchanged since frame {frame}"))
+                    }
+                    _ => v.mips.add(g, v.grid, pyramid),
                 }
-                voxel_image = Some((v, image));
+                voxel_pyramid = Some((v, pyramid));
             }
             None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
         }
-        let tracing = voxel_image.and_then(|(v, image)| v.tracing.as_ref().map(|t| (v, t, image)));
+        let tracing = voxel_pyramid.and_then(|(v, pyramid)| v.tracing.as_ref().map(|t| (v, t, pyramid)));
         let visibility = match tracing {
-            Some((v, t, image)) => {
+            Some((v, t, pyramid)) => {
                 let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
                 captured.push((CaptureItem::TracePosition, inputs.position, 0));
                 captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
                 let job = TraceJob {
                     inputs,
-                    voxels: image,
+                    pyramid,
                     grid: v.grid,
                     cones: &self.cone_table,
                     lights: &self.light_table,
@@ -155,8 +175,8 @@ impl OcclusionCore {
         // Built only for the voxel view. The shaded image is then no longer
         // a sink: the graph culls the shading passes.
         if r.debug_view == Some(DebugView::Voxels) {
-            if let Some((v, debug, image)) = voxel_image.and_then(|(v, i)| v.debug.as_ref().map(|d| (v, d, i))) {
-                hdr = debug.add(g, image, v.grid, r.debug_level, r.view, r.size);
+            if let Some((v, debug, pyramid)) = voxel_pyramid.and_then(|(v, p)| v.debug.as_ref().map(|d| (v, d, p))) {
+                hdr = debug.add(g, pyramid, v.grid, r.debug_level, r.view, r.size);
             }
         }
         Ok(FrameOutputs { hdr, captured })

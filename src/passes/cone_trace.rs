@@ -4,12 +4,13 @@
 //! `occlusion::reference`.
 
 use super::tables::{ConeTable, LightTable, TraceInputs};
+use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
 use crate::occlusion::{visibility_tiles, TraceParams};
 use crate::shaders::Shaders;
-use crate::voxel::VoxelGrid;
+use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// Visibilities lie in [0, 1] and bent-normal components in [−1, 1]: 16-bit
 /// snorm keeps both to 1.5e-5 (half floats would round values near 1 to
@@ -22,8 +23,9 @@ struct Push {
     size: [u32; 4],
     set: [u32; 4],
     params: [f32; 4],
+    mode: [u32; 4],
 }
-const _: () = assert!(std::mem::size_of::<Push>() == 64);
+const _: () = assert!(std::mem::size_of::<Push>() == 80);
 
 pub struct ConeTracePass {
     pipeline: Pipeline,
@@ -32,7 +34,7 @@ pub struct ConeTracePass {
 /// What one `cone_trace` pass is asked to do.
 pub struct TraceJob<'a> {
     pub inputs: TraceInputs,
-    pub voxels: ImageId,
+    pub pyramid: Pyramid,
     pub grid: VoxelGrid,
     pub cones: &'a ConeTable,
     pub lights: &'a LightTable,
@@ -58,12 +60,23 @@ impl ConeTracePass {
             size: [size[0], size[1], 0, 0],
             set: [job.cones.cones, job.cones.sectors, job.lights.count, job.params.filter as u32],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
+            mode: match job.pyramid {
+                Pyramid::Isotropic(_) => [VoxelMips::Isotropic.code(), 0, 0, 0],
+                Pyramid::Anisotropic { depth, .. } => [VoxelMips::Anisotropic.code(), depth.to_bits(), 0, 0],
+            },
+        };
+        // The isotropic pyramid has no directional image: its own image
+        // fills the binding, never read.
+        let directional = match job.pyramid {
+            Pyramid::Isotropic(v) => v,
+            Pyramid::Anisotropic { directional, .. } => directional,
         };
         g.pass("cone_trace", Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(position, SamplerKind::Nearest)
             .sample(normal, SamplerKind::Nearest)
-            .sample(job.voxels, SamplerKind::Trilinear)
+            .sample(job.pyramid.level0(), SamplerKind::Trilinear)
+            .sample(directional, SamplerKind::Trilinear)
             .read(cones, Access::UniformRead(Stage::Compute))
             .read(lights, Access::UniformRead(Stage::Compute))
             .write(vis, Access::StorageWrite(Stage::Compute))

@@ -43,3 +43,14 @@ pub fn add<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, copies: Vec<Copy
         Ok(())
     });
 }
+
+/// RGBA16F → f32 (the normal images).
+pub fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
+    let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
+    bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
+}
+
+/// RGBA16F → RGB f32 (the anisotropic pyramid's levels).
+pub fn halves_to_rgb(bytes: &[u8]) -> Vec<[f32; 3]> {
+    halves_to_rgba(bytes).into_iter().map(|p| [p[0], p[1], p[2]]).collect()
+}

@@ -1,5 +1,6 @@
 //! `voxel_debug` (compute, `--debug-view voxels`): ray-marches one level of
-//! the voxel pyramid so a person can look at what was voxelized.
+//! the voxel pyramid so a person can look at what was voxelized (the
+//! anisotropic pyramid's levels show their most opaque direction).
 //! Shader: `voxel_debug.comp`.
 
 use crate::camera::View;
@@ -7,6 +8,7 @@ use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::passes::resolve::HDR_FORMAT;
+use crate::passes::voxel_mips::Pyramid;
 use crate::shaders::Shaders;
 use crate::voxel::VoxelGrid;
 
@@ -31,23 +33,29 @@ impl VoxelDebugPass {
     pub fn add<'a>(
         &'a self,
         g: &mut FrameGraph<'a>,
-        voxels: ImageId,
+        pyramid: Pyramid,
         grid: VoxelGrid,
         level: u32,
         view: View,
         size: [u32; 2],
     ) -> ImageId {
         let hdr = g.transient_image("voxel view", HDR_FORMAT, [size[0], size[1], 1], 1);
+        let level = level.min(grid.mip_levels() - 1);
+        // The image holding the level, its mip there, and that image's mip-0 size.
+        let (image, mip, r0) = match pyramid {
+            Pyramid::Anisotropic { directional, .. } if level > 0 => (directional, level - 1, grid.resolution / 2),
+            p => (p.level0(), level, grid.resolution),
+        };
         let inv = view.view_proj.inverse();
         let push = Push {
             inv_view_proj: inv.to_cols_array(),
             eye: view.eye.extend(1.0).to_array(),
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
-            size: [size[0], size[1], level.min(grid.mip_levels() - 1), grid.resolution],
+            size: [size[0], size[1], mip, r0],
         };
         g.pass("voxel_debug", Queue::Compute)
             .pipeline(&self.pipeline)
-            .sample(voxels, SamplerKind::Nearest)
+            .sample(image, SamplerKind::Nearest)
             .write(hdr, Access::StorageWrite(Stage::Compute))
             .dispatch(&push, [size[0], size[1], 1]);
         hdr

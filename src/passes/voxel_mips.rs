@@ -1,35 +1,129 @@
 //! `voxel_mips` (compute): every level of the voxel pyramid down to 1³, one
 //! step per level so the graph puts a barrier on exactly the level each step
-//! reads. Shader: `voxel_mips.comp`.
+//! reads. Isotropic: the coverage mean of each 2×2×2 block, in the voxel
+//! image's own mips (`voxel_mips.comp`). Anisotropic: three directional
+//! extinctions per voxel in a second image holding levels 1.. of the pyramid
+//! (`voxel_mips_directional_first.comp` reads level 0,
+//! `voxel_mips_directional.comp` the rest; src/voxel/directional.rs).
 
 use crate::error::Result;
-use crate::gpu::{Gpu, Pipeline};
+use crate::gpu::{vk, Gpu, Image, ImageDesc, Pipeline};
 use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::shaders::Shaders;
-use crate::voxel::VoxelGrid;
+use crate::voxel::{VoxelGrid, VoxelMips};
+
+/// Levels 1.. of the anisotropic pyramid: RGB = extinction per voxel along
+/// x, y, z (A unused: Vulkan guarantees no three-channel storage format).
+/// Half floats: the values span 64 (an opaque voxel) down to ~1e-4 (a
+/// pillar's share of a 128-voxel cell), which unorm8 cannot hold, at a
+/// relative rounding of 2^−11. At 256³: 128³ × 8 B × 8/7 = 19.2 MB beside
+/// the 16.8 MB of level 0, 36 MB in all (the isotropic pyramid: 19.2 MB).
+pub const DIRECTIONAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    size: [u32; 4],
+    params: [f32; 4],
+}
+
+/// Where the pyramid's levels live.
+#[derive(Clone, Copy, Debug)]
+pub enum Pyramid {
+    /// Every level in the voxel image's mips.
+    Isotropic(ImageId),
+    /// Level 0 in `voxels`; levels 1.. as mips 0.. of `directional`; the
+    /// optical depth of an occupied level-0 voxel (`directional::voxel_depth`).
+    Anisotropic { voxels: ImageId, directional: ImageId, depth: f32 },
+}
+
+impl Pyramid {
+    /// The image holding level 0.
+    pub fn level0(&self) -> ImageId {
+        match *self {
+            Pyramid::Isotropic(v) | Pyramid::Anisotropic { voxels: v, .. } => v,
+        }
+    }
+}
+
+enum Pipelines {
+    Isotropic(Pipeline),
+    Anisotropic { first: Pipeline, next: Pipeline },
+}
 
 pub struct VoxelMipsPass {
-    pipeline: Pipeline,
+    pipelines: Pipelines,
 }
 
 impl VoxelMipsPass {
-    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        Ok(VoxelMipsPass { pipeline: Pipeline::compute(gpu, &shaders.get("voxel_mips.comp")?)? })
+    pub fn new(gpu: &Gpu, shaders: &Shaders, kind: VoxelMips) -> Result<Self> {
+        let compute = |name: &str| Pipeline::compute(gpu, &shaders.get(name)?);
+        let pipelines = match kind {
+            VoxelMips::Isotropic => Pipelines::Isotropic(compute("voxel_mips.comp")?),
+            VoxelMips::Anisotropic => Pipelines::Anisotropic {
+                first: compute("voxel_mips_directional_first.comp")?,
+                next: compute("voxel_mips_directional.comp")?,
+            },
+        };
+        Ok(VoxelMipsPass { pipelines })
     }
 
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, voxels: ImageId) {
-        let levels = grid.mip_levels();
+    /// Mip levels of the voxel image itself: all for the isotropic pyramid,
+    /// level 0 alone for the anisotropic one (its levels are elsewhere).
+    pub fn voxel_image_levels(kind: VoxelMips, grid: &VoxelGrid) -> u32 {
+        match kind {
+            VoxelMips::Isotropic => grid.mip_levels(),
+            VoxelMips::Anisotropic => 1,
+        }
+    }
+
+    /// The image of levels 1.. of the anisotropic pyramid.
+    pub fn create_directional(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
+        let r = grid.resolution / 2;
+        let usage = vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC
+            | vk::ImageUsageFlags::TRANSFER_DST;
+        let desc =
+            ImageDesc { format: DIRECTIONAL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels() - 1, usage };
+        Image::new(gpu, "voxel_directional", desc)
+    }
+
+    /// Adds the pass filling levels 1.. of `pyramid` from its level 0. The
+    /// pyramid must be of the kind the pass was made for.
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, pyramid: Pyramid) {
+        let read = Access::StorageRead(Stage::Compute);
+        let write = Access::StorageWrite(Stage::Compute);
         let mut pass = g.pass("voxel_mips", Queue::Compute);
-        for k in 0..levels - 1 {
+        for k in 0..grid.mip_levels() - 1 {
             if k > 0 {
                 pass = pass.next_step();
             }
             let size = (grid.resolution >> (k + 1)).max(1);
-            pass = pass
-                .pipeline(&self.pipeline)
-                .read_mips(voxels, Access::StorageRead(Stage::Compute), k..k + 1)
-                .write_mips(voxels, Access::StorageWrite(Stage::Compute), k + 1..k + 2)
-                .dispatch(&[size, 0, 0, 0], [size; 3]);
+            pass = match (&self.pipelines, pyramid) {
+                (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
+                    .pipeline(p)
+                    .read_mips(voxels, read, k..k + 1)
+                    .write_mips(voxels, write, k + 1..k + 2)
+                    .dispatch(&[size, 0, 0, 0], [size; 3]),
+                (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { voxels, directional, depth })
+                    if k == 0 =>
+                {
+                    pass.pipeline(first)
+                        .read_mips(voxels, read, 0..1)
+                        .write_mips(directional, write, 0..1)
+                        .dispatch(&Push { size: [size, 0, 0, 0], params: [depth, 0.0, 0.0, 0.0] }, [size; 3])
+                }
+                (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
+                    // Mip k − 1 of the image is pyramid level k: cells of 2^k voxels.
+                    let cell = (1u32 << k) as f32;
+                    pass.pipeline(next)
+                        .read_mips(directional, read, k - 1..k)
+                        .write_mips(directional, write, k..k + 1)
+                        .dispatch(&Push { size: [size, 0, 0, 0], params: [cell, 0.0, 0.0, 0.0] }, [size; 3])
+                }
+                _ => panic!("voxel_mips was made for the other kind of pyramid"),
+            };
         }
     }
 }

@@ -92,13 +92,14 @@ impl VoxelizePass {
         Ok(VoxelizePass { pipeline, kind })
     }
 
-    pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
+    /// The voxel image with `mip_levels` levels (`VoxelMipsPass::voxel_image_levels`).
+    pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
         let r = grid.resolution;
         let usage = vk::ImageUsageFlags::STORAGE
             | vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::TRANSFER_DST
             | vk::ImageUsageFlags::TRANSFER_SRC;
-        let desc = ImageDesc { format: VOXEL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels(), usage };
+        let desc = ImageDesc { format: VOXEL_FORMAT, extent: [r, r, r], mip_levels, usage };
         Image::new(gpu, "voxels", desc)
     }
 

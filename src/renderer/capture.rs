@@ -5,9 +5,11 @@
 use super::Renderer;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Buffer, MemoryLocation};
+use crate::occlusion::reference::VoxelPyramid;
 use crate::occlusion::visibility_tiles;
 use crate::occlusion_core::CaptureItem;
-use crate::voxel::VoxelGrid;
+use crate::passes::readback::{halves_to_rgb, halves_to_rgba};
+use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// What the final frame's readback holds.
 pub struct FrameImages {
@@ -22,8 +24,14 @@ pub struct FrameImages {
 /// The cone tracer's inputs and outputs of the last captured frame.
 pub struct TraceCapture {
     pub grid: VoxelGrid,
-    /// Every voxel level, `[z][y][x]` unorm8.
+    /// Every level of the voxel image, `[z][y][x]` unorm8 (the isotropic
+    /// pyramid; level 0 alone under the anisotropic one).
     pub voxel_levels: Vec<Vec<u8>>,
+    /// The anisotropic pyramid's levels 1.. (extinction per voxel along x,
+    /// y, z) and the depth of an occupied level-0 voxel; empty and None for
+    /// the isotropic pyramid.
+    pub directional_levels: Vec<Vec<[f32; 3]>>,
+    pub voxel_depth: Option<f32>,
     pub trace_size: [u32; 2],
     /// Full-resolution world position (the G-buffer's; w = 1 on geometry).
     pub position: Vec<[f32; 4]>,
@@ -36,6 +44,18 @@ pub struct TraceCapture {
     pub visibility: Vec<[f32; 4]>,
 }
 
+impl TraceCapture {
+    /// The voxel pyramid as the CPU twin of the tracer reads it.
+    pub fn pyramid(&self) -> VoxelPyramid {
+        match self.voxel_depth {
+            Some(depth) => {
+                VoxelPyramid::anisotropic(self.grid.resolution, &self.voxel_levels[0], &self.directional_levels, depth)
+            }
+            None => VoxelPyramid::from_unorm(self.grid.resolution, &self.voxel_levels),
+        }
+    }
+}
+
 /// The G-buffer of the last captured frame (`settings.capture`, any method):
 /// what every pixel is shaded at, for references computed outside the GPU.
 pub struct GBufferCapture {
@@ -44,12 +64,6 @@ pub struct GBufferCapture {
     pub position: Vec<[f32; 4]>,
     /// Shading normal as the resolve reads it (RGBA16F: unit to ~1e-3, facing the camera).
     pub normal: Vec<[f32; 4]>,
-}
-
-/// RGBA16F → f32 (the normal images).
-fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
-    let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
-    bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
 }
 
 /// RGBA16 snorm → f32 (the visibility images).
@@ -69,10 +83,13 @@ impl Renderer {
         let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor);
         let tiles = visibility_tiles(self.core.traced_sectors(), self.core.lights().len() as u32) as u64;
         let t = tw as u64 * th as u64;
-        sizes.extend(
-            (0..grid.mip_levels())
-                .map(|k| (CaptureItem::VoxelLevel(k), ((grid.resolution >> k).max(1) as u64).pow(3).max(4))),
-        );
+        let voxels = |k: u32| ((grid.resolution >> k).max(1) as u64).pow(3);
+        let anisotropic = self.core.settings().voxel_mips == VoxelMips::Anisotropic;
+        let image_levels = if anisotropic { 1 } else { grid.mip_levels() };
+        sizes.extend((0..image_levels).map(|k| (CaptureItem::VoxelLevel(k), voxels(k).max(4))));
+        if anisotropic {
+            sizes.extend((1..grid.mip_levels()).map(|k| (CaptureItem::DirectionalLevel(k), voxels(k) * 8)));
+        }
         // At trace-scale 1 the trace inputs are the G-buffer's own images (same formats).
         sizes.extend([
             (CaptureItem::TracePosition, t * 16),
@@ -123,15 +140,22 @@ impl Renderer {
         };
         let s = &self.settings;
         let read = |item: CaptureItem| self.read_captured(item);
+        let voxels = |k: u32| ((grid.resolution >> k).max(1) as usize).pow(3);
+        let sizes = self.capture_sizes();
+        let has = |item: CaptureItem| sizes.iter().any(|(i, _)| *i == item);
         let voxel_levels = (0..grid.mip_levels())
-            .map(|k| {
-                let r = (grid.resolution >> k).max(1) as usize;
-                read(CaptureItem::VoxelLevel(k)).map(|d| d[..r * r * r].to_vec())
-            })
+            .filter(|&k| has(CaptureItem::VoxelLevel(k)))
+            .map(|k| read(CaptureItem::VoxelLevel(k)).map(|d| d[..voxels(k)].to_vec()))
+            .collect::<Result<_>>()?;
+        let directional_levels: Vec<Vec<[f32; 3]>> = (1..grid.mip_levels())
+            .filter(|&k| has(CaptureItem::DirectionalLevel(k)))
+            .map(|k| read(CaptureItem::DirectionalLevel(k)).map(|d| halves_to_rgb(&d)))
             .collect::<Result<_>>()?;
         Ok(TraceCapture {
             grid,
             voxel_levels,
+            voxel_depth: (!directional_levels.is_empty()).then(|| self.core.voxel_depth(&s.trace)).flatten(),
+            directional_levels,
             trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
             position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),
             trace_position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::TracePosition)?),

@@ -29,7 +29,7 @@ use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::shaders::Shaders;
-use crate::voxel::VoxelGrid;
+use crate::voxel::{VoxelGrid, VoxelMips};
 
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
@@ -42,6 +42,8 @@ pub struct RenderSettings {
     /// Voxel grid resolution per axis.
     pub voxels: u32,
     pub voxelizer: VoxelizerChoice,
+    /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
+    pub voxel_mips: VoxelMips,
     pub debug_view: Option<DebugView>,
     /// Mip level the voxel debug view marches.
     pub debug_level: u32,
@@ -74,6 +76,7 @@ impl RenderSettings {
             exposure: 1.0,
             voxels: core.voxels,
             voxelizer: core.voxelizer,
+            voxel_mips: core.voxel_mips,
             debug_view: None,
             debug_level: 0,
             method: core.method,
@@ -102,6 +105,7 @@ impl RenderSettings {
             max_lights: self.max_lights,
             voxels: self.voxels,
             voxelizer: self.voxelizer,
+            voxel_mips: self.voxel_mips,
             voxel_view: self.debug_view == Some(DebugView::Voxels),
             // A view of the visibility builds the tracer only where the
             // method does not (so switching views under multi is free).
@@ -297,7 +301,7 @@ impl Renderer {
         let index = self.core.next_index();
         let slot = (index % FRAMES_IN_FLIGHT as u64) as usize;
         self.slots[slot].wait()?;
-        self.core.begin_slot(slot)?;
+        self.core.begin_slot(slot, &self.settings.trace)?;
         self.timings.extend(self.core.take_timings());
         self.slots[slot].begin()?;
         // The graph borrows the renderer's passes and the core; the core's

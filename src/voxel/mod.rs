@@ -11,8 +11,11 @@
 //! Image texel (x, y, z) of the 3D image is voxel (i, j, k) = (x, y, z);
 //! `.npy` exports are indexed `[z][y][x]`.
 
+pub mod directional;
 pub mod reference;
 pub mod run;
+
+pub use directional::VoxelMips;
 
 use crate::scene::Aabb;
 use glam::{DVec3, Vec3};

@@ -2,12 +2,12 @@
 //! command and the tests): one frame graph with `voxel_clear`, `voxelize`,
 //! `voxel_mips` and a readback of every level.
 
-use super::VoxelGrid;
-use crate::error::Result;
-use crate::gpu::{vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{FrameGraph, ImportState, ResourceStates};
+use super::{VoxelGrid, VoxelMips};
+use crate::error::{Error, Result};
+use crate::gpu::{upload_image, vk, Buffer, Gpu, MemoryLocation};
+use crate::graph::{FrameGraph, ImageId, ImportState, ResourceStates};
 use crate::passes::readback;
-use crate::passes::voxel_mips::VoxelMipsPass;
+use crate::passes::voxel_mips::{Pyramid, VoxelMipsPass};
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
 use crate::scene::Scene;
@@ -39,41 +39,79 @@ pub fn voxelize_on_gpu(
 ) -> Result<GpuVoxels> {
     let scene_gpu = SceneGpu::upload(gpu, scene)?;
     let voxelize = VoxelizePass::new(gpu, shaders, choice, 24, 0)?;
-    let mips = VoxelMipsPass::new(gpu, shaders)?;
-    let image = VoxelizePass::create_volume(gpu, &grid)?;
-    let buffers: Vec<Buffer> = (0..grid.mip_levels())
-        .map(|k| {
-            let r = (grid.resolution >> k).max(1) as u64;
-            Buffer::new(
-                gpu,
-                &format!("voxels readback {k}"),
-                r * r * r,
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )
-        })
-        .collect::<Result<_>>()?;
+    let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Isotropic)?;
+    let image = VoxelizePass::create_volume(gpu, &grid, grid.mip_levels())?;
+    let buffers = level_buffers(gpu, "voxels", &grid, 0, 1)?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
     let voxels = g.import_image("voxels", &image, ImportState::Undefined);
     let ids = scene_gpu.import(&mut g);
     voxelize.add(&mut g, &scene_gpu, ids, grid, voxels);
-    mips.add(&mut g, grid, voxels);
+    mips.add(&mut g, grid, Pyramid::Isotropic(voxels));
+    read_levels(&mut g, &states, voxels, &buffers);
+    let done = g.run_once(gpu)?;
+    let levels = buffers.iter().map(|(b, bytes)| b.read().map(|d| d[..*bytes].to_vec())).collect::<Result<_>>()?;
+    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, timing: done })
+}
+
+/// One readback buffer per level `first..` of a pyramid image, with the
+/// bytes each level holds (buffers are at least 4 bytes; the 1³ level of
+/// the R8 image holds one).
+fn level_buffers(gpu: &Gpu, what: &str, grid: &VoxelGrid, first: u32, texel: u64) -> Result<Vec<(Buffer, usize)>> {
+    (first..grid.mip_levels())
+        .map(|k| {
+            let r = (grid.resolution >> k).max(1) as u64;
+            let bytes = r * r * r * texel;
+            let usage = vk::BufferUsageFlags::TRANSFER_DST;
+            let b = Buffer::new(gpu, &format!("{what} readback {k}"), bytes.max(4), usage, MemoryLocation::GpuToCpu)?;
+            Ok((b, bytes as usize))
+        })
+        .collect()
+}
+
+fn read_levels<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, image: ImageId, buffers: &'a [(Buffer, usize)]) {
     let copies = buffers
         .iter()
         .enumerate()
-        .map(|(k, b)| readback::Copy { image: voxels, mip: k as u32, buffer: b, name: b.name.clone() })
+        .map(|(k, (b, _))| readback::Copy { image, mip: k as u32, buffer: b, name: b.name.clone() })
         .collect();
-    readback::add(&mut g, &states, copies);
+    readback::add(g, states, copies);
+}
+
+/// Levels 1.. of the anisotropic pyramid the GPU builds from a level-0
+/// occupancy (`[z][y][x]`, non-zero = occupied) with optical depth `depth`
+/// per occupied voxel (extinction per voxel along x, y, z per level):
+/// the tests' way to feed `voxel_mips` grids no scene makes.
+pub fn directional_on_gpu(
+    gpu: &Gpu,
+    shaders: &Shaders,
+    occupancy: &[u8],
+    resolution: u32,
+    depth: f32,
+) -> Result<(Vec<Vec<[f32; 3]>>, FrameTiming)> {
+    let grid = VoxelGrid { origin: [0.0; 3], voxel_size: 1.0, resolution };
+    if resolution < 2 || !resolution.is_power_of_two() {
+        return Err(Error::Invalid(format!("resolution {resolution}: expected a power of two ≥ 2")));
+    }
+    if occupancy.len() != grid.voxel_count() {
+        return Err(Error::Invalid(format!("{} voxels for a {resolution}³ grid", occupancy.len())));
+    }
+    let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Anisotropic)?;
+    let image = VoxelizePass::create_volume(gpu, &grid, 1)?;
+    let bytes: Vec<u8> = occupancy.iter().map(|&o| if o != 0 { 255 } else { 0 }).collect();
+    upload_image(gpu, &image, &bytes)?;
+    let directional = VoxelMipsPass::create_directional(gpu, &grid)?;
+    let buffers = level_buffers(gpu, "directional", &grid, 1, 8)?;
+    let states = ResourceStates::default();
+    let mut g = FrameGraph::new();
+    let voxels = g.import_image("voxels", &image, ImportState::Ready);
+    let dir = g.import_image("voxel_directional", &directional, ImportState::Undefined);
+    mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, directional: dir, depth });
+    read_levels(&mut g, &states, dir, &buffers);
     let done = g.run_once(gpu)?;
     let levels = buffers
         .iter()
-        .enumerate()
-        .map(|(k, b)| {
-            let r = (grid.resolution >> k).max(1) as usize;
-            // Buffers are at least 4 bytes; the 1³ level holds one.
-            b.read().map(|d| d[..r * r * r].to_vec())
-        })
+        .map(|(b, bytes)| b.read().map(|d| readback::halves_to_rgb(&d[..*bytes])))
         .collect::<Result<_>>()?;
-    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, timing: done })
+    Ok((levels, done))
 }

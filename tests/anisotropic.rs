@@ -1,0 +1,328 @@
+//! The anisotropic voxel pyramid (`--voxel-mips anisotropic`, lavapipe,
+//! validation on): its levels against the CPU construction, closed rooms
+//! that must let in no sky, and thin pillars against the ray-traced truth,
+//! each beside the isotropic pyramid.
+
+mod common;
+
+use dirocc::camera::Camera;
+use dirocc::env::EnvMap;
+use dirocc::occlusion::Method;
+use dirocc::passes::resolve::OutputQuantity;
+use dirocc::reference::sampling::{cosine_direction, Pcg32};
+use dirocc::reference::SceneRays;
+use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
+use dirocc::scene::procedural::{box_mesh, quad_grid, Facing};
+use dirocc::scene::{Instance, Mesh, Scene};
+use dirocc::shaders::Shaders;
+use dirocc::voxel::directional::{directional_f64, next_level_f64, voxel_depth, ChildLevel};
+use dirocc::voxel::run::directional_on_gpu;
+use dirocc::voxel::VoxelMips;
+use glam::{DVec3, Mat4, Vec2, Vec3};
+
+/// A 2^-bits share of voxels set, xorshift-random.
+fn random_grid(r: u32, one_in: u64, seed: u64) -> Vec<u8> {
+    let mut s = seed;
+    (0..r * r * r)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % one_in == 0) as u8
+        })
+        .collect()
+}
+
+/// Voxels where `keep(x, y, z)`.
+fn grid_of(r: u32, keep: impl Fn(u32, u32, u32) -> bool) -> Vec<u8> {
+    let mut v = Vec::with_capacity((r * r * r) as usize);
+    for z in 0..r {
+        for y in 0..r {
+            for x in 0..r {
+                v.push(keep(x, y, z) as u8);
+            }
+        }
+    }
+    v
+}
+
+/// Each GPU level lies within the f16 rounding of the f64 construction from
+/// the level below it as stored (level 1: from the occupancy), and the f64
+/// construction's ±X, ±Y, ±Z faces agree.
+fn check_levels(gpu: &dirocc::gpu::Gpu, name: &str, occupancy: &[u8], r: u32, depth: f32) -> Vec<Vec<[f32; 3]>> {
+    let (levels, _) = directional_on_gpu(gpu, &Shaders::embedded(), occupancy, r, depth).expect("directional mips");
+    assert_eq!(levels.len(), r.trailing_zeros() as usize, "{name}: level count");
+    // f16 keeps 11 significant bits; f32 exp/log add ~1e-6; subnormal halves
+    // are spaced 6e-8.
+    // Vulkan lets an f32 → f16 store round either way (one f16 step, 2^−10
+    // relative); exp and log carry a few ulp, and log near 1 an absolute
+    // 2^−21: 4e-5 in optical depth across the cell covers both.
+    let within =
+        |got: f32, want: f64, cell: f64| (got as f64 - want).abs() <= want.abs() * 0.5f64.powi(10) + 4e-5 / cell + 6e-8;
+    let mut worst = 0.0f64;
+    let mut size = r;
+    for k in 0..levels.len() {
+        let below = match k {
+            0 => ChildLevel::Occupancy { occupancy, depth0: depth },
+            _ => ChildLevel::Extinction { level: &levels[k - 1], k: k as u32 },
+        };
+        let f = next_level_f64(below, size);
+        let cell = (2u64 << k) as f64;
+        for (i, (p, e)) in levels[k].iter().zip(&f).enumerate() {
+            for axis in 0..3 {
+                assert!(
+                    within(p[axis], e[axis], cell),
+                    "{name}: level {} voxel {i} axis {axis}: GPU {} vs f64 {}",
+                    k + 1,
+                    p[axis],
+                    e[axis]
+                );
+                worst = worst.max((p[axis] as f64 - e[axis]).abs() / e[axis].abs().max(1e-30));
+            }
+        }
+        size /= 2;
+    }
+    let exact = directional_f64(&occupancy.iter().map(|&o| o as f64 * depth as f64).collect::<Vec<_>>(), r);
+    let mut drift = 0.0f64;
+    for (k, (g, e)) in levels.iter().zip(&exact).enumerate() {
+        let cell = (2u64 << k) as f64;
+        for (p, e) in g.iter().zip(e) {
+            for axis in 0..3 {
+                assert!((e[2 * axis] - e[2 * axis + 1]).abs() <= 1e-9 * e[2 * axis].abs(), "{name}: ± faces differ");
+                drift = drift.max((p[axis] as f64 * cell - e[2 * axis]).abs());
+            }
+        }
+    }
+    println!("{name} depth {depth}: each step within {worst:.2e} (relative) of f64, chain drift {drift:.2e} in depth");
+    levels
+}
+
+#[test]
+fn directional_levels_match_the_cpu_construction() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    for (r, one_in, seed) in [(32, 3, 1u64), (32, 17, 2), (64, 2, 3), (64, 40, 4)] {
+        for depth in [voxel_depth(0.0), 0.5, 2.0] {
+            check_levels(&gpu, &format!("random {r}³ 1/{one_in}"), &random_grid(r, one_in, seed), r, depth);
+        }
+    }
+    // Walls one voxel thick along each axis, at even and odd offsets.
+    for axis in 0..3usize {
+        for at in [0u32, 5, 6, 31] {
+            for depth in [voxel_depth(0.0), 0.5] {
+                let occ = grid_of(32, |x, y, z| [x, y, z][axis] == at);
+                let levels = check_levels(&gpu, &format!("wall ⟂ axis {axis} at {at}"), &occ, 32, depth);
+                for (k, level) in levels.iter().enumerate() {
+                    let side = 32u32 >> (k + 1);
+                    let cell = (2u32 << k) as f32;
+                    // Face-on: every cell the wall passes through keeps the
+                    // voxel's depth across it (opacity 1 − e^−64 = 1 when opaque).
+                    for (i, p) in level.iter().enumerate() {
+                        let c = [i as u32 % side, i as u32 / side % side, i as u32 / (side * side)];
+                        let want = if c[axis] == at >> (k + 1) { depth } else { 0.0 };
+                        let got = p[axis] * cell;
+                        assert!(
+                            (got - want).abs() <= want * 1e-3,
+                            "wall {axis} at {at}, level {}, {c:?}: {got}",
+                            k + 1
+                        );
+                    }
+                    // Edge-on at level 1 the wall covers half the cross-section:
+                    // transmittance ½ (1 + e^−2depth) across the cell.
+                    if k == 0 {
+                        let want = -((1.0 + (-2.0 * depth as f64).exp()) / 2.0).ln();
+                        for other in (0..3).filter(|&o| o != axis) {
+                            let got = level.iter().map(|p| p[other] as f64 * 2.0).fold(0.0, f64::max);
+                            assert!((got - want).abs() <= want * 1e-3, "edge-on level 1: {got} vs {want}");
+                        }
+                    }
+                }
+                if depth == voxel_depth(0.0) && at == 5 {
+                    let edge: Vec<String> = levels
+                        .iter()
+                        .enumerate()
+                        .map(|(k, l)| {
+                            let cell = (2u32 << k) as f64;
+                            let tau = l.iter().map(|p| p[(axis + 1) % 3] as f64 * cell).fold(0.0, f64::max);
+                            format!("L{} {:.3} (coverage {:.3})", k + 1, 1.0 - (-tau).exp(), 0.5f64.powi(k as i32 + 1))
+                        })
+                        .collect();
+                    println!("wall ⟂ {axis} edge-on opacity: {}", edge.join(", "));
+                }
+            }
+        }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
+    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    for (mesh, at) in parts {
+        scene.instances.push(Instance {
+            name: mesh.name.clone(),
+            mesh: scene.meshes.len(),
+            transform: Mat4::from_translation(at),
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(mesh);
+    }
+    scene
+}
+
+fn settings(size: [u32; 2], eye: Vec3, target: Vec3, mips: VoxelMips, voxels: u32) -> RenderSettings {
+    settings_at(size, eye, target, mips, voxels, default_density(mips))
+}
+
+fn settings_at(size: [u32; 2], eye: Vec3, target: Vec3, mips: VoxelMips, voxels: u32, density: f32) -> RenderSettings {
+    let cam = Camera { eye, target, up: Vec3::Y, fov_y_deg: 60.0 };
+    let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
+    s.method = Method::Ao;
+    s.voxels = voxels;
+    s.voxel_mips = mips;
+    s.trace.density = density;
+    s
+}
+
+/// The density each pyramid is run at by default.
+fn default_density(mips: VoxelMips) -> f32 {
+    dirocc::occlusion::TraceParams::default_for(mips).density
+}
+
+struct Rendered {
+    hdr: Vec<[f32; 4]>,
+    capture: TraceCapture,
+}
+
+fn render(scene: &Scene, env: &EnvMap, mut s: RenderSettings) -> Rendered {
+    let gpu = common::gpu();
+    s.capture = true;
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, s).expect("renderer");
+    r.render_frame(true).expect("frame");
+    let hdr = r.read_images().unwrap().hdr;
+    let capture = r.read_capture().unwrap();
+    common::assert_all_finite(&hdr);
+    common::assert_all_finite(&capture.trace_visibility);
+    common::assert_no_validation_messages(&gpu);
+    Rendered { hdr, capture }
+}
+
+/// Closed rooms seen from inside under a uniform sky of radiance 1: the
+/// truth is E = 0 everywhere. Isotropic values are printed for comparison.
+#[test]
+fn closed_rooms_let_in_no_sky() {
+    let _l = common::lock();
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    // The small room of tests/occlusion.rs: six nested shells (walls ~3 voxels at 64³).
+    let shells: Vec<(Mesh, Vec3)> = (0..6)
+        .map(|k| (box_mesh("room", Vec3::ZERO, Vec3::splat(1.0 + 0.02 * k as f32), Facing::Inward), Vec3::ZERO))
+        .collect();
+    // A 4 × 2 × 4 m room of single quads, and a 6 × 3 × 8 m one of 10 cm slabs.
+    let quads = scene_of(vec![(
+        box_mesh("room", Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.0, 1.0, 2.0), Facing::Inward),
+        Vec3::ZERO,
+    )]);
+    let (hx, hy, hz, t) = (3.0, 1.5, 4.0, 0.05);
+    let slab = |c: Vec3, h: Vec3| (box_mesh("slab", c, h, Facing::Outward), Vec3::ZERO);
+    let slabs = vec![
+        slab(Vec3::new(0.0, -t, 0.0), Vec3::new(hx + t, t, hz + t)),
+        slab(Vec3::new(0.0, 2.0 * hy + t, 0.0), Vec3::new(hx + t, t, hz + t)),
+        slab(Vec3::new(-hx - t, hy, 0.0), Vec3::new(t, hy + 2.0 * t, hz + t)),
+        slab(Vec3::new(hx + t, hy, 0.0), Vec3::new(t, hy + 2.0 * t, hz + t)),
+        slab(Vec3::new(0.0, hy, -hz - t), Vec3::new(hx + 2.0 * t, hy + 2.0 * t, t)),
+        slab(Vec3::new(0.0, hy, hz + t), Vec3::new(hx + 2.0 * t, hy + 2.0 * t, t)),
+    ];
+    let rooms = [
+        ("small shells 2 m, 64³", scene_of(shells), Vec3::new(0.5, 0.3, 0.6), Vec3::new(-0.8, -0.6, -0.9), 64),
+        ("single quads 4×2×4 m, 256³", quads.clone(), Vec3::new(0.9, 1.2, 1.1), Vec3::new(-1.5, 0.3, -1.6), 256),
+        ("single quads 4×2×4 m, 128³", quads, Vec3::new(-1.2, 0.6, 0.8), Vec3::new(1.8, 1.7, -1.9), 128),
+        ("10 cm slabs 6×3×8 m, 256³", scene_of(slabs), Vec3::new(1.5, 1.0, 2.5), Vec3::new(-2.9, 0.4, -3.9), 256),
+    ];
+    for (name, scene, eye, target, voxels) in &rooms {
+        let (mut leak, mut mean_leak) = ([0.0f64; 2], [0.0f64; 2]);
+        for (i, mips) in [VoxelMips::Isotropic, VoxelMips::Anisotropic].into_iter().enumerate() {
+            let f = render(scene, &env, settings([96, 64], *eye, *target, mips, *voxels));
+            let geometry: Vec<&[f32; 4]> = f.hdr.iter().filter(|p| p[3] == 1.0).collect();
+            assert_eq!(geometry.len(), 96 * 64, "{name}: the camera sees only walls");
+            leak[i] = geometry.iter().flat_map(|p| p[..3].iter()).fold(0.0f32, |m, v| m.max(*v)) as f64;
+            let mean = geometry.iter().map(|p| p[0] as f64).sum::<f64>() / geometry.len() as f64;
+            mean_leak[i] = mean;
+            let (at, _) =
+                f.hdr.iter().enumerate().fold((0, 0.0f32), |m, (i, p)| if p[0] > m.1 { (i, p[0]) } else { m });
+            println!(
+                "closed room {name}, {mips:?}: E/(πL) max {:.4} at {:?}, mean {mean:.4}",
+                leak[i], f.capture.position[at]
+            );
+        }
+        // Measured: mean ≤ 0.25 %, worst pixel ≤ 1.6 % (the 6 × 3 × 8 m room,
+        // whose coarse cells reach past its floor and ceiling into open space).
+        assert!(mean_leak[1] <= 0.01, "{name}: the anisotropic pyramid lets in {} of the sky", mean_leak[1]);
+        assert!(leak[1] <= 0.02, "{name}: a pixel sees {} of the sky through the anisotropic pyramid", leak[1]);
+    }
+}
+
+/// Ray-traced ambient occlusion at a surface point: the cosine-weighted
+/// share of directions that reach the sky.
+fn traced_ao(rays: &SceneRays, p: DVec3, n: DVec3, spp: u32, rng: &mut Pcg32) -> f64 {
+    let open = (0..spp).filter(|_| rays.sees_sky(p, n, cosine_direction(n, rng.uniforms::<2>()))).count();
+    open as f64 / spp as f64
+}
+
+/// A floor beside a row of thin pillars (2 cm square, 1.2 m tall, 12 cm
+/// apart) under a uniform sky: cone-traced AO on the floor in front of the
+/// row against ray-traced AO at the same points, for both pyramids.
+#[test]
+fn thin_pillars_against_the_ray_traced_truth() {
+    let _l = common::lock();
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let mut parts = vec![(quad_grid("floor", Vec2::splat(6.0), [4, 4]), Vec3::ZERO)];
+    for k in -10..=10 {
+        let pillar = box_mesh("pillar", Vec3::new(0.0, 0.6, 0.0), Vec3::new(0.01, 0.6, 0.01), Facing::Outward);
+        parts.push((pillar, Vec3::new(0.12 * k as f32, 0.0, 0.0)));
+    }
+    let scene = scene_of(parts);
+    let rays = SceneRays::new(&scene);
+    let (eye, target) = (Vec3::new(0.2, 1.0, 1.6), Vec3::new(0.0, 0.0, 0.3));
+    let mut errors = Vec::new();
+    let scan: Vec<(VoxelMips, f32)> = match std::env::var("PILLAR_SCAN") {
+        Ok(_) => [VoxelMips::Isotropic, VoxelMips::Anisotropic]
+            .into_iter()
+            .flat_map(|m| [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0].map(|d| (m, d)))
+            .collect(),
+        Err(_) => vec![
+            (VoxelMips::Isotropic, default_density(VoxelMips::Isotropic)),
+            (VoxelMips::Anisotropic, default_density(VoxelMips::Anisotropic)),
+        ],
+    };
+    for (mips, density) in scan {
+        let f = render(&scene, &env, settings_at([128, 96], eye, target, mips, 128, density));
+        let c = &f.capture;
+        let mut rng = Pcg32::new(5, 1);
+        let (mut sum_abs, mut bias, mut count, mut occluded) = (0.0, 0.0, 0, 0);
+        for (i, pw) in c.trace_position.iter().enumerate().step_by(3) {
+            let n = c.trace_normal[i];
+            let (p, n) = (
+                DVec3::new(pw[0] as f64, pw[1] as f64, pw[2] as f64),
+                DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64),
+            );
+            // Floor points 5 to 60 cm in front of the row, inside it sideways.
+            if pw[3] < 0.5 || n.y < 0.99 || p.y.abs() > 1e-3 || !(0.05..0.6).contains(&p.z) || p.x.abs() > 1.0 {
+                continue;
+            }
+            let truth = traced_ao(&rays, p, n.normalize(), 2048, &mut rng);
+            let got = c.trace_visibility[i][0] as f64;
+            sum_abs += (got - truth).abs();
+            bias += got - truth;
+            count += 1;
+            occluded += (truth < 0.9) as usize;
+        }
+        assert!(count >= 100 && occluded >= 50, "{mips:?}: {count} floor samples, {occluded} occluded");
+        let (mean_abs, bias) = (sum_abs / count as f64, bias / count as f64);
+        println!("pillars {mips:?} (σ = {density}): {count} points, mean |AO − truth| {mean_abs:.4}, bias {bias:+.4}");
+        errors.push(mean_abs);
+    }
+    let closer = if errors[1] < errors[0] { "anisotropic" } else { "isotropic" };
+    println!("pillars: the {closer} pyramid is closer to the truth ({:.4} vs {:.4})", errors[0], errors[1]);
+    // Measured: see the closing note of the anisotropic-pyramid issue (tolerance = measured × 1.5).
+    assert!(errors[0] <= 0.15, "isotropic pillars off by {}", errors[0]);
+    assert!(errors[1] <= 0.15, "anisotropic pillars off by {}", errors[1]);
+}
