@@ -6,7 +6,7 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
 use crate::occlusion::{Method, TraceParams, VoxelFilter};
-use crate::output::write_image;
+use crate::output::Staged;
 use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
 use crate::passes::voxelize::VoxelizerChoice;
@@ -17,6 +17,8 @@ use crate::shaders::Shaders;
 use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
+
+pub use crate::output::write_json;
 
 /// The HDRI used when `--env` is not given (CC0, Poly Haven; see assets/README.md).
 pub const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
@@ -382,6 +384,16 @@ impl Loaded {
     }
 }
 
+/// Creates the folder of a default output path (`out/`, which a fresh
+/// clone lacks) when `out` is that default; a folder the user named must
+/// exist ([`crate::output::check_outputs`]).
+pub fn create_default_folder(out: &Path, default: &str) -> Result<()> {
+    match Path::new(default).parent().filter(|_| out == Path::new(default)) {
+        Some(folder) => std::fs::create_dir_all(folder).map_err(|e| Error::file(folder, format!("cannot create: {e}"))),
+        None => Ok(()),
+    }
+}
+
 /// Renders `args.frames` frames, writes the image and the requested reports.
 /// Returns the renderer so callers (tests) can inspect timings and images.
 pub fn render(args: &RenderArgs) -> Result<Renderer> {
@@ -389,6 +401,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         return Err(Error::Invalid("--frames must be at least 1".into()));
     }
     crate::output::ImageFormat::from_path(&args.out)?;
+    create_default_folder(&args.out, DEFAULT_OUT)?;
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));
     outputs.extend(args.trace.as_deref().map(|p| ("--trace", p)));
@@ -408,7 +421,8 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         r.render_frame(i + 1 == args.frames)?;
     }
     let images = r.read_images()?;
-    write_image(&args.out, &images)?;
+    let mut staged = Staged::new();
+    staged.image(&args.out, &images)?;
     let settings = ProfileSettings {
         method: args.method.name().into(),
         sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
@@ -427,11 +441,12 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         frames: args.frames,
     };
     if let Some(p) = &args.profile {
-        write_json(p, &profile_json(&r.gpu.info, &settings, &r.timings))?;
+        staged.json(p, &profile_json(&r.gpu.info, &settings, &r.timings))?;
     }
     if let Some(p) = &args.trace {
-        write_json(p, &trace_json(&r.timings))?;
+        staged.json(p, &trace_json(&r.timings))?;
     }
+    staged.commit()?;
     // Through print_stdout: `dirocc render | head` must not panic after
     // the image is written.
     let mut report = format!("{}\n", table(&r.timings));
@@ -477,14 +492,14 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
     };
     let occupied = occupancy.iter().filter(|v| **v != 0).count();
     let r = grid.resolution as usize;
-    let tmp = args.out.with_extension("npy.partial");
-    crate::npy::write_u8(&tmp, [r, r, r], &occupancy).map_err(|e| Error::file(&tmp, e))?;
-    std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
+    let mut staged = Staged::new();
+    staged.write(&args.out, |tmp| crate::npy::write_u8(tmp, [r, r, r], &occupancy).map_err(|e| e.to_string()))?;
     let sidecar = serde_json::json!({
         "origin": grid.origin, "voxel_size": grid.voxel_size, "resolution": grid.resolution,
         "voxelizer": source, "occupied": occupied, "index_order": "[z][y][x]",
     });
-    write_json(&sidecar_path, &sidecar)?;
+    staged.json(&sidecar_path, &sidecar)?;
+    staged.commit()?;
     println!(
         "wrote {} ({occupied} of {} voxels occupied, {source}, {:.2} s)",
         args.out.display(),
@@ -492,14 +507,6 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
-}
-
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| Error::file(path, e))?;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
-    }
-    std::fs::write(path, text).map_err(|e| Error::file(path, e))
 }
 
 fn info(args: &DeviceArgs) -> Result<()> {

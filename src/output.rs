@@ -1,10 +1,17 @@
-//! Writing rendered images: PNG (tonemapped sRGB) or EXR (linear RGBA float,
-//! A = 1 on geometry and 0 on background). Written to a temporary file beside
-//! the target and renamed, so a failure never leaves a half-written image.
+//! Writing a command's outputs: rendered images (PNG, tonemapped sRGB, or
+//! EXR, linear RGBA float with A = 1 on geometry and 0 on background), JSON
+//! and binary files. One writer, [`Staged`], used by every command: each
+//! output goes to a temporary file beside the file it names and is renamed
+//! into place only once every output of the command was written, so a
+//! failure leaves neither a half-written file nor some outputs without the
+//! others.
 
 use crate::error::{Error, Result};
 use crate::renderer::FrameImages;
 use std::path::{Path, PathBuf};
+
+/// Symbolic links followed before giving up on a path, as Linux's MAXSYMLINKS.
+const MAX_LINKS: usize = 40;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageFormat {
@@ -23,23 +30,27 @@ impl ImageFormat {
 }
 
 /// Checks a command's output paths before any work: none is an existing
-/// directory, each one's folder exists, and no two flags name one file
-/// (`--profile X --out X` used to leave JSON where the image was). A
-/// failure then costs nothing and writes nothing.
+/// directory, the folder of the file each names (a symbolic link's target)
+/// exists, and no two flags name one file (`--profile X --out X` used to
+/// leave JSON where the image was). A failure then costs nothing and
+/// writes nothing.
 pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
     for (i, (flag, path)) in outputs.iter().enumerate() {
         if path.is_dir() {
             return Err(Error::file(path, format!("{flag} names a directory; give a file path")));
         }
-        let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let target = link_target(path)?;
+        let folder = folder_of(&target);
         if !folder.is_dir() {
-            return Err(Error::file(path, format!("{flag}: the folder {} does not exist", folder.display())));
+            let via =
+                if target != *path { format!(" (the link's target {})", target.display()) } else { String::new() };
+            return Err(Error::file(path, format!("{flag}: the folder {} does not exist{via}", folder.display())));
         }
         let same = |other: &Path| {
             other == *path
                 || matches!((other.canonicalize(), path.canonicalize()), (Ok(a), Ok(b)) if a == b)
                 || (other.file_name() == path.file_name()
-                    && matches!((other.parent().map(|p| p.canonicalize()), folder.canonicalize()),
+                    && matches!((other.parent().map(|p| p.canonicalize()), folder_of(path).canonicalize()),
                         (Some(Ok(a)), Ok(b)) if a == b))
         };
         if let Some((other_flag, _)) = outputs[..i].iter().find(|(_, other)| same(other)) {
@@ -49,48 +60,149 @@ pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
     Ok(())
 }
 
+/// The folder a file path lies in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// The file `path` names: itself, or the end of its chain of symbolic links
+/// (which need not exist yet). Writing there keeps the link a link; renaming
+/// onto the link itself would replace it with a plain file.
+fn link_target(path: &Path) -> Result<PathBuf> {
+    let mut target = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        match std::fs::symlink_metadata(&target) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let next = std::fs::read_link(&target)
+                    .map_err(|e| Error::file(path, format!("cannot read the symbolic link: {e}")))?;
+                target = folder_of(&target).join(next);
+            }
+            _ => return Ok(target),
+        }
+    }
+    Err(Error::file(path, format!("more than {MAX_LINKS} symbolic links in a chain (a loop?)")))
+}
+
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.partial"))
 }
 
+/// A command's outputs written so far, each in a temporary file beside the
+/// file it will replace. [`Staged::commit`] renames them all into place;
+/// dropping it uncommitted (an error on the way) removes them, so a
+/// command that fails writes none of its outputs.
+#[derive(Default)]
+pub struct Staged {
+    files: Vec<StagedFile>,
+}
+
+struct StagedFile {
+    /// The path the user gave (what errors name).
+    named: PathBuf,
+    /// The file it names, links followed (what is replaced).
+    target: PathBuf,
+    temp: PathBuf,
+}
+
+impl Staged {
+    pub fn new() -> Staged {
+        Staged::default()
+    }
+
+    /// Runs `write` on a temporary file beside the file `path` names; the
+    /// folder is created if missing (commands that take a user's path
+    /// refuse a missing folder up front, in [`check_outputs`]).
+    pub fn write(&mut self, path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), String>) -> Result<()> {
+        let target = link_target(path)?;
+        let folder = folder_of(&target);
+        std::fs::create_dir_all(folder)
+            .map_err(|e| Error::file(path, format!("cannot create the folder {}: {e}", folder.display())))?;
+        let temp = temp_path(&target);
+        if let Err(e) = write(&temp) {
+            let _ = std::fs::remove_file(&temp);
+            return Err(Error::file(path, e));
+        }
+        self.files.push(StagedFile { named: path.to_path_buf(), target, temp });
+        Ok(())
+    }
+
+    pub fn bytes(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        self.write(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| e.to_string()))
+    }
+
+    pub fn json(&mut self, path: &Path, value: &serde_json::Value) -> Result<()> {
+        let text = serde_json::to_string_pretty(value).map_err(|e| Error::file(path, e))?;
+        self.bytes(path, text.as_bytes())
+    }
+
+    /// `images` in the format `path`'s extension names.
+    pub fn image(&mut self, path: &Path, images: &FrameImages) -> Result<()> {
+        match ImageFormat::from_path(path)? {
+            ImageFormat::Png => self.write(path, |tmp| write_png(tmp, images)),
+            ImageFormat::Exr => self.exr_rgba(path, images.width, images.height, &images.hdr),
+        }
+    }
+
+    /// Linear RGBA float pixels (row-major, row 0 at the top) as OpenEXR.
+    pub fn exr_rgba(&mut self, path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> Result<()> {
+        if pixels.len() != width as usize * height as usize {
+            return Err(Error::file(path, format!("{} pixels for a {width}x{height} image", pixels.len())));
+        }
+        self.write(path, |tmp| {
+            let w = width as usize;
+            exr::prelude::write_rgba_file(tmp, w, height as usize, |x, y| {
+                let p = pixels[y * w + x];
+                (p[0], p[1], p[2], p[3])
+            })
+            .map_err(|e| e.to_string())
+        })
+    }
+
+    /// Renames every staged file into place. Each rename is atomic and all
+    /// the writing is done by now; a rename in the file's own folder fails
+    /// only if the folder itself changed meanwhile.
+    pub fn commit(mut self) -> Result<()> {
+        let files = std::mem::take(&mut self.files);
+        for (i, f) in files.iter().enumerate() {
+            if let Err(e) = std::fs::rename(&f.temp, &f.target) {
+                for rest in &files[i..] {
+                    let _ = std::fs::remove_file(&rest.temp);
+                }
+                return Err(Error::file(&f.named, format!("cannot move into place: {e}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        for f in &self.files {
+            let _ = std::fs::remove_file(&f.temp);
+        }
+    }
+}
+
+/// One output on its own: staged and committed at once.
+fn write_one(stage: impl FnOnce(&mut Staged) -> Result<()>) -> Result<()> {
+    let mut staged = Staged::new();
+    stage(&mut staged)?;
+    staged.commit()
+}
+
 /// Writes `images` to `path`, in the format its extension names.
 pub fn write_image(path: &Path, images: &FrameImages) -> Result<()> {
-    match ImageFormat::from_path(path)? {
-        ImageFormat::Png => write_atomically(path, |tmp| write_png(tmp, images)),
-        ImageFormat::Exr => write_exr_rgba(path, images.width, images.height, &images.hdr),
-    }
+    write_one(|s| s.image(path, images))
 }
 
 /// Writes linear RGBA float pixels (row-major, row 0 at the top) as OpenEXR.
 pub fn write_exr_rgba(path: &Path, width: u32, height: u32, pixels: &[[f32; 4]]) -> Result<()> {
-    if pixels.len() != width as usize * height as usize {
-        return Err(Error::file(path, format!("{} pixels for a {width}x{height} image", pixels.len())));
-    }
-    write_atomically(path, |tmp| {
-        let w = width as usize;
-        exr::prelude::write_rgba_file(tmp, w, height as usize, |x, y| {
-            let p = pixels[y * w + x];
-            (p[0], p[1], p[2], p[3])
-        })
-        .map_err(|e| e.to_string())
-    })
+    write_one(|s| s.exr_rgba(path, width, height, pixels))
 }
 
-/// Runs `write` on a temporary file beside `path`, then renames it into
-/// place; on failure the temporary file is removed and `path` is untouched.
-fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), String>) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("cannot create directory: {e}")))?;
-    }
-    let tmp = temp_path(path);
-    match write(&tmp) {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| Error::file(path, format!("cannot move into place: {e}"))),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(Error::file(path, e))
-        }
-    }
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    write_one(|s| s.json(path, value))
 }
 
 fn write_png(path: &Path, images: &FrameImages) -> std::result::Result<(), String> {
@@ -101,4 +213,73 @@ fn write_png(path: &Path, images: &FrameImages) -> std::result::Result<(), Strin
     let mut w = enc.write_header().map_err(|e| e.to_string())?;
     w.write_image_data(&images.display).map_err(|e| e.to_string())?;
     w.finish().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("dirocc-output-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn listing(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        names.sort();
+        names
+    }
+
+    /// The last of three outputs fails: none of them appears, no temporary
+    /// file is left, and an existing file at the first path is untouched.
+    #[test]
+    fn a_failing_output_leaves_none_written() {
+        let dir = temp_dir("all-or-none");
+        std::fs::write(dir.join("a.json"), "old").unwrap();
+        let mut staged = Staged::new();
+        staged.bytes(&dir.join("a.json"), b"new").unwrap();
+        staged.json(&dir.join("b.json"), &serde_json::json!({"b": 1})).unwrap();
+        let err = staged.write(&dir.join("c.bin"), |_| Err("disk full".to_string())).unwrap_err().to_string();
+        assert!(err.contains("c.bin") && err.contains("disk full") && !err.contains(".partial"), "{err}");
+        drop(staged);
+        assert_eq!(listing(&dir), ["a.json"]);
+        assert_eq!(std::fs::read_to_string(dir.join("a.json")).unwrap(), "old");
+    }
+
+    #[test]
+    fn commit_moves_every_output_into_place() {
+        let dir = temp_dir("commit");
+        let mut staged = Staged::new();
+        staged.bytes(&dir.join("a.bin"), b"a").unwrap();
+        staged.bytes(&dir.join("b.bin"), b"b").unwrap();
+        assert_eq!(listing(&dir), [".a.bin.partial", ".b.bin.partial"], "nothing in place before the commit");
+        staged.commit().unwrap();
+        assert_eq!(listing(&dir), ["a.bin", "b.bin"]);
+        assert_eq!(std::fs::read(dir.join("b.bin")).unwrap(), b"b");
+    }
+
+    /// Writing through a symbolic link replaces the file it points to and
+    /// keeps the link (a relative link resolves from the link's folder).
+    #[cfg(unix)]
+    #[test]
+    fn writes_follow_symbolic_links() {
+        let dir = temp_dir("links");
+        std::fs::create_dir_all(dir.join("real")).unwrap();
+        std::os::unix::fs::symlink("real/target.json", dir.join("link.json")).unwrap();
+        std::os::unix::fs::symlink("link.json", dir.join("link2.json")).unwrap();
+        write_json(&dir.join("link2.json"), &serde_json::json!(7)).unwrap();
+        assert!(std::fs::symlink_metadata(dir.join("link.json")).unwrap().file_type().is_symlink());
+        assert!(std::fs::symlink_metadata(dir.join("link2.json")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(dir.join("real/target.json")).unwrap(), "7");
+        assert_eq!(listing(&dir.join("real")), ["target.json"]);
+
+        std::os::unix::fs::symlink("loop.json", dir.join("loop.json")).unwrap();
+        let err = write_json(&dir.join("loop.json"), &serde_json::json!(0)).unwrap_err().to_string();
+        assert!(err.contains("loop.json") && err.contains("symbolic links"), "{err}");
+        let err = check_outputs(&[("--trace", &dir.join("loop.json"))]).unwrap_err().to_string();
+        assert!(err.contains("symbolic links"), "{err}");
+    }
 }

@@ -9,6 +9,7 @@ use crate::gpu::{Context, GpuOptions};
 use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
+use crate::output::Staged;
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::{check_map_size, EnvSectorsPass};
 use crate::passes::env_tables::EnvTables;
@@ -105,14 +106,12 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
         return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
     }
-    let tmp = args.out.with_extension("npz.partial");
-    write_npz(&tmp, &entries).map_err(|e| Error::file(&tmp, e))?;
-    std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
+    let mut staged = Staged::new();
+    staged.write(&args.out, |tmp| write_npz(tmp, &entries).map_err(|e| e.to_string()))?;
     if let Some(p) = &args.lights {
-        let json = serde_json::json!({ "lights": extraction.lights, "reason": extraction.reason });
-        let text = serde_json::to_string_pretty(&json).map_err(|e| Error::file(p, e))?;
-        std::fs::write(p, text).map_err(|e| Error::file(p, e))?;
+        staged.json(p, &serde_json::json!({ "lights": extraction.lights, "reason": extraction.reason }))?;
     }
+    staged.commit()?;
     println!(
         "wrote {} ({} maps, {} cones{})",
         args.out.display(),

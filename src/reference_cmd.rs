@@ -4,10 +4,10 @@
 //! (see `reference`). Writes E/π as linear EXR, its per-pixel standard
 //! error beside it, and a JSON summary.
 
-use crate::cli::{write_json, Loaded, RenderArgs, DEFAULT_OUT};
+use crate::cli::{create_default_folder, Loaded, RenderArgs, DEFAULT_OUT};
 use crate::error::{Error, Result};
 use crate::occlusion::Method;
-use crate::output::{write_exr_rgba, ImageFormat};
+use crate::output::{check_outputs, ImageFormat, Staged};
 use crate::reference::{trace_image, EnvSampler, ImageEstimate, Reference, SceneRays, Surface};
 use clap::Args;
 use glam::DVec3;
@@ -72,6 +72,9 @@ pub fn run(args: &ReferenceArgs) -> Result<()> {
     if ImageFormat::from_path(&out)? != ImageFormat::Exr {
         return Err(Error::file(&out, "the reference is linear irradiance: --out must end in .exr"));
     }
+    create_default_folder(&out, DEFAULT_REFERENCE_OUT)?;
+    let (stderr_out, json_out) = (sibling(&out, "stderr.exr"), sibling(&out, "json"));
+    check_outputs(&[("--out", &out), ("the --out standard error", &stderr_out), ("the --out summary", &json_out)])?;
     let loaded = Loaded::new(&render)?;
     let gb = gbuffer(&loaded, &render)?;
     if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
@@ -85,9 +88,10 @@ pub fn run(args: &ReferenceArgs) -> Result<()> {
     let reference = Reference { rays: &rays, env: &env };
     let label = format!("reference {}x{} @ {} spp", gb.size[0], gb.size[1], args.spp);
     let image = trace_image(&reference, &surfaces, gb.size[0], args.spp, args.seed, &label);
-    write_reference(&out, &image)?;
-    let summary = summary(args, &render, &loaded, &image, build_s);
-    write_json(&sibling(&out, "json"), &summary)?;
+    let mut staged = Staged::new();
+    write_reference(&mut staged, &out, &image)?;
+    staged.json(&json_out, &summary(args, &render, &loaded, &image, build_s))?;
+    staged.commit()?;
     println!(
         "reference: {} pixels on geometry, {} spp, {} triangles (BVH {:.2} s)",
         surfaces.iter().flatten().count(),
@@ -103,20 +107,15 @@ pub fn run(args: &ReferenceArgs) -> Result<()> {
         rayon::current_num_threads(),
         100.0 * image.relative_error()
     );
-    println!(
-        "wrote {} (E/π), {} and {}",
-        out.display(),
-        sibling(&out, "stderr.exr").display(),
-        sibling(&out, "json").display()
-    );
+    println!("wrote {} (E/π), {} and {}", out.display(), stderr_out.display(), json_out.display());
     Ok(())
 }
 
-/// Writes the mean and the standard error; the error first, so a failure
-/// leaves no mean without its error bars.
-pub fn write_reference(out: &Path, image: &ImageEstimate) -> Result<()> {
-    write_exr_rgba(&sibling(out, "stderr.exr"), image.width, image.height, &image.stderr)?;
-    write_exr_rgba(out, image.width, image.height, &image.mean)
+/// Stages the mean at `out` and the standard error beside it: committed
+/// together, so there is never a mean without its error bars.
+pub fn write_reference(staged: &mut Staged, out: &Path, image: &ImageEstimate) -> Result<()> {
+    staged.exr_rgba(&sibling(out, "stderr.exr"), image.width, image.height, &image.stderr)?;
+    staged.exr_rgba(out, image.width, image.height, &image.mean)
 }
 
 fn summary(

@@ -364,3 +364,66 @@ fn render_to_a_closed_pipe_does_not_panic() {
     run_into_closed_pipe(&render_args(&["--method", "none"], &out));
     assert!(out.exists(), "the image is written");
 }
+
+// 8. Outputs are written through symbolic links, and all or none.
+
+/// `--out` through a symbolic link writes the file the link points to and
+/// keeps the link (the temporary file used to be renamed onto the link,
+/// replacing it with a plain file and leaving the target as it was).
+#[cfg(unix)]
+#[test]
+fn out_through_a_symbolic_link_keeps_the_link() {
+    let dir = common::temp_path("out-links");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("real")).unwrap();
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink("real/target.png", &link).unwrap();
+    let r = run(&render_args(&["--method", "none"], &link));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link was replaced");
+    let png = std::fs::read(dir.join("real/target.png")).expect("the link's target is written");
+    assert!(png.starts_with(b"\x89PNG"), "the target holds no PNG");
+    let names: Vec<_> = std::fs::read_dir(dir.join("real")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names, ["target.png"], "a stray file beside the target");
+}
+
+/// A `--trace` link that points into a missing folder used to fail after
+/// the image and the profile were written; now nothing is written.
+#[cfg(unix)]
+#[test]
+fn an_output_that_cannot_be_written_leaves_none_written() {
+    let dir = common::temp_path("all-or-none");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (out, profile, trace) = (dir.join("image.png"), dir.join("profile.json"), dir.join("trace.json"));
+    std::os::unix::fs::symlink("no-such-folder/trace.json", &trace).unwrap();
+    let r = run(&render_args(&["--method", "none", "--profile", s(&profile), "--trace", s(&trace)], &out));
+    assert_refused(&r, &out, &["trace.json", "--trace: the folder", "no-such-folder", "does not exist"], &[]);
+    assert!(!profile.exists(), "the profile was written");
+}
+
+/// Non-render commands name the user's path when its folder is missing,
+/// never an internal `.partial` path (`reference` used to create the folder
+/// and go on; `sweep` creates its report folder and names it if it cannot).
+#[test]
+fn missing_output_folders_are_named_for_every_command() {
+    let missing = common::temp_path("no-such-output-folder");
+    let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
+    let cases: [(Vec<&str>, &str); 3] = [
+        (vec!["voxelize", "--reference", "--voxels", "32", "--out"], "v.npy"),
+        (vec!["prefilter", "--reference", "--env", &env, "--out"], "p.npz"),
+        (["reference", "--spp", "1"].iter().chain(&SMALL).copied().chain(["--out"]).collect(), "r.exr"),
+    ];
+    for (mut args, name) in cases {
+        let out = missing.join(name);
+        args.push(s(&out));
+        let r = run(&args);
+        assert_refused(&r, &out, &[s(&out), "the folder", "does not exist"], &[".partial"]);
+        assert!(!missing.exists(), "{} created {}", args[0], missing.display());
+    }
+    let file = out_path("a-plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let report = file.join("sweep");
+    let r = run(&["sweep", "--out", s(&report)]);
+    assert_refused(&r, &report, &[s(&report)], &[".partial"]);
+}

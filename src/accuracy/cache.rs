@@ -48,10 +48,12 @@ impl ReferenceCache {
 
     pub fn store(&self, key: &str, image: &ImageEstimate) -> Result<PathBuf> {
         let path = self.path(key);
-        write_reference(&path, image)?;
+        let mut staged = crate::output::Staged::new();
+        write_reference(&mut staged, &path, image)?;
         let meta = serde_json::json!({"key": key, "rays": image.rays, "seconds": image.seconds,
             "rays_per_second": image.rays_per_second(), "relative_mc_error": image.relative_error()});
-        crate::cli::write_json(&sibling(&path, "json"), &meta)?;
+        staged.json(&sibling(&path, "json"), &meta)?;
+        staged.commit()?;
         Ok(path)
     }
 }

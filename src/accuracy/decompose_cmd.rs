@@ -2,9 +2,9 @@
 //! as a markdown table on stdout, a JSON file and one EXR per stage.
 
 use super::decompose::{decompose, DecomposeOptions};
-use crate::cli::{write_json, Loaded, RenderArgs};
+use crate::cli::{Loaded, RenderArgs};
 use crate::error::Result;
-use crate::output::write_exr_rgba;
+use crate::output::Staged;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -32,10 +32,11 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
     let opts = DecomposeOptions { spp: args.spp, seed: args.seed, cone_rays: args.cone_rays };
     let d = decompose(&loaded, &args.render, &opts)?;
     let (w, h) = (d.truth.width, d.truth.height);
-    write_exr_rgba(&args.report.join("truth.exr"), w, h, &d.truth.mean)?;
-    write_exr_rgba(&args.report.join("truth.stderr.exr"), w, h, &d.truth.stderr)?;
+    let mut staged = Staged::new();
+    staged.exr_rgba(&args.report.join("truth.exr"), w, h, &d.truth.mean)?;
+    staged.exr_rgba(&args.report.join("truth.stderr.exr"), w, h, &d.truth.stderr)?;
     for s in &d.stages {
-        write_exr_rgba(&args.report.join(format!("{}.exr", s.name)), w, h, &s.image)?;
+        staged.exr_rgba(&args.report.join(format!("{}.exr", s.name)), w, h, &s.image)?;
     }
     let mut json = d.json();
     json["scene"] = loaded.scene_name.clone().into();
@@ -47,7 +48,8 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
     json["sectors"] = args.render.sectors.into();
     json["cones"] = args.render.cones.into();
     json["trace_scale"] = args.render.trace_scale.into();
-    write_json(&args.report.join("decomposition.json"), &json)?;
+    staged.json(&args.report.join("decomposition.json"), &json)?;
+    staged.commit()?;
     println!(
         "{} under {} at {w}x{h}, multi N = {}, {} light(s):\n",
         loaded.scene_name, loaded.env.name, args.render.sectors, d.lights

@@ -90,13 +90,10 @@ pub fn fig1(
             put(3, 1, x, y, heat(se));
         }
     }
-    let file = std::fs::File::create(path).map_err(|e| Error::file(path, e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), (cols * w) as u32, (2 * h) as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().map_err(|e| Error::file(path, e))?;
-    writer.write_image_data(&rgb).map_err(|e| Error::file(path, e))?;
-    writer.finish().map_err(|e| Error::file(path, e))?;
+    let size = ((cols * w) as u32, (2 * h) as u32);
+    let mut staged = crate::output::Staged::new();
+    staged.write(path, |tmp| write_rgb_png(tmp, size, &rgb))?;
+    staged.commit()?;
     Ok(Some(path.to_path_buf()))
 }
 
@@ -122,6 +119,16 @@ const METHOD_COLOURS: [(&str, RGBColor); 3] =
 
 fn svg_error<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> Error + '_ {
     move |e| Error::file(path, format!("{e:?}"))
+}
+
+fn write_rgb_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> std::result::Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())
 }
 
 /// Error (rRMSE %) against frame GPU time, every row of one case, with each

@@ -4,7 +4,8 @@
 
 use super::figures::{pareto, pareto_plot, versus_n};
 use super::sweep::{Case, Row, SweepArgs};
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::output::Staged;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -52,10 +53,6 @@ fn csv(rows: &[Row]) -> String {
     out
 }
 
-fn write(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|e| Error::file(path, e))
-}
-
 fn setting(r: &Row) -> String {
     if r.axis == "default" {
         "defaults".into()
@@ -64,9 +61,12 @@ fn setting(r: &Row) -> String {
     }
 }
 
+/// Writes the tables and the report, committed together (the SVG plots are
+/// written by plotters as they are drawn).
 pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, seconds: f64) -> Result<()> {
-    write(&out.join("rows.csv"), &csv(rows))?;
-    write(&out.join("rows.json"), &serde_json::to_string_pretty(rows).expect("rows serialize"))?;
+    let mut staged = Staged::new();
+    staged.bytes(&out.join("rows.csv"), csv(rows).as_bytes())?;
+    staged.bytes(&out.join("rows.json"), serde_json::to_string_pretty(rows).expect("rows serialize").as_bytes())?;
     versus_n(&out.join("error-vs-n.svg"), "rRMSE vs reference", rows, |r| r.error.rrmse)?;
     versus_n(&out.join("time-vs-n.svg"), "frame GPU ms (median)", rows, |r| r.frame_ms)?;
 
@@ -145,5 +145,6 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
         md += "\n";
     }
     md += "## N\n\n![rRMSE vs N](error-vs-n.svg)\n\n![frame time vs N](time-vs-n.svg)\n";
-    write(&out.join("report.md"), &md)
+    staged.bytes(&out.join("report.md"), md.as_bytes())?;
+    staged.commit()
 }
