@@ -427,3 +427,56 @@ fn missing_output_folders_are_named_for_every_command() {
     let r = run(&["sweep", "--out", s(&report)]);
     assert_refused(&r, &report, &[s(&report)], &[".partial"]);
 }
+
+// 9. Scenes: URIs stay in the asset's folder; a scene needs triangles.
+
+/// A `.gltf` in its own folder with one triangle whose buffer has `uri`
+/// (`tri.bin` beside it holds the triangle); `nodes` places the mesh.
+fn gltf_scene(tag: &str, uri: &str, nodes: &str) -> PathBuf {
+    let dir = common::temp_path(tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    let positions: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let bin: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(dir.join("tri.bin"), bin).unwrap();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{nodes}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+  "buffers":[{{"byteLength":36,"uri":"{uri}"}}],"bufferViews":[{{"buffer":0,"byteLength":36}}],
+  "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}]}}"#
+    );
+    let path = dir.join("scene.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn gltf_uris_may_not_leave_the_asset_folder() {
+    for uri in ["/etc/passwd", "../../../../etc/passwd", "file:///etc/passwd"] {
+        let scene = gltf_scene("uri-escape", uri, r#"{"mesh":0}"#);
+        let out = out_path("uri-escape.png");
+        let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+        assert_refused(&r, &out, &[s(&scene), uri, "buffer 0"], &[]);
+    }
+    let scene = gltf_scene("uri-missing", "gone.bin", r#"{"mesh":0}"#);
+    let out = out_path("uri-missing.png");
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), s(&scene.with_file_name("gone.bin")), "does not exist"], &[]);
+}
+
+/// A file without triangles rendered the bare sky with exit 0; built-in
+/// scenes (even `generated:0`) still render.
+#[test]
+fn scenes_without_triangles_are_refused() {
+    let scene = gltf_scene("no-triangles", "tri.bin", "{}");
+    let out = out_path("no-triangles.png");
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), "no triangles"], &[]);
+
+    let scene = gltf_scene("one-point", "tri.bin", r#"{"mesh":0,"scale":[0,0,0]}"#);
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), "one point"], &[]);
+
+    let r = run(&render_args(&["--method", "none", "--scene", "generated:0"], &out));
+    assert!(r.status.success(), "generated:0: exit {:?}\n{}", r.status, r.stderr);
+    std::fs::remove_file(&out).ok();
+}

@@ -46,6 +46,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     json.extensions_required.clear();
     let document = gltf::Document::from_json(json).map_err(parse_error)?;
 
+    check_uris(path, &document)?;
     let buffers = gltf::import_buffers(&document, path.parent(), blob)
         .map_err(|e| SceneError::Buffers { path: path.to_path_buf(), reason: e.to_string() })?;
 
@@ -100,7 +101,118 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
             builder.skipped
         );
     }
+    check_geometry(path, &builder.scene, builder.skipped)?;
     Ok(builder.scene)
+}
+
+/// A file without a triangle used to render the bare sky with exit 0, and
+/// one whose triangles all sit in one point has no extent to frame or to
+/// voxelize: both are refused, saying what the file held instead.
+/// (Procedural scenes are built, not loaded, and are not checked here.)
+fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), SceneError> {
+    let triangles = scene.world_triangles();
+    if triangles.is_empty() {
+        let reason = if skipped > 0 {
+            format!("its {skipped} primitive instance(s) are points, lines, strips or fans, which are not loaded")
+        } else if scene.instances.is_empty() {
+            "the scene places no mesh".to_string()
+        } else {
+            "its meshes have no indices or vertices".to_string()
+        };
+        return Err(SceneError::NoTriangles { path: path.to_path_buf(), reason });
+    }
+    let bounds = super::Aabb::from_points(triangles.iter().flat_map(|(t, _)| *t));
+    if (bounds.max - bounds.min).max_element() == 0.0 {
+        return Err(SceneError::Degenerate { path: path.to_path_buf(), triangles: triangles.len(), at: bounds.min });
+    }
+    Ok(())
+}
+
+/// Every buffer and image URI names a file inside the asset's folder (no
+/// absolute path, `file:` URI or `..` above it: a scene must not read
+/// `/etc/passwd` as vertex data), and every buffer file is there. Images
+/// are not read today; they follow the same rule so that what loads does
+/// not change once they are. `data:` URIs are inline.
+fn check_uris(path: &Path, document: &gltf::Document) -> Result<(), SceneError> {
+    let folder = path.parent().unwrap_or(Path::new(""));
+    for buffer in document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            let what = format!("buffer {}", buffer.index());
+            let Some(relative) = relative_file(path, &what, uri)? else { continue };
+            let file = folder.join(relative);
+            let missing = |what: String| SceneError::MissingBuffer {
+                path: path.to_path_buf(),
+                index: buffer.index(),
+                uri: uri.to_string(),
+                file: file.clone(),
+                what,
+            };
+            if let Some(what) = crate::error::not_a_regular_file(&file, "a buffer file") {
+                return Err(missing(what));
+            }
+            if !file.exists() {
+                return Err(missing("does not exist".to_string()));
+            }
+        }
+    }
+    for image in document.images() {
+        if let gltf::image::Source::Uri { uri, .. } = image.source() {
+            relative_file(path, &format!("image {}", image.index()), uri)?;
+        }
+    }
+    Ok(())
+}
+
+/// The decoded relative path a URI names, `None` for a `data:` URI, or why
+/// it may not be read: it leaves the asset's folder.
+fn relative_file(path: &Path, what: &str, uri: &str) -> Result<Option<std::path::PathBuf>, SceneError> {
+    let refuse = |reason: &str| SceneError::BadUri {
+        path: path.to_path_buf(),
+        what: what.to_string(),
+        uri: uri.to_string(),
+        reason: reason.to_string(),
+    };
+    if uri.starts_with("data:") {
+        return Ok(None);
+    }
+    if uri.starts_with("file:") {
+        return Err(refuse("file: URIs name files anywhere; give a path relative to the asset's folder"));
+    }
+    let decoded = percent_decode(uri).ok_or_else(|| refuse("does not decode to UTF-8"))?;
+    let relative = std::path::PathBuf::from(decoded);
+    let mut depth = 0i64;
+    for part in relative.components() {
+        match part {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::ParentDir => depth -= 1,
+            std::path::Component::CurDir => {}
+            _ => return Err(refuse("is an absolute path; give a path relative to the asset's folder")),
+        }
+        if depth < 0 {
+            return Err(refuse("leaves the asset's folder (`..` above it)"));
+        }
+    }
+    Ok(Some(relative))
+}
+
+/// `%XX` escapes decoded, as the glTF loader decodes relative URIs before
+/// opening them (so `%2e%2e/` is checked as the `../` it opens); a `%`
+/// that starts no escape stays, as there. `None`: not UTF-8.
+fn percent_decode(uri: &str) -> Option<String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let escape = bytes.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(std::str::from_utf8(h).ok()?, 16).ok());
+        if let (b'%', Some(byte)) = (bytes[i], escape) {
+            out.push(byte);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 /// A perspective camera at `world`; orthographic ones and degenerate

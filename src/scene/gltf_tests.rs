@@ -215,3 +215,107 @@ fn paths_that_are_not_regular_files_are_refused_up_front() {
     let err = Scene::load(std::path::Path::new("/dev/null")).unwrap_err().to_string();
     assert_eq!(err, "scene /dev/null: is not a regular file (a character device)");
 }
+
+/// A `.gltf` whose buffer 0 has `uri`, in its own folder under the temp dir.
+fn gltf_with_buffer_uri(tag: &str, uri: &str, image_uri: Option<&str>) -> PathBuf {
+    let dir = temp_path(tag, "d");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tri.bin"), triangle_bin()).unwrap();
+    let data = TRIANGLE_DATA.replace(r#""byteLength":44}"#, &format!(r#""byteLength":44,"uri":"{uri}"}}"#));
+    let images = image_uri.map(|u| format!(r#""images":[{{"uri":"{u}"}}],"#)).unwrap_or_default();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],{images}
+  "nodes":[{{"mesh":0}}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],{data}}}"#
+    );
+    let path = dir.join("scene.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+/// Buffer and image URIs may not leave the asset's folder: the loader used
+/// to read `/etc/passwd` (or any `../` path) as vertex data.
+#[test]
+fn uris_that_leave_the_asset_folder_are_refused() {
+    for uri in
+        ["../../../../etc/passwd", "/etc/passwd", "file:///etc/passwd", "%2e%2e/%2e%2e/etc/passwd", "a/../../x.bin"]
+    {
+        let path = gltf_with_buffer_uri("escape", uri, None);
+        let err = Scene::load(&path).unwrap_err();
+        assert!(matches!(err, SceneError::BadUri { .. }), "{uri}: {err}");
+        let msg = err.to_string();
+        assert!(msg.contains(&path.display().to_string()) && msg.contains(uri) && msg.contains("buffer 0"), "{msg}");
+    }
+    let path = gltf_with_buffer_uri("image-escape", "tri.bin", Some("../../textures/wood.png"));
+    let msg = Scene::load(&path).unwrap_err().to_string();
+    assert!(msg.contains("image 0") && msg.contains("../../textures/wood.png"), "{msg}");
+
+    // Inside the folder, however spelled, loads.
+    for uri in ["tri.bin", "./tri.bin", "tri%2Ebin"] {
+        let path = gltf_with_buffer_uri("inside", uri, Some("tex/a.png"));
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{uri}: {e}"));
+        assert_eq!(scene.triangle_count(), 1, "{uri}");
+    }
+}
+
+#[test]
+fn a_missing_buffer_file_is_named_with_its_gltf() {
+    let path = gltf_with_buffer_uri("missing-buffer", "gone.bin", None);
+    let err = Scene::load(&path).unwrap_err();
+    assert!(matches!(err, SceneError::MissingBuffer { .. }), "{err}");
+    let msg = err.to_string();
+    let missing = path.with_file_name("gone.bin");
+    assert!(msg.contains(&path.display().to_string()), "{msg}");
+    assert!(msg.contains(&missing.display().to_string()) && msg.contains("does not exist"), "{msg}");
+}
+
+/// Files without a triangle used to load (and render the bare sky with
+/// exit 0); a file whose triangles all sit in one point too.
+#[test]
+fn files_without_triangles_are_refused() {
+    let scene_of = |nodes: &str, meshes: &str| {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{nodes}],
+  "meshes":[{meshes}],{TRIANGLE_DATA}}}"#
+        )
+    };
+    let cases = [
+        ("no-mesh", scene_of("{}", r#"{"primitives":[{"attributes":{"POSITION":0}}]}"#), "places no mesh"),
+        (
+            "points",
+            scene_of(r#"{"mesh":0}"#, r#"{"primitives":[{"attributes":{"POSITION":0},"mode":0}]}"#),
+            "points, lines",
+        ),
+        (
+            "lines",
+            scene_of(r#"{"mesh":0}"#, r#"{"primitives":[{"attributes":{"POSITION":0},"mode":1}]}"#),
+            "points, lines",
+        ),
+    ];
+    for (tag, json, why) in cases {
+        let (path, result) = load_glb(tag, &json, &triangle_bin());
+        let err = result.unwrap_err();
+        assert!(matches!(err, SceneError::NoTriangles { .. }), "{tag}: {err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains(&path.display().to_string()) && msg.contains("no triangles") && msg.contains(why),
+            "{msg}"
+        );
+    }
+
+    // Zero indices: an index accessor of count 0.
+    let empty = TRIANGLE_DATA.replace(r#""componentType":5123,"count":3"#, r#""componentType":5123,"count":0"#);
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],{empty}}}"#
+    );
+    let (_, result) = load_glb("zero-indices", &json, &triangle_bin());
+    let err = result.unwrap_err();
+    assert!(matches!(err, SceneError::NoTriangles { .. }), "{err}");
+
+    // Every vertex in one point: a zero scale collapses the triangle.
+    let json =
+        scene_of(r#"{"mesh":0,"scale":[0,0,0]}"#, r#"{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}"#);
+    let (path, result) = load_glb("point", &json, &triangle_bin());
+    let msg = result.unwrap_err().to_string();
+    assert!(msg.contains(&path.display().to_string()) && msg.contains("one point"), "{msg}");
+}

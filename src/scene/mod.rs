@@ -24,6 +24,14 @@ pub enum SceneError {
     UnsupportedExtension { path: PathBuf, extension: String },
     #[error("scene {}: cannot load buffers: {reason}", path.display())]
     Buffers { path: PathBuf, reason: String },
+    #[error("scene {}: {what} URI {uri:?}: {reason}", path.display())]
+    BadUri { path: PathBuf, what: String, uri: String, reason: String },
+    #[error("scene {}: buffer {index}: the file {} {what} (URI {uri:?})", path.display(), file.display())]
+    MissingBuffer { path: PathBuf, index: usize, uri: String, file: PathBuf, what: String },
+    #[error("scene {}: no triangles: {reason}", path.display())]
+    NoTriangles { path: PathBuf, reason: String },
+    #[error("scene {}: the {triangles} triangle(s) all lie in one point (zero-size bounds at {at}); nothing to render", path.display())]
+    Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
     #[error("scene {}: the file contains no scene", path.display())]
     NoScene { path: PathBuf },
     #[error("scene {}: node {node}: {reason}", path.display())]
