@@ -480,3 +480,41 @@ fn scenes_without_triangles_are_refused() {
     assert!(r.status.success(), "generated:0: exit {:?}\n{}", r.status, r.stderr);
     std::fs::remove_file(&out).ok();
 }
+
+// 10. Environments: radiance within f32 sums, the lat-long shape.
+
+fn write_env(name: &str, w: usize, h: usize, texel: impl Fn(usize, usize) -> f32 + Sync) -> PathBuf {
+    let path = common::temp_path(name);
+    exr::prelude::write_rgb_file(&path, w, h, |x, y| (texel(x, y), texel(x, y), texel(x, y))).unwrap();
+    path
+}
+
+/// A 3e38 texel used to render NaN/Inf pixels with exit 0.
+#[test]
+fn env_radiance_beyond_the_bound_is_refused() {
+    let env = write_env("hot.exr", 4, 2, |x, y| if (x, y) == (2, 1) { 3e38 } else { 1.0 });
+    let out = out_path("hot.png");
+    let r = run(&render_args(&["--method", "none", "--env", s(&env)], &out));
+    assert_refused(&r, &out, &[s(&env), "texel (2, 1)", "3e38", "overflow"], &[]);
+
+    let dark = write_env("dark.exr", 4, 2, |_, _| -1.0);
+    let r = run(&render_args(&["--method", "none", "--env", s(&dark)], &out));
+    assert_refused(&r, &out, &[s(&dark), "no texel has positive radiance"], &["inf%"]);
+}
+
+/// A map that is not 2:1 loads with a warning naming both shapes; a 1×1
+/// map is a constant sky and loads silently.
+#[test]
+fn env_that_is_not_two_to_one_is_warned_about() {
+    let square = write_env("square.exr", 4, 4, |_, _| 1.0);
+    let out = out_path("square.png");
+    let r = run(&render_args(&["--method", "none", "--env", s(&square)], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(r.stderr.contains(s(&square)) && r.stderr.contains("2:1") && r.stderr.contains("4×4"), "{}", r.stderr);
+
+    let one = write_env("one.exr", 1, 1, |_, _| 1.0);
+    let r = run(&render_args(&["--method", "none", "--env", s(&one)], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(!r.stderr.contains("WARN"), "a 1×1 map warned:\n{}", r.stderr);
+    std::fs::remove_file(&out).ok();
+}

@@ -10,40 +10,66 @@ pub struct ClampReport {
     pub negative: usize,
     /// Texels with at least one NaN or infinite channel.
     pub non_finite: usize,
-    /// Σ dω · mean over RGB of |negative channel values| removed. Non-finite
-    /// channels have no meaningful magnitude and contribute 0.
-    pub removed_energy: f64,
-    /// Σ dω · mean over RGB of the finite positive channel values before
-    /// clamping.
+    /// Σ dω · mean over RGB of |negative channel values|: the size of the
+    /// negative lobes set to 0. Non-finite channels have no meaningful
+    /// magnitude and contribute 0.
+    pub negative_lobes: f64,
+    /// Σ dω · mean over RGB of the finite positive channel values (all kept).
     pub positive_energy: f64,
 }
 
 impl ClampReport {
-    /// Removed energy as a fraction of the positive energy; infinite when
-    /// something was removed from a map that had no positive energy at all.
-    pub fn removed_share(&self) -> f64 {
-        if self.positive_energy > 0.0 {
-            self.removed_energy / self.positive_energy
-        } else if self.removed_energy > 0.0 {
-            f64::INFINITY
-        } else {
-            0.0
-        }
+    /// The negative lobes' size relative to the positive radiance (both
+    /// solid-angle weighted); `None` for a map with no positive radiance,
+    /// which [`ClampReport::check_lit`] refuses.
+    pub fn negative_share(&self) -> Option<f64> {
+        (self.positive_energy > 0.0).then(|| self.negative_lobes / self.positive_energy)
     }
 
     pub fn is_clean(&self) -> bool {
         self.negative == 0 && self.non_finite == 0
     }
 
-    pub(crate) fn warn_if_dirty(&self, name: &str) {
-        if !self.is_clean() {
-            log::warn!(
-                "env {name}: clamped {} negative and {} non-finite texels, removed {:.4}% of positive energy",
-                self.negative,
-                self.non_finite,
-                100.0 * self.removed_share()
-            );
+    /// A map with no positive radiance lights nothing: every pixel would be
+    /// black (or NaN/negative before clamping), so it is refused.
+    pub(crate) fn check_lit(&self, name: &str) -> Result<(), super::EnvError> {
+        if self.positive_energy > 0.0 {
+            return Ok(());
         }
+        Err(super::EnvError::Unlit { name: name.to_string(), negative: self.negative, non_finite: self.non_finite })
+    }
+
+    /// What clamping changed, or `None` for a clean map.
+    pub(crate) fn warning(&self, name: &str) -> Option<String> {
+        let mut parts = Vec::new();
+        if self.negative > 0 {
+            let share = self.negative_share().map(percent).unwrap_or_else(|| "all".to_string());
+            parts.push(format!(
+                "set the negative channels of {} texel(s) to 0 (the negative lobes are {share} of the positive \
+                 radiance, solid-angle weighted)",
+                self.negative
+            ));
+        }
+        if self.non_finite > 0 {
+            parts.push(format!("set the NaN or infinite channels of {} texel(s) to 0", self.non_finite));
+        }
+        (!parts.is_empty()).then(|| format!("env {name}: {}", parts.join("; ")))
+    }
+
+    pub(crate) fn warn_if_dirty(&self, name: &str) {
+        if let Some(w) = self.warning(name) {
+            log::warn!("{w}");
+        }
+    }
+}
+
+/// A share as a percentage that does not round a small nonzero one to 0.
+fn percent(share: f64) -> String {
+    let p = 100.0 * share;
+    if p == 0.0 || p >= 0.01 {
+        format!("{p:.2} %")
+    } else {
+        format!("{p:.1e} %")
     }
 }
 
@@ -74,7 +100,7 @@ pub(crate) fn clamp_texels(width: u32, height: u32, rgb: &[[f32; 3]]) -> (Vec<[f
             report.non_finite += any_non_finite as usize;
             texels.push(out);
         }
-        report.removed_energy += d_omega * removed / 3.0;
+        report.negative_lobes += d_omega * removed / 3.0;
         report.positive_energy += d_omega * positive / 3.0;
     }
     (texels, report)
@@ -105,9 +131,9 @@ mod tests {
         assert_eq!(r.non_finite, 3, "texels 2, 3 and 6");
         let removed = d_omega * (3.0 + 1.5) / 3.0;
         let positive = d_omega * (6.0 + 3.0 + 6.0 + 1.5 + 9.0) / 3.0;
-        assert!((r.removed_energy - removed).abs() < 1e-12, "{r:?}");
+        assert!((r.negative_lobes - removed).abs() < 1e-12, "{r:?}");
         assert!((r.positive_energy - positive).abs() < 1e-12, "{r:?}");
-        assert!((r.removed_share() - 4.5 / 25.5).abs() < 1e-12);
+        assert!((r.negative_share().unwrap() - 4.5 / 25.5).abs() < 1e-12);
         assert!(!r.is_clean());
 
         assert_eq!(texels[1], [0.0, 3.0, 0.0, 1.0]);
@@ -120,13 +146,28 @@ mod tests {
         }
     }
 
+    /// The warning used to say "removed inf%" for an all-negative map and
+    /// "removed 0.0000 %" for NaN-only damage; a map with no positive
+    /// radiance is now an error, and the warning says what it measures.
     #[test]
-    fn share_of_a_map_without_positive_energy() {
-        let (_, r) = clamp_texels(1, 1, &[[-1.0, 0.0, 0.0]]);
-        assert_eq!(r.removed_share(), f64::INFINITY);
-        let (_, r) = clamp_texels(1, 1, &[[0.0, 0.0, 0.0]]);
-        assert_eq!(r.removed_share(), 0.0);
-        assert!(r.is_clean());
+    fn unlit_maps_are_refused_and_the_warning_says_what_it_measures() {
+        for rgb in [[-1.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 0.0, 0.0], [f32::INFINITY, -2.0, f32::NAN]] {
+            let (_, r) = clamp_texels(1, 1, &[rgb]);
+            assert_eq!(r.negative_share(), None, "{rgb:?}");
+            let err = r.check_lit("dark.exr").unwrap_err().to_string();
+            assert!(err.contains("dark.exr") && err.contains("no texel has positive radiance"), "{err}");
+        }
+
+        let (_, r) = clamp_texels(2, 1, &[[f32::NAN, 1.0, 1.0], [1.0; 3]]);
+        r.check_lit("nan.exr").unwrap();
+        let w = r.warning("nan.exr").unwrap();
+        assert_eq!(w, "env nan.exr: set the NaN or infinite channels of 1 texel(s) to 0");
+
+        let (_, r) = clamp_texels(2, 1, &[[-1e-6, 1.0, 1.0], [1.0; 3]]);
+        let w = r.warning("lobe.exr").unwrap();
+        assert!(w.contains("negative lobes are 2.0e-5 % of the positive radiance"), "{w}");
+        assert!(!w.contains("removed") && !w.contains("inf") && !w.contains("0.0000"), "{w}");
+        assert_eq!(clamp_texels(1, 1, &[[1.0; 3]]).1.warning("clean"), None);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! OpenEXR input/output for environment maps.
 
-use super::{check_size, clamp, EnvError, EnvMap};
+use super::{aspect_warning, check_size, sanitize, EnvError, EnvMap};
 use exr::image::read::image::ReadLayers;
 use exr::image::read::layers::ReadChannels;
 use exr::image::read::read;
@@ -28,8 +28,11 @@ impl EnvMap {
                 reason: format!("decoder panicked: {}", panic_text(payload.as_ref())),
             })
         })?;
-        let (texels, clamp) = clamp::clamp_texels(width, height, &rgb);
-        clamp.warn_if_dirty(&path.display().to_string());
+        let shown = path.display().to_string();
+        let (texels, clamp) = sanitize(&shown, width, &rgb)?;
+        if let Some(w) = aspect_warning(width, height) {
+            log::warn!("env {shown}: {w}");
+        }
         let name =
             path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
         Ok(EnvMap { name, width, height, texels, clamp })
@@ -53,12 +56,16 @@ impl EnvMap {
 }
 
 fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
+    if let Some((w, h)) = empty_data_window(path) {
+        return Err(EnvError::ZeroSize { name: path.display().to_string(), width: w, height: h });
+    }
     let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_error(path, e))?;
     let Some(header) = meta.headers.iter().find(|h| has_rgb(h)) else {
         return Err(EnvError::MissingChannels { path: path.to_path_buf(), found: channel_names(&meta.headers) });
     };
     let size = header.layer_size;
     check_size(&path.display().to_string(), size.width(), size.height())?;
+    check_float_channels(path, header)?;
 
     // Sequential decoding: a panic inside the parallel decoder's thread pool
     // aborts the process, which `catch_unwind` cannot turn into an error.
@@ -85,6 +92,52 @@ fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
     let rgb = layer.channel_data.pixels.1;
     // MAX_TEXELS bounds both sides, so the u32 casts are exact.
     Ok((w as u32, h as u32, rgb))
+}
+
+/// The size of the first header's data window when it is empty (max below
+/// min on an axis: a 0×0 image is xMax = xMin − 1). The exr crate swaps
+/// min and max on reading, so such a file decodes as a 2×2 image and fails
+/// with a decompression error; we read the attribute raw to say what it is.
+/// `None` for a non-empty window or a header we cannot walk (the decoder
+/// then reports it).
+fn empty_data_window(path: &Path) -> Option<(usize, usize)> {
+    use std::io::Read;
+    let mut head = Vec::new();
+    std::fs::File::open(path).ok()?.take(1 << 16).read_to_end(&mut head).ok()?;
+    let mut at = 8; // magic number and version
+    let cstr = |at: usize| -> Option<(&[u8], usize)> {
+        let len = head.get(at..)?.iter().position(|b| *b == 0)?;
+        Some((&head[at..at + len], at + len + 1))
+    };
+    loop {
+        let (name, next) = cstr(at)?;
+        if name.is_empty() {
+            return None;
+        }
+        let (_, next) = cstr(next)?;
+        let size = i32::from_le_bytes(head.get(next..next + 4)?.try_into().ok()?) as usize;
+        let value = head.get(next + 4..next + 4 + size)?;
+        if name == b"dataWindow" && size == 16 {
+            let v = |i: usize| i32::from_le_bytes(value[4 * i..4 * i + 4].try_into().unwrap()) as i64;
+            let (w, h) = (v(2) - v(0) + 1, v(3) - v(1) + 1);
+            return (w <= 0 || h <= 0).then(|| (w.max(0) as usize, h.max(0) as usize));
+        }
+        at = next + 4 + size;
+    }
+}
+
+/// Unsigned-integer R, G or B channels are refused: radiance is stored as
+/// half or float, and the decoder would turn counts into radiance silently.
+fn check_float_channels(path: &Path, header: &Header) -> Result<(), EnvError> {
+    let is_integer = |name: &str| {
+        let channel = header.channels.list.iter().find(|c| c.name.to_string() == name);
+        channel.is_some_and(|c| c.sample_type == exr::meta::attribute::SampleType::U32)
+    };
+    let integer: Vec<&str> = ["R", "G", "B"].into_iter().filter(|n| is_integer(n)).collect();
+    if integer.is_empty() {
+        return Ok(());
+    }
+    Err(EnvError::IntegerChannels { path: path.to_path_buf(), channels: integer.join(", ") })
 }
 
 fn has_rgb(header: &Header) -> bool {
@@ -216,6 +269,45 @@ mod tests {
         std::fs::remove_file(&path).ok();
         assert!(matches!(err, EnvError::MissingChannels { .. }), "{err}");
         assert!(err.to_string().contains("Y"), "{err}");
+    }
+
+    #[test]
+    fn integer_channels_are_refused() {
+        let path = temp_path("uint", "exr");
+        let channels = exr::image::SpecificChannels::build()
+            .with_channel("R")
+            .with_channel("G")
+            .with_channel("B")
+            .with_pixel_fn(|_| (7u32, 7u32, 7u32));
+        exr::image::Image::from_channels((4, 2), channels).write().to_file(&path).unwrap();
+        let err = EnvMap::load_exr(&path).unwrap_err();
+        std::fs::remove_file(&path).ok();
+        assert!(matches!(err, EnvError::IntegerChannels { .. }), "{err}");
+        let msg = err.to_string();
+        assert!(msg.contains(&path.display().to_string()) && msg.contains("R, G, B"), "{msg}");
+    }
+
+    /// A 1×1 file (a hand-patched data window) turned into a 0×0 one used
+    /// to be reported as a ZIP error.
+    #[test]
+    fn a_zero_size_file_says_so() {
+        let path = temp_path("zero", "exr");
+        let err = EnvMap::load_exr(&write_zero_size(&path)).unwrap_err().to_string();
+        std::fs::remove_file(&path).ok();
+        assert!(err.contains(&path.display().to_string()) && err.contains("0×0 image"), "{err}");
+        assert!(!err.to_lowercase().contains("zip"), "{err}");
+    }
+
+    /// Writes a 1×1 RGB file, then sets its data window's max to (-1, -1):
+    /// a 0×0 image (the exr crate will not write one itself).
+    pub(crate) fn write_zero_size(path: &Path) -> PathBuf {
+        exr::image::write::write_rgb_file(path, 1, 1, |_, _| (1.0f32, 1.0f32, 1.0f32)).unwrap();
+        let mut bytes = std::fs::read(path).unwrap();
+        let key = b"dataWindow\0box2i\0";
+        let at = bytes.windows(key.len()).position(|w| w == key).expect("a dataWindow attribute") + key.len() + 4;
+        bytes[at + 8..at + 16].copy_from_slice(&[0xff; 8]);
+        std::fs::write(path, bytes).unwrap();
+        path.to_path_buf()
     }
 
     #[test]

@@ -17,6 +17,14 @@ pub use reference::{irradiance_reference, irradiance_reference_many};
 /// claim any size, and the allocation would abort rather than fail.
 pub const MAX_TEXELS: usize = 1 << 28;
 
+/// Largest radiance magnitude a texel may have. The prefilters sum texels
+/// in f32, weighted by solid angles of at most 4π in all; any sum of up to
+/// `MAX_TEXELS` texels under this bound, weighted or not, stays below
+/// `f32::MAX` (a 3e38 texel turned whole images into NaN and Inf). Real
+/// suns are below 1e6.
+pub const MAX_RADIANCE: f32 = 1e30;
+const _: () = assert!((MAX_RADIANCE as f64) * (MAX_TEXELS as f64) < f32::MAX as f64);
+
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
     #[error("env {}: cannot read file: {source}", path.display())]
@@ -25,7 +33,7 @@ pub enum EnvError {
     Decode { path: PathBuf, reason: String },
     #[error("env {}: no layer has R, G and B channels (channels found: {found})", path.display())]
     MissingChannels { path: PathBuf, found: String },
-    #[error("env {name}: image has zero size ({width}x{height})")]
+    #[error("env {name}: {width}×{height} image; a map needs at least one texel")]
     ZeroSize { name: String, width: usize, height: usize },
     #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels")]
     TooLarge { name: String, width: usize, height: usize, limit: usize },
@@ -35,6 +43,14 @@ pub enum EnvError {
     Write { path: PathBuf, reason: String },
     #[error("env {}: {what}", path.display())]
     NotAFile { path: PathBuf, what: String },
+    #[error(
+        "env {name}: texel ({x}, {y}) has radiance {value:e}, beyond ±{limit:e} (sums over the map would overflow f32)"
+    )]
+    TooBright { name: String, x: usize, y: usize, value: f32, limit: f32 },
+    #[error("env {name}: no texel has positive radiance ({negative} with negative channels, {non_finite} with NaN or infinite ones, the rest black): nothing would light the scene")]
+    Unlit { name: String, negative: usize, non_finite: usize },
+    #[error("env {}: channels {channels} hold unsigned integers; environment maps are radiance, stored as half or float", path.display())]
+    IntegerChannels { path: PathBuf, channels: String },
 }
 
 /// An equirectangular environment map. Row 0 is the top (+Y); texels are
@@ -58,8 +74,7 @@ impl EnvMap {
         if rgb.len() != expected {
             return Err(EnvError::SizeMismatch { name: name.to_string(), width, height, expected, got: rgb.len() });
         }
-        let (texels, clamp) = clamp::clamp_texels(width, height, rgb);
-        clamp.warn_if_dirty(name);
+        let (texels, clamp) = sanitize(name, width, rgb)?;
         Ok(EnvMap { name: name.to_string(), width, height, texels, clamp })
     }
 
@@ -85,6 +100,33 @@ impl EnvMap {
     }
 }
 
+/// Refuses radiance beyond `MAX_RADIANCE` and maps with no positive
+/// radiance, then clamps the rest as [`clamp::clamp_texels`] does (logging
+/// what that changed). `rgb` holds `width` texels per row.
+fn sanitize(name: &str, width: u32, rgb: &[[f32; 3]]) -> Result<(Vec<[f32; 4]>, ClampReport), EnvError> {
+    let too_bright = |c: &[f32; 3]| c.iter().find(|v| v.is_finite() && v.abs() > MAX_RADIANCE).copied();
+    if let Some((i, value)) = rgb.iter().enumerate().find_map(|(i, c)| too_bright(c).map(|v| (i, v))) {
+        let w = width.max(1) as usize;
+        let (x, y) = (i % w, i / w);
+        return Err(EnvError::TooBright { name: name.to_string(), x, y, value, limit: MAX_RADIANCE });
+    }
+    let height = (rgb.len() / width.max(1) as usize) as u32;
+    let (texels, clamp) = clamp::clamp_texels(width, height, rgb);
+    clamp.check_lit(name)?;
+    clamp.warn_if_dirty(name);
+    Ok((texels, clamp))
+}
+
+/// Why a `width`×`height` map is not the 2:1 a lat-long map is, if it is
+/// not (its texels then span unequal angles across and down, and the sky
+/// comes out stretched). A 1×1 map is a constant sky and fine.
+pub fn aspect_warning(width: u32, height: u32) -> Option<String> {
+    let ok = (width, height) == (1, 1) || width as u64 == 2 * height as u64;
+    (!ok).then(|| {
+        format!("a lat-long map is 2:1 (width = 2 × height), this one is {width}×{height}; it is used as is, stretched")
+    })
+}
+
 fn check_size(name: &str, width: usize, height: usize) -> Result<(), EnvError> {
     if width == 0 || height == 0 {
         return Err(EnvError::ZeroSize { name: name.to_string(), width, height });
@@ -106,6 +148,37 @@ mod tests {
         assert!(err.to_string().contains("sky"), "{err}");
         let err = EnvMap::from_rgb("sky", 0, 2, &[]).unwrap_err();
         assert!(matches!(err, EnvError::ZeroSize { .. }), "{err}");
+        let err = EnvMap::from_rgb("sky", 0, 0, &[]).unwrap_err().to_string();
+        assert_eq!(err, "env sky: 0×0 image; a map needs at least one texel");
+    }
+
+    /// A 3e38 texel used to pass and turn the prefilter sums into Inf/NaN.
+    #[test]
+    fn radiance_beyond_the_bound_is_refused_with_the_texel() {
+        let mut rgb = vec![[1.0f32; 3]; 8];
+        rgb[6] = [1.0, 3e38, 1.0];
+        let err = EnvMap::from_rgb("hot.exr", 4, 2, &rgb).unwrap_err();
+        assert!(matches!(err, EnvError::TooBright { x: 2, y: 1, .. }), "{err}");
+        let msg = err.to_string();
+        assert!(msg.contains("hot.exr") && msg.contains("(2, 1)") && msg.contains("3e38"), "{msg}");
+        rgb[6] = [1.0, MAX_RADIANCE, -MAX_RADIANCE];
+        EnvMap::from_rgb("at the bound", 4, 2, &rgb).unwrap();
+    }
+
+    #[test]
+    fn an_unlit_map_is_refused() {
+        let err = EnvMap::from_rgb("night", 2, 1, &[[-1.0, 0.0, 0.0], [f32::NAN; 3]]).unwrap_err();
+        assert!(matches!(err, EnvError::Unlit { negative: 1, non_finite: 1, .. }), "{err}");
+        assert!(err.to_string().contains("nothing would light the scene"), "{err}");
+    }
+
+    #[test]
+    fn maps_that_are_not_two_to_one_are_named() {
+        assert_eq!(aspect_warning(64, 32), None);
+        assert_eq!(aspect_warning(1, 1), None, "a constant sky");
+        let w = aspect_warning(4, 4).unwrap();
+        assert!(w.contains("2:1") && w.contains("4×4"), "{w}");
+        assert!(aspect_warning(2, 4).is_some() && aspect_warning(1, 2).is_some());
     }
 
     #[test]
