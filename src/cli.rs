@@ -252,6 +252,58 @@ pub struct RenderArgs {
     pub gpu: DeviceArgs,
 }
 
+impl RenderArgs {
+    /// The checks of the render flags that need no file and no device,
+    /// shared by every command that takes them (render, graph, reference,
+    /// decompose, through [`Loaded::new`]): a flag that cannot work is
+    /// refused, saying why, before anything is loaded. `graph` used to
+    /// accept what `render` refused.
+    pub fn check(&self) -> Result<()> {
+        if self.frames == 0 {
+            return Err(Error::Invalid("--frames must be at least 1".into()));
+        }
+        crate::output::ImageFormat::from_path(&self.out)?;
+        trace_factor(self.trace_scale).map_err(Error::Invalid)?;
+        self.check_debug_view()
+    }
+
+    fn check_debug_view(&self) -> Result<()> {
+        let multi = self.method == Method::Multi;
+        match self.debug_view {
+            Some(DebugView::Lights) if !multi => {
+                return Err(Error::Invalid(format!(
+                    "--debug-view lights: lights are extracted only for --method multi, not {}",
+                    self.method.name()
+                )))
+            }
+            Some(DebugView::Sector(i)) if !multi => {
+                return Err(Error::Invalid(format!(
+                    "--debug-view sector:{i}: sectors exist only for --method multi, not {}",
+                    self.method.name()
+                )))
+            }
+            Some(DebugView::Sector(i)) if i as usize >= self.sectors => {
+                return Err(Error::Invalid(format!(
+                    "--debug-view sector:{i}: --sectors {} has sectors 0 to {}",
+                    self.sectors,
+                    self.sectors.saturating_sub(1)
+                )))
+            }
+            _ => {}
+        }
+        let levels = crate::voxel::mip_levels(self.voxels);
+        if self.debug_level >= levels {
+            return Err(Error::Invalid(format!(
+                "--debug-level {}: --voxels {} has mip levels 0 to {}",
+                self.debug_level,
+                self.voxels,
+                levels - 1
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl Default for RenderArgs {
     fn default() -> Self {
         #[derive(Parser)]
@@ -320,6 +372,7 @@ pub struct Loaded {
 
 impl Loaded {
     pub fn new(args: &RenderArgs) -> Result<Loaded> {
+        args.check()?;
         let (scene, scene_name) = match &args.scene {
             Some(p) => (Scene::from_spec(p)?, p.clone()),
             None => (Scene::default_scene(), "default".to_string()),
@@ -397,10 +450,7 @@ pub fn create_default_folder(out: &Path, default: &str) -> Result<()> {
 /// Renders `args.frames` frames, writes the image and the requested reports.
 /// Returns the renderer so callers (tests) can inspect timings and images.
 pub fn render(args: &RenderArgs) -> Result<Renderer> {
-    if args.frames == 0 {
-        return Err(Error::Invalid("--frames must be at least 1".into()));
-    }
-    crate::output::ImageFormat::from_path(&args.out)?;
+    args.check()?;
     create_default_folder(&args.out, DEFAULT_OUT)?;
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.profile.as_deref().map(|p| ("--profile", p)));

@@ -23,6 +23,18 @@ fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
     v.into_iter().flat_map(|x| (x as f32).to_le_bytes()).collect()
 }
 
+/// The `--at` normals, each finite and long enough to normalize: a NaN or
+/// zero normal used to be sampled as if it were a direction.
+fn read_normals(path: &std::path::Path) -> Result<Vec<[f32; 3]>> {
+    let normals = read_f32_rows3(path).map_err(|e| Error::file(path, e))?;
+    if let Some((i, n)) = normals.iter().enumerate().find(|(_, n)| glam::Vec3::from(**n).try_normalize().is_none()) {
+        let what =
+            if n.iter().all(|c| c.is_finite()) { "is zero (or too short to normalize)" } else { "is not finite" };
+        return Err(Error::file(path, format!("--at row {i}: the normal {n:?} {what}")));
+    }
+    Ok(normals)
+}
+
 pub fn run(args: &PrefilterArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
         return Err(Error::file(&args.out, "prefilter output must end in .npz"));
@@ -34,7 +46,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
     let at = match &args.at {
-        Some(p) => Some(read_f32_rows3(p).map_err(|e| Error::file(p, e))?),
+        Some(p) => Some(read_normals(p)?),
         None => None,
     };
     let extraction = extract_up_to(&env, args.max_lights);

@@ -518,3 +518,58 @@ fn env_that_is_not_two_to_one_is_warned_about() {
     assert!(!r.stderr.contains("WARN"), "a 1×1 map warned:\n{}", r.stderr);
     std::fs::remove_file(&out).ok();
 }
+
+// 11. Flags that cannot work are refused before any work, by one check
+// that `render`, `graph` and the other commands share.
+
+#[test]
+fn debug_views_the_method_lacks_are_refused() {
+    let out = out_path("debug-view.png");
+    for (extra, wanted) in [
+        (["--debug-view", "lights", "--method", "ao"], "lights are extracted only for --method multi, not ao"),
+        (["--debug-view", "sector:0", "--method", "ao"], "sectors exist only for --method multi, not ao"),
+        (["--debug-view", "sector:5", "--sectors", "5"], "--sectors 5 has sectors 0 to 4"),
+        (["--debug-view", "voxels", "--debug-level", "99"], "--debug-level 99: --voxels 32 has mip levels 0 to 5"),
+    ] {
+        let r = run(&render_args(&extra, &out));
+        assert_refused(&r, &out, &[wanted], &[]);
+        // `graph` takes the same flags and refuses the same way.
+        let mut args = vec!["graph"];
+        args.extend_from_slice(&SMALL);
+        args.extend_from_slice(&extra);
+        let r = run(&args);
+        assert_refused(&r, &out, &[wanted], &[]);
+    }
+    // The highest level of a 32³ grid is 5 (1³).
+    let r = run(&render_args(&["--debug-view", "voxels", "--debug-level", "5"], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    std::fs::remove_file(&out).ok();
+}
+
+#[test]
+fn graph_refuses_what_render_refuses() {
+    for (extra, wanted) in [
+        (vec!["--frames", "0"], "--frames must be at least 1"),
+        (vec!["--out", "image.tiff"], "output must end in .png"),
+        (vec!["--trace-scale", "0.3"], "0.3"),
+    ] {
+        let mut args = vec!["graph"];
+        args.extend_from_slice(&extra);
+        let r = run(&args);
+        assert_refused(&r, Path::new("image.tiff"), &[wanted], &[]);
+    }
+}
+
+/// `prefilter --at` took NaN and zero normals and sampled them.
+#[test]
+fn prefilter_refuses_nan_and_zero_normals() {
+    let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
+    for (row, what) in [([0.0f32, f32::NAN, 1.0], "is not finite"), ([0.0; 3], "is zero")] {
+        let rows: Vec<u8> = [[0.0f32, 1.0, 0.0], row].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+        let normals = common::temp_path("bad-normals.npy");
+        std::fs::write(&normals, dirocc::npy::npy_bytes("<f4", &[2, 3], &rows)).unwrap();
+        let out = out_path("bad-normals.npz");
+        let r = run(&["prefilter", "--env", &env, "--at", s(&normals), "--out", s(&out)]);
+        assert_refused(&r, &out, &[s(&normals), "--at row 1", what], &[]);
+    }
+}

@@ -20,6 +20,11 @@ use glam::{DVec3, Vec3};
 /// Resolutions `--voxels` accepts: powers of two, so every mip halves exactly.
 pub const RESOLUTIONS: [u32; 5] = [32, 64, 128, 256, 512];
 
+/// Mip levels of a grid of `resolution`³ (a power of two) down to 1³.
+pub fn mip_levels(resolution: u32) -> u32 {
+    resolution.trailing_zeros() + 1
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct VoxelGrid {
     pub origin: [f32; 3],
@@ -55,7 +60,7 @@ impl VoxelGrid {
     }
 
     pub fn mip_levels(&self) -> u32 {
-        self.resolution.trailing_zeros() + 1
+        mip_levels(self.resolution)
     }
 
     pub fn voxel_count(&self) -> usize {
