@@ -9,6 +9,7 @@ use crate::gpu::{Context, GpuOptions};
 use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
+use crate::output::Staged;
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::{check_map_size, EnvSectorsPass};
 use crate::passes::env_tables::EnvTables;
@@ -22,6 +23,18 @@ fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
     v.into_iter().flat_map(|x| (x as f32).to_le_bytes()).collect()
 }
 
+/// The `--at` normals, each finite and long enough to normalize: a NaN or
+/// zero normal used to be sampled as if it were a direction.
+fn read_normals(path: &std::path::Path) -> Result<Vec<[f32; 3]>> {
+    let normals = read_f32_rows3(path).map_err(|e| Error::file(path, e))?;
+    if let Some((i, n)) = normals.iter().enumerate().find(|(_, n)| glam::Vec3::from(**n).try_normalize().is_none()) {
+        let what =
+            if n.iter().all(|c| c.is_finite()) { "is zero (or too short to normalize)" } else { "is not finite" };
+        return Err(Error::file(path, format!("--at row {i}: the normal {n:?} {what}")));
+    }
+    Ok(normals)
+}
+
 pub fn run(args: &PrefilterArgs) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
         return Err(Error::file(&args.out, "prefilter output must end in .npz"));
@@ -33,7 +46,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
     let at = match &args.at {
-        Some(p) => Some(read_f32_rows3(p).map_err(|e| Error::file(p, e))?),
+        Some(p) => Some(read_normals(p)?),
         None => None,
     };
     let extraction = extract_up_to(&env, args.max_lights);
@@ -105,14 +118,12 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
         return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
     }
-    let tmp = args.out.with_extension("npz.partial");
-    write_npz(&tmp, &entries).map_err(|e| Error::file(&tmp, e))?;
-    std::fs::rename(&tmp, &args.out).map_err(|e| Error::file(&args.out, e))?;
+    let mut staged = Staged::new();
+    staged.write(&args.out, |tmp| write_npz(tmp, &entries).map_err(|e| e.to_string()))?;
     if let Some(p) = &args.lights {
-        let json = serde_json::json!({ "lights": extraction.lights, "reason": extraction.reason });
-        let text = serde_json::to_string_pretty(&json).map_err(|e| Error::file(p, e))?;
-        std::fs::write(p, text).map_err(|e| Error::file(p, e))?;
+        staged.json(p, &serde_json::json!({ "lights": extraction.lights, "reason": extraction.reason }))?;
     }
+    staged.commit()?;
     println!(
         "wrote {} ({} maps, {} cones{})",
         args.out.display(),

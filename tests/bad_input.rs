@@ -364,3 +364,212 @@ fn render_to_a_closed_pipe_does_not_panic() {
     run_into_closed_pipe(&render_args(&["--method", "none"], &out));
     assert!(out.exists(), "the image is written");
 }
+
+// 8. Outputs are written through symbolic links, and all or none.
+
+/// `--out` through a symbolic link writes the file the link points to and
+/// keeps the link (the temporary file used to be renamed onto the link,
+/// replacing it with a plain file and leaving the target as it was).
+#[cfg(unix)]
+#[test]
+fn out_through_a_symbolic_link_keeps_the_link() {
+    let dir = common::temp_path("out-links");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("real")).unwrap();
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink("real/target.png", &link).unwrap();
+    let r = run(&render_args(&["--method", "none"], &link));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link was replaced");
+    let png = std::fs::read(dir.join("real/target.png")).expect("the link's target is written");
+    assert!(png.starts_with(b"\x89PNG"), "the target holds no PNG");
+    let names: Vec<_> = std::fs::read_dir(dir.join("real")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names, ["target.png"], "a stray file beside the target");
+}
+
+/// A `--trace` link that points into a missing folder used to fail after
+/// the image and the profile were written; now nothing is written.
+#[cfg(unix)]
+#[test]
+fn an_output_that_cannot_be_written_leaves_none_written() {
+    let dir = common::temp_path("all-or-none");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (out, profile, trace) = (dir.join("image.png"), dir.join("profile.json"), dir.join("trace.json"));
+    std::os::unix::fs::symlink("no-such-folder/trace.json", &trace).unwrap();
+    let r = run(&render_args(&["--method", "none", "--profile", s(&profile), "--trace", s(&trace)], &out));
+    assert_refused(&r, &out, &["trace.json", "--trace: the folder", "no-such-folder", "does not exist"], &[]);
+    assert!(!profile.exists(), "the profile was written");
+}
+
+/// Non-render commands name the user's path when its folder is missing,
+/// never an internal `.partial` path (`reference` used to create the folder
+/// and go on; `sweep` creates its report folder and names it if it cannot).
+#[test]
+fn missing_output_folders_are_named_for_every_command() {
+    let missing = common::temp_path("no-such-output-folder");
+    let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
+    let cases: [(Vec<&str>, &str); 3] = [
+        (vec!["voxelize", "--reference", "--voxels", "32", "--out"], "v.npy"),
+        (vec!["prefilter", "--reference", "--env", &env, "--out"], "p.npz"),
+        (["reference", "--spp", "1"].iter().chain(&SMALL).copied().chain(["--out"]).collect(), "r.exr"),
+    ];
+    for (mut args, name) in cases {
+        let out = missing.join(name);
+        args.push(s(&out));
+        let r = run(&args);
+        assert_refused(&r, &out, &[s(&out), "the folder", "does not exist"], &[".partial"]);
+        assert!(!missing.exists(), "{} created {}", args[0], missing.display());
+    }
+    let file = out_path("a-plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let report = file.join("sweep");
+    let r = run(&["sweep", "--out", s(&report)]);
+    assert_refused(&r, &report, &[s(&report)], &[".partial"]);
+}
+
+// 9. Scenes: URIs stay in the asset's folder; a scene needs triangles.
+
+/// A `.gltf` in its own folder with one triangle whose buffer has `uri`
+/// (`tri.bin` beside it holds the triangle); `nodes` places the mesh.
+fn gltf_scene(tag: &str, uri: &str, nodes: &str) -> PathBuf {
+    let dir = common::temp_path(tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    let positions: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let bin: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(dir.join("tri.bin"), bin).unwrap();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{nodes}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+  "buffers":[{{"byteLength":36,"uri":"{uri}"}}],"bufferViews":[{{"buffer":0,"byteLength":36}}],
+  "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}]}}"#
+    );
+    let path = dir.join("scene.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn gltf_uris_may_not_leave_the_asset_folder() {
+    for uri in ["/etc/passwd", "../../../../etc/passwd", "file:///etc/passwd"] {
+        let scene = gltf_scene("uri-escape", uri, r#"{"mesh":0}"#);
+        let out = out_path("uri-escape.png");
+        let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+        assert_refused(&r, &out, &[s(&scene), uri, "buffer 0"], &[]);
+    }
+    let scene = gltf_scene("uri-missing", "gone.bin", r#"{"mesh":0}"#);
+    let out = out_path("uri-missing.png");
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), s(&scene.with_file_name("gone.bin")), "does not exist"], &[]);
+}
+
+/// A file without triangles rendered the bare sky with exit 0; built-in
+/// scenes (even `generated:0`) still render.
+#[test]
+fn scenes_without_triangles_are_refused() {
+    let scene = gltf_scene("no-triangles", "tri.bin", "{}");
+    let out = out_path("no-triangles.png");
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), "no triangles"], &[]);
+
+    let scene = gltf_scene("one-point", "tri.bin", r#"{"mesh":0,"scale":[0,0,0]}"#);
+    let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+    assert_refused(&r, &out, &[s(&scene), "one point"], &[]);
+
+    let r = run(&render_args(&["--method", "none", "--scene", "generated:0"], &out));
+    assert!(r.status.success(), "generated:0: exit {:?}\n{}", r.status, r.stderr);
+    std::fs::remove_file(&out).ok();
+}
+
+// 10. Environments: radiance within f32 sums, the lat-long shape.
+
+fn write_env(name: &str, w: usize, h: usize, texel: impl Fn(usize, usize) -> f32 + Sync) -> PathBuf {
+    let path = common::temp_path(name);
+    exr::prelude::write_rgb_file(&path, w, h, |x, y| (texel(x, y), texel(x, y), texel(x, y))).unwrap();
+    path
+}
+
+/// A 3e38 texel used to render NaN/Inf pixels with exit 0.
+#[test]
+fn env_radiance_beyond_the_bound_is_refused() {
+    let env = write_env("hot.exr", 4, 2, |x, y| if (x, y) == (2, 1) { 3e38 } else { 1.0 });
+    let out = out_path("hot.png");
+    let r = run(&render_args(&["--method", "none", "--env", s(&env)], &out));
+    assert_refused(&r, &out, &[s(&env), "texel (2, 1)", "3e38", "overflow"], &[]);
+
+    let dark = write_env("dark.exr", 4, 2, |_, _| -1.0);
+    let r = run(&render_args(&["--method", "none", "--env", s(&dark)], &out));
+    assert_refused(&r, &out, &[s(&dark), "no texel has positive radiance"], &["inf%"]);
+}
+
+/// A map that is not 2:1 loads with a warning naming both shapes; a 1×1
+/// map is a constant sky and loads silently.
+#[test]
+fn env_that_is_not_two_to_one_is_warned_about() {
+    let square = write_env("square.exr", 4, 4, |_, _| 1.0);
+    let out = out_path("square.png");
+    let r = run(&render_args(&["--method", "none", "--env", s(&square)], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(r.stderr.contains(s(&square)) && r.stderr.contains("2:1") && r.stderr.contains("4×4"), "{}", r.stderr);
+
+    let one = write_env("one.exr", 1, 1, |_, _| 1.0);
+    let r = run(&render_args(&["--method", "none", "--env", s(&one)], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    assert!(!r.stderr.contains("WARN"), "a 1×1 map warned:\n{}", r.stderr);
+    std::fs::remove_file(&out).ok();
+}
+
+// 11. Flags that cannot work are refused before any work, by one check
+// that `render`, `graph` and the other commands share.
+
+#[test]
+fn debug_views_the_method_lacks_are_refused() {
+    let out = out_path("debug-view.png");
+    for (extra, wanted) in [
+        (["--debug-view", "lights", "--method", "ao"], "lights are extracted only for --method multi, not ao"),
+        (["--debug-view", "sector:0", "--method", "ao"], "sectors exist only for --method multi, not ao"),
+        (["--debug-view", "sector:5", "--sectors", "5"], "--sectors 5 has sectors 0 to 4"),
+        (["--debug-view", "voxels", "--debug-level", "99"], "--debug-level 99: --voxels 32 has mip levels 0 to 5"),
+    ] {
+        let r = run(&render_args(&extra, &out));
+        assert_refused(&r, &out, &[wanted], &[]);
+        // `graph` takes the same flags and refuses the same way.
+        let mut args = vec!["graph"];
+        args.extend_from_slice(&SMALL);
+        args.extend_from_slice(&extra);
+        let r = run(&args);
+        assert_refused(&r, &out, &[wanted], &[]);
+    }
+    // The highest level of a 32³ grid is 5 (1³).
+    let r = run(&render_args(&["--debug-view", "voxels", "--debug-level", "5"], &out));
+    assert!(r.status.success(), "exit {:?}\n{}", r.status, r.stderr);
+    std::fs::remove_file(&out).ok();
+}
+
+#[test]
+fn graph_refuses_what_render_refuses() {
+    for (extra, wanted) in [
+        (vec!["--frames", "0"], "--frames must be at least 1"),
+        (vec!["--out", "image.tiff"], "output must end in .png"),
+        (vec!["--trace-scale", "0.3"], "0.3"),
+    ] {
+        let mut args = vec!["graph"];
+        args.extend_from_slice(&extra);
+        let r = run(&args);
+        assert_refused(&r, Path::new("image.tiff"), &[wanted], &[]);
+    }
+}
+
+/// `prefilter --at` took NaN and zero normals and sampled them.
+#[test]
+fn prefilter_refuses_nan_and_zero_normals() {
+    let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
+    for (row, what) in [([0.0f32, f32::NAN, 1.0], "is not finite"), ([0.0; 3], "is zero")] {
+        let rows: Vec<u8> = [[0.0f32, 1.0, 0.0], row].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+        let normals = common::temp_path("bad-normals.npy");
+        std::fs::write(&normals, dirocc::npy::npy_bytes("<f4", &[2, 3], &rows)).unwrap();
+        let out = out_path("bad-normals.npz");
+        let r = run(&["prefilter", "--env", &env, "--at", s(&normals), "--out", s(&out)]);
+        assert_refused(&r, &out, &[s(&normals), "--at row 1", what], &[]);
+    }
+}
