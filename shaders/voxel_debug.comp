@@ -2,7 +2,8 @@
 // `--debug-view voxels`: ray-march one level of the voxel pyramid (3D DDA,
 // Amanatides & Woo) and shade the first occupied voxel by the face it was
 // entered through, brightness by its coverage (the anisotropic pyramid's
-// levels: the most opaque of their three directions; R8 levels read 0 in G, B).
+// levels: the opacity across the cell along their most opaque axis; R8
+// levels read 0 in G and B).
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler3D voxels;
@@ -10,7 +11,8 @@ layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D hdr;
 
 layout(push_constant) uniform Push {
     mat4 inv_view_proj;
-    vec4 eye;
+    vec4 eye;     // xyz; w: 0 for coverage levels, else the cell side (voxels)
+                  // of an extinction level of the anisotropic pyramid
     vec4 grid;    // origin xyz, voxel size (level 0)
     uvec4 size;   // width, height, mip of the bound image, its mip-0 resolution
 } pc;
@@ -44,6 +46,8 @@ void main() {
         for (int i = 0; i < 3 * r + 3; ++i) {
             vec3 t = texelFetch(voxels, c, level).rgb;
             float v = max(t.r, max(t.g, t.b));
+            // Extinction per voxel → opacity across the cell.
+            if (pc.eye.w > 0.0) v = 1.0 - exp(-v * pc.eye.w);
             if (v > 0.0) {
                 vec3 n = vec3(0.0);
                 n[face] = -float(step_dir[face]);

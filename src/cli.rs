@@ -231,11 +231,11 @@ pub struct RenderArgs {
     /// Cone step as a fraction of the cone footprint (diameter).
     #[arg(long, default_value_t = TraceParams::default().step)]
     pub cone_step: f32,
-    /// Cone opacity model: 0 = coverage (classic), σ > 0 = density with
-    /// optical depth σ per voxel of surface (thin walls stay opaque at
-    /// coarse mips).
-    #[arg(long, default_value_t = TraceParams::default().density)]
-    pub cone_density: f32,
+    /// Cone opacity model: 0 = coverage (classic; opaque voxels in the
+    /// anisotropic pyramid), σ > 0 = density with optical depth σ per
+    /// voxel of surface. Default: the pyramid's (`TraceParams::default_for`).
+    #[arg(long)]
+    pub cone_density: Option<f32>,
     /// Voxel lookups: hardware trilinear, or exact float weights from texel fetches.
     #[arg(long, value_enum, default_value_t = VoxelFilter::Hardware)]
     pub voxel_filter: VoxelFilter,
@@ -263,6 +263,11 @@ impl RenderArgs {
     /// decompose, through [`Loaded::new`]): a flag that cannot work is
     /// refused, saying why, before anything is loaded. `graph` used to
     /// accept what `render` refused.
+    /// `--cone-density`, or the chosen pyramid's default.
+    pub fn density(&self) -> f32 {
+        self.cone_density.unwrap_or(TraceParams::default_for(self.voxel_mips).density)
+    }
+
     pub fn check(&self) -> Result<()> {
         if self.frames == 0 {
             return Err(Error::Invalid("--frames must be at least 1".into()));
@@ -437,7 +442,7 @@ impl Loaded {
         settings.cones = args.cones;
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
         settings.trace.step = args.cone_step;
-        settings.trace.density = args.cone_density;
+        settings.trace.density = args.density();
         settings.trace.filter = args.voxel_filter;
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
@@ -494,7 +499,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         triangles: r.triangles(),
         voxelizer: r.voxel_setup().map(|(_, k)| format!("{k:?}").to_lowercase()),
         voxel_mips: args.method.traces().then(|| args.voxel_mips.name().into()),
-        cone_density: args.method.traces().then_some(args.cone_density),
+        cone_density: args.method.traces().then_some(args.density()),
         output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
         frames: args.frames,
     };

@@ -69,7 +69,7 @@ impl Setting {
             Setting::Voxels(r) => a.voxels = r,
             Setting::TraceScale(s) => a.trace_scale = s,
             Setting::ConeStep(s) => a.cone_step = s,
-            Setting::Density(d) => a.cone_density = d,
+            Setting::Density(d) => a.cone_density = Some(d),
             Setting::Filter(f) => a.voxel_filter = f,
             Setting::SectorMap(m) => a.sector_map = m,
             Setting::MaxLights(l) => a.max_lights = l,
@@ -89,8 +89,8 @@ pub fn rows_for(method: Method, base: &RenderArgs, grid: &[Setting]) -> Vec<Sett
         let changed = s.apply(base);
         let same = (changed.sectors, changed.cones, changed.voxels, changed.sector_map, changed.max_lights)
             == (base.sectors, base.cones, base.voxels, base.sector_map, base.max_lights)
-            && (changed.trace_scale, changed.cone_step, changed.cone_density)
-                == (base.trace_scale, base.cone_step, base.cone_density)
+            && (changed.trace_scale, changed.cone_step, changed.density())
+                == (base.trace_scale, base.cone_step, base.density())
             && changed.voxel_filter == base.voxel_filter;
         if !same && !rows.contains(s) {
             rows.push(*s);

@@ -175,7 +175,10 @@ pub fn pareto_plot(path: &Path, title: &str, rows: &[&Row]) -> Result<()> {
 pub fn versus_n(path: &Path, y_desc: &str, rows: &[Row], value: fn(&Row) -> f64) -> Result<()> {
     let err = svg_error(path);
     let mut cases: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r.method == "multi" && (r.axis == "sectors" || r.axis == "default")) {
+    for r in rows
+        .iter()
+        .filter(|r| r.method == "multi" && r.voxel_mips == "isotropic" && (r.axis == "sectors" || r.axis == "default"))
+    {
         cases.entry((r.scene.clone(), r.env.clone())).or_default().push((r.sectors as f64, value(r)));
     }
     let root = SVGBackend::new(path, (720, 480)).into_drawing_area();

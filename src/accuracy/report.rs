@@ -13,7 +13,7 @@ const PASS_COLUMNS: [&str; 6] = ["gbuffer", "gbuffer_downsample", "cone_trace", 
 
 fn csv(rows: &[Row]) -> String {
     let mut out = String::from(
-        "scene,env,method,axis,value,sectors,cones,voxels,trace_scale,cone_step,cone_density,voxel_filter,sector_map,max_lights,lights,frame_ms",
+        "scene,env,method,axis,value,sectors,cones,voxels,trace_scale,cone_step,cone_density,voxel_mips,voxel_filter,sector_map,max_lights,lights,frame_ms",
     );
     for p in PASS_COLUMNS {
         out += &format!(",{p}_ms");
@@ -22,7 +22,7 @@ fn csv(rows: &[Row]) -> String {
     for r in rows {
         let _ = write!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3}",
             r.scene,
             r.env,
             r.method,
@@ -34,6 +34,7 @@ fn csv(rows: &[Row]) -> String {
             r.trace_scale,
             r.cone_step,
             r.cone_density,
+            r.voxel_mips,
             r.voxel_filter,
             r.sector_map,
             r.max_lights,
@@ -53,11 +54,54 @@ fn csv(rows: &[Row]) -> String {
     out
 }
 
+/// rRMSE per case, method and σ for each pyramid swept (the rows at each
+/// pyramid's default density and those varying `cone_density`), with each
+/// pyramid's best σ marked.
+fn pyramids_table(rows: &[Row], cases: &[Case]) -> String {
+    let mut md =
+        String::from("## Voxel pyramids across σ (rRMSE; ● = the pyramid's best σ for that case and method)\n\n");
+    md += "| case | method | pyramid | σ: rRMSE … | cone_trace ms at the default |\n|---|---|---|---|---|\n";
+    for c in cases {
+        for method in ["ao", "bent-normal", "multi"] {
+            for pyramid in ["isotropic", "anisotropic"] {
+                let mut of: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.scene == c.scene && r.env == c.env && r.method == method && r.voxel_mips == pyramid)
+                    .filter(|r| r.axis == "default" || r.axis == "cone_density")
+                    .collect();
+                if of.is_empty() {
+                    continue;
+                }
+                of.sort_by(|a, b| a.cone_density.total_cmp(&b.cone_density));
+                of.dedup_by(|a, b| a.cone_density == b.cone_density);
+                let best = of.iter().map(|r| r.error.rrmse).fold(f64::INFINITY, f64::min);
+                let cells: Vec<String> = of
+                    .iter()
+                    .map(|r| {
+                        let mark = if r.error.rrmse == best { " ●" } else { "" };
+                        format!("{}: {:.2} %{mark}", r.cone_density, 100.0 * r.error.rrmse)
+                    })
+                    .collect();
+                let time = of.iter().find(|r| r.axis == "default").and_then(|r| r.passes.get("cone_trace"));
+                let _ = writeln!(
+                    md,
+                    "| {} / {} | {method} | {pyramid} | {} | {} |",
+                    c.scene,
+                    c.env,
+                    cells.join(", "),
+                    time.map_or("—".into(), |t| format!("{t:.1}"))
+                );
+            }
+        }
+    }
+    md + "\n"
+}
+
 fn setting(r: &Row) -> String {
-    if r.axis == "default" {
-        "defaults".into()
-    } else {
-        format!("{} = {}", r.axis, r.value)
+    let what = if r.axis == "default" { "defaults".into() } else { format!("{} = {}", r.axis, r.value) };
+    match r.voxel_mips.as_str() {
+        "isotropic" => what,
+        pyramid => format!("{pyramid}: {what}"),
     }
 }
 
@@ -83,9 +127,13 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
     );
     md += "## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n";
     md += "| case | multi rRMSE | ao | bent-normal | multi/ao | multi/bent | time multi/ao | met |\n|---|---|---|---|---|---|---|---|\n";
+    // The bar is read at the first pyramid swept.
+    let first = args.pyramids.first().map_or("isotropic", |p| p.name());
     for c in cases {
         let pick = |m: &str| {
-            rows.iter().find(|r| r.scene == c.scene && r.env == c.env && r.method == m && r.axis == "default")
+            rows.iter().find(|r| {
+                r.scene == c.scene && r.env == c.env && r.method == m && r.axis == "default" && r.voxel_mips == first
+            })
         };
         if let (Some(m), Some(a), Some(b)) = (pick("multi"), pick("ao"), pick("bent-normal")) {
             let (ra, rb, t) = (m.error.rrmse / a.error.rrmse, m.error.rrmse / b.error.rrmse, m.frame_ms / a.frame_ms);
@@ -103,6 +151,9 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
         }
     }
     md += "\n";
+    if args.pyramids.len() > 1 {
+        md += &pyramids_table(rows, cases);
+    }
     for c in cases {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == c.scene && r.env == c.env).collect();
         let tag = format!("{}-{}", c.scene, c.env);

@@ -19,6 +19,7 @@ use crate::reference::{progress_bar, trace_image, EnvSampler, ImageEstimate, Ref
 use crate::reference_cmd::{gbuffer, surfaces_of};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
+use crate::voxel::VoxelMips;
 use clap::Args;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -47,6 +48,10 @@ pub struct SweepArgs {
     pub cone_steps: Vec<f32>,
     #[arg(long = "densities", value_delimiter = ',', default_value = "0,0.25,1,2")]
     pub densities: Vec<f32>,
+    /// Voxel pyramids: every row is run for each (at that pyramid's default
+    /// density unless the row varies it).
+    #[arg(long = "pyramids", value_delimiter = ',', default_value = "isotropic")]
+    pub pyramids: Vec<VoxelMips>,
     #[arg(long = "filters", value_delimiter = ',', default_value = "exact")]
     pub filters: Vec<VoxelFilter>,
     #[arg(long = "sector-maps", value_delimiter = ',', default_value = "32x16,128x64", value_parser = crate::cli::parse_size)]
@@ -94,6 +99,9 @@ pub struct Row {
     pub trace_scale: f32,
     pub cone_step: f32,
     pub cone_density: f32,
+    /// `--voxel-mips` (rows from before it existed are isotropic).
+    #[serde(default = "isotropic")]
+    pub voxel_mips: String,
     pub voxel_filter: String,
     pub sector_map: String,
     pub max_lights: usize,
@@ -123,6 +131,10 @@ impl From<ErrorStats> for ErrorStatsRow {
             pixels: e.pixels,
         }
     }
+}
+
+fn isotropic() -> String {
+    VoxelMips::Isotropic.name().into()
 }
 
 /// What the report shows per scene × environment.
@@ -184,8 +196,13 @@ fn case_id(scene: &str, env: &str) -> String {
 }
 
 fn row_key(case: &str, a: &RenderArgs) -> String {
+    // Isotropic rows keep the keys they had before the pyramid was a setting.
+    let pyramid = match a.voxel_mips {
+        VoxelMips::Isotropic => String::new(),
+        other => format!("|{}", other.name()),
+    };
     format!(
-        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}",
+        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}{pyramid}",
         a.width,
         a.height,
         a.method.name(),
@@ -194,7 +211,7 @@ fn row_key(case: &str, a: &RenderArgs) -> String {
         a.voxels,
         a.trace_scale,
         a.cone_step,
-        a.cone_density,
+        a.density(),
         a.voxel_filter,
         a.sector_map[0],
         a.sector_map[1],
@@ -224,11 +241,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
     base.output_quantity = OutputQuantity::Irradiance;
-    let plan: Vec<(Method, Setting)> = args
-        .methods
-        .iter()
-        .flat_map(|&m| rows_for(m, &RenderArgs { method: m, ..base.clone() }, &grid).into_iter().map(move |s| (m, s)))
-        .collect();
+    let mut plan: Vec<(VoxelMips, Method, Setting)> = Vec::new();
+    for &p in &args.pyramids {
+        for &m in &args.methods {
+            let b = RenderArgs { method: m, voxel_mips: p, ..base.clone() };
+            plan.extend(rows_for(m, &b, &grid).into_iter().map(|s| (p, m, s)));
+        }
+    }
     let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
     let bar = progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}");
     let mut cases = Vec::new();
@@ -255,17 +274,19 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             // what may change between frames (trace scale, step, density,
             // filter): no second voxelization or prefilter.
             let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
-            for (method, setting) in &plan {
-                let a = setting.apply(&RenderArgs { method: *method, ..scene_args.clone() });
+            for (pyramid, method, setting) in &plan {
+                let a = setting.apply(&RenderArgs { method: *method, voxel_mips: *pyramid, ..scene_args.clone() });
                 let key = row_key(&case, &a);
                 bar.set_message(format!(
-                    "{} / {env_name}: {} {}={}",
+                    "{} / {env_name}: {} {} {}={}",
                     short_name(scene_spec),
                     method.name(),
+                    pyramid.name(),
                     setting.axis(),
                     setting.value()
                 ));
-                let needs_image = *setting == Setting::Default;
+                // The figure shows the first pyramid's default images.
+                let needs_image = *setting == Setting::Default && *pyramid == args.pyramids[0];
                 if done.contains(&key) && !needs_image {
                     bar.inc(1);
                     continue;
@@ -373,8 +394,8 @@ fn reference_for(
 /// What a renderer is made for (`MadeFor`): rows that agree on it can share one.
 fn made_key(a: &RenderArgs) -> String {
     format!(
-        "{:?}|{}|{}|{:?}|{}|{}|{:?}",
-        a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer
+        "{:?}|{}|{}|{:?}|{}|{}|{:?}|{:?}",
+        a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer, a.voxel_mips
     )
 }
 
@@ -389,7 +410,7 @@ fn run_row(
 ) -> Result<(Row, Vec<[f32; 4]>)> {
     r.settings.trace_factor = crate::passes::gbuffer_downsample::trace_factor(a.trace_scale).map_err(Error::Invalid)?;
     r.settings.trace.step = a.cone_step;
-    r.settings.trace.density = a.cone_density;
+    r.settings.trace.density = a.density();
     r.settings.trace.filter = a.voxel_filter;
     r.wait_all()?;
     let first = r.timings.len();
@@ -420,7 +441,8 @@ fn run_row(
         voxels: a.voxels,
         trace_scale: a.trace_scale,
         cone_step: a.cone_step,
-        cone_density: a.cone_density,
+        cone_density: a.density(),
+        voxel_mips: a.voxel_mips.name().into(),
         voxel_filter: format!("{:?}", a.voxel_filter).to_lowercase(),
         sector_map: format!("{}x{}", a.sector_map[0], a.sector_map[1]),
         max_lights: a.max_lights,

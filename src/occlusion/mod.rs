@@ -59,11 +59,11 @@ pub struct TraceParams {
     pub guard_margin: f32,
     /// Opacity model: 0 = coverage (1 − (1 − a)^step); σ > 0 = density
     /// (1 − exp(−σ a Δ), Δ the step in voxels): see `cone_trace.comp`.
-    /// Default 0.5: a voxel a plane passes through stops about a third of
-    /// the random lines crossing it (Cauchy–Crofton: σ ≈ 0.6 per voxel), and
-    /// the analytic wall-foot case (tests/occlusion.rs) lands on AO = 0.497
-    /// with 0.5, where the coverage model leaks (0.68; a closed room lets in
-    /// 43 % of the sky against 7.5 %).
+    /// The default depends on the pyramid (`default_for`): 0.5 for the
+    /// isotropic one (a voxel a plane passes through stops about a third of
+    /// the random lines crossing it, Cauchy–Crofton: σ ≈ 0.6 per voxel; the
+    /// wall-foot case of tests/occlusion.rs lands on AO = 0.497), 4 for the
+    /// anisotropic one (the accuracy sweep's choice, README "Voxel pyramids").
     pub density: f32,
     /// How the voxel pyramid is filtered.
     pub filter: VoxelFilter,
@@ -81,8 +81,9 @@ pub enum VoxelFilter {
 }
 
 impl Default for TraceParams {
+    /// The defaults for the default pyramid.
     fn default() -> Self {
-        TraceParams { step: 0.5, opaque: 0.995, guard_margin: 0.5, density: 0.5, filter: VoxelFilter::Hardware }
+        TraceParams::default_for(crate::voxel::VoxelMips::default())
     }
 }
 
@@ -92,9 +93,9 @@ impl TraceParams {
     pub fn default_for(mips: crate::voxel::VoxelMips) -> TraceParams {
         let density = match mips {
             crate::voxel::VoxelMips::Isotropic => 0.5,
-            crate::voxel::VoxelMips::Anisotropic => 0.0,
+            crate::voxel::VoxelMips::Anisotropic => 4.0,
         };
-        TraceParams { density, ..TraceParams::default() }
+        TraceParams { step: 0.5, opaque: 0.995, guard_margin: 0.5, density, filter: VoxelFilter::Hardware }
     }
 
     pub fn validate(&self) -> Result<(), String> {

@@ -42,14 +42,17 @@ impl VoxelDebugPass {
         let hdr = g.transient_image("voxel view", HDR_FORMAT, [size[0], size[1], 1], 1);
         let level = level.min(grid.mip_levels() - 1);
         // The image holding the level, its mip there, and that image's mip-0 size.
-        let (image, mip, r0) = match pyramid {
-            Pyramid::Anisotropic { directional, .. } if level > 0 => (directional, level - 1, grid.resolution / 2),
-            p => (p.level0(), level, grid.resolution),
+        // The extinction levels also need their cell side to show opacity.
+        let (image, mip, r0, cell) = match pyramid {
+            Pyramid::Anisotropic { directional, .. } if level > 0 => {
+                (directional, level - 1, grid.resolution / 2, (1u32 << level) as f32)
+            }
+            p => (p.level0(), level, grid.resolution, 0.0),
         };
         let inv = view.view_proj.inverse();
         let push = Push {
             inv_view_proj: inv.to_cols_array(),
-            eye: view.eye.extend(1.0).to_array(),
+            eye: view.eye.extend(cell).to_array(),
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
             size: [size[0], size[1], mip, r0],
         };

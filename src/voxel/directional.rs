@@ -39,9 +39,11 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 #[serde(rename_all = "lowercase")]
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2 children.
-    #[default]
     Isotropic,
-    /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the cone's direction.
+    /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
+    /// cone's direction. The default: the accuracy sweep's choice (README,
+    /// "Voxel pyramids").
+    #[default]
     Anisotropic,
 }
 
