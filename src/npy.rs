@@ -91,18 +91,37 @@ pub fn read_f32_rows3(path: &Path) -> Result<Vec<[f32; 3]>, String> {
     if header.contains("'fortran_order': True") {
         return Err("expected C order".into());
     }
-    let shape = header.split("'shape':").nth(1).and_then(|s| s.split(')').next()).ok_or("no shape")?;
-    let dims: Vec<usize> =
-        shape.trim_start_matches([' ', '(']).split(',').filter_map(|d| d.trim().parse().ok()).collect();
+    let dims = parse_shape(header)?;
     let [m, 3] = dims[..] else { return Err(format!("expected shape (M, 3), got {dims:?}")) };
     let data = &bytes[start + hlen..];
-    if data.len() != m * 12 {
-        return Err(format!("shape ({m}, 3) needs {} bytes of data, file has {}", m * 12, data.len()));
+    // Checked: a huge M wrapped m * 12 around to the data's length and
+    // loaded two rows of a file that claimed 2^62 + 2 (tests/fuzz_corpus).
+    let needed = m.checked_mul(12).ok_or_else(|| format!("shape ({m}, 3) is larger than any file"))?;
+    if data.len() != needed {
+        return Err(format!("shape ({m}, 3) needs {needed} bytes of data, file has {}", data.len()));
     }
     Ok(data
         .chunks(12)
         .map(|c| [0, 1, 2].map(|k| f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]])))
         .collect())
+}
+
+/// The `'shape'` tuple of a header, every entry a non-negative integer:
+/// `(M, 3)`, `(M,)` or `()`. An entry that does not parse is an error (it
+/// used to be dropped, so `(-5, 0, 3)` read as `(0, 3)`).
+fn parse_shape(header: &str) -> Result<Vec<usize>, String> {
+    let after = header.split_once("'shape':").ok_or("no shape")?.1.trim_start();
+    let inner = after.strip_prefix('(').and_then(|s| s.split_once(')')).ok_or("shape is not a tuple")?.0;
+    let entries: Vec<&str> = inner.split(',').map(str::trim).collect();
+    // A trailing comma leaves one empty entry: "(M,)", or "" for "()".
+    let entries = match entries.split_last() {
+        Some((&"", rest)) if rest.is_empty() || inner.trim_end().ends_with(',') => rest,
+        _ => &entries[..],
+    };
+    entries
+        .iter()
+        .map(|d| d.parse::<usize>().map_err(|_| format!("shape entry {d:?} is not a size (shape ({inner}))")))
+        .collect()
 }
 
 #[cfg(test)]
@@ -135,6 +154,18 @@ mod tests {
         assert!(read_f32_rows3(&p).unwrap_err().contains("(M, 3)"));
         std::fs::write(&p, b"hello").unwrap();
         assert!(read_f32_rows3(&p).is_err());
+        // Found by tests/fuzz_loaders.rs: an M whose M * 12 wraps to the
+        // data's 24 bytes loaded 2 rows, and unparsable shape entries were
+        // dropped, so (-5, 0, 3) loaded as (0, 3).
+        std::fs::write(&p, npy_bytes("<f4", &[(1 << 62) + 2, 3], &[0u8; 24])).unwrap();
+        assert!(read_f32_rows3(&p).unwrap_err().contains("larger than any file"));
+        let header = |shape: &str| format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+        for shape in ["(-5, 0, 3)", "(18446744073709551616, 3)", "(1e9, 3)", "(, 3)", "(2 3)"] {
+            assert!(parse_shape(&header(shape)).is_err(), "{shape}");
+        }
+        assert_eq!(parse_shape(&header("(2, 3)")), Ok(vec![2, 3]));
+        assert_eq!(parse_shape(&header("(7,)")), Ok(vec![7]));
+        assert_eq!(parse_shape(&header("()")), Ok(vec![]));
         let _ = std::fs::remove_file(p);
     }
 }
