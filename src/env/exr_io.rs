@@ -65,6 +65,7 @@ fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
     };
     let size = header.layer_size;
     check_size(&path.display().to_string(), size.width(), size.height())?;
+    check_fits_file(path, size.width(), size.height())?;
     check_float_channels(path, header)?;
 
     // Sequential decoding: a panic inside the parallel decoder's thread pool
@@ -92,6 +93,34 @@ fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
     let rgb = layer.channel_data.pixels.1;
     // MAX_TEXELS bounds both sides, so the u32 casts are exact.
     Ok((w as u32, h as u32, rgb))
+}
+
+/// No codec the exr crate reads packs more than deflate's 1032:1 (ZIP and
+/// PXR24 are zlib; RLE reaches 64:1, PIZ's Huffman runs about 450:1, B44
+/// 32:3), and R, G and B take at least 2 bytes each (half) before
+/// compression: so a file of B bytes holds at most B · 2048 / 6 texels,
+/// with twice the deflate bound as margin.
+const MAX_COMPRESSION_RATIO: u64 = 2048;
+const MIN_RGB_BYTES_PER_TEXEL: u64 = 6;
+
+/// Refuses a data window the file cannot hold, before anything is sized by
+/// it: a 1165-byte file whose window claimed 1048577×8 texels made the
+/// decoder's image buffer 100 MB (found by tests/fuzz_loaders.rs; a window
+/// within `MAX_TEXELS` could make it 3 GiB).
+fn check_fits_file(path: &Path, width: usize, height: usize) -> Result<(), EnvError> {
+    let bytes = std::fs::metadata(path).map_err(|source| EnvError::Io { path: path.to_path_buf(), source })?.len();
+    let texels = width as u64 * height as u64; // both below MAX_TEXELS: no overflow
+    let most = bytes.saturating_mul(MAX_COMPRESSION_RATIO) / MIN_RGB_BYTES_PER_TEXEL;
+    if texels <= most {
+        return Ok(());
+    }
+    Err(EnvError::Decode {
+        path: path.to_path_buf(),
+        reason: format!(
+            "the data window claims {width}×{height} texels, more than a {bytes}-byte file can hold \
+             ({most} at most, at {MAX_COMPRESSION_RATIO}:1 compression); the header is corrupt"
+        ),
+    })
 }
 
 /// The size of the first header's data window when it is empty (max below
@@ -308,6 +337,23 @@ mod tests {
         bytes[at + 8..at + 16].copy_from_slice(&[0xff; 8]);
         std::fs::write(path, bytes).unwrap();
         path.to_path_buf()
+    }
+
+    /// Found by tests/fuzz_loaders.rs (tests/fuzz_corpus/exr-wide-window.exr):
+    /// a data window far beyond what the file holds was decoded into an
+    /// image buffer of that size.
+    #[test]
+    fn a_data_window_the_file_cannot_hold_is_refused() {
+        let path = temp_path("wide", "exr");
+        exr::image::write::write_rgb_file(&path, 16, 8, |_, _| (1.0f32, 1.0f32, 1.0f32)).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let key = b"dataWindow\0box2i\0";
+        let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
+        bytes[at + 8..at + 12].copy_from_slice(&(1i32 << 20).to_le_bytes()); // xMax
+        std::fs::write(&path, &bytes).unwrap();
+        let err = EnvMap::load_exr(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).ok();
+        assert!(err.contains("1048577×8 texels, more than a") && err.contains(&path.display().to_string()), "{err}");
     }
 
     #[test]
