@@ -44,6 +44,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
         return Err(SceneError::UnsupportedExtension { path: path.to_path_buf(), extension: ext.clone() });
     }
     json.extensions_required.clear();
+    check_position_indices(path, &json)?;
     let document = gltf::Document::from_json(json).map_err(parse_error)?;
 
     check_uris(path, &document)?;
@@ -103,6 +104,79 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     }
     check_geometry(path, &builder.scene, builder.skipped)?;
     Ok(builder.scene)
+}
+
+/// Every primitive's POSITION names an existing accessor. The crate's
+/// validation indexes the accessor list with it unchecked (a panic that
+/// only the loader's `catch_unwind` stopped; tests/fuzz_corpus).
+fn check_position_indices(path: &Path, json: &gltf::json::Root) -> Result<(), SceneError> {
+    let positions = gltf::json::validation::Checked::Valid(Semantic::Positions);
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let Some(index) = primitive.attributes.get(&positions) else { continue };
+            if index.value() >= json.accessors.len() {
+                return Err(SceneError::BadPrimitive {
+                    path: path.to_path_buf(),
+                    mesh: m,
+                    primitive: p,
+                    reason: format!("POSITION names accessor {}, the file has {}", index.value(), json.accessors.len()),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks, with overflow-checked arithmetic, that an accessor's elements
+/// lie where the crate's reader will look for them, before it reads: the
+/// reader computes `offset + stride · (count − 1) + size` wrapping, asserts
+/// (panics) on a stride shorter than an element, and yields `count` zeros
+/// for a sparse accessor without a view, so a count of 2^32 − 1 made the
+/// collect ask for 51 GB and abort (tests/fuzz_corpus). `buffer_bytes`:
+/// all buffers' lengths; an accessor may not hold more data than that.
+fn check_accessor(accessor: &gltf::Accessor, buffer_bytes: usize) -> Result<(), String> {
+    let (count, size) = (accessor.count(), accessor.size());
+    if count == 0 {
+        // glTF requires at least 1; an empty accessor is read as empty
+        // (and a mesh with nothing in it is refused as such later).
+        return Ok(());
+    }
+    if count.checked_mul(size).is_none_or(|bytes| bytes > buffer_bytes) {
+        return Err(format!(
+            "claims {count} elements of {size} bytes, more than the file's {buffer_bytes} bytes of buffers"
+        ));
+    }
+    if let Some(view) = accessor.view() {
+        check_elements(&view, accessor.offset(), count, size).map_err(|e| format!("data {e}"))?;
+    }
+    if let Some(sparse) = accessor.sparse() {
+        let n = sparse.count();
+        if n == 0 || n > count {
+            return Err(format!("has {n} sparse values for {count} elements"));
+        }
+        let (indices, values) = (sparse.indices(), sparse.values());
+        check_elements(&indices.view(), indices.offset(), n, indices.index_type().size())
+            .map_err(|e| format!("sparse indices {e}"))?;
+        check_elements(&values.view(), values.offset(), n, size).map_err(|e| format!("sparse values {e}"))?;
+    }
+    Ok(())
+}
+
+/// `count` elements of `size` bytes at `offset` in `view`, `stride` apart,
+/// end within the view.
+fn check_elements(view: &gltf::buffer::View, offset: usize, count: usize, size: usize) -> Result<(), String> {
+    let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        return Err(format!("stride {stride} is shorter than its {size}-byte elements"));
+    }
+    let end = (count - 1).checked_mul(stride).and_then(|n| n.checked_add(offset)).and_then(|n| n.checked_add(size));
+    match end {
+        Some(end) if end <= view.length() => Ok(()),
+        _ => Err(format!(
+            "({count} × {size} bytes, stride {stride}, at offset {offset}) run past its {}-byte buffer view",
+            view.length()
+        )),
+    }
 }
 
 /// A file without a triangle used to render the bare sky with exit 0, and
@@ -284,18 +358,49 @@ impl Builder<'_> {
         if !is_f32_vec3(&Semantic::Positions) {
             return Err(bad("POSITION is missing or not float VEC3".to_string()));
         }
+        let buffer_bytes = self.buffers.iter().map(|b| b.0.len()).sum();
+        let checked = |what: &str, accessor: Option<gltf::Accessor>| match accessor {
+            Some(a) => check_accessor(&a, buffer_bytes).map_err(|e| bad(format!("{what} accessor {}: {e}", a.index()))),
+            None => Ok(()),
+        };
+        checked("POSITION", primitive.get(&Semantic::Positions))?;
+        if is_f32_vec3(&Semantic::Normals) {
+            checked("NORMAL", primitive.get(&Semantic::Normals))?;
+        }
+        if let Some(indices) = primitive.indices() {
+            // The reader has an `unreachable!` for any other type.
+            let integer = matches!(indices.data_type(), DataType::U8 | DataType::U16 | DataType::U32);
+            if !integer || indices.dimensions() != Dimensions::Scalar {
+                return Err(bad(format!(
+                    "indices are {:?} {:?}, not unsigned integer scalars",
+                    indices.data_type(),
+                    indices.dimensions()
+                )));
+            }
+            checked("index", Some(indices))?;
+        }
         let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
-        let positions: Vec<[f32; 3]> =
-            reader.read_positions().ok_or_else(|| bad("POSITION data lies outside its buffer".to_string()))?.collect();
+        // An empty accessor is read as nothing, never through the reader
+        // (whose `count − 1` would wrap; see `check_accessor`).
+        let is_empty = |semantic: &Semantic| primitive.get(semantic).is_none_or(|a| a.count() == 0);
+        let positions: Vec<[f32; 3]> = match is_empty(&Semantic::Positions) {
+            true => Vec::new(),
+            false => reader
+                .read_positions()
+                .ok_or_else(|| bad("POSITION data lies outside its buffer".to_string()))?
+                .collect(),
+        };
         if let Some(i) = positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
             return Err(bad(format!("position {i} is not finite")));
         }
 
-        let indices: Vec<u32> = match reader.read_indices() {
-            Some(indices) => indices.into_u32().collect(),
-            None if primitive.indices().is_some() => {
-                return Err(bad("index data lies outside its buffer".to_string()));
-            }
+        let indices: Vec<u32> = match primitive.indices() {
+            Some(a) if a.count() == 0 => Vec::new(),
+            Some(_) => reader
+                .read_indices()
+                .ok_or_else(|| bad("index data lies outside its buffer".to_string()))?
+                .into_u32()
+                .collect(),
             None => (0..positions.len() as u32).collect(),
         };
         if indices.len() % 3 != 0 {
@@ -305,7 +410,7 @@ impl Builder<'_> {
             return Err(bad(format!("index {i} is out of range for {} vertices", positions.len())));
         }
 
-        let file_normals: Option<Vec<[f32; 3]>> = is_f32_vec3(&Semantic::Normals)
+        let file_normals: Option<Vec<[f32; 3]>> = (is_f32_vec3(&Semantic::Normals) && !is_empty(&Semantic::Normals))
             .then(|| reader.read_normals().map(Iterator::collect))
             .flatten()
             .filter(|n: &Vec<[f32; 3]>| n.len() == positions.len());
