@@ -407,20 +407,64 @@ fn upsample_respects_depth_edges_and_thin_features() {
 }
 
 /// Trace-scale 1: the tracer reads the G-buffer and there is no upsample.
+/// At this scale the full-resolution visibility and the trace capture are
+/// one image, so comparing them could not fail; instead the visibility the
+/// resolve reads is held to the CPU twin of the tracer, fed the capture's
+/// G-buffer positions and normals, at sampled pixels.
 #[test]
 fn full_resolution_trace_has_no_upsample() {
     let _l = common::lock();
     let scene = Scene::default_scene();
     let env = EnvMap::constant(64, 32, [1.0; 3]);
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
-    let mut s = settings([96, 54], cam, Method::Ao, 1, 64);
+    let size = [96, 54];
+    let mut s = settings(size, cam, Method::Ao, 1, 64);
     s.trace_factor = 1;
-    let f = render_with(&scene, &env, s);
+    // Float filter weights: what the CPU twin computes (design.md, --voxel-filter).
+    s.trace.filter = dirocc::occlusion::VoxelFilter::Exact;
+    let f = render_with(&scene, &env, s.clone());
     assert!(f.culled.iter().any(|n| n == "upsample"), "{:?}", f.culled);
     assert!(f.culled.iter().any(|n| n == "gbuffer_downsample"), "{:?}", f.culled);
     let c = f.capture.unwrap();
-    assert_eq!(c.trace_size, [96, 54]);
-    assert_eq!(c.visibility, c.trace_visibility);
+    assert_eq!(c.trace_size, size);
+    assert_eq!(c.position, c.trace_position, "the tracer reads the full-resolution G-buffer");
+
+    let voxels = c.pyramid();
+    let cones = ConeSet::new(s.cones).unwrap();
+    let layout = SectorLayout::new(&cones, 1).unwrap();
+    let (mut checked, mut occluded, mut worst) = (0, 0, 0.0f64);
+    for y in (0..size[1]).step_by(3) {
+        for x in (0..size[0]).step_by(3) {
+            let Some((world, n)) = trace_position(&c, [x, y]) else { continue };
+            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &[]);
+            let shown = tile(&c.visibility, size, 0, [x, y]);
+            worst = worst.max((shown[0] as f64 - cpu.ao).abs());
+            let bent = DVec3::new(shown[1] as f64, shown[2] as f64, shown[3] as f64);
+            assert!(bent.dot(cpu.bent) > 0.999, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);
+            occluded += (cpu.ao < 0.95) as usize;
+            checked += 1;
+        }
+    }
+    println!("trace scale 1: {checked} pixels ({occluded} occluded), worst |AO − CPU twin| {worst:.2e}");
+    assert!(checked >= 200 && occluded >= 20, "{checked} pixels, {occluded} occluded: too few to compare");
+    // Measured 1.54e-5 (2026-12-16, lavapipe: f32 against f64 with exact
+    // filtering); the bound is that × 6.5 for another driver's f32 order.
+    assert!(worst <= 1e-4, "full-resolution AO differs from the CPU twin by {worst:e}");
+}
+
+/// Whether any of `light`'s cap is above the horizon of normal `n` (its
+/// horizon-clipped irradiance is positive), from the f64 closed form;
+/// `None` within 1e-4 in n·l of the boundary, where the shader's f32 may
+/// call it either way.
+fn light_above_horizon(light: &dirocc::env::lights::Light, n: [f32; 4]) -> Option<bool> {
+    let n = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64).normalize();
+    let cos = n.dot(DVec3::from(light.direction));
+    let lit = |c: f64| dirocc::env::lights::cap_irradiance(c, light.half_angle()) > 0.0;
+    match (lit(cos - 1e-4), lit(cos + 1e-4)) {
+        (true, true) => Some(true),
+        (false, false) => Some(false),
+        _ => None,
+    }
 }
 
 /// The debug views show exactly the tracer's outputs.
@@ -443,8 +487,13 @@ fn debug_views_show_the_visibility_tiles() {
         r.render_frame(true).unwrap();
         let img = r.read_images().unwrap();
         let c = r.read_capture().unwrap();
+        let normals = r.read_gbuffer().unwrap().normal;
         common::assert_all_finite(&img.hdr);
         let (mut worst, mut lit, mut shadowed) = (0.0f32, 0, 0);
+        // Lights view bookkeeping: pixels facing away from the light whose
+        // tile value is not 0 (where a mask that ignored the horizon would
+        // fail), and pixels too close to the horizon to call.
+        let (mut below_with_visibility, mut on_the_horizon) = (0, 0);
         for (i, p) in img.hdr.iter().enumerate().filter(|(_, p)| p[3] == 1.0) {
             let t0 = c.visibility[i];
             let want = match view {
@@ -452,12 +501,26 @@ fn debug_views_show_the_visibility_tiles() {
                 DebugView::Sector(k) => [c.visibility[i + px * (1 + k as usize / 4)][k as usize % 4]; 3],
                 DebugView::BentNormal => [t0[1] * 0.5 + 0.5, t0[2] * 0.5 + 0.5, t0[3] * 0.5 + 0.5],
                 _ => {
-                    // One light: the shadow mask is its visibility where it is above the horizon.
+                    // One light: the shadow mask is its visibility where any
+                    // of its cap is above the horizon of the G-buffer normal
+                    // (its unoccluded irradiance is positive), else 0. The
+                    // horizon comes from the normal and the light, not from
+                    // the pixel under test.
                     let v = c.visibility[i + px * 2][0];
                     lit += (p[0] > 0.9) as usize;
                     shadowed += (p[0] < 0.1) as usize;
                     assert!((0.0..=1.0).contains(&p[0]), "mask {}", p[0]);
-                    [if p[0] > 0.0 { v } else { 0.0 }; 3]
+                    match light_above_horizon(&r.lights()[0], normals[i]) {
+                        Some(true) => [v; 3],
+                        Some(false) => {
+                            below_with_visibility += (v > 0.01) as usize;
+                            [0.0; 3]
+                        }
+                        None => {
+                            on_the_horizon += 1;
+                            [p[0]; 3]
+                        }
+                    }
                 }
             };
             for k in 0..3 {
@@ -467,7 +530,15 @@ fn debug_views_show_the_visibility_tiles() {
         println!("debug view {view}: worst |shown − tile| {worst:.2e}");
         assert!(worst <= 1e-5, "{view}: {worst}");
         if view == DebugView::Lights {
+            println!(
+                "  lights view: {lit} lit, {shadowed} shadowed, {below_with_visibility} facing away with V > 0.01, \
+                 {on_the_horizon} within 1e-4 of the horizon (not called)"
+            );
             assert!(lit > 100 && shadowed > 20, "shadow mask: {lit} lit, {shadowed} shadowed");
+            assert!(on_the_horizon <= 10, "{on_the_horizon} pixels left uncalled");
+            // 18 measured (2026-12-16): a mask that ignored the horizon and
+            // showed V everywhere would fail on these pixels.
+            assert!(below_with_visibility >= 5, "only {below_with_visibility} pixels can tell the horizon apart");
         }
     }
     common::assert_no_validation_messages(&gpu);
