@@ -16,6 +16,10 @@ struct Outcome {
     gpu: usize,
     missed: usize,
     skipped: usize,
+    /// GPU voxels with no exact voxel among their 26 neighbours, and those
+    /// with none within two voxels (see `check`).
+    beyond_one: usize,
+    far: usize,
 }
 
 impl Outcome {
@@ -40,27 +44,73 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
         assert!(expect == got.levels[k], "{name}: mip {k} differs from the average of mip {}", k - 1);
     }
     assert!(got.levels[0].iter().all(|v| *v == 0 || *v == 255), "{name}: level 0 is binary");
+    let r = grid.resolution as usize;
+    let beyond_one = beyond(&cpu.occupied, &occ, r, 1);
+    let far = beyond(&cpu.occupied, &occ, r, 2);
     let out = Outcome {
         exact: cpu.count(),
         gpu: occ.iter().filter(|v| **v != 0).count(),
         missed: missed.len(),
         skipped: cpu.skipped_degenerate,
+        beyond_one: beyond_one.len(),
+        far: far.len(),
     };
-    let r = grid.resolution as usize;
     let first: Vec<(usize, usize, usize)> = missed.iter().take(5).map(|i| (i % r, (i / r) % r, i / (r * r))).collect();
     println!(
-        "{name:<28} R={:<3} exact {:>8}  gpu {:>8}  missed {}  extra {:>6.1}%  skipped {}  ({:?}, voxelize {:.2} ms)",
+        "{name:<28} R={:<3} exact {:>8}  gpu {:>8}  missed {}  extra {:>6.1}%  >1 voxel {}  >2 {}  skipped {}  ({:?}, voxelize {:.2} ms)",
         grid.resolution,
         out.exact,
         out.gpu,
         out.missed,
         100.0 * out.extra_share(),
+        out.beyond_one,
+        out.far,
         out.skipped,
         got.voxelizer,
         got.timing.pass_ms("voxelize").unwrap_or(f64::NAN),
     );
     assert_eq!(out.missed, 0, "{name}: GPU missed voxels (x, y, z) {first:?}");
+    // The other side: a voxelizer that filled the grid would pass the line
+    // above. The emulated voxelizer writes, in each pixel column whose
+    // closed square the triangle may touch, the plane's depth range over
+    // the whole square (voxelize.frag): one voxel of widening across the
+    // dominant axis, and along it up to |∂z/∂x| + |∂z/∂y| ≤ 2 voxels beyond
+    // where the triangle crosses the square. So no extra voxel lies more
+    // than two voxels (Chebyshev) from the exact set; the count between one
+    // and two is printed and bounded by the callers.
+    let far: Vec<_> = far.iter().take(5).map(|i| (i % r, (i / r) % r, i / (r * r))).collect();
+    assert_eq!(out.far, 0, "{name}: GPU voxels more than two voxels from the exact set, e.g. {far:?}");
+    // Measured at most 2 of 740 (0.27 %, the degenerate triangles; 1 of
+    // 1907 on a thin wall, 0 elsewhere; lavapipe, emulated, 2026-12-16):
+    // bounded at 0.5 %, about twice that.
+    let share = out.beyond_one as f64 / out.gpu.max(1) as f64;
+    assert!(share <= 0.005, "{name}: {} GPU voxels ({:.2}%) lie two voxels out", out.beyond_one, 100.0 * share);
     out
+}
+
+/// The overestimate of one case against its bound (stated at the call,
+/// with what was measured).
+fn assert_extra(name: &str, o: &Outcome, bound: f64) {
+    assert!(o.extra_share() <= bound, "{name}: overestimate {:.1}% > {:.1}%", 100.0 * o.extra_share(), 100.0 * bound);
+}
+
+/// Indices of voxels set in `gpu` with no voxel of `exact` within `radius`
+/// voxels on every axis (`[z][y][x]` grids of side `r`).
+fn beyond(exact: &[u8], gpu: &[u8], r: usize, radius: i64) -> Vec<usize> {
+    let near = |i: usize| {
+        let (x, y, z) = ((i % r) as i64, ((i / r) % r) as i64, (i / (r * r)) as i64);
+        let inside = |v: i64| (0..r as i64).contains(&v);
+        let span = || -radius..=radius;
+        span().any(|dz| {
+            span().any(|dy| {
+                span().any(|dx| {
+                    let (a, b, c) = (x + dx, y + dy, z + dz);
+                    inside(a) && inside(b) && inside(c) && exact[((c * r as i64 + b) * r as i64 + a) as usize] != 0
+                })
+            })
+        })
+    };
+    (0..gpu.len()).filter(|&i| gpu[i] != 0 && exact[i] == 0 && !near(i)).collect()
 }
 
 fn single(name: &str, mesh: Mesh, transform: Mat4) -> Scene {
@@ -134,7 +184,10 @@ fn hard_cases_have_no_missed_voxels() {
         tris.extend(quad(*axis * (9.0 + i as f32) + Vec3::splat(3.0), u, v));
         tris.extend(quad(*axis * (30.5 + i as f32) + Vec3::splat(3.5), u, v));
     }
-    check(&gpu, "quads on planes and centres", &soup("quads", &tris), grid);
+    let o = check(&gpu, "quads on planes and centres", &soup("quads", &tris), grid);
+    // Measured 0.0 % (the exact set already holds both neighbours of a
+    // plane); 1 % leaves room for a hardware rasterizer's rounding.
+    assert_extra("quads", &o, 0.01);
 
     // One-voxel-thin walls at arbitrary tilts.
     for i in 0..3 {
@@ -147,7 +200,8 @@ fn hard_cases_have_no_missed_voxels() {
         );
         let scene = single("wall", mesh, Mat4::from_rotation_translation(rot, rng.v(25.0, 35.0)));
         let o = check(&gpu, &format!("thin wall, tilt {i}"), &scene, grid);
-        assert!(o.extra_share() < 0.15, "thin wall: overestimate {:.1}%", 100.0 * o.extra_share());
+        // Measured 6.4 %, 4.5 %, 4.8 %: bounded at 1.5 × the largest.
+        assert_extra("thin wall", &o, 0.10);
     }
 
     // Long slivers (width 1e-3 voxel) in random directions.
@@ -160,7 +214,10 @@ fn hard_cases_have_no_missed_voxels() {
         })
         .map(|t| t.map(|p| p.clamp(Vec3::splat(1.0), Vec3::splat(61.0))))
         .collect();
-    check(&gpu, "long slivers", &soup("slivers", &slivers), grid);
+    let o = check(&gpu, "long slivers", &soup("slivers", &slivers), grid);
+    // Measured 21.1 % (a 1e-3-voxel sliver has few exact voxels per
+    // column the conservative test lets through): 1.5 × that.
+    assert_extra("long slivers", &o, 0.32);
 
     // Near-degenerate and zero-area triangles: the latter skipped and counted.
     let mut tris = Vec::new();
@@ -174,12 +231,16 @@ fn hard_cases_have_no_missed_voxels() {
     }
     let o = check(&gpu, "degenerate triangles", &soup("degenerate", &tris), grid);
     assert_eq!(o.skipped, 40, "collinear and point triangles are skipped");
+    // Measured 44.2 % of a small exact set (513 voxels): 1.5 × that.
+    assert_extra("degenerate triangles", &o, 0.66);
 
     // Triangles partly and wholly outside the grid; one huge triangle spanning it.
     let mut tris = vec![[Vec3::new(-40.0, 10.0, 20.0), Vec3::new(30.0, 10.5, 25.0), Vec3::new(10.0, 80.0, 30.0)]];
     tris.push([Vec3::new(100.0, 100.0, 100.0), Vec3::new(120.0, 100.0, 100.0), Vec3::new(100.0, 130.0, 100.0)]);
     tris.push([Vec3::new(-200.0, -200.0, 5.0), Vec3::new(400.0, -150.0, 60.0), Vec3::new(-100.0, 400.0, 20.0)]);
-    check(&gpu, "outside and huge", &soup("outside", &tris), grid);
+    let o = check(&gpu, "outside and huge", &soup("outside", &tris), grid);
+    // Measured 0.2 %: large triangles leave few edge voxels; bounded at 1 %.
+    assert_extra("outside and huge", &o, 0.01);
     common::assert_no_validation_messages(&gpu);
 }
 
@@ -194,7 +255,9 @@ fn tiny_huge_and_empty_scenes() {
             inst.transform = Mat4::from_scale(Vec3::splat(scale)) * inst.transform;
         }
         let grid = VoxelGrid::enclosing(s.bounds(), 64).unwrap();
-        check(&gpu, &format!("bunny at scale {scale:e}"), &s, grid);
+        let o = check(&gpu, &format!("bunny at scale {scale:e}"), &s, grid);
+        // Measured 5.5 % at both scales (the same as at scale 1): 1.5 × that.
+        assert_extra("scaled bunny", &o, 0.085);
     }
     let empty = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None };
     let grid = VoxelGrid::enclosing(empty.bounds(), 32).unwrap();
