@@ -289,10 +289,18 @@ fn set_env_recuts_each_map() {
             checked += 1;
         }
         println!("{name}: {} light(s), map + lights vs E at {checked} normals: {worst:.2e}", lights.len());
-        // The bound is the 64×32 map's bilinear lookup error: measured 1.4e-3
-        // (sky), 4.9e-3 (esplanade) and 1.9e-2 (studio, whose residual keeps
-        // the softboxes' sharp-edged 8° glow).
-        assert!(checked >= 30 && worst <= 5e-2, "{name}: {worst:e} at {checked} normals");
+        // What is left is the 64×32 map's bilinear lookup error, measured
+        // per map (2026-12-16, lavapipe): 1.36e-3 (sky), 4.88e-3
+        // (esplanade), 1.93e-2 (studio, whose residual keeps the softboxes'
+        // sharp-edged 8° glow). Each map is held to 1.5 × its own value: one
+        // shared bound of 5e-2 let the sky's error grow 35-fold unnoticed.
+        let bound = match name {
+            "sky" => 1.36e-3,
+            "esplanade" => 4.88e-3,
+            "studio" => 1.93e-2,
+            other => panic!("{other}: no measured bound"),
+        } * 1.5;
+        assert!(checked >= 30 && worst <= bound, "{name}: {worst:e} > {bound:e} at {checked} normals");
     }
     common::assert_no_validation_messages(&gpu);
 }
