@@ -141,20 +141,94 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
     };
     dirocc::cli::run(dirocc::cli::Cli { command: Some(dirocc::cli::Command::Prefilter(args)) }).unwrap();
-    let zip = std::fs::read(&out).unwrap();
-    for name in [
-        "maps.npy",
-        "cone_axes.npy",
-        "cone_half_angles.npy",
-        "cone_weights.npy",
-        "sector_of_cone.npy",
-        "values.npy",
-        "light_irradiance.npy",
-    ] {
-        assert!(zip.windows(name.len()).any(|w| w == name.as_bytes()), "{name} missing");
+    // The archive read as a zip (central directory, local headers, CRCs),
+    // each entry as a .npy (dtype, shape, data size): searching the bytes
+    // for the names would pass an archive numpy cannot open.
+    let entries = read_npz(&std::fs::read(&out).unwrap());
+    let names: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
+    let (w, h) = (SECTOR_MAP_SIZE[0] as usize, SECTOR_MAP_SIZE[1] as usize);
+    let expected: [(&str, &str, Vec<usize>); 7] = [
+        ("maps.npy", "<f4", vec![1, h, w, 3]),
+        ("cone_axes.npy", "<f4", vec![15, 3]),
+        ("cone_half_angles.npy", "<f4", vec![15]),
+        ("cone_weights.npy", "<f4", vec![15]),
+        ("sector_of_cone.npy", "<u4", vec![15]),
+        ("values.npy", "<f4", vec![3, 2, 3]), // M normals × (N + 1) × RGB
+        ("light_irradiance.npy", "<f4", vec![3, 3]),
+    ];
+    assert_eq!(names, expected.iter().map(|e| e.0).collect::<Vec<_>>(), "entries, in order");
+    for (entry, (name, descr, shape)) in entries.iter().zip(&expected) {
+        assert_eq!((entry.descr.as_str(), &entry.shape), (*descr, shape), "{name}");
     }
-    assert!(zip.windows(17).any(|w| w == b"'shape': (3, 2, 3".as_slice()), "values are M×(N+1)×3");
+    let weights: f32 = entries[3].data.chunks(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).sum();
+    assert!((weights - std::f32::consts::PI).abs() < 1e-5, "Σ cone_weights = {weights}, not π");
     let l: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(lights).unwrap()).unwrap();
     assert_eq!(l["lights"].as_array().unwrap().len(), 0, "city calls for no light");
     assert!(l["reason"].as_str().unwrap().contains("no concentrated source"));
+}
+
+/// One `.npy` entry of an `.npz`: its zip name, dtype, shape and data.
+struct NpzEntry {
+    name: String,
+    descr: String,
+    shape: Vec<usize>,
+    data: Vec<u8>,
+}
+
+fn u16_at(b: &[u8], at: usize) -> usize {
+    u16::from_le_bytes([b[at], b[at + 1]]) as usize
+}
+
+fn u32_at(b: &[u8], at: usize) -> usize {
+    u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize
+}
+
+/// Reads a stored (uncompressed) zip the way an unzip tool does: the end
+/// record, the central directory, each entry's local header and CRC-32;
+/// then parses each entry as a .npy.
+fn read_npz(zip: &[u8]) -> Vec<NpzEntry> {
+    let end = (0..=zip.len() - 22).rev().find(|&i| u32_at(zip, i) == 0x0605_4b50).expect("an end of central directory");
+    let (count, mut at) = (u16_at(zip, end + 10), u32_at(zip, end + 16));
+    assert_eq!(at + u32_at(zip, end + 12), end, "the central directory ends where the end record starts");
+    (0..count)
+        .map(|_| {
+            assert_eq!(u32_at(zip, at), 0x0201_4b50, "central directory entry at {at}");
+            let (method, crc, size) = (u16_at(zip, at + 10), u32_at(zip, at + 16) as u32, u32_at(zip, at + 20));
+            assert_eq!((method, size), (0, u32_at(zip, at + 24)), "stored, as numpy.savez writes");
+            let name_len = u16_at(zip, at + 28);
+            let name = String::from_utf8(zip[at + 46..at + 46 + name_len].to_vec()).unwrap();
+            let local = u32_at(zip, at + 42);
+            assert_eq!(u32_at(zip, local), 0x0403_4b50, "{name}: local header");
+            assert_eq!(&zip[local + 30..local + 30 + u16_at(zip, local + 26)], name.as_bytes(), "{name}: local name");
+            let start = local + 30 + u16_at(zip, local + 26) + u16_at(zip, local + 28);
+            let data = &zip[start..start + size];
+            assert_eq!(crc32fast::hash(data), crc, "{name}: CRC-32");
+            at += 46 + name_len + u16_at(zip, at + 30) + u16_at(zip, at + 32);
+            parse_npy(name, data)
+        })
+        .collect()
+}
+
+/// A .npy (format 1.0): dtype and shape from the header dictionary, and a
+/// data size that matches them.
+fn parse_npy(name: String, bytes: &[u8]) -> NpzEntry {
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00", "{name}: .npy 1.0 magic");
+    let header_len = u16_at(bytes, 8);
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert_eq!((10 + header_len) % 64, 0, "{name}: header padded to 64 bytes");
+    let field = |key: &str, open: char, close: char| {
+        let rest = header.split(&format!("'{key}': ")).nth(1).unwrap_or_else(|| panic!("{name}: no {key}"));
+        rest.strip_prefix(open).and_then(|r| r.split(close).next()).unwrap().to_string()
+    };
+    let descr = field("descr", '\'', '\'');
+    let shape: Vec<usize> = field("shape", '(', ')')
+        .split(',')
+        .map(str::trim)
+        .filter(|d| !d.is_empty())
+        .map(|d| d.parse().unwrap())
+        .collect();
+    assert!(header.contains("'fortran_order': False"), "{name}: C order");
+    let data = bytes[10 + header_len..].to_vec();
+    assert_eq!(data.len(), shape.iter().product::<usize>() * 4, "{name}: data size for {shape:?} of 4-byte {descr}");
+    NpzEntry { name, descr, shape, data }
 }
