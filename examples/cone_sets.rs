@@ -1,10 +1,27 @@
-//! Prints the cone sets and sector layouts (the tables shaders receive).
+//! Prints the cone sets and sector layouts (the tables shaders receive),
+//! or with `--ring-angles` the solved ring angles of every layout, in the
+//! form of `hemisphere::cones::LAYOUTS`' third column (to update that table
+//! after a layout change; `tabulated_ring_angles_are_the_solved_ones`
+//! checks it).
 //!
 //!     cargo run --release --example cone_sets [-- K N]
+//!     cargo run --release --example cone_sets -- --ring-angles
 
+use dirocc::hemisphere::cones::LAYOUTS;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 
+fn print_ring_angles() {
+    for (k, rings, _) in LAYOUTS {
+        let t: Vec<String> =
+            ConeSet::solve_ring_angles(rings).iter().map(|t| format!("{:.4}", t.to_degrees())).collect();
+        println!("K = {k:>2}, rings {rings:?}: &[{}]", t.join(", "));
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "--ring-angles") {
+        return print_ring_angles();
+    }
     let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
     let (k, n) = (args.first().copied().unwrap_or(15), args.get(1).copied().unwrap_or(5));
     let t0 = std::time::Instant::now();

@@ -14,7 +14,9 @@ use std::f64::consts::{PI, TAU};
 /// down (a ring of 1 is the zenith cone). Rings of equal count, staggered by
 /// half a step, keep one symmetry class per ring, so the ring angles alone
 /// can make every cell the same size.
-/// Third column: ring polar angles in degrees, from `ConeSet::solve_ring_angles`.
+/// Third column: ring polar angles in degrees, from `ConeSet::solve_ring_angles`
+/// (printed by `cargo run --release --example cone_sets -- --ring-angles`;
+/// a test re-solves and compares them).
 pub const LAYOUTS: [(usize, &[usize], &[f64]); 4] = [
     (6, &[1, 5], &[0.0, 63.4940]),
     (9, &[1, 8], &[0.0, 53.1026]),
@@ -198,16 +200,6 @@ impl SectorLayout {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    #[ignore = "prints the ring angles for LAYOUTS"]
-    fn print_ring_angles() {
-        for (k, rings, _) in LAYOUTS {
-            let t: Vec<String> =
-                ConeSet::solve_ring_angles(rings).iter().map(|t| format!("{:.4}", t.to_degrees())).collect();
-            println!("ANGLES {k} {}", t.join(", "));
-        }
-    }
 
     #[test]
     fn tabulated_ring_angles_are_the_solved_ones() {
