@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::scene_of;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::occlusion::Method;
@@ -13,12 +14,12 @@ use dirocc::reference::sampling::{cosine_direction, Pcg32};
 use dirocc::reference::SceneRays;
 use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, Facing};
-use dirocc::scene::{Instance, Mesh, Scene};
+use dirocc::scene::{Mesh, Scene};
 use dirocc::shaders::Shaders;
 use dirocc::voxel::directional::{directional_f64, next_level_f64, voxel_depth, ChildLevel};
 use dirocc::voxel::run::directional_on_gpu;
 use dirocc::voxel::VoxelMips;
-use glam::{DVec3, Mat4, Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 
 /// A 2^-bits share of voxels set, xorshift-random.
 fn random_grid(r: u32, one_in: u64, seed: u64) -> Vec<u8> {
@@ -153,20 +154,6 @@ fn directional_levels_match_the_cpu_construction() {
         }
     }
     common::assert_no_validation_messages(&gpu);
-}
-
-fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
-    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
-    for (mesh, at) in parts {
-        scene.instances.push(Instance {
-            name: mesh.name.clone(),
-            mesh: scene.meshes.len(),
-            transform: Mat4::from_translation(at),
-            base_color: [1.0; 4],
-        });
-        scene.meshes.push(mesh);
-    }
-    scene
 }
 
 fn settings_at(size: [u32; 2], eye: Vec3, target: Vec3, mips: VoxelMips, voxels: u32, density: f32) -> RenderSettings {

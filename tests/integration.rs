@@ -130,9 +130,11 @@ fn host_geometry_voxelizes_like_the_upload_helper() {
 /// Without a position image the core unprojects depth (`position_from_depth`).
 /// With the near plane at 1e-3 of the target distance an f32 depth keeps
 /// the position to ~1e-4 of the view distance, a few hundredths of a voxel
-/// at the cone starts, so the output moves by a few 1e-3 relative where the
-/// occlusion changes fast: measured 4.6e-3 (multi) and 2.8e-3 (ao) at
-/// 128×72 with 64³ voxels; the bound is twice the larger.
+/// at the cone starts, so the output moves where the occlusion changes
+/// fast: measured 2.8e-3 (ao) at 128×72 with 64³ voxels under the isotropic
+/// pyramid (σ = 0.5), 3.2e-2 at one pixel under the default anisotropic one
+/// (σ = 4: near-opaque voxels sharpen every shadow edge); the bound is
+/// twice that.
 #[test]
 fn reconstructed_position_agrees_to_depth_precision() {
     let _l = common::lock();
@@ -145,6 +147,6 @@ fn reconstructed_position_agrees_to_depth_precision() {
     let (worst, at) = max_relative(&host.pixels, &cli);
     println!("reconstructed position: max relative difference {worst:.3e} at pixel {at}");
     assert!(worst > 0.0, "unprojected depth cannot match the rasterized position exactly");
-    assert!(worst <= 1e-2, "reconstructed position: {worst:.3e} at pixel {at}");
+    assert!(worst <= 6.5e-2, "reconstructed position: {worst:.3e} at pixel {at}");
     let _ = DEFAULT_ENV;
 }

@@ -4,6 +4,7 @@
 
 mod common;
 
+use common::scene_of;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
@@ -12,24 +13,10 @@ use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, uv_sphere, Facing};
-use dirocc::scene::{Instance, Mesh, Scene};
+use dirocc::scene::{Instance, Scene};
 use dirocc::shaders::Shaders;
 use dirocc::voxel::VoxelMips;
 use glam::{DVec3, Mat4, Vec2, Vec3};
-
-fn scene_of(parts: Vec<(Mesh, Vec3)>) -> Scene {
-    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
-    for (mesh, at) in parts {
-        scene.instances.push(Instance {
-            name: mesh.name.clone(),
-            mesh: scene.meshes.len(),
-            transform: Mat4::from_translation(at),
-            base_color: [1.0; 4],
-        });
-        scene.meshes.push(mesh);
-    }
-    scene
-}
 
 fn camera(eye: Vec3, target: Vec3) -> Camera {
     Camera { eye, target, up: Vec3::Y, fov_y_deg: 45.0 }
@@ -195,8 +182,9 @@ fn wall_foot_is_half_occluded() {
     assert!(count >= 50, "only {count} floor samples near the wall");
     let mean = sum / count as f64;
     println!("wall foot: {count} samples, mean AO {mean:.4}, worst |AO − 1/2| {worst:.4}");
-    // Measured mean 0.497, worst 0.089 (15 cones, density σ = 0.5).
-    assert!((mean - 0.5).abs() <= 0.03 && worst <= 0.12, "AO near the wall: mean {mean}, worst {worst}");
+    // Measured mean 0.481, worst 0.123 (15 cones, the default anisotropic
+    // pyramid at σ = 4; the isotropic one at σ = 0.5: 0.497, 0.089).
+    assert!((mean - 0.5).abs() <= 0.03 && worst <= 0.15, "AO near the wall: mean {mean}, worst {worst}");
 }
 
 /// N = 1 multi is AO by construction (one sector over all cones, the
@@ -305,7 +293,11 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         }
     }
     println!("hardware vs exact voxel filtering: max |ΔV| {max:.2e}, mean {:.2e}", sum / count.max(1) as f64);
-    assert!(max <= 0.05, "hardware filtering moves V by {max}");
+    // The texture unit's 8-bit weights move an extinction of up to 64 per
+    // voxel (the anisotropic pyramid's opaque voxels) far more than a
+    // coverage in [0, 1]: measured 9.1e-2 there (σ = 0), below 0.05 isotropic.
+    let bound = if mips == VoxelMips::Anisotropic { 0.15 } else { 0.05 };
+    assert!(max <= bound, "hardware filtering moves V by {max}");
 }
 
 #[test]
@@ -317,9 +309,9 @@ fn gpu_cone_trace_matches_cpu_reference_quarter_resolution() {
 #[test]
 fn gpu_cone_trace_matches_cpu_reference_anisotropic() {
     let _l = common::lock();
-    // Opaque voxels (σ = 0) and translucent ones (σ = 0.5: β = 100/255).
+    // Opaque voxels (σ = 0) and the default density (σ = 4).
     gpu_matches_cpu(2, 3, "sky", VoxelMips::Anisotropic, 0.0);
-    gpu_matches_cpu(2, 5, "city", VoxelMips::Anisotropic, 0.5);
+    gpu_matches_cpu(2, 5, "city", VoxelMips::Anisotropic, 4.0);
 }
 
 #[test]

@@ -59,3 +59,19 @@ pub fn env_asset(name: &str) -> dirocc::env::EnvMap {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env").join(format!("{name}.exr"));
     dirocc::env::EnvMap::load_exr(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
+
+/// A scene of meshes, each placed once at a translation, white.
+pub fn scene_of(parts: Vec<(dirocc::scene::Mesh, glam::Vec3)>) -> dirocc::scene::Scene {
+    use dirocc::scene::{Instance, Scene};
+    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    for (mesh, at) in parts {
+        scene.instances.push(Instance {
+            name: mesh.name.clone(),
+            mesh: scene.meshes.len(),
+            transform: glam::Mat4::from_translation(at),
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(mesh);
+    }
+    scene
+}
