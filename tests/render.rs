@@ -281,8 +281,10 @@ fn voxel_debug_view_culls_the_shading_passes() {
     let first: Vec<&str> = r.timings[0].passes.iter().map(|p| p.name.as_str()).collect();
     assert!(first.contains(&"voxelize") && first.contains(&"voxel_debug"), "{first:?}");
     // Level 0 is shown and nothing traces: the anisotropic pyramid's levels
-    // above 0 (their own image) have no reader, so `voxel_mips` is culled.
-    assert!(!first.contains(&"voxel_mips") && r.timings[0].culled.iter().any(|c| c.name == "voxel_mips"), "{first:?}");
+    // above 0 (their own image) have no reader, so `voxel_mips` is culled;
+    // the isotropic ones share the voxel image the view samples.
+    let anisotropic = r.settings.voxel_mips == dirocc::voxel::VoxelMips::Anisotropic;
+    assert_eq!(first.contains(&"voxel_mips"), !anisotropic, "{first:?}");
     for name in ["gbuffer", "resolve", "env_irradiance"] {
         assert!(!first.contains(&name), "{name} should be culled: {first:?}");
         assert!(r.timings[0].culled.iter().any(|c| c.name == name));

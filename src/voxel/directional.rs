@@ -38,12 +38,14 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum VoxelMips {
-    /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2 children.
+    /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
+    /// children. Still the default: the anisotropic pyramid is the more
+    /// accurate (README, "Voxel pyramids") but its narrow light cones cost
+    /// 3× on lavapipe today.
+    #[default]
     Isotropic,
     /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
-    /// cone's direction. The default: the accuracy sweep's choice (README,
-    /// "Voxel pyramids").
-    #[default]
+    /// cone's direction.
     Anisotropic,
 }
 
