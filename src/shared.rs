@@ -22,9 +22,6 @@ pub const ENV_FINE_BLOCK: u32 = 4;
 /// opaque (transmittance e^−64): the cap of every level, and the depth of
 /// an occupied level-0 voxel under the coverage model (σ = 0).
 pub const MAX_OPTICAL_DEPTH: u32 = 64;
-/// `cone_trace`'s pyramid codes (`VoxelMips`).
-pub const PYRAMID_ISOTROPIC: u32 = 0;
-pub const PYRAMID_ANISOTROPIC: u32 = 1;
 
 /// The resolve's method codes (`Method::code`).
 pub const METHOD_NONE: u32 = 0;
@@ -48,8 +45,6 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
-    ("PYRAMID_ISOTROPIC", PYRAMID_ISOTROPIC),
-    ("PYRAMID_ANISOTROPIC", PYRAMID_ANISOTROPIC),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),
     ("METHOD_BENT", METHOD_BENT),

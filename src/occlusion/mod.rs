@@ -1,5 +1,5 @@
 //! Directional occlusion: the methods the resolve offers, the cone-tracing
-//! parameters shared by the GPU tracer (`shaders/cone_trace.comp`) and its
+//! parameters shared by the GPU tracer (`shaders/cone_trace.glsl`) and its
 //! CPU f64 twin (`reference`).
 
 pub mod reference;
@@ -46,7 +46,7 @@ impl Method {
     }
 }
 
-/// How cones march (design.md §3 and the header of `cone_trace.comp`).
+/// How cones march (design.md §3 and the header of `cone_trace.glsl`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct TraceParams {
     /// Step length as a fraction of the sample footprint (its diameter).
@@ -58,7 +58,7 @@ pub struct TraceParams {
     /// tangent plane), for interpolated normals.
     pub guard_margin: f32,
     /// Opacity model: 0 = coverage (1 − (1 − a)^step); σ > 0 = density
-    /// (1 − exp(−σ a Δ), Δ the step in voxels): see `cone_trace.comp`.
+    /// (1 − exp(−σ a Δ), Δ the step in voxels): see `cone_trace.glsl`.
     /// The default depends on the pyramid (`default_for`): 0.5 for the
     /// isotropic one (a voxel a plane passes through stops about a third of
     /// the random lines crossing it, Cauchy–Crofton: σ ≈ 0.6 per voxel; the
@@ -71,7 +71,7 @@ pub struct TraceParams {
 
 /// `--voxel-filter`: trilinear voxel lookups by the texture unit, or
 /// computed from texel fetches with float weights (the reference's numbers;
-/// hardware filters quantize the weights, see `cone_trace.comp`).
+/// hardware filters quantize the weights, see `cone_trace.glsl`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum VoxelFilter {

@@ -1,4 +1,4 @@
-//! The CPU twin of `shaders/cone_trace.comp`, in f64, over the same voxel
+//! The CPU twin of `shaders/cone_trace.glsl`, in f64, over the same voxel
 //! mip data read back from the GPU: the same start lift, footprints, guard,
 //! step, opacity correction and termination, and trilinear filtering as the
 //! Vulkan spec defines it for a LINEAR/LINEAR, clamp-to-edge sampler — of

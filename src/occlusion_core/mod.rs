@@ -299,7 +299,7 @@ impl OcclusionCore {
                 tracing: match traces {
                     true => Some(TracingPasses {
                         downsample: GBufferDownsamplePass::new(gpu, shaders)?,
-                        trace: ConeTracePass::new(gpu, shaders)?,
+                        trace: ConeTracePass::new(gpu, shaders, kind)?,
                         upsample: UpsamplePass::new(gpu, shaders)?,
                     }),
                     false => None,

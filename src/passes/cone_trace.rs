@@ -1,6 +1,6 @@
 //! `cone_trace` (compute): per trace pixel, the K cones of the layout through
 //! the voxel pyramid → AO, bent normal and the N sector visibilities, plus
-//! one shadow cone per extracted light. Shader: `cone_trace.comp`; CPU twin:
+//! one shadow cone per extracted light. Shader: `cone_trace.glsl`; CPU twin:
 //! `occlusion::reference`.
 
 use super::tables::{ConeTable, LightTable, TraceInputs};
@@ -29,6 +29,7 @@ const _: () = assert!(std::mem::size_of::<Push>() == 80);
 
 pub struct ConeTracePass {
     pipeline: Pipeline,
+    kind: VoxelMips,
 }
 
 /// What one `cone_trace` pass is asked to do.
@@ -42,8 +43,13 @@ pub struct TraceJob<'a> {
 }
 
 impl ConeTracePass {
-    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        Ok(ConeTracePass { pipeline: Pipeline::compute(gpu, &shaders.get("cone_trace.comp")?)? })
+    /// The tracer of one pyramid: a shader variant each (`cone_trace.glsl`).
+    pub fn new(gpu: &Gpu, shaders: &Shaders, kind: VoxelMips) -> Result<Self> {
+        let name = match kind {
+            VoxelMips::Isotropic => "cone_trace.comp",
+            VoxelMips::Anisotropic => "cone_trace_anisotropic.comp",
+        };
+        Ok(ConeTracePass { pipeline: Pipeline::compute(gpu, &shaders.get(name)?)?, kind })
     }
 
     /// Adds the pass; returns the visibility tiles at the trace resolution.
@@ -61,10 +67,11 @@ impl ConeTracePass {
             set: [job.cones.cones, job.cones.sectors, job.lights.count, job.params.filter as u32],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
             mode: match job.pyramid {
-                Pyramid::Isotropic(_) => [VoxelMips::Isotropic.code(), 0, 0, 0],
-                Pyramid::Anisotropic { depth, .. } => [VoxelMips::Anisotropic.code(), depth.to_bits(), 0, 0],
+                Pyramid::Isotropic(_) => [0; 4],
+                Pyramid::Anisotropic { depth, .. } => [0, depth.to_bits(), 0, 0],
             },
         };
+        assert_eq!(job.pyramid.kind(), self.kind, "cone_trace was made for the other pyramid");
         // The isotropic pyramid has no directional image: its own image
         // fills the binding, never read.
         let directional = match job.pyramid {

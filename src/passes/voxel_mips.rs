@@ -38,6 +38,13 @@ pub enum Pyramid {
 }
 
 impl Pyramid {
+    pub fn kind(&self) -> VoxelMips {
+        match self {
+            Pyramid::Isotropic(_) => VoxelMips::Isotropic,
+            Pyramid::Anisotropic { .. } => VoxelMips::Anisotropic,
+        }
+    }
+
     /// The image holding level 0.
     pub fn level0(&self) -> ImageId {
         match *self {

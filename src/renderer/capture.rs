@@ -84,8 +84,9 @@ impl Renderer {
         let tiles = visibility_tiles(self.core.traced_sectors(), self.core.lights().len() as u32) as u64;
         let t = tw as u64 * th as u64;
         let voxels = |k: u32| ((grid.resolution >> k).max(1) as u64).pow(3);
-        let anisotropic = self.core.settings().voxel_mips == VoxelMips::Anisotropic;
-        let image_levels = if anisotropic { 1 } else { grid.mip_levels() };
+        let kind = self.core.settings().voxel_mips;
+        let anisotropic = kind == VoxelMips::Anisotropic;
+        let image_levels = crate::passes::voxel_mips::VoxelMipsPass::voxel_image_levels(kind, &grid);
         sizes.extend((0..image_levels).map(|k| (CaptureItem::VoxelLevel(k), voxels(k).max(4))));
         if anisotropic {
             sizes.extend((1..grid.mip_levels()).map(|k| (CaptureItem::DirectionalLevel(k), voxels(k) * 8)));
@@ -154,7 +155,7 @@ impl Renderer {
         Ok(TraceCapture {
             grid,
             voxel_levels,
-            voxel_depth: (!directional_levels.is_empty()).then(|| self.core.voxel_depth(&s.trace)).flatten(),
+            voxel_depth: self.core.voxel_depth(&s.trace),
             directional_levels,
             trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
             position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),

@@ -56,14 +56,6 @@ impl VoxelMips {
             VoxelMips::Anisotropic => "anisotropic",
         }
     }
-
-    /// `cone_trace`'s pyramid code (`src/shared.rs`).
-    pub fn code(self) -> u32 {
-        match self {
-            VoxelMips::Isotropic => crate::shared::PYRAMID_ISOTROPIC,
-            VoxelMips::Anisotropic => crate::shared::PYRAMID_ANISOTROPIC,
-        }
-    }
 }
 
 /// Optical depth of one occupied level-0 voxel along its edge for density

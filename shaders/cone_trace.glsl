@@ -1,0 +1,238 @@
+// `cone_trace` (included by cone_trace.comp and cone_trace_anisotropic.comp,
+// which set ANISOTROPIC to 0 or 1): per trace pixel, the K cones of the layout through the voxel
+// mip pyramid, one shadow cone per extracted light, written as visibility
+// tiles (trace_common.glsl). The CPU twin is src/occlusion/reference.rs:
+// any change here changes it too.
+//
+// A cone with half-angle α starts at the surface point lifted along n and
+// samples at distance t (voxels) with footprint c = 2 t tan α: the mip level
+// is log2(c), the step is Δ = `step`·c, and each sample's coverage a becomes
+// an opacity for that step, then accumulates front to back. Two models:
+//   coverage (σ = 0):  1 − (1 − a)^step — a is the opacity of a path of
+//                      length c (the classic correction);
+//   density (σ > 0):   1 − exp(−σ·a·Δ) — a is the occupied fraction, so a
+//                      one-voxel wall keeps its optical depth σ at every mip
+//                      level instead of fading as 2^−level (thin walls do
+//                      not leak through coarse samples).
+// The anisotropic pyramid (ANISOTROPIC = 1,
+// src/voxel/directional.rs) keeps, above level 0, an extinction μ per
+// level-0 voxel along each axis; a sample weights the three by the squared
+// components of the cone's direction and blends levels like coverage:
+//   anisotropic:       1 − exp(−μ·Δ) — level 0 reads μ = σ·a (σ = 0:
+//                      opaque voxels, MAX_OPTICAL_DEPTH), the density
+//                      model's value, so both pyramids agree there.
+// It stops when the accumulated opacity reaches `opaque` or the sample
+// leaves the grid (the environment is at infinity: no distance falloff).
+//
+// Self-occlusion guard: the voxels a surface itself fills have their
+// centres within ½‖n‖₁ of its tangent plane (+ a margin for interpolated
+// normals). A trilinear sample on a level of cell size s reads level-0 voxel
+// centres less than (1.5s − ½)‖n‖₁ below its own centre along n, and a
+// footprint c between levels blends in the coarser one (s < 2c), so c is
+// capped at (h − margin) / (3‖n‖₁) at height h; c = 1 reads level 0 alone,
+// and the start is lifted to h = 1.5‖n‖₁ + margin, where it clears: flat and convex
+// surfaces do not occlude themselves (V = 1 under an open sky, which the
+// furnace test checks), at the price of finer (more) samples for cones near
+// the horizon and no contact occlusion closer than the lift.
+#define CONES_BINDING 4
+#define LIGHTS_BINDING 5
+#include "frame.glsl"
+#include "cones.glsl"
+#include "lights.glsl"
+#include "trace_common.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1 on geometry
+layout(set = 0, binding = 1) uniform sampler2D normal_tex;
+layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
+layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
+layout(set = 0, binding = 6, rgba16_snorm) uniform writeonly image2D vis;
+
+layout(push_constant) uniform Push {
+    vec4 grid;    // origin xyz, voxel size (level 0)
+    uvec4 size;   // trace width, height
+    uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
+    vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
+    uvec4 mode;   // y: f32 bits of the optical depth of an occupied voxel (anisotropic)
+} pc;
+
+// Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shared.rs). 4096
+// steps of at least half a voxel cross the diagonal of a 512³ grid.
+
+// The grid's resolution and top mip level, queried once per invocation in
+// main (not per sample).
+float grid_res;
+float top_level;
+// Anisotropic: the optical depth of an occupied level-0 voxel.
+float voxel_depth;
+
+// Trilinear filtering as the Vulkan spec defines it for a LINEAR/LINEAR,
+// clamp-to-edge sampler, with float weights from texel fetches: the same
+// numbers as the f64 reference, where hardware filters quantize the weights
+// (8 fractional bits on common GPUs and on llvmpipe for 8-bit texels).
+// `x` is in units of the image's level-0 texels; `r0` is that level's size.
+vec4 bilinear_level(sampler3D image, int r0, int level, vec3 x) {
+    vec3 u = x / exp2(float(level)) - 0.5;
+    vec3 i0 = floor(u);
+    vec3 a = u - i0;
+    ivec3 base = ivec3(i0);
+    // Not textureSize(image, level): llvmpipe (Mesa 22.3) answers it for one
+    // lane's level when the level differs across lanes.
+    int r = max(r0 >> level, 1);
+    vec4 sum = vec4(0.0);
+    for (int k = 0; k < 8; ++k) {
+        ivec3 o = ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+        vec3 w3 = mix(1.0 - a, a, vec3(o));
+        ivec3 c = clamp(base + o, ivec3(0), ivec3(r - 1));
+        sum += w3.x * w3.y * w3.z * texelFetch(image, c, level);
+    }
+    return sum;
+}
+
+float sample_voxels(vec3 x, float lod) {
+    if (pc.set.w == 0u) return textureLod(voxels, x / grid_res, lod).r;
+    lod = clamp(lod, 0.0, top_level);
+    float lo = floor(lod);
+    float d = lod - lo;
+    float a = bilinear_level(voxels, int(grid_res), int(lo), x).r;
+    return d > 0.0 ? mix(a, bilinear_level(voxels, int(grid_res), int(min(lo + 1.0, top_level)), x).r, d) : a;
+}
+
+#if ANISOTROPIC
+// Anisotropic: one level's extinction seen along a direction with squared
+// components w (level 0: the occupancy times the voxel's depth), filtered
+// by the texture unit or from texel fetches.
+float directional_level(int level, vec3 x, vec3 w) {
+    bool hardware = pc.set.w == 0u;
+    if (level == 0) {
+        float a = hardware ? textureLod(voxels, x / grid_res, 0.0).r : bilinear_level(voxels, int(grid_res), 0, x).r;
+        return voxel_depth * a;
+    }
+    vec3 mu = hardware ? textureLod(directional, x / grid_res, float(level - 1)).rgb
+                       : bilinear_level(directional, int(grid_res) / 2, level - 1, x / 2.0).rgb;
+    return dot(w, mu);
+}
+
+float sample_directional(vec3 x, float lod, vec3 w) {
+    lod = clamp(lod, 0.0, top_level);
+    // From level 1 up the texture unit blends the directional mips itself.
+    if (pc.set.w == 0u && lod >= 1.0) return dot(w, textureLod(directional, x / grid_res, lod - 1.0).rgb);
+    float lo = floor(lod);
+    float d = lod - lo;
+    float a = directional_level(int(lo), x, w);
+    return d > 0.0 ? mix(a, directional_level(int(min(lo + 1.0, top_level)), x, w), d) : a;
+}
+#endif
+
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
+    float res = grid_res;
+    float step_factor = pc.params.x;
+    vec3 w = dir * dir;
+    float occ = 0.0;
+    float t = 1.0;
+    for (uint i = 0u; i < MAX_STEPS; ++i) {
+        vec3 x = start + dir * t;
+        if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
+        float h = lift + t * dn;
+        float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
+        // The pyramid is a compile-time choice: a branch on it inside this
+        // loop made the isotropic tracer 3× slower on llvmpipe.
+#if ANISOTROPIC
+        float a = 1.0 - exp(-max(sample_directional(x, log2(c), w), 0.0) * step_factor * c);
+#else
+        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+#endif
+        occ += (1.0 - occ) * a;
+        if (occ >= pc.params.y) break;
+        t += step_factor * c;
+    }
+    return 1.0 - occ;
+}
+
+void main() {
+    uvec2 p = gl_GlobalInvocationID.xy;
+    uint w = pc.size.x, h = pc.size.y;
+    if (p.x >= w || p.y >= h) return;
+    ivec2 ip = ivec2(p);
+    uint n_sec = pc.set.y, n_lights = pc.set.z;
+    uint tiles_s = sector_tiles(n_sec);
+    vec4 position = texelFetch(position_tex, ip, 0);
+    if (position.w < 0.5) {
+        // Background: nothing to occlude (the upsample ignores these).
+        imageStore(vis, ip, vec4(1.0, 0.0, 0.0, 0.0));
+        for (uint k = 0u; k < tiles_s + light_tiles(n_lights); ++k) {
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), vec4(1.0));
+        }
+        return;
+    }
+    vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
+    vec3 world = position.xyz;
+    grid_res = float(textureSize(voxels, 0).x);
+    // The anisotropic pyramid's levels 1.. are the directional image's mips.
+#if ANISOTROPIC
+    top_level = float(textureQueryLevels(directional));
+#else
+    top_level = float(textureQueryLevels(voxels) - 1);
+    // Keeps the `directional` binding in this variant too (one binding
+    // list for the pass); never true.
+    if (textureQueryLevels(directional) < 0) return;
+#endif
+    voxel_depth = uintBitsToFloat(pc.mode.y);
+    float l1 = abs(n.x) + abs(n.y) + abs(n.z);
+    // Lifted so that the finest footprint (c = 1) already clears the guard.
+    float lift = 1.5 * l1 + pc.params.z;
+    vec3 start = (world - pc.grid.xyz) / pc.grid.w + n * lift;
+    vec3 t, b;
+    tangent_frame(n, t, b);
+
+    float sec_num[MAX_CONES];
+    float sec_den[MAX_CONES];
+    for (uint s = 0u; s < MAX_CONES; ++s) { sec_num[s] = 0.0; sec_den[s] = 0.0; }
+    float ao_num = 0.0, ao_den = 0.0;
+    vec3 bent = vec3(0.0);
+    for (uint j = 0u; j < MAX_CONES; ++j) {
+        if (j < pc.set.x) {
+            Cone cone = cones[j];
+            vec3 d = normalize(t * cone.axis.x + b * cone.axis.y + n * cone.axis.z);
+            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1);
+            float wj = cone.axis.w;
+            ao_num += wj * v;
+            ao_den += wj;
+            bent += wj * v * d;
+            uint s = cone.sector.x;
+            sec_num[s] += wj * v;
+            sec_den[s] += wj;
+        }
+    }
+    float ao = ao_num / max(ao_den, 1e-30);
+    float bl = length(bent);
+    vec3 bent_n = bl > 1e-6 ? bent / bl : n;
+    imageStore(vis, ip, vec4(ao, bent_n));
+    for (uint k = 0u; k < (MAX_SECTORS + 3u) / 4u; ++k) {
+        if (k < tiles_s) {
+            vec4 v = vec4(1.0);
+            for (uint c = 0u; c < 4u; ++c) {
+                uint s = 4u * k + c;
+                if (s < n_sec) v[c] = sec_num[s] / max(sec_den[s], 1e-30);
+            }
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), v);
+        }
+    }
+    for (uint k = 0u; k < (MAX_LIGHTS + 3u) / 4u; ++k) {
+        if (k < light_tiles(n_lights)) {
+            vec4 v = vec4(0.0);
+            for (uint c = 0u; c < 4u; ++c) {
+                uint l = 4u * k + c;
+                if (l < n_lights) {
+                    vec3 d = light_dir[l].xyz;
+                    float dn = dot(d, n);
+                    // Below the horizon the light adds nothing; its cone would
+                    // only meet the surface itself.
+                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
+                }
+            }
+            imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);
+        }
+    }
+}
