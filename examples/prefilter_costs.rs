@@ -2,7 +2,10 @@
 //! N and map size, and the per-texel error of the GPU maps against the f64
 //! reference at random texels (relative to the texel's total irradiance E).
 //!
-//!     cargo run --release --example prefilter_costs [-- ENV...] [--sizes 64x32,128x64] [--sectors 1,5,15]
+//!     cargo run --release --example prefilter_costs [-- ENV...] [--sizes 64x32,128x64] [--sectors 1,5,15] [--shader-dir DIR]
+//!
+//! The first dispatch of a shader on llvmpipe also compiles it (seconds,
+//! then cached by Mesa on disk): list a size twice to see the difference.
 
 use dirocc::env::lights::extract;
 use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
@@ -44,7 +47,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         envs = vec!["sky".into(), "city".into()];
     }
     let gpu = Context::new(&GpuOptions { device: None, validate: false })?;
-    let shaders = Shaders::embedded();
+    // `--shader-dir DIR` times edited shaders without a rebuild (as `render --shader-dir`).
+    let shaders = match args.iter().position(|a| a == "--shader-dir").and_then(|i| args.get(i + 1)) {
+        Some(dir) => Shaders::from_dir(dir.into())?,
+        None => Shaders::embedded(),
+    };
     let pass = EnvSectorsPass::new(&gpu, &shaders)?;
     let cutter = LightExtractPass::new(&gpu, &shaders)?;
     let cones = ConeSet::new(15)?;

@@ -1,15 +1,17 @@
 #version 460
-// E_s at arbitrary normals (tests, `dirocc prefilter --at`): one invocation
-// per (normal, sector), values[i·N + s] = E_s(normals[i]).
+// E_s at arbitrary normals (tests, `dirocc prefilter --at`): one workgroup
+// per normal (sectors.glsl), values[i·N + s] = E_s(normals[i]).
 #include "sectors.glsl"
 
-layout(local_size_x = 64) in;
-layout(std430, set = 0, binding = 4) readonly buffer Normals { vec4 normals[]; };
-layout(std430, set = 0, binding = 5) writeonly buffer Values { vec4 values[]; };
+layout(std430, set = 0, binding = 5) readonly buffer Normals { vec4 normals[]; };
+layout(std430, set = 0, binding = 6) writeonly buffer Values { vec4 values[]; };
 
 void main() {
-    uint k = gl_GlobalInvocationID.x;
-    uint i = k / pc.set.y, s = k % pc.set.y;
+    uint i = gl_WorkGroupID.x;
+    uint lane = gl_LocalInvocationID.x;
     if (i >= pc.map.w) return;
-    values[k] = vec4(integrate_sector(normalize(normals[i].xyz), s), 1.0);
+    integrate_sectors(normalize(normals[i].xyz), lane);
+    for (uint s = lane; s < pc.set.y; s += SECTOR_GROUP) {
+        values[i * pc.set.y + s] = vec4(sector_total(s), 1.0);
+    }
 }

@@ -17,6 +17,9 @@ pub const MAX_STEPS: u32 = 4096;
 /// Block sides (texels) of the environment's two-level acceleration table.
 pub const ENV_COARSE_BLOCK: u32 = 16;
 pub const ENV_FINE_BLOCK: u32 = 4;
+/// Cells per side of the sector lookup table (`hemisphere::sector_cells`):
+/// 128² cells of about 1° over the upper hemisphere.
+pub const SECTOR_CELLS: u32 = 128;
 
 /// Optical depth at which a voxel cell of the anisotropic pyramid counts as
 /// opaque (transmittance e^−64): the cap of every level, and the depth of
@@ -44,6 +47,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("MAX_STEPS", MAX_STEPS),
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),
+    ("SECTOR_CELLS", SECTOR_CELLS),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),

@@ -76,7 +76,9 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
             println!(
                 "{name} N={n_sectors:<2}: worst |E_i − ref| / E = {worst:.2e}, worst |Σ E_i − E| / E = {worst_sum:.2e}"
             );
-            assert!(worst <= 1e-3, "{name} N={n_sectors}: {worst:e}");
+            // The prefilter's bound: within 1e-4 of E. Measured 1.5e-5 at most
+            // (sky, N = 5 and 15; city 8.9e-6), under 1e-6 for N ≤ 3.
+            assert!(worst <= 1e-4, "{name} N={n_sectors}: {worst:e}");
             assert!(worst_sum <= 1e-4, "{name} N={n_sectors}: Σ E_i vs E {worst_sum:e}");
         }
     }
@@ -95,6 +97,9 @@ fn sector_maps_per_texel_match_f64() {
     let env = common::env_asset("esplanade");
     let maps = pass.render_maps(&gpu, &EnvTables::upload(&gpu, &env).unwrap(), &table, SECTOR_MAP_SIZE).unwrap();
     let [w, h] = maps.size;
+    for (i, t) in maps.texels.iter().enumerate() {
+        assert!(t.iter().all(|v| v.is_finite()), "map texel {i} is {t:?}");
+    }
     let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
     let mut worst = 0.0f64;
     for r in rng.drain(..) {
@@ -112,7 +117,8 @@ fn sector_maps_per_texel_match_f64() {
     }
     let ms = maps.timing.pass_ms("env_sectors").unwrap_or(f64::NAN);
     println!("esplanade N=5 maps {w}x{h}: worst per-texel |E_i − ref| / E = {worst:.2e} (env_sectors {ms:.0} ms)");
-    assert!(worst <= 1e-3, "{worst:e}");
+    // Within 1e-4 of E, as above (measured 2e-7).
+    assert!(worst <= 1e-4, "{worst:e}");
     common::assert_no_validation_messages(&gpu);
 }
 

@@ -5,6 +5,8 @@
 pub mod cones;
 pub mod frame;
 pub mod reference;
+pub mod sector_cells;
 
 pub use cones::{nearest_cone, ConeSet, SectorLayout};
 pub use frame::{tangent_frame, Frame, FRAME_EPS};
+pub use sector_cells::SectorCells;

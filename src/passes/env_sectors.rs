@@ -14,8 +14,7 @@ use crate::shaders::Shaders;
 
 /// Default tile size of one sector map (`--sector-map WxH`). Each texel
 /// classifies the env texels near sector borders, so a tile costs more than
-/// the classic map's texels; 64×32 keeps lavapipe's prefilter of 5 tiles of
-/// a 512×256 map near 16 s. The lookup error it leaves is measured in
+/// the classic map's texels. The lookup error it leaves is measured in
 /// tests/sectors.rs.
 pub const SECTOR_MAP_SIZE: [u32; 2] = [64, 32];
 
@@ -78,8 +77,11 @@ impl EnvSectorsPass {
     ) {
         let [blocks, angles, weighted] = env.import(g, states);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
+        let cells = g.import_buffer("sector cells", &cones.cells, ImportState::Ready);
         let push = env.push(size, 0, [cones.cones, cones.sectors]);
         let [w, h] = size;
+        // One workgroup per texel integrates all its sectors (sectors.glsl).
+        let lanes = self.map_pipeline.local_size[0];
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_sectors", Queue::Compute)
             .pipeline(&self.map_pipeline)
@@ -87,8 +89,9 @@ impl EnvSectorsPass {
             .read(angles, read)
             .read(weighted, read)
             .read(table, Access::UniformRead(Stage::Compute))
+            .read(cells, read)
             .write(maps, Access::StorageWrite(Stage::Compute))
-            .dispatch(&push, [w, h, cones.sectors]);
+            .dispatch(&push, [w * lanes, h, 1]);
     }
 
     /// E_i at arbitrary world normals: per normal, N values.
@@ -101,9 +104,12 @@ impl EnvSectorsPass {
     ) -> Result<Vec<Vec<[f32; 3]>>> {
         let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors]);
         let [blocks, angles, weighted] = env.table_binds();
-        let binds = [blocks, angles, weighted, Bind::Uniform(&cones.buffer)];
+        let binds = [blocks, angles, weighted, Bind::Uniform(&cones.buffer), Bind::StorageBuffer(&cones.cells)];
         let n = cones.sectors as usize;
-        let v = super::probe::run_values(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals, n, n)?;
+        // One workgroup per normal (sectors.glsl).
+        let lanes = self.probe_pipeline.local_size[0] as usize;
+        let v =
+            super::probe::run_values(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals, n, lanes)?;
         Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
     }
 

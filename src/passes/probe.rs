@@ -13,7 +13,8 @@ pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals:
 }
 
 /// As `run`, with `per_normal` vec4 values per normal, written by
-/// `threads_per_normal` invocations each normal (1, or `per_normal`).
+/// `threads_per_normal` invocations each normal (1, `per_normal`, or a
+/// workgroup).
 pub fn run_values(
     gpu: &Gpu,
     pipeline: &Pipeline,

@@ -1,5 +1,5 @@
 //! The tables several passes read, as the shaders see them: the cone set
-//! and sector layout (`cones.glsl`), the extracted lights (`lights.glsl`),
+//! and sector layout (`cones.glsl`, `sector_cells.glsl`), the extracted lights (`lights.glsl`),
 //! and the trace-resolution inputs. Their size limits come from
 //! `src/shared.rs`, which the shaders receive as defines.
 
@@ -7,7 +7,7 @@ use crate::env::lights::{Light, MAX_LIGHTS};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
 use crate::graph::ImageId;
-use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::hemisphere::{ConeSet, SectorCells, SectorLayout};
 
 /// The cone table's size (`src/shared.rs`).
 pub const MAX_CONES: usize = crate::shared::MAX_CONES as usize;
@@ -25,6 +25,9 @@ const _: () = assert!(std::mem::size_of::<GpuCone>() == 48);
 /// A cone set and sector layout as the shaders see them.
 pub struct ConeTable {
     pub(crate) buffer: Buffer,
+    /// The sector lookup table (`sector_cells.glsl`), read by the sector
+    /// prefilter only.
+    pub(crate) cells: Buffer,
     pub cones: u32,
     pub sectors: u32,
 }
@@ -46,19 +49,11 @@ impl ConeTable {
             })
             .collect();
         data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], shape: [0.0; 4], sector: [0; 4] });
-        let mut bytes: Vec<u8> = bytemuck::cast_slice(&data).to_vec();
-        for i in 0..MAX_CONES {
-            for j in 0..MAX_CONES {
-                let m = if i < cones.len() && j < cones.len() && i != j {
-                    (cones.axes[i] - cones.axes[j]).normalize().as_vec3().extend(0.0).to_array()
-                } else {
-                    [0.0; 4]
-                };
-                bytes.extend_from_slice(bytemuck::cast_slice(&m));
-            }
-        }
-        let buffer = upload_buffer(gpu, "cones", &bytes, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
-        Ok(ConeTable { buffer, cones: cones.len() as u32, sectors: layout.sectors as u32 })
+        let buffer = upload_buffer(gpu, "cones", bytemuck::cast_slice(&data), vk::BufferUsageFlags::UNIFORM_BUFFER)?;
+        let cells = SectorCells::new(cones, layout).cells;
+        let cells =
+            upload_buffer(gpu, "sector cells", bytemuck::cast_slice(&cells), vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        Ok(ConeTable { buffer, cells, cones: cones.len() as u32, sectors: layout.sectors as u32 })
     }
 }
 

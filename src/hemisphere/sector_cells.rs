@@ -1,0 +1,173 @@
+//! Which sector a local direction lies in, answered by one table lookup for
+//! most directions: the upper hemisphere cut into `SECTOR_CELLS`² cells of
+//! an octahedral map, each holding the sector that owns the whole cell and
+//! a lower bound of how far inside it the cell lies. The sector prefilter
+//! (`sectors.glsl`, `sector_cells.glsl`) classifies env blocks and texels
+//! with it; a direction or block too near a sector border gets the exact
+//! nearest-cone test instead, so the prefilter's sums do not change.
+//!
+//! The margin: for sector s, g_s(p) = max over cones j ∈ s of min over
+//! cones k ∉ s of p·u_jk, with u_jk the unit normal of the bisector plane
+//! between a_j and a_k. g_s(p) > 0 means some cone of s is nearer to p than
+//! every cone outside s, so p's nearest cone is in s; a cap of directions
+//! around p with sine radius w ≤ g_s(p) lies wholly on the near side of all
+//! those planes. Each p·u is 1-Lipschitz in the angle, so g_s is too: over a
+//! cell of angular radius δ around its centre c, g_s ≥ g_s(c) − δ, the bound
+//! a cell stores.
+
+use super::cones::{ConeSet, SectorLayout};
+use glam::DVec3;
+
+/// Cells per side (`src/shared.rs`).
+pub const SECTOR_CELLS: u32 = crate::shared::SECTOR_CELLS;
+
+/// A cell's sector when no sector owns the whole cell.
+pub const NO_SECTOR: u32 = u32::MAX;
+
+/// The table as the shader reads it: per cell (sector or `NO_SECTOR`,
+/// margin as f32 bits), row-major over the map's (s, t) square.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectorCells {
+    pub cells: Vec<[u32; 2]>,
+}
+
+/// The octahedral map of the upper hemisphere onto [−1, 1]²: u, v = x, y
+/// over |x|+|y|+|z|, then s = u+v, t = u−v (so z = 1 − max(|s|, |t|)).
+/// As `sector_cell` in sector_cells.glsl.
+pub fn cell_of(local: DVec3) -> (u32, u32) {
+    let l1 = local.x.abs() + local.y.abs() + local.z.abs();
+    let (u, v) = (local.x / l1, local.y / l1);
+    let index =
+        |a: f64| (((a + 1.0) * 0.5 * SECTOR_CELLS as f64).floor() as i64).clamp(0, SECTOR_CELLS as i64 - 1) as u32;
+    (index(u + v), index(u - v))
+}
+
+/// The direction at square coordinates (s, t) ∈ [−1, 1]².
+fn direction_at(s: f64, t: f64) -> DVec3 {
+    let (u, v) = ((s + t) * 0.5, (s - t) * 0.5);
+    DVec3::new(u, v, 1.0 - s.abs().max(t.abs())).normalize()
+}
+
+/// g_s(p) for every sector (the module docs); +∞ when one sector holds
+/// every cone.
+fn margins(cones: &ConeSet, layout: &SectorLayout, p: DVec3) -> Vec<f64> {
+    let mut best = vec![f64::NEG_INFINITY; layout.sectors];
+    for (j, &sj) in layout.sector_of_cone.iter().enumerate() {
+        let nearest_other = layout
+            .sector_of_cone
+            .iter()
+            .enumerate()
+            .filter(|(_, &sk)| sk != sj)
+            .map(|(k, _)| p.dot((cones.axes[j] - cones.axes[k]).normalize()))
+            .fold(f64::INFINITY, f64::min);
+        best[sj as usize] = best[sj as usize].max(nearest_other);
+    }
+    best
+}
+
+/// Samples per cell side for the cell's angular radius.
+const RADIUS_SAMPLES: u32 = 8;
+
+/// The angle from the cell's centre direction that covers the whole cell:
+/// the farthest of a grid of points, plus the widest grid square's diagonal
+/// (every point of the cell is that near to a grid point).
+fn cell_radius(i: u32, j: u32, centre: DVec3) -> f64 {
+    let step = 2.0 / SECTOR_CELLS as f64;
+    let at = |a: u32, b: u32| {
+        let f = |c: u32, k: u32| -1.0 + step * (c as f64 + k as f64 / RADIUS_SAMPLES as f64);
+        direction_at(f(i, a), f(j, b))
+    };
+    let (mut far, mut diagonal) = (0.0f64, 0.0f64);
+    for a in 0..=RADIUS_SAMPLES {
+        for b in 0..=RADIUS_SAMPLES {
+            far = far.max(centre.angle_between(at(a, b)));
+            if a < RADIUS_SAMPLES && b < RADIUS_SAMPLES {
+                diagonal = diagonal.max(at(a, b).angle_between(at(a + 1, b + 1)));
+                diagonal = diagonal.max(at(a + 1, b).angle_between(at(a, b + 1)));
+            }
+        }
+    }
+    far + diagonal
+}
+
+impl SectorCells {
+    pub fn new(cones: &ConeSet, layout: &SectorLayout) -> SectorCells {
+        let step = 2.0 / SECTOR_CELLS as f64;
+        let mut cells = Vec::with_capacity((SECTOR_CELLS * SECTOR_CELLS) as usize);
+        for j in 0..SECTOR_CELLS {
+            for i in 0..SECTOR_CELLS {
+                let centre = direction_at(-1.0 + step * (i as f64 + 0.5), -1.0 + step * (j as f64 + 0.5));
+                let g = margins(cones, layout, centre);
+                let (sector, best) =
+                    g.iter().enumerate().fold((0, f64::NEG_INFINITY), |a, (s, &m)| if m > a.1 { (s, m) } else { a });
+                // Margins above 2 say nothing more (a sine is at most 1 and the
+                // blocks wider than a hemisphere carry 2).
+                let margin = (best - cell_radius(i, j, centre)).min(4.0);
+                cells.push(if margin > 0.0 {
+                    [sector as u32, (margin as f32).to_bits()]
+                } else {
+                    [NO_SECTOR, (-1.0f32).to_bits()]
+                });
+            }
+        }
+        SectorCells { cells }
+    }
+
+    /// The cell's sector and margin for a local direction, as the shader
+    /// looks it up.
+    pub fn lookup(&self, local: DVec3) -> (Option<u32>, f32) {
+        let (i, j) = cell_of(local);
+        let [sector, margin] = self.cells[(j * SECTOR_CELLS + i) as usize];
+        ((sector != NO_SECTOR).then_some(sector), f32::from_bits(margin))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hemisphere::nearest_cone;
+
+    fn random_local(seed: &mut u64) -> DVec3 {
+        let mut next = || {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            (*seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (z, phi) = (next(), next() * std::f64::consts::TAU);
+        let r = (1.0 - z * z).sqrt();
+        DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    #[test]
+    fn a_cell_claims_only_directions_of_its_sector_and_its_margin_holds() {
+        let mut seed = 0x9e3779b97f4a7c15;
+        for (k, n) in [(15, 5), (15, 3), (15, 15), (24, 6), (6, 2)] {
+            let cones = ConeSet::new(k).unwrap();
+            let layout = SectorLayout::new(&cones, n).unwrap();
+            let table = SectorCells::new(&cones, &layout);
+            let (mut claimed, mut tried) = (0, 0);
+            for _ in 0..40_000 {
+                let p = random_local(&mut seed);
+                let truth = layout.sector_of_cone[nearest_cone(&cones.axes, p)];
+                tried += 1;
+                if let (Some(s), margin) = table.lookup(p) {
+                    claimed += 1;
+                    assert_eq!(s, truth, "K={k} N={n}: {p:?}");
+                    let g = margins(&cones, &layout, p)[s as usize];
+                    assert!(g >= margin as f64 - 1e-6, "K={k} N={n}: g {g} below the cell's bound {margin} at {p:?}");
+                }
+            }
+            // Both sides: the table must answer most lookups (a table of
+            // empty cells would pass the checks above). Measured: ≥ 94 %.
+            assert!(claimed as f64 >= 0.85 * tried as f64, "K={k} N={n}: only {claimed} of {tried} claimed");
+        }
+    }
+
+    #[test]
+    fn one_sector_owns_every_cell() {
+        let cones = ConeSet::new(15).unwrap();
+        let table = SectorCells::new(&cones, &SectorLayout::new(&cones, 1).unwrap());
+        assert!(table.cells.iter().all(|c| c[0] == 0 && f32::from_bits(c[1]) == 4.0));
+    }
+}
