@@ -10,7 +10,7 @@ use crate::output::Staged;
 use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
 use crate::passes::voxelize::VoxelizerChoice;
-use crate::profile::{profile_json, table, trace_json, ProfileSettings};
+use crate::profile::{profile_json, table, CameraSettings, ProfileSettings, ShaderSource};
 use crate::renderer::{DebugView, RenderSettings, Renderer, DEFAULT_SECTORS};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
@@ -187,6 +187,10 @@ pub struct RenderArgs {
     /// Frames to render (timings are medians over them).
     #[arg(long, default_value_t = 1)]
     pub frames: u32,
+    /// Frames rendered before the --frames measured ones: listed in the
+    /// profile as warmup, left out of its summary.
+    #[arg(long, value_name = "W", default_value_t = 0)]
+    pub warmup: u32,
     /// Output image: .png (tonemapped) or .exr (linear RGBA, A = 1 on geometry).
     #[arg(long, value_name = "PATH", default_value = DEFAULT_OUT)]
     pub out: PathBuf,
@@ -478,10 +482,14 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         args.height,
         args.frames
     );
-    for i in 0..args.frames {
-        r.render_frame(i + 1 == args.frames)?;
+    let total = args.warmup + args.frames;
+    for i in 0..total {
+        r.render_frame(i + 1 == total)?;
     }
     let images = r.read_images()?;
+    for t in &mut r.timings {
+        t.warmup = t.index < args.warmup as u64;
+    }
     let mut staged = Staged::new();
     staged.image(&args.out, &images)?;
     let settings = ProfileSettings {
@@ -500,14 +508,29 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         voxelizer: r.voxel_setup().map(|(_, k)| format!("{k:?}").to_lowercase()),
         voxel_mips: args.method.traces().then(|| args.voxel_mips.name().into()),
         cone_density: args.method.traces().then_some(args.density()),
+        cone_step: args.method.traces().then_some(args.cone_step),
+        voxel_filter: args.method.traces().then(|| flag_name(&args.voxel_filter)),
+        sector_map: (args.method == Method::Multi).then_some(args.sector_map),
+        camera: {
+            let c = r.settings.camera;
+            CameraSettings { eye: c.eye.into(), target: c.target.into(), up: c.up.into(), fov_y_deg: c.fov_y_deg }
+        },
+        debug_view: args.debug_view.map(|v| v.to_string()),
         output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
         frames: args.frames,
+        warmup: args.warmup,
+        validation: r.gpu.validation_enabled,
+        shaders: ShaderSource {
+            origin: args.shader_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_else(|| "embedded".into()),
+            source_hash: loaded.shaders.source_hash().to_string(),
+        },
     };
     if let Some(p) = &args.profile {
-        staged.json(p, &profile_json(&r.gpu.info, &settings, &r.timings))?;
+        let device = crate::provenance::device_json(&r.gpu.info, r.gpu.validation_enabled);
+        staged.json(p, &profile_json(device, &settings, &r.timings))?;
     }
     if let Some(p) = &args.trace {
-        staged.json(p, &trace_json(&r.timings))?;
+        staged.json(p, &crate::trace::trace_json(&r.timings))?;
     }
     staged.commit()?;
     // Through print_stdout: `dirocc render | head` must not panic after
@@ -595,6 +618,11 @@ fn info(args: &DeviceArgs) -> Result<()> {
         if d.conservative_rasterization { "hardware" } else { "emulated" }
     );
     Ok(())
+}
+
+/// The spelling a clap value enum takes on the command line.
+fn flag_name<T: clap::ValueEnum>(v: &T) -> String {
+    v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_default()
 }
 
 fn yes(b: bool) -> &'static str {

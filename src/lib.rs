@@ -60,6 +60,8 @@ pub mod prefilter_cmd;
 #[doc(hidden)]
 pub mod profile;
 #[doc(hidden)]
+pub mod provenance;
+#[doc(hidden)]
 pub mod reference;
 #[doc(hidden)]
 pub mod reference_cmd;
@@ -72,5 +74,7 @@ mod shader_compile;
 #[doc(hidden)]
 pub mod shaders;
 mod shared;
+#[doc(hidden)]
+pub mod trace;
 #[doc(hidden)]
 pub mod voxel;

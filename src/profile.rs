@@ -1,24 +1,58 @@
-//! Timing reports from GPU timestamps: the design.md §6 profile JSON, a
-//! Chrome trace (opens in Perfetto) and the console table. Medians over frames.
+//! Timing reports from GPU timestamps: the design.md §6 profile JSON and the
+//! console table (the Chrome trace is `crate::trace`). Medians over the
+//! measured frames; `--warmup` frames are listed but not summarized.
 
-use crate::gpu::DeviceInfo;
 use crate::graph::Culled;
 use serde::Serialize;
 use serde_json::{json, Value};
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct PassTiming {
     pub name: String,
     pub gpu_ms: f64,
+    /// From the frame's first timestamp to this pass's first.
+    pub start_ms: f64,
+    /// Named steps timed on their own, inside the pass (each mip level of
+    /// `voxel_mips`), in recording order.
+    pub scopes: Vec<ScopeTiming>,
 }
 
-#[derive(Clone, Debug)]
+/// A step of a pass with its own timestamp pair (`PassBuilder::scope`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ScopeTiming {
+    pub name: String,
+    pub gpu_ms: f64,
+    /// From the frame's first timestamp to the scope's first.
+    pub start_ms: f64,
+}
+
+/// When a frame ran on the CPU's CLOCK_MONOTONIC (ns), for the trace.
+/// Recording is timed by the graph; submit and fence wait by the host
+/// that submits (the CLI renderer; None for a host engine's frames).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameClock {
+    pub record_ns: (u64, u64),
+    pub submit_ns: Option<(u64, u64)>,
+    pub wait_ns: Option<(u64, u64)>,
+    /// The frame's first GPU timestamp on the CPU clock: calibrated
+    /// (VK_EXT_calibrated_timestamps) when `calibrated`, else aligned with
+    /// the start of the submit; None when neither is known.
+    pub gpu_begin_ns: Option<f64>,
+    pub calibrated: bool,
+    /// The driver's bound on the calibration's error, ns.
+    pub max_deviation_ns: u64,
+}
+
+#[derive(Clone, Debug, Default)]
 pub struct FrameTiming {
     pub index: u64,
     pub gpu_total_ms: f64,
     pub cpu_record_ms: f64,
     pub passes: Vec<PassTiming>,
     pub culled: Vec<Culled>,
+    /// Run before the measurement (`--warmup`): listed, not summarized.
+    pub warmup: bool,
+    pub clock: FrameClock,
 }
 
 impl FrameTiming {
@@ -28,6 +62,8 @@ impl FrameTiming {
     }
 }
 
+/// Every setting that changes what a frame costs (design.md §6
+/// `settings`). `None`: the setting does not apply to the method.
 #[derive(Clone, Debug, Serialize)]
 pub struct ProfileSettings {
     pub method: String,
@@ -47,8 +83,37 @@ pub struct ProfileSettings {
     /// `--voxel-mips` and `--cone-density` (tracing methods only).
     pub voxel_mips: Option<String>,
     pub cone_density: Option<f32>,
+    /// `--cone-step` and `--voxel-filter` (tracing methods only).
+    pub cone_step: Option<f32>,
+    pub voxel_filter: Option<String>,
+    /// `--sector-map` W×H (multi only).
+    pub sector_map: Option<[u32; 2]>,
+    pub camera: CameraSettings,
+    pub debug_view: Option<String>,
     pub output_quantity: String,
+    /// Measured frames (`--frames`); `warmup` more ran before them.
     pub frames: u32,
+    pub warmup: u32,
+    /// Khronos validation (and synchronization validation) on: it slows
+    /// recording and submission a lot.
+    pub validation: bool,
+    pub shaders: ShaderSource,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraSettings {
+    pub eye: [f32; 3],
+    pub target: [f32; 3],
+    pub up: [f32; 3],
+    pub fov_y_deg: f32,
+}
+
+/// Which shader sources ran: `embedded` (compiled into the binary) or the
+/// `--shader-dir` path, and the hash of those sources.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShaderSource {
+    pub origin: String,
+    pub source_hash: String,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -58,6 +123,9 @@ pub struct PassSummary {
     pub median_ms: f64,
     pub p95_ms: f64,
     pub min_ms: f64,
+    /// Ran in warmup frames only (a one-off pass in a run whose first frame
+    /// is warmup): summarized over those, so it is not lost.
+    pub from_warmup: bool,
 }
 
 /// Nearest-rank percentile of an unsorted sample (`q` in [0, 1]).
@@ -86,26 +154,55 @@ pub fn median(values: &[f64]) -> f64 {
     }
 }
 
-/// Per pass, in the order passes first ran, over the frames that ran it.
+/// The frames a summary is taken over: all but the warmup ones.
+pub fn measured(frames: &[FrameTiming]) -> Vec<&FrameTiming> {
+    frames.iter().filter(|f| !f.warmup).collect()
+}
+
+/// Per pass, in the order passes first ran, over the measured frames that
+/// ran it (over the warmup frames for a pass no measured frame ran).
 pub fn summarize(frames: &[FrameTiming]) -> Vec<PassSummary> {
+    summarize_by(frames, |f| f.passes.iter().map(|p| (p.name.clone(), p.gpu_ms)).collect())
+}
+
+/// Per nested scope, named `pass/scope`, as [`summarize`] does for passes.
+pub fn summarize_scopes(frames: &[FrameTiming]) -> Vec<PassSummary> {
+    summarize_by(frames, |f| {
+        f.passes.iter().flat_map(|p| p.scopes.iter().map(|s| (format!("{}/{}", p.name, s.name), s.gpu_ms))).collect()
+    })
+}
+
+fn summarize_by(frames: &[FrameTiming], samples: impl Fn(&FrameTiming) -> Vec<(String, f64)>) -> Vec<PassSummary> {
+    let per_frame: Vec<(bool, Vec<(String, f64)>)> = frames.iter().map(|f| (f.warmup, samples(f))).collect();
     let mut names: Vec<String> = Vec::new();
-    for f in frames {
-        for p in &f.passes {
-            if !names.contains(&p.name) {
-                names.push(p.name.clone());
-            }
+    for (name, _) in per_frame.iter().flat_map(|(_, s)| s) {
+        if !names.contains(name) {
+            names.push(name.clone());
         }
     }
     names
         .into_iter()
         .map(|name| {
-            let ms: Vec<f64> =
-                frames.iter().flat_map(|f| &f.passes).filter(|p| p.name == name).map(|p| p.gpu_ms).collect();
+            let of = |warmup: bool| -> Vec<f64> {
+                per_frame
+                    .iter()
+                    .filter(|(w, _)| *w == warmup)
+                    .flat_map(|(_, s)| s)
+                    .filter(|(n, _)| *n == name)
+                    .map(|(_, ms)| *ms)
+                    .collect()
+            };
+            let mut ms = of(false);
+            let from_warmup = ms.is_empty();
+            if from_warmup {
+                ms = of(true);
+            }
             PassSummary {
                 frames: ms.len(),
                 median_ms: median(&ms),
                 p95_ms: percentile(&ms, 0.95),
                 min_ms: ms.iter().copied().fold(f64::INFINITY, f64::min),
+                from_warmup,
                 name,
             }
         })
@@ -116,63 +213,69 @@ fn culled_json(c: &[Culled]) -> Value {
     Value::Array(c.iter().map(|c| json!({"name": c.name, "reason": c.reason})).collect())
 }
 
-pub fn profile_json(device: &DeviceInfo, settings: &ProfileSettings, frames: &[FrameTiming]) -> Value {
-    let totals: Vec<f64> = frames.iter().map(|f| f.gpu_total_ms).collect();
+fn summary_json(s: &PassSummary) -> Value {
+    let mut v = json!({
+        "name": s.name, "median_ms": s.median_ms, "p95_ms": s.p95_ms, "min_ms": s.min_ms, "frames": s.frames,
+    });
+    if s.from_warmup {
+        v["from_warmup"] = json!(true);
+    }
+    v
+}
+
+fn pass_json(p: &PassTiming) -> Value {
+    let mut v = json!({"name": p.name, "gpu_ms": p.gpu_ms, "start_ms": p.start_ms});
+    if !p.scopes.is_empty() {
+        v["scopes"] =
+            p.scopes.iter().map(|s| json!({"name": s.name, "gpu_ms": s.gpu_ms, "start_ms": s.start_ms})).collect();
+    }
+    v
+}
+
+/// The design.md §6 profile. `device` is `provenance::device_json`.
+pub fn profile_json(device: Value, settings: &ProfileSettings, frames: &[FrameTiming]) -> Value {
+    let totals: Vec<f64> = measured(frames).iter().map(|f| f.gpu_total_ms).collect();
     json!({
-        "device": {
-            "name": device.name,
-            "driver": format!("{} {}", device.driver_name, device.driver_info).trim(),
-            "api": device.api_version,
-            "timestamp_period_ns": device.timestamp_period_ns,
-            "type": device.device_type,
-        },
+        "provenance": crate::provenance::provenance_json(),
+        "device": device,
         "settings": settings,
         "frames": frames.iter().map(|f| json!({
             "index": f.index,
+            "warmup": f.warmup,
             "gpu_total_ms": f.gpu_total_ms,
             "cpu_record_ms": f.cpu_record_ms,
-            "passes": f.passes.iter().map(|p| json!({"name": p.name, "gpu_ms": p.gpu_ms})).collect::<Vec<_>>(),
+            "passes": f.passes.iter().map(pass_json).collect::<Vec<_>>(),
             "culled": culled_json(&f.culled),
         })).collect::<Vec<_>>(),
         "summary": {
+            "frames": totals.len(),
+            "warmup_frames": frames.len() - totals.len(),
             "frame_median_ms": median(&totals),
-            "passes": summarize(frames).iter().map(|s| json!({
-                "name": s.name, "median_ms": s.median_ms, "p95_ms": s.p95_ms, "min_ms": s.min_ms, "frames": s.frames,
-            })).collect::<Vec<_>>(),
+            "passes": summarize(frames).iter().map(summary_json).collect::<Vec<_>>(),
+            "scopes": summarize_scopes(frames).iter().map(summary_json).collect::<Vec<_>>(),
         },
         "culled": culled_json(frames.last().map(|f| f.culled.as_slice()).unwrap_or(&[])),
     })
 }
 
-/// Chrome trace events: one track, frames laid end to end on the GPU time
-/// axis (microseconds), each pass a complete ("X") event inside its frame.
-pub fn trace_json(frames: &[FrameTiming]) -> Value {
-    let mut events = Vec::new();
-    let mut t = 0.0f64;
-    for f in frames {
-        events.push(json!({"name": format!("frame {}", f.index), "cat": "frame", "ph": "X", "ts": t * 1e3, "dur": f.gpu_total_ms * 1e3, "pid": 1, "tid": 1}));
-        let mut p_t = t;
-        for p in &f.passes {
-            events.push(json!({"name": p.name, "cat": "pass", "ph": "X", "ts": p_t * 1e3, "dur": p.gpu_ms * 1e3, "pid": 1, "tid": 2}));
-            p_t += p.gpu_ms;
-        }
-        t += f.gpu_total_ms.max(p_t - t);
-    }
-    json!({
-        "traceEvents": events,
-        "displayTimeUnit": "ms",
-        "otherData": {"note": "GPU timestamps; frames are placed back to back"},
-    })
-}
-
+/// The console table: passes, their nested scopes indented below them, and
+/// the frame, over the measured frames.
 pub fn table(frames: &[FrameTiming]) -> String {
-    let mut s = format!("{:<18} {:>7} {:>10} {:>10} {:>10}\n", "pass", "frames", "median ms", "p95 ms", "min ms");
+    let row = |name: &str, p: &PassSummary| {
+        let mark = if p.from_warmup { " (warmup)" } else { "" };
+        format!("{:<22} {:>7} {:>10.3} {:>10.3} {:>10.3}{mark}\n", name, p.frames, p.median_ms, p.p95_ms, p.min_ms)
+    };
+    let mut s = format!("{:<22} {:>7} {:>10} {:>10} {:>10}\n", "pass", "frames", "median ms", "p95 ms", "min ms");
+    let scopes = summarize_scopes(frames);
     for p in summarize(frames) {
-        s += &format!("{:<18} {:>7} {:>10.3} {:>10.3} {:>10.3}\n", p.name, p.frames, p.median_ms, p.p95_ms, p.min_ms);
+        s += &row(&p.name, &p);
+        for sc in scopes.iter().filter(|sc| sc.name.strip_prefix(&p.name).is_some_and(|r| r.starts_with('/'))) {
+            s += &row(&format!("  {}", &sc.name[p.name.len() + 1..]), sc);
+        }
     }
-    let totals: Vec<f64> = frames.iter().map(|f| f.gpu_total_ms).collect();
+    let totals: Vec<f64> = measured(frames).iter().map(|f| f.gpu_total_ms).collect();
     s += &format!(
-        "{:<18} {:>7} {:>10.3} {:>10.3} {:>10.3}\n",
+        "{:<22} {:>7} {:>10.3} {:>10.3} {:>10.3}\n",
         "frame (gpu)",
         totals.len(),
         median(&totals),
@@ -194,5 +297,22 @@ mod tests {
         assert_eq!(percentile(&v, 0.95), 19.0);
         assert_eq!(percentile(&v, 0.0), 1.0);
         assert_eq!(percentile(&[], 0.5), 0.0);
+    }
+
+    fn frame(index: u64, warmup: bool, passes: &[(&str, f64)]) -> FrameTiming {
+        let passes = passes.iter().map(|(n, ms)| PassTiming { name: n.to_string(), gpu_ms: *ms, ..Default::default() });
+        FrameTiming { index, warmup, passes: passes.collect(), ..Default::default() }
+    }
+
+    #[test]
+    fn warmup_frames_are_left_out_of_the_summary_unless_a_pass_ran_only_there() {
+        let frames = [
+            frame(0, true, &[("voxelize", 50.0), ("gbuffer", 100.0)]),
+            frame(1, false, &[("gbuffer", 2.0)]),
+            frame(2, false, &[("gbuffer", 4.0)]),
+        ];
+        let s = summarize(&frames);
+        assert_eq!((s[0].name.as_str(), s[0].frames, s[0].median_ms, s[0].from_warmup), ("voxelize", 1, 50.0, true));
+        assert_eq!((s[1].name.as_str(), s[1].frames, s[1].median_ms, s[1].from_warmup), ("gbuffer", 2, 3.0, false));
     }
 }

@@ -13,12 +13,15 @@ mod embedded {
 
 pub struct Shaders {
     dir: Option<PathBuf>,
+    /// `shader_compile::source_hash` of the sources these shaders were
+    /// compiled from (the profile's `settings.shaders`).
+    source_hash: String,
     cache: Mutex<HashMap<String, Vec<u32>>>,
 }
 
 impl Shaders {
     pub fn embedded() -> Self {
-        Shaders { dir: None, cache: Mutex::default() }
+        Shaders { dir: None, source_hash: crate::provenance::EMBEDDED_SHADER_HASH.into(), cache: Mutex::default() }
     }
 
     /// Compiles every shader in `dir` now, so errors surface at start-up
@@ -28,13 +31,20 @@ impl Shaders {
         if files.is_empty() {
             return Err(Error::file(&dir, "--shader-dir holds no .vert/.frag/.geom/.comp files"));
         }
+        // Hashed before compiling: what the compiler read, were a file to change meanwhile.
+        let source_hash = crate::shader_compile::source_hash(&dir).map_err(Error::Shader)?;
         let mut cache = HashMap::new();
         for f in files {
             log::info!("compiling {}", dir.join(&f).display());
             let words = crate::shader_compile::compile_file(&dir, &f).map_err(Error::Shader)?;
             cache.insert(f, words);
         }
-        Ok(Shaders { dir: Some(dir), cache: Mutex::new(cache) })
+        Ok(Shaders { dir: Some(dir), source_hash, cache: Mutex::new(cache) })
+    }
+
+    /// The hash of the shader sources in use (embedded or `--shader-dir`).
+    pub fn source_hash(&self) -> &str {
+        &self.source_hash
     }
 
     /// The SPIR-V of shader file `name` (e.g. `resolve.comp`).

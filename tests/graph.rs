@@ -44,7 +44,7 @@ fn pass(name: &str, steps: Vec<Vec<Use>>) -> PassDecl {
     PassDecl {
         name: name.into(),
         queue: Queue::Compute,
-        steps: steps.into_iter().map(|uses| StepDecl { uses, binds: Vec::new() }).collect(),
+        steps: steps.into_iter().map(|uses| StepDecl { uses, ..Default::default() }).collect(),
         side_effect: false,
     }
 }

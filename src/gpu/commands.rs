@@ -166,6 +166,10 @@ pub struct FrameSlot {
     pub cmd: vk::CommandBuffer,
     pub fence: vk::Fence,
     pub submitted: bool,
+    /// CLOCK_MONOTONIC (ns) around the last wait on a submission: when the
+    /// CPU began waiting and when it saw the fence signalled (the trace's
+    /// "fence wait" span; the GPU's work lies before its end).
+    pub last_wait_ns: Option<(u64, u64)>,
 }
 
 impl FrameSlot {
@@ -179,19 +183,21 @@ impl FrameSlot {
         ctx.name(cmd, &format!("frame slot {index}"));
         ctx.name(pool, &format!("frame slot {index} commands"));
         ctx.name(fence, &format!("frame slot {index} done"));
-        Ok(FrameSlot { ctx: ctx.clone(), pool, cmd, fence, submitted: false })
+        Ok(FrameSlot { ctx: ctx.clone(), pool, cmd, fence, submitted: false, last_wait_ns: None })
     }
 
     /// Waits for this slot's previous submission; after this its command
     /// buffer, queries and per-slot resources may be reused.
     pub fn wait(&mut self) -> Result<()> {
         if self.submitted {
+            let begin = super::clock::monotonic_ns();
             // SAFETY: the fence was submitted with this slot's last batch.
             unsafe {
                 self.ctx.device.wait_for_fences(&[self.fence], true, u64::MAX).vk("vkWaitForFences")?;
                 self.ctx.device.reset_fences(&[self.fence]).vk("vkResetFences")?;
             }
             self.submitted = false;
+            self.last_wait_ns = Some((begin, super::clock::monotonic_ns()));
         }
         Ok(())
     }

@@ -42,6 +42,10 @@ pub struct DeviceInfo {
     /// VK_EXT_conservative_rasterization's largest extra overestimation (pixels).
     pub max_extra_overestimation: f32,
     pub storage_image_extended_formats: bool,
+    pub vendor_id: u32,
+    /// VK_EXT_calibrated_timestamps enabled with the device and CLOCK_MONOTONIC
+    /// domains (`Context::calibrate`); false on a host's device.
+    pub calibrated_timestamps: bool,
 }
 
 pub struct Context {
@@ -55,6 +59,8 @@ pub struct Context {
     pub validation_enabled: bool,
     debug_instance: Option<ash::ext::debug_utils::Instance>,
     debug_device: Option<ash::ext::debug_utils::Device>,
+    /// Present when `info.calibrated_timestamps` (src/gpu/clock.rs).
+    pub(super) calibrator: Option<ash::ext::calibrated_timestamps::Device>,
     messenger: vk::DebugUtilsMessengerEXT,
     // Boxed so the messenger's user-data pointer stays valid; dropped last.
     validation: Box<ValidationLog>,
@@ -211,8 +217,11 @@ impl Context {
         info.timestamp_valid_bits = unsafe { instance.get_physical_device_queue_family_properties(physical) }
             [queue_family as usize]
             .timestamp_valid_bits;
+        info.calibrated_timestamps = super::clock::supported(&entry, &instance, physical);
 
         let device = create_device(&instance, physical, queue_family, &info)?;
+        let calibrator =
+            info.calibrated_timestamps.then(|| ash::ext::calibrated_timestamps::Device::new(&instance, &device));
         // SAFETY: family and index 0 exist, they were requested at device creation.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let debug_device = has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
@@ -239,6 +248,7 @@ impl Context {
             validation_enabled: options.validate,
             debug_instance,
             debug_device,
+            calibrator,
             messenger,
             validation,
             allocator: ManuallyDrop::new(Arc::new(Mutex::new(allocator))),
@@ -310,6 +320,7 @@ impl Context {
             validation_enabled: false,
             debug_instance: None,
             debug_device: None,
+            calibrator: None,
             messenger: vk::DebugUtilsMessengerEXT::null(),
             validation: Box::default(),
             allocator: ManuallyDrop::new(allocator),
@@ -426,6 +437,9 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
             0.0
         },
         storage_image_extended_formats: features.shader_storage_image_extended_formats == vk::TRUE,
+        vendor_id: p.vendor_id,
+        // Set by `Context::new` once the device is known to enable it.
+        calibrated_timestamps: false,
     })
 }
 
@@ -476,6 +490,9 @@ fn create_device(
     let mut ext_names = vec![];
     if info.conservative_rasterization {
         ext_names.push(CONSERVATIVE_RASTER.as_ptr());
+    }
+    if info.calibrated_timestamps {
+        ext_names.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
     }
     let priorities = [1.0f32];
     let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];

@@ -2,6 +2,7 @@
 //! with the invariant it relies on. Above this layer, code handles typed
 //! wrappers (`Image`, `Buffer`, `Pipeline`) and never calls `ash` directly.
 
+mod clock;
 mod commands;
 mod context;
 mod debug;
@@ -12,6 +13,7 @@ mod resources;
 mod timestamps;
 
 pub use ash::vk;
+pub use clock::{monotonic_ns, Calibration};
 pub use commands::{download_buffer, upload_buffer, upload_image, FrameSlot};
 pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions, HostDevice};
 pub use gpu_allocator::MemoryLocation;

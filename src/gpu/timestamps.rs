@@ -57,6 +57,12 @@ impl TimestampPool {
         Ok(data)
     }
 
+    /// The device's counter and the CPU clock sampled together, to place
+    /// this pool's stamps on the CPU clock (None without the extension).
+    pub fn calibrate(&self) -> Option<super::clock::Calibration> {
+        self.ctx.calibrate()
+    }
+
     /// Milliseconds between two raw stamps, honouring `timestampValidBits`
     /// (the counter may wrap within its valid bits).
     pub fn delta_ms(&self, begin: u64, end: u64) -> f64 {

@@ -101,9 +101,11 @@ pub struct Use {
 
 /// A pass is one or more steps: the graph puts barriers between steps of the
 /// same pass (a mip chain reading level k and writing k+1), while timestamps
-/// and labels bracket the pass as a whole.
+/// and labels bracket the pass as a whole; a step with a `scope` name gets
+/// a timestamp pair of its own as well, nested in the pass's.
 #[derive(Clone, Debug, Default)]
 pub struct StepDecl {
+    pub scope: Option<String>,
     pub uses: Vec<Use>,
     /// The uses bound as descriptors, in declaration order: binding `i` of
     /// the step's pipeline is `uses[binds[i].use_index]`.

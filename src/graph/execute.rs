@@ -5,13 +5,13 @@ use super::compile::{Barrier, Culled};
 use super::desc::{ResourceKind, StepDecl, SubState};
 use super::{Bound, BufferId, FrameGraph, ImageId};
 use crate::error::{Error, Result};
+use crate::gpu::monotonic_ns;
 use crate::gpu::{
     vk, Bind, Buffer, DescriptorArena, DescriptorKind, FrameSlot, Gpu, Image, ImageDesc, Pipeline, Recorder,
     TimestampPool,
 };
-use crate::profile::{FrameTiming, PassTiming};
+use crate::profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 use std::collections::HashMap;
-use std::time::Instant;
 
 /// Transient images of one frame slot, kept while their description stays the same.
 #[derive(Default)]
@@ -69,39 +69,69 @@ impl FrameResources {
     /// The timings of the last frame recorded with these resources; the
     /// caller guarantees its submission completed.
     pub fn collect(&mut self) -> Result<Option<FrameTiming>> {
-        Ok(match self.pending.take() {
-            Some(frame) => {
-                let raw = self.timestamps.read(2 * frame.passes.len() as u32)?;
-                let ms: Vec<f64> = raw.chunks(2).map(|c| self.timestamps.delta_ms(c[0], c[1])).collect();
-                let total = match (raw.first(), raw.last()) {
-                    (Some(a), Some(b)) => self.timestamps.delta_ms(*a, *b),
-                    _ => 0.0,
-                };
-                Some(FrameTiming {
-                    index: frame.index,
-                    gpu_total_ms: total,
-                    cpu_record_ms: frame.cpu_record_ms,
-                    passes: frame
-                        .passes
-                        .into_iter()
-                        .zip(ms)
-                        .map(|(name, gpu_ms)| PassTiming { name, gpu_ms })
-                        .collect(),
-                    culled: frame.culled,
-                })
-            }
-            None => None,
-        })
+        let Some(frame) = self.pending.take() else { return Ok(None) };
+        let raw = self.timestamps.read(frame.stamps)?;
+        let first = raw.first().copied().unwrap_or(0);
+        let span = |(a, b): (u32, u32)| self.timestamps.delta_ms(raw[a as usize], raw[b as usize]);
+        let since_first = |q: u32| self.timestamps.delta_ms(first, raw[q as usize]);
+        let passes: Vec<PassTiming> = frame
+            .passes
+            .iter()
+            .map(|p| PassTiming {
+                name: p.name.clone(),
+                gpu_ms: span(p.queries),
+                start_ms: since_first(p.queries.0),
+                scopes: p
+                    .scopes
+                    .iter()
+                    .map(|(name, q)| ScopeTiming { name: name.clone(), gpu_ms: span(*q), start_ms: since_first(q.0) })
+                    .collect(),
+            })
+            .collect();
+        let total = match (raw.first(), raw.last()) {
+            (Some(a), Some(b)) => self.timestamps.delta_ms(*a, *b),
+            _ => 0.0,
+        };
+        // The frame is complete, so every stamp lies before this moment:
+        // its CPU time is the calibration's minus the ticks in between.
+        let mut clock = frame.clock;
+        if let (Some(c), false) = (self.timestamps.calibrate(), raw.is_empty()) {
+            let back_ms = self.timestamps.delta_ms(first, c.gpu_ticks);
+            clock.gpu_begin_ns = Some(c.cpu_ns as f64 - back_ms * 1e6);
+            clock.calibrated = true;
+            clock.max_deviation_ns = c.max_deviation_ns;
+        }
+        Ok(Some(FrameTiming {
+            index: frame.index,
+            gpu_total_ms: total,
+            cpu_record_ms: frame.cpu_record_ms,
+            passes,
+            culled: frame.culled,
+            warmup: false,
+            clock,
+        }))
     }
+}
+
+/// A recorded pass and the queries bracketing it and its scopes.
+#[derive(Clone, Debug)]
+pub struct ExecutedPass {
+    pub name: String,
+    pub queries: (u32, u32),
+    pub scopes: Vec<(String, (u32, u32))>,
 }
 
 /// The part of a recorded frame its timings are read against.
 #[derive(Clone, Debug)]
 pub struct ExecutedFrame {
     pub index: u64,
-    pub passes: Vec<String>,
+    pub passes: Vec<ExecutedPass>,
+    /// Timestamp queries written (the pool's first `stamps`).
+    pub stamps: u32,
     pub culled: Vec<Culled>,
     pub cpu_record_ms: f64,
+    /// Recording's CPU span; the host that submits adds submit and wait.
+    pub clock: FrameClock,
 }
 
 /// States of imported resources carried from frame to frame, by name.
@@ -206,11 +236,15 @@ impl FrameGraph<'_> {
         cmd: vk::CommandBuffer,
         index: u64,
     ) -> Result<(ExecutedFrame, ResourceStates)> {
-        let t0 = Instant::now();
+        let t0 = monotonic_ns();
         let compiled = self.compile()?;
-        let needed = 2 * compiled.passes.len() as u32;
+        let scoped = |cp: &super::compile::CompiledPass| {
+            self.desc.passes[cp.index].steps.iter().filter(|s| s.scope.is_some()).count() as u32
+        };
+        let needed: u32 = compiled.passes.iter().map(|cp| 2 + 2 * scoped(cp)).sum();
         if needed > frame.timestamps.capacity() {
-            return Err(Error::Invalid(format!("{} passes exceed the timestamp pool", compiled.passes.len())));
+            // The pool is free: `begin` read the last frame's stamps.
+            frame.timestamps = TimestampPool::new(gpu, needed)?;
         }
         let mut usage = vec![vk::ImageUsageFlags::empty(); self.desc.resources.len()];
         for cp in &compiled.passes {
@@ -246,12 +280,22 @@ impl FrameGraph<'_> {
         let to_vk = |b: &Barrier| barrier_to_vk(b, &images, &buffers);
 
         timestamps.reset(cmd);
-        for (k, cp) in compiled.passes.iter().enumerate() {
+        let mut next_query = 0u32;
+        let mut stamp = |cmd| {
+            timestamps.write(cmd, next_query);
+            next_query += 1;
+            next_query - 1
+        };
+        let mut executed_passes = Vec::with_capacity(compiled.passes.len());
+        for cp in &compiled.passes {
             let name = &self.desc.passes[cp.index].name;
             gpu.begin_label(cmd, name);
-            timestamps.write(cmd, 2 * k as u32);
+            let begin = stamp(cmd);
+            let mut scopes = Vec::new();
             for (s, barriers) in cp.step_barriers.iter().enumerate() {
                 record_barriers(gpu, cmd, barriers.iter().map(to_vk));
+                // After the step's barriers: a scope times the step's own work.
+                let scope = self.desc.passes[cp.index].steps[s].scope.clone().map(|n| (n, stamp(cmd)));
                 if let Some(f) = self.records[cp.index][s].take() {
                     let step = &self.desc.passes[cp.index].steps[s];
                     let mut cx = PassContext {
@@ -263,8 +307,10 @@ impl FrameGraph<'_> {
                     };
                     f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;
                 }
+                scopes.extend(scope.map(|(n, b)| (n, (b, stamp(cmd)))));
             }
-            timestamps.write(cmd, 2 * k as u32 + 1);
+            let end = stamp(cmd);
+            executed_passes.push(ExecutedPass { name: name.clone(), queries: (begin, end), scopes });
             gpu.end_label(cmd);
         }
         record_barriers(gpu, cmd, compiled.final_barriers.iter().map(to_vk));
@@ -277,11 +323,14 @@ impl FrameGraph<'_> {
         }
         let mut culled = std::mem::take(&mut self.skipped);
         culled.extend(compiled.culled.iter().cloned());
+        let t1 = monotonic_ns();
         let executed = ExecutedFrame {
             index,
-            passes: compiled.passes.iter().map(|p| self.desc.passes[p.index].name.clone()).collect(),
+            passes: executed_passes,
+            stamps: next_query,
             culled,
-            cpu_record_ms: t0.elapsed().as_secs_f64() * 1e3,
+            cpu_record_ms: (t1 - t0) as f64 / 1e6,
+            clock: FrameClock { record_ns: (t0, t1), ..Default::default() },
         };
         Ok((executed, states))
     }

@@ -27,7 +27,7 @@ pub use access::{Access, Stage};
 pub use compile::{compile, Barrier, Compiled, CompiledPass, Culled, GraphError};
 pub use desc::{BindDecl, GraphDesc, PassDecl, Queue, ResourceDecl, ResourceId, ResourceKind, StepDecl, SubState, Use};
 pub use dot::to_dot;
-pub use execute::{ExecutedFrame, FrameResources, PassContext, ResourceStates, TransientPool};
+pub use execute::{ExecutedFrame, ExecutedPass, FrameResources, PassContext, ResourceStates, TransientPool};
 
 use crate::error::{Error, Result};
 use crate::gpu::{Buffer, Image, Pipeline, SamplerKind};
@@ -330,8 +330,17 @@ impl<'a> PassBuilder<'_, 'a> {
         self
     }
 
+    /// Times the current step on its own as well, nested inside the pass's
+    /// time (profile `scopes`, e.g. `voxel_mips/level 3`).
+    pub fn scope(self, name: impl Into<String>) -> Self {
+        let step = self.graph.desc.passes[self.pass].steps.last_mut().expect("a pass starts with one step");
+        step.scope = Some(name.into());
+        self
+    }
+
     /// Starts the next step of the same pass; the graph orders the steps with
-    /// barriers where they conflict (a mip chain), timing stays per pass.
+    /// barriers where they conflict (a mip chain); timing stays per pass
+    /// unless the step is given a [`scope`](Self::scope).
     pub fn next_step(self) -> Self {
         self.graph.desc.passes[self.pass].steps.push(StepDecl::default());
         self.graph.records[self.pass].push(None);

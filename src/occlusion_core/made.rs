@@ -65,9 +65,9 @@ impl Made {
     }
 
     /// Marks every product whose pass ran in the submitted frame `index`.
-    pub(crate) fn ran(&mut self, passes: &[String], index: u64) {
+    pub(crate) fn ran(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
         for p in Product::ALL {
-            if passes.iter().any(|name| name == p.pass()) {
+            if passes.iter().any(|pass| pass.name == p.pass()) {
                 self.made[p as usize] = Some((self.version(p), index));
             }
         }

@@ -1,6 +1,6 @@
 //! `voxel_mips` (compute): every level of the voxel pyramid down to 1³, one
 //! step per level so the graph puts a barrier on exactly the level each step
-//! reads. Isotropic: the coverage mean of each 2×2×2 block, in the voxel
+//! reads; each step is a profile scope (`voxel_mips/level K` writes level K). Isotropic: the coverage mean of each 2×2×2 block, in the voxel
 //! image's own mips (`voxel_mips.comp`). Anisotropic: three directional
 //! extinctions per voxel in a second image holding levels 1.. of the pyramid
 //! (`voxel_mips_directional_first.comp` reads level 0,
@@ -107,6 +107,8 @@ impl VoxelMipsPass {
                 pass = pass.next_step();
             }
             let size = (grid.resolution >> (k + 1)).max(1);
+            // Each level timed on its own: the fine levels carry the cost.
+            pass = pass.scope(format!("level {}", k + 1));
             pass = match (&self.pipelines, pyramid) {
                 (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
                     .pipeline(p)

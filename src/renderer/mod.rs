@@ -302,14 +302,19 @@ impl Renderer {
         let slot = (index % FRAMES_IN_FLIGHT as u64) as usize;
         self.slots[slot].wait()?;
         self.core.begin_slot(slot, &self.settings.trace)?;
-        self.timings.extend(self.core.take_timings());
+        self.collect_timings();
         self.slots[slot].begin()?;
         // The graph borrows the renderer's passes and the core; the core's
         // per-slot resources it records with are moved out for the duration.
         let mut frames = self.core.take_frames();
         let cmd = self.slots[slot].cmd;
         let recorded = self.build(readback).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
-        let submitted = recorded.and_then(|r| self.slots[slot].submit().map(|_| r));
+        let submitted = recorded.and_then(|mut r| {
+            let begin = crate::gpu::monotonic_ns();
+            self.slots[slot].submit()?;
+            r.0.clock.submit_ns = Some((begin, crate::gpu::monotonic_ns()));
+            Ok(r)
+        });
         match submitted {
             Ok(executed) => {
                 // Only a submitted frame changes what the next one starts from.
@@ -331,10 +336,25 @@ impl Renderer {
         for slot in 0..self.slots.len() {
             self.core.frame_completed(slot)?;
         }
+        self.collect_timings();
+        Ok(())
+    }
+
+    /// Takes the timings the core has read (of frames whose slot was just
+    /// waited for), adds the fence wait, and where the device could not
+    /// calibrate its clock aligns each frame's first stamp with its submit.
+    fn collect_timings(&mut self) {
         let mut done = self.core.take_timings();
         done.sort_by_key(|t| t.index);
+        for t in &mut done {
+            // The slot's last wait was on this frame: its timings are read
+            // right after that wait, before the slot is used again.
+            t.clock.wait_ns = self.slots[(t.index % FRAMES_IN_FLIGHT as u64) as usize].last_wait_ns;
+            if !t.clock.calibrated {
+                t.clock.gpu_begin_ns = t.clock.submit_ns.map(|(begin, _)| begin as f64);
+            }
+        }
         self.timings.extend(done);
-        Ok(())
     }
 }
 

@@ -1,0 +1,101 @@
+//! Where a profile's numbers came from (design.md §6 `provenance` and
+//! `device`): the build (crate version, git commit, embedded by `build.rs`),
+//! the date, the host CPU and the Vulkan device and driver. Two profiles
+//! are comparable only as far as these agree; `dirocc profile-diff` lists
+//! what differs.
+
+use crate::gpu::DeviceInfo;
+use serde_json::{json, Value};
+
+/// The git commit the binary was built from ("unknown" outside a checkout).
+pub const GIT_COMMIT: &str = env!("DIROCC_GIT_COMMIT");
+/// "true" when src/, shaders/, build.rs or Cargo.* differed from that
+/// commit at build time, "false", or "unknown".
+pub const GIT_DIRTY: &str = env!("DIROCC_GIT_DIRTY");
+/// Hash of the embedded shaders' sources (`shader_compile::source_hash`).
+pub const EMBEDDED_SHADER_HASH: &str = env!("DIROCC_SHADER_SOURCE_HASH");
+
+/// The build, the date and the host, as the profile's `provenance` object.
+pub fn provenance_json() -> Value {
+    let now = jiff::Timestamp::now();
+    // Whole seconds: RFC 3339 as `2026-12-16T21:40:03Z`.
+    let date = jiff::Timestamp::from_second(now.as_second()).unwrap_or(now);
+    json!({
+        "crate_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": GIT_COMMIT,
+        "git_dirty": GIT_DIRTY,
+        "date_utc": date.to_string(),
+        "os": std::env::consts::OS,
+        "cpu": {"model": cpu_model(), "threads": cpu_threads()},
+    })
+}
+
+/// The first `model name` of /proc/cpuinfo (Linux), else "unknown".
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| model_name(&s)).unwrap_or_else(|| "unknown".into())
+}
+
+fn model_name(cpuinfo: &str) -> Option<String> {
+    cpuinfo.lines().find_map(|l| {
+        let (key, value) = l.split_once(':')?;
+        (key.trim() == "model name").then(|| value.trim().to_string())
+    })
+}
+
+/// Threads this process may run at once (affinity and cgroup quotas
+/// included), 0 when the platform cannot say.
+pub fn cpu_threads() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0)
+}
+
+/// The profile's `device` object.
+pub fn device_json(d: &DeviceInfo) -> Value {
+    json!({
+        "name": d.name,
+        "type": d.device_type,
+        "vendor_id": format!("0x{:04x}", d.vendor_id),
+        "driver": format!("{} {}", d.driver_name, d.driver_info).trim(),
+        "driver_name": d.driver_name,
+        "driver_info": d.driver_info,
+        "driver_version": driver_version(d.vendor_id, d.driver_version),
+        "driver_version_raw": d.driver_version,
+        "api": d.api_version,
+        "timestamp_period_ns": d.timestamp_period_ns,
+        "timestamp_valid_bits": d.timestamp_valid_bits,
+        "calibrated_timestamps": d.calibrated_timestamps,
+    })
+}
+
+/// `driverVersion` decoded the way the vendor packs it: NVIDIA uses
+/// 10.8.8.6 bits, the others (Mesa, AMD's open driver) Vulkan's version
+/// encoding.
+fn driver_version(vendor_id: u32, v: u32) -> String {
+    const NVIDIA: u32 = 0x10de;
+    if vendor_id == NVIDIA {
+        format!("{}.{}.{}.{}", v >> 22, (v >> 14) & 0xff, (v >> 6) & 0xff, v & 0x3f)
+    } else {
+        let (major, minor, patch) = (v >> 22, (v >> 12) & 0x3ff, v & 0xfff);
+        format!("{major}.{minor}.{patch}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_model_is_the_first_model_name() {
+        let text = "processor\t: 0\nvendor_id\t: GenuineIntel\nmodel name\t: Intel(R) Xeon(R) CPU @ 2.20GHz\n\
+                    processor\t: 1\nmodel name\t: other\n";
+        assert_eq!(model_name(text).as_deref(), Some("Intel(R) Xeon(R) CPU @ 2.20GHz"));
+        assert_eq!(model_name("processor : 0\n"), None);
+    }
+
+    #[test]
+    fn driver_versions_decode_per_vendor() {
+        // NVIDIA 550.54.14 as its driver packs it; Mesa 22.3.6 as Vulkan does.
+        let nvidia = (550 << 22) | (54 << 14) | (14 << 6);
+        assert_eq!(driver_version(0x10de, nvidia), "550.54.14.0");
+        assert_eq!(driver_version(0x10005, (22 << 22) | (3 << 12) | 6), "22.3.6");
+    }
+}
