@@ -54,6 +54,9 @@ pub enum Command {
     /// Scenes × environments × methods × settings: GPU time and error
     /// against cached references, as CSV, JSON, plots and a markdown report.
     Sweep(crate::accuracy::sweep::SweepArgs),
+    /// Per-pass median ratios of profiles against the first (B/A), with
+    /// the passes only one has and the settings and provenance that differ.
+    ProfileDiff(crate::profile_diff::ProfileDiffArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -349,6 +352,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Reference(args) => crate::reference_cmd::run(&args),
         Command::Decompose(args) => crate::accuracy::decompose_cmd::run(&args),
         Command::Sweep(args) => crate::accuracy::sweep::run(&args),
+        Command::ProfileDiff(args) => print_stdout(&crate::profile_diff::run(&args)?),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -526,7 +530,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         },
     };
     if let Some(p) = &args.profile {
-        let device = crate::provenance::device_json(&r.gpu.info, r.gpu.validation_enabled);
+        let device = crate::provenance::device_json(&r.gpu.info);
         staged.json(p, &profile_json(device, &settings, &r.timings))?;
     }
     if let Some(p) = &args.trace {

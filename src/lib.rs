@@ -60,6 +60,8 @@ pub mod prefilter_cmd;
 #[doc(hidden)]
 pub mod profile;
 #[doc(hidden)]
+pub mod profile_diff;
+#[doc(hidden)]
 pub mod provenance;
 #[doc(hidden)]
 pub mod reference;
