@@ -92,6 +92,14 @@ mod tests {
     }
 
     #[test]
+    fn build_script_and_shader_dir_hash_the_same_sources_alike() {
+        // build.rs hashed shaders/ with the same function `--shader-dir` uses.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+        assert_eq!(crate::shader_compile::source_hash(&dir).unwrap(), EMBEDDED_SHADER_HASH);
+        assert!(EMBEDDED_SHADER_HASH.starts_with("fnv1a64:"));
+    }
+
+    #[test]
     fn driver_versions_decode_per_vendor() {
         // NVIDIA 550.54.14 as its driver packs it; Mesa 22.3.6 as Vulkan does.
         let nvidia = (550 << 22) | (54 << 14) | (14 << 6);
