@@ -12,6 +12,8 @@ pub struct PassTiming {
     pub gpu_ms: f64,
     /// From the frame's first timestamp to this pass's first.
     pub start_ms: f64,
+    /// CLOCK_MONOTONIC (ns) around the recording of the pass's commands.
+    pub cpu_record_ns: (u64, u64),
     /// Named steps timed on their own, inside the pass (each mip level of
     /// `voxel_mips`), in recording order.
     pub scopes: Vec<ScopeTiming>,
@@ -224,7 +226,9 @@ fn summary_json(s: &PassSummary) -> Value {
 }
 
 fn pass_json(p: &PassTiming) -> Value {
-    let mut v = json!({"name": p.name, "gpu_ms": p.gpu_ms, "start_ms": p.start_ms});
+    let (r0, r1) = p.cpu_record_ns;
+    let cpu_record_ms = r1.saturating_sub(r0) as f64 / 1e6;
+    let mut v = json!({"name": p.name, "gpu_ms": p.gpu_ms, "start_ms": p.start_ms, "cpu_record_ms": cpu_record_ms});
     if !p.scopes.is_empty() {
         v["scopes"] =
             p.scopes.iter().map(|s| json!({"name": s.name, "gpu_ms": s.gpu_ms, "start_ms": s.start_ms})).collect();

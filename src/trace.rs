@@ -1,7 +1,8 @@
 //! The Chrome trace (`--trace`; opens in Perfetto or chrome://tracing): each
 //! frame's GPU passes, and their nested scopes, at the times their
-//! timestamps were taken, on the CPU's clock beside the CPU's recording,
-//! submit and fence-wait spans (a track each for CPU and GPU). GPU stamps
+//! timestamps were taken, on the CPU's clock beside the CPU's recording
+//! (of the frame and of each pass), submit and fence-wait spans (a track
+//! each for CPU and GPU). GPU stamps
 //! are placed through VK_EXT_calibrated_timestamps where the device has it;
 //! otherwise each frame's first stamp is aligned with the start of its
 //! submit, and `otherData.clock` says so.
@@ -31,7 +32,7 @@ pub fn trace_json(frames: &[FrameTiming]) -> Value {
     let zero = placed.iter().map(|f| f.clock.record_ns.0).min().unwrap_or(0);
     let mut events = vec![
         json!({"name": "process_name", "ph": "M", "pid": PID, "args": {"name": "dirocc"}}),
-        track_name(CPU_TRACK, "CPU: record, submit, fence wait"),
+        track_name(CPU_TRACK, "CPU: record (frame, passes), submit, fence wait"),
         track_name(GPU_TRACK, "GPU: passes (timestamps)"),
     ];
     for f in &placed {
@@ -41,6 +42,9 @@ pub fn trace_json(frames: &[FrameTiming]) -> Value {
             span(name, "cpu", CPU_TRACK, us(a as f64, zero), (b.saturating_sub(a)) as f64 / 1e3, args.clone())
         };
         events.push(cpu(label("record frame"), f.clock.record_ns));
+        for p in &f.passes {
+            events.push(cpu(format!("record {}", p.name), p.cpu_record_ns));
+        }
         events.extend(f.clock.submit_ns.map(|s| cpu(label("submit frame"), s)));
         events.extend(f.clock.wait_ns.map(|w| cpu(label("fence wait frame"), w)));
         let begin = f.clock.gpu_begin_ns.expect("placed frames have a GPU time");

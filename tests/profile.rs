@@ -157,8 +157,24 @@ fn trace_gpu_spans_are_ordered_and_inside_their_frame_s_submit_to_wait_window() 
             let e = cpu.iter().find(|e| e["name"].as_str().unwrap().starts_with(prefix)).unwrap();
             (e["ts"].as_f64().unwrap(), e["ts"].as_f64().unwrap() + e["dur"].as_f64().unwrap())
         };
-        let (record, submit, wait) = (find("record"), find("submit"), find("fence wait"));
+        let (record, submit, wait) = (find("record frame"), find("submit"), find("fence wait"));
         assert!(record.1 <= submit.0 + eps && submit.1 <= wait.1 + eps, "frame {index}: CPU spans out of order");
+        // Each pass's recording, in order, inside the frame's.
+        let mut recorded_until = record.0;
+        let pass_records = cpu.iter().filter(|e| e["name"].as_str().unwrap().starts_with("record ")).count() - 1;
+        assert!(pass_records >= 5, "frame {index}: {pass_records} pass recording spans");
+        for r in cpu.iter().filter(|e| {
+            e["name"].as_str().unwrap().starts_with("record ")
+                && !e["name"].as_str().unwrap().starts_with("record frame")
+        }) {
+            let (r0, r1) = (r["ts"].as_f64().unwrap(), r["ts"].as_f64().unwrap() + r["dur"].as_f64().unwrap());
+            assert!(
+                r0 + eps >= recorded_until && r1 <= record.1 + eps,
+                "frame {index}: {} outside its frame's recording",
+                r["name"]
+            );
+            recorded_until = r1;
+        }
         let frame = of("frame");
         assert_eq!(frame.len(), 1);
         let (f0, f1) =

@@ -81,6 +81,7 @@ impl FrameResources {
                 name: p.name.clone(),
                 gpu_ms: span(p.queries),
                 start_ms: since_first(p.queries.0),
+                cpu_record_ns: p.cpu_record_ns,
                 scopes: p
                     .scopes
                     .iter()
@@ -119,6 +120,8 @@ pub struct ExecutedPass {
     pub name: String,
     pub queries: (u32, u32),
     pub scopes: Vec<(String, (u32, u32))>,
+    /// CLOCK_MONOTONIC (ns) around the pass's recording.
+    pub cpu_record_ns: (u64, u64),
 }
 
 /// The part of a recorded frame its timings are read against.
@@ -289,6 +292,7 @@ impl FrameGraph<'_> {
         let mut executed_passes = Vec::with_capacity(compiled.passes.len());
         for cp in &compiled.passes {
             let name = &self.desc.passes[cp.index].name;
+            let record_begin = monotonic_ns();
             gpu.begin_label(cmd, name);
             let begin = stamp(cmd);
             let mut scopes = Vec::new();
@@ -310,8 +314,9 @@ impl FrameGraph<'_> {
                 scopes.extend(scope.map(|(n, b)| (n, (b, stamp(cmd)))));
             }
             let end = stamp(cmd);
-            executed_passes.push(ExecutedPass { name: name.clone(), queries: (begin, end), scopes });
             gpu.end_label(cmd);
+            let cpu_record_ns = (record_begin, monotonic_ns());
+            executed_passes.push(ExecutedPass { name: name.clone(), queries: (begin, end), scopes, cpu_record_ns });
         }
         record_barriers(gpu, cmd, compiled.final_barriers.iter().map(to_vk));
 
