@@ -77,3 +77,65 @@ pub fn trace_json(frames: &[FrameTiming]) -> Value {
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::profile::{FrameClock, PassTiming, ScopeTiming};
+
+    fn frame(calibrated: bool) -> FrameTiming {
+        let scope = ScopeTiming { name: "level 1".into(), gpu_ms: 0.5, start_ms: 2.25 };
+        let pass = |name: &str, start_ms, gpu_ms, scopes| PassTiming {
+            name: name.into(),
+            gpu_ms,
+            start_ms,
+            cpu_record_ns: (1_100_000, 1_200_000),
+            scopes,
+        };
+        FrameTiming {
+            index: 7,
+            gpu_total_ms: 4.0,
+            passes: vec![pass("gbuffer", 0.0, 2.0, vec![]), pass("voxel_mips", 2.0, 2.0, vec![scope])],
+            clock: FrameClock {
+                record_ns: (1_000_000, 2_000_000),
+                submit_ns: Some((2_000_000, 2_100_000)),
+                wait_ns: Some((2_100_000, 9_000_000)),
+                gpu_begin_ns: Some(3_000_000.0),
+                calibrated,
+                max_deviation_ns: 5,
+            },
+            ..Default::default()
+        }
+    }
+
+    fn event<'a>(trace: &'a Value, name: &str) -> &'a Value {
+        trace["traceEvents"].as_array().unwrap().iter().find(|e| e["name"] == name).unwrap()
+    }
+
+    #[test]
+    fn spans_sit_at_the_frame_s_gpu_time_on_the_cpu_clock() {
+        let trace = trace_json(&[frame(true)]);
+        // Microseconds since the first recording began (1 ms).
+        assert_eq!(event(&trace, "frame 7")["ts"], 2000.0);
+        assert_eq!(event(&trace, "voxel_mips")["ts"], 4000.0);
+        assert_eq!(event(&trace, "voxel_mips/level 1")["ts"], 4250.0);
+        assert_eq!(event(&trace, "voxel_mips/level 1")["dur"], 500.0);
+        assert_eq!(event(&trace, "record frame 7")["ts"], 0.0);
+        assert_eq!(event(&trace, "fence wait frame 7")["dur"], 6900.0);
+        assert_eq!(event(&trace, "gbuffer")["tid"], GPU_TRACK);
+        assert_eq!(event(&trace, "record gbuffer")["tid"], CPU_TRACK);
+        assert_eq!(trace["otherData"]["calibrated"], true);
+        assert_eq!(trace["otherData"]["max_deviation_ns"], 5);
+    }
+
+    #[test]
+    fn without_calibration_the_trace_says_how_it_was_placed() {
+        let trace = trace_json(&[frame(false)]);
+        assert_eq!(trace["otherData"]["calibrated"], false);
+        assert!(trace["otherData"]["clock"].as_str().unwrap().starts_with("aligned"));
+        let mut host_frame = frame(true);
+        host_frame.clock.gpu_begin_ns = None;
+        let trace = trace_json(&[frame(true), host_frame]);
+        assert_eq!(trace["otherData"]["frames_left_out"], 1);
+    }
+}
