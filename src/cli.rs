@@ -13,6 +13,7 @@ use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::{profile_json, table, CameraSettings, ProfileSettings, ShaderSource};
 use crate::renderer::{DebugView, RenderSettings, Renderer, DEFAULT_SECTORS};
 use crate::scene::Scene;
+use crate::sector_cache::SectorCache;
 use crate::shaders::Shaders;
 use crate::voxel::VoxelMips;
 use clap::{Args, Parser, Subcommand};
@@ -208,6 +209,19 @@ pub struct RenderArgs {
     /// Chrome trace-event JSON of the same timestamps (opens in Perfetto).
     #[arg(long, value_name = "PATH")]
     pub trace: Option<PathBuf>,
+    /// Folder of the sector-map cache (multi): maps prefiltered once for an
+    /// environment and settings are loaded in later runs. Default:
+    /// $DIROCC_CACHE_DIR, else $XDG_CACHE_HOME/dirocc, else ~/.cache/dirocc.
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+    /// Prefilter the sector maps even when the cache holds them, and store
+    /// nothing (to time the prefilter).
+    #[arg(long)]
+    pub no_cache: bool,
+    /// Whether the cache's default folder applies: set by the command line;
+    /// a library caller caches only in a `cache_dir` it names.
+    #[arg(skip)]
+    pub default_cache: bool,
     /// Voxel grid resolution per axis (used by passes that need voxels).
     #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
     pub voxels: u32,
@@ -345,7 +359,10 @@ fn parse_vec3(s: &str) -> std::result::Result<Vec3, String> {
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command.unwrap_or_else(|| Command::Render(RenderArgs::default())) {
-        Command::Render(args) => render(&args).map(|_| ()),
+        Command::Render(mut args) => {
+            args.default_cache = true;
+            render(&args).map(|_| ())
+        }
         Command::Info(args) => info(&args),
         Command::Voxelize(args) => voxelize(&args),
         Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
@@ -466,6 +483,52 @@ pub fn create_default_folder(out: &Path, default: &str) -> Result<()> {
     }
 }
 
+impl RenderArgs {
+    /// The sector-map cache's folder, if this run uses one.
+    pub fn sector_cache(&self) -> Option<PathBuf> {
+        match (self.no_cache, &self.cache_dir) {
+            (true, _) => None,
+            (false, Some(dir)) => Some(dir.clone()),
+            (false, None) => self.default_cache.then(SectorCache::default_dir).flatten(),
+        }
+    }
+}
+
+/// Loads the sector maps from `cache` when it holds this run's; an entry
+/// that cannot be used is reported and prefiltered anew.
+fn load_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<bool> {
+    let (Some(key), Some(texels)) = (r.sector_maps_key(), r.sector_maps_texels()) else { return Ok(false) };
+    match cache.load(&key, texels) {
+        Ok(Some(maps)) => {
+            let path = cache.path(&key).display().to_string();
+            r.load_sector_maps(&maps, &path)?;
+            eprintln!("sector maps loaded from cache {path}");
+            Ok(true)
+        }
+        Ok(None) => {
+            // Progress for a one-off step of seconds on a software device.
+            eprintln!("prefiltering the sector maps in the first frame (once per environment and settings; cached)");
+            Ok(false)
+        }
+        Err(e) => {
+            log::warn!("{e}; prefiltering instead");
+            Ok(false)
+        }
+    }
+}
+
+/// Stores the maps the first frame prefiltered. A cache that cannot be
+/// written costs the next run a prefilter, not this run its image.
+fn store_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<()> {
+    let Some(key) = r.sector_maps_key() else { return Ok(()) };
+    let Some(maps) = r.read_sector_maps()? else { return Ok(()) };
+    match cache.store(&key, &maps) {
+        Ok(path) => eprintln!("sector maps cached as {}", path.display()),
+        Err(e) => log::warn!("{e}; the next run prefilters again"),
+    }
+    Ok(())
+}
+
 /// Renders `args.frames` frames, writes the image and the requested reports.
 /// Returns the renderer so callers (tests) can inspect timings and images.
 pub fn render(args: &RenderArgs) -> Result<Renderer> {
@@ -486,9 +549,17 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         args.height,
         args.frames
     );
+    let cache = args.sector_cache().map(SectorCache::new);
+    let cached = match &cache {
+        Some(c) => load_cached_maps(c, &mut r)?,
+        None => false,
+    };
     let total = args.warmup + args.frames;
     for i in 0..total {
         r.render_frame(i + 1 == total)?;
+    }
+    if let (Some(c), false) = (&cache, cached) {
+        store_cached_maps(c, &mut r)?;
     }
     let images = r.read_images()?;
     for t in &mut r.timings {

@@ -72,6 +72,8 @@ pub mod renderer;
 #[doc(hidden)]
 pub mod scene;
 mod scene_gpu;
+#[doc(hidden)]
+pub mod sector_cache;
 mod shader_compile;
 #[doc(hidden)]
 pub mod shaders;

@@ -82,7 +82,8 @@ pub fn source_hash(dir: &Path) -> Result<String, String> {
     Ok(format!("fnv1a64:{:016x}", h.0))
 }
 
-struct Fnv1a(u64);
+/// FNV-1a, 64 bits: content keys (shader sources, the sector-map cache).
+pub(crate) struct Fnv1a(pub u64);
 
 impl Default for Fnv1a {
     fn default() -> Self {
@@ -91,7 +92,7 @@ impl Default for Fnv1a {
 }
 
 impl Fnv1a {
-    fn write(&mut self, bytes: &[u8]) {
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
         for b in bytes {
             self.0 = (self.0 ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
         }

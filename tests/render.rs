@@ -379,3 +379,54 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     let (_, culled) = run_with(Method::Multi, "sky", 1, 0, 1).remove(0);
     assert!(culled.iter().any(|c| c.0 == "light_extract" && c.1.contains("off")), "{culled:?}");
 }
+
+#[test]
+fn sector_maps_are_cached_by_content_and_a_damaged_entry_is_prefiltered_anew() {
+    let _l = common::lock();
+    let dir = common::temp_path("sector-cache");
+    let _ = std::fs::remove_dir_all(&dir);
+    // (passes that ran in frame 0, env_sectors' reason if left out, HDR image)
+    let run = |cache: bool, env: &str| {
+        let mut args = small_args("cached.png");
+        args.method = dirocc::occlusion::Method::Multi;
+        args.voxels = 32;
+        args.cache_dir = Some(dir.clone());
+        args.no_cache = !cache;
+        args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));
+        let mut r = render(&args).unwrap();
+        common::assert_no_validation_messages(&r.gpu);
+        let f = &r.timings[0];
+        let ran: Vec<String> = f.passes.iter().map(|p| p.name.clone()).collect();
+        let why = f.culled.iter().find(|c| c.name == "env_sectors").map(|c| c.reason.clone());
+        let img = r.read_images().unwrap();
+        common::assert_all_finite(&img.hdr);
+        (ran, why, img.hdr)
+    };
+    let entries = || std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
+    // --no-cache prefilters and stores nothing.
+    let (ran, _, fresh) = run(false, "sky");
+    assert!(ran.iter().any(|p| p == "env_sectors") && entries() == 0, "{ran:?}");
+    // The first cached run prefilters and stores; the second loads, says
+    // from where, and renders the same image bit for bit.
+    let (ran, _, first) = run(true, "sky");
+    assert!(ran.iter().any(|p| p == "env_sectors") && entries() == 1, "{ran:?}");
+    let (ran, why, second) = run(true, "sky");
+    let why = why.unwrap_or_default();
+    assert!(!ran.iter().any(|p| p == "env_sectors" || p == "light_extract"), "{ran:?}");
+    assert!(why.starts_with("loaded from cache") && why.contains(dir.to_str().unwrap()), "{why}");
+    assert!(fresh == first && first == second, "cached maps change the image");
+    // Another environment is another key.
+    let (ran, _, _) = run(true, "city");
+    assert!(ran.iter().any(|p| p == "env_sectors") && entries() == 2, "{ran:?}");
+    // A damaged entry is refused (a warning) and prefiltered anew.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let last = bytes.len() - 1;
+        bytes[last] ^= 0x40;
+        std::fs::write(&path, bytes).unwrap();
+    }
+    let (ran, _, again) = run(true, "sky");
+    assert!(ran.iter().any(|p| p == "env_sectors"), "{ran:?}");
+    assert!(again == fresh);
+}

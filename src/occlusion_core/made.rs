@@ -68,9 +68,15 @@ impl Made {
     pub(crate) fn ran(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
         for p in Product::ALL {
             if passes.iter().any(|pass| pass.name == p.pass()) {
-                self.made[p as usize] = Some((self.version(p), index));
+                self.made_in(p, index);
             }
         }
+    }
+
+    /// Marks `p` made for the current inputs in frame `index` (or, for
+    /// products a host loads, before it).
+    pub(crate) fn made_in(&mut self, p: Product, index: u64) {
+        self.made[p as usize] = Some((self.version(p), index));
     }
 
     /// Forgets `p` (its image was replaced).

@@ -10,6 +10,7 @@
 
 mod host;
 mod made;
+mod maps_io;
 mod wiring;
 
 pub use crate::gpu::HostDevice;
@@ -199,6 +200,9 @@ struct SectorMaps {
     /// The environment they integrate: the residual `light_extract` writes
     /// when lights were extracted (else the original's tables are used).
     residual: Option<Residual>,
+    /// Where the current maps came from when a host loaded them
+    /// (`load_sector_maps`) instead of the prefilter making them.
+    loaded_from: Option<String>,
 }
 
 /// What `lighting_for` derives from an environment, applied only once all
@@ -238,6 +242,11 @@ pub struct OcclusionCore {
     sector_maps: Option<SectorMaps>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and prefiltered.
     cone_table: ConeTable,
+    sector_layout: SectorLayout,
+    /// What the sector-map key (`sector_maps_key`) is made of beyond the
+    /// settings: the shader sources and the environment's content.
+    shader_hash: String,
+    env_digest: u64,
     lights: Vec<Light>,
     light_table: LightTable,
     /// Why lights were (not) extracted.
@@ -335,10 +344,14 @@ impl OcclusionCore {
                     image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
                     in_use: false,
                     residual: None,
+                    loaded_from: None,
                 }),
                 _ => None,
             },
             cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
+            sector_layout: layout,
+            shader_hash: shaders.source_hash().to_string(),
+            env_digest: maps_io::env_digest(env),
             lights: Vec::new(),
             light_table: LightTable::upload(gpu, &[])?,
             light_reason: String::new(),
@@ -388,6 +401,7 @@ impl OcclusionCore {
             }
             m.in_use = lighting.uses_maps;
             m.residual = lighting.residual;
+            m.loaded_from = None;
         }
         self.made.forget(Product::SectorMaps);
         self.light_reason = lighting.reason;
@@ -402,6 +416,7 @@ impl OcclusionCore {
         let gpu_env = EnvGpu::upload(&self.gpu, env)?;
         let lighting = self.lighting_for(env)?;
         self.env = gpu_env;
+        self.env_digest = maps_io::env_digest(env);
         self.made.env_version += 1;
         self.apply(lighting);
         Ok(())

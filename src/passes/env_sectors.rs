@@ -60,7 +60,11 @@ impl EnvSectorsPass {
     /// N stacked tiles of `size`.
     pub fn create_maps(gpu: &Gpu, sectors: u32, size: [u32; 2]) -> Result<Image> {
         check_map_size(size)?;
-        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
+        // TRANSFER_SRC/DST: read back, and loaded by a host that cached them.
+        let usage = vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC
+            | vk::ImageUsageFlags::TRANSFER_DST;
         let [w, h] = size;
         Image::new(gpu, "sector maps", ImageDesc::d2(vk::Format::R32G32B32A32_SFLOAT, w, h * sectors, usage))
     }

@@ -240,6 +240,28 @@ impl Renderer {
         self.core.sample_sector_maps(shaders, normals)
     }
 
+    /// The sector maps' content key (`OcclusionCore::sector_maps_key`) and
+    /// texel count; None where the resolve reads the classic map.
+    pub fn sector_maps_key(&self) -> Option<String> {
+        self.core.sector_maps_key()
+    }
+
+    pub fn sector_maps_texels(&self) -> Option<usize> {
+        self.core.sector_maps_texels()
+    }
+
+    /// Loads the sector maps instead of prefiltering them (see the core's).
+    pub fn load_sector_maps(&mut self, texels: &[[f32; 4]], source: &str) -> Result<()> {
+        self.wait_all()?;
+        self.core.load_sector_maps(texels, source)
+    }
+
+    /// The sector maps a rendered frame made, read back.
+    pub fn read_sector_maps(&mut self) -> Result<Option<Vec<[f32; 4]>>> {
+        self.wait_all()?;
+        self.core.read_sector_maps()
+    }
+
     /// Builds this frame's graph. `readback` adds the copy of the HDR and
     /// display images for the CPU.
     fn build(&self, readback: bool) -> Result<FrameGraph<'_>> {

@@ -1,0 +1,115 @@
+//! The sector maps as a host may keep them between runs: a content key of
+//! everything they are a function of, a load that stands in for the
+//! prefilter, and a readback once a frame made them. The CLI host keeps
+//! them in a disk cache (`crate::sector_cache`); the core itself never
+//! touches files.
+
+use super::made::Product;
+use super::OcclusionCore;
+use crate::env::EnvMap;
+use crate::error::{Error, Result};
+use crate::gpu::{upload_image, vk, Buffer, MemoryLocation};
+use crate::graph::{Access, FrameGraph, Stage, SubState};
+use crate::shader_compile::Fnv1a;
+
+/// Digest of a map's size and texels: the part of the key that identifies
+/// the environment by content, not by name.
+pub(crate) fn env_digest(env: &EnvMap) -> u64 {
+    let mut h = Fnv1a::default();
+    h.write(&env.width.to_le_bytes());
+    h.write(&env.height.to_le_bytes());
+    h.write(bytemuck::cast_slice(&env.texels));
+    h.0
+}
+
+/// The graph's name of the maps image.
+const MAPS: &str = "sector_maps";
+
+impl OcclusionCore {
+    /// A key that changes whenever the sector maps would: the environment's
+    /// texels, the lights cut out of it, the cone set and sector layout,
+    /// the map size, the shader sources, the device and driver, and the
+    /// build. None when the resolve reads the classic map instead.
+    pub fn sector_maps_key(&self) -> Option<String> {
+        self.sector_maps.as_ref().filter(|m| m.in_use)?;
+        let info = &self.gpu.info;
+        let build = match crate::provenance::GIT_DIRTY {
+            "false" => String::new(),
+            // Uncommitted code: the commit says too little, the binary more.
+            _ => std::env::current_exe()
+                .and_then(std::fs::metadata)
+                .map(|md| format!(" exe {} bytes {:?}", md.len(), md.modified().ok()))
+                .unwrap_or_default(),
+        };
+        let text = format!(
+            "dirocc {} {}{build}; shaders {}; device {} driver {} {}; cones {:?}; sectors {}; map {:?}; env {:016x}; lights {:?}",
+            env!("CARGO_PKG_VERSION"),
+            crate::provenance::GIT_COMMIT,
+            self.shader_hash,
+            info.name,
+            info.driver_version,
+            info.driver_info,
+            self.sector_layout.sector_of_cone,
+            self.sector_layout.sectors,
+            self.settings.sector_map,
+            self.env_digest,
+            self.lights,
+        );
+        let mut h = Fnv1a::default();
+        h.write(text.as_bytes());
+        Some(format!("{:016x}", h.0))
+    }
+
+    /// Texels (RGBA f32) of the sector maps: N tiles of the map size.
+    pub fn sector_maps_texels(&self) -> Option<usize> {
+        self.sector_maps.as_ref().filter(|m| m.in_use)?;
+        let [w, h] = self.settings.sector_map;
+        Some((w * h) as usize * self.settings.sectors)
+    }
+
+    /// Stands the maps in for the prefilter: the next frames read these
+    /// texels (as `read_sector_maps` returned them for the same key) and
+    /// leave out `light_extract` and `env_sectors`, saying "loaded from
+    /// `source`". No frame of this core may be in flight.
+    pub fn load_sector_maps(&mut self, texels: &[[f32; 4]], source: &str) -> Result<()> {
+        let want = self.sector_maps_texels();
+        let m = self.sector_maps.as_mut().filter(|m| m.in_use);
+        let (Some(m), Some(want)) = (m, want) else {
+            return Err(Error::Invalid("this core reads no sector maps".into()));
+        };
+        if texels.len() != want {
+            return Err(Error::Invalid(format!("{source}: {} texels where the maps have {want}", texels.len())));
+        }
+        if let Some(bad) = texels.iter().position(|t| t.iter().any(|v| !v.is_finite() || *v < 0.0)) {
+            return Err(Error::Invalid(format!("{source}: texel {bad} is {:?}", texels[bad])));
+        }
+        upload_image(&self.gpu, &m.image, bytemuck::cast_slice(texels))?;
+        self.states.0.insert(MAPS.into(), vec![SubState::READY]);
+        m.loaded_from = Some(source.to_string());
+        self.made.made_in(Product::SectorMaps, self.frame_index);
+        Ok(())
+    }
+
+    /// The maps a completed frame made (None where the resolve reads the
+    /// classic map). A one-off copy; no frame may be in flight.
+    pub fn read_sector_maps(&mut self) -> Result<Option<Vec<[f32; 4]>>> {
+        let Some(texels) = self.sector_maps_texels() else { return Ok(None) };
+        if self.made.fresh(Product::SectorMaps).is_none() {
+            return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
+        }
+        let m = self.sector_maps.as_ref().expect("in use");
+        let bytes = texels as u64 * 16;
+        let usage = vk::BufferUsageFlags::TRANSFER_DST;
+        let buffer = Buffer::new(&self.gpu, "sector maps readback", bytes, usage, MemoryLocation::GpuToCpu)?;
+        let mut g = FrameGraph::new();
+        let maps = g.import_image(MAPS, &m.image, self.states.import(MAPS));
+        let copy = crate::passes::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
+        let none = crate::graph::ResourceStates::default();
+        crate::passes::readback::add(&mut g, &none, vec![copy]);
+        g.release(maps, Access::Sampled(Stage::Compute));
+        g.run_once(&self.gpu)?;
+        // Back where the resolve reads it; the copy wrote nothing.
+        self.states.0.insert(MAPS.into(), vec![SubState::READY]);
+        Ok(Some(bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec()))
+    }
+}
