@@ -37,7 +37,10 @@ shared uint fine_queue[FINE_QUEUE];
 shared uint coarse_queued;
 shared uint fine_queued;
 // Per sector and lane: each lane adds only to its own slots. With the
-// queues, 2 + 4 + 9 KiB: under the 16 KiB every Vulkan device has.
+// queues 2 + 4 + 9 KiB, or 2 + 4 + 12 where a driver pads vec3 to 16
+// bytes: within the 32 KiB of lavapipe and of desktop GPUs, above the 16
+// KiB Vulkan guarantees. (Plain float slots, exactly 9 KiB, measured
+// slower on llvmpipe.)
 shared vec3 partial[MAX_SECTORS * SECTOR_GROUP];
 
 uint nearest_cone(vec3 local) {
