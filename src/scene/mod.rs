@@ -4,6 +4,7 @@
 //! World space is right-handed, +Y up, metres (glTF).
 
 mod aabb;
+pub mod animation;
 mod gltf_load;
 mod mesh;
 pub mod procedural;
