@@ -10,6 +10,7 @@ use crate::occlusion::visibility_tiles;
 use crate::occlusion_core::CaptureItem;
 use crate::passes::readback::{halves_to_rgb, halves_to_rgba};
 use crate::voxel::{VoxelGrid, VoxelMips};
+use glam::DVec3;
 
 /// What the final frame's readback holds.
 pub struct FrameImages {
@@ -54,6 +55,32 @@ impl TraceCapture {
             None => VoxelPyramid::from_unorm(self.grid.resolution, &self.voxel_levels),
         }
     }
+
+    /// World position and unit normal of trace pixel `p` (None: background).
+    pub fn trace_point(&self, p: [u32; 2]) -> Option<(DVec3, DVec3)> {
+        let i = (p[1] * self.trace_size[0] + p[0]) as usize;
+        let [x, y, z, w] = self.trace_position[i];
+        if w < 0.5 {
+            return None;
+        }
+        let nw = self.trace_normal[i];
+        let n = DVec3::new(nw[0] as f64, nw[1] as f64, nw[2] as f64).normalize();
+        Some((DVec3::new(x as f64, y as f64, z as f64), n))
+    }
+
+    /// Visibility tile `tile` at trace pixel `p`.
+    pub fn trace_tile(&self, tile: u32, p: [u32; 2]) -> [f32; 4] {
+        tile_at(&self.trace_visibility, self.trace_size, tile, p)
+    }
+
+    /// Full-resolution visibility tile `tile` at pixel `p` of a `size` frame.
+    pub fn tile(&self, size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
+        tile_at(&self.visibility, size, tile, p)
+    }
+}
+
+fn tile_at(vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
+    vis[((p[1] + tile * size[1]) * size[0] + p[0]) as usize]
 }
 
 /// The G-buffer of the last captured frame (`settings.capture`, any method):

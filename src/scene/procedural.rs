@@ -207,3 +207,26 @@ pub fn generated(triangles: usize) -> Scene {
     }
     scene
 }
+
+/// A scene of meshes, each placed once by its transform, white: how tests
+/// and the hard cases build the geometry they reason about.
+pub fn scene_of(name: &str, parts: Vec<(Mesh, Mat4)>) -> Scene {
+    let mut scene = Scene { name: name.into(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    for (mesh, transform) in parts {
+        scene.instances.push(Instance {
+            name: mesh.name.clone(),
+            mesh: scene.meshes.len(),
+            transform,
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(mesh);
+    }
+    scene
+}
+
+/// Unconnected triangles as one mesh at the origin.
+pub fn triangle_soup(name: &str, triangles: &[[Vec3; 3]]) -> Scene {
+    let positions: Vec<[f32; 3]> = triangles.iter().flat_map(|t| t.map(|p| p.to_array())).collect();
+    let indices = (0..positions.len() as u32).collect();
+    scene_of(name, vec![(Mesh::new(name, positions, indices), Mat4::IDENTITY)])
+}

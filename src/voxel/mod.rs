@@ -11,6 +11,7 @@
 //! Image texel (x, y, z) of the 3D image is voxel (i, j, k) = (x, y, z);
 //! `.npy` exports are indexed `[z][y][x]`.
 
+pub mod compare;
 pub mod directional;
 pub mod reference;
 pub mod run;

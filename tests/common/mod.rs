@@ -31,21 +31,7 @@ pub fn assert_all_finite(pixels: &[[f32; 4]]) {
 
 /// Deterministic unit vectors (xorshift), spread over the sphere.
 pub fn random_normals(count: usize, seed: u64) -> Vec<glam::DVec3> {
-    let mut s = seed.max(1);
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..count)
-        .map(|_| {
-            let z = 2.0 * next() - 1.0;
-            let phi = 2.0 * std::f64::consts::PI * next();
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            glam::DVec3::new(r * phi.cos(), r * phi.sin(), z)
-        })
-        .collect()
+    dirocc::hemisphere::spread_normals(count, seed)
 }
 
 pub fn temp_path(name: &str) -> std::path::PathBuf {
@@ -62,16 +48,6 @@ pub fn env_asset(name: &str) -> dirocc::env::EnvMap {
 
 /// A scene of meshes, each placed once at a translation, white.
 pub fn scene_of(parts: Vec<(dirocc::scene::Mesh, glam::Vec3)>) -> dirocc::scene::Scene {
-    use dirocc::scene::{Instance, Scene};
-    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
-    for (mesh, at) in parts {
-        scene.instances.push(Instance {
-            name: mesh.name.clone(),
-            mesh: scene.meshes.len(),
-            transform: glam::Mat4::from_translation(at),
-            base_color: [1.0; 4],
-        });
-        scene.meshes.push(mesh);
-    }
-    scene
+    let parts = parts.into_iter().map(|(m, at)| (m, glam::Mat4::from_translation(at))).collect();
+    dirocc::scene::procedural::scene_of("test", parts)
 }
