@@ -57,6 +57,11 @@ pub enum Command {
     /// Per-pass median ratios of profiles against the first (B/A), with
     /// the passes only one has and the settings and provenance that differ.
     ProfileDiff(crate::profile_diff::ProfileDiffArgs),
+    /// Run the hard-case suite (docs/hard_cases.md: the voxelizer, the
+    /// tangent frame, the prefilters, the tracer, the upsample and the
+    /// lights at their hardest inputs, each against an analytic value or
+    /// its CPU twin) and print the table; exits 1 if any case fails.
+    Selftest(SelftestArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -83,6 +88,16 @@ pub struct VoxelizeArgs {
     /// Write the exact CPU reference (f64 triangle/box overlap) instead.
     #[arg(long)]
     pub reference: bool,
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SelftestArgs {
+    /// Only the cases whose "area: name" contains this text.
+    #[arg(long, value_name = "TEXT")]
+    pub only: Option<String>,
+    /// With --validate, a validation message fails the case it came in.
     #[command(flatten)]
     pub gpu: DeviceArgs,
 }
@@ -353,6 +368,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Decompose(args) => crate::accuracy::decompose_cmd::run(&args),
         Command::Sweep(args) => crate::accuracy::sweep::run(&args),
         Command::ProfileDiff(args) => print_stdout(&crate::profile_diff::run(&args)?),
+        Command::Selftest(args) => selftest(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -597,6 +613,36 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+fn selftest(args: &SelftestArgs) -> Result<()> {
+    use crate::hard_cases::{all, run, table, Ctx};
+    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+    println!(
+        "device: {} ({}); validation {}",
+        gpu.info.name,
+        gpu.info.driver_info,
+        if args.gpu.validate { "on" } else { "off" }
+    );
+    let ctx = Ctx::new(gpu, Shaders::embedded());
+    let t0 = std::time::Instant::now();
+    let cases: Vec<_> = all()
+        .into_iter()
+        .filter(|c| args.only.as_ref().map_or(true, |o| format!("{}: {}", c.area, c.name).contains(o.as_str())))
+        .collect();
+    if cases.is_empty() {
+        return Err(Error::Invalid(format!("--only {:?}: no hard case matches", args.only.as_deref().unwrap_or(""))));
+    }
+    let results: Vec<_> = cases.iter().map(|c| run(&ctx, c)).collect();
+    print_stdout(&table(&results))?;
+    let failed: Vec<String> =
+        results.iter().filter(|r| !r.passed()).map(|r| format!("{}: {}", r.area, r.name)).collect();
+    println!("{} cases, {} failed, {:.1} s", results.len(), failed.len(), t0.elapsed().as_secs_f64());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!("{} of {} hard cases failed: {}", failed.len(), results.len(), failed.join("; "))))
+    }
 }
 
 fn info(args: &DeviceArgs) -> Result<()> {

@@ -45,6 +45,8 @@ pub mod gpu;
 #[doc(hidden)]
 pub mod graph;
 #[doc(hidden)]
+pub mod hard_cases;
+#[doc(hidden)]
 pub mod hemisphere;
 #[doc(hidden)]
 pub mod npy;

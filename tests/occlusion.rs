@@ -1,6 +1,8 @@
 //! Directional occlusion end to end (lavapipe, validation on): the cone
-//! tracer against analytic cases and against its CPU twin, the upsample's
-//! hard cases, and the methods against each other.
+//! tracer against analytic cases and against its CPU twin, and the methods
+//! against each other. The tracer's and the upsample's hard cases (grazing
+//! normals, voxel-plane faces, a closed room, an empty scene, depth edges,
+//! one-pixel features) are in the hard-case suite, src/hard_cases/.
 
 mod common;
 
@@ -13,10 +15,10 @@ use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, uv_sphere, Facing};
-use dirocc::scene::{Instance, Scene};
+use dirocc::scene::Scene;
 use dirocc::shaders::Shaders;
 use dirocc::voxel::VoxelMips;
-use glam::{DVec3, Mat4, Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 
 fn camera(eye: Vec3, target: Vec3) -> Camera {
     Camera { eye, target, up: Vec3::Y, fov_y_deg: 45.0 }
@@ -51,22 +53,6 @@ fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels:
     s.sectors = sectors;
     s.voxels = voxels;
     s
-}
-
-/// World position and unit normal of trace pixel `p` (None: background).
-fn trace_position(c: &TraceCapture, p: [u32; 2]) -> Option<(DVec3, DVec3)> {
-    let i = (p[1] * c.trace_size[0] + p[0]) as usize;
-    let [x, y, z, w] = c.trace_position[i];
-    if w < 0.5 {
-        return None;
-    }
-    let nw = c.trace_normal[i];
-    let n = DVec3::new(nw[0] as f64, nw[1] as f64, nw[2] as f64).normalize();
-    Some((DVec3::new(x as f64, y as f64, z as f64), n))
-}
-
-fn tile(vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
-    vis[((p[1] + tile * size[1]) * size[0] + p[0]) as usize]
 }
 
 /// Uniform sky, one convex object: nothing occludes, so V_i = 1 and every
@@ -127,29 +113,6 @@ fn furnace_every_method_on_a_convex_object() {
     common::assert_no_validation_messages(&gpu);
 }
 
-/// A closed room seen from inside: every cone ends in a wall.
-#[test]
-fn closed_box_is_dark() {
-    let _l = common::lock();
-    // Walls ~3 voxels thick (nested shells), so that at least the finest
-    // samples see solid occupancy.
-    let shells =
-        (0..6).map(|k| (box_mesh("room", Vec3::ZERO, Vec3::splat(1.0 + 0.02 * k as f32), Facing::Inward), Vec3::ZERO));
-    let scene = scene_of(shells.collect());
-    let env = EnvMap::constant(64, 32, [1.0; 3]);
-    let cam = camera(Vec3::new(0.5, 0.3, 0.6), Vec3::new(-0.8, -0.6, -0.9));
-    for method in [Method::Ao, Method::Multi] {
-        let f = render_with(&scene, &env, settings([96, 64], cam, method, 5, 64));
-        let geometry: Vec<&[f32; 4]> = f.images.hdr.iter().filter(|p| p[3] == 1.0).collect();
-        assert_eq!(geometry.len(), 96 * 64, "the camera sees only walls");
-        let max = geometry.iter().flat_map(|p| p[..3].iter()).fold(0.0f32, |m, v| m.max(*v));
-        let mean = geometry.iter().map(|p| p[0] as f64).sum::<f64>() / geometry.len() as f64;
-        println!("closed box {method:?}: E/(πL) max {max:.4}, mean {mean:.4}");
-        // Measured 0.075 (density model, σ = 0.5): see TraceParams::density.
-        assert!(max <= 0.1, "{method:?}: closed box lets in {max} of the sky");
-    }
-}
-
 /// A floor beside a tall wall under a uniform sky: the wall hides exactly
 /// the half of the hemisphere facing it (an infinite wall does so at any
 /// distance), so AO = 1/2 and E = πL/2.
@@ -168,11 +131,11 @@ fn wall_foot_is_half_occluded() {
     let (mut sum, mut count, mut worst) = (0.0, 0, 0.0f64);
     for y in 0..c.trace_size[1] {
         for x in 0..c.trace_size[0] {
-            let Some((p, n)) = trace_position(c, [x, y]) else { continue };
+            let Some((p, n)) = c.trace_point([x, y]) else { continue };
             // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
             let d = (p.z - 0.02) / vs;
             if n.y > 0.99 && p.y.abs() < 1e-3 && (4.0..12.0).contains(&d) && p.x.abs() < 2.0 {
-                let ao = tile(&c.trace_visibility, c.trace_size, 0, [x, y])[0] as f64;
+                let ao = c.trace_tile(0, [x, y])[0] as f64;
                 sum += ao;
                 count += 1;
                 worst = worst.max((ao - 0.5).abs());
@@ -242,17 +205,17 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         seed ^= seed >> 7;
         seed ^= seed << 17;
         let p = [(seed % c.trace_size[0] as u64) as u32, ((seed >> 20) % c.trace_size[1] as u64) as u32];
-        let Some((world, n)) = trace_position(&c, p) else { continue };
+        let Some((world, n)) = c.trace_point(p) else { continue };
         let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &lights);
-        let t0 = tile(&c.trace_visibility, c.trace_size, 0, p);
+        let t0 = c.trace_tile(0, p);
         let mut gpu_values = vec![t0[0] as f64];
         let mut cpu_values = vec![cpu.ao];
         for i in 0..sectors {
-            gpu_values.push(tile(&c.trace_visibility, c.trace_size, 1 + i as u32 / 4, p)[i % 4] as f64);
+            gpu_values.push(c.trace_tile(1 + i as u32 / 4, p)[i % 4] as f64);
             cpu_values.push(cpu.sectors[i]);
         }
         for (l, v) in cpu.lights.iter().enumerate() {
-            gpu_values.push(tile(&c.trace_visibility, c.trace_size, 1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
+            gpu_values.push(c.trace_tile(1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
             cpu_values.push(*v);
         }
         for (k, (g, e)) in gpu_values.iter().zip(&cpu_values).enumerate() {
@@ -320,84 +283,6 @@ fn gpu_cone_trace_matches_cpu_reference_full_resolution() {
     gpu_matches_cpu(1, 5, "city", VoxelMips::Isotropic, 0.5);
 }
 
-/// The upsample never invents a value: each full pixel's visibility lies
-/// within its 2×2 trace samples', and where one sample alone matches its
-/// depth (silhouettes, single-pixel features) it takes that sample's value.
-#[test]
-fn upsample_respects_depth_edges_and_thin_features() {
-    let _l = common::lock();
-    let mut scene = Scene::default_scene();
-    // Poles a few millimetres thick (under a full pixel at this size),
-    // planted through the floor (their lowest cones start inside geometry).
-    for k in 0..5 {
-        let pole = box_mesh("pole", Vec3::new(0.0, 0.4, 0.0), Vec3::new(0.004, 0.5, 0.004), Facing::Outward);
-        scene.instances.push(Instance {
-            name: "pole".into(),
-            mesh: scene.meshes.len(),
-            transform: Mat4::from_translation(Vec3::new(-0.6 + 0.35 * k as f32, 0.0, 1.9)),
-            base_color: [1.0; 4],
-        });
-        scene.meshes.push(pole);
-    }
-    let env = EnvMap::constant(64, 32, [1.0; 3]);
-    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
-    let size = [160, 90];
-    let f = render_with(&scene, &env, settings(size, cam, Method::Ao, 1, 64));
-    let c = f.capture.as_ref().unwrap();
-    let positions: Vec<Option<(DVec3, DVec3)>> = (0..c.trace_size[0] * c.trace_size[1])
-        .map(|i| trace_position(c, [i % c.trace_size[0], i / c.trace_size[0]]))
-        .collect();
-    let eye = cam.eye.as_dvec3();
-    let (mut inside, mut edges, mut single) = (0, 0, 0);
-    for y in 0..size[1] {
-        for x in 0..size[0] {
-            let v = c.visibility[(y * size[0] + x) as usize][0];
-            let hdr = f.images.hdr[(y * size[0] + x) as usize];
-            if hdr[3] == 0.0 {
-                assert_eq!(v, 1.0, "background pixel {x},{y}");
-                continue;
-            }
-            let u = [(x as f64 + 0.5) / 2.0 - 0.5, (y as f64 + 0.5) / 2.0 - 0.5];
-            let i0 = [u[0].floor() as i64, u[1].floor() as i64];
-            let mut taps = Vec::new();
-            for o in 0..4 {
-                let s = [
-                    (i0[0] + (o & 1)).clamp(0, c.trace_size[0] as i64 - 1) as u32,
-                    (i0[1] + (o >> 1)).clamp(0, c.trace_size[1] as i64 - 1) as u32,
-                ];
-                if let Some((p, _)) = positions[(s[1] * c.trace_size[0] + s[0]) as usize] {
-                    taps.push(((p - eye).length(), tile(&c.trace_visibility, c.trace_size, 0, s)[0]));
-                }
-            }
-            assert!(!taps.is_empty(), "geometry pixel {x},{y} without a geometry trace sample");
-            let lo = taps.iter().map(|t| t.1).fold(f32::MAX, f32::min);
-            let hi = taps.iter().map(|t| t.1).fold(f32::MIN, f32::max);
-            assert!(v >= lo - 1e-3 && v <= hi + 1e-3, "pixel {x},{y}: {v} outside the taps' [{lo}, {hi}]");
-            inside += 1;
-            let pq = c.position[(y * size[0] + x) as usize];
-            let d = (DVec3::new(pq[0] as f64, pq[1] as f64, pq[2] as f64) - eye).length();
-            let matching: Vec<_> = taps.iter().filter(|t| (t.0 - d).abs() < 0.01 * d).collect();
-            let others_far = taps.iter().all(|t| (t.0 - d).abs() < 0.01 * d || (t.0 - d).abs() > 0.2 * d);
-            if taps.iter().any(|t| (t.0 - d).abs() > 0.2 * d) {
-                edges += 1;
-                // A pixel matching one tap's depth alone takes that tap's value.
-                if matching.len() == 1 && others_far {
-                    single += 1;
-                    assert!(
-                        (v - matching[0].1).abs() <= 2e-3,
-                        "edge pixel {x},{y}: {v} vs its depth match {}",
-                        matching[0].1
-                    );
-                }
-            }
-        }
-    }
-    println!(
-        "upsample: {inside} geometry pixels within their taps, {edges} at depth edges, {single} single-match checks"
-    );
-    assert!(edges > 50 && single >= 10, "too few edges ({edges}) or single matches ({single}) to test");
-}
-
 /// Trace-scale 1: the tracer reads the G-buffer and there is no upsample.
 /// At this scale the full-resolution visibility and the trace capture are
 /// one image, so comparing them could not fail; instead the visibility the
@@ -427,9 +312,9 @@ fn full_resolution_trace_has_no_upsample() {
     let (mut checked, mut occluded, mut worst) = (0, 0, 0.0f64);
     for y in (0..size[1]).step_by(3) {
         for x in (0..size[0]).step_by(3) {
-            let Some((world, n)) = trace_position(&c, [x, y]) else { continue };
+            let Some((world, n)) = c.trace_point([x, y]) else { continue };
             let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &[]);
-            let shown = tile(&c.visibility, size, 0, [x, y]);
+            let shown = c.tile(size, 0, [x, y]);
             worst = worst.max((shown[0] as f64 - cpu.ao).abs());
             let bent = DVec3::new(shown[1] as f64, shown[2] as f64, shown[3] as f64);
             assert!(bent.dot(cpu.bent) > 0.999, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);

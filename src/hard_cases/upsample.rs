@@ -1,0 +1,134 @@
+//! The depth-aware upsample (`upsample.comp`) at depth edges and on
+//! features one pixel wide: it never invents a value (each full pixel's
+//! visibility lies within its 2×2 trace samples'), and where one sample
+//! alone matches the pixel's depth it takes that sample's value.
+
+use super::traced::{render, settings, Traced};
+use super::{Case, Check, Ctx};
+use crate::env::EnvMap;
+use crate::error::Result;
+use crate::occlusion::Method;
+use crate::scene::procedural::{box_mesh, Facing};
+use crate::scene::{Instance, Scene};
+use glam::{DVec3, Mat4, Vec3};
+
+const AREA: &str = "upsample";
+const SIZE: [u32; 2] = [160, 90];
+/// Pole centres (x; all at z = 1.9) and half-width: a few millimetres,
+/// under a full-resolution pixel from the camera.
+const POLES: [f32; 5] = [-0.6, -0.25, 0.1, 0.45, 0.8];
+const POLE_HALF: f32 = 0.004;
+const POLE_Z: f32 = 1.9;
+
+pub fn cases() -> Vec<Case> {
+    vec![
+        Case::new(AREA, "depth edges", |c| Ok(stats(c)?.edges.clone())),
+        Case::new(AREA, "one-pixel features (poles)", |c| Ok(stats(c)?.poles.clone())),
+    ]
+}
+
+/// The default scene with thin poles planted through its floor.
+fn scene() -> Scene {
+    let mut scene = Scene::default_scene();
+    for x in POLES {
+        let pole = box_mesh("pole", Vec3::new(0.0, 0.4, 0.0), Vec3::new(POLE_HALF, 0.5, POLE_HALF), Facing::Outward);
+        scene.instances.push(Instance {
+            name: "pole".into(),
+            mesh: scene.meshes.len(),
+            transform: Mat4::from_translation(Vec3::new(x, 0.0, POLE_Z)),
+            base_color: [1.0; 4],
+        });
+        scene.meshes.push(pole);
+    }
+    scene
+}
+
+struct Stats {
+    edges: Vec<Check>,
+    poles: Vec<Check>,
+}
+
+fn stats(ctx: &Ctx) -> Result<std::rc::Rc<Stats>> {
+    ctx.shared("upsample frame", || {
+        let mut s = settings(SIZE, Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2), 64);
+        s.method = Method::Ao;
+        s.sectors = 1;
+        let t = render(ctx, &scene(), &EnvMap::constant(64, 32, [1.0; 3]), s)?;
+        Ok(measure(&t))
+    })
+}
+
+/// Per pixel class, the worst excess outside the taps' range and the worst
+/// difference from the single depth-matching tap.
+#[derive(Default)]
+struct Worst {
+    pixels: usize,
+    outside: f64,
+    single: usize,
+    from_match: f64,
+}
+
+fn measure(t: &Traced) -> Stats {
+    let c = &t.capture;
+    let eye = t.settings.camera.eye.as_dvec3();
+    let on_pole = |p: DVec3| {
+        POLES.iter().any(|&x| (p.x - x as f64).abs() <= 1.5 * POLE_HALF as f64)
+            && (p.z - POLE_Z as f64).abs() <= 1.5 * POLE_HALF as f64
+    };
+    let (mut edges, mut poles) = (Worst::default(), Worst::default());
+    let mut background_not_one = 0;
+    for y in 0..SIZE[1] {
+        for x in 0..SIZE[0] {
+            let i = (y * SIZE[0] + x) as usize;
+            let v = c.tile(SIZE, 0, [x, y])[0] as f64;
+            if t.images.hdr[i][3] == 0.0 {
+                background_not_one += (v != 1.0) as usize;
+                continue;
+            }
+            // The four trace samples of the bilinear footprint (factor 2).
+            let u = [(x as f64 + 0.5) / 2.0 - 0.5, (y as f64 + 0.5) / 2.0 - 0.5];
+            let taps: Vec<(f64, f64)> = (0..4)
+                .filter_map(|o| {
+                    let s = [
+                        (u[0].floor() as i64 + (o & 1)).clamp(0, c.trace_size[0] as i64 - 1) as u32,
+                        (u[1].floor() as i64 + (o >> 1)).clamp(0, c.trace_size[1] as i64 - 1) as u32,
+                    ];
+                    c.trace_point(s).map(|(p, _)| ((p - eye).length(), c.trace_tile(0, s)[0] as f64))
+                })
+                .collect();
+            let q = c.position[i];
+            let p = DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64);
+            let d = (p - eye).length();
+            let w = if on_pole(p) { &mut poles } else { &mut edges };
+            let is_edge = taps.iter().any(|t| (t.0 - d).abs() > 0.2 * d);
+            if !is_edge && !on_pole(p) {
+                continue;
+            }
+            w.pixels += 1;
+            let lo = taps.iter().map(|t| t.1).fold(f64::MAX, f64::min);
+            let hi = taps.iter().map(|t| t.1).fold(f64::MIN, f64::max);
+            // No geometry tap at all counts as outside by the whole range.
+            w.outside = w.outside.max(if taps.is_empty() { 1.0 } else { (lo - v).max(v - hi).max(0.0) });
+            let matching: Vec<&(f64, f64)> = taps.iter().filter(|t| (t.0 - d).abs() < 0.01 * d).collect();
+            let others_far = taps.iter().all(|t| (t.0 - d).abs() < 0.01 * d || (t.0 - d).abs() > 0.2 * d);
+            if matching.len() == 1 && others_far {
+                w.single += 1;
+                w.from_match = w.from_match.max((v - matching[0].1).abs());
+            }
+        }
+    }
+    let checks = |w: &Worst, what: &str, min_pixels: f64, min_single: f64| {
+        vec![
+            t.finite.clone(),
+            Check::at_least(format!("{what} pixels"), w.pixels as f64, min_pixels),
+            // The snorm16 image holds V to 1.5e-5; measured 0 beyond the range.
+            Check::at_most("worst excess outside the 2×2 taps' range", w.outside, 1e-3),
+            Check::at_least("pixels matching one tap's depth alone", w.single as f64, min_single),
+            // Measured: the table; bound 2e-3 (tests/occlusion.rs before the move).
+            Check::at_most("worst |V − that tap's V|", w.from_match, 2e-3),
+        ]
+    };
+    let mut edges = checks(&edges, "depth-edge", 50.0, 10.0);
+    edges.push(Check::at_most("background pixels with V ≠ 1", background_not_one as f64, 0.0));
+    Stats { edges, poles: checks(&poles, "pole", 5.0, 1.0) }
+}
