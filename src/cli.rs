@@ -156,6 +156,17 @@ fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// Refused while parsing, so the message names the flag (the renderer's
+/// own check can only say "image size").
+fn image_side(s: &str) -> std::result::Result<u32, String> {
+    let max = crate::renderer::MAX_IMAGE_SIDE;
+    match s.trim().parse::<i64>() {
+        Ok(v) if (1..=max as i64).contains(&v) => Ok(v as u32),
+        Ok(v) => Err(format!("{v} pixels: expected 1 to {max}")),
+        Err(e) => Err(format!("{s:?}: {e}")),
+    }
+}
+
 fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
     let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
     if crate::voxel::RESOLUTIONS.contains(&r) {
@@ -185,9 +196,11 @@ pub struct RenderArgs {
     /// Lat-long OpenEXR environment. Default: assets/env/sky.exr.
     #[arg(long, value_name = "PATH")]
     pub env: Option<PathBuf>,
-    #[arg(long, default_value_t = 1280)]
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, default_value_t = 1280, value_parser = image_side, allow_hyphen_values = true)]
     pub width: u32,
-    #[arg(long, default_value_t = 720)]
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, default_value_t = 720, value_parser = image_side, allow_hyphen_values = true)]
     pub height: u32,
     /// Camera position (default: framing the scene bounds; for the default
     /// scene 2.8,2.3,4.4 looking at 0,0.45,0.2).

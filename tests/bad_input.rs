@@ -190,6 +190,23 @@ fn negative_vector_components_are_accepted() {
     assert!(!out.exists());
 }
 
+/// `--width 0` used to say only "image size 0x18 is outside 1..=16384"
+/// (no flag named) and `--height -5` "unexpected argument '-5'": both are
+/// refused by clap now, naming the flag and the range.
+#[test]
+fn image_size_flags_are_named() {
+    let out = out_path("size.png");
+    for (flag, value) in [("--width", "0"), ("--height", "-5"), ("--width", "1000000")] {
+        let r = run(&["render", "--voxels", "32", flag, value, "--out", s(&out)]);
+        assert_eq!(r.status.code(), Some(2), "{flag} {value}: {:?}\n{}", r.status, r.stderr);
+        for want in [flag, value, "expected 1 to 16384"] {
+            assert!(r.stderr.contains(want), "{flag} {value}: stderr lacks {want:?}:\n{}", r.stderr);
+        }
+        assert!(!r.stderr.contains("unexpected argument"), "{}", r.stderr);
+        assert!(!out.exists());
+    }
+}
+
 #[test]
 fn zero_up_vector_is_called_zero() {
     let out = out_path("zero-up.png");

@@ -33,6 +33,9 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
+/// Largest image side a frame may have (the G-buffer's images).
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
     pub size: [u32; 2],
@@ -116,8 +119,8 @@ impl RenderSettings {
 
     fn check(&self) -> Result<()> {
         let [w, h] = self.size;
-        if w == 0 || h == 0 || w > 16384 || h > 16384 {
-            return Err(Error::Invalid(format!("image size {w}x{h} is outside 1..=16384")));
+        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+            return Err(Error::Invalid(format!("image size {w}x{h} is outside 1..={MAX_IMAGE_SIDE}")));
         }
         self.camera.validate().map_err(Error::Invalid)?;
         if !(self.exposure.is_finite() && self.exposure > 0.0) {
