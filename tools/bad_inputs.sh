@@ -1,0 +1,173 @@
+#!/usr/bin/env bash
+# Runs the release binary on broken files and flags in a temp folder and
+# counts, over all of them: refusals whose message names the file or flag
+# and says what is wrong with it, crashes (exit >= 128, or 101 = a panic),
+# hangs (killed after 60 s), partial writes (the output folder changed
+# although the command failed) and inputs accepted (exit 0).
+#
+#   cargo build --release && tools/bad_inputs.sh [-v]
+#
+# -v prints each case's first stderr line. Exits 1 unless every input was
+# refused cleanly. Needs a Vulkan driver only for the few cases that get as
+# far as the device (small sizes: a second or two each on lavapipe).
+set -u
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${DIROCC:-$ROOT/target/release/dirocc}
+VERBOSE=${1:-}
+[ -x "$BIN" ] || { echo "no $BIN: cargo build --release first" >&2; exit 2; }
+T=$(mktemp -d /tmp/dirocc-bad-inputs.XXXXXX)
+trap 'rm -rf "$T"' EXIT
+OUT=$T/out
+mkdir -p "$OUT" "$T/in"
+echo keep > "$OUT/existing.png"
+SMALL=(--width 32 --height 18 --voxels 32 --trace-scale 1 --method none)
+SKY=$ROOT/assets/env/sky.exr
+BUNNY=$ROOT/assets/models/bunny.glb
+
+# --- broken inputs ---------------------------------------------------------
+I=$T/in
+: > "$I/empty.exr"
+head -c 2000 "$SKY" > "$I/truncated.exr"
+head -c 4096 /dev/urandom > "$I/noise.exr"
+echo "not an image" > "$I/text.exr"
+: > "$I/empty.glb"
+head -c 5000 "$BUNNY" > "$I/truncated.glb"
+head -c 4096 /dev/urandom > "$I/noise.glb"
+echo "{" > "$I/broken.gltf"
+echo '{"asset":{"version":"2.0"}}' > "$I/nomesh.gltf"
+gltf_with_uri() {
+  cat > "$I/$1" <<EOF
+{"asset":{"version":"2.0"},"buffers":[{"uri":"$2","byteLength":36}],
+ "bufferViews":[{"buffer":0,"byteLength":36}],
+ "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,1]}],
+ "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}]}
+EOF
+}
+gltf_with_uri escape.gltf "../../../../etc/passwd"
+gltf_with_uri absolute.gltf "/etc/passwd"
+gltf_with_uri missing-buffer.gltf "nowhere.bin"
+mkdir -p "$I/a-dir" "$I/dir.png"
+mkfifo "$I/fifo.glb" "$I/fifo.exr"
+npy() { # name descr shape-text raw-bytes-file
+  python3 - "$I/$1" "$2" "$3" "$4" <<'EOF'
+import sys, struct
+path, descr, shape, kind = sys.argv[1:]
+header = "{'descr': '%s', 'fortran_order': False, 'shape': %s, }" % (descr, shape)
+header += " " * ((64 - (10 + len(header) + 1) % 64) % 64) + "\n"
+vals = {"nan": [float("nan"), 1, 0], "zero": [0, 0, 0], "ok": [0, 1, 0]}[kind]
+body = b"".join(struct.pack("<f", v) for v in vals) if descr == "<f4" else struct.pack("<3i", 0, 1, 0)
+open(path, "wb").write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode() + body)
+EOF
+}
+npy nan.npy "<f4" "(1, 3)" nan
+npy zero.npy "<f4" "(1, 3)" zero
+npy int.npy "<i4" "(1, 3)" ok
+npy shape.npy "<f4" "(3,)" ok
+head -c 20 "$I/nan.npy" > "$I/truncated.npy"
+
+# --- the cases ---------------------------------------------------------------
+# case LABEL NAME_REGEX FAULT_REGEX -- ARGS...: refused (exit 1) with a
+# message matching both (case-insensitive), the output folder unchanged.
+total=0 named=0 crashes=0 hangs=0 partial=0 accepted=0
+snapshot() { (cd "$OUT" && find . -printf '%p %s %T@ %l\n' | sort); }
+case_() {
+  local label=$1 name=$2 fault=$3; shift 4
+  local before after rc msg
+  before=$(snapshot)
+  timeout 60 "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
+  rc=$?
+  after=$(snapshot)
+  msg=$(grep -v '^\s*$' "$T/stderr" | grep -iv '^\[.*WARN' | head -3 | tr '\n' ' ')
+  total=$((total + 1))
+  local verdict
+  if [ $rc -eq 124 ]; then hangs=$((hangs + 1)); verdict=HANG
+  elif [ $rc -ge 128 ] || [ $rc -eq 101 ]; then crashes=$((crashes + 1)); verdict="CRASH($rc)"
+  elif [ $rc -eq 0 ]; then accepted=$((accepted + 1)); verdict=ACCEPTED
+  elif grep -qiE -- "$name" "$T/stderr" && grep -qiE -- "$fault" "$T/stderr"; then named=$((named + 1)); verdict=ok
+  else verdict=UNCLEAR
+  fi
+  if [ $rc -ne 0 ] && [ "$before" != "$after" ]; then partial=$((partial + 1)); verdict="$verdict+PARTIAL"; fi
+  # Leave the folder as it was for the next case.
+  [ "$before" != "$after" ] && { find "$OUT" -mindepth 1 ! -name existing.png -exec rm -rf {} + 2>/dev/null; echo keep > "$OUT/existing.png"; }
+  if [ "$verdict" != ok ] || [ -n "$VERBOSE" ]; then printf '%-10s %-40s %s\n' "$verdict" "$label" "${msg:0:160}"; fi
+}
+R=(render "${SMALL[@]}")
+P=$OUT/new.png
+# A broken --env, --at or --scene file FILE in $I: env_case LABEL FILE FAULT_REGEX [NAME_REGEX].
+env_case() { case_ "env: $1" "${4:-$2}" "$3" -- "${R[@]}" --env "$I/$2" --out "$P"; }
+at_case() { case_ "prefilter --at: $1" "$2" "$3" -- prefilter --reference --env "$SKY" --at "$I/$2" --out "$OUT/p.npz"; }
+scene_case() { case_ "scene: $1" "${4:-$2}" "$3" -- "${R[@]}" --scene "$I/$2" --out "$P"; }
+# Files.
+env_case "empty file" empty.exr "OpenEXR|empty|read"
+env_case "truncated" truncated.exr "OpenEXR|truncat|read"
+env_case "random bytes" noise.exr "OpenEXR|read"
+env_case "text file" text.exr "OpenEXR|read"
+env_case "missing" nowhere.exr "no such file|not found|cannot read"
+env_case "a directory" a-dir "directory"
+env_case "a FIFO" fifo.exr "not a regular file"
+scene_case "empty .glb" empty.glb "glb|gltf|read|empty"
+scene_case "truncated .glb" truncated.glb "glb|gltf|truncat|read"
+scene_case "random bytes" noise.glb "glb|gltf|read"
+scene_case "broken JSON" broken.gltf "json|EOF|parse"
+scene_case "no meshes" nomesh.gltf "no triangles|no scene"
+scene_case "URI leaving folder" escape.gltf "outside|leave|folder"
+scene_case "absolute URI" absolute.gltf "outside|absolute|folder"
+scene_case "missing buffer" missing-buffer.gltf "no such file|not found|cannot read|missing" nowhere.bin
+scene_case "a directory" a-dir "directory"
+scene_case "a FIFO" fifo.glb "not a regular file"
+case_ "scene: generated:2^64-1"    generated      "at most"                     -- "${R[@]}" --scene generated:18446744073709551615 --out "$P"
+case_ "scene: generated:abc"       generated      "invalid|expected|number"     -- "${R[@]}" --scene generated:abc --out "$P"
+at_case "NaN normal" nan.npy "nan|finite"
+at_case "zero normal" zero.npy "zero|length"
+at_case "int dtype" int.npy "float32|<f4|dtype"
+at_case "shape (3,)" shape.npy "shape|×3|x3|M"
+at_case "truncated" truncated.npy "npy|header|truncat"
+case_ "prefilter --lights: a dir"  "--lights"     "directory"                   -- prefilter --env "$SKY" --lights "$I/a-dir" --out "$OUT/p.npz"
+# Flags.
+case_ "--width 0"                  "--width|width" "at least|positive|zero|range|1\\.\\." -- render --height 18 --voxels 32 --method none --width 0 --out "$P"
+case_ "--width 1000000"            "--width|width" "at most|limit|range|exceed" -- render --height 18 --voxels 32 --method none --width 1000000 --out "$P"
+case_ "--height -5"                "--height|-5"  "invalid|unexpected|range"    -- "${R[@]}" --height -5 --out "$P"
+case_ "--voxels 100"               "--voxels|100" "expected one of"             -- render --width 32 --height 18 --method none --voxels 100 --out "$P"
+case_ "--sectors 4 (K = 15)"       "--sectors|sector" "divide"                 -- render "${SMALL[@]/none/multi}" --sectors 4 --out "$P"
+case_ "--sectors 0"                "--sectors|sector" "at least|divide|positive|zero" -- render "${SMALL[@]/none/multi}" --sectors 0 --out "$P"
+case_ "--cones 0"                  "--cones|cone" "at least|positive|zero|expected" -- render "${SMALL[@]/none/multi}" --cones 0 --out "$P"
+case_ "--cone-step 0"              "--cone-step"  "expected"                    -- render "${SMALL[@]/none/ao}" --cone-step 0 --out "$P"
+case_ "--cone-density -1"          "--cone-density" "expected|≥ 0"            -- render "${SMALL[@]/none/ao}" --cone-density=-1 --out "$P"
+case_ "--fov-y 0"                  "--fov-y|field of view|fov" "between|range|expected|degrees" -- "${R[@]}" --fov-y 0 --out "$P"
+case_ "--fov-y 180"                "--fov-y|field of view|fov" "between|range|expected|degrees" -- "${R[@]}" --fov-y 180 --out "$P"
+case_ "--up 0,0,0"                 "up"           "zero"                        -- "${R[@]}" --up 0,0,0 --out "$P"
+case_ "--eye=1e30,0,0"             "eye"          "out of range"                -- "${R[@]}" --eye=1e30,0,0 --out "$P"
+case_ "--eye nan,0,0"              "eye"          "finite|nan"                  -- "${R[@]}" --eye nan,0,0 --out "$P"
+case_ "--target 1,2"               "--target|1,2" "X,Y,Z|three|3 comp"          -- "${R[@]}" --target 1,2 --out "$P"
+case_ "--debug-view voxels --debug-level 99" "--debug-level|level" "at most|levels|range" -- "${R[@]}" --debug-view voxels --debug-level 99 --out "$P"
+case_ "--debug-view lights --method ao" "lights" "multi"                        -- render "${SMALL[@]/none/ao}" --debug-view lights --out "$P"
+case_ "--debug-view sector:0 --method ao" "sector" "multi"                      -- render "${SMALL[@]/none/ao}" --debug-view sector:0 --out "$P"
+case_ "--max-lights 9"             "--max-lights|9" "expected 0 to"             -- "${R[@]}" --max-lights 9 --out "$P"
+case_ "--sector-map 0x0"           "--sector-map|sector map|0x0|0×0" "at least|positive|zero|expected" -- render "${SMALL[@]/none/multi}" --sector-map 0x0 --out "$P"
+case_ "--trace-scale 0.3"          "--trace-scale|0.3" "expected|possible|one of" -- render --width 32 --height 18 --voxels 32 --method ao --trace-scale 0.3 --out "$P"
+case_ "--exposure nan"             "--exposure|exposure" "finite|positive|expected" -- "${R[@]}" --exposure nan --out "$P"
+case_ "--device 99"                "device|99"    "no Vulkan device matches" -- "${R[@]}" --device 99 --out "$P"
+case_ "--shader-dir missing"       "nowhere-shaders|shader" "no such|not found|cannot read|directory|does not exist" -- "${R[@]}" --shader-dir "$I/nowhere-shaders" --out "$P"
+case_ "--frames 0"                 "--frames|frames" "at least|positive|zero|expected" -- "${R[@]}" --frames 0 --out "$P"
+case_ "--output-quantity foo"      "--output-quantity|foo" "invalid value|possible" -- "${R[@]}" --output-quantity foo --out "$P"
+case_ "--out x.txt"                "x.txt|--out"  "png|exr|extension"           -- "${R[@]}" --out "$OUT/x.txt"
+case_ "--out into a missing folder" "missing-dir" "does not exist"              -- "${R[@]}" --out "$OUT/missing-dir/x.png"
+case_ "--out an existing directory" "--out|dir.png" "directory"                -- "${R[@]}" --out "$I/dir.png"
+case_ "--profile a directory"      "--profile"    "directory"                   -- "${R[@]}" --profile "$I/a-dir" --out "$P"
+case_ "--trace a directory"        "--trace"      "directory"                   -- "${R[@]}" --trace "$I/a-dir" --out "$P"
+case_ "--profile X --out X"        "--profile|--out" "same file"                -- "${R[@]}" --profile "$P" --out "$P"
+mkdir -p "$OUT/v.json"
+case_ "voxelize: sidecar is a dir" "sidecar|v.json" "directory"                 -- voxelize --reference --voxels 32 --out "$OUT/v.npy"
+case_ "voxelize --voxels 7"        "--voxels|7"   "expected one of"             -- voxelize --reference --voxels 7 --out "$OUT/w.npy"
+case_ "reference --spp 0"          "--spp|spp"    "not in|at least" -- reference --spp 0 "${SMALL[@]}" --out "$OUT/r.exr"
+case_ "graph: a flag render rejects" "--voxels|100" "expected one of"           -- graph --dot --voxels 100
+case_ "unknown subcommand"         "frobnicate"   "unrecognized|unexpected|invalid" -- frobnicate
+echo
+echo "bad inputs tried:               $total"
+echo "errors naming input and fault:  $named"
+echo "crashes (exit >= 128 or 101):   $crashes"
+echo "hangs (killed after 60 s):      $hangs"
+echo "partial writes:                 $partial"
+echo "accepted (exit 0):              $accepted"
+echo "refused, message unclear:       $((total - named - crashes - hangs - accepted))"
+[ $named -eq $total ] && [ $partial -eq 0 ]
