@@ -21,7 +21,17 @@ void main() {
     n = len > 1e-12 ? n / len : vec3(0.0, 1.0, 0.0);
     // Surfaces are shaded on the side the camera sees: thin walls and ground
     // planes are two-sided, and a camera inside a closed box sees inner faces.
-    if (dot(n, pc.eye.xyz - v_world) < 0.0) {
+    // The side the camera sees is the triangle's, not the interpolated
+    // normal's: at a smooth mesh's silhouette the interpolated normal can
+    // face away from a triangle seen from the front, and flipping it there
+    // pointed it into the mesh, whose own voxels then darkened the rim
+    // (AO 0.32 on a lone sphere; hard case "a sun at the pole, rendered").
+    // The face normal, oriented like the mesh's, decides; edge-on faces
+    // (no usable derivative) keep the old rule.
+    vec3 face = cross(dFdx(v_world), dFdy(v_world));
+    face = dot(face, n) < 0.0 ? -face : face;
+    float seen = dot(face, pc.eye.xyz - v_world);
+    if (seen < 0.0 || (seen == 0.0 && dot(n, pc.eye.xyz - v_world) < 0.0)) {
         n = -n;
     }
     out_normal = vec4(n, 1.0);

@@ -32,7 +32,8 @@ pub struct FrameInputs {
     pub view: View,
     /// Depth in 0..1, 1 on background; sampled (SAMPLED usage).
     pub depth: HostImage,
-    /// World normal in xyz (facing the camera), w = 1 on geometry; sampled.
+    /// World normal in xyz on the side the camera sees (by the triangle's
+    /// face, not the interpolated normal), w = 1 on geometry; sampled.
     pub normal: HostImage,
     /// World position in xyz, w = 1 on geometry, RGBA32F; sampled. `None`:
     /// the core reconstructs it from depth (~1e-4 of the view distance less

@@ -89,7 +89,8 @@ pub struct GBufferCapture {
     pub size: [u32; 2],
     /// World position (xyz, w = 1 on geometry, 0 on background).
     pub position: Vec<[f32; 4]>,
-    /// Shading normal as the resolve reads it (RGBA16F: unit to ~1e-3, facing the camera).
+    /// Shading normal as the resolve reads it (RGBA16F: unit to ~1e-3, on the
+    /// side of its triangle the camera sees).
     pub normal: Vec<[f32; 4]>,
 }
 
