@@ -20,18 +20,28 @@ const H: u32 = 128;
 
 pub fn cases() -> Vec<Case> {
     vec![
-        // The whole first row: a cap of 1.4° around +Y.
         // Measured 7.5e-5 off the band and 0.047 in it: bounds × 10 and × 3.
-        Case::new(AREA, "a sun at the pole", |c| {
-            sun(c, "pole sun", &(0..W).map(|x| (x, 0)).collect::<Vec<_>>(), [7.5e-4, 0.15])
-        }),
-        // 2×2 texels straddling the equator (rows H/2 − 1 and H/2).
+        Case::new(AREA, "a sun at the pole", |c| sun(c, "pole sun", &pole(), [7.5e-4, 0.15])),
         // Measured 4.1e-5 off the band and 0.016 in it: bounds × 10 and × 3.
-        Case::new(AREA, "a sun on the horizon", |c| {
-            sun(c, "horizon sun", &[(100, 63), (101, 63), (100, 64), (101, 64)], [4.1e-4, 0.05])
+        Case::new(AREA, "a sun on the horizon", |c| sun(c, "horizon sun", HORIZON, [4.1e-4, 0.05])),
+        // Measured 1.2e-4 off the band and 0.13 in it: bounds × 10 and × 3.
+        Case::new(AREA, "a sun at the pole, rendered on a sphere", |c| {
+            rendered(c, "pole sun", &pole(), [1.2e-3, 0.39])
+        }),
+        // Measured 1.5e-4 off the band and 5.9e-3 in it: bounds × 10 and × 3.
+        Case::new(AREA, "a sun on the horizon, rendered on a sphere", |c| {
+            rendered(c, "horizon sun", HORIZON, [1.5e-3, 0.018])
         }),
     ]
 }
+
+/// The whole first row: a cap of 1.4° around +Y.
+fn pole() -> Vec<(u32, u32)> {
+    (0..W).map(|x| (x, 0)).collect()
+}
+
+/// 2×2 texels straddling the equator (rows H/2 − 1 and H/2).
+const HORIZON: &[(u32, u32)] = &[(100, 63), (101, 63), (100, 64), (101, 64)];
 
 /// A sky brightening towards the zenith, with `texels` at 5e4.
 fn map(name: &str, texels: &[(u32, u32)]) -> Result<EnvMap> {
@@ -98,6 +108,58 @@ fn sun(ctx: &Ctx, name: &str, texels: &[(u32, u32)], bounds: [f64; 2]) -> Result
         Check::at_most("angle to the texels' centre (rad)", angle, 1e-9),
         Check::at_most("worst |E_res + E_l − E| / E off the band", away, bounds[0]),
         Check::at_least("normals whose horizon cuts the light", band_normals as f64, 12.0),
+        Check::at_most("worst in the band, over ½(α + texel)·peak", in_band, bounds[1]),
+    ])
+}
+
+/// The whole frame under the same map, on a lone sphere seen across the
+/// light's horizon (trace scale 1, multi, N = 3): convex, so V = 1 and
+/// E/π at each pixel is the f64 irradiance of the original map at its
+/// normal. Off the band this holds the sector maps' lookup and the
+/// tracer's self-occlusion on a curved surface; in it also the light's
+/// shadow cone, which the tracer skips (V_l = 0) once the light's centre
+/// is below the horizon while part of its cap is still above. `bounds`:
+/// off the band (relative to E) and in it (as in `sun`).
+fn rendered(ctx: &Ctx, name: &str, texels: &[(u32, u32)], bounds: [f64; 2]) -> Result<Vec<Check>> {
+    use super::traced::{render, settings};
+    use crate::scene::procedural::{scene_of, uv_sphere};
+    let env = map(name, texels)?;
+    let lights = extract(&env).lights;
+    let light = lights.first().ok_or_else(|| Error::Invalid(format!("{name}: no light")))?;
+    let d = DVec3::from(light.direction);
+    // Seen from the side, so the light's horizon crosses the visible disc.
+    let side = if d.y.abs() > 0.9 { DVec3::X } else { d.cross(DVec3::Y).normalize() };
+    let eye = (side * 3.2 + DVec3::Y * 0.6).as_vec3();
+    let scene = scene_of("sphere", vec![(uv_sphere("sphere", 1.0, 64, 32), glam::Mat4::IDENTITY)]);
+    let mut s = settings([64, 48], eye, glam::Vec3::ZERO, 64);
+    s.trace_factor = 1;
+    let t = render(ctx, &scene, &env, s)?;
+    let texel = std::f64::consts::PI / H as f64;
+    let band = (light.half_angle() + texel).sin();
+    let peak = light.irradiance(d).max_element();
+    let c = &t.capture;
+    let w = c.trace_size[0];
+    let points: Vec<(usize, DVec3)> =
+        (0..w * c.trace_size[1]).filter_map(|i| c.trace_point([i % w, i / w]).map(|(_, n)| (i as usize, n))).collect();
+    let truth = crate::env::irradiance_reference_many(&env, &points.iter().map(|p| p.1).collect::<Vec<_>>());
+    let (mut away, mut in_band, mut band_pixels) = (0.0f64, 0.0f64, 0);
+    for ((i, n), e) in points.iter().zip(&truth) {
+        let p = t.images.hdr[*i];
+        let got = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * std::f64::consts::PI;
+        let err = (got - *e).abs().max_element();
+        if n.dot(d).abs() < band {
+            // In the units of the band's bound, as in `sun`.
+            in_band = in_band.max(err / (0.5 * (light.half_angle() + texel) * peak));
+            band_pixels += 1;
+        } else {
+            away = away.max(err / e.max_element());
+        }
+    }
+    Ok(vec![
+        t.finite,
+        Check::at_least("sphere pixels", points.len() as f64, 800.0),
+        Check::at_most("worst |E − f64| / E off the band", away, bounds[0]),
+        Check::at_least("pixels whose horizon cuts the light", band_pixels as f64, 5.0),
         Check::at_most("worst in the band, over ½(α + texel)·peak", in_band, bounds[1]),
     ])
 }

@@ -60,18 +60,27 @@ fn checks(ctx: &Ctx, scene: &Scene, grid: VoxelGrid, extra: f64, min_exact: usiz
     let non_binary = got.levels[0].iter().filter(|v| **v != 0 && **v != 255).count();
     Ok(vec![
         Check::at_least("exact voxels", c.exact as f64, min_exact as f64),
-        Check::at_most(format!("missed voxels (first {:?})", c.first_missed), c.missed as f64, 0.0),
+        Check::at_most(format!("missed voxels{}", first(&c.first_missed)), c.missed as f64, 0.0),
         // The emulated voxelizer writes, per pixel column the triangle may
         // touch, the plane's depth range over the whole square: one voxel
         // of widening across the dominant axis and up to two along it. So
         // nothing lies more than two voxels out (design: voxelize.frag).
-        Check::at_most(format!("voxels > 2 out (first {:?})", c.first_far), c.far as f64, 0.0),
+        Check::at_most(format!("voxels > 2 out{}", first(&c.first_far)), c.far as f64, 0.0),
         // Measured at most 0.33 % (the degenerate triangles; 0 on every
         // other case): bounded at 0.5 %, 1.5 × that.
         Check::at_most("share of voxels > 1 out", c.beyond_one_share(), 0.005),
         Check::at_most("overestimate (extra / exact)", c.extra_share(), extra),
         Check::at_most("mips not the average below, or level 0 not binary", (bad_mips + non_binary) as f64, 0.0),
     ])
+}
+
+/// The first few voxels of a failure, for the table ("" when none).
+fn first(voxels: &[[usize; 3]]) -> String {
+    if voxels.is_empty() {
+        String::new()
+    } else {
+        format!(" (first {voxels:?})")
+    }
 }
 
 fn quads(ctx: &Ctx, offset: f32, extra: f64) -> Result<Vec<Check>> {
