@@ -75,6 +75,9 @@ fn on_voxel_planes(ctx: &Ctx) -> Result<Vec<Check>> {
     let worst = cmp.ao.iter().map(|a| 1.0 - a).fold(0.0, f64::max);
     Ok(vec![
         t.finite,
+        // Measured 4.8e-7 voxel (the f32 origin and size): the case holds
+        // only if the faces really lie on the planes; 1e-4 is argued, far
+        // below anything the tracer resolves.
         Check::at_most("faces' distance from a voxel plane (voxels)", off_plane, 1e-4),
         Check::at_least("trace pixels on the cube", cmp.pixels as f64, 300.0),
         // Measured 0, as on the tilted plane: the same 1e-3.

@@ -124,7 +124,8 @@ fn measure(t: &Traced) -> Stats {
             // The snorm16 image holds V to 1.5e-5; measured 0 beyond the range.
             Check::at_most("worst excess outside the 2×2 taps' range", w.outside, 1e-3),
             Check::at_least("pixels matching one tap's depth alone", w.single as f64, min_single),
-            // Measured: the table; bound 2e-3 (tests/occlusion.rs before the move).
+            // Measured 0 (the tap's value is taken whole); 2e-3 is the bound
+            // tests/occlusion.rs held before the move, for blended weights.
             Check::at_most("worst |V − that tap's V|", w.from_match, 2e-3),
         ]
     };

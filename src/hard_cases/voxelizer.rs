@@ -208,7 +208,7 @@ fn scaled(ctx: &Ctx, scale: f32) -> Result<Vec<Check>> {
     let mut c = checks(ctx, &at_scale, grid, 0.19, 2000)?;
     let (a, b) = (gpu_set(&at_scale)?, gpu_set(&at_one)?);
     let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-    // Measured: the table. f32 grid arithmetic at another scale may move a
+    // Measured 0 at both scales. f32 grid arithmetic at another scale may move a
     // voxel whose box the surface just touches; bound 0.5 % of the set.
     c.push(Check::at_most(
         "voxels differing from scale 1, over the set",
