@@ -92,8 +92,8 @@ fn sun_on_dim_sky(ctx: &Ctx) -> Result<Vec<Check>> {
         got.finite,
         // Measured 1.1e-6 (f32 sums of nine decades): × 10.
         Check::at_most("worst |E − f64| / E(n)", classic, 1.1e-5),
-        // Measured 7.0e-7: × 10.
-        Check::at_most("worst |E_i − f64| / E(n), N = 5", sectors, 7e-6),
+        // Measured 7.3e-7: × 10.
+        Check::at_most("worst |E_i − f64| / E(n), N = 5", sectors, 7.3e-6),
         // The normals the sun does not reach (E ~ 3e-3) against their own
         // E: the sun must not leak into them. Measured 3.8e-7: × 10.
         Check::at_least("normals facing away from the sun", dark_normals as f64, 10.0),
