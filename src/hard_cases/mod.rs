@@ -157,7 +157,7 @@ pub fn table(results: &[CaseResult]) -> String {
     for r in results {
         let name = format!("{}: {}", r.area, r.name);
         if let Some(e) = &r.error {
-            out += &format!("| {name} | error: {e} | | | FAIL |\n");
+            out += &format!("| {name} | error: {} | | | FAIL |\n", e.replace('|', "\\|"));
         }
         for (i, c) in r.checks.iter().enumerate() {
             let shown = if i == 0 { name.as_str() } else { "" };
@@ -166,7 +166,9 @@ pub fn table(results: &[CaseResult]) -> String {
                 Bound::AtLeast(b) => format!("≥ {}", number(b)),
             };
             let verdict = if c.passed() { "pass" } else { "FAIL" };
-            out += &format!("| {shown} | {} | {} | {bound} | {verdict} |\n", c.what, number(c.measured));
+            // Check names hold |x| (absolute values): escaped, so the table stays markdown.
+            let what = c.what.replace('|', "\\|");
+            out += &format!("| {shown} | {what} | {} | {bound} | {verdict} |\n", number(c.measured));
         }
     }
     out
