@@ -58,6 +58,11 @@ pub enum Command {
     /// Per-pass median ratios of profiles against the first (B/A), with
     /// the passes only one has and the settings and provenance that differ.
     ProfileDiff(crate::profile_diff::ProfileDiffArgs),
+    /// Run the hard-case suite (docs/hard_cases.md: the voxelizer, the
+    /// tangent frame, the prefilters, the tracer, the upsample and the
+    /// lights at their hardest inputs, each against an analytic value or
+    /// its CPU twin) and print the table; exits 1 if any case fails.
+    Selftest(SelftestArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -84,6 +89,16 @@ pub struct VoxelizeArgs {
     /// Write the exact CPU reference (f64 triangle/box overlap) instead.
     #[arg(long)]
     pub reference: bool,
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SelftestArgs {
+    /// Only the cases whose "area: name" contains this text.
+    #[arg(long, value_name = "TEXT")]
+    pub only: Option<String>,
+    /// With --validate, a validation message fails the case it came in.
     #[command(flatten)]
     pub gpu: DeviceArgs,
 }
@@ -142,6 +157,17 @@ fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// Refused while parsing, so the message names the flag (the renderer's
+/// own check can only say "image size").
+fn image_side(s: &str) -> std::result::Result<u32, String> {
+    let max = crate::renderer::MAX_IMAGE_SIDE;
+    match s.trim().parse::<i64>() {
+        Ok(v) if (1..=max as i64).contains(&v) => Ok(v as u32),
+        Ok(v) => Err(format!("{v} pixels: expected 1 to {max}")),
+        Err(e) => Err(format!("{s:?}: {e}")),
+    }
+}
+
 fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
     let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
     if crate::voxel::RESOLUTIONS.contains(&r) {
@@ -171,9 +197,11 @@ pub struct RenderArgs {
     /// Lat-long OpenEXR environment. Default: assets/env/sky.exr.
     #[arg(long, value_name = "PATH")]
     pub env: Option<PathBuf>,
-    #[arg(long, default_value_t = 1280)]
+    /// Image width in pixels (1 to 16384).
+    #[arg(long, default_value_t = 1280, value_parser = image_side, allow_hyphen_values = true)]
     pub width: u32,
-    #[arg(long, default_value_t = 720)]
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, default_value_t = 720, value_parser = image_side, allow_hyphen_values = true)]
     pub height: u32,
     /// Camera position (default: framing the scene bounds; for the default
     /// scene 2.8,2.3,4.4 looking at 0,0.45,0.2).
@@ -370,6 +398,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Decompose(args) => crate::accuracy::decompose_cmd::run(&args),
         Command::Sweep(args) => crate::accuracy::sweep::run(&args),
         Command::ProfileDiff(args) => print_stdout(&crate::profile_diff::run(&args)?),
+        Command::Selftest(args) => selftest(&args),
         Command::Graph { dot, render } => {
             let loaded = Loaded::new(&render)?;
             let renderer = loaded.renderer(&render)?;
@@ -668,6 +697,36 @@ fn voxelize(args: &VoxelizeArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+fn selftest(args: &SelftestArgs) -> Result<()> {
+    use crate::hard_cases::{all, run, table, Ctx};
+    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+    println!(
+        "device: {} ({}); validation {}",
+        gpu.info.name,
+        gpu.info.driver_info,
+        if args.gpu.validate { "on" } else { "off" }
+    );
+    let ctx = Ctx::new(gpu, Shaders::embedded());
+    let t0 = std::time::Instant::now();
+    let cases: Vec<_> = all()
+        .into_iter()
+        .filter(|c| args.only.as_ref().map_or(true, |o| format!("{}: {}", c.area, c.name).contains(o.as_str())))
+        .collect();
+    if cases.is_empty() {
+        return Err(Error::Invalid(format!("--only {:?}: no hard case matches", args.only.as_deref().unwrap_or(""))));
+    }
+    let results: Vec<_> = cases.iter().map(|c| run(&ctx, c)).collect();
+    print_stdout(&table(&results))?;
+    let failed: Vec<String> =
+        results.iter().filter(|r| !r.passed()).map(|r| format!("{}: {}", r.area, r.name)).collect();
+    println!("{} cases, {} failed, {:.1} s", results.len(), failed.len(), t0.elapsed().as_secs_f64());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!("{} of {} hard cases failed: {}", failed.len(), results.len(), failed.join("; "))))
+    }
 }
 
 fn info(args: &DeviceArgs) -> Result<()> {
