@@ -536,7 +536,7 @@ fn load_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<bool> {
         }
         Ok(None) => {
             // Progress for a one-off step of seconds on a software device.
-            eprintln!("prefiltering the sector maps in the first frame (once per environment and settings; cached)");
+            eprintln!("sector maps not cached yet: the first frame that reads them prefilters them (once per environment and settings)");
             Ok(false)
         }
         Err(e) => {

@@ -90,12 +90,13 @@ impl OcclusionCore {
         Ok(())
     }
 
-    /// The maps a completed frame made (None where the resolve reads the
-    /// classic map). A one-off copy; no frame may be in flight.
+    /// The maps a completed frame made: None where the resolve reads the
+    /// classic map, or where no frame made them (a debug view that reads
+    /// none, like `voxels`). A one-off copy; no frame may be in flight.
     pub fn read_sector_maps(&mut self) -> Result<Option<Vec<[f32; 4]>>> {
         let Some(texels) = self.sector_maps_texels() else { return Ok(None) };
         if self.made.fresh(Product::SectorMaps).is_none() {
-            return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
+            return Ok(None);
         }
         let m = self.sector_maps.as_ref().expect("in use");
         let bytes = texels as u64 * 16;
