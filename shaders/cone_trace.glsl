@@ -34,6 +34,14 @@
 // surfaces do not occlude themselves (V = 1 under an open sky, which the
 // furnace test checks), at the price of finer (more) samples for cones near
 // the horizon and no contact occlusion closer than the lift.
+//
+// Light cones jump empty space (`empty_box_exit`): narrow (a sun is ~0.5°),
+// they would otherwise march level 0 in half-voxel steps to the grid's exit.
+// Only samples that read nothing but empty voxels are skipped, so what
+// changes is where the samples after a jump fall (docs/cone_costs.md).
+// The hemisphere cones do not jump: they reach coarse levels within a few
+// samples, and llvmpipe runs both sides of a branch, so the box test would
+// cost them every step.
 #define CONES_BINDING 4
 #define LIGHTS_BINDING 5
 #include "frame.glsl"
@@ -124,7 +132,39 @@ float sample_directional(vec3 x, float lod, vec3 w) {
 }
 #endif
 
-float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
+// The distance along `dir` that a light cone may jump from `x` (0: none).
+// A sample of footprint c reads level-0 voxels within reach = 1.5·2^⌈log2 c⌉
+// of x (the 2×2×2 texels of its two trilinear levels), plus 1/128 for the
+// texture unit's fixed-point coordinates. If the 16³ box of the 2×2×2
+// EMPTY_LEVEL cells nearest x is empty, every later sample whose reach stays
+// inside it reads zero: the cone may move to where x leaves the box shrunk
+// by reach. Exact texel fetches, summed: a filtered fetch's 8-bit weights
+// could round a lone 1/255 to zero.
+float empty_box_exit(vec3 x, vec3 dir, float c) {
+    float cell = exp2(float(EMPTY_LEVEL));
+    float reach = 1.5 * exp2(ceil(log2(c))) * (1.0 + 1.0 / 128.0);
+    vec3 k = round(x / cell);
+    vec3 off = abs(x - k * cell);
+    int r = max(int(grid_res) >> EMPTY_LEVEL, 1);
+    float occupied = 0.0;
+    for (int i = 0; i < 8; ++i) {
+        ivec3 cc = clamp(ivec3(k) - 1 + ivec3(i & 1, (i >> 1) & 1, i >> 2), ivec3(0), ivec3(r - 1));
+#if ANISOTROPIC
+        vec3 mu = texelFetch(directional, cc, int(EMPTY_LEVEL) - 1).rgb;
+        occupied += mu.x + mu.y + mu.z;
+#else
+        occupied += texelFetch(voxels, cc, int(EMPTY_LEVEL)).r;
+#endif
+    }
+    if (occupied != 0.0 || reach > cell - max(off.x, max(off.y, off.z))) return 0.0;
+    vec3 lo = (k - 1.0) * cell + reach;
+    vec3 hi = (k + 1.0) * cell - reach;
+    vec3 face = mix(x - lo, hi - x, greaterThanEqual(dir, vec3(0.0))) / max(abs(dir), vec3(1e-12));
+    return max(min(face.x, min(face.y, face.z)), 0.0);
+}
+
+// `jump`: a literal at each call (light cones true), folded by the compiler.
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, bool jump) {
     float res = grid_res;
     float step_factor = pc.params.x;
     vec3 w = dir * dir;
@@ -145,7 +185,15 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
 #endif
         occ += (1.0 - occ) * a;
         if (occ >= pc.params.y) break;
-        t += step_factor * c;
+        float dt = step_factor * c;
+        if (jump) {
+            // Not past where c outgrows 2^⌈log2 c⌉ (the reach would grow):
+            // the larger t at which either term of its min reaches it.
+            float cap = exp2(ceil(log2(c)));
+            float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
+            dt = max(dt, min(empty_box_exit(x, dir, c), t_cap - t));
+        }
+        t += dt;
     }
     return 1.0 - occ;
 }
@@ -195,7 +243,7 @@ void main() {
         if (j < pc.set.x) {
             Cone cone = cones[j];
             vec3 d = normalize(t * cone.axis.x + b * cone.axis.y + n * cone.axis.z);
-            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1);
+            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1, false);
             float wj = cone.axis.w;
             ao_num += wj * v;
             ao_den += wj;
@@ -229,7 +277,7 @@ void main() {
                     float dn = dot(d, n);
                     // Below the horizon the light adds nothing; its cone would
                     // only meet the surface itself.
-                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
+                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1, true) : 0.0;
                 }
             }
             imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);

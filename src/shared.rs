@@ -21,6 +21,12 @@ pub const ENV_FINE_BLOCK: u32 = 4;
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
 
+/// The level whose cells the light cones' empty-space jump tests
+/// (`cone_trace.glsl`): the coarsest that keeps a single occupied voxel
+/// nonzero, as the mips round ((Σ + 4) / 8 of binary level-0 voxels gives
+/// 32, 4, 1 at levels 1, 2, 3 and 0 at level 4).
+pub const EMPTY_LEVEL: u32 = 3;
+
 /// Optical depth at which a voxel cell of the anisotropic pyramid counts as
 /// opaque (transmittance e^−64): the cap of every level, and the depth of
 /// an occupied level-0 voxel under the coverage model (σ = 0).
@@ -49,6 +55,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("FINE", ENV_FINE_BLOCK),
     ("SECTOR_CELLS", SECTOR_CELLS),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
+    ("EMPTY_LEVEL", EMPTY_LEVEL),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),
     ("METHOD_BENT", METHOD_BENT),

@@ -126,7 +126,81 @@ fn start(grid: &VoxelGrid, params: &TraceParams, world: DVec3, n: DVec3) -> Star
     Start { origin: grid.to_voxel(world) + n * lift, lift, margin, l1 }
 }
 
-fn trace_cone(voxels: &VoxelPyramid, params: &TraceParams, s: &Start, dir: DVec3, tan_half: f64, dn: f64) -> f64 {
+/// Where one cone's samples went: counted by the twin for
+/// `examples/cone_costs.rs` (the GPU tracer takes the same steps).
+#[derive(Clone, Debug, Default)]
+pub struct ConeSamples {
+    /// Loop iterations that sampled the pyramid.
+    pub samples: u32,
+    /// Samples by the finer mip level they read (the floor of the lod).
+    pub by_level: [u32; LEVEL_SLOTS],
+    /// Empty-space jumps (light cones: [`empty_box_exit`]).
+    pub jumps: u32,
+}
+
+/// Mip levels a sample can read: 512³ has levels 0..=9.
+pub const LEVEL_SLOTS: usize = 10;
+
+/// The level whose cells the empty-space jump tests (`src/shared.rs`).
+const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
+
+impl VoxelPyramid {
+    /// Whether the 2×2×2 cells of level [`EMPTY_LEVEL`] from cell `k − 1`
+    /// (clamped to the grid, as the sampler clamps) hold no occupied voxel.
+    fn empty_cells(&self, k: [i64; 3]) -> bool {
+        (0..8).all(|i| {
+            let c = [k[0] - 1 + (i & 1), k[1] - 1 + ((i >> 1) & 1), k[2] - 1 + ((i >> 2) & 1)];
+            let r = (self.resolution as i64 >> EMPTY_LEVEL).max(1);
+            let at = |v: i64| v.clamp(0, r - 1);
+            let idx = ((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize;
+            match &self.directional {
+                Some((levels, _)) => levels[EMPTY_LEVEL - 1][idx].iter().all(|&m| m == 0.0),
+                None => self.levels[EMPTY_LEVEL][idx] == 0.0,
+            }
+        })
+    }
+}
+
+/// A light cone's empty-space jump (cone_trace.glsl, `empty_box_exit`):
+/// the sample at `x` with footprint `c` reads level-0 voxels within
+/// `reach` = 1.5·2^⌈log2 c⌉ of x (its two trilinear levels' 2×2×2 texels),
+/// plus 1/128 for the texture unit's fixed-point coordinates. If the 16³
+/// box of the 2×2×2 level-3 cells nearest x is empty, every later sample
+/// whose reach stays inside the box reads zero, so the cone may move to
+/// where x leaves the box shrunk by `reach` — no further than where c
+/// outgrows 2^⌈log2 c⌉ (the reach would grow). Returns that distance along
+/// the cone (0: no jump).
+fn empty_box_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
+    let cell = (1u64 << EMPTY_LEVEL) as f64;
+    let reach = 1.5 * c.log2().ceil().exp2() * (1.0 + 1.0 / 128.0);
+    let k = (x / cell).round();
+    let off = (x - k * cell).abs().max_element();
+    if reach > cell - off || !voxels.empty_cells([k.x as i64, k.y as i64, k.z as i64]) {
+        return 0.0;
+    }
+    let lo = (k - DVec3::ONE) * cell + DVec3::splat(reach);
+    let hi = (k + DVec3::ONE) * cell - DVec3::splat(reach);
+    let face = |i: usize| {
+        let d = dir[i].abs().max(1e-12);
+        if dir[i] >= 0.0 {
+            (hi[i] - x[i]) / d
+        } else {
+            (x[i] - lo[i]) / d
+        }
+    };
+    face(0).min(face(1)).min(face(2)).max(0.0)
+}
+
+fn trace_cone(
+    voxels: &VoxelPyramid,
+    params: &TraceParams,
+    s: &Start,
+    dir: DVec3,
+    tan_half: f64,
+    dn: f64,
+    jump: bool,
+    count: &mut ConeSamples,
+) -> f64 {
     let res = voxels.resolution as f64;
     let step = params.step as f64;
     let mut occ = 0.0;
@@ -138,6 +212,8 @@ fn trace_cone(voxels: &VoxelPyramid, params: &TraceParams, s: &Start, dir: DVec3
         }
         let h = s.lift + t * dn;
         let c = (2.0 * t * tan_half).min((h - s.margin) / (3.0 * s.l1)).max(1.0);
+        count.samples += 1;
+        count.by_level[(c.log2().floor() as usize).min(voxels.top()).min(LEVEL_SLOTS - 1)] += 1;
         let a = if voxels.directional.is_some() {
             let mu = voxels.sample(x, c.log2(), dir * dir).max(0.0);
             1.0 - (-mu * step * c).exp()
@@ -154,7 +230,20 @@ fn trace_cone(voxels: &VoxelPyramid, params: &TraceParams, s: &Start, dir: DVec3
         if occ >= params.opaque as f64 {
             break;
         }
-        t += step * c;
+        let mut dt = step * c;
+        if jump {
+            let exit = empty_box_exit(voxels, x, dir, c);
+            // The footprint stays within 2^⌈log2 c⌉ up to the larger of the
+            // t where either term of its min reaches it.
+            let cap = c.log2().ceil().exp2();
+            let t_cap = (cap / (2.0 * tan_half)).max((3.0 * s.l1 * cap + s.margin - s.lift) / dn);
+            let to = exit.min(t_cap - t);
+            if to > dt {
+                dt = to;
+                count.jumps += 1;
+            }
+        }
+        t += dt;
     }
     1.0 - occ
 }
@@ -171,14 +260,41 @@ pub fn trace_pixel(
     n: DVec3,
     lights: &[(DVec3, f64)],
 ) -> PixelVisibility {
+    trace_pixel_counted(voxels, grid, cones, layout, params, world, n, lights, true).0
+}
+
+/// Samples per hemisphere cone and per light cone (below the horizon: none).
+#[derive(Clone, Debug, Default)]
+pub struct PixelSamples {
+    pub cones: Vec<ConeSamples>,
+    pub lights: Vec<ConeSamples>,
+}
+
+/// [`trace_pixel`], counting each cone's samples; `light_jumps: false`
+/// traces the light cones without the empty-space jump (what the GPU
+/// tracer did before it: the before/after columns of `cone_costs`).
+pub fn trace_pixel_counted(
+    voxels: &VoxelPyramid,
+    grid: &VoxelGrid,
+    cones: &ConeSet,
+    layout: &SectorLayout,
+    params: &TraceParams,
+    world: DVec3,
+    n: DVec3,
+    lights: &[(DVec3, f64)],
+    light_jumps: bool,
+) -> (PixelVisibility, PixelSamples) {
     let n = n.normalize();
     let s = start(grid, params, world, n);
     let frame = tangent_frame(n);
     let mut v = Vec::with_capacity(cones.len());
+    let mut counts = PixelSamples::default();
     let mut bent = DVec3::ZERO;
     for j in 0..cones.len() {
         let d = frame.to_world(cones.axes[j]).normalize();
-        let vj = trace_cone(voxels, params, &s, d, cones.half_angles[j].tan(), d.dot(n));
+        let mut count = ConeSamples::default();
+        let vj = trace_cone(voxels, params, &s, d, cones.half_angles[j].tan(), d.dot(n), false, &mut count);
+        counts.cones.push(count);
         bent += cones.weights[j] * vj * d;
         v.push(vj);
     }
@@ -189,12 +305,15 @@ pub fn trace_pixel(
         .iter()
         .map(|&(d, alpha)| {
             let dn = d.dot(n);
-            if dn > 0.0 {
-                trace_cone(voxels, params, &s, d, alpha.tan(), dn)
+            let mut count = ConeSamples::default();
+            let v = if dn > 0.0 {
+                trace_cone(voxels, params, &s, d, alpha.tan(), dn, light_jumps, &mut count)
             } else {
                 0.0
-            }
+            };
+            counts.lights.push(count);
+            v
         })
         .collect();
-    PixelVisibility { sectors: layout.sector_visibility(cones, &v), cones: v, ao, bent, lights }
+    (PixelVisibility { sectors: layout.sector_visibility(cones, &v), cones: v, ao, bent, lights }, counts)
 }
