@@ -40,8 +40,8 @@
 // Only samples that read nothing but empty voxels are skipped, so what
 // changes is where the samples after a jump fall (docs/cone_costs.md).
 // The hemisphere cones do not jump: they reach coarse levels within a few
-// samples, and llvmpipe runs both sides of a branch, so the box test would
-// cost them every step.
+// samples, and llvmpipe runs both sides of a branch, so even a box test
+// between groups of steps costs them (8 texel fetches) whether it jumps or not.
 #define CONES_BINDING 4
 #define LIGHTS_BINDING 5
 #include "frame.glsl"
@@ -163,37 +163,57 @@ float empty_box_exit(vec3 x, vec3 dir, float c) {
     return max(min(face.x, min(face.y, face.z)), 0.0);
 }
 
-// `jump`: a literal at each call (light cones true), folded by the compiler.
-float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, bool jump) {
-    float res = grid_res;
+// One step of a cone: samples at t, accumulates into occ and advances t.
+// False once the cone is done (left the grid or opaque).
+bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t, inout float occ) {
+    vec3 x = start + dir * t;
+    if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res)))) return false;
     float step_factor = pc.params.x;
-    vec3 w = dir * dir;
+    float h = lift + t * dn;
+    float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
+    // The pyramid is a compile-time choice: a branch on it inside this
+    // loop made the isotropic tracer 3× slower on llvmpipe.
+#if ANISOTROPIC
+    float a = 1.0 - exp(-max(sample_directional(x, log2(c), dir * dir), 0.0) * step_factor * c);
+#else
+    float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+    a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+#endif
+    occ += (1.0 - occ) * a;
+    if (occ >= pc.params.y) return false;
+    t += step_factor * c;
+    return true;
+}
+
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float occ = 0.0;
     float t = 1.0;
     for (uint i = 0u; i < MAX_STEPS; ++i) {
-        vec3 x = start + dir * t;
-        if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
-        float h = lift + t * dn;
-        float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
-        // The pyramid is a compile-time choice: a branch on it inside this
-        // loop made the isotropic tracer 3× slower on llvmpipe.
-#if ANISOTROPIC
-        float a = 1.0 - exp(-max(sample_directional(x, log2(c), w), 0.0) * step_factor * c);
-#else
-        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
-        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
-#endif
-        occ += (1.0 - occ) * a;
-        if (occ >= pc.params.y) break;
-        float dt = step_factor * c;
-        if (jump) {
-            // Not past where c outgrows 2^⌈log2 c⌉ (the reach would grow):
-            // the larger t at which either term of its min reaches it.
-            float cap = exp2(ceil(log2(c)));
-            float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
-            dt = max(dt, min(empty_box_exit(x, dir, c), t_cap - t));
+        if (!cone_step(start, dir, tan_half, dn, lift, l1, t, occ)) break;
+    }
+    return 1.0 - occ;
+}
+
+// A light cone: groups of JUMP_EVERY steps, each followed by the box test
+// from the next sample's place (outside the inner loop, so it costs one
+// test per group, not per step). The jump stops where c outgrows
+// 2^⌈log2 c⌉ (the reach would grow): the larger t at which either term of
+// its min reaches it.
+float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
+    float occ = 0.0;
+    float t = 1.0;
+    bool going = true;
+    for (uint g = 0u; g < MAX_STEPS / JUMP_EVERY; ++g) {
+        for (uint i = 0u; i < JUMP_EVERY; ++i) {
+            going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
+            if (!going) break;
         }
-        t += dt;
+        if (!going) break;
+        vec3 x = start + dir * t;
+        float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
+        float cap = exp2(ceil(log2(c)));
+        float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
+        t += max(min(empty_box_exit(x, dir, c), t_cap - t), 0.0);
     }
     return 1.0 - occ;
 }
@@ -243,7 +263,7 @@ void main() {
         if (j < pc.set.x) {
             Cone cone = cones[j];
             vec3 d = normalize(t * cone.axis.x + b * cone.axis.y + n * cone.axis.z);
-            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1, false);
+            float v = trace_cone(start, d, cone.shape.x, dot(d, n), lift, l1);
             float wj = cone.axis.w;
             ao_num += wj * v;
             ao_den += wj;
@@ -277,7 +297,7 @@ void main() {
                     float dn = dot(d, n);
                     // Below the horizon the light adds nothing; its cone would
                     // only meet the surface itself.
-                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1, true) : 0.0;
+                    v[c] = dn > 0.0 ? trace_light_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
                 }
             }
             imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);

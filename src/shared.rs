@@ -26,6 +26,10 @@ pub const SECTOR_CELLS: u32 = 128;
 /// nonzero, as the mips round ((Σ + 4) / 8 of binary level-0 voxels gives
 /// 32, 4, 1 at levels 1, 2, 3 and 0 at level 4).
 pub const EMPTY_LEVEL: u32 = 3;
+/// Light cone samples between two empty-space box tests: llvmpipe runs a
+/// branch's both sides, so a test inside the marching loop costs every
+/// step (8 texel fetches); it sits between groups of this many samples.
+pub const JUMP_EVERY: u32 = 8;
 
 /// Optical depth at which a voxel cell of the anisotropic pyramid counts as
 /// opaque (transmittance e^−64): the cap of every level, and the depth of
@@ -56,6 +60,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("SECTOR_CELLS", SECTOR_CELLS),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("EMPTY_LEVEL", EMPTY_LEVEL),
+    ("JUMP_EVERY", JUMP_EVERY),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),
     ("METHOD_BENT", METHOD_BENT),

@@ -49,11 +49,12 @@ fn light(p: &VoxelPyramid, dir: DVec3) -> [(f64, u32, u32); 2] {
 #[test]
 fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     let dir = DVec3::new(1.0, 1.3, 0.9).normalize();
-    // Empty grid: the light is visible either way, in fewer samples.
+    // Empty grid: the light is visible either way, in fewer samples (a box
+    // test after every JUMP_EVERY samples).
     let [(v_jump, n_jump, jumps), (v_march, n_march, _)] = light(&pyramid(&[]), dir);
     println!("empty: jump V {v_jump} in {n_jump} samples ({jumps} jumps), march V {v_march} in {n_march}");
     assert_eq!((v_jump, v_march), (1.0, 1.0));
-    assert!(jumps > 0 && n_jump * 4 < n_march, "{n_jump} samples with the jump, {n_march} without");
+    assert!(jumps > 0 && n_jump * 2 < n_march, "{n_jump} samples with the jump, {n_march} without");
     // One opaque voxel on the light's axis, 30 voxels out: the jump must not skip it.
     let start = DVec3::new(4.5, 2.0, 4.5) + DVec3::Y * 2.0;
     let at = start + dir * 30.0;

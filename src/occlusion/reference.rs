@@ -143,6 +143,8 @@ pub const LEVEL_SLOTS: usize = 10;
 
 /// The level whose cells the empty-space jump tests (`src/shared.rs`).
 const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
+/// Light cone samples between two box tests (`src/shared.rs`).
+const JUMP_EVERY: u32 = crate::shared::JUMP_EVERY;
 
 impl VoxelPyramid {
     /// Whether the 2×2×2 cells of level [`EMPTY_LEVEL`] from cell `k − 1`
@@ -161,7 +163,8 @@ impl VoxelPyramid {
     }
 }
 
-/// A light cone's empty-space jump (cone_trace.glsl, `empty_box_exit`):
+/// A light cone's empty-space jump (cone_trace.glsl, `empty_box_exit`),
+/// tested after every [`JUMP_EVERY`] samples:
 /// the sample at `x` with footprint `c` reads level-0 voxels within
 /// `reach` = 1.5·2^⌈log2 c⌉ of x (its two trilinear levels' 2×2×2 texels),
 /// plus 1/128 for the texture unit's fixed-point coordinates. If the 16³
@@ -205,6 +208,7 @@ fn trace_cone(
     let step = params.step as f64;
     let mut occ = 0.0;
     let mut t = 1.0;
+    let mut count_in_group = 0;
     for _ in 0..MAX_STEPS {
         let x = s.origin + dir * t;
         if x.min_element() < 0.0 || x.max_element() > res {
@@ -230,20 +234,23 @@ fn trace_cone(
         if occ >= params.opaque as f64 {
             break;
         }
-        let mut dt = step * c;
-        if jump {
-            let exit = empty_box_exit(voxels, x, dir, c);
-            // The footprint stays within 2^⌈log2 c⌉ up to the larger of the
-            // t where either term of its min reaches it.
+        t += step * c;
+        count_in_group += 1;
+        if jump && count_in_group == JUMP_EVERY {
+            // After every JUMP_EVERY samples, from the next sample's place:
+            // no further than where c outgrows 2^⌈log2 c⌉ (the reach would
+            // grow), the larger t at which either term of its min reaches it.
+            count_in_group = 0;
+            let x = s.origin + dir * t;
+            let c = (2.0 * t * tan_half).min((s.lift + t * dn - s.margin) / (3.0 * s.l1)).max(1.0);
             let cap = c.log2().ceil().exp2();
             let t_cap = (cap / (2.0 * tan_half)).max((3.0 * s.l1 * cap + s.margin - s.lift) / dn);
-            let to = exit.min(t_cap - t);
-            if to > dt {
-                dt = to;
+            let to = empty_box_exit(voxels, x, dir, c).min(t_cap - t).max(0.0);
+            if to > 0.0 {
+                t += to;
                 count.jumps += 1;
             }
         }
-        t += dt;
     }
     1.0 - occ
 }
