@@ -13,7 +13,7 @@
 use clap::Parser;
 use dirocc::cli::{Loaded, RenderArgs};
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::{trace_pixel_counted, ConeSamples, PixelSamples, LEVEL_SLOTS};
+use dirocc::occlusion::reference::{trace_pixel_counted, ConeSamples, PixelSamples, TraceSetup, LEVEL_SLOTS};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -105,9 +105,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let nw = c.trace_normal[i];
             let n = DVec3::new(nw[0] as f64, nw[1] as f64, nw[2] as f64);
             let world = DVec3::new(px as f64, py as f64, pz as f64);
-            let t = &r.settings.trace;
-            let (after, a) = trace_pixel_counted(&voxels, &c.grid, &cones, &layout, t, world, n, &lights, true);
-            let (before, b) = trace_pixel_counted(&voxels, &c.grid, &cones, &layout, t, world, n, &lights, false);
+            let setup = TraceSetup {
+                voxels: &voxels,
+                grid: &c.grid,
+                cones: &cones,
+                layout: &layout,
+                params: &r.settings.trace,
+            };
+            let (after, a) = trace_pixel_counted(&setup, world, n, &lights, true);
+            let (before, b) = trace_pixel_counted(&setup, world, n, &lights, false);
             let mut change = 0.0f64;
             let mut gpu_diff = 0.0f64;
             for (l, (va, vb)) in after.lights.iter().zip(&before.lights).enumerate() {

@@ -4,7 +4,7 @@
 //! samples after a jump fall.
 
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::{trace_pixel_counted, VoxelPyramid};
+use dirocc::occlusion::reference::{trace_pixel_counted, TraceSetup, VoxelPyramid};
 use dirocc::occlusion::TraceParams;
 use dirocc::voxel::reference::mip_down;
 use dirocc::voxel::{VoxelGrid, VoxelMips};
@@ -41,7 +41,8 @@ fn light(p: &VoxelPyramid, dir: DVec3) -> [(f64, u32, u32); 2] {
     let world = DVec3::new(4.5, 2.0, 4.5);
     let lights = [(dir.normalize(), 0.5f64.to_radians())];
     [true, false].map(|jump| {
-        let (v, s) = trace_pixel_counted(p, &grid, &cones, &layout, &params, world, DVec3::Y, &lights, jump);
+        let setup = TraceSetup { voxels: p, grid: &grid, cones: &cones, layout: &layout, params: &params };
+        let (v, s) = trace_pixel_counted(&setup, world, DVec3::Y, &lights, jump);
         (v.lights[0], s.lights[0].samples, s.lights[0].jumps)
     })
 }

@@ -267,7 +267,17 @@ pub fn trace_pixel(
     n: DVec3,
     lights: &[(DVec3, f64)],
 ) -> PixelVisibility {
-    trace_pixel_counted(voxels, grid, cones, layout, params, world, n, lights, true).0
+    let setup = TraceSetup { voxels, grid, cones, layout, params };
+    trace_pixel_counted(&setup, world, n, lights, true).0
+}
+
+/// What every pixel of a frame is traced through.
+pub struct TraceSetup<'a> {
+    pub voxels: &'a VoxelPyramid,
+    pub grid: &'a VoxelGrid,
+    pub cones: &'a ConeSet,
+    pub layout: &'a SectorLayout,
+    pub params: &'a TraceParams,
 }
 
 /// Samples per hemisphere cone and per light cone (below the horizon: none).
@@ -281,16 +291,13 @@ pub struct PixelSamples {
 /// traces the light cones without the empty-space jump (what the GPU
 /// tracer did before it: the before/after columns of `cone_costs`).
 pub fn trace_pixel_counted(
-    voxels: &VoxelPyramid,
-    grid: &VoxelGrid,
-    cones: &ConeSet,
-    layout: &SectorLayout,
-    params: &TraceParams,
+    setup: &TraceSetup,
     world: DVec3,
     n: DVec3,
     lights: &[(DVec3, f64)],
     light_jumps: bool,
 ) -> (PixelVisibility, PixelSamples) {
+    let &TraceSetup { voxels, grid, cones, layout, params } = setup;
     let n = n.normalize();
     let s = start(grid, params, world, n);
     let frame = tangent_frame(n);
