@@ -34,6 +34,14 @@
 // surfaces do not occlude themselves (V = 1 under an open sky, which the
 // furnace test checks), at the price of finer (more) samples for cones near
 // the horizon and no contact occlusion closer than the lift.
+//
+// Light cones jump empty space (`empty_box_exit`): narrow (a sun is ~0.5°),
+// they would otherwise march level 0 in half-voxel steps to the grid's exit.
+// Only samples that read nothing but empty voxels are skipped, so what
+// changes is where the samples after a jump fall (docs/cone_costs.md).
+// The hemisphere cones do not jump: they reach coarse levels within a few
+// samples, and llvmpipe runs both sides of a branch, so even a box test
+// between groups of steps costs them (8 texel fetches) whether it jumps or not.
 #define CONES_BINDING 4
 #define LIGHTS_BINDING 5
 #include "frame.glsl"
@@ -124,28 +132,88 @@ float sample_directional(vec3 x, float lod, vec3 w) {
 }
 #endif
 
-float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
-    float res = grid_res;
+// The distance along `dir` that a light cone may jump from `x` (0: none).
+// A sample of footprint c reads level-0 voxels within reach = 1.5·2^⌈log2 c⌉
+// of x (the 2×2×2 texels of its two trilinear levels), plus 1/128 for the
+// texture unit's fixed-point coordinates. If the 16³ box of the 2×2×2
+// EMPTY_LEVEL cells nearest x is empty, every later sample whose reach stays
+// inside it reads zero: the cone may move to where x leaves the box shrunk
+// by reach. Exact texel fetches, summed: a filtered fetch's 8-bit weights
+// could round a lone 1/255 to zero.
+float empty_box_exit(vec3 x, vec3 dir, float c) {
+    float cell = exp2(float(EMPTY_LEVEL));
+    float reach = 1.5 * exp2(ceil(log2(c))) * (1.0 + 1.0 / 128.0);
+    vec3 k = round(x / cell);
+    vec3 off = abs(x - k * cell);
+    int r = max(int(grid_res) >> EMPTY_LEVEL, 1);
+    float occupied = 0.0;
+    for (int i = 0; i < 8; ++i) {
+        ivec3 cc = clamp(ivec3(k) - 1 + ivec3(i & 1, (i >> 1) & 1, i >> 2), ivec3(0), ivec3(r - 1));
+#if ANISOTROPIC
+        vec3 mu = texelFetch(directional, cc, int(EMPTY_LEVEL) - 1).rgb;
+        occupied += mu.x + mu.y + mu.z;
+#else
+        occupied += texelFetch(voxels, cc, int(EMPTY_LEVEL)).r;
+#endif
+    }
+    if (occupied != 0.0 || reach > cell - max(off.x, max(off.y, off.z))) return 0.0;
+    vec3 lo = (k - 1.0) * cell + reach;
+    vec3 hi = (k + 1.0) * cell - reach;
+    vec3 face = mix(x - lo, hi - x, greaterThanEqual(dir, vec3(0.0))) / max(abs(dir), vec3(1e-12));
+    return max(min(face.x, min(face.y, face.z)), 0.0);
+}
+
+// One step of a cone: samples at t, accumulates into occ and advances t.
+// False once the cone is done (left the grid or opaque).
+bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t, inout float occ) {
+    vec3 x = start + dir * t;
+    if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res)))) return false;
     float step_factor = pc.params.x;
-    vec3 w = dir * dir;
+    float h = lift + t * dn;
+    float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
+    // The pyramid is a compile-time choice: a branch on it inside this
+    // loop made the isotropic tracer 3× slower on llvmpipe.
+#if ANISOTROPIC
+    float a = 1.0 - exp(-max(sample_directional(x, log2(c), dir * dir), 0.0) * step_factor * c);
+#else
+    float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
+    a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+#endif
+    occ += (1.0 - occ) * a;
+    if (occ >= pc.params.y) return false;
+    t += step_factor * c;
+    return true;
+}
+
+float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float occ = 0.0;
     float t = 1.0;
     for (uint i = 0u; i < MAX_STEPS; ++i) {
+        if (!cone_step(start, dir, tan_half, dn, lift, l1, t, occ)) break;
+    }
+    return 1.0 - occ;
+}
+
+// A light cone: groups of JUMP_EVERY steps, each followed by the box test
+// from the next sample's place (outside the inner loop, so it costs one
+// test per group, not per step). The jump stops where c outgrows
+// 2^⌈log2 c⌉ (the reach would grow): the larger t at which either term of
+// its min reaches it.
+float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
+    float occ = 0.0;
+    float t = 1.0;
+    bool going = true;
+    for (uint g = 0u; g < MAX_STEPS / JUMP_EVERY; ++g) {
+        for (uint i = 0u; i < JUMP_EVERY; ++i) {
+            going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
+            if (!going) break;
+        }
+        if (!going) break;
         vec3 x = start + dir * t;
-        if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(res)))) break;
-        float h = lift + t * dn;
-        float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
-        // The pyramid is a compile-time choice: a branch on it inside this
-        // loop made the isotropic tracer 3× slower on llvmpipe.
-#if ANISOTROPIC
-        float a = 1.0 - exp(-max(sample_directional(x, log2(c), w), 0.0) * step_factor * c);
-#else
-        float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
-        a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
-#endif
-        occ += (1.0 - occ) * a;
-        if (occ >= pc.params.y) break;
-        t += step_factor * c;
+        float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
+        float cap = exp2(ceil(log2(c)));
+        float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
+        t += max(min(empty_box_exit(x, dir, c), t_cap - t), 0.0);
     }
     return 1.0 - occ;
 }
@@ -229,7 +297,7 @@ void main() {
                     float dn = dot(d, n);
                     // Below the horizon the light adds nothing; its cone would
                     // only meet the surface itself.
-                    v[c] = dn > 0.0 ? trace_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
+                    v[c] = dn > 0.0 ? trace_light_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
                 }
             }
             imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);
