@@ -139,7 +139,7 @@ run_config() { # voxelizer label flags...
     [[ "$label" == multi-5 ]] && trace=(--trace "$OUT_DIR/profiles/$name.trace.json")
     if "$BIN" render --scene "$SCENE" --env "$ROOT/assets/env/sky.exr" --width "$W" --height "$H" \
         --voxels "$VOXELS" --cones 15 --trace-scale 0.5 --sector-map "$MAP" --voxelizer "$vox" \
-        --frames "$FRAMES" --warmup "$WARMUP" "${DEVICE[@]}" "$@" "${trace[@]}" \
+        --frames "$FRAMES" --warmup "$WARMUP" --no-cache "${DEVICE[@]}" "$@" "${trace[@]}" \
         --profile "$OUT_DIR/profiles/$name.json" --out "$SCRATCH/$name.png" >"$OUT_DIR/logs/$name.txt" 2>&1; then
         STEPS+=("$name: $(($(elapsed) - start)) s")
     else
