@@ -40,10 +40,6 @@ fn memory(mips: VoxelMips, g: &VoxelGrid) -> f64 {
     bytes as f64
 }
 
-fn pass_ms(t: &dirocc::profile::FrameTiming, name: &str) -> Option<f64> {
-    t.passes.iter().find(|p| p.name == name).map(|p| p.gpu_ms)
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let args = Args::parse();
@@ -57,9 +53,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let depth = voxel_depth(dirocc::occlusion::TraceParams::default_for(VoxelMips::Anisotropic).density);
     for _ in 0..args.builds {
         let v = voxelize_on_gpu(&loaded.gpu, &loaded.shaders, &loaded.scene, grid, args.render.voxelizer)?;
-        iso.extend(pass_ms(&v.timing, "voxel_mips"));
+        iso.extend(v.timing.pass_ms("voxel_mips"));
         let (_, t) = directional_on_gpu(&loaded.gpu, &loaded.shaders, &v.occupancy(), grid.resolution, depth)?;
-        aniso.extend(pass_ms(&t, "voxel_mips"));
+        aniso.extend(t.pass_ms("voxel_mips"));
     }
     // cone_trace over steady frames.
     let mut trace = Vec::new();
@@ -70,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.render_frame(false)?;
         }
         r.wait_all()?;
-        let steady: Vec<f64> = r.timings[1..].iter().filter_map(|t| pass_ms(t, "cone_trace")).collect();
+        let steady: Vec<f64> = r.timings[1..].iter().filter_map(|t| t.pass_ms("cone_trace")).collect();
         trace.push(median(&steady));
     }
     let (mi, ma) = (median(&iso), median(&aniso));
