@@ -48,19 +48,25 @@ fn direction_at(s: f64, t: f64) -> DVec3 {
     DVec3::new(u, v, 1.0 - s.abs().max(t.abs())).normalize()
 }
 
+/// Per cone j: its sector and the unit bisector normals u_jk towards every
+/// cone k of another sector (tabulated once per layout, not per cell).
+fn bisectors(cones: &ConeSet, layout: &SectorLayout) -> Vec<(usize, Vec<DVec3>)> {
+    let of = &layout.sector_of_cone;
+    (0..of.len())
+        .map(|j| {
+            let others = (0..of.len()).filter(|&k| of[k] != of[j]);
+            (of[j] as usize, others.map(|k| (cones.axes[j] - cones.axes[k]).normalize()).collect())
+        })
+        .collect()
+}
+
 /// g_s(p) for every sector (the module docs); +∞ when one sector holds
 /// every cone.
-fn margins(cones: &ConeSet, layout: &SectorLayout, p: DVec3) -> Vec<f64> {
-    let mut best = vec![f64::NEG_INFINITY; layout.sectors];
-    for (j, &sj) in layout.sector_of_cone.iter().enumerate() {
-        let nearest_other = layout
-            .sector_of_cone
-            .iter()
-            .enumerate()
-            .filter(|(_, &sk)| sk != sj)
-            .map(|(k, _)| p.dot((cones.axes[j] - cones.axes[k]).normalize()))
-            .fold(f64::INFINITY, f64::min);
-        best[sj as usize] = best[sj as usize].max(nearest_other);
+fn margins(sectors: usize, bisectors: &[(usize, Vec<DVec3>)], p: DVec3) -> Vec<f64> {
+    let mut best = vec![f64::NEG_INFINITY; sectors];
+    for (s, normals) in bisectors {
+        let nearest_other = normals.iter().map(|u| p.dot(*u)).fold(f64::INFINITY, f64::min);
+        best[*s] = best[*s].max(nearest_other);
     }
     best
 }
@@ -90,26 +96,41 @@ fn cell_radius(i: u32, j: u32, centre: DVec3) -> f64 {
     far + diagonal
 }
 
+/// Every cell's centre direction and angular radius, row-major: the same
+/// for every layout, so computed once per process.
+fn cell_geometry() -> &'static [(DVec3, f64)] {
+    static GEOMETRY: std::sync::OnceLock<Vec<(DVec3, f64)>> = std::sync::OnceLock::new();
+    GEOMETRY.get_or_init(|| {
+        let step = 2.0 / SECTOR_CELLS as f64;
+        (0..SECTOR_CELLS)
+            .flat_map(|j| (0..SECTOR_CELLS).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let centre = direction_at(-1.0 + step * (i as f64 + 0.5), -1.0 + step * (j as f64 + 0.5));
+                (centre, cell_radius(i, j, centre))
+            })
+            .collect()
+    })
+}
+
 impl SectorCells {
     pub fn new(cones: &ConeSet, layout: &SectorLayout) -> SectorCells {
-        let step = 2.0 / SECTOR_CELLS as f64;
-        let mut cells = Vec::with_capacity((SECTOR_CELLS * SECTOR_CELLS) as usize);
-        for j in 0..SECTOR_CELLS {
-            for i in 0..SECTOR_CELLS {
-                let centre = direction_at(-1.0 + step * (i as f64 + 0.5), -1.0 + step * (j as f64 + 0.5));
-                let g = margins(cones, layout, centre);
+        let bisectors = bisectors(cones, layout);
+        let cells = cell_geometry()
+            .iter()
+            .map(|&(centre, radius)| {
+                let g = margins(layout.sectors, &bisectors, centre);
                 let (sector, best) =
                     g.iter().enumerate().fold((0, f64::NEG_INFINITY), |a, (s, &m)| if m > a.1 { (s, m) } else { a });
                 // Margins above 2 say nothing more (a sine is at most 1 and the
                 // blocks wider than a hemisphere carry 2).
-                let margin = (best - cell_radius(i, j, centre)).min(4.0);
-                cells.push(if margin > 0.0 {
+                let margin = (best - radius).min(4.0);
+                if margin > 0.0 {
                     [sector as u32, (margin as f32).to_bits()]
                 } else {
                     [NO_SECTOR, (-1.0f32).to_bits()]
-                });
-            }
-        }
+                }
+            })
+            .collect();
         SectorCells { cells }
     }
 
@@ -146,6 +167,7 @@ mod tests {
             let cones = ConeSet::new(k).unwrap();
             let layout = SectorLayout::new(&cones, n).unwrap();
             let table = SectorCells::new(&cones, &layout);
+            let bis = bisectors(&cones, &layout);
             let (mut claimed, mut tried) = (0, 0);
             for _ in 0..40_000 {
                 let p = random_local(&mut seed);
@@ -154,7 +176,7 @@ mod tests {
                 if let (Some(s), margin) = table.lookup(p) {
                     claimed += 1;
                     assert_eq!(s, truth, "K={k} N={n}: {p:?}");
-                    let g = margins(&cones, &layout, p)[s as usize];
+                    let g = margins(layout.sectors, &bis, p)[s as usize];
                     assert!(g >= margin as f64 - 1e-6, "K={k} N={n}: g {g} below the cell's bound {margin} at {p:?}");
                 }
             }
