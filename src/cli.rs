@@ -525,11 +525,11 @@ impl RenderArgs {
 
 /// Loads the sector maps from `cache` when it holds this run's; an entry
 /// that cannot be used is reported and prefiltered anew.
-fn load_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<bool> {
-    let (Some(key), Some(texels)) = (r.sector_maps_key(), r.sector_maps_texels()) else { return Ok(false) };
-    match cache.load(&key, texels) {
+fn load_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<bool> {
+    let Some(texels) = r.sector_maps_texels() else { return Ok(false) };
+    match cache.load(key, texels) {
         Ok(Some(maps)) => {
-            let path = cache.path(&key).display().to_string();
+            let path = cache.path(key).display().to_string();
             r.load_sector_maps(&maps, &path)?;
             eprintln!("sector maps loaded from cache {path}");
             Ok(true)
@@ -548,10 +548,9 @@ fn load_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<bool> {
 
 /// Stores the maps the first frame prefiltered. A cache that cannot be
 /// written costs the next run a prefilter, not this run its image.
-fn store_cached_maps(cache: &SectorCache, r: &mut Renderer) -> Result<()> {
-    let Some(key) = r.sector_maps_key() else { return Ok(()) };
+fn store_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<()> {
     let Some(maps) = r.read_sector_maps()? else { return Ok(()) };
-    match cache.store(&key, &maps) {
+    match cache.store(key, &maps) {
         Ok(path) => eprintln!("sector maps cached as {}", path.display()),
         Err(e) => log::warn!("{e}; the next run prefilters again"),
     }
@@ -578,17 +577,18 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         args.height,
         args.frames
     );
-    let cache = args.sector_cache().map(SectorCache::new);
+    // The cache and this run's key (digested once), where the run reads sector maps.
+    let cache = args.sector_cache().and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
     let cached = match &cache {
-        Some(c) => load_cached_maps(c, &mut r)?,
+        Some((c, key)) => load_cached_maps(c, key, &mut r)?,
         None => false,
     };
     let total = args.warmup + args.frames;
     for i in 0..total {
         r.render_frame(i + 1 == total)?;
     }
-    if let (Some(c), false) = (&cache, cached) {
-        store_cached_maps(c, &mut r)?;
+    if let (Some((c, key)), false) = (&cache, cached) {
+        store_cached_maps(c, key, &mut r)?;
     }
     let images = r.read_images()?;
     for t in &mut r.timings {
