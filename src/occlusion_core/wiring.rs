@@ -207,15 +207,16 @@ impl OcclusionCore {
         let maps = g.import_image("sector_maps", &m.image, states.import("sector_maps"));
         match self.made.fresh(Product::SectorMaps) {
             Some(frame) => {
-                let why = match &m.loaded_from {
-                    Some(source) => format!("loaded from cache {source}"),
-                    None => format!("environment and layout unchanged since frame {frame}"),
+                let (why, cut) = match &m.loaded_from {
+                    Some(source) => {
+                        (format!("loaded from cache {source}"), "the sector maps were loaded from cache".to_string())
+                    }
+                    None => (
+                        format!("environment and layout unchanged since frame {frame}"),
+                        format!("environment unchanged since frame {frame}"),
+                    ),
                 };
                 if m.residual.is_some() {
-                    let cut = match &m.loaded_from {
-                        Some(_) => "the sector maps were loaded from cache".to_string(),
-                        None => format!("environment unchanged since frame {frame}"),
-                    };
                     g.skip("light_extract", cut);
                 }
                 g.skip("env_sectors", why);
