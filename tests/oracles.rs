@@ -13,7 +13,8 @@ use dirocc::voxel::VoxelGrid;
 use glam::{DVec3, Mat4, Vec3};
 
 fn scene_of(parts: Vec<(Mesh, Mat4)>) -> Scene {
-    let mut scene = Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    let mut scene =
+        Scene { name: "test".into(), meshes: Vec::new(), instances: Vec::new(), view: None, rig: Default::default() };
     for (i, (mesh, transform)) in parts.into_iter().enumerate() {
         scene.meshes.push(mesh);
         scene.instances.push(Instance { name: format!("part{i}"), mesh: i, transform, base_color: [0.8; 4] });

@@ -66,6 +66,7 @@ fn closed_box_is_black_under_a_sun() {
         meshes: vec![b],
         instances: vec![Instance { name: "box".into(), mesh: 0, transform: Mat4::IDENTITY, base_color: [1.0; 4] }],
         view: None,
+        rig: Default::default(),
     };
     let rays = SceneRays::new(&scene);
     for n in [DVec3::Y, DVec3::NEG_Y, DVec3::new(0.3, 0.8, -0.52).normalize()] {
@@ -178,7 +179,13 @@ fn faceted_sphere() -> Scene {
         }
     }
     let inst = Instance { name: "ball".into(), mesh: 0, transform: Mat4::IDENTITY, base_color: [1.0; 4] };
-    Scene { name: "faceted sphere".into(), meshes: vec![mesh], instances: vec![inst], view: None }
+    Scene {
+        name: "faceted sphere".into(),
+        meshes: vec![mesh],
+        instances: vec![inst],
+        view: None,
+        rig: Default::default(),
+    }
 }
 
 /// Through the GPU G-buffer: on a convex object every pixel's reference is

@@ -114,7 +114,7 @@ fn closed_room(ctx: &Ctx) -> Result<Vec<Check>> {
 fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
     use crate::hemisphere::{spread_normals, ConeSet, SectorLayout};
     use crate::occlusion::reference::{trace_pixel, VoxelPyramid};
-    let scene = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None };
+    let scene = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None, rig: Default::default() };
     let t = render(ctx, &scene, &sky(), settings([32, 24], Vec3::new(0.0, 1.0, 3.0), Vec3::ZERO, 32))?;
     let background = t.images.hdr.iter().filter(|p| p[3] == 0.0).count();
     let sky_error =

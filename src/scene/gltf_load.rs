@@ -1,6 +1,7 @@
 //! glTF 2.0 (.glb / .gltf) import into per-object meshes and instances.
 
 use super::mesh::{smooth_normals, unit_or_fallback};
+use super::rig::{Node, Rig};
 use super::{Instance, Mesh, Scene, SceneError};
 use glam::{Mat4, Vec3};
 use gltf::accessor::{DataType, Dimensions};
@@ -60,7 +61,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     let mut builder = Builder {
         path,
         buffers: &buffers,
-        scene: Scene { name, meshes: Vec::new(), instances: Vec::new(), view: None },
+        scene: Scene { name, meshes: Vec::new(), instances: Vec::new(), view: None, rig: Rig::default() },
         mesh_slots: HashMap::new(),
         skipped: 0,
     };
@@ -95,6 +96,9 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
         stack[first_child..].reverse();
     }
 
+    builder.scene.rig.nodes = rig_nodes(&document);
+    builder.scene.rig.animations = super::animation::read(&document, &buffers)
+        .map_err(|reason| SceneError::BadAnimation { path: path.to_path_buf(), reason })?;
     if builder.skipped > 0 {
         log::warn!(
             "scene {}: skipped {} non-triangle-list primitive instance(s) (points, lines, strips or fans)",
@@ -104,6 +108,30 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     }
     check_geometry(path, &builder.scene, builder.skipped)?;
     Ok(builder.scene)
+}
+
+/// Every node of the file with its parent, for posing animated scenes.
+fn rig_nodes(document: &gltf::Document) -> Vec<Node> {
+    let mut nodes: Vec<Node> = document
+        .nodes()
+        .map(|n| {
+            let (t, r, s) = n.transform().decomposed();
+            Node {
+                name: n.name().map(str::to_string).unwrap_or_else(|| format!("node{}", n.index())),
+                parent: None,
+                matrix: Mat4::from_cols_array_2d(&n.transform().matrix()),
+                translation: Vec3::from(t),
+                rotation: glam::Quat::from_array(r),
+                scale: Vec3::from(s),
+            }
+        })
+        .collect();
+    for n in document.nodes() {
+        for c in n.children() {
+            nodes[c.index()].parent = Some(n.index());
+        }
+    }
+    nodes
 }
 
 /// Every primitive's POSITION names an existing accessor. The crate's
@@ -333,6 +361,7 @@ impl Builder<'_> {
                 }
             };
             let name = if several { format!("{node_name}#{}", primitive.index()) } else { node_name.clone() };
+            self.scene.rig.instance_node.push(node.index());
             self.scene.instances.push(Instance {
                 name,
                 mesh: slot,

@@ -7,7 +7,9 @@ mod aabb;
 pub mod animation;
 mod gltf_load;
 mod mesh;
+pub mod motion;
 pub mod procedural;
+pub mod rig;
 
 use glam::{Mat3, Mat4, Vec3};
 use std::path::{Path, PathBuf};
@@ -35,6 +37,8 @@ pub enum SceneError {
     Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
     #[error("scene {}: the file contains no scene", path.display())]
     NoScene { path: PathBuf },
+    #[error("scene {}: animation {reason}", path.display())]
+    BadAnimation { path: PathBuf, reason: String },
     #[error("scene {}: node {node}: {reason}", path.display())]
     BadNode { path: PathBuf, node: usize, reason: String },
     #[error("scene {}: mesh {mesh} primitive {primitive}: {reason}", path.display())]
@@ -86,6 +90,8 @@ pub struct Scene {
     pub instances: Vec<Instance>,
     /// The file's first camera node, if any: the view the scene was made for.
     pub view: Option<SceneView>,
+    /// The file's node tree and animations (empty for scenes built in code).
+    pub rig: rig::Rig,
 }
 
 /// A glTF perspective camera placed in the world (it looks down its local −Z).

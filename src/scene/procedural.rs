@@ -153,7 +153,13 @@ pub fn default_scene() -> Scene {
         (uv_sphere("sphere", 0.5, 48, 24), Vec3::new(0.1, 0.5, 0.9), [0.8, 0.8, 0.8]),
     ];
 
-    let mut scene = Scene { name: "default".to_string(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    let mut scene = Scene {
+        name: "default".to_string(),
+        meshes: Vec::new(),
+        instances: Vec::new(),
+        view: None,
+        rig: Default::default(),
+    };
     for (mesh, at, rgb) in objects {
         scene.instances.push(Instance {
             name: mesh.name.clone(),
@@ -187,6 +193,7 @@ pub fn generated(triangles: usize) -> Scene {
         meshes: vec![ground, sphere],
         instances: Vec::new(),
         view: None,
+        rig: Default::default(),
     };
     scene.instances.push(Instance {
         name: "ground".into(),
@@ -211,7 +218,8 @@ pub fn generated(triangles: usize) -> Scene {
 /// A scene of meshes, each placed once by its transform, white: how tests
 /// and the hard cases build the geometry they reason about.
 pub fn scene_of(name: &str, parts: Vec<(Mesh, Mat4)>) -> Scene {
-    let mut scene = Scene { name: name.into(), meshes: Vec::new(), instances: Vec::new(), view: None };
+    let mut scene =
+        Scene { name: name.into(), meshes: Vec::new(), instances: Vec::new(), view: None, rig: Default::default() };
     for (mesh, transform) in parts {
         scene.instances.push(Instance {
             name: mesh.name.clone(),

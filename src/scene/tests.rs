@@ -146,6 +146,7 @@ fn world_triangles_follow_instances_and_mirroring() {
             },
         ],
         view: None,
+        rig: Default::default(),
     };
     assert!(scene.instances[1].flips_winding());
     let tris = scene.world_triangles();
