@@ -5,6 +5,10 @@
 layout(push_constant) uniform Push {
     vec4 grid;     // origin xyz, voxel size
     uvec4 params;  // resolution, instance, emulated (1) or hardware (0) conservative raster
+    // The voxels this draw may write, min <= v < max: the whole grid, or a
+    // box a moved object changed (src/voxel/region.rs).
+    uvec4 clip_min;
+    uvec4 clip_max;
 } pc;
 
 // Slack, in voxels, for f32 rounding of positions up to 512: surfaces that

@@ -7,12 +7,15 @@ layout(set = 0, binding = 0, r8) uniform readonly image3D src;
 layout(set = 0, binding = 1, r8) uniform writeonly image3D dst;
 
 layout(push_constant) uniform Push {
-    uvec4 size; // x: resolution of dst
+    // The texels of dst written, min <= p < max: the whole level, or the
+    // cells over voxels a moved object changed (src/voxel/region.rs).
+    uvec4 box_min;
+    uvec4 box_max;
 } pc;
 
 void main() {
-    ivec3 p = ivec3(gl_GlobalInvocationID);
-    if (any(greaterThanEqual(p, ivec3(pc.size.x)))) return;
+    ivec3 p = ivec3(gl_GlobalInvocationID + pc.box_min.xyz);
+    if (any(greaterThanEqual(p, ivec3(pc.box_max.xyz)))) return;
     uint sum = 0u;
     for (int i = 0; i < 8; ++i) {
         ivec3 c = 2 * p + ivec3(i & 1, (i >> 1) & 1, (i >> 2) & 1);

@@ -45,7 +45,11 @@ void main() {
     int k0 = max(int(floor(zmin - Z_MARGIN)), 0);
     int k1 = min(int(floor(zmax + Z_MARGIN)), r - 1);
     uint axis = g_axis & 3u;
+    ivec3 lo = ivec3(pc.clip_min.xyz), hi = ivec3(pc.clip_max.xyz);
     for (int k = k0; k <= k1; ++k) {
-        imageStore(voxels, unswizzle(ivec3(ivec2(px), k), axis), vec4(1.0));
+        ivec3 v = unswizzle(ivec3(ivec2(px), k), axis);
+        if (all(greaterThanEqual(v, lo)) && all(lessThan(v, hi))) {
+            imageStore(voxels, v, vec4(1.0));
+        }
     }
 }

@@ -27,6 +27,11 @@ void emit(vec2 p) {
 
 void main() {
     vec3 a = v_voxel[0], b = v_voxel[1], c = v_voxel[2];
+    // A triangle wholly outside the voxels this draw may write (the grid,
+    // or a box a moved object changed) emits nothing; the voxels it touches
+    // lie within a voxel of its bounds.
+    vec3 tlo = min(min(a, b), c), thi = max(max(a, b), c);
+    if (any(lessThan(thi, vec3(pc.clip_min.xyz) - 1.0)) || any(greaterThan(tlo, vec3(pc.clip_max.xyz) + 1.0))) return;
     vec3 n = cross(b - a, c - a);
     float l2 = max(max(dot(b - a, b - a), dot(c - b, c - b)), dot(a - c, a - c));
     float rel = length(n) / max(l2, 1e-30);

@@ -6,12 +6,14 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
 use crate::occlusion::{Method, TraceParams, VoxelFilter};
+use crate::occlusion_core::Revoxelize;
 use crate::output::Staged;
 use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
 use crate::passes::voxelize::VoxelizerChoice;
-use crate::profile::{profile_json, table, CameraSettings, ProfileSettings, ShaderSource};
+use crate::profile::{profile_json, table, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
 use crate::renderer::{DebugView, RenderSettings, Renderer, DEFAULT_SECTORS};
+use crate::scene::motion::{AnimateSpec, Motion};
 use crate::scene::Scene;
 use crate::sector_cache::SectorCache;
 use crate::shaders::Shaders;
@@ -223,6 +225,20 @@ pub struct RenderArgs {
     /// profile as warmup, left out of its summary.
     #[arg(long, value_name = "W", default_value_t = 0)]
     pub warmup: u32,
+    /// Seconds of scene time between frames: frame i shows the scene's
+    /// glTF animations and the --animate motions at i × S.
+    #[arg(long, value_name = "S", default_value_t = 1.0 / 30.0)]
+    pub time_step: f32,
+    /// Moves a glTF node (and what lies below it) or an instance by name:
+    /// `spin` turns it about its own vertical axis, `orbit` circles the
+    /// scene's centre. Repeatable.
+    #[arg(long, value_name = "NODE:spin|orbit")]
+    pub animate: Vec<AnimateSpec>,
+    /// How the voxels follow what moved: full (voxelize everything again),
+    /// layered (a static volume made once plus the moving instances), or
+    /// region (clear and refill only the voxels they covered and cover).
+    #[arg(long, value_enum, default_value_t = Revoxelize::default())]
+    pub revoxelize: Revoxelize,
     /// Output image: .png (tonemapped) or .exr (linear RGBA, A = 1 on geometry).
     #[arg(long, value_name = "PATH", default_value = DEFAULT_OUT)]
     pub out: PathBuf,
@@ -320,6 +336,12 @@ impl RenderArgs {
     pub fn check(&self) -> Result<()> {
         if self.frames == 0 {
             return Err(Error::Invalid("--frames must be at least 1".into()));
+        }
+        if !(self.time_step.is_finite() && self.time_step >= 0.0) {
+            return Err(Error::Invalid(format!(
+                "--time-step {}: expected a finite number of seconds ≥ 0",
+                self.time_step
+            )));
         }
         crate::output::ImageFormat::from_path(&self.out)?;
         trace_factor(self.trace_scale).map_err(Error::Invalid)?;
@@ -432,6 +454,8 @@ pub struct Loaded {
     pub scene: Scene,
     pub scene_name: String,
     pub env: EnvMap,
+    /// The scene's animations and the --animate motions.
+    pub motion: Motion,
 }
 
 impl Loaded {
@@ -447,8 +471,14 @@ impl Loaded {
             Some(d) => Shaders::from_dir(d.clone())?,
             None => Shaders::embedded(),
         };
+        let motion = Motion::new(&scene, &args.animate).map_err(Error::Invalid)?;
         let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
-        Ok(Loaded { gpu, shaders, scene, scene_name, env })
+        Ok(Loaded { gpu, shaders, scene, scene_name, env, motion })
+    }
+
+    /// Scene time of frame `i` (warmup frames count).
+    pub fn time_of(args: &RenderArgs, i: u32) -> f32 {
+        i as f32 * args.time_step
     }
 
     pub fn camera(&self, args: &RenderArgs) -> Camera {
@@ -498,6 +528,12 @@ impl Loaded {
         settings.trace.step = args.cone_step;
         settings.trace.density = args.density();
         settings.trace.filter = args.voxel_filter;
+        settings.revoxelize = args.revoxelize;
+        if !self.motion.is_static() {
+            // The grid holds the scene wherever it is in the frames rendered.
+            let times = (0..args.warmup + args.frames).map(|i| Loaded::time_of(args, i));
+            settings.voxel_bounds = Some(self.motion.bounds_over(&self.scene, times));
+        }
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
     }
 }
@@ -585,6 +621,9 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     };
     let total = args.warmup + args.frames;
     for i in 0..total {
+        if !loaded.motion.is_static() {
+            r.set_instance_transforms(&loaded.motion.transforms_at(&loaded.scene, Loaded::time_of(args, i)))?;
+        }
         r.render_frame(i + 1 == total)?;
     }
     if let (Some((c, key)), false) = (&cache, cached) {
@@ -628,6 +667,12 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
             origin: args.shader_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_else(|| "embedded".into()),
             source_hash: loaded.shaders.source_hash().to_string(),
         },
+        motion: (!loaded.motion.is_static()).then(|| MotionSettings {
+            animations: loaded.scene.rig.animates(),
+            animate: args.animate.iter().map(|a| format!("{}:{}", a.target, a.motion.name())).collect(),
+            time_step: args.time_step,
+            revoxelize: args.revoxelize.name().into(),
+        }),
     };
     if let Some(p) = &args.profile {
         let device = crate::provenance::device_json(&r.gpu.info);

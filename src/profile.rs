@@ -100,6 +100,21 @@ pub struct ProfileSettings {
     /// recording and submission a lot.
     pub validation: bool,
     pub shaders: ShaderSource,
+    /// What moved between frames; None for a static scene.
+    pub motion: Option<MotionSettings>,
+}
+
+/// A moving scene's settings: they decide what each frame re-voxelizes.
+#[derive(Clone, Debug, Serialize)]
+pub struct MotionSettings {
+    /// The scene's glTF animations play.
+    pub animations: bool,
+    /// `--animate` NODE:spin|orbit, as given.
+    pub animate: Vec<String>,
+    /// `--time-step`: seconds between frames.
+    pub time_step: f32,
+    /// `--revoxelize`.
+    pub revoxelize: String,
 }
 
 #[derive(Clone, Debug, Serialize)]

@@ -54,6 +54,17 @@ pub struct SceneGpu {
     pub vertices: Buffer,
     pub indices: Buffer,
     pub instances: Buffer,
+    /// What `instances` holds (or will, once `pending` is uploaded).
+    table: Vec<GpuInstance>,
+    /// Each instance's transform, as last set.
+    transforms: Vec<glam::Mat4>,
+    /// Each instance's object-space bounds (None: a host's, unknown).
+    object_bounds: Vec<Option<Aabb>>,
+    /// Instance of each entry of the geometry's own list (a scene's
+    /// instances, a host's draws); None where it draws nothing.
+    source_instance: Vec<Option<u32>>,
+    /// The range of `table` not uploaded yet (`OcclusionCore::import_scene`).
+    pub pending: Option<std::ops::Range<usize>>,
     pub draws: Vec<Draw>,
     pub triangles: usize,
     /// Bytes per vertex and where its position (3 × f32) starts.
@@ -94,14 +105,51 @@ pub struct HostDraw {
 }
 
 impl SceneGpu {
-    pub fn import<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
+    /// The buffers as graph resources; `instances` is in `instances_state`
+    /// (written by frames when instances move).
+    pub fn import<'a>(&'a self, g: &mut FrameGraph<'a>, instances_state: ImportState) -> SceneResources {
         let host =
             if self.host_buffers { ImportState::External(vk::ImageLayout::UNDEFINED) } else { ImportState::Ready };
         SceneResources {
             vertices: g.import_buffer("vertices", &self.vertices, host.clone()),
             indices: g.import_buffer("indices", &self.indices, host),
-            instances: g.import_buffer("instances", &self.instances, ImportState::Ready),
+            instances: g.import_buffer("instances", &self.instances, instances_state),
         }
+    }
+
+    /// Entries of the geometry's own list (`set_transform` indexes them).
+    pub fn source_len(&self) -> usize {
+        self.source_instance.len()
+    }
+
+    /// The instance drawn for entry `source`, if it draws anything.
+    pub fn instance_of(&self, source: usize) -> Option<usize> {
+        self.source_instance.get(source).copied().flatten().map(|i| i as usize)
+    }
+
+    pub fn transform(&self, instance: usize) -> glam::Mat4 {
+        self.transforms[instance]
+    }
+
+    /// World bounds of `instance` under `transform` (None: not known).
+    pub fn world_bounds(&self, instance: usize, transform: glam::Mat4) -> Option<Aabb> {
+        self.object_bounds[instance].map(|b| crate::voxel::region::transformed_bounds(&b, transform))
+    }
+
+    /// Moves `instance`; the next frame uploads it.
+    pub fn set_transform(&mut self, instance: usize, transform: glam::Mat4) {
+        self.transforms[instance] = transform;
+        self.table[instance] = GpuInstance::new(transform, self.table[instance].base_color);
+        self.pending = Some(match self.pending.take() {
+            Some(r) => r.start.min(instance)..r.end.max(instance + 1),
+            None => instance..instance + 1,
+        });
+    }
+
+    /// The bytes of `range` of the instance table, and their offset.
+    pub fn table_bytes(&self, range: std::ops::Range<usize>) -> (u64, &[u8]) {
+        let offset = (range.start * std::mem::size_of::<GpuInstance>()) as u64;
+        (offset, bytemuck::cast_slice(&self.table[range]))
     }
 
     /// A host's buffers, with an instance table of its transforms.
@@ -119,6 +167,8 @@ impl SceneGpu {
         let index_capacity = g.index_bytes / 4;
         let mut instances = Vec::new();
         let mut draws = Vec::new();
+        let mut transforms = Vec::new();
+        let mut source_instance = Vec::new();
         let mut triangles = 0;
         for (i, d) in g.draws.iter().enumerate() {
             if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
@@ -128,8 +178,10 @@ impl SceneGpu {
                 )));
             }
             if d.index_count == 0 {
+                source_instance.push(None);
                 continue;
             }
+            source_instance.push(Some(instances.len() as u32));
             draws.push(Draw {
                 instance: instances.len() as u32,
                 index_count: d.index_count,
@@ -137,12 +189,18 @@ impl SceneGpu {
                 vertex_offset: d.vertex_offset,
             });
             instances.push(GpuInstance::new(d.transform, [1.0; 4]));
+            transforms.push(d.transform);
             triangles += d.index_count as usize / 3;
         }
         Ok(SceneGpu {
             vertices: Buffer::external(gpu, "host vertices", g.vertices, g.vertex_bytes),
             indices: Buffer::external(gpu, "host indices", g.indices, g.index_bytes),
             instances: upload_instances(gpu, &instances)?,
+            object_bounds: vec![None; instances.len()],
+            table: instances,
+            transforms,
+            source_instance,
+            pending: None,
             draws,
             triangles,
             vertex_stride: g.vertex_stride,
@@ -176,6 +234,9 @@ impl SceneGpu {
         }
         let mut instances = Vec::new();
         let mut draws = Vec::new();
+        let mut transforms = Vec::new();
+        let mut object_bounds = Vec::new();
+        let mut source_instance = Vec::new();
         let mut triangles = 0;
         for inst in &scene.instances {
             let Some(&(first_index, count, vertex_offset)) = ranges.get(inst.mesh) else {
@@ -187,10 +248,15 @@ impl SceneGpu {
                 )));
             };
             if count == 0 {
+                source_instance.push(None);
                 continue;
             }
+            source_instance.push(Some(instances.len() as u32));
             draws.push(Draw { instance: instances.len() as u32, index_count: count, first_index, vertex_offset });
             instances.push(GpuInstance::new(inst.transform, inst.base_color));
+            transforms.push(inst.transform);
+            let mesh = &scene.meshes[inst.mesh];
+            object_bounds.push(Some(Aabb::from_points(mesh.positions.iter().map(|p| glam::Vec3::from(*p)))));
             triangles += count as usize / 3;
         }
         let usage_v = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -199,6 +265,11 @@ impl SceneGpu {
             vertices: upload_buffer(gpu, "vertices", bytemuck::cast_slice(&vertices), usage_v)?,
             indices: upload_buffer(gpu, "indices", bytemuck::cast_slice(&indices), usage_i)?,
             instances: upload_instances(gpu, &instances)?,
+            table: instances,
+            transforms,
+            object_bounds,
+            source_instance,
+            pending: None,
             draws,
             triangles,
             vertex_stride: 24,

@@ -261,6 +261,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 scene: scene.clone(),
                 scene_name: short_name(scene_spec),
                 env,
+                // The sweep renders still frames.
+                motion: crate::scene::motion::Motion::new(&scene, &[]).map_err(Error::Invalid)?,
             };
             let mut scene_args = base.clone();
             if scene_spec != "default" {

@@ -152,6 +152,49 @@ impl<'r> Recorder<'r> {
         };
     }
 
+    /// Writes `data` at byte `offset` of `buffer` from the command buffer
+    /// itself (the bytes are copied when recorded), in chunks of the 64 KiB
+    /// vkCmdUpdateBuffer takes. Offset and length are multiples of 4.
+    pub fn update_buffer(&mut self, buffer: &Buffer, offset: u64, data: &[u8]) {
+        assert!(offset % 4 == 0 && data.len() % 4 == 0, "update_buffer: 4-byte aligned ranges only");
+        for (i, chunk) in data.chunks(65536).enumerate() {
+            let at = offset + (i * 65536) as u64;
+            assert!(at + chunk.len() as u64 <= buffer.size, "update_buffer: past the end of {}", buffer.name);
+            // SAFETY: the range lies in the buffer (asserted), which has
+            // TRANSFER_DST usage (graph-declared TransferWrite).
+            unsafe { self.gpu.device.cmd_update_buffer(self.cmd, buffer.raw, at, chunk) };
+        }
+    }
+
+    /// Copies mip 0 of `src` (TRANSFER_SRC_OPTIMAL) onto mip 0 of `dst`
+    /// (TRANSFER_DST_OPTIMAL); both have `src`'s format and extent.
+    pub fn copy_image(&mut self, src: &Image, dst: &Image) {
+        assert!(src.desc.format == dst.desc.format && src.desc.extent == dst.desc.extent, "copy_image: unlike images");
+        let layers = vk::ImageSubresourceLayers {
+            aspect_mask: src.desc.aspect(),
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        let [w, h, d] = src.desc.extent;
+        let region = vk::ImageCopy::default().src_subresource(layers).dst_subresource(layers).extent(vk::Extent3D {
+            width: w,
+            height: h,
+            depth: d,
+        });
+        // SAFETY: same format and extent (asserted); the graph put both images in these layouts.
+        unsafe {
+            self.gpu.device.cmd_copy_image(
+                self.cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+    }
+
     pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
         // SAFETY: the buffer has TRANSFER_DST usage (graph-declared TransferWrite).
         unsafe { self.gpu.device.cmd_fill_buffer(self.cmd, buffer.raw, 0, vk::WHOLE_SIZE, value) };

@@ -101,7 +101,7 @@ impl OcclusionCore {
                 trace_factor: inputs.trace_factor,
                 target: Some(output_id),
             };
-            self.add_frame(&mut g, gb, &request)?;
+            self.add_frame(&mut g, gb, None, &request)?;
             let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
             if let Some(h) = inputs.position {
                 hand_back.push((position_id, h));

@@ -12,35 +12,46 @@ pub(crate) enum Product {
     IrradianceMap,
     /// `env_sectors` (with `light_extract` before it): the sector maps.
     SectorMaps,
-    /// `voxelize`: level 0 of the voxel pyramid of the (static) scene.
+    /// `voxelize`: level 0 of the voxel pyramid for the scene's current
+    /// pose (made whole, or brought up to date in the boxes that moved).
     Voxels,
     /// `voxel_mips`: the levels above 0, for the scene and the voxel
     /// opacity they were built with (the anisotropic pyramid's β).
     VoxelMips,
+    /// `voxelize_static`: the layered strategy's voxels of the instances
+    /// that never moved.
+    StaticVoxels,
 }
 
 impl Product {
-    /// The pass whose run makes the product.
-    pub(crate) fn pass(self) -> &'static str {
+    /// The passes whose run makes the product (level 0 is finished by its
+    /// draws, or by a clear where nothing is left to draw, or by the layered
+    /// strategy's copy of its static voxels).
+    pub(crate) fn made_by(self) -> &'static [&'static str] {
         match self {
-            Product::IrradianceMap => "env_irradiance",
-            Product::SectorMaps => "env_sectors",
-            Product::Voxels => "voxelize",
-            Product::VoxelMips => "voxel_mips",
+            Product::IrradianceMap => &["env_irradiance"],
+            Product::SectorMaps => &["env_sectors"],
+            Product::Voxels => &["voxelize", "voxel_clear", "voxel_compose"],
+            Product::VoxelMips => &["voxel_mips"],
+            Product::StaticVoxels => &["voxelize_static", "voxel_clear_static"],
         }
     }
 
-    const ALL: [Product; 4] = [Product::IrradianceMap, Product::SectorMaps, Product::Voxels, Product::VoxelMips];
+    const ALL: [Product; 5] =
+        [Product::IrradianceMap, Product::SectorMaps, Product::Voxels, Product::VoxelMips, Product::StaticVoxels];
 }
 
 /// (input version, frame) per product, and the inputs' current versions.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Made {
-    made: [Option<(u64, u64)>; 4],
+    made: [Option<(u64, u64)>; 5],
     /// Bumped by `set_environment`.
     pub env_version: u64,
-    /// Bumped when the geometry changes (today: never after construction).
+    /// Bumped when a move changes what the voxel grid holds.
     pub scene_version: u64,
+    /// Bumped when an instance moves for the first time (the layered
+    /// strategy's static voxels leave it out from then on).
+    pub static_version: u64,
     /// What the mips of the next frame are built with beyond the scene: the
     /// f32 bits of the anisotropic pyramid's voxel depth (0 for the
     /// isotropic pyramid, which has none).
@@ -53,7 +64,23 @@ impl Made {
             Product::IrradianceMap | Product::SectorMaps => self.env_version,
             Product::Voxels => self.scene_version,
             Product::VoxelMips => self.scene_version << 32 | self.mips_key as u64,
+            Product::StaticVoxels => self.static_version,
         }
+    }
+
+    /// Whether the mips were last built from the voxels as last made, with
+    /// the current opacity: then only what changed in level 0 since needs
+    /// filtering again.
+    pub(crate) fn mips_follow_voxels(&self) -> bool {
+        match (self.made[Product::Voxels as usize], self.made[Product::VoxelMips as usize]) {
+            (Some((voxels, _)), Some((mips, _))) => mips == voxels << 32 | self.mips_key as u64,
+            _ => false,
+        }
+    }
+
+    /// Whether `p` was ever made (for whatever inputs).
+    pub(crate) fn ever(&self, p: Product) -> bool {
+        self.made[p as usize].is_some()
     }
 
     /// The frame that made `p` for the current inputs, if it is fresh.
@@ -67,7 +94,7 @@ impl Made {
     /// Marks every product whose pass ran in the submitted frame `index`.
     pub(crate) fn ran(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
         for p in Product::ALL {
-            if passes.iter().any(|pass| pass.name == p.pass()) {
+            if passes.iter().any(|pass| p.made_by().contains(&pass.name.as_str())) {
                 self.made_in(p, index);
             }
         }

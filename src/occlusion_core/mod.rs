@@ -11,12 +11,14 @@
 mod host;
 mod made;
 mod maps_io;
+mod moves;
 mod wiring;
 
 pub use crate::gpu::HostDevice;
 pub use crate::scene_gpu::{HostDraw, HostGeometry};
 pub use host::{FrameInputs, HostImage};
 pub(crate) use made::{Made, Product};
+pub use moves::Revoxelize;
 pub(crate) use wiring::{CaptureItem, FrameRequest};
 
 use crate::env::lights::{extract_up_to, Light};
@@ -40,7 +42,7 @@ use crate::passes::voxel_debug::VoxelDebugPass;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
-use crate::scene::Scene;
+use crate::scene::{Aabb, Scene};
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -70,6 +72,11 @@ pub struct CoreSettings {
     pub voxelizer: VoxelizerChoice,
     /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
     pub voxel_mips: VoxelMips,
+    /// How the voxels follow instances that move (`--revoxelize`).
+    pub revoxelize: Revoxelize,
+    /// What the voxel grid encloses (None: the geometry as it is made):
+    /// an animated scene's bounds over its motion.
+    pub voxel_bounds: Option<Aabb>,
     /// Whether frames may show the voxel view (builds its pass).
     pub voxel_view: bool,
     /// Whether frames may show a visibility view with method none (builds the tracer).
@@ -89,6 +96,8 @@ impl Default for CoreSettings {
             voxels: 256,
             voxelizer: VoxelizerChoice::Auto,
             voxel_mips: VoxelMips::default(),
+            revoxelize: Revoxelize::default(),
+            voxel_bounds: None,
             voxel_view: false,
             visibility_view: false,
             frames_in_flight: 2,
@@ -174,6 +183,8 @@ struct Voxels {
     image: Image,
     /// Anisotropic: levels 1.. (`VoxelMipsPass::create_directional`).
     directional: Option<Image>,
+    /// `Revoxelize::Layered`: the voxels of the instances that never moved.
+    static_layer: Option<Image>,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
     /// The voxel view only.
@@ -238,6 +249,11 @@ pub struct OcclusionCore {
     frames: Vec<FrameResources>,
     frame_index: u64,
     voxels: Option<Voxels>,
+    /// What level 0 of the voxels needs since it was last made.
+    voxel_dirty: moves::Dirty,
+    /// Per instance: whether it ever moved (the layered strategy draws it
+    /// each frame instead of into the static voxels).
+    moved_once: Vec<bool>,
     /// `multi` only.
     sector_maps: Option<SectorMaps>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and prefiltered.
@@ -284,7 +300,8 @@ impl OcclusionCore {
         let traces = settings.traces();
         // Only what a pass will read is built: voxels serve occlusion and the voxel view.
         let voxels = if traces || settings.voxel_view {
-            let grid = VoxelGrid::enclosing(scene.bounds, settings.voxels).map_err(Error::Invalid)?;
+            let bounds = settings.voxel_bounds.unwrap_or(scene.bounds);
+            let grid = VoxelGrid::enclosing(bounds, settings.voxels).map_err(Error::Invalid)?;
             let kind = settings.voxel_mips;
             Some(Voxels {
                 grid,
@@ -292,6 +309,10 @@ impl OcclusionCore {
                 directional: match kind {
                     VoxelMips::Isotropic => None,
                     VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
+                },
+                static_layer: match settings.revoxelize {
+                    Revoxelize::Layered => Some(VoxelizePass::create_static_layer(gpu, &grid)?),
+                    _ => None,
                 },
                 voxelize: VoxelizePass::new(
                     gpu,
@@ -323,6 +344,8 @@ impl OcclusionCore {
             upload_image(gpu, &image, texel)?;
             Ok(image)
         };
+        // One instance per draw.
+        let instance_count = scene.draws.len();
         let mut core = OcclusionCore {
             gpu: gpu.clone(),
             settings,
@@ -337,6 +360,8 @@ impl OcclusionCore {
             frames,
             frame_index: 0,
             voxels,
+            voxel_dirty: moves::Dirty::All,
+            moved_once: vec![false; instance_count],
             sector_maps: match settings.method {
                 Method::Multi => Some(SectorMaps {
                     cut: LightExtractPass::new(gpu, shaders)?,
@@ -520,6 +545,7 @@ impl OcclusionCore {
     ) {
         if let Some((executed, states)) = executed {
             self.made.ran(&executed.passes, executed.index);
+            self.scene_submitted(&executed.passes, executed.index);
             self.states.commit(states);
             frames[slot].pending = Some(executed);
             self.frame_index += 1;

@@ -11,6 +11,7 @@ use crate::passes::cone_trace::TraceJob;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolveView};
 use crate::passes::voxel_mips::Pyramid;
+use crate::scene_gpu::SceneResources;
 
 /// Per-frame settings: these may change between frames at no cost beyond
 /// the frame's own passes.
@@ -73,10 +74,13 @@ impl OcclusionCore {
     }
 
     /// Adds the frame's occlusion and resolve to `g`, reading the G-buffer `gb`.
+    /// `scene`: the scene's buffers where the host imported them already
+    /// (`import_scene`, for its own G-buffer pass).
     pub(crate) fn add_frame<'a>(
         &'a self,
         g: &mut FrameGraph<'a>,
         gb: GBuffer,
+        scene: Option<SceneResources>,
         r: &FrameRequest,
     ) -> Result<FrameOutputs> {
         self.check_request(r)?;
@@ -107,18 +111,26 @@ impl OcclusionCore {
                     _ => Pyramid::Isotropic(image),
                 };
                 let voxelized = self.made.fresh(Product::Voxels);
-                match voxelized {
-                    Some(frame) => g.skip("voxelize", format!("scene static since frame {frame}")),
-                    None => {
-                        let scene = self.scene.import(g);
-                        v.voxelize.add(g, &self.scene, scene, v.grid, image);
+                let changed = match voxelized {
+                    Some(frame) => {
+                        let why = match self.made.scene_version {
+                            0 => format!("scene static since frame {frame}"),
+                            _ => format!("nothing moved since frame {frame}"),
+                        };
+                        g.skip("voxelize", why);
+                        None
                     }
-                }
+                    None => {
+                        let ids = scene.unwrap_or_else(|| self.import_scene(g));
+                        self.add_voxel_update(g, v, ids, image)
+                    }
+                };
                 match (voxelized, self.made.fresh(Product::VoxelMips)) {
                     (Some(_), Some(frame)) => {
                         g.skip("voxel_mips", format!("scene and voxel opacity unchanged since frame {frame}"))
                     }
-                    _ => v.mips.add(g, v.grid, pyramid),
+                    // Only above the boxes that changed, when nothing else did.
+                    _ => v.mips.add(g, v.grid, pyramid, changed.as_deref().filter(|_| self.made.mips_follow_voxels())),
                 }
                 voxel_pyramid = Some((v, pyramid));
             }

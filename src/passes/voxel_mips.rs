@@ -9,7 +9,9 @@
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, ImageDesc, Pipeline};
 use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::passes::voxelize::BoxPush;
 use crate::shaders::Shaders;
+use crate::voxel::region::{disjoint, VoxelBox};
 use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// Levels 1.. of the anisotropic pyramid: RGB = extinction per voxel along
@@ -23,7 +25,7 @@ pub const DIRECTIONAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Push {
-    size: [u32; 4],
+    bounds: BoxPush,
     params: [f32; 4],
 }
 
@@ -96,43 +98,53 @@ impl VoxelMipsPass {
         Image::new(gpu, "voxel_directional", desc)
     }
 
-    /// Adds the pass filling levels 1.. of `pyramid` from its level 0. The
-    /// pyramid must be of the kind the pass was made for.
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, pyramid: Pyramid) {
+    /// Adds the pass filling levels 1.. of `pyramid` from its level 0: all
+    /// of them, or (`changed`, disjoint boxes of level 0) only the cells over
+    /// those voxels. The pyramid must be of the kind the pass was made for.
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, pyramid: Pyramid, changed: Option<&[VoxelBox]>) {
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
         let mut pass = g.pass("voxel_mips", Queue::Compute);
+        let mut first_step = true;
         for k in 0..grid.mip_levels() - 1 {
-            if k > 0 {
-                pass = pass.next_step();
-            }
-            let size = (grid.resolution >> (k + 1)).max(1);
-            // Each level timed on its own: the fine levels carry the cost.
-            pass = pass.scope(format!("level {}", k + 1));
-            pass = match (&self.pipelines, pyramid) {
-                (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
-                    .pipeline(p)
-                    .read_mips(voxels, read, k..k + 1)
-                    .write_mips(voxels, write, k + 1..k + 2)
-                    .dispatch(&[size, 0, 0, 0], [size; 3]),
-                (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { voxels, directional, depth })
-                    if k == 0 =>
-                {
-                    pass.pipeline(first)
-                        .read_mips(voxels, read, 0..1)
-                        .write_mips(directional, write, 0..1)
-                        .dispatch(&Push { size: [size, 0, 0, 0], params: [depth, 0.0, 0.0, 0.0] }, [size; 3])
-                }
-                (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
-                    // Mip k − 1 of the image is pyramid level k: cells of 2^k voxels.
-                    let cell = (1u32 << k) as f32;
-                    pass.pipeline(next)
-                        .read_mips(directional, read, k - 1..k)
-                        .write_mips(directional, write, k..k + 1)
-                        .dispatch(&Push { size: [size, 0, 0, 0], params: [cell, 0.0, 0.0, 0.0] }, [size; 3])
-                }
-                _ => panic!("voxel_mips was made for the other kind of pyramid"),
+            let level = k + 1;
+            let boxes = match changed {
+                Some(b) => disjoint(b.iter().map(|b| b.at_level(level)).collect()),
+                None => vec![VoxelBox::all(&grid).at_level(level)],
             };
+            for (i, b) in boxes.iter().enumerate() {
+                if !first_step {
+                    pass = pass.next_step();
+                }
+                first_step = false;
+                // Each level timed on its own: the fine levels carry the cost.
+                pass = pass.scope(if i == 0 { format!("level {level}") } else { format!("level {level} box {i}") });
+                let push = BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                pass = match (&self.pipelines, pyramid) {
+                    (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
+                        .pipeline(p)
+                        .read_mips(voxels, read, k..k + 1)
+                        .write_mips(voxels, write, k + 1..k + 2)
+                        .dispatch(&push, b.extent()),
+                    (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { voxels, directional, depth })
+                        if k == 0 =>
+                    {
+                        pass.pipeline(first)
+                            .read_mips(voxels, read, 0..1)
+                            .write_mips(directional, write, 0..1)
+                            .dispatch(&Push { bounds: push, params: [depth, 0.0, 0.0, 0.0] }, b.extent())
+                    }
+                    (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
+                        // Mip k − 1 of the image is pyramid level k: cells of 2^k voxels.
+                        let cell = (1u32 << k) as f32;
+                        pass.pipeline(next)
+                            .read_mips(directional, read, k - 1..k)
+                            .write_mips(directional, write, k..k + 1)
+                            .dispatch(&Push { bounds: push, params: [cell, 0.0, 0.0, 0.0] }, b.extent())
+                    }
+                    _ => panic!("voxel_mips was made for the other kind of pyramid"),
+                };
+            }
         }
     }
 }

@@ -1,6 +1,8 @@
 //! `voxel_clear` (transfer) and `voxelize` (raster, conservative): surface
-//! occupancy of the scene in level 0 of the voxel image.
-//! Shaders: `voxelize.vert`, `voxelize.geom`, `voxelize.frag` (+ `voxel_common.glsl`).
+//! occupancy of the scene in level 0 of the voxel image; or, after objects
+//! moved, a clear and a voxelization clipped to the boxes they changed.
+//! Shaders: `voxelize.vert`, `voxelize.geom`, `voxelize.frag` (+ `voxel_common.glsl`),
+//! `voxel_clear_box.comp`.
 //!
 //! Storage: R8_UNORM, 16 MiB at 256³. Occupancy is binary at level 0, and the
 //! mips hold coverage fractions that the cone tracer filters trilinearly, so
@@ -12,6 +14,7 @@ use crate::gpu::{vk, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
 use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
+use crate::voxel::region::VoxelBox;
 use crate::voxel::VoxelGrid;
 
 pub const VOXEL_FORMAT: vk::Format = vk::Format::R8_UNORM;
@@ -34,10 +37,22 @@ pub enum VoxelizerChoice {
 struct Push {
     grid: [f32; 4],
     params: [u32; 4],
+    clip_min: [u32; 4],
+    clip_max: [u32; 4],
+}
+
+/// `voxel_clear_box.comp`'s (and the mips') box.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct BoxPush {
+    pub min: [u32; 4],
+    pub max: [u32; 4],
 }
 
 pub struct VoxelizePass {
     pipeline: Pipeline,
+    /// Zeroes the boxes moved objects may have changed.
+    clear_box: Pipeline,
     /// `Hardware` or `Emulated`, never `Auto`.
     pub kind: VoxelizerChoice,
 }
@@ -89,21 +104,31 @@ impl VoxelizePass {
             conservative: (kind == VoxelizerChoice::Hardware).then(|| info.max_extra_overestimation.min(0.0625)),
         };
         let pipeline = Pipeline::graphics(gpu, "voxelize", &desc)?;
-        Ok(VoxelizePass { pipeline, kind })
+        let clear_box = Pipeline::compute(gpu, &shaders.get("voxel_clear_box.comp")?)?;
+        Ok(VoxelizePass { pipeline, clear_box, kind })
     }
 
     /// The voxel image with `mip_levels` levels (`VoxelMipsPass::voxel_image_levels`).
     pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
+        VoxelizePass::create_named(gpu, "voxels", grid, mip_levels)
+    }
+
+    /// The layered strategy's voxels of the instances that never moved.
+    pub fn create_static_layer(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
+        VoxelizePass::create_named(gpu, "voxels_static", grid, 1)
+    }
+
+    fn create_named(gpu: &Gpu, name: &str, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
         let r = grid.resolution;
         let usage = vk::ImageUsageFlags::STORAGE
             | vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::TRANSFER_DST
             | vk::ImageUsageFlags::TRANSFER_SRC;
         let desc = ImageDesc { format: VOXEL_FORMAT, extent: [r, r, r], mip_levels, usage };
-        Image::new(gpu, "voxels", desc)
+        Image::new(gpu, name, desc)
     }
 
-    /// Adds `voxel_clear` and `voxelize` writing level 0 of `voxels`.
+    /// Adds the job's clear and its draws writing level 0 of `voxels`.
     pub fn add<'a>(
         &'a self,
         g: &mut FrameGraph<'a>,
@@ -111,19 +136,46 @@ impl VoxelizePass {
         ids: SceneResources,
         grid: VoxelGrid,
         voxels: ImageId,
+        job: VoxelizeJob,
     ) {
-        g.pass("voxel_clear", Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
-            cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
-            Ok(())
-        });
+        let (clear_name, draw_name) = job.names;
+        match job.clear {
+            Clear::None => {}
+            Clear::All => {
+                g.pass(clear_name, Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
+                    cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
+                    Ok(())
+                });
+            }
+            Clear::Boxes(boxes) => {
+                let mut pass = g.pass(clear_name, Queue::Compute);
+                for (i, b) in boxes.iter().enumerate() {
+                    if i > 0 {
+                        // A barrier between boxes: storage writes are tracked per image level.
+                        pass = pass.next_step();
+                    }
+                    let push =
+                        BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                    pass = pass
+                        .pipeline(&self.clear_box)
+                        .write_mips(voxels, Access::StorageWrite(Stage::Compute), 0..1)
+                        .dispatch(&push, b.extent());
+                }
+            }
+        }
+        if job.draws.is_empty() {
+            return;
+        }
         let SceneResources { vertices, indices, instances } = ids;
         let r = grid.resolution;
         let emulated = (self.kind == VoxelizerChoice::Emulated) as u32;
         let mut push = Push {
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
             params: [r, 0, emulated, 0],
+            clip_min: [0; 4],
+            clip_max: [0; 4],
         };
-        g.pass("voxelize", Queue::Graphics)
+        g.pass(draw_name, Queue::Graphics)
             .pipeline(&self.pipeline)
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
@@ -133,8 +185,11 @@ impl VoxelizePass {
                 cx.rec.begin_rendering_empty([r, r]);
                 cx.bind(bytemuck::bytes_of(&push))?;
                 cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
-                for d in &scene.draws {
+                for (draw, clip) in &job.draws {
+                    let d = &scene.draws[*draw];
                     push.params[1] = d.instance;
+                    push.clip_min = [clip.min[0], clip.min[1], clip.min[2], 0];
+                    push.clip_max = [clip.max[0], clip.max[1], clip.max[2], 0];
                     cx.push(bytemuck::bytes_of(&push))?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
@@ -142,4 +197,37 @@ impl VoxelizePass {
                 Ok(())
             });
     }
+}
+
+/// What one voxelization clears and draws.
+#[derive(Clone, Debug)]
+pub struct VoxelizeJob {
+    /// The names of its clear and draw passes.
+    pub names: (&'static str, &'static str),
+    pub clear: Clear,
+    /// (index into the scene's draws, the voxels it may write).
+    pub draws: Vec<(usize, VoxelBox)>,
+}
+
+impl VoxelizeJob {
+    /// Every draw over the cleared grid: `voxel_clear`, `voxelize`.
+    pub fn full(scene: &SceneGpu, grid: &VoxelGrid) -> VoxelizeJob {
+        let all = VoxelBox::all(grid);
+        VoxelizeJob {
+            names: ("voxel_clear", "voxelize"),
+            clear: Clear::All,
+            draws: (0..scene.draws.len()).map(|d| (d, all)).collect(),
+        }
+    }
+}
+
+/// What a voxelization clears first.
+#[derive(Clone, Debug)]
+pub enum Clear {
+    /// Nothing: it adds to what level 0 holds.
+    None,
+    /// All of level 0 (a transfer clear).
+    All,
+    /// These boxes, which share no voxel (a compute pass, one step each).
+    Boxes(Vec<VoxelBox>),
 }

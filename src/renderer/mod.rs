@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{Buffer, FrameSlot, Gpu};
 use crate::graph::{to_dot, FrameGraph, ImageId};
 use crate::occlusion::{Method, TraceParams};
-use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, Geometry, OcclusionCore};
+use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, Geometry, OcclusionCore, Revoxelize};
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer::GBufferPass;
@@ -27,7 +27,7 @@ use crate::passes::resolve::OutputQuantity;
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::FrameTiming;
-use crate::scene::Scene;
+use crate::scene::{Aabb, Scene};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
 
@@ -47,6 +47,10 @@ pub struct RenderSettings {
     pub voxelizer: VoxelizerChoice,
     /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
     pub voxel_mips: VoxelMips,
+    /// How the voxels follow moving instances (`--revoxelize`).
+    pub revoxelize: Revoxelize,
+    /// What the voxel grid encloses (None: the scene as loaded).
+    pub voxel_bounds: Option<Aabb>,
     pub debug_view: Option<DebugView>,
     /// Mip level the voxel debug view marches.
     pub debug_level: u32,
@@ -80,6 +84,8 @@ impl RenderSettings {
             voxels: core.voxels,
             voxelizer: core.voxelizer,
             voxel_mips: core.voxel_mips,
+            revoxelize: core.revoxelize,
+            voxel_bounds: core.voxel_bounds,
             debug_view: None,
             debug_level: 0,
             method: core.method,
@@ -109,6 +115,8 @@ impl RenderSettings {
             voxels: self.voxels,
             voxelizer: self.voxelizer,
             voxel_mips: self.voxel_mips,
+            revoxelize: self.revoxelize,
+            voxel_bounds: self.voxel_bounds,
             voxel_view: self.debug_view == Some(DebugView::Voxels),
             // A view of the visibility builds the tracer only where the
             // method does not (so switching views under multi is free).
@@ -210,6 +218,12 @@ impl Renderer {
         self.core.voxel_setup()
     }
 
+    /// Places every instance of the scene (in `Scene::instances` order) for
+    /// the next frame; see `OcclusionCore::set_instance_transforms`.
+    pub fn set_instance_transforms(&mut self, transforms: &[glam::Mat4]) -> Result<()> {
+        self.core.set_instance_transforms(transforms)
+    }
+
     /// Replaces the environment; the next frame prefilters it again.
     /// On error the renderer keeps the old environment.
     pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {
@@ -270,9 +284,9 @@ impl Renderer {
     fn build(&self, readback: bool) -> Result<FrameGraph<'_>> {
         let s = &self.settings;
         let mut g = FrameGraph::new();
-        let scene = self.core.scene().import(&mut g);
+        let scene = self.core.import_scene(&mut g);
         let gb = self.gbuffer.add(&mut g, self.core.scene(), scene, s.camera.view(s.size), s.size);
-        let out = self.core.add_frame(&mut g, gb, &s.request())?;
+        let out = self.core.add_frame(&mut g, gb, Some(scene), &s.request())?;
         let display = self.tonemap.add(&mut g, out.hdr, s.size, s.exposure);
         g.export(display);
         if readback {

@@ -8,7 +8,7 @@ use crate::gpu::{upload_image, vk, Buffer, Gpu, MemoryLocation};
 use crate::graph::{FrameGraph, ImageId, ImportState, ResourceStates};
 use crate::passes::readback;
 use crate::passes::voxel_mips::{Pyramid, VoxelMipsPass};
-use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
+use crate::passes::voxelize::{VoxelizeJob, VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
@@ -45,9 +45,9 @@ pub fn voxelize_on_gpu(
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
     let voxels = g.import_image("voxels", &image, ImportState::Undefined);
-    let ids = scene_gpu.import(&mut g);
-    voxelize.add(&mut g, &scene_gpu, ids, grid, voxels);
-    mips.add(&mut g, grid, Pyramid::Isotropic(voxels));
+    let ids = scene_gpu.import(&mut g, crate::graph::ImportState::Ready);
+    voxelize.add(&mut g, &scene_gpu, ids, grid, voxels, VoxelizeJob::full(&scene_gpu, &grid));
+    mips.add(&mut g, grid, Pyramid::Isotropic(voxels), None);
     read_levels(&mut g, &states, voxels, &buffers);
     let done = g.run_once(gpu)?;
     let levels = buffers.iter().map(|(b, bytes)| b.read().map(|d| d[..*bytes].to_vec())).collect::<Result<_>>()?;
@@ -106,7 +106,7 @@ pub fn directional_on_gpu(
     let mut g = FrameGraph::new();
     let voxels = g.import_image("voxels", &image, ImportState::Ready);
     let dir = g.import_image("voxel_directional", &directional, ImportState::Undefined);
-    mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, directional: dir, depth });
+    mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, directional: dir, depth }, None);
     read_levels(&mut g, &states, dir, &buffers);
     let done = g.run_once(gpu)?;
     let levels = buffers

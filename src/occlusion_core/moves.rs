@@ -1,0 +1,215 @@
+//! Instances that move. `set_instance_transforms` takes every instance's
+//! transform for the next frame; what changed is uploaded by that frame
+//! (`instances_update`) and the voxels follow by one of three strategies
+//! (`Revoxelize`), each of which leaves the pyramid equal, bit for bit, to a
+//! fresh voxelization of the scene as it now stands (tests/dynamic.rs):
+//!
+//! - `full`: clear and voxelize everything, filter every level;
+//! - `layered`: voxelize the instances that never moved once into a static
+//!   volume; per frame copy it into level 0 and draw the moving ones over
+//!   it, then filter every level;
+//! - `region`: clear the boxes of voxels the moved instances covered before
+//!   and cover now (`voxel::region`), voxelize into them only the draws that
+//!   reach them, clipped, and filter only the cells above them.
+
+use super::{OcclusionCore, Product, Voxels};
+use crate::error::{Error, Result};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue};
+use crate::passes::voxelize::{Clear, VoxelizeJob};
+use crate::scene_gpu::SceneResources;
+use crate::voxel::region::{disjoint, VoxelBox};
+use glam::Mat4;
+
+/// `--revoxelize`: how the voxels follow instances that moved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Revoxelize {
+    /// Voxelize the whole scene again.
+    Full,
+    /// A static volume voxelized once, the moving instances drawn over a copy of it.
+    Layered,
+    /// Clear and refill only the voxels moved instances covered and cover.
+    #[default]
+    Region,
+}
+
+impl Revoxelize {
+    pub fn name(self) -> &'static str {
+        match self {
+            Revoxelize::Full => "full",
+            Revoxelize::Layered => "layered",
+            Revoxelize::Region => "region",
+        }
+    }
+}
+
+/// What level 0 needs since it was last made.
+#[derive(Clone, Debug)]
+pub(crate) enum Dirty {
+    /// Everything (never made, or a move whose bounds are not known).
+    All,
+    /// These voxels (possibly overlapping boxes); none: up to date.
+    Boxes(Vec<VoxelBox>),
+}
+
+/// Boxes kept before they are merged (a host may move instances many times
+/// between frames).
+const MAX_DIRTY_BOXES: usize = 64;
+
+impl OcclusionCore {
+    /// Places every instance of the geometry the core was made with (a
+    /// scene's instances, a host's draws, in their order) for the next
+    /// frame. Instances whose transform is unchanged cost nothing; the voxel
+    /// grid stays where it was made (`CoreSettings::voxel_bounds`): what
+    /// leaves it is not voxelized. Frames in flight are unaffected.
+    pub fn set_instance_transforms(&mut self, transforms: &[Mat4]) -> Result<()> {
+        let n = self.scene.source_len();
+        if transforms.len() != n {
+            return Err(Error::Invalid(format!(
+                "{} transforms for the {n} instances of the geometry",
+                transforms.len()
+            )));
+        }
+        if let Some(i) = transforms.iter().position(|m| !m.is_finite()) {
+            return Err(Error::Invalid(format!("the transform of instance {i} is not finite")));
+        }
+        let grid = self.voxels.as_ref().map(|v| v.grid);
+        let mut voxels_changed = false;
+        for (source, &m) in transforms.iter().enumerate() {
+            let Some(i) = self.scene.instance_of(source) else { continue };
+            let old = self.scene.transform(i);
+            if old == m {
+                continue;
+            }
+            self.scene.set_transform(i, m);
+            let Some(grid) = grid else { continue };
+            match (self.scene.world_bounds(i, old), self.scene.world_bounds(i, m)) {
+                (Some(before), Some(after)) => {
+                    let boxes: Vec<VoxelBox> =
+                        [before, after].iter().filter_map(|w| VoxelBox::of_world(&grid, w)).collect();
+                    if boxes.is_empty() {
+                        // Outside the grid before and after: no voxel changes.
+                        continue;
+                    }
+                    if let Dirty::Boxes(list) = &mut self.voxel_dirty {
+                        list.extend(boxes);
+                        if list.len() > MAX_DIRTY_BOXES {
+                            *list = disjoint(std::mem::take(list));
+                        }
+                    }
+                }
+                _ => self.voxel_dirty = Dirty::All,
+            }
+            voxels_changed = true;
+            if !self.moved_once[i] {
+                self.moved_once[i] = true;
+                self.made.static_version += 1;
+            }
+        }
+        if voxels_changed {
+            self.made.scene_version += 1;
+        }
+        Ok(())
+    }
+
+    /// The scene's buffers in the frame, after the upload of the instances
+    /// that moved since the last submitted frame (`instances_update`).
+    pub(crate) fn import_scene<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
+        // Uploaded with contents when made; tracked once a frame used it.
+        let state = match self.states.import("instances") {
+            ImportState::Undefined => ImportState::Ready,
+            tracked => tracked,
+        };
+        let ids = self.scene.import(g, state);
+        if let Some(range) = self.scene.pending.clone() {
+            let (offset, bytes) = self.scene.table_bytes(range);
+            let instances = ids.instances;
+            g.pass("instances_update", Queue::Transfer).write(instances, Access::TransferWrite).record(move |cx| {
+                cx.rec.update_buffer(cx.buffer(instances), offset, bytes);
+                Ok(())
+            });
+        }
+        ids
+    }
+
+    /// Brings level 0 of the voxels up to date by the core's strategy.
+    /// Returns the boxes it changed when it changed only those (the mips
+    /// then need filtering only above them).
+    pub(super) fn add_voxel_update<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        v: &'a Voxels,
+        scene: SceneResources,
+        image: ImageId,
+    ) -> Option<Vec<VoxelBox>> {
+        let grid = v.grid;
+        let all = VoxelBox::all(&grid);
+        let draws = 0..self.scene.draws.len();
+        let moved = |d: usize| self.moved_once[self.scene.draws[d].instance as usize];
+        match (self.settings.revoxelize, &v.static_layer, &self.voxel_dirty) {
+            (Revoxelize::Region, _, Dirty::Boxes(boxes)) if self.made.ever(Product::Voxels) => {
+                let boxes = disjoint(boxes.clone());
+                let mut jobs = Vec::new();
+                for d in draws {
+                    let instance = self.scene.draws[d].instance as usize;
+                    let reach = self
+                        .scene
+                        .world_bounds(instance, self.scene.transform(instance))
+                        .map(|w| VoxelBox::of_world(&grid, &w));
+                    for b in &boxes {
+                        // Unknown bounds: drawn into every box, clipped.
+                        if reach.is_none_or(|r| r.is_some_and(|r| r.overlaps(b))) {
+                            jobs.push((d, *b));
+                        }
+                    }
+                }
+                let job =
+                    VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::Boxes(boxes.clone()), draws: jobs };
+                v.voxelize.add(g, &self.scene, scene, grid, image, job);
+                Some(boxes)
+            }
+            (Revoxelize::Layered, Some(layer), _) => {
+                let layer_id = g.import_image("voxels_static", layer, self.states.import("voxels_static"));
+                match self.made.fresh(Product::StaticVoxels) {
+                    Some(frame) => {
+                        g.skip("voxelize_static", format!("no instance moved for the first time since frame {frame}"))
+                    }
+                    None => {
+                        let fixed = draws.clone().filter(|&d| !moved(d)).map(|d| (d, all)).collect();
+                        let job = VoxelizeJob {
+                            names: ("voxel_clear_static", "voxelize_static"),
+                            clear: Clear::All,
+                            draws: fixed,
+                        };
+                        v.voxelize.add(g, &self.scene, scene, grid, layer_id, job);
+                    }
+                }
+                g.pass("voxel_compose", Queue::Transfer)
+                    .read(layer_id, Access::TransferRead)
+                    .write_mips(image, Access::TransferWrite, 0..1)
+                    .record(move |cx| {
+                        cx.rec.copy_image(cx.image(layer_id), cx.image(image));
+                        Ok(())
+                    });
+                let moving = draws.filter(|&d| moved(d)).map(|d| (d, all)).collect();
+                let job = VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::None, draws: moving };
+                v.voxelize.add(g, &self.scene, scene, grid, image, job);
+                None
+            }
+            _ => {
+                v.voxelize.add(g, &self.scene, scene, grid, image, VoxelizeJob::full(&self.scene, &grid));
+                None
+            }
+        }
+    }
+
+    /// After a submitted frame: what it uploaded and made is no longer pending.
+    pub(crate) fn scene_submitted(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
+        if passes.iter().any(|p| p.name == "instances_update") {
+            self.scene.pending = None;
+        }
+        if self.made.fresh(Product::Voxels) == Some(index) {
+            self.voxel_dirty = Dirty::Boxes(Vec::new());
+        }
+    }
+}

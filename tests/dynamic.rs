@@ -1,0 +1,212 @@
+//! Scenes that move (lavapipe, validation and synchronization validation
+//! on): after instances move, every level of the voxel pyramid equals a
+//! fresh voxelization of the scene as it now stands, bit for bit, under each
+//! re-voxelization strategy — across frames that move, rotate, take an
+//! object out of the grid and half back in, move nothing, and move an
+//! instance for the first time; and a moving occluder's occlusion moves
+//! with it, held to the CPU twin of the tracer.
+
+mod common;
+
+use dirocc::camera::Camera;
+use dirocc::env::EnvMap;
+use dirocc::hemisphere::{ConeSet, SectorLayout};
+use dirocc::occlusion::reference::trace_pixel;
+use dirocc::occlusion::{Method, VoxelFilter};
+use dirocc::occlusion_core::Revoxelize;
+use dirocc::passes::resolve::OutputQuantity;
+use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
+use dirocc::scene::motion::posed;
+use dirocc::scene::procedural::{box_mesh, quad_grid, Facing};
+use dirocc::scene::{Aabb, Scene};
+use dirocc::shaders::Shaders;
+use dirocc::voxel::VoxelMips;
+use glam::{Mat4, Quat, Vec2, Vec3};
+
+const SIZE: [u32; 2] = [24, 16];
+
+fn settings(grid_bounds: Aabb, revoxelize: Revoxelize, mips: VoxelMips, voxels: u32) -> RenderSettings {
+    let cam = Camera { eye: Vec3::new(2.8, 2.3, 4.4), target: Vec3::new(0.0, 0.45, 0.2), up: Vec3::Y, fov_y_deg: 45.0 };
+    let mut s = RenderSettings::new(SIZE, cam, OutputQuantity::Irradiance);
+    s.method = Method::Ao;
+    s.voxels = voxels;
+    s.voxel_mips = mips;
+    s.trace = dirocc::occlusion::TraceParams::default_for(mips);
+    s.revoxelize = revoxelize;
+    s.voxel_bounds = Some(grid_bounds);
+    s.capture = true;
+    s
+}
+
+/// Every level of the pyramid: the voxel image's levels and, anisotropic,
+/// the directional levels as f32 bits.
+fn pyramid_bits(c: &TraceCapture) -> (Vec<Vec<u8>>, Vec<Vec<[u32; 3]>>) {
+    let directional = c.directional_levels.iter().map(|l| l.iter().map(|v| v.map(f32::to_bits)).collect()).collect();
+    (c.voxel_levels.clone(), directional)
+}
+
+fn fresh_pyramid(scene: &Scene, env: &EnvMap, s: &RenderSettings) -> (Vec<Vec<u8>>, Vec<Vec<[u32; 3]>>) {
+    let gpu = common::gpu();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, s.clone()).expect("renderer");
+    r.render_frame(true).expect("frame");
+    let bits = pyramid_bits(&r.read_capture().unwrap());
+    common::assert_no_validation_messages(&gpu);
+    bits
+}
+
+/// Where the default scene's instances are in each frame: moves and turns,
+/// the cup out of the grid and then straddling its edge, a frame where
+/// nothing moves, and the box stack moving for the first time.
+fn poses(scene: &Scene, grid_max_x: f32) -> Vec<Vec<Mat4>> {
+    let find = |name: &str| scene.instances.iter().position(|i| i.name == name).unwrap();
+    let (cup, stack, sphere) = (find("cup"), find("box_stack"), find("sphere"));
+    let loaded: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+    let mut frames = vec![loaded.clone()];
+    let mut next = |f: &dyn Fn(&mut Vec<Mat4>)| {
+        let mut p = frames.last().unwrap().clone();
+        f(&mut p);
+        frames.push(p);
+    };
+    next(&|p| {
+        p[sphere] = Mat4::from_translation(Vec3::new(0.47, 0.5, 0.9));
+        p[cup] = Mat4::from_rotation_translation(Quat::from_rotation_y(0.5), Vec3::new(-1.3, 0.0, 0.6));
+    });
+    next(&|p| p[sphere] = Mat4::from_translation(Vec3::new(-1.1, 0.5, -0.2)));
+    next(&|p| p[cup] = Mat4::from_translation(Vec3::new(50.0, 0.0, 0.0)));
+    next(&|p| p[cup] = Mat4::from_translation(Vec3::new(grid_max_x - 0.3, 0.0, 0.6)));
+    next(&|_| {});
+    next(&|p| p[stack] = Mat4::from_rotation_translation(Quat::from_rotation_y(-0.3), Vec3::new(1.1, 0.05, 0.4)));
+    frames
+}
+
+#[test]
+fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(32, 16, [1.0; 3]);
+    let bounds = scene.bounds();
+    let voxels = 128;
+    let grid = dirocc::voxel::VoxelGrid::enclosing(bounds, voxels).unwrap();
+    let grid_max_x = grid.origin[0] + grid.voxel_size * voxels as f32;
+    let frames = poses(&scene, grid_max_x);
+    let configs = [
+        (Revoxelize::Full, VoxelMips::Isotropic),
+        (Revoxelize::Layered, VoxelMips::Isotropic),
+        (Revoxelize::Region, VoxelMips::Isotropic),
+        (Revoxelize::Region, VoxelMips::Anisotropic),
+    ];
+    for mips in [VoxelMips::Isotropic, VoxelMips::Anisotropic] {
+        let fresh: Vec<_> = frames
+            .iter()
+            .map(|p| fresh_pyramid(&posed(&scene, p), &env, &settings(bounds, Revoxelize::Full, mips, voxels)))
+            .collect();
+        // The poses change the voxels (else equality would prove nothing).
+        for w in fresh.windows(2).take(4) {
+            assert_ne!(w[0].0[0], w[1].0[0], "consecutive poses give the same level 0");
+        }
+        for (strategy, _) in configs.iter().filter(|(_, m)| *m == mips) {
+            let gpu = common::gpu();
+            let s = settings(bounds, *strategy, mips, voxels);
+            let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).expect("renderer");
+            for (i, pose) in frames.iter().enumerate() {
+                r.set_instance_transforms(pose).unwrap();
+                r.render_frame(true).unwrap();
+                let got = pyramid_bits(&r.read_capture().unwrap());
+                let want = &fresh[i];
+                for (k, (a, b)) in got.0.iter().zip(&want.0).enumerate() {
+                    let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+                    assert_eq!(diff, 0, "{strategy:?}/{mips:?} frame {i}: level {k} differs in {diff} voxels");
+                }
+                assert_eq!(got.0.len(), want.0.len());
+                for (k, (a, b)) in got.1.iter().zip(&want.1).enumerate() {
+                    let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+                    assert_eq!(
+                        diff,
+                        0,
+                        "{strategy:?}/{mips:?} frame {i}: directional level {} differs in {diff}",
+                        k + 1
+                    );
+                }
+                assert_eq!(got.1.len(), want.1.len());
+            }
+            // What each frame ran: frame 5 moved nothing, so no voxel pass ran.
+            let t = &r.timings;
+            let ran = |f: usize, pass: &str| t[f].passes.iter().any(|p| p.name == pass);
+            assert!(!ran(5, "voxelize") && !ran(5, "voxel_mips") && !ran(5, "instances_update"), "{strategy:?}");
+            assert!(t[5].culled.iter().any(|c| c.name == "voxelize" && c.reason.contains("nothing moved")));
+            assert!(ran(1, "instances_update") && ran(1, "voxel_mips"), "{strategy:?}");
+            match strategy {
+                Revoxelize::Layered => {
+                    // The static voxels are rebuilt only when an instance moves for the first time.
+                    let rebuilt: Vec<usize> = (0..t.len()).filter(|&f| ran(f, "voxelize_static")).collect();
+                    assert_eq!(rebuilt, vec![0, 1, 6], "frames that rebuilt the static voxels");
+                }
+                Revoxelize::Region => {
+                    assert!(ran(1, "voxel_clear") && !ran(1, "voxelize_static"));
+                }
+                Revoxelize::Full => {}
+            }
+            common::assert_no_validation_messages(&gpu);
+        }
+    }
+}
+
+/// A floor and a box hovering over it: a floor pixel under the box is
+/// occluded, open once the box moves away, and occluded again when it
+/// returns — each frame's AO held to the CPU twin traced through that
+/// frame's voxels.
+#[test]
+fn a_moving_occluder_moves_its_occlusion() {
+    let _l = common::lock();
+    let floor = quad_grid("floor", Vec2::splat(4.0), [8, 8]);
+    let block = box_mesh("block", Vec3::ZERO, Vec3::new(0.5, 0.1, 0.5), Facing::Outward);
+    let over = Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0));
+    let away = Mat4::from_translation(Vec3::new(1.4, 0.5, -1.4));
+    let scene = dirocc::scene::procedural::scene_of("occluder", vec![(floor, Mat4::IDENTITY), (block, over)]);
+    let mut bounds = scene.bounds();
+    bounds = bounds.union(&Aabb { min: Vec3::new(-2.0, 0.0, -2.0), max: Vec3::new(2.0, 1.0, 2.0) });
+    let env = EnvMap::constant(32, 16, [1.0; 3]);
+    // Low enough to see the floor under the box, through the gap below it.
+    let cam = Camera { eye: Vec3::new(2.5, 0.9, 0.3), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
+    let size = [48, 48];
+    let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
+    s.method = Method::Ao;
+    s.voxels = 64;
+    s.voxel_bounds = Some(bounds);
+    s.trace_factor = 1;
+    s.trace.filter = VoxelFilter::Exact;
+    s.capture = true;
+    let gpu = common::gpu();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).expect("renderer");
+    let cones = ConeSet::new(s.cones).unwrap();
+    let layout = SectorLayout::new(&cones, 1).unwrap();
+    // The floor pixel nearest the point below the box's centre.
+    let mut ao = Vec::new();
+    for block_at in [over, away, over] {
+        r.set_instance_transforms(&[Mat4::IDENTITY, block_at]).unwrap();
+        r.render_frame(true).unwrap();
+        let c = r.read_capture().unwrap();
+        common::assert_all_finite(&c.visibility);
+        // The floor pixel nearest a point under the box, 0.3 m in from its edge.
+        let target = glam::DVec3::new(0.2, 0.0, 0.0);
+        let (p, world, n) = (0..size[1])
+            .flat_map(|y| (0..size[0]).map(move |x| [x, y]))
+            .filter_map(|p| c.trace_point(p).map(|(w, n)| (p, w, n)))
+            .filter(|(_, w, _)| w.y.abs() < 1e-3)
+            .min_by(|a, b| a.1.distance(target).total_cmp(&b.1.distance(target)))
+            .expect("a floor pixel");
+        assert!(world.distance(target) < 0.2, "nearest floor point {world}");
+        let cpu = trace_pixel(&c.pyramid(), &c.grid, &cones, &layout, &s.trace, world, n, &[]);
+        let gpu_ao = c.tile(size, 0, p)[0] as f64;
+        assert!((gpu_ao - cpu.ao).abs() <= 1e-4, "pixel {p:?}: AO {gpu_ao} vs CPU twin {}", cpu.ao);
+        ao.push(gpu_ao);
+    }
+    println!("AO under the box, after it moved away, after it came back: {ao:?}");
+    // Measured 0.416 under the box and 0.968 with it away (2026-12-17,
+    // lavapipe; the open floor's grazing cones still meet the floor's own
+    // voxels): the bounds hold either side with room for another driver.
+    assert!(ao[0] < 0.6, "under the box the floor is occluded: {ao:?}");
+    assert!(ao[1] > 0.93, "with the box away the floor is open: {ao:?}");
+    assert_eq!(ao[0], ao[2], "the box came back to the same place");
+    common::assert_no_validation_messages(&gpu);
+}
