@@ -319,3 +319,57 @@ fn files_without_triangles_are_refused() {
     let msg = result.unwrap_err().to_string();
     assert!(msg.contains(&path.display().to_string()) && msg.contains("one point"), "{msg}");
 }
+
+/// A node tree with an animated parent: "arm" (translated, animated LINEAR
+/// from x = 1 to x = 3 over 2 s) holds "hand" (the triangle, 2 m up); a
+/// third node "fixed" is a scaled matrix node that nothing animates.
+fn animated_glb() -> Vec<u8> {
+    let mut bin = triangle_bin();
+    bin.extend_from_slice(bytemuck::cast_slice(&[0.0f32, 2.0]));
+    bin.extend_from_slice(bytemuck::cast_slice(&[1.0f32, 0.0, 0.0, 3.0, 0.0, 0.0]));
+    let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,2]}],
+      "nodes":[{"name":"arm","translation":[1,0,0],"children":[1]},
+               {"name":"hand","mesh":0,"translation":[0,2,0]},
+               {"name":"fixed","mesh":0,"matrix":[2,0,0,0, 0,2,0,0, 0,0,2,0, 0,0,-1,1]}],
+      "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],
+      "buffers":[{"byteLength":76}],
+      "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},
+                     {"buffer":0,"byteOffset":36,"byteLength":6},
+                     {"buffer":0,"byteOffset":44,"byteLength":32}],
+      "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                   {"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"},
+                   {"bufferView":2,"byteOffset":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[2]},
+                   {"bufferView":2,"byteOffset":8,"componentType":5126,"count":2,"type":"VEC3"}],
+      "animations":[{"name":"reach","samplers":[{"input":2,"output":3,"interpolation":"LINEAR"}],
+                     "channels":[{"sampler":0,"target":{"node":0,"path":"translation"}}]}]}"#;
+    glb(json, &bin)
+}
+
+#[test]
+fn animations_move_the_instances_below_the_animated_node() {
+    use crate::scene::motion::Motion;
+    let path = temp_path("animated", "glb");
+    std::fs::write(&path, animated_glb()).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    let names: Vec<&str> = scene.instances.iter().map(|i| i.name.as_str()).collect();
+    assert_eq!(names, ["hand", "fixed"]);
+    assert!(scene.rig.animates() && scene.rig.duration() == 2.0);
+    let motion = Motion::new(&scene, &[]).unwrap();
+    assert!(!motion.is_static());
+    let at = |t: f32| motion.transforms_at(&scene, t);
+    let origin_of = |m: glam::Mat4| m.transform_point3(Vec3::ZERO);
+    // The hand follows the arm: x = 1 → 3 over 2 s, clamped after.
+    for (t, x) in [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0), (5.0, 3.0)] {
+        let hand = origin_of(at(t)[0]);
+        assert!(hand.abs_diff_eq(Vec3::new(x, 2.0, 0.0), 1e-6), "t = {t}: hand at {hand}");
+    }
+    // Nothing animates the matrix node: it keeps the loaded transform exactly.
+    assert_eq!(at(1.3)[1], scene.instances[1].transform);
+    assert!(at(0.0)[0].abs_diff_eq(scene.instances[0].transform, 1e-7));
+    // --animate by node name moves what lies below the node.
+    let spun = Motion::new(&scene, &["arm:spin".parse().unwrap()]).unwrap();
+    let quarter = spun.transforms_at(&scene, crate::scene::motion::SPIN_PERIOD_S / 4.0);
+    assert!(!quarter[0].abs_diff_eq(at(crate::scene::motion::SPIN_PERIOD_S / 4.0)[0], 1e-3));
+    assert_eq!(quarter[1], scene.instances[1].transform);
+}
