@@ -166,9 +166,11 @@ impl<'r> Recorder<'r> {
         }
     }
 
-    /// Copies mip 0 of `src` (TRANSFER_SRC_OPTIMAL) onto mip 0 of `dst`
-    /// (TRANSFER_DST_OPTIMAL); both have `src`'s format and extent.
-    pub fn copy_image(&mut self, src: &Image, dst: &Image) {
+    /// Copies boxes of mip 0 of `src` (TRANSFER_SRC_OPTIMAL) onto the same
+    /// texels of mip 0 of `dst` (TRANSFER_DST_OPTIMAL); both have `src`'s
+    /// format and extent. Each box is (first texel, extent); they must not
+    /// overlap.
+    pub fn copy_image(&mut self, src: &Image, dst: &Image, boxes: &[([u32; 3], [u32; 3])]) {
         assert!(src.desc.format == dst.desc.format && src.desc.extent == dst.desc.extent, "copy_image: unlike images");
         let layers = vk::ImageSubresourceLayers {
             aspect_mask: src.desc.aspect(),
@@ -176,13 +178,21 @@ impl<'r> Recorder<'r> {
             base_array_layer: 0,
             layer_count: 1,
         };
-        let [w, h, d] = src.desc.extent;
-        let region = vk::ImageCopy::default().src_subresource(layers).dst_subresource(layers).extent(vk::Extent3D {
-            width: w,
-            height: h,
-            depth: d,
-        });
-        // SAFETY: same format and extent (asserted); the graph put both images in these layouts.
+        let regions: Vec<vk::ImageCopy> = boxes
+            .iter()
+            .map(|&(at, [w, h, d])| {
+                assert!((0..3).all(|a| at[a] + [w, h, d][a] <= src.desc.extent[a]), "copy_image: box past the image");
+                let offset = vk::Offset3D { x: at[0] as i32, y: at[1] as i32, z: at[2] as i32 };
+                vk::ImageCopy::default()
+                    .src_subresource(layers)
+                    .dst_subresource(layers)
+                    .src_offset(offset)
+                    .dst_offset(offset)
+                    .extent(vk::Extent3D { width: w, height: h, depth: d })
+            })
+            .collect();
+        // SAFETY: same format and extent, boxes inside (asserted); the graph
+        // put both images in these layouts.
         unsafe {
             self.gpu.device.cmd_copy_image(
                 self.cmd,
@@ -190,7 +200,7 @@ impl<'r> Recorder<'r> {
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                 dst.raw,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
+                &regions,
             )
         };
     }

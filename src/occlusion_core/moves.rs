@@ -149,26 +149,13 @@ impl OcclusionCore {
         match (self.settings.revoxelize, &v.static_layer, &self.voxel_dirty) {
             (Revoxelize::Region, _, Dirty::Boxes(boxes)) if self.made.ever(Product::Voxels) => {
                 let boxes = disjoint(boxes.clone());
-                let mut jobs = Vec::new();
-                for d in draws {
-                    let instance = self.scene.draws[d].instance as usize;
-                    let reach = self
-                        .scene
-                        .world_bounds(instance, self.scene.transform(instance))
-                        .map(|w| VoxelBox::of_world(&grid, &w));
-                    for b in &boxes {
-                        // Unknown bounds: drawn into every box, clipped.
-                        if reach.is_none_or(|r| r.is_some_and(|r| r.overlaps(b))) {
-                            jobs.push((d, *b));
-                        }
-                    }
-                }
+                let jobs = self.clipped_draws(draws, &boxes, &grid);
                 let job =
                     VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::Boxes(boxes.clone()), draws: jobs };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
                 Some(boxes)
             }
-            (Revoxelize::Layered, Some(layer), _) => {
+            (Revoxelize::Layered, Some(layer), dirty) => {
                 let layer_id = g.import_image("voxels_static", layer, self.states.import("voxels_static"));
                 match self.made.fresh(Product::StaticVoxels) {
                     Some(frame) => {
@@ -184,23 +171,56 @@ impl OcclusionCore {
                         v.voxelize.add(g, &self.scene, scene, grid, layer_id, job);
                     }
                 }
+                // Known boxes: only they differ from the last frame's level 0
+                // (static ∪ moving there); else the whole grid.
+                let boxes = match dirty {
+                    Dirty::Boxes(b) if self.made.ever(Product::Voxels) => Some(disjoint(b.clone())),
+                    _ => None,
+                };
+                let copied: Vec<([u32; 3], [u32; 3])> =
+                    boxes.as_deref().unwrap_or(&[all]).iter().map(|b| (b.min, b.extent())).collect();
                 g.pass("voxel_compose", Queue::Transfer)
                     .read(layer_id, Access::TransferRead)
                     .write_mips(image, Access::TransferWrite, 0..1)
                     .record(move |cx| {
-                        cx.rec.copy_image(cx.image(layer_id), cx.image(image));
+                        cx.rec.copy_image(cx.image(layer_id), cx.image(image), &copied);
                         Ok(())
                     });
-                let moving = draws.filter(|&d| moved(d)).map(|d| (d, all)).collect();
+                let moving = match &boxes {
+                    Some(b) => self.clipped_draws(draws.filter(|&d| moved(d)), b, &grid),
+                    None => draws.filter(|&d| moved(d)).map(|d| (d, all)).collect(),
+                };
                 let job = VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::None, draws: moving };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
-                None
+                boxes
             }
             _ => {
                 v.voxelize.add(g, &self.scene, scene, grid, image, VoxelizeJob::full(&self.scene, &grid));
                 None
             }
         }
+    }
+
+    /// Each of `draws` clipped to each box it reaches (a draw of unknown
+    /// bounds reaches every box).
+    fn clipped_draws(
+        &self,
+        draws: impl Iterator<Item = usize>,
+        boxes: &[VoxelBox],
+        grid: &crate::voxel::VoxelGrid,
+    ) -> Vec<(usize, VoxelBox)> {
+        let mut jobs = Vec::new();
+        for d in draws {
+            let instance = self.scene.draws[d].instance as usize;
+            let reach =
+                self.scene.world_bounds(instance, self.scene.transform(instance)).map(|w| VoxelBox::of_world(grid, &w));
+            for b in boxes {
+                if reach.is_none_or(|r| r.is_some_and(|r| r.overlaps(b))) {
+                    jobs.push((d, *b));
+                }
+            }
+        }
+        jobs
     }
 
     /// After a submitted frame: what it uploaded and made is no longer pending.
