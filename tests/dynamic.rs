@@ -210,3 +210,72 @@ fn a_moving_occluder_moves_its_occlusion() {
     assert_eq!(ao[0], ao[2], "the box came back to the same place");
     common::assert_no_validation_messages(&gpu);
 }
+
+/// Each kind of change runs the passes it calls for and lists the others
+/// with their reason, frame by frame: a camera move runs no voxelization
+/// and no prefilter; an environment change prefilters (and cuts lights)
+/// without voxelizing; a moved object re-voxelizes its region only.
+#[test]
+fn each_change_runs_only_the_work_it_calls_for() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let mut s = settings(scene.bounds(), Revoxelize::Region, VoxelMips::Isotropic, 64);
+    s.method = Method::Multi;
+    s.sectors = 3;
+    s.sector_map = [16, 8];
+    s.capture = false;
+    let gpu = common::gpu();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &common::env_asset("sky"), s).expect("renderer");
+    let mut pose: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+    r.render_frame(false).unwrap();
+    r.settings.camera.eye += Vec3::new(0.4, -0.2, 0.3);
+    r.render_frame(false).unwrap();
+    r.set_env(&common::env_asset("studio")).unwrap();
+    r.render_frame(false).unwrap();
+    let sphere = scene.instances.iter().position(|i| i.name == "sphere").unwrap();
+    pose[sphere] = Mat4::from_translation(Vec3::new(0.3, 0.5, 0.7));
+    r.set_instance_transforms(&pose).unwrap();
+    r.render_frame(true).unwrap();
+    let images = r.read_images().unwrap();
+    common::assert_all_finite(&images.hdr);
+    let t = &r.timings;
+    assert_eq!(t.len(), 4);
+    let ran = |f: usize, pass: &str| t[f].passes.iter().any(|p| p.name == pass);
+    let why = |f: usize, pass: &str| t[f].culled.iter().find(|c| c.name == pass).map(|c| c.reason.clone());
+    let voxel_work = ["instances_update", "voxel_clear", "voxelize", "voxel_mips"];
+    // Multi reads the sector maps (the classic map is culled: nothing reads it).
+    let env_work = ["env_sectors", "light_extract"];
+    for p in ["voxelize", "voxel_mips", "env_sectors"] {
+        assert!(ran(0, p), "frame 0 runs {p}");
+    }
+    // The camera moved.
+    for p in voxel_work.iter().chain(&env_work) {
+        assert!(!ran(1, p), "a camera move ran {p}");
+    }
+    assert!(why(1, "voxelize").is_some_and(|w| w.contains("scene static")), "{:?}", t[1].culled);
+    assert!(why(1, "env_sectors").is_some_and(|w| w.contains("unchanged")), "{:?}", t[1].culled);
+    // The environment changed (studio holds lights, which are cut out).
+    assert!(!r.lights().is_empty());
+    for p in env_work {
+        assert!(ran(2, p), "an environment change runs {p}");
+    }
+    for p in voxel_work {
+        assert!(!ran(2, p), "an environment change ran {p}");
+    }
+    // An object moved: its region only (a clear of boxes, not of the grid).
+    for p in voxel_work {
+        assert!(ran(3, p), "a move runs {p}");
+    }
+    for p in env_work {
+        assert!(!ran(3, p), "a move ran {p}");
+    }
+    let boxes = |f: usize| {
+        let clear = t[f].passes.iter().find(|p| p.name == "voxel_clear").unwrap();
+        clear.scopes.iter().map(|s| s.name.clone()).collect::<Vec<_>>()
+    };
+    assert!(boxes(0).is_empty(), "frame 0 clears the whole grid: {:?}", boxes(0));
+    let moved = boxes(3);
+    assert!(!moved.is_empty() && moved.iter().all(|b| b.starts_with("box ")), "{moved:?}");
+    println!("frame 3 cleared {moved:?}");
+    common::assert_no_validation_messages(&gpu);
+}

@@ -156,7 +156,10 @@ impl VoxelizePass {
                     }
                     let push =
                         BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                    // Timed per box, named by its size (the profile shows what a move cost).
+                    let [x, y, z] = b.extent();
                     pass = pass
+                        .scope(format!("box {i}: {x}x{y}x{z}"))
                         .pipeline(&self.clear_box)
                         .write_mips(voxels, Access::StorageWrite(Stage::Compute), 0..1)
                         .dispatch(&push, b.extent());
