@@ -137,9 +137,11 @@ fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
             assert!(ran(1, "instances_update") && ran(1, "voxel_mips"), "{strategy:?}");
             match strategy {
                 Revoxelize::Layered => {
-                    // The static voxels are rebuilt only when an instance moves for the first time.
+                    // The static voxels are made when an instance first moves
+                    // (frame 0 voxelizes as `full` does) and rebuilt only when
+                    // another moves for the first time.
                     let rebuilt: Vec<usize> = (0..t.len()).filter(|&f| ran(f, "voxelize_static")).collect();
-                    assert_eq!(rebuilt, vec![0, 1, 6], "frames that rebuilt the static voxels");
+                    assert_eq!(rebuilt, vec![1, 6], "frames that rebuilt the static voxels");
                 }
                 Revoxelize::Region => {
                     assert!(ran(1, "voxel_clear") && !ran(1, "voxelize_static"));

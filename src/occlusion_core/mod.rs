@@ -183,7 +183,8 @@ struct Voxels {
     image: Image,
     /// Anisotropic: levels 1.. (`VoxelMipsPass::create_directional`).
     directional: Option<Image>,
-    /// `Revoxelize::Layered`: the voxels of the instances that never moved.
+    /// `Revoxelize::Layered`: the voxels of the instances that never moved,
+    /// made when an instance first moves.
     static_layer: Option<Image>,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
@@ -310,10 +311,7 @@ impl OcclusionCore {
                     VoxelMips::Isotropic => None,
                     VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
                 },
-                static_layer: match settings.revoxelize {
-                    Revoxelize::Layered => Some(VoxelizePass::create_static_layer(gpu, &grid)?),
-                    _ => None,
-                },
+                static_layer: None,
                 voxelize: VoxelizePass::new(
                     gpu,
                     shaders,

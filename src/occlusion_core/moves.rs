@@ -5,17 +5,24 @@
 //! fresh voxelization of the scene as it now stands (tests/dynamic.rs):
 //!
 //! - `full`: clear and voxelize everything, filter every level;
-//! - `layered`: voxelize the instances that never moved once into a static
-//!   volume; per frame copy it into level 0 and draw the moving ones over
-//!   it, then filter every level;
-//! - `region`: clear the boxes of voxels the moved instances covered before
-//!   and cover now (`voxel::region`), voxelize into them only the draws that
-//!   reach them, clipped, and filter only the cells above them.
+//! - `layered` (default): voxelize the instances that never moved into a
+//!   static volume (again only when one moves for the first time); per
+//!   frame copy the boxes of voxels the moved instances covered before and
+//!   cover now (`voxel::region`) from it into level 0, draw the moving
+//!   instances into them, clipped, and filter only the cells above them;
+//! - `region`: clear those boxes, voxelize into them every draw that
+//!   reaches them, clipped, and filter only the cells above them.
+//!
+//! examples/revoxelize_costs.rs measures them (docs/dynamic.md): for a
+//! small and for a large mover, `layered` does about 1/80 of `full`'s
+//! voxel work; `region` matches it for the small one but redraws whatever
+//! shares the large one's boxes. `layered` costs one more level-0 volume
+//! (R³ bytes), made when something first moves.
 
 use super::{OcclusionCore, Product, Voxels};
 use crate::error::{Error, Result};
 use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue};
-use crate::passes::voxelize::{Clear, VoxelizeJob};
+use crate::passes::voxelize::{Clear, VoxelizeJob, VoxelizePass};
 use crate::scene_gpu::SceneResources;
 use crate::voxel::region::{disjoint, VoxelBox};
 use glam::Mat4;
@@ -26,10 +33,11 @@ use glam::Mat4;
 pub enum Revoxelize {
     /// Voxelize the whole scene again.
     Full,
-    /// A static volume voxelized once, the moving instances drawn over a copy of it.
+    /// A static volume voxelized once, the moving instances drawn over a
+    /// copy of it, both only in the voxels they covered and cover.
+    #[default]
     Layered,
     /// Clear and refill only the voxels moved instances covered and cover.
-    #[default]
     Region,
 }
 
@@ -108,6 +116,12 @@ impl OcclusionCore {
         }
         if voxels_changed {
             self.made.scene_version += 1;
+            // Made when something first moves: a static scene never pays for it.
+            if let Some(v) = self.voxels.as_mut().filter(|v| v.static_layer.is_none()) {
+                if self.settings.revoxelize == Revoxelize::Layered {
+                    v.static_layer = Some(VoxelizePass::create_static_layer(&self.gpu, &v.grid)?);
+                }
+            }
         }
         Ok(())
     }
