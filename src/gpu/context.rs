@@ -5,6 +5,7 @@ use super::debug::{messenger_info, ValidationLog};
 use crate::error::{Error, Result, VkContext};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use std::ffi::CStr;
 use std::mem::ManuallyDrop;
 use std::sync::{Arc, Mutex};
@@ -139,8 +140,33 @@ fn choose_device(instance: &ash::Instance, wanted: Option<&str>) -> Result<(usiz
     })
 }
 
+/// The window a context presents to (`dirocc view`): its display and window
+/// handles, from which the instance's surface extensions and the surface
+/// itself are made.
+#[derive(Clone, Copy, Debug)]
+pub struct WindowHandles {
+    pub display: RawDisplayHandle,
+    pub window: RawWindowHandle,
+}
+
 impl Context {
+    /// An offscreen context: no surface extensions, no swapchain (the CLI
+    /// commands, the tests, CI).
     pub fn new(options: &GpuOptions) -> Result<Gpu> {
+        Self::open(options, None).map(|(gpu, _)| gpu)
+    }
+
+    /// A context that presents to `window`: the instance gets the window
+    /// system's surface extensions, the device VK_KHR_swapchain, and the
+    /// queue family chosen is one that can present to the window's surface.
+    /// Returns the surface with it; its owner (`gpu::Swapchain`) destroys it.
+    pub fn for_window(options: &GpuOptions, window: WindowHandles) -> Result<(Gpu, vk::SurfaceKHR)> {
+        let (gpu, surface) = Self::open(options, Some(window))?;
+        let surface = surface.ok_or_else(|| Error::Invalid("no surface was made for the window".into()))?;
+        Ok((gpu, surface))
+    }
+
+    fn open(options: &GpuOptions, window: Option<WindowHandles>) -> Result<(Gpu, Option<vk::SurfaceKHR>)> {
         // SAFETY: loading the system loader library; failure is reported, not assumed.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoDriver(e.to_string()))?;
         let validation = Box::new(ValidationLog::default());
@@ -178,6 +204,22 @@ impl Context {
                 ext_names.push(name.as_ptr());
             }
         }
+        // Opt-in: the surface extensions of the window system (VK_KHR_surface
+        // and e.g. VK_KHR_xlib_surface), each checked against the loader's list.
+        if let Some(w) = window {
+            let wanted = ash_window::enumerate_required_extensions(w.display).vk("enumerate_required_extensions")?;
+            for &name in wanted {
+                // SAFETY: ash-window returns pointers to its static NUL-terminated names.
+                let cname = unsafe { CStr::from_ptr(name) };
+                if !exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == cname).unwrap_or(false)) {
+                    return Err(Error::MissingFeature {
+                        device: "instance".into(),
+                        what: format!("{} (to show a window)", cname.to_string_lossy()),
+                    });
+                }
+                ext_names.push(name);
+            }
+        }
         let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let mut instance_messenger = messenger_info(&validation);
@@ -210,16 +252,31 @@ impl Context {
             (None, vk::DebugUtilsMessengerEXT::null())
         };
 
+        let surface = match window {
+            // SAFETY: the handles are of a live window (the caller keeps it
+            // open while the surface lives); the instance has its extensions.
+            Some(w) => Some(
+                unsafe { ash_window::create_surface(&entry, &instance, w.display, w.window, None) }
+                    .vk("vkCreateSurfaceKHR")?,
+            ),
+            None => None,
+        };
         let (index, physical) = choose_device(&instance, options.device.as_deref())?;
         let mut info = query_info(&instance, physical, index)?;
-        let queue_family = find_queue_family(&instance, physical, &info)?;
+        let surface_fn = surface.map(|s| (ash::khr::surface::Instance::new(&entry, &instance), s));
+        let can_present = |family: u32| match &surface_fn {
+            // SAFETY: valid physical device, family index in range, surface of this instance.
+            Some((f, s)) => unsafe { f.get_physical_device_surface_support(physical, family, *s) }.unwrap_or(false),
+            None => true,
+        };
+        let queue_family = find_queue_family(&instance, physical, &info, &can_present)?;
         // SAFETY: valid physical device.
         info.timestamp_valid_bits = unsafe { instance.get_physical_device_queue_family_properties(physical) }
             [queue_family as usize]
             .timestamp_valid_bits;
         info.calibrated_timestamps = super::clock::supported(&entry, &instance, physical);
 
-        let device = create_device(&instance, physical, queue_family, &info)?;
+        let device = create_device(&instance, physical, queue_family, &info, surface.is_some())?;
         let calibrator =
             info.calibrated_timestamps.then(|| ash::ext::calibrated_timestamps::Device::new(&instance, &device));
         // SAFETY: family and index 0 exist, they were requested at device creation.
@@ -267,7 +324,7 @@ impl Context {
             ctx.info.driver_info,
             ctx.info.api_version
         );
-        Ok(Arc::new(ctx))
+        Ok((Arc::new(ctx), surface))
     }
 
     /// A context on a host's instance and device (the occlusion core as a
@@ -443,17 +500,38 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
     })
 }
 
-fn find_queue_family(instance: &ash::Instance, pd: vk::PhysicalDevice, info: &DeviceInfo) -> Result<u32> {
+/// The first family with graphics, compute and timestamps; with a window,
+/// the first of those that can also present to its surface (`can_present`
+/// is always true offscreen), since frames are submitted and presented on
+/// one queue.
+fn find_queue_family(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    info: &DeviceInfo,
+    can_present: &dyn Fn(u32) -> bool,
+) -> Result<u32> {
     // SAFETY: valid physical device.
     let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
     let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
-    let index = families.iter().position(|f| f.queue_flags.contains(wanted) && f.timestamp_valid_bits > 0).ok_or_else(
-        || Error::MissingFeature {
+    let usable: Vec<u32> = (0..families.len() as u32)
+        .filter(|&i| families[i as usize].queue_flags.contains(wanted) && families[i as usize].timestamp_valid_bits > 0)
+        .collect();
+    let Some(&first) = usable.first() else {
+        return Err(Error::MissingFeature {
             device: info.name.clone(),
             what: "a graphics+compute queue with timestamp support (timestampValidBits > 0)".into(),
-        },
-    )?;
-    Ok(index as u32)
+        });
+    };
+    match usable.iter().copied().find(|&i| can_present(i)) {
+        Some(i) => Ok(i),
+        None => Err(Error::MissingFeature {
+            device: info.name.clone(),
+            what: format!(
+                "a graphics+compute queue family that can present to the window (family {first} cannot; \
+                 try another --device)"
+            ),
+        }),
+    }
 }
 
 fn create_device(
@@ -461,6 +539,7 @@ fn create_device(
     pd: vk::PhysicalDevice,
     family: u32,
     info: &DeviceInfo,
+    swapchain: bool,
 ) -> Result<ash::Device> {
     let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
     let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
@@ -493,6 +572,11 @@ fn create_device(
     }
     if info.calibrated_timestamps {
         ext_names.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
+    }
+    if swapchain {
+        // A window's context only; every device that presents has it, and
+        // one that lacks it fails here with the extension named.
+        ext_names.push(ash::khr::swapchain::NAME.as_ptr());
     }
     let priorities = [1.0f32];
     let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
