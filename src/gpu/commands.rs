@@ -226,6 +226,39 @@ impl FrameSlot {
         self.submitted = true;
         Ok(())
     }
+
+    /// `submit` for a frame that presents: its commands wait for each
+    /// `(semaphore, stages)` (the swapchain image's acquire, at the stages
+    /// that first touch the image) and signal `signal` when all are done
+    /// (what the present waits for).
+    pub fn submit_with(
+        &mut self,
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags2)],
+        signal: &[vk::Semaphore],
+    ) -> Result<()> {
+        let waits: Vec<_> = waits
+            .iter()
+            .map(|&(s, stages)| vk::SemaphoreSubmitInfo::default().semaphore(s).stage_mask(stages))
+            .collect();
+        let signals: Vec<_> = signal
+            .iter()
+            .map(|&s| vk::SemaphoreSubmitInfo::default().semaphore(s).stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS))
+            .collect();
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.cmd)];
+        let submit = vk::SubmitInfo2::default()
+            .wait_semaphore_infos(&waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(&signals);
+        // SAFETY: as in `submit`; the semaphores are the caller's, a wait one
+        // with a signal pending (an acquire) and a signal one with no wait
+        // pending (synchronization2 is enabled on every dirocc device).
+        unsafe {
+            self.ctx.device.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
+            self.ctx.device.queue_submit2(self.ctx.queue, &[submit], self.fence).vk("vkQueueSubmit2")?;
+        }
+        self.submitted = true;
+        Ok(())
+    }
 }
 
 impl Drop for FrameSlot {

@@ -10,15 +10,17 @@ mod pipeline;
 mod record;
 pub mod reflect;
 mod resources;
+mod swapchain;
 mod timestamps;
 
 pub use ash::vk;
 pub use clock::{monotonic_ns, Calibration};
 pub use commands::{download_buffer, upload_buffer, upload_image, FrameSlot};
-pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions, HostDevice};
+pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions, HostDevice, WindowHandles};
 pub use gpu_allocator::MemoryLocation;
 pub use pipeline::{named, Bind, DescriptorArena, GraphicsDesc, Pipeline, Spirv};
 pub use record::{ColorTarget, Recorder};
 pub use reflect::{DescriptorKind, ReflectedBinding};
 pub use resources::{Buffer, Image, ImageDesc, SamplerKind};
+pub use swapchain::{Acquired, Swapchain};
 pub use timestamps::TimestampPool;

@@ -152,6 +152,40 @@ impl<'r> Recorder<'r> {
         };
     }
 
+    /// Copies `src` (TRANSFER_SRC_OPTIMAL) onto `dst` (TRANSFER_DST_OPTIMAL),
+    /// both single-level 2D images of one size: a blit, so that the formats
+    /// may order their channels differently (RGBA display image, BGRA
+    /// swapchain image); nearest filtering at 1:1 copies texels exactly.
+    pub fn blit_image(&mut self, src: &Image, dst: &Image) {
+        let [w, h, _] = src.desc.extent;
+        let layers = vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        let corners = [vk::Offset3D { x: 0, y: 0, z: 0 }, vk::Offset3D { x: w as i32, y: h as i32, z: 1 }];
+        let region = vk::ImageBlit::default()
+            .src_subresource(layers)
+            .src_offsets(corners)
+            .dst_subresource(layers)
+            .dst_offsets(corners);
+        debug_assert_eq!(src.desc.extent, dst.desc.extent);
+        // SAFETY: the graph put the images in these layouts; callers pass
+        // images of one size with TRANSFER_SRC / TRANSFER_DST usage.
+        unsafe {
+            self.gpu.device.cmd_blit_image(
+                self.cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+                vk::Filter::NEAREST,
+            )
+        };
+    }
+
     pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
         // SAFETY: the buffer has TRANSFER_DST usage (graph-declared TransferWrite).
         unsafe { self.gpu.device.cmd_fill_buffer(self.cmd, buffer.raw, 0, vk::WHOLE_SIZE, value) };
