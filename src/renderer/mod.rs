@@ -7,9 +7,11 @@
 //! need (no voxels without occlusion, no upsample at trace-scale 1).
 
 mod capture;
+mod present;
 
 pub use crate::occlusion_core::{DebugView, DEFAULT_SECTORS};
 pub use capture::{FrameImages, GBufferCapture, TraceCapture};
+pub use present::PresentTarget;
 
 use crate::camera::Camera;
 use crate::env::lights::Light;
@@ -99,7 +101,7 @@ impl RenderSettings {
     }
 
     /// The settings the core is made for; the others may change between frames.
-    fn core(&self) -> CoreSettings {
+    pub fn core(&self) -> CoreSettings {
         CoreSettings {
             method: self.method,
             cones: self.cones,
@@ -266,8 +268,8 @@ impl Renderer {
     }
 
     /// Builds this frame's graph. `readback` adds the copy of the HDR and
-    /// display images for the CPU.
-    fn build(&self, readback: bool) -> Result<FrameGraph<'_>> {
+    /// display images for the CPU; `present` the blit into a window's image.
+    fn build<'a>(&'a self, readback: bool, present: Option<&PresentTarget<'a>>) -> Result<FrameGraph<'a>> {
         let s = &self.settings;
         let mut g = FrameGraph::new();
         let scene = self.core.scene().import(&mut g);
@@ -275,6 +277,9 @@ impl Renderer {
         let out = self.core.add_frame(&mut g, gb, &s.request())?;
         let display = self.tonemap.add(&mut g, out.hdr, s.size, s.exposure);
         g.export(display);
+        if let Some(target) = present {
+            present::add(&mut g, self.core.states(), display, target);
+        }
         if readback {
             if let (Some(h), Some(d)) = (&self.hdr_readback, &self.display_readback) {
                 let copy = |image, buffer, name: &str| readback::Copy { image, mip: 0, buffer, name: name.into() };
@@ -293,13 +298,19 @@ impl Renderer {
 
     /// The compiled graph of the next frame, as Graphviz DOT.
     pub fn dot(&self) -> Result<String> {
-        let g = self.build(false)?;
+        let g = self.build(false, None)?;
         let compiled = g.compile()?;
         Ok(to_dot(&g.desc, &compiled, &g.skipped))
     }
 
     /// Records and submits one frame; returns without waiting for the GPU.
     pub fn render_frame(&mut self, readback: bool) -> Result<()> {
+        self.render_frame_to(readback, None)
+    }
+
+    /// `render_frame`, ending in a window's image when `present` is given
+    /// (see `present.rs`; the caller presents after this returns).
+    pub fn render_frame_to(&mut self, readback: bool, present: Option<&PresentTarget>) -> Result<()> {
         if self.settings.core() != self.made_for {
             return Err(Error::Invalid(format!(
                 "settings changed after the renderer was made: it was made for {:?}, the frame asks for {:?}; \
@@ -333,10 +344,13 @@ impl Renderer {
         // per-slot resources it records with are moved out for the duration.
         let mut frames = self.core.take_frames();
         let cmd = self.slots[slot].cmd;
-        let recorded = self.build(readback).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
+        let recorded = self.build(readback, present).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
         let submitted = recorded.and_then(|mut r| {
             let begin = crate::gpu::monotonic_ns();
-            self.slots[slot].submit()?;
+            match present {
+                Some(p) => self.slots[slot].submit_with(&[(p.acquired, present::FIRST_USE)], &[p.rendered])?,
+                None => self.slots[slot].submit()?,
+            }
             r.0.clock.submit_ns = Some((begin, crate::gpu::monotonic_ns()));
             Ok(r)
         });
