@@ -63,6 +63,10 @@ pub enum Command {
     /// lights at their hardest inputs, each against an analytic value or
     /// its CPU twin) and print the table; exits 1 if any case fails.
     Selftest(SelftestArgs),
+    /// Show the scene in a window, with orbit and fly cameras and keys
+    /// that switch method, N, trace scale, debug view and environment
+    /// (docs/viewer.md); `--screenshot PATH` writes the last presented frame.
+    View(crate::viewer::ViewArgs),
     /// Print the compiled frame graph.
     Graph {
         /// Graphviz DOT on stdout (`dirocc graph --dot | dot -Tsvg > graph.svg`).
@@ -391,6 +395,10 @@ pub fn run(cli: Cli) -> Result<()> {
             args.default_cache = true;
             render(&args).map(|_| ())
         }
+        Command::View(mut args) => {
+            args.render.default_cache = true;
+            crate::viewer::run(&args)
+        }
         Command::Info(args) => info(&args),
         Command::Voxelize(args) => voxelize(&args),
         Command::Prefilter(args) => crate::prefilter_cmd::run(&args),
@@ -436,6 +444,11 @@ pub struct Loaded {
 
 impl Loaded {
     pub fn new(args: &RenderArgs) -> Result<Loaded> {
+        Self::with_gpu(args, |options| Context::new(options))
+    }
+
+    /// As `new`, with the device opened by `open` (the viewer's, for a window).
+    pub fn with_gpu(args: &RenderArgs, open: impl FnOnce(&GpuOptions) -> Result<Gpu>) -> Result<Loaded> {
         args.check()?;
         let (scene, scene_name) = match &args.scene {
             Some(p) => (Scene::from_spec(p)?, p.clone()),
@@ -447,7 +460,7 @@ impl Loaded {
             Some(d) => Shaders::from_dir(d.clone())?,
             None => Shaders::embedded(),
         };
-        let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+        let gpu = open(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
         Ok(Loaded { gpu, shaders, scene, scene_name, env })
     }
 
@@ -525,7 +538,7 @@ impl RenderArgs {
 
 /// Loads the sector maps from `cache` when it holds this run's; an entry
 /// that cannot be used is reported and prefiltered anew.
-fn load_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<bool> {
+pub(crate) fn load_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<bool> {
     let Some(texels) = r.sector_maps_texels() else { return Ok(false) };
     match cache.load(key, texels) {
         Ok(Some(maps)) => {
@@ -548,7 +561,7 @@ fn load_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<
 
 /// Stores the maps the first frame prefiltered. A cache that cannot be
 /// written costs the next run a prefilter, not this run its image.
-fn store_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<()> {
+pub(crate) fn store_cached_maps(cache: &SectorCache, key: &str, r: &mut Renderer) -> Result<()> {
     let Some(maps) = r.read_sector_maps()? else { return Ok(()) };
     match cache.store(key, &maps) {
         Ok(path) => eprintln!("sector maps cached as {}", path.display()),

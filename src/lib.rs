@@ -83,4 +83,6 @@ mod shared;
 #[doc(hidden)]
 pub mod trace;
 #[doc(hidden)]
+pub mod viewer;
+#[doc(hidden)]
 pub mod voxel;

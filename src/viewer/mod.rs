@@ -1,0 +1,52 @@
+//! `dirocc view`: the renderer in a window (docs/viewer.md). The frame is
+//! `dirocc render`'s — the same `Renderer`, settings and camera defaults —
+//! ending in a blit into a swapchain image (`renderer/present.rs`); keys
+//! switch method, N, trace scale, debug view and environment without a
+//! restart, each paying only for what it changes (`session.rs`).
+
+mod app;
+mod args;
+pub mod camera;
+mod input;
+mod modes;
+mod session;
+mod timing;
+
+pub use args::{Resize, ViewArgs};
+
+use crate::error::{Error, Result};
+use winit::event_loop::EventLoop;
+
+pub const HELP: &str = "\
+keys (dirocc view):
+  mouse       orbit camera: left-drag orbits the target, wheel zooms, right/middle-drag pans
+              fly camera:   drag looks around, wheel steps forward
+  W A S D     fly: forward, left, back, right; Q / E down / up; Shift faster
+  Tab         switch the orbit and fly cameras
+  M           method: none, ao, bent-normal, multi (a new occlusion core)
+  N           sector count N, the divisors of --cones (multi: a new occlusion core)
+  T           trace scale 1, 0.5, 0.25 (per frame)
+  V           debug view: none, ao, bent-normal, lights, voxels, sector:0 (per frame among the
+              visibility views of a tracing method; voxels, or a view under none, a new core)
+  E           environment: the next .exr of assets/env (orbit camera; prefilters only)
+  H           this help
+  Esc         quit";
+
+/// Prints a line on stdout; a reader that went away is not an error.
+fn say(text: impl std::fmt::Display) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{text}");
+}
+
+pub fn run(args: &ViewArgs) -> Result<()> {
+    args.check()?;
+    if std::env::var_os("DISPLAY").is_none() {
+        return Err(Error::Invalid(
+            "DISPLAY is not set: the viewer needs an X server (headless, run it under xvfb-run -a)".into(),
+        ));
+    }
+    let event_loop = EventLoop::new().map_err(|e| Error::Invalid(format!("cannot start the window system: {e}")))?;
+    let mut app = app::App::new(args.clone());
+    event_loop.run_app(&mut app).map_err(|e| Error::Invalid(format!("window event loop: {e}")))?;
+    app.result
+}
