@@ -444,7 +444,7 @@ pub struct Loaded {
 
 impl Loaded {
     pub fn new(args: &RenderArgs) -> Result<Loaded> {
-        Self::with_gpu(args, |options| Context::new(options))
+        Self::with_gpu(args, Context::new)
     }
 
     /// As `new`, with the device opened by `open` (the viewer's, for a window).

@@ -210,7 +210,8 @@ impl App {
         // Movement keys belong to the fly camera (E is its "up" there); a
         // release always reaches it so that no key stays held.
         let flying = controls.mode == Mode::Fly;
-        if (flying || event.state == ElementState::Released) && controls.key(code, event.state) && flying {
+        let movement = (flying || event.state == ElementState::Released) && controls.key(code, event.state);
+        if movement && flying {
             return Ok(());
         }
         if event.state != ElementState::Pressed || event.repeat {

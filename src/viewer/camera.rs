@@ -139,7 +139,7 @@ mod tests {
             for v in [orbit(&c, 0.0, pitch), look(&c, 0.0, pitch)] {
                 let dir = if v.eye == c.eye { v.target - v.eye } else { v.eye - v.target }.normalize();
                 let from_up = dir.dot(Vec3::Y).clamp(-1.0, 1.0).acos();
-                assert!(from_up >= POLE_MARGIN * 0.999 && from_up <= PI - POLE_MARGIN * 0.999, "{from_up}");
+                assert!((POLE_MARGIN * 0.999..=PI - POLE_MARGIN * 0.999).contains(&from_up), "{from_up}");
                 v.validate().unwrap();
             }
         }
