@@ -162,14 +162,8 @@ impl Session {
         let r = &mut self.renderer;
         r.settings.size = [w, h];
         r.settings.camera = camera;
-        let slot = r.wait_next_slot()?;
-        let (index, suboptimal) = match self.swapchain.acquire(slot)? {
-            Acquired::OutOfDate => {
-                self.stale = true;
-                return Ok(Frame::Skipped);
-            }
-            Acquired::Image { index, suboptimal } => (index, suboptimal),
-        };
+        // What can fail before the submission comes before the acquire:
+        // an acquired image's semaphore must then be waited on.
         if readback {
             if !self.swapchain.readable {
                 return Err(Error::Invalid(
@@ -183,6 +177,14 @@ impl Session {
                 w as u64 * h as u64 * 4,
             )?;
         }
+        let slot = r.wait_next_slot()?;
+        let (index, suboptimal) = match self.swapchain.acquire(slot)? {
+            Acquired::OutOfDate => {
+                self.stale = true;
+                return Ok(Frame::Skipped);
+            }
+            Acquired::Image { index, suboptimal } => (index, suboptimal),
+        };
         let target = PresentTarget {
             image: self.swapchain.image(index),
             acquired: self.swapchain.acquired(slot),
