@@ -456,6 +456,9 @@ fn print_stdout(text: &str) -> Result<()> {
 }
 
 /// Scene, environment, device and shaders, loaded before any GPU work.
+/// Poses over one cycle of a scene's motion that the voxel grid encloses.
+const MOTION_SAMPLES: u32 = 64;
+
 pub struct Loaded {
     pub gpu: Gpu,
     pub shaders: Shaders,
@@ -543,8 +546,12 @@ impl Loaded {
         settings.trace.filter = args.voxel_filter;
         settings.revoxelize = args.revoxelize;
         if !self.motion.is_static() {
-            // The grid holds the scene wherever it is in the frames rendered.
-            let times = (0..args.warmup + args.frames).map(|i| Loaded::time_of(args, i));
+            // The grid holds the scene wherever it is in the frames rendered
+            // and over one cycle of its motion (what `view` loops), so the
+            // two commands voxelize alike.
+            let period = self.motion.period(&self.scene);
+            let cycle = (0..=MOTION_SAMPLES).map(|k| period * k as f32 / MOTION_SAMPLES as f32);
+            let times = (0..args.warmup + args.frames).map(|i| Loaded::time_of(args, i)).chain(cycle);
             settings.voxel_bounds = Some(self.motion.bounds_over(&self.scene, times));
         }
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)

@@ -69,20 +69,23 @@ fn read_exr(path: &Path) -> (usize, usize, Vec<[f32; 4]>) {
     (size.width(), size.height(), img.layer_data.channel_data.pixels.1)
 }
 
-#[test]
-fn the_screenshot_is_the_offscreen_render_of_the_same_camera() {
-    let _l = common::lock();
-    let shot = common::temp_path("view.png");
+/// `view --screenshot` after `extra` flags and 3 frames against `dirocc
+/// render` of the same settings (`offscreen` sets them there): equal to
+/// tonemapping rounding at every pixel.
+fn assert_screenshot_is_the_render(tag: &str, extra: &[&str], offscreen: impl FnOnce(&mut RenderArgs)) {
+    let shot = common::temp_path(&format!("{tag}.png"));
     let mut args: Vec<&str> = SETTINGS.to_vec();
+    args.extend(extra);
     args.extend(["--frames", "3", "--screenshot", shot.to_str().unwrap()]);
     let stdout = view(&args);
     assert!(stdout.contains("present_blit"), "the blit is timed with the frame:\n{stdout}");
 
-    let mut offscreen = RenderArgs::default();
-    (offscreen.width, offscreen.height, offscreen.voxels, offscreen.trace_scale) = (96, 64, 64, 0.5);
-    offscreen.out = common::temp_path("render.png");
-    offscreen.gpu.validate = true;
-    let mut r = render(&offscreen).expect("offscreen render");
+    let mut o = RenderArgs::default();
+    (o.width, o.height, o.voxels, o.trace_scale) = (96, 64, 64, 0.5);
+    o.out = common::temp_path(&format!("{tag}-render.png"));
+    o.gpu.validate = true;
+    offscreen(&mut o);
+    let mut r = render(&o).expect("offscreen render");
     common::assert_no_validation_messages(&r.gpu);
     let img = r.read_images().unwrap();
     common::assert_all_finite(&img.hdr);
@@ -98,7 +101,7 @@ fn the_screenshot_is_the_offscreen_render_of_the_same_camera() {
     let px = at / 4;
     assert!(
         diff <= 1,
-        "pixel ({}, {}) channel {}: presented {} vs offscreen {}",
+        "{tag}: pixel ({}, {}) channel {}: presented {} vs offscreen {}",
         px % 96,
         px / 96,
         at % 4,
@@ -108,6 +111,25 @@ fn the_screenshot_is_the_offscreen_render_of_the_same_camera() {
     // Not an image that would match anything: the frame has content.
     let distinct: std::collections::HashSet<&[u8]> = presented.chunks(4).collect();
     assert!(distinct.len() > 100, "{} distinct colours", distinct.len());
+}
+
+#[test]
+fn the_screenshot_is_the_offscreen_render_of_the_same_camera() {
+    let _l = common::lock();
+    assert_screenshot_is_the_render("view", &[], |_| {});
+}
+
+/// A moving sphere: the viewer steps the scene by --time-step per frame
+/// as `render --frames` does, so frame 3 shows the same pose in both.
+#[test]
+fn an_animated_screenshot_is_the_offscreen_render_of_the_same_time() {
+    let _l = common::lock();
+    let flags = ["--animate", "sphere:orbit", "--time-step", "1.5"];
+    assert_screenshot_is_the_render("animated", &flags, |o| {
+        o.animate = vec!["sphere:orbit".parse().unwrap()];
+        o.time_step = 1.5;
+        o.frames = 3;
+    });
 }
 
 #[test]

@@ -49,6 +49,10 @@ pub struct App {
     last_frame: Instant,
     started: Instant,
     last_report: Instant,
+    /// Scene time of the animations and --animate motions (seconds).
+    scene_time: f32,
+    /// P holds the motion.
+    motion_held: bool,
 }
 
 impl App {
@@ -68,6 +72,8 @@ impl App {
             last_frame: now,
             started: now,
             last_report: now,
+            scene_time: 0.0,
+            motion_held: false,
         }
     }
 
@@ -120,17 +126,34 @@ impl App {
     /// seconds after the last one and `t` after the start: the fly
     /// camera's key-driven moves. A scene animated over time is posed
     /// here too, before the frame that shows it.
-    fn advance(&mut self, dt: f32, _t: f32) {
+    fn advance(&mut self, dt: f32, _t: f32) -> Result<()> {
         if let Some(c) = &mut self.controls {
             c.update(dt);
         }
+        let Some(session) = &mut self.session else { return Ok(()) };
+        // A --screenshot run steps the scene by --time-step per presented
+        // frame, as `dirocc render --frames` does, so the two agree; a live
+        // window follows the clock and loops the motion's cycle.
+        let t = if self.args.screenshot.is_some() {
+            self.counted as f32 * self.args.render.time_step
+        } else {
+            if !self.motion_held {
+                self.scene_time += dt;
+            }
+            let period = session.loaded.motion.period(&session.loaded.scene);
+            if period > 0.0 {
+                self.scene_time %= period;
+            }
+            self.scene_time
+        };
+        session.pose(t)
     }
 
     fn redraw(&mut self, el: &ActiveEventLoop) -> Result<()> {
         let now = Instant::now();
         let dt = (now - self.last_frame).as_secs_f32();
         self.last_frame = now;
-        self.advance(dt, (now - self.started).as_secs_f32());
+        self.advance(dt, (now - self.started).as_secs_f32())?;
         let (Some(window), Some(session), Some(controls)) = (&self.window, &mut self.session, &self.controls) else {
             return Ok(());
         };
@@ -233,6 +256,10 @@ impl App {
             KeyCode::KeyT => session.cycle_trace_scale()?,
             KeyCode::KeyV => session.cycle_view()?,
             KeyCode::KeyE => session.cycle_env()?,
+            KeyCode::KeyP => {
+                self.motion_held = !self.motion_held;
+                say(if self.motion_held { "P: motion held" } else { "P: motion plays" });
+            }
             KeyCode::KeyH => say(HELP),
             KeyCode::Escape => el.exit(),
             _ => {}

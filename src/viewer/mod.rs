@@ -29,6 +29,7 @@ keys (dirocc view):
   V           debug view: none, ao, bent-normal, lights, voxels, sector:0 (per frame among the
               visibility views of a tracing method; voxels, or a view under none, a new core)
   E           environment: the next .exr of assets/env (orbit camera; prefilters only)
+  P           hold / play the scene's animations and --animate motions
   H           this help
   Esc         quit";
 

@@ -340,6 +340,16 @@ impl Session {
     }
 
     /// The settings a title shows: method, N, trace scale, debug view.
+    /// Places the scene as its motion has it at time `t` for the next
+    /// frame (instances that did not move cost nothing).
+    pub fn pose(&mut self, t: f32) -> Result<()> {
+        if self.loaded.motion.is_static() {
+            return Ok(());
+        }
+        let pose = self.loaded.motion.transforms_at(&self.loaded.scene, t);
+        self.renderer.set_instance_transforms(&pose)
+    }
+
     pub fn describe(&self) -> String {
         let s = &self.renderer.settings;
         let mut d = s.method.name().to_string();
