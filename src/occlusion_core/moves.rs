@@ -14,7 +14,7 @@
 //!   reaches them, clipped, and filter only the cells above them.
 //!
 //! examples/revoxelize_costs.rs measures them (docs/dynamic.md): for a
-//! small and for a large mover, `layered` does about 1/80 of `full`'s
+//! small and for a large mover, `layered` does 1/70 to 1/90 of `full`'s
 //! voxel work; `region` matches it for the small one but redraws whatever
 //! shares the large one's boxes. `layered` costs one more level-0 volume
 //! (R³ bytes), made when something first moves.
