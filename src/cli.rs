@@ -492,6 +492,12 @@ impl Loaded {
         Ok(Loaded { gpu, shaders, scene, scene_name, env, motion })
     }
 
+    /// A still scene on a device already open (the sweep, tests): nothing
+    /// moves, whatever animations the scene holds.
+    pub fn still(gpu: Gpu, shaders: Shaders, scene: Scene, scene_name: String, env: EnvMap) -> Loaded {
+        Loaded { gpu, shaders, scene, scene_name, env, motion: Motion::none() }
+    }
+
     /// Scene time of frame `i` (warmup frames count).
     pub fn time_of(args: &RenderArgs, i: u32) -> f32 {
         i as f32 * args.time_step

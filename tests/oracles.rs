@@ -177,12 +177,9 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
     let ball = procedural::uv_sphere("ball", 0.5, 24, 12);
     let scene = scene_of(vec![(ball, Mat4::IDENTITY)]);
     let env = common::env_asset("sky");
-    let loaded = |scene: &Scene| dirocc::cli::Loaded {
-        gpu: gpu.clone(),
-        shaders: dirocc::shaders::Shaders::embedded(),
-        scene: scene.clone(),
-        scene_name: "ball".into(),
-        env: env.clone(),
+    let loaded = |scene: &Scene| {
+        let shaders = dirocc::shaders::Shaders::embedded();
+        dirocc::cli::Loaded::still(gpu.clone(), shaders, scene.clone(), "ball".into(), env.clone())
     };
     let mut args = dirocc::cli::RenderArgs::default();
     (args.width, args.height) = (48, 32);

@@ -201,13 +201,9 @@ fn convex_object_matches_the_f64_irradiance_at_every_pixel() {
         (args.width, args.height) = (96, 64);
         args.eye = Some(Vec3::new(0.4, 0.9, 1.6));
         args.target = Some(Vec3::ZERO);
-        let loaded = dirocc::cli::Loaded {
-            gpu: gpu.clone(),
-            shaders: dirocc::shaders::Shaders::embedded(),
-            scene: scene.clone(),
-            scene_name: "faceted sphere".into(),
-            env: env.clone(),
-        };
+        let shaders = dirocc::shaders::Shaders::embedded();
+        let loaded =
+            dirocc::cli::Loaded::still(gpu.clone(), shaders, scene.clone(), "faceted sphere".into(), env.clone());
         let gb = dirocc::reference_cmd::gbuffer(&loaded, &args).unwrap();
         common::assert_all_finite(&gb.position);
         let surfaces = dirocc::reference_cmd::surfaces_of(&gb);

@@ -255,15 +255,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
         for env_name in &args.envs {
             let env = EnvMap::load_exr(&env_path(env_name))?;
-            let loaded = Loaded {
-                gpu: gpu.clone(),
-                shaders: Shaders::embedded(),
-                scene: scene.clone(),
-                scene_name: short_name(scene_spec),
-                env,
-                // The sweep renders still frames.
-                motion: crate::scene::motion::Motion::new(&scene, &[]).map_err(Error::Invalid)?,
-            };
+            let loaded = Loaded::still(gpu.clone(), Shaders::embedded(), scene.clone(), short_name(scene_spec), env);
             let mut scene_args = base.clone();
             if scene_spec != "default" {
                 scene_args.scene = Some(scene_spec.clone());

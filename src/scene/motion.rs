@@ -100,6 +100,11 @@ impl Motion {
         Ok(Motion { animations: scene.rig.animates(), moved })
     }
 
+    /// Nothing moves.
+    pub fn none() -> Motion {
+        Motion { animations: false, moved: Vec::new() }
+    }
+
     /// Whether nothing moves (every frame shows the loaded scene).
     pub fn is_static(&self) -> bool {
         !self.animations && self.moved.is_empty()
