@@ -640,7 +640,12 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         args.frames
     );
     // The cache and this run's key (digested once), where the run reads sector maps.
-    let cache = args.sector_cache().and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
+    // The voxel view culls the shading passes: no frame reads the maps.
+    let reads_maps = args.debug_view != Some(DebugView::Voxels);
+    let cache = args
+        .sector_cache()
+        .filter(|_| reads_maps)
+        .and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
     let cached = match &cache {
         Some((c, key)) => load_cached_maps(c, key, &mut r)?,
         None => false,
