@@ -642,10 +642,8 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     // The cache and this run's key (digested once), where the run reads sector maps.
     // The voxel view culls the shading passes: no frame reads the maps.
     let reads_maps = args.debug_view != Some(DebugView::Voxels);
-    let cache = args
-        .sector_cache()
-        .filter(|_| reads_maps)
-        .and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
+    let cache =
+        args.sector_cache().filter(|_| reads_maps).and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
     let cached = match &cache {
         Some((c, key)) => load_cached_maps(c, key, &mut r)?,
         None => false,

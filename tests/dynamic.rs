@@ -281,3 +281,54 @@ fn each_change_runs_only_the_work_it_calls_for() {
     println!("frame 3 cleared {moved:?}");
     common::assert_no_validation_messages(&gpu);
 }
+
+/// A renderer made for another method takes over the voxels of the old
+/// one (and its scene pose): its first frame voxelizes nothing, holds the
+/// same pyramid, and later moves still update it exactly. A renderer on
+/// another grid does not.
+#[test]
+fn a_new_renderer_adopts_voxels_built_the_same_way() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(32, 16, [1.0; 3]);
+    let bounds = scene.bounds();
+    let s = settings(bounds, Revoxelize::Layered, VoxelMips::Isotropic, 64);
+    let gpu = common::gpu();
+    let grid = dirocc::voxel::VoxelGrid::enclosing(bounds, 64).unwrap();
+    let frames = poses(&scene, grid.origin[0] + grid.voxel_size * 64.0);
+    let mut old = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).expect("renderer");
+    for pose in &frames[..3] {
+        old.set_instance_transforms(pose).unwrap();
+        old.render_frame(true).unwrap();
+    }
+    let before = pyramid_bits(&old.read_capture().unwrap());
+
+    let mut other_grid = s.clone();
+    other_grid.voxels = 128;
+    let mut refused = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, other_grid).expect("renderer");
+    assert!(!refused.adopt_voxels(&mut old).unwrap(), "voxels of another resolution were taken");
+    drop(refused);
+
+    let mut bent = s.clone();
+    bent.method = Method::BentNormal;
+    let mut new = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, bent).expect("renderer");
+    assert!(new.adopt_voxels(&mut old).unwrap());
+    drop(old);
+    // The pose carried over: setting it again changes nothing.
+    new.set_instance_transforms(&frames[2]).unwrap();
+    new.render_frame(true).unwrap();
+    assert_eq!(pyramid_bits(&new.read_capture().unwrap()), before);
+    let t = &new.timings[0];
+    for p in ["voxelize", "voxel_mips", "instances_update", "voxelize_static"] {
+        assert!(!t.passes.iter().any(|x| x.name == p), "the adopting renderer ran {p}");
+    }
+    for (i, pose) in frames.iter().enumerate().skip(3) {
+        new.set_instance_transforms(pose).unwrap();
+        new.render_frame(true).unwrap();
+        let got = pyramid_bits(&new.read_capture().unwrap());
+        let want =
+            fresh_pyramid(&posed(&scene, pose), &env, &settings(bounds, Revoxelize::Full, VoxelMips::Isotropic, 64));
+        assert!(got == want, "frame {i} after adopting differs from a fresh voxelization");
+    }
+    common::assert_no_validation_messages(&gpu);
+}

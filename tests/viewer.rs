@@ -160,6 +160,7 @@ fn keys_switch_settings_paying_only_for_what_they_change() {
         "T: trace scale 0.25: a per-frame setting, nothing rebuilt",
         "V: debug view ao: a per-frame setting, nothing rebuilt",
         "M: method bent-normal: rebuilt the occlusion core (method ao → bent-normal)",
+        "voxels (64³) kept, nothing voxelized",
         "E: environment ",
         "V: debug view bent-normal: a per-frame setting, nothing rebuilt",
         "V: debug view voxels: rebuilt the occlusion core (voxel view needs the voxel ray-marcher)",

@@ -106,6 +106,17 @@ impl Made {
         self.made[p as usize] = Some((self.version(p), index));
     }
 
+    /// What `old` knew of the voxels and the scene's pose (a core taking
+    /// over its voxels, `OcclusionCore::adopt_voxels`). Its frame numbers
+    /// are the old core's.
+    pub(crate) fn adopt_voxels(&mut self, old: &Made) {
+        self.scene_version = old.scene_version;
+        self.static_version = old.static_version;
+        for p in [Product::Voxels, Product::VoxelMips, Product::StaticVoxels] {
+            self.made[p as usize] = old.made[p as usize];
+        }
+    }
+
     /// Forgets `p` (its image was replaced).
     pub(crate) fn forget(&mut self, p: Product) {
         self.made[p as usize] = None;

@@ -8,6 +8,7 @@
 //! Work done once per scene or environment is cached (`made`) and left out
 //! of later frames with its reason.
 
+mod adopt;
 mod host;
 mod made;
 mod maps_io;

@@ -226,6 +226,15 @@ impl Renderer {
         self.core.set_instance_transforms(transforms)
     }
 
+    /// Takes over `old`'s scene pose and voxels where this renderer's
+    /// settings build them the same way (`OcclusionCore::adopt_voxels`):
+    /// its first frame then voxelizes nothing. Waits for `old`'s frames.
+    pub fn adopt_voxels(&mut self, old: &mut Renderer) -> Result<bool> {
+        old.wait_all()?;
+        self.wait_all()?;
+        Ok(self.core.adopt_voxels(&mut old.core))
+    }
+
     /// Replaces the environment; the next frame prefilters it again.
     /// On error the renderer keeps the old environment.
     pub fn set_env(&mut self, env: &EnvMap) -> Result<()> {

@@ -241,18 +241,25 @@ impl Session {
         self.renderer.timings.clear();
         self.timings.clear();
         let l = &self.loaded;
-        match Renderer::new(&l.gpu, &l.shaders, &l.scene, &l.env, settings) {
-            // Assigning drops the old renderer (it waits for its frames).
-            Ok(r) => self.renderer = r,
+        let kept = match Renderer::new(&l.gpu, &l.shaders, &l.scene, &l.env, settings) {
+            Ok(mut r) => {
+                // The voxels (and the scene's pose) carry over where the
+                // change does not touch them.
+                let kept = r.adopt_voxels(&mut self.renderer)?;
+                // Assigning drops the old renderer.
+                self.renderer = r;
+                kept
+            }
             Err(e) => {
                 say(format!("{what}: refused ({e}); the settings stay as they were"));
                 return Ok(());
             }
-        }
+        };
         let maps = self.prepare_maps()?;
-        let voxels = match self.renderer.voxel_setup() {
-            Some((grid, _)) => format!("voxels ({}³) made in the next frame", grid.resolution),
-            None => "no voxels".into(),
+        let voxels = match (self.renderer.voxel_setup(), kept) {
+            (Some((grid, _)), true) => format!("voxels ({}³) kept, nothing voxelized", grid.resolution),
+            (Some((grid, _)), false) => format!("voxels ({}³) made in the next frame", grid.resolution),
+            (None, _) => "no voxels".into(),
         };
         say(format!(
             "{what}: rebuilt the occlusion core ({why}) in {:.2} s from the loaded scene, environment and shaders; \
