@@ -33,7 +33,12 @@
 // and the start is lifted to h = 1.5‖n‖₁ + margin, where it clears: flat and convex
 // surfaces do not occlude themselves (V = 1 under an open sky, which the
 // furnace test checks), at the price of finer (more) samples for cones near
-// the horizon and no contact occlusion closer than the lift.
+// the horizon and no contact occlusion closer than the lift. A held sample
+// is narrower than its cone, so it steps by the guard step (`guard_step`,
+// default 1 footprint against `step`'s 0.5) once held to half its cone's
+// footprint: consecutive samples still touch along the axis, and the
+// grazing ring, 71 % of the samples at the plain step, takes fewer
+// (docs/cone_costs.md).
 //
 // Light cones jump empty space (`empty_box_exit`): narrow (a sun is ~0.5°),
 // they would otherwise march level 0 in half-voxel steps to the grid's exit.
@@ -61,7 +66,8 @@ layout(push_constant) uniform Push {
     uvec4 size;   // trace width, height
     uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
-    uvec4 mode;   // y: f32 bits of the optical depth of an occupied voxel (anisotropic)
+    uvec4 mode;   // y: f32 bits of the optical depth of an occupied voxel (anisotropic);
+                  // z: f32 bits of the guard step (× footprint of a guard-held sample)
 } pc;
 
 // Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shared.rs). 4096
@@ -168,9 +174,13 @@ float empty_box_exit(vec3 x, vec3 dir, float c) {
 bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t, inout float occ) {
     vec3 x = start + dir * t;
     if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res)))) return false;
-    float step_factor = pc.params.x;
     float h = lift + t * dn;
-    float c = max(1.0, min(2.0 * t * tan_half, (h - pc.params.z) / (3.0 * l1)));
+    float own = 2.0 * t * tan_half;
+    float c = max(1.0, min(own, (h - pc.params.z) / (3.0 * l1)));
+    // A sample the guard holds to half its cone's footprint or less steps
+    // by the guard step; between half and all of it, by a blend (no jump
+    // in the step where f32 and the f64 twin could disagree on a side).
+    float step_factor = mix(uintBitsToFloat(pc.mode.z), pc.params.x, clamp(2.0 * c / own - 1.0, 0.0, 1.0));
     // The pyramid is a compile-time choice: a branch on it inside this
     // loop made the isotropic tracer 3× slower on llvmpipe.
 #if ANISOTROPIC

@@ -300,6 +300,11 @@ pub struct RenderArgs {
     /// Cone step as a fraction of the cone footprint (diameter).
     #[arg(long, default_value_t = TraceParams::default().step)]
     pub cone_step: f32,
+    /// Step of the samples the self-occlusion guard holds to half their
+    /// cone's footprint or less (cones near the horizon), as a fraction of
+    /// their footprint; equal to --cone-step to step them like the others.
+    #[arg(long, default_value_t = crate::occlusion::DEFAULT_GUARD_STEP)]
+    pub guard_step: f32,
     /// Cone opacity model: 0 = coverage (classic; opaque voxels in the
     /// anisotropic pyramid), σ > 0 = density with optical depth σ per
     /// voxel of surface. Default: the pyramid's (`TraceParams::default_for`).
@@ -548,6 +553,7 @@ impl Loaded {
         settings.cones = args.cones;
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
         settings.trace.step = args.cone_step;
+        settings.trace.guard_step = args.guard_step;
         settings.trace.density = args.density();
         settings.trace.filter = args.voxel_filter;
         settings.revoxelize = args.revoxelize;
@@ -681,6 +687,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         voxel_mips: args.method.traces().then(|| args.voxel_mips.name().into()),
         cone_density: args.method.traces().then_some(args.density()),
         cone_step: args.method.traces().then_some(args.cone_step),
+        guard_step: args.method.traces().then_some(args.guard_step),
         voxel_filter: args.method.traces().then(|| flag_name(&args.voxel_filter)),
         sector_map: (args.method == Method::Multi).then_some(args.sector_map),
         camera: {

@@ -85,8 +85,9 @@ pub struct ProfileSettings {
     /// `--voxel-mips` and `--cone-density` (tracing methods only).
     pub voxel_mips: Option<String>,
     pub cone_density: Option<f32>,
-    /// `--cone-step` and `--voxel-filter` (tracing methods only).
+    /// `--cone-step`, `--guard-step` and `--voxel-filter` (tracing methods only).
     pub cone_step: Option<f32>,
+    pub guard_step: Option<f32>,
     pub voxel_filter: Option<String>,
     /// `--sector-map` W×H (multi only).
     pub sector_map: Option<[u32; 2]>,

@@ -12,6 +12,7 @@ pub enum Setting {
     Voxels(u32),
     TraceScale(f32),
     ConeStep(f32),
+    GuardStep(f32),
     Density(f32),
     Filter(VoxelFilter),
     SectorMap([u32; 2]),
@@ -28,6 +29,7 @@ impl Setting {
             Setting::Voxels(_) => "voxels",
             Setting::TraceScale(_) => "trace_scale",
             Setting::ConeStep(_) => "cone_step",
+            Setting::GuardStep(_) => "guard_step",
             Setting::Density(_) => "cone_density",
             Setting::Filter(_) => "voxel_filter",
             Setting::SectorMap(_) => "sector_map",
@@ -40,7 +42,9 @@ impl Setting {
             Setting::Default => String::new(),
             Setting::Sectors(v) | Setting::Cones(v) | Setting::MaxLights(v) => v.to_string(),
             Setting::Voxels(v) => v.to_string(),
-            Setting::TraceScale(v) | Setting::ConeStep(v) | Setting::Density(v) => v.to_string(),
+            Setting::TraceScale(v) | Setting::ConeStep(v) | Setting::GuardStep(v) | Setting::Density(v) => {
+                v.to_string()
+            }
             Setting::Filter(f) => format!("{f:?}").to_lowercase(),
             Setting::SectorMap([w, h]) => format!("{w}x{h}"),
         }
@@ -69,6 +73,7 @@ impl Setting {
             Setting::Voxels(r) => a.voxels = r,
             Setting::TraceScale(s) => a.trace_scale = s,
             Setting::ConeStep(s) => a.cone_step = s,
+            Setting::GuardStep(s) => a.guard_step = s,
             Setting::Density(d) => a.cone_density = Some(d),
             Setting::Filter(f) => a.voxel_filter = f,
             Setting::SectorMap(m) => a.sector_map = m,
@@ -89,8 +94,8 @@ pub fn rows_for(method: Method, base: &RenderArgs, grid: &[Setting]) -> Vec<Sett
         let changed = s.apply(base);
         let same = (changed.sectors, changed.cones, changed.voxels, changed.sector_map, changed.max_lights)
             == (base.sectors, base.cones, base.voxels, base.sector_map, base.max_lights)
-            && (changed.trace_scale, changed.cone_step, changed.density())
-                == (base.trace_scale, base.cone_step, base.density())
+            && (changed.trace_scale, changed.cone_step, changed.guard_step, changed.density())
+                == (base.trace_scale, base.cone_step, base.guard_step, base.density())
             && changed.voxel_filter == base.voxel_filter;
         if !same && !rows.contains(s) {
             rows.push(*s);

@@ -46,6 +46,9 @@ pub struct SweepArgs {
     pub trace_scales: Vec<f32>,
     #[arg(long = "cone-steps", value_delimiter = ',', default_value = "0.25,1")]
     pub cone_steps: Vec<f32>,
+    /// `--guard-step` values (0.5: guard-held samples step like the others).
+    #[arg(long = "guard-steps", value_delimiter = ',', default_value = "0.5,2")]
+    pub guard_steps: Vec<f32>,
     #[arg(long = "densities", value_delimiter = ',', default_value = "0,0.25,1,2")]
     pub densities: Vec<f32>,
     /// Voxel pyramids: every row is run for each (at that pyramid's default
@@ -182,6 +185,7 @@ fn grid(args: &SweepArgs) -> Vec<Setting> {
     g.extend(args.voxels.iter().map(|&v| Setting::Voxels(v)));
     g.extend(args.trace_scales.iter().map(|&v| Setting::TraceScale(v)));
     g.extend(args.cone_steps.iter().map(|&v| Setting::ConeStep(v)));
+    g.extend(args.guard_steps.iter().map(|&v| Setting::GuardStep(v)));
     g.extend(args.densities.iter().map(|&v| Setting::Density(v)));
     g.extend(args.filters.iter().map(|&v| Setting::Filter(v)));
     g.extend(args.sector_maps.iter().map(|&v| Setting::SectorMap(v)));
@@ -201,8 +205,11 @@ fn row_key(case: &str, a: &RenderArgs) -> String {
         VoxelMips::Isotropic => String::new(),
         other => format!("|{}", other.name()),
     };
+    // Rows whose guard-held samples step like the others keep their keys
+    // (every row before --guard-step existed).
+    let guard = if a.guard_step == a.cone_step { String::new() } else { format!("|g{}", a.guard_step) };
     format!(
-        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}{pyramid}",
+        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}{pyramid}{guard}",
         a.width,
         a.height,
         a.method.name(),

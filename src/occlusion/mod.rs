@@ -51,6 +51,12 @@ impl Method {
 pub struct TraceParams {
     /// Step length as a fraction of the sample footprint (its diameter).
     pub step: f32,
+    /// The step, as a fraction of the footprint, of samples whose footprint
+    /// the self-occlusion guard holds below the cone's own (cones near the
+    /// horizon, close to their surface): such a sample is narrower than its
+    /// cone, so a longer step still leaves no gap between samples along the
+    /// axis. `guard_step = step` steps them like the others.
+    pub guard_step: f32,
     /// Accumulated opacity at which a cone stops (counts as that opaque).
     pub opaque: f32,
     /// Extra height, in voxels, that the self-occlusion guard adds to the
@@ -80,6 +86,9 @@ pub enum VoxelFilter {
     Exact,
 }
 
+/// `--guard-step` default: see docs/cone_costs.md (what it saves and costs).
+pub const DEFAULT_GUARD_STEP: f32 = 1.0;
+
 impl Default for TraceParams {
     /// The defaults for the default pyramid.
     fn default() -> Self {
@@ -95,12 +104,22 @@ impl TraceParams {
             crate::voxel::VoxelMips::Isotropic => 0.5,
             crate::voxel::VoxelMips::Anisotropic => 4.0,
         };
-        TraceParams { step: 0.5, opaque: 0.995, guard_margin: 0.5, density, filter: VoxelFilter::Hardware }
+        TraceParams {
+            step: 0.5,
+            guard_step: DEFAULT_GUARD_STEP,
+            opaque: 0.995,
+            guard_margin: 0.5,
+            density,
+            filter: VoxelFilter::Hardware,
+        }
     }
 
     pub fn validate(&self) -> Result<(), String> {
         if !(self.step.is_finite() && self.step >= 0.05 && self.step <= 4.0) {
             return Err(format!("--cone-step {}: expected 0.05..=4 (a fraction of the cone footprint)", self.step));
+        }
+        if !(self.guard_step.is_finite() && self.guard_step >= 0.05 && self.guard_step <= 4.0) {
+            return Err(format!("--guard-step {}: expected 0.05..=4 (a fraction of the footprint)", self.guard_step));
         }
         if !(self.opaque > 0.0 && self.opaque <= 1.0) {
             return Err(format!("opaque threshold {} outside (0, 1]", self.opaque));

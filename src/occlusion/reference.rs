@@ -215,7 +215,12 @@ fn trace_cone(
             break;
         }
         let h = s.lift + t * dn;
-        let c = (2.0 * t * tan_half).min((h - s.margin) / (3.0 * s.l1)).max(1.0);
+        let own = 2.0 * t * tan_half;
+        let c = own.min((h - s.margin) / (3.0 * s.l1)).max(1.0);
+        // Held to half its cone's footprint or less: the guard step; a blend
+        // up to all of it (cone_trace.glsl).
+        let blend = (2.0 * c / own - 1.0).clamp(0.0, 1.0);
+        let step = params.guard_step as f64 + (step - params.guard_step as f64) * blend;
         count.samples += 1;
         count.by_level[(c.log2().floor() as usize).min(voxels.top()).min(LEVEL_SLOTS - 1)] += 1;
         let a = if voxels.directional.is_some() {

@@ -66,10 +66,15 @@ impl ConeTracePass {
             size: [size[0], size[1], 0, 0],
             set: [job.cones.cones, job.cones.sectors, job.lights.count, job.params.filter as u32],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
-            mode: match job.pyramid {
-                Pyramid::Isotropic(_) => [0; 4],
-                Pyramid::Anisotropic { depth, .. } => [0, depth.to_bits(), 0, 0],
-            },
+            mode: [
+                0,
+                match job.pyramid {
+                    Pyramid::Isotropic(_) => 0,
+                    Pyramid::Anisotropic { depth, .. } => depth.to_bits(),
+                },
+                job.params.guard_step.to_bits(),
+                0,
+            ],
         };
         assert_eq!(job.pyramid.kind(), self.kind, "cone_trace was made for the other pyramid");
         // The isotropic pyramid has no directional image: its own image
