@@ -342,6 +342,17 @@ impl RenderArgs {
         self.cone_density.unwrap_or(TraceParams::default_for(self.voxel_mips).density)
     }
 
+    /// The cone-tracing parameters the flags ask for (the rest at their defaults).
+    pub fn trace_params(&self) -> TraceParams {
+        TraceParams {
+            step: self.cone_step,
+            guard_step: self.guard_step,
+            density: self.density(),
+            filter: self.voxel_filter,
+            ..TraceParams::default_for(self.voxel_mips)
+        }
+    }
+
     pub fn check(&self) -> Result<()> {
         if self.frames == 0 {
             return Err(Error::Invalid("--frames must be at least 1".into()));
@@ -552,10 +563,7 @@ impl Loaded {
         settings.max_lights = args.max_lights;
         settings.cones = args.cones;
         settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
-        settings.trace.step = args.cone_step;
-        settings.trace.guard_step = args.guard_step;
-        settings.trace.density = args.density();
-        settings.trace.filter = args.voxel_filter;
+        settings.trace = args.trace_params();
         settings.revoxelize = args.revoxelize;
         if !self.motion.is_static() {
             // The grid holds the scene wherever it is in the frames rendered

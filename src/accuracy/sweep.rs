@@ -410,9 +410,7 @@ fn run_row(
     key: &str,
 ) -> Result<(Row, Vec<[f32; 4]>)> {
     r.settings.trace_factor = crate::passes::gbuffer_downsample::trace_factor(a.trace_scale).map_err(Error::Invalid)?;
-    r.settings.trace.step = a.cone_step;
-    r.settings.trace.density = a.density();
-    r.settings.trace.filter = a.voxel_filter;
+    r.settings.trace = a.trace_params();
     r.wait_all()?;
     let first = r.timings.len();
     for i in 0..frames {
