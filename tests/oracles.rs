@@ -248,6 +248,7 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     a.voxels.clear();
     a.trace_scales.clear();
     a.cone_steps.clear();
+    a.guard_steps.clear();
     a.densities.clear();
     a.filters.clear();
     a.sector_maps.clear();

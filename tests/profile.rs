@@ -56,7 +56,8 @@ fn profile_records_provenance_and_leaves_warmup_frames_out_of_the_summary() {
     // Settings: what changes cost, with the values this run used.
     let s = &profile["settings"];
     assert_eq!((s["cone_step"].as_f64(), s["voxel_filter"].as_str()), (Some(0.5), Some("hardware")));
-    assert_eq!((s["voxels"].as_u64(), s["voxel_mips"].as_str()), (Some(64), Some("isotropic")));
+    let pyramid = dirocc::voxel::VoxelMips::default().name();
+    assert_eq!((s["voxels"].as_u64(), s["voxel_mips"].as_str()), (Some(64), Some(pyramid)));
     assert_eq!((s["validation"].as_bool(), s["warmup"].as_u64(), s["frames"].as_u64()), (Some(true), Some(1), Some(3)));
     assert!(s["voxelizer"].is_string() && s["cone_density"].is_number());
     let eye: Vec<f64> = s["camera"]["eye"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();

@@ -113,7 +113,7 @@ fn closed_room(ctx: &Ctx) -> Result<Vec<Check>> {
 /// the tracer's twin sees V = 1 on it.
 fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
     use crate::hemisphere::{spread_normals, ConeSet, SectorLayout};
-    use crate::occlusion::reference::{trace_pixel, VoxelPyramid};
+    use crate::occlusion::reference::trace_pixel;
     let scene = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None, rig: Default::default() };
     let t = render(ctx, &scene, &sky(), settings([32, 24], Vec3::new(0.0, 1.0, 3.0), Vec3::ZERO, 32))?;
     let background = t.images.hdr.iter().filter(|p| p[3] == 0.0).count();
@@ -121,9 +121,13 @@ fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
         t.images.hdr.iter().flat_map(|p| p[..3].iter()).map(|v| (*v as f64 - 1.0).abs()).fold(0.0, f64::max);
     let not_one = t.capture.visibility.iter().filter(|v| v[0] != 1.0).count();
     let grid = t.capture.grid;
-    let set = t.capture.voxel_levels.iter().flatten().filter(|v| **v != 0).count();
-    let levels = t.capture.voxel_levels.iter().filter(|l| !l.is_empty()).count();
-    let pyramid = VoxelPyramid::from_unorm(grid.resolution, &t.capture.voxel_levels);
+    // Either pyramid: the voxel image's levels, and the anisotropic levels above 0.
+    let c = &t.capture;
+    let set = c.voxel_levels.iter().flatten().filter(|v| **v != 0).count()
+        + c.directional_levels.iter().flatten().filter(|v| v.iter().any(|m| *m != 0.0)).count();
+    let levels = c.voxel_levels.iter().filter(|l| !l.is_empty()).count()
+        + c.directional_levels.iter().filter(|l| !l.is_empty()).count();
+    let pyramid = c.pyramid();
     let cones = ConeSet::new(15).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, 3).map_err(Error::Invalid)?;
     let mut worst = 0.0f64;

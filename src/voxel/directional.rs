@@ -39,13 +39,14 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 #[serde(rename_all = "lowercase")]
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
-    /// children. Still the default: the anisotropic pyramid is the more
-    /// accurate (README, "Voxel pyramids") but its narrow light cones cost
-    /// 3× on lavapipe today.
-    #[default]
+    /// children. 0.56× the anisotropic tracer's time on lavapipe, but
+    /// closed rooms leak (README, "Voxel pyramids").
     Isotropic,
     /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
-    /// cone's direction.
+    /// cone's direction. The default: the accuracy sweep's pick (thin walls
+    /// and thin pillars both right); with the guard step its default frame
+    /// costs what the isotropic one did before it.
+    #[default]
     Anisotropic,
 }
 
