@@ -39,14 +39,14 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 #[serde(rename_all = "lowercase")]
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
-    /// children. 0.56× the anisotropic tracer's time on lavapipe, but
-    /// closed rooms leak (README, "Voxel pyramids").
+    /// children. Still the default: the anisotropic pyramid is the more
+    /// accurate (README, "Voxel pyramids"), but its tracer takes 1.8× as
+    /// long in the default render on lavapipe (its narrow light cones
+    /// march two images at the fine levels).
+    #[default]
     Isotropic,
     /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
-    /// cone's direction. The default: the accuracy sweep's pick (thin walls
-    /// and thin pillars both right); with the guard step its default frame
-    /// costs what the isotropic one did before it.
-    #[default]
+    /// cone's direction.
     Anisotropic,
 }
 
