@@ -40,7 +40,7 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
     /// children. Still the default: the anisotropic pyramid is the more
-    /// accurate (README, "Voxel pyramids"), but its tracer takes 1.8× as
+    /// accurate (README, "Voxel pyramids"), but its tracer takes 1.86× as
     /// long in the default render on lavapipe (its narrow light cones
     /// march two images at the fine levels).
     #[default]
