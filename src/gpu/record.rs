@@ -156,7 +156,7 @@ impl<'r> Recorder<'r> {
     /// itself (the bytes are copied when recorded), in chunks of the 64 KiB
     /// vkCmdUpdateBuffer takes. Offset and length are multiples of 4.
     pub fn update_buffer(&mut self, buffer: &Buffer, offset: u64, data: &[u8]) {
-        assert!(offset % 4 == 0 && data.len() % 4 == 0, "update_buffer: 4-byte aligned ranges only");
+        assert!(offset.is_multiple_of(4) && data.len().is_multiple_of(4), "update_buffer: 4-byte aligned ranges only");
         for (i, chunk) in data.chunks(65536).enumerate() {
             let at = offset + (i * 65536) as u64;
             assert!(at + chunk.len() as u64 <= buffer.size, "update_buffer: past the end of {}", buffer.name);
