@@ -137,11 +137,17 @@ impl Scene {
 
     /// World-space bounds over every vertex of every instance.
     pub fn bounds(&self) -> Aabb {
+        let transforms: Vec<Mat4> = self.instances.iter().map(|i| i.transform).collect();
+        self.bounds_posed(&transforms)
+    }
+
+    /// The bounds with each instance placed by `transforms[i]` instead.
+    pub fn bounds_posed(&self, transforms: &[Mat4]) -> Aabb {
         let mut bounds = Aabb::empty();
-        for inst in &self.instances {
+        for (inst, m) in self.instances.iter().zip(transforms) {
             if let Some(mesh) = self.meshes.get(inst.mesh) {
                 for p in &mesh.positions {
-                    bounds.extend(inst.transform.transform_point3(Vec3::from(*p)));
+                    bounds.extend(m.transform_point3(Vec3::from(*p)));
                 }
             }
         }

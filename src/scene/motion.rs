@@ -156,8 +156,7 @@ impl Motion {
     pub fn bounds_over(&self, scene: &Scene, times: impl IntoIterator<Item = f32>) -> Aabb {
         let mut bounds = scene.bounds();
         for t in times {
-            let posed = posed(scene, &self.transforms_at(scene, t));
-            bounds = bounds.union(&posed.bounds());
+            bounds = bounds.union(&scene.bounds_posed(&self.transforms_at(scene, t)));
         }
         bounds
     }
