@@ -231,7 +231,7 @@ pub struct RenderArgs {
     pub warmup: u32,
     /// Seconds of scene time between frames: frame i shows the scene's
     /// glTF animations and the --animate motions at i × S.
-    #[arg(long, value_name = "S", default_value_t = 1.0 / 30.0)]
+    #[arg(long, value_name = "S", default_value_t = 1.0 / 30.0, allow_hyphen_values = true)]
     pub time_step: f32,
     /// Moves a glTF node (and what lies below it) or an instance by name:
     /// `spin` turns it about its own vertical axis, `orbit` circles the
