@@ -590,3 +590,24 @@ fn prefilter_refuses_nan_and_zero_normals() {
         assert_refused(&r, &out, &[s(&normals), "--at row 1", what], &[]);
     }
 }
+
+#[test]
+fn motion_flags_are_named_with_their_fault() {
+    for (flags, want) in [
+        (&["--time-step", "-1"][..], &["--time-step -1", "expected"][..]),
+        (&["--animate", "teapot:spin"][..], &["--animate teapot", "no node or instance", "\"sphere\""][..]),
+        (&["--guard-step", "0"][..], &["--guard-step 0", "expected"][..]),
+    ] {
+        let out = out_path("motion.png");
+        let r = run(&render_args(flags, &out));
+        assert_refused(&r, &out, want, &["unexpected argument"]);
+    }
+    // Refused while parsing (exit 2), naming the flag and the motion.
+    let out = out_path("wobble.png");
+    let r = run(&render_args(&["--animate", "sphere:wobble"], &out));
+    assert_eq!(r.status.code(), Some(2), "{:?}\n{}", r.status, r.stderr);
+    for want in ["--animate", "sphere:wobble", "neither spin nor orbit"] {
+        assert!(r.stderr.contains(want), "stderr lacks {want:?}:\n{}", r.stderr);
+    }
+    assert!(!out.exists());
+}
