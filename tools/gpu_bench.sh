@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # tools/gpu_bench.sh: the paper's measurements (Misiak & Fuhrmann 2017, §5)
 # on one GPU, into one folder: a profile JSON per configuration, the
-# voxelize tests on that device, and ratio tables built by
-# `dirocc profile-diff`. Meant to finish inside 8 minutes on a real GPU.
+# voxelize tests on that device, ratio tables built by `dirocc
+# profile-diff`, and the re-voxelization strategies' per-frame costs
+# (examples/revoxelize_costs.rs). Meant to finish inside 8 minutes on a real GPU.
 #
 #   tools/gpu_bench.sh [OUT_DIR]       run (default OUT_DIR: out/gpu_bench)
 #   tools/gpu_bench.sh --carry DIR     build here and put what a machine
@@ -11,7 +12,8 @@
 # Setup (each at 1920x1080, --scene generated:267000, 256^3 voxels, 15
 # cones, trace scale 0.5, under assets/env/sky.exr, validation off):
 # methods ao, bent-normal, multi N = 1, 3, 5, 15 with the sky's extracted
-# light and multi N = 1, 3, 5, 15 without (--max-lights 0); each with the
+# light and multi N = 1, 3, 5, 15 without (--max-lights 0), multi N = 5 with
+# --guard-step 0.5 and with the anisotropic pyramid; each with the
 # emulated voxelizer and, where the device has
 # VK_EXT_conservative_rasterization, the hardware one.
 #
@@ -60,8 +62,10 @@ if [[ "${1:-}" == "--carry" ]]; then
     dest=${2:?--carry DIR}
     mkdir -p "$dest"
     cargo build --release
+    cargo build --release --example revoxelize_costs
     tests=$(build_voxelize_tests)
     cp target/release/dirocc "$dest/dirocc"
+    cp target/release/examples/revoxelize_costs "$dest/revoxelize_costs"
     cp "$tests" "$dest/voxelize-tests"
     # The tests find assets/ through the path they were compiled in.
     echo "$ROOT" >"$dest/built_in"
@@ -77,6 +81,7 @@ trap 'rm -rf "$SCRATCH"' EXIT
 
 if [[ -n "${DIROCC_CARRIED:-}" ]]; then
     BIN=$(cd "$DIROCC_CARRIED" && pwd)/dirocc
+    REVOX=$(cd "$DIROCC_CARRIED" && pwd)/revoxelize_costs
     TESTS=$(cd "$DIROCC_CARRIED" && pwd)/voxelize-tests
     built_in=$(cat "$DIROCC_CARRIED/built_in")
     if [[ ! -e "$built_in" ]]; then
@@ -86,7 +91,9 @@ if [[ -n "${DIROCC_CARRIED:-}" ]]; then
 else
     echo "building (cargo build --release)..."
     cargo build --release
+    cargo build --release --example revoxelize_costs
     BIN=$ROOT/target/release/dirocc
+    REVOX=$ROOT/target/release/examples/revoxelize_costs
     TESTS=$(build_voxelize_tests)
 fi
 if [[ -z "${VK_DRIVER_FILES:-}${VK_ICD_FILENAMES:-}" && -f /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json ]]; then
@@ -97,9 +104,11 @@ BUILD_S=$(elapsed)
 if [[ "${GPU_BENCH_SMALL:-0}" == 1 ]]; then
     MODE="small (GPU_BENCH_SMALL=1)"
     W=320 H=180 SCENE=generated:20000 VOXELS=64 MAP=32x16 FRAMES=${GPU_BENCH_FRAMES:-2} WARMUP=${GPU_BENCH_WARMUP:-1}
+    MOVER="sphere 3"
 else
     MODE="paper"
     W=1920 H=1080 SCENE=generated:267000 VOXELS=256 MAP=64x32 FRAMES=${GPU_BENCH_FRAMES:-20} WARMUP=${GPU_BENCH_WARMUP:-3}
+    MOVER="sphere 60"
 fi
 BUDGET=${GPU_BENCH_BUDGET_S:-480}
 DEVICE=()
@@ -121,6 +130,8 @@ CONFIGS=(
     "multi-3-nolights|--method multi --sectors 3 --max-lights 0"
     "multi-5-nolights|--method multi --sectors 5 --max-lights 0"
     "multi-15-nolights|--method multi --sectors 15 --max-lights 0"
+    "multi-5-guard0.5|--method multi --sectors 5 --guard-step 0.5"
+    "multi-5-anisotropic|--method multi --sectors 5 --voxel-mips anisotropic"
 )
 SKIPPED=()
 FAILED=()
@@ -164,6 +175,20 @@ for c in "${CONFIGS[@]}"; do
     done
 done
 
+# What keeping the voxels up to date costs per strategy (docs/dynamic.md).
+REVOX_RESULT="skipped (budget)"
+if (($(elapsed) < BUDGET)); then
+    start=$(elapsed)
+    if "$REVOX" --scene "$SCENE" --env "$ROOT/assets/env/sky.exr" --method ao --width "$W" --height "$H" \
+        --voxels "$VOXELS" --frames 10 --no-cache "${DEVICE[@]}" --small "$MOVER" \
+        >"$OUT_DIR/revoxelize_costs.md" 2>"$OUT_DIR/logs/revoxelize_costs.txt"; then
+        REVOX_RESULT="$(($(elapsed) - start)) s"
+    else
+        REVOX_RESULT="FAILED (logs/revoxelize_costs.txt)"
+        FAILED+=("revoxelize_costs")
+    fi
+fi
+
 # Ratio tables of the profiles that exist, in CONFIGS order, against a base.
 table() { # voxelizer base labels...
     local vox=$1 base=$2
@@ -206,6 +231,16 @@ MULTI=("${ALL[@]:2}")
         echo
         table "$vox" bent-normal "${MULTI[@]}"
     done
+    for vox in "${VOXELIZERS[@]}"; do
+        echo
+        echo "## $vox voxelizer: the guard step and the anisotropic pyramid against multi-5"
+        echo
+        table "$vox" multi-5 multi-5-guard0.5 multi-5-anisotropic
+    done
+    echo
+    echo "## Re-voxelization strategies ($REVOX_RESULT)"
+    echo
+    grep '^|' "$OUT_DIR/revoxelize_costs.md" 2>/dev/null || echo "(no table)"
     if ((${#VOXELIZERS[@]} == 2)); then
         for label in ao multi-5; do
             echo
