@@ -75,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect::<Result<Vec<_>, _>>()?;
         for i in 0..args.render.frames {
-            let pose = motion.transforms_at(&loaded.scene, Loaded::time_of(&args.render, i));
+            let pose = motion.transforms_at(&loaded.scene, args.render.time_of(i));
             for r in &mut renderers {
                 r.set_instance_transforms(&pose)?;
                 r.render_frame(false)?;

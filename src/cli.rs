@@ -342,6 +342,16 @@ impl RenderArgs {
         self.cone_density.unwrap_or(TraceParams::default_for(self.voxel_mips).density)
     }
 
+    /// `--env`, or the committed sky.
+    pub fn env_path(&self) -> PathBuf {
+        self.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV))
+    }
+
+    /// Scene time of frame `i` (warmup frames count).
+    pub fn time_of(&self, i: u32) -> f32 {
+        i as f32 * self.time_step
+    }
+
     /// The cone-tracing parameters the flags ask for (the rest at their defaults).
     pub fn trace_params(&self) -> TraceParams {
         TraceParams {
@@ -497,7 +507,7 @@ impl Loaded {
             Some(p) => (Scene::from_spec(p)?, p.clone()),
             None => (Scene::default_scene(), "default".to_string()),
         };
-        let env_path = args.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
+        let env_path = args.env_path();
         let env = EnvMap::load_exr(&env_path)?;
         let shaders = match &args.shader_dir {
             Some(d) => Shaders::from_dir(d.clone())?,
@@ -512,11 +522,6 @@ impl Loaded {
     /// moves, whatever animations the scene holds.
     pub fn still(gpu: Gpu, shaders: Shaders, scene: Scene, scene_name: String, env: EnvMap) -> Loaded {
         Loaded { gpu, shaders, scene, scene_name, env, motion: Motion::none() }
-    }
-
-    /// Scene time of frame `i` (warmup frames count).
-    pub fn time_of(args: &RenderArgs, i: u32) -> f32 {
-        i as f32 * args.time_step
     }
 
     pub fn camera(&self, args: &RenderArgs) -> Camera {
@@ -571,7 +576,7 @@ impl Loaded {
             // two commands voxelize alike.
             let period = self.motion.period(&self.scene);
             let cycle = (0..=MOTION_SAMPLES).map(|k| period * k as f32 / MOTION_SAMPLES as f32);
-            let times = (0..args.warmup + args.frames).map(|i| Loaded::time_of(args, i)).chain(cycle);
+            let times = (0..args.warmup + args.frames).map(|i| args.time_of(i)).chain(cycle);
             settings.voxel_bounds = Some(self.motion.bounds_over(&self.scene, times));
         }
         Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
@@ -654,10 +659,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         args.frames
     );
     // The cache and this run's key (digested once), where the run reads sector maps.
-    // The voxel view culls the shading passes: no frame reads the maps.
-    let reads_maps = args.debug_view != Some(DebugView::Voxels);
-    let cache =
-        args.sector_cache().filter(|_| reads_maps).and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
+    let cache = args.sector_cache().and_then(|dir| Some((SectorCache::new(dir), r.sector_maps_key()?)));
     let cached = match &cache {
         Some((c, key)) => load_cached_maps(c, key, &mut r)?,
         None => false,
@@ -665,7 +667,7 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     let total = args.warmup + args.frames;
     for i in 0..total {
         if !loaded.motion.is_static() {
-            r.set_instance_transforms(&loaded.motion.transforms_at(&loaded.scene, Loaded::time_of(args, i)))?;
+            r.set_instance_transforms(&loaded.motion.transforms_at(&loaded.scene, args.time_of(i)))?;
         }
         r.render_frame(i + 1 == total)?;
     }

@@ -54,10 +54,9 @@ pub struct SceneGpu {
     pub vertices: Buffer,
     pub indices: Buffer,
     pub instances: Buffer,
-    /// What `instances` holds (or will, once `pending` is uploaded).
+    /// What `instances` holds (or will, once `pending` is uploaded): each
+    /// instance's transform as last set is its `model`.
     table: Vec<GpuInstance>,
-    /// Each instance's transform, as last set.
-    transforms: Vec<glam::Mat4>,
     /// Each instance's object-space bounds (None: a host's, unknown).
     object_bounds: Vec<Option<Aabb>>,
     /// Instance of each entry of the geometry's own list (a scene's
@@ -128,7 +127,7 @@ impl SceneGpu {
     }
 
     pub fn transform(&self, instance: usize) -> glam::Mat4 {
-        self.transforms[instance]
+        glam::Mat4::from_cols_array(&self.table[instance].model)
     }
 
     /// World bounds of `instance` under `transform` (None: not known).
@@ -138,7 +137,6 @@ impl SceneGpu {
 
     /// Moves `instance`; the next frame uploads it.
     pub fn set_transform(&mut self, instance: usize, transform: glam::Mat4) {
-        self.transforms[instance] = transform;
         self.table[instance] = GpuInstance::new(transform, self.table[instance].base_color);
         self.pending = Some(match self.pending.take() {
             Some(r) => r.start.min(instance)..r.end.max(instance + 1),
@@ -167,7 +165,6 @@ impl SceneGpu {
         let index_capacity = g.index_bytes / 4;
         let mut instances = Vec::new();
         let mut draws = Vec::new();
-        let mut transforms = Vec::new();
         let mut source_instance = Vec::new();
         let mut triangles = 0;
         for (i, d) in g.draws.iter().enumerate() {
@@ -189,7 +186,6 @@ impl SceneGpu {
                 vertex_offset: d.vertex_offset,
             });
             instances.push(GpuInstance::new(d.transform, [1.0; 4]));
-            transforms.push(d.transform);
             triangles += d.index_count as usize / 3;
         }
         Ok(SceneGpu {
@@ -198,7 +194,6 @@ impl SceneGpu {
             instances: upload_instances(gpu, &instances)?,
             object_bounds: vec![None; instances.len()],
             table: instances,
-            transforms,
             source_instance,
             pending: None,
             draws,
@@ -234,10 +229,12 @@ impl SceneGpu {
         }
         let mut instances = Vec::new();
         let mut draws = Vec::new();
-        let mut transforms = Vec::new();
         let mut object_bounds = Vec::new();
         let mut source_instance = Vec::new();
         let mut triangles = 0;
+        // Once per mesh, not per instance: instances share meshes.
+        let mesh_bounds: Vec<Aabb> =
+            scene.meshes.iter().map(|m| Aabb::from_points(m.positions.iter().map(|p| glam::Vec3::from(*p)))).collect();
         for inst in &scene.instances {
             let Some(&(first_index, count, vertex_offset)) = ranges.get(inst.mesh) else {
                 return Err(Error::Invalid(format!(
@@ -254,9 +251,7 @@ impl SceneGpu {
             source_instance.push(Some(instances.len() as u32));
             draws.push(Draw { instance: instances.len() as u32, index_count: count, first_index, vertex_offset });
             instances.push(GpuInstance::new(inst.transform, inst.base_color));
-            transforms.push(inst.transform);
-            let mesh = &scene.meshes[inst.mesh];
-            object_bounds.push(Some(Aabb::from_points(mesh.positions.iter().map(|p| glam::Vec3::from(*p)))));
+            object_bounds.push(Some(mesh_bounds[inst.mesh]));
             triangles += count as usize / 3;
         }
         let usage_v = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -266,7 +261,6 @@ impl SceneGpu {
             indices: upload_buffer(gpu, "indices", bytemuck::cast_slice(&indices), usage_i)?,
             instances: upload_instances(gpu, &instances)?,
             table: instances,
-            transforms,
             object_bounds,
             source_instance,
             pending: None,

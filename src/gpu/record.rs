@@ -133,12 +133,7 @@ impl<'r> Recorder<'r> {
     pub fn copy_image_to_buffer(&mut self, image: &Image, level: u32, buffer: &Buffer) {
         let e = image.desc.mip_extent(level);
         let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: image.desc.aspect(),
-                mip_level: level,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
+            .image_subresource(layers(image, level))
             .image_extent(vk::Extent3D { width: e[0], height: e[1], depth: e[2] });
         // SAFETY: the graph put the image in TRANSFER_SRC_OPTIMAL; callers size the buffer.
         unsafe {
@@ -172,12 +167,7 @@ impl<'r> Recorder<'r> {
     /// overlap.
     pub fn copy_image(&mut self, src: &Image, dst: &Image, boxes: &[([u32; 3], [u32; 3])]) {
         assert!(src.desc.format == dst.desc.format && src.desc.extent == dst.desc.extent, "copy_image: unlike images");
-        let layers = vk::ImageSubresourceLayers {
-            aspect_mask: src.desc.aspect(),
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 1,
-        };
+        let layers = layers(src, 0);
         let regions: Vec<vk::ImageCopy> = boxes
             .iter()
             .map(|&(at, [w, h, d])| {
@@ -211,12 +201,7 @@ impl<'r> Recorder<'r> {
     /// swapchain image); nearest filtering at 1:1 copies texels exactly.
     pub fn blit_image(&mut self, src: &Image, dst: &Image) {
         let [w, h, _] = src.desc.extent;
-        let layers = vk::ImageSubresourceLayers {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 1,
-        };
+        let layers = layers(src, 0);
         let corners = [vk::Offset3D { x: 0, y: 0, z: 0 }, vk::Offset3D { x: w as i32, y: h as i32, z: 1 }];
         let region = vk::ImageBlit::default()
             .src_subresource(layers)
@@ -262,5 +247,15 @@ impl<'r> Recorder<'r> {
                 &[range],
             )
         };
+    }
+}
+
+/// Mip `level` of `image`'s one layer, its whole aspect.
+fn layers(image: &Image, level: u32) -> vk::ImageSubresourceLayers {
+    vk::ImageSubresourceLayers {
+        aspect_mask: image.desc.aspect(),
+        mip_level: level,
+        base_array_layer: 0,
+        layer_count: 1,
     }
 }

@@ -64,6 +64,9 @@ pub(crate) enum Dirty {
 /// between frames).
 const MAX_DIRTY_BOXES: usize = 64;
 
+/// The pass that uploads what moved.
+const INSTANCES_UPDATE: &str = "instances_update";
+
 impl OcclusionCore {
     /// Places every instance of the geometry the core was made with (a
     /// scene's instances, a host's draws, in their order) for the next
@@ -138,7 +141,7 @@ impl OcclusionCore {
         if let Some(range) = self.scene.pending.clone() {
             let (offset, bytes) = self.scene.table_bytes(range);
             let instances = ids.instances;
-            g.pass("instances_update", Queue::Transfer).write(instances, Access::TransferWrite).record(move |cx| {
+            g.pass(INSTANCES_UPDATE, Queue::Transfer).write(instances, Access::TransferWrite).record(move |cx| {
                 cx.rec.update_buffer(cx.buffer(instances), offset, bytes);
                 Ok(())
             });
@@ -159,24 +162,28 @@ impl OcclusionCore {
         let grid = v.grid;
         let all = VoxelBox::all(&grid);
         let draws = 0..self.scene.draws.len();
-        let moved = |d: usize| self.moved_once[self.scene.draws[d].instance as usize];
-        match (self.settings.revoxelize, &v.static_layer, &self.voxel_dirty) {
-            (Revoxelize::Region, _, Dirty::Boxes(boxes)) if self.made.ever(Product::Voxels) => {
-                let boxes = disjoint(boxes.clone());
+        let moved = |d: &usize| self.moved_once[self.scene.draws[*d].instance as usize];
+        // The boxes that changed since level 0 was made, where that is known.
+        let changed = match &self.voxel_dirty {
+            Dirty::Boxes(b) if self.made.ever(Product::Voxels) => Some(disjoint(b.clone())),
+            _ => None,
+        };
+        match (self.settings.revoxelize, &v.static_layer, changed) {
+            (Revoxelize::Region, _, Some(boxes)) => {
                 let jobs = self.clipped_draws(draws, &boxes, &grid);
                 let job =
                     VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::Boxes(boxes.clone()), draws: jobs };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
                 Some(boxes)
             }
-            (Revoxelize::Layered, Some(layer), dirty) => {
+            (Revoxelize::Layered, Some(layer), boxes) => {
                 let layer_id = g.import_image("voxels_static", layer, self.states.import("voxels_static"));
                 match self.made.fresh(Product::StaticVoxels) {
                     Some(frame) => {
                         g.skip("voxelize_static", format!("no instance moved for the first time since frame {frame}"))
                     }
                     None => {
-                        let fixed = draws.clone().filter(|&d| !moved(d)).map(|d| (d, all)).collect();
+                        let fixed = draws.clone().filter(|d| !moved(d)).map(|d| (d, all)).collect();
                         let job = VoxelizeJob {
                             names: ("voxel_clear_static", "voxelize_static"),
                             clear: Clear::All,
@@ -187,12 +194,8 @@ impl OcclusionCore {
                 }
                 // Known boxes: only they differ from the last frame's level 0
                 // (static ∪ moving there); else the whole grid.
-                let boxes = match dirty {
-                    Dirty::Boxes(b) if self.made.ever(Product::Voxels) => Some(disjoint(b.clone())),
-                    _ => None,
-                };
-                let copied: Vec<([u32; 3], [u32; 3])> =
-                    boxes.as_deref().unwrap_or(&[all]).iter().map(|b| (b.min, b.extent())).collect();
+                let region = boxes.clone().unwrap_or_else(|| vec![all]);
+                let copied: Vec<([u32; 3], [u32; 3])> = region.iter().map(|b| (b.min, b.extent())).collect();
                 g.pass("voxel_compose", Queue::Transfer)
                     .read(layer_id, Access::TransferRead)
                     .write_mips(image, Access::TransferWrite, 0..1)
@@ -200,10 +203,7 @@ impl OcclusionCore {
                         cx.rec.copy_image(cx.image(layer_id), cx.image(image), &copied);
                         Ok(())
                     });
-                let moving = match &boxes {
-                    Some(b) => self.clipped_draws(draws.filter(|&d| moved(d)), b, &grid),
-                    None => draws.filter(|&d| moved(d)).map(|d| (d, all)).collect(),
-                };
+                let moving = self.clipped_draws(draws.filter(moved), &region, &grid);
                 let job = VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::None, draws: moving };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
                 boxes
@@ -239,7 +239,7 @@ impl OcclusionCore {
 
     /// After a submitted frame: what it uploaded and made is no longer pending.
     pub(crate) fn scene_submitted(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
-        if passes.iter().any(|p| p.name == "instances_update") {
+        if passes.iter().any(|p| p.name == INSTANCES_UPDATE) {
             self.scene.pending = None;
         }
         if self.made.fresh(Product::Voxels) == Some(index) {

@@ -35,6 +35,11 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
+/// The frame-in-flight slot of frame `index`.
+fn slot_of(index: u64) -> usize {
+    (index % FRAMES_IN_FLIGHT as u64) as usize
+}
+
 /// Largest image side a frame may have (the G-buffer's images).
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
@@ -271,6 +276,10 @@ impl Renderer {
     /// The sector maps' content key (`OcclusionCore::sector_maps_key`) and
     /// texel count; None where the resolve reads the classic map.
     pub fn sector_maps_key(&self) -> Option<String> {
+        // The voxel view culls the shading passes: no frame reads the maps.
+        if self.settings.debug_view == Some(DebugView::Voxels) {
+            return None;
+        }
         self.core.sector_maps_key()
     }
 
@@ -358,7 +367,7 @@ impl Renderer {
             }
         }
         let index = self.core.next_index();
-        let slot = (index % FRAMES_IN_FLIGHT as u64) as usize;
+        let slot = slot_of(index);
         self.slots[slot].wait()?;
         self.core.begin_slot(slot, &self.settings.trace)?;
         self.collect_timings();
@@ -411,7 +420,7 @@ impl Renderer {
         for t in &mut done {
             // The slot's last wait was on this frame: its timings are read
             // right after that wait, before the slot is used again.
-            t.clock.wait_ns = self.slots[(t.index % FRAMES_IN_FLIGHT as u64) as usize].last_wait_ns;
+            t.clock.wait_ns = self.slots[slot_of(t.index)].last_wait_ns;
             if !t.clock.calibrated {
                 t.clock.gpu_begin_ns = t.clock.submit_ns.map(|(begin, _)| begin as f64);
             }

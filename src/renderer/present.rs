@@ -65,7 +65,7 @@ impl Renderer {
     /// returns it: a presenting host acquires with that slot's semaphore,
     /// whose previous wait has then completed.
     pub fn wait_next_slot(&mut self) -> Result<usize> {
-        let slot = (self.core.next_index() % super::FRAMES_IN_FLIGHT as u64) as usize;
+        let slot = super::slot_of(self.core.next_index());
         self.slots[slot].wait()?;
         Ok(slot)
     }

@@ -137,12 +137,15 @@ impl Scene {
 
     /// World-space bounds over every vertex of every instance.
     pub fn bounds(&self) -> Aabb {
-        let transforms: Vec<Mat4> = self.instances.iter().map(|i| i.transform).collect();
-        self.bounds_posed(&transforms)
+        self.bounds_with(self.instances.iter().map(|i| i.transform))
     }
 
     /// The bounds with each instance placed by `transforms[i]` instead.
     pub fn bounds_posed(&self, transforms: &[Mat4]) -> Aabb {
+        self.bounds_with(transforms.iter().copied())
+    }
+
+    fn bounds_with(&self, transforms: impl Iterator<Item = Mat4>) -> Aabb {
         let mut bounds = Aabb::empty();
         for (inst, m) in self.instances.iter().zip(transforms) {
             if let Some(mesh) = self.meshes.get(inst.mesh) {

@@ -22,6 +22,14 @@ pub enum Procedural {
 }
 
 impl Procedural {
+    /// Seconds per turn.
+    pub fn period_s(self) -> f32 {
+        match self {
+            Procedural::Spin => SPIN_PERIOD_S,
+            Procedural::Orbit => ORBIT_PERIOD_S,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Procedural::Spin => "spin",
@@ -113,11 +121,7 @@ impl Motion {
     /// How long one cycle of the motion lasts, for a viewer that loops it:
     /// the longest animation, else the longest procedural turn.
     pub fn period(&self, scene: &Scene) -> f32 {
-        let turn = |m: &Moved| match m.motion {
-            Procedural::Spin => SPIN_PERIOD_S,
-            Procedural::Orbit => ORBIT_PERIOD_S,
-        };
-        let procedural = self.moved.iter().map(turn).fold(0.0, f32::max);
+        let procedural = self.moved.iter().map(|m| m.motion.period_s()).fold(0.0, f32::max);
         if self.animations {
             scene.rig.duration().max(procedural)
         } else {
@@ -137,11 +141,7 @@ impl Motion {
             }
         }
         for m in &self.moved {
-            let period = match m.motion {
-                Procedural::Spin => SPIN_PERIOD_S,
-                Procedural::Orbit => ORBIT_PERIOD_S,
-            };
-            let angle = std::f32::consts::TAU * (t / period).fract();
+            let angle = std::f32::consts::TAU * (t / m.motion.period_s()).fract();
             let turn =
                 Mat4::from_translation(m.pivot) * Mat4::from_rotation_y(angle) * Mat4::from_translation(-m.pivot);
             for &i in &m.instances {

@@ -2,17 +2,15 @@
 //! the controls and the session, one frame per redraw, the title and the
 //! once-a-second timing report, and the `--screenshot` run's end.
 
-use super::args::{Resize, ViewArgs};
+use super::args::ViewArgs;
 use super::input::{Controls, Mode};
 use super::session::{Frame, Session};
 use super::{say, HELP};
-use crate::cli::{Loaded, DEFAULT_ENV};
+use crate::cli::Loaded;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, Swapchain, WindowHandles};
-use crate::output::Staged;
 use crate::renderer::FRAMES_IN_FLIGHT;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -43,11 +41,9 @@ pub struct App {
     done: bool,
     /// Presented frames that count toward `--frames`.
     counted: u32,
-    resize: Option<Resize>,
     /// A size `--resize-at` asked for that the swapchain does not have yet.
     awaiting: Option<([u32; 2], Instant)>,
     last_frame: Instant,
-    started: Instant,
     last_report: Instant,
     /// Scene time of the animations and --animate motions (seconds).
     scene_time: f32,
@@ -59,7 +55,6 @@ impl App {
     pub fn new(args: ViewArgs) -> App {
         let now = Instant::now();
         App {
-            resize: args.resize_at,
             args,
             session: None,
             controls: None,
@@ -70,7 +65,6 @@ impl App {
             counted: 0,
             awaiting: None,
             last_frame: now,
-            started: now,
             last_report: now,
             scene_time: 0.0,
             motion_held: false,
@@ -108,7 +102,7 @@ impl App {
             loaded.env.name,
             loaded.gpu.info.name
         ));
-        let env = r.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
+        let env = r.env_path();
         self.session = Some(Session::new(loaded, &env, swapchain, renderer, r.sector_cache())?);
         self.window = Some(window);
         say(HELP);
@@ -123,10 +117,10 @@ impl App {
     }
 
     /// Everything that changes with time before a frame is recorded, `dt`
-    /// seconds after the last one and `t` after the start: the fly
+    /// seconds after the last one: the fly
     /// camera's key-driven moves. A scene animated over time is posed
     /// here too, before the frame that shows it.
-    fn advance(&mut self, dt: f32, _t: f32) -> Result<()> {
+    fn advance(&mut self, dt: f32) -> Result<()> {
         if let Some(c) = &mut self.controls {
             c.update(dt);
         }
@@ -135,7 +129,7 @@ impl App {
         // frame, as `dirocc render --frames` does, so the two agree; a live
         // window follows the clock and loops the motion's cycle.
         let t = if self.args.screenshot.is_some() {
-            self.counted as f32 * self.args.render.time_step
+            self.args.render.time_of(self.counted)
         } else {
             if !self.motion_held {
                 self.scene_time += dt;
@@ -153,7 +147,7 @@ impl App {
         let now = Instant::now();
         let dt = (now - self.last_frame).as_secs_f32();
         self.last_frame = now;
-        self.advance(dt, (now - self.started).as_secs_f32())?;
+        self.advance(dt)?;
         let (Some(window), Some(session), Some(controls)) = (&self.window, &mut self.session, &self.controls) else {
             return Ok(());
         };
@@ -194,9 +188,7 @@ impl App {
         self.counted += 1;
         if let Some(images) = images {
             let path = self.args.screenshot.clone().unwrap_or_default();
-            let mut staged = Staged::new();
-            staged.image(&path, &images)?;
-            staged.commit()?;
+            crate::output::write_image(&path, &images)?;
             say(format!(
                 "wrote {} ({}x{}, frame {} as presented)",
                 path.display(),
@@ -214,8 +206,8 @@ impl App {
             self.command(el, code)?;
         }
         let (Some(window), Some(session)) = (&self.window, &mut self.session) else { return Ok(()) };
-        if let Some(r) = self.resize.filter(|r| r.after_frame == self.counted) {
-            self.resize = None;
+        if let Some(r) = self.args.resize_at.filter(|r| r.after_frame == self.counted) {
+            self.args.resize_at = None;
             let [w, h] = r.size;
             // X11 answers later, with a Resized event; where the size is
             // taken at once the swapchain is stale all the same.

@@ -194,9 +194,9 @@ impl Session {
         r.render_frame_to(readback, Some(&target))?;
         self.stale |= self.swapchain.present(index)? || suboptimal;
         self.timings.push(r.timings.drain(..));
-        if let Some(key) = self.cache.as_mut().and_then(|c| c.store.take()) {
-            // The first frame of new maps made them; keep them for later runs.
-            if let Some(c) = &self.cache {
+        if let Some(c) = &mut self.cache {
+            if let Some(key) = c.store.take() {
+                // The first frame of new maps made them; keep them for later runs.
                 store_cached_maps(&c.cache, &key, &mut self.renderer)?;
             }
         }
@@ -346,7 +346,6 @@ impl Session {
         Ok(())
     }
 
-    /// The settings a title shows: method, N, trace scale, debug view.
     /// Places the scene as its motion has it at time `t` for the next
     /// frame (instances that did not move cost nothing).
     pub fn pose(&mut self, t: f32) -> Result<()> {
@@ -357,6 +356,7 @@ impl Session {
         self.renderer.set_instance_transforms(&pose)
     }
 
+    /// The settings a title shows: method, N, trace scale, debug view.
     pub fn describe(&self) -> String {
         let s = &self.renderer.settings;
         let mut d = s.method.name().to_string();

@@ -3,25 +3,22 @@
 //! as medians: short in the window title, every pass on stdout.
 
 use crate::profile::{median, summarize, table, FrameTiming};
-use std::collections::VecDeque;
 
 /// Frames the medians are taken over.
 pub const WINDOW: usize = 30;
 
 #[derive(Default)]
 pub struct Timings {
-    frames: VecDeque<FrameTiming>,
+    /// The last `WINDOW` completed frames, oldest first.
+    frames: Vec<FrameTiming>,
 }
 
 impl Timings {
     /// Adds completed frames, keeping the last `WINDOW`.
     pub fn push(&mut self, frames: impl IntoIterator<Item = FrameTiming>) {
-        for f in frames {
-            if self.frames.len() == WINDOW {
-                self.frames.pop_front();
-            }
-            self.frames.push_back(f);
-        }
+        self.frames.extend(frames);
+        let excess = self.frames.len().saturating_sub(WINDOW);
+        self.frames.drain(..excess);
     }
 
     /// Forgets the window (the settings changed).
@@ -33,19 +30,15 @@ impl Timings {
         self.frames.is_empty()
     }
 
-    fn window(&self) -> Vec<FrameTiming> {
-        self.frames.iter().cloned().collect()
-    }
-
     /// "12.3 ms: cone_trace 8.10, resolve 1.20, gbuffer 0.90": the median
     /// frame and the three passes with the largest medians among those the
     /// latest frame ran (a one-off pass, like the first frame's voxelize,
     /// leaves the title once it stops running).
     pub fn short(&self) -> String {
-        let Some(last) = self.frames.back() else { return "no frame timed yet".into() };
+        let Some(last) = self.frames.last() else { return "no frame timed yet".into() };
         let totals: Vec<f64> = self.frames.iter().map(|f| f.gpu_total_ms).collect();
         let mut passes: Vec<_> =
-            summarize(&self.window()).into_iter().filter(|p| last.pass_ms(&p.name).is_some()).collect();
+            summarize(&self.frames).into_iter().filter(|p| last.pass_ms(&p.name).is_some()).collect();
         passes.sort_by(|a, b| b.median_ms.total_cmp(&a.median_ms));
         let top: Vec<String> = passes.iter().take(3).map(|p| format!("{} {:.2}", p.name, p.median_ms)).collect();
         format!("{:.1} ms: {}", median(&totals), top.join(", "))
@@ -54,7 +47,7 @@ impl Timings {
     /// Every pass's median, p95 and minimum over the window (the table
     /// `dirocc render` prints).
     pub fn report(&self) -> String {
-        format!("GPU ms over the last {} frame(s):\n{}", self.frames.len(), table(&self.window()))
+        format!("GPU ms over the last {} frame(s):\n{}", self.frames.len(), table(&self.frames))
     }
 }
 
@@ -100,7 +93,7 @@ mod tests {
         let mut t = Timings::default();
         t.push((0..100).map(|i| frame(i, &[("gbuffer", i as f64)])));
         assert_eq!(t.frames.len(), WINDOW);
-        assert_eq!(t.frames.front().map(|f| f.index), Some(100 - WINDOW as u64));
+        assert_eq!(t.frames.first().map(|f| f.index), Some(100 - WINDOW as u64));
         // Median of 70..=99.
         assert_eq!(t.short(), "84.5 ms: gbuffer 84.50");
     }
