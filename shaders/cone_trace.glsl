@@ -55,6 +55,7 @@
 #include "trace_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
+#include "dispatch_order.glsl"
 layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1 on geometry
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
@@ -229,7 +230,7 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
 }
 
 void main() {
-    uvec2 p = gl_GlobalInvocationID.xy;
+    uvec2 p = scattered_invocation();
     uint w = pc.size.x, h = pc.size.y;
     if (p.x >= w || p.y >= h) return;
     ivec2 ip = ivec2(p);

@@ -13,6 +13,7 @@
 #include "trace_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
+#include "dispatch_order.glsl"
 layout(set = 0, binding = 0) uniform sampler2D depth_tex;
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler2D albedo_tex;
@@ -50,7 +51,7 @@ float tile_value(ivec2 ip, uint tile, uint channel) {
 }
 
 void main() {
-    uvec2 p = gl_GlobalInvocationID.xy;
+    uvec2 p = scattered_invocation();
     if (p.x >= pc.size.x || p.y >= pc.size.y) return;
     ivec2 ip = ivec2(p);
     float depth = texelFetch(depth_tex, ip, 0).r;
