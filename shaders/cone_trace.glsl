@@ -1,7 +1,7 @@
-// `cone_trace` (included by cone_trace.comp and cone_trace_anisotropic.comp,
-// which set ANISOTROPIC to 0 or 1): per trace pixel, the K cones of the layout through the voxel
-// mip pyramid, one shadow cone per extracted light, written as visibility
-// tiles (trace_common.glsl). The CPU twin is src/occlusion/reference.rs:
+// `cone_trace` (included by the four cone_trace*.comp, which set
+// ANISOTROPIC and EXACT_FILTER to 0 or 1): per trace pixel, the K cones of
+// the layout through the voxel mip pyramid, one shadow cone per extracted
+// light, written as visibility tiles (trace_common.glsl). The CPU twin is src/occlusion/reference.rs:
 // any change here changes it too.
 //
 // A cone with half-angle α starts at the surface point lifted along n and
@@ -65,7 +65,7 @@ layout(set = 0, binding = 6, rgba16_snorm) uniform writeonly image2D vis;
 layout(push_constant) uniform Push {
     vec4 grid;    // origin xyz, voxel size (level 0)
     uvec4 size;   // trace width, height
-    uvec4 set;    // cones K, sectors N, lights L, filter (0 hardware, 1 exact)
+    uvec4 set;    // cones K, sectors N, lights L
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
     uvec4 mode;   // y: f32 bits of the optical depth of an occupied voxel (anisotropic);
                   // z: f32 bits of the guard step (× footprint of a guard-held sample)
@@ -104,39 +104,54 @@ vec4 bilinear_level(sampler3D image, int r0, int level, vec3 x) {
     return sum;
 }
 
+// The filter is a compile-time choice (EXACT_FILTER) like the pyramid:
+// llvmpipe runs both sides of a branch, a uniform one too, so with a branch
+// on a push constant every hardware-filtered sample also paid for the
+// exact filter's 8 or 16 texel fetches (cone_trace took 3× as long
+// isotropic and 4.7× anisotropic; docs/cone_costs.md, "One filter per
+// shader").
+#if EXACT_FILTER
 float sample_voxels(vec3 x, float lod) {
-    if (pc.set.w == 0u) return textureLod(voxels, x / grid_res, lod).r;
     lod = clamp(lod, 0.0, top_level);
     float lo = floor(lod);
     float d = lod - lo;
     float a = bilinear_level(voxels, int(grid_res), int(lo), x).r;
     return d > 0.0 ? mix(a, bilinear_level(voxels, int(grid_res), int(min(lo + 1.0, top_level)), x).r, d) : a;
 }
+#else
+float sample_voxels(vec3 x, float lod) {
+    return textureLod(voxels, x / grid_res, lod).r;
+}
+#endif
 
 #if ANISOTROPIC
-// Anisotropic: one level's extinction seen along a direction with squared
-// components w (level 0: the occupancy times the voxel's depth), filtered
-// by the texture unit or from texel fetches.
+// Anisotropic: the extinction seen along a direction with squared
+// components w. Level 0 is the occupancy image (times the voxel's depth),
+// levels 1.. the directional image's mips.
+#if EXACT_FILTER
 float directional_level(int level, vec3 x, vec3 w) {
-    bool hardware = pc.set.w == 0u;
-    if (level == 0) {
-        float a = hardware ? textureLod(voxels, x / grid_res, 0.0).r : bilinear_level(voxels, int(grid_res), 0, x).r;
-        return voxel_depth * a;
-    }
-    vec3 mu = hardware ? textureLod(directional, x / grid_res, float(level - 1)).rgb
-                       : bilinear_level(directional, int(grid_res) / 2, level - 1, x / 2.0).rgb;
-    return dot(w, mu);
+    if (level == 0) return voxel_depth * bilinear_level(voxels, int(grid_res), 0, x).r;
+    return dot(w, bilinear_level(directional, int(grid_res) / 2, level - 1, x / 2.0).rgb);
 }
 
 float sample_directional(vec3 x, float lod, vec3 w) {
     lod = clamp(lod, 0.0, top_level);
-    // From level 1 up the texture unit blends the directional mips itself.
-    if (pc.set.w == 0u && lod >= 1.0) return dot(w, textureLod(directional, x / grid_res, lod - 1.0).rgb);
     float lo = floor(lod);
     float d = lod - lo;
     float a = directional_level(int(lo), x, w);
     return d > 0.0 ? mix(a, directional_level(int(min(lo + 1.0, top_level)), x, w), d) : a;
 }
+#else
+// The texture unit blends the directional mips from level 1 up; below it,
+// level 0 and level 1 lie in two images and are blended here. Both lookups
+// run for every sample: a branch on the level would run both sides anyway.
+float sample_directional(vec3 x, float lod, vec3 w) {
+    lod = clamp(lod, 0.0, top_level);
+    float fine = voxel_depth * textureLod(voxels, x / grid_res, 0.0).r;
+    float coarse = dot(w, textureLod(directional, x / grid_res, max(lod - 1.0, 0.0)).rgb);
+    return mix(fine, coarse, min(lod, 1.0));
+}
+#endif
 #endif
 
 // The distance along `dir` that a light cone may jump from `x` (0: none).

@@ -8,7 +8,7 @@ use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
-use crate::occlusion::{visibility_tiles, TraceParams};
+use crate::occlusion::{visibility_tiles, TraceParams, VoxelFilter};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
 
@@ -28,7 +28,9 @@ struct Push {
 const _: () = assert!(std::mem::size_of::<Push>() == 80);
 
 pub struct ConeTracePass {
-    pipeline: Pipeline,
+    /// By `VoxelFilter`: hardware trilinear, exact.
+    hardware: Pipeline,
+    exact: Pipeline,
     kind: VoxelMips,
 }
 
@@ -43,13 +45,15 @@ pub struct TraceJob<'a> {
 }
 
 impl ConeTracePass {
-    /// The tracer of one pyramid: a shader variant each (`cone_trace.glsl`).
+    /// The tracer of one pyramid: a shader variant per pyramid and filter
+    /// (`cone_trace.glsl` says why the filter is not a push constant).
     pub fn new(gpu: &Gpu, shaders: &Shaders, kind: VoxelMips) -> Result<Self> {
-        let name = match kind {
-            VoxelMips::Isotropic => "cone_trace.comp",
-            VoxelMips::Anisotropic => "cone_trace_anisotropic.comp",
+        let pyramid = match kind {
+            VoxelMips::Isotropic => "cone_trace",
+            VoxelMips::Anisotropic => "cone_trace_anisotropic",
         };
-        Ok(ConeTracePass { pipeline: Pipeline::compute(gpu, &shaders.get(name)?)?, kind })
+        let variant = |suffix: &str| Pipeline::compute(gpu, &shaders.get(&format!("{pyramid}{suffix}.comp"))?);
+        Ok(ConeTracePass { hardware: variant("")?, exact: variant("_exact")?, kind })
     }
 
     /// Adds the pass; returns the visibility tiles at the trace resolution.
@@ -64,7 +68,7 @@ impl ConeTracePass {
         let push = Push {
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
             size: [size[0], size[1], 0, 0],
-            set: [job.cones.cones, job.cones.sectors, job.lights.count, job.params.filter as u32],
+            set: [job.cones.cones, job.cones.sectors, job.lights.count, 0],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
             mode: [
                 0,
@@ -83,8 +87,12 @@ impl ConeTracePass {
             Pyramid::Isotropic(v) => v,
             Pyramid::Anisotropic { directional, .. } => directional,
         };
+        let pipeline = match job.params.filter {
+            VoxelFilter::Hardware => &self.hardware,
+            VoxelFilter::Exact => &self.exact,
+        };
         g.pass("cone_trace", Queue::Compute)
-            .pipeline(&self.pipeline)
+            .pipeline(pipeline)
             .sample(position, SamplerKind::Nearest)
             .sample(normal, SamplerKind::Nearest)
             .sample(job.pyramid.level0(), SamplerKind::Trilinear)
