@@ -68,17 +68,18 @@ void main() {
     vec3 light_e = vec3(0.0);
     float light_unoccluded = 0.0, light_visible = 0.0;
     if (method == METHOD_MULTI) {
-        for (uint i = 0u; i < MAX_SECTORS; ++i) {
-            if (i < maps) e += tile_value(ip, 1u + i / 4u, i % 4u) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
+        // Loops to the counts, not to MAX_SECTORS and MAX_LIGHTS with a test
+        // inside: llvmpipe runs a body its lanes all skip (the resolve took
+        // 1.2× as long under multi N = 5 with one light).
+        for (uint i = 0u; i < maps; ++i) {
+            e += tile_value(ip, 1u + i / 4u, i % 4u) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
         }
-        for (uint l = 0u; l < MAX_LIGHTS; ++l) {
-            if (l < lights) {
-                float el = cap_irradiance(dot(n, light_dir[l].xyz), light_dir[l].w);
-                float v = tile_value(ip, 1u + sector_tiles(maps) + l / 4u, l % 4u);
-                light_e += v * el * light_radiance[l].rgb;
-                light_unoccluded += el;
-                light_visible += v * el;
-            }
+        for (uint l = 0u; l < lights; ++l) {
+            float el = cap_irradiance(dot(n, light_dir[l].xyz), light_dir[l].w);
+            float v = tile_value(ip, 1u + sector_tiles(maps) + l / 4u, l % 4u);
+            light_e += v * el * light_radiance[l].rgb;
+            light_unoccluded += el;
+            light_visible += v * el;
         }
         e += light_e;
     } else {

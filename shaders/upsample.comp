@@ -63,19 +63,18 @@ void main() {
             sum += weights[k];
         }
     }
+    // Where every weight vanished, the nearest sample alone (one-hot
+    // weights): one blend for every tile, without a branch per tile.
+    bool blend = sum > 1e-6;
+    for (int t = 0; t < 4; ++t) weights[t] = blend ? weights[t] / sum : (t == nearest ? 1.0 : 0.0);
     for (uint k = 0u; k < tiles; ++k) {
-        vec4 v;
-        if (sum > 1e-6) {
-            v = vec4(0.0);
-            for (int t = 0; t < 4; ++t) {
-                v += weights[t] / sum * texelFetch(low_vis, ivec2(taps[t].x, taps[t].y + int(k * lh)), 0);
-            }
-        } else if (nearest >= 0) {
-            v = texelFetch(low_vis, ivec2(taps[nearest].x, taps[nearest].y + int(k * lh)), 0);
-        } else {
-            // Unreachable for a geometry pixel (see above); unoccluded, not NaN.
-            v = k == 0u ? vec4(1.0, n) : vec4(1.0);
+        vec4 v = vec4(0.0);
+        for (int t = 0; t < 4; ++t) {
+            v += weights[t] * texelFetch(low_vis, ivec2(taps[t].x, taps[t].y + int(k * lh)), 0);
         }
+        // No geometry sample at all: unreachable for a geometry pixel (see
+        // above); unoccluded, not NaN.
+        if (!blend && nearest < 0) v = k == 0u ? vec4(1.0, n) : vec4(1.0);
         if (k == 0u) {
             // A blend of bent normals is not unit length.
             float l = length(v.yzw);
