@@ -39,14 +39,13 @@ use crate::shared::MAX_OPTICAL_DEPTH;
 #[serde(rename_all = "lowercase")]
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
-    /// children. Still the default: the anisotropic pyramid is the more
-    /// accurate (README, "Voxel pyramids"), but its tracer takes 1.86× as
-    /// long in the default render on lavapipe (its narrow light cones
-    /// march two images at the fine levels).
-    #[default]
+    /// children.
     Isotropic,
     /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
-    /// cone's direction.
+    /// cone's direction. The default: closed rooms stay closed and thin
+    /// pillars stay open at one density (README, "Voxel pyramids"), for
+    /// 1.2× the isotropic tracer's time in the default render on lavapipe.
+    #[default]
     Anisotropic,
 }
 
