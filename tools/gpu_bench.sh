@@ -13,7 +13,7 @@
 # cones, trace scale 0.5, under assets/env/sky.exr, validation off):
 # methods ao, bent-normal, multi N = 1, 3, 5, 15 with the sky's extracted
 # light and multi N = 1, 3, 5, 15 without (--max-lights 0), multi N = 5 with
-# --guard-step 0.5 and with the anisotropic pyramid; each with the
+# --guard-step 0.5 and with the isotropic (the paper's) pyramid; each with the
 # emulated voxelizer and, where the device has
 # VK_EXT_conservative_rasterization, the hardware one.
 #
@@ -131,7 +131,7 @@ CONFIGS=(
     "multi-5-nolights|--method multi --sectors 5 --max-lights 0"
     "multi-15-nolights|--method multi --sectors 15 --max-lights 0"
     "multi-5-guard0.5|--method multi --sectors 5 --guard-step 0.5"
-    "multi-5-anisotropic|--method multi --sectors 5 --voxel-mips anisotropic"
+    "multi-5-isotropic|--method multi --sectors 5 --voxel-mips isotropic"
 )
 SKIPPED=()
 FAILED=()
@@ -233,9 +233,9 @@ MULTI=("${ALL[@]:2}")
     done
     for vox in "${VOXELIZERS[@]}"; do
         echo
-        echo "## $vox voxelizer: the guard step and the anisotropic pyramid against multi-5"
+        echo "## $vox voxelizer: the guard step and the isotropic pyramid against multi-5"
         echo
-        table "$vox" multi-5 multi-5-guard0.5 multi-5-anisotropic
+        table "$vox" multi-5 multi-5-guard0.5 multi-5-isotropic
     done
     echo
     echo "## Re-voxelization strategies ($REVOX_RESULT)"
