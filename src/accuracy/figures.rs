@@ -171,13 +171,19 @@ pub fn pareto_plot(path: &Path, title: &str, rows: &[&Row]) -> Result<()> {
 }
 
 /// One line per case of `value(row)` against N, from the multi rows that
-/// vary N (and the default).
+/// vary N (and the default), of the default pyramid where the sweep ran it
+/// (else of the first row's).
 pub fn versus_n(path: &Path, y_desc: &str, rows: &[Row], value: fn(&Row) -> f64) -> Result<()> {
     let err = svg_error(path);
+    let default = crate::voxel::VoxelMips::default().name();
+    let pyramid = match rows.iter().any(|r| r.voxel_mips == default) {
+        true => default,
+        false => rows.first().map_or(default, |r| r.voxel_mips.as_str()),
+    };
     let mut cases: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
     for r in rows
         .iter()
-        .filter(|r| r.method == "multi" && r.voxel_mips == "isotropic" && (r.axis == "sectors" || r.axis == "default"))
+        .filter(|r| r.method == "multi" && r.voxel_mips == pyramid && (r.axis == "sectors" || r.axis == "default"))
     {
         cases.entry((r.scene.clone(), r.env.clone())).or_default().push((r.sectors as f64, value(r)));
     }

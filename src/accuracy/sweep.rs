@@ -53,7 +53,7 @@ pub struct SweepArgs {
     pub densities: Vec<f32>,
     /// Voxel pyramids: every row is run for each (at that pyramid's default
     /// density unless the row varies it).
-    #[arg(long = "pyramids", value_delimiter = ',', default_value = "isotropic")]
+    #[arg(long = "pyramids", value_enum, value_delimiter = ',', default_values_t = [VoxelMips::default()])]
     pub pyramids: Vec<VoxelMips>,
     #[arg(long = "filters", value_delimiter = ',', default_value = "exact")]
     pub filters: Vec<VoxelFilter>,
