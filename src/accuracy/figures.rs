@@ -170,16 +170,10 @@ pub fn pareto_plot(path: &Path, title: &str, rows: &[&Row]) -> Result<()> {
     Ok(())
 }
 
-/// One line per case of `value(row)` against N, from the multi rows that
-/// vary N (and the default), of the default pyramid where the sweep ran it
-/// (else of the first row's).
-pub fn versus_n(path: &Path, y_desc: &str, rows: &[Row], value: fn(&Row) -> f64) -> Result<()> {
+/// One line per case of `value(row)` against N, from the multi rows of
+/// `pyramid` that vary N (and the default).
+pub fn versus_n(path: &Path, y_desc: &str, rows: &[Row], pyramid: &str, value: fn(&Row) -> f64) -> Result<()> {
     let err = svg_error(path);
-    let default = crate::voxel::VoxelMips::default().name();
-    let pyramid = match rows.iter().any(|r| r.voxel_mips == default) {
-        true => default,
-        false => rows.first().map_or(default, |r| r.voxel_mips.as_str()),
-    };
     let mut cases: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
     for r in rows
         .iter()

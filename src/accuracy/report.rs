@@ -111,8 +111,11 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
     let mut staged = Staged::new();
     staged.bytes(&out.join("rows.csv"), csv(rows).as_bytes())?;
     staged.bytes(&out.join("rows.json"), serde_json::to_string_pretty(rows).expect("rows serialize").as_bytes())?;
-    versus_n(&out.join("error-vs-n.svg"), "rRMSE vs reference", rows, |r| r.error.rrmse)?;
-    versus_n(&out.join("time-vs-n.svg"), "frame GPU ms (median)", rows, |r| r.frame_ms)?;
+    // The figures and the bar are read at the first pyramid swept (rows.jsonl
+    // may also hold rows of other pyramids from earlier runs).
+    let first = args.pyramids.first().map_or(crate::voxel::VoxelMips::default().name(), |p| p.name());
+    versus_n(&out.join("error-vs-n.svg"), "rRMSE vs reference", rows, first, |r| r.error.rrmse)?;
+    versus_n(&out.join("time-vs-n.svg"), "frame GPU ms (median)", rows, first, |r| r.frame_ms)?;
 
     let mut md = String::from("# Accuracy sweep\n\n");
     let _ = writeln!(
@@ -127,8 +130,6 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
     );
     md += "## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n";
     md += "| case | multi rRMSE | ao | bent-normal | multi/ao | multi/bent | time multi/ao | met |\n|---|---|---|---|---|---|---|---|\n";
-    // The bar is read at the first pyramid swept.
-    let first = args.pyramids.first().map_or("isotropic", |p| p.name());
     for c in cases {
         let pick = |m: &str| {
             rows.iter().find(|r| {
