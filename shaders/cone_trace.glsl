@@ -67,7 +67,8 @@ layout(push_constant) uniform Push {
     uvec4 size;   // trace width, height
     uvec4 set;    // cones K, sectors N, lights L
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
-    uvec4 mode;   // y: f32 bits of the optical depth of an occupied voxel (anisotropic);
+    uvec4 mode;   // x: row stride (dispatch_order.glsl);
+                  // y: f32 bits of the optical depth of an occupied voxel (anisotropic);
                   // z: f32 bits of the guard step (× footprint of a guard-held sample)
 } pc;
 
@@ -245,7 +246,7 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
 }
 
 void main() {
-    uvec2 p = scattered_invocation();
+    uvec2 p = scattered_invocation(pc.mode.x);
     uint w = pc.size.x, h = pc.size.y;
     if (p.x >= w || p.y >= h) return;
     ivec2 ip = ivec2(p);

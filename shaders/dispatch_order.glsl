@@ -12,33 +12,20 @@
 // Workgroup rows are therefore visited in a golden-ratio order: row y covers
 // image row (y·s) mod R of R, with s ≈ 0.618·R coprime with R (a bijection),
 // so any run of consecutive indices covers rows spread over the whole image.
+// The pass pushes s (`passes::scattered_row_stride`, computed once on the
+// CPU: a gcd loop here ran once per pixel).
 // A GPU hands workgroups to its cores as they free up: the order changes
 // nothing there but which workgroups run side by side; the pixels of one
 // workgroup stay together.
 #ifndef DIROCC_DISPATCH_ORDER_GLSL
 #define DIROCC_DISPATCH_ORDER_GLSL
 
-uint greatest_common_divisor(uint a, uint b) {
-    while (b != 0u) {
-        uint r = a % b;
-        a = b;
-        b = r;
-    }
-    return a;
-}
-
-// The workgroup's place in the image: gl_WorkGroupID with its row
-// scattered. R is at most 16384 (the largest image), so y·s fits 32 bits.
-uvec2 scattered_group() {
-    uint rows = gl_NumWorkGroups.y;
-    uint s = max(uint(float(rows) * 0.618034 + 0.5), 1u);
-    while (greatest_common_divisor(s, rows) != 1u) ++s;
-    return uvec2(gl_WorkGroupID.x, (gl_WorkGroupID.y * s) % rows);
-}
-
-// The invocation's pixel: gl_GlobalInvocationID.xy of the scattered group.
-uvec2 scattered_invocation() {
-    return scattered_group() * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
+// The invocation's pixel: gl_GlobalInvocationID.xy with the workgroup's
+// row scattered by `stride`. R is at most 16384 (the largest image), so
+// y·s fits 32 bits.
+uvec2 scattered_invocation(uint stride) {
+    uvec2 group = uvec2(gl_WorkGroupID.x, (gl_WorkGroupID.y * stride) % gl_NumWorkGroups.y);
+    return group * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
 }
 
 #endif

@@ -27,6 +27,7 @@ layout(push_constant) uniform Push {
     vec4 eye;
     uvec4 size;   // width, height, output quantity (0 radiance, 1 irradiance), method
     uvec4 set;    // map tiles N, lights L, debug view, debug index
+    uvec4 order;  // x: row stride (dispatch_order.glsl)
 } pc;
 
 
@@ -51,7 +52,7 @@ float tile_value(ivec2 ip, uint tile, uint channel) {
 }
 
 void main() {
-    uvec2 p = scattered_invocation();
+    uvec2 p = scattered_invocation(pc.order.x);
     if (p.x >= pc.size.x || p.y >= pc.size.y) return;
     ivec2 ip = ivec2(p);
     float depth = texelFetch(depth_tex, ip, 0).r;

@@ -71,7 +71,7 @@ impl ConeTracePass {
             set: [job.cones.cones, job.cones.sectors, job.lights.count, 0],
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
             mode: [
-                0,
+                super::scattered_row_stride(size[1].div_ceil(self.hardware.local_size[1])),
                 match job.pyramid {
                     Pyramid::Isotropic(_) => 0,
                     Pyramid::Anisotropic { depth, .. } => depth.to_bits(),
