@@ -1,16 +1,19 @@
 // The sector lookup table of src/hemisphere/sector_cells.rs (the Rust
 // builds it in f64 and tests it): per cell of an octahedral map of the
-// upper local hemisphere, the sector owning the whole cell (or none) and a
-// lower bound of the margin g_s by which the cell lies inside it. Valid for
-// local z ≥ 0 only. The includer defines SECTOR_CELLS_BINDING.
+// upper local hemisphere, the sector owning the whole cell (or none), a
+// lower bound of the margin g_s by which the cell lies inside it, and the
+// cones that can be nearest within SECTOR_CANDIDATE_REACH_MRAD of it. Valid
+// for local z ≥ 0 only. The includer defines SECTOR_CELLS_BINDING.
 #ifndef DIROCC_SECTOR_CELLS_GLSL
 #define DIROCC_SECTOR_CELLS_GLSL
 
-// x: sector (0xFFFFFFFF: none), y: margin (f32 bits; −1 with no sector).
-layout(std430, set = 0, binding = SECTOR_CELLS_BINDING) readonly buffer SectorCellTable { uvec2 sector_cells[]; };
+// x: sector (0xFFFFFFFF: none), y: margin (f32 bits; −1 with no sector),
+// z: up to four candidate cones as bytes (the first repeated in unused
+// ones), w: how many candidates (more than four: z is not usable).
+layout(std430, set = 0, binding = SECTOR_CELLS_BINDING) readonly buffer SectorCellTable { uvec4 sector_cells[]; };
 
 // As `cell_of` in Rust: s = u+v, t = u−v with u, v = x, y over |x|+|y|+|z|.
-uvec2 sector_cell(vec3 local) {
+uvec4 sector_cell(vec3 local) {
     float l1 = abs(local.x) + abs(local.y) + abs(local.z);
     vec2 uv = local.xy / l1;
     vec2 st = vec2(uv.x + uv.y, uv.x - uv.y);

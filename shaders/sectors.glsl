@@ -7,11 +7,16 @@
 // phases over the two-level block table: its lanes classify the coarse
 // blocks (whole in one sector above the horizon: added; below: skipped;
 // otherwise queued), then the queued blocks' fine blocks (the same), then
-// the texels of the queued fine blocks, one texel per lane. Each phase
+// the texels of the queued fine blocks, one fine block per lane. Each phase
 // hands its lanes equal shares of independent items, so the lanes of a
 // SIMD group never wait on each other's refinements (an invocation per
 // normal and sector walked its own tree, and on llvmpipe every lane paid
 // for the refinements of all eight lanes beside it, N times over).
+//
+// Blocks are classified with the sector table (sector_cells.glsl); a
+// refined fine block's texels compare only the candidate cones its
+// centre's cell lists, not all K: llvmpipe runs both sides of a branch, so
+// a per-texel fallback to every cone cost every texel the whole loop.
 #include "irradiance_integrate.glsl"
 #include "frame.glsl"
 
@@ -29,87 +34,117 @@ layout(local_size_x = SECTOR_GROUP) in;
 // integer division by the table width, which SIMD units do lane by lane).
 // Each round visits at most as many blocks as its queue holds. (One
 // segment per lane instead of the shared counters' atomics was tried: 10 %
-// slower on llvmpipe.)
+// slower on llvmpipe.) A fine block's entry also carries its candidate
+// cones; one whose cell lists more than MAX_CANDIDATES, or whose cap is
+// wider than the lists' reach (maps under 512×256), goes to the wide queue,
+// whose texels compare all K cones.
 const uint COARSE_QUEUE = 512u;
-const uint FINE_QUEUE = 1024u;
+const uint FINE_QUEUE = 512u;
 shared uint coarse_queue[COARSE_QUEUE];
-shared uint fine_queue[FINE_QUEUE];
+shared uvec2 fine_queue[FINE_QUEUE];
+shared uint wide_queue[FINE_QUEUE];
 shared uint coarse_queued;
 shared uint fine_queued;
+shared uint wide_queued;
 // Per sector and lane: each lane adds only to its own slots. With the
-// queues 2 + 4 + 9 KiB, or 2 + 4 + 12 where a driver pads vec3 to 16
-// bytes: within the 32 KiB of lavapipe and of desktop GPUs, above the 16
-// KiB Vulkan guarantees. (Plain float slots, exactly 9 KiB, measured
-// slower on llvmpipe.)
+// queues 2 + 4 + 2 + 9 KiB, or 12 for the sums where a driver pads vec3 to
+// 16 bytes: within the 32 KiB of lavapipe and of desktop GPUs, above the 16
+// KiB Vulkan guarantees. (Plain float slots measured slower on llvmpipe.)
 shared vec3 partial[MAX_SECTORS * SECTOR_GROUP];
+// The cone axes in world space for this workgroup's frame, sector in w (as
+// bits): texels are world directions.
+shared vec4 world_cones[MAX_CONES];
 
-uint nearest_cone(vec3 local) {
+const uint MAX_CANDIDATES = 4u;
+// Sine of the widest cap the candidate lists serve.
+const float REACH_SINE = sin(float(SECTOR_CANDIDATE_REACH_MRAD) * 1e-3);
+
+vec3 cone_axis(uint j) { return world_cones[j].xyz; }
+uint cone_sector(uint j) { return floatBitsToUint(world_cones[j].w); }
+
+// The nearest cone to a world direction (first of equals, as the f64 rule).
+uint nearest_cone(vec3 l) {
     uint best = 0u;
     float best_dot = -2.0;
     for (uint j = 0u; j < MAX_CONES; ++j) {
         if (j < pc.set.x) {
-            float d = dot(cones[j].axis.xyz, local);
+            float d = dot(cone_axis(j), l);
             if (d > best_dot) { best_dot = d; best = j; }
         }
     }
     return best;
 }
 
-// The sector holding the whole cap (axis, sine of radius), or -1, for a
-// cap whose centre lies above the horizon: the table cell of the centre
-// lies inside its sector by at least the cap's radius. A cap nearer a
-// border than its cell's bound says is refined, not tested exactly: its
-// texels are classified one by one.
-int block_sector(vec3 t, vec3 b, vec3 n, vec4 cap) {
-    uvec2 cell = sector_cell(vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz)));
-    return uintBitsToFloat(cell.y) >= cap.w + 1e-5 ? int(cell.x) : -1;
-}
-
-// The sector of a texel direction above the horizon: the table's, unless
-// its cell touches a border, then the nearest cone's (the f64 reference's
-// rule). The 1e-5 covers the f32 rounding of the local direction.
-uint texel_sector(vec3 local) {
-    uvec2 cell = sector_cell(local);
-    return uintBitsToFloat(cell.y) > 1e-5 ? cell.x : cones[nearest_cone(local)].sector.x;
-}
-
-const int SKIP = -1;
-const int REFINE = -2;
-
-// A block's fate for normal n: the sector that takes it whole (wholly above
-// the horizon and inside one sector), SKIP (wholly below) or REFINE. The
-// sector is asked only of blocks above the horizon (the table's domain).
-int classify(vec3 n, vec3 t, vec3 b, vec4 cap) {
-    int s = side(n, cap);
-    if (s < 0) return SKIP;
-    int sector = s > 0 ? block_sector(t, b, n, cap) : -1;
-    return sector >= 0 ? sector : REFINE;
-}
-
 void add(uint sector, uint lane, vec3 v) {
     partial[sector * SECTOR_GROUP + lane] += v;
 }
 
-// Adds block `index` of the table whole, or tells the caller to queue it.
-bool visit_block(vec3 n, vec3 t, vec3 b, uint index, uint lane) {
+// Adds block `index` of the table whole (wholly above the horizon and its
+// cap inside one sector: the cell of its centre lies that far inside it),
+// skips it (wholly below), or returns true to refine it, with the candidate
+// cones of that cell: (bytes, count), count above MAX_CANDIDATES where the
+// list does not serve this cap. The sector is asked only of blocks above the
+// horizon (the table's domain); the candidates also serve a centre below
+// it, whose cell is its mirror's, nearer to every texel above.
+bool visit_block(vec3 n, vec3 t, vec3 b, uint index, uint lane, out uvec2 candidates) {
     Block blk = blocks[index];
-    int fate = classify(n, t, b, blk.cone);
-    if (fate >= 0) {
-        add(uint(fate), lane, block_sum(n, blk));
+    vec4 cap = blk.cone;
+    int s = side(n, cap);
+    uvec4 cell = sector_cell(vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz)));
+    bool whole = s > 0 && uintBitsToFloat(cell.y) >= cap.w + 1e-5;
+    if (whole) {
+        add(cell.x, lane, block_sum(n, blk));
     }
-    return fate == REFINE;
+    candidates = uvec2(cell.z, cap.w <= REACH_SINE ? cell.w : MAX_CANDIDATES + 1u);
+    return s == 0 || (s > 0 && !whole);
 }
 
-void visit_texel(vec3 n, vec3 t, vec3 b, uint x, uint y, uint lane) {
+vec3 texel_dir(uint x, uint y) {
+    return angle_dir(angles[y], angles[pc.env.y + x].xy);
+}
+
+// L dω max(n·l, 0) of a texel, 0 outside the map.
+vec3 texel_term(vec3 n, vec3 l, uint x, uint y) {
     uint w = pc.env.x, h = pc.env.y;
-    if (x < w && y < h) {
-        vec3 l = angle_dir(angles[y], angles[h + x].xy);
-        float c = dot(n, l);
-        if (c > 0.0) {
-            vec3 local = vec3(dot(t, l), dot(b, l), c);
-            add(texel_sector(local), lane, weighted[y * w + x].rgb * c);
-        }
+    float c = dot(n, l);
+    return (x < w && y < h && c > 0.0) ? weighted[y * w + x].rgb * c : vec3(0.0);
+}
+
+// The texels of a fine block whose candidates are `packed`: one lane walks
+// all FINE² of them with the candidates' axes in registers, keeps a sum per
+// candidate and adds each to its sector once.
+void visit_fine_texels(vec3 n, uvec2 entry, uint lane) {
+    uvec2 origin = uvec2(entry.x & 0xffffu, entry.x >> 16) * FINE;
+    uint c0 = entry.y & 0xffu, c1 = (entry.y >> 8) & 0xffu, c2 = (entry.y >> 16) & 0xffu, c3 = entry.y >> 24;
+    vec3 a0 = cone_axis(c0), a1 = cone_axis(c1), a2 = cone_axis(c2), a3 = cone_axis(c3);
+    vec3 s0 = vec3(0.0), s1 = vec3(0.0), s2 = vec3(0.0), s3 = vec3(0.0);
+    uint h = pc.env.y;
+    for (uint i = 0u; i < FINE * FINE; ++i) {
+        uint x = origin.x + i % FINE, y = origin.y + i / FINE;
+        vec3 l = texel_dir(min(x, pc.env.x - 1u), min(y, h - 1u));
+        vec3 v = texel_term(n, l, x, y);
+        // The nearest candidate, the first of equals (a duplicate never wins).
+        float d0 = dot(a0, l), d1 = dot(a1, l), d2 = dot(a2, l), d3 = dot(a3, l);
+        float best = max(max(d0, d1), max(d2, d3));
+        bool w0 = d0 == best, w1 = !w0 && d1 == best, w2 = !w0 && !w1 && d2 == best;
+        bool w3 = !w0 && !w1 && !w2;
+        s0 += w0 ? v : vec3(0.0);
+        s1 += w1 ? v : vec3(0.0);
+        s2 += w2 ? v : vec3(0.0);
+        s3 += w3 ? v : vec3(0.0);
     }
+    add(cone_sector(c0), lane, s0);
+    add(cone_sector(c1), lane, s1);
+    add(cone_sector(c2), lane, s2);
+    add(cone_sector(c3), lane, s3);
+}
+
+// Texel `i` of the wide queue's blocks, against every cone.
+void visit_wide_texel(vec3 n, uint i, uint lane) {
+    uint f = wide_queue[i / (FINE * FINE)], q = i % (FINE * FINE);
+    uvec2 xy = uvec2(f & 0xffffu, f >> 16) * FINE + uvec2(q % FINE, q / FINE);
+    vec3 l = texel_dir(min(xy.x, pc.env.x - 1u), min(xy.y, pc.env.y - 1u));
+    add(cone_sector(nearest_cone(l)), lane, texel_term(n, l, xy.x, xy.y));
 }
 
 // Every lane of the workgroup calls this with the same n; afterwards
@@ -117,8 +152,6 @@ void visit_texel(vec3 n, vec3 t, vec3 b, uint x, uint y, uint lane) {
 // counters are the same for every lane (read after a barrier), so the
 // barriers inside them are reached by all.
 void integrate_sectors(vec3 n, uint lane) {
-    vec3 t, b;
-    tangent_frame(n, t, b);
     uint cxs = pc.env.z, cys = pc.env.w, fxs = pc.map.z;
     uint fys = (pc.env.y + FINE - 1u) / FINE;
     uint fine_base = cxs * cys;
@@ -126,12 +159,19 @@ void integrate_sectors(vec3 n, uint lane) {
     for (uint s = 0u; s < MAX_SECTORS; ++s) {
         partial[s * SECTOR_GROUP + lane] = vec3(0.0);
     }
-    if (lane == 0u) { coarse_queued = 0u; fine_queued = 0u; }
+    vec3 t, b;
+    tangent_frame(n, t, b);
+    if (lane < MAX_CONES) {
+        vec3 a = cones[lane].axis.xyz;
+        world_cones[lane] = vec4(t * a.x + b * a.y + n * a.z, uintBitsToFloat(cones[lane].sector.x));
+    }
+    if (lane == 0u) { coarse_queued = 0u; fine_queued = 0u; wide_queued = 0u; }
     barrier();
+    uvec2 k;
     for (uint base = 0u; base < fine_base; base += COARSE_QUEUE) {
         for (uint i = lane; i < COARSE_QUEUE; i += SECTOR_GROUP) {
             uint c = base + i;
-            if (c < fine_base && visit_block(n, t, b, c, lane)) {
+            if (c < fine_base && visit_block(n, t, b, c, lane, k)) {
                 coarse_queue[atomicAdd(coarse_queued, 1u)] = (c % cxs) | ((c / cxs) << 16);
             }
         }
@@ -143,20 +183,25 @@ void integrate_sectors(vec3 n, uint lane) {
                 if (item < items) {
                     uint c = coarse_queue[item / (R * R)], q = item % (R * R);
                     uvec2 f = uvec2(c & 0xffffu, c >> 16) * R + uvec2(q % R, q / R);
-                    if (f.x < fxs && f.y < fys && visit_block(n, t, b, fine_base + f.y * fxs + f.x, lane)) {
-                        fine_queue[atomicAdd(fine_queued, 1u)] = f.x | (f.y << 16);
+                    if (f.x < fxs && f.y < fys && visit_block(n, t, b, fine_base + f.y * fxs + f.x, lane, k)) {
+                        uint at = f.x | (f.y << 16);
+                        if (k.y > MAX_CANDIDATES) {
+                            wide_queue[atomicAdd(wide_queued, 1u)] = at;
+                        } else {
+                            fine_queue[atomicAdd(fine_queued, 1u)] = uvec2(at, k.x);
+                        }
                     }
                 }
             }
             barrier();
-            uint texels = fine_queued * FINE * FINE;
-            for (uint i = lane; i < texels; i += SECTOR_GROUP) {
-                uint f = fine_queue[i / (FINE * FINE)], q = i % (FINE * FINE);
-                uvec2 xy = uvec2(f & 0xffffu, f >> 16) * FINE + uvec2(q % FINE, q / FINE);
-                visit_texel(n, t, b, xy.x, xy.y, lane);
+            for (uint i = lane; i < fine_queued; i += SECTOR_GROUP) {
+                visit_fine_texels(n, fine_queue[i], lane);
+            }
+            for (uint i = lane; i < wide_queued * FINE * FINE; i += SECTOR_GROUP) {
+                visit_wide_texel(n, i, lane);
             }
             barrier();
-            if (lane == 0u) fine_queued = 0u;
+            if (lane == 0u) { fine_queued = 0u; wide_queued = 0u; }
             barrier();
         }
         if (lane == 0u) coarse_queued = 0u;

@@ -20,6 +20,8 @@ pub const ENV_FINE_BLOCK: u32 = 4;
 /// Cells per side of the sector lookup table (`hemisphere::sector_cells`):
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
+/// `hemisphere::sector_cells::CANDIDATE_REACH` in milliradians (2.9°).
+pub const SECTOR_CANDIDATE_REACH_MRAD: u32 = 50;
 
 /// The level whose cells the light cones' empty-space jump tests
 /// (`cone_trace.glsl`): the coarsest that keeps a single occupied voxel
@@ -58,6 +60,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),
     ("SECTOR_CELLS", SECTOR_CELLS),
+    ("SECTOR_CANDIDATE_REACH_MRAD", SECTOR_CANDIDATE_REACH_MRAD),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("EMPTY_LEVEL", EMPTY_LEVEL),
     ("JUMP_EVERY", JUMP_EVERY),
