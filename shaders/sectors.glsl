@@ -79,23 +79,64 @@ void add(uint sector, uint lane, vec3 v) {
     partial[sector * SECTOR_GROUP + lane] += v;
 }
 
+// The signed sine distance from c to the plane between cone axes p and q
+// (positive on p's side), or 4 (beyond any sine) for cones of one sector.
+float border_gap(vec3 c, vec3 p, vec3 q, bool same) {
+    vec3 u = p - q;
+    return same ? 4.0 : dot(c, u) * inversesqrt(max(dot(u, u), 1e-30));
+}
+
+// The sector that holds the whole cap (local unit axis c, sine of radius
+// sr) with candidates `packed` (all that can be nearest in it), or -1: the
+// margin g_s of design.md §3 over the candidates only, exact where the
+// table's cell bound is not (a cap's nearest cone is among them, so some
+// candidate of s nearer than every candidate outside s across the cap
+// puts the cap in s).
+int candidate_sector(vec3 c, float sr, uint packed) {
+    uint j0 = packed & 0xffu, j1 = (packed >> 8) & 0xffu, j2 = (packed >> 16) & 0xffu, j3 = packed >> 24;
+    vec3 a0 = cones[j0].axis.xyz, a1 = cones[j1].axis.xyz, a2 = cones[j2].axis.xyz, a3 = cones[j3].axis.xyz;
+    uint s0 = cones[j0].sector.x, s1 = cones[j1].sector.x, s2 = cones[j2].sector.x, s3 = cones[j3].sector.x;
+    float g01 = border_gap(c, a0, a1, s0 == s1), g02 = border_gap(c, a0, a2, s0 == s2);
+    float g03 = border_gap(c, a0, a3, s0 == s3), g12 = border_gap(c, a1, a2, s1 == s2);
+    float g13 = border_gap(c, a1, a3, s1 == s3), g23 = border_gap(c, a2, a3, s2 == s3);
+    // Reversed pairs: the other side of the same plane (4 stays 4).
+    float g10 = g01 >= 4.0 ? 4.0 : -g01, g20 = g02 >= 4.0 ? 4.0 : -g02, g30 = g03 >= 4.0 ? 4.0 : -g03;
+    float g21 = g12 >= 4.0 ? 4.0 : -g12, g31 = g13 >= 4.0 ? 4.0 : -g13, g32 = g23 >= 4.0 ? 4.0 : -g23;
+    float need = sr + 1e-5;
+    if (min(g01, min(g02, g03)) >= need) return int(s0);
+    if (min(g10, min(g12, g13)) >= need) return int(s1);
+    if (min(g20, min(g21, g23)) >= need) return int(s2);
+    if (min(g30, min(g31, g32)) >= need) return int(s3);
+    return -1;
+}
+
 // Adds block `index` of the table whole (wholly above the horizon and its
-// cap inside one sector: the cell of its centre lies that far inside it),
-// skips it (wholly below), or returns true to refine it, with the candidate
-// cones of that cell: (bytes, count), count above MAX_CANDIDATES where the
-// list does not serve this cap. The sector is asked only of blocks above the
-// horizon (the table's domain); the candidates also serve a centre below
-// it, whose cell is its mirror's, nearer to every texel above.
+// cap inside one sector), skips it (wholly below), or returns true to
+// refine it, with the candidate cones of the cell of its centre: (bytes,
+// count), count above MAX_CANDIDATES where the list does not serve this
+// cap. A cap the list serves is tested exactly against the candidates;
+// a wider one (coarse blocks) against the cell's margin bound. The sector
+// is asked only of blocks above the horizon (the table's domain); the
+// candidates also serve a centre below it, whose cell is its mirror's,
+// nearer to every texel above.
 bool visit_block(vec3 n, vec3 t, vec3 b, uint index, uint lane, out uvec2 candidates) {
-    Block blk = blocks[index];
-    vec4 cap = blk.cone;
+    // Loads under a branch are made only for the lanes that take it: the
+    // sums and the candidates' cones are read where they are needed.
+    vec4 cap = blocks[index].cone;
     int s = side(n, cap);
-    uvec4 cell = sector_cell(vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz)));
-    bool whole = s > 0 && uintBitsToFloat(cell.y) >= cap.w + 1e-5;
-    if (whole) {
-        add(cell.x, lane, block_sum(n, blk));
+    vec3 local = vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz));
+    uvec4 cell = sector_cell(local);
+    bool serves = cap.w <= REACH_SINE && cell.w <= MAX_CANDIDATES;
+    bool bound = uintBitsToFloat(cell.y) >= cap.w + 1e-5;
+    int exact = -1;
+    if (s > 0 && serves && !bound) {
+        exact = candidate_sector(local, cap.w, cell.z);
     }
-    candidates = uvec2(cell.z, cap.w <= REACH_SINE ? cell.w : MAX_CANDIDATES + 1u);
+    bool whole = s > 0 && (exact >= 0 || bound);
+    if (whole) {
+        add(exact >= 0 ? uint(exact) : cell.x, lane, block_sum(n, blocks[index]));
+    }
+    candidates = uvec2(cell.z, serves ? cell.w : MAX_CANDIDATES + 1u);
     return s == 0 || (s > 0 && !whole);
 }
 
@@ -107,21 +148,28 @@ vec3 texel_dir(uint x, uint y) {
 vec3 texel_term(vec3 n, vec3 l, uint x, uint y) {
     uint w = pc.env.x, h = pc.env.y;
     float c = dot(n, l);
-    return (x < w && y < h && c > 0.0) ? weighted[y * w + x].rgb * c : vec3(0.0);
+    return (x < w && y < h && c > 0.0) ? weighted[min(y, h - 1u) * w + min(x, w - 1u)].rgb * c : vec3(0.0);
 }
 
 // The texels of a fine block whose candidates are `packed`: one lane walks
 // all FINE² of them with the candidates' axes in registers, keeps a sum per
-// candidate and adds each to its sector once.
+// candidate and adds each to its sector once. The block's four column
+// angles are read once (FINE is 4: src/passes/env_tables.rs asserts it).
 void visit_fine_texels(vec3 n, uvec2 entry, uint lane) {
     uvec2 origin = uvec2(entry.x & 0xffffu, entry.x >> 16) * FINE;
     uint c0 = entry.y & 0xffu, c1 = (entry.y >> 8) & 0xffu, c2 = (entry.y >> 16) & 0xffu, c3 = entry.y >> 24;
     vec3 a0 = cone_axis(c0), a1 = cone_axis(c1), a2 = cone_axis(c2), a3 = cone_axis(c3);
     vec3 s0 = vec3(0.0), s1 = vec3(0.0), s2 = vec3(0.0), s3 = vec3(0.0);
-    uint h = pc.env.y;
+    uint w = pc.env.x, h = pc.env.y;
+    vec2 col0 = angles[h + min(origin.x, w - 1u)].xy;
+    vec2 col1 = angles[h + min(origin.x + 1u, w - 1u)].xy;
+    vec2 col2 = angles[h + min(origin.x + 2u, w - 1u)].xy;
+    vec2 col3 = angles[h + min(origin.x + 3u, w - 1u)].xy;
     for (uint i = 0u; i < FINE * FINE; ++i) {
-        uint x = origin.x + i % FINE, y = origin.y + i / FINE;
-        vec3 l = texel_dir(min(x, pc.env.x - 1u), min(y, h - 1u));
+        uint tx = i % FINE, x = origin.x + tx, y = origin.y + i / FINE;
+        vec4 row = angles[min(y, h - 1u)];
+        vec2 col = tx == 0u ? col0 : tx == 1u ? col1 : tx == 2u ? col2 : col3;
+        vec3 l = angle_dir(row, col);
         vec3 v = texel_term(n, l, x, y);
         // The nearest candidate, the first of equals (a duplicate never wins).
         float d0 = dot(a0, l), d1 = dot(a1, l), d2 = dot(a2, l), d3 = dot(a3, l);

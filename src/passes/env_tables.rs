@@ -17,6 +17,8 @@ use glam::DVec3;
 /// small fine blocks where the horizon cuts through.
 pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
 pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
+// sectors.glsl's `visit_fine_texels` holds a fine block's four column angles.
+const _: () = assert!(FINE == 4);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
