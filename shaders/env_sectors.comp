@@ -11,8 +11,14 @@ void main() {
     uint lane = gl_LocalInvocationID.x;
     // p is the same for the whole workgroup: no lane leaves before the barriers.
     if (p.x >= pc.map.x || p.y >= pc.map.y) return;
+    // A pole row is one normal (prefiltered_dir): the workgroup of its first
+    // texel fills the whole row, the others have nothing to do.
+    bool pole = p.y == 0u || p.y == pc.map.y - 1u;
+    if (pole && p.x > 0u) return;
     integrate_sectors(prefiltered_dir(p, pc.map.xy), lane);
-    for (uint s = lane; s < pc.set.y; s += SECTOR_GROUP) {
-        imageStore(maps, ivec2(p.x, p.y + s * pc.map.y), vec4(sector_total(s), 1.0));
+    uint texels = pole ? pc.map.x : 1u;
+    for (uint i = lane; i < pc.set.y * texels; i += SECTOR_GROUP) {
+        uint s = i / texels;
+        imageStore(maps, ivec2(p.x + i % texels, p.y + s * pc.map.y), vec4(sector_total(s), 1.0));
     }
 }

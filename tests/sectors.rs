@@ -101,9 +101,14 @@ fn sector_maps_per_texel_match_f64() {
         assert!(t.iter().all(|v| v.is_finite()), "map texel {i} is {t:?}");
     }
     let mut rng = common::random_normals(64, 0x7e11); // reused as a source of texel picks
+    let mut picks: Vec<(u32, u32)> = rng
+        .drain(..)
+        .map(|r| (((r.x + 1.0) * 0.5 * w as f64) as u32 % w, ((r.y + 1.0) * 0.5 * h as f64) as u32 % h))
+        .collect();
+    // Every texel of both pole rows: one workgroup computes each row.
+    picks.extend((0..w).flat_map(|x| [(x, 0), (x, h - 1)]));
     let mut worst = 0.0f64;
-    for r in rng.drain(..) {
-        let (x, y) = (((r.x + 1.0) * 0.5 * w as f64) as u32 % w, ((r.y + 1.0) * 0.5 * h as f64) as u32 % h);
+    for (x, y) in picks {
         let n = prefiltered_direction(w, h, x, y);
         let n32 = n.as_vec3().as_dvec3();
         let want = sector_irradiance(&env, &cones, &layout, n32);
