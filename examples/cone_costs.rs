@@ -32,6 +32,8 @@ struct Tally {
     counts: Vec<u32>,
     by_level: [u64; LEVEL_SLOTS],
     jumps: u64,
+    /// Cones ended on leaving the occupied box.
+    stops: u64,
 }
 
 impl Tally {
@@ -41,6 +43,7 @@ impl Tally {
             *a += *b as u64;
         }
         self.jumps += c.jumps as u64;
+        self.stops += c.stops as u64;
     }
 
     fn total(&self) -> u64 {
@@ -60,13 +63,14 @@ impl Tally {
             .map(|(l, &s)| format!("L{l} {:.0}%", 100.0 * s as f64 / total))
             .collect();
         println!(
-            "| {label} | {:.1} | {} | {} | {} | {:.1} | {:.1} | {} |",
+            "| {label} | {:.1} | {} | {} | {} | {:.1} | {:.1} | {:.0}% | {} |",
             self.total() as f64 / n as f64,
             q(0.5),
             q(0.95),
             q(1.0),
             self.total() as f64 / pixels.max(1) as f64,
             self.jumps as f64 / n as f64,
+            100.0 * self.stops as f64 / n as f64,
             levels.join(", ")
         );
     }
@@ -144,8 +148,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cones.len(),
         lights.len()
     );
-    println!("| cones | mean samples/cone | median | p95 | max | samples/pixel | jumps/cone | levels read |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| cones | mean samples/cone | median | p95 | max | samples/pixel | jumps/cone | stopped | levels read |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let mut hemisphere = Tally::default();
     for (theta, js) in &rings {
         let mut ring = Tally::default();
@@ -160,7 +164,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     hemisphere.row("all hemisphere cones", covered);
     for (l, (d, alpha)) in lights.iter().enumerate() {
-        for (jump, label) in [(false, "before"), (true, "jump")] {
+        for (jump, label) in [(false, "before"), (true, "jump + stop")] {
             let mut t = Tally::default();
             for (a, b, _, _) in &traced {
                 let s = if jump { &a.lights[l] } else { &b.lights[l] };

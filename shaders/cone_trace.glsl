@@ -44,6 +44,9 @@
 // they would otherwise march level 0 in half-voxel steps to the grid's exit.
 // Only samples that read nothing but empty voxels are skipped, so what
 // changes is where the samples after a jump fall (docs/cone_costs.md).
+// They also stop once past the box of occupied voxels for good
+// (`leaves_occupied`, the box from `occupied_box`): every later sample
+// would read zeros, so the visibility is the same, bit for bit.
 // The hemisphere cones do not jump: they reach coarse levels within a few
 // samples, and llvmpipe runs both sides of a branch, so even a box test
 // between groups of steps costs them (8 texel fetches) whether it jumps or not.
@@ -60,7 +63,9 @@ layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
 layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
-layout(set = 0, binding = 6, rgba16_snorm) uniform writeonly image2D vis;
+// occupied_box.glsl: the lowest and highest occupied cells of level EMPTY_LEVEL.
+layout(set = 0, binding = 6, rgba32ui) uniform readonly uimage2D occupied_box;
+layout(set = 0, binding = 7, rgba16_snorm) uniform writeonly image2D vis;
 
 layout(push_constant) uniform Push {
     vec4 grid;    // origin xyz, voxel size (level 0)
@@ -81,6 +86,10 @@ float grid_res;
 float top_level;
 // Anisotropic: the optical depth of an occupied level-0 voxel.
 float voxel_depth;
+// Every occupied level-0 voxel lies in [occupied_lo, occupied_hi] (voxel
+// units; an empty grid gives an inverted box).
+vec3 occupied_lo;
+vec3 occupied_hi;
 
 // Trilinear filtering as the Vulkan spec defines it for a LINEAR/LINEAR,
 // clamp-to-edge sampler, with float weights from texel fetches: the same
@@ -221,6 +230,22 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
     return 1.0 - occ;
 }
 
+// Whether every later sample of a light cone at t (position x) reads only
+// voxels outside the occupied box, so that it can stop with the opacity it
+// has: a sample of footprint c reads voxels within 1.5·2^⌈log2 c⌉·(1 +
+// 1/128) ≤ 3.03c of x (`empty_box_exit`), and c ≤ max(1, 2t tan α) ≤ 1 +
+// 2t tan α. Past the box on axis k by more than that reach, and moving away
+// along k at |d_k| ≥ 2·3.03 tan α, the gap grows at least as fast as the
+// reach, for every later sample.
+bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
+    const float REACH = 1.5 * 2.0 * (1.0 + 1.0 / 128.0);
+    float reach = REACH * (1.0 + 2.0 * t * tan_half);
+    vec3 gap = mix(occupied_lo - x, x - occupied_hi, greaterThanEqual(dir, vec3(0.0)));
+    bvec3 clear = greaterThan(gap, vec3(reach));
+    bvec3 away = greaterThanEqual(abs(dir), vec3(2.0 * REACH * tan_half));
+    return (clear.x && away.x) || (clear.y && away.y) || (clear.z && away.z);
+}
+
 // A light cone: groups of JUMP_EVERY steps, each followed by the box test
 // from the next sample's place (outside the inner loop, so it costs one
 // test per group, not per step). The jump stops where c outgrows
@@ -237,6 +262,7 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
         }
         if (!going) break;
         vec3 x = start + dir * t;
+        if (leaves_occupied(x, dir, t, tan_half)) break;
         float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
         float cap = exp2(ceil(log2(c)));
         float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
@@ -274,6 +300,13 @@ void main() {
     if (textureQueryLevels(directional) < 0) return;
 #endif
     voxel_depth = uintBitsToFloat(pc.mode.y);
+    {
+        float cell = exp2(float(EMPTY_LEVEL));
+        uvec3 lo = imageLoad(occupied_box, ivec2(0, 0)).xyz, hi = imageLoad(occupied_box, ivec2(1, 0)).xyz;
+        bool none = any(greaterThan(lo, hi));
+        occupied_lo = none ? vec3(1e30) : vec3(lo) * cell;
+        occupied_hi = none ? vec3(-1e30) : vec3(hi + 1u) * cell;
+    }
     float l1 = abs(n.x) + abs(n.y) + abs(n.z);
     // Lifted so that the finest footprint (c = 1) already clears the guard.
     float lift = 1.5 * l1 + pc.params.z;

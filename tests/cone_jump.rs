@@ -1,7 +1,8 @@
-//! The light cones' empty-space jump (CPU twin; the GPU tracer against the
-//! twin is tests/occlusion.rs and tests/anisotropic.rs): it skips empty
-//! space, never an occupied voxel, and moves a shadow only by where the
-//! samples after a jump fall.
+//! The light cones' empty-space jump and early stop (CPU twin; the GPU
+//! tracer against the twin is tests/occlusion.rs and tests/anisotropic.rs):
+//! the jump skips empty space, never an occupied voxel, and moves a shadow
+//! only by where the samples after a jump fall; the stop ends a cone that
+//! has left the occupied box for good, and never one still heading into it.
 
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::occlusion::reference::{trace_pixel_counted, TraceSetup, VoxelPyramid};
@@ -24,43 +25,49 @@ fn pyramid(occupied: &[[u32; 3]]) -> VoxelPyramid {
         levels.push(mip_down(levels.last().unwrap(), r));
         r /= 2;
     }
-    VoxelPyramid {
-        resolution: R,
-        levels: levels.into_iter().map(|l| l.iter().map(|&b| b as f32 / 255.0).collect()).collect(),
-        directional: None,
-    }
+    VoxelPyramid::from_unorm(R, &levels)
 }
 
-/// The light's visibility and samples from a floor point at voxel (4.5, 2, 4.5)
-/// (normal +y) toward a 0.5° light along `dir`, with and without the jump.
-fn light(p: &VoxelPyramid, dir: DVec3) -> [(f64, u32, u32); 2] {
+/// The light's visibility, samples and jumps from a floor point at voxel
+/// (4.5, 2, 4.5) (normal +y) toward a 0.5° light along `dir`, with the jump
+/// and stop and without either; and whether the first one stopped early.
+fn light(p: &VoxelPyramid, dir: DVec3) -> ([(f64, u32, u32); 2], bool) {
     let grid = VoxelGrid { origin: [0.0; 3], voxel_size: 1.0, resolution: R };
     let cones = ConeSet::new(9).unwrap();
     let layout = SectorLayout::new(&cones, 1).unwrap();
     let params = TraceParams::default_for(VoxelMips::Isotropic);
     let world = DVec3::new(4.5, 2.0, 4.5);
     let lights = [(dir.normalize(), 0.5f64.to_radians())];
-    [true, false].map(|jump| {
+    let mut stopped = false;
+    let runs = [true, false].map(|jump| {
         let setup = TraceSetup { voxels: p, grid: &grid, cones: &cones, layout: &layout, params: &params };
         let (v, s) = trace_pixel_counted(&setup, world, DVec3::Y, &lights, jump);
+        stopped |= s.lights[0].stops > 0;
         (v.lights[0], s.lights[0].samples, s.lights[0].jumps)
-    })
+    });
+    (runs, stopped)
 }
 
 #[test]
 fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     let dir = DVec3::new(1.0, 1.3, 0.9).normalize();
-    // Empty grid: the light is visible either way, in fewer samples (a box
-    // test after every JUMP_EVERY samples).
-    let [(v_jump, n_jump, jumps), (v_march, n_march, _)] = light(&pyramid(&[]), dir);
-    println!("empty: jump V {v_jump} in {n_jump} samples ({jumps} jumps), march V {v_march} in {n_march}");
+    // Empty grid: the light is visible either way, and the cone stops at the
+    // first box test (there is no occupied box to leave).
+    let ([(v_jump, n_jump, _), (v_march, n_march, _)], stopped) = light(&pyramid(&[]), dir);
+    println!("empty: jump V {v_jump} in {n_jump} samples, march V {v_march} in {n_march}");
     assert_eq!((v_jump, v_march), (1.0, 1.0));
-    assert!(jumps > 0 && n_jump * 2 < n_march, "{n_jump} samples with the jump, {n_march} without");
-    // One opaque voxel on the light's axis, 30 voxels out: the jump must not skip it.
+    assert!(stopped && n_jump * 4 < n_march, "{n_jump} samples with the stop, {n_march} without");
+    // A voxel behind the start, off the light's path: the cone stops once
+    // it is past the occupied box (one level-3 cell), still visible.
+    let ([(v_jump, n_jump, jumps), (_, n_march, _)], stopped) = light(&pyramid(&[[2, 2, 2]]), dir);
+    println!("voxel behind: V {v_jump} in {n_jump} samples ({jumps} jumps, stopped {stopped}), march {n_march}");
+    assert!(v_jump == 1.0 && stopped && n_jump * 2 < n_march, "{n_jump} samples, {n_march} without");
+    // One opaque voxel on the light's axis, 30 voxels out: neither the jump
+    // nor the stop may skip it.
     let start = DVec3::new(4.5, 2.0, 4.5) + DVec3::Y * 2.0;
     let at = start + dir * 30.0;
     let voxel = [at.x as u32, at.y as u32, at.z as u32];
-    let [(v_jump, n_jump, _), (v_march, n_march, _)] = light(&pyramid(&[voxel]), dir);
+    let ([(v_jump, n_jump, _), (v_march, n_march, _)], _) = light(&pyramid(&[voxel]), dir);
     println!("one voxel at {voxel:?}: jump V {v_jump} ({n_jump} samples), march V {v_march} ({n_march})");
     assert!(v_march < 0.9, "the voxel should shadow the light: V {v_march}");
     assert!(v_jump < 0.9, "the jump skipped the occupied voxel: V {v_jump} (without: {v_march})");

@@ -21,6 +21,8 @@ pub struct VoxelPyramid {
     /// Anisotropic: levels 1.. as extinctions per voxel along x, y, z, and
     /// the optical depth of an occupied level-0 voxel (src/voxel/directional.rs).
     pub directional: Option<(Vec<Vec<[f32; 3]>>, f64)>,
+    /// [`VoxelPyramid::occupied_box`], found once.
+    occupied: std::sync::OnceLock<[DVec3; 2]>,
 }
 
 impl VoxelPyramid {
@@ -30,6 +32,7 @@ impl VoxelPyramid {
             resolution,
             levels: levels.iter().map(|l| l.iter().map(|&b| b as f32 / 255.0).collect()).collect(),
             directional: None,
+            occupied: Default::default(),
         }
     }
 
@@ -39,6 +42,7 @@ impl VoxelPyramid {
             resolution,
             levels: vec![level0.iter().map(|&b| b as f32 / 255.0).collect()],
             directional: Some((directional.to_vec(), depth as f64)),
+            occupied: Default::default(),
         }
     }
 
@@ -136,6 +140,8 @@ pub struct ConeSamples {
     pub by_level: [u32; LEVEL_SLOTS],
     /// Empty-space jumps (light cones: [`empty_box_exit`]).
     pub jumps: u32,
+    /// Light cones ended on leaving the occupied box ([`leaves_occupied`]).
+    pub stops: u32,
 }
 
 /// Mip levels a sample can read: 512³ has levels 0..=9.
@@ -147,6 +153,31 @@ const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
 const JUMP_EVERY: u32 = crate::shared::JUMP_EVERY;
 
 impl VoxelPyramid {
+    /// Whether cell `i` (row-major) of level [`EMPTY_LEVEL`] holds an occupied voxel.
+    fn occupied_cell(&self, i: usize) -> bool {
+        match &self.directional {
+            Some((levels, _)) => levels[EMPTY_LEVEL - 1][i].iter().any(|&m| m != 0.0),
+            None => self.levels[EMPTY_LEVEL][i] != 0.0,
+        }
+    }
+
+    /// The box (voxel units, lo and hi) of the occupied cells of level
+    /// [`EMPTY_LEVEL`], which holds every occupied level-0 voxel, as
+    /// occupied_box.glsl finds it; inverted (lo +∞, hi −∞) when none is.
+    pub fn occupied_box(&self) -> [DVec3; 2] {
+        *self.occupied.get_or_init(|| {
+            let r = (self.resolution as usize >> EMPTY_LEVEL).max(1);
+            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+            for i in (0..r * r * r).filter(|&i| self.occupied_cell(i)) {
+                let c = DVec3::new((i % r) as f64, (i / r % r) as f64, (i / (r * r)) as f64);
+                lo = lo.min(c);
+                hi = hi.max(c);
+            }
+            let cell = (1u64 << EMPTY_LEVEL) as f64;
+            [lo * cell, (hi + DVec3::ONE) * cell]
+        })
+    }
+
     /// Whether the 2×2×2 cells of level [`EMPTY_LEVEL`] from cell `k − 1`
     /// (clamped to the grid, as the sampler clamps) hold no occupied voxel.
     fn empty_cells(&self, k: [i64; 3]) -> bool {
@@ -154,11 +185,7 @@ impl VoxelPyramid {
             let c = [k[0] - 1 + (i & 1), k[1] - 1 + ((i >> 1) & 1), k[2] - 1 + ((i >> 2) & 1)];
             let r = (self.resolution as i64 >> EMPTY_LEVEL).max(1);
             let at = |v: i64| v.clamp(0, r - 1);
-            let idx = ((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize;
-            match &self.directional {
-                Some((levels, _)) => levels[EMPTY_LEVEL - 1][idx].iter().all(|&m| m == 0.0),
-                None => self.levels[EMPTY_LEVEL][idx] == 0.0,
-            }
+            !self.occupied_cell(((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize)
         })
     }
 }
@@ -192,6 +219,21 @@ fn empty_box_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
         }
     };
     face(0).min(face(1)).min(face(2)).max(0.0)
+}
+
+/// Whether every later sample of a light cone at `t` (place `x`) reads only
+/// voxels outside the occupied box (cone_trace.glsl, `leaves_occupied`): a
+/// sample of footprint c reads voxels within 1.5·2^⌈log2 c⌉·(1 + 1/128) ≤
+/// 3.03c of x, and c ≤ 1 + 2t tan α; past the box on an axis by more than
+/// that, moving away along it at ≥ 2·3.03 tan α, the gap outgrows the reach.
+fn leaves_occupied(occupied: [DVec3; 2], x: DVec3, dir: DVec3, t: f64, tan_half: f64) -> bool {
+    const REACH: f64 = 1.5 * 2.0 * (1.0 + 1.0 / 128.0);
+    let [lo, hi] = occupied;
+    let reach = REACH * (1.0 + 2.0 * t * tan_half);
+    (0..3).any(|k| {
+        let gap = if dir[k] >= 0.0 { x[k] - hi[k] } else { lo[k] - x[k] };
+        gap > reach && dir[k].abs() >= 2.0 * REACH * tan_half
+    })
 }
 
 fn trace_cone(
@@ -247,6 +289,10 @@ fn trace_cone(
             // grow), the larger t at which either term of its min reaches it.
             count_in_group = 0;
             let x = s.origin + dir * t;
+            if leaves_occupied(voxels.occupied_box(), x, dir, t, tan_half) {
+                count.stops += 1;
+                break;
+            }
             let c = (2.0 * t * tan_half).min((s.lift + t * dn - s.margin) / (3.0 * s.l1)).max(1.0);
             let cap = c.log2().ceil().exp2();
             let t_cap = (cap / (2.0 * tan_half)).max((3.0 * s.l1 * cap + s.margin - s.lift) / dn);
@@ -293,8 +339,9 @@ pub struct PixelSamples {
 }
 
 /// [`trace_pixel`], counting each cone's samples; `light_jumps: false`
-/// traces the light cones without the empty-space jump (what the GPU
-/// tracer did before it: the before/after columns of `cone_costs`).
+/// traces the light cones without the empty-space jump and the early stop
+/// (what the GPU tracer did before them: the before/after columns of
+/// `cone_costs`).
 pub fn trace_pixel_counted(
     setup: &TraceSetup,
     world: DVec3,

@@ -3,6 +3,7 @@
 //! one shadow cone per extracted light. Shader: `cone_trace.glsl`; CPU twin:
 //! `occlusion::reference`.
 
+use super::occupied_box::OccupiedBoxPass;
 use super::tables::{ConeTable, LightTable, TraceInputs};
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
@@ -32,6 +33,8 @@ pub struct ConeTracePass {
     hardware: Pipeline,
     exact: Pipeline,
     kind: VoxelMips,
+    /// The box the light cones leave for good (`occupied_box`), added before each trace.
+    occupied: OccupiedBoxPass,
 }
 
 /// What one `cone_trace` pass is asked to do.
@@ -53,11 +56,14 @@ impl ConeTracePass {
             VoxelMips::Anisotropic => "cone_trace_anisotropic",
         };
         let variant = |suffix: &str| Pipeline::compute(gpu, &shaders.get(&format!("{pyramid}{suffix}.comp"))?);
-        Ok(ConeTracePass { hardware: variant("")?, exact: variant("_exact")?, kind })
+        let occupied = OccupiedBoxPass::new(gpu, shaders, kind)?;
+        Ok(ConeTracePass { hardware: variant("")?, exact: variant("_exact")?, kind, occupied })
     }
 
-    /// Adds the pass; returns the visibility tiles at the trace resolution.
+    /// Adds `occupied_box` and the pass; returns the visibility tiles at the
+    /// trace resolution.
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: TraceJob<'a>) -> ImageId {
+        let occupied = self.occupied.add(g, job.pyramid);
         let TraceInputs { position, normal, size, .. } = job.inputs;
         let tiles = visibility_tiles(job.cones.sectors, job.lights.count);
         let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, [size[0], size[1] * tiles, 1], 1);
@@ -99,6 +105,7 @@ impl ConeTracePass {
             .sample(directional, SamplerKind::Trilinear)
             .read(cones, Access::UniformRead(Stage::Compute))
             .read(lights, Access::UniformRead(Stage::Compute))
+            .read(occupied, Access::StorageRead(Stage::Compute))
             .write(vis, Access::StorageWrite(Stage::Compute))
             .dispatch(&push, [size[0], size[1], 1]);
         vis

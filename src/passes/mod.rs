@@ -9,6 +9,7 @@ pub mod env_tables;
 pub mod gbuffer;
 pub mod gbuffer_downsample;
 pub mod light_extract;
+pub mod occupied_box;
 pub mod position_from_depth;
 pub mod probe;
 pub mod readback;

@@ -1,0 +1,50 @@
+// `occupied_box` (included by occupied_box{,_anisotropic}.comp, which set
+// ANISOTROPIC): one workgroup finds the box of the nonzero cells of pyramid
+// level EMPTY_LEVEL, which holds every occupied level-0 voxel (that level's
+// zeros are exact in both pyramids: src/shared.rs). The light cones stop
+// once they leave it for good (cone_trace.glsl, `leaves_occupied`).
+layout(local_size_x = 256) in;
+
+// Isotropic: the voxel image (level EMPTY_LEVEL is its mip); anisotropic:
+// the directional image (its mip EMPTY_LEVEL − 1).
+layout(set = 0, binding = 0) uniform sampler3D pyramid;
+// Texel 0: the lowest occupied cell (xyz), texel 1: the highest; with no
+// occupied cell texel 0 is above texel 1.
+layout(set = 0, binding = 1, rgba32ui) uniform writeonly uimage2D box;
+
+shared uint lo[3];
+shared uint hi[3];
+
+void main() {
+    uint lane = gl_LocalInvocationID.x;
+    if (lane < 3u) {
+        lo[lane] = 0xffffffffu;
+        hi[lane] = 0u;
+    }
+    barrier();
+#if ANISOTROPIC
+    const int mip = int(EMPTY_LEVEL) - 1;
+#else
+    const int mip = int(EMPTY_LEVEL);
+#endif
+    uint r = uint(textureSize(pyramid, mip).x);
+    uvec3 l = uvec3(0xffffffffu), h = uvec3(0u);
+    for (uint i = lane; i < r * r * r; i += gl_WorkGroupSize.x) {
+        uvec3 c = uvec3(i % r, (i / r) % r, i / (r * r));
+        vec4 v = texelFetch(pyramid, ivec3(c), mip);
+        // Extinctions and coverage are never negative: a zero sum is an empty cell.
+        if (v.r + v.g + v.b != 0.0) {
+            l = min(l, c);
+            h = max(h, c);
+        }
+    }
+    for (uint k = 0u; k < 3u; ++k) {
+        atomicMin(lo[k], l[k]);
+        atomicMax(hi[k], h[k]);
+    }
+    barrier();
+    if (lane == 0u) {
+        imageStore(box, ivec2(0, 0), uvec4(lo[0], lo[1], lo[2], 0u));
+        imageStore(box, ivec2(1, 0), uvec4(hi[0], hi[1], hi[2], 0u));
+    }
+}
