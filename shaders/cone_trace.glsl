@@ -63,7 +63,7 @@ layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
 layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
-// occupied_box.glsl: the lowest and highest occupied cells of level EMPTY_LEVEL.
+// occupied_box.glsl: the lowest and highest occupied cells of level OCCUPIED_LEVEL.
 layout(set = 0, binding = 6, rgba32ui) uniform readonly uimage2D occupied_box;
 layout(set = 0, binding = 7, rgba16_snorm) uniform writeonly image2D vis;
 
@@ -301,7 +301,7 @@ void main() {
 #endif
     voxel_depth = uintBitsToFloat(pc.mode.y);
     {
-        float cell = exp2(float(EMPTY_LEVEL));
+        float cell = exp2(float(OCCUPIED_LEVEL));
         uvec3 lo = imageLoad(occupied_box, ivec2(0, 0)).xyz, hi = imageLoad(occupied_box, ivec2(1, 0)).xyz;
         bool none = any(greaterThan(lo, hi));
         occupied_lo = none ? vec3(1e30) : vec3(lo) * cell;

@@ -1,12 +1,12 @@
 // `occupied_box` (included by occupied_box{,_anisotropic}.comp, which set
 // ANISOTROPIC): one workgroup finds the box of the nonzero cells of pyramid
-// level EMPTY_LEVEL, which holds every occupied level-0 voxel (that level's
-// zeros are exact in both pyramids: src/shared.rs). The light cones stop
+// level OCCUPIED_LEVEL, which holds every occupied level-0 voxel (that
+// level's zeros are exact in both pyramids: src/shared.rs). The light cones stop
 // once they leave it for good (cone_trace.glsl, `leaves_occupied`).
 layout(local_size_x = 256) in;
 
-// Isotropic: the voxel image (level EMPTY_LEVEL is its mip); anisotropic:
-// the directional image (its mip EMPTY_LEVEL − 1).
+// Isotropic: the voxel image (level OCCUPIED_LEVEL is its mip);
+// anisotropic: the directional image (its mip OCCUPIED_LEVEL − 1).
 layout(set = 0, binding = 0) uniform sampler3D pyramid;
 // Texel 0: the lowest occupied cell (xyz), texel 1: the highest; with no
 // occupied cell texel 0 is above texel 1.
@@ -23,9 +23,9 @@ void main() {
     }
     barrier();
 #if ANISOTROPIC
-    const int mip = int(EMPTY_LEVEL) - 1;
+    const int mip = int(OCCUPIED_LEVEL) - 1;
 #else
-    const int mip = int(EMPTY_LEVEL);
+    const int mip = int(OCCUPIED_LEVEL);
 #endif
     uint r = uint(textureSize(pyramid, mip).x);
     uvec3 l = uvec3(0xffffffffu), h = uvec3(0u);

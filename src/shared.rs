@@ -28,6 +28,11 @@ pub const SECTOR_CANDIDATE_REACH_MRAD: u32 = 50;
 /// nonzero, as the mips round ((Σ + 4) / 8 of binary level-0 voxels gives
 /// 32, 4, 1 at levels 1, 2, 3 and 0 at level 4).
 pub const EMPTY_LEVEL: u32 = 3;
+/// The level whose occupied cells bound the light cones' early stop
+/// (`occupied_box.glsl`): a finer box than the jump's level stops cones
+/// sooner above low objects, and level 2 keeps a single occupied voxel
+/// nonzero too (4 in the isotropic rounding above).
+pub const OCCUPIED_LEVEL: u32 = 2;
 /// Light cone samples between two empty-space box tests: llvmpipe runs a
 /// branch's both sides, so a test inside the marching loop costs every
 /// step (8 texel fetches); it sits between groups of this many samples.
@@ -63,6 +68,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("SECTOR_CANDIDATE_REACH_MRAD", SECTOR_CANDIDATE_REACH_MRAD),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("EMPTY_LEVEL", EMPTY_LEVEL),
+    ("OCCUPIED_LEVEL", OCCUPIED_LEVEL),
     ("JUMP_EVERY", JUMP_EVERY),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),

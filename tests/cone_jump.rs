@@ -58,7 +58,7 @@ fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     assert_eq!((v_jump, v_march), (1.0, 1.0));
     assert!(stopped && n_jump * 4 < n_march, "{n_jump} samples with the stop, {n_march} without");
     // A voxel behind the start, off the light's path: the cone stops once
-    // it is past the occupied box (one level-3 cell), still visible.
+    // it is past the occupied box (one level-2 cell), still visible.
     let ([(v_jump, n_jump, jumps), (_, n_march, _)], stopped) = light(&pyramid(&[[2, 2, 2]]), dir);
     println!("voxel behind: V {v_jump} in {n_jump} samples ({jumps} jumps, stopped {stopped}), march {n_march}");
     assert!(v_jump == 1.0 && stopped && n_jump * 2 < n_march, "{n_jump} samples, {n_march} without");

@@ -149,31 +149,33 @@ pub const LEVEL_SLOTS: usize = 10;
 
 /// The level whose cells the empty-space jump tests (`src/shared.rs`).
 const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
+/// The level whose occupied cells bound the light cones' early stop (`src/shared.rs`).
+const OCCUPIED_LEVEL: usize = crate::shared::OCCUPIED_LEVEL as usize;
 /// Light cone samples between two box tests (`src/shared.rs`).
 const JUMP_EVERY: u32 = crate::shared::JUMP_EVERY;
 
 impl VoxelPyramid {
-    /// Whether cell `i` (row-major) of level [`EMPTY_LEVEL`] holds an occupied voxel.
-    fn occupied_cell(&self, i: usize) -> bool {
+    /// Whether cell `i` (row-major) of `level` (≥ 1) holds an occupied voxel.
+    fn occupied_cell(&self, level: usize, i: usize) -> bool {
         match &self.directional {
-            Some((levels, _)) => levels[EMPTY_LEVEL - 1][i].iter().any(|&m| m != 0.0),
-            None => self.levels[EMPTY_LEVEL][i] != 0.0,
+            Some((levels, _)) => levels[level - 1][i].iter().any(|&m| m != 0.0),
+            None => self.levels[level][i] != 0.0,
         }
     }
 
     /// The box (voxel units, lo and hi) of the occupied cells of level
-    /// [`EMPTY_LEVEL`], which holds every occupied level-0 voxel, as
+    /// [`OCCUPIED_LEVEL`], which holds every occupied level-0 voxel, as
     /// occupied_box.glsl finds it; inverted (lo +∞, hi −∞) when none is.
     pub fn occupied_box(&self) -> [DVec3; 2] {
         *self.occupied.get_or_init(|| {
-            let r = (self.resolution as usize >> EMPTY_LEVEL).max(1);
+            let r = (self.resolution as usize >> OCCUPIED_LEVEL).max(1);
             let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-            for i in (0..r * r * r).filter(|&i| self.occupied_cell(i)) {
+            for i in (0..r * r * r).filter(|&i| self.occupied_cell(OCCUPIED_LEVEL, i)) {
                 let c = DVec3::new((i % r) as f64, (i / r % r) as f64, (i / (r * r)) as f64);
                 lo = lo.min(c);
                 hi = hi.max(c);
             }
-            let cell = (1u64 << EMPTY_LEVEL) as f64;
+            let cell = (1u64 << OCCUPIED_LEVEL) as f64;
             [lo * cell, (hi + DVec3::ONE) * cell]
         })
     }
@@ -185,7 +187,7 @@ impl VoxelPyramid {
             let c = [k[0] - 1 + (i & 1), k[1] - 1 + ((i >> 1) & 1), k[2] - 1 + ((i >> 2) & 1)];
             let r = (self.resolution as i64 >> EMPTY_LEVEL).max(1);
             let at = |v: i64| v.clamp(0, r - 1);
-            !self.occupied_cell(((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize)
+            !self.occupied_cell(EMPTY_LEVEL, ((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize)
         })
     }
 }

@@ -1,5 +1,5 @@
 //! `occupied_box` (compute, one workgroup, before each `cone_trace`): the
-//! box of the occupied cells of pyramid level `EMPTY_LEVEL`, which holds
+//! box of the occupied cells of pyramid level `OCCUPIED_LEVEL`, which holds
 //! every occupied level-0 voxel, as a 2×1 image of cell indices. The light
 //! cones stop once they leave it for good (`cone_trace.glsl`). Shaders:
 //! `occupied_box.comp`, `occupied_box_anisotropic.comp`
