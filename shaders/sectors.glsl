@@ -13,10 +13,11 @@
 // normal and sector walked its own tree, and on llvmpipe every lane paid
 // for the refinements of all eight lanes beside it, N times over).
 //
-// Blocks are classified with the sector table (sector_cells.glsl); a
-// refined fine block's texels compare only the candidate cones its
-// centre's cell lists, not all K: llvmpipe runs both sides of a branch, so
-// a per-texel fallback to every cone cost every texel the whole loop.
+// Blocks are classified with the sector table (sector_cells.glsl): a fine
+// block exactly, against the candidate cones its centre's cell lists; a
+// coarse one by the cell's margin bound. A refined fine block's texels
+// compare only those candidates, not all K: llvmpipe runs both sides of a
+// branch, so a per-texel fallback to every cone cost every texel the loop.
 #include "irradiance_integrate.glsl"
 #include "frame.glsl"
 
