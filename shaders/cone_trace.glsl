@@ -63,8 +63,8 @@ layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
 layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
-// occupied_box.glsl: the lowest and highest occupied cells of level OCCUPIED_LEVEL.
-layout(set = 0, binding = 6, rgba32ui) uniform readonly uimage2D occupied_box;
+// occupied_box.glsl: the box of the occupied voxels, low and high corners.
+layout(set = 0, binding = 6, rgba32f) uniform readonly image2D occupied_box;
 layout(set = 0, binding = 7, rgba16_snorm) uniform writeonly image2D vis;
 
 layout(push_constant) uniform Push {
@@ -164,17 +164,23 @@ float sample_directional(vec3 x, float lod, vec3 w) {
 #endif
 #endif
 
+// A sample of footprint c reads level-0 voxels within this many times
+// 2^⌈log2 c⌉ of x: 1.5 cells of the coarser of the two trilinear levels
+// it blends (their 2×2×2 texels), plus 1/128 for the texture unit's
+// fixed-point coordinates (src/occlusion/reference.rs: `READ_REACH`). The
+// jump and the stop below both rest on it.
+const float READ_REACH = 1.5 * (1.0 + 1.0 / 128.0);
+
 // The distance along `dir` that a light cone may jump from `x` (0: none).
-// A sample of footprint c reads level-0 voxels within reach = 1.5·2^⌈log2 c⌉
-// of x (the 2×2×2 texels of its two trilinear levels), plus 1/128 for the
-// texture unit's fixed-point coordinates. If the 16³ box of the 2×2×2
+// A sample of footprint c reads level-0 voxels within reach =
+// READ_REACH·2^⌈log2 c⌉ of x. If the 16³ box of the 2×2×2
 // EMPTY_LEVEL cells nearest x is empty, every later sample whose reach stays
 // inside it reads zero: the cone may move to where x leaves the box shrunk
 // by reach. Exact texel fetches, summed: a filtered fetch's 8-bit weights
 // could round a lone 1/255 to zero.
 float empty_box_exit(vec3 x, vec3 dir, float c) {
     float cell = exp2(float(EMPTY_LEVEL));
-    float reach = 1.5 * exp2(ceil(log2(c))) * (1.0 + 1.0 / 128.0);
+    float reach = READ_REACH * exp2(ceil(log2(c)));
     vec3 k = round(x / cell);
     vec3 off = abs(x - k * cell);
     int r = max(int(grid_res) >> EMPTY_LEVEL, 1);
@@ -232,13 +238,12 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
 
 // Whether every later sample of a light cone at t (position x) reads only
 // voxels outside the occupied box, so that it can stop with the opacity it
-// has: a sample of footprint c reads voxels within 1.5·2^⌈log2 c⌉·(1 +
-// 1/128) ≤ 3.03c of x (`empty_box_exit`), and c ≤ max(1, 2t tan α) ≤ 1 +
-// 2t tan α. Past the box on axis k by more than that reach, and moving away
-// along k at |d_k| ≥ 2·3.03 tan α, the gap grows at least as fast as the
-// reach, for every later sample.
+// has: a sample of footprint c reads voxels within READ_REACH·2^⌈log2 c⌉ ≤
+// 3.03c of x, and c ≤ max(1, 2t tan α) ≤ 1 + 2t tan α. Past the box on axis
+// k by more than that reach, and moving away along k at |d_k| ≥ 2·3.03 tan
+// α, the gap grows at least as fast as the reach, for every later sample.
 bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
-    const float REACH = 1.5 * 2.0 * (1.0 + 1.0 / 128.0);
+    const float REACH = 2.0 * READ_REACH;
     float reach = REACH * (1.0 + 2.0 * t * tan_half);
     vec3 gap = mix(occupied_lo - x, x - occupied_hi, greaterThanEqual(dir, vec3(0.0)));
     bvec3 clear = greaterThan(gap, vec3(reach));
@@ -300,13 +305,8 @@ void main() {
     if (textureQueryLevels(directional) < 0) return;
 #endif
     voxel_depth = uintBitsToFloat(pc.mode.y);
-    {
-        float cell = exp2(float(OCCUPIED_LEVEL));
-        uvec3 lo = imageLoad(occupied_box, ivec2(0, 0)).xyz, hi = imageLoad(occupied_box, ivec2(1, 0)).xyz;
-        bool none = any(greaterThan(lo, hi));
-        occupied_lo = none ? vec3(1e30) : vec3(lo) * cell;
-        occupied_hi = none ? vec3(-1e30) : vec3(hi + 1u) * cell;
-    }
+    occupied_lo = imageLoad(occupied_box, ivec2(0, 0)).xyz;
+    occupied_hi = imageLoad(occupied_box, ivec2(1, 0)).xyz;
     float l1 = abs(n.x) + abs(n.y) + abs(n.z);
     // Lifted so that the finest footprint (c = 1) already clears the guard.
     float lift = 1.5 * l1 + pc.params.z;

@@ -61,6 +61,8 @@ const uint MAX_CANDIDATES = 4u;
 const float REACH_SINE = sin(float(SECTOR_CANDIDATE_REACH_MRAD) * 1e-3);
 
 vec3 cone_axis(uint j) { return world_cones[j].xyz; }
+// The four cone indices of a candidate list (sector_cells.glsl, z).
+uvec4 candidate_cones(uint packed) { return (uvec4(packed) >> uvec4(0u, 8u, 16u, 24u)) & 0xffu; }
 uint cone_sector(uint j) { return floatBitsToUint(world_cones[j].w); }
 
 // The nearest cone to a world direction (first of equals, as the f64 rule).
@@ -94,7 +96,8 @@ float border_gap(vec3 c, vec3 p, vec3 q, bool same) {
 // candidate of s nearer than every candidate outside s across the cap
 // puts the cap in s).
 int candidate_sector(vec3 c, float sr, uint packed) {
-    uint j0 = packed & 0xffu, j1 = (packed >> 8) & 0xffu, j2 = (packed >> 16) & 0xffu, j3 = packed >> 24;
+    uvec4 j = candidate_cones(packed);
+    uint j0 = j.x, j1 = j.y, j2 = j.z, j3 = j.w;
     vec3 a0 = cones[j0].axis.xyz, a1 = cones[j1].axis.xyz, a2 = cones[j2].axis.xyz, a3 = cones[j3].axis.xyz;
     uint s0 = cones[j0].sector.x, s1 = cones[j1].sector.x, s2 = cones[j2].sector.x, s3 = cones[j3].sector.x;
     float g01 = border_gap(c, a0, a1, s0 == s1), g02 = border_gap(c, a0, a2, s0 == s2);
@@ -121,8 +124,8 @@ int candidate_sector(vec3 c, float sr, uint packed) {
 // candidates also serve a centre below it, whose cell is its mirror's,
 // nearer to every texel above.
 bool visit_block(vec3 n, vec3 t, vec3 b, uint index, uint lane, out uvec2 candidates) {
-    // Loads under a branch are made only for the lanes that take it: the
-    // sums and the candidates' cones are read where they are needed.
+    // The sums and the candidates' cones are read only where needed (no
+    // gain measured on llvmpipe; a GPU skips the loads of idle lanes).
     vec4 cap = blocks[index].cone;
     int s = side(n, cap);
     vec3 local = vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz));
@@ -158,7 +161,8 @@ vec3 texel_term(vec3 n, vec3 l, uint x, uint y) {
 // angles are read once (FINE is 4: src/passes/env_tables.rs asserts it).
 void visit_fine_texels(vec3 n, uvec2 entry, uint lane) {
     uvec2 origin = uvec2(entry.x & 0xffffu, entry.x >> 16) * FINE;
-    uint c0 = entry.y & 0xffu, c1 = (entry.y >> 8) & 0xffu, c2 = (entry.y >> 16) & 0xffu, c3 = entry.y >> 24;
+    uvec4 c = candidate_cones(entry.y);
+    uint c0 = c.x, c1 = c.y, c2 = c.z, c3 = c.w;
     vec3 a0 = cone_axis(c0), a1 = cone_axis(c1), a2 = cone_axis(c2), a3 = cone_axis(c3);
     vec3 s0 = vec3(0.0), s1 = vec3(0.0), s2 = vec3(0.0), s3 = vec3(0.0);
     uint w = pc.env.x, h = pc.env.y;

@@ -151,6 +151,11 @@ pub const LEVEL_SLOTS: usize = 10;
 const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
 /// The level whose occupied cells bound the light cones' early stop (`src/shared.rs`).
 const OCCUPIED_LEVEL: usize = crate::shared::OCCUPIED_LEVEL as usize;
+/// A sample of footprint c reads level-0 voxels within this many times
+/// 2^⌈log2 c⌉ of x: 1.5 cells of the coarser of its two trilinear levels
+/// (their 2×2×2 texels), plus 1/128 for the texture unit's fixed-point
+/// coordinates (cone_trace.glsl: `READ_REACH`). The jump and the stop rest on it.
+const READ_REACH: f64 = 1.5 * (1.0 + 1.0 / 128.0);
 /// Light cone samples between two box tests (`src/shared.rs`).
 const JUMP_EVERY: u32 = crate::shared::JUMP_EVERY;
 
@@ -195,8 +200,7 @@ impl VoxelPyramid {
 /// A light cone's empty-space jump (cone_trace.glsl, `empty_box_exit`),
 /// tested after every [`JUMP_EVERY`] samples:
 /// the sample at `x` with footprint `c` reads level-0 voxels within
-/// `reach` = 1.5·2^⌈log2 c⌉ of x (its two trilinear levels' 2×2×2 texels),
-/// plus 1/128 for the texture unit's fixed-point coordinates. If the 16³
+/// `reach` = [`READ_REACH`]·2^⌈log2 c⌉ of x. If the 16³
 /// box of the 2×2×2 level-3 cells nearest x is empty, every later sample
 /// whose reach stays inside the box reads zero, so the cone may move to
 /// where x leaves the box shrunk by `reach` — no further than where c
@@ -204,7 +208,7 @@ impl VoxelPyramid {
 /// the cone (0: no jump).
 fn empty_box_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
     let cell = (1u64 << EMPTY_LEVEL) as f64;
-    let reach = 1.5 * c.log2().ceil().exp2() * (1.0 + 1.0 / 128.0);
+    let reach = READ_REACH * c.log2().ceil().exp2();
     let k = (x / cell).round();
     let off = (x - k * cell).abs().max_element();
     if reach > cell - off || !voxels.empty_cells([k.x as i64, k.y as i64, k.z as i64]) {
@@ -225,11 +229,11 @@ fn empty_box_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
 
 /// Whether every later sample of a light cone at `t` (place `x`) reads only
 /// voxels outside the occupied box (cone_trace.glsl, `leaves_occupied`): a
-/// sample of footprint c reads voxels within 1.5·2^⌈log2 c⌉·(1 + 1/128) ≤
+/// sample of footprint c reads voxels within [`READ_REACH`]·2^⌈log2 c⌉ ≤
 /// 3.03c of x, and c ≤ 1 + 2t tan α; past the box on an axis by more than
 /// that, moving away along it at ≥ 2·3.03 tan α, the gap outgrows the reach.
 fn leaves_occupied(occupied: [DVec3; 2], x: DVec3, dir: DVec3, t: f64, tan_half: f64) -> bool {
-    const REACH: f64 = 1.5 * 2.0 * (1.0 + 1.0 / 128.0);
+    const REACH: f64 = 2.0 * READ_REACH;
     let [lo, hi] = occupied;
     let reach = REACH * (1.0 + 2.0 * t * tan_half);
     (0..3).any(|k| {

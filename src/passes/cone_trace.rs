@@ -63,7 +63,7 @@ impl ConeTracePass {
     /// Adds `occupied_box` and the pass; returns the visibility tiles at the
     /// trace resolution.
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: TraceJob<'a>) -> ImageId {
-        let occupied = self.occupied.add(g, job.pyramid);
+        let occupied = self.occupied.add(g, job.pyramid, job.lights.count > 0);
         let TraceInputs { position, normal, size, .. } = job.inputs;
         let tiles = visibility_tiles(job.cones.sectors, job.lights.count);
         let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, [size[0], size[1] * tiles, 1], 1);

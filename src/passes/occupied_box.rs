@@ -1,7 +1,9 @@
 //! `occupied_box` (compute, one workgroup, before each `cone_trace`): the
 //! box of the occupied cells of pyramid level `OCCUPIED_LEVEL`, which holds
-//! every occupied level-0 voxel, as a 2×1 image of cell indices. The light
-//! cones stop once they leave it for good (`cone_trace.glsl`). Shaders:
+//! every occupied level-0 voxel, as a 2×1 image of its corners in voxel
+//! units. The light cones stop once they leave it for good
+//! (`cone_trace.glsl`); a frame without light cones gets the whole grid
+//! without a scan. Shaders:
 //! `occupied_box.comp`, `occupied_box_anisotropic.comp`
 //! (`occupied_box.glsl`).
 
@@ -12,8 +14,15 @@ use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::shaders::Shaders;
 use crate::voxel::VoxelMips;
 
-/// Texel 0: the lowest occupied cell, texel 1: the highest (xyz).
-pub const BOX_FORMAT: vk::Format = vk::Format::R32G32B32A32_UINT;
+/// Texel 0: the box's low corner, texel 1: its high one (xyz, voxel units).
+pub const BOX_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Push {
+    /// x: 1 to scan the pyramid, 0 for the whole grid.
+    mode: [u32; 4],
+}
 
 pub struct OccupiedBoxPass {
     pipeline: Pipeline,
@@ -30,7 +39,9 @@ impl OccupiedBoxPass {
     }
 
     /// Adds the pass over `pyramid` (fully built); returns the box image.
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, pyramid: Pyramid) -> ImageId {
+    /// Without `lights` (no light cone reads it) the box is the whole grid,
+    /// found without reading the pyramid.
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, pyramid: Pyramid, lights: bool) -> ImageId {
         assert_eq!(pyramid.kind(), self.kind, "occupied_box was made for the other pyramid");
         let level = match pyramid {
             Pyramid::Isotropic(voxels) => voxels,
@@ -42,7 +53,7 @@ impl OccupiedBoxPass {
             .pipeline(&self.pipeline)
             .sample(level, SamplerKind::Nearest)
             .write(image, Access::StorageWrite(Stage::Compute))
-            .dispatch(&[0u32; 0], [lanes, 1, 1]);
+            .dispatch(&Push { mode: [lights as u32, 0, 0, 0] }, [lanes, 1, 1]);
         image
     }
 }
