@@ -13,6 +13,14 @@ struct Block {
 // fine blocks of FINE² texels; the table holds every coarse block, then
 // every fine one, row-major.
 
+// Row prefix sums, read by the sector prefilter (sectors.glsl): per row y
+// and texel boundary x in 0..=width, entry (y·(width+1) + x)·ROW_ENTRY
+// holds the sums over the row's texels before x of L dω, L dω sin φ and
+// L dω cos φ (rgb each), nine f32s, then nine more that carry what the
+// first nine round away: the sum is high + low, so a run's sum, a
+// difference of two entries, keeps f32 precision even beside a bright sun
+// in the same row.
+
 // Texel-centre direction from the angle table: rows[y] = (cos θ, sin θ,
 // dω of the row, 0), cols[x] = (sin φ, cos φ, 0, 0); as uv_to_dir.
 vec3 angle_dir(vec4 row, vec2 col) {

@@ -3,10 +3,11 @@
 // The analysis (src/env/lights.rs) labels every texel with the light it
 // belongs to, if any, and gives each light the surrounding level its texels
 // are filled with. This pass applies that fill and rebuilds what the
-// prefilters read: L·dω per texel and both levels of the block table.
-// One invocation per block, coarse blocks first, then fine ones. The fine
-// blocks tile the map exactly once, so they also write the per-texel table.
-// The block cones are geometry only and are copied from the source's table.
+// prefilters read: L·dω per texel, both levels of the block table and the
+// row prefix sums. One invocation per block, coarse blocks first, then fine
+// ones, then one per row. The fine blocks tile the map exactly once, so
+// they also write the per-texel table. The block cones are geometry only
+// and are copied from the source's table.
 #include "env_tables.glsl"
 
 layout(local_size_x = 64) in;
@@ -20,16 +21,70 @@ layout(std430, set = 0, binding = 3) readonly buffer Labels { uint labels[]; };
 layout(std430, set = 0, binding = 4) readonly buffer Fills { vec4 fills[]; };
 layout(std430, set = 0, binding = 5) writeonly buffer Blocks { Block blocks[]; };
 layout(std430, set = 0, binding = 6) writeonly buffer Weighted { vec4 weighted[]; };
+layout(std430, set = 0, binding = 7) writeonly buffer Rows { float rows[]; };
 
 layout(push_constant) uniform Push {
     uvec4 env;   // width, height, coarse blocks x, coarse blocks y
     uvec4 fine;  // fine blocks x, fine blocks y
 } pc;
 
+// The residual's L dω of texel i (of row angles `row`).
+vec3 residual(uint i, vec4 row) {
+    uint label = labels[i];
+    return label == 0u ? source_weighted[i].rgb : fills[label - 1u].rgb * row.z;
+}
+
+// hi + lo += v without losing v's low bits to hi's rounding (Knuth's two-sum;
+// `precise` keeps the compiler from simplifying the error term to zero).
+void accumulate(inout vec3 hi, inout vec3 lo, vec3 v) {
+    precise vec3 sum = hi + v;
+    precise vec3 v_part = sum - hi;
+    precise vec3 error = (hi - (sum - v_part)) + (v - v_part);
+    hi = sum;
+    lo += error;
+}
+
+void store3(uint at, vec3 v) {
+    rows[at] = v.r;
+    rows[at + 1u] = v.g;
+    rows[at + 2u] = v.b;
+}
+
+void store_entry(uint e, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
+    uint at = e * ROW_ENTRY;
+    store3(at, h1);
+    store3(at + 3u, hs);
+    store3(at + 6u, hc);
+    store3(at + 9u, l1);
+    store3(at + 12u, ls);
+    store3(at + 15u, lc);
+}
+
+// Row y's prefix sums (env_tables.glsl), left to right in double-float.
+void write_row(uint y) {
+    uint w = pc.env.x, h = pc.env.y;
+    vec4 row = angles[y];
+    vec3 h1 = vec3(0.0), hs = vec3(0.0), hc = vec3(0.0), l1 = vec3(0.0), ls = vec3(0.0), lc = vec3(0.0);
+    uint base = y * (w + 1u);
+    store_entry(base, h1, hs, hc, l1, ls, lc);
+    for (uint x = 0u; x < w; ++x) {
+        vec3 v = residual(y * w + x, row);
+        vec2 col = angles[h + x].xy;
+        accumulate(h1, l1, v);
+        accumulate(hs, ls, v * col.x);
+        accumulate(hc, lc, v * col.y);
+        store_entry(base + x + 1u, h1, hs, hc, l1, ls, lc);
+    }
+}
+
 void main() {
     uint b = gl_GlobalInvocationID.x;
     uint coarse = pc.env.z * pc.env.w;
-    if (b >= coarse + pc.fine.x * pc.fine.y) return;
+    uint blocks_end = coarse + pc.fine.x * pc.fine.y;
+    if (b >= blocks_end) {
+        if (b < blocks_end + pc.env.y) write_row(b - blocks_end);
+        return;
+    }
     bool is_fine = b >= coarse;
     uint side = is_fine ? FINE : COARSE;
     uint across = is_fine ? pc.fine.x : pc.env.z;
@@ -41,8 +96,7 @@ void main() {
         vec4 row = angles[y];
         for (uint x = origin.x; x < min(origin.x + side, w); ++x) {
             uint i = y * w + x;
-            uint label = labels[i];
-            vec3 v = label == 0u ? source_weighted[i].rgb : fills[label - 1u].rgb * row.z;
+            vec3 v = residual(i, row);
             if (is_fine) {
                 weighted[i] = vec4(v, 0.0);
             }

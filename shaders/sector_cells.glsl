@@ -1,15 +1,12 @@
-// The sector lookup table of src/hemisphere/sector_cells.rs (the Rust
+// The candidate-cone table of src/hemisphere/sector_cells.rs (the Rust
 // builds it in f64 and tests it): per cell of an octahedral map of the
-// upper local hemisphere, the sector owning the whole cell (or none), a
-// lower bound of the margin g_s by which the cell lies inside it, and the
-// cones that can be nearest within SECTOR_CANDIDATE_REACH_MRAD of it. Valid
+// upper local hemisphere, every cone that can be nearest in the cell. Valid
 // for local z ≥ 0 only. The includer defines SECTOR_CELLS_BINDING.
 #ifndef DIROCC_SECTOR_CELLS_GLSL
 #define DIROCC_SECTOR_CELLS_GLSL
 
-// x: sector (0xFFFFFFFF: none), y: margin (f32 bits; −1 with no sector),
-// z: up to four candidate cones as bytes (the first repeated in unused
-// ones), w: how many candidates (more than four: z is not usable).
+// x, y: up to eight candidate cones as bytes (the first repeated in unused
+// ones), z: how many, w: 0.
 layout(std430, set = 0, binding = SECTOR_CELLS_BINDING) readonly buffer SectorCellTable { uvec4 sector_cells[]; };
 
 // As `cell_of` in Rust: s = u+v, t = u−v with u, v = x, y over |x|+|y|+|z|.

@@ -3,212 +3,254 @@
 // irradiance_integrate.glsl, restricted to one sector. A direction belongs
 // to the sector of its nearest cone (design.md §3).
 //
-// One workgroup integrates every sector of one normal at once, in three
-// phases over the two-level block table: its lanes classify the coarse
-// blocks (whole in one sector above the horizon: added; below: skipped;
-// otherwise queued), then the queued blocks' fine blocks (the same), then
-// the texels of the queued fine blocks, one fine block per lane. Each phase
-// hands its lanes equal shares of independent items, so the lanes of a
-// SIMD group never wait on each other's refinements (an invocation per
-// normal and sector walked its own tree, and on llvmpipe every lane paid
-// for the refinements of all eight lanes beside it, N times over).
+// Row by row. A row of the lat-long map is a circle of latitude; along it a
+// texel's sector changes only where the circle crosses a sector border (an
+// arc of a great circle, src/hemisphere/sector_borders.rs) and its horizon
+// only where it crosses n's horizon. Those crossings, solved in closed form
+// and settled on the texels either side, cut the row into runs of texels
+// with one sector and one side of the horizon. A run's sum is linear in n:
+// Σ L dω (n·l) = dω (n_y cos θ ΣL + sin θ (n_x ΣL sin φ − n_z ΣL cos φ)),
+// read from the row's prefix sums (env_tables.glsl, `rows`) as two
+// differences. The run's sector is its middle texel's. So a normal costs
+// its rows times their crossings, not the texels near its borders.
 //
-// Blocks are classified with the sector table (sector_cells.glsl): a fine
-// block exactly, against the candidate cones its centre's cell lists; a
-// coarse one by the cell's margin bound. A refined fine block's texels
-// compare only those candidates, not all K: llvmpipe runs both sides of a
-// branch, so a per-texel fallback to every cone cost every texel the loop.
-#include "irradiance_integrate.glsl"
+// One workgroup per normal; each lane takes every SECTOR_GROUP-th row.
+#include "common.glsl"
+#include "env_tables.glsl"
 #include "frame.glsl"
 
-#define CONES_BINDING 3
+layout(std430, set = 0, binding = 0) readonly buffer Angles { vec4 angles[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Rows { float rows[]; };
+#define CONES_BINDING 2
 #include "cones.glsl"
-#define SECTOR_CELLS_BINDING 4
+#define SECTOR_CELLS_BINDING 3
 #include "sector_cells.glsl"
+// The borders in the local frame (`SectorBorderTable` in
+// src/passes/tables.rs): plane xyz, w: half-length; mid xyz.
+struct Border {
+    vec4 plane;
+    vec4 mid;
+};
+layout(std430, set = 0, binding = 4) readonly buffer Borders { Border borders[]; };
+
+layout(push_constant) uniform Push {
+    uvec4 env;   // width, height
+    uvec4 map;   // width, height (one tile), -, count of probe normals
+    uvec4 set;   // cones K, sectors N, borders
+} pc;
 
 // Lanes per normal. The includers take this local size; the Rust side
 // reads it back from the SPIR-V.
 #define SECTOR_GROUP 32u
 layout(local_size_x = SECTOR_GROUP) in;
 
-// Queues of blocks to refine, as x | y << 16 (the later phases then need no
-// integer division by the table width, which SIMD units do lane by lane).
-// Each round visits at most as many blocks as its queue holds. (One
-// segment per lane instead of the shared counters' atomics was tried: 10 %
-// slower on llvmpipe.) A fine block's entry also carries its candidate
-// cones; one whose cell lists more than MAX_CANDIDATES, or whose cap is
-// wider than the lists' reach (maps under 512×256), goes to the wide queue,
-// whose texels compare all K cones.
-const uint COARSE_QUEUE = 512u;
-const uint FINE_QUEUE = 512u;
-shared uint coarse_queue[COARSE_QUEUE];
-shared uvec2 fine_queue[FINE_QUEUE];
-shared uint wide_queue[FINE_QUEUE];
-shared uint coarse_queued;
-shared uint fine_queued;
-shared uint wide_queued;
-// Per sector and lane: each lane adds only to its own slots. With the
-// queues 2 + 4 + 2 + 9 KiB, or 12 for the sums where a driver pads vec3 to
-// 16 bytes: within the 32 KiB of lavapipe and of desktop GPUs, above the 16
-// KiB Vulkan guarantees. (Plain float slots measured slower on llvmpipe.)
+// A row's breakpoints, sorted, as 16-bit texel indices two to a word: at
+// most two per border and two for the horizon.
+const uint MAX_BREAKS = 2u * MAX_SECTOR_BORDERS + 2u;
+const uint BREAK_WORDS = (MAX_BREAKS + 1u) / 2u;
+shared uint breaks[SECTOR_GROUP * BREAK_WORDS];
+// Per sector and lane: each lane adds only to its own slots. (Plain float
+// slots measured slower on llvmpipe; a per-invocation array of sums lost
+// energy on Mesa 22.3.)
 shared vec3 partial[MAX_SECTORS * SECTOR_GROUP];
 // The cone axes in world space for this workgroup's frame, sector in w (as
 // bits): texels are world directions.
 shared vec4 world_cones[MAX_CONES];
+// Per border in world space: (plane, 1/ρ), (mid, cos of the reach),
+// (sin ψ, cos ψ), (lowest and highest y the reach covers): see `cut_row`.
+shared vec4 world_borders[MAX_SECTOR_BORDERS * 4u];
 
-const uint MAX_CANDIDATES = 4u;
-// Sine of the widest cap the candidate lists serve.
-const float REACH_SINE = sin(float(SECTOR_CANDIDATE_REACH_MRAD) * 1e-3);
+// Arcs are extended by this many texel widths (at the equator) past their
+// ends: a row that passes a Voronoi vertex between two texel centres
+// changes cells by the bisector of the texels' own nearest cones, which
+// can meet the row just past the end of their edge.
+const float BORDER_REACH_TEXELS = 4.0;
 
 vec3 cone_axis(uint j) { return world_cones[j].xyz; }
-// The four cone indices of a candidate list (sector_cells.glsl, z).
-uvec4 candidate_cones(uint packed) { return (uvec4(packed) >> uvec4(0u, 8u, 16u, 24u)) & 0xffu; }
 uint cone_sector(uint j) { return floatBitsToUint(world_cones[j].w); }
 
-// The nearest cone to a world direction (first of equals, as the f64 rule).
-uint nearest_cone(vec3 l) {
-    uint best = 0u;
-    float best_dot = -2.0;
-    for (uint j = 0u; j < MAX_CONES; ++j) {
-        if (j < pc.set.x) {
-            float d = dot(cone_axis(j), l);
-            if (d > best_dot) { best_dot = d; best = j; }
+// The sector of a world direction above the horizon: that of the nearest of
+// its table cell's candidates (the first of equals).
+uint texel_sector(vec3 n, vec3 t, vec3 b, vec3 l) {
+    uvec4 cell = sector_cell(vec3(dot(t, l), dot(b, l), dot(n, l)));
+    uint best = cell.x & 0xffu;
+    float top = dot(cone_axis(best), l);
+    for (uint k = 1u; k < cell.z; ++k) {
+        uint j = ((k < 4u ? cell.x : cell.y) >> (8u * (k & 3u))) & 0xffu;
+        float d = dot(cone_axis(j), l);
+        best = d > top ? j : best;
+        top = max(top, d);
+    }
+    return cone_sector(best);
+}
+
+vec3 texel_dir(vec4 row, uint x) {
+    return angle_dir(row, angles[pc.env.y + x].xy);
+}
+
+uint break_at(uint lane, uint i) {
+    uint word = breaks[lane * BREAK_WORDS + (i >> 1u)];
+    return (i & 1u) == 0u ? (word & 0xffffu) : (word >> 16u);
+}
+
+void set_break(uint lane, uint i, uint x) {
+    uint at = lane * BREAK_WORDS + (i >> 1u);
+    uint word = breaks[at];
+    breaks[at] = (i & 1u) == 0u ? ((word & 0xffff0000u) | x) : ((word & 0xffffu) | (x << 16u));
+}
+
+// Inserts texel index x into the lane's sorted breakpoints.
+void insert_break(uint lane, inout uint count, uint x) {
+    uint i = count;
+    while (i > 0u && break_at(lane, i - 1u) > x) {
+        set_break(lane, i, break_at(lane, i - 1u));
+        --i;
+    }
+    set_break(lane, i, x);
+    ++count;
+}
+
+// Where plane u (through the origin) cuts the row between texels: the
+// first texel whose centre lies past φ, unless the texels either side of
+// that boundary (u·l) lie on one side: then the closed form rounded past a
+// texel centre, and the boundary moves one texel towards the nearer
+// centre. The texels decide, as the per-texel rule would. Returns 0 for
+// none (the row's own ends are breakpoints already). Selects, not
+// branches (llvmpipe runs both sides of a branch), and no integer division.
+bool above(vec3 u, vec4 row, int x) {
+    int w = int(pc.env.x);
+    x = x < 0 ? x + w : (x >= w ? x - w : x);
+    return dot(u, texel_dir(row, uint(x))) > 0.0;
+}
+
+uint settle(vec3 u, vec4 row, float phi) {
+    int w = int(pc.env.x);
+    float at = (phi / (2.0 * PI) + 0.5) * float(w) - 0.5;
+    int x = int(floor(at)) + 1;
+    bool same = above(u, row, x - 1) == above(u, row, x);
+    x += same ? (fract(at) < 0.5 ? -1 : 1) : 0;
+    x = x < 0 ? x + w : (x >= w ? x - w : x);
+    return uint(x);
+}
+
+// The row's crossings of plane u, given sin ψ and cos ψ of its (u_x, −u_z)
+// part and 1/ρ of its length: on the row, u·l = sin θ ρ cos(φ − ψ) +
+// u_y cos θ. Border crossings count only within the arc's reach (cos_reach
+// against mid) and above −reach of the horizon; the horizon's own
+// (cos_reach ≤ −1) always count.
+void cut_row(vec3 n, vec4 row, vec4 plane, vec4 mid, vec2 trig, float reach, uint lane, inout uint count) {
+    float r = -plane.y * row.x * plane.w / max(row.y, 1e-30);
+    if (!(abs(r) < 1.0)) return;
+    float s = sqrt(1.0 - r * r);
+    for (int k = 0; k < 2; ++k) {
+        float side = k == 0 ? 1.0 : -1.0;
+        // φ = ψ ± acos r, its sine and cosine by the angle sum.
+        float sin_phi = trig.x * r + side * trig.y * s;
+        float cos_phi = trig.y * r - side * trig.x * s;
+        vec3 at = vec3(row.y * sin_phi, row.x, -row.y * cos_phi);
+        if (mid.w <= -1.0 || (dot(at, mid.xyz) >= mid.w && dot(at, n) >= -reach)) {
+            uint x = settle(plane.xyz, row, atan(sin_phi, cos_phi));
+            if (x != 0u) insert_break(lane, count, x);
         }
     }
-    return best;
 }
 
-void add(uint sector, uint lane, vec3 v) {
-    partial[sector * SECTOR_GROUP + lane] += v;
+// A row's prefix sums at one texel boundary (env_tables.glsl): Σ L dω,
+// Σ L dω sin φ, Σ L dω cos φ, each as high and low parts.
+struct Prefix {
+    vec3 h1, hs, hc, l1, ls, lc;
+};
+
+vec3 row_vec3(uint at) { return vec3(rows[at], rows[at + 1u], rows[at + 2u]); }
+
+Prefix prefix_at(uint y, uint x) {
+    uint at = (y * (pc.env.x + 1u) + x) * ROW_ENTRY;
+    return Prefix(row_vec3(at), row_vec3(at + 3u), row_vec3(at + 6u), row_vec3(at + 9u), row_vec3(at + 12u),
+                  row_vec3(at + 15u));
 }
 
-// The signed sine distance from c to the plane between cone axes p and q
-// (positive on p's side), or 4 (beyond any sine) for cones of one sector.
-float border_gap(vec3 c, vec3 p, vec3 q, bool same) {
-    vec3 u = p - q;
-    return same ? 4.0 : dot(c, u) * inversesqrt(max(dot(u, u), 1e-30));
+// Σ L dω (n·l) over the texels between two boundaries of one row.
+vec3 run_sum(vec3 n, vec4 row, Prefix a, Prefix b) {
+    vec3 d1 = (b.h1 - a.h1) + (b.l1 - a.l1);
+    vec3 ds = (b.hs - a.hs) + (b.ls - a.ls);
+    vec3 dc = (b.hc - a.hc) + (b.lc - a.lc);
+    return n.y * row.x * d1 + row.y * (n.x * ds - n.z * dc);
 }
 
-// The sector that holds the whole cap (local unit axis c, sine of radius
-// sr) with candidates `packed` (all that can be nearest in it), or -1: the
-// margin g_s of design.md §3 over the candidates only, exact where the
-// table's cell bound is not (a cap's nearest cone is among them, so some
-// candidate of s nearer than every candidate outside s across the cap
-// puts the cap in s).
-int candidate_sector(vec3 c, float sr, uint packed) {
-    uvec4 j = candidate_cones(packed);
-    uint j0 = j.x, j1 = j.y, j2 = j.z, j3 = j.w;
-    vec3 a0 = cones[j0].axis.xyz, a1 = cones[j1].axis.xyz, a2 = cones[j2].axis.xyz, a3 = cones[j3].axis.xyz;
-    uint s0 = cones[j0].sector.x, s1 = cones[j1].sector.x, s2 = cones[j2].sector.x, s3 = cones[j3].sector.x;
-    float g01 = border_gap(c, a0, a1, s0 == s1), g02 = border_gap(c, a0, a2, s0 == s2);
-    float g03 = border_gap(c, a0, a3, s0 == s3), g12 = border_gap(c, a1, a2, s1 == s2);
-    float g13 = border_gap(c, a1, a3, s1 == s3), g23 = border_gap(c, a2, a3, s2 == s3);
-    // Reversed pairs: the other side of the same plane (4 stays 4).
-    float g10 = g01 >= 4.0 ? 4.0 : -g01, g20 = g02 >= 4.0 ? 4.0 : -g02, g30 = g03 >= 4.0 ? 4.0 : -g03;
-    float g21 = g12 >= 4.0 ? 4.0 : -g12, g31 = g13 >= 4.0 ? 4.0 : -g13, g32 = g23 >= 4.0 ? 4.0 : -g23;
-    float need = sr + 1e-5;
-    if (min(g01, min(g02, g03)) >= need) return int(s0);
-    if (min(g10, min(g12, g13)) >= need) return int(s1);
-    if (min(g20, min(g21, g23)) >= need) return int(s2);
-    if (min(g30, min(g31, g32)) >= need) return int(s3);
-    return -1;
-}
-
-// Adds block `index` of the table whole (wholly above the horizon and its
-// cap inside one sector), skips it (wholly below), or returns true to
-// refine it, with the candidate cones of the cell of its centre: (bytes,
-// count), count above MAX_CANDIDATES where the list does not serve this
-// cap. A cap the list serves is tested exactly against the candidates;
-// a wider one (coarse blocks) against the cell's margin bound. The sector
-// is asked only of blocks above the horizon (the table's domain); the
-// candidates also serve a centre below it, whose cell is its mirror's,
-// nearer to every texel above.
-bool visit_block(vec3 n, vec3 t, vec3 b, uint index, uint lane, out uvec2 candidates) {
-    // The sums and the candidates' cones are read only where needed (no
-    // gain measured on llvmpipe; a GPU skips the loads of idle lanes).
-    vec4 cap = blocks[index].cone;
-    int s = side(n, cap);
-    vec3 local = vec3(dot(t, cap.xyz), dot(b, cap.xyz), dot(n, cap.xyz));
-    uvec4 cell = sector_cell(local);
-    bool serves = cap.w <= REACH_SINE && cell.w <= MAX_CANDIDATES;
-    bool bound = uintBitsToFloat(cell.y) >= cap.w + 1e-5;
-    int exact = -1;
-    if (s > 0 && serves && !bound) {
-        exact = candidate_sector(local, cap.w, cell.z);
+void integrate_row(vec3 n, vec3 t, vec3 b, uint y, uint lane) {
+    vec4 row = angles[y];
+    // Wholly below the horizon: n·l ≤ n_y cos θ + sin θ |(n_x, n_z)|.
+    if (n.y * row.x + row.y * length(n.xz) <= 0.0) return;
+    uint w = pc.env.x;
+    float reach = BORDER_REACH_TEXELS * (2.0 * PI) / float(w);
+    uint count = 0u;
+    // The horizon: plane n, no ends.
+    float rho = length(n.xz);
+    if (rho > 1e-20) {
+        vec2 trig = vec2(n.x, -n.z) / rho;
+        cut_row(n, row, vec4(n, 1.0 / rho), vec4(0.0, 0.0, 0.0, -2.0), trig, reach, lane, count);
     }
-    bool whole = s > 0 && (exact >= 0 || bound);
-    if (whole) {
-        add(exact >= 0 ? uint(exact) : cell.x, lane, block_sum(n, blocks[index]));
+    // The borders whose arcs reach this row's latitude, as bits, then
+    // just those: on llvmpipe a branch costs both sides, so skipping the
+    // others inside one loop would cost as much as cutting them.
+    uvec3 bits = uvec3(0u);
+    for (uint k = 0u; k < pc.set.z; ++k) {
+        vec4 range = world_borders[4u * k + 3u];
+        uint bit = row.x >= range.x && row.x <= range.y ? 1u << (k & 31u) : 0u;
+        bits |= uvec3(k >> 5u == 0u, k >> 5u == 1u, k >> 5u == 2u) * bit;
     }
-    candidates = uvec2(cell.z, serves ? cell.w : MAX_CANDIDATES + 1u);
-    return s == 0 || (s > 0 && !whole);
-}
-
-vec3 texel_dir(uint x, uint y) {
-    return angle_dir(angles[y], angles[pc.env.y + x].xy);
-}
-
-// L dω max(n·l, 0) of a texel, 0 outside the map.
-vec3 texel_term(vec3 n, vec3 l, uint x, uint y) {
-    uint w = pc.env.x, h = pc.env.y;
-    float c = dot(n, l);
-    return (x < w && y < h && c > 0.0) ? weighted[min(y, h - 1u) * w + min(x, w - 1u)].rgb * c : vec3(0.0);
-}
-
-// The texels of a fine block whose candidates are `packed`: one lane walks
-// all FINE² of them with the candidates' axes in registers, keeps a sum per
-// candidate and adds each to its sector once. The block's four column
-// angles are read once (FINE is 4: src/passes/env_tables.rs asserts it).
-void visit_fine_texels(vec3 n, uvec2 entry, uint lane) {
-    uvec2 origin = uvec2(entry.x & 0xffffu, entry.x >> 16) * FINE;
-    uvec4 c = candidate_cones(entry.y);
-    uint c0 = c.x, c1 = c.y, c2 = c.z, c3 = c.w;
-    vec3 a0 = cone_axis(c0), a1 = cone_axis(c1), a2 = cone_axis(c2), a3 = cone_axis(c3);
-    vec3 s0 = vec3(0.0), s1 = vec3(0.0), s2 = vec3(0.0), s3 = vec3(0.0);
-    uint w = pc.env.x, h = pc.env.y;
-    vec2 col0 = angles[h + min(origin.x, w - 1u)].xy;
-    vec2 col1 = angles[h + min(origin.x + 1u, w - 1u)].xy;
-    vec2 col2 = angles[h + min(origin.x + 2u, w - 1u)].xy;
-    vec2 col3 = angles[h + min(origin.x + 3u, w - 1u)].xy;
-    for (uint i = 0u; i < FINE * FINE; ++i) {
-        uint tx = i % FINE, x = origin.x + tx, y = origin.y + i / FINE;
-        vec4 row = angles[min(y, h - 1u)];
-        vec2 col = tx == 0u ? col0 : tx == 1u ? col1 : tx == 2u ? col2 : col3;
-        vec3 l = angle_dir(row, col);
-        vec3 v = texel_term(n, l, x, y);
-        // The nearest candidate, the first of equals (a duplicate never wins).
-        float d0 = dot(a0, l), d1 = dot(a1, l), d2 = dot(a2, l), d3 = dot(a3, l);
-        float best = max(max(d0, d1), max(d2, d3));
-        bool w0 = d0 == best, w1 = !w0 && d1 == best, w2 = !w0 && !w1 && d2 == best;
-        bool w3 = !w0 && !w1 && !w2;
-        s0 += w0 ? v : vec3(0.0);
-        s1 += w1 ? v : vec3(0.0);
-        s2 += w2 ? v : vec3(0.0);
-        s3 += w3 ? v : vec3(0.0);
+    for (uint word = 0u; word < 3u; ++word) {
+        uint left = bits[word];
+        while (left != 0u) {
+            uint k = 32u * word + uint(findLSB(left));
+            left &= left - 1u;
+            cut_row(n, row, world_borders[4u * k], world_borders[4u * k + 1u], world_borders[4u * k + 2u].xy, reach,
+                    lane, count);
+        }
     }
-    add(cone_sector(c0), lane, s0);
-    add(cone_sector(c1), lane, s1);
-    add(cone_sector(c2), lane, s2);
-    add(cone_sector(c3), lane, s3);
+    // Each run's end is the next one's start: one prefix read per breakpoint
+    // (texel boundary 0 holds zeros).
+    uint a = 0u;
+    Prefix start = Prefix(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
+    for (uint i = 0u; i <= count; ++i) {
+        uint e = i < count ? break_at(lane, i) : w;
+        Prefix end = prefix_at(y, e);
+        vec3 l = texel_dir(row, (a + e - 1u) / 2u);
+        if (e > a && dot(n, l) > 0.0) {
+            partial[texel_sector(n, t, b, l) * SECTOR_GROUP + lane] += run_sum(n, row, start, end);
+        }
+        a = e;
+        start = end;
+    }
 }
 
-// Texel `i` of the wide queue's blocks, against every cone.
-void visit_wide_texel(vec3 n, uint i, uint lane) {
-    uint f = wide_queue[i / (FINE * FINE)], q = i % (FINE * FINE);
-    uvec2 xy = uvec2(f & 0xffffu, f >> 16) * FINE + uvec2(q % FINE, q / FINE);
-    vec3 l = texel_dir(min(xy.x, pc.env.x - 1u), min(xy.y, pc.env.y - 1u));
-    add(cone_sector(nearest_cone(l)), lane, texel_term(n, l, xy.x, xy.y));
+// Border k of the table in world space, with what `cut_row` needs of it.
+void place_border(uint k, vec3 n, vec3 t, vec3 b, float reach) {
+    Border src = borders[k];
+    vec3 u = normalize(t * src.plane.x + b * src.plane.y + n * src.plane.z);
+    vec3 m = normalize(t * src.mid.x + b * src.mid.y + n * src.mid.z);
+    float half_len = src.plane.w + reach;
+    float rho = max(length(u.xz), 1e-20);
+    // The y-range of the extended arc: its ends, and the circle's highest
+    // and lowest points where the arc reaches them.
+    vec3 e = cross(u, m);
+    float h = min(half_len, PI);
+    float y0 = m.y * cos(h) - e.y * sin(h), y1 = m.y * cos(h) + e.y * sin(h);
+    float top = length(vec2(m.y, e.y));
+    float s_top = atan(e.y, m.y);
+    float lo = min(y0, y1), hi = max(y0, y1);
+    if (abs(s_top) <= h) hi = top;
+    if (PI - abs(s_top) <= h) lo = -top;
+    world_borders[4u * k] = vec4(u, 1.0 / rho);
+    world_borders[4u * k + 1u] = vec4(m, half_len >= PI ? -2.0 : cos(half_len));
+    world_borders[4u * k + 2u] = vec4(u.x / rho, -u.z / rho, 0.0, 0.0);
+    // Widened against the rounding of the rows' cos θ.
+    world_borders[4u * k + 3u] = vec4(lo - 1e-4, hi + 1e-4, 0.0, 0.0);
 }
 
 // Every lane of the workgroup calls this with the same n; afterwards
-// `sector_total` reads the sums. Loops whose bounds come from shared
-// counters are the same for every lane (read after a barrier), so the
-// barriers inside them are reached by all.
+// `sector_total` reads the sums.
 void integrate_sectors(vec3 n, uint lane) {
-    uint cxs = pc.env.z, cys = pc.env.w, fxs = pc.map.z;
-    uint fys = (pc.env.y + FINE - 1u) / FINE;
-    uint fine_base = cxs * cys;
-    const uint R = COARSE / FINE;
     for (uint s = 0u; s < MAX_SECTORS; ++s) {
         partial[s * SECTOR_GROUP + lane] = vec3(0.0);
     }
@@ -218,48 +260,15 @@ void integrate_sectors(vec3 n, uint lane) {
         vec3 a = cones[lane].axis.xyz;
         world_cones[lane] = vec4(t * a.x + b * a.y + n * a.z, uintBitsToFloat(cones[lane].sector.x));
     }
-    if (lane == 0u) { coarse_queued = 0u; fine_queued = 0u; wide_queued = 0u; }
-    barrier();
-    uvec2 k;
-    for (uint base = 0u; base < fine_base; base += COARSE_QUEUE) {
-        for (uint i = lane; i < COARSE_QUEUE; i += SECTOR_GROUP) {
-            uint c = base + i;
-            if (c < fine_base && visit_block(n, t, b, c, lane, k)) {
-                coarse_queue[atomicAdd(coarse_queued, 1u)] = (c % cxs) | ((c / cxs) << 16);
-            }
-        }
-        barrier();
-        uint items = coarse_queued * R * R;
-        for (uint first = 0u; first < items; first += FINE_QUEUE) {
-            for (uint i = lane; i < FINE_QUEUE; i += SECTOR_GROUP) {
-                uint item = first + i;
-                if (item < items) {
-                    uint c = coarse_queue[item / (R * R)], q = item % (R * R);
-                    uvec2 f = uvec2(c & 0xffffu, c >> 16) * R + uvec2(q % R, q / R);
-                    if (f.x < fxs && f.y < fys && visit_block(n, t, b, fine_base + f.y * fxs + f.x, lane, k)) {
-                        uint at = f.x | (f.y << 16);
-                        if (k.y > MAX_CANDIDATES) {
-                            wide_queue[atomicAdd(wide_queued, 1u)] = at;
-                        } else {
-                            fine_queue[atomicAdd(fine_queued, 1u)] = uvec2(at, k.x);
-                        }
-                    }
-                }
-            }
-            barrier();
-            for (uint i = lane; i < fine_queued; i += SECTOR_GROUP) {
-                visit_fine_texels(n, fine_queue[i], lane);
-            }
-            for (uint i = lane; i < wide_queued * FINE * FINE; i += SECTOR_GROUP) {
-                visit_wide_texel(n, i, lane);
-            }
-            barrier();
-            if (lane == 0u) { fine_queued = 0u; wide_queued = 0u; }
-            barrier();
-        }
-        if (lane == 0u) coarse_queued = 0u;
-        barrier();
+    float reach = BORDER_REACH_TEXELS * (2.0 * PI) / float(pc.env.x);
+    for (uint k = lane; k < MAX_SECTOR_BORDERS; k += SECTOR_GROUP) {
+        if (k < pc.set.z) place_border(k, n, t, b, reach);
     }
+    barrier();
+    for (uint y = lane; y < pc.env.y; y += SECTOR_GROUP) {
+        integrate_row(n, t, b, y, lane);
+    }
+    barrier();
 }
 
 // E_s after `integrate_sectors` (any lane may read any sector).

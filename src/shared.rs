@@ -10,6 +10,11 @@
 pub const MAX_CONES: u32 = 24;
 /// Most sectors N (one cone each at most).
 pub const MAX_SECTORS: u32 = 24;
+/// Most borders between sectors (`hemisphere::sector_borders`): a
+/// spherical Voronoi diagram of MAX_CONES sites has at most 3K − 6 edges.
+pub const MAX_SECTOR_BORDERS: u32 = 3 * MAX_CONES - 6;
+// sectors.glsl keeps one bit per border in a uvec3.
+const _: () = assert!(MAX_SECTOR_BORDERS <= 96);
 /// Most lights extracted and traced (`--max-lights`): the light table's size.
 pub const MAX_LIGHTS: u32 = 8;
 /// Marching steps per cone: loops run to constant bounds.
@@ -17,11 +22,12 @@ pub const MAX_STEPS: u32 = 4096;
 /// Block sides (texels) of the environment's two-level acceleration table.
 pub const ENV_COARSE_BLOCK: u32 = 16;
 pub const ENV_FINE_BLOCK: u32 = 4;
+/// Floats per entry of the environment's row prefix sums (`env_tables.glsl`):
+/// Σ L dω, Σ L dω sin φ and Σ L dω cos φ per channel, high then low parts.
+pub const ENV_ROW_ENTRY: u32 = 18;
 /// Cells per side of the sector lookup table (`hemisphere::sector_cells`):
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
-/// `hemisphere::sector_cells::CANDIDATE_REACH` in milliradians (2.9°).
-pub const SECTOR_CANDIDATE_REACH_MRAD: u32 = 50;
 
 /// The level whose cells the light cones' empty-space jump tests
 /// (`cone_trace.glsl`): the coarsest that keeps a single occupied voxel
@@ -60,12 +66,13 @@ pub const VIEW_LIGHTS: u32 = 4;
 pub const DEFINES: &[(&str, u32)] = &[
     ("MAX_CONES", MAX_CONES),
     ("MAX_SECTORS", MAX_SECTORS),
+    ("MAX_SECTOR_BORDERS", MAX_SECTOR_BORDERS),
     ("MAX_LIGHTS", MAX_LIGHTS),
     ("MAX_STEPS", MAX_STEPS),
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),
+    ("ROW_ENTRY", ENV_ROW_ENTRY),
     ("SECTOR_CELLS", SECTOR_CELLS),
-    ("SECTOR_CANDIDATE_REACH_MRAD", SECTOR_CANDIDATE_REACH_MRAD),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("EMPTY_LEVEL", EMPTY_LEVEL),
     ("OCCUPIED_LEVEL", OCCUPIED_LEVEL),

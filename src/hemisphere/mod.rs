@@ -5,10 +5,12 @@
 pub mod cones;
 pub mod frame;
 pub mod reference;
+pub mod sector_borders;
 pub mod sector_cells;
 mod spread;
 
 pub use cones::{nearest_cone, ConeSet, SectorLayout};
 pub use frame::{tangent_frame, Frame, FRAME_EPS};
+pub use sector_borders::{sector_borders, SectorBorder};
 pub use sector_cells::SectorCells;
 pub use spread::spread_normals;

@@ -1,52 +1,35 @@
-//! Which sector a local direction lies in, answered by one table lookup for
-//! most directions: the upper hemisphere cut into `SECTOR_CELLS`² cells of
-//! an octahedral map, each holding the sector that owns the whole cell, a
-//! lower bound of how far inside it the cell lies, and the few cones that
-//! can be nearest anywhere within `CANDIDATE_REACH` of the cell. The sector
-//! prefilter (`sectors.glsl`, `sector_cells.glsl`) adds env blocks whole
-//! with the first two; a block too near a sector border is refined, and its
-//! texels compare only the candidates of its centre's cell, so the
-//! prefilter's sums do not change.
+//! The nearest cone of a local direction in a few dot products: the upper
+//! hemisphere cut into `SECTOR_CELLS`² cells of an octahedral map, each
+//! listing the cones that can be nearest anywhere in it. The sector
+//! prefilter (`sectors.glsl`, `sector_cells.glsl`) classifies a run of
+//! texels by its middle texel against its cell's list, not all K cones.
 //!
-//! The margin: for sector s, g_s(p) = max over cones j ∈ s of min over
-//! cones k ∉ s of p·u_jk, with u_jk the unit normal of the bisector plane
-//! between a_j and a_k. g_s(p) > 0 means some cone of s is nearer to p than
-//! every cone outside s, so p's nearest cone is in s; a cap of directions
-//! around p with sine radius w ≤ g_s(p) lies wholly on the near side of all
-//! those planes. Each p·u is 1-Lipschitz in the angle, so g_s is too: over a
-//! cell of angular radius δ around its centre c, g_s ≥ g_s(c) − δ, the bound
-//! a cell stores.
-//!
-//! The candidates: cone j can be nearest nowhere in a disk of angular
-//! radius ρ around c when some cone i is nearer everywhere in it, which
-//! holds when (a_i − a_j)·c ≥ |a_i − a_j| sin ρ (the plane between them
-//! passes farther than ρ from c). The cell keeps every cone no other cone
-//! rules out so, for ρ = the cell's radius + `CANDIDATE_REACH`: a cap of
-//! that radius centred anywhere in the cell has its nearest cones among
-//! them.
+//! Cone j can be nearest nowhere in a disk of angular radius ρ around c
+//! when some cone i is nearer everywhere in it, which holds when
+//! (a_i − a_j)·c ≥ |a_i − a_j| sin ρ (the plane between them passes farther
+//! than ρ from c). A cell keeps every cone no other cone rules out so, for
+//! ρ = the cell's radius + `CANDIDATE_REACH`. Away from Voronoi vertices
+//! that is one or two cones; the most, 8, is at the zenith of K = 24,
+//! where its first ring of 8 meets.
 
-use super::cones::{ConeSet, SectorLayout};
+use super::cones::ConeSet;
 use glam::DVec3;
 
 /// Cells per side (`src/shared.rs`).
 pub const SECTOR_CELLS: u32 = crate::shared::SECTOR_CELLS;
 
-/// A cell's sector when no sector owns the whole cell.
-pub const NO_SECTOR: u32 = u32::MAX;
+/// Slack (radians) past a cell's edge that its list also covers: the
+/// shader finds the cell of an f32 direction, which may round over the
+/// edge.
+pub const CANDIDATE_REACH: f64 = 1e-3;
 
-/// The cap radius (radians) the candidate lists serve: the fine blocks of a
-/// 512×256 map reach 1.6° from their centre (less on larger maps); wider
-/// caps, or cells with more candidates, take the shader's slow path.
-pub const CANDIDATE_REACH: f64 = crate::shared::SECTOR_CANDIDATE_REACH_MRAD as f64 * 1e-3;
-
-/// Candidates a cell lists (`MAX_CANDIDATES` in sectors.glsl): four bytes.
-pub const MAX_CANDIDATES: usize = 4;
+/// Candidates a cell lists (sector_cells.glsl): eight bytes in two words.
+pub const MAX_CANDIDATES: usize = 8;
 
 /// The table as the shader reads it, per cell and row-major over the map's
-/// (s, t) square: sector or `NO_SECTOR`, margin as f32 bits, the candidate
-/// cones as bytes (nearest to the centre first, that one again in unused
-/// bytes), and how many candidates there are (above `MAX_CANDIDATES`: the
-/// list is not usable).
+/// (s, t) square: the candidate cones as bytes in two words (nearest to the
+/// centre first, that one again in unused bytes), how many there are, and
+/// a zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SectorCells {
     pub cells: Vec<[u32; 4]>,
@@ -69,29 +52,6 @@ fn direction_at(s: f64, t: f64) -> DVec3 {
     DVec3::new(u, v, 1.0 - s.abs().max(t.abs())).normalize()
 }
 
-/// Per cone j: its sector and the unit bisector normals u_jk towards every
-/// cone k of another sector (tabulated once per layout, not per cell).
-fn bisectors(cones: &ConeSet, layout: &SectorLayout) -> Vec<(usize, Vec<DVec3>)> {
-    let of = &layout.sector_of_cone;
-    (0..of.len())
-        .map(|j| {
-            let others = (0..of.len()).filter(|&k| of[k] != of[j]);
-            (of[j] as usize, others.map(|k| (cones.axes[j] - cones.axes[k]).normalize()).collect())
-        })
-        .collect()
-}
-
-/// g_s(p) for every sector (the module docs); +∞ when one sector holds
-/// every cone.
-fn margins(sectors: usize, bisectors: &[(usize, Vec<DVec3>)], p: DVec3) -> Vec<f64> {
-    let mut best = vec![f64::NEG_INFINITY; sectors];
-    for (s, normals) in bisectors {
-        let nearest_other = normals.iter().map(|u| p.dot(*u)).fold(f64::INFINITY, f64::min);
-        best[*s] = best[*s].max(nearest_other);
-    }
-    best
-}
-
 /// The cones that can be nearest somewhere within `radius` of `centre`
 /// (module docs), nearest to the centre first.
 fn candidates(axes: &[DVec3], centre: DVec3, radius: f64) -> Vec<usize> {
@@ -107,13 +67,15 @@ fn candidates(axes: &[DVec3], centre: DVec3, radius: f64) -> Vec<usize> {
     list
 }
 
-/// The candidate list's two table words: bytes, and the count.
-fn pack(list: &[usize]) -> [u32; 2] {
+/// The candidate list's three table words: bytes (two words), the count.
+fn pack(list: &[usize]) -> [u32; 3] {
+    assert!(list.len() <= MAX_CANDIDATES, "{} candidate cones in one cell", list.len());
     let mut bytes = [list[0] as u32; MAX_CANDIDATES];
     for (slot, &j) in bytes.iter_mut().zip(list) {
         *slot = j as u32;
     }
-    [bytes.iter().enumerate().fold(0, |word, (k, &j)| word | j << (8 * k)), list.len() as u32]
+    let word = |half: &[u32]| half.iter().enumerate().fold(0, |word, (k, &j)| word | j << (8 * k));
+    [word(&bytes[..4]), word(&bytes[4..]), list.len() as u32]
 }
 
 /// Samples per cell side for the cell's angular radius.
@@ -158,50 +120,27 @@ fn cell_geometry() -> &'static [(DVec3, f64)] {
 }
 
 impl SectorCells {
-    pub fn new(cones: &ConeSet, layout: &SectorLayout) -> SectorCells {
-        let bisectors = bisectors(cones, layout);
+    /// The table for `cones` (the layout does not enter: a cell lists
+    /// cones, the shader maps them to sectors).
+    pub fn new(cones: &ConeSet) -> SectorCells {
         // Cone indices are bytes in the table.
         assert!(cones.len() <= 256);
         let cells = cell_geometry()
             .iter()
             .map(|&(centre, radius)| {
-                let g = margins(layout.sectors, &bisectors, centre);
-                let (sector, best) =
-                    g.iter().enumerate().fold((0, f64::NEG_INFINITY), |a, (s, &m)| if m > a.1 { (s, m) } else { a });
-                // Margins above 2 say nothing more (a sine is at most 1 and the
-                // blocks wider than a hemisphere carry 2).
-                let margin = (best - radius).min(4.0);
-                // A little past the reach: the shader finds the cell of an f32
-                // centre, which may round over the cell's edge.
-                let [packed, count] = pack(&candidates(&cones.axes, centre, radius + CANDIDATE_REACH + 1e-5));
-                if margin > 0.0 {
-                    [sector as u32, (margin as f32).to_bits(), packed, count]
-                } else {
-                    [NO_SECTOR, (-1.0f32).to_bits(), packed, count]
-                }
+                let [low, high, count] = pack(&candidates(&cones.axes, centre, radius + CANDIDATE_REACH));
+                [low, high, count, 0]
             })
             .collect();
         SectorCells { cells }
     }
 
-    /// The cell's sector and margin for a local direction, as the shader
-    /// looks it up.
-    pub fn lookup(&self, local: DVec3) -> (Option<u32>, f32) {
-        let [sector, margin, ..] = self.cell(local);
-        ((sector != NO_SECTOR).then_some(sector), f32::from_bits(margin))
-    }
-
-    /// The cell's candidate cones for a local direction, or None where the
-    /// cell lists more than `MAX_CANDIDATES`.
-    pub fn candidates(&self, local: DVec3) -> Option<Vec<u32>> {
-        let [_, _, packed, count] = self.cell(local);
-        let count = count as usize;
-        (count <= MAX_CANDIDATES).then(|| (0..count).map(|k| (packed >> (8 * k)) & 0xff).collect())
-    }
-
-    fn cell(&self, local: DVec3) -> [u32; 4] {
+    /// The cell's candidate cones for a local direction, as the shader
+    /// looks them up.
+    pub fn candidates(&self, local: DVec3) -> Vec<u32> {
         let (i, j) = cell_of(local);
-        self.cells[(j * SECTOR_CELLS + i) as usize]
+        let [low, high, count, _] = self.cells[(j * SECTOR_CELLS + i) as usize];
+        (0..count as usize).map(|k| (if k < 4 { low } else { high }).wrapping_shr(8 * (k % 4) as u32) & 0xff).collect()
     }
 }
 
@@ -222,32 +161,6 @@ mod tests {
         DVec3::new(r * phi.cos(), r * phi.sin(), z)
     }
 
-    #[test]
-    fn a_cell_claims_only_directions_of_its_sector_and_its_margin_holds() {
-        let mut seed = 0x9e3779b97f4a7c15;
-        for (k, n) in [(15, 5), (15, 3), (15, 15), (24, 6), (6, 2)] {
-            let cones = ConeSet::new(k).unwrap();
-            let layout = SectorLayout::new(&cones, n).unwrap();
-            let table = SectorCells::new(&cones, &layout);
-            let bis = bisectors(&cones, &layout);
-            let (mut claimed, mut tried) = (0, 0);
-            for _ in 0..40_000 {
-                let p = random_local(&mut seed);
-                let truth = layout.sector_of_cone[nearest_cone(&cones.axes, p)];
-                tried += 1;
-                if let (Some(s), margin) = table.lookup(p) {
-                    claimed += 1;
-                    assert_eq!(s, truth, "K={k} N={n}: {p:?}");
-                    let g = margins(layout.sectors, &bis, p)[s as usize];
-                    assert!(g >= margin as f64 - 1e-6, "K={k} N={n}: g {g} below the cell's bound {margin} at {p:?}");
-                }
-            }
-            // Both sides: the table must answer most lookups (a table of
-            // empty cells would pass the checks above). Measured: ≥ 94 %.
-            assert!(claimed as f64 >= 0.85 * tried as f64, "K={k} N={n}: only {claimed} of {tried} claimed");
-        }
-    }
-
     /// A random unit vector within `reach` of p.
     fn nearby(p: DVec3, reach: f64, seed: &mut u64) -> DVec3 {
         loop {
@@ -260,33 +173,24 @@ mod tests {
     }
 
     #[test]
-    fn the_nearest_cone_within_reach_of_a_cell_is_one_of_its_candidates() {
+    fn the_nearest_cone_of_a_direction_is_one_of_its_cells_candidates() {
         let mut seed = 0x2545f4914f6cdd1d;
-        for (k, n) in [(15, 5), (15, 15), (24, 6), (9, 3), (6, 2)] {
+        for k in [6, 9, 15, 24] {
             let cones = ConeSet::new(k).unwrap();
-            let table = SectorCells::new(&cones, &SectorLayout::new(&cones, n).unwrap());
-            let (mut listed, mut tried) = (0, 0);
+            let table = SectorCells::new(&cones);
             for _ in 0..40_000 {
                 let p = random_local(&mut seed);
+                // Also a direction just past p (an f32 rounding over a cell's edge).
                 let q = nearby(p, CANDIDATE_REACH, &mut seed);
-                tried += 1;
-                if let Some(list) = table.candidates(p) {
-                    listed += 1;
-                    let truth = nearest_cone(&cones.axes, q) as u32;
-                    assert!(list.contains(&truth), "K={k}: cone {truth} at {q:?} missing from {list:?} of {p:?}");
-                }
+                let truth = nearest_cone(&cones.axes, q) as u32;
+                let list = table.candidates(p);
+                assert!(list.contains(&truth), "K={k}: cone {truth} at {q:?} missing from {list:?} of {p:?}");
             }
-            // Both sides: lists longer than MAX_CANDIDATES must be rare, or
-            // the shader's slow path does the work.
-            println!("K={k}: {listed} of {tried} cells usable");
-            assert!(listed as f64 >= 0.98 * tried as f64, "K={k}: only {listed} of {tried} cells usable");
+            // Both sides: the lists must be short, or the test above passes
+            // trivially. Measured: 1 to 2 cones on average.
+            let mean = table.cells.iter().map(|c| c[2] as f64).sum::<f64>() / table.cells.len() as f64;
+            println!("K={k}: {mean:.2} candidates per cell");
+            assert!(mean < 2.5, "K={k}: {mean} candidates per cell");
         }
-    }
-
-    #[test]
-    fn one_sector_owns_every_cell() {
-        let cones = ConeSet::new(15).unwrap();
-        let table = SectorCells::new(&cones, &SectorLayout::new(&cones, 1).unwrap());
-        assert!(table.cells.iter().all(|c| c[0] == 0 && f32::from_bits(c[1]) == 4.0 && c[3] >= 1));
     }
 }

@@ -42,8 +42,8 @@ impl EnvIrradiancePass {
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvTables, states: &ResourceStates, map: ImageId) {
-        let [blocks, angles, weighted] = env.import(g, states);
-        let push = env.push(MAP_SIZE, 0, [0, 0]);
+        let [blocks, angles, weighted, _] = env.import(g, states);
+        let push = env.push(MAP_SIZE, 0, [0, 0, 0]);
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_irradiance", Queue::Compute)
             .pipeline(&self.map_pipeline)
@@ -68,7 +68,7 @@ impl EnvIrradiancePass {
 
     /// Evaluates the GPU integral at arbitrary world normals (one-off submit).
     pub fn probe(&self, gpu: &Gpu, env: &EnvTables, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-        let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0]);
+        let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0, 0]);
         let binds = env.table_binds();
         super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)
     }

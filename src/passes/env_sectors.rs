@@ -13,8 +13,8 @@ use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
 /// Default tile size of one sector map (`--sector-map WxH`). Each texel
-/// classifies the env texels near sector borders, so a tile costs more than
-/// the classic map's texels. The lookup error it leaves is measured in
+/// walks every env row's crossings of its sector borders, so a tile costs
+/// more than the classic map's texels. The lookup error it leaves is measured in
 /// tests/sectors.rs.
 pub const SECTOR_MAP_SIZE: [u32; 2] = [64, 32];
 
@@ -79,21 +79,22 @@ impl EnvSectorsPass {
         maps: ImageId,
         size: [u32; 2],
     ) {
-        let [blocks, angles, weighted] = env.import(g, states);
+        let [_, angles, _, rows] = env.import(g, states);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
         let cells = g.import_buffer("sector cells", &cones.cells, ImportState::Ready);
-        let push = env.push(size, 0, [cones.cones, cones.sectors]);
+        let borders = g.import_buffer("sector borders", &cones.borders, ImportState::Ready);
+        let push = env.push(size, 0, [cones.cones, cones.sectors, cones.border_count]);
         let [w, h] = size;
         // One workgroup per texel integrates all its sectors (sectors.glsl).
         let lanes = self.map_pipeline.local_size[0];
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_sectors", Queue::Compute)
             .pipeline(&self.map_pipeline)
-            .read(blocks, read)
             .read(angles, read)
-            .read(weighted, read)
+            .read(rows, read)
             .read(table, Access::UniformRead(Stage::Compute))
             .read(cells, read)
+            .read(borders, read)
             .write(maps, Access::StorageWrite(Stage::Compute))
             .dispatch(&push, [w * lanes, h, 1]);
     }
@@ -106,9 +107,15 @@ impl EnvSectorsPass {
         cones: &ConeTable,
         normals: &[[f32; 3]],
     ) -> Result<Vec<Vec<[f32; 3]>>> {
-        let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors]);
-        let [blocks, angles, weighted] = env.table_binds();
-        let binds = [blocks, angles, weighted, Bind::Uniform(&cones.buffer), Bind::StorageBuffer(&cones.cells)];
+        let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors, cones.border_count]);
+        let [angles, rows] = env.row_binds();
+        let binds = [
+            angles,
+            rows,
+            Bind::Uniform(&cones.buffer),
+            Bind::StorageBuffer(&cones.cells),
+            Bind::StorageBuffer(&cones.borders),
+        ];
         let n = cones.sectors as usize;
         // One workgroup per normal (sectors.glsl).
         let lanes = self.probe_pipeline.local_size[0] as usize;

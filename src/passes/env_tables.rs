@@ -1,6 +1,7 @@
 //! The environment on the GPU and the tables its prefilters integrate
 //! (`irradiance_integrate.glsl`, `env_tables.glsl`): L·dω per texel, the
-//! texel-centre angles and a two-level block table. Read by
+//! texel-centre angles, a two-level block table (the classic prefilter)
+//! and per-row prefix sums (the sector prefilter). Read by
 //! `env_irradiance`, `light_extract` (which writes a residual's), the
 //! sector prefilter and the probes.
 
@@ -17,8 +18,10 @@ use glam::DVec3;
 /// small fine blocks where the horizon cuts through.
 pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
 pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
-// sectors.glsl's `visit_fine_texels` holds a fine block's four column angles.
-const _: () = assert!(FINE == 4);
+/// Floats per entry of the row prefix sums (`src/shared.rs`).
+const ROW_ENTRY: usize = crate::shared::ENV_ROW_ENTRY as usize;
+// Nine sums (three per channel), high parts then low parts.
+const _: () = assert!(ROW_ENTRY == 18);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -35,7 +38,7 @@ const _: () = assert!(std::mem::size_of::<Block>() == 64);
 pub(crate) struct Push {
     env: [u32; 4],
     map: [u32; 4],
-    /// Sector passes only: cones K, sectors N.
+    /// Sector passes only: cones K, sectors N, sector borders.
     set: [u32; 4],
 }
 
@@ -64,14 +67,16 @@ fn check_texels(env: &EnvMap) -> Result<()> {
     Ok(())
 }
 
-/// What the prefilters integrate (`irradiance_integrate.glsl`): L·dω per
-/// texel, the texel-centre angles and the two-level block table. Built on
-/// the CPU for a loaded map, or written by `light_extract` for a residual.
+/// What the prefilters integrate (`irradiance_integrate.glsl`,
+/// `sectors.glsl`): L·dω per texel, the texel-centre angles, the two-level
+/// block table and the row prefix sums. Built on the CPU for a loaded map,
+/// or written by `light_extract` for a residual.
 pub struct EnvTables {
     pub name: String,
     pub(crate) blocks: Buffer,
     pub(crate) angles: Buffer,
     pub(crate) weighted: Buffer,
+    pub(crate) rows: Buffer,
     /// Coarse blocks x, y; fine blocks x, y.
     pub(crate) blocks_xy: [u32; 4],
     pub size: [u32; 2],
@@ -81,18 +86,20 @@ pub struct EnvTables {
 }
 
 /// The tables' contents as the shaders see them (one `Block` = 4 vec4:
-/// Σ L_r dω l, Σ L_g dω l, Σ L_b dω l, covering cone).
+/// Σ L_r dω l, Σ L_g dω l, Σ L_b dω l, covering cone; one row entry =
+/// `ENV_ROW_ENTRY` floats, `env_tables.glsl`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TableData {
     pub blocks: Vec<[[f32; 4]; 4]>,
     pub weighted: Vec<[f32; 4]>,
+    pub rows: Vec<f32>,
 }
 
 impl TableData {
     /// What `EnvTables::upload` builds for `env`, on the CPU.
     pub fn of(env: &EnvMap) -> TableData {
         let blocks = block_table(env).0.iter().map(|b| [b.d_r, b.d_g, b.d_b, b.cone]).collect();
-        TableData { blocks, weighted: weighted(env) }
+        TableData { blocks, weighted: weighted(env), rows: row_table(env) }
     }
 }
 
@@ -106,6 +113,7 @@ impl EnvTables {
             blocks: upload_buffer(gpu, &format!("{name} blocks"), bytemuck::cast_slice(&table), storage)?,
             angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(env)), storage)?,
             weighted: upload_buffer(gpu, &format!("{name} weighted"), bytemuck::cast_slice(&weighted(env)), storage)?,
+            rows: upload_buffer(gpu, &format!("{name} rows"), bytemuck::cast_slice(&row_table(env)), storage)?,
             name,
             blocks_xy,
             size: [env.width, env.height],
@@ -130,6 +138,7 @@ impl EnvTables {
             blocks: device("blocks", blocks * std::mem::size_of::<Block>() as u64)?,
             angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(like)), storage)?,
             weighted: device("weighted", (w * h) as u64 * 16)?,
+            rows: device("rows", ((w + 1) * h) as u64 * ROW_ENTRY as u64 * 4)?,
             name: name.to_string(),
             blocks_xy,
             size: [w, h],
@@ -146,37 +155,45 @@ impl EnvTables {
     pub fn read_back(&self, gpu: &Gpu) -> Result<TableData> {
         let blocks = download_buffer(gpu, &self.blocks)?;
         let weighted = download_buffer(gpu, &self.weighted)?;
+        let rows = download_buffer(gpu, &self.rows)?;
         Ok(TableData {
             blocks: bytemuck::cast_slice::<u8, [[f32; 4]; 4]>(&blocks).to_vec(),
             weighted: bytemuck::cast_slice::<u8, [f32; 4]>(&weighted).to_vec(),
+            rows: bytemuck::cast_slice::<u8, f32>(&rows).to_vec(),
         })
     }
 
-    pub(crate) fn push(&self, map: [u32; 2], probes: u32, set: [u32; 2]) -> Push {
+    pub(crate) fn push(&self, map: [u32; 2], probes: u32, set: [u32; 3]) -> Push {
         Push {
             env: [self.size[0], self.size[1], self.blocks_xy[0], self.blocks_xy[1]],
             map: [map[0], map[1], self.blocks_xy[2], probes],
-            set: [set[0], set[1], 0, 0],
+            set: [set[0], set[1], set[2], 0],
         }
     }
 
-    /// The prefilter tables bound directly (probes outside the graph), in
-    /// binding order 0..3 of irradiance_integrate.glsl.
+    /// The classic prefilter's tables bound directly (probes outside the
+    /// graph), in binding order 0..3 of irradiance_integrate.glsl.
     pub(crate) fn table_binds(&self) -> [Bind<'_>; 3] {
         [Bind::StorageBuffer(&self.blocks), Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.weighted)]
     }
 
-    /// Names of the resources `import` declares, in its order.
-    pub(crate) fn resource_names(&self) -> [String; 3] {
-        ["blocks", "angles", "weighted"].map(|what| format!("{} {what}", self.name))
+    /// The sector prefilter's tables bound directly, in binding order 0..2
+    /// of sectors.glsl: angles, rows.
+    pub(crate) fn row_binds(&self) -> [Bind<'_>; 2] {
+        [Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.rows)]
     }
 
-    /// The prefilter tables as graph resources: blocks, angles, weighted.
+    /// Names of the resources `import` declares, in its order.
+    pub(crate) fn resource_names(&self) -> [String; 4] {
+        ["blocks", "angles", "weighted", "rows"].map(|what| format!("{} {what}", self.name))
+    }
+
+    /// The prefilter tables as graph resources: blocks, angles, weighted, rows.
     /// They enter in the state an earlier frame left them in (`states`),
     /// else ready if they hold contents, else undefined (a pass must write
     /// them first). The angles are always uploaded.
-    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 3] {
-        let [blocks, angles, weighted] = self.resource_names();
+    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 4] {
+        let [blocks, angles, weighted, rows] = self.resource_names();
         let mut import = |name: String, buffer: &'a Buffer, ready: bool| {
             let state = match states.0.get(&name) {
                 Some(s) => ImportState::Tracked(s.clone()),
@@ -189,6 +206,7 @@ impl EnvTables {
             import(blocks, &self.blocks, self.ready),
             import(angles, &self.angles, true),
             import(weighted, &self.weighted, self.ready),
+            import(rows, &self.rows, self.ready),
         ]
     }
 }
@@ -217,10 +235,44 @@ fn angle_table(env: &EnvMap) -> Vec<[f32; 4]> {
         [d.y as f32, sin_t as f32, crate::env::row_solid_angle(w, h, y) as f32, 0.0]
     });
     let cols = (0..w).map(|x| {
-        let phi = ((x as f64 + 0.5) / w as f64 - 0.5) * std::f64::consts::TAU;
+        let phi = column_phi(w, x);
         [phi.sin() as f32, phi.cos() as f32, 0.0, 0.0]
     });
     rows.chain(cols).collect()
+}
+
+/// φ of column x's texel centres, as `texel_direction`.
+fn column_phi(w: u32, x: u32) -> f64 {
+    ((x as f64 + 0.5) / w as f64 - 0.5) * std::f64::consts::TAU
+}
+
+/// The row prefix sums (`env_tables.glsl`): summed in f64, each entry
+/// stored as its f32 rounding and the f32 of what that rounding lost.
+fn row_table(env: &EnvMap) -> Vec<f32> {
+    let (w, h) = (env.width, env.height);
+    let cols: Vec<(f64, f64)> = (0..w).map(|x| column_phi(w, x).sin_cos()).collect();
+    let mut out = Vec::with_capacity(((w + 1) * h) as usize * ROW_ENTRY);
+    let mut store = |sum: &[f64; 9]| {
+        let high = sum.map(|v| v as f32);
+        out.extend(high);
+        out.extend((0..9).map(|i| (sum[i] - high[i] as f64) as f32));
+    };
+    for y in 0..h {
+        let dw = crate::env::row_solid_angle(w, h, y);
+        let mut sum = [0.0f64; 9];
+        store(&sum);
+        for (x, &(sin, cos)) in cols.iter().enumerate() {
+            let t = env.texel(x as u32, y);
+            for c in 0..3 {
+                let v = t[c] as f64 * dw;
+                sum[c] += v;
+                sum[3 + c] += v * sin;
+                sum[6 + c] += v * cos;
+            }
+            store(&sum);
+        }
+    }
+    out
 }
 
 /// Both levels of the block table, coarse first: returns the table and the

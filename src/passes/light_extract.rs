@@ -8,8 +8,8 @@
 //! (`env::lights::extract`): connected components over the bright texels
 //! and a sort, work a compute pass does badly. It also fills a CPU copy of
 //! the map (`Extraction::residual`), which the f64 references integrate.
-//! The tables the prefilters read, L·dω of every texel and the block sums
-//! over all of them, are this pass's.
+//! The tables the prefilters read, L·dω of every texel, the block sums
+//! over all of them and the row prefix sums, are this pass's.
 
 use super::env_tables::EnvTables;
 use crate::env::lights::Extraction;
@@ -76,15 +76,16 @@ impl LightExtractPass {
         // A mismatch would read past the source's buffers on the GPU. Both
         // callers build the two from the same map; `run_once` checks.
         assert_eq!(source.size, residual.tables.size, "light_extract: {:?} vs {:?}", source.name, residual.tables.name);
-        let [src_blocks, angles, src_weighted] = source.import(g, states);
-        let [blocks, _, weighted] = residual.tables.import(g, states);
+        let [src_blocks, angles, src_weighted, _] = source.import(g, states);
+        let [blocks, _, weighted, rows] = residual.tables.import(g, states);
         // Uploaded, never written by a pass.
         let labels = g.import_buffer("light labels", &residual.labels, ImportState::Ready);
         let fills = g.import_buffer("light fills", &residual.fills, ImportState::Ready);
         let [w, h] = source.size;
         let b = source.blocks_xy;
         let push = Push { env: [w, h, b[0], b[1]], fine: [b[2], b[3], 0, 0] };
-        let count = b[0] * b[1] + b[2] * b[3];
+        // One invocation per block, then one per row (light_extract.comp).
+        let count = b[0] * b[1] + b[2] * b[3] + h;
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
         g.pass("light_extract", Queue::Compute)
@@ -96,6 +97,7 @@ impl LightExtractPass {
             .read(fills, read)
             .write(blocks, write)
             .write(weighted, write)
+            .write(rows, write)
             .dispatch(&push, [count, 1, 1]);
     }
 
@@ -112,9 +114,10 @@ impl LightExtractPass {
         let states = ResourceStates::default();
         let mut g = FrameGraph::new();
         self.add(&mut g, source, residual, &states);
-        let [blocks, _, weighted] = residual.tables.import(&mut g, &states);
-        g.release(blocks, Access::StorageRead(Stage::Compute));
-        g.release(weighted, Access::StorageRead(Stage::Compute));
+        let [blocks, _, weighted, rows] = residual.tables.import(&mut g, &states);
+        for table in [blocks, weighted, rows] {
+            g.release(table, Access::StorageRead(Stage::Compute));
+        }
         let timing = g.run_once(gpu)?;
         residual.tables.mark_ready();
         Ok(timing)

@@ -7,7 +7,7 @@ use crate::env::lights::{Light, MAX_LIGHTS};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
 use crate::graph::ImageId;
-use crate::hemisphere::{ConeSet, SectorCells, SectorLayout};
+use crate::hemisphere::{sector_borders, ConeSet, SectorCells, SectorLayout};
 
 /// The cone table's size (`src/shared.rs`).
 pub const MAX_CONES: usize = crate::shared::MAX_CONES as usize;
@@ -22,12 +22,25 @@ struct GpuCone {
 // Must match `struct Cone` in cones.glsl (std140).
 const _: () = assert!(std::mem::size_of::<GpuCone>() == 48);
 
+/// One sector border as `struct Border` in sectors.glsl sees it (std430).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuBorder {
+    /// Bisector plane normal, w: half-length of the arc.
+    plane: [f32; 4],
+    /// Arc midpoint.
+    mid: [f32; 4],
+}
+
 /// A cone set and sector layout as the shaders see them.
 pub struct ConeTable {
     pub(crate) buffer: Buffer,
-    /// The sector lookup table (`sector_cells.glsl`), read by the sector
-    /// prefilter only.
+    /// The candidate cones per cell (`sector_cells.glsl`) and the borders between
+    /// sectors (`hemisphere::sector_borders`), read by the sector prefilter
+    /// only.
     pub(crate) cells: Buffer,
+    pub(crate) borders: Buffer,
+    pub border_count: u32,
     pub cones: u32,
     pub sectors: u32,
 }
@@ -50,10 +63,31 @@ impl ConeTable {
             .collect();
         data.resize(MAX_CONES, GpuCone { axis: [0.0; 4], shape: [0.0; 4], sector: [0; 4] });
         let buffer = upload_buffer(gpu, "cones", bytemuck::cast_slice(&data), vk::BufferUsageFlags::UNIFORM_BUFFER)?;
-        let cells = SectorCells::new(cones, layout).cells;
+        let cells = SectorCells::new(cones).cells;
         let cells =
             upload_buffer(gpu, "sector cells", bytemuck::cast_slice(&cells), vk::BufferUsageFlags::STORAGE_BUFFER)?;
-        Ok(ConeTable { buffer, cells, cones: cones.len() as u32, sectors: layout.sectors as u32 })
+        let mut borders: Vec<GpuBorder> = sector_borders(cones, layout)
+            .iter()
+            .map(|b| GpuBorder {
+                plane: [b.plane.x as f32, b.plane.y as f32, b.plane.z as f32, b.half_length as f32],
+                mid: [b.mid.x as f32, b.mid.y as f32, b.mid.z as f32, 0.0],
+            })
+            .collect();
+        let border_count = borders.len() as u32;
+        // A buffer is never empty (one sector: no borders, none read).
+        if borders.is_empty() {
+            borders.push(GpuBorder { plane: [0.0; 4], mid: [0.0; 4] });
+        }
+        let borders =
+            upload_buffer(gpu, "sector borders", bytemuck::cast_slice(&borders), vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        Ok(ConeTable {
+            buffer,
+            cells,
+            borders,
+            border_count,
+            cones: cones.len() as u32,
+            sectors: layout.sectors as u32,
+        })
     }
 }
 
