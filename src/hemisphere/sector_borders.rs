@@ -10,8 +10,12 @@
 //! u = (a_p − a_q)/|a_p − a_q|. Parametrise that great circle as
 //! x(t) = cos t·e₁ + sin t·e₂ with e₁ the midpoint of a_p and a_q: the edge
 //! is where p (tied with q) beats every other cone r, i.e. (a_p − a_r)·x ≥ 0
-//! for all r. Each condition is a half circle, so the edge is one arc or
-//! nothing. It is found by sampling t and refined by bisection, in f64.
+//! for all r. Only its part above the local horizon can separate texels
+//! that count, so z ≥ −`BELOW_HORIZON` is a condition too. Each condition
+//! is a half circle (that one a little more), and the edge is shorter than
+//! a half circle, so the border is one arc or nothing. It is found by
+//! sampling t and refined by bisection, in f64; an edge shorter than the
+//! samples' spacing is found from the best sample by a local search.
 
 use super::cones::{ConeSet, SectorLayout};
 use glam::DVec3;
@@ -36,8 +40,14 @@ pub struct SectorBorder {
 /// Samples around each bisector circle before the ends are refined.
 const SAMPLES: usize = 4096;
 
+/// How far below the horizon (sine) a border is kept: past the horizon it
+/// separates only texels that the horizon leaves out, but an edge that
+/// ends just above the horizon keeps a length the samples find.
+const BELOW_HORIZON: f64 = 0.02;
+
 /// Every border of `layout`: one arc per Voronoi edge between cones of
-/// different sectors (none when one sector holds all cones).
+/// different sectors, above the horizon (none when one sector holds all
+/// cones).
 pub fn sector_borders(cones: &ConeSet, layout: &SectorLayout) -> Vec<SectorBorder> {
     let axes = &cones.axes;
     let mut borders = Vec::new();
@@ -58,15 +68,31 @@ fn edge(axes: &[DVec3], p: usize, q: usize) -> Option<SectorBorder> {
     let e1 = (axes[p] + axes[q]).normalize();
     let e2 = plane.cross(e1);
     let at = |t: f64| e1 * t.cos() + e2 * t.sin();
-    // ≥ 0 where p and q are the nearest cones (ties with q by construction).
+    // ≥ 0 where p and q are the nearest cones (ties with q by construction)
+    // above the horizon.
     let slack = |t: f64| {
         let x = at(t);
-        (0..axes.len()).filter(|&r| r != p && r != q).map(|r| (axes[p] - axes[r]).dot(x)).fold(f64::INFINITY, f64::min)
+        let others = (0..axes.len()).filter(|&r| r != p && r != q);
+        others.map(|r| (axes[p] - axes[r]).dot(x)).fold(x.z + BELOW_HORIZON, f64::min)
     };
     let t_of = |i: usize| -PI + TAU * i as f64 / SAMPLES as f64;
     let inside: Vec<bool> = (0..SAMPLES).map(|i| slack(t_of(i)) >= 0.0).collect();
     if inside.iter().all(|&v| v) {
         return Some(SectorBorder { plane, mid: e1, half_length: PI, cones: [p, q] });
+    }
+    let step = TAU / SAMPLES as f64;
+    if !inside.contains(&true) {
+        // A short edge between two samples: climb from the best one.
+        let best = (0..SAMPLES).map(t_of).max_by(|&a, &b| slack(a).total_cmp(&slack(b)))?;
+        let (mut t, mut h) = (best, step);
+        while h > 1e-12 {
+            let next = [t - h, t + h].into_iter().find(|&c| slack(c) > slack(t));
+            match next {
+                Some(c) => t = c,
+                None => h *= 0.5,
+            }
+        }
+        return (slack(t) >= 0.0).then(|| SectorBorder { plane, mid: at(t), half_length: 0.0, cones: [p, q] });
     }
     // The first sample inside after one outside, then the run inside from it.
     let start = (0..SAMPLES).find(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES])?;
@@ -83,7 +109,6 @@ fn edge(axes: &[DVec3], p: usize, q: usize) -> Option<SectorBorder> {
         }
         inn
     };
-    let step = TAU / SAMPLES as f64;
     let t0 = refine(t_of(start) - step, t_of(start));
     let last = t_of(start) + step * (len - 1) as f64;
     let t1 = refine(last + step, last);
@@ -121,6 +146,9 @@ mod tests {
             while ties < 2000 {
                 tried += 1;
                 let x = random_unit(&mut seed);
+                if x.z < -BELOW_HORIZON {
+                    continue;
+                }
                 let p = nearest_cone(&cones.axes, x);
                 let q = (0..k)
                     .filter(|&j| j != p)
@@ -154,18 +182,18 @@ mod tests {
                 let [p, q] = b.cones;
                 assert_ne!(layout.sector_of_cone[p], layout.sector_of_cone[q]);
                 let (dp, dq) = (cones.axes[p].dot(b.mid), cones.axes[q].dot(b.mid));
-                assert!((dp - dq).abs() < 1e-12 && b.plane.dot(b.mid).abs() < 1e-12);
+                assert!((dp - dq).abs() < 1e-12 && b.plane.dot(b.mid).abs() < 1e-12 && b.mid.z >= -BELOW_HORIZON);
                 for r in (0..k).filter(|&r| r != p && r != q) {
                     assert!(cones.axes[r].dot(b.mid) < dp, "K={k}: cone {r} beats {p}, {q} at their border");
                 }
             }
             // The zenith cone of K = 15 borders all 7 cones of the first
-            // ring; with N = 15 every Voronoi edge is a border: 3K − 6 for
-            // sites in general position, fewer where more than 3 cells meet.
+            // ring; with N = 15 every Voronoi edge above the horizon is a
+            // border: 7 + 14 between the rings + 7 around each ring.
             let zenith = borders.iter().filter(|b| b.cones[0] == 0).count();
             if k == 15 && n == 15 {
                 assert_eq!(zenith, 7);
-                assert!(borders.len() > 2 * k && borders.len() <= 3 * k - 6, "{}", borders.len());
+                assert_eq!(borders.len(), 35);
             }
         }
         let cones = ConeSet::new(15).unwrap();
