@@ -19,7 +19,9 @@ struct Block {
 // L dω cos φ (rgb each), nine f32s, then nine more that carry what the
 // first nine round away: the sum is high + low, so a run's sum, a
 // difference of two entries, keeps f32 precision even beside a bright sun
-// in the same row.
+// in the same row. Entry x = 0 holds no sums (they are zero); its first
+// low float is 1 where the row needs its low parts read, its texels
+// spanning more than ROW_SPAN in some channel, else 0.
 
 // Texel-centre direction from the angle table: rows[y] = (cos θ, sin θ,
 // dω of the row, 0), cols[x] = (sin φ, cos φ, 0, 0); as uv_to_dir.

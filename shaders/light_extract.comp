@@ -60,13 +60,22 @@ void store_entry(uint e, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
     store3(at + 15u, lc);
 }
 
-// Row y's prefix sums (env_tables.glsl), left to right in double-float.
+// Row y's prefix sums (env_tables.glsl), left to right in double-float,
+// after a first pass for the flag of entry 0 (as `needs_low_parts` in
+// src/passes/env_tables.rs).
 void write_row(uint y) {
     uint w = pc.env.x, h = pc.env.y;
     vec4 row = angles[y];
+    vec3 lowest = vec3(3.0e38), highest = vec3(0.0);
+    for (uint x = 0u; x < w; ++x) {
+        vec3 v = residual(y * w + x, row);
+        lowest = min(lowest, v);
+        highest = max(highest, v);
+    }
+    bool low = any(greaterThan(highest, float(ROW_SPAN) * lowest));
     vec3 h1 = vec3(0.0), hs = vec3(0.0), hc = vec3(0.0), l1 = vec3(0.0), ls = vec3(0.0), lc = vec3(0.0);
     uint base = y * (w + 1u);
-    store_entry(base, h1, hs, hc, l1, ls, lc);
+    store_entry(base, h1, hs, hc, vec3(low ? 1.0 : 0.0, 0.0, 0.0), ls, lc);
     for (uint x = 0u; x < w; ++x) {
         vec3 v = residual(y * w + x, row);
         vec2 col = angles[h + x].xy;

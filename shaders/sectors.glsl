@@ -163,10 +163,17 @@ struct Prefix {
 
 vec3 row_vec3(uint at) { return vec3(rows[at], rows[at + 1u], rows[at + 2u]); }
 
-Prefix prefix_at(uint y, uint x) {
+// The low parts only where the row's flag asks for them (env_tables.glsl):
+// they are half the loads, and a smooth row's sums do not need them.
+Prefix prefix_at(uint y, uint x, bool low) {
     uint at = (y * (pc.env.x + 1u) + x) * ROW_ENTRY;
-    return Prefix(row_vec3(at), row_vec3(at + 3u), row_vec3(at + 6u), row_vec3(at + 9u), row_vec3(at + 12u),
-                  row_vec3(at + 15u));
+    Prefix p = Prefix(row_vec3(at), row_vec3(at + 3u), row_vec3(at + 6u), vec3(0.0), vec3(0.0), vec3(0.0));
+    if (low) {
+        p.l1 = row_vec3(at + 9u);
+        p.ls = row_vec3(at + 12u);
+        p.lc = row_vec3(at + 15u);
+    }
+    return p;
 }
 
 // Σ L dω (n·l) over the texels between two boundaries of one row.
@@ -209,12 +216,13 @@ void integrate_row(vec3 n, vec3 t, vec3 b, uint y, uint lane) {
         }
     }
     // Each run's end is the next one's start: one prefix read per breakpoint
-    // (texel boundary 0 holds zeros).
+    // (the sums at texel boundary 0 are zeros).
+    bool low = rows[y * (w + 1u) * ROW_ENTRY + 9u] != 0.0;
     uint a = 0u;
     Prefix start = Prefix(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
     for (uint i = 0u; i <= count; ++i) {
         uint e = i < count ? break_at(lane, i) : w;
-        Prefix end = prefix_at(y, e);
+        Prefix end = prefix_at(y, e, low);
         vec3 l = texel_dir(row, (a + e - 1u) / 2u);
         if (e > a && dot(n, l) > 0.0) {
             partial[texel_sector(n, t, b, l) * SECTOR_GROUP + lane] += run_sum(n, row, start, end);

@@ -25,6 +25,11 @@ pub const ENV_FINE_BLOCK: u32 = 4;
 /// Floats per entry of the environment's row prefix sums (`env_tables.glsl`):
 /// Σ L dω, Σ L dω sin φ and Σ L dω cos φ per channel, high then low parts.
 pub const ENV_ROW_ENTRY: u32 = 18;
+/// A row of the environment whose texels span more than this factor in
+/// some channel (a sun, a black patch) has the low parts of its prefix sums
+/// read: a run's sum is then a small difference of large sums. Smoother
+/// rows skip those loads (`env_tables.glsl`).
+pub const ENV_ROW_SPAN: u32 = 8;
 /// Cells per side of the sector lookup table (`hemisphere::sector_cells`):
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
@@ -72,6 +77,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),
     ("ROW_ENTRY", ENV_ROW_ENTRY),
+    ("ROW_SPAN", ENV_ROW_SPAN),
     ("SECTOR_CELLS", SECTOR_CELLS),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
     ("EMPTY_LEVEL", EMPTY_LEVEL),

@@ -177,7 +177,8 @@ fn gpu_cut_matches_the_cpu_residual() {
         let mut residual = Residual::new(&gpu, &env, &x).unwrap().expect("a sun map yields lights");
         let timing = cut.run_once(&gpu, &original, &mut residual).unwrap();
         assert!(timing.passes.iter().any(|p| p.name == "light_extract"), "{:?}", timing.passes);
-        let table_error = compare_tables(&residual.tables.read_back(&gpu).unwrap(), &TableData::of(&x.residual));
+        let tables = residual.tables.read_back(&gpu).unwrap();
+        let table_error = compare_tables(&tables, &TableData::of(&x.residual), env.width as usize);
         let e_res = classic.probe(&gpu, &residual.tables, &ns).unwrap();
         let e_sec = sectors.probe(&gpu, &residual.tables, &table, &ns).unwrap();
         let (mut worst_e, mut worst_sectors, mut worst_sum) = (0.0f64, 0.0f64, 0.0f64);
@@ -220,8 +221,8 @@ fn gpu_cut_matches_the_cpu_residual() {
 /// Worst difference of the GPU-written tables from the CPU's, relative to
 /// the size of each entry: a block's Σ L dω l per channel against its
 /// length (the GPU sums in f32, the CPU in f64), its cone exactly (copied
-/// geometry), and each texel's L·dω per channel.
-fn compare_tables(gpu: &TableData, cpu: &TableData) -> f64 {
+/// geometry), each texel's L·dω per channel, and the row prefix sums.
+fn compare_tables(gpu: &TableData, cpu: &TableData, w: usize) -> f64 {
     assert_eq!(gpu.blocks.len(), cpu.blocks.len());
     assert_eq!(gpu.weighted.len(), cpu.weighted.len());
     let mut worst = 0.0f64;
@@ -236,6 +237,26 @@ fn compare_tables(gpu: &TableData, cpu: &TableData) -> f64 {
     for (g, c) in gpu.weighted.iter().zip(&cpu.weighted) {
         for ch in 0..3 {
             worst = worst.max((g[ch] as f64 - c[ch] as f64).abs() / (c[ch] as f64).abs().max(1e-30));
+        }
+    }
+    worst.max(compare_rows(&gpu.rows, &cpu.rows, w))
+}
+
+/// The row prefix sums (env_tables.glsl), high + low, against the size of
+/// each row's largest sum of the same kind; each row's flag exactly.
+fn compare_rows(gpu: &[f32], cpu: &[f32], w: usize) -> f64 {
+    const ENTRY: usize = dirocc::passes::env_tables::ROW_ENTRY;
+    assert_eq!(gpu.len(), cpu.len());
+    let row_len = (w + 1) * ENTRY;
+    let mut worst = 0.0f64;
+    for (y, (g, c)) in gpu.chunks(row_len).zip(cpu.chunks(row_len)).enumerate() {
+        assert_eq!(g[9], c[9], "row {y}: low-parts flag");
+        let value = |t: &[f32], x: usize, i: usize| t[x * ENTRY + i] as f64 + t[x * ENTRY + 9 + i] as f64;
+        for i in 0..9 {
+            let scale = (1..=w).map(|x| value(c, x, i).abs()).fold(1e-30, f64::max);
+            for x in 1..=w {
+                worst = worst.max((value(g, x, i) - value(c, x, i)).abs() / scale);
+            }
         }
     }
     worst

@@ -19,7 +19,7 @@ use glam::DVec3;
 pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
 pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
 /// Floats per entry of the row prefix sums (`src/shared.rs`).
-const ROW_ENTRY: usize = crate::shared::ENV_ROW_ENTRY as usize;
+pub const ROW_ENTRY: usize = crate::shared::ENV_ROW_ENTRY as usize;
 // Nine sums (three per channel), high parts then low parts.
 const _: () = assert!(ROW_ENTRY == 18);
 
@@ -252,27 +252,44 @@ fn row_table(env: &EnvMap) -> Vec<f32> {
     let (w, h) = (env.width, env.height);
     let cols: Vec<(f64, f64)> = (0..w).map(|x| column_phi(w, x).sin_cos()).collect();
     let mut out = Vec::with_capacity(((w + 1) * h) as usize * ROW_ENTRY);
-    let mut store = |sum: &[f64; 9]| {
+    let store = |out: &mut Vec<f32>, sum: &[f64; 9]| {
         let high = sum.map(|v| v as f32);
         out.extend(high);
         out.extend((0..9).map(|i| (sum[i] - high[i] as f64) as f32));
     };
     for y in 0..h {
         let dw = crate::env::row_solid_angle(w, h, y);
+        let texels: Vec<[f64; 3]> = (0..w)
+            .map(|x| {
+                let t = env.texel(x, y);
+                [0, 1, 2].map(|c| t[c] as f64 * dw)
+            })
+            .collect();
+        // Entry 0: zero sums, and the flag for the low parts.
+        let mut flag = [0.0f32; 9];
+        flag[0] = if needs_low_parts(&texels) { 1.0 } else { 0.0 };
+        out.extend([0.0f32; 9]);
+        out.extend(flag);
         let mut sum = [0.0f64; 9];
-        store(&sum);
-        for (x, &(sin, cos)) in cols.iter().enumerate() {
-            let t = env.texel(x as u32, y);
+        for (v, &(sin, cos)) in texels.iter().zip(&cols) {
             for c in 0..3 {
-                let v = t[c] as f64 * dw;
-                sum[c] += v;
-                sum[3 + c] += v * sin;
-                sum[6 + c] += v * cos;
+                sum[c] += v[c];
+                sum[3 + c] += v[c] * sin;
+                sum[6 + c] += v[c] * cos;
             }
-            store(&sum);
+            store(&mut out, &sum);
         }
     }
     out
+}
+
+/// Whether a row's texels span more than `ENV_ROW_SPAN` in some channel
+/// (as light_extract.comp's `needs_low_parts`).
+fn needs_low_parts(texels: &[[f64; 3]]) -> bool {
+    (0..3).any(|c| {
+        let (lo, hi) = texels.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), t| (lo.min(t[c]), hi.max(t[c])));
+        hi > crate::shared::ENV_ROW_SPAN as f64 * lo
+    })
 }
 
 /// Both levels of the block table, coarse first: returns the table and the
