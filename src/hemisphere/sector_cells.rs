@@ -187,10 +187,10 @@ mod tests {
                 assert!(list.contains(&truth), "K={k}: cone {truth} at {q:?} missing from {list:?} of {p:?}");
             }
             // Both sides: the lists must be short, or the test above passes
-            // trivially. Measured: 1 to 2 cones on average.
+            // trivially. Measured: 1.05 (K = 6) to 1.15 (K = 24) per cell.
             let mean = table.cells.iter().map(|c| c[2] as f64).sum::<f64>() / table.cells.len() as f64;
             println!("K={k}: {mean:.2} candidates per cell");
-            assert!(mean < 2.5, "K={k}: {mean} candidates per cell");
+            assert!(mean < 1.5, "K={k}: {mean} candidates per cell");
         }
     }
 }
