@@ -4,7 +4,9 @@
 //! each cone's samples, and prints, per cone ring and per light, the
 //! samples per cone and the mip levels they read; the light cones with and
 //! without the empty-space jump, with the largest change of their
-//! visibility, and the twin against the GPU's light visibilities.
+//! visibility, and the twin against the GPU's light visibilities. "After
+//! last hit" is the share of samples taken after a cone's last nonzero
+//! sample: what an exact early stop could save at most.
 //!
 //!     cargo run --release --example cone_costs -- [--scene generated:267000] [--stride 2]
 //!
@@ -34,6 +36,8 @@ struct Tally {
     jumps: u64,
     /// Cones ended on leaving the occupied box.
     stops: u64,
+    /// Samples after a cone's last nonzero one.
+    idle: u64,
 }
 
 impl Tally {
@@ -44,6 +48,7 @@ impl Tally {
         }
         self.jumps += c.jumps as u64;
         self.stops += c.stops as u64;
+        self.idle += c.idle_tail as u64;
     }
 
     fn total(&self) -> u64 {
@@ -63,7 +68,7 @@ impl Tally {
             .map(|(l, &s)| format!("L{l} {:.0}%", 100.0 * s as f64 / total))
             .collect();
         println!(
-            "| {label} | {:.1} | {} | {} | {} | {:.1} | {:.1} | {:.0}% | {} |",
+            "| {label} | {:.1} | {} | {} | {} | {:.1} | {:.1} | {:.0}% | {:.0}% | {} |",
             self.total() as f64 / n as f64,
             q(0.5),
             q(0.95),
@@ -71,6 +76,7 @@ impl Tally {
             self.total() as f64 / pixels.max(1) as f64,
             self.jumps as f64 / n as f64,
             100.0 * self.stops as f64 / n as f64,
+            100.0 * self.idle as f64 / total,
             levels.join(", ")
         );
     }
@@ -148,8 +154,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cones.len(),
         lights.len()
     );
-    println!("| cones | mean samples/cone | median | p95 | max | samples/pixel | jumps/cone | stopped | levels read |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| cones | mean samples/cone | median | p95 | max | samples/pixel | jumps/cone | stopped | after last hit | levels read |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut hemisphere = Tally::default();
     for (theta, js) in &rings {
         let mut ring = Tally::default();

@@ -142,6 +142,9 @@ pub struct ConeSamples {
     pub jumps: u32,
     /// Light cones ended on leaving the occupied box ([`leaves_occupied`]).
     pub stops: u32,
+    /// Samples after the cone's last nonzero one: what any exact early stop
+    /// could save at most.
+    pub idle_tail: u32,
 }
 
 /// Mip levels a sample can read: 512³ has levels 0..=9.
@@ -284,6 +287,7 @@ fn trace_cone(
             }
         };
         occ += (1.0 - occ) * a;
+        count.idle_tail = if a > 0.0 { 0 } else { count.idle_tail + 1 };
         if occ >= params.opaque as f64 {
             break;
         }
