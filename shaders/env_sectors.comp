@@ -4,7 +4,7 @@
 // image.
 #include "sectors.glsl"
 
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D maps;
+layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D maps;
 
 void main() {
     uvec2 p = gl_WorkGroupID.xy;

@@ -3,8 +3,8 @@
 // per normal (sectors.glsl), values[i·N + s] = E_s(normals[i]).
 #include "sectors.glsl"
 
-layout(std430, set = 0, binding = 5) readonly buffer Normals { vec4 normals[]; };
-layout(std430, set = 0, binding = 6) writeonly buffer Values { vec4 values[]; };
+layout(std430, set = 0, binding = 6) readonly buffer Normals { vec4 normals[]; };
+layout(std430, set = 0, binding = 7) writeonly buffer Values { vec4 values[]; };
 
 void main() {
     uint i = gl_WorkGroupID.x;

@@ -13,13 +13,15 @@ struct Block {
 // fine blocks of FINE² texels; the table holds every coarse block, then
 // every fine one, row-major.
 
-// Row prefix sums, read by the sector prefilter (sectors.glsl): per row y
-// and texel boundary x in 0..=width, entry (y·(width+1) + x)·ROW_ENTRY
-// holds the sums over the row's texels before x of L dω, L dω sin φ and
-// L dω cos φ (rgb each), nine f32s, then nine more that carry what the
-// first nine round away: the sum is high + low, so a run's sum, a
-// difference of two entries, keeps f32 precision even beside a bright sun
-// in the same row. Entry x = 0 holds no sums (they are zero); its first
+// Row prefix sums, read by the sector prefilter (sectors.glsl), in two
+// tables of the same layout: per row y and texel boundary x in 0..=width,
+// entry (y·(width+1) + x)·ROW_ENTRY holds the sums over the row's texels
+// before x of L dω, L dω sin φ and L dω cos φ (rgb each), nine f32s. The
+// high table holds their f32 roundings, the low table what those round
+// away: a sum is high + low, so a run's sum, a difference of two entries,
+// keeps f32 precision even beside a bright sun in the same row. (Two
+// tables: each stays within the 128 MiB lavapipe binds for maps up to
+// about 2700×1350.) Entry x = 0 holds no sums (they are zero); its first
 // low float is 1 where the row needs its low parts read, its texels
 // spanning more than ROW_SPAN in some channel, else 0.
 

@@ -21,7 +21,8 @@ layout(std430, set = 0, binding = 3) readonly buffer Labels { uint labels[]; };
 layout(std430, set = 0, binding = 4) readonly buffer Fills { vec4 fills[]; };
 layout(std430, set = 0, binding = 5) writeonly buffer Blocks { Block blocks[]; };
 layout(std430, set = 0, binding = 6) writeonly buffer Weighted { vec4 weighted[]; };
-layout(std430, set = 0, binding = 7) writeonly buffer Rows { float rows[]; };
+layout(std430, set = 0, binding = 7) writeonly buffer RowsHigh { float rows_high[]; };
+layout(std430, set = 0, binding = 8) writeonly buffer RowsLow { float rows_low[]; };
 
 layout(push_constant) uniform Push {
     uvec4 env;   // width, height, coarse blocks x, coarse blocks y
@@ -44,20 +45,26 @@ void accumulate(inout vec3 hi, inout vec3 lo, vec3 v) {
     lo += error;
 }
 
-void store3(uint at, vec3 v) {
-    rows[at] = v.r;
-    rows[at + 1u] = v.g;
-    rows[at + 2u] = v.b;
+void store_high(uint at, vec3 v) {
+    rows_high[at] = v.r;
+    rows_high[at + 1u] = v.g;
+    rows_high[at + 2u] = v.b;
+}
+
+void store_low(uint at, vec3 v) {
+    rows_low[at] = v.r;
+    rows_low[at + 1u] = v.g;
+    rows_low[at + 2u] = v.b;
 }
 
 void store_entry(uint e, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
     uint at = e * ROW_ENTRY;
-    store3(at, h1);
-    store3(at + 3u, hs);
-    store3(at + 6u, hc);
-    store3(at + 9u, l1);
-    store3(at + 12u, ls);
-    store3(at + 15u, lc);
+    store_high(at, h1);
+    store_high(at + 3u, hs);
+    store_high(at + 6u, hc);
+    store_low(at, l1);
+    store_low(at + 3u, ls);
+    store_low(at + 6u, lc);
 }
 
 // Row y's prefix sums (env_tables.glsl), left to right in double-float,

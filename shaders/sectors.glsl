@@ -20,10 +20,11 @@
 #include "frame.glsl"
 
 layout(std430, set = 0, binding = 0) readonly buffer Angles { vec4 angles[]; };
-layout(std430, set = 0, binding = 1) readonly buffer Rows { float rows[]; };
-#define CONES_BINDING 2
+layout(std430, set = 0, binding = 1) readonly buffer RowsHigh { float rows_high[]; };
+layout(std430, set = 0, binding = 2) readonly buffer RowsLow { float rows_low[]; };
+#define CONES_BINDING 3
 #include "cones.glsl"
-#define SECTOR_CELLS_BINDING 3
+#define SECTOR_CELLS_BINDING 4
 #include "sector_cells.glsl"
 // The borders in the local frame (`SectorBorderTable` in
 // src/passes/tables.rs): plane xyz, w: half-length; mid xyz.
@@ -31,7 +32,7 @@ struct Border {
     vec4 plane;
     vec4 mid;
 };
-layout(std430, set = 0, binding = 4) readonly buffer Borders { Border borders[]; };
+layout(std430, set = 0, binding = 5) readonly buffer Borders { Border borders[]; };
 
 layout(push_constant) uniform Push {
     uvec4 env;   // width, height
@@ -161,17 +162,19 @@ struct Prefix {
     vec3 h1, hs, hc, l1, ls, lc;
 };
 
-vec3 row_vec3(uint at) { return vec3(rows[at], rows[at + 1u], rows[at + 2u]); }
+vec3 high_vec3(uint at) { return vec3(rows_high[at], rows_high[at + 1u], rows_high[at + 2u]); }
+vec3 low_vec3(uint at) { return vec3(rows_low[at], rows_low[at + 1u], rows_low[at + 2u]); }
 
 // The low parts only where the row's flag asks for them (env_tables.glsl):
-// they are half the loads, and a smooth row's sums do not need them.
+// they are half the loads, and a smooth row's sums do not need them. Never
+// asked for x = 0, whose low entry holds the flag (the sums there are 0).
 Prefix prefix_at(uint y, uint x, bool low) {
     uint at = (y * (pc.env.x + 1u) + x) * ROW_ENTRY;
-    Prefix p = Prefix(row_vec3(at), row_vec3(at + 3u), row_vec3(at + 6u), vec3(0.0), vec3(0.0), vec3(0.0));
+    Prefix p = Prefix(high_vec3(at), high_vec3(at + 3u), high_vec3(at + 6u), vec3(0.0), vec3(0.0), vec3(0.0));
     if (low) {
-        p.l1 = row_vec3(at + 9u);
-        p.ls = row_vec3(at + 12u);
-        p.lc = row_vec3(at + 15u);
+        p.l1 = low_vec3(at);
+        p.ls = low_vec3(at + 3u);
+        p.lc = low_vec3(at + 6u);
     }
     return p;
 }
@@ -217,7 +220,7 @@ void integrate_row(vec3 n, vec3 t, vec3 b, uint y, uint lane) {
     }
     // Each run's end is the next one's start: one prefix read per breakpoint
     // (the sums at texel boundary 0 are zeros).
-    bool low = rows[y * (w + 1u) * ROW_ENTRY + 9u] != 0.0;
+    bool low = rows_low[y * (w + 1u) * ROW_ENTRY] != 0.0;
     uint a = 0u;
     Prefix start = Prefix(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
     for (uint i = 0u; i <= count; ++i) {

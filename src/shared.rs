@@ -23,8 +23,9 @@ pub const MAX_STEPS: u32 = 4096;
 pub const ENV_COARSE_BLOCK: u32 = 16;
 pub const ENV_FINE_BLOCK: u32 = 4;
 /// Floats per entry of the environment's row prefix sums (`env_tables.glsl`):
-/// Σ L dω, Σ L dω sin φ and Σ L dω cos φ per channel, high then low parts.
-pub const ENV_ROW_ENTRY: u32 = 18;
+/// Σ L dω, Σ L dω sin φ and Σ L dω cos φ per channel, in each of the two
+/// tables (high parts, low parts).
+pub const ENV_ROW_ENTRY: u32 = 9;
 /// A row of the environment whose texels span more than this factor in
 /// some channel (a sun, a black patch) has the low parts of its prefix sums
 /// read: a run's sum is then a small difference of large sums. Smoother

@@ -239,23 +239,25 @@ fn compare_tables(gpu: &TableData, cpu: &TableData, w: usize) -> f64 {
             worst = worst.max((g[ch] as f64 - c[ch] as f64).abs() / (c[ch] as f64).abs().max(1e-30));
         }
     }
-    worst.max(compare_rows(&gpu.rows, &cpu.rows, w))
+    worst.max(compare_rows(gpu, cpu, w))
 }
 
 /// The row prefix sums (env_tables.glsl), high + low, against the size of
 /// each row's largest sum of the same kind; each row's flag exactly.
-fn compare_rows(gpu: &[f32], cpu: &[f32], w: usize) -> f64 {
+fn compare_rows(gpu: &TableData, cpu: &TableData, w: usize) -> f64 {
     const ENTRY: usize = dirocc::passes::env_tables::ROW_ENTRY;
-    assert_eq!(gpu.len(), cpu.len());
+    assert_eq!(gpu.rows_high.len(), cpu.rows_high.len());
+    assert_eq!(gpu.rows_low.len(), cpu.rows_low.len());
     let row_len = (w + 1) * ENTRY;
     let mut worst = 0.0f64;
-    for (y, (g, c)) in gpu.chunks(row_len).zip(cpu.chunks(row_len)).enumerate() {
-        assert_eq!(g[9], c[9], "row {y}: low-parts flag");
-        let value = |t: &[f32], x: usize, i: usize| t[x * ENTRY + i] as f64 + t[x * ENTRY + 9 + i] as f64;
-        for i in 0..9 {
-            let scale = (1..=w).map(|x| value(c, x, i).abs()).fold(1e-30, f64::max);
+    for y in 0..cpu.rows_high.len() / row_len {
+        let at = |x: usize, i: usize| y * row_len + x * ENTRY + i;
+        assert_eq!(gpu.rows_low[at(0, 0)], cpu.rows_low[at(0, 0)], "row {y}: low-parts flag");
+        let value = |t: &TableData, x: usize, i: usize| t.rows_high[at(x, i)] as f64 + t.rows_low[at(x, i)] as f64;
+        for i in 0..ENTRY {
+            let scale = (1..=w).map(|x| value(cpu, x, i).abs()).fold(1e-30, f64::max);
             for x in 1..=w {
-                worst = worst.max((value(g, x, i) - value(c, x, i)).abs() / scale);
+                worst = worst.max((value(gpu, x, i) - value(cpu, x, i)).abs() / scale);
             }
         }
     }

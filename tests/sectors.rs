@@ -85,6 +85,31 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
     common::assert_no_validation_messages(&gpu);
 }
 
+/// A map whose row prefix tables would not fit one storage binding is
+/// refused by name before anything is allocated; one just inside fits.
+#[test]
+fn an_environment_too_large_for_the_row_tables_is_refused_by_name() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let limit = gpu.info.max_storage_buffer_range as u64;
+    // Each table holds 9 floats per texel boundary: (w + 1)·h·36 bytes.
+    let fits = |w: u32| (w as u64 + 1) * (w as u64 / 2) * 36 <= limit;
+    let mut w = 512u32;
+    while fits(w + 2) {
+        w += 2;
+    }
+    if w > 4096 {
+        println!("{}: binds {limit} bytes; a refused map would need {w} columns, not tried", gpu.info.name);
+        return;
+    }
+    assert!(EnvTables::upload(&gpu, &dirocc::env::EnvMap::constant(w, w / 2, [1.0; 3])).is_ok(), "{w}x{}", w / 2);
+    let big = dirocc::env::EnvMap::constant(w + 2, w / 2 + 1, [1.0; 3]);
+    let err = EnvTables::upload(&gpu, &big).err().expect("refused").to_string();
+    println!("{}x{}: {err}", big.width, big.height);
+    assert!(err.contains(&format!("{}x{}", big.width, big.height)) && err.contains("row prefix sums"), "{err}");
+    common::assert_no_validation_messages(&gpu);
+}
+
 #[test]
 fn sector_maps_per_texel_match_f64() {
     let _l = common::lock();

@@ -40,6 +40,8 @@ pub struct DeviceInfo {
     pub max_image_dimension_3d: u32,
     pub max_compute_workgroup_invocations: u32,
     pub max_push_constants_size: u32,
+    /// The largest range a storage buffer binding may cover (bytes).
+    pub max_storage_buffer_range: u32,
     /// VK_EXT_conservative_rasterization's largest extra overestimation (pixels).
     pub max_extra_overestimation: f32,
     pub storage_image_extended_formats: bool,
@@ -484,6 +486,7 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
         max_image_dimension_3d: p.limits.max_image_dimension3_d,
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
         max_push_constants_size: p.limits.max_push_constants_size,
+        max_storage_buffer_range: p.limits.max_storage_buffer_range,
         max_extra_overestimation: if has(CONSERVATIVE_RASTER) {
             let mut cr = vk::PhysicalDeviceConservativeRasterizationPropertiesEXT::default();
             let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut cr);

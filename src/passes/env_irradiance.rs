@@ -42,7 +42,7 @@ impl EnvIrradiancePass {
 
     /// Adds the prefilter writing `map` (an imported, persistent image).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, env: &'a EnvTables, states: &ResourceStates, map: ImageId) {
-        let [blocks, angles, weighted, _] = env.import(g, states);
+        let [blocks, angles, weighted, _, _] = env.import(g, states);
         let push = env.push(MAP_SIZE, 0, [0, 0, 0]);
         let read = Access::StorageRead(Stage::Compute);
         g.pass("env_irradiance", Queue::Compute)

@@ -79,7 +79,7 @@ impl EnvSectorsPass {
         maps: ImageId,
         size: [u32; 2],
     ) {
-        let [_, angles, _, rows] = env.import(g, states);
+        let [_, angles, _, high, low] = env.import(g, states);
         let table = g.import_buffer("cones", &cones.buffer, ImportState::Ready);
         let cells = g.import_buffer("sector cells", &cones.cells, ImportState::Ready);
         let borders = g.import_buffer("sector borders", &cones.borders, ImportState::Ready);
@@ -91,7 +91,8 @@ impl EnvSectorsPass {
         g.pass("env_sectors", Queue::Compute)
             .pipeline(&self.map_pipeline)
             .read(angles, read)
-            .read(rows, read)
+            .read(high, read)
+            .read(low, read)
             .read(table, Access::UniformRead(Stage::Compute))
             .read(cells, read)
             .read(borders, read)
@@ -108,10 +109,11 @@ impl EnvSectorsPass {
         normals: &[[f32; 3]],
     ) -> Result<Vec<Vec<[f32; 3]>>> {
         let push = env.push(SECTOR_MAP_SIZE, normals.len() as u32, [cones.cones, cones.sectors, cones.border_count]);
-        let [angles, rows] = env.row_binds();
+        let [angles, high, low] = env.row_binds();
         let binds = [
             angles,
-            rows,
+            high,
+            low,
             Bind::Uniform(&cones.buffer),
             Bind::StorageBuffer(&cones.cells),
             Bind::StorageBuffer(&cones.borders),

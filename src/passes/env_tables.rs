@@ -20,8 +20,8 @@ pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
 pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
 /// Floats per entry of the row prefix sums (`src/shared.rs`).
 pub const ROW_ENTRY: usize = crate::shared::ENV_ROW_ENTRY as usize;
-// Nine sums (three per channel), high parts then low parts.
-const _: () = assert!(ROW_ENTRY == 18);
+// Three sums per channel (`row_tables`).
+const _: () = assert!(ROW_ENTRY == 9);
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -67,6 +67,31 @@ fn check_texels(env: &EnvMap) -> Result<()> {
     Ok(())
 }
 
+/// Bytes of each of a `w`×`h` map's two row prefix tables (`env_tables.glsl`).
+fn row_bytes(w: u32, h: u32) -> u64 {
+    (w as u64 + 1) * h as u64 * ROW_ENTRY as u64 * 4
+}
+
+/// The row prefix sums take 36 bytes per texel in each of two storage
+/// buffers: a map too large for the device's binding range is refused by
+/// name (lavapipe binds 128 MiB: maps up to about 2700×1350).
+fn check_row_range(gpu: &Gpu, env: &EnvMap) -> Result<()> {
+    let (bytes, limit) = (row_bytes(env.width, env.height), gpu.info.max_storage_buffer_range as u64);
+    if bytes > limit {
+        return Err(Error::Invalid(format!(
+            "environment {:?} is {}x{}: each table of its row prefix sums would take {:.1} MiB, above the {:.1} \
+             MiB a storage buffer of {} may bind; downsample the map",
+            env.name,
+            env.width,
+            env.height,
+            bytes as f64 / 1048576.0,
+            limit as f64 / 1048576.0,
+            gpu.info.name
+        )));
+    }
+    Ok(())
+}
+
 /// What the prefilters integrate (`irradiance_integrate.glsl`,
 /// `sectors.glsl`): L·dω per texel, the texel-centre angles, the two-level
 /// block table and the row prefix sums. Built on the CPU for a loaded map,
@@ -76,7 +101,8 @@ pub struct EnvTables {
     pub(crate) blocks: Buffer,
     pub(crate) angles: Buffer,
     pub(crate) weighted: Buffer,
-    pub(crate) rows: Buffer,
+    pub(crate) rows_high: Buffer,
+    pub(crate) rows_low: Buffer,
     /// Coarse blocks x, y; fine blocks x, y.
     pub(crate) blocks_xy: [u32; 4],
     pub size: [u32; 2],
@@ -87,33 +113,38 @@ pub struct EnvTables {
 
 /// The tables' contents as the shaders see them (one `Block` = 4 vec4:
 /// Σ L_r dω l, Σ L_g dω l, Σ L_b dω l, covering cone; one row entry =
-/// `ENV_ROW_ENTRY` floats, `env_tables.glsl`).
+/// `ENV_ROW_ENTRY` floats in each of the high and low tables, `env_tables.glsl`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TableData {
     pub blocks: Vec<[[f32; 4]; 4]>,
     pub weighted: Vec<[f32; 4]>,
-    pub rows: Vec<f32>,
+    pub rows_high: Vec<f32>,
+    pub rows_low: Vec<f32>,
 }
 
 impl TableData {
     /// What `EnvTables::upload` builds for `env`, on the CPU.
     pub fn of(env: &EnvMap) -> TableData {
         let blocks = block_table(env).0.iter().map(|b| [b.d_r, b.d_g, b.d_b, b.cone]).collect();
-        TableData { blocks, weighted: weighted(env), rows: row_table(env) }
+        let (rows_high, rows_low) = row_tables(env);
+        TableData { blocks, weighted: weighted(env), rows_high, rows_low }
     }
 }
 
 impl EnvTables {
     pub fn upload(gpu: &Gpu, env: &EnvMap) -> Result<EnvTables> {
         check_texels(env)?;
+        check_row_range(gpu, env)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let (table, blocks_xy) = block_table(env);
+        let (high, low) = row_tables(env);
         let name = format!("env {}", env.name);
         Ok(EnvTables {
             blocks: upload_buffer(gpu, &format!("{name} blocks"), bytemuck::cast_slice(&table), storage)?,
             angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(env)), storage)?,
             weighted: upload_buffer(gpu, &format!("{name} weighted"), bytemuck::cast_slice(&weighted(env)), storage)?,
-            rows: upload_buffer(gpu, &format!("{name} rows"), bytemuck::cast_slice(&row_table(env)), storage)?,
+            rows_high: upload_buffer(gpu, &format!("{name} rows high"), bytemuck::cast_slice(&high), storage)?,
+            rows_low: upload_buffer(gpu, &format!("{name} rows low"), bytemuck::cast_slice(&low), storage)?,
             name,
             blocks_xy,
             size: [env.width, env.height],
@@ -126,6 +157,7 @@ impl EnvTables {
     /// not, and the graph rejects a read before the pass has written them.
     pub(crate) fn for_pass(gpu: &Gpu, name: &str, like: &EnvMap) -> Result<EnvTables> {
         check_texels(like)?;
+        check_row_range(gpu, like)?;
         // TRANSFER_SRC: `read_back` (tests compare them with `TableData::of`).
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
         let (w, h) = (like.width, like.height);
@@ -138,7 +170,8 @@ impl EnvTables {
             blocks: device("blocks", blocks * std::mem::size_of::<Block>() as u64)?,
             angles: upload_buffer(gpu, &format!("{name} angles"), bytemuck::cast_slice(&angle_table(like)), storage)?,
             weighted: device("weighted", (w * h) as u64 * 16)?,
-            rows: device("rows", ((w + 1) * h) as u64 * ROW_ENTRY as u64 * 4)?,
+            rows_high: device("rows high", row_bytes(w, h))?,
+            rows_low: device("rows low", row_bytes(w, h))?,
             name: name.to_string(),
             blocks_xy,
             size: [w, h],
@@ -155,11 +188,13 @@ impl EnvTables {
     pub fn read_back(&self, gpu: &Gpu) -> Result<TableData> {
         let blocks = download_buffer(gpu, &self.blocks)?;
         let weighted = download_buffer(gpu, &self.weighted)?;
-        let rows = download_buffer(gpu, &self.rows)?;
+        let high = download_buffer(gpu, &self.rows_high)?;
+        let low = download_buffer(gpu, &self.rows_low)?;
         Ok(TableData {
             blocks: bytemuck::cast_slice::<u8, [[f32; 4]; 4]>(&blocks).to_vec(),
             weighted: bytemuck::cast_slice::<u8, [f32; 4]>(&weighted).to_vec(),
-            rows: bytemuck::cast_slice::<u8, f32>(&rows).to_vec(),
+            rows_high: bytemuck::cast_slice::<u8, f32>(&high).to_vec(),
+            rows_low: bytemuck::cast_slice::<u8, f32>(&low).to_vec(),
         })
     }
 
@@ -178,22 +213,23 @@ impl EnvTables {
     }
 
     /// The sector prefilter's tables bound directly, in binding order 0..2
-    /// of sectors.glsl: angles, rows.
-    pub(crate) fn row_binds(&self) -> [Bind<'_>; 2] {
-        [Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.rows)]
+    /// of sectors.glsl: angles, rows high, rows low.
+    pub(crate) fn row_binds(&self) -> [Bind<'_>; 3] {
+        [Bind::StorageBuffer(&self.angles), Bind::StorageBuffer(&self.rows_high), Bind::StorageBuffer(&self.rows_low)]
     }
 
     /// Names of the resources `import` declares, in its order.
-    pub(crate) fn resource_names(&self) -> [String; 4] {
-        ["blocks", "angles", "weighted", "rows"].map(|what| format!("{} {what}", self.name))
+    pub(crate) fn resource_names(&self) -> [String; 5] {
+        ["blocks", "angles", "weighted", "rows high", "rows low"].map(|what| format!("{} {what}", self.name))
     }
 
-    /// The prefilter tables as graph resources: blocks, angles, weighted, rows.
+    /// The prefilter tables as graph resources: blocks, angles, weighted,
+    /// rows high, rows low.
     /// They enter in the state an earlier frame left them in (`states`),
     /// else ready if they hold contents, else undefined (a pass must write
     /// them first). The angles are always uploaded.
-    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 4] {
-        let [blocks, angles, weighted, rows] = self.resource_names();
+    pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 5] {
+        let [blocks, angles, weighted, high, low] = self.resource_names();
         let mut import = |name: String, buffer: &'a Buffer, ready: bool| {
             let state = match states.0.get(&name) {
                 Some(s) => ImportState::Tracked(s.clone()),
@@ -206,7 +242,8 @@ impl EnvTables {
             import(blocks, &self.blocks, self.ready),
             import(angles, &self.angles, true),
             import(weighted, &self.weighted, self.ready),
-            import(rows, &self.rows, self.ready),
+            import(high, &self.rows_high, self.ready),
+            import(low, &self.rows_low, self.ready),
         ]
     }
 }
@@ -246,17 +283,15 @@ fn column_phi(w: u32, x: u32) -> f64 {
     ((x as f64 + 0.5) / w as f64 - 0.5) * std::f64::consts::TAU
 }
 
-/// The row prefix sums (`env_tables.glsl`): summed in f64, each entry
-/// stored as its f32 rounding and the f32 of what that rounding lost.
-fn row_table(env: &EnvMap) -> Vec<f32> {
+/// The row prefix tables (`env_tables.glsl`): summed in f64, each entry
+/// stored as its f32 rounding (high) and the f32 of what that rounding lost
+/// (low); entry 0 of a row, whose sums are zero, carries the row's flag in
+/// the low table.
+fn row_tables(env: &EnvMap) -> (Vec<f32>, Vec<f32>) {
     let (w, h) = (env.width, env.height);
     let cols: Vec<(f64, f64)> = (0..w).map(|x| column_phi(w, x).sin_cos()).collect();
-    let mut out = Vec::with_capacity(((w + 1) * h) as usize * ROW_ENTRY);
-    let store = |out: &mut Vec<f32>, sum: &[f64; 9]| {
-        let high = sum.map(|v| v as f32);
-        out.extend(high);
-        out.extend((0..9).map(|i| (sum[i] - high[i] as f64) as f32));
-    };
+    let entries = ((w + 1) * h) as usize * ROW_ENTRY;
+    let (mut high, mut low) = (Vec::with_capacity(entries), Vec::with_capacity(entries));
     for y in 0..h {
         let dw = crate::env::row_solid_angle(w, h, y);
         let texels: Vec<[f64; 3]> = (0..w)
@@ -265,22 +300,23 @@ fn row_table(env: &EnvMap) -> Vec<f32> {
                 [0, 1, 2].map(|c| t[c] as f64 * dw)
             })
             .collect();
-        // Entry 0: zero sums, and the flag for the low parts.
-        let mut flag = [0.0f32; 9];
+        high.extend([0.0f32; ROW_ENTRY]);
+        let mut flag = [0.0f32; ROW_ENTRY];
         flag[0] = if needs_low_parts(&texels) { 1.0 } else { 0.0 };
-        out.extend([0.0f32; 9]);
-        out.extend(flag);
-        let mut sum = [0.0f64; 9];
+        low.extend(flag);
+        let mut sum = [0.0f64; ROW_ENTRY];
         for (v, &(sin, cos)) in texels.iter().zip(&cols) {
             for c in 0..3 {
                 sum[c] += v[c];
                 sum[3 + c] += v[c] * sin;
                 sum[6 + c] += v[c] * cos;
             }
-            store(&mut out, &sum);
+            let rounded = sum.map(|v| v as f32);
+            high.extend(rounded);
+            low.extend((0..ROW_ENTRY).map(|i| (sum[i] - rounded[i] as f64) as f32));
         }
     }
-    out
+    (high, low)
 }
 
 /// Whether a row's texels span more than `ENV_ROW_SPAN` in some channel

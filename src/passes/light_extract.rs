@@ -76,8 +76,8 @@ impl LightExtractPass {
         // A mismatch would read past the source's buffers on the GPU. Both
         // callers build the two from the same map; `run_once` checks.
         assert_eq!(source.size, residual.tables.size, "light_extract: {:?} vs {:?}", source.name, residual.tables.name);
-        let [src_blocks, angles, src_weighted, _] = source.import(g, states);
-        let [blocks, _, weighted, rows] = residual.tables.import(g, states);
+        let [src_blocks, angles, src_weighted, _, _] = source.import(g, states);
+        let [blocks, _, weighted, high, low] = residual.tables.import(g, states);
         // Uploaded, never written by a pass.
         let labels = g.import_buffer("light labels", &residual.labels, ImportState::Ready);
         let fills = g.import_buffer("light fills", &residual.fills, ImportState::Ready);
@@ -97,7 +97,8 @@ impl LightExtractPass {
             .read(fills, read)
             .write(blocks, write)
             .write(weighted, write)
-            .write(rows, write)
+            .write(high, write)
+            .write(low, write)
             .dispatch(&push, [count, 1, 1]);
     }
 
@@ -114,8 +115,8 @@ impl LightExtractPass {
         let states = ResourceStates::default();
         let mut g = FrameGraph::new();
         self.add(&mut g, source, residual, &states);
-        let [blocks, _, weighted, rows] = residual.tables.import(&mut g, &states);
-        for table in [blocks, weighted, rows] {
+        let [blocks, _, weighted, high, low] = residual.tables.import(&mut g, &states);
+        for table in [blocks, weighted, high, low] {
             g.release(table, Access::StorageRead(Stage::Compute));
         }
         let timing = g.run_once(gpu)?;
