@@ -1,6 +1,7 @@
 // The layout of the environment's prefilter tables, shared by the
-// prefilters that read them (irradiance_integrate.glsl) and light_extract,
-// which writes a residual's (mirrored in src/passes/env_irradiance.rs).
+// prefilters that read them (irradiance_integrate.glsl, sectors.glsl) and
+// light_extract, which writes a residual's (mirrored in
+// src/passes/env_tables.rs).
 
 struct Block {
     vec4 d_r;  // xyz: Σ L_r dω l over the block's texels
@@ -20,10 +21,15 @@ struct Block {
 // high table holds their f32 roundings, the low table what those round
 // away: a sum is high + low, so a run's sum, a difference of two entries,
 // keeps f32 precision even beside a bright sun in the same row. (Two
-// tables: each stays within the 128 MiB lavapipe binds for maps up to
-// about 2700×1350.) Entry x = 0 holds no sums (they are zero); its first
-// low float is 1 where the row needs its low parts read, its texels
-// spanning more than ROW_SPAN in some channel, else 0.
+// tables, so that each fits one storage binding for larger maps: README,
+// `--env`.) Entry x = 0 holds no sums (they are zero); its first low float
+// is 1 where the row needs its low parts read, its texels spanning more
+// than ROW_SPAN in some channel, else 0.
+
+// The first float of entry x of row y in a table of a `width`-wide map.
+uint row_entry(uint y, uint x, uint width) {
+    return (y * (width + 1u) + x) * ROW_ENTRY;
+}
 
 // Texel-centre direction from the angle table: rows[y] = (cos θ, sin θ,
 // dω of the row, 0), cols[x] = (sin φ, cos φ, 0, 0); as uv_to_dir.

@@ -35,14 +35,17 @@ vec3 residual(uint i, vec4 row) {
     return label == 0u ? source_weighted[i].rgb : fills[label - 1u].rgb * row.z;
 }
 
-// hi + lo += v without losing v's low bits to hi's rounding (Knuth's two-sum;
-// `precise` keeps the compiler from simplifying the error term to zero).
+// hi + lo += v without losing v's low bits to hi's rounding (Knuth's
+// two-sum), then renormalised so that hi is the f32 rounding of the sum,
+// as the CPU's table stores it: a smooth row reads hi alone. `precise`
+// keeps the compiler from simplifying the error terms to zero.
 void accumulate(inout vec3 hi, inout vec3 lo, vec3 v) {
     precise vec3 sum = hi + v;
     precise vec3 v_part = sum - hi;
-    precise vec3 error = (hi - (sum - v_part)) + (v - v_part);
-    hi = sum;
-    lo += error;
+    precise vec3 error = (hi - (sum - v_part)) + (v - v_part) + lo;
+    precise vec3 rounded = sum + error;
+    lo = error - (rounded - sum);
+    hi = rounded;
 }
 
 void store_high(uint at, vec3 v) {
@@ -57,8 +60,7 @@ void store_low(uint at, vec3 v) {
     rows_low[at + 2u] = v.b;
 }
 
-void store_entry(uint e, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
-    uint at = e * ROW_ENTRY;
+void store_entry(uint at, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
     store_high(at, h1);
     store_high(at + 3u, hs);
     store_high(at + 6u, hc);
@@ -68,8 +70,8 @@ void store_entry(uint e, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) {
 }
 
 // Row y's prefix sums (env_tables.glsl), left to right in double-float,
-// after a first pass for the flag of entry 0 (as `needs_low_parts` in
-// src/passes/env_tables.rs).
+// after a first pass for the flag of entry 0 (the rule of
+// `needs_low_parts` in src/passes/env_tables.rs).
 void write_row(uint y) {
     uint w = pc.env.x, h = pc.env.y;
     vec4 row = angles[y];
@@ -81,15 +83,14 @@ void write_row(uint y) {
     }
     bool low = any(greaterThan(highest, float(ROW_SPAN) * lowest));
     vec3 h1 = vec3(0.0), hs = vec3(0.0), hc = vec3(0.0), l1 = vec3(0.0), ls = vec3(0.0), lc = vec3(0.0);
-    uint base = y * (w + 1u);
-    store_entry(base, h1, hs, hc, vec3(low ? 1.0 : 0.0, 0.0, 0.0), ls, lc);
+    store_entry(row_entry(y, 0u, w), h1, hs, hc, vec3(low ? 1.0 : 0.0, 0.0, 0.0), ls, lc);
     for (uint x = 0u; x < w; ++x) {
         vec3 v = residual(y * w + x, row);
         vec2 col = angles[h + x].xy;
         accumulate(h1, l1, v);
         accumulate(hs, ls, v * col.x);
         accumulate(hc, lc, v * col.y);
-        store_entry(base + x + 1u, h1, hs, hc, l1, ls, lc);
+        store_entry(row_entry(y, x + 1u, w), h1, hs, hc, l1, ls, lc);
     }
 }
 

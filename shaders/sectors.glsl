@@ -10,9 +10,10 @@
 // and settled on the texels either side, cut the row into runs of texels
 // with one sector and one side of the horizon. A run's sum is linear in n:
 // Σ L dω (n·l) = dω (n_y cos θ ΣL + sin θ (n_x ΣL sin φ − n_z ΣL cos φ)),
-// read from the row's prefix sums (env_tables.glsl, `rows`) as two
-// differences. The run's sector is its middle texel's. So a normal costs
-// its rows times their crossings, not the texels near its borders.
+// read from the row's prefix sums (env_tables.glsl, `rows_high` and
+// `rows_low`) as two differences. The run's sector is its middle texel's.
+// So a normal costs its rows times their crossings, not the texels near its
+// borders.
 //
 // One workgroup per normal; each lane takes every SECTOR_GROUP-th row.
 #include "common.glsl"
@@ -26,8 +27,8 @@ layout(std430, set = 0, binding = 2) readonly buffer RowsLow { float rows_low[];
 #include "cones.glsl"
 #define SECTOR_CELLS_BINDING 4
 #include "sector_cells.glsl"
-// The borders in the local frame (`SectorBorderTable` in
-// src/passes/tables.rs): plane xyz, w: half-length; mid xyz.
+// The borders in the local frame (`GpuBorder` in src/passes/tables.rs):
+// plane xyz, w: half-length; mid xyz.
 struct Border {
     vec4 plane;
     vec4 mid;
@@ -44,6 +45,8 @@ layout(push_constant) uniform Push {
 // reads it back from the SPIR-V.
 #define SECTOR_GROUP 32u
 layout(local_size_x = SECTOR_GROUP) in;
+// One lane places each cone in world space (`integrate_sectors`): at
+// least MAX_CONES lanes (EnvSectorsPass::new checks).
 
 // A row's breakpoints, sorted, as 16-bit texel indices two to a word: at
 // most two per border and two for the horizon.
@@ -57,7 +60,8 @@ shared vec3 partial[MAX_SECTORS * SECTOR_GROUP];
 // The cone axes in world space for this workgroup's frame, sector in w (as
 // bits): texels are world directions.
 shared vec4 world_cones[MAX_CONES];
-// Per border in world space: (plane, 1/ρ), (mid, cos of the reach),
+// Per border in world space: (plane, 1/ρ), (mid, cos of the extended
+// half-length, −2 for a whole circle),
 // (sin ψ, cos ψ), (lowest and highest y the reach covers): see `cut_row`.
 shared vec4 world_borders[MAX_SECTOR_BORDERS * 4u];
 
@@ -97,6 +101,7 @@ uint break_at(uint lane, uint i) {
 void set_break(uint lane, uint i, uint x) {
     uint at = lane * BREAK_WORDS + (i >> 1u);
     uint word = breaks[at];
+    x &= 0xffffu;  // widths are at most 65535 (EnvTables refuses wider maps)
     breaks[at] = (i & 1u) == 0u ? ((word & 0xffff0000u) | x) : ((word & 0xffffu) | (x << 16u));
 }
 
@@ -118,9 +123,14 @@ void insert_break(uint lane, inout uint count, uint x) {
 // centre. The texels decide, as the per-texel rule would. Returns 0 for
 // none (the row's own ends are breakpoints already). Selects, not
 // branches (llvmpipe runs both sides of a branch), and no integer division.
-bool above(vec3 u, vec4 row, int x) {
+// Column x of a row, wrapped once each way.
+int wrap_column(int x) {
     int w = int(pc.env.x);
-    x = x < 0 ? x + w : (x >= w ? x - w : x);
+    return x < 0 ? x + w : (x >= w ? x - w : x);
+}
+
+bool above(vec3 u, vec4 row, int x) {
+    x = wrap_column(x);
     return dot(u, texel_dir(row, uint(x))) > 0.0;
 }
 
@@ -130,19 +140,22 @@ uint settle(vec3 u, vec4 row, float phi) {
     int x = int(floor(at)) + 1;
     bool same = above(u, row, x - 1) == above(u, row, x);
     x += same ? (fract(at) < 0.5 ? -1 : 1) : 0;
-    x = x < 0 ? x + w : (x >= w ? x - w : x);
-    return uint(x);
+    return uint(wrap_column(x));
 }
 
 // The row's crossings of plane u, given sin ψ and cos ψ of its (u_x, −u_z)
 // part and 1/ρ of its length: on the row, u·l = sin θ ρ cos(φ − ψ) +
-// u_y cos θ. Border crossings count only within the arc's reach (cos_reach
-// against mid) and above −reach of the horizon; the horizon's own
-// (cos_reach ≤ −1) always count.
+// u_y cos θ. Border crossings count only within the arc's extended
+// half-length (mid.w, its cosine, against mid) and above −reach of the
+// horizon; mid.w ≤ −1 (the horizon, or an arc that wraps the whole circle)
+// counts everywhere. A row that only grazes the plane (|r| within 1e-5 of
+// 1, where f32 may round a chord of a few texels away) still gets both
+// crossings at the touching point, and `settle` puts them where the
+// texels change side.
 void cut_row(vec3 n, vec4 row, vec4 plane, vec4 mid, vec2 trig, float reach, uint lane, inout uint count) {
     float r = -plane.y * row.x * plane.w / max(row.y, 1e-30);
-    if (!(abs(r) < 1.0)) return;
-    float s = sqrt(1.0 - r * r);
+    if (!(abs(r) < 1.0 + 1e-5)) return;
+    float s = sqrt(max(1.0 - r * r, 0.0));
     for (int k = 0; k < 2; ++k) {
         float side = k == 0 ? 1.0 : -1.0;
         // φ = ψ ± acos r, its sine and cosine by the angle sum.
@@ -169,7 +182,7 @@ vec3 low_vec3(uint at) { return vec3(rows_low[at], rows_low[at + 1u], rows_low[a
 // they are half the loads, and a smooth row's sums do not need them. Never
 // asked for x = 0, whose low entry holds the flag (the sums there are 0).
 Prefix prefix_at(uint y, uint x, bool low) {
-    uint at = (y * (pc.env.x + 1u) + x) * ROW_ENTRY;
+    uint at = row_entry(y, x, pc.env.x);
     Prefix p = Prefix(high_vec3(at), high_vec3(at + 3u), high_vec3(at + 6u), vec3(0.0), vec3(0.0), vec3(0.0));
     if (low) {
         p.l1 = low_vec3(at);
@@ -187,15 +200,14 @@ vec3 run_sum(vec3 n, vec4 row, Prefix a, Prefix b) {
     return n.y * row.x * d1 + row.y * (n.x * ds - n.z * dc);
 }
 
-void integrate_row(vec3 n, vec3 t, vec3 b, uint y, uint lane) {
+void integrate_row(vec3 n, vec3 t, vec3 b, uint y, float reach, uint lane) {
     vec4 row = angles[y];
     // Wholly below the horizon: n·l ≤ n_y cos θ + sin θ |(n_x, n_z)|.
-    if (n.y * row.x + row.y * length(n.xz) <= 0.0) return;
+    float rho = length(n.xz);
+    if (n.y * row.x + row.y * rho <= 0.0) return;
     uint w = pc.env.x;
-    float reach = BORDER_REACH_TEXELS * (2.0 * PI) / float(w);
     uint count = 0u;
     // The horizon: plane n, no ends.
-    float rho = length(n.xz);
     if (rho > 1e-20) {
         vec2 trig = vec2(n.x, -n.z) / rho;
         cut_row(n, row, vec4(n, 1.0 / rho), vec4(0.0, 0.0, 0.0, -2.0), trig, reach, lane, count);
@@ -220,7 +232,7 @@ void integrate_row(vec3 n, vec3 t, vec3 b, uint y, uint lane) {
     }
     // Each run's end is the next one's start: one prefix read per breakpoint
     // (the sums at texel boundary 0 are zeros).
-    bool low = rows_low[y * (w + 1u) * ROW_ENTRY] != 0.0;
+    bool low = rows_low[row_entry(y, 0u, w)] != 0.0;
     uint a = 0u;
     Prefix start = Prefix(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
     for (uint i = 0u; i <= count; ++i) {
@@ -277,7 +289,7 @@ void integrate_sectors(vec3 n, uint lane) {
     }
     barrier();
     for (uint y = lane; y < pc.env.y; y += SECTOR_GROUP) {
-        integrate_row(n, t, b, y, lane);
+        integrate_row(n, t, b, y, reach, lane);
     }
     barrier();
 }

@@ -75,12 +75,12 @@ fn edge(axes: &[DVec3], p: usize, q: usize) -> Option<SectorBorder> {
         let others = (0..axes.len()).filter(|&r| r != p && r != q);
         others.map(|r| (axes[p] - axes[r]).dot(x)).fold(x.z + BELOW_HORIZON, f64::min)
     };
-    let t_of = |i: usize| -PI + TAU * i as f64 / SAMPLES as f64;
+    let step = TAU / SAMPLES as f64;
+    let t_of = |i: usize| -PI + step * i as f64;
     let inside: Vec<bool> = (0..SAMPLES).map(|i| slack(t_of(i)) >= 0.0).collect();
     if inside.iter().all(|&v| v) {
         return Some(SectorBorder { plane, mid: e1, half_length: PI, cones: [p, q] });
     }
-    let step = TAU / SAMPLES as f64;
     if !inside.contains(&true) {
         // A short edge between two samples: climb from the best one.
         let best = (0..SAMPLES).map(t_of).max_by(|&a, &b| slack(a).total_cmp(&slack(b)))?;
@@ -96,6 +96,9 @@ fn edge(axes: &[DVec3], p: usize, q: usize) -> Option<SectorBorder> {
     }
     // The first sample inside after one outside, then the run inside from it.
     let start = (0..SAMPLES).find(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES])?;
+    // One arc (module docs): a second would be an edge this table misses.
+    let runs = (0..SAMPLES).filter(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES]).count();
+    assert_eq!(runs, 1, "the border between cones {p} and {q} is not one arc");
     let len = (0..SAMPLES).take_while(|&k| inside[(start + k) % SAMPLES]).count();
     // Bisect each end between its last sample outside and first inside.
     let refine = |mut out: f64, mut inn: f64| {

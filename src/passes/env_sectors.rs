@@ -51,10 +51,19 @@ impl SectorMaps {
 
 impl EnvSectorsPass {
     pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        Ok(EnvSectorsPass {
+        let pass = EnvSectorsPass {
             map_pipeline: Pipeline::compute(gpu, &shaders.get("env_sectors.comp")?)?,
             probe_pipeline: Pipeline::compute(gpu, &shaders.get("env_sectors_probe.comp")?)?,
-        })
+        };
+        // One lane per cone places the cones in world space (sectors.glsl).
+        let lanes = pass.map_pipeline.local_size[0];
+        if (lanes as usize) < super::tables::MAX_CONES {
+            return Err(Error::Invalid(format!(
+                "env_sectors: {lanes} lanes cannot place {} cones",
+                super::tables::MAX_CONES
+            )));
+        }
+        Ok(pass)
     }
 
     /// N stacked tiles of `size`.

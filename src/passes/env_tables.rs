@@ -74,8 +74,17 @@ fn row_bytes(w: u32, h: u32) -> u64 {
 
 /// The row prefix sums take 36 bytes per texel in each of two storage
 /// buffers: a map too large for the device's binding range is refused by
-/// name (lavapipe binds 128 MiB: maps up to about 2700×1350).
+/// name (README, `--env`). The sector prefilter keeps texel indices of a
+/// row in 16 bits.
 fn check_row_range(gpu: &Gpu, env: &EnvMap) -> Result<()> {
+    if env.width > u16::MAX as u32 {
+        return Err(Error::Invalid(format!(
+            "environment {:?} is {} texels wide: the sector prefilter takes at most {}",
+            env.name,
+            env.width,
+            u16::MAX
+        )));
+    }
     let (bytes, limit) = (row_bytes(env.width, env.height), gpu.info.max_storage_buffer_range as u64);
     if bytes > limit {
         return Err(Error::Invalid(format!(
@@ -320,7 +329,7 @@ fn row_tables(env: &EnvMap) -> (Vec<f32>, Vec<f32>) {
 }
 
 /// Whether a row's texels span more than `ENV_ROW_SPAN` in some channel
-/// (as light_extract.comp's `needs_low_parts`).
+/// (light_extract.comp's `write_row` applies the same rule).
 fn needs_low_parts(texels: &[[f64; 3]]) -> bool {
     (0..3).any(|c| {
         let (lo, hi) = texels.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), t| (lo.min(t[c]), hi.max(t[c])));
