@@ -69,29 +69,26 @@ void store_entry(uint at, vec3 h1, vec3 hs, vec3 hc, vec3 l1, vec3 ls, vec3 lc) 
     store_low(at + 6u, lc);
 }
 
-// Row y's prefix sums (env_tables.glsl), left to right in double-float,
-// after a first pass for the flag of entry 0 (the rule of
-// `needs_low_parts` in src/passes/env_tables.rs).
+// Row y's prefix sums (env_tables.glsl), left to right in double-float, in
+// one pass; entry 0 and its flag (the rule of `needs_low_parts` in
+// src/passes/env_tables.rs) last, once the row's span is known.
 void write_row(uint y) {
     uint w = pc.env.x, h = pc.env.y;
     vec4 row = angles[y];
     vec3 lowest = vec3(3.0e38), highest = vec3(0.0);
+    vec3 h1 = vec3(0.0), hs = vec3(0.0), hc = vec3(0.0), l1 = vec3(0.0), ls = vec3(0.0), lc = vec3(0.0);
     for (uint x = 0u; x < w; ++x) {
         vec3 v = residual(y * w + x, row);
         lowest = min(lowest, v);
         highest = max(highest, v);
-    }
-    bool low = any(greaterThan(highest, float(ROW_SPAN) * lowest));
-    vec3 h1 = vec3(0.0), hs = vec3(0.0), hc = vec3(0.0), l1 = vec3(0.0), ls = vec3(0.0), lc = vec3(0.0);
-    store_entry(row_entry(y, 0u, w), h1, hs, hc, vec3(low ? 1.0 : 0.0, 0.0, 0.0), ls, lc);
-    for (uint x = 0u; x < w; ++x) {
-        vec3 v = residual(y * w + x, row);
         vec2 col = angles[h + x].xy;
         accumulate(h1, l1, v);
         accumulate(hs, ls, v * col.x);
         accumulate(hc, lc, v * col.y);
         store_entry(row_entry(y, x + 1u, w), h1, hs, hc, l1, ls, lc);
     }
+    float flag = any(greaterThan(highest, float(ROW_SPAN) * lowest)) ? 1.0 : 0.0;
+    store_entry(row_entry(y, 0u, w), vec3(0.0), vec3(0.0), vec3(0.0), vec3(flag, 0.0, 0.0), vec3(0.0), vec3(0.0));
 }
 
 void main() {

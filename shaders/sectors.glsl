@@ -61,9 +61,10 @@ shared vec3 partial[MAX_SECTORS * SECTOR_GROUP];
 // bits): texels are world directions.
 shared vec4 world_cones[MAX_CONES];
 // Per border in world space: (plane, 1/ρ), (mid, cos of the extended
-// half-length, −2 for a whole circle),
-// (sin ψ, cos ψ), (lowest and highest y the reach covers): see `cut_row`.
-shared vec4 world_borders[MAX_SECTOR_BORDERS * 4u];
+// half-length, −2 for a whole circle), (lowest and highest y the reach
+// covers): see `cut_row`.
+const uint BORDER_VEC4S = 3u;
+shared vec4 world_borders[MAX_SECTOR_BORDERS * BORDER_VEC4S];
 
 // Arcs are extended by this many texel widths (at the equator) past their
 // ends: a row that passes a Voronoi vertex between two texel centres
@@ -116,14 +117,7 @@ void insert_break(uint lane, inout uint count, uint x) {
     ++count;
 }
 
-// Where plane u (through the origin) cuts the row between texels: the
-// first texel whose centre lies past φ, unless the texels either side of
-// that boundary (u·l) lie on one side: then the closed form rounded past a
-// texel centre, and the boundary moves one texel towards the nearer
-// centre. The texels decide, as the per-texel rule would. Returns 0 for
-// none (the row's own ends are breakpoints already). Selects, not
-// branches (llvmpipe runs both sides of a branch), and no integer division.
-// Column x of a row, wrapped once each way.
+// Column x of a row, wrapped once each way (no integer division).
 int wrap_column(int x) {
     int w = int(pc.env.x);
     return x < 0 ? x + w : (x >= w ? x - w : x);
@@ -134,6 +128,13 @@ bool above(vec3 u, vec4 row, int x) {
     return dot(u, texel_dir(row, uint(x))) > 0.0;
 }
 
+// Where plane u (through the origin) cuts the row between texels: the
+// first texel whose centre lies past φ, unless the texels either side of
+// that boundary (u·l) lie on one side: then the closed form rounded past a
+// texel centre, and the boundary moves one texel towards the nearer
+// centre. The texels decide, as the per-texel rule would. Returns 0 for
+// none (the row's own ends are breakpoints already). Selects, not
+// branches (llvmpipe runs both sides of a branch).
 uint settle(vec3 u, vec4 row, float phi) {
     int w = int(pc.env.x);
     float at = (phi / (2.0 * PI) + 0.5) * float(w) - 0.5;
@@ -143,16 +144,17 @@ uint settle(vec3 u, vec4 row, float phi) {
     return uint(wrap_column(x));
 }
 
-// The row's crossings of plane u, given sin ψ and cos ψ of its (u_x, −u_z)
-// part and 1/ρ of its length: on the row, u·l = sin θ ρ cos(φ − ψ) +
-// u_y cos θ. Border crossings count only within the arc's extended
+// The row's crossings of plane u, given 1/ρ of its (u_x, −u_z) part (whose
+// direction is (sin ψ, cos ψ)) in plane.w: on the row, u·l = sin θ ρ
+// cos(φ − ψ) + u_y cos θ. Border crossings count only within the arc's extended
 // half-length (mid.w, its cosine, against mid) and above −reach of the
 // horizon; mid.w ≤ −1 (the horizon, or an arc that wraps the whole circle)
 // counts everywhere. A row that only grazes the plane (|r| within 1e-5 of
 // 1, where f32 may round a chord of a few texels away) still gets both
 // crossings at the touching point, and `settle` puts them where the
 // texels change side.
-void cut_row(vec3 n, vec4 row, vec4 plane, vec4 mid, vec2 trig, float reach, uint lane, inout uint count) {
+void cut_row(vec3 n, vec4 row, vec4 plane, vec4 mid, float reach, uint lane, inout uint count) {
+    vec2 trig = vec2(plane.x, -plane.z) * plane.w;
     float r = -plane.y * row.x * plane.w / max(row.y, 1e-30);
     if (!(abs(r) < 1.0 + 1e-5)) return;
     float s = sqrt(max(1.0 - r * r, 0.0));
@@ -209,15 +211,14 @@ void integrate_row(vec3 n, vec3 t, vec3 b, uint y, float reach, uint lane) {
     uint count = 0u;
     // The horizon: plane n, no ends.
     if (rho > 1e-20) {
-        vec2 trig = vec2(n.x, -n.z) / rho;
-        cut_row(n, row, vec4(n, 1.0 / rho), vec4(0.0, 0.0, 0.0, -2.0), trig, reach, lane, count);
+        cut_row(n, row, vec4(n, 1.0 / rho), vec4(0.0, 0.0, 0.0, -2.0), reach, lane, count);
     }
     // The borders whose arcs reach this row's latitude, as bits, then
     // just those: on llvmpipe a branch costs both sides, so skipping the
     // others inside one loop would cost as much as cutting them.
     uvec3 bits = uvec3(0u);
     for (uint k = 0u; k < pc.set.z; ++k) {
-        vec4 range = world_borders[4u * k + 3u];
+        vec4 range = world_borders[BORDER_VEC4S * k + 2u];
         uint bit = row.x >= range.x && row.x <= range.y ? 1u << (k & 31u) : 0u;
         bits |= uvec3(k >> 5u == 0u, k >> 5u == 1u, k >> 5u == 2u) * bit;
     }
@@ -226,8 +227,7 @@ void integrate_row(vec3 n, vec3 t, vec3 b, uint y, float reach, uint lane) {
         while (left != 0u) {
             uint k = 32u * word + uint(findLSB(left));
             left &= left - 1u;
-            cut_row(n, row, world_borders[4u * k], world_borders[4u * k + 1u], world_borders[4u * k + 2u].xy, reach,
-                    lane, count);
+            cut_row(n, row, world_borders[BORDER_VEC4S * k], world_borders[BORDER_VEC4S * k + 1u], reach, lane, count);
         }
     }
     // Each run's end is the next one's start: one prefix read per breakpoint
@@ -264,11 +264,10 @@ void place_border(uint k, vec3 n, vec3 t, vec3 b, float reach) {
     float lo = min(y0, y1), hi = max(y0, y1);
     if (abs(s_top) <= h) hi = top;
     if (PI - abs(s_top) <= h) lo = -top;
-    world_borders[4u * k] = vec4(u, 1.0 / rho);
-    world_borders[4u * k + 1u] = vec4(m, half_len >= PI ? -2.0 : cos(half_len));
-    world_borders[4u * k + 2u] = vec4(u.x / rho, -u.z / rho, 0.0, 0.0);
+    world_borders[BORDER_VEC4S * k] = vec4(u, 1.0 / rho);
+    world_borders[BORDER_VEC4S * k + 1u] = vec4(m, half_len >= PI ? -2.0 : cos(half_len));
     // Widened against the rounding of the rows' cos θ.
-    world_borders[4u * k + 3u] = vec4(lo - 1e-4, hi + 1e-4, 0.0, 0.0);
+    world_borders[BORDER_VEC4S * k + 2u] = vec4(lo - 1e-4, hi + 1e-4, 0.0, 0.0);
 }
 
 // Every lane of the workgroup calls this with the same n; afterwards

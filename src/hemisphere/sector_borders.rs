@@ -94,11 +94,11 @@ fn edge(axes: &[DVec3], p: usize, q: usize) -> Option<SectorBorder> {
         }
         return (slack(t) >= 0.0).then(|| SectorBorder { plane, mid: at(t), half_length: 0.0, cones: [p, q] });
     }
-    // The first sample inside after one outside, then the run inside from it.
-    let start = (0..SAMPLES).find(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES])?;
-    // One arc (module docs): a second would be an edge this table misses.
-    let runs = (0..SAMPLES).filter(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES]).count();
-    assert_eq!(runs, 1, "the border between cones {p} and {q} is not one arc");
+    // The first sample inside after one outside, then the run inside from
+    // it. One arc (module docs): a second would be an edge this table misses.
+    let starts: Vec<usize> = (0..SAMPLES).filter(|&i| inside[i] && !inside[(i + SAMPLES - 1) % SAMPLES]).collect();
+    assert!(starts.len() <= 1, "the border between cones {p} and {q} is not one arc");
+    let start = *starts.first()?;
     let len = (0..SAMPLES).take_while(|&k| inside[(start + k) % SAMPLES]).count();
     // Bisect each end between its last sample outside and first inside.
     let refine = |mut out: f64, mut inn: f64| {
