@@ -10,7 +10,9 @@
 //! `--trace-scale`, ...); `--method` and `--sectors` are set per column.
 //! `--light-counts 0,2,8` adds multi columns at `--sectors` N with at most
 //! that many lights each, and the cost of each extra light traced.
-//! Frame medians skip frame 0, which also voxelizes and prefilters.
+//! Frame medians skip frame 0, which also voxelizes and prefilters. The
+//! columns render in turn, one frame each, so a drift in the machine's
+//! speed falls on all of them alike.
 
 use clap::Parser;
 use dirocc::cli::{Loaded, RenderArgs};
@@ -59,22 +61,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut configs = vec![(Method::Ao, 1, None), (Method::BentNormal, 1, None)];
     configs.extend(args.multi.iter().map(|&n| (Method::Multi, n, None)));
     configs.extend(args.light_counts.iter().map(|&l| (Method::Multi, args.render.sectors, Some(l))));
-    let mut columns = Vec::new();
+    // Every column's renderer first, then frame k of each column in turn
+    // before frame k + 1 of any: this machine's speed drifts by up to 1.5×
+    // within minutes, and in turn every column meets the same drift.
+    let mut runs = Vec::new();
     for (method, sectors, max_lights) in configs {
         let mut render = args.render.clone();
         render.method = method;
         render.sectors = sectors;
         render.max_lights = max_lights.unwrap_or(render.max_lights);
-        let mut r = loaded.renderer(&render)?;
+        let r = loaded.renderer(&render)?;
         let label = match (method, max_lights) {
             (Method::Multi, Some(l)) => format!("N={sectors} L<={l}"),
             (Method::Multi, None) => format!("multi N={sectors}"),
             _ => method.name().to_string(),
         };
-        eprintln!("{label}: {} frames at {}x{} ...", render.frames, render.width, render.height);
-        for i in 0..render.frames {
-            r.render_frame(i + 1 == render.frames)?;
+        runs.push((label, method, sectors, max_lights, r));
+    }
+    let frames = args.render.frames;
+    eprintln!(
+        "{} columns, {frames} frames each at {}x{}, in turn ...",
+        runs.len(),
+        args.render.width,
+        args.render.height
+    );
+    for i in 0..frames {
+        for (_, _, _, _, r) in &mut runs {
+            r.render_frame(i + 1 == frames)?;
         }
+    }
+    let mut columns = Vec::new();
+    for (label, method, sectors, max_lights, mut r) in runs {
         let image = r.read_images()?;
         let steady = &r.timings[1..];
         let passes = summarize(steady).into_iter().map(|p| (p.name, p.median_ms)).collect();
