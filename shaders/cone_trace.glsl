@@ -40,16 +40,18 @@
 // grazing ring, 71 % of the samples at the plain step, takes fewer
 // (docs/cone_costs.md).
 //
-// Light cones jump empty space (`empty_box_exit`): narrow (a sun is ~0.5°),
-// they would otherwise march level 0 in half-voxel steps to the grid's exit.
-// Only samples that read nothing but empty voxels are skipped, so what
-// changes is where the samples after a jump fall (docs/cone_costs.md).
+// Light cones jump empty space (`distance_exit`, over the distances of
+// `empty_distance`): narrow (a sun is ~0.5°), they would otherwise march
+// level 0 in half-voxel steps to the grid's exit. Only samples that read
+// nothing but empty voxels are skipped, so what changes is where the
+// samples after a jump fall (docs/cone_costs.md).
 // They also stop once past the box of occupied voxels for good
 // (`leaves_occupied`, the box from `occupied_box`): every later sample
 // would read zeros, so the visibility is the same, bit for bit.
 // The hemisphere cones do not jump: they reach coarse levels within a few
-// samples, and llvmpipe runs both sides of a branch, so even a box test
-// between groups of steps costs them (8 texel fetches) whether it jumps or not.
+// samples, where a sample's reach (1.5 cells of its coarser level) outgrows
+// any empty cube around it, and llvmpipe runs both sides of a branch, so
+// the test would cost every sample whether it jumps or not.
 #define CONES_BINDING 4
 #define LIGHTS_BINDING 5
 #include "frame.glsl"
@@ -66,6 +68,9 @@ layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: leve
 // occupied_box.glsl: the box of the occupied voxels, low and high corners.
 layout(set = 0, binding = 6, rgba32f) uniform readonly image2D occupied_box;
 layout(set = 0, binding = 7, rgba16_snorm) uniform writeonly image2D vis;
+// empty_distance.glsl: per cell of level DISTANCE_LEVEL, the L∞ distance in
+// cells to the nearest occupied one (capped).
+layout(set = 0, binding = 8, r8ui) uniform readonly uimage3D empty_distance;
 
 layout(push_constant) uniform Push {
     vec4 grid;    // origin xyz, voxel size (level 0)
@@ -173,30 +178,21 @@ const float READ_REACH = 1.5 * (1.0 + 1.0 / 128.0);
 
 // The distance along `dir` that a light cone may jump from `x` (0: none).
 // A sample of footprint c reads level-0 voxels within reach =
-// READ_REACH·2^⌈log2 c⌉ of x. If the 16³ box of the 2×2×2
-// EMPTY_LEVEL cells nearest x is empty, every later sample whose reach stays
-// inside it reads zero: the cone may move to where x leaves the box shrunk
-// by reach. Exact texel fetches, summed: a filtered fetch's 8-bit weights
-// could round a lone 1/255 to zero.
-float empty_box_exit(vec3 x, vec3 dir, float c) {
-    float cell = exp2(float(EMPTY_LEVEL));
+// READ_REACH·2^⌈log2 c⌉ of x. The distance image says that every cell of
+// level DISTANCE_LEVEL within D − 1 cells of x's cell (L∞) is empty: if x
+// lies in that cube shrunk by reach, every later sample whose reach stays
+// inside it reads zero, and the cone may move to where x leaves the shrunk
+// cube. Cells past the grid's edge count as empty: a sample there reads
+// the edge's texels, which lie within its reach.
+float distance_exit(vec3 x, vec3 dir, float c) {
+    float cell = exp2(float(DISTANCE_LEVEL));
     float reach = READ_REACH * exp2(ceil(log2(c)));
-    vec3 k = round(x / cell);
-    vec3 off = abs(x - k * cell);
-    int r = max(int(grid_res) >> EMPTY_LEVEL, 1);
-    float occupied = 0.0;
-    for (int i = 0; i < 8; ++i) {
-        ivec3 cc = clamp(ivec3(k) - 1 + ivec3(i & 1, (i >> 1) & 1, i >> 2), ivec3(0), ivec3(r - 1));
-#if ANISOTROPIC
-        vec3 mu = texelFetch(directional, cc, int(EMPTY_LEVEL) - 1).rgb;
-        occupied += mu.x + mu.y + mu.z;
-#else
-        occupied += texelFetch(voxels, cc, int(EMPTY_LEVEL)).r;
-#endif
-    }
-    if (occupied != 0.0 || reach > cell - max(off.x, max(off.y, off.z))) return 0.0;
-    vec3 lo = (k - 1.0) * cell + reach;
-    vec3 hi = (k + 1.0) * cell - reach;
+    int r = max(int(grid_res) >> DISTANCE_LEVEL, 1);
+    ivec3 k = clamp(ivec3(floor(x / cell)), ivec3(0), ivec3(r - 1));
+    float d = float(imageLoad(empty_distance, k).r);
+    vec3 lo = (vec3(k) - (d - 1.0)) * cell + reach;
+    vec3 hi = (vec3(k) + d) * cell - reach;
+    if (d == 0.0 || any(lessThan(x, lo)) || any(greaterThan(x, hi))) return 0.0;
     vec3 face = mix(x - lo, hi - x, greaterThanEqual(dir, vec3(0.0))) / max(abs(dir), vec3(1e-12));
     return max(min(face.x, min(face.y, face.z)), 0.0);
 }
@@ -251,11 +247,10 @@ bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
     return (clear.x && away.x) || (clear.y && away.y) || (clear.z && away.z);
 }
 
-// A light cone: groups of JUMP_EVERY steps, each followed by the box test
-// from the next sample's place (outside the inner loop, so it costs one
-// test per group, not per step). The jump stops where c outgrows
-// 2^⌈log2 c⌉ (the reach would grow): the larger t at which either term of
-// its min reaches it.
+// A light cone: groups of JUMP_EVERY steps (src/shared.rs), each followed,
+// from the next sample's place, by the stop test and the jump (one texel of
+// the distance image). The jump stops where c outgrows 2^⌈log2 c⌉ (the
+// reach would grow): the larger t at which either term of its min reaches it.
 float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float occ = 0.0;
     float t = 1.0;
@@ -271,7 +266,7 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
         float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
         float cap = exp2(ceil(log2(c)));
         float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
-        t += max(min(empty_box_exit(x, dir, c), t_cap - t), 0.0);
+        t += max(min(distance_exit(x, dir, c), t_cap - t), 0.0);
     }
     return 1.0 - occ;
 }

@@ -1,6 +1,6 @@
 // `occupied_box` (included by occupied_box{,_anisotropic}.comp, which set
 // ANISOTROPIC): one workgroup finds the box of the nonzero cells of pyramid
-// level OCCUPIED_LEVEL, which holds every occupied level-0 voxel (that
+// level OCCUPIED_LEVEL (after the pyramid changed, when lights are traced), which holds every occupied level-0 voxel (that
 // level's zeros are exact in both pyramids: src/shared.rs). The light cones
 // stop once they leave it for good (cone_trace.glsl, `leaves_occupied`).
 layout(local_size_x = 256) in;
@@ -13,12 +13,6 @@ layout(set = 0, binding = 0) uniform sampler3D pyramid;
 // cone has left at once.
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D box;
 
-layout(push_constant) uniform Push {
-    // x: 1 to scan the level; 0 (no light cone reads the box this frame)
-    // writes the whole grid without reading a texel.
-    uvec4 mode;
-} pc;
-
 shared uint lo[3];
 shared uint hi[3];
 
@@ -30,14 +24,13 @@ void main() {
     const int mip = int(OCCUPIED_LEVEL);
 #endif
     uint r = uint(textureSize(pyramid, mip).x);
-    bool scan = pc.mode.x != 0u;
     if (lane < 3u) {
-        lo[lane] = scan ? 0xffffffffu : 0u;
-        hi[lane] = scan ? 0u : r - 1u;
+        lo[lane] = 0xffffffffu;
+        hi[lane] = 0u;
     }
     barrier();
     uvec3 l = uvec3(0xffffffffu), h = uvec3(0u);
-    for (uint i = lane; i < (scan ? r * r * r : 0u); i += gl_WorkGroupSize.x) {
+    for (uint i = lane; i < r * r * r; i += gl_WorkGroupSize.x) {
         uvec3 c = uvec3(i % r, (i / r) % r, i / (r * r));
         vec4 v = texelFetch(pyramid, ivec3(c), mip);
         // Extinctions and coverage are never negative: a zero sum is an empty cell.

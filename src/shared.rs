@@ -35,20 +35,30 @@ pub const ENV_ROW_SPAN: u32 = 8;
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
 
-/// The level whose cells the light cones' empty-space jump tests
-/// (`cone_trace.glsl`): the coarsest that keeps a single occupied voxel
-/// nonzero, as the mips round ((Σ + 4) / 8 of binary level-0 voxels gives
-/// 32, 4, 1 at levels 1, 2, 3 and 0 at level 4).
-pub const EMPTY_LEVEL: u32 = 3;
+/// The level whose cells the light cones' empty-space jump reads
+/// (`empty_distance.glsl`, `cone_trace.glsl`): per cell, the Chebyshev
+/// distance in cells to the nearest occupied one. Level 1 (2³-voxel cells)
+/// lets a cone jump within a few voxels of a surface; level 2 cut the light
+/// samples half as much (docs/cone_costs.md, "Distance jumps"). Its zeros
+/// are exact in both pyramids: binary level-0 voxels round to
+/// (Σ + 4) / 8 ≥ 32 at level 1.
+pub const DISTANCE_LEVEL: u32 = 1;
+/// The largest distance kept (cells; `empty_distance` saturates there, at
+/// most 255 for its 8-bit texels). A jump cannot outrun where a light
+/// cone's footprint doubles, so a cap of 16 saved only 4 % more samples on
+/// the default scene (none on generated:267000) for twice the pass's time.
+pub const DISTANCE_CAP: u32 = 8;
+const _: () = assert!(DISTANCE_CAP <= 255 && DISTANCE_LEVEL >= 1);
 /// The level whose occupied cells bound the light cones' early stop
 /// (`occupied_box.glsl`): a finer box than the jump's level stops cones
 /// sooner above low objects, and level 2 keeps a single occupied voxel
 /// nonzero too (4 in the isotropic rounding above).
 pub const OCCUPIED_LEVEL: u32 = 2;
-/// Light cone samples between two empty-space box tests: llvmpipe runs a
-/// branch's both sides, so a test inside the marching loop costs every
-/// step (8 texel fetches); it sits between groups of this many samples.
-pub const JUMP_EVERY: u32 = 8;
+/// Light cone samples between two empty-space tests. The test is one
+/// texel of the distance image and some arithmetic, cheap beside a
+/// trilinear sample, and testing after every sample cut the light samples
+/// most (docs/cone_costs.md, "Distance jumps").
+pub const JUMP_EVERY: u32 = 1;
 
 /// Optical depth at which a voxel cell of the anisotropic pyramid counts as
 /// opaque (transmittance e^−64): the cap of every level, and the depth of
@@ -81,7 +91,8 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("ROW_SPAN", ENV_ROW_SPAN),
     ("SECTOR_CELLS", SECTOR_CELLS),
     ("MAX_OPTICAL_DEPTH", MAX_OPTICAL_DEPTH),
-    ("EMPTY_LEVEL", EMPTY_LEVEL),
+    ("DISTANCE_LEVEL", DISTANCE_LEVEL),
+    ("DISTANCE_CAP", DISTANCE_CAP),
     ("OCCUPIED_LEVEL", OCCUPIED_LEVEL),
     ("JUMP_EVERY", JUMP_EVERY),
     ("METHOD_NONE", METHOD_NONE),

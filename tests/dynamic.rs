@@ -256,6 +256,15 @@ fn each_change_runs_only_the_work_it_calls_for() {
     }
     assert!(why(1, "voxelize").is_some_and(|w| w.contains("scene static")), "{:?}", t[1].culled);
     assert!(why(1, "env_sectors").is_some_and(|w| w.contains("unchanged")), "{:?}", t[1].culled);
+    // What the light cones read of the empty space follows the pyramid: made
+    // in frame 0 and after the move (frame 3) only.
+    for p in ["occupied_box", "empty_distance"] {
+        assert!(ran(0, p) && ran(3, p), "frames 0 and 3 run {p}");
+        for f in [1, 2] {
+            assert!(!ran(f, p), "frame {f} ran {p}");
+            assert!(why(f, p).is_some_and(|w| w.contains("pyramid unchanged")), "{:?}", t[f].culled);
+        }
+    }
     // The environment changed (studio holds lights, which are cut out).
     assert!(!r.lights().is_empty());
     for p in env_work {

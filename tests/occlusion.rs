@@ -195,6 +195,21 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     common::assert_no_validation_messages(&gpu);
     let voxels = c.pyramid();
     assert_eq!(voxels.directional.is_some(), mips == VoxelMips::Anisotropic);
+    // The light cones' jump distances: the GPU's empty_distance, cell by
+    // cell (captured where lights are traced).
+    assert_eq!(c.empty_distance.is_some(), !lights.is_empty());
+    if let Some(gpu_distance) = &c.empty_distance {
+        let cpu_distance = voxels.empty_distance();
+        assert_eq!(gpu_distance.len(), cpu_distance.len());
+        let differ = gpu_distance.iter().zip(cpu_distance).filter(|(a, b)| a != b).count();
+        let mut histogram = [0usize; 3];
+        for &d in cpu_distance {
+            histogram[(d as usize).min(2)] += 1;
+        }
+        println!("empty distances (0, 1, ≥ 2 cells): {histogram:?}; GPU ≠ CPU at {differ} cells");
+        assert!(histogram.iter().all(|&n| n > 0), "too plain a grid to test the distances: {histogram:?}");
+        assert_eq!(differ, 0, "the GPU's empty distances differ from the twin's");
+    }
     let cones = ConeSet::new(15).unwrap();
     let layout = SectorLayout::new(&cones, sectors).unwrap();
     let mut seed = 0x9e3779b97f4a7c15u64;

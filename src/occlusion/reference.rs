@@ -23,6 +23,8 @@ pub struct VoxelPyramid {
     pub directional: Option<(Vec<Vec<[f32; 3]>>, f64)>,
     /// [`VoxelPyramid::occupied_box`], found once.
     occupied: std::sync::OnceLock<[DVec3; 2]>,
+    /// [`VoxelPyramid::empty_distance`], found once.
+    distance: std::sync::OnceLock<Vec<u8>>,
 }
 
 impl VoxelPyramid {
@@ -33,6 +35,7 @@ impl VoxelPyramid {
             levels: levels.iter().map(|l| l.iter().map(|&b| b as f32 / 255.0).collect()).collect(),
             directional: None,
             occupied: Default::default(),
+            distance: Default::default(),
         }
     }
 
@@ -43,6 +46,7 @@ impl VoxelPyramid {
             levels: vec![level0.iter().map(|&b| b as f32 / 255.0).collect()],
             directional: Some((directional.to_vec(), depth as f64)),
             occupied: Default::default(),
+            distance: Default::default(),
         }
     }
 
@@ -138,7 +142,7 @@ pub struct ConeSamples {
     pub samples: u32,
     /// Samples by the finer mip level they read (the floor of the lod).
     pub by_level: [u32; LEVEL_SLOTS],
-    /// Empty-space jumps (light cones: [`empty_box_exit`]).
+    /// Empty-space jumps (light cones: [`distance_exit`]).
     pub jumps: u32,
     /// Light cones ended on leaving the occupied box ([`leaves_occupied`]).
     pub stops: u32,
@@ -150,8 +154,10 @@ pub struct ConeSamples {
 /// Mip levels a sample can read: 512³ has levels 0..=9.
 pub const LEVEL_SLOTS: usize = 10;
 
-/// The level whose cells the empty-space jump tests (`src/shared.rs`).
-const EMPTY_LEVEL: usize = crate::shared::EMPTY_LEVEL as usize;
+/// The level whose cells' distances the empty-space jump reads, and the
+/// largest distance kept (`src/shared.rs`).
+const DISTANCE_LEVEL: usize = crate::shared::DISTANCE_LEVEL as usize;
+pub const DISTANCE_CAP: u8 = crate::shared::DISTANCE_CAP as u8;
 /// The level whose occupied cells bound the light cones' early stop (`src/shared.rs`).
 const OCCUPIED_LEVEL: usize = crate::shared::OCCUPIED_LEVEL as usize;
 /// A sample of footprint c reads level-0 voxels within this many times
@@ -188,37 +194,71 @@ impl VoxelPyramid {
         })
     }
 
-    /// Whether the 2×2×2 cells of level [`EMPTY_LEVEL`] from cell `k − 1`
-    /// (clamped to the grid, as the sampler clamps) hold no occupied voxel.
-    fn empty_cells(&self, k: [i64; 3]) -> bool {
-        (0..8).all(|i| {
-            let c = [k[0] - 1 + (i & 1), k[1] - 1 + ((i >> 1) & 1), k[2] - 1 + ((i >> 2) & 1)];
-            let r = (self.resolution as i64 >> EMPTY_LEVEL).max(1);
-            let at = |v: i64| v.clamp(0, r - 1);
-            !self.occupied_cell(EMPTY_LEVEL, ((at(c[2]) * r + at(c[1])) * r + at(c[0])) as usize)
+    /// Per cell of level [`DISTANCE_LEVEL`] (`[z][y][x]`), the Chebyshev
+    /// distance in cells to the nearest occupied cell, capped at
+    /// [`DISTANCE_CAP`]; cells past the grid's edge count as empty. As
+    /// empty_distance.glsl finds it (the unit test below holds it to the
+    /// definition).
+    pub fn empty_distance(&self) -> &[u8] {
+        self.distance.get_or_init(|| {
+            let r = (self.resolution as usize >> DISTANCE_LEVEL).max(1);
+            let occupied = (0..r * r * r).map(|i| self.occupied_cell(DISTANCE_LEVEL, i)).collect::<Vec<_>>();
+            chebyshev_distance(r, &occupied, DISTANCE_CAP)
         })
     }
 }
 
-/// A light cone's empty-space jump (cone_trace.glsl, `empty_box_exit`),
-/// tested after every [`JUMP_EVERY`] samples:
-/// the sample at `x` with footprint `c` reads level-0 voxels within
-/// `reach` = [`READ_REACH`]·2^⌈log2 c⌉ of x. If the 16³
-/// box of the 2×2×2 level-3 cells nearest x is empty, every later sample
-/// whose reach stays inside the box reads zero, so the cone may move to
-/// where x leaves the box shrunk by `reach` — no further than where c
-/// outgrows 2^⌈log2 c⌉ (the reach would grow). Returns that distance along
+/// The L∞ distance in cells from each cell of an r³ grid (`[z][y][x]`) to
+/// the nearest `occupied` one, capped at `cap`, one axis after the other:
+/// min over (y, z) of max(|Δy|, |Δz|, min over x of |Δx|). Each axis
+/// searches outward until the offset reaches the best found, which keeps
+/// the capped result exact: min(cap, distance).
+fn chebyshev_distance(r: usize, occupied: &[bool], cap: u8) -> Vec<u8> {
+    let mut d: Vec<u8> = occupied.iter().map(|&o| if o { 0 } else { cap }).collect();
+    for axis in 0..3 {
+        let stride = [1, r, r * r][axis];
+        let before = d.clone();
+        for (i, out) in d.iter_mut().enumerate() {
+            let at = i / stride % r;
+            let mut best = before[i];
+            for k in 1..cap {
+                if k >= best {
+                    break;
+                }
+                let k_u = k as usize;
+                let lo = if at >= k_u { before[i - k_u * stride] } else { cap };
+                let hi = if at + k_u < r { before[i + k_u * stride] } else { cap };
+                best = best.min(k.max(lo.min(hi)));
+            }
+            *out = best;
+        }
+    }
+    d
+}
+
+/// A light cone's empty-space jump (cone_trace.glsl, `distance_exit`),
+/// tested after every [`JUMP_EVERY`] samples: the sample at `x` with
+/// footprint `c` reads level-0 voxels within `reach` =
+/// [`READ_REACH`]·2^⌈log2 c⌉ of x. Every cell of level [`DISTANCE_LEVEL`]
+/// within D − 1 cells of x's cell is empty (D: its
+/// [`VoxelPyramid::empty_distance`]); if x lies in that cube shrunk by
+/// `reach`, every later sample whose reach stays inside reads zero, so the
+/// cone may move to where x leaves the shrunk cube — no further than where
+/// c outgrows 2^⌈log2 c⌉ (the caller's cap). Returns that distance along
 /// the cone (0: no jump).
-fn empty_box_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
-    let cell = (1u64 << EMPTY_LEVEL) as f64;
+fn distance_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
+    let cell = (1u64 << DISTANCE_LEVEL) as f64;
+    let r = (voxels.resolution as i64 >> DISTANCE_LEVEL).max(1);
     let reach = READ_REACH * c.log2().ceil().exp2();
-    let k = (x / cell).round();
-    let off = (x - k * cell).abs().max_element();
-    if reach > cell - off || !voxels.empty_cells([k.x as i64, k.y as i64, k.z as i64]) {
+    let k = (x / cell).floor();
+    let k = [k.x, k.y, k.z].map(|v| (v as i64).clamp(0, r - 1));
+    let d = voxels.empty_distance()[((k[2] * r + k[1]) * r + k[0]) as usize] as f64;
+    let k = DVec3::new(k[0] as f64, k[1] as f64, k[2] as f64);
+    let lo = (k - DVec3::splat(d - 1.0)) * cell + DVec3::splat(reach);
+    let hi = (k + DVec3::splat(d)) * cell - DVec3::splat(reach);
+    if d == 0.0 || (0..3).any(|i| x[i] < lo[i] || x[i] > hi[i]) {
         return 0.0;
     }
-    let lo = (k - DVec3::ONE) * cell + DVec3::splat(reach);
-    let hi = (k + DVec3::ONE) * cell - DVec3::splat(reach);
     let face = |i: usize| {
         let d = dir[i].abs().max(1e-12);
         if dir[i] >= 0.0 {
@@ -306,7 +346,7 @@ fn trace_cone(
             let c = (2.0 * t * tan_half).min((s.lift + t * dn - s.margin) / (3.0 * s.l1)).max(1.0);
             let cap = c.log2().ceil().exp2();
             let t_cap = (cap / (2.0 * tan_half)).max((3.0 * s.l1 * cap + s.margin - s.lift) / dn);
-            let to = empty_box_exit(voxels, x, dir, c).min(t_cap - t).max(0.0);
+            let to = distance_exit(voxels, x, dir, c).min(t_cap - t).max(0.0);
             if to > 0.0 {
                 t += to;
                 count.jumps += 1;
@@ -392,4 +432,38 @@ pub fn trace_pixel_counted(
         })
         .collect();
     (PixelVisibility { sectors: layout.sector_visibility(cones, &v), cones: v, ao, bent, lights }, counts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chebyshev_distance;
+
+    /// The axis-by-axis distance against its definition, the least
+    /// max(|Δx|, |Δy|, |Δz|) to an occupied cell, on random grids.
+    #[test]
+    fn chebyshev_distance_is_the_nearest_occupied_cell() {
+        let r = 12usize;
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for (fill, cap) in [(0.002, 6u8), (0.01, 16), (0.05, 3), (0.0, 5)] {
+            let occupied: Vec<bool> = (0..r * r * r)
+                .map(|_| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 <= fill
+                })
+                .collect();
+            let got = chebyshev_distance(r, &occupied, cap);
+            let cell = |i: usize| [i % r, i / r % r, i / (r * r)].map(|v| v as i64);
+            for i in 0..r * r * r {
+                let p = cell(i);
+                let nearest = (0..r * r * r)
+                    .filter(|&j| occupied[j])
+                    .map(|j| (0..3).map(|k| (cell(j)[k] - p[k]).abs()).max().unwrap())
+                    .min()
+                    .map_or(cap, |d| d.min(cap as i64) as u8);
+                assert_eq!(got[i], nearest, "cell {p:?}, fill {fill}, cap {cap}");
+            }
+        }
+    }
 }

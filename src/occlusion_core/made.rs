@@ -21,6 +21,9 @@ pub(crate) enum Product {
     /// `voxelize_static`: the layered strategy's voxels of the instances
     /// that never moved.
     StaticVoxels,
+    /// `empty_distance` (with `occupied_box`): what the light cones read of
+    /// the empty space, for the pyramid as it is.
+    EmptySpace,
 }
 
 impl Product {
@@ -34,17 +37,24 @@ impl Product {
             Product::Voxels => &["voxelize", "voxel_clear", "voxel_compose"],
             Product::VoxelMips => &["voxel_mips"],
             Product::StaticVoxels => &["voxelize_static", "voxel_clear_static"],
+            Product::EmptySpace => &["empty_distance"],
         }
     }
 
-    const ALL: [Product; 5] =
-        [Product::IrradianceMap, Product::SectorMaps, Product::Voxels, Product::VoxelMips, Product::StaticVoxels];
+    const ALL: [Product; 6] = [
+        Product::IrradianceMap,
+        Product::SectorMaps,
+        Product::Voxels,
+        Product::VoxelMips,
+        Product::StaticVoxels,
+        Product::EmptySpace,
+    ];
 }
 
 /// (input version, frame) per product, and the inputs' current versions.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Made {
-    made: [Option<(u64, u64)>; 5],
+    made: [Option<(u64, u64)>; Product::ALL.len()],
     /// Bumped by `set_environment`.
     pub env_version: u64,
     /// Bumped when a move changes what the voxel grid holds.
@@ -63,7 +73,7 @@ impl Made {
         match p {
             Product::IrradianceMap | Product::SectorMaps => self.env_version,
             Product::Voxels => self.scene_version,
-            Product::VoxelMips => self.scene_version << 32 | self.mips_key as u64,
+            Product::VoxelMips | Product::EmptySpace => self.scene_version << 32 | self.mips_key as u64,
             Product::StaticVoxels => self.static_version,
         }
     }

@@ -328,7 +328,7 @@ impl OcclusionCore {
                 tracing: match traces {
                     true => Some(TracingPasses {
                         downsample: GBufferDownsamplePass::new(gpu, shaders)?,
-                        trace: ConeTracePass::new(gpu, shaders, kind)?,
+                        trace: ConeTracePass::new(gpu, shaders, kind, &grid)?,
                         upsample: UpsamplePass::new(gpu, shaders)?,
                     }),
                     false => None,

@@ -7,7 +7,7 @@ use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::graph::{FrameGraph, ImageId, ImportState};
 use crate::occlusion::{visibility_tiles, Method, TraceParams};
-use crate::passes::cone_trace::TraceJob;
+use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolveView};
 use crate::passes::voxel_mips::Pyramid;
@@ -43,6 +43,8 @@ pub(crate) enum CaptureItem {
     TraceNormal,
     TraceVisibility,
     Visibility,
+    /// The light cones' empty distances (traced lights only).
+    EmptyDistance,
 }
 
 pub(crate) struct FrameOutputs {
@@ -142,6 +144,11 @@ impl OcclusionCore {
                 let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
                 captured.push((CaptureItem::TracePosition, inputs.position, 0));
                 captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
+                let empty_space = match (self.light_table.count, self.made.fresh(Product::EmptySpace)) {
+                    (0, _) => EmptySpace::Keep("no light cone is traced".into()),
+                    (_, Some(frame)) => EmptySpace::Keep(format!("voxel pyramid unchanged since frame {frame}")),
+                    (_, None) => EmptySpace::Make,
+                };
                 let job = TraceJob {
                     inputs,
                     pyramid,
@@ -149,8 +156,14 @@ impl OcclusionCore {
                     cones: &self.cone_table,
                     lights: &self.light_table,
                     params: r.trace,
+                    empty_space,
+                    states,
                 };
-                let low = t.trace.add(g, job);
+                let traced = t.trace.add(g, job);
+                let low = traced.visibility;
+                if self.light_table.count > 0 {
+                    captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
+                }
                 let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
                 let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
                 captured.push((CaptureItem::TraceVisibility, low, 0));

@@ -3,12 +3,13 @@
 //! one shadow cone per extracted light. Shader: `cone_trace.glsl`; CPU twin:
 //! `occlusion::reference`.
 
+use super::empty_distance::EmptyDistancePass;
 use super::occupied_box::OccupiedBoxPass;
 use super::tables::{ConeTable, LightTable, TraceInputs};
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
-use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
+use crate::gpu::{vk, Gpu, Image, Pipeline, SamplerKind};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
 use crate::occlusion::{visibility_tiles, TraceParams, VoxelFilter};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -33,8 +34,28 @@ pub struct ConeTracePass {
     hardware: Pipeline,
     exact: Pipeline,
     kind: VoxelMips,
-    /// The box the light cones leave for good (`occupied_box`), added before each trace.
+    /// What the light cones read of the empty space, made again only after
+    /// the pyramid changed: the box they leave for good (`occupied_box`)
+    /// and the distances they jump by (`empty_distance`), and their images.
     occupied: OccupiedBoxPass,
+    distance: EmptyDistancePass,
+    occupied_image: Image,
+    distance_image: Image,
+}
+
+/// Whether a trace makes the light cones' empty space again (`occupied_box`
+/// and `empty_distance`), or why not (the profile's "left out" list).
+pub enum EmptySpace {
+    Make,
+    Keep(String),
+}
+
+/// The images one `cone_trace` pass writes, or wrote for it.
+pub struct TraceOutputs {
+    /// Visibility tiles at the trace resolution.
+    pub visibility: ImageId,
+    /// The light cones' empty distances (`empty_distance`; 2³ without lights).
+    pub empty_distance: ImageId,
 }
 
 /// What one `cone_trace` pass is asked to do.
@@ -45,25 +66,57 @@ pub struct TraceJob<'a> {
     pub cones: &'a ConeTable,
     pub lights: &'a LightTable,
     pub params: TraceParams,
+    pub empty_space: EmptySpace,
+    /// Where the empty-space images were left by earlier frames.
+    pub states: &'a ResourceStates,
 }
 
 impl ConeTracePass {
     /// The tracer of one pyramid: a shader variant per pyramid and filter
     /// (`cone_trace.glsl` says why the filter is not a push constant).
-    pub fn new(gpu: &Gpu, shaders: &Shaders, kind: VoxelMips) -> Result<Self> {
+    pub fn new(gpu: &Gpu, shaders: &Shaders, kind: VoxelMips, grid: &VoxelGrid) -> Result<Self> {
         let pyramid = match kind {
             VoxelMips::Isotropic => "cone_trace",
             VoxelMips::Anisotropic => "cone_trace_anisotropic",
         };
         let variant = |suffix: &str| Pipeline::compute(gpu, &shaders.get(&format!("{pyramid}{suffix}.comp"))?);
         let occupied = OccupiedBoxPass::new(gpu, shaders, kind)?;
-        Ok(ConeTracePass { hardware: variant("")?, exact: variant("_exact")?, kind, occupied })
+        let distance = EmptyDistancePass::new(gpu, shaders, kind)?;
+        Ok(ConeTracePass {
+            hardware: variant("")?,
+            exact: variant("_exact")?,
+            kind,
+            occupied,
+            distance,
+            occupied_image: OccupiedBoxPass::create_image(gpu, grid.resolution)?,
+            distance_image: EmptyDistancePass::create_image(gpu, grid)?,
+        })
     }
 
-    /// Adds `occupied_box` and the pass; returns the visibility tiles at the
-    /// trace resolution.
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: TraceJob<'a>) -> ImageId {
-        let occupied = self.occupied.add(g, job.pyramid, job.lights.count > 0);
+    /// Adds the pass, after `occupied_box` and `empty_distance` where
+    /// `job.empty_space` asks for them. Without lights their images are
+    /// bound but never read.
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: TraceJob<'a>) -> TraceOutputs {
+        // Uploaded at creation: ready before any frame wrote them.
+        let mut import = |image: &'a Image| {
+            let state = match job.states.import(&image.name) {
+                ImportState::Undefined => ImportState::Ready,
+                known => known,
+            };
+            g.import_image(&image.name, image, state)
+        };
+        let occupied = import(&self.occupied_image);
+        let empty_distance = import(&self.distance_image);
+        match &job.empty_space {
+            EmptySpace::Make => {
+                self.occupied.add(g, job.pyramid, occupied);
+                self.distance.add(g, &job.grid, job.pyramid, empty_distance);
+            }
+            EmptySpace::Keep(why) => {
+                g.skip("occupied_box", why.clone());
+                g.skip("empty_distance", why.clone());
+            }
+        }
         let TraceInputs { position, normal, size, .. } = job.inputs;
         let tiles = visibility_tiles(job.cones.sectors, job.lights.count);
         let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, [size[0], size[1] * tiles, 1], 1);
@@ -107,7 +160,8 @@ impl ConeTracePass {
             .read(lights, Access::UniformRead(Stage::Compute))
             .read(occupied, Access::StorageRead(Stage::Compute))
             .write(vis, Access::StorageWrite(Stage::Compute))
+            .read(empty_distance, Access::StorageRead(Stage::Compute))
             .dispatch(&push, [size[0], size[1], 1]);
-        vis
+        TraceOutputs { visibility: vis, empty_distance }
     }
 }

@@ -3,6 +3,7 @@
 //! reads and writes; it never issues barriers.
 
 pub mod cone_trace;
+pub mod empty_distance;
 pub mod env_irradiance;
 pub mod env_sectors;
 pub mod env_tables;

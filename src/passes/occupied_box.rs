@@ -1,28 +1,20 @@
-//! `occupied_box` (compute, one workgroup, before each `cone_trace`): the
-//! box of the occupied cells of pyramid level `OCCUPIED_LEVEL`, which holds
-//! every occupied level-0 voxel, as a 2×1 image of its corners in voxel
-//! units. The light cones stop once they leave it for good
-//! (`cone_trace.glsl`); a frame without light cones gets the whole grid
-//! without a scan. Shaders:
+//! `occupied_box` (compute, one workgroup, after the voxel pyramid changed,
+//! when light cones are traced): the box of the occupied cells of pyramid
+//! level `OCCUPIED_LEVEL`, which holds every occupied level-0 voxel, into a
+//! 2×1 image of its corners in voxel units that outlives the frame. The
+//! light cones stop once they leave it for good (`cone_trace.glsl`). Shaders:
 //! `occupied_box.comp`, `occupied_box_anisotropic.comp`
 //! (`occupied_box.glsl`).
 
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
-use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
+use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
 use crate::shaders::Shaders;
 use crate::voxel::VoxelMips;
 
 /// Texel 0: the box's low corner, texel 1: its high one (xyz, voxel units).
 pub const BOX_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    /// x: 1 to scan the pyramid, 0 for the whole grid.
-    mode: [u32; 4],
-}
 
 pub struct OccupiedBoxPass {
     pipeline: Pipeline,
@@ -38,22 +30,30 @@ impl OccupiedBoxPass {
         Ok(OccupiedBoxPass { pipeline: Pipeline::compute(gpu, &shaders.get(name)?)?, kind })
     }
 
-    /// Adds the pass over `pyramid` (fully built); returns the box image.
-    /// Without `lights` (no light cone reads it) the box is the whole grid,
-    /// found without reading the pyramid.
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, pyramid: Pyramid, lights: bool) -> ImageId {
+    /// The image the box lives in, the whole grid of `resolution` voxels
+    /// until the pass first runs: a cone reading it before would only not
+    /// stop early.
+    pub fn create_image(gpu: &Gpu, resolution: u32) -> Result<Image> {
+        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST;
+        let image = Image::new(gpu, "occupied box", ImageDesc::d2(BOX_FORMAT, 2, 1, usage))?;
+        let whole: [[f32; 4]; 2] = [[0.0; 4], [resolution as f32, resolution as f32, resolution as f32, 0.0]];
+        upload_image(gpu, &image, bytemuck::cast_slice(&whole))?;
+        Ok(image)
+    }
+
+    /// Adds the pass over `pyramid` (fully built), writing `image` (of
+    /// [`create_image`](Self::create_image)).
+    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, pyramid: Pyramid, image: ImageId) {
         assert_eq!(pyramid.kind(), self.kind, "occupied_box was made for the other pyramid");
         let level = match pyramid {
             Pyramid::Isotropic(voxels) => voxels,
             Pyramid::Anisotropic { directional, .. } => directional,
         };
         let lanes = self.pipeline.local_size[0];
-        let image = g.transient_image("occupied box", BOX_FORMAT, [2, 1, 1], 1);
         g.pass("occupied_box", Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(level, SamplerKind::Nearest)
             .write(image, Access::StorageWrite(Stage::Compute))
-            .dispatch(&Push { mode: [lights as u32, 0, 0, 0] }, [lanes, 1, 1]);
-        image
+            .dispatch(&(), [lanes, 1, 1]);
     }
 }

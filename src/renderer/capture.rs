@@ -43,6 +43,9 @@ pub struct TraceCapture {
     /// Visibility tiles at the trace resolution and at full resolution.
     pub trace_visibility: Vec<[f32; 4]>,
     pub visibility: Vec<[f32; 4]>,
+    /// The light cones' empty distances (`empty_distance`, `[z][y][x]`);
+    /// None without traced lights.
+    pub empty_distance: Option<Vec<u8>>,
 }
 
 impl TraceCapture {
@@ -126,6 +129,10 @@ impl Renderer {
             (CaptureItem::TraceVisibility, t * tiles * 8),
             (CaptureItem::Visibility, f * tiles * 8),
         ]);
+        if !self.core.lights().is_empty() {
+            let r = crate::passes::empty_distance::EmptyDistancePass::resolution(&grid) as u64;
+            sizes.push((CaptureItem::EmptyDistance, r.pow(3).max(4)));
+        }
         sizes
     }
 
@@ -191,6 +198,13 @@ impl Renderer {
             trace_normal: halves_to_rgba(&read(CaptureItem::TraceNormal)?),
             trace_visibility: snorm16_to_rgba(&read(CaptureItem::TraceVisibility)?),
             visibility: snorm16_to_rgba(&read(CaptureItem::Visibility)?),
+            empty_distance: match has(CaptureItem::EmptyDistance) {
+                true => {
+                    let r = crate::passes::empty_distance::EmptyDistancePass::resolution(&grid) as usize;
+                    Some(read(CaptureItem::EmptyDistance)?[..r.pow(3)].to_vec())
+                }
+                false => None,
+            },
         })
     }
 

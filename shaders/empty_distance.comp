@@ -1,0 +1,5 @@
+#version 460
+// `empty_distance`, its first step (along x) from the isotropic pyramid; the body is empty_distance.glsl.
+#define FROM_PYRAMID 1
+#define ANISOTROPIC 0
+#include "empty_distance.glsl"
