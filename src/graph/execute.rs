@@ -142,10 +142,16 @@ pub struct ExecutedFrame {
 pub struct ResourceStates(pub HashMap<String, Vec<SubState>>);
 
 impl ResourceStates {
+    /// The state an earlier frame left `name` in, else undefined.
     pub fn import(&self, name: &str) -> super::ImportState {
+        self.import_or(name, super::ImportState::Undefined)
+    }
+    /// The state an earlier frame left `name` in, else `untouched` (Ready
+    /// for a resource uploaded at creation).
+    pub fn import_or(&self, name: &str, untouched: super::ImportState) -> super::ImportState {
         match self.0.get(name) {
             Some(s) => super::ImportState::Tracked(s.clone()),
-            None => super::ImportState::Undefined,
+            None => untouched,
         }
     }
     /// Drops what is known of a resource (its buffer or image was replaced).

@@ -194,6 +194,11 @@ impl VoxelPyramid {
         })
     }
 
+    /// Cells per side of [`VoxelPyramid::empty_distance`].
+    fn distance_cells(&self) -> usize {
+        (self.resolution as usize >> DISTANCE_LEVEL).max(1)
+    }
+
     /// Per cell of level [`DISTANCE_LEVEL`] (`[z][y][x]`), the Chebyshev
     /// distance in cells to the nearest occupied cell, capped at
     /// [`DISTANCE_CAP`]; cells past the grid's edge count as empty. As
@@ -201,7 +206,7 @@ impl VoxelPyramid {
     /// definition).
     pub fn empty_distance(&self) -> &[u8] {
         self.distance.get_or_init(|| {
-            let r = (self.resolution as usize >> DISTANCE_LEVEL).max(1);
+            let r = self.distance_cells();
             let occupied = (0..r * r * r).map(|i| self.occupied_cell(DISTANCE_LEVEL, i)).collect::<Vec<_>>();
             chebyshev_distance(r, &occupied, DISTANCE_CAP)
         })
@@ -248,7 +253,7 @@ fn chebyshev_distance(r: usize, occupied: &[bool], cap: u8) -> Vec<u8> {
 /// the cone (0: no jump).
 fn distance_exit(voxels: &VoxelPyramid, x: DVec3, dir: DVec3, c: f64) -> f64 {
     let cell = (1u64 << DISTANCE_LEVEL) as f64;
-    let r = (voxels.resolution as i64 >> DISTANCE_LEVEL).max(1);
+    let r = voxels.distance_cells() as i64;
     let reach = READ_REACH * c.log2().ceil().exp2();
     let k = (x / cell).floor();
     let k = [k.x, k.y, k.z].map(|v| (v as i64).clamp(0, r - 1));

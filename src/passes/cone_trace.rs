@@ -54,7 +54,8 @@ pub enum EmptySpace {
 pub struct TraceOutputs {
     /// Visibility tiles at the trace resolution.
     pub visibility: ImageId,
-    /// The light cones' empty distances (`empty_distance`; 2³ without lights).
+    /// The light cones' empty distances (`empty_distance`; written only
+    /// where lights are traced).
     pub empty_distance: ImageId,
 }
 
@@ -99,11 +100,7 @@ impl ConeTracePass {
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: TraceJob<'a>) -> TraceOutputs {
         // Uploaded at creation: ready before any frame wrote them.
         let mut import = |image: &'a Image| {
-            let state = match job.states.import(&image.name) {
-                ImportState::Undefined => ImportState::Ready,
-                known => known,
-            };
-            g.import_image(&image.name, image, state)
+            g.import_image(&image.name, image, job.states.import_or(&image.name, ImportState::Ready))
         };
         let occupied = import(&self.occupied_image);
         let empty_distance = import(&self.distance_image);
@@ -142,10 +139,7 @@ impl ConeTracePass {
         assert_eq!(job.pyramid.kind(), self.kind, "cone_trace was made for the other pyramid");
         // The isotropic pyramid has no directional image: its own image
         // fills the binding, never read.
-        let directional = match job.pyramid {
-            Pyramid::Isotropic(v) => v,
-            Pyramid::Anisotropic { directional, .. } => directional,
-        };
+        let directional = job.pyramid.upper_levels();
         let pipeline = match job.params.filter {
             VoxelFilter::Hardware => &self.hardware,
             VoxelFilter::Exact => &self.exact,

@@ -59,19 +59,16 @@ impl EmptyDistancePass {
         Ok(image)
     }
 
-    /// Cells per side of the distance image of `grid` (at least 2: a 3-D image).
+    /// Cells per side of the distance image of `grid`.
     pub fn resolution(grid: &VoxelGrid) -> u32 {
-        (grid.resolution >> DISTANCE_LEVEL).max(2)
+        grid.resolution >> DISTANCE_LEVEL
     }
 
     /// Adds the pass over `pyramid` (fully built), writing `image` (of
     /// [`create_image`](Self::create_image) for `grid`).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: &VoxelGrid, pyramid: Pyramid, image: ImageId) {
         assert_eq!(pyramid.kind(), self.kind, "empty_distance was made for the other pyramid");
-        let level = match pyramid {
-            Pyramid::Isotropic(voxels) => voxels,
-            Pyramid::Anisotropic { directional, .. } => directional,
-        };
+        let level = pyramid.upper_levels();
         let r = Self::resolution(grid);
         let scratch = g.transient_image("empty distance scratch", DISTANCE_FORMAT, [r, r, r], 1);
         let write = Access::StorageWrite(Stage::Compute);

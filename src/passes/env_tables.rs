@@ -240,11 +240,7 @@ impl EnvTables {
     pub(crate) fn import<'a>(&'a self, g: &mut FrameGraph<'a>, states: &ResourceStates) -> [BufferId; 5] {
         let [blocks, angles, weighted, high, low] = self.resource_names();
         let mut import = |name: String, buffer: &'a Buffer, ready: bool| {
-            let state = match states.0.get(&name) {
-                Some(s) => ImportState::Tracked(s.clone()),
-                None if ready => ImportState::Ready,
-                None => ImportState::Undefined,
-            };
+            let state = states.import_or(&name, if ready { ImportState::Ready } else { ImportState::Undefined });
             g.import_buffer(&name, buffer, state)
         };
         [

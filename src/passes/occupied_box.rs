@@ -45,10 +45,7 @@ impl OccupiedBoxPass {
     /// [`create_image`](Self::create_image)).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, pyramid: Pyramid, image: ImageId) {
         assert_eq!(pyramid.kind(), self.kind, "occupied_box was made for the other pyramid");
-        let level = match pyramid {
-            Pyramid::Isotropic(voxels) => voxels,
-            Pyramid::Anisotropic { directional, .. } => directional,
-        };
+        let level = pyramid.upper_levels();
         let lanes = self.pipeline.local_size[0];
         g.pass("occupied_box", Queue::Compute)
             .pipeline(&self.pipeline)

@@ -53,6 +53,14 @@ impl Pyramid {
             Pyramid::Isotropic(v) | Pyramid::Anisotropic { voxels: v, .. } => v,
         }
     }
+
+    /// The image holding levels 1..: the voxel image's own mips
+    /// (isotropic), or the directional image, whose mip k − 1 is level k.
+    pub fn upper_levels(&self) -> ImageId {
+        match *self {
+            Pyramid::Isotropic(v) | Pyramid::Anisotropic { directional: v, .. } => v,
+        }
+    }
 }
 
 enum Pipelines {
