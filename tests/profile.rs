@@ -248,3 +248,36 @@ fn profile_diff_prints_the_ratios_of_two_known_profiles() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("diff_b.json") && err.contains("not a dirocc profile"), "{err}");
 }
+
+/// A step scope times its step: the three steps of `empty_distance` run
+/// the same number of invocations over the same image, so each must hold
+/// a real share of the pass. On lavapipe a begin stamp followed straight
+/// by a dispatch used to read the clock after it, leaving every scope but
+/// the first near 0 ms (`TimestampPool::write`). A share, not a time: it
+/// holds however fast the device is.
+#[test]
+fn empty_distance_steps_each_hold_a_share_of_their_pass() {
+    use dirocc::renderer::{RenderSettings, Renderer};
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let env = common::env_asset("sky");
+    let scene = dirocc::scene::Scene::default_scene();
+    let b = scene.bounds();
+    let cam = dirocc::camera::Camera::framing(b.min, b.max);
+    let mut s = RenderSettings::new([64, 36], cam, dirocc::passes::resolve::OutputQuantity::Irradiance);
+    s.voxels = 64;
+    s.method = dirocc::occlusion::Method::Multi;
+    let mut r = Renderer::new(&gpu, &dirocc::shaders::Shaders::embedded(), &scene, &env, s).unwrap();
+    assert!(!r.lights().is_empty(), "the sky's sun is traced");
+    r.render_frame(false).unwrap();
+    r.wait_all().unwrap();
+    common::assert_no_validation_messages(&gpu);
+    let frame = r.timings.iter().find(|f| f.passes.iter().any(|p| p.name == "empty_distance")).unwrap();
+    let pass = frame.passes.iter().find(|p| p.name == "empty_distance").unwrap();
+    let names: Vec<&str> = pass.scopes.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["x", "y", "z"]);
+    for step in &pass.scopes {
+        println!("empty_distance/{}: {:.3} of {:.3} ms", step.name, step.gpu_ms, pass.gpu_ms);
+        assert!(step.gpu_ms >= 0.1 * pass.gpu_ms, "step {} holds {} ms of {} ms", step.name, step.gpu_ms, pass.gpu_ms);
+    }
+}
