@@ -8,6 +8,13 @@
 // ends once the offset reaches the best found (the capped result is exact:
 // min(cap, true distance)). The CPU twin is
 // src/occlusion/reference.rs, `VoxelPyramid::empty_distance`.
+//
+// An invocation walks one whole line along the step's axis and keeps the
+// window of 2·DISTANCE_CAP − 1 cells around the current one (the farthest
+// a search looks) in registers, so each cell is fetched once instead of up
+// to 2·DISTANCE_CAP − 1 times: 5× faster on lavapipe than a search per cell
+// (docs/cone_costs.md, "Distance jumps"). The window is indexed only by
+// constants, in loops of constant length, so it needs no memory.
 layout(local_size_x = 8, local_size_y = 8) in;
 
 #if FROM_PYRAMID
@@ -43,22 +50,41 @@ uint known(ivec3 c) {
 #endif
 }
 
+// The cell at `along` on the step's axis, `across` its other two coordinates.
+ivec3 cell_on_line(int along, ivec2 across) {
+    switch (pc.mode.x) {
+    case 0u: return ivec3(along, across);
+    case 1u: return ivec3(across.x, along, across.y);
+    default: return ivec3(across, along);
+    }
+}
+
+const int APRON = int(DISTANCE_CAP) - 1;
+const int WINDOW = 2 * APRON + 1;
+
+// The cell `along` the step's axis on the line through `across` (the two
+// other coordinates, in x, y, z order); DISTANCE_CAP (nothing occupied
+// within reach) outside the grid.
+uint known_on_line(int along, ivec2 across, int r) {
+    if (along < 0 || along >= r) return DISTANCE_CAP;
+    return known(cell_on_line(along, across));
+}
+
 void main() {
     int r = imageSize(distance).x;
-    ivec3 p = ivec3(gl_GlobalInvocationID.xy, 0);
-    if (any(greaterThanEqual(p.xy, ivec2(r, r * r)))) return;
-    // y packs (y, z): the dispatch is 2-D.
-    p = ivec3(p.x, p.y % r, p.y / r);
-    ivec3 e = ivec3(equal(ivec3(pc.mode.x), ivec3(0, 1, 2)));
-    int at = p[pc.mode.x];
-    uint best = known(p);
-    // A constant bound: the search ends once the offset reaches the best.
-    for (uint d = 1u; d < DISTANCE_CAP; ++d) {
-        if (d >= best) break;
-        ivec3 off = int(d) * e;
-        uint lo = at >= int(d) ? known(p - off) : DISTANCE_CAP;
-        uint hi = at + int(d) < r ? known(p + off) : DISTANCE_CAP;
-        best = min(best, max(d, min(lo, hi)));
+    ivec2 across = ivec2(gl_GlobalInvocationID.xy);
+    if (any(greaterThanEqual(across, ivec2(r)))) return;
+    // window[APRON + d]: the cell d along from the current one.
+    uint window[WINDOW];
+    for (int k = 0; k < WINDOW; ++k) window[k] = known_on_line(k - APRON, across, r);
+    for (int along = 0; along < r; ++along) {
+        // No early exit: once d reaches the best, max(d, ·) cannot lower it.
+        uint best = window[APRON];
+        for (int d = 1; d <= APRON; ++d) {
+            best = min(best, max(uint(d), min(window[APRON - d], window[APRON + d])));
+        }
+        imageStore(distance, cell_on_line(along, across), uvec4(best));
+        for (int k = 0; k + 1 < WINDOW; ++k) window[k] = window[k + 1];
+        window[WINDOW - 1] = known_on_line(along + APRON + 1, across, r);
     }
-    imageStore(distance, p, uvec4(best));
 }

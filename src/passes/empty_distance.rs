@@ -73,8 +73,9 @@ impl EmptyDistancePass {
         let scratch = g.transient_image("empty distance scratch", DISTANCE_FORMAT, [r, r, r], 1);
         let write = Access::StorageWrite(Stage::Compute);
         let read = Access::StorageRead(Stage::Compute);
-        // Each invocation one cell; y packs (y, z).
-        let cells = [r, r * r, 1];
+        // One invocation per line along the step's axis, named by the
+        // line's two other coordinates.
+        let cells = [r, r, 1];
         let mut pass = g
             .pass("empty_distance", Queue::Compute)
             .scope("x")
