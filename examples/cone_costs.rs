@@ -101,7 +101,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let stride = args.stride.max(1);
     let pixels: Vec<[u32; 2]> =
         (0..h).step_by(stride as usize).flat_map(|y| (0..w).step_by(stride as usize).map(move |x| [x, y])).collect();
-    let tiles_s = (r.settings.sectors as u32).div_ceil(4);
     // Per covered pixel: samples with and without the light jump, the
     // largest change of a light's visibility and the largest |GPU − twin|.
     let traced: Vec<(PixelSamples, PixelSamples, f64, f64)> = pixels
@@ -128,8 +127,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut gpu_diff = 0.0f64;
             for (l, (va, vb)) in after.lights.iter().zip(&before.lights).enumerate() {
                 change = change.max((va - vb).abs());
-                let row = y + (1 + tiles_s + l as u32 / 4) * h;
-                let g = c.trace_visibility[(row * w + x) as usize][l % 4] as f64;
+                let g = c.trace_light(l as u32, [x, y]) as f64;
                 assert!(g.is_finite(), "GPU light visibility at {x},{y} is {g}");
                 gpu_diff = gpu_diff.max((g - va).abs());
             }

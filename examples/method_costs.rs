@@ -12,7 +12,10 @@
 //! that many lights each, and the cost of each extra light traced.
 //! Frame medians skip frame 0, which also voxelizes and prefilters. The
 //! columns render in turn, one frame each, so a drift in the machine's
-//! speed falls on all of them alike.
+//! speed falls on all of them alike; the ratios are also given frame by
+//! frame (column's frame k / ao's frame k: median and quartiles), and the
+//! cost of a light as the per-frame slope, which is what to quote on a
+//! noisy machine.
 
 use clap::Parser;
 use dirocc::cli::{Loaded, RenderArgs};
@@ -47,6 +50,8 @@ struct Column {
     max_lights: Option<usize>,
     passes: Vec<(String, f64)>,
     frame_ms: f64,
+    /// GPU time of each measured frame (1..), for ratios frame by frame.
+    frames: Vec<f64>,
     lights: usize,
     image: FrameImages,
 }
@@ -95,12 +100,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let image = r.read_images()?;
         let steady = &r.timings[1..];
         let passes = summarize(steady).into_iter().map(|p| (p.name, p.median_ms)).collect();
-        let frame_ms = median(&steady.iter().map(|f| f.gpu_total_ms).collect::<Vec<_>>());
+        let frames: Vec<f64> = steady.iter().map(|f| f.gpu_total_ms).collect();
+        let frame_ms = median(&frames);
         if r.gpu.validation_enabled && r.gpu.validation_messages() > 0 {
             return Err(format!("{label}: {} validation message(s)", r.gpu.validation_messages()).into());
         }
         let lights = r.lights().len();
-        columns.push(Column { label, method, sectors, max_lights, passes, frame_ms, lights, image });
+        columns.push(Column { label, method, sectors, max_lights, passes, frame_ms, frames, lights, image });
     }
     report(&loaded, &args, &columns)?;
     if let Some(path) = &args.side_by_side {
@@ -173,6 +179,16 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     for c in columns.iter().filter(|c| c.method == Method::Multi) {
         println!("{:<14} / ao = {:.3}   / bent-normal = {:.3}", c.label, c.frame_ms / ao, c.frame_ms / bent);
     }
+    // The same ratios frame by frame: frame k of every column ran within
+    // seconds of the others, so a drift of the machine cancels in each.
+    let ao_frames = columns.iter().find(|c| c.method == Method::Ao).map(|c| c.frames.clone()).unwrap_or_default();
+    if !ao_frames.is_empty() {
+        println!("frame by frame (median [25th, 75th percentile] over {} frames):", ao_frames.len());
+        for c in columns.iter().filter(|c| c.method != Method::Ao) {
+            let ratios: Vec<f64> = c.frames.iter().zip(&ao_frames).map(|(m, a)| m / a).collect();
+            println!("{:<14} / ao = {}", c.label, spread(&ratios, 3));
+        }
+    }
     let multi: Vec<&Column> = columns.iter().filter(|c| c.method == Method::Multi && c.max_lights.is_none()).collect();
     let slope = least_squares_slope(&multi, |c| c.sectors as f64);
     if multi.len() >= 2 {
@@ -182,6 +198,12 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     let light_slope = least_squares_slope(&by_light, |c| c.lights as f64);
     if light_slope.is_finite() {
         println!("each extra light: {:.3} ms ({:.2} % of the ao frame)", light_slope, 100.0 * light_slope / ao);
+        // Frame by frame: the slope over the light columns' frame k, as a
+        // share of ao's frame k.
+        let shares: Vec<f64> = (0..ao_frames.len())
+            .map(|k| 100.0 * frame_slope(&by_light, k, |c| c.lights as f64) / ao_frames[k])
+            .collect();
+        println!("each extra light, frame by frame: {} % of the ao frame", spread(&shares, 2));
     }
     if let Some(path) = &args.json {
         let cols: Vec<serde_json::Value> = columns
@@ -205,11 +227,25 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     Ok(())
 }
 
-/// Least-squares slope of the columns' frame time over `x` (NaN without
-/// two distinct x).
+/// Least-squares slope of the columns' median frame time over `x` (NaN
+/// without two distinct x).
 fn least_squares_slope(columns: &[&Column], x: impl Fn(&Column) -> f64) -> f64 {
-    let xs: Vec<f64> = columns.iter().map(|c| x(c)).collect();
-    let ys: Vec<f64> = columns.iter().map(|c| c.frame_ms).collect();
+    slope(columns.iter().map(|c| (x(c), c.frame_ms)))
+}
+
+/// The same slope over the columns' frame `k` alone.
+fn frame_slope(columns: &[&Column], k: usize, x: impl Fn(&Column) -> f64) -> f64 {
+    slope(columns.iter().map(|c| (x(c), c.frames[k])))
+}
+
+/// "median [25th, 75th]" of `values` with `digits` decimals.
+fn spread(values: &[f64], digits: usize) -> String {
+    let q = |p: f64| dirocc::profile::percentile(values, p);
+    format!("{:.digits$} [{:.digits$}, {:.digits$}]", median(values), q(0.25), q(0.75))
+}
+
+fn slope(points: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let (xs, ys): (Vec<f64>, Vec<f64>) = points.unzip();
     let n = xs.len() as f64;
     let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
     let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();

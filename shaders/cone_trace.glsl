@@ -277,12 +277,12 @@ void main() {
     if (p.x >= w || p.y >= h) return;
     ivec2 ip = ivec2(p);
     uint n_sec = pc.set.y, n_lights = pc.set.z;
-    uint tiles_s = sector_tiles(n_sec);
+    uint tiles = value_tiles(n_sec, n_lights);
     vec4 position = texelFetch(position_tex, ip, 0);
     if (position.w < 0.5) {
         // Background: nothing to occlude (the upsample ignores these).
         imageStore(vis, ip, vec4(1.0, 0.0, 0.0, 0.0));
-        for (uint k = 0u; k < tiles_s + light_tiles(n_lights); ++k) {
+        for (uint k = 0u; k < tiles; ++k) {
             imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), vec4(1.0));
         }
         return;
@@ -332,30 +332,24 @@ void main() {
     float bl = length(bent);
     vec3 bent_n = bl > 1e-6 ? bent / bl : n;
     imageStore(vis, ip, vec4(ao, bent_n));
-    for (uint k = 0u; k < (MAX_SECTORS + 3u) / 4u; ++k) {
-        if (k < tiles_s) {
-            vec4 v = vec4(1.0);
-            for (uint c = 0u; c < 4u; ++c) {
-                uint s = 4u * k + c;
-                if (s < n_sec) v[c] = sec_num[s] / max(sec_den[s], 1e-30);
-            }
-            imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), v);
-        }
+    float light_v[MAX_LIGHTS];
+    for (uint l = 0u; l < n_lights; ++l) {
+        vec3 d = light_dir[l].xyz;
+        float dn = dot(d, n);
+        // Below the horizon the light adds nothing; its cone would only
+        // meet the surface itself.
+        light_v[l] = dn > 0.0 ? trace_light_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
     }
-    for (uint k = 0u; k < (MAX_LIGHTS + 3u) / 4u; ++k) {
-        if (k < light_tiles(n_lights)) {
-            vec4 v = vec4(0.0);
-            for (uint c = 0u; c < 4u; ++c) {
-                uint l = 4u * k + c;
-                if (l < n_lights) {
-                    vec3 d = light_dir[l].xyz;
-                    float dn = dot(d, n);
-                    // Below the horizon the light adds nothing; its cone would
-                    // only meet the surface itself.
-                    v[c] = dn > 0.0 ? trace_light_cone(start, d, light_radiance[l].w, dn, lift, l1) : 0.0;
-                }
+    for (uint k = 0u; k < tiles; ++k) {
+        vec4 v = vec4(1.0);
+        for (uint c = 0u; c < 4u; ++c) {
+            uint j = 4u * k + c;
+            if (j < n_sec) {
+                v[c] = sec_num[j] / max(sec_den[j], 1e-30);
+            } else if (j < n_sec + n_lights) {
+                v[c] = light_v[j - n_sec];
             }
-            imageStore(vis, ivec2(p.x, p.y + (k + 1u + tiles_s) * h), v);
         }
+        imageStore(vis, ivec2(p.x, p.y + (k + 1u) * h), v);
     }
 }

@@ -47,8 +47,9 @@ float cap_irradiance(float cos_theta, float alpha) {
     return max(sin2 * (cos_theta * acos(y) - x * s) + atan(s, x), 0.0);
 }
 
-float tile_value(ivec2 ip, uint tile, uint channel) {
-    return texelFetch(vis, ivec2(ip.x, ip.y + int(tile * pc.size.y)), 0)[channel];
+float tile_value(ivec2 ip, uint j) {
+    uvec2 slot = value_slot(j);
+    return texelFetch(vis, ivec2(ip.x, ip.y + int(slot.x * pc.size.y)), 0)[slot.y];
 }
 
 void main() {
@@ -73,11 +74,11 @@ void main() {
         // inside: llvmpipe runs a body its lanes all skip (the resolve took
         // 1.2× as long under multi N = 5 with one light).
         for (uint i = 0u; i < maps; ++i) {
-            e += tile_value(ip, 1u + i / 4u, i % 4u) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
+            e += tile_value(ip, i) * sample_prefiltered_tile(irradiance_maps, n, i, maps);
         }
         for (uint l = 0u; l < lights; ++l) {
             float el = cap_irradiance(dot(n, light_dir[l].xyz), light_dir[l].w);
-            float v = tile_value(ip, 1u + sector_tiles(maps) + l / 4u, l % 4u);
+            float v = tile_value(ip, maps + l);
             light_e += v * el * light_radiance[l].rgb;
             light_unoccluded += el;
             light_visible += v * el;
@@ -92,7 +93,7 @@ void main() {
     if (view == VIEW_AO) {
         value = vec3(ao_bent.x);
     } else if (view == VIEW_SECTOR) {
-        value = vec3(tile_value(ip, 1u + pc.set.w / 4u, pc.set.w % 4u));
+        value = vec3(tile_value(ip, pc.set.w));
     } else if (view == VIEW_BENT) {
         value = ao_bent.yzw * 0.5 + 0.5;
     } else if (view == VIEW_LIGHTS) {

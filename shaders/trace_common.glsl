@@ -13,10 +13,14 @@ vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
 }
 
 // Visibility tiles, stacked vertically (tile k = rows [k·H, (k+1)·H)):
-// tile 0 = (AO, bent normal xyz); then ceil(N/4) tiles of sector
-// visibilities V_i (4 per texel); then ceil(L/4) tiles of light visibilities.
-uint sector_tiles(uint sectors) { return (sectors + 3u) / 4u; }
-uint light_tiles(uint lights) { return (lights + 3u) / 4u; }
+// tile 0 = (AO, bent normal xyz); then the values, 4 per texel: the N
+// sector visibilities V_i (value i), then the L light visibilities (value
+// N + l). The lights fill the sectors' last texel first, so N = 5 with up
+// to 3 lights needs no tile of its own (src/occlusion/mod.rs mirrors this).
+uint value_tiles(uint sectors, uint lights) { return (sectors + lights + 3u) / 4u; }
+// Tile and channel of value j.
+uvec2 value_slot(uint j) { return uvec2(1u + j / 4u, j % 4u); }
+const uint MAX_VALUE_TILES = (MAX_SECTORS + MAX_LIGHTS + 3u) / 4u;
 
 // MAX_CONES, MAX_SECTORS, MAX_LIGHTS, MAX_STEPS, the METHOD_* and VIEW_*
 // codes and the env block sizes are defined by the compiler from src/shared.rs.

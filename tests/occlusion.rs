@@ -214,7 +214,6 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     let layout = SectorLayout::new(&cones, sectors).unwrap();
     let mut seed = 0x9e3779b97f4a7c15u64;
     let (mut checked, mut worst, mut occluded) = (0, 0.0f64, 0);
-    let tiles_s = (sectors as u32).div_ceil(4);
     while checked < 150 {
         seed ^= seed << 13;
         seed ^= seed >> 7;
@@ -226,11 +225,11 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         let mut gpu_values = vec![t0[0] as f64];
         let mut cpu_values = vec![cpu.ao];
         for i in 0..sectors {
-            gpu_values.push(c.trace_tile(1 + i as u32 / 4, p)[i % 4] as f64);
+            gpu_values.push(c.trace_sector(i as u32, p) as f64);
             cpu_values.push(cpu.sectors[i]);
         }
         for (l, v) in cpu.lights.iter().enumerate() {
-            gpu_values.push(c.trace_tile(1 + tiles_s + l as u32 / 4, p)[l % 4] as f64);
+            gpu_values.push(c.trace_light(l as u32, p) as f64);
             cpu_values.push(*v);
         }
         for (k, (g, e)) in gpu_values.iter().zip(&cpu_values).enumerate() {
@@ -373,7 +372,6 @@ fn debug_views_show_the_visibility_tiles() {
     s.capture = true;
     let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
     assert_eq!(r.lights().len(), 1, "{}", r.light_reason());
-    let px = (size[0] * size[1]) as usize;
     for view in [DebugView::Ao, DebugView::Sector(2), DebugView::BentNormal, DebugView::Lights] {
         r.settings.debug_view = Some(view);
         r.render_frame(true).unwrap();
@@ -388,9 +386,10 @@ fn debug_views_show_the_visibility_tiles() {
         let (mut below_with_visibility, mut on_the_horizon) = (0, 0);
         for (i, p) in img.hdr.iter().enumerate().filter(|(_, p)| p[3] == 1.0) {
             let t0 = c.visibility[i];
+            let at = [i as u32 % size[0], i as u32 / size[0]];
             let want = match view {
                 DebugView::Ao => [t0[0]; 3],
-                DebugView::Sector(k) => [c.visibility[i + px * (1 + k as usize / 4)][k as usize % 4]; 3],
+                DebugView::Sector(k) => [c.sector(size, k, at); 3],
                 DebugView::BentNormal => [t0[1] * 0.5 + 0.5, t0[2] * 0.5 + 0.5, t0[3] * 0.5 + 0.5],
                 _ => {
                     // One light: the shadow mask is its visibility where any
@@ -398,7 +397,7 @@ fn debug_views_show_the_visibility_tiles() {
                     // (its unoccluded irradiance is positive), else 0. The
                     // horizon comes from the normal and the light, not from
                     // the pixel under test.
-                    let v = c.visibility[i + px * 2][0];
+                    let v = c.light(size, 0, at);
                     lit += (p[0] > 0.9) as usize;
                     shadowed += (p[0] < 0.1) as usize;
                     assert!((0.0..=1.0).contains(&p[0]), "mask {}", p[0]);

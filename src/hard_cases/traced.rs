@@ -68,7 +68,7 @@ pub fn against_twin(t: &Traced, keep: impl Fn(glam::DVec3, glam::DVec3) -> bool)
             let ao = c.trace_tile(0, [x, y])[0] as f64;
             let mut worst = (ao - cpu.ao).abs();
             for (i, want) in cpu.sectors.iter().enumerate() {
-                let got = c.trace_tile(1 + i as u32 / 4, [x, y])[i % 4] as f64;
+                let got = c.trace_sector(i as u32, [x, y]) as f64;
                 worst = worst.max((got - want).abs());
             }
             out.worst = out.worst.max(worst);

@@ -135,8 +135,17 @@ impl TraceParams {
 }
 
 /// Layout of the visibility tiles (`trace_common.glsl`): tile 0 holds AO and
-/// the bent normal, then ceil(N/4) tiles of sector visibilities, then
-/// ceil(L/4) tiles of light visibilities.
+/// the bent normal, then the values, 4 per texel: the N sector
+/// visibilities (value i), then the L light visibilities (value N + l).
+/// The lights fill the sectors' last texel first: N = 5 with up to 3
+/// lights takes 3 tiles, where a tile of their own made 4 (one more for
+/// the upsample to blend and for every pass after it to carry).
 pub fn visibility_tiles(sectors: u32, lights: u32) -> u32 {
-    1 + sectors.div_ceil(4) + lights.div_ceil(4)
+    1 + (sectors + lights).div_ceil(4)
+}
+
+/// Tile and channel of value `j` of the visibility tiles (see
+/// [`visibility_tiles`]).
+pub fn value_slot(j: u32) -> (u32, usize) {
+    (1 + j / 4, (j % 4) as usize)
 }

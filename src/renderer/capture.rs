@@ -6,7 +6,7 @@ use super::Renderer;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Buffer, MemoryLocation};
 use crate::occlusion::reference::VoxelPyramid;
-use crate::occlusion::visibility_tiles;
+use crate::occlusion::{value_slot, visibility_tiles};
 use crate::occlusion_core::CaptureItem;
 use crate::passes::readback::{halves_to_rgb, halves_to_rgba};
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -40,12 +40,16 @@ pub struct TraceCapture {
     /// (xyz, w = 1 on geometry).
     pub trace_position: Vec<[f32; 4]>,
     pub trace_normal: Vec<[f32; 4]>,
-    /// Visibility tiles at the trace resolution and at full resolution.
+    /// Visibility tiles at the trace resolution and at full resolution
+    /// (`occlusion::visibility_tiles`; [`TraceCapture::trace_sector`] and
+    /// [`TraceCapture::trace_light`] read them by name).
     pub trace_visibility: Vec<[f32; 4]>,
     pub visibility: Vec<[f32; 4]>,
     /// The light cones' empty distances (`empty_distance`, `[z][y][x]`);
     /// None without traced lights.
     pub empty_distance: Option<Vec<u8>>,
+    /// Sectors N traced (the values before the lights' in the tiles).
+    pub sectors: u32,
 }
 
 impl TraceCapture {
@@ -76,9 +80,33 @@ impl TraceCapture {
         tile_at(&self.trace_visibility, self.trace_size, tile, p)
     }
 
+    /// Sector `i`'s visibility at trace pixel `p`.
+    pub fn trace_sector(&self, i: u32, p: [u32; 2]) -> f32 {
+        let (tile, channel) = value_slot(i);
+        self.trace_tile(tile, p)[channel]
+    }
+
+    /// Light `l`'s visibility at trace pixel `p`.
+    pub fn trace_light(&self, l: u32, p: [u32; 2]) -> f32 {
+        let (tile, channel) = value_slot(self.sectors + l);
+        self.trace_tile(tile, p)[channel]
+    }
+
     /// Full-resolution visibility tile `tile` at pixel `p` of a `size` frame.
     pub fn tile(&self, size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
         tile_at(&self.visibility, size, tile, p)
+    }
+
+    /// Full-resolution sector `i`'s visibility at pixel `p` of a `size` frame.
+    pub fn sector(&self, size: [u32; 2], i: u32, p: [u32; 2]) -> f32 {
+        let (tile, channel) = value_slot(i);
+        self.tile(size, tile, p)[channel]
+    }
+
+    /// Full-resolution light `l`'s visibility at pixel `p` of a `size` frame.
+    pub fn light(&self, size: [u32; 2], l: u32, p: [u32; 2]) -> f32 {
+        let (tile, channel) = value_slot(self.sectors + l);
+        self.tile(size, tile, p)[channel]
     }
 }
 
@@ -205,6 +233,7 @@ impl Renderer {
                 }
                 false => None,
             },
+            sectors: self.core.traced_sectors(),
         })
     }
 
