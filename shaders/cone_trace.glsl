@@ -197,11 +197,51 @@ float distance_exit(vec3 x, vec3 dir, float c) {
     return max(min(face.x, min(face.y, face.z)), 0.0);
 }
 
+// The opacity of a step of step_factor·c voxels whose sample (footprint
+// c) read `s`. The pyramid is a compile-time choice: a branch on it inside
+// the marching loop made the isotropic tracer 3× slower on llvmpipe.
+float step_opacity(float s, float step_factor, float c) {
+#if ANISOTROPIC
+    return 1.0 - exp(-max(s, 0.0) * step_factor * c);
+#else
+    float a = clamp(s, 0.0, 1.0);
+    return pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+#endif
+}
+
+// A sample of footprint 1 (mip level 0 alone): what sample_directional and
+// sample_voxels return at lod 0, without the coarser level they also fetch
+// there with weight 0.
+float level0_sample(vec3 x) {
+#if EXACT_FILTER
+    float v = bilinear_level(voxels, int(grid_res), 0, x).r;
+#else
+    float v = textureLod(voxels, x / grid_res, 0.0).r;
+#endif
+#if ANISOTROPIC
+    return voxel_depth * v;
+#else
+    return v;
+#endif
+}
+
+// Accumulates a step's opacity and advances t; false once opaque.
+bool accumulate(float a, float advance, inout float t, inout float occ) {
+    occ += (1.0 - occ) * a;
+    if (occ >= pc.params.y) return false;
+    t += advance;
+    return true;
+}
+
+bool inside_grid(vec3 x) {
+    return !(any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res))));
+}
+
 // One step of a cone: samples at t, accumulates into occ and advances t.
 // False once the cone is done (left the grid or opaque).
 bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t, inout float occ) {
     vec3 x = start + dir * t;
-    if (any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res)))) return false;
+    if (!inside_grid(x)) return false;
     float h = lift + t * dn;
     float own = 2.0 * t * tan_half;
     float c = max(1.0, min(own, (h - pc.params.z) / (3.0 * l1)));
@@ -209,18 +249,21 @@ bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float
     // by the guard step; between half and all of it, by a blend (no jump
     // in the step where f32 and the f64 twin could disagree on a side).
     float step_factor = mix(uintBitsToFloat(pc.mode.z), pc.params.x, clamp(2.0 * c / own - 1.0, 0.0, 1.0));
-    // The pyramid is a compile-time choice: a branch on it inside this
-    // loop made the isotropic tracer 3× slower on llvmpipe.
 #if ANISOTROPIC
-    float a = 1.0 - exp(-max(sample_directional(x, log2(c), dir * dir), 0.0) * step_factor * c);
+    float s = sample_directional(x, log2(c), dir * dir);
 #else
-    float a = clamp(sample_voxels(x, log2(c)), 0.0, 1.0);
-    a = pc.params.w > 0.0 ? 1.0 - exp(-pc.params.w * a * step_factor * c) : 1.0 - pow(1.0 - a, step_factor);
+    float s = sample_voxels(x, log2(c));
 #endif
-    occ += (1.0 - occ) * a;
-    if (occ >= pc.params.y) return false;
-    t += step_factor * c;
-    return true;
+    return accumulate(step_opacity(s, step_factor, c), step_factor * c, t, occ);
+}
+
+// cone_step where the cone's own footprint 2t·tan α is at most one voxel:
+// there c = 1 whatever the guard (c = max(1, min(own, ·))) and the step is
+// the plain one (2c/own − 1 ≥ 1), so the sample reads level 0 alone.
+bool fine_step(vec3 start, vec3 dir, inout float t, inout float occ) {
+    vec3 x = start + dir * t;
+    if (!inside_grid(x)) return false;
+    return accumulate(step_opacity(level0_sample(x), pc.params.x, 1.0), pc.params.x, t, occ);
 }
 
 float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
@@ -247,26 +290,42 @@ bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
     return (clear.x && away.x) || (clear.y && away.y) || (clear.z && away.z);
 }
 
-// A light cone: groups of JUMP_EVERY steps (src/shared.rs), each followed,
-// from the next sample's place, by the stop test and the jump (one texel of
-// the distance image). The jump stops where c outgrows 2^⌈log2 c⌉ (the
-// reach would grow): the larger t at which either term of its min reaches it.
+// After a group of a light cone's samples, from the next sample's place:
+// the stop test (true: the cone is done) and the jump (one texel of the
+// distance image), which stops where c outgrows 2^⌈log2 c⌉ (the reach
+// would grow): the larger t at which either term of its min reaches it.
+bool light_jump(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t) {
+    vec3 x = start + dir * t;
+    if (leaves_occupied(x, dir, t, tan_half)) return true;
+    float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
+    float cap = exp2(ceil(log2(c)));
+    float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
+    t += max(min(distance_exit(x, dir, c), t_cap - t), 0.0);
+    return false;
+}
+
+// A light cone: groups of JUMP_EVERY steps (src/shared.rs), each followed by
+// light_jump.
+//
+// A light cone is narrow (a sun's is ~0.5°): its footprint stays one voxel
+// for the first 1/(2 tan α) voxels, where most light cones end. There it
+// takes fine_step, one texel fetch a sample where cone_step's sample takes
+// two. The two phases are two loops, not a branch in one: llvmpipe would
+// run both sides. A group never straddles them with a JUMP_EVERY of 1, so
+// the samples are cone_step's, bit for bit.
 float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float occ = 0.0;
     float t = 1.0;
+    float t_fine = 0.5 / tan_half;
     bool going = true;
-    for (uint g = 0u; g < MAX_STEPS / JUMP_EVERY; ++g) {
-        for (uint i = 0u; i < JUMP_EVERY; ++i) {
-            going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
-            if (!going) break;
-        }
-        if (!going) break;
-        vec3 x = start + dir * t;
-        if (leaves_occupied(x, dir, t, tan_half)) break;
-        float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
-        float cap = exp2(ceil(log2(c)));
-        float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
-        t += max(min(distance_exit(x, dir, c), t_cap - t), 0.0);
+    uint g = 0u;
+    for (; going && g < MAX_STEPS / JUMP_EVERY && t <= t_fine; ++g) {
+        for (uint i = 0u; going && i < JUMP_EVERY && t <= t_fine; ++i) going = fine_step(start, dir, t, occ);
+        going = going && !light_jump(start, dir, tan_half, dn, lift, l1, t);
+    }
+    for (; going && g < MAX_STEPS / JUMP_EVERY; ++g) {
+        for (uint i = 0u; going && i < JUMP_EVERY; ++i) going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
+        going = going && !light_jump(start, dir, tan_half, dn, lift, l1, t);
     }
     return 1.0 - occ;
 }
