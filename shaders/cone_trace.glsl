@@ -307,25 +307,38 @@ bool light_jump(vec3 start, vec3 dir, float tan_half, float dn, float lift, floa
 // A light cone: groups of JUMP_EVERY steps (src/shared.rs), each followed by
 // light_jump.
 //
-// A light cone is narrow (a sun's is ~0.5°): its footprint stays one voxel
-// for the first 1/(2 tan α) voxels, where most light cones end. There it
-// takes fine_step, one texel fetch a sample where cone_step's sample takes
-// two. The two phases are two loops, not a branch in one: llvmpipe would
-// run both sides. A group never straddles them with a JUMP_EVERY of 1, so
-// the samples are cone_step's, bit for bit.
+// A light cone is narrow (a sun's is ~0.5°): its own footprint 2t·tan α
+// stays within one voxel for the first 1/(2 tan α) voxels, where most
+// light cones end. There it takes fine_step, which reads level 0 alone
+// (anisotropic: one trilinear fetch where cone_step takes two; exact
+// filter: 8 texels where it takes 16; isotropic, hardware filter: the same
+// one). The two phases are two loops, not a branch in one: llvmpipe would
+// run both sides. The phase test is cone_step's own expression for `own`,
+// and `since` carries a group across the phases, so the samples and jumps
+// are cone_step's (exactly so where the guard step and the step differ by
+// a float-exact amount, as the defaults 1 and 0.5 do: cone_step blends
+// them with weight 1).
 float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
     float occ = 0.0;
     float t = 1.0;
-    float t_fine = 0.5 / tan_half;
     bool going = true;
-    uint g = 0u;
-    for (; going && g < MAX_STEPS / JUMP_EVERY && t <= t_fine; ++g) {
-        for (uint i = 0u; going && i < JUMP_EVERY && t <= t_fine; ++i) going = fine_step(start, dir, t, occ);
-        going = going && !light_jump(start, dir, tan_half, dn, lift, l1, t);
+    uint i = 0u;
+    uint since = 0u;
+    for (; going && i < MAX_STEPS && 2.0 * t * tan_half <= 1.0; ++i) {
+        going = fine_step(start, dir, t, occ);
+        since += 1u;
+        if (going && since == JUMP_EVERY) {
+            since = 0u;
+            going = !light_jump(start, dir, tan_half, dn, lift, l1, t);
+        }
     }
-    for (; going && g < MAX_STEPS / JUMP_EVERY; ++g) {
-        for (uint i = 0u; going && i < JUMP_EVERY; ++i) going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
-        going = going && !light_jump(start, dir, tan_half, dn, lift, l1, t);
+    for (; going && i < MAX_STEPS; ++i) {
+        going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
+        since += 1u;
+        if (going && since == JUMP_EVERY) {
+            since = 0u;
+            going = !light_jump(start, dir, tan_half, dn, lift, l1, t);
+        }
     }
     return 1.0 - occ;
 }

@@ -4,9 +4,9 @@
 // nearer than that is empty, so the light cones may jump across the cube
 // of them (cone_trace.glsl, `distance_exit`). The distance is separable,
 // min over (y, z) of max(|Δy|, |Δz|, min over x of |Δx|), so the pass runs
-// three steps, one per axis, each a search outward along its axis that
-// ends once the offset reaches the best found (the capped result is exact:
-// min(cap, true distance)). The CPU twin is
+// three steps, one per axis, each the min over offsets d < DISTANCE_CAP
+// along its axis of max(d, the distance so far d cells away) (the capped
+// result is exact: min(cap, true distance)). The CPU twin is
 // src/occlusion/reference.rs, `VoxelPyramid::empty_distance`.
 //
 // An invocation walks one whole line along the step's axis and keeps the

@@ -20,7 +20,6 @@ vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
 uint value_tiles(uint sectors, uint lights) { return (sectors + lights + 3u) / 4u; }
 // Tile and channel of value j.
 uvec2 value_slot(uint j) { return uvec2(1u + j / 4u, j % 4u); }
-const uint MAX_VALUE_TILES = (MAX_SECTORS + MAX_LIGHTS + 3u) / 4u;
 
 // MAX_CONES, MAX_SECTORS, MAX_LIGHTS, MAX_STEPS, the METHOD_* and VIEW_*
 // codes and the env block sizes are defined by the compiler from src/shared.rs.

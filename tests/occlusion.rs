@@ -281,6 +281,9 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
 fn gpu_cone_trace_matches_cpu_reference_quarter_resolution() {
     let _l = common::lock();
     gpu_matches_cpu(2, 3, "sky", VoxelMips::Isotropic, 0.5);
+    // Five lights after three sectors: the light values fill the sectors'
+    // last texel and the next (visibility tiles, `occlusion::value_slot`).
+    gpu_matches_cpu(2, 3, "esplanade", VoxelMips::Isotropic, 0.5);
 }
 
 #[test]

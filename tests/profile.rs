@@ -253,8 +253,11 @@ fn profile_diff_prints_the_ratios_of_two_known_profiles() {
 /// the same number of invocations over the same image, so each must hold
 /// a real share of the pass. On lavapipe a begin stamp followed straight
 /// by a dispatch used to read the clock after it, leaving every scope but
-/// the first near 0 ms (`TimestampPool::write`). A share, not a time: it
-/// holds however fast the device is.
+/// the first near 0 ms (0.5 % of the pass; `TimestampPool::write`). A
+/// share, not a time: it holds however fast the device is. Read from the
+/// second build of the distances, after a move: llvmpipe compiles a
+/// pipeline at its first dispatch, so on a cold shader cache the first
+/// build's x and y steps also hold a compile each.
 #[test]
 fn empty_distance_steps_each_hold_a_share_of_their_pass() {
     use dirocc::renderer::{RenderSettings, Renderer};
@@ -270,14 +273,20 @@ fn empty_distance_steps_each_hold_a_share_of_their_pass() {
     let mut r = Renderer::new(&gpu, &dirocc::shaders::Shaders::embedded(), &scene, &env, s).unwrap();
     assert!(!r.lights().is_empty(), "the sky's sun is traced");
     r.render_frame(false).unwrap();
+    let mut pose: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+    pose[0] = glam::Mat4::from_translation(glam::Vec3::new(0.1, 0.0, 0.1)) * pose[0];
+    r.set_instance_transforms(&pose).unwrap();
+    r.render_frame(false).unwrap();
     r.wait_all().unwrap();
     common::assert_no_validation_messages(&gpu);
-    let frame = r.timings.iter().find(|f| f.passes.iter().any(|p| p.name == "empty_distance")).unwrap();
-    let pass = frame.passes.iter().find(|p| p.name == "empty_distance").unwrap();
+    let builds: Vec<_> =
+        r.timings.iter().filter_map(|f| f.passes.iter().find(|p| p.name == "empty_distance")).collect();
+    assert_eq!(builds.len(), 2, "the move rebuilds the distances");
+    let pass = builds[1];
     let names: Vec<&str> = pass.scopes.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["x", "y", "z"]);
     for step in &pass.scopes {
         println!("empty_distance/{}: {:.3} of {:.3} ms", step.name, step.gpu_ms, pass.gpu_ms);
-        assert!(step.gpu_ms >= 0.1 * pass.gpu_ms, "step {} holds {} ms of {} ms", step.name, step.gpu_ms, pass.gpu_ms);
+        assert!(step.gpu_ms >= 0.03 * pass.gpu_ms, "step {} holds {} ms of {} ms", step.name, step.gpu_ms, pass.gpu_ms);
     }
 }

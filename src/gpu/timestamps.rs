@@ -32,21 +32,18 @@ impl TimestampPool {
 
     /// Writes query `index` once every earlier command has finished: with
     /// passes separated by barriers, consecutive stamps bracket a pass.
-    /// `opens` marks a stamp that work follows (a pass's or scope's begin).
-    pub fn write(&self, cmd: vk::CommandBuffer, index: u32, opens: bool) {
+    pub fn write(&self, cmd: vk::CommandBuffer, index: u32) {
         debug_assert!(index < self.capacity);
         // SAFETY: index < capacity and the query was reset this frame.
         unsafe { self.ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::ALL_COMMANDS, self.pool, index) };
-        if opens {
-            // lavapipe reads a stamp's clock at the next flush, and a dispatch
-            // does not flush: a begin stamp followed straight by a dispatch
-            // would read the time after it (every step scope read ~0 ms).
-            // An empty barrier is that flush there; it orders nothing, so
-            // other drivers have nothing to wait for.
-            let dep = vk::DependencyInfo::default();
-            // SAFETY: `cmd` is recording, outside any rendering scope.
-            unsafe { self.ctx.device.cmd_pipeline_barrier2(cmd, &dep) };
-        }
+        // lavapipe reads a stamp's clock at the next flush, and a dispatch
+        // does not flush: a stamp followed straight by a dispatch would read
+        // the time after it (every step scope but a pass's first read ~0
+        // ms). An empty barrier is that flush there; it orders nothing, so
+        // other drivers have nothing to wait for.
+        let dep = vk::DependencyInfo::default();
+        // SAFETY: `cmd` is recording, outside any rendering scope.
+        unsafe { self.ctx.device.cmd_pipeline_barrier2(cmd, &dep) };
     }
 
     /// Raw tick values of queries `0..count`; call after the slot's fence.

@@ -290,8 +290,8 @@ impl FrameGraph<'_> {
 
         timestamps.reset(cmd);
         let mut next_query = 0u32;
-        let mut stamp = |cmd, opens| {
-            timestamps.write(cmd, next_query, opens);
+        let mut stamp = |cmd| {
+            timestamps.write(cmd, next_query);
             next_query += 1;
             next_query - 1
         };
@@ -300,12 +300,12 @@ impl FrameGraph<'_> {
             let name = &self.desc.passes[cp.index].name;
             let record_begin = monotonic_ns();
             gpu.begin_label(cmd, name);
-            let begin = stamp(cmd, true);
+            let begin = stamp(cmd);
             let mut scopes = Vec::new();
             for (s, barriers) in cp.step_barriers.iter().enumerate() {
                 record_barriers(gpu, cmd, barriers.iter().map(to_vk));
                 // After the step's barriers: a scope times the step's own work.
-                let scope = self.desc.passes[cp.index].steps[s].scope.clone().map(|n| (n, stamp(cmd, true)));
+                let scope = self.desc.passes[cp.index].steps[s].scope.clone().map(|n| (n, stamp(cmd)));
                 if let Some(f) = self.records[cp.index][s].take() {
                     let step = &self.desc.passes[cp.index].steps[s];
                     let mut cx = PassContext {
@@ -317,9 +317,9 @@ impl FrameGraph<'_> {
                     };
                     f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;
                 }
-                scopes.extend(scope.map(|(n, b)| (n, (b, stamp(cmd, false)))));
+                scopes.extend(scope.map(|(n, b)| (n, (b, stamp(cmd)))));
             }
-            let end = stamp(cmd, false);
+            let end = stamp(cmd);
             gpu.end_label(cmd);
             let cpu_record_ns = (record_begin, monotonic_ns());
             executed_passes.push(ExecutedPass { name: name.clone(), queries: (begin, end), scopes, cpu_record_ns });
