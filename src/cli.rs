@@ -834,6 +834,7 @@ fn info(args: &DeviceArgs) -> Result<()> {
     println!("timestamps:        period {} ns, {} valid bits", d.timestamp_period_ns, d.timestamp_valid_bits);
     println!("max 3D image:      {}", d.max_image_dimension_3d);
     println!("max workgroup:     {} invocations", d.max_compute_workgroup_invocations);
+    println!("shared memory:     {} bytes per workgroup", d.max_compute_shared_memory_size);
     println!("push constants:    {} bytes", d.max_push_constants_size);
     println!("geometry shaders:  {}", yes(d.geometry_shader));
     println!("fragment stores:   {}", yes(d.fragment_stores_and_atomics));

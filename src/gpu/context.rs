@@ -39,6 +39,9 @@ pub struct DeviceInfo {
     pub fragment_stores_and_atomics: bool,
     pub max_image_dimension_3d: u32,
     pub max_compute_workgroup_invocations: u32,
+    /// Workgroup (shared) memory a compute shader may declare (bytes;
+    /// Vulkan guarantees 16384).
+    pub max_compute_shared_memory_size: u32,
     pub max_push_constants_size: u32,
     /// The largest range a storage buffer binding may cover (bytes).
     pub max_storage_buffer_range: u32,
@@ -485,6 +488,7 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
         fragment_stores_and_atomics: features.fragment_stores_and_atomics == vk::TRUE,
         max_image_dimension_3d: p.limits.max_image_dimension3_d,
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
+        max_compute_shared_memory_size: p.limits.max_compute_shared_memory_size,
         max_push_constants_size: p.limits.max_push_constants_size,
         max_storage_buffer_range: p.limits.max_storage_buffer_range,
         max_extra_overestimation: if has(CONSERVATIVE_RASTER) {

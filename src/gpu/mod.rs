@@ -6,7 +6,7 @@ mod clock;
 mod commands;
 mod context;
 mod debug;
-mod pipeline;
+pub(crate) mod pipeline;
 mod record;
 pub mod reflect;
 mod resources;

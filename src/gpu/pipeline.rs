@@ -211,6 +211,8 @@ impl Interface {
         let bindings = set_zero(&shaders, &r)?;
         let push_size = r.push_constant_size.unwrap_or(0);
         check_push(ctx, &shaders, push_size)?;
+        let info = &ctx.info;
+        check_workgroup_memory(&info.name, &shaders, r.workgroup_bytes, info.max_compute_shared_memory_size)?;
         Ok(Interface { shaders, bindings, push_size, local_size: r.local_size })
     }
 }
@@ -361,6 +363,20 @@ impl Pipeline {
             shaders: iface.shaders,
         })
     }
+}
+
+/// Refuses a shader whose `shared` variables need more workgroup memory
+/// than the device offers (Vulkan guarantees only 16 KiB; the sector
+/// prefilter declares about 25 KiB), naming both, instead of leaving it to
+/// pipeline creation.
+pub fn check_workgroup_memory(device: &str, name: &str, bytes: u32, limit: u32) -> Result<()> {
+    if bytes > limit {
+        return Err(Error::MissingFeature {
+            device: device.into(),
+            what: format!("{bytes} bytes of workgroup (shared) memory for {name} (limit {limit})"),
+        });
+    }
+    Ok(())
 }
 
 fn check_push(ctx: &Gpu, name: &str, size: u32) -> Result<()> {

@@ -1,5 +1,6 @@
-//! A small SPIR-V reflector: the descriptor bindings, push-constant size and
-//! compute workgroup size a module declares, read from its words, so that a
+//! A small SPIR-V reflector: the descriptor bindings, push-constant size,
+//! compute workgroup size and workgroup (shared) memory a module declares,
+//! read from its words, so that a
 //! pipeline whose shader does not match the Rust side's layout is refused
 //! with a clear error instead of misbehaving on the device.
 //!
@@ -66,6 +67,7 @@ mod decoration {
 mod storage {
     pub const UNIFORM_CONSTANT: u32 = 0;
     pub const UNIFORM: u32 = 2;
+    pub const WORKGROUP: u32 = 4;
     pub const PUSH_CONSTANT: u32 = 9;
     pub const STORAGE_BUFFER: u32 = 12;
     pub const PHYSICAL_STORAGE_BUFFER: u32 = 5349;
@@ -131,6 +133,11 @@ pub struct Reflection {
     /// decorated BuiltIn WorkgroupSize takes precedence, as the SPIR-V
     /// specification says), None otherwise.
     pub local_size: Option<[u32; 3]>,
+    /// Bytes of the module's Workgroup variables (GLSL `shared`), packed
+    /// without padding (booleans as 4 bytes): what a device's
+    /// maxComputeSharedMemorySize must hold. Drivers may pad; this is the
+    /// least any can need.
+    pub workgroup_bytes: u32,
     /// The execution model of the (first) entry point: 0 vertex, 3 geometry,
     /// 4 fragment, 5 GLCompute (SPIR-V ExecutionModel numbers).
     pub execution_model: u32,
@@ -159,6 +166,7 @@ pub fn merge(stages: &[Reflection]) -> Result<Reflection, String> {
         bindings: bindings.into_values().map(|(b, _)| b).collect(),
         push_constant_size: stages.iter().filter_map(|s| s.push_constant_size).max(),
         local_size: None,
+        workgroup_bytes: stages.iter().map(|s| s.workgroup_bytes).max().unwrap_or(0),
         execution_model: first.execution_model,
     })
 }
@@ -476,6 +484,7 @@ impl Module {
         let &(execution_model, entry) = self.entry_points.first().ok_or("SPIR-V: the module has no OpEntryPoint")?;
         let mut bindings = BTreeMap::new();
         let mut push_constant_size: Option<u32> = None;
+        let mut workgroup_bytes = 0u32;
         for v in &self.variables {
             match v.storage {
                 storage::UNIFORM_CONSTANT | storage::UNIFORM | storage::STORAGE_BUFFER => {
@@ -490,6 +499,13 @@ impl Module {
                         .map_err(|e| format!("push constants {}: {e}", self.describe(v.id)))?;
                     push_constant_size = Some(push_constant_size.map_or(size, |s| s.max(size)));
                 }
+                storage::WORKGROUP => {
+                    let size = self
+                        .packed_size_of(self.pointee(v)?, 0)
+                        .map_err(|e| format!("shared variable {}: {e}", self.describe(v.id)))?;
+                    workgroup_bytes =
+                        workgroup_bytes.checked_add(size).ok_or("shared variables: size overflows 32 bits")?;
+                }
                 _ => {}
             }
         }
@@ -497,8 +513,36 @@ impl Module {
             bindings: bindings.into_values().map(|(b, _)| b).collect(),
             push_constant_size,
             local_size: self.local_size(entry)?,
+            workgroup_bytes,
             execution_model,
         })
+    }
+
+    /// Bytes a type occupies packed without padding (no layout
+    /// decorations: Workgroup memory has none).
+    fn packed_size_of(&self, id: u32, depth: u32) -> Result<u32, String> {
+        if depth > MAX_TYPE_DEPTH {
+            return Err(format!("type %{id}: nested deeper than {MAX_TYPE_DEPTH} (a cycle?)"));
+        }
+        let overflow = || format!("type %{id}: size overflows 32 bits");
+        match self.ty(id)? {
+            Type::Bool => Ok(4),
+            Type::Int { .. } | Type::Float { .. } => self.size_of(id, MatrixLayout::default(), depth),
+            Type::Vector { component, count } => {
+                self.packed_size_of(*component, depth + 1)?.checked_mul(*count).ok_or_else(overflow)
+            }
+            Type::Matrix { column, columns } => {
+                self.packed_size_of(*column, depth + 1)?.checked_mul(*columns).ok_or_else(overflow)
+            }
+            Type::Array { element, length } => {
+                let n = self.constant_u32(*length).map_err(|e| format!("type %{id}: array length: {e}"))?;
+                n.checked_mul(self.packed_size_of(*element, depth + 1)?).ok_or_else(overflow)
+            }
+            Type::Struct { members } => members
+                .iter()
+                .try_fold(0u32, |sum, &m| sum.checked_add(self.packed_size_of(m, depth + 1)?).ok_or_else(overflow)),
+            t => Err(format!("type %{id} has no size in shared memory ({t:?})")),
+        }
     }
 
     /// The type a variable's pointer type points to.
@@ -901,6 +945,7 @@ mod tests {
                 ],
                 push_constant_size: Some(80),
                 local_size: None,
+                workgroup_bytes: 0,
                 execution_model: 0,
             }
         );
@@ -1038,6 +1083,38 @@ mod tests {
     }
 
     #[test]
+    fn shared_variables_are_sized_packed() {
+        let r = reflect_glsl(
+            "#version 450\nlayout(local_size_x = 64) in;\n\
+             struct Pair { vec3 a; uint b; };\n\
+             shared float f[100];\nshared vec4 v[10];\nshared Pair p[3];\nshared bool flag;\n\
+             layout(set = 0, binding = 0) buffer B { float o[]; };\n\
+             void main() { f[gl_LocalInvocationIndex] = 1.0; v[0] = vec4(f[1]); p[0].b = 1u; flag = true;\n\
+             barrier(); o[0] = f[2] + v[1].x + float(p[1].b) + float(flag); }",
+            ShaderKind::Compute,
+        );
+        // 400 + 160 + 3 × 16 + 4.
+        assert_eq!(r.workgroup_bytes, 612);
+        let none = reflect_glsl("#version 450\nlayout(local_size_x = 1) in;\nvoid main() {}", ShaderKind::Compute);
+        assert_eq!(none.workgroup_bytes, 0);
+    }
+
+    /// The sector prefilter declares more shared memory than Vulkan's
+    /// guaranteed 16 KiB: a device offering only that is refused by name.
+    #[test]
+    fn a_device_with_too_little_shared_memory_is_refused_by_name() {
+        let shaders = crate::shaders::Shaders::embedded();
+        let words = shaders.get("env_sectors.comp").unwrap().words;
+        let bytes = reflect(&words).unwrap().workgroup_bytes;
+        assert!(bytes > 16384 && bytes <= 32768, "env_sectors: {bytes} bytes of shared memory");
+        let check = |limit| crate::gpu::pipeline::check_workgroup_memory("small GPU", "env_sectors", bytes, limit);
+        let e = check(16384).unwrap_err().to_string();
+        assert!(e.contains("small GPU") && e.contains("env_sectors") && e.contains(&bytes.to_string()), "{e}");
+        assert!(e.contains("16384"), "{e}");
+        check(32768).unwrap();
+    }
+
+    #[test]
     fn every_embedded_shader_reflects() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
         let files = crate::shader_compile::shader_files(&dir).expect("shader list");
@@ -1059,7 +1136,10 @@ mod tests {
             } else {
                 assert_eq!(r.local_size, None, "{f}");
             }
-            println!("{f}: push {:?}, local size {:?}", r.push_constant_size, r.local_size);
+            println!(
+                "{f}: push {:?}, local size {:?}, shared {} bytes",
+                r.push_constant_size, r.local_size, r.workgroup_bytes
+            );
             for b in &r.bindings {
                 println!(
                     "  set {} binding {}: {} `{}` dim {:?} count {}",
