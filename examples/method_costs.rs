@@ -181,11 +181,11 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
     }
     // The same ratios frame by frame: frame k of every column ran within
     // seconds of the others, so a drift of the machine cancels in each.
-    let ao_frames = columns.iter().find(|c| c.method == Method::Ao).map(|c| c.frames.clone()).unwrap_or_default();
+    let ao_frames: &[f64] = columns.iter().find(|c| c.method == Method::Ao).map_or(&[], |c| &c.frames);
     if !ao_frames.is_empty() {
         println!("frame by frame (median [25th, 75th percentile] over {} frames):", ao_frames.len());
         for c in columns.iter().filter(|c| c.method != Method::Ao) {
-            let ratios: Vec<f64> = c.frames.iter().zip(&ao_frames).map(|(m, a)| m / a).collect();
+            let ratios: Vec<f64> = c.frames.iter().zip(ao_frames).map(|(m, a)| m / a).collect();
             println!("{:<14} / ao = {}", c.label, spread(&ratios, 3));
         }
     }

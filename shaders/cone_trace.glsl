@@ -237,14 +237,23 @@ bool inside_grid(vec3 x) {
     return !(any(lessThan(x, vec3(0.0))) || any(greaterThan(x, vec3(grid_res))));
 }
 
+// The cone's own footprint at t, and the footprint c its sample takes
+// there: at least one voxel, held by the self-occlusion guard at height
+// lift + t·dn.
+float own_footprint(float t, float tan_half) {
+    return 2.0 * t * tan_half;
+}
+float footprint(float t, float tan_half, float dn, float lift, float l1) {
+    return max(1.0, min(own_footprint(t, tan_half), (lift + t * dn - pc.params.z) / (3.0 * l1)));
+}
+
 // One step of a cone: samples at t, accumulates into occ and advances t.
 // False once the cone is done (left the grid or opaque).
 bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t, inout float occ) {
     vec3 x = start + dir * t;
     if (!inside_grid(x)) return false;
-    float h = lift + t * dn;
-    float own = 2.0 * t * tan_half;
-    float c = max(1.0, min(own, (h - pc.params.z) / (3.0 * l1)));
+    float own = own_footprint(t, tan_half);
+    float c = footprint(t, tan_half, dn, lift, l1);
     // A sample the guard holds to half its cone's footprint or less steps
     // by the guard step; between half and all of it, by a blend (no jump
     // in the step where f32 and the f64 twin could disagree on a side).
@@ -283,7 +292,7 @@ float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, flo
 // α, the gap grows at least as fast as the reach, for every later sample.
 bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
     const float REACH = 2.0 * READ_REACH;
-    float reach = REACH * (1.0 + 2.0 * t * tan_half);
+    float reach = REACH * (1.0 + own_footprint(t, tan_half));
     vec3 gap = mix(occupied_lo - x, x - occupied_hi, greaterThanEqual(dir, vec3(0.0)));
     bvec3 clear = greaterThan(gap, vec3(reach));
     bvec3 away = greaterThanEqual(abs(dir), vec3(2.0 * REACH * tan_half));
@@ -297,15 +306,24 @@ bool leaves_occupied(vec3 x, vec3 dir, float t, float tan_half) {
 bool light_jump(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout float t) {
     vec3 x = start + dir * t;
     if (leaves_occupied(x, dir, t, tan_half)) return true;
-    float c = max(1.0, min(2.0 * t * tan_half, (lift + t * dn - pc.params.z) / (3.0 * l1)));
+    float c = footprint(t, tan_half, dn, lift, l1);
     float cap = exp2(ceil(log2(c)));
     float t_cap = max(cap / (2.0 * tan_half), (3.0 * l1 * cap + pc.params.z - lift) / dn);
     t += max(min(distance_exit(x, dir, c), t_cap - t), 0.0);
     return false;
 }
 
-// A light cone: groups of JUMP_EVERY steps (src/shared.rs), each followed by
-// light_jump.
+// Counts a light cone's sample and, after every JUMP_EVERY-th
+// (src/shared.rs), takes light_jump; false once the cone is done.
+bool after_light_sample(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout uint since,
+                        inout float t) {
+    since += 1u;
+    if (since < JUMP_EVERY) return true;
+    since = 0u;
+    return !light_jump(start, dir, tan_half, dn, lift, l1, t);
+}
+
+// A light cone: groups of JUMP_EVERY steps, each followed by light_jump.
 //
 // A light cone is narrow (a sun's is ~0.5°): its own footprint 2t·tan α
 // stays within one voxel for the first 1/(2 tan α) voxels, where most
@@ -313,7 +331,7 @@ bool light_jump(vec3 start, vec3 dir, float tan_half, float dn, float lift, floa
 // (anisotropic: one trilinear fetch where cone_step takes two; exact
 // filter: 8 texels where it takes 16; isotropic, hardware filter: the same
 // one). The two phases are two loops, not a branch in one: llvmpipe would
-// run both sides. The phase test is cone_step's own expression for `own`,
+// run both sides. The phase test is cone_step's own_footprint,
 // and `since` carries a group across the phases, so the samples and jumps
 // are cone_step's (exactly so where the guard step and the step differ by
 // a float-exact amount, as the defaults 1 and 0.5 do: cone_step blends
@@ -324,21 +342,12 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
     bool going = true;
     uint i = 0u;
     uint since = 0u;
-    for (; going && i < MAX_STEPS && 2.0 * t * tan_half <= 1.0; ++i) {
-        going = fine_step(start, dir, t, occ);
-        since += 1u;
-        if (going && since == JUMP_EVERY) {
-            since = 0u;
-            going = !light_jump(start, dir, tan_half, dn, lift, l1, t);
-        }
+    for (; going && i < MAX_STEPS && own_footprint(t, tan_half) <= 1.0; ++i) {
+        going = fine_step(start, dir, t, occ) && after_light_sample(start, dir, tan_half, dn, lift, l1, since, t);
     }
     for (; going && i < MAX_STEPS; ++i) {
-        going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ);
-        since += 1u;
-        if (going && since == JUMP_EVERY) {
-            since = 0u;
-            going = !light_jump(start, dir, tan_half, dn, lift, l1, t);
-        }
+        going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ)
+             && after_light_sample(start, dir, tan_half, dn, lift, l1, since, t);
     }
     return 1.0 - occ;
 }

@@ -6,7 +6,7 @@ mod clock;
 mod commands;
 mod context;
 mod debug;
-pub(crate) mod pipeline;
+mod pipeline;
 mod record;
 pub mod reflect;
 mod resources;

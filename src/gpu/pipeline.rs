@@ -210,9 +210,10 @@ impl Interface {
         let (shaders, r) = reflect_stages(stages)?;
         let bindings = set_zero(&shaders, &r)?;
         let push_size = r.push_constant_size.unwrap_or(0);
-        check_push(ctx, &shaders, push_size)?;
         let info = &ctx.info;
-        check_workgroup_memory(&info.name, &shaders, r.workgroup_bytes, info.max_compute_shared_memory_size)?;
+        check_limit(&info.name, &shaders, "push constants", push_size, info.max_push_constants_size)?;
+        let shared = info.max_compute_shared_memory_size;
+        check_limit(&info.name, &shaders, "workgroup (shared) memory", r.workgroup_bytes, shared)?;
         Ok(Interface { shaders, bindings, push_size, local_size: r.local_size })
     }
 }
@@ -365,28 +366,40 @@ impl Pipeline {
     }
 }
 
-/// Refuses a shader whose `shared` variables need more workgroup memory
-/// than the device offers (Vulkan guarantees only 16 KiB; the sector
-/// prefilter declares about 25 KiB), naming both, instead of leaving it to
-/// pipeline creation.
-pub fn check_workgroup_memory(device: &str, name: &str, bytes: u32, limit: u32) -> Result<()> {
+/// Refuses shaders `name` that need `bytes` of `what` where `device`
+/// offers `limit`, naming all four, instead of leaving it to pipeline
+/// creation: push constants, and workgroup (shared) memory, of which
+/// Vulkan guarantees only 16 KiB and the sector prefilter declares
+/// 21 344 bytes.
+fn check_limit(device: &str, name: &str, what: &str, bytes: u32, limit: u32) -> Result<()> {
     if bytes > limit {
         return Err(Error::MissingFeature {
             device: device.into(),
-            what: format!("{bytes} bytes of workgroup (shared) memory for {name} (limit {limit})"),
+            what: format!("{bytes} bytes of {what} for {name} (limit {limit})"),
         });
     }
     Ok(())
 }
 
-fn check_push(ctx: &Gpu, name: &str, size: u32) -> Result<()> {
-    if size > ctx.info.max_push_constants_size {
-        return Err(Error::MissingFeature {
-            device: ctx.info.name.clone(),
-            what: format!("{size} bytes of push constants for {name} (limit {})", ctx.info.max_push_constants_size),
-        });
+#[cfg(test)]
+mod tests {
+    use super::check_limit;
+    use crate::gpu::reflect::reflect;
+
+    /// The sector prefilter declares more shared memory than Vulkan's
+    /// guaranteed 16 KiB: a device offering only that is refused by name.
+    #[test]
+    fn a_device_with_too_little_shared_memory_is_refused_by_name() {
+        let shaders = crate::shaders::Shaders::embedded();
+        let words = shaders.get("env_sectors.comp").unwrap().words;
+        let bytes = reflect(&words).unwrap().workgroup_bytes;
+        assert!(bytes > 16384 && bytes <= 32768, "env_sectors: {bytes} bytes of shared memory");
+        let check = |limit| check_limit("small GPU", "env_sectors", "workgroup (shared) memory", bytes, limit);
+        let e = check(16384).unwrap_err().to_string();
+        assert!(e.contains("small GPU") && e.contains("env_sectors") && e.contains(&bytes.to_string()), "{e}");
+        assert!(e.contains("16384"), "{e}");
+        check(32768).unwrap();
     }
-    Ok(())
 }
 
 impl Pipeline {

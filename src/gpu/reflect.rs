@@ -1099,21 +1099,6 @@ mod tests {
         assert_eq!(none.workgroup_bytes, 0);
     }
 
-    /// The sector prefilter declares more shared memory than Vulkan's
-    /// guaranteed 16 KiB: a device offering only that is refused by name.
-    #[test]
-    fn a_device_with_too_little_shared_memory_is_refused_by_name() {
-        let shaders = crate::shaders::Shaders::embedded();
-        let words = shaders.get("env_sectors.comp").unwrap().words;
-        let bytes = reflect(&words).unwrap().workgroup_bytes;
-        assert!(bytes > 16384 && bytes <= 32768, "env_sectors: {bytes} bytes of shared memory");
-        let check = |limit| crate::gpu::pipeline::check_workgroup_memory("small GPU", "env_sectors", bytes, limit);
-        let e = check(16384).unwrap_err().to_string();
-        assert!(e.contains("small GPU") && e.contains("env_sectors") && e.contains(&bytes.to_string()), "{e}");
-        assert!(e.contains("16384"), "{e}");
-        check(32768).unwrap();
-    }
-
     #[test]
     fn every_embedded_shader_reflects() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");

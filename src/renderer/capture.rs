@@ -82,14 +82,12 @@ impl TraceCapture {
 
     /// Sector `i`'s visibility at trace pixel `p`.
     pub fn trace_sector(&self, i: u32, p: [u32; 2]) -> f32 {
-        let (tile, channel) = value_slot(i);
-        self.trace_tile(tile, p)[channel]
+        value_at(&self.trace_visibility, self.trace_size, i, p)
     }
 
     /// Light `l`'s visibility at trace pixel `p`.
     pub fn trace_light(&self, l: u32, p: [u32; 2]) -> f32 {
-        let (tile, channel) = value_slot(self.sectors + l);
-        self.trace_tile(tile, p)[channel]
+        value_at(&self.trace_visibility, self.trace_size, self.sectors + l, p)
     }
 
     /// Full-resolution visibility tile `tile` at pixel `p` of a `size` frame.
@@ -99,19 +97,23 @@ impl TraceCapture {
 
     /// Full-resolution sector `i`'s visibility at pixel `p` of a `size` frame.
     pub fn sector(&self, size: [u32; 2], i: u32, p: [u32; 2]) -> f32 {
-        let (tile, channel) = value_slot(i);
-        self.tile(size, tile, p)[channel]
+        value_at(&self.visibility, size, i, p)
     }
 
     /// Full-resolution light `l`'s visibility at pixel `p` of a `size` frame.
     pub fn light(&self, size: [u32; 2], l: u32, p: [u32; 2]) -> f32 {
-        let (tile, channel) = value_slot(self.sectors + l);
-        self.tile(size, tile, p)[channel]
+        value_at(&self.visibility, size, self.sectors + l, p)
     }
 }
 
 fn tile_at(vis: &[[f32; 4]], size: [u32; 2], tile: u32, p: [u32; 2]) -> [f32; 4] {
     vis[((p[1] + tile * size[1]) * size[0] + p[0]) as usize]
+}
+
+/// Value `j` of the tiles (`occlusion::value_slot`) at pixel `p`.
+fn value_at(vis: &[[f32; 4]], size: [u32; 2], j: u32, p: [u32; 2]) -> f32 {
+    let (tile, channel) = value_slot(j);
+    tile_at(vis, size, tile, p)[channel]
 }
 
 /// The G-buffer of the last captured frame (`settings.capture`, any method):
