@@ -76,7 +76,11 @@ pub mod scene;
 mod scene_gpu;
 #[doc(hidden)]
 pub mod sector_cache;
-mod shader_compile;
+#[cfg(feature = "shader-compiler")]
+#[doc(hidden)]
+pub mod shader_compile;
+#[doc(hidden)]
+pub mod shader_source;
 #[doc(hidden)]
 pub mod shaders;
 mod shared;

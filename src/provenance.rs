@@ -12,7 +12,7 @@ pub const GIT_COMMIT: &str = env!("DIROCC_GIT_COMMIT");
 /// "true" when src/, shaders/, build.rs or Cargo.* differed from that
 /// commit at build time, "false", or "unknown".
 pub const GIT_DIRTY: &str = env!("DIROCC_GIT_DIRTY");
-/// Hash of the embedded shaders' sources (`shader_compile::source_hash`).
+/// Hash of the embedded shaders' sources (`shader_source::source_hash`).
 pub const EMBEDDED_SHADER_HASH: &str = env!("DIROCC_SHADER_SOURCE_HASH");
 
 /// The build, the date and the host, as the profile's `provenance` object.
@@ -95,7 +95,7 @@ mod tests {
     fn build_script_and_shader_dir_hash_the_same_sources_alike() {
         // build.rs hashed shaders/ with the same function `--shader-dir` uses.
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-        assert_eq!(crate::shader_compile::source_hash(&dir).unwrap(), EMBEDDED_SHADER_HASH);
+        assert_eq!(crate::shader_source::source_hash(&dir).unwrap(), EMBEDDED_SHADER_HASH);
         assert!(EMBEDDED_SHADER_HASH.starts_with("fnv1a64:"));
     }
 

@@ -11,7 +11,7 @@
 //! renamed, so a reader sees a whole file or none.
 
 use crate::error::{Error, Result};
-use crate::shader_compile::Fnv1a;
+use crate::shader_source::Fnv1a;
 use std::path::PathBuf;
 
 const MAGIC: &[u8; 8] = b"DIROCCSM";

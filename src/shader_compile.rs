@@ -1,11 +1,12 @@
-//! GLSL → SPIR-V with shaderc. Shared verbatim by `build.rs` (which embeds
-//! the SPIR-V in the binary) and by `--shader-dir` (which compiles from disk
-//! at start-up), so both paths see the same options and includes.
+//! GLSL → SPIR-V with shaderc (feature `shader-compiler`). Shared verbatim
+//! by `build.rs` (which, with the feature, compiles `shaders/` itself
+//! instead of embedding the committed SPIR-V), by `--shader-dir` (which
+//! compiles from disk at start-up), by `examples/build_spirv.rs` (which
+//! refreshes the committed SPIR-V) and by `tests/spirv.rs` (which fails
+//! when the committed SPIR-V is not what these options make), so every
+//! path sees the same options and includes.
 
 use std::path::Path;
-
-/// Shader stages by file extension.
-pub const EXTENSIONS: [&str; 4] = ["vert", "frag", "geom", "comp"];
 
 pub fn compile_file(dir: &Path, file: &str) -> Result<Vec<u32>, String> {
     let path = dir.join(file);
@@ -45,56 +46,26 @@ pub fn compile_file(dir: &Path, file: &str) -> Result<Vec<u32>, String> {
         .map_err(|e| e.to_string())
 }
 
-/// Every compilable shader file in `dir`, sorted.
-pub fn shader_files(dir: &Path) -> Result<Vec<String>, String> {
-    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut files: Vec<String> = entries
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|f| Path::new(f).extension().and_then(|e| e.to_str()).map(|e| EXTENSIONS.contains(&e)).unwrap_or(false))
-        .collect();
-    files.sort();
-    Ok(files)
-}
-
-/// FNV-1a (64 bit) of every file in `dir` (sorted by name; name, length and
-/// bytes of each, so a rename or a moved byte changes it) and of the shared
-/// defines: what a shader build reads. The profile records it, for the
-/// embedded shaders (hashed by `build.rs`) and for `--shader-dir` alike, so
-/// two profiles say whether they ran the same shader sources.
-pub fn source_hash(dir: &Path) -> Result<String, String> {
-    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut files: Vec<std::path::PathBuf> =
-        entries.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
-    files.sort();
-    let mut h = Fnv1a::default();
-    for path in files {
-        let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        h.write(name.as_bytes());
-        h.write(&(bytes.len() as u64).to_le_bytes());
-        h.write(&bytes);
-    }
-    for (name, value) in super::shared::DEFINES {
-        h.write(name.as_bytes());
-        h.write(&value.to_le_bytes());
-    }
-    Ok(format!("fnv1a64:{:016x}", h.0))
-}
-
-/// FNV-1a, 64 bits: content keys (shader sources, the sector-map cache).
-pub(crate) struct Fnv1a(pub u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Fnv1a(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    pub(crate) fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0 ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
+/// Every shader of `dir` compiled, by file name (sorted); all the
+/// compiler's errors joined when any file fails.
+pub fn compile_all(dir: &Path) -> Result<Vec<(String, Vec<u32>)>, String> {
+    let files = super::shader_source::shader_files(dir)?;
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for f in files {
+        match compile_file(dir, &f) {
+            Ok(words) => out.push((f, words)),
+            Err(e) => errors.push(e),
         }
     }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(errors.join("\n"))
+    }
+}
+
+/// SPIR-V words as the little-endian bytes a `.spv` file holds.
+pub fn spv_bytes(words: &[u32]) -> Vec<u8> {
+    words.iter().flat_map(|w| w.to_le_bytes()).collect()
 }

@@ -1,5 +1,8 @@
-//! Where SPIR-V comes from: embedded at build time, or compiled from a
-//! directory at start-up (`--shader-dir`) so a shader experiment needs no rebuild.
+//! Where SPIR-V comes from: embedded at build time (the committed
+//! `shaders/spirv/`, or this build's own compile with the feature
+//! `shader-compiler`), or compiled from a directory at start-up
+//! (`--shader-dir`, feature `shader-compiler`) so a shader experiment needs
+//! no rebuild.
 
 use crate::error::{Error, Result};
 use crate::gpu::Spirv;
@@ -13,7 +16,7 @@ mod embedded {
 
 pub struct Shaders {
     dir: Option<PathBuf>,
-    /// `shader_compile::source_hash` of the sources these shaders were
+    /// `shader_source::source_hash` of the sources these shaders were
     /// compiled from (the profile's `settings.shaders`).
     source_hash: String,
     cache: Mutex<HashMap<String, Vec<u32>>>,
@@ -26,13 +29,14 @@ impl Shaders {
 
     /// Compiles every shader in `dir` now, so errors surface at start-up
     /// with file and line, not halfway through a frame.
+    #[cfg(feature = "shader-compiler")]
     pub fn from_dir(dir: PathBuf) -> Result<Self> {
-        let files = crate::shader_compile::shader_files(&dir).map_err(Error::Shader)?;
+        let files = crate::shader_source::shader_files(&dir).map_err(Error::Shader)?;
         if files.is_empty() {
             return Err(Error::file(&dir, "--shader-dir holds no .vert/.frag/.geom/.comp files"));
         }
         // Hashed before compiling: what the compiler read, were a file to change meanwhile.
-        let source_hash = crate::shader_compile::source_hash(&dir).map_err(Error::Shader)?;
+        let source_hash = crate::shader_source::source_hash(&dir).map_err(Error::Shader)?;
         let mut cache = HashMap::new();
         for f in files {
             log::info!("compiling {}", dir.join(&f).display());
@@ -40,6 +44,17 @@ impl Shaders {
             cache.insert(f, words);
         }
         Ok(Shaders { dir: Some(dir), source_hash, cache: Mutex::new(cache) })
+    }
+
+    /// Without the feature `shader-compiler` this build has no GLSL
+    /// compiler: `--shader-dir` is refused by name, before any work.
+    #[cfg(not(feature = "shader-compiler"))]
+    pub fn from_dir(dir: PathBuf) -> Result<Self> {
+        Err(Error::file(
+            &dir,
+            "--shader-dir needs a build with the shader compiler: rebuild with `--features shader-compiler` \
+             (builds glslang from source, about 12 more minutes on 2 cores)",
+        ))
     }
 
     /// The hash of the shader sources in use (embedded or `--shader-dir`).

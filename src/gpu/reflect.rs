@@ -713,7 +713,9 @@ impl Module {
     }
 }
 
-#[cfg(test)]
+/// Reflection of GLSL compiled here: these need the compiler (feature
+/// `shader-compiler`; CI runs them).
+#[cfg(all(test, feature = "shader-compiler"))]
 mod tests {
     use super::*;
     use shaderc::{EnvVersion, OptimizationLevel, ShaderKind, SpirvVersion, TargetEnv};
@@ -1098,11 +1100,16 @@ mod tests {
         let none = reflect_glsl("#version 450\nlayout(local_size_x = 1) in;\nvoid main() {}", ShaderKind::Compute);
         assert_eq!(none.workgroup_bytes, 0);
     }
+}
+
+#[cfg(test)]
+mod embedded_tests {
+    use super::*;
 
     #[test]
     fn every_embedded_shader_reflects() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-        let files = crate::shader_compile::shader_files(&dir).expect("shader list");
+        let files = crate::shader_source::shader_files(&dir).expect("shader list");
         assert!(!files.is_empty());
         let shaders = crate::shaders::Shaders::embedded();
         let mut reflected = HashMap::new();

@@ -10,7 +10,7 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Buffer, MemoryLocation};
 use crate::graph::{Access, FrameGraph, Stage, SubState};
-use crate::shader_compile::Fnv1a;
+use crate::shader_source::Fnv1a;
 
 /// Digest of a map's size and texels: the part of the key that identifies
 /// the environment by content, not by name.
