@@ -1,39 +1,40 @@
-//! Refreshes the committed SPIR-V: compiles every shader in `shaders/` as
-//! the build does (`src/shader_compile.rs`) and writes `shaders/spirv/`
-//! with the hash of the sources it was built from. Run it after editing a
-//! shader or `src/shared.rs`:
+//! Refreshes the committed SPIR-V: compiles every shader of each folder in
+//! `shader_source::COMMITTED_SPIRV` as the build does
+//! (`src/shader_compile.rs`) and writes its `spirv/` folder with the hash
+//! of the sources it was built from. Run it after editing a shader or
+//! `src/shared.rs`:
 //!
 //! ```text
 //! cargo run --release --features shader-compiler --example build_spirv
 //! ```
 //!
 //! Stale `.spv` files (of shaders that no longer exist) are removed;
-//! nothing is written unless every shader compiles.
+//! nothing is written for a folder unless every shader in it compiles.
 
 use dirocc::shader_compile::{compile_all, spv_bytes};
-use dirocc::shader_source::{source_hash, SPIRV_DIR, SPIRV_HASH_FILE};
+use dirocc::shader_source::{source_hash, COMMITTED_SPIRV, SPIRV_HASH_FILE};
 use std::path::Path;
 
 fn main() {
-    if let Err(e) = run() {
-        eprintln!("error: {e}");
-        std::process::exit(1);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (sources, spirv) in COMMITTED_SPIRV {
+        if let Err(e) = refresh(&root.join(sources), &root.join(spirv)) {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
     }
 }
 
-fn run() -> Result<(), String> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let shaders = root.join("shaders");
-    let out = root.join(SPIRV_DIR);
-    let hash = source_hash(&shaders)?;
-    let compiled = compile_all(&shaders)?;
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+fn refresh(sources: &Path, out: &Path) -> Result<(), String> {
+    let hash = source_hash(sources)?;
+    let compiled = compile_all(sources)?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let keep: Vec<String> = compiled.iter().map(|(f, _)| format!("{f}.spv")).collect();
-    for entry in std::fs::read_dir(&out).map_err(|e| format!("{}: {e}", out.display()))?.flatten() {
+    for entry in std::fs::read_dir(out).map_err(|e| format!("{}: {e}", out.display()))?.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
         if name.ends_with(".spv") && !keep.contains(&name) {
             std::fs::remove_file(entry.path()).map_err(|e| format!("{}: {e}", entry.path().display()))?;
-            println!("removed {name}");
+            println!("removed {}", entry.path().display());
         }
     }
     let mut changed = 0;
@@ -47,6 +48,6 @@ fn run() -> Result<(), String> {
     }
     let hash_path = out.join(SPIRV_HASH_FILE);
     std::fs::write(&hash_path, format!("{hash}\n")).map_err(|e| format!("{}: {e}", hash_path.display()))?;
-    println!("{} shaders, {changed} changed; {SPIRV_DIR} built from {hash}", compiled.len());
+    println!("{}: {} shaders, {changed} changed; built from {hash}", out.display(), compiled.len());
     Ok(())
 }

@@ -1,10 +1,12 @@
 //! A small host engine, written apart from dirocc's renderer, that records
 //! dirocc's occlusion core into its own frames: its own instance, device,
-//! allocator, G-buffer pass (GLSL compiled at run time), frames in flight,
+//! allocator, G-buffer pass (its GLSL in examples/shaders/), frames in flight,
 //! resizes and environment changes. Only `HostDevice` is handed over; none
 //! of `dirocc::renderer`, `dirocc::graph` or the `dirocc::gpu` wrappers is used.
 //!
-//!     cargo run --release --example engine_integration -- --width 160 --height 90 \
+//! It needs only the lean library and its loaders:
+//!
+//!     cargo run --release --no-default-features --features loaders --example engine_integration -- --width 160 --height 90 \
 //!         --validate --frames 3 --resize-at 2:128x72 [--no-position] [--env-at 1:assets/env/city.exr]
 //!
 //! The integration test includes this file as a module (`run_host`), so the
@@ -34,7 +36,7 @@ type BoxError = Box<dyn std::error::Error>;
 pub struct HostOptions {
     /// A glTF path or `generated:N`; `None`: dirocc's default scene.
     pub scene: Option<PathBuf>,
-    /// A lat-long EXR; `None`: `dirocc::cli::DEFAULT_ENV`.
+    /// A lat-long EXR; `None`: `dirocc::env::DEFAULT_ENV`.
     pub env: Option<PathBuf>,
     pub size: [u32; 2],
     pub frames: u32,
@@ -620,70 +622,12 @@ fn full_range(format: vk::Format) -> vk::ImageSubresourceRange {
 /// Computes what dirocc's `gbuffer.vert` computes (so both G-buffers agree
 /// to float rounding), with the instance data as instance-rate attributes
 /// rather than a storage buffer: this pass needs no descriptor set.
-const GBUFFER_VERT: &str = r#"#version 460
-layout(location = 0) in vec3 in_position;
-layout(location = 1) in vec3 in_normal;
-layout(location = 2) in mat4 in_model;          // per instance, locations 2..5
-layout(location = 6) in mat4 in_normal_matrix;  // inverse transpose of the model, 6..9
-layout(location = 10) in vec4 in_base_color;
-
-layout(push_constant) uniform Push {
-    mat4 view_proj;
-    vec4 eye;
-} pc;
-
-layout(location = 0) out vec3 v_normal;
-layout(location = 1) out vec3 v_world;
-layout(location = 2) flat out vec4 v_albedo;
-
-void main() {
-    vec4 world = in_model * vec4(in_position, 1.0);
-    v_world = world.xyz;
-    v_normal = mat3(in_normal_matrix) * in_normal;
-    v_albedo = in_base_color;
-    gl_Position = pc.view_proj * world;
-}
-"#;
+const GBUFFER_VERT_SPV: &[u8] = include_bytes!("shaders/spirv/host_gbuffer.vert.spv");
 
 /// Unit world normal on the side of its triangle the eye sees (the core
 /// expects the side the camera sees), base colour, world position; w = 1
 /// marks geometry.
-const GBUFFER_FRAG: &str = r#"#version 460
-layout(push_constant) uniform Push {
-    mat4 view_proj;
-    vec4 eye;
-} pc;
-
-layout(location = 0) in vec3 v_normal;
-layout(location = 1) in vec3 v_world;
-layout(location = 2) flat in vec4 v_albedo;
-
-layout(location = 0) out vec4 out_normal;
-layout(location = 1) out vec4 out_albedo;
-layout(location = 2) out vec4 out_position;
-
-void main() {
-    float len = length(v_normal);
-    // A degenerate interpolated normal gets dirocc's fallback, not a NaN.
-    vec3 n = len > 1e-12 ? v_normal / len : vec3(0.0, 1.0, 0.0);
-    // The side the camera sees is the triangle's, not the interpolated
-    // normal's: at a smooth mesh's silhouette the interpolated normal can
-    // face away from a triangle seen from the front, and flipping it there
-    // pointed it into the mesh, whose own voxels then darkened the rim
-    // (AO 0.32 on a lone sphere; hard case "a sun at the pole, rendered").
-    // The face normal, oriented like the mesh's, decides; edge-on faces
-    // (no usable derivative) keep the old rule.
-    vec3 face = cross(dFdx(v_world), dFdy(v_world));
-    face = dot(face, n) < 0.0 ? -face : face;
-    float seen = dot(face, pc.eye.xyz - v_world);
-    if (seen < 0.0 || (seen == 0.0 && dot(n, pc.eye.xyz - v_world) < 0.0)) {
-        n = -n;
-    }
-    out_normal = vec4(n, 1.0);
-    out_albedo = v_albedo;
-    out_position = vec4(v_world, 1.0);
-}
-"#;
+const GBUFFER_FRAG_SPV: &[u8] = include_bytes!("shaders/spirv/host_gbuffer.frag.spv");
 
 /// Push constants: view_proj (column-major) and the eye.
 const PUSH_BYTES: u32 = 80;
@@ -692,16 +636,13 @@ const VERTEX_STRIDE: u32 = 24;
 /// Per instance: model, normal matrix (both mat4, column-major), base colour.
 const INSTANCE_STRIDE: u32 = 144;
 
-fn compile_glsl(source: &str, kind: shaderc::ShaderKind, name: &str) -> Result<Vec<u32>, BoxError> {
-    let compiler = shaderc::Compiler::new().ok_or("shaderc: no compiler")?;
-    let mut options = shaderc::CompileOptions::new().ok_or("shaderc: no options")?;
-    // dirocc's own settings (src/shader_compile.rs): Vulkan 1.3, SPIR-V 1.6.
-    options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_3 as u32);
-    options.set_target_spirv(shaderc::SpirvVersion::V1_6);
-    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
-    options.set_warnings_as_errors();
-    let artifact = compiler.compile_into_spirv(source, kind, name, "main", Some(&options))?;
-    Ok(artifact.as_binary().to_vec())
+/// The host's shaders are GLSL files beside this example
+/// (`examples/shaders/`), compiled ahead of time like dirocc's own
+/// (`cargo run --release --features shader-compiler --example build_spirv`;
+/// `tests/spirv.rs` checks them), so the example builds without a shader
+/// compiler.
+fn spirv_words(bytes: &[u8]) -> Result<Vec<u32>, BoxError> {
+    Ok(ash::util::read_spv(&mut std::io::Cursor::new(bytes))?)
 }
 
 struct GBufferPipeline {
@@ -711,8 +652,8 @@ struct GBufferPipeline {
 
 impl GBufferPipeline {
     fn new(s: &Session) -> Result<GBufferPipeline, BoxError> {
-        let vert = compile_glsl(GBUFFER_VERT, shaderc::ShaderKind::Vertex, "host_gbuffer.vert")?;
-        let frag = compile_glsl(GBUFFER_FRAG, shaderc::ShaderKind::Fragment, "host_gbuffer.frag")?;
+        let vert = spirv_words(GBUFFER_VERT_SPV)?;
+        let frag = spirv_words(GBUFFER_FRAG_SPV)?;
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(PUSH_BYTES)];
@@ -723,7 +664,7 @@ impl GBufferPipeline {
         let made = (|| -> Result<vk::Pipeline, BoxError> {
             for code in [&vert, &frag] {
                 let info = vk::ShaderModuleCreateInfo::default().code(code);
-                // SAFETY: `code` is SPIR-V from shaderc for Vulkan 1.3.
+                // SAFETY: `code` is SPIR-V for Vulkan 1.3 (build_spirv, checked by tests/spirv.rs).
                 modules.push(unsafe { s.device.create_shader_module(&info, None) }?);
             }
             create_gbuffer_pipeline(s, layout, modules[0], modules[1])
@@ -1450,7 +1391,7 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
 
 fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Rendered, BoxError> {
     let scene = load_scene(opts)?;
-    let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(dirocc::cli::DEFAULT_ENV));
+    let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(dirocc::env::DEFAULT_ENV));
     let env = EnvMap::load_exr(&env_path)?;
     let camera = default_camera(&scene, opts.scene.is_none());
 

@@ -24,8 +24,7 @@ use std::path::{Path, PathBuf};
 
 pub use crate::output::write_json;
 
-/// The HDRI used when `--env` is not given (CC0, Poly Haven; see assets/README.md).
-pub const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
+pub use crate::env::DEFAULT_ENV;
 pub const DEFAULT_OUT: &str = "out/default.png";
 
 #[derive(Parser, Debug)]

@@ -30,10 +30,12 @@ pub use passes::resolve::OutputQuantity;
 pub use profile::{FrameTiming, PassTiming};
 pub use scene::Scene;
 
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod accuracy;
 #[doc(hidden)]
 pub mod camera;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod cli;
 #[doc(hidden)]
@@ -44,6 +46,7 @@ pub mod error;
 pub mod gpu;
 #[doc(hidden)]
 pub mod graph;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod hard_cases;
 #[doc(hidden)]
@@ -53,20 +56,25 @@ pub mod npy;
 #[doc(hidden)]
 pub mod occlusion;
 pub mod occlusion_core;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod output;
 #[doc(hidden)]
 pub mod passes;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod prefilter_cmd;
 #[doc(hidden)]
 pub mod profile;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod profile_diff;
 #[doc(hidden)]
 pub mod provenance;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod reference;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod reference_cmd;
 #[doc(hidden)]
@@ -84,8 +92,10 @@ pub mod shader_source;
 #[doc(hidden)]
 pub mod shaders;
 mod shared;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod trace;
+#[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod viewer;
 #[doc(hidden)]

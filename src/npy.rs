@@ -2,6 +2,7 @@
 //! writing, and `.npy` reading of little-endian float32 arrays — what the
 //! voxel and prefilter commands exchange with anyone checking them.
 
+#[cfg(feature = "cli")]
 use std::io::Write;
 use std::path::Path;
 
@@ -27,7 +28,9 @@ pub fn write_u8(path: &Path, shape: [usize; 3], data: &[u8]) -> std::io::Result<
     std::fs::write(path, npy_bytes("|u1", &shape, data))
 }
 
-/// Writes named `.npy` entries into an uncompressed zip, as `numpy.savez`.
+/// Writes named `.npy` entries into an uncompressed zip, as `numpy.savez`
+/// (feature `cli`: the CRC-32 comes from crc32fast).
+#[cfg(feature = "cli")]
 pub fn write_npz(path: &Path, entries: &[(&str, Vec<u8>)]) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     let mut central = Vec::new();

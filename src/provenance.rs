@@ -4,7 +4,9 @@
 //! are comparable only as far as these agree; `dirocc profile-diff` lists
 //! what differs.
 
+#[cfg(feature = "cli")]
 use crate::gpu::DeviceInfo;
+#[cfg(feature = "cli")]
 use serde_json::{json, Value};
 
 /// The git commit the binary was built from ("unknown" outside a checkout).
@@ -16,6 +18,7 @@ pub const GIT_DIRTY: &str = env!("DIROCC_GIT_DIRTY");
 pub const EMBEDDED_SHADER_HASH: &str = env!("DIROCC_SHADER_SOURCE_HASH");
 
 /// The build, the date and the host, as the profile's `provenance` object.
+#[cfg(feature = "cli")]
 pub fn provenance_json() -> Value {
     let now = jiff::Timestamp::now();
     // Whole seconds: RFC 3339 as `2026-12-16T21:40:03Z`.
@@ -49,6 +52,7 @@ pub fn cpu_threads() -> usize {
 }
 
 /// The profile's `device` object.
+#[cfg(feature = "cli")]
 pub fn device_json(d: &DeviceInfo) -> Value {
     json!({
         "name": d.name,
@@ -69,6 +73,7 @@ pub fn device_json(d: &DeviceInfo) -> Value {
 /// `driverVersion` decoded the way the vendor packs it: NVIDIA uses
 /// 10.8.8.6 bits, the others (Mesa, AMD's open driver) Vulkan's version
 /// encoding.
+#[cfg(feature = "cli")]
 fn driver_version(vendor_id: u32, v: u32) -> String {
     const NVIDIA: u32 = 0x10de;
     if vendor_id == NVIDIA {
@@ -99,6 +104,7 @@ mod tests {
         assert!(EMBEDDED_SHADER_HASH.starts_with("fnv1a64:"));
     }
 
+    #[cfg(feature = "cli")]
     #[test]
     fn driver_versions_decode_per_vendor() {
         // NVIDIA 550.54.14 as its driver packs it; Mesa 22.3.6 as Vulkan does.

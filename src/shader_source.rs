@@ -15,6 +15,11 @@ pub const EXTENSIONS: [&str; 4] = ["vert", "frag", "geom", "comp"];
 pub const SPIRV_DIR: &str = "shaders/spirv";
 pub const SPIRV_HASH_FILE: &str = "SOURCE_HASH";
 
+/// Every folder of GLSL whose SPIR-V is committed, and where: dirocc's own
+/// shaders, and the example host's G-buffer (`examples/engine_integration.rs`).
+/// `examples/build_spirv.rs` refreshes them all; `tests/spirv.rs` checks them.
+pub const COMMITTED_SPIRV: [(&str, &str); 2] = [("shaders", SPIRV_DIR), ("examples/shaders", "examples/shaders/spirv")];
+
 /// Every compilable shader file in `dir`, sorted.
 pub fn shader_files(dir: &Path) -> Result<Vec<String>, String> {
     let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -32,7 +32,8 @@ pub const FILL_RING: usize = 3;
 pub const MAX_CAP_SOLID_ANGLE: f64 = 2.5e-3;
 
 /// A uniform spherical-cap light.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct Light {
     /// Unit direction towards the light's centre (energy-weighted).
     pub direction: [f64; 3],

@@ -2,12 +2,17 @@
 //! direction mapping of design.md §3 kept here as the single CPU source.
 
 mod clamp;
+#[cfg(feature = "loaders")]
 mod exr_io;
 pub mod lights;
 mod mapping;
 mod reference;
 
 use std::path::PathBuf;
+
+/// The HDRI used when no environment is given (CC0, Poly Haven; see
+/// assets/README.md).
+pub const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
 
 pub use clamp::ClampReport;
 pub use mapping::{direction_to_uv, prefiltered_direction, row_solid_angle, texel_direction, uv_to_direction};

@@ -8,13 +8,34 @@ use super::context::Context;
 use ash::vk;
 
 /// Nanoseconds of CLOCK_MONOTONIC (Linux; the boot-relative clock the
-/// Vulkan time domain `CLOCK_MONOTONIC_EXT` names).
+/// Vulkan time domain `CLOCK_MONOTONIC_EXT` names). Declared here rather
+/// than through the libc crate, which the lean library does not carry:
+/// std links the C library, and on Linux `struct timespec` is two `long`s.
+#[cfg(target_os = "linux")]
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: std::ffi::c_long,
+        tv_nsec: std::ffi::c_long,
+    }
+    extern "C" {
+        fn clock_gettime(clock: std::ffi::c_int, ts: *mut Timespec) -> std::ffi::c_int;
+    }
+    /// <linux/time.h>
+    const CLOCK_MONOTONIC: std::ffi::c_int = 1;
+    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    let rc = unsafe { clock_gettime(CLOCK_MONOTONIC, &mut ts) };
     debug_assert_eq!(rc, 0);
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Elsewhere: nanoseconds since the first call (spans stay right relative
+/// to one another; the calibration to the GPU's clock is not available).
+#[cfg(not(target_os = "linux"))]
+pub fn monotonic_ns() -> u64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_nanos() as u64
 }
 
 /// One moment on both clocks.
@@ -31,6 +52,10 @@ pub struct Calibration {
 /// Whether the device can sample its timestamp counter together with
 /// CLOCK_MONOTONIC (the extension and both time domains).
 pub(super) fn supported(entry: &ash::Entry, instance: &ash::Instance, pd: vk::PhysicalDevice) -> bool {
+    if !cfg!(target_os = "linux") {
+        // `monotonic_ns` is not CLOCK_MONOTONIC there.
+        return false;
+    }
     // SAFETY: valid physical device of `instance`.
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
     let name = ash::ext::calibrated_timestamps::NAME;

@@ -5,6 +5,7 @@ use super::debug::{messenger_info, ValidationLog};
 use crate::error::{Error, Result, VkContext};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+#[cfg(feature = "window")]
 use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use std::ffi::CStr;
 use std::mem::ManuallyDrop;
@@ -148,10 +149,41 @@ fn choose_device(instance: &ash::Instance, wanted: Option<&str>) -> Result<(usiz
 /// The window a context presents to (`dirocc view`): its display and window
 /// handles, from which the instance's surface extensions and the surface
 /// itself are made.
+#[cfg(feature = "window")]
 #[derive(Clone, Copy, Debug)]
 pub struct WindowHandles {
     pub display: RawDisplayHandle,
     pub window: RawWindowHandle,
+}
+
+/// Without the feature `window` there are no window handles to give: the
+/// context is offscreen only.
+#[cfg(not(feature = "window"))]
+#[derive(Clone, Copy, Debug)]
+pub enum WindowHandles {}
+
+/// The instance extensions the window's surface needs.
+#[cfg(feature = "window")]
+fn surface_extensions(w: &WindowHandles) -> Result<&'static [*const std::ffi::c_char]> {
+    ash_window::enumerate_required_extensions(w.display).vk("enumerate_required_extensions")
+}
+
+#[cfg(not(feature = "window"))]
+fn surface_extensions(w: &WindowHandles) -> Result<&'static [*const std::ffi::c_char]> {
+    match *w {}
+}
+
+/// The window's surface, on an instance made with `surface_extensions`.
+#[cfg(feature = "window")]
+fn create_surface(entry: &ash::Entry, instance: &ash::Instance, w: &WindowHandles) -> Result<vk::SurfaceKHR> {
+    // SAFETY: the handles are of a live window (the caller keeps it open
+    // while the surface lives); the instance has its extensions.
+    unsafe { ash_window::create_surface(entry, instance, w.display, w.window, None) }.vk("vkCreateSurfaceKHR")
+}
+
+#[cfg(not(feature = "window"))]
+fn create_surface(_: &ash::Entry, _: &ash::Instance, w: &WindowHandles) -> Result<vk::SurfaceKHR> {
+    match *w {}
 }
 
 impl Context {
@@ -211,8 +243,8 @@ impl Context {
         }
         // Opt-in: the surface extensions of the window system (VK_KHR_surface
         // and e.g. VK_KHR_xlib_surface), each checked against the loader's list.
-        if let Some(w) = window {
-            let wanted = ash_window::enumerate_required_extensions(w.display).vk("enumerate_required_extensions")?;
+        if let Some(w) = &window {
+            let wanted = surface_extensions(w)?;
             for &name in wanted {
                 // SAFETY: ash-window returns pointers to its static NUL-terminated names.
                 let cname = unsafe { CStr::from_ptr(name) };
@@ -257,13 +289,8 @@ impl Context {
             (None, vk::DebugUtilsMessengerEXT::null())
         };
 
-        let surface = match window {
-            // SAFETY: the handles are of a live window (the caller keeps it
-            // open while the surface lives); the instance has its extensions.
-            Some(w) => Some(
-                unsafe { ash_window::create_surface(&entry, &instance, w.display, w.window, None) }
-                    .vk("vkCreateSurfaceKHR")?,
-            ),
+        let surface = match &window {
+            Some(w) => Some(create_surface(&entry, &instance, w)?),
             None => None,
         };
         let (index, physical) = choose_device(&instance, options.device.as_deref())?;

@@ -5,8 +5,9 @@
 pub mod reference;
 
 /// `--method`: how the resolve turns visibility into irradiance.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
+#[cfg_attr(feature = "cli", serde(rename_all = "kebab-case"))]
 pub enum Method {
     /// No occlusion: E(n) from the classic irradiance map.
     None,
@@ -47,7 +48,8 @@ impl Method {
 }
 
 /// How cones march (design.md §3 and the header of `cone_trace.glsl`).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct TraceParams {
     /// Step length as a fraction of the sample footprint (its diameter).
     pub step: f32,
@@ -78,8 +80,9 @@ pub struct TraceParams {
 /// `--voxel-filter`: trilinear voxel lookups by the texture unit, or
 /// computed from texel fetches with float weights (the reference's numbers;
 /// hardware filters quantize the weights, see `cone_trace.glsl`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
+#[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
 pub enum VoxelFilter {
     #[default]
     Hardware,

@@ -28,8 +28,9 @@ use crate::voxel::region::{disjoint, VoxelBox};
 use glam::Mat4;
 
 /// `--revoxelize`: how the voxels follow instances that moved.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
+#[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
 pub enum Revoxelize {
     /// Voxelize the whole scene again.
     Full,

@@ -44,13 +44,48 @@ pub fn add<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, copies: Vec<Copy
     });
 }
 
+/// IEEE 754 binary16 → f32, exactly (every half is an f32): written out
+/// so that the lean library needs no half-float crate.
+pub fn half_to_f32(h: u16) -> f32 {
+    let sign = ((h & 0x8000) as u32) << 16;
+    let exponent = ((h >> 10) & 0x1f) as u32;
+    let mantissa = (h & 0x3ff) as u32;
+    let bits = match exponent {
+        // Zero and subnormals: mantissa × 2⁻²⁴, exact in f32.
+        0 => (mantissa as f32 * f32::from_bits(0x3380_0000)).to_bits() | sign,
+        // Infinities and NaNs keep their payload.
+        0x1f => sign | 0x7f80_0000 | (mantissa << 13),
+        // Rebias 15 → 127.
+        _ => sign | ((exponent + 112) << 23) | (mantissa << 13),
+    };
+    f32::from_bits(bits)
+}
+
 /// RGBA16F → f32 (the normal images).
 pub fn halves_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
-    let half = |b: [u8; 2]| exr::prelude::f16::from_bits(u16::from_le_bytes(b)).to_f32();
+    let half = |b: [u8; 2]| half_to_f32(u16::from_le_bytes(b));
     bytes.chunks_exact(8).map(|c| std::array::from_fn(|i| half([c[2 * i], c[2 * i + 1]]))).collect()
 }
 
 /// RGBA16F → RGB f32 (the anisotropic pyramid's levels).
 pub fn halves_to_rgb(bytes: &[u8]) -> Vec<[f32; 3]> {
     halves_to_rgba(bytes).into_iter().map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+#[cfg(all(test, feature = "loaders"))]
+mod tests {
+    /// Every one of the 65 536 halves converts as the exr crate's f16 does
+    /// (bit for bit; NaNs as NaNs).
+    #[test]
+    fn every_half_converts_exactly() {
+        for h in 0..=u16::MAX {
+            let ours = super::half_to_f32(h);
+            let theirs = exr::prelude::f16::from_bits(h).to_f32();
+            if theirs.is_nan() {
+                assert!(ours.is_nan(), "{h:#06x}: {ours}");
+            } else {
+                assert_eq!(ours.to_bits(), theirs.to_bits(), "{h:#06x}: {ours} vs {theirs}");
+            }
+        }
+    }
 }

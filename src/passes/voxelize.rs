@@ -20,8 +20,9 @@ use crate::voxel::VoxelGrid;
 pub const VOXEL_FORMAT: vk::Format = vk::Format::R8_UNORM;
 
 /// `--voxelizer`: how conservative rasterization is obtained.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
+#[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
 pub enum VoxelizerChoice {
     /// Hardware when the device has VK_EXT_conservative_rasterization, else emulated.
     #[default]

@@ -1,10 +1,15 @@
-//! Timing reports from GPU timestamps: the design.md §6 profile JSON and the
-//! console table (the Chrome trace is `crate::trace`). Medians over the
-//! measured frames; `--warmup` frames are listed but not summarized.
+//! Timing reports from GPU timestamps: what a frame's stamps measured, the
+//! summaries over frames and the console table; with the feature `cli`,
+//! the design.md §6 profile JSON (`json`; the Chrome trace is
+//! `crate::trace`). Medians over the measured frames; `--warmup` frames are
+//! listed but not summarized.
 
 use crate::graph::Culled;
-use serde::Serialize;
-use serde_json::{json, Value};
+
+#[cfg(feature = "cli")]
+mod json;
+#[cfg(feature = "cli")]
+pub use json::{profile_json, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
 
 #[derive(Clone, Debug, Default)]
 pub struct PassTiming {
@@ -62,76 +67,6 @@ impl FrameTiming {
     pub fn pass_ms(&self, name: &str) -> Option<f64> {
         self.passes.iter().find(|p| p.name == name).map(|p| p.gpu_ms)
     }
-}
-
-/// Every setting that changes what a frame costs (design.md §6
-/// `settings`). `None`: the setting does not apply to the method.
-#[derive(Clone, Debug, Serialize)]
-pub struct ProfileSettings {
-    pub method: String,
-    pub sectors: Option<u32>,
-    /// Lights extracted and traced, and the `--max-lights` cap (multi only).
-    pub lights: Option<u32>,
-    pub max_lights: Option<u32>,
-    pub cones: Option<u32>,
-    pub voxels: Option<u32>,
-    pub trace_scale: Option<f32>,
-    pub width: u32,
-    pub height: u32,
-    pub scene: String,
-    pub env: String,
-    pub triangles: usize,
-    pub voxelizer: Option<String>,
-    /// `--voxel-mips` and `--cone-density` (tracing methods only).
-    pub voxel_mips: Option<String>,
-    pub cone_density: Option<f32>,
-    /// `--cone-step`, `--guard-step` and `--voxel-filter` (tracing methods only).
-    pub cone_step: Option<f32>,
-    pub guard_step: Option<f32>,
-    pub voxel_filter: Option<String>,
-    /// `--sector-map` W×H (multi only).
-    pub sector_map: Option<[u32; 2]>,
-    pub camera: CameraSettings,
-    pub debug_view: Option<String>,
-    pub output_quantity: String,
-    /// Measured frames (`--frames`); `warmup` more ran before them.
-    pub frames: u32,
-    pub warmup: u32,
-    /// Khronos validation (and synchronization validation) on: it slows
-    /// recording and submission a lot.
-    pub validation: bool,
-    pub shaders: ShaderSource,
-    /// What moved between frames; None for a static scene.
-    pub motion: Option<MotionSettings>,
-}
-
-/// A moving scene's settings: they decide what each frame re-voxelizes.
-#[derive(Clone, Debug, Serialize)]
-pub struct MotionSettings {
-    /// The scene's glTF animations play.
-    pub animations: bool,
-    /// `--animate` NODE:spin|orbit, as given.
-    pub animate: Vec<String>,
-    /// `--time-step`: seconds between frames.
-    pub time_step: f32,
-    /// `--revoxelize`.
-    pub revoxelize: String,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct CameraSettings {
-    pub eye: [f32; 3],
-    pub target: [f32; 3],
-    pub up: [f32; 3],
-    pub fov_y_deg: f32,
-}
-
-/// Which shader sources ran: `embedded` (compiled into the binary) or the
-/// `--shader-dir` path, and the hash of those sources.
-#[derive(Clone, Debug, Serialize)]
-pub struct ShaderSource {
-    pub origin: String,
-    pub source_hash: String,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -225,57 +160,6 @@ fn summarize_by(frames: &[FrameTiming], samples: impl Fn(&FrameTiming) -> Vec<(S
             }
         })
         .collect()
-}
-
-fn culled_json(c: &[Culled]) -> Value {
-    Value::Array(c.iter().map(|c| json!({"name": c.name, "reason": c.reason})).collect())
-}
-
-fn summary_json(s: &PassSummary) -> Value {
-    let mut v = json!({
-        "name": s.name, "median_ms": s.median_ms, "p95_ms": s.p95_ms, "min_ms": s.min_ms, "frames": s.frames,
-    });
-    if s.from_warmup {
-        v["from_warmup"] = json!(true);
-    }
-    v
-}
-
-fn pass_json(p: &PassTiming) -> Value {
-    let (r0, r1) = p.cpu_record_ns;
-    let cpu_record_ms = r1.saturating_sub(r0) as f64 / 1e6;
-    let mut v = json!({"name": p.name, "gpu_ms": p.gpu_ms, "start_ms": p.start_ms, "cpu_record_ms": cpu_record_ms});
-    if !p.scopes.is_empty() {
-        v["scopes"] =
-            p.scopes.iter().map(|s| json!({"name": s.name, "gpu_ms": s.gpu_ms, "start_ms": s.start_ms})).collect();
-    }
-    v
-}
-
-/// The design.md §6 profile. `device` is `provenance::device_json`.
-pub fn profile_json(device: Value, settings: &ProfileSettings, frames: &[FrameTiming]) -> Value {
-    let totals: Vec<f64> = measured(frames).iter().map(|f| f.gpu_total_ms).collect();
-    json!({
-        "provenance": crate::provenance::provenance_json(),
-        "device": device,
-        "settings": settings,
-        "frames": frames.iter().map(|f| json!({
-            "index": f.index,
-            "warmup": f.warmup,
-            "gpu_total_ms": f.gpu_total_ms,
-            "cpu_record_ms": f.cpu_record_ms,
-            "passes": f.passes.iter().map(pass_json).collect::<Vec<_>>(),
-            "culled": culled_json(&f.culled),
-        })).collect::<Vec<_>>(),
-        "summary": {
-            "frames": totals.len(),
-            "warmup_frames": frames.len() - totals.len(),
-            "frame_median_ms": median(&totals),
-            "passes": summarize(frames).iter().map(summary_json).collect::<Vec<_>>(),
-            "scopes": summarize_scopes(frames).iter().map(summary_json).collect::<Vec<_>>(),
-        },
-        "culled": culled_json(frames.last().map(|f| f.culled.as_slice()).unwrap_or(&[])),
-    })
 }
 
 /// The console table: passes, their nested scopes indented below them, and

@@ -130,6 +130,7 @@ impl Channel {
 /// channel and what is wrong: keyframe times that are not finite or not
 /// increasing, value counts that do not match the times, quaternions that
 /// are not finite or zero.
+#[cfg(feature = "loaders")]
 pub fn read(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result<Vec<Animation>, String> {
     use gltf::animation::util::ReadOutputs;
     let mut out = Vec::new();
@@ -162,6 +163,7 @@ pub fn read(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result
     Ok(out)
 }
 
+#[cfg(feature = "loaders")]
 fn check(c: &Channel) -> Result<(), String> {
     if c.times.is_empty() {
         return Err("no keyframes".into());
@@ -186,7 +188,7 @@ fn check(c: &Channel) -> Result<(), String> {
     Ok(())
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "loaders"))]
 mod tests {
     use super::*;
 

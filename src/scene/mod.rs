@@ -5,6 +5,7 @@
 
 mod aabb;
 pub mod animation;
+#[cfg(feature = "loaders")]
 mod gltf_load;
 mod mesh;
 pub mod motion;
@@ -126,8 +127,19 @@ impl Scene {
         Scene::load(Path::new(spec))
     }
 
+    #[cfg(feature = "loaders")]
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         gltf_load::load(path)
+    }
+
+    /// Without the feature `loaders` this build reads no glTF: refused by
+    /// name (a host hands its own geometry to the core).
+    #[cfg(not(feature = "loaders"))]
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        Err(SceneError::Parse {
+            path: path.to_path_buf(),
+            reason: "this build has no glTF loader (enable the dirocc feature `loaders`)".into(),
+        })
     }
 
     /// The built-in test scene; see [`procedural::default_scene`].

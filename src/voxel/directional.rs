@@ -35,8 +35,9 @@
 use crate::shared::MAX_OPTICAL_DEPTH;
 
 /// `--voxel-mips`: which pyramid the cone tracer samples above level 0.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
 pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
     /// children.

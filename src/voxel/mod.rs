@@ -30,7 +30,8 @@ pub fn mip_levels(resolution: u32) -> u32 {
     resolution.trailing_zeros() + 1
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct VoxelGrid {
     pub origin: [f32; 3],
     pub voxel_size: f32,
