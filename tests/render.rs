@@ -2,8 +2,9 @@
 
 mod common;
 
+use dirocc::app::RenderArgs;
 use dirocc::camera::Camera;
-use dirocc::cli::{render, RenderArgs};
+use dirocc::commands::render::render;
 use dirocc::env::EnvMap;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{RenderSettings, Renderer};
@@ -134,6 +135,8 @@ fn timestamps_are_sane_and_prefilter_runs_once() {
     assert_eq!((exr.width, exr.height), (160, 90));
 }
 
+/// Needs the compiler (feature `shader-compiler`; CI runs it).
+#[cfg(feature = "shader-compiler")]
 #[test]
 fn shader_dir_compiles_at_start_up() {
     let _l = common::lock();
@@ -171,7 +174,23 @@ fn compute_pipelines_take_the_shader_s_workgroup_size() {
     common::assert_no_validation_messages(&gpu);
 }
 
-/// A copy of `shaders/` with `tonemap.comp` edited by `edit`.
+/// Without the compiler, `--shader-dir` is refused by name before any work:
+/// the message names the folder and the feature, and no image is written.
+#[cfg(not(feature = "shader-compiler"))]
+#[test]
+fn shader_dir_is_refused_without_the_compiler() {
+    let _l = common::lock();
+    let mut args = small_args("shader_dir_refused.png");
+    let _ = std::fs::remove_file(&args.out);
+    args.shader_dir = Some(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders"));
+    let e = render(&args).err().expect("--shader-dir without the compiler must fail").to_string();
+    assert!(e.contains("shaders") && e.contains("--features shader-compiler"), "{e}");
+    assert!(!args.out.exists(), "{} was written", args.out.display());
+}
+
+/// A copy of `shaders/` (its files; not the committed SPIR-V) with
+/// `tonemap.comp` edited by `edit`.
+#[cfg(feature = "shader-compiler")]
 fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
     let src = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let dir = common::temp_path(name);
@@ -179,7 +198,9 @@ fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::pa
     std::fs::create_dir_all(&dir).unwrap();
     for entry in std::fs::read_dir(&src).unwrap() {
         let path = entry.unwrap().path();
-        std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+        if path.is_file() {
+            std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+        }
     }
     let tonemap = dir.join("tonemap.comp");
     let text = std::fs::read_to_string(&tonemap).unwrap();
@@ -193,6 +214,7 @@ fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::pa
 /// before anything is recorded: exit 1 with the shader, the binding and both
 /// sides' types named, never a crash (it used to be SIGSEGV in about a third
 /// of runs, since the set layout was built from the Rust side).
+#[cfg(feature = "shader-compiler")]
 #[test]
 fn mismatched_shader_is_refused_with_both_sides_named() {
     let _l = common::lock();
@@ -250,7 +272,7 @@ fn bad_inputs_fail_with_the_file_named() {
     assert!(!args.out.exists(), "no output is written on failure");
 
     let truncated = common::temp_path("truncated.exr");
-    let real = std::fs::read(dirocc::cli::DEFAULT_ENV).unwrap();
+    let real = std::fs::read(dirocc::env::DEFAULT_ENV).unwrap();
     std::fs::write(&truncated, &real[..real.len() / 3]).unwrap();
     args.env = Some(truncated);
     let e = render(&args).err().expect("truncated EXR").to_string();
@@ -299,17 +321,17 @@ fn voxelize_command_writes_npy_and_sidecar() {
     let _l = common::lock();
     let out = common::temp_path("vox.npy");
     let run = |reference: bool| {
-        let cli = dirocc::cli::Cli {
-            command: Some(dirocc::cli::Command::Voxelize(dirocc::cli::VoxelizeArgs {
+        let cli = dirocc::commands::Cli {
+            command: Some(dirocc::commands::Command::Voxelize(dirocc::commands::voxelize::VoxelizeArgs {
                 scene: None,
                 voxels: 32,
                 voxelizer: dirocc::passes::voxelize::VoxelizerChoice::Emulated,
                 out: out.clone(),
                 reference,
-                gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
+                gpu: dirocc::app::DeviceArgs { device: None, validate: true },
             })),
         };
-        dirocc::cli::run(cli).unwrap();
+        dirocc::commands::run(cli).unwrap();
         let bytes = std::fs::read(&out).unwrap();
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         let data = bytes[10 + header_len..].to_vec();
