@@ -13,7 +13,7 @@
 //! Every `dirocc render` flag is accepted (`--frames` is ignored: one frame).
 
 use clap::Parser;
-use dirocc::cli::{Loaded, RenderArgs};
+use dirocc::app::{Loaded, RenderArgs};
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::occlusion::reference::{trace_pixel_counted, ConeSamples, PixelSamples, TraceSetup, LEVEL_SLOTS};
 use glam::DVec3;

@@ -18,7 +18,7 @@
 //! noisy machine.
 
 use clap::Parser;
-use dirocc::cli::{Loaded, RenderArgs};
+use dirocc::app::{Loaded, RenderArgs};
 use dirocc::occlusion::Method;
 use dirocc::profile::{median, summarize};
 use dirocc::renderer::FrameImages;
@@ -268,6 +268,6 @@ fn write_side_by_side(path: &std::path::Path, panels: &[&FrameImages]) -> Result
             joined.display.extend_from_slice(&p.display[y * w * 4..(y + 1) * w * 4]);
         }
     }
-    dirocc::output::write_image(path, &joined)?;
+    dirocc::app::output::write_image(path, &joined)?;
     Ok(())
 }

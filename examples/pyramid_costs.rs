@@ -11,10 +11,10 @@
 //! Frame medians skip frame 0, which also voxelizes and prefilters.
 
 use clap::Parser;
-use dirocc::cli::{Loaded, RenderArgs};
+use dirocc::app::{Loaded, RenderArgs};
 use dirocc::passes::voxel_mips::DIRECTIONAL_FORMAT;
 use dirocc::profile::median;
-use dirocc::voxel::run::{directional_on_gpu, voxelize_on_gpu};
+use dirocc::renderer::voxelizer::{directional_on_gpu, voxelize_on_gpu};
 use dirocc::voxel::{directional::voxel_depth, VoxelGrid, VoxelMips};
 
 #[derive(Parser)]

@@ -14,7 +14,7 @@
 //! static voxels without the object that started to move.
 
 use clap::Parser;
-use dirocc::cli::{Loaded, RenderArgs};
+use dirocc::app::{Loaded, RenderArgs};
 use dirocc::occlusion_core::Revoxelize;
 use dirocc::profile::{median, FrameTiming};
 use dirocc::scene::motion::{AnimateSpec, Motion};

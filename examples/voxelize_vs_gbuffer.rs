@@ -10,10 +10,11 @@ use dirocc::gpu::{Context, GpuOptions};
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::passes::voxelize::VoxelizerChoice;
 use dirocc::profile::median;
+use dirocc::renderer::voxelizer::voxelize_on_gpu;
 use dirocc::renderer::{RenderSettings, Renderer};
 use dirocc::scene::Scene;
 use dirocc::shaders::Shaders;
-use dirocc::voxel::{run::voxelize_on_gpu, VoxelGrid};
+use dirocc::voxel::VoxelGrid;
 
 fn pass_ms(timings: &[dirocc::profile::FrameTiming], name: &str) -> f64 {
     median(&timings.iter().flat_map(|f| &f.passes).filter(|p| p.name == name).map(|p| p.gpu_ms).collect::<Vec<_>>())

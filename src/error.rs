@@ -1,7 +1,12 @@
 //! One error type for the crate, with enough context to act on: which file,
-//! which pass, which limit, which package to install.
+//! which pass, which limit, which package to install; and the errors of
+//! the environment, the scene and the frame graph it wraps, defined here
+//! (and re-exported by their modules) so that this module imports none of
+//! them.
 
 use ash::vk;
+use glam::Vec3;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -36,15 +41,93 @@ pub enum Error {
     #[error("shader {0}")]
     Shader(String),
     #[error(transparent)]
-    Env(#[from] crate::env::EnvError),
+    Env(#[from] EnvError),
     #[error(transparent)]
-    Scene(#[from] crate::scene::SceneError),
+    Scene(#[from] SceneError),
     #[error("frame graph: {0}")]
-    Graph(#[from] crate::graph::GraphError),
+    Graph(#[from] GraphError),
     #[error("{}: {msg}", path.display())]
     File { path: PathBuf, msg: String },
     #[error("{0}")]
     Invalid(String),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("env {}: cannot read file: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("env {}: not a readable OpenEXR image: {reason}", path.display())]
+    Decode { path: PathBuf, reason: String },
+    #[error("env {}: no layer has R, G and B channels (channels found: {found})", path.display())]
+    MissingChannels { path: PathBuf, found: String },
+    #[error("env {name}: {width}×{height} image; a map needs at least one texel")]
+    ZeroSize { name: String, width: usize, height: usize },
+    #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels")]
+    TooLarge { name: String, width: usize, height: usize, limit: usize },
+    #[error("env {name}: {width}x{height} needs {expected} texels, got {got}")]
+    SizeMismatch { name: String, width: u32, height: u32, expected: usize, got: usize },
+    #[error("env {}: cannot write OpenEXR: {reason}", path.display())]
+    Write { path: PathBuf, reason: String },
+    #[error("env {}: {what}", path.display())]
+    NotAFile { path: PathBuf, what: String },
+    #[error(
+        "env {name}: texel ({x}, {y}) has radiance {value:e}, beyond ±{limit:e} (sums over the map would overflow f32)"
+    )]
+    TooBright { name: String, x: usize, y: usize, value: f32, limit: f32 },
+    #[error("env {name}: no texel has positive radiance ({negative} with negative channels, {non_finite} with NaN or infinite ones, the rest black): nothing would light the scene")]
+    Unlit { name: String, negative: usize, non_finite: usize },
+    #[error("env {}: channels {channels} hold unsigned integers; environment maps are radiance, stored as half or float", path.display())]
+    IntegerChannels { path: PathBuf, channels: String },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("scene {}: cannot read file: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("scene {}: not a valid glTF file: {reason}", path.display())]
+    Parse { path: PathBuf, reason: String },
+    #[error("scene {}: requires glTF extension {extension}, which this loader does not support", path.display())]
+    UnsupportedExtension { path: PathBuf, extension: String },
+    #[error("scene {}: cannot load buffers: {reason}", path.display())]
+    Buffers { path: PathBuf, reason: String },
+    #[error("scene {}: {what} URI {uri:?}: {reason}", path.display())]
+    BadUri { path: PathBuf, what: String, uri: String, reason: String },
+    #[error("scene {}: buffer {index}: the file {} {what} (URI {uri:?})", path.display(), file.display())]
+    MissingBuffer { path: PathBuf, index: usize, uri: String, file: PathBuf, what: String },
+    #[error("scene {}: no triangles: {reason}", path.display())]
+    NoTriangles { path: PathBuf, reason: String },
+    #[error("scene {}: the {triangles} triangle(s) all lie in one point (zero-size bounds at {at}); nothing to render", path.display())]
+    Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
+    #[error("scene {}: the file contains no scene", path.display())]
+    NoScene { path: PathBuf },
+    #[error("scene {}: animation {reason}", path.display())]
+    BadAnimation { path: PathBuf, reason: String },
+    #[error("scene {}: node {node}: {reason}", path.display())]
+    BadNode { path: PathBuf, node: usize, reason: String },
+    #[error("scene {}: mesh {mesh} primitive {primitive}: {reason}", path.display())]
+    BadPrimitive { path: PathBuf, mesh: usize, primitive: usize, reason: String },
+    #[error("scene {}: {what}", path.display())]
+    NotAFile { path: PathBuf, what: String },
+    #[error("scene {spec}: {reason}")]
+    Generated { spec: String, reason: String },
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraphError {
+    #[error("pass {pass:?} reads {resource:?} mip {mip}, which no earlier pass writes and which was not imported with contents")]
+    ReadBeforeWrite { pass: String, resource: String, mip: u32 },
+    #[error("pass {pass:?} step {step}: {resource:?} mip {mip} is used as {first} and {second} at once")]
+    Conflict { pass: String, step: usize, resource: String, mip: u32, first: String, second: String },
+    #[error("pass {pass:?}: mips {range:?} of {resource:?} are outside its {levels} level(s)")]
+    OutOfRange { pass: String, resource: String, range: Range<u32>, levels: u32 },
+    #[error("pass {pass:?} uses resource #{id}, which was never declared")]
+    UnknownResource { pass: String, id: usize },
+    #[error("two passes are named {0:?}; names identify passes in profiles")]
+    DuplicatePass(String),
+    #[error("two resources are named {0:?}; names key transients and carried states")]
+    DuplicateResource(String),
+    #[error("pass {pass:?}: {what}")]
+    Declaration { pass: String, what: String },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

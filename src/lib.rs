@@ -9,15 +9,19 @@
 //!
 //! # Everything else
 //!
-//! Layers, from the bottom: `gpu` (every Vulkan call and all `unsafe`),
-//! `graph` (the frame graph: declarations, compilation to barriers,
-//! execution), `passes` (one module per pass, each with its shader in
-//! `shaders/`), `occlusion_core` (the passes a frame calls for, wired into a
-//! graph), `renderer` (the CLI's host of the core) and the front ends (`cli`,
-//! `profile`, `output`, the reference and the accuracy study). These modules
-//! are public for the project's own tests, examples and tools (they check
-//! every stage against its CPU twin), not as a stable API: they are hidden
-//! from the documentation.
+//! Layers, from the bottom (docs/design.md §7; `tests/layers.rs` holds
+//! every import to them): the base (`error`, `shared`, `shader_source`);
+//! `gpu` (every Vulkan call and all `unsafe`) beside the CPU-side model
+//! (`scene`, `env`, `camera`, `hemisphere`, `voxel`, `occlusion`, each with
+//! its f64 twin); `graph` (declarations, compilation to barriers,
+//! execution) and `profile`; `passes` (one module per pass, each with its
+//! shader in `shaders/`); `occlusion_core` (the passes a frame calls for,
+//! wired into a graph); `renderer` (the command line's host of the core);
+//! then, with the feature `cli`, the application support (`app`,
+//! `accuracy`, `reference`, `viewer`, `hard_cases`) and `commands` (one
+//! module per subcommand). These modules are public for the project's own
+//! tests, examples and tools (they check every stage against its CPU twin),
+//! not as a stable API: they are hidden from the documentation.
 
 pub use camera::{Camera, View};
 pub use env::EnvMap;
@@ -33,11 +37,14 @@ pub use scene::Scene;
 #[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod accuracy;
+#[cfg(feature = "cli")]
+#[doc(hidden)]
+pub mod app;
 #[doc(hidden)]
 pub mod camera;
 #[cfg(feature = "cli")]
 #[doc(hidden)]
-pub mod cli;
+pub mod commands;
 #[doc(hidden)]
 pub mod env;
 #[doc(hidden)]
@@ -56,34 +63,20 @@ pub mod npy;
 #[doc(hidden)]
 pub mod occlusion;
 pub mod occlusion_core;
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub mod output;
 #[doc(hidden)]
 pub mod passes;
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub mod prefilter_cmd;
 #[doc(hidden)]
 pub mod profile;
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub mod profile_diff;
 #[doc(hidden)]
 pub mod provenance;
 #[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod reference;
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub mod reference_cmd;
 #[doc(hidden)]
 pub mod renderer;
 #[doc(hidden)]
 pub mod scene;
 mod scene_gpu;
-#[doc(hidden)]
-pub mod sector_cache;
 #[cfg(feature = "shader-compiler")]
 #[doc(hidden)]
 pub mod shader_compile;
@@ -92,9 +85,6 @@ pub mod shader_source;
 #[doc(hidden)]
 pub mod shaders;
 mod shared;
-#[cfg(feature = "cli")]
-#[doc(hidden)]
-pub mod trace;
 #[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod viewer;

@@ -5,8 +5,6 @@
 //! what differs.
 
 #[cfg(feature = "cli")]
-use crate::gpu::DeviceInfo;
-#[cfg(feature = "cli")]
 use serde_json::{json, Value};
 
 /// The git commit the binary was built from ("unknown" outside a checkout).
@@ -51,39 +49,6 @@ pub fn cpu_threads() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0)
 }
 
-/// The profile's `device` object.
-#[cfg(feature = "cli")]
-pub fn device_json(d: &DeviceInfo) -> Value {
-    json!({
-        "name": d.name,
-        "type": d.device_type,
-        "vendor_id": format!("0x{:04x}", d.vendor_id),
-        "driver": format!("{} {}", d.driver_name, d.driver_info).trim(),
-        "driver_name": d.driver_name,
-        "driver_info": d.driver_info,
-        "driver_version": driver_version(d.vendor_id, d.driver_version),
-        "driver_version_raw": d.driver_version,
-        "api": d.api_version,
-        "timestamp_period_ns": d.timestamp_period_ns,
-        "timestamp_valid_bits": d.timestamp_valid_bits,
-        "calibrated_timestamps": d.calibrated_timestamps,
-    })
-}
-
-/// `driverVersion` decoded the way the vendor packs it: NVIDIA uses
-/// 10.8.8.6 bits, the others (Mesa, AMD's open driver) Vulkan's version
-/// encoding.
-#[cfg(feature = "cli")]
-fn driver_version(vendor_id: u32, v: u32) -> String {
-    const NVIDIA: u32 = 0x10de;
-    if vendor_id == NVIDIA {
-        format!("{}.{}.{}.{}", v >> 22, (v >> 14) & 0xff, (v >> 6) & 0xff, v & 0x3f)
-    } else {
-        let (major, minor, patch) = (v >> 22, (v >> 12) & 0x3ff, v & 0xfff);
-        format!("{major}.{minor}.{patch}")
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,14 +67,5 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
         assert_eq!(crate::shader_source::source_hash(&dir).unwrap(), EMBEDDED_SHADER_HASH);
         assert!(EMBEDDED_SHADER_HASH.starts_with("fnv1a64:"));
-    }
-
-    #[cfg(feature = "cli")]
-    #[test]
-    fn driver_versions_decode_per_vendor() {
-        // NVIDIA 550.54.14 as its driver packs it; Mesa 22.3.6 as Vulkan does.
-        let nvidia = (550 << 22) | (54 << 14) | (14 << 6);
-        assert_eq!(driver_version(0x10de, nvidia), "550.54.14.0");
-        assert_eq!(driver_version(0x10005, (22 << 22) | (3 << 12) | 6), "22.3.6");
     }
 }

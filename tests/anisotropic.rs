@@ -12,12 +12,12 @@ use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::reference::sampling::{cosine_direction, Pcg32};
 use dirocc::reference::SceneRays;
+use dirocc::renderer::voxelizer::directional_on_gpu;
 use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, Facing};
 use dirocc::scene::{Mesh, Scene};
 use dirocc::shaders::Shaders;
 use dirocc::voxel::directional::{directional_f64, next_level_f64, voxel_depth, ChildLevel};
-use dirocc::voxel::run::directional_on_gpu;
 use dirocc::voxel::VoxelMips;
 use glam::{DVec3, Vec2, Vec3};
 

@@ -11,7 +11,9 @@ mod common;
 #[allow(dead_code)]
 mod host;
 
-use dirocc::cli::{render, RenderArgs, DEFAULT_ENV};
+use dirocc::app::RenderArgs;
+use dirocc::commands::render::render;
+use dirocc::env::DEFAULT_ENV;
 use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use std::path::PathBuf;

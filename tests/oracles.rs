@@ -179,9 +179,9 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
     let env = common::env_asset("sky");
     let loaded = |scene: &Scene| {
         let shaders = dirocc::shaders::Shaders::embedded();
-        dirocc::cli::Loaded::still(gpu.clone(), shaders, scene.clone(), "ball".into(), env.clone())
+        dirocc::app::Loaded::still(gpu.clone(), shaders, scene.clone(), "ball".into(), env.clone())
     };
-    let mut args = dirocc::cli::RenderArgs::default();
+    let mut args = dirocc::app::RenderArgs::default();
     (args.width, args.height) = (48, 32);
     args.sector_map = [32, 16];
     args.voxels = 64;

@@ -7,7 +7,8 @@
 
 mod common;
 
-use dirocc::cli::{render, RenderArgs};
+use dirocc::app::RenderArgs;
+use dirocc::commands::render::render;
 use serde_json::Value;
 
 /// One small ao run (voxels and cones, no sector prefilter) with a profile

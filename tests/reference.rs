@@ -197,16 +197,16 @@ fn convex_object_matches_the_f64_irradiance_at_every_pixel() {
     let scene = faceted_sphere();
     for env_name in ["sky", "city"] {
         let env = common::env_asset(env_name);
-        let mut args = dirocc::cli::RenderArgs::default();
+        let mut args = dirocc::app::RenderArgs::default();
         (args.width, args.height) = (96, 64);
         args.eye = Some(Vec3::new(0.4, 0.9, 1.6));
         args.target = Some(Vec3::ZERO);
         let shaders = dirocc::shaders::Shaders::embedded();
         let loaded =
-            dirocc::cli::Loaded::still(gpu.clone(), shaders, scene.clone(), "faceted sphere".into(), env.clone());
-        let gb = dirocc::reference_cmd::gbuffer(&loaded, &args).unwrap();
+            dirocc::app::Loaded::still(gpu.clone(), shaders, scene.clone(), "faceted sphere".into(), env.clone());
+        let gb = dirocc::app::reference_io::gbuffer(&loaded, &args).unwrap();
         common::assert_all_finite(&gb.position);
-        let surfaces = dirocc::reference_cmd::surfaces_of(&gb);
+        let surfaces = dirocc::app::reference_io::surfaces_of(&gb);
         let covered = surfaces.iter().flatten().count();
         assert!(covered > 1000, "only {covered} pixels on the sphere");
         let rays = SceneRays::new(&scene);
@@ -262,7 +262,7 @@ fn same_seed_same_image() {
 fn reference_command_writes_image_error_and_summary() {
     let _lock = common::lock();
     let out = common::temp_path("ref.exr");
-    let cli = <dirocc::cli::Cli as clap::Parser>::parse_from([
+    let cli = <dirocc::commands::Cli as clap::Parser>::parse_from([
         "dirocc",
         "reference",
         "--width",
@@ -275,7 +275,7 @@ fn reference_command_writes_image_error_and_summary() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    dirocc::cli::run(cli).unwrap();
+    dirocc::commands::run(cli).unwrap();
     let read = |p: &std::path::Path| {
         let img = exr::prelude::read_first_rgba_layer_from_file(
             p,
@@ -286,7 +286,7 @@ fn reference_command_writes_image_error_and_summary() {
         img.layer_data.channel_data.pixels
     };
     let mean = read(&out);
-    let err = read(&dirocc::reference_cmd::sibling(&out, "stderr.exr"));
+    let err = read(&dirocc::app::reference_io::sibling(&out, "stderr.exr"));
     common::assert_all_finite(&mean);
     common::assert_all_finite(&err);
     let covered = mean.iter().filter(|p| p[3] == 1.0).count();
@@ -294,7 +294,8 @@ fn reference_command_writes_image_error_and_summary() {
     assert!(mean.iter().zip(&err).all(|(m, e)| m[3] == e[3] && m[..3].iter().all(|c| *c >= 0.0)));
     assert!(mean.iter().filter(|p| p[3] == 1.0).any(|p| p[1] > 0.0));
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dirocc::reference_cmd::sibling(&out, "json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dirocc::app::reference_io::sibling(&out, "json")).unwrap())
+            .unwrap();
     assert_eq!(json["spp"], 4);
     assert!(json["rays_per_second"].as_f64().unwrap() > 0.0);
     assert!(json["relative_mc_error"].as_f64().unwrap().is_finite());

@@ -164,7 +164,7 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         .collect();
     std::fs::write(&normals, dirocc::npy::npy_bytes("<f4", &[3, 3], &rows)).unwrap();
     let lights = common::temp_path("lights.json");
-    let args = dirocc::cli::PrefilterArgs {
+    let args = dirocc::commands::prefilter::PrefilterArgs {
         env: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/env/city.exr"),
         sectors: 1,
         cones: 15,
@@ -174,9 +174,9 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         lights: Some(lights.clone()),
         max_lights: dirocc::env::lights::MAX_LIGHTS,
         map_size: SECTOR_MAP_SIZE,
-        gpu: dirocc::cli::DeviceArgs { device: None, validate: true },
+        gpu: dirocc::app::DeviceArgs { device: None, validate: true },
     };
-    dirocc::cli::run(dirocc::cli::Cli { command: Some(dirocc::cli::Command::Prefilter(args)) }).unwrap();
+    dirocc::commands::run(dirocc::commands::Cli { command: Some(dirocc::commands::Command::Prefilter(args)) }).unwrap();
     // The archive read as a zip (central directory, local headers, CRCs),
     // each entry as a .npy (dtype, shape, data size): searching the bytes
     // for the names would pass an archive numpy cannot open.

@@ -6,7 +6,8 @@
 
 mod common;
 
-use dirocc::cli::{render, RenderArgs};
+use dirocc::app::RenderArgs;
+use dirocc::commands::render::render;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,7 +1,7 @@
 //! The settings a sweep varies, one at a time around the defaults: each row
 //! is the defaults with one setting changed (or none, the `default` row).
 
-use crate::cli::RenderArgs;
+use crate::app::RenderArgs;
 use crate::occlusion::{Method, VoxelFilter};
 
 #[derive(Clone, Copy, Debug, PartialEq)]

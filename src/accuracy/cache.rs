@@ -3,9 +3,9 @@
 //! seed. A key names its file by a 64-bit FNV-1a hash; the key itself is
 //! stored beside the image and checked on load, so a collision is a miss.
 
+use crate::app::reference_io::{sibling, write_reference};
 use crate::error::{Error, Result};
 use crate::reference::ImageEstimate;
-use crate::reference_cmd::{sibling, write_reference};
 use std::path::{Path, PathBuf};
 
 pub fn fnv1a(bytes: &[u8]) -> u64 {
@@ -48,7 +48,7 @@ impl ReferenceCache {
 
     pub fn store(&self, key: &str, image: &ImageEstimate) -> Result<PathBuf> {
         let path = self.path(key);
-        let mut staged = crate::output::Staged::new();
+        let mut staged = crate::app::output::Staged::new();
         write_reference(&mut staged, &path, image)?;
         let meta = serde_json::json!({"key": key, "rays": image.rays, "seconds": image.seconds,
             "rays_per_second": image.rays_per_second(), "relative_mc_error": image.relative_error()});

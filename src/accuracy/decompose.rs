@@ -12,7 +12,8 @@
 //!   upsample  the tracer at the requested scale with the depth-aware upsample
 
 use super::metrics::{compare, ErrorStats};
-use crate::cli::{Loaded, RenderArgs};
+use crate::app::reference_io::surfaces_of;
+use crate::app::{Loaded, RenderArgs};
 use crate::env::lights::extract_up_to;
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
@@ -22,7 +23,6 @@ use crate::passes::resolve::OutputQuantity;
 use crate::reference::oracle::{resolve, Oracles, PixelOracle};
 use crate::reference::voxel_rays::VoxelRays;
 use crate::reference::{par_pixels, EnvSampler, Estimate, ImageEstimate, Reference, SceneRays};
-use crate::reference_cmd::surfaces_of;
 use glam::DVec3;
 
 /// The stages, in pipeline order, with what each adds.

@@ -91,7 +91,7 @@ pub fn fig1(
         }
     }
     let size = ((cols * w) as u32, (2 * h) as u32);
-    let mut staged = crate::output::Staged::new();
+    let mut staged = crate::app::output::Staged::new();
     staged.write(path, |tmp| write_rgb_png(tmp, size, &rgb))?;
     staged.commit()?;
     Ok(Some(path.to_path_buf()))

@@ -4,7 +4,6 @@
 pub mod axes;
 pub mod cache;
 pub mod decompose;
-pub mod decompose_cmd;
 pub mod figures;
 pub mod metrics;
 pub mod report;

@@ -4,8 +4,8 @@
 
 use super::figures::{pareto, pareto_plot, versus_n};
 use super::sweep::{Case, Row, SweepArgs};
+use crate::app::output::Staged;
 use crate::error::Result;
-use crate::output::Staged;
 use std::fmt::Write as _;
 use std::path::Path;
 

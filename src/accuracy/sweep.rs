@@ -8,7 +8,8 @@ use super::cache::{content_hash, ReferenceCache};
 use super::decompose::{decompose, DecomposeOptions};
 use super::metrics::{compare, ErrorStats};
 use super::{figures, report};
-use crate::cli::{Loaded, RenderArgs};
+use crate::app::reference_io::{gbuffer, surfaces_of};
+use crate::app::{Loaded, RenderArgs};
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, GpuOptions};
@@ -16,7 +17,6 @@ use crate::occlusion::{Method, VoxelFilter};
 use crate::passes::resolve::OutputQuantity;
 use crate::profile::median;
 use crate::reference::{progress_bar, trace_image, EnvSampler, ImageEstimate, Reference, SceneRays};
-use crate::reference_cmd::{gbuffer, surfaces_of};
 use crate::scene::Scene;
 use crate::shaders::Shaders;
 use crate::voxel::VoxelMips;
@@ -57,7 +57,7 @@ pub struct SweepArgs {
     pub pyramids: Vec<VoxelMips>,
     #[arg(long = "filters", value_delimiter = ',', default_value = "exact")]
     pub filters: Vec<VoxelFilter>,
-    #[arg(long = "sector-maps", value_delimiter = ',', default_value = "32x16,128x64", value_parser = crate::cli::parse_size)]
+    #[arg(long = "sector-maps", value_delimiter = ',', default_value = "32x16,128x64", value_parser = crate::app::parse_size)]
     pub sector_maps: Vec<[u32; 2]>,
     #[arg(long = "max-lights-values", value_delimiter = ',', default_value = "0,2")]
     pub max_lights: Vec<usize>,
@@ -84,7 +84,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "DIR", default_value = "out/reference-cache")]
     pub cache: PathBuf,
     #[command(flatten)]
-    pub gpu: crate::cli::DeviceArgs,
+    pub gpu: crate::app::DeviceArgs,
 }
 
 /// One row of the sweep.

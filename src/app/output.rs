@@ -215,6 +215,16 @@ fn write_png(path: &Path, images: &FrameImages) -> std::result::Result<(), Strin
     w.finish().map_err(|e| e.to_string())
 }
 
+/// Creates the folder of a default output path (`out/`, which a fresh
+/// clone lacks) when `out` is that default; a folder the user named must
+/// exist ([`check_outputs`]).
+pub fn create_default_folder(out: &Path, default: &str) -> Result<()> {
+    match Path::new(default).parent().filter(|_| out == Path::new(default)) {
+        Some(folder) => std::fs::create_dir_all(folder).map_err(|e| Error::file(folder, format!("cannot create: {e}"))),
+        None => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

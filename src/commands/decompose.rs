@@ -1,10 +1,10 @@
 //! `dirocc decompose`: the error of a multi frame split by stage, written
 //! as a markdown table on stdout, a JSON file and one EXR per stage.
 
-use super::decompose::{decompose, DecomposeOptions};
-use crate::cli::{Loaded, RenderArgs};
+use crate::accuracy::decompose::{decompose, DecomposeOptions};
+use crate::app::output::Staged;
+use crate::app::{Loaded, RenderArgs};
 use crate::error::Result;
-use crate::output::Staged;
 use clap::Args;
 use std::path::PathBuf;
 

@@ -1,7 +1,8 @@
 //! `dirocc prefilter`: the multi-irradiance maps and their tables as a
 //! NumPy .npz, so anyone can check them against their own integration.
 
-use crate::cli::PrefilterArgs;
+use crate::app::output::Staged;
+use crate::app::{parse_size, DeviceArgs};
 use crate::env::lights::extract_up_to;
 use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
@@ -9,7 +10,6 @@ use crate::gpu::{Context, GpuOptions};
 use crate::hemisphere::reference::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
-use crate::output::Staged;
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::{check_map_size, EnvSectorsPass};
 use crate::passes::env_tables::EnvTables;
@@ -17,7 +17,52 @@ use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
 use crate::passes::tables::ConeTable;
 use crate::shaders::Shaders;
+use clap::Args;
 use glam::DVec3;
+use std::path::PathBuf;
+
+#[derive(Args, Debug, Clone)]
+pub struct PrefilterArgs {
+    /// Lat-long OpenEXR environment.
+    #[arg(long, value_name = "PATH")]
+    pub env: PathBuf,
+    #[arg(long, default_value_t = 5)]
+    pub sectors: usize,
+    #[arg(long, default_value_t = 15)]
+    pub cones: usize,
+    /// Output .npz: `maps` (N×H×W×3), `cone_axes` (K×3, local frame z = n),
+    /// `cone_half_angles`, `cone_weights`, `sector_of_cone` (K).
+    #[arg(long, value_name = "FILE.npz")]
+    pub out: PathBuf,
+    /// Write the f64 CPU maps instead of the GPU ones.
+    #[arg(long)]
+    pub reference: bool,
+    /// M×3 float32 world normals: also write `values` (M×(N+1)×3: E of the
+    /// original map, then E_1..E_N) and `light_irradiance` (M×3), sampled
+    /// from the GPU maps the way the resolve samples them.
+    #[arg(long, value_name = "NORMALS.npy")]
+    pub at: Option<PathBuf>,
+    /// Write the extracted lights as JSON (an empty list, with the reason, if none).
+    #[arg(long, value_name = "FILE.json")]
+    pub lights: Option<PathBuf>,
+    /// Most lights extracted from a map that calls for it (0..=8, 0 = off);
+    /// each adds one cone per trace pixel.
+    #[arg(long = "max-lights", value_name = "L", default_value_t = crate::env::lights::MAX_LIGHTS, value_parser = parse_max_lights)]
+    pub max_lights: usize,
+    /// Size of each sector map (lat-long, pole-aligned rows).
+    #[arg(long = "sector-map", value_name = "WxH", default_value = "64x32", value_parser = parse_size)]
+    pub map_size: [u32; 2],
+    #[command(flatten)]
+    pub gpu: DeviceArgs,
+}
+
+fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
+    let max = crate::env::lights::MAX_LIGHTS;
+    match s.parse::<usize>() {
+        Ok(n) if n <= max => Ok(n),
+        _ => Err(format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")),
+    }
+}
 
 fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
     v.into_iter().flat_map(|x| (x as f32).to_le_bytes()).collect()
@@ -41,7 +86,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     }
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.lights.as_deref().map(|p| ("--lights", p)));
-    crate::output::check_outputs(&outputs)?;
+    crate::app::output::check_outputs(&outputs)?;
     let env = EnvMap::load_exr(&args.env)?;
     let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;

@@ -4,13 +4,13 @@
 //! (see `reference`). Writes E/π as linear EXR, its per-pixel standard
 //! error beside it, and a JSON summary.
 
-use crate::cli::{create_default_folder, Loaded, RenderArgs, DEFAULT_OUT};
+use crate::app::output::create_default_folder;
+use crate::app::output::{check_outputs, ImageFormat, Staged};
+use crate::app::reference_io::{gbuffer, sibling, surfaces_of, write_reference};
+use crate::app::{Loaded, RenderArgs, DEFAULT_OUT};
 use crate::error::{Error, Result};
-use crate::occlusion::Method;
-use crate::output::{check_outputs, ImageFormat, Staged};
-use crate::reference::{trace_image, EnvSampler, ImageEstimate, Reference, SceneRays, Surface};
+use crate::reference::{trace_image, EnvSampler, ImageEstimate, Reference, SceneRays};
 use clap::Args;
-use glam::DVec3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -30,37 +30,6 @@ pub struct ReferenceArgs {
     /// .exr (default out/reference.exr). Beside it: NAME.stderr.exr and NAME.json.
     #[command(flatten)]
     pub render: RenderArgs,
-}
-
-/// The G-buffer's covered pixels as surfaces, row-major (None = background).
-pub fn surfaces_of(gb: &crate::renderer::GBufferCapture) -> Vec<Option<Surface>> {
-    gb.position
-        .iter()
-        .zip(&gb.normal)
-        .map(|(p, n)| {
-            let normal = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64).normalize_or_zero();
-            (p[3] > 0.0 && normal != DVec3::ZERO)
-                .then(|| Surface { position: DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64), normal })
-        })
-        .collect()
-}
-
-/// The G-buffer a render with `args` shades (drawn with method none: no
-/// voxels, no prefilter).
-pub fn gbuffer(loaded: &Loaded, args: &RenderArgs) -> Result<crate::renderer::GBufferCapture> {
-    let mut plain = args.clone();
-    plain.method = Method::None;
-    plain.debug_view = None;
-    let mut r = loaded.renderer(&plain)?;
-    r.settings.capture = true;
-    r.render_frame(true)?;
-    r.read_gbuffer()
-}
-
-/// `NAME.exr` → `NAME.SUFFIX`.
-pub fn sibling(path: &Path, suffix: &str) -> PathBuf {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!("{stem}.{suffix}"))
 }
 
 pub fn run(args: &ReferenceArgs) -> Result<()> {
@@ -109,13 +78,6 @@ pub fn run(args: &ReferenceArgs) -> Result<()> {
     );
     println!("wrote {} (E/π), {} and {}", out.display(), stderr_out.display(), json_out.display());
     Ok(())
-}
-
-/// Stages the mean at `out` and the standard error beside it: committed
-/// together, so there is never a mean without its error bars.
-pub fn write_reference(staged: &mut Staged, out: &Path, image: &ImageEstimate) -> Result<()> {
-    staged.exr_rgba(&sibling(out, "stderr.exr"), image.width, image.height, &image.stderr)?;
-    staged.exr_rgba(out, image.width, image.height, &image.mean)
 }
 
 fn summary(

@@ -8,7 +8,7 @@ pub mod lights;
 mod mapping;
 mod reference;
 
-use std::path::PathBuf;
+pub use crate::error::EnvError;
 
 /// The HDRI used when no environment is given (CC0, Poly Haven; see
 /// assets/README.md).
@@ -29,34 +29,6 @@ pub const MAX_TEXELS: usize = 1 << 28;
 /// suns are below 1e6.
 pub const MAX_RADIANCE: f32 = 1e30;
 const _: () = assert!((MAX_RADIANCE as f64) * (MAX_TEXELS as f64) < f32::MAX as f64);
-
-#[derive(Debug, thiserror::Error)]
-pub enum EnvError {
-    #[error("env {}: cannot read file: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("env {}: not a readable OpenEXR image: {reason}", path.display())]
-    Decode { path: PathBuf, reason: String },
-    #[error("env {}: no layer has R, G and B channels (channels found: {found})", path.display())]
-    MissingChannels { path: PathBuf, found: String },
-    #[error("env {name}: {width}×{height} image; a map needs at least one texel")]
-    ZeroSize { name: String, width: usize, height: usize },
-    #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels")]
-    TooLarge { name: String, width: usize, height: usize, limit: usize },
-    #[error("env {name}: {width}x{height} needs {expected} texels, got {got}")]
-    SizeMismatch { name: String, width: u32, height: u32, expected: usize, got: usize },
-    #[error("env {}: cannot write OpenEXR: {reason}", path.display())]
-    Write { path: PathBuf, reason: String },
-    #[error("env {}: {what}", path.display())]
-    NotAFile { path: PathBuf, what: String },
-    #[error(
-        "env {name}: texel ({x}, {y}) has radiance {value:e}, beyond ±{limit:e} (sums over the map would overflow f32)"
-    )]
-    TooBright { name: String, x: usize, y: usize, value: f32, limit: f32 },
-    #[error("env {name}: no texel has positive radiance ({negative} with negative channels, {non_finite} with NaN or infinite ones, the rest black): nothing would light the scene")]
-    Unlit { name: String, negative: usize, non_finite: usize },
-    #[error("env {}: channels {channels} hold unsigned integers; environment maps are radiance, stored as half or float", path.display())]
-    IntegerChannels { path: PathBuf, channels: String },
-}
 
 /// An equirectangular environment map. Row 0 is the top (+Y); texels are
 /// RGBA with A = 1 and every channel finite and >= 0 (guaranteed by the

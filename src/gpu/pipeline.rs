@@ -390,8 +390,11 @@ mod tests {
     /// guaranteed 16 KiB: a device offering only that is refused by name.
     #[test]
     fn a_device_with_too_little_shared_memory_is_refused_by_name() {
-        let shaders = crate::shaders::Shaders::embedded();
-        let words = shaders.get("env_sectors.comp").unwrap().words;
+        // The committed SPIR-V (crate::shaders is a layer above this one).
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(crate::shader_source::SPIRV_DIR)
+            .join("env_sectors.comp.spv");
+        let words = ash::util::read_spv(&mut std::fs::File::open(&path).unwrap()).unwrap();
         let bytes = reflect(&words).unwrap().workgroup_bytes;
         assert!(bytes > 16384 && bytes <= 32768, "env_sectors: {bytes} bytes of shared memory");
         let check = |limit| check_limit("small GPU", "env_sectors", "workgroup (shared) memory", bytes, limit);

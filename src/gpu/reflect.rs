@@ -713,54 +713,6 @@ impl Module {
     }
 }
 
-#[cfg(test)]
-mod embedded_tests {
-    use super::*;
-
-    #[test]
-    fn every_embedded_shader_reflects() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-        let files = crate::shader_source::shader_files(&dir).expect("shader list");
-        assert!(!files.is_empty());
-        let shaders = crate::shaders::Shaders::embedded();
-        let mut reflected = HashMap::new();
-        for f in &files {
-            let words = shaders.get(f).unwrap_or_else(|e| panic!("{f}: {e}")).words;
-            let r = reflect(&words).unwrap_or_else(|e| panic!("{f}: {e}"));
-            let model = match f.rsplit('.').next() {
-                Some("vert") => 0,
-                Some("geom") => 3,
-                Some("frag") => 4,
-                _ => 5,
-            };
-            assert_eq!(r.execution_model, model, "{f}");
-            if model == 5 {
-                assert!(r.local_size.is_some(), "{f}: compute shader without a local size");
-            } else {
-                assert_eq!(r.local_size, None, "{f}");
-            }
-            println!(
-                "{f}: push {:?}, local size {:?}, shared {} bytes",
-                r.push_constant_size, r.local_size, r.workgroup_bytes
-            );
-            for b in &r.bindings {
-                println!(
-                    "  set {} binding {}: {} `{}` dim {:?} count {}",
-                    b.set, b.binding, b.kind, b.name, b.dim, b.count
-                );
-            }
-            reflected.insert(f.as_str(), r);
-        }
-        // The graphics pipelines' stages agree with one another.
-        for stages in [&["gbuffer.vert", "gbuffer.frag"][..], &["voxelize.vert", "voxelize.geom", "voxelize.frag"]] {
-            let rs: Vec<Reflection> = stages.iter().filter_map(|s| reflected.get(s).cloned()).collect();
-            if rs.len() == stages.len() {
-                merge(&rs).unwrap_or_else(|e| panic!("{stages:?}: {e}"));
-            }
-        }
-    }
-}
-
 /// Reflection of GLSL compiled here: these need the compiler (feature
 /// `shader-compiler`; CI runs them).
 #[cfg(all(test, feature = "shader-compiler"))]

@@ -6,27 +6,10 @@
 //! dependency points backwards and declaration order is already topological.
 
 use super::desc::{GraphDesc, ResourceId, SubState};
+pub use crate::error::GraphError;
 use ash::vk;
 use std::collections::BTreeMap;
 use std::ops::Range;
-
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum GraphError {
-    #[error("pass {pass:?} reads {resource:?} mip {mip}, which no earlier pass writes and which was not imported with contents")]
-    ReadBeforeWrite { pass: String, resource: String, mip: u32 },
-    #[error("pass {pass:?} step {step}: {resource:?} mip {mip} is used as {first} and {second} at once")]
-    Conflict { pass: String, step: usize, resource: String, mip: u32, first: String, second: String },
-    #[error("pass {pass:?}: mips {range:?} of {resource:?} are outside its {levels} level(s)")]
-    OutOfRange { pass: String, resource: String, range: Range<u32>, levels: u32 },
-    #[error("pass {pass:?} uses resource #{id}, which was never declared")]
-    UnknownResource { pass: String, id: usize },
-    #[error("two passes are named {0:?}; names identify passes in profiles")]
-    DuplicatePass(String),
-    #[error("two resources are named {0:?}; names key transients and carried states")]
-    DuplicateResource(String),
-    #[error("pass {pass:?}: {what}")]
-    Declaration { pass: String, what: String },
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Barrier {

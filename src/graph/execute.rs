@@ -3,6 +3,7 @@
 
 use super::compile::{Barrier, Culled};
 use super::desc::{ResourceKind, StepDecl, SubState};
+use super::timing::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 use super::{Bound, BufferId, FrameGraph, ImageId};
 use crate::error::{Error, Result};
 use crate::gpu::monotonic_ns;
@@ -10,7 +11,6 @@ use crate::gpu::{
     vk, Bind, Buffer, DescriptorArena, DescriptorKind, FrameSlot, Gpu, Image, ImageDesc, Pipeline, Recorder,
     TimestampPool,
 };
-use crate::profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 use std::collections::HashMap;
 
 /// Transient images of one frame slot, kept while their description stays the same.

@@ -22,6 +22,7 @@ mod compile;
 mod desc;
 mod dot;
 mod execute;
+pub mod timing;
 
 pub use access::{Access, Stage};
 pub use compile::{compile, Barrier, Compiled, CompiledPass, Culled, GraphError};

@@ -6,11 +6,11 @@
 use super::{Case, Check, Ctx};
 use crate::error::Result;
 use crate::passes::voxelize::VoxelizerChoice;
+use crate::renderer::voxelizer::voxelize_on_gpu;
 use crate::scene::procedural::{box_mesh, scene_of, triangle_soup, uv_sphere, Facing};
 use crate::scene::Scene;
 use crate::voxel::compare::compare;
 use crate::voxel::reference::{mip_down, voxelize};
-use crate::voxel::run::voxelize_on_gpu;
 use crate::voxel::VoxelGrid;
 use glam::{Mat4, Quat, Vec3};
 

@@ -1,7 +1,7 @@
 //! The sector maps as a host may keep them between runs: a content key of
 //! everything they are a function of, a load that stands in for the
 //! prefilter, and a readback once a frame made them. The CLI host keeps
-//! them in a disk cache (`crate::sector_cache`); the core itself never
+//! them in a disk cache (`crate::app::sector_cache`); the core itself never
 //! touches files.
 
 use super::made::Product;

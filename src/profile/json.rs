@@ -2,6 +2,7 @@
 //! made with, its provenance, every frame's passes and the summaries.
 
 use super::{measured, median, summarize, summarize_scopes, FrameTiming, PassSummary, PassTiming};
+use crate::gpu::DeviceInfo;
 use crate::graph::Culled;
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -101,7 +102,7 @@ fn pass_json(p: &PassTiming) -> Value {
     v
 }
 
-/// The design.md §6 profile. `device` is `provenance::device_json`.
+/// The design.md §6 profile. `device` is `device_json`.
 pub fn profile_json(device: Value, settings: &ProfileSettings, frames: &[FrameTiming]) -> Value {
     let totals: Vec<f64> = measured(frames).iter().map(|f| f.gpu_total_ms).collect();
     json!({
@@ -125,4 +126,48 @@ pub fn profile_json(device: Value, settings: &ProfileSettings, frames: &[FrameTi
         },
         "culled": culled_json(frames.last().map(|f| f.culled.as_slice()).unwrap_or(&[])),
     })
+}
+
+/// The profile's `device` object.
+pub fn device_json(d: &DeviceInfo) -> Value {
+    json!({
+        "name": d.name,
+        "type": d.device_type,
+        "vendor_id": format!("0x{:04x}", d.vendor_id),
+        "driver": format!("{} {}", d.driver_name, d.driver_info).trim(),
+        "driver_name": d.driver_name,
+        "driver_info": d.driver_info,
+        "driver_version": driver_version(d.vendor_id, d.driver_version),
+        "driver_version_raw": d.driver_version,
+        "api": d.api_version,
+        "timestamp_period_ns": d.timestamp_period_ns,
+        "timestamp_valid_bits": d.timestamp_valid_bits,
+        "calibrated_timestamps": d.calibrated_timestamps,
+    })
+}
+
+/// `driverVersion` decoded the way the vendor packs it: NVIDIA uses
+/// 10.8.8.6 bits, the others (Mesa, AMD's open driver) Vulkan's version
+/// encoding.
+fn driver_version(vendor_id: u32, v: u32) -> String {
+    const NVIDIA: u32 = 0x10de;
+    if vendor_id == NVIDIA {
+        format!("{}.{}.{}.{}", v >> 22, (v >> 14) & 0xff, (v >> 6) & 0xff, v & 0x3f)
+    } else {
+        let (major, minor, patch) = (v >> 22, (v >> 12) & 0x3ff, v & 0xfff);
+        format!("{major}.{minor}.{patch}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn driver_versions_decode_per_vendor() {
+        // NVIDIA 550.54.14 as its driver packs it; Mesa 22.3.6 as Vulkan does.
+        let nvidia = (550 << 22) | (54 << 14) | (14 << 6);
+        assert_eq!(driver_version(0x10de, nvidia), "550.54.14.0");
+        assert_eq!(driver_version(0x10005, (22 << 22) | (3 << 12) | 6), "22.3.6");
+    }
 }

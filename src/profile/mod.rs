@@ -1,73 +1,15 @@
 //! Timing reports from GPU timestamps: what a frame's stamps measured, the
 //! summaries over frames and the console table; with the feature `cli`,
 //! the design.md §6 profile JSON (`json`; the Chrome trace is
-//! `crate::trace`). Medians over the measured frames; `--warmup` frames are
+//! `crate::app::trace`). Medians over the measured frames; `--warmup` frames are
 //! listed but not summarized.
 
-use crate::graph::Culled;
+pub use crate::graph::timing::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 
 #[cfg(feature = "cli")]
 mod json;
 #[cfg(feature = "cli")]
-pub use json::{profile_json, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
-
-#[derive(Clone, Debug, Default)]
-pub struct PassTiming {
-    pub name: String,
-    pub gpu_ms: f64,
-    /// From the frame's first timestamp to this pass's first.
-    pub start_ms: f64,
-    /// CLOCK_MONOTONIC (ns) around the recording of the pass's commands.
-    pub cpu_record_ns: (u64, u64),
-    /// Named steps timed on their own, inside the pass (each mip level of
-    /// `voxel_mips`), in recording order.
-    pub scopes: Vec<ScopeTiming>,
-}
-
-/// A step of a pass with its own timestamp pair (`PassBuilder::scope`).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ScopeTiming {
-    pub name: String,
-    pub gpu_ms: f64,
-    /// From the frame's first timestamp to the scope's first.
-    pub start_ms: f64,
-}
-
-/// When a frame ran on the CPU's CLOCK_MONOTONIC (ns), for the trace.
-/// Recording is timed by the graph; submit and fence wait by the host
-/// that submits (the CLI renderer; None for a host engine's frames).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FrameClock {
-    pub record_ns: (u64, u64),
-    pub submit_ns: Option<(u64, u64)>,
-    pub wait_ns: Option<(u64, u64)>,
-    /// The frame's first GPU timestamp on the CPU clock: calibrated
-    /// (VK_EXT_calibrated_timestamps) when `calibrated`, else aligned with
-    /// the start of the submit; None when neither is known.
-    pub gpu_begin_ns: Option<f64>,
-    pub calibrated: bool,
-    /// The driver's bound on the calibration's error, ns.
-    pub max_deviation_ns: u64,
-}
-
-#[derive(Clone, Debug, Default)]
-pub struct FrameTiming {
-    pub index: u64,
-    pub gpu_total_ms: f64,
-    pub cpu_record_ms: f64,
-    pub passes: Vec<PassTiming>,
-    pub culled: Vec<Culled>,
-    /// Run before the measurement (`--warmup`): listed, not summarized.
-    pub warmup: bool,
-    pub clock: FrameClock,
-}
-
-impl FrameTiming {
-    /// GPU time of the pass `name`, if it ran in this frame.
-    pub fn pass_ms(&self, name: &str) -> Option<f64> {
-        self.passes.iter().find(|p| p.name == name).map(|p| p.gpu_ms)
-    }
-}
+pub use json::{device_json, profile_json, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct PassSummary {

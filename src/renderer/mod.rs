@@ -8,6 +8,7 @@
 
 mod capture;
 mod present;
+pub mod voxelizer;
 
 pub use crate::occlusion_core::{DebugView, DEFAULT_SECTORS};
 pub use capture::{FrameImages, GBufferCapture, TraceCapture};

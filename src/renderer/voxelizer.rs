@@ -2,7 +2,6 @@
 //! command and the tests): one frame graph with `voxel_clear`, `voxelize`,
 //! `voxel_mips` and a readback of every level.
 
-use super::{VoxelGrid, VoxelMips};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Buffer, Gpu, MemoryLocation};
 use crate::graph::{FrameGraph, ImageId, ImportState, ResourceStates};
@@ -13,6 +12,7 @@ use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
+use crate::voxel::{VoxelGrid, VoxelMips};
 
 pub struct GpuVoxels {
     pub grid: VoxelGrid,

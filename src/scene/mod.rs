@@ -12,43 +12,12 @@ pub mod motion;
 pub mod procedural;
 pub mod rig;
 
+pub use crate::error::SceneError;
 use glam::{Mat3, Mat4, Vec3};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub use aabb::Aabb;
 pub use mesh::smooth_normals;
-
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    #[error("scene {}: cannot read file: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("scene {}: not a valid glTF file: {reason}", path.display())]
-    Parse { path: PathBuf, reason: String },
-    #[error("scene {}: requires glTF extension {extension}, which this loader does not support", path.display())]
-    UnsupportedExtension { path: PathBuf, extension: String },
-    #[error("scene {}: cannot load buffers: {reason}", path.display())]
-    Buffers { path: PathBuf, reason: String },
-    #[error("scene {}: {what} URI {uri:?}: {reason}", path.display())]
-    BadUri { path: PathBuf, what: String, uri: String, reason: String },
-    #[error("scene {}: buffer {index}: the file {} {what} (URI {uri:?})", path.display(), file.display())]
-    MissingBuffer { path: PathBuf, index: usize, uri: String, file: PathBuf, what: String },
-    #[error("scene {}: no triangles: {reason}", path.display())]
-    NoTriangles { path: PathBuf, reason: String },
-    #[error("scene {}: the {triangles} triangle(s) all lie in one point (zero-size bounds at {at}); nothing to render", path.display())]
-    Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
-    #[error("scene {}: the file contains no scene", path.display())]
-    NoScene { path: PathBuf },
-    #[error("scene {}: animation {reason}", path.display())]
-    BadAnimation { path: PathBuf, reason: String },
-    #[error("scene {}: node {node}: {reason}", path.display())]
-    BadNode { path: PathBuf, node: usize, reason: String },
-    #[error("scene {}: mesh {mesh} primitive {primitive}: {reason}", path.display())]
-    BadPrimitive { path: PathBuf, mesh: usize, primitive: usize, reason: String },
-    #[error("scene {}: {what}", path.display())]
-    NotAFile { path: PathBuf, what: String },
-    #[error("scene {spec}: {reason}")]
-    Generated { spec: String, reason: String },
-}
 
 /// Triangle mesh in object space. `normals` has one unit vector per
 /// position; `indices` holds whole triangles, counter-clockwise seen from

@@ -6,7 +6,7 @@ use super::args::ViewArgs;
 use super::input::{Controls, Mode};
 use super::session::{Frame, Session};
 use super::{say, HELP};
-use crate::cli::Loaded;
+use crate::app::Loaded;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, Swapchain, WindowHandles};
 use crate::renderer::FRAMES_IN_FLIGHT;
@@ -188,7 +188,7 @@ impl App {
         self.counted += 1;
         if let Some(images) = images {
             let path = self.args.screenshot.clone().unwrap_or_default();
-            crate::output::write_image(&path, &images)?;
+            crate::app::output::write_image(&path, &images)?;
             say(format!(
                 "wrote {} ({}x{}, frame {} as presented)",
                 path.display(),

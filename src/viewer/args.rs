@@ -2,7 +2,7 @@
 //! environment, camera, method and trace flags are defined once) and the
 //! viewer's few.
 
-use crate::cli::{RenderArgs, DEFAULT_OUT};
+use crate::app::{RenderArgs, DEFAULT_OUT};
 use crate::error::{Error, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -91,8 +91,8 @@ impl ViewArgs {
             )));
         }
         if let Some(path) = &self.screenshot {
-            crate::output::ImageFormat::from_path(path)?;
-            crate::output::check_outputs(&[("--screenshot", path.as_path())])?;
+            crate::app::output::ImageFormat::from_path(path)?;
+            crate::app::output::check_outputs(&[("--screenshot", path.as_path())])?;
         }
         r.check()
     }
@@ -101,15 +101,18 @@ impl ViewArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cli::{Cli, Command};
     use clap::Parser;
 
+    /// `ViewArgs` parsed as `dirocc view` parses them (flattened, as the
+    /// command flattens them; the command layer above is not imported).
     fn parse(args: &[&str]) -> std::result::Result<ViewArgs, clap::Error> {
-        let argv = ["dirocc", "view"].iter().chain(args).copied();
-        match Cli::try_parse_from(argv)?.command {
-            Some(Command::View(a)) => Ok(a),
-            other => panic!("{other:?}"),
+        #[derive(Parser)]
+        struct View {
+            #[command(flatten)]
+            args: ViewArgs,
         }
+        let argv = ["dirocc view"].iter().chain(args).copied();
+        Ok(View::try_parse_from(argv)?.args)
     }
 
     #[test]

@@ -17,14 +17,14 @@
 use super::modes::{next_method, next_sectors, next_trace_factor, next_view, trace_scale, view_name, view_valid};
 use super::say;
 use super::timing::Timings;
-use crate::cli::{load_cached_maps, store_cached_maps, Loaded};
+use crate::app::sector_cache::SectorCache;
+use crate::app::{load_cached_maps, store_cached_maps, Loaded};
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Acquired, Buffer, Swapchain};
 use crate::occlusion::Method;
 use crate::occlusion_core::CoreSettings;
 use crate::renderer::{FrameImages, PresentTarget, RenderSettings, Renderer};
-use crate::sector_cache::SectorCache;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

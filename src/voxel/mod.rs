@@ -15,7 +15,6 @@ pub mod compare;
 pub mod directional;
 pub mod reference;
 pub mod region;
-pub mod run;
 
 pub use directional::VoxelMips;
 
