@@ -131,7 +131,7 @@ impl Channel {
 /// increasing, value counts that do not match the times, quaternions that
 /// are not finite or zero.
 #[cfg(feature = "loaders")]
-pub fn read(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result<Vec<Animation>, String> {
+pub fn read(document: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Animation>, String> {
     use gltf::animation::util::ReadOutputs;
     let mut out = Vec::new();
     for (ai, anim) in document.animations().enumerate() {
@@ -139,7 +139,7 @@ pub fn read(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result
         let mut channels = Vec::new();
         for (ci, channel) in anim.channels().enumerate() {
             let what = |e: String| format!("{name}, channel {ci}: {e}");
-            let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let times: Vec<f32> = reader.read_inputs().ok_or_else(|| what("no keyframe times".into()))?.collect();
             let values = match reader.read_outputs() {
                 Some(ReadOutputs::Translations(v)) => Values::Translation(v.map(Vec3::from).collect()),
@@ -260,7 +260,8 @@ mod tests {
     }
 
     fn load(times: [f32; 3]) -> Result<Vec<Animation>, String> {
-        let (document, buffers, _) = gltf::import_slice(file(times)).map_err(|e| e.to_string())?;
+        let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(&file(times)).map_err(|e| e.to_string())?;
+        let buffers = super::super::gltf_load::read_buffers(std::path::Path::new("animation.gltf"), &document, blob)?;
         read(&document, &buffers)
     }
 

@@ -49,8 +49,8 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     let document = gltf::Document::from_json(json).map_err(parse_error)?;
 
     check_uris(path, &document)?;
-    let buffers = gltf::import_buffers(&document, path.parent(), blob)
-        .map_err(|e| SceneError::Buffers { path: path.to_path_buf(), reason: e.to_string() })?;
+    let buffers = read_buffers(path, &document, blob)
+        .map_err(|reason| SceneError::Buffers { path: path.to_path_buf(), reason })?;
 
     let gltf_scene = document
         .default_scene()
@@ -297,6 +297,89 @@ fn relative_file(path: &Path, what: &str, uri: &str) -> Result<Option<std::path:
     Ok(Some(relative))
 }
 
+/// Every buffer's bytes, as glTF §3.6 places them: the GLB's binary chunk,
+/// a base64 `data:` URI, or a file beside the asset (its URI checked by
+/// `check_uris` first). Written here rather than taken from the gltf
+/// crate's `import` feature, which also builds its image decoders (about a
+/// tenth of a cold build) for textures dirocc never reads. Each buffer is
+/// at least its declared `byteLength` and is padded to 4 bytes, as the
+/// crate did.
+pub(super) fn read_buffers(
+    path: &Path,
+    document: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, String> {
+    let folder = path.parent().unwrap_or(Path::new(""));
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let index = buffer.index();
+        let mut data = match buffer.source() {
+            gltf::buffer::Source::Bin => {
+                blob.take().ok_or_else(|| format!("buffer {index} is the GLB's binary chunk, which the file lacks"))?
+            }
+            gltf::buffer::Source::Uri(uri) => match uri.strip_prefix("data:") {
+                Some(data) => {
+                    let encoded = data.split_once(";base64,").map(|(_, e)| e).unwrap_or(data);
+                    base64_decode(encoded).map_err(|e| format!("buffer {index}: data URI: {e}"))?
+                }
+                None => {
+                    let relative = relative_file(path, &format!("buffer {index}"), uri)
+                        .map_err(|e| e.to_string())?
+                        .ok_or_else(|| format!("buffer {index}: URI {uri:?} names no file"))?;
+                    let file = folder.join(relative);
+                    std::fs::read(&file).map_err(|e| format!("buffer {index}: {}: {e}", file.display()))?
+                }
+            },
+        };
+        if data.len() < buffer.length() {
+            return Err(format!(
+                "buffer {index} holds {} bytes, fewer than its byteLength {}",
+                data.len(),
+                buffer.length()
+            ));
+        }
+        while data.len() % 4 != 0 {
+            data.push(0);
+        }
+        buffers.push(data);
+    }
+    Ok(buffers)
+}
+
+/// Standard base64 (RFC 4648 §4) with its `=` padding; anything else is
+/// refused with the first bad position.
+fn base64_decode(text: &str) -> Result<Vec<u8>, String> {
+    let value = |c: u8| -> Option<u32> {
+        match c {
+            b'A'..=b'Z' => Some((c - b'A') as u32),
+            b'a'..=b'z' => Some((c - b'a') as u32 + 26),
+            b'0'..=b'9' => Some((c - b'0') as u32 + 52),
+            b'+' => Some(62),
+            b'/' => Some(63),
+            _ => None,
+        }
+    };
+    let bytes = text.as_bytes();
+    if bytes.len() % 4 != 0 {
+        return Err(format!("base64 of {} characters, not a multiple of 4", bytes.len()));
+    }
+    let mut out = Vec::with_capacity(bytes.len() / 4 * 3);
+    for (q, quad) in bytes.chunks_exact(4).enumerate() {
+        let last = q + 1 == bytes.len() / 4;
+        let pad = quad.iter().rev().take_while(|&&c| c == b'=').count();
+        if pad > 2 || (pad > 0 && !last) {
+            return Err(format!("base64 padding at character {}", q * 4 + 4 - pad));
+        }
+        let mut n = 0u32;
+        for (k, &c) in quad[..4 - pad].iter().enumerate() {
+            let v = value(c).ok_or_else(|| format!("base64: {:?} at character {}", c as char, q * 4 + k))?;
+            n |= v << (18 - 6 * k);
+        }
+        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
+    }
+    Ok(out)
+}
+
 /// `%XX` escapes decoded, as the glTF loader decodes relative URIs before
 /// opening them (so `%2e%2e/` is checked as the `../` it opens); a `%`
 /// that starts no escape stays, as there. `None`: not UTF-8.
@@ -333,7 +416,7 @@ fn view_of(camera: &gltf::Camera, world: Mat4) -> Option<super::SceneView> {
 
 struct Builder<'a> {
     path: &'a Path,
-    buffers: &'a [gltf::buffer::Data],
+    buffers: &'a [Vec<u8>],
     scene: Scene,
     /// (glTF mesh, primitive) -> index into `scene.meshes`, so nodes that
     /// share a glTF mesh share our mesh too.
@@ -387,7 +470,7 @@ impl Builder<'_> {
         if !is_f32_vec3(&Semantic::Positions) {
             return Err(bad("POSITION is missing or not float VEC3".to_string()));
         }
-        let buffer_bytes = self.buffers.iter().map(|b| b.0.len()).sum();
+        let buffer_bytes = self.buffers.iter().map(|b| b.len()).sum();
         let checked = |what: &str, accessor: Option<gltf::Accessor>| match accessor {
             Some(a) => check_accessor(&a, buffer_bytes).map_err(|e| bad(format!("{what} accessor {}: {e}", a.index()))),
             None => Ok(()),
@@ -408,7 +491,7 @@ impl Builder<'_> {
             }
             checked("index", Some(indices))?;
         }
-        let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+        let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| &d[..]));
         // An empty accessor is read as nothing, never through the reader
         // (whose `count − 1` would wrap; see `check_accessor`).
         let is_empty = |semantic: &Semantic| primitive.get(semantic).is_none_or(|a| a.count() == 0);
@@ -466,6 +549,31 @@ fn merge_normals(file: Option<Vec<[f32; 3]>>, positions: &[[f32; 3]], indices: &
     }
     let smooth = smooth_normals(positions, indices);
     file.iter().zip(smooth).map(|(n, s)| if usable(n) { unit_or_fallback(Vec3::from(*n)) } else { s }).collect()
+}
+
+#[cfg(test)]
+mod buffer_tests {
+    use super::base64_decode;
+
+    /// RFC 4648 §10's vectors, and the malformed inputs refused by position.
+    #[test]
+    fn base64_decodes_the_rfc_vectors_and_refuses_the_rest() {
+        for (text, bytes) in [
+            ("", ""),
+            ("Zg==", "f"),
+            ("Zm8=", "fo"),
+            ("Zm9v", "foo"),
+            ("Zm9vYg==", "foob"),
+            ("Zm9vYmE=", "fooba"),
+            ("Zm9vYmFy", "foobar"),
+        ] {
+            assert_eq!(base64_decode(text).unwrap(), bytes.as_bytes(), "{text}");
+        }
+        assert_eq!(base64_decode("/+A=").unwrap(), [0xff, 0xe0]);
+        for bad in ["Zg=", "Zg", "Z===", "Zg==Zm9v", "Zm9$", "Zm 9v"] {
+            assert!(base64_decode(bad).is_err(), "{bad:?} accepted");
+        }
+    }
 }
 
 #[cfg(test)]
