@@ -29,7 +29,7 @@ fn random_grid(r: u32, one_in: u64, seed: u64) -> Vec<u8> {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
-            (s % one_in == 0) as u8
+            s.is_multiple_of(one_in) as u8
         })
         .collect()
 }

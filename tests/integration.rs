@@ -21,15 +21,17 @@ use std::path::PathBuf;
 const VOXELS: u32 = 64;
 
 fn cli_irradiance(size: [u32; 2], env: Option<PathBuf>, method: Method) -> Vec<[f32; 4]> {
-    let mut args = RenderArgs::default();
-    args.width = size[0];
-    args.height = size[1];
-    args.env = env;
-    args.voxels = VOXELS;
-    args.method = method;
-    args.output_quantity = OutputQuantity::Irradiance;
-    args.out = common::temp_path("integration-cli.exr");
-    args.gpu.validate = true;
+    let args = RenderArgs {
+        width: size[0],
+        height: size[1],
+        env,
+        voxels: VOXELS,
+        method,
+        output_quantity: OutputQuantity::Irradiance,
+        out: common::temp_path("integration-cli.exr"),
+        gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
+        ..RenderArgs::default()
+    };
     let mut r = render(&args).expect("CLI render");
     common::assert_no_validation_messages(&r.gpu);
     r.read_images().unwrap().hdr

@@ -14,17 +14,19 @@ use serde_json::Value;
 /// One small ao run (voxels and cones, no sector prefilter) with a profile
 /// and a trace: 1 warmup frame, then 3 measured.
 fn profiled_run() -> (Value, Value) {
-    let mut args = RenderArgs::default();
-    args.width = 160;
-    args.height = 90;
-    args.voxels = 64;
-    args.method = dirocc::occlusion::Method::Ao;
-    args.frames = 3;
-    args.warmup = 1;
-    args.gpu.validate = true;
-    args.out = common::temp_path("profiled.png");
-    args.profile = Some(common::temp_path("profiled.json"));
-    args.trace = Some(common::temp_path("profiled.trace.json"));
+    let args = RenderArgs {
+        width: 160,
+        height: 90,
+        voxels: 64,
+        method: dirocc::occlusion::Method::Ao,
+        frames: 3,
+        warmup: 1,
+        gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
+        out: common::temp_path("profiled.png"),
+        profile: Some(common::temp_path("profiled.json")),
+        trace: Some(common::temp_path("profiled.trace.json")),
+        ..RenderArgs::default()
+    };
     render(&args).unwrap();
     let read = |p: &std::path::Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
     (read(args.profile.as_ref().unwrap()), read(args.trace.as_ref().unwrap()))

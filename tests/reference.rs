@@ -28,7 +28,7 @@ fn floor_point(x: f64, z: f64) -> Surface {
 
 fn estimate(rays: &SceneRays, env: &EnvMap, s: &Surface, spp: u32, seed: u64) -> dirocc::reference::Estimate {
     let sampler = EnvSampler::new(env);
-    let reference = Reference { rays: &rays, env: &sampler };
+    let reference = Reference { rays, env: &sampler };
     reference.irradiance(s, spp, &mut Pcg32::new(seed, 0)).0
 }
 

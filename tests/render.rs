@@ -13,14 +13,15 @@ use dirocc::shaders::Shaders;
 use glam::Vec3;
 
 fn small_args(out: &str) -> RenderArgs {
-    let mut args = RenderArgs::default();
-    args.width = 160;
-    args.height = 90;
-    args.out = common::temp_path(out);
-    args.gpu.validate = true;
     // The plumbing tests run without occlusion; tests/occlusion.rs covers it.
-    args.method = dirocc::occlusion::Method::None;
-    args
+    RenderArgs {
+        width: 160,
+        height: 90,
+        out: common::temp_path(out),
+        gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
+        method: dirocc::occlusion::Method::None,
+        ..RenderArgs::default()
+    }
 }
 
 #[test]

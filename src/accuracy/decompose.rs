@@ -55,6 +55,9 @@ pub struct DecomposeOptions {
     pub cone_rays: u32,
 }
 
+/// One stage's values at a pixel oracle: (estimate, reference) per channel.
+type StageOf<'a> = &'a dyn Fn(&PixelOracle) -> (Vec<f64>, Vec<f64>);
+
 pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) -> Result<Decomposition> {
     if args.method != Method::Multi {
         return Err(Error::Invalid(format!("the decomposition is of method multi, not {}", args.method.name())));
@@ -114,7 +117,7 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
     let truth = ImageEstimate::from_estimates(gb.size[0], &truths, ray_count, seconds);
 
     let light_e = |n: DVec3| -> Vec<DVec3> { lights.iter().map(|l| l.irradiance(n)).collect() };
-    let stage_image = |v: &dyn Fn(&PixelOracle) -> (Vec<f64>, Vec<f64>)| -> Vec<[f32; 4]> {
+    let stage_image = |v: StageOf| -> Vec<[f32; 4]> {
         let mut covered = 0;
         pixels
             .iter()

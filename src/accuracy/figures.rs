@@ -45,7 +45,7 @@ fn heat(e: f64) -> [u8; 3] {
 /// Mean FLIP error over the reference's covered pixels of two row-major
 /// images `width` wide, both shown through the same display mapping.
 pub fn flip_mean(test: &[[f32; 4]], truth: &[[f32; 4]], width: u32) -> f64 {
-    if width == 0 || truth.len() % width as usize != 0 || test.len() != truth.len() {
+    if width == 0 || !truth.len().is_multiple_of(width as usize) || test.len() != truth.len() {
         return f64::NAN;
     }
     let height = (truth.len() / width as usize) as u32;

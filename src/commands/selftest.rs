@@ -30,7 +30,7 @@ pub fn run(args: &SelftestArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let cases: Vec<_> = all()
         .into_iter()
-        .filter(|c| args.only.as_ref().map_or(true, |o| format!("{}: {}", c.area, c.name).contains(o.as_str())))
+        .filter(|c| args.only.as_ref().is_none_or(|o| format!("{}: {}", c.area, c.name).contains(o.as_str())))
         .collect();
     if cases.is_empty() {
         return Err(Error::Invalid(format!("--only {:?}: no hard case matches", args.only.as_deref().unwrap_or(""))));

@@ -124,7 +124,8 @@ pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
         labels: vec![0; env.texels.len()],
         fills: vec![],
     };
-    if !(energy > 0.0) {
+    // NaN counts as no energy.
+    if energy.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return none("the environment has no energy".into(), 0.0);
     }
     if max_lights == 0 {

@@ -108,7 +108,7 @@ fn check_size(name: &str, width: usize, height: usize) -> Result<(), EnvError> {
     if width == 0 || height == 0 {
         return Err(EnvError::ZeroSize { name: name.to_string(), width, height });
     }
-    if width.checked_mul(height).map_or(true, |n| n > MAX_TEXELS) {
+    if width.checked_mul(height).is_none_or(|n| n > MAX_TEXELS) {
         return Err(EnvError::TooLarge { name: name.to_string(), width, height, limit: MAX_TEXELS });
     }
     Ok(())

@@ -26,6 +26,9 @@ use std::collections::HashMap;
 use std::rc::Rc;
 
 /// What a case runs on.
+/// What a case runs: its checks, or the error that stopped it.
+pub type CaseFn = Box<dyn Fn(&Ctx) -> Result<Vec<Check>>>;
+
 pub struct Ctx {
     pub gpu: Gpu,
     pub shaders: Shaders,
@@ -53,7 +56,7 @@ impl Ctx {
 pub struct Case {
     pub area: &'static str,
     pub name: String,
-    pub run: Box<dyn Fn(&Ctx) -> Result<Vec<Check>>>,
+    pub run: CaseFn,
 }
 
 impl Case {

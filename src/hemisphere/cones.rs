@@ -159,7 +159,7 @@ impl SectorLayout {
     /// cells, equal counts are equal solid angles.
     pub fn new(cones: &ConeSet, sectors: usize) -> Result<SectorLayout, String> {
         let k = cones.len();
-        if sectors == 0 || k % sectors != 0 {
+        if sectors == 0 || !k.is_multiple_of(sectors) {
             return Err(format!(
                 "--sectors {sectors} does not fit --cones {k}: the sector count must divide the cone count"
             ));

@@ -290,6 +290,8 @@ fn leaves_occupied(occupied: [DVec3; 2], x: DVec3, dir: DVec3, t: f64, tan_half:
     })
 }
 
+// The f64 twin takes what cone_trace.glsl's function takes, one for one.
+#[allow(clippy::too_many_arguments)]
 fn trace_cone(
     voxels: &VoxelPyramid,
     params: &TraceParams,
@@ -363,6 +365,8 @@ fn trace_cone(
 
 /// Cone-traced visibility at a surface point (world position, unit normal),
 /// and toward each light (unit direction, half-angle).
+// As the shader's entry point reads them: one argument per input.
+#[allow(clippy::too_many_arguments)]
 pub fn trace_pixel(
     voxels: &VoxelPyramid,
     grid: &VoxelGrid,
@@ -460,14 +464,14 @@ mod tests {
                 .collect();
             let got = chebyshev_distance(r, &occupied, cap);
             let cell = |i: usize| [i % r, i / r % r, i / (r * r)].map(|v| v as i64);
-            for i in 0..r * r * r {
+            for (i, &g) in got.iter().enumerate() {
                 let p = cell(i);
                 let nearest = (0..r * r * r)
                     .filter(|&j| occupied[j])
                     .map(|j| (0..3).map(|k| (cell(j)[k] - p[k]).abs()).max().unwrap())
                     .min()
                     .map_or(cap, |d| d.min(cap as i64) as u8);
-                assert_eq!(got[i], nearest, "cell {p:?}, fill {fill}, cap {cap}");
+                assert_eq!(g, nearest, "cell {p:?}, fill {fill}, cap {cap}");
             }
         }
     }

@@ -360,7 +360,7 @@ fn base64_decode(text: &str) -> Result<Vec<u8>, String> {
         }
     };
     let bytes = text.as_bytes();
-    if bytes.len() % 4 != 0 {
+    if !bytes.len().is_multiple_of(4) {
         return Err(format!("base64 of {} characters, not a multiple of 4", bytes.len()));
     }
     let mut out = Vec::with_capacity(bytes.len() / 4 * 3);
@@ -515,7 +515,7 @@ impl Builder<'_> {
                 .collect(),
             None => (0..positions.len() as u32).collect(),
         };
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(bad(format!("{} indices do not form whole triangles", indices.len())));
         }
         if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {

@@ -41,7 +41,8 @@ pub fn voxelize(scene: &Scene, grid: &VoxelGrid) -> Voxels {
     for (t, _) in scene.world_triangles() {
         triangles += 1;
         let v = t.map(|p| grid.to_voxel(p.as_dvec3()));
-        if !(relative_area(&v) > DEGENERATE_REL_AREA) {
+        // A NaN area (a non-finite vertex) counts as degenerate.
+        if relative_area(&v).partial_cmp(&DEGENERATE_REL_AREA) != Some(std::cmp::Ordering::Greater) {
             skipped += 1;
             continue;
         }

@@ -108,7 +108,7 @@ fn mutate_attribute(rng: &mut Rng, bytes: &mut [u8], a: &Attribute) {
     let v = *rng.pick(&INTERESTING_I32);
     match (a.kind.as_slice(), a.len) {
         (b"box2i", 16) => put_i32(bytes, a.value_at + 4 * rng.below(4), v),
-        (b"compression" | b"lineOrder", 1) => bytes[a.value_at] = rng.below(12) as u8 | 0xf0 * rng.below(2) as u8,
+        (b"compression" | b"lineOrder", 1) => bytes[a.value_at] = rng.below(12) as u8 | (0xf0 * rng.below(2) as u8),
         (b"tiledesc", 9) if rng.chance(3) => bytes[a.value_at + 8] = rng.next() as u8,
         (b"tiledesc", 9) => put_i32(bytes, a.value_at + 4 * rng.below(2), v),
         // A channel: name, NUL, pixel type, pLinear + 3 reserved, x and y

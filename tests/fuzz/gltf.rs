@@ -325,13 +325,13 @@ pub fn edit_json(rng: &mut Rng, json: &mut Value, op: usize) {
     };
     match op {
         0 | 1 => {
-            if let Some(p) = resolve(json, *rng.pick(TARGETS), rng) {
+            if let Some(p) = resolve(json, pick_target(rng), rng) {
                 let v = interesting_number(rng);
                 set(json, &p, v);
             }
         }
         2 => {
-            if let Some(p) = resolve(json, *rng.pick(TARGETS), rng) {
+            if let Some(p) = resolve(json, pick_target(rng), rng) {
                 let v = other_type(rng);
                 set(json, &p, v);
             }
@@ -339,7 +339,7 @@ pub fn edit_json(rng: &mut Rng, json: &mut Value, op: usize) {
         3 => {
             // Deleting a field the loader needs (a bufferView, a count) or
             // any other key.
-            let at = if rng.chance(2) { resolve(json, *rng.pick(TARGETS), rng) } else { Some(any(json, rng)) };
+            let at = if rng.chance(2) { resolve(json, pick_target(rng), rng) } else { Some(any(json, rng)) };
             if let Some(at) = at {
                 delete(json, &at);
             }
@@ -408,4 +408,9 @@ pub fn case(rng: &mut Rng, container: Container) -> Files {
         }
     }
     files
+}
+
+/// One of `TARGETS` (a copied `&str`, not a reference to one).
+fn pick_target(rng: &mut Rng) -> &'static str {
+    rng.pick::<&str>(TARGETS)
 }

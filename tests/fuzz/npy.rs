@@ -78,8 +78,8 @@ fn edit_header(rng: &mut Rng, bytes: &mut Vec<u8>) {
             Some((head, _)) => format!("{head}'shape': {}, }}\n", shape(rng)),
             None => header,
         },
-        2 => header.replace("'<f4'", *rng.pick(&["'<f8'", "'>f4'", "'|u1'", "'<f4", "''", "'<f4' '<f4'"])),
-        3 => header.replace("False", *rng.pick(&["True", "1", "", "None"])),
+        2 => header.replace("'<f4'", rng.pick::<&str>(&["'<f8'", "'>f4'", "'|u1'", "'<f4", "''", "'<f4' '<f4'"])),
+        3 => header.replace("False", rng.pick::<&str>(&["True", "1", "", "None"])),
         _ => header.replacen(*rng.pick(&["'descr'", "'shape'", "'fortran_order'", "{", "}", ":"]), "", 1),
     };
     let mut out = bytes[..start].to_vec();
