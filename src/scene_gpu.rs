@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
-use crate::graph::{BufferId, FrameGraph, ImportState};
+use crate::graph::{BufferId, FrameGraph, ImportState, ResourceKey};
 use crate::scene::Aabb;
 use crate::scene::Scene;
 
@@ -30,7 +30,12 @@ impl GpuInstance {
 }
 
 fn upload_instances(gpu: &Gpu, instances: &[GpuInstance]) -> Result<Buffer> {
-    upload_buffer(gpu, "instances", bytemuck::cast_slice(instances), vk::BufferUsageFlags::STORAGE_BUFFER)
+    upload_buffer(
+        gpu,
+        ResourceKey::Instances.name(),
+        bytemuck::cast_slice(instances),
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+    )
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -112,7 +117,7 @@ impl SceneGpu {
         SceneResources {
             vertices: g.import_buffer("vertices", &self.vertices, host.clone()),
             indices: g.import_buffer("indices", &self.indices, host),
-            instances: g.import_buffer("instances", &self.instances, instances_state),
+            instances: g.import_buffer(ResourceKey::Instances.name(), &self.instances, instances_state),
         }
     }
 

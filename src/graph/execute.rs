@@ -137,17 +137,19 @@ pub struct ExecutedFrame {
     pub clock: FrameClock,
 }
 
-/// States of imported resources carried from frame to frame, by name.
+/// States of imported resources carried from frame to frame, by name (a
+/// [`ResourceKey`](super::ResourceKey)'s, or a resource's own for those
+/// named after their buffer).
 #[derive(Default, Clone, Debug)]
 pub struct ResourceStates(pub HashMap<String, Vec<SubState>>);
 
 impl ResourceStates {
-    /// The state an earlier frame left `name` in, else undefined.
-    pub fn import(&self, name: &str) -> super::ImportState {
-        self.import_or(name, super::ImportState::Undefined)
+    /// The state an earlier frame left `key` in, else undefined.
+    pub fn import(&self, key: super::ResourceKey) -> super::ImportState {
+        self.import_or(key.name(), super::ImportState::Undefined)
     }
-    /// The state an earlier frame left `name` in, else `untouched` (Ready
-    /// for a resource uploaded at creation).
+    /// The state an earlier frame left the resource `name` in, else
+    /// `untouched` (Ready for a resource uploaded at creation).
     pub fn import_or(&self, name: &str, untouched: super::ImportState) -> super::ImportState {
         match self.0.get(name) {
             Some(s) => super::ImportState::Tracked(s.clone()),
@@ -157,6 +159,17 @@ impl ResourceStates {
     /// Drops what is known of a resource (its buffer or image was replaced).
     pub fn forget(&mut self, name: &str) {
         self.0.remove(name);
+    }
+    /// Records that `key` is in `state` outside any frame (uploaded).
+    pub fn set(&mut self, key: super::ResourceKey, state: Vec<SubState>) {
+        self.0.insert(key.name().into(), state);
+    }
+    /// Takes what `other` knows of `key` in place of what this knows.
+    pub fn take_over(&mut self, other: &ResourceStates, key: super::ResourceKey) {
+        self.forget(key.name());
+        if let Some(s) = other.0.get(key.name()) {
+            self.0.insert(key.name().into(), s.clone());
+        }
     }
     /// Takes over the states a submitted frame left its imports in.
     pub fn commit(&mut self, other: ResourceStates) {

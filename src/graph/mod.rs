@@ -7,7 +7,7 @@
 //! binding (the shader numbers its bindings in that order), so the
 //! declaration is the binding list and the graph binds it:
 //! ```ignore
-//! g.pass("resolve", Queue::Compute)
+//! g.pass(PassKey::Resolve, Queue::Compute)
 //!     .pipeline(&self.pipeline)
 //!     .sample(depth, SamplerKind::Nearest)             // binding 0
 //!     .sample(irradiance, SamplerKind::LatLong)        // binding 1
@@ -22,12 +22,14 @@ mod compile;
 mod desc;
 mod dot;
 mod execute;
+mod keys;
 
 pub use access::{Access, Stage};
 pub use compile::{compile, Barrier, Compiled, CompiledPass, Culled, GraphError};
 pub use desc::{BindDecl, GraphDesc, PassDecl, Queue, ResourceDecl, ResourceId, ResourceKind, StepDecl, SubState, Use};
 pub use dot::to_dot;
 pub use execute::{ExecutedFrame, ExecutedPass, FrameResources, PassContext, ResourceStates, TransientPool};
+pub use keys::{PassKey, ResourceKey};
 
 use crate::error::{Error, Result};
 use crate::gpu::{Buffer, Image, Pipeline, SamplerKind};
@@ -156,6 +158,12 @@ impl<'a> FrameGraph<'a> {
         BufferId(self.add(name, ResourceKind::Buffer { size: buffer.size }, true, initial, Bound::Buffer(buffer)))
     }
 
+    /// Imports `image` as the carried resource `key`, in the state an
+    /// earlier frame left it in (`states`), else undefined.
+    pub fn carry_image(&mut self, key: ResourceKey, image: &'a Image, states: &ResourceStates) -> ImageId {
+        self.import_image(key.name(), image, states.import(key))
+    }
+
     /// An image that lives for this frame only; allocated (and reused across
     /// frames of the same slot) by the graph, with usage derived from its uses.
     pub fn transient_image(&mut self, name: &str, format: vk::Format, extent: [u32; 3], mip_levels: u32) -> ImageId {
@@ -182,31 +190,31 @@ impl<'a> FrameGraph<'a> {
     pub fn release(&mut self, id: impl Into<ResourceId>, access: Access) {
         let id = id.into();
         let name = format!("release {}", self.desc.resources[id.0].name);
-        self.pass(&name, Queue::Compute).read(id, access).side_effect();
+        self.pass_named(name, Queue::Compute).read(id, access).side_effect();
     }
 
     /// Hands images back to a host engine, each in its layout, after
     /// everything the frame did with them (barriers to all later commands):
     /// one pass with no commands, so a host's per-pass report has one line.
     pub fn hand_back(&mut self, images: &[(ImageId, vk::ImageLayout)]) {
-        let mut pass = self.pass("hand_back", Queue::Compute).side_effect();
+        let mut pass = self.pass(PassKey::HandBack, Queue::Compute).side_effect();
         for &(id, layout) in images {
             pass = pass.write(id, Access::Handover(layout));
         }
     }
 
     /// Records that the scene analysis left a pass out, and why.
-    pub fn skip(&mut self, name: &str, reason: impl Into<String>) {
-        self.skipped.push(Culled { name: name.into(), reason: reason.into() });
+    pub fn skip(&mut self, pass: PassKey, reason: impl Into<String>) {
+        self.skipped.push(Culled { name: pass.name().into(), reason: reason.into() });
     }
 
-    pub fn pass(&mut self, name: &str, queue: Queue) -> PassBuilder<'_, 'a> {
-        self.desc.passes.push(PassDecl {
-            name: name.into(),
-            queue,
-            steps: vec![StepDecl::default()],
-            side_effect: false,
-        });
+    pub fn pass(&mut self, pass: PassKey, queue: Queue) -> PassBuilder<'_, 'a> {
+        self.pass_named(pass.name().into(), queue)
+    }
+
+    /// A pass whose name is made from a resource's (`release`).
+    fn pass_named(&mut self, name: String, queue: Queue) -> PassBuilder<'_, 'a> {
+        self.desc.passes.push(PassDecl { name, queue, steps: vec![StepDecl::default()], side_effect: false });
         self.records.push(vec![None]);
         self.pipelines.push(vec![None]);
         let pass = self.desc.passes.len() - 1;

@@ -4,10 +4,12 @@
 //! what is known of both, so the new core's first frame does not voxelize.
 
 use super::{OcclusionCore, Product};
+use crate::graph::ResourceKey;
 
 /// The resources a frame graph tracks across frames for the voxels and
 /// the scene's instance table.
-const CARRIED: [&str; 4] = ["voxels", "voxel_directional", "voxels_static", "instances"];
+const CARRIED: [ResourceKey; 4] =
+    [ResourceKey::Voxels, ResourceKey::VoxelDirectional, ResourceKey::VoxelsStatic, ResourceKey::Instances];
 
 impl OcclusionCore {
     /// Takes `old`'s scene and voxels if both cores have voxels on the same
@@ -31,11 +33,8 @@ impl OcclusionCore {
         std::mem::swap(&mut self.scene, &mut old.scene);
         std::mem::swap(&mut self.voxel_dirty, &mut old.voxel_dirty);
         std::mem::swap(&mut self.moved_once, &mut old.moved_once);
-        for name in CARRIED {
-            self.states.forget(name);
-            if let Some(s) = old.states.0.get(name) {
-                self.states.0.insert(name.to_string(), s.clone());
-            }
+        for key in CARRIED {
+            self.states.take_over(&old.states, key);
         }
         self.made.adopt_voxels(&old.made);
         true

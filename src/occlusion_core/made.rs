@@ -5,6 +5,8 @@
 //! only once that pass really ran (it may still be culled) and the frame
 //! was submitted.
 
+use crate::graph::PassKey;
+
 /// What a cached product depends on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Product {
@@ -30,14 +32,14 @@ impl Product {
     /// The passes whose run makes the product (level 0 is finished by its
     /// draws, or by a clear where nothing is left to draw, or by the layered
     /// strategy's copy of its static voxels).
-    pub(crate) fn made_by(self) -> &'static [&'static str] {
+    pub(crate) fn made_by(self) -> &'static [PassKey] {
         match self {
-            Product::IrradianceMap => &["env_irradiance"],
-            Product::SectorMaps => &["env_sectors"],
-            Product::Voxels => &["voxelize", "voxel_clear", "voxel_compose"],
-            Product::VoxelMips => &["voxel_mips"],
-            Product::StaticVoxels => &["voxelize_static", "voxel_clear_static"],
-            Product::EmptySpace => &["empty_distance"],
+            Product::IrradianceMap => &[PassKey::EnvIrradiance],
+            Product::SectorMaps => &[PassKey::EnvSectors],
+            Product::Voxels => &[PassKey::Voxelize, PassKey::VoxelClear, PassKey::VoxelCompose],
+            Product::VoxelMips => &[PassKey::VoxelMips],
+            Product::StaticVoxels => &[PassKey::VoxelizeStatic, PassKey::VoxelClearStatic],
+            Product::EmptySpace => &[PassKey::EmptyDistance],
         }
     }
 
@@ -104,7 +106,7 @@ impl Made {
     /// Marks every product whose pass ran in the submitted frame `index`.
     pub(crate) fn ran(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
         for p in Product::ALL {
-            if passes.iter().any(|pass| p.made_by().contains(&pass.name.as_str())) {
+            if passes.iter().any(|pass| p.made_by().iter().any(|k| k.name() == pass.name)) {
                 self.made_in(p, index);
             }
         }

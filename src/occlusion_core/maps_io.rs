@@ -9,7 +9,7 @@ use super::OcclusionCore;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Buffer, MemoryLocation};
-use crate::graph::{Access, FrameGraph, Stage, SubState};
+use crate::graph::{Access, FrameGraph, ResourceKey, Stage, SubState};
 use crate::shader_source::Fnv1a;
 
 /// Digest of a map's size and texels: the part of the key that identifies
@@ -22,8 +22,8 @@ pub(crate) fn env_digest(env: &EnvMap) -> u64 {
     h.0
 }
 
-/// The graph's name of the maps image.
-const MAPS: &str = "sector_maps";
+/// The graph's key of the maps image.
+const MAPS: ResourceKey = ResourceKey::SectorMaps;
 
 impl OcclusionCore {
     /// A key that changes whenever the sector maps would: the environment's
@@ -84,7 +84,7 @@ impl OcclusionCore {
             return Err(Error::Invalid(format!("{source}: texel {bad} is {:?}", texels[bad])));
         }
         upload_image(&self.gpu, &m.image, bytemuck::cast_slice(texels))?;
-        self.states.0.insert(MAPS.into(), vec![SubState::READY]);
+        self.states.set(MAPS, vec![SubState::READY]);
         m.loaded_from = Some(source.to_string());
         self.made.made_in(Product::SectorMaps, self.frame_index);
         Ok(())
@@ -103,14 +103,14 @@ impl OcclusionCore {
         let usage = vk::BufferUsageFlags::TRANSFER_DST;
         let buffer = Buffer::new(&self.gpu, "sector maps readback", bytes, usage, MemoryLocation::GpuToCpu)?;
         let mut g = FrameGraph::new();
-        let maps = g.import_image(MAPS, &m.image, self.states.import(MAPS));
+        let maps = g.carry_image(MAPS, &m.image, &self.states);
         let copy = crate::passes::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         let none = crate::graph::ResourceStates::default();
         crate::passes::readback::add(&mut g, &none, vec![copy]);
         g.release(maps, Access::Sampled(Stage::Compute));
         g.run_once(&self.gpu)?;
         // Back where the resolve reads it; the copy wrote nothing.
-        self.states.0.insert(MAPS.into(), vec![SubState::READY]);
+        self.states.set(MAPS, vec![SubState::READY]);
         Ok(Some(bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec()))
     }
 }

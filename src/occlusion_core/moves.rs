@@ -21,7 +21,7 @@
 
 use super::{OcclusionCore, Product, Voxels};
 use crate::error::{Error, Result};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceKey};
 use crate::passes::voxelize::{Clear, VoxelizeJob, VoxelizePass};
 use crate::scene_gpu::SceneResources;
 use crate::voxel::region::{disjoint, VoxelBox};
@@ -64,9 +64,6 @@ pub(crate) enum Dirty {
 /// Boxes kept before they are merged (a host may move instances many times
 /// between frames).
 const MAX_DIRTY_BOXES: usize = 64;
-
-/// The pass that uploads what moved.
-const INSTANCES_UPDATE: &str = "instances_update";
 
 impl OcclusionCore {
     /// Places every instance of the geometry the core was made with (a
@@ -134,7 +131,7 @@ impl OcclusionCore {
     /// that moved since the last submitted frame (`instances_update`).
     pub(crate) fn import_scene<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
         // Uploaded with contents when made; tracked once a frame used it.
-        let state = match self.states.import("instances") {
+        let state = match self.states.import(ResourceKey::Instances) {
             ImportState::Undefined => ImportState::Ready,
             tracked => tracked,
         };
@@ -142,10 +139,12 @@ impl OcclusionCore {
         if let Some(range) = self.scene.pending.clone() {
             let (offset, bytes) = self.scene.table_bytes(range);
             let instances = ids.instances;
-            g.pass(INSTANCES_UPDATE, Queue::Transfer).write(instances, Access::TransferWrite).record(move |cx| {
-                cx.rec.update_buffer(cx.buffer(instances), offset, bytes);
-                Ok(())
-            });
+            g.pass(PassKey::InstancesUpdate, Queue::Transfer).write(instances, Access::TransferWrite).record(
+                move |cx| {
+                    cx.rec.update_buffer(cx.buffer(instances), offset, bytes);
+                    Ok(())
+                },
+            );
         }
         ids
     }
@@ -172,21 +171,25 @@ impl OcclusionCore {
         match (self.settings.revoxelize, &v.static_layer, changed) {
             (Revoxelize::Region, _, Some(boxes)) => {
                 let jobs = self.clipped_draws(draws, &boxes, &grid);
-                let job =
-                    VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::Boxes(boxes.clone()), draws: jobs };
+                let job = VoxelizeJob {
+                    names: (PassKey::VoxelClear, PassKey::Voxelize),
+                    clear: Clear::Boxes(boxes.clone()),
+                    draws: jobs,
+                };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
                 Some(boxes)
             }
             (Revoxelize::Layered, Some(layer), boxes) => {
-                let layer_id = g.import_image("voxels_static", layer, self.states.import("voxels_static"));
+                let layer_id = g.carry_image(ResourceKey::VoxelsStatic, layer, &self.states);
                 match self.made.fresh(Product::StaticVoxels) {
-                    Some(frame) => {
-                        g.skip("voxelize_static", format!("no instance moved for the first time since frame {frame}"))
-                    }
+                    Some(frame) => g.skip(
+                        PassKey::VoxelizeStatic,
+                        format!("no instance moved for the first time since frame {frame}"),
+                    ),
                     None => {
                         let fixed = draws.clone().filter(|d| !moved(d)).map(|d| (d, all)).collect();
                         let job = VoxelizeJob {
-                            names: ("voxel_clear_static", "voxelize_static"),
+                            names: (PassKey::VoxelClearStatic, PassKey::VoxelizeStatic),
                             clear: Clear::All,
                             draws: fixed,
                         };
@@ -197,7 +200,7 @@ impl OcclusionCore {
                 // (static ∪ moving there); else the whole grid.
                 let region = boxes.clone().unwrap_or_else(|| vec![all]);
                 let copied: Vec<([u32; 3], [u32; 3])> = region.iter().map(|b| (b.min, b.extent())).collect();
-                g.pass("voxel_compose", Queue::Transfer)
+                g.pass(PassKey::VoxelCompose, Queue::Transfer)
                     .read(layer_id, Access::TransferRead)
                     .write_mips(image, Access::TransferWrite, 0..1)
                     .record(move |cx| {
@@ -205,7 +208,8 @@ impl OcclusionCore {
                         Ok(())
                     });
                 let moving = self.clipped_draws(draws.filter(moved), &region, &grid);
-                let job = VoxelizeJob { names: ("voxel_clear", "voxelize"), clear: Clear::None, draws: moving };
+                let job =
+                    VoxelizeJob { names: (PassKey::VoxelClear, PassKey::Voxelize), clear: Clear::None, draws: moving };
                 v.voxelize.add(g, &self.scene, scene, grid, image, job);
                 boxes
             }
@@ -240,7 +244,7 @@ impl OcclusionCore {
 
     /// After a submitted frame: what it uploaded and made is no longer pending.
     pub(crate) fn scene_submitted(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
-        if passes.iter().any(|p| p.name == INSTANCES_UPDATE) {
+        if passes.iter().any(|p| p.name == PassKey::InstancesUpdate.name()) {
             self.scene.pending = None;
         }
         if self.made.fresh(Product::Voxels) == Some(index) {

@@ -5,7 +5,7 @@
 use super::{DebugView, OcclusionCore, Product};
 use crate::camera::View;
 use crate::error::{Error, Result};
-use crate::graph::{FrameGraph, ImageId, ImportState};
+use crate::graph::{FrameGraph, ImageId, ImportState, PassKey, ResourceKey};
 use crate::occlusion::{visibility_tiles, Method, TraceParams};
 use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
@@ -88,9 +88,9 @@ impl OcclusionCore {
         self.check_request(r)?;
         let states = &self.states;
         let env = g.import_image("env", &self.env.image, ImportState::Ready);
-        let irradiance = g.import_image("irradiance_map", &self.irradiance, states.import("irradiance_map"));
+        let irradiance = g.carry_image(ResourceKey::IrradianceMap, &self.irradiance, states);
         match self.made.fresh(Product::IrradianceMap) {
-            Some(frame) => g.skip("env_irradiance", format!("environment unchanged since frame {frame}")),
+            Some(frame) => g.skip(PassKey::EnvIrradiance, format!("environment unchanged since frame {frame}")),
             None => self.env_irradiance.add(g, &self.env.tables, states, irradiance),
         }
         let (maps, map_tiles) = self.add_sector_maps(g, irradiance);
@@ -98,13 +98,13 @@ impl OcclusionCore {
         let mut voxel_pyramid = None;
         match &self.voxels {
             Some(v) => {
-                let image = g.import_image("voxels", &v.image, states.import("voxels"));
+                let image = g.carry_image(ResourceKey::Voxels, &v.image, states);
                 for k in 0..v.image.desc.mip_levels {
                     captured.push((CaptureItem::VoxelLevel(k), image, k));
                 }
                 let pyramid = match (&v.directional, self.voxel_depth(&r.trace)) {
                     (Some(d), Some(depth)) => {
-                        let directional = g.import_image("voxel_directional", d, states.import("voxel_directional"));
+                        let directional = g.carry_image(ResourceKey::VoxelDirectional, d, states);
                         for k in 1..v.grid.mip_levels() {
                             captured.push((CaptureItem::DirectionalLevel(k), directional, k - 1));
                         }
@@ -119,7 +119,7 @@ impl OcclusionCore {
                             0 => format!("scene static since frame {frame}"),
                             _ => format!("nothing moved since frame {frame}"),
                         };
-                        g.skip("voxelize", why);
+                        g.skip(PassKey::Voxelize, why);
                         None
                     }
                     None => {
@@ -129,14 +129,14 @@ impl OcclusionCore {
                 };
                 match (voxelized, self.made.fresh(Product::VoxelMips)) {
                     (Some(_), Some(frame)) => {
-                        g.skip("voxel_mips", format!("scene and voxel opacity unchanged since frame {frame}"))
+                        g.skip(PassKey::VoxelMips, format!("scene and voxel opacity unchanged since frame {frame}"))
                     }
                     // Only above the boxes that changed, when nothing else did.
                     _ => v.mips.add(g, v.grid, pyramid, changed.as_deref().filter(|_| self.made.mips_follow_voxels())),
                 }
                 voxel_pyramid = Some((v, pyramid));
             }
-            None => g.skip("voxelize", "no pass reads voxels (method none and no voxel view)"),
+            None => g.skip(PassKey::Voxelize, "no pass reads voxels (method none and no voxel view)"),
         }
         let tracing = voxel_pyramid.and_then(|(v, pyramid)| v.tracing.as_ref().map(|t| (v, t, pyramid)));
         let visibility = match tracing {
@@ -171,7 +171,7 @@ impl OcclusionCore {
                 full
             }
             None => {
-                g.skip("cone_trace", "method none: nothing is occluded");
+                g.skip(PassKey::ConeTrace, "method none: nothing is occluded");
                 g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready)
             }
         };
@@ -219,17 +219,17 @@ impl OcclusionCore {
         let method = self.settings.method;
         let states = &self.states;
         if method == Method::Multi && self.lights.is_empty() {
-            g.skip("light_extract", self.light_reason.clone());
+            g.skip(PassKey::LightExtract, self.light_reason.clone());
         }
         let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else {
             let reason = match method {
                 Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
                 other => format!("method {}: the classic map only", Method::name(other)),
             };
-            g.skip("env_sectors", reason);
+            g.skip(PassKey::EnvSectors, reason);
             return (irradiance, 1);
         };
-        let maps = g.import_image("sector_maps", &m.image, states.import("sector_maps"));
+        let maps = g.carry_image(ResourceKey::SectorMaps, &m.image, states);
         match self.made.fresh(Product::SectorMaps) {
             Some(frame) => {
                 let (why, cut) = match &m.loaded_from {
@@ -242,9 +242,9 @@ impl OcclusionCore {
                     ),
                 };
                 if m.residual.is_some() {
-                    g.skip("light_extract", cut);
+                    g.skip(PassKey::LightExtract, cut);
                 }
-                g.skip("env_sectors", why);
+                g.skip(PassKey::EnvSectors, why);
             }
             None => {
                 // Both run in the frame that (re)makes the maps.

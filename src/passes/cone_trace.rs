@@ -9,7 +9,7 @@ use super::tables::{ConeTable, LightTable, TraceInputs};
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceStates, Stage};
 use crate::occlusion::{visibility_tiles, TraceParams, VoxelFilter};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -110,8 +110,8 @@ impl ConeTracePass {
                 self.distance.add(g, &job.grid, job.pyramid, empty_distance);
             }
             EmptySpace::Keep(why) => {
-                g.skip("occupied_box", why.clone());
-                g.skip("empty_distance", why.clone());
+                g.skip(PassKey::OccupiedBox, why.clone());
+                g.skip(PassKey::EmptyDistance, why.clone());
             }
         }
         let TraceInputs { position, normal, size, .. } = job.inputs;
@@ -144,7 +144,7 @@ impl ConeTracePass {
             VoxelFilter::Hardware => &self.hardware,
             VoxelFilter::Exact => &self.exact,
         };
-        g.pass("cone_trace", Queue::Compute)
+        g.pass(PassKey::ConeTrace, Queue::Compute)
             .pipeline(pipeline)
             .sample(position, SamplerKind::Nearest)
             .sample(normal, SamplerKind::Nearest)

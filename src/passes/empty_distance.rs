@@ -13,7 +13,7 @@
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 use crate::shared::DISTANCE_LEVEL;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -77,7 +77,7 @@ impl EmptyDistancePass {
         // line's two other coordinates.
         let cells = [r, r, 1];
         let mut pass = g
-            .pass("empty_distance", Queue::Compute)
+            .pass(PassKey::EmptyDistance, Queue::Compute)
             .scope("x")
             .pipeline(&self.first)
             .sample(level, SamplerKind::Nearest)

@@ -9,7 +9,7 @@
 use super::env_tables::EnvTables;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceKey, ResourceStates, Stage};
 use crate::shaders::Shaders;
 
 /// Irradiance map size. E(n) is a cosine convolution, smooth except at the
@@ -45,7 +45,7 @@ impl EnvIrradiancePass {
         let [blocks, angles, weighted, _, _] = env.import(g, states);
         let push = env.push(MAP_SIZE, 0, [0, 0, 0]);
         let read = Access::StorageRead(Stage::Compute);
-        g.pass("env_irradiance", Queue::Compute)
+        g.pass(PassKey::EnvIrradiance, Queue::Compute)
             .pipeline(&self.map_pipeline)
             .read(blocks, read)
             .read(angles, read)
@@ -59,7 +59,7 @@ impl EnvIrradiancePass {
     pub fn render_map(&self, gpu: &Gpu, env: &EnvTables) -> Result<Image> {
         let image = Self::create_map(gpu)?;
         let mut g = FrameGraph::new();
-        let map = g.import_image("irradiance_map", &image, ImportState::Undefined);
+        let map = g.import_image(ResourceKey::IrradianceMap.name(), &image, ImportState::Undefined);
         self.add(&mut g, env, &ResourceStates::default(), map);
         g.release(map, Access::Sampled(Stage::Compute));
         g.run_once(gpu)?;

@@ -8,7 +8,7 @@ use super::env_tables::EnvTables;
 use super::tables::ConeTable;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Bind, Buffer, Gpu, Image, ImageDesc, MemoryLocation, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceStates, Stage};
 use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
@@ -97,7 +97,7 @@ impl EnvSectorsPass {
         // One workgroup per texel integrates all its sectors (sectors.glsl).
         let lanes = self.map_pipeline.local_size[0];
         let read = Access::StorageRead(Stage::Compute);
-        g.pass("env_sectors", Queue::Compute)
+        g.pass(PassKey::EnvSectors, Queue::Compute)
             .pipeline(&self.map_pipeline)
             .read(angles, read)
             .read(high, read)

@@ -8,7 +8,7 @@
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{vk, ColorTarget, Gpu, GraphicsDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 
@@ -55,7 +55,7 @@ impl GBufferPass {
             cull: vk::CullModeFlags::NONE,
             conservative: None,
         };
-        let pipeline = Pipeline::graphics(gpu, "gbuffer", &desc)?;
+        let pipeline = Pipeline::graphics(gpu, PassKey::Gbuffer.name(), &desc)?;
         Ok(GBufferPass { pipeline })
     }
 
@@ -77,7 +77,7 @@ impl GBufferPass {
         let SceneResources { vertices, indices, instances } = ids;
         let view_proj = view.view_proj;
         let eye = view.eye.extend(1.0).to_array();
-        g.pass("gbuffer", Queue::Graphics)
+        g.pass(PassKey::Gbuffer, Queue::Graphics)
             .pipeline(&self.pipeline)
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)

@@ -6,7 +6,7 @@ use super::gbuffer::GBuffer;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, Queue, Stage};
+use crate::graph::{Access, FrameGraph, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
 /// xyz world position, w = 1 on geometry.
@@ -42,7 +42,7 @@ impl GBufferDownsamplePass {
     /// The trace inputs at `factor` (1: the G-buffer itself, no pass).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, gb: GBuffer, full: [u32; 2], factor: u32) -> TraceInputs {
         if factor == 1 {
-            g.skip("gbuffer_downsample", "trace-scale 1: the cone tracer reads the G-buffer itself");
+            g.skip(PassKey::GbufferDownsample, "trace-scale 1: the cone tracer reads the G-buffer itself");
             return TraceInputs { position: gb.position, normal: gb.normal, size: full, factor };
         }
         let size = trace_size(full, factor);
@@ -50,7 +50,7 @@ impl GBufferDownsamplePass {
         let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
         let push = [size[0], size[1], full[0], full[1], factor, 0, 0, 0];
         let write = Access::StorageWrite(Stage::Compute);
-        g.pass("gbuffer_downsample", Queue::Compute)
+        g.pass(PassKey::GbufferDownsample, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(gb.depth, SamplerKind::Nearest)
             .sample(gb.normal, SamplerKind::Nearest)

@@ -16,7 +16,7 @@ use crate::env::lights::Extraction;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_buffer, vk, Buffer, Gpu, Pipeline};
-use crate::graph::{Access, FrameGraph, ImportState, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImportState, PassKey, Queue, ResourceStates, Stage};
 use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
@@ -88,7 +88,7 @@ impl LightExtractPass {
         let count = b[0] * b[1] + b[2] * b[3] + h;
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
-        g.pass("light_extract", Queue::Compute)
+        g.pass(PassKey::LightExtract, Queue::Compute)
             .pipeline(&self.pipeline)
             .read(src_blocks, read)
             .read(angles, read)

@@ -9,7 +9,7 @@
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 use crate::voxel::VoxelMips;
 
@@ -47,7 +47,7 @@ impl OccupiedBoxPass {
         assert_eq!(pyramid.kind(), self.kind, "occupied_box was made for the other pyramid");
         let level = pyramid.upper_levels();
         let lanes = self.pipeline.local_size[0];
-        g.pass("occupied_box", Queue::Compute)
+        g.pass(PassKey::OccupiedBox, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(level, SamplerKind::Nearest)
             .write(image, Access::StorageWrite(Stage::Compute))

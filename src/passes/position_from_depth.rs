@@ -6,7 +6,7 @@ use super::gbuffer::POSITION_FORMAT;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
 #[repr(C)]
@@ -29,7 +29,7 @@ impl PositionFromDepthPass {
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, depth: ImageId, view: View, size: [u32; 2]) -> ImageId {
         let position = g.transient_image("position", POSITION_FORMAT, [size[0], size[1], 1], 1);
         let push = Push { inv_view_proj: view.view_proj.inverse().to_cols_array(), size: [size[0], size[1], 0, 0] };
-        g.pass("position_from_depth", Queue::Compute)
+        g.pass(PassKey::PositionFromDepth, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(depth, SamplerKind::Nearest)
             .write(position, Access::StorageWrite(Stage::Compute))

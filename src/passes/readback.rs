@@ -3,7 +3,7 @@
 
 use crate::error::Result;
 use crate::gpu::{vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{Access, BufferId, FrameGraph, ImageId, Queue, ResourceStates};
+use crate::graph::{Access, BufferId, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceStates};
 
 /// A host buffer sized for `bytes`, reused while large enough.
 pub fn ensure(gpu: &Gpu, slot: &mut Option<Buffer>, name: &str, bytes: u64) -> Result<()> {
@@ -27,12 +27,12 @@ pub fn add<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, copies: Vec<Copy
     let targets: Vec<(ImageId, u32, BufferId)> = copies
         .iter()
         .map(|c| {
-            let b = g.import_buffer(&c.name, c.buffer, states.import(&c.name));
+            let b = g.import_buffer(&c.name, c.buffer, states.import_or(&c.name, ImportState::Undefined));
             g.readback(b);
             (c.image, c.mip, b)
         })
         .collect();
-    let mut pass = g.pass("readback", Queue::Transfer);
+    let mut pass = g.pass(PassKey::Readback, Queue::Transfer);
     for &(img, mip, buf) in &targets {
         pass = pass.read_mips(img, Access::TransferRead, mip..mip + 1).write(buf, Access::TransferWrite);
     }

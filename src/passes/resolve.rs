@@ -8,7 +8,7 @@ use super::tables::LightTable;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, Stage};
 use crate::occlusion::Method;
 use crate::shaders::Shaders;
 
@@ -106,7 +106,7 @@ impl ResolvePass {
         };
         let ResolveJob { gb, maps, env, visibility, .. } = job;
         let light_table = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);
-        g.pass("resolve", Queue::Compute)
+        g.pass(PassKey::Resolve, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(gb.depth, SamplerKind::Nearest)
             .sample(gb.normal, SamplerKind::Nearest)

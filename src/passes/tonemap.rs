@@ -2,7 +2,7 @@
 
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
 pub const DISPLAY_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
@@ -26,7 +26,7 @@ impl TonemapPass {
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, hdr: ImageId, size: [u32; 2], exposure: f32) -> ImageId {
         let display = g.transient_image("display", DISPLAY_FORMAT, [size[0], size[1], 1], 1);
         let push = Push { params: [exposure, 0.0, 0.0, 0.0], size: [size[0], size[1], 0, 0] };
-        g.pass("tonemap", Queue::Compute)
+        g.pass(PassKey::Tonemap, Queue::Compute)
             .pipeline(&self.pipeline)
             .read(hdr, Access::StorageRead(Stage::Compute))
             .write(display, Access::StorageWrite(Stage::Compute))

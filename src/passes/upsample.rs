@@ -8,7 +8,7 @@ use super::gbuffer::GBuffer;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
 /// Depth similarity scale: a trace sample whose position lies this fraction
@@ -46,7 +46,7 @@ impl UpsamplePass {
         full: [u32; 2],
     ) -> ImageId {
         if trace.factor == 1 {
-            g.skip("upsample", "trace-scale 1: visibility is traced at full resolution");
+            g.skip(PassKey::Upsample, "trace-scale 1: visibility is traced at full resolution");
             return vis;
         }
         let out = g.transient_image("visibility", VISIBILITY_FORMAT, [full[0], full[1] * tiles, 1], 1);
@@ -55,7 +55,7 @@ impl UpsamplePass {
             size: [trace.size[0], trace.size[1], full[0], full[1]],
             set: [tiles, trace.factor, 0, 0],
         };
-        g.pass("upsample", Queue::Compute)
+        g.pass(PassKey::Upsample, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(gb.position, SamplerKind::Nearest)
             .sample(gb.normal, SamplerKind::Nearest)

@@ -6,7 +6,7 @@
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::passes::resolve::HDR_FORMAT;
 use crate::passes::voxel_mips::Pyramid;
 use crate::shaders::Shaders;
@@ -56,7 +56,7 @@ impl VoxelDebugPass {
             grid: [grid.origin[0], grid.origin[1], grid.origin[2], grid.voxel_size],
             size: [size[0], size[1], mip, r0],
         };
-        g.pass("voxel_debug", Queue::Compute)
+        g.pass(PassKey::VoxelDebug, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(image, SamplerKind::Nearest)
             .write(hdr, Access::StorageWrite(Stage::Compute))

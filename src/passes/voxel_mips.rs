@@ -8,7 +8,7 @@
 
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, ResourceKey, Stage};
 use crate::passes::voxelize::BoxPush;
 use crate::shaders::Shaders;
 use crate::voxel::region::{disjoint, VoxelBox};
@@ -103,7 +103,7 @@ impl VoxelMipsPass {
             | vk::ImageUsageFlags::TRANSFER_DST;
         let desc =
             ImageDesc { format: DIRECTIONAL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels() - 1, usage };
-        Image::new(gpu, "voxel_directional", desc)
+        Image::new(gpu, ResourceKey::VoxelDirectional.name(), desc)
     }
 
     /// Adds the pass filling levels 1.. of `pyramid` from its level 0: all
@@ -112,7 +112,7 @@ impl VoxelMipsPass {
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, pyramid: Pyramid, changed: Option<&[VoxelBox]>) {
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
-        let mut pass = g.pass("voxel_mips", Queue::Compute);
+        let mut pass = g.pass(PassKey::VoxelMips, Queue::Compute);
         let mut first_step = true;
         for k in 0..grid.mip_levels() - 1 {
             let level = k + 1;

@@ -11,7 +11,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, ResourceKey, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 use crate::voxel::region::VoxelBox;
@@ -104,19 +104,19 @@ impl VoxelizePass {
             // the fragment shader's exact edge tests remove the surplus.
             conservative: (kind == VoxelizerChoice::Hardware).then(|| info.max_extra_overestimation.min(0.0625)),
         };
-        let pipeline = Pipeline::graphics(gpu, "voxelize", &desc)?;
+        let pipeline = Pipeline::graphics(gpu, PassKey::Voxelize.name(), &desc)?;
         let clear_box = Pipeline::compute(gpu, &shaders.get("voxel_clear_box.comp")?)?;
         Ok(VoxelizePass { pipeline, clear_box, kind })
     }
 
     /// The voxel image with `mip_levels` levels (`VoxelMipsPass::voxel_image_levels`).
     pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
-        VoxelizePass::create_named(gpu, "voxels", grid, mip_levels)
+        VoxelizePass::create_named(gpu, ResourceKey::Voxels.name(), grid, mip_levels)
     }
 
     /// The layered strategy's voxels of the instances that never moved.
     pub fn create_static_layer(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
-        VoxelizePass::create_named(gpu, "voxels_static", grid, 1)
+        VoxelizePass::create_named(gpu, ResourceKey::VoxelsStatic.name(), grid, 1)
     }
 
     fn create_named(gpu: &Gpu, name: &str, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
@@ -207,7 +207,7 @@ impl VoxelizePass {
 #[derive(Clone, Debug)]
 pub struct VoxelizeJob {
     /// The names of its clear and draw passes.
-    pub names: (&'static str, &'static str),
+    pub names: (PassKey, PassKey),
     pub clear: Clear,
     /// (index into the scene's draws, the voxels it may write).
     pub draws: Vec<(usize, VoxelBox)>,
@@ -218,7 +218,7 @@ impl VoxelizeJob {
     pub fn full(scene: &SceneGpu, grid: &VoxelGrid) -> VoxelizeJob {
         let all = VoxelBox::all(grid);
         VoxelizeJob {
-            names: ("voxel_clear", "voxelize"),
+            names: (PassKey::VoxelClear, PassKey::Voxelize),
             clear: Clear::All,
             draws: (0..scene.draws.len()).map(|d| (d, all)).collect(),
         }

@@ -7,7 +7,7 @@
 use super::Renderer;
 use crate::error::Result;
 use crate::gpu::{vk, Buffer, Image};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceKey};
 
 /// An externally owned image the frame ends in, and the semaphores around it.
 pub struct PresentTarget<'a> {
@@ -37,7 +37,7 @@ pub(super) fn add<'a>(
     target: &PresentTarget<'a>,
 ) {
     let swap = g.import_image("swapchain image", target.image, ImportState::External(vk::ImageLayout::UNDEFINED));
-    g.pass("present_blit", Queue::Transfer)
+    g.pass(PassKey::PresentBlit, Queue::Transfer)
         .read(display, Access::TransferRead)
         .write(swap, Access::TransferWrite)
         .record(move |cx| {
@@ -46,10 +46,10 @@ pub(super) fn add<'a>(
             Ok(())
         });
     if let Some(buffer) = target.readback {
-        let name = "present readback";
-        let b = g.import_buffer(name, buffer, states.import(name));
+        let key = ResourceKey::PresentReadback;
+        let b = g.import_buffer(key.name(), buffer, states.import(key));
         g.readback(b);
-        g.pass("present_readback", Queue::Transfer)
+        g.pass(PassKey::PresentReadback, Queue::Transfer)
             .read(swap, Access::TransferRead)
             .write(b, Access::TransferWrite)
             .record(move |cx| {

@@ -5,7 +5,7 @@
 use super::{VoxelGrid, VoxelMips};
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Buffer, Gpu, MemoryLocation};
-use crate::graph::{FrameGraph, ImageId, ImportState, ResourceStates};
+use crate::graph::{FrameGraph, ImageId, ImportState, ResourceKey, ResourceStates};
 use crate::passes::readback;
 use crate::passes::voxel_mips::{Pyramid, VoxelMipsPass};
 use crate::passes::voxelize::{VoxelizeJob, VoxelizePass, VoxelizerChoice};
@@ -41,10 +41,10 @@ pub fn voxelize_on_gpu(
     let voxelize = VoxelizePass::new(gpu, shaders, choice, 24, 0)?;
     let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Isotropic)?;
     let image = VoxelizePass::create_volume(gpu, &grid, grid.mip_levels())?;
-    let buffers = level_buffers(gpu, "voxels", &grid, 0, 1)?;
+    let buffers = level_buffers(gpu, ResourceKey::Voxels.name(), &grid, 0, 1)?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
-    let voxels = g.import_image("voxels", &image, ImportState::Undefined);
+    let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Undefined);
     let ids = scene_gpu.import(&mut g, crate::graph::ImportState::Ready);
     voxelize.add(&mut g, &scene_gpu, ids, grid, voxels, VoxelizeJob::full(&scene_gpu, &grid));
     mips.add(&mut g, grid, Pyramid::Isotropic(voxels), None);
@@ -104,8 +104,8 @@ pub fn directional_on_gpu(
     let buffers = level_buffers(gpu, "directional", &grid, 1, 8)?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
-    let voxels = g.import_image("voxels", &image, ImportState::Ready);
-    let dir = g.import_image("voxel_directional", &directional, ImportState::Undefined);
+    let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Ready);
+    let dir = g.import_image(ResourceKey::VoxelDirectional.name(), &directional, ImportState::Undefined);
     mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, directional: dir, depth }, None);
     read_levels(&mut g, &states, dir, &buffers);
     let done = g.run_once(gpu)?;
