@@ -179,7 +179,10 @@ fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::pa
     std::fs::create_dir_all(&dir).unwrap();
     for entry in std::fs::read_dir(&src).unwrap() {
         let path = entry.unwrap().path();
-        std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+        // The sources only (not `spirv/`, the committed SPIR-V).
+        if path.is_file() {
+            std::fs::copy(&path, dir.join(path.file_name().unwrap())).unwrap();
+        }
     }
     let tonemap = dir.join("tonemap.comp");
     let text = std::fs::read_to_string(&tonemap).unwrap();
