@@ -1,4 +1,5 @@
-//! A small SPIR-V reflector: the descriptor bindings, push-constant size,
+//! A small SPIR-V reflector: the descriptor bindings, push-constant size
+//! and member layout,
 //! compute workgroup size and workgroup (shared) memory a module declares,
 //! read from its words, so that a
 //! pipeline whose shader does not match the Rust side's layout is refused
@@ -24,6 +25,7 @@ const MAX_TYPE_DEPTH: u32 = 64;
 /// Opcodes read (SPIR-V specification, §3.52 "Instructions").
 mod op {
     pub const NAME: u32 = 5;
+    pub const MEMBER_NAME: u32 = 6;
     pub const ENTRY_POINT: u32 = 15;
     pub const EXECUTION_MODE: u32 = 16;
     pub const TYPE_VOID: u32 = 19;
@@ -120,6 +122,17 @@ pub struct ReflectedBinding {
     pub count: u32,
 }
 
+/// One member of the push-constant block, as the shader lays it out.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PushMember {
+    /// OpMemberName, "" if stripped (optimized SPIR-V).
+    pub name: String,
+    /// The member's Offset decoration.
+    pub offset: u32,
+    /// Bytes of the member's type (with its array and matrix strides).
+    pub size: u32,
+}
+
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Reflection {
     /// Sorted by (set, binding); one entry per (set, binding).
@@ -128,6 +141,8 @@ pub struct Reflection {
     /// decoration + size of the member type), None if the shader has no push
     /// constants.
     pub push_constant_size: Option<u32>,
+    /// The push-constant block's members, by offset (empty without one).
+    pub push_members: Vec<PushMember>,
     /// LocalSize execution mode of a compute shader (OpExecutionMode
     /// LocalSize, or LocalSizeId with OpConstant operands; a constant
     /// decorated BuiltIn WorkgroupSize takes precedence, as the SPIR-V
@@ -165,10 +180,39 @@ pub fn merge(stages: &[Reflection]) -> Result<Reflection, String> {
     Ok(Reflection {
         bindings: bindings.into_values().map(|(b, _)| b).collect(),
         push_constant_size: stages.iter().filter_map(|s| s.push_constant_size).max(),
+        push_members: merge_push_members(stages)?,
         local_size: None,
         workgroup_bytes: stages.iter().map(|s| s.workgroup_bytes).max().unwrap_or(0),
         execution_model: first.execution_model,
     })
+}
+
+/// The push-constant block of a pipeline's stages: every stage's members
+/// (each stage may declare only those it reads), named where any stage kept
+/// a member's name; two stages that lay out a member at the same offset
+/// with different sizes are an Err.
+fn merge_push_members(stages: &[Reflection]) -> Result<Vec<PushMember>, String> {
+    let mut members: Vec<PushMember> = Vec::new();
+    for stage in stages {
+        for m in &stage.push_members {
+            match members.iter_mut().find(|w| w.offset == m.offset) {
+                None => members.push(m.clone()),
+                Some(w) if w.size != m.size => {
+                    return Err(format!(
+                    "push constants: the {} stage has a {}-byte member at offset {}, an earlier stage a {}-byte one",
+                    model_name(stage.execution_model),
+                    m.size,
+                    m.offset,
+                    w.size
+                ))
+                }
+                Some(w) if w.name.is_empty() => w.name = m.name.clone(),
+                Some(_) => {}
+            }
+        }
+    }
+    members.sort_by_key(|m| m.offset);
+    Ok(members)
 }
 
 /// A readable name for an ExecutionModel number, for error messages.
@@ -336,6 +380,8 @@ fn literal_string(words: &[u32]) -> String {
 #[derive(Default)]
 struct Module {
     names: HashMap<u32, String>,
+    /// OpMemberName: (struct type, member) → name.
+    member_names: HashMap<(u32, u32), String>,
     types: HashMap<u32, Type>,
     /// Scalar constants (OpConstant and OpSpecConstant defaults), up to 64 bits.
     constants: HashMap<u32, u64>,
@@ -390,6 +436,9 @@ impl Module {
         match i.opcode {
             op::NAME => {
                 self.names.insert(i.word(0)?, literal_string(i.rest(1)));
+            }
+            op::MEMBER_NAME => {
+                self.member_names.insert((i.word(0)?, i.word(1)?), literal_string(i.rest(2)));
             }
             op::ENTRY_POINT => self.entry_points.push((i.word(0)?, i.word(1)?)),
             op::EXECUTION_MODE | op::EXECUTION_MODE_ID => {
@@ -484,6 +533,7 @@ impl Module {
         let &(execution_model, entry) = self.entry_points.first().ok_or("SPIR-V: the module has no OpEntryPoint")?;
         let mut bindings = BTreeMap::new();
         let mut push_constant_size: Option<u32> = None;
+        let mut push_members = Vec::new();
         let mut workgroup_bytes = 0u32;
         for v in &self.variables {
             match v.storage {
@@ -497,7 +547,12 @@ impl Module {
                     let size = self
                         .size_of(pointee, MatrixLayout::default(), 0)
                         .map_err(|e| format!("push constants {}: {e}", self.describe(v.id)))?;
-                    push_constant_size = Some(push_constant_size.map_or(size, |s| s.max(size)));
+                    if push_constant_size.is_some() {
+                        return Err(format!("push constants {}: a second push-constant block", self.describe(v.id)));
+                    }
+                    push_constant_size = Some(size);
+                    push_members =
+                        self.members_of(pointee).map_err(|e| format!("push constants {}: {e}", self.describe(v.id)))?;
                 }
                 storage::WORKGROUP => {
                     let size = self
@@ -512,6 +567,7 @@ impl Module {
         Ok(Reflection {
             bindings: bindings.into_values().map(|(b, _)| b).collect(),
             push_constant_size,
+            push_members,
             local_size: self.local_size(entry)?,
             workgroup_bytes,
             execution_model,
@@ -685,6 +741,27 @@ impl Module {
         }
     }
 
+    /// The members of the explicitly laid-out struct `id`, by offset.
+    fn members_of(&self, id: u32) -> Result<Vec<PushMember>, String> {
+        let Type::Struct { members } = self.ty(id)? else {
+            return Err(format!("type %{id} is not a struct"));
+        };
+        let mut out = Vec::with_capacity(members.len());
+        for (index, &member) in members.iter().enumerate() {
+            let index = u32::try_from(index).map_err(|_| format!("struct %{id}: too many members"))?;
+            let d = self.members.get(&(id, index)).copied().unwrap_or_default();
+            let offset = d
+                .offset
+                .ok_or_else(|| format!("struct %{id} `{}`: member {index} has no Offset decoration", self.name(id)))?;
+            let layout = MatrixLayout { stride: d.matrix_stride, row_major: d.row_major };
+            let size = self.size_of(member, layout, 1)?;
+            let name = self.member_names.get(&(id, index)).cloned().unwrap_or_default();
+            out.push(PushMember { name, offset, size });
+        }
+        out.sort_by_key(|m| m.offset);
+        Ok(out)
+    }
+
     /// The workgroup size of entry point `entry`, if it declares one.
     fn local_size(&self, entry: u32) -> Result<Option<[u32; 3]>, String> {
         // A WorkgroupSize built-in constant overrides the execution mode.
@@ -802,12 +879,17 @@ mod tests {
             reflect(&compile_for(source, kind, env, spirv, OptimizationLevel::Performance)).expect("reflect");
         let mut stripped = named.clone();
         stripped.bindings.iter_mut().for_each(|b| b.name.clear());
+        stripped.push_members.iter_mut().for_each(|m| m.name.clear());
         assert_eq!(optimized, stripped, "optimized vs unoptimized");
         named
     }
 
     fn reflect_glsl(source: &str, kind: ShaderKind) -> Reflection {
         reflect_glsl_for(source, kind, EnvVersion::Vulkan1_3, SpirvVersion::V1_6)
+    }
+
+    fn member(name: &str, offset: u32, size: u32) -> PushMember {
+        PushMember { name: name.into(), offset, size }
     }
 
     fn binding(set: u32, binding: u32, kind: DescriptorKind, name: &str, dim: Option<ImageDim>) -> ReflectedBinding {
@@ -850,6 +932,7 @@ mod tests {
             ]
         );
         assert_eq!(r.push_constant_size, Some(96));
+        assert_eq!(r.push_members, vec![member("m", 0, 64), member("a", 64, 16), member("b", 80, 16)]);
         assert_eq!(r.local_size, Some([8, 4, 1]));
         assert_eq!(r.execution_model, 5);
     }
@@ -893,6 +976,8 @@ mod tests {
             ]
         );
         assert_eq!(r.push_constant_size, Some(100));
+        let members = [("v", 0, 12), ("f", 12, 4), ("arr", 16, 24), ("m3", 48, 48), ("tail", 96, 4)];
+        assert_eq!(r.push_members, members.map(|(n, o, s)| member(n, o, s)).to_vec());
         assert_eq!(r.local_size, None);
         assert_eq!(r.execution_model, 4);
     }
@@ -908,6 +993,7 @@ mod tests {
         "#;
         let r = reflect_glsl(source, ShaderKind::Fragment);
         assert_eq!(r.push_constant_size, None);
+        assert!(r.push_members.is_empty());
         assert_eq!(r.local_size, None);
         assert_eq!(r.execution_model, 4);
         assert_eq!(r.bindings, vec![binding(0, 0, DescriptorKind::CombinedImageSampler, "tex", Some(ImageDim::D2))]);
@@ -994,6 +1080,7 @@ mod tests {
                     binding(0, 1, DescriptorKind::CombinedImageSampler, "albedo", Some(ImageDim::D2)),
                 ],
                 push_constant_size: Some(80),
+                push_members: vec![member("model", 0, 64), member("tint", 64, 16)],
                 local_size: None,
                 workgroup_bytes: 0,
                 execution_model: 0,
