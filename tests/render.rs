@@ -192,10 +192,11 @@ fn shader_dir_with_tonemap(name: &str, edit: impl Fn(&str) -> String) -> std::pa
     dir
 }
 
-/// A shader that compiles but does not match what its pass binds is refused
-/// before anything is recorded: exit 1 with the shader, the binding and both
-/// sides' types named, never a crash (it used to be SIGSEGV in about a third
-/// of runs, since the set layout was built from the Rust side).
+/// A shader that compiles but does not match what its pass binds (or
+/// pushes) is refused before anything is recorded: exit 1 with the shader,
+/// the binding (or block) and both sides' types (or layouts) named, never a
+/// crash (it used to be SIGSEGV in about a third of runs, since the set
+/// layout was built from the Rust side).
 #[test]
 fn mismatched_shader_is_refused_with_both_sides_named() {
     let _l = common::lock();
@@ -216,8 +217,12 @@ fn mismatched_shader_is_refused_with_both_sides_named() {
         t.replace("void main() {", "layout(set = 0, binding = 2) uniform Extra { vec4 x; } extra;\nvoid main() {")
             .replace("* pc.params.x;", "* pc.params.x * extra.x.x;")
     });
+    // The same 32 bytes, a member of another size: the size check let it through.
+    let push_retyped =
+        shader_dir_with_tonemap("shaders-push-retyped", |t| t.replace("vec4 params; // x", "vec2 params; // x"));
     let cases = [
         (renumbered, vec!["tonemap.comp", "numbered 0..2", "found 1, 7"]),
+        (push_retyped, vec!["tonemap.comp", "tonemap::Push", "member 0 ends at byte 8", "@0..8", "params @0..16"]),
         (retyped, vec!["tonemap.comp", "binding 0", "combined image sampler in the shader", "as a storage image"]),
         (extra, vec!["tonemap.comp", "binding 2", "uniform buffer", "bound by nothing"]),
     ];

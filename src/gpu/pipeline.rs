@@ -4,7 +4,8 @@
 //! against it and a mismatch is an error naming both sides, never UB.
 
 use super::context::Gpu;
-use super::reflect::{self, DescriptorKind, ReflectedBinding, Reflection};
+use super::push::{check_push_layout, PushBlock};
+use super::reflect::{self, DescriptorKind, PushMember, ReflectedBinding, Reflection};
 use super::resources::{Buffer, Image, SamplerKind};
 use crate::error::{Error, Result, VkContext};
 use ash::vk;
@@ -82,6 +83,8 @@ pub struct Pipeline {
     pub bindings: Vec<ReflectedBinding>,
     /// Bytes of the shader's push-constant block (0: none).
     pub push_size: u32,
+    /// The block's members as the shader lays them out.
+    pub push_members: Vec<PushMember>,
     /// Compute shaders' workgroup size ([1, 1, 1] for graphics).
     pub local_size: [u32; 3],
     pub name: String,
@@ -202,6 +205,7 @@ struct Interface {
     shaders: String,
     bindings: Vec<ReflectedBinding>,
     push_size: u32,
+    push_members: Vec<PushMember>,
     local_size: Option<[u32; 3]>,
 }
 
@@ -214,7 +218,7 @@ impl Interface {
         check_limit(&info.name, &shaders, "push constants", push_size, info.max_push_constants_size)?;
         let shared = info.max_compute_shared_memory_size;
         check_limit(&info.name, &shaders, "workgroup (shared) memory", r.workgroup_bytes, shared)?;
-        Ok(Interface { shaders, bindings, push_size, local_size: r.local_size })
+        Ok(Interface { shaders, bindings, push_size, push_members: r.push_members, local_size: r.local_size })
     }
 }
 
@@ -358,6 +362,7 @@ impl Pipeline {
             bind_point,
             bindings: iface.bindings,
             push_size: iface.push_size,
+            push_members: iface.push_members,
             // Raster pipelines have none; dispatches need a compute pipeline.
             local_size: iface.local_size.unwrap_or([1, 1, 1]),
             name: name.into(),
@@ -403,6 +408,14 @@ mod tests {
 }
 
 impl Pipeline {
+    /// Refuses a push-constant block `P` whose size or member offsets are
+    /// not the shader's (names too, where the SPIR-V kept them); the error
+    /// names the shader, `P` and both layouts.
+    pub fn check_push<P: PushBlock>(&self) -> std::result::Result<(), String> {
+        let size = std::mem::size_of::<P>() as u32;
+        check_push_layout(&self.shaders, P::type_name(), P::FIELDS, size, &self.push_members, self.push_size)
+    }
+
     /// Refuses a bind list that does not match the shader's bindings, naming
     /// the shader, the binding and both sides' types.
     pub fn check_binds(&self, binds: &[Bind]) -> Result<()> {

@@ -118,10 +118,25 @@ impl<'r> Recorder<'r> {
         }
     }
 
-    pub fn push(&mut self, pipeline: &Pipeline, bytes: &[u8]) {
-        // SAFETY: the layout declares a push range of `pipeline.push_size` bytes for ALL stages.
-        debug_assert_eq!(bytes.len() as u32, pipeline.push_size);
+    /// Pushes `bytes` to `pipeline`'s push range, which they must fill
+    /// exactly (an error otherwise, in every build: a shorter push leaves
+    /// constants undefined, a longer one is invalid usage).
+    pub fn push(&mut self, pipeline: &Pipeline, bytes: &[u8]) -> Result<()> {
+        if bytes.len() as u32 != pipeline.push_size {
+            return Err(crate::error::Error::Shader(format!(
+                "{}: its push-constant block is {} bytes, the pass pushes {}",
+                pipeline.shaders,
+                pipeline.push_size,
+                bytes.len()
+            )));
+        }
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        // SAFETY: the layout declares a push range of `pipeline.push_size`
+        // bytes for ALL stages, which `bytes` fills exactly (checked).
         unsafe { self.gpu.device.cmd_push_constants(self.cmd, pipeline.layout, vk::ShaderStageFlags::ALL, 0, bytes) };
+        Ok(())
     }
 
     pub fn draw_indexed(&mut self, index_count: u32, first_index: u32, vertex_offset: i32) {

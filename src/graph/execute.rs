@@ -5,7 +5,7 @@ use super::compile::{Barrier, Culled};
 use super::desc::{ResourceKind, StepDecl, SubState};
 use super::{Bound, BufferId, FrameGraph, ImageId};
 use crate::error::{Error, Result};
-use crate::gpu::monotonic_ns;
+use crate::gpu::{monotonic_ns, PushBlock};
 use crate::gpu::{
     vk, Bind, Buffer, DescriptorArena, DescriptorKind, FrameSlot, Gpu, Image, ImageDesc, Pipeline, Recorder,
     TimestampPool,
@@ -184,6 +184,7 @@ pub struct PassContext<'r> {
     images: &'r [Option<&'r Image>],
     buffers: &'r [Option<&'r Buffer>],
     pipeline: Option<&'r Pipeline>,
+    push_type: Option<super::PushType>,
     binds: Vec<Bind<'r>>,
 }
 
@@ -201,17 +202,36 @@ impl<'r> PassContext<'r> {
         self.pipeline.ok_or_else(|| Error::Invalid("the step binds without declaring a pipeline".into()))
     }
 
-    /// Binds the step's pipeline with its declared descriptors and `push`.
-    pub fn bind(&mut self, push: &[u8]) -> Result<()> {
+    /// The step's pipeline, if `P` is the push-constant block the step
+    /// declared (`PassBuilder::push_constants`, checked against the shader).
+    fn pipeline_for<P: PushBlock>(&self) -> Result<&'r Pipeline> {
         let pipeline = self.pipeline()?;
-        self.rec.bind(pipeline, &self.binds, push)
+        match self.push_type {
+            Some(t) if t.id == std::any::TypeId::of::<P>() => Ok(pipeline),
+            Some(t) => Err(Error::Shader(format!(
+                "{}: the step pushes {} but declared {}",
+                pipeline.shaders,
+                P::type_name(),
+                t.name
+            ))),
+            None => Err(Error::Shader(format!(
+                "{}: the step pushes {} without declaring it (PassBuilder::push_constants)",
+                pipeline.shaders,
+                P::type_name()
+            ))),
+        }
+    }
+
+    /// Binds the step's pipeline with its declared descriptors and `push`.
+    pub fn bind<P: PushBlock>(&mut self, push: &P) -> Result<()> {
+        let pipeline = self.pipeline_for::<P>()?;
+        self.rec.bind(pipeline, &self.binds, bytemuck::bytes_of(push))
     }
 
     /// Pushes constants to the bound pipeline (between draws).
-    pub fn push(&mut self, push: &[u8]) -> Result<()> {
-        let pipeline = self.pipeline()?;
-        self.rec.push(pipeline, push);
-        Ok(())
+    pub fn push<P: PushBlock>(&mut self, push: &P) -> Result<()> {
+        let pipeline = self.pipeline_for::<P>()?;
+        self.rec.push(pipeline, bytemuck::bytes_of(push))
     }
 
     /// Dispatches enough of the pipeline's workgroups to cover `size` threads.
@@ -326,6 +346,7 @@ impl FrameGraph<'_> {
                         images: &images,
                         buffers: &buffers,
                         pipeline: self.pipelines[cp.index][s],
+                        push_type: self.push_types[cp.index][s],
                         binds: step_binds(step, &self.desc.resources, &images, &buffers),
                     };
                     f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;

@@ -32,7 +32,7 @@ pub use execute::{ExecutedFrame, ExecutedPass, FrameResources, PassContext, Reso
 pub use keys::{PassKey, ResourceKey};
 
 use crate::error::{Error, Result};
-use crate::gpu::{Buffer, Image, Pipeline, SamplerKind};
+use crate::gpu::{Buffer, Image, Pipeline, PushBlock, SamplerKind};
 use ash::vk;
 use std::ops::Range;
 
@@ -72,6 +72,19 @@ pub enum ImportState {
     External(vk::ImageLayout),
 }
 
+/// A declared push-constant block type.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PushType {
+    pub id: std::any::TypeId,
+    pub name: &'static str,
+}
+
+impl PushType {
+    pub fn of<P: PushBlock>() -> PushType {
+        PushType { id: std::any::TypeId::of::<P>(), name: P::type_name() }
+    }
+}
+
 pub(crate) enum Bound<'a> {
     Image(&'a Image),
     Buffer(&'a Buffer),
@@ -85,6 +98,9 @@ pub struct FrameGraph<'a> {
     pub(crate) records: Vec<Vec<Option<RecordFn<'a>>>>,
     /// The pipeline each step binds its declared descriptors to.
     pub(crate) pipelines: Vec<Vec<Option<&'a Pipeline>>>,
+    /// The push-constant block each step declared (checked against its
+    /// pipeline's shader then; what it pushes is checked against this).
+    pub(crate) push_types: Vec<Vec<Option<PushType>>>,
     /// Passes the scene analysis left out before the graph was built.
     pub skipped: Vec<Culled>,
     errors: Vec<GraphError>,
@@ -217,6 +233,7 @@ impl<'a> FrameGraph<'a> {
         self.desc.passes.push(PassDecl { name, queue, steps: vec![StepDecl::default()], side_effect: false });
         self.records.push(vec![None]);
         self.pipelines.push(vec![None]);
+        self.push_types.push(vec![None]);
         let pass = self.desc.passes.len() - 1;
         PassBuilder { graph: self, pass }
     }
@@ -302,12 +319,30 @@ impl<'a> PassBuilder<'_, 'a> {
         b
     }
 
+    /// Declares the push-constant block the current step pushes (declare
+    /// the pipeline first): its size and member offsets must be what the
+    /// shader's SPIR-V declares, else the graph refuses to compile, naming
+    /// the shader, `P` and both layouts. The step's recording may push only `P`.
+    pub fn push_constants<P: PushBlock>(self) -> Self {
+        let pipeline = self.graph.pipelines[self.pass].last().copied().flatten();
+        let pass = &self.graph.desc.passes[self.pass];
+        let error = match pipeline {
+            None => Some(format!("push constants {} declared before the step's pipeline", P::type_name())),
+            Some(p) => p.check_push::<P>().err(),
+        };
+        if let Some(what) = error {
+            self.graph.errors.push(GraphError::Declaration { pass: pass.name.clone(), what });
+        }
+        *self.graph.push_types[self.pass].last_mut().expect("a pass starts with one step") = Some(PushType::of::<P>());
+        self
+    }
+
     /// Binds the declared descriptors, pushes `push` and dispatches enough
     /// workgroups (the shader's own size) to cover `size` threads.
-    pub fn dispatch<P: bytemuck::Pod>(self, push: &P, size: [u32; 3]) -> Self {
-        let bytes = bytemuck::bytes_of(push).to_vec();
-        self.record(move |cx| {
-            cx.bind(&bytes)?;
+    pub fn dispatch<P: PushBlock>(self, push: &P, size: [u32; 3]) -> Self {
+        let push = *push;
+        self.push_constants::<P>().record(move |cx| {
+            cx.bind(&push)?;
             cx.dispatch_cover(size)
         })
     }
@@ -353,6 +388,7 @@ impl<'a> PassBuilder<'_, 'a> {
         self.graph.desc.passes[self.pass].steps.push(StepDecl::default());
         self.graph.records[self.pass].push(None);
         self.graph.pipelines[self.pass].push(None);
+        self.graph.push_types[self.pass].push(None);
         self
     }
 }

@@ -18,14 +18,14 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 /// snorm keeps both to 1.5e-5 (half floats would round values near 1 to
 /// 4.9e-4 steps).
 pub const VISIBILITY_FORMAT: vk::Format = vk::Format::R16G16B16A16_SNORM;
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    grid: [f32; 4],
-    size: [u32; 4],
-    set: [u32; 4],
-    params: [f32; 4],
-    mode: [u32; 4],
+crate::push_block! {
+    struct Push {
+        grid: [f32; 4],
+        size: [u32; 4],
+        set: [u32; 4],
+        params: [f32; 4],
+        mode: [u32; 4],
+    }
 }
 const _: () = assert!(std::mem::size_of::<Push>() == 80);
 

@@ -21,11 +21,11 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 /// One distance in cells per texel (at most `DISTANCE_CAP` ≤ 255).
 pub const DISTANCE_FORMAT: vk::Format = vk::Format::R8_UINT;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    /// x: the axis the step searches.
-    mode: [u32; 4],
+crate::push_block! {
+    struct Push {
+        /// x: the axis the step searches.
+        mode: [u32; 4],
+    }
 }
 
 pub struct EmptyDistancePass {

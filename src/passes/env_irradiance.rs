@@ -70,6 +70,6 @@ impl EnvIrradiancePass {
     pub fn probe(&self, gpu: &Gpu, env: &EnvTables, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
         let push = env.push(MAP_SIZE, normals.len() as u32, [0, 0, 0]);
         let binds = env.table_binds();
-        super::probe::run(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals)
+        super::probe::run(gpu, &self.probe_pipeline, &binds, &push, normals)
     }
 }

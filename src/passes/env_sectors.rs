@@ -130,8 +130,7 @@ impl EnvSectorsPass {
         let n = cones.sectors as usize;
         // One workgroup per normal (sectors.glsl).
         let lanes = self.probe_pipeline.local_size[0] as usize;
-        let v =
-            super::probe::run_values(gpu, &self.probe_pipeline, &binds, bytemuck::bytes_of(&push), normals, n, lanes)?;
+        let v = super::probe::run_values(gpu, &self.probe_pipeline, &binds, &push, normals, n, lanes)?;
         Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
     }
 

@@ -33,13 +33,13 @@ pub(crate) struct Block {
 }
 const _: () = assert!(std::mem::size_of::<Block>() == 64);
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct Push {
-    env: [u32; 4],
-    map: [u32; 4],
-    /// Sector passes only: cones K, sectors N, sector borders.
-    set: [u32; 4],
+crate::push_block! {
+    pub(crate) struct Push {
+        env: [u32; 4],
+        map: [u32; 4],
+        /// Sector passes only: cones K, sectors N, sector borders.
+        set: [u32; 4],
+    }
 }
 
 /// The environment on the GPU: the texels as a sampled image (for the sky)

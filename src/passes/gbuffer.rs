@@ -18,12 +18,12 @@ pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 /// xyz world position, w = 1 on geometry (0 where cleared: background).
 pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    view_proj: [f32; 16],
-    eye: [f32; 4],
-    instance: [u32; 4],
+crate::push_block! {
+    struct Push {
+        view_proj: [f32; 16],
+        eye: [f32; 4],
+        instance: [u32; 4],
+    }
 }
 const _: () = assert!(std::mem::size_of::<Push>() == 96);
 
@@ -79,6 +79,7 @@ impl GBufferPass {
         let eye = view.eye.extend(1.0).to_array();
         g.pass(PassKey::Gbuffer, Queue::Graphics)
             .pipeline(&self.pipeline)
+            .push_constants::<Push>()
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
@@ -96,11 +97,11 @@ impl GBufferPass {
                 let (vb, ib) = (cx.buffer(vertices), cx.buffer(indices));
                 let mut push = Push { view_proj: view_proj.to_cols_array(), eye, instance: [0; 4] };
                 cx.rec.begin_rendering(&colors, Some(depth));
-                cx.bind(bytemuck::bytes_of(&push))?;
+                cx.bind(&push)?;
                 cx.rec.bind_geometry(vb, ib);
                 for d in &scene.draws {
                     push.instance[0] = d.instance;
-                    cx.push(bytemuck::bytes_of(&push))?;
+                    cx.push(&push)?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
                 cx.rec.end_rendering();

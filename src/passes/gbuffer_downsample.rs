@@ -30,6 +30,14 @@ pub fn trace_size(full: [u32; 2], factor: u32) -> [u32; 2] {
     [full[0].div_ceil(factor), full[1].div_ceil(factor)]
 }
 
+crate::push_block! {
+    struct Push {
+        /// Trace width, height; full width, height.
+        size: [u32; 4],
+        factor: [u32; 4],
+    }
+}
+
 pub struct GBufferDownsamplePass {
     pipeline: Pipeline,
 }
@@ -48,7 +56,7 @@ impl GBufferDownsamplePass {
         let size = trace_size(full, factor);
         let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
         let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
-        let push = [size[0], size[1], full[0], full[1], factor, 0, 0, 0];
+        let push = Push { size: [size[0], size[1], full[0], full[1]], factor: [factor, 0, 0, 0] };
         let write = Access::StorageWrite(Stage::Compute);
         g.pass(PassKey::GbufferDownsample, Queue::Compute)
             .pipeline(&self.pipeline)

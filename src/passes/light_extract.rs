@@ -20,11 +20,11 @@ use crate::graph::{Access, FrameGraph, ImportState, PassKey, Queue, ResourceStat
 use crate::profile::FrameTiming;
 use crate::shaders::Shaders;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    env: [u32; 4],
-    fine: [u32; 4],
+crate::push_block! {
+    struct Push {
+        env: [u32; 4],
+        fine: [u32; 4],
+    }
 }
 
 /// The analysis' result as the pass reads it, and the residual tables it writes.

@@ -9,11 +9,11 @@ use crate::gpu::{Gpu, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    inv_view_proj: [f32; 16],
-    size: [u32; 4],
+crate::push_block! {
+    struct Push {
+        inv_view_proj: [f32; 16],
+        size: [u32; 4],
+    }
 }
 
 pub struct PositionFromDepthPass {

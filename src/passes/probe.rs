@@ -2,28 +2,45 @@
 //! read the values back. How tests (and `dirocc prefilter --at`) see exactly
 //! what the frame's passes compute.
 
-use crate::error::Result;
-use crate::gpu::{vk, Bind, Buffer, DescriptorArena, Gpu, Image, MemoryLocation, Pipeline, Recorder, SamplerKind};
+use crate::error::{Error, Result};
+use crate::gpu::{
+    vk, Bind, Buffer, DescriptorArena, Gpu, Image, MemoryLocation, Pipeline, PushBlock, Recorder, SamplerKind,
+};
 use crate::shaders::Shaders;
+
+crate::push_block! {
+    /// The lookups' and the frame probe's block.
+    struct CountPush {
+        /// Normals; tiles (`prefiltered_tiles_lookup.comp`).
+        count: [u32; 4],
+    }
+}
 
 /// Binds `binds`, then the normals (vec4) and value (vec4) buffers, and runs
 /// `pipeline` with one invocation per normal.
-pub fn run(gpu: &Gpu, pipeline: &Pipeline, binds: &[Bind], push: &[u8], normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+pub fn run<P: PushBlock>(
+    gpu: &Gpu,
+    pipeline: &Pipeline,
+    binds: &[Bind],
+    push: &P,
+    normals: &[[f32; 3]],
+) -> Result<Vec<[f32; 3]>> {
     Ok(run_values(gpu, pipeline, binds, push, normals, 1, 1)?.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
 }
 
 /// As `run`, with `per_normal` vec4 values per normal, written by
 /// `threads_per_normal` invocations each normal (1, `per_normal`, or a
 /// workgroup).
-pub fn run_values(
+pub fn run_values<P: PushBlock>(
     gpu: &Gpu,
     pipeline: &Pipeline,
     binds: &[Bind],
-    push: &[u8],
+    push: &P,
     normals: &[[f32; 3]],
     per_normal: usize,
     threads_per_normal: usize,
 ) -> Result<Vec<[f32; 4]>> {
+    pipeline.check_push::<P>().map_err(Error::Shader)?;
     let n4: Vec<[f32; 4]> = normals.iter().map(|n| [n[0], n[1], n[2], 0.0]).collect();
     let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
     let input = Buffer::with_data(gpu, "probe normals", bytemuck::cast_slice(&n4), usage)?;
@@ -36,7 +53,7 @@ pub fn run_values(
     let mut result = Ok(());
     gpu.one_shot(|cmd| {
         let mut rec = Recorder::new(gpu, cmd, &mut arena);
-        result = rec.bind(pipeline, &all, push);
+        result = rec.bind(pipeline, &all, bytemuck::bytes_of(push));
         if result.is_ok() {
             rec.dispatch_cover([(normals.len() * threads_per_normal) as u32, 1, 1], pipeline.local_size);
         }
@@ -63,8 +80,8 @@ impl FrameProbe {
     }
 
     pub fn frames(&self, gpu: &Gpu, normals: &[[f32; 3]]) -> Result<Vec<([f32; 3], [f32; 3])>> {
-        let push = [normals.len() as u32, 0, 0, 0];
-        let v = run_values(gpu, &self.pipeline, &[], bytemuck::bytes_of(&push), normals, 2, 1)?;
+        let push = CountPush { count: [normals.len() as u32, 0, 0, 0] };
+        let v = run_values(gpu, &self.pipeline, &[], &push, normals, 2, 1)?;
         Ok(v.chunks(2).map(|c| ([c[0][0], c[0][1], c[0][2]], [c[1][0], c[1][1], c[1][2]])).collect())
     }
 }
@@ -81,8 +98,8 @@ impl PrefilteredLookup {
     }
 
     pub fn sample(&self, gpu: &Gpu, map: &Image, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
-        let push = [normals.len() as u32, 0, 0, 0];
-        run(gpu, &self.pipeline, &[Bind::Sampled(map, SamplerKind::LatLong)], bytemuck::bytes_of(&push), normals)
+        let push = CountPush { count: [normals.len() as u32, 0, 0, 0] };
+        run(gpu, &self.pipeline, &[Bind::Sampled(map, SamplerKind::LatLong)], &push, normals)
     }
 }
 
@@ -99,17 +116,9 @@ impl TilesLookup {
 
     /// Per normal, `tiles` values.
     pub fn sample(&self, gpu: &Gpu, map: &Image, tiles: u32, normals: &[[f32; 3]]) -> Result<Vec<Vec<[f32; 3]>>> {
-        let push = [normals.len() as u32, tiles, 0, 0];
+        let push = CountPush { count: [normals.len() as u32, tiles, 0, 0] };
         let n = tiles as usize;
-        let v = run_values(
-            gpu,
-            &self.pipeline,
-            &[Bind::Sampled(map, SamplerKind::LatLong)],
-            bytemuck::bytes_of(&push),
-            normals,
-            n,
-            n,
-        )?;
+        let v = run_values(gpu, &self.pipeline, &[Bind::Sampled(map, SamplerKind::LatLong)], &push, normals, n, n)?;
         Ok(v.chunks(n).map(|c| c.iter().map(|x| [x[0], x[1], x[2]]).collect()).collect())
     }
 }

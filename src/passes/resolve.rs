@@ -25,14 +25,14 @@ pub enum OutputQuantity {
     Irradiance,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    inv_view_proj: [f32; 16],
-    eye: [f32; 4],
-    size: [u32; 4],
-    set: [u32; 4],
-    order: [u32; 4],
+crate::push_block! {
+    struct Push {
+        inv_view_proj: [f32; 16],
+        eye: [f32; 4],
+        size: [u32; 4],
+        set: [u32; 4],
+        order: [u32; 4],
+    }
 }
 const _: () = assert!(std::mem::size_of::<Push>() == 128);
 

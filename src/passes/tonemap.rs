@@ -7,11 +7,11 @@ use crate::shaders::Shaders;
 
 pub const DISPLAY_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    params: [f32; 4],
-    size: [u32; 4],
+crate::push_block! {
+    struct Push {
+        params: [f32; 4],
+        size: [u32; 4],
+    }
 }
 
 pub struct TonemapPass {

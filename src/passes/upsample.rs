@@ -15,12 +15,12 @@ use crate::shaders::Shaders;
 /// of the view distance off the pixel's tangent plane gets weight e⁻¹.
 pub const DEPTH_SIGMA: f32 = 0.02;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    eye: [f32; 4],
-    size: [u32; 4],
-    set: [u32; 4],
+crate::push_block! {
+    struct Push {
+        eye: [f32; 4],
+        size: [u32; 4],
+        set: [u32; 4],
+    }
 }
 
 pub struct UpsamplePass {

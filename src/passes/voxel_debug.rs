@@ -12,13 +12,13 @@ use crate::passes::voxel_mips::Pyramid;
 use crate::shaders::Shaders;
 use crate::voxel::VoxelGrid;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    inv_view_proj: [f32; 16],
-    eye: [f32; 4],
-    grid: [f32; 4],
-    size: [u32; 4],
+crate::push_block! {
+    struct Push {
+        inv_view_proj: [f32; 16],
+        eye: [f32; 4],
+        grid: [f32; 4],
+        size: [u32; 4],
+    }
 }
 
 pub struct VoxelDebugPass {

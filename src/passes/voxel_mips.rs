@@ -22,11 +22,18 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 /// the 16.8 MB of level 0, 36 MB in all (the isotropic pyramid: 19.2 MB).
 pub const DIRECTIONAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    bounds: BoxPush,
-    params: [f32; 4],
+crate::push_block! {
+    struct Push {
+        box_min: [u32; 4],
+        box_max: [u32; 4],
+        params: [f32; 4],
+    }
+}
+
+impl Push {
+    fn new(b: BoxPush, params: [f32; 4]) -> Push {
+        Push { box_min: b.box_min, box_max: b.box_max, params }
+    }
 }
 
 /// Where the pyramid's levels live.
@@ -127,7 +134,7 @@ impl VoxelMipsPass {
                 first_step = false;
                 // Each level timed on its own: the fine levels carry the cost.
                 pass = pass.scope(if i == 0 { format!("level {level}") } else { format!("level {level} box {i}") });
-                let push = BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                let push = BoxPush::of(b);
                 pass = match (&self.pipelines, pyramid) {
                     (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
                         .pipeline(p)
@@ -140,7 +147,7 @@ impl VoxelMipsPass {
                         pass.pipeline(first)
                             .read_mips(voxels, read, 0..1)
                             .write_mips(directional, write, 0..1)
-                            .dispatch(&Push { bounds: push, params: [depth, 0.0, 0.0, 0.0] }, b.extent())
+                            .dispatch(&Push::new(push, [depth, 0.0, 0.0, 0.0]), b.extent())
                     }
                     (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
                         // Mip k − 1 of the image is pyramid level k: cells of 2^k voxels.
@@ -148,7 +155,7 @@ impl VoxelMipsPass {
                         pass.pipeline(next)
                             .read_mips(directional, read, k - 1..k)
                             .write_mips(directional, write, k..k + 1)
-                            .dispatch(&Push { bounds: push, params: [cell, 0.0, 0.0, 0.0] }, b.extent())
+                            .dispatch(&Push::new(push, [cell, 0.0, 0.0, 0.0]), b.extent())
                     }
                     _ => panic!("voxel_mips was made for the other kind of pyramid"),
                 };

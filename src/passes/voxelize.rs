@@ -33,21 +33,29 @@ pub enum VoxelizerChoice {
     Emulated,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    grid: [f32; 4],
-    params: [u32; 4],
-    clip_min: [u32; 4],
-    clip_max: [u32; 4],
+crate::push_block! {
+    struct Push {
+        grid: [f32; 4],
+        params: [u32; 4],
+        clip_min: [u32; 4],
+        clip_max: [u32; 4],
+    }
 }
 
-/// `voxel_clear_box.comp`'s (and the mips') box.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct BoxPush {
-    pub min: [u32; 4],
-    pub max: [u32; 4],
+crate::push_block! {
+    /// `voxel_clear_box.comp`'s (and the mips') box.
+    pub(crate) struct BoxPush {
+        /// xyz: the first texel.
+        pub box_min: [u32; 4],
+        /// xyz: one past the last.
+        pub box_max: [u32; 4],
+    }
+}
+
+impl BoxPush {
+    pub(crate) fn of(b: &VoxelBox) -> BoxPush {
+        BoxPush { box_min: [b.min[0], b.min[1], b.min[2], 0], box_max: [b.max[0], b.max[1], b.max[2], 0] }
+    }
 }
 
 pub struct VoxelizePass {
@@ -155,8 +163,7 @@ impl VoxelizePass {
                         // A barrier between boxes: storage writes are tracked per image level.
                         pass = pass.next_step();
                     }
-                    let push =
-                        BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                    let push = BoxPush::of(b);
                     // Timed per box, named by its size (the profile shows what a move cost).
                     let [x, y, z] = b.extent();
                     pass = pass
@@ -181,20 +188,21 @@ impl VoxelizePass {
         };
         g.pass(draw_name, Queue::Graphics)
             .pipeline(&self.pipeline)
+            .push_constants::<Push>()
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
             .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
             .record(move |cx| {
                 cx.rec.begin_rendering_empty([r, r]);
-                cx.bind(bytemuck::bytes_of(&push))?;
+                cx.bind(&push)?;
                 cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
                 for (draw, clip) in &job.draws {
                     let d = &scene.draws[*draw];
                     push.params[1] = d.instance;
                     push.clip_min = [clip.min[0], clip.min[1], clip.min[2], 0];
                     push.clip_max = [clip.max[0], clip.max[1], clip.max[2], 0];
-                    cx.push(bytemuck::bytes_of(&push))?;
+                    cx.push(&push)?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
                 cx.rec.end_rendering();
