@@ -19,7 +19,7 @@ pub use clock::{monotonic_ns, Calibration};
 pub use commands::{download_buffer, upload_buffer, upload_image, FrameSlot};
 pub use context::{list_devices, Context, DeviceInfo, Gpu, GpuOptions, HostDevice, WindowHandles};
 pub use gpu_allocator::MemoryLocation;
-pub use pipeline::{named, Bind, DescriptorArena, GraphicsDesc, Pipeline, Spirv};
+pub use pipeline::{named, Bind, Declared, DescriptorArena, GraphicsDesc, Pipeline, Spirv};
 pub use push::{check_push_layout, PushBlock, PushField};
 pub use record::{ColorTarget, Recorder};
 pub use reflect::{DescriptorKind, PushMember, ReflectedBinding};

@@ -388,7 +388,29 @@ fn check_limit(device: &str, name: &str, what: &str, bytes: u32, limit: u32) -> 
 
 #[cfg(test)]
 mod tests {
-    use super::check_limit;
+    use super::{check_interface, check_limit, Declared};
+    use crate::gpu::reflect::{DescriptorKind, ImageDim, ReflectedBinding};
+
+    fn storage_image(binding: u32, name: &str) -> ReflectedBinding {
+        let kind = DescriptorKind::StorageImage;
+        ReflectedBinding { set: 0, binding, kind, name: name.into(), dim: Some(ImageDim::D2), count: 1 }
+    }
+
+    /// Where the SPIR-V keeps a binding's name and the pass names the
+    /// binding, the two must agree; stripped names leave the kind check.
+    #[test]
+    fn binding_names_are_compared_where_both_sides_have_one() {
+        let kind = DescriptorKind::StorageImage;
+        let pass =
+            |a, b| [Declared { resource: "hdr", kind, name: a }, Declared { resource: "display", kind, name: b }];
+        let named = [storage_image(0, "hdr"), storage_image(1, "display")];
+        check_interface(&named, &pass(Some("hdr"), Some("display"))).unwrap();
+        check_interface(&named, &pass(None, None)).unwrap();
+        let e = check_interface(&named, &pass(Some("display"), Some("hdr"))).unwrap_err();
+        assert!(e.contains("binding 0 is `hdr` in the shader; the pass binds `hdr` there as `display`"), "{e}");
+        let stripped = [storage_image(0, ""), storage_image(1, "")];
+        check_interface(&stripped, &pass(Some("display"), Some("hdr"))).unwrap();
+    }
     use crate::gpu::reflect::reflect;
 
     /// The sector prefilter declares more shared memory than Vulkan's
@@ -419,45 +441,70 @@ impl Pipeline {
     /// Refuses a bind list that does not match the shader's bindings, naming
     /// the shader, the binding and both sides' types.
     pub fn check_binds(&self, binds: &[Bind]) -> Result<()> {
-        let declared: Vec<(&str, DescriptorKind)> = binds.iter().map(|b| (b.what(), b.kind())).collect();
+        let declared: Vec<Declared> =
+            binds.iter().map(|b| Declared { resource: b.what(), kind: b.kind(), name: None }).collect();
         self.check_interface(&declared).map_err(|what| Error::Shader(format!("{}: {what}", self.shaders)))
     }
 
-    /// The one comparison of what a pass binds, `(resource, kind)` in
-    /// binding order, with the shader's reflected bindings; the error says
-    /// what differs (the caller adds where).
-    pub fn check_interface(&self, declared: &[(&str, DescriptorKind)]) -> std::result::Result<(), String> {
-        for (i, (name, kind)) in declared.iter().enumerate() {
-            match self.bindings.get(i) {
-                Some(r) if r.kind == *kind => {}
-                Some(r) => {
+    /// The one comparison of what a pass binds, in binding order, with the
+    /// shader's reflected bindings; the error says what differs (the caller
+    /// adds where).
+    pub fn check_interface(&self, declared: &[Declared]) -> std::result::Result<(), String> {
+        check_interface(&self.bindings, declared)
+    }
+}
+
+/// A descriptor a pass binds: the resource, as what, and (optionally) the
+/// shader's name for the binding.
+#[derive(Clone, Copy, Debug)]
+pub struct Declared<'a> {
+    pub resource: &'a str,
+    pub kind: DescriptorKind,
+    pub name: Option<&'a str>,
+}
+
+/// `declared` against the shader's `bindings`: same count, same kind at
+/// every position, and the same name where the SPIR-V kept one and the
+/// pass named the binding.
+fn check_interface(bindings: &[ReflectedBinding], declared: &[Declared]) -> std::result::Result<(), String> {
+    for (i, &Declared { resource: name, kind, name: binding }) in declared.iter().enumerate() {
+        match bindings.get(i) {
+            Some(r) if r.kind == kind => match binding {
+                Some(b) if !r.name.is_empty() && r.name != b => {
                     return Err(format!(
-                        "binding {i}{} is a {} in the shader; the pass binds `{name}` there as a {kind}",
-                        named(&r.name),
-                        r.kind
+                        "binding {i} is `{}` in the shader; the pass binds `{name}` there as `{b}`",
+                        r.name
                     ))
                 }
-                None => {
-                    return Err(format!(
-                        "the pass binds {} resources, the shader declares {} bindings (0..{}); \
+                _ => {}
+            },
+            Some(r) => {
+                return Err(format!(
+                    "binding {i}{} is a {} in the shader; the pass binds `{name}` there as a {kind}",
+                    named(&r.name),
+                    r.kind
+                ))
+            }
+            None => {
+                return Err(format!(
+                    "the pass binds {} resources, the shader declares {} bindings (0..{}); \
                          `{name}` ({kind}) has no binding {i}",
-                        declared.len(),
-                        self.bindings.len(),
-                        self.bindings.len()
-                    ))
-                }
+                    declared.len(),
+                    bindings.len(),
+                    bindings.len()
+                ))
             }
         }
-        match self.bindings.get(declared.len()) {
-            Some(r) => Err(format!(
-                "binding {}{} ({}) is bound by nothing: the pass declares {} descriptor uses",
-                r.binding,
-                named(&r.name),
-                r.kind,
-                declared.len()
-            )),
-            None => Ok(()),
-        }
+    }
+    match bindings.get(declared.len()) {
+        Some(r) => Err(format!(
+            "binding {}{} ({}) is bound by nothing: the pass declares {} descriptor uses",
+            r.binding,
+            named(&r.name),
+            r.kind,
+            declared.len()
+        )),
+        None => Ok(()),
     }
 }
 

@@ -118,6 +118,9 @@ pub struct BindDecl {
     pub use_index: usize,
     /// Sampled images only.
     pub sampler: SamplerKind,
+    /// The shader's name of the binding (`PassBuilder::binding`), compared
+    /// with the SPIR-V's where it keeps names.
+    pub name: Option<&'static str>,
 }
 
 #[derive(Clone, Debug)]

@@ -247,18 +247,20 @@ impl<'a> FrameGraph<'a> {
     }
 
     /// Each step's declared descriptors against its pipeline's reflected
-    /// bindings: same count, same kind at every position.
+    /// bindings: same count, same kind at every position, the same name
+    /// where both sides have one.
     fn check_bindings(&self) -> Result<()> {
         for (p, pass) in self.desc.passes.iter().enumerate() {
             for (s, step) in pass.steps.iter().enumerate() {
                 let Some(pipeline) = self.pipelines[p][s] else { continue };
-                let declared: Vec<(&str, crate::gpu::DescriptorKind)> = step
+                let declared: Vec<crate::gpu::Declared> = step
                     .binds
                     .iter()
                     .filter_map(|b| {
                         let u = &step.uses[b.use_index];
                         let r = &self.desc.resources[u.resource.0];
-                        u.access.descriptor(r.kind.is_image()).map(|k| (r.name.as_str(), k))
+                        let kind = u.access.descriptor(r.kind.is_image())?;
+                        Some(crate::gpu::Declared { resource: r.name.as_str(), kind, name: b.name })
                     })
                     .collect();
                 pipeline
@@ -288,7 +290,7 @@ impl<'a> PassBuilder<'_, 'a> {
         let step = pass.steps.last_mut().expect("a pass starts with one step");
         step.uses.push(Use { resource: id, access, mips: mips.unwrap_or(0..levels) });
         if access.is_descriptor() {
-            step.binds.push(BindDecl { use_index: step.uses.len() - 1, sampler: SamplerKind::Nearest });
+            step.binds.push(BindDecl { use_index: step.uses.len() - 1, sampler: SamplerKind::Nearest, name: None });
         }
         self
     }
@@ -358,6 +360,22 @@ impl<'a> PassBuilder<'_, 'a> {
     }
     pub fn write_mips(self, id: ImageId, access: Access, mips: Range<u32>) -> Self {
         self.uses(id.0, access, Some(mips), true)
+    }
+
+    /// Names the binding the last descriptor use takes as the shader does
+    /// (its GLSL variable): where the SPIR-V keeps names (unoptimized
+    /// modules) a different one is refused when the graph compiles.
+    pub fn binding(self, name: &'static str) -> Self {
+        let step = self.graph.desc.passes[self.pass].steps.last_mut().expect("a pass starts with one step");
+        match step.binds.last_mut() {
+            Some(b) if b.use_index + 1 == step.uses.len() => b.name = Some(name),
+            _ => {
+                let pass = self.graph.desc.passes[self.pass].name.clone();
+                let what = format!("binding({name:?}) follows no descriptor use");
+                self.graph.errors.push(GraphError::Declaration { pass, what });
+            }
+        }
+        self
     }
 
     /// Kept even when nothing reads its outputs.

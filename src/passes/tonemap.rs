@@ -29,7 +29,9 @@ impl TonemapPass {
         g.pass(PassKey::Tonemap, Queue::Compute)
             .pipeline(&self.pipeline)
             .read(hdr, Access::StorageRead(Stage::Compute))
+            .binding("hdr")
             .write(display, Access::StorageWrite(Stage::Compute))
+            .binding("display")
             .dispatch(&push, [size[0], size[1], 1]);
         display
     }
