@@ -6,7 +6,7 @@ use super::desc::{ResourceKind, StepDecl, SubState};
 use super::timing::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 use super::{Bound, BufferId, FrameGraph, ImageId};
 use crate::error::{Error, Result};
-use crate::gpu::monotonic_ns;
+use crate::gpu::{monotonic_ns, PushBlock};
 use crate::gpu::{
     vk, Bind, Buffer, DescriptorArena, DescriptorKind, FrameSlot, Gpu, Image, ImageDesc, Pipeline, Recorder,
     TimestampPool,
@@ -137,17 +137,19 @@ pub struct ExecutedFrame {
     pub clock: FrameClock,
 }
 
-/// States of imported resources carried from frame to frame, by name.
+/// States of imported resources carried from frame to frame, by name (a
+/// [`ResourceKey`](super::ResourceKey)'s, or a resource's own for those
+/// named after their buffer).
 #[derive(Default, Clone, Debug)]
 pub struct ResourceStates(pub HashMap<String, Vec<SubState>>);
 
 impl ResourceStates {
-    /// The state an earlier frame left `name` in, else undefined.
-    pub fn import(&self, name: &str) -> super::ImportState {
-        self.import_or(name, super::ImportState::Undefined)
+    /// The state an earlier frame left `key` in, else undefined.
+    pub fn import(&self, key: super::ResourceKey) -> super::ImportState {
+        self.import_or(key.name(), super::ImportState::Undefined)
     }
-    /// The state an earlier frame left `name` in, else `untouched` (Ready
-    /// for a resource uploaded at creation).
+    /// The state an earlier frame left the resource `name` in, else
+    /// `untouched` (Ready for a resource uploaded at creation).
     pub fn import_or(&self, name: &str, untouched: super::ImportState) -> super::ImportState {
         match self.0.get(name) {
             Some(s) => super::ImportState::Tracked(s.clone()),
@@ -157,6 +159,17 @@ impl ResourceStates {
     /// Drops what is known of a resource (its buffer or image was replaced).
     pub fn forget(&mut self, name: &str) {
         self.0.remove(name);
+    }
+    /// Records that `key` is in `state` outside any frame (uploaded).
+    pub fn set(&mut self, key: super::ResourceKey, state: Vec<SubState>) {
+        self.0.insert(key.name().into(), state);
+    }
+    /// Takes what `other` knows of `key` in place of what this knows.
+    pub fn take_over(&mut self, other: &ResourceStates, key: super::ResourceKey) {
+        self.forget(key.name());
+        if let Some(s) = other.0.get(key.name()) {
+            self.0.insert(key.name().into(), s.clone());
+        }
     }
     /// Takes over the states a submitted frame left its imports in.
     pub fn commit(&mut self, other: ResourceStates) {
@@ -171,6 +184,7 @@ pub struct PassContext<'r> {
     images: &'r [Option<&'r Image>],
     buffers: &'r [Option<&'r Buffer>],
     pipeline: Option<&'r Pipeline>,
+    push_type: Option<super::PushType>,
     binds: Vec<Bind<'r>>,
 }
 
@@ -188,17 +202,36 @@ impl<'r> PassContext<'r> {
         self.pipeline.ok_or_else(|| Error::Invalid("the step binds without declaring a pipeline".into()))
     }
 
-    /// Binds the step's pipeline with its declared descriptors and `push`.
-    pub fn bind(&mut self, push: &[u8]) -> Result<()> {
+    /// The step's pipeline, if `P` is the push-constant block the step
+    /// declared (`PassBuilder::push_constants`, checked against the shader).
+    fn pipeline_for<P: PushBlock>(&self) -> Result<&'r Pipeline> {
         let pipeline = self.pipeline()?;
-        self.rec.bind(pipeline, &self.binds, push)
+        match self.push_type {
+            Some(t) if t.id == std::any::TypeId::of::<P>() => Ok(pipeline),
+            Some(t) => Err(Error::Shader(format!(
+                "{}: the step pushes {} but declared {}",
+                pipeline.shaders,
+                P::type_name(),
+                t.name
+            ))),
+            None => Err(Error::Shader(format!(
+                "{}: the step pushes {} without declaring it (PassBuilder::push_constants)",
+                pipeline.shaders,
+                P::type_name()
+            ))),
+        }
+    }
+
+    /// Binds the step's pipeline with its declared descriptors and `push`.
+    pub fn bind<P: PushBlock>(&mut self, push: &P) -> Result<()> {
+        let pipeline = self.pipeline_for::<P>()?;
+        self.rec.bind(pipeline, &self.binds, bytemuck::bytes_of(push))
     }
 
     /// Pushes constants to the bound pipeline (between draws).
-    pub fn push(&mut self, push: &[u8]) -> Result<()> {
-        let pipeline = self.pipeline()?;
-        self.rec.push(pipeline, push);
-        Ok(())
+    pub fn push<P: PushBlock>(&mut self, push: &P) -> Result<()> {
+        let pipeline = self.pipeline_for::<P>()?;
+        self.rec.push(pipeline, bytemuck::bytes_of(push))
     }
 
     /// Dispatches enough of the pipeline's workgroups to cover `size` threads.
@@ -313,6 +346,7 @@ impl FrameGraph<'_> {
                         images: &images,
                         buffers: &buffers,
                         pipeline: self.pipelines[cp.index][s],
+                        push_type: self.push_types[cp.index][s],
                         binds: step_binds(step, &self.desc.resources, &images, &buffers),
                     };
                     f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;

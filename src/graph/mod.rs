@@ -7,7 +7,7 @@
 //! binding (the shader numbers its bindings in that order), so the
 //! declaration is the binding list and the graph binds it:
 //! ```ignore
-//! g.pass("resolve", Queue::Compute)
+//! g.pass(PassKey::Resolve, Queue::Compute)
 //!     .pipeline(&self.pipeline)
 //!     .sample(depth, SamplerKind::Nearest)             // binding 0
 //!     .sample(irradiance, SamplerKind::LatLong)        // binding 1
@@ -22,6 +22,7 @@ mod compile;
 mod desc;
 mod dot;
 mod execute;
+mod keys;
 pub mod timing;
 
 pub use access::{Access, Stage};
@@ -29,9 +30,10 @@ pub use compile::{compile, Barrier, Compiled, CompiledPass, Culled, GraphError};
 pub use desc::{BindDecl, GraphDesc, PassDecl, Queue, ResourceDecl, ResourceId, ResourceKind, StepDecl, SubState, Use};
 pub use dot::to_dot;
 pub use execute::{ExecutedFrame, ExecutedPass, FrameResources, PassContext, ResourceStates, TransientPool};
+pub use keys::{PassKey, ResourceKey};
 
 use crate::error::{Error, Result};
-use crate::gpu::{Buffer, Image, Pipeline, SamplerKind};
+use crate::gpu::{Buffer, Image, Pipeline, PushBlock, SamplerKind};
 use ash::vk;
 use std::ops::Range;
 
@@ -71,6 +73,19 @@ pub enum ImportState {
     External(vk::ImageLayout),
 }
 
+/// A declared push-constant block type.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PushType {
+    pub id: std::any::TypeId,
+    pub name: &'static str,
+}
+
+impl PushType {
+    pub fn of<P: PushBlock>() -> PushType {
+        PushType { id: std::any::TypeId::of::<P>(), name: P::type_name() }
+    }
+}
+
 pub(crate) enum Bound<'a> {
     Image(&'a Image),
     Buffer(&'a Buffer),
@@ -84,6 +99,9 @@ pub struct FrameGraph<'a> {
     pub(crate) records: Vec<Vec<Option<RecordFn<'a>>>>,
     /// The pipeline each step binds its declared descriptors to.
     pub(crate) pipelines: Vec<Vec<Option<&'a Pipeline>>>,
+    /// The push-constant block each step declared (checked against its
+    /// pipeline's shader then; what it pushes is checked against this).
+    pub(crate) push_types: Vec<Vec<Option<PushType>>>,
     /// Passes the scene analysis left out before the graph was built.
     pub skipped: Vec<Culled>,
     errors: Vec<GraphError>,
@@ -157,6 +175,12 @@ impl<'a> FrameGraph<'a> {
         BufferId(self.add(name, ResourceKind::Buffer { size: buffer.size }, true, initial, Bound::Buffer(buffer)))
     }
 
+    /// Imports `image` as the carried resource `key`, in the state an
+    /// earlier frame left it in (`states`), else undefined.
+    pub fn carry_image(&mut self, key: ResourceKey, image: &'a Image, states: &ResourceStates) -> ImageId {
+        self.import_image(key.name(), image, states.import(key))
+    }
+
     /// An image that lives for this frame only; allocated (and reused across
     /// frames of the same slot) by the graph, with usage derived from its uses.
     pub fn transient_image(&mut self, name: &str, format: vk::Format, extent: [u32; 3], mip_levels: u32) -> ImageId {
@@ -183,33 +207,34 @@ impl<'a> FrameGraph<'a> {
     pub fn release(&mut self, id: impl Into<ResourceId>, access: Access) {
         let id = id.into();
         let name = format!("release {}", self.desc.resources[id.0].name);
-        self.pass(&name, Queue::Compute).read(id, access).side_effect();
+        self.pass_named(name, Queue::Compute).read(id, access).side_effect();
     }
 
     /// Hands images back to a host engine, each in its layout, after
     /// everything the frame did with them (barriers to all later commands):
     /// one pass with no commands, so a host's per-pass report has one line.
     pub fn hand_back(&mut self, images: &[(ImageId, vk::ImageLayout)]) {
-        let mut pass = self.pass("hand_back", Queue::Compute).side_effect();
+        let mut pass = self.pass(PassKey::HandBack, Queue::Compute).side_effect();
         for &(id, layout) in images {
             pass = pass.write(id, Access::Handover(layout));
         }
     }
 
     /// Records that the scene analysis left a pass out, and why.
-    pub fn skip(&mut self, name: &str, reason: impl Into<String>) {
-        self.skipped.push(Culled { name: name.into(), reason: reason.into() });
+    pub fn skip(&mut self, pass: PassKey, reason: impl Into<String>) {
+        self.skipped.push(Culled { name: pass.name().into(), reason: reason.into() });
     }
 
-    pub fn pass(&mut self, name: &str, queue: Queue) -> PassBuilder<'_, 'a> {
-        self.desc.passes.push(PassDecl {
-            name: name.into(),
-            queue,
-            steps: vec![StepDecl::default()],
-            side_effect: false,
-        });
+    pub fn pass(&mut self, pass: PassKey, queue: Queue) -> PassBuilder<'_, 'a> {
+        self.pass_named(pass.name().into(), queue)
+    }
+
+    /// A pass whose name is made from a resource's (`release`).
+    fn pass_named(&mut self, name: String, queue: Queue) -> PassBuilder<'_, 'a> {
+        self.desc.passes.push(PassDecl { name, queue, steps: vec![StepDecl::default()], side_effect: false });
         self.records.push(vec![None]);
         self.pipelines.push(vec![None]);
+        self.push_types.push(vec![None]);
         let pass = self.desc.passes.len() - 1;
         PassBuilder { graph: self, pass }
     }
@@ -223,18 +248,20 @@ impl<'a> FrameGraph<'a> {
     }
 
     /// Each step's declared descriptors against its pipeline's reflected
-    /// bindings: same count, same kind at every position.
+    /// bindings: same count, same kind at every position, the same name
+    /// where both sides have one.
     fn check_bindings(&self) -> Result<()> {
         for (p, pass) in self.desc.passes.iter().enumerate() {
             for (s, step) in pass.steps.iter().enumerate() {
                 let Some(pipeline) = self.pipelines[p][s] else { continue };
-                let declared: Vec<(&str, crate::gpu::DescriptorKind)> = step
+                let declared: Vec<crate::gpu::Declared> = step
                     .binds
                     .iter()
                     .filter_map(|b| {
                         let u = &step.uses[b.use_index];
                         let r = &self.desc.resources[u.resource.0];
-                        u.access.descriptor(r.kind.is_image()).map(|k| (r.name.as_str(), k))
+                        let kind = u.access.descriptor(r.kind.is_image())?;
+                        Some(crate::gpu::Declared { resource: r.name.as_str(), kind, name: b.name })
                     })
                     .collect();
                 pipeline
@@ -264,7 +291,7 @@ impl<'a> PassBuilder<'_, 'a> {
         let step = pass.steps.last_mut().expect("a pass starts with one step");
         step.uses.push(Use { resource: id, access, mips: mips.unwrap_or(0..levels) });
         if access.is_descriptor() {
-            step.binds.push(BindDecl { use_index: step.uses.len() - 1, sampler: SamplerKind::Nearest });
+            step.binds.push(BindDecl { use_index: step.uses.len() - 1, sampler: SamplerKind::Nearest, name: None });
         }
         self
     }
@@ -295,12 +322,30 @@ impl<'a> PassBuilder<'_, 'a> {
         b
     }
 
+    /// Declares the push-constant block the current step pushes (declare
+    /// the pipeline first): its size and member offsets must be what the
+    /// shader's SPIR-V declares, else the graph refuses to compile, naming
+    /// the shader, `P` and both layouts. The step's recording may push only `P`.
+    pub fn push_constants<P: PushBlock>(self) -> Self {
+        let pipeline = self.graph.pipelines[self.pass].last().copied().flatten();
+        let pass = &self.graph.desc.passes[self.pass];
+        let error = match pipeline {
+            None => Some(format!("push constants {} declared before the step's pipeline", P::type_name())),
+            Some(p) => p.check_push::<P>().err(),
+        };
+        if let Some(what) = error {
+            self.graph.errors.push(GraphError::Declaration { pass: pass.name.clone(), what });
+        }
+        *self.graph.push_types[self.pass].last_mut().expect("a pass starts with one step") = Some(PushType::of::<P>());
+        self
+    }
+
     /// Binds the declared descriptors, pushes `push` and dispatches enough
     /// workgroups (the shader's own size) to cover `size` threads.
-    pub fn dispatch<P: bytemuck::Pod>(self, push: &P, size: [u32; 3]) -> Self {
-        let bytes = bytemuck::bytes_of(push).to_vec();
-        self.record(move |cx| {
-            cx.bind(&bytes)?;
+    pub fn dispatch<P: PushBlock>(self, push: &P, size: [u32; 3]) -> Self {
+        let push = *push;
+        self.push_constants::<P>().record(move |cx| {
+            cx.bind(&push)?;
             cx.dispatch_cover(size)
         })
     }
@@ -316,6 +361,22 @@ impl<'a> PassBuilder<'_, 'a> {
     }
     pub fn write_mips(self, id: ImageId, access: Access, mips: Range<u32>) -> Self {
         self.uses(id.0, access, Some(mips), true)
+    }
+
+    /// Names the binding the last descriptor use takes as the shader does
+    /// (its GLSL variable): where the SPIR-V keeps names (unoptimized
+    /// modules) a different one is refused when the graph compiles.
+    pub fn binding(self, name: &'static str) -> Self {
+        let step = self.graph.desc.passes[self.pass].steps.last_mut().expect("a pass starts with one step");
+        match step.binds.last_mut() {
+            Some(b) if b.use_index + 1 == step.uses.len() => b.name = Some(name),
+            _ => {
+                let pass = self.graph.desc.passes[self.pass].name.clone();
+                let what = format!("binding({name:?}) follows no descriptor use");
+                self.graph.errors.push(GraphError::Declaration { pass, what });
+            }
+        }
+        self
     }
 
     /// Kept even when nothing reads its outputs.
@@ -346,6 +407,7 @@ impl<'a> PassBuilder<'_, 'a> {
         self.graph.desc.passes[self.pass].steps.push(StepDecl::default());
         self.graph.records[self.pass].push(None);
         self.graph.pipelines[self.pass].push(None);
+        self.graph.push_types[self.pass].push(None);
         self
     }
 }

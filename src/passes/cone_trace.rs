@@ -9,7 +9,7 @@ use super::tables::{ConeTable, LightTable, TraceInputs};
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, ResourceStates, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceStates, Stage};
 use crate::occlusion::{visibility_tiles, TraceParams, VoxelFilter};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -18,14 +18,14 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 /// snorm keeps both to 1.5e-5 (half floats would round values near 1 to
 /// 4.9e-4 steps).
 pub const VISIBILITY_FORMAT: vk::Format = vk::Format::R16G16B16A16_SNORM;
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    grid: [f32; 4],
-    size: [u32; 4],
-    set: [u32; 4],
-    params: [f32; 4],
-    mode: [u32; 4],
+crate::push_block! {
+    struct Push {
+        grid: [f32; 4],
+        size: [u32; 4],
+        set: [u32; 4],
+        params: [f32; 4],
+        mode: [u32; 4],
+    }
 }
 const _: () = assert!(std::mem::size_of::<Push>() == 80);
 
@@ -110,8 +110,8 @@ impl ConeTracePass {
                 self.distance.add(g, &job.grid, job.pyramid, empty_distance);
             }
             EmptySpace::Keep(why) => {
-                g.skip("occupied_box", why.clone());
-                g.skip("empty_distance", why.clone());
+                g.skip(PassKey::OccupiedBox, why.clone());
+                g.skip(PassKey::EmptyDistance, why.clone());
             }
         }
         let TraceInputs { position, normal, size, .. } = job.inputs;
@@ -144,7 +144,7 @@ impl ConeTracePass {
             VoxelFilter::Hardware => &self.hardware,
             VoxelFilter::Exact => &self.exact,
         };
-        g.pass("cone_trace", Queue::Compute)
+        g.pass(PassKey::ConeTrace, Queue::Compute)
             .pipeline(pipeline)
             .sample(position, SamplerKind::Nearest)
             .sample(normal, SamplerKind::Nearest)

@@ -13,7 +13,7 @@
 use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 use crate::shared::DISTANCE_LEVEL;
 use crate::voxel::{VoxelGrid, VoxelMips};
@@ -21,11 +21,11 @@ use crate::voxel::{VoxelGrid, VoxelMips};
 /// One distance in cells per texel (at most `DISTANCE_CAP` ≤ 255).
 pub const DISTANCE_FORMAT: vk::Format = vk::Format::R8_UINT;
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    /// x: the axis the step searches.
-    mode: [u32; 4],
+crate::push_block! {
+    struct Push {
+        /// x: the axis the step searches.
+        mode: [u32; 4],
+    }
 }
 
 pub struct EmptyDistancePass {
@@ -77,7 +77,7 @@ impl EmptyDistancePass {
         // line's two other coordinates.
         let cells = [r, r, 1];
         let mut pass = g
-            .pass("empty_distance", Queue::Compute)
+            .pass(PassKey::EmptyDistance, Queue::Compute)
             .scope("x")
             .pipeline(&self.first)
             .sample(level, SamplerKind::Nearest)

@@ -6,7 +6,7 @@ use super::gbuffer::GBuffer;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, Queue, Stage};
+use crate::graph::{Access, FrameGraph, PassKey, Queue, Stage};
 use crate::shaders::Shaders;
 
 /// xyz world position, w = 1 on geometry.
@@ -30,6 +30,14 @@ pub fn trace_size(full: [u32; 2], factor: u32) -> [u32; 2] {
     [full[0].div_ceil(factor), full[1].div_ceil(factor)]
 }
 
+crate::push_block! {
+    struct Push {
+        /// Trace width, height; full width, height.
+        size: [u32; 4],
+        factor: [u32; 4],
+    }
+}
+
 pub struct GBufferDownsamplePass {
     pipeline: Pipeline,
 }
@@ -42,15 +50,15 @@ impl GBufferDownsamplePass {
     /// The trace inputs at `factor` (1: the G-buffer itself, no pass).
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, gb: GBuffer, full: [u32; 2], factor: u32) -> TraceInputs {
         if factor == 1 {
-            g.skip("gbuffer_downsample", "trace-scale 1: the cone tracer reads the G-buffer itself");
+            g.skip(PassKey::GbufferDownsample, "trace-scale 1: the cone tracer reads the G-buffer itself");
             return TraceInputs { position: gb.position, normal: gb.normal, size: full, factor };
         }
         let size = trace_size(full, factor);
         let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
         let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
-        let push = [size[0], size[1], full[0], full[1], factor, 0, 0, 0];
+        let push = Push { size: [size[0], size[1], full[0], full[1]], factor: [factor, 0, 0, 0] };
         let write = Access::StorageWrite(Stage::Compute);
-        g.pass("gbuffer_downsample", Queue::Compute)
+        g.pass(PassKey::GbufferDownsample, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(gb.depth, SamplerKind::Nearest)
             .sample(gb.normal, SamplerKind::Nearest)

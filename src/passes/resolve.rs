@@ -8,7 +8,7 @@ use super::tables::LightTable;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, Stage};
 use crate::occlusion::Method;
 use crate::shaders::Shaders;
 
@@ -25,14 +25,14 @@ pub enum OutputQuantity {
     Irradiance,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    inv_view_proj: [f32; 16],
-    eye: [f32; 4],
-    size: [u32; 4],
-    set: [u32; 4],
-    order: [u32; 4],
+crate::push_block! {
+    struct Push {
+        inv_view_proj: [f32; 16],
+        eye: [f32; 4],
+        size: [u32; 4],
+        set: [u32; 4],
+        order: [u32; 4],
+    }
 }
 const _: () = assert!(std::mem::size_of::<Push>() == 128);
 
@@ -106,7 +106,7 @@ impl ResolvePass {
         };
         let ResolveJob { gb, maps, env, visibility, .. } = job;
         let light_table = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);
-        g.pass("resolve", Queue::Compute)
+        g.pass(PassKey::Resolve, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(gb.depth, SamplerKind::Nearest)
             .sample(gb.normal, SamplerKind::Nearest)

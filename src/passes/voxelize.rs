@@ -11,7 +11,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
-use crate::graph::{Access, FrameGraph, ImageId, Queue, Stage};
+use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, ResourceKey, Stage};
 use crate::scene_gpu::{SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 use crate::voxel::region::VoxelBox;
@@ -33,21 +33,29 @@ pub enum VoxelizerChoice {
     Emulated,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Push {
-    grid: [f32; 4],
-    params: [u32; 4],
-    clip_min: [u32; 4],
-    clip_max: [u32; 4],
+crate::push_block! {
+    struct Push {
+        grid: [f32; 4],
+        params: [u32; 4],
+        clip_min: [u32; 4],
+        clip_max: [u32; 4],
+    }
 }
 
-/// `voxel_clear_box.comp`'s (and the mips') box.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct BoxPush {
-    pub min: [u32; 4],
-    pub max: [u32; 4],
+crate::push_block! {
+    /// `voxel_clear_box.comp`'s (and the mips') box.
+    pub(crate) struct BoxPush {
+        /// xyz: the first texel.
+        pub box_min: [u32; 4],
+        /// xyz: one past the last.
+        pub box_max: [u32; 4],
+    }
+}
+
+impl BoxPush {
+    pub(crate) fn of(b: &VoxelBox) -> BoxPush {
+        BoxPush { box_min: [b.min[0], b.min[1], b.min[2], 0], box_max: [b.max[0], b.max[1], b.max[2], 0] }
+    }
 }
 
 pub struct VoxelizePass {
@@ -104,19 +112,19 @@ impl VoxelizePass {
             // the fragment shader's exact edge tests remove the surplus.
             conservative: (kind == VoxelizerChoice::Hardware).then(|| info.max_extra_overestimation.min(0.0625)),
         };
-        let pipeline = Pipeline::graphics(gpu, "voxelize", &desc)?;
+        let pipeline = Pipeline::graphics(gpu, PassKey::Voxelize.name(), &desc)?;
         let clear_box = Pipeline::compute(gpu, &shaders.get("voxel_clear_box.comp")?)?;
         Ok(VoxelizePass { pipeline, clear_box, kind })
     }
 
     /// The voxel image with `mip_levels` levels (`VoxelMipsPass::voxel_image_levels`).
     pub fn create_volume(gpu: &Gpu, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
-        VoxelizePass::create_named(gpu, "voxels", grid, mip_levels)
+        VoxelizePass::create_named(gpu, ResourceKey::Voxels.name(), grid, mip_levels)
     }
 
     /// The layered strategy's voxels of the instances that never moved.
     pub fn create_static_layer(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
-        VoxelizePass::create_named(gpu, "voxels_static", grid, 1)
+        VoxelizePass::create_named(gpu, ResourceKey::VoxelsStatic.name(), grid, 1)
     }
 
     fn create_named(gpu: &Gpu, name: &str, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
@@ -155,8 +163,7 @@ impl VoxelizePass {
                         // A barrier between boxes: storage writes are tracked per image level.
                         pass = pass.next_step();
                     }
-                    let push =
-                        BoxPush { min: [b.min[0], b.min[1], b.min[2], 0], max: [b.max[0], b.max[1], b.max[2], 0] };
+                    let push = BoxPush::of(b);
                     // Timed per box, named by its size (the profile shows what a move cost).
                     let [x, y, z] = b.extent();
                     pass = pass
@@ -181,20 +188,21 @@ impl VoxelizePass {
         };
         g.pass(draw_name, Queue::Graphics)
             .pipeline(&self.pipeline)
+            .push_constants::<Push>()
             .read(vertices, Access::VertexInput)
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
             .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
             .record(move |cx| {
                 cx.rec.begin_rendering_empty([r, r]);
-                cx.bind(bytemuck::bytes_of(&push))?;
+                cx.bind(&push)?;
                 cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
                 for (draw, clip) in &job.draws {
                     let d = &scene.draws[*draw];
                     push.params[1] = d.instance;
                     push.clip_min = [clip.min[0], clip.min[1], clip.min[2], 0];
                     push.clip_max = [clip.max[0], clip.max[1], clip.max[2], 0];
-                    cx.push(bytemuck::bytes_of(&push))?;
+                    cx.push(&push)?;
                     cx.rec.draw_indexed(d.index_count, d.first_index, d.vertex_offset);
                 }
                 cx.rec.end_rendering();
@@ -207,7 +215,7 @@ impl VoxelizePass {
 #[derive(Clone, Debug)]
 pub struct VoxelizeJob {
     /// The names of its clear and draw passes.
-    pub names: (&'static str, &'static str),
+    pub names: (PassKey, PassKey),
     pub clear: Clear,
     /// (index into the scene's draws, the voxels it may write).
     pub draws: Vec<(usize, VoxelBox)>,
@@ -218,7 +226,7 @@ impl VoxelizeJob {
     pub fn full(scene: &SceneGpu, grid: &VoxelGrid) -> VoxelizeJob {
         let all = VoxelBox::all(grid);
         VoxelizeJob {
-            names: ("voxel_clear", "voxelize"),
+            names: (PassKey::VoxelClear, PassKey::Voxelize),
             clear: Clear::All,
             draws: (0..scene.draws.len()).map(|d| (d, all)).collect(),
         }
