@@ -20,6 +20,15 @@ pub const SPIRV_HASH_FILE: &str = "SOURCE_HASH";
 /// `examples/build_spirv.rs` refreshes them all; `tests/spirv.rs` checks them.
 pub const COMMITTED_SPIRV: [(&str, &str); 2] = [("shaders", SPIRV_DIR), ("examples/shaders", "examples/shaders/spirv")];
 
+/// A committed shader's SPIR-V words (`file` as `resolve.comp`), for the
+/// tests of the layers below `crate::shaders`.
+#[cfg(test)]
+pub(crate) fn committed_words(file: &str) -> Vec<u32> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(SPIRV_DIR).join(format!("{file}.spv"));
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    bytes.chunks_exact(4).map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]])).collect()
+}
+
 /// Every compilable shader file in `dir`, sorted.
 pub fn shader_files(dir: &Path) -> Result<Vec<String>, String> {
     let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -418,10 +418,7 @@ mod tests {
     #[test]
     fn a_device_with_too_little_shared_memory_is_refused_by_name() {
         // The committed SPIR-V (crate::shaders is a layer above this one).
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join(crate::shader_source::SPIRV_DIR)
-            .join("env_sectors.comp.spv");
-        let words = ash::util::read_spv(&mut std::fs::File::open(&path).unwrap()).unwrap();
+        let words = crate::shader_source::committed_words("env_sectors.comp");
         let bytes = reflect(&words).unwrap().workgroup_bytes;
         assert!(bytes > 16384 && bytes <= 32768, "env_sectors: {bytes} bytes of shared memory");
         let check = |limit| check_limit("small GPU", "env_sectors", "workgroup (shared) memory", bytes, limit);

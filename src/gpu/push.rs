@@ -189,8 +189,8 @@ mod tests {
     }
 
     fn resolve_block() -> (Vec<PushMember>, u32) {
-        let shaders = crate::shaders::Shaders::embedded();
-        let r = reflect(&shaders.get("resolve.comp").unwrap().words).unwrap();
+        // The committed SPIR-V (crate::shaders is a layer above this one).
+        let r = reflect(&crate::shader_source::committed_words("resolve.comp")).unwrap();
         (r.push_members, r.push_constant_size.unwrap())
     }
 
