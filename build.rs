@@ -13,12 +13,12 @@
 #[cfg(feature = "shader-compiler")]
 #[path = "src/shader_compile.rs"]
 mod shader_compile;
+#[path = "src/shader_constants.rs"]
+#[allow(dead_code)]
+mod shader_constants;
 #[path = "src/shader_source.rs"]
 #[allow(dead_code)]
 mod shader_source;
-#[path = "src/shared.rs"]
-#[allow(dead_code)]
-mod shared;
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -53,7 +53,7 @@ fn main() {
     {
         if committed.as_deref() != Some(hash.as_str()) {
             panic!(
-                "{}/ was built from other shader sources than shaders/ and src/shared.rs hold now \
+                "{}/ was built from other shader sources than shaders/ and src/shader_constants.rs hold now \
                  (recorded {}, sources {hash}): refresh it with `{REFRESH}`, \
                  or build with `--features shader-compiler` to compile the shaders in this build",
                 shader_source::SPIRV_DIR,

@@ -2,7 +2,7 @@
 //! `shader_source::COMMITTED_SPIRV` as the build does
 //! (`src/shader_compile.rs`) and writes its `spirv/` folder with the hash
 //! of the sources it was built from. Run it after editing a shader or
-//! `src/shared.rs`:
+//! `src/shader_constants.rs`:
 //!
 //! ```text
 //! cargo run --release --features shader-compiler --example build_spirv

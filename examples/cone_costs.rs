@@ -1,6 +1,6 @@
 //! Where the cone tracer's samples go: renders one frame with the tracer's
 //! inputs captured, re-traces every trace pixel with the CPU twin
-//! (`occlusion::reference`, which takes the GPU tracer's steps) counting
+//! (`occlusion::twin`, which takes the GPU tracer's steps) counting
 //! each cone's samples, and prints, per cone ring and per light, the
 //! samples per cone and the mip levels they read; the light cones with and
 //! without the empty-space jump, with the largest change of their
@@ -15,7 +15,7 @@
 use clap::Parser;
 use dirocc::app::{Loaded, RenderArgs};
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::{trace_pixel_counted, ConeSamples, PixelSamples, TraceSetup, LEVEL_SLOTS};
+use dirocc::occlusion::twin::{trace_pixel_counted, ConeSamples, PixelSamples, TraceSetup, LEVEL_SLOTS};
 use glam::DVec3;
 use rayon::prelude::*;
 

@@ -10,7 +10,7 @@
 use dirocc::env::lights::extract;
 use dirocc::env::{irradiance_reference, prefiltered_direction, EnvMap};
 use dirocc::gpu::{Context, GpuOptions};
-use dirocc::hemisphere::reference::sector_irradiance;
+use dirocc::hemisphere::twin::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_sectors::EnvSectorsPass;
 use dirocc::passes::env_tables::EnvTables;

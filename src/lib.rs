@@ -10,7 +10,7 @@
 //! # Everything else
 //!
 //! Layers, from the bottom (docs/design.md §7; `tests/layers.rs` holds
-//! every import to them): the base (`error`, `shared`, `shader_source`);
+//! every import to them): the base (`error`, `shader_constants`, `shader_source`);
 //! `gpu` (every Vulkan call and all `unsafe`) beside the CPU-side model
 //! (`scene`, `env`, `camera`, `hemisphere`, `voxel`, `occlusion`, each with
 //! its f64 twin); `graph` (declarations, compilation to barriers,
@@ -80,11 +80,11 @@ mod scene_gpu;
 #[cfg(feature = "shader-compiler")]
 #[doc(hidden)]
 pub mod shader_compile;
+mod shader_constants;
 #[doc(hidden)]
 pub mod shader_source;
 #[doc(hidden)]
 pub mod shaders;
-mod shared;
 #[cfg(feature = "cli")]
 #[doc(hidden)]
 pub mod viewer;

@@ -28,7 +28,7 @@ pub fn compile_file(dir: &Path, file: &str) -> Result<Vec<u32>, String> {
     // name bindings by number and kind (names where the SPIR-V kept them).
     options.set_warnings_as_errors();
     // The limits and codes the Rust side shares with the shaders (one source).
-    for (name, value) in super::shared::DEFINES {
+    for (name, value) in super::shader_constants::DEFINES {
         options.add_macro_definition(name, Some(&format!("{value}u")));
     }
     let include_dir = dir.to_path_buf();

@@ -60,7 +60,7 @@ pub fn source_hash(dir: &Path) -> Result<String, String> {
         h.write(&(bytes.len() as u64).to_le_bytes());
         h.write(&bytes);
     }
-    for (name, value) in super::shared::DEFINES {
+    for (name, value) in super::shader_constants::DEFINES {
         h.write(name.as_bytes());
         h.write(&value.to_le_bytes());
     }

@@ -5,9 +5,9 @@
 //! has left the occupied box for good, and never one still heading into it.
 
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::{trace_pixel_counted, TraceSetup, VoxelPyramid};
+use dirocc::occlusion::twin::{trace_pixel_counted, TraceSetup, VoxelPyramid};
 use dirocc::occlusion::TraceParams;
-use dirocc::voxel::reference::mip_down;
+use dirocc::voxel::twin::mip_down;
 use dirocc::voxel::{VoxelGrid, VoxelMips};
 use glam::DVec3;
 

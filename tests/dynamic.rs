@@ -11,7 +11,7 @@ mod common;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::trace_pixel;
+use dirocc::occlusion::twin::trace_pixel;
 use dirocc::occlusion::{Method, VoxelFilter};
 use dirocc::occlusion_core::Revoxelize;
 use dirocc::passes::resolve::OutputQuantity;

@@ -19,7 +19,7 @@ const LAYERS: &[(u32, &[&str])] = &[
     (3, &["passes", "scene_gpu"]),
     (2, &["graph", "profile"]),
     (1, &["gpu", "shaders", "scene", "env", "camera", "hemisphere", "occlusion", "voxel", "npy"]),
-    (0, &["error", "shared", "shader_source", "shader_compile", "provenance"]),
+    (0, &["error", "shader_constants", "shader_source", "shader_compile", "provenance"]),
 ];
 
 fn layer_of(module: &str) -> Option<u32> {

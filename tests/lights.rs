@@ -6,7 +6,7 @@ mod common;
 use dirocc::env::irradiance_reference;
 use dirocc::env::lights::{extract, extract_up_to};
 use dirocc::env::EnvMap;
-use dirocc::hemisphere::reference::sector_irradiance;
+use dirocc::hemisphere::twin::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::EnvIrradiancePass;
 use dirocc::passes::env_sectors::EnvSectorsPass;

@@ -10,7 +10,7 @@ use common::scene_of;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
-use dirocc::occlusion::reference::trace_pixel;
+use dirocc::occlusion::twin::trace_pixel;
 use dirocc::occlusion::Method;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};

@@ -91,7 +91,7 @@ fn every_oracle_is_one_where_nothing_occludes() {
     let cones = ConeSet::new(15).unwrap();
     let layout = SectorLayout::new(&cones, 5).unwrap();
     let grid = VoxelGrid::enclosing(scene.bounds(), 64).unwrap();
-    let voxels = VoxelRays::new(grid, dirocc::voxel::reference::voxelize(&scene, &grid).occupied);
+    let voxels = VoxelRays::new(grid, dirocc::voxel::twin::voxelize(&scene, &grid).occupied);
     let oracles = Oracles {
         reference: Reference { rays: &rays, env: &full },
         residual: &residual,
@@ -129,7 +129,7 @@ fn voxel_oracle_approaches_the_triangles_as_voxels_shrink() {
     let mut errors = Vec::new();
     for r in [64u32, 128, 512] {
         let grid = VoxelGrid::enclosing(bench.scene.bounds(), r).unwrap();
-        let voxels = VoxelRays::new(grid, dirocc::voxel::reference::voxelize(&bench.scene, &grid).occupied);
+        let voxels = VoxelRays::new(grid, dirocc::voxel::twin::voxelize(&bench.scene, &grid).occupied);
         let oracles = bench.oracles(Some((&voxels, TraceParams::default())), 64, false);
         let mut sum = 0.0;
         for (i, s) in points.iter().enumerate() {

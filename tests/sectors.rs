@@ -4,7 +4,7 @@
 mod common;
 
 use dirocc::env::{irradiance_reference, prefiltered_direction};
-use dirocc::hemisphere::reference::sector_irradiance;
+use dirocc::hemisphere::twin::sector_irradiance;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::EnvIrradiancePass;
 use dirocc::passes::env_sectors::{EnvSectorsPass, SECTOR_MAP_SIZE};

@@ -1,6 +1,6 @@
 //! The committed SPIR-V (`shaders/spirv/`, `examples/shaders/spirv/`) is
 //! exactly what the shader compiler makes of its sources and
-//! `src/shared.rs` today: every file recompiled and compared byte for byte,
+//! `src/shader_constants.rs` today: every file recompiled and compared byte for byte,
 //! the recorded source hash equal to the sources', and no `.spv` without
 //! its shader. Needs the feature `shader-compiler` (CI runs it); the
 //! default build checks dirocc's hash alone (`build.rs`). Refresh with

@@ -11,7 +11,7 @@ use dirocc::renderer::voxelizer::voxelize_on_gpu;
 use dirocc::scene::Scene;
 use dirocc::shaders::Shaders;
 use dirocc::voxel::compare::{compare, Comparison};
-use dirocc::voxel::reference::{mip_down, voxelize};
+use dirocc::voxel::twin::{mip_down, voxelize};
 use dirocc::voxel::VoxelGrid;
 
 fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> Comparison {

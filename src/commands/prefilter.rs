@@ -7,7 +7,7 @@ use crate::env::lights::extract_up_to;
 use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
 use crate::gpu::{Context, GpuOptions};
-use crate::hemisphere::reference::sector_irradiance;
+use crate::hemisphere::twin::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
 use crate::passes::env_irradiance::EnvIrradiancePass;

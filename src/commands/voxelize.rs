@@ -45,7 +45,7 @@ pub fn run(args: &VoxelizeArgs) -> Result<()> {
     let grid = crate::voxel::VoxelGrid::enclosing(scene.bounds(), args.voxels).map_err(Error::Invalid)?;
     let t0 = std::time::Instant::now();
     let (occupancy, source) = if args.reference {
-        let v = crate::voxel::reference::voxelize(&scene, &grid);
+        let v = crate::voxel::twin::voxelize(&scene, &grid);
         println!("reference: {} triangles, {} zero-area skipped", v.triangles, v.skipped_degenerate);
         (v.occupied, "reference".to_string())
     } else {

@@ -6,7 +6,7 @@ mod clamp;
 mod exr_io;
 pub mod lights;
 mod mapping;
-mod reference;
+mod twin;
 
 pub use crate::error::EnvError;
 
@@ -16,7 +16,7 @@ pub const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/s
 
 pub use clamp::ClampReport;
 pub use mapping::{direction_to_uv, prefiltered_direction, row_solid_angle, texel_direction, uv_to_direction};
-pub use reference::{irradiance_reference, irradiance_reference_many};
+pub use twin::{irradiance_reference, irradiance_reference_many};
 
 /// Largest map accepted, in texels: 16384 x 16384. A corrupt header can
 /// claim any size, and the allocation would abort rather than fail.

@@ -1,6 +1,6 @@
 //! The cone tracer (`cone_trace.glsl`) where its guard and its marching are
 //! pressed hardest, under a uniform sky, against the analytic visibility
-//! and against its f64 twin (`occlusion::reference`) on the same voxels:
+//! and against its f64 twin (`occlusion::twin`) on the same voxels:
 //! grazing normals on a lone tilted plane (nothing may occlude), faces on
 //! voxel planes at the grid's border (nothing may occlude), a closed room
 //! (everything must), and an empty scene.
@@ -113,7 +113,7 @@ fn closed_room(ctx: &Ctx) -> Result<Vec<Check>> {
 /// the tracer's twin sees V = 1 on it.
 fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
     use crate::hemisphere::{spread_normals, ConeSet, SectorLayout};
-    use crate::occlusion::reference::trace_pixel;
+    use crate::occlusion::twin::trace_pixel;
     let scene = Scene { name: "empty".into(), meshes: vec![], instances: vec![], view: None, rig: Default::default() };
     let t = render(ctx, &scene, &sky(), settings([32, 24], Vec3::new(0.0, 1.0, 3.0), Vec3::ZERO, 32))?;
     let background = t.images.hdr.iter().filter(|p| p[3] == 0.0).count();

@@ -1,6 +1,6 @@
 //! The prefilters (`env_irradiance`, `env_sectors`, through their probes)
 //! at HDR range, against the f64 sums (`env::irradiance_reference`,
-//! `hemisphere::reference`) or the closed form of one texel: a 1e6 sun on
+//! `hemisphere::twin`) or the closed form of one texel: a 1e6 sun on
 //! a 1e-3 sky (nine decades in one map, summed in f32), a single hot texel,
 //! an all-black map.
 
@@ -8,7 +8,7 @@ use super::{Case, Check, Ctx};
 use crate::env::lights::extract;
 use crate::env::{irradiance_reference, row_solid_angle, texel_direction, EnvMap};
 use crate::error::{Error, Result};
-use crate::hemisphere::reference::sector_irradiance;
+use crate::hemisphere::twin::sector_irradiance;
 use crate::hemisphere::{nearest_cone, tangent_frame, ConeSet, SectorLayout};
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_sectors::EnvSectorsPass;

@@ -6,7 +6,7 @@ use crate::camera::Camera;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
-use crate::occlusion::reference::trace_pixel;
+use crate::occlusion::twin::trace_pixel;
 use crate::occlusion::{Method, VoxelFilter};
 use crate::passes::resolve::OutputQuantity;
 use crate::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};

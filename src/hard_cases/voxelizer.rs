@@ -1,4 +1,4 @@
-//! The GPU voxelizer against the exact f64 set (`voxel::reference`), both
+//! The GPU voxelizer against the exact f64 set (`voxel::twin`), both
 //! ways (`voxel::compare`): no exact voxel missed, no voxel set more than
 //! two voxels from the exact set, few more than one, and a bounded
 //! overestimate; mips are the integer average of the level below.
@@ -10,7 +10,7 @@ use crate::renderer::voxelizer::voxelize_on_gpu;
 use crate::scene::procedural::{box_mesh, scene_of, triangle_soup, uv_sphere, Facing};
 use crate::scene::Scene;
 use crate::voxel::compare::compare;
-use crate::voxel::reference::{mip_down, voxelize};
+use crate::voxel::twin::{mip_down, voxelize};
 use crate::voxel::VoxelGrid;
 use glam::{Mat4, Quat, Vec3};
 

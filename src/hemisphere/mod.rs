@@ -4,10 +4,10 @@
 
 pub mod cones;
 pub mod frame;
-pub mod reference;
 pub mod sector_borders;
 pub mod sector_cells;
 mod spread;
+pub mod twin;
 
 pub use cones::{nearest_cone, ConeSet, SectorLayout};
 pub use frame::{tangent_frame, Frame, FRAME_EPS};

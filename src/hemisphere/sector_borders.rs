@@ -22,8 +22,8 @@ use glam::DVec3;
 use std::f64::consts::{PI, TAU};
 
 /// Most borders a layout can have: a spherical Voronoi diagram of K sites
-/// has at most 3K − 6 edges (`src/shared.rs`).
-pub const MAX_BORDERS: usize = crate::shared::MAX_SECTOR_BORDERS as usize;
+/// has at most 3K − 6 edges (`src/shader_constants.rs`).
+pub const MAX_BORDERS: usize = crate::shader_constants::MAX_SECTOR_BORDERS as usize;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SectorBorder {

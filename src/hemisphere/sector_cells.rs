@@ -15,8 +15,8 @@
 use super::cones::ConeSet;
 use glam::DVec3;
 
-/// Cells per side (`src/shared.rs`).
-pub const SECTOR_CELLS: u32 = crate::shared::SECTOR_CELLS;
+/// Cells per side (`src/shader_constants.rs`).
+pub const SECTOR_CELLS: u32 = crate::shader_constants::SECTOR_CELLS;
 
 /// Slack (radians) past a cell's edge that its list also covers: the
 /// shader finds the cell of an f32 direction, which may round over the

@@ -2,7 +2,7 @@
 //! parameters shared by the GPU tracer (`shaders/cone_trace.glsl`) and its
 //! CPU f64 twin (`reference`).
 
-pub mod reference;
+pub mod twin;
 
 /// `--method`: how the resolve turns visibility into irradiance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -21,9 +21,9 @@ pub enum Method {
 }
 
 impl Method {
-    /// The resolve's method code (`src/shared.rs`).
+    /// The resolve's method code (`src/shader_constants.rs`).
     pub fn code(self) -> u32 {
-        use crate::shared::*;
+        use crate::shader_constants::*;
         match self {
             Method::None => METHOD_NONE,
             Method::Ao => METHOD_AO,

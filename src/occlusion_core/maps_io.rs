@@ -4,7 +4,7 @@
 //! them in a disk cache (`crate::app::sector_cache`); the core itself never
 //! touches files.
 
-use super::made::Product;
+use super::products::Product;
 use super::OcclusionCore;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};

@@ -8,19 +8,19 @@
 //! Work done once per scene or environment is cached (`made`) and left out
 //! of later frames with its reason.
 
-mod adopt;
+mod frame_passes;
 mod host;
-mod made;
+mod instance_moves;
 mod maps_io;
-mod moves;
-mod wiring;
+mod products;
+mod voxel_handover;
 
 pub use crate::gpu::HostDevice;
 pub use crate::scene_gpu::{HostDraw, HostGeometry};
+pub(crate) use frame_passes::{CaptureItem, FrameRequest};
 pub use host::{FrameInputs, HostImage};
-pub(crate) use made::{Made, Product};
-pub use moves::Revoxelize;
-pub(crate) use wiring::{CaptureItem, FrameRequest};
+pub use instance_moves::Revoxelize;
+pub(crate) use products::{Made, Product};
 
 use crate::env::lights::{extract_up_to, Light};
 use crate::env::EnvMap;
@@ -252,7 +252,7 @@ pub struct OcclusionCore {
     frame_index: u64,
     voxels: Option<Voxels>,
     /// What level 0 of the voxels needs since it was last made.
-    voxel_dirty: moves::Dirty,
+    voxel_dirty: instance_moves::Dirty,
     /// Per instance: whether it ever moved (the layered strategy draws it
     /// each frame instead of into the static voxels).
     moved_once: Vec<bool>,
@@ -359,7 +359,7 @@ impl OcclusionCore {
             frames,
             frame_index: 0,
             voxels,
-            voxel_dirty: moves::Dirty::All,
+            voxel_dirty: instance_moves::Dirty::All,
             moved_once: vec![false; instance_count],
             sector_maps: match settings.method {
                 Method::Multi => Some(SectorMaps {

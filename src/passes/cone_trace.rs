@@ -1,7 +1,7 @@
 //! `cone_trace` (compute): per trace pixel, the K cones of the layout through
 //! the voxel pyramid → AO, bent normal and the N sector visibilities, plus
 //! one shadow cone per extracted light. Shader: `cone_trace.glsl`; CPU twin:
-//! `occlusion::reference`.
+//! `occlusion::twin`.
 
 use super::empty_distance::EmptyDistancePass;
 use super::occupied_box::OccupiedBoxPass;

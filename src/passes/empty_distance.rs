@@ -14,8 +14,8 @@ use super::voxel_mips::Pyramid;
 use crate::error::Result;
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc, Pipeline, SamplerKind};
 use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, Stage};
+use crate::shader_constants::DISTANCE_LEVEL;
 use crate::shaders::Shaders;
-use crate::shared::DISTANCE_LEVEL;
 use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// One distance in cells per texel (at most `DISTANCE_CAP` ≤ 255).

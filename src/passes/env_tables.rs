@@ -13,13 +13,13 @@ use crate::gpu::{
 use crate::graph::{BufferId, FrameGraph, ImportState, ResourceStates};
 use glam::DVec3;
 
-/// Block sides of the two-level acceleration table (`src/shared.rs`, the
+/// Block sides of the two-level acceleration table (`src/shader_constants.rs`, the
 /// shaders' `COARSE`/`FINE`): few coarse blocks to visit per normal, and
 /// small fine blocks where the horizon cuts through.
-pub(crate) const COARSE: u32 = crate::shared::ENV_COARSE_BLOCK;
-pub(crate) const FINE: u32 = crate::shared::ENV_FINE_BLOCK;
-/// Floats per entry of the row prefix sums (`src/shared.rs`).
-pub const ROW_ENTRY: usize = crate::shared::ENV_ROW_ENTRY as usize;
+pub(crate) const COARSE: u32 = crate::shader_constants::ENV_COARSE_BLOCK;
+pub(crate) const FINE: u32 = crate::shader_constants::ENV_FINE_BLOCK;
+/// Floats per entry of the row prefix sums (`src/shader_constants.rs`).
+pub const ROW_ENTRY: usize = crate::shader_constants::ENV_ROW_ENTRY as usize;
 // Three sums per channel (`row_tables`).
 const _: () = assert!(ROW_ENTRY == 9);
 
@@ -329,7 +329,7 @@ fn row_tables(env: &EnvMap) -> (Vec<f32>, Vec<f32>) {
 fn needs_low_parts(texels: &[[f64; 3]]) -> bool {
     (0..3).any(|c| {
         let (lo, hi) = texels.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), t| (lo.min(t[c]), hi.max(t[c])));
-        hi > crate::shared::ENV_ROW_SPAN as f64 * lo
+        hi > crate::shader_constants::ENV_ROW_SPAN as f64 * lo
     })
 }
 

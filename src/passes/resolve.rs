@@ -37,7 +37,7 @@ crate::push_block! {
 const _: () = assert!(std::mem::size_of::<Push>() == 128);
 
 /// What the resolve shows: the shaded image, or one intermediate (codes:
-/// `VIEW_*` in src/shared.rs).
+/// `VIEW_*` in src/shader_constants.rs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ResolveView {
     #[default]
@@ -50,7 +50,7 @@ pub enum ResolveView {
 
 impl ResolveView {
     fn codes(self) -> [u32; 2] {
-        use crate::shared::*;
+        use crate::shader_constants::*;
         match self {
             ResolveView::Shaded => [VIEW_SHADED, 0],
             ResolveView::Ao => [VIEW_AO, 0],

@@ -1,7 +1,7 @@
 //! The tables several passes read, as the shaders see them: the cone set
 //! and sector layout (`cones.glsl`, `sector_cells.glsl`), the extracted lights (`lights.glsl`),
 //! and the trace-resolution inputs. Their size limits come from
-//! `src/shared.rs`, which the shaders receive as defines.
+//! `src/shader_constants.rs`, which the shaders receive as defines.
 
 use crate::env::lights::{Light, MAX_LIGHTS};
 use crate::error::{Error, Result};
@@ -9,8 +9,8 @@ use crate::gpu::{upload_buffer, vk, Buffer, Gpu};
 use crate::graph::ImageId;
 use crate::hemisphere::{sector_borders, ConeSet, SectorCells, SectorLayout};
 
-/// The cone table's size (`src/shared.rs`).
-pub const MAX_CONES: usize = crate::shared::MAX_CONES as usize;
+/// The cone table's size (`src/shader_constants.rs`).
+pub const MAX_CONES: usize = crate::shader_constants::MAX_CONES as usize;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]

@@ -24,7 +24,7 @@ use crate::env::lights::Light;
 use crate::hemisphere::cones::nearest_cone;
 use crate::hemisphere::frame::tangent_frame;
 use crate::hemisphere::{ConeSet, SectorLayout};
-use crate::occlusion::reference::cone_origin;
+use crate::occlusion::twin::cone_origin;
 use crate::occlusion::TraceParams;
 use glam::DVec3;
 use std::f64::consts::TAU;

@@ -5,7 +5,7 @@
 use super::Renderer;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Buffer, MemoryLocation};
-use crate::occlusion::reference::VoxelPyramid;
+use crate::occlusion::twin::VoxelPyramid;
 use crate::occlusion::{value_slot, visibility_tiles};
 use crate::occlusion_core::CaptureItem;
 use crate::passes::readback::{halves_to_rgb, halves_to_rgba};

@@ -33,7 +33,7 @@ pub fn next_method(m: Method) -> Method {
 /// The sector counts `--cones K` allows: the divisors of K up to the
 /// shaders' `MAX_SECTORS`.
 pub fn sector_counts(cones: usize) -> Vec<usize> {
-    (1..=cones.min(crate::shared::MAX_SECTORS as usize)).filter(|n| cones.is_multiple_of(*n)).collect()
+    (1..=cones.min(crate::shader_constants::MAX_SECTORS as usize)).filter(|n| cones.is_multiple_of(*n)).collect()
 }
 
 pub fn next_sectors(n: usize, cones: usize) -> usize {

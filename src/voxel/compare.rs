@@ -4,7 +4,7 @@
 //! tests/voxelize.rs and the hard-case suite: "nothing missed" alone would
 //! pass a voxelizer that fills the grid.
 
-use super::reference::Voxels;
+use super::twin::Voxels;
 
 /// How a GPU occupancy (`[z][y][x]`, non-zero = set) differs from the exact set.
 #[derive(Clone, Debug)]

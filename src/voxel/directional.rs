@@ -32,7 +32,7 @@
 //! (`voxel_mips_directional*.comp`); `directional_f64` and `next_level_f64`
 //! are the f64 construction the tests hold each stored level to.
 
-use crate::shared::MAX_OPTICAL_DEPTH;
+use crate::shader_constants::MAX_OPTICAL_DEPTH;
 
 /// `--voxel-mips`: which pyramid the cone tracer samples above level 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

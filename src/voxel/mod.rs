@@ -13,8 +13,8 @@
 
 pub mod compare;
 pub mod directional;
-pub mod reference;
 pub mod region;
+pub mod twin;
 
 pub use directional::VoxelMips;
 

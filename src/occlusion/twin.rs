@@ -9,8 +9,8 @@ use crate::hemisphere::{tangent_frame, ConeSet, SectorLayout};
 use crate::voxel::VoxelGrid;
 use glam::DVec3;
 
-/// The GPU tracer's step bound (`src/shared.rs`).
-pub const MAX_STEPS: usize = crate::shared::MAX_STEPS as usize;
+/// The GPU tracer's step bound (`src/shader_constants.rs`).
+pub const MAX_STEPS: usize = crate::shader_constants::MAX_STEPS as usize;
 
 /// The voxel pyramid as the sampler sees it, `[z][y][x]` per level.
 pub struct VoxelPyramid {
@@ -155,18 +155,18 @@ pub struct ConeSamples {
 pub const LEVEL_SLOTS: usize = 10;
 
 /// The level whose cells' distances the empty-space jump reads, and the
-/// largest distance kept (`src/shared.rs`).
-const DISTANCE_LEVEL: usize = crate::shared::DISTANCE_LEVEL as usize;
-pub const DISTANCE_CAP: u8 = crate::shared::DISTANCE_CAP as u8;
-/// The level whose occupied cells bound the light cones' early stop (`src/shared.rs`).
-const OCCUPIED_LEVEL: usize = crate::shared::OCCUPIED_LEVEL as usize;
+/// largest distance kept (`src/shader_constants.rs`).
+const DISTANCE_LEVEL: usize = crate::shader_constants::DISTANCE_LEVEL as usize;
+pub const DISTANCE_CAP: u8 = crate::shader_constants::DISTANCE_CAP as u8;
+/// The level whose occupied cells bound the light cones' early stop (`src/shader_constants.rs`).
+const OCCUPIED_LEVEL: usize = crate::shader_constants::OCCUPIED_LEVEL as usize;
 /// A sample of footprint c reads level-0 voxels within this many times
 /// 2^⌈log2 c⌉ of x: 1.5 cells of the coarser of its two trilinear levels
 /// (their 2×2×2 texels), plus 1/128 for the texture unit's fixed-point
 /// coordinates (cone_trace.glsl: `READ_REACH`). The jump and the stop rest on it.
 const READ_REACH: f64 = 1.5 * (1.0 + 1.0 / 128.0);
-/// Light cone samples between two box tests (`src/shared.rs`).
-const JUMP_EVERY: u32 = crate::shared::JUMP_EVERY;
+/// Light cone samples between two box tests (`src/shader_constants.rs`).
+const JUMP_EVERY: u32 = crate::shader_constants::JUMP_EVERY;
 
 impl VoxelPyramid {
     /// Whether cell `i` (row-major) of `level` (≥ 1) holds an occupied voxel.
