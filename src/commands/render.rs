@@ -51,7 +51,36 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     }
     let mut staged = Staged::new();
     staged.image(&args.out, &images)?;
-    let settings = ProfileSettings {
+    let settings = profile_settings(args, &loaded, &r);
+    if let Some(p) = &args.profile {
+        let device = crate::profile::device_json(&r.gpu.info);
+        staged.json(p, &profile_json(device, &settings, &r.timings))?;
+    }
+    if let Some(p) = &args.trace {
+        staged.json(p, &crate::app::trace::trace_json(&r.timings))?;
+    }
+    staged.commit()?;
+    // Through print_stdout: `dirocc render | head` must not panic after
+    // the image is written.
+    let mut report = format!("{}\n", table(&r.timings));
+    for c in r.timings.last().map(|f| f.culled.clone()).unwrap_or_default() {
+        report += &format!("left out: {} ({})\n", c.name, c.reason);
+    }
+    report += &format!("wrote {}\n", args.out.display());
+    print_stdout(&report)?;
+    if r.gpu.validation_enabled {
+        let n = r.gpu.validation_messages();
+        println!("validation: {n} message(s)");
+        if n > 0 {
+            return Err(Error::Invalid(format!("validation reported {n} message(s)")));
+        }
+    }
+    Ok(r)
+}
+
+/// What the profile records of the run's settings (design.md §6).
+fn profile_settings(args: &RenderArgs, loaded: &Loaded, r: &Renderer) -> ProfileSettings {
+    ProfileSettings {
         method: args.method.name().into(),
         sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
         lights: (args.method == Method::Multi).then_some(r.lights().len() as u32),
@@ -90,29 +119,5 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
             time_step: args.time_step,
             revoxelize: args.revoxelize.name().into(),
         }),
-    };
-    if let Some(p) = &args.profile {
-        let device = crate::profile::device_json(&r.gpu.info);
-        staged.json(p, &profile_json(device, &settings, &r.timings))?;
     }
-    if let Some(p) = &args.trace {
-        staged.json(p, &crate::app::trace::trace_json(&r.timings))?;
-    }
-    staged.commit()?;
-    // Through print_stdout: `dirocc render | head` must not panic after
-    // the image is written.
-    let mut report = format!("{}\n", table(&r.timings));
-    for c in r.timings.last().map(|f| f.culled.clone()).unwrap_or_default() {
-        report += &format!("left out: {} ({})\n", c.name, c.reason);
-    }
-    report += &format!("wrote {}\n", args.out.display());
-    print_stdout(&report)?;
-    if r.gpu.validation_enabled {
-        let n = r.gpu.validation_messages();
-        println!("validation: {n} message(s)");
-        if n > 0 {
-            return Err(Error::Invalid(format!("validation reported {n} message(s)")));
-        }
-    }
-    Ok(r)
 }

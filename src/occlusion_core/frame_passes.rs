@@ -2,7 +2,7 @@
 //! CLI's) to the resolved image, adding only the passes the frame needs and
 //! listing the others with their reason.
 
-use super::{DebugView, OcclusionCore, Product};
+use super::{DebugView, OcclusionCore, Product, Voxels};
 use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::graph::{FrameGraph, ImageId, ImportState, PassKey, ResourceKey};
@@ -47,6 +47,16 @@ pub(crate) enum CaptureItem {
     EmptyDistance,
 }
 
+/// What the resolve shades with: the G-buffer, the sector maps (or the
+/// classic map), the environment and the full-resolution visibility.
+struct Shading {
+    gb: GBuffer,
+    maps: ImageId,
+    map_tiles: u32,
+    env: ImageId,
+    visibility: ImageId,
+}
+
 pub(crate) struct FrameOutputs {
     /// The resolved image (or the voxel view).
     pub hdr: ImageId,
@@ -86,95 +96,135 @@ impl OcclusionCore {
         r: &FrameRequest,
     ) -> Result<FrameOutputs> {
         self.check_request(r)?;
-        let states = &self.states;
-        let env = g.import_image("env", &self.env.image, ImportState::Ready);
-        let irradiance = g.carry_image(ResourceKey::IrradianceMap, &self.irradiance, states);
-        match self.made.fresh(Product::IrradianceMap) {
-            Some(frame) => g.skip(PassKey::EnvIrradiance, format!("environment unchanged since frame {frame}")),
-            None => self.env_irradiance.add(g, &self.env.tables, states, irradiance),
-        }
+        let (env, irradiance) = self.add_environment(g);
         let (maps, map_tiles) = self.add_sector_maps(g, irradiance);
         let mut captured = vec![(CaptureItem::Position, gb.position, 0), (CaptureItem::Normal, gb.normal, 0)];
-        let mut voxel_pyramid = None;
-        match &self.voxels {
-            Some(v) => {
-                let image = g.carry_image(ResourceKey::Voxels, &v.image, states);
-                for k in 0..v.image.desc.mip_levels {
-                    captured.push((CaptureItem::VoxelLevel(k), image, k));
-                }
-                let pyramid = match (&v.directional, self.voxel_depth(&r.trace)) {
-                    (Some(d), Some(depth)) => {
-                        let directional = g.carry_image(ResourceKey::VoxelDirectional, d, states);
-                        for k in 1..v.grid.mip_levels() {
-                            captured.push((CaptureItem::DirectionalLevel(k), directional, k - 1));
-                        }
-                        Pyramid::Anisotropic { voxels: image, directional, depth }
-                    }
-                    _ => Pyramid::Isotropic(image),
-                };
-                let voxelized = self.made.fresh(Product::Voxels);
-                let changed = match voxelized {
-                    Some(frame) => {
-                        let why = match self.made.scene_version {
-                            0 => format!("scene static since frame {frame}"),
-                            _ => format!("nothing moved since frame {frame}"),
-                        };
-                        g.skip(PassKey::Voxelize, why);
-                        None
-                    }
-                    None => {
-                        let ids = scene.unwrap_or_else(|| self.import_scene(g));
-                        self.add_voxel_update(g, v, ids, image)
-                    }
-                };
-                match (voxelized, self.made.fresh(Product::VoxelMips)) {
-                    (Some(_), Some(frame)) => {
-                        g.skip(PassKey::VoxelMips, format!("scene and voxel opacity unchanged since frame {frame}"))
-                    }
-                    // Only above the boxes that changed, when nothing else did.
-                    _ => v.mips.add(g, v.grid, pyramid, changed.as_deref().filter(|_| self.made.mips_follow_voxels())),
-                }
-                voxel_pyramid = Some((v, pyramid));
-            }
-            None => g.skip(PassKey::Voxelize, "no pass reads voxels (method none and no voxel view)"),
+        let voxel_pyramid = self.add_voxels(g, scene, r, &mut captured);
+        let visibility = self.add_visibility(g, gb, voxel_pyramid, r, &mut captured);
+        let shading = Shading { gb, maps, map_tiles, env, visibility };
+        let hdr = self.add_resolve(g, shading, voxel_pyramid, r);
+        Ok(FrameOutputs { hdr, captured })
+    }
+
+    /// The environment and its classic irradiance map, made once per
+    /// environment.
+    fn add_environment<'a>(&'a self, g: &mut FrameGraph<'a>) -> (ImageId, ImageId) {
+        let env = g.import_image("env", &self.env.image, ImportState::Ready);
+        let irradiance = g.carry_image(ResourceKey::IrradianceMap, &self.irradiance, &self.states);
+        match self.made.fresh(Product::IrradianceMap) {
+            Some(frame) => g.skip(PassKey::EnvIrradiance, format!("environment unchanged since frame {frame}")),
+            None => self.env_irradiance.add(g, &self.env.tables, &self.states, irradiance),
         }
-        let tracing = voxel_pyramid.and_then(|(v, pyramid)| v.tracing.as_ref().map(|t| (v, t, pyramid)));
-        let visibility = match tracing {
-            Some((v, t, pyramid)) => {
-                let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
-                captured.push((CaptureItem::TracePosition, inputs.position, 0));
-                captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
-                let empty_space = match (self.light_table.count, self.made.fresh(Product::EmptySpace)) {
-                    (0, _) => EmptySpace::Keep("no light cone is traced".into()),
-                    (_, Some(frame)) => EmptySpace::Keep(format!("voxel pyramid unchanged since frame {frame}")),
-                    (_, None) => EmptySpace::Make,
-                };
-                let job = TraceJob {
-                    inputs,
-                    pyramid,
-                    grid: v.grid,
-                    cones: &self.cone_table,
-                    lights: &self.light_table,
-                    params: r.trace,
-                    empty_space,
-                    states,
-                };
-                let traced = t.trace.add(g, job);
-                let low = traced.visibility;
-                if self.light_table.count > 0 {
-                    captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
+        (env, irradiance)
+    }
+
+    /// Level 0 of the voxel pyramid (voxelized, or brought up to date where
+    /// instances moved) and the levels above it, each made only when what
+    /// it depends on changed; None when no pass reads voxels.
+    fn add_voxels<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        scene: Option<SceneResources>,
+        r: &FrameRequest,
+        captured: &mut Vec<(CaptureItem, ImageId, u32)>,
+    ) -> Option<(&'a Voxels, Pyramid)> {
+        let states = &self.states;
+        let Some(v) = &self.voxels else {
+            g.skip(PassKey::Voxelize, "no pass reads voxels (method none and no voxel view)");
+            return None;
+        };
+        let image = g.carry_image(ResourceKey::Voxels, &v.image, states);
+        for k in 0..v.image.desc.mip_levels {
+            captured.push((CaptureItem::VoxelLevel(k), image, k));
+        }
+        let pyramid = match (&v.directional, self.voxel_depth(&r.trace)) {
+            (Some(d), Some(depth)) => {
+                let directional = g.carry_image(ResourceKey::VoxelDirectional, d, states);
+                for k in 1..v.grid.mip_levels() {
+                    captured.push((CaptureItem::DirectionalLevel(k), directional, k - 1));
                 }
-                let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
-                let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
-                captured.push((CaptureItem::TraceVisibility, low, 0));
-                captured.push((CaptureItem::Visibility, full, 0));
-                full
+                Pyramid::Anisotropic { voxels: image, directional, depth }
+            }
+            _ => Pyramid::Isotropic(image),
+        };
+        let voxelized = self.made.fresh(Product::Voxels);
+        let changed = match voxelized {
+            Some(frame) => {
+                let why = match self.made.scene_version {
+                    0 => format!("scene static since frame {frame}"),
+                    _ => format!("nothing moved since frame {frame}"),
+                };
+                g.skip(PassKey::Voxelize, why);
+                None
             }
             None => {
-                g.skip(PassKey::ConeTrace, "method none: nothing is occluded");
-                g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready)
+                let ids = scene.unwrap_or_else(|| self.import_scene(g));
+                self.add_voxel_update(g, v, ids, image)
             }
         };
+        match (voxelized, self.made.fresh(Product::VoxelMips)) {
+            (Some(_), Some(frame)) => {
+                g.skip(PassKey::VoxelMips, format!("scene and voxel opacity unchanged since frame {frame}"))
+            }
+            // Only above the boxes that changed, when nothing else did.
+            _ => v.mips.add(g, v.grid, pyramid, changed.as_deref().filter(|_| self.made.mips_follow_voxels())),
+        }
+        Some((v, pyramid))
+    }
+
+    /// The visibility at full resolution: traced at the trace resolution
+    /// and upsampled, or 1 everywhere when nothing is traced.
+    fn add_visibility<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        gb: GBuffer,
+        voxel_pyramid: Option<(&'a Voxels, Pyramid)>,
+        r: &FrameRequest,
+        captured: &mut Vec<(CaptureItem, ImageId, u32)>,
+    ) -> ImageId {
+        let tracing = voxel_pyramid.and_then(|(v, pyramid)| v.tracing.as_ref().map(|t| (v, t, pyramid)));
+        let Some((v, t, pyramid)) = tracing else {
+            g.skip(PassKey::ConeTrace, "method none: nothing is occluded");
+            return g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready);
+        };
+        let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
+        captured.push((CaptureItem::TracePosition, inputs.position, 0));
+        captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
+        let empty_space = match (self.light_table.count, self.made.fresh(Product::EmptySpace)) {
+            (0, _) => EmptySpace::Keep("no light cone is traced".into()),
+            (_, Some(frame)) => EmptySpace::Keep(format!("voxel pyramid unchanged since frame {frame}")),
+            (_, None) => EmptySpace::Make,
+        };
+        let job = TraceJob {
+            inputs,
+            pyramid,
+            grid: v.grid,
+            cones: &self.cone_table,
+            lights: &self.light_table,
+            params: r.trace,
+            empty_space,
+            states: &self.states,
+        };
+        let traced = t.trace.add(g, job);
+        let low = traced.visibility;
+        if self.light_table.count > 0 {
+            captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
+        }
+        let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
+        let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
+        captured.push((CaptureItem::TraceVisibility, low, 0));
+        captured.push((CaptureItem::Visibility, full, 0));
+        full
+    }
+
+    /// The resolved image (or the debug view the request asks for).
+    fn add_resolve<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        s: Shading,
+        voxel_pyramid: Option<(&'a Voxels, Pyramid)>,
+        r: &FrameRequest,
+    ) -> ImageId {
         let view = match r.debug_view {
             Some(DebugView::Ao) => ResolveView::Ao,
             Some(DebugView::Sector(i)) => ResolveView::Sector(i),
@@ -183,11 +233,11 @@ impl OcclusionCore {
             Some(DebugView::Voxels) | None => ResolveView::Shaded,
         };
         let job = ResolveJob {
-            gb,
-            maps,
-            map_tiles,
-            env,
-            visibility,
+            gb: s.gb,
+            maps: s.maps,
+            map_tiles: s.map_tiles,
+            env: s.env,
+            visibility: s.visibility,
             lights: &self.light_table,
             method: self.settings.method,
             view,
@@ -196,15 +246,15 @@ impl OcclusionCore {
             quantity: r.quantity,
             target: r.target,
         };
-        let mut hdr = self.resolve.add(g, job);
+        let hdr = self.resolve.add(g, job);
         // Built only for the voxel view. The shaded image is then no longer
         // a sink: the graph culls the shading passes.
         if r.debug_view == Some(DebugView::Voxels) {
             if let Some((v, debug, pyramid)) = voxel_pyramid.and_then(|(v, p)| v.debug.as_ref().map(|d| (v, d, p))) {
-                hdr = debug.add(g, pyramid, v.grid, r.debug_level, r.view, r.size);
+                return debug.add(g, pyramid, v.grid, r.debug_level, r.view, r.size);
             }
         }
-        Ok(FrameOutputs { hdr, captured })
+        hdr
     }
 
     /// A 1×1 white albedo for hosts without one (their output is irradiance).
