@@ -109,11 +109,11 @@ impl OcclusionCore {
     /// The environment and its classic irradiance map, made once per
     /// environment.
     fn add_environment<'a>(&'a self, g: &mut FrameGraph<'a>) -> (ImageId, ImageId) {
-        let env = g.import_image("env", &self.env.image, ImportState::Ready);
-        let irradiance = g.carry_image(ResourceKey::IrradianceMap, &self.irradiance, &self.states);
+        let env = g.import_image("env", &self.environment.env.image, ImportState::Ready);
+        let irradiance = g.carry_image(ResourceKey::IrradianceMap, &self.environment.irradiance, &self.slots.states);
         match self.made.fresh(Product::IrradianceMap) {
             Some(frame) => g.skip(PassKey::EnvIrradiance, format!("environment unchanged since frame {frame}")),
-            None => self.env_irradiance.add(g, &self.env.tables, &self.states, irradiance),
+            None => self.env_irradiance.add(g, &self.environment.env.tables, &self.slots.states, irradiance),
         }
         (env, irradiance)
     }
@@ -128,8 +128,8 @@ impl OcclusionCore {
         r: &FrameRequest,
         captured: &mut Vec<(CaptureItem, ImageId, u32)>,
     ) -> Option<(&'a Voxels, Pyramid)> {
-        let states = &self.states;
-        let Some(v) = &self.voxels else {
+        let states = &self.slots.states;
+        let Some(v) = &self.geometry.voxels else {
             g.skip(PassKey::Voxelize, "no pass reads voxels (method none and no voxel view)");
             return None;
         };
@@ -190,7 +190,7 @@ impl OcclusionCore {
         let inputs = t.downsample.add(g, gb, r.size, r.trace_factor);
         captured.push((CaptureItem::TracePosition, inputs.position, 0));
         captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
-        let empty_space = match (self.light_table.count, self.made.fresh(Product::EmptySpace)) {
+        let empty_space = match (self.environment.light_table.count, self.made.fresh(Product::EmptySpace)) {
             (0, _) => EmptySpace::Keep("no light cone is traced".into()),
             (_, Some(frame)) => EmptySpace::Keep(format!("voxel pyramid unchanged since frame {frame}")),
             (_, None) => EmptySpace::Make,
@@ -200,17 +200,17 @@ impl OcclusionCore {
             pyramid,
             grid: v.grid,
             cones: &self.cone_table,
-            lights: &self.light_table,
+            lights: &self.environment.light_table,
             params: r.trace,
             empty_space,
-            states: &self.states,
+            states: &self.slots.states,
         };
         let traced = t.trace.add(g, job);
         let low = traced.visibility;
-        if self.light_table.count > 0 {
+        if self.environment.light_table.count > 0 {
             captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
         }
-        let tiles = visibility_tiles(self.cone_table.sectors, self.light_table.count);
+        let tiles = visibility_tiles(self.cone_table.sectors, self.environment.light_table.count);
         let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
         captured.push((CaptureItem::TraceVisibility, low, 0));
         captured.push((CaptureItem::Visibility, full, 0));
@@ -238,7 +238,7 @@ impl OcclusionCore {
             map_tiles: s.map_tiles,
             env: s.env,
             visibility: s.visibility,
-            lights: &self.light_table,
+            lights: &self.environment.light_table,
             method: self.settings.method,
             view,
             view_of: r.view,
@@ -267,11 +267,11 @@ impl OcclusionCore {
     /// lights), else the sector maps, prefiltered when the environment changed.
     fn add_sector_maps<'a>(&'a self, g: &mut FrameGraph<'a>, irradiance: ImageId) -> (ImageId, u32) {
         let method = self.settings.method;
-        let states = &self.states;
-        if method == Method::Multi && self.lights.is_empty() {
-            g.skip(PassKey::LightExtract, self.light_reason.clone());
+        let states = &self.slots.states;
+        if method == Method::Multi && self.environment.lights.is_empty() {
+            g.skip(PassKey::LightExtract, self.environment.light_reason.clone());
         }
-        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else {
+        let Some(m) = self.environment.sector_maps.as_ref().filter(|m| m.in_use) else {
             let reason = match method {
                 Method::Multi => "N = 1 without lights: the one sector map is the classic map".to_string(),
                 other => format!("method {}: the classic map only", Method::name(other)),
@@ -300,10 +300,10 @@ impl OcclusionCore {
                 // Both run in the frame that (re)makes the maps.
                 let tables = match &m.residual {
                     Some(res) => {
-                        m.cut.add(g, &self.env.tables, res, states);
+                        m.cut.add(g, &self.environment.env.tables, res, states);
                         &res.tables
                     }
-                    None => &self.env.tables,
+                    None => &self.environment.env.tables,
                 };
                 m.prefilter.add(g, tables, states, &self.cone_table, maps, self.settings.sector_map);
             }

@@ -72,7 +72,7 @@ impl OcclusionCore {
     /// grid stays where it was made (`CoreSettings::voxel_bounds`): what
     /// leaves it is not voxelized. Frames in flight are unaffected.
     pub fn set_instance_transforms(&mut self, transforms: &[Mat4]) -> Result<()> {
-        let n = self.scene.source_len();
+        let n = self.geometry.scene.source_len();
         if transforms.len() != n {
             return Err(Error::Invalid(format!(
                 "{} transforms for the {n} instances of the geometry",
@@ -82,17 +82,17 @@ impl OcclusionCore {
         if let Some(i) = transforms.iter().position(|m| !m.is_finite()) {
             return Err(Error::Invalid(format!("the transform of instance {i} is not finite")));
         }
-        let grid = self.voxels.as_ref().map(|v| v.grid);
+        let grid = self.geometry.voxels.as_ref().map(|v| v.grid);
         let mut voxels_changed = false;
         for (source, &m) in transforms.iter().enumerate() {
-            let Some(i) = self.scene.instance_of(source) else { continue };
-            let old = self.scene.transform(i);
+            let Some(i) = self.geometry.scene.instance_of(source) else { continue };
+            let old = self.geometry.scene.transform(i);
             if old == m {
                 continue;
             }
-            self.scene.set_transform(i, m);
+            self.geometry.scene.set_transform(i, m);
             let Some(grid) = grid else { continue };
-            match (self.scene.world_bounds(i, old), self.scene.world_bounds(i, m)) {
+            match (self.geometry.scene.world_bounds(i, old), self.geometry.scene.world_bounds(i, m)) {
                 (Some(before), Some(after)) => {
                     let boxes: Vec<VoxelBox> =
                         [before, after].iter().filter_map(|w| VoxelBox::of_world(&grid, w)).collect();
@@ -100,25 +100,25 @@ impl OcclusionCore {
                         // Outside the grid before and after: no voxel changes.
                         continue;
                     }
-                    if let Dirty::Boxes(list) = &mut self.voxel_dirty {
+                    if let Dirty::Boxes(list) = &mut self.geometry.voxel_dirty {
                         list.extend(boxes);
                         if list.len() > MAX_DIRTY_BOXES {
                             *list = disjoint(std::mem::take(list));
                         }
                     }
                 }
-                _ => self.voxel_dirty = Dirty::All,
+                _ => self.geometry.voxel_dirty = Dirty::All,
             }
             voxels_changed = true;
-            if !self.moved_once[i] {
-                self.moved_once[i] = true;
+            if !self.geometry.moved_once[i] {
+                self.geometry.moved_once[i] = true;
                 self.made.static_version += 1;
             }
         }
         if voxels_changed {
             self.made.scene_version += 1;
             // Made when something first moves: a static scene never pays for it.
-            if let Some(v) = self.voxels.as_mut().filter(|v| v.static_layer.is_none()) {
+            if let Some(v) = self.geometry.voxels.as_mut().filter(|v| v.static_layer.is_none()) {
                 if self.settings.revoxelize == Revoxelize::Layered {
                     v.static_layer = Some(VoxelizePass::create_static_layer(&self.gpu, &v.grid)?);
                 }
@@ -131,13 +131,13 @@ impl OcclusionCore {
     /// that moved since the last submitted frame (`instances_update`).
     pub(crate) fn import_scene<'a>(&'a self, g: &mut FrameGraph<'a>) -> SceneResources {
         // Uploaded with contents when made; tracked once a frame used it.
-        let state = match self.states.import(ResourceKey::Instances) {
+        let state = match self.slots.states.import(ResourceKey::Instances) {
             ImportState::Undefined => ImportState::Ready,
             tracked => tracked,
         };
-        let ids = self.scene.import(g, state);
-        if let Some(range) = self.scene.pending.clone() {
-            let (offset, bytes) = self.scene.table_bytes(range);
+        let ids = self.geometry.scene.import(g, state);
+        if let Some(range) = self.geometry.scene.pending.clone() {
+            let (offset, bytes) = self.geometry.scene.table_bytes(range);
             let instances = ids.instances;
             g.pass(PassKey::InstancesUpdate, Queue::Transfer).write(instances, Access::TransferWrite).record(
                 move |cx| {
@@ -161,10 +161,10 @@ impl OcclusionCore {
     ) -> Option<Vec<VoxelBox>> {
         let grid = v.grid;
         let all = VoxelBox::all(&grid);
-        let draws = 0..self.scene.draws.len();
-        let moved = |d: &usize| self.moved_once[self.scene.draws[*d].instance as usize];
+        let draws = 0..self.geometry.scene.draws.len();
+        let moved = |d: &usize| self.geometry.moved_once[self.geometry.scene.draws[*d].instance as usize];
         // The boxes that changed since level 0 was made, where that is known.
-        let changed = match &self.voxel_dirty {
+        let changed = match &self.geometry.voxel_dirty {
             Dirty::Boxes(b) if self.made.ever(Product::Voxels) => Some(disjoint(b.clone())),
             _ => None,
         };
@@ -176,11 +176,11 @@ impl OcclusionCore {
                     clear: Clear::Boxes(boxes.clone()),
                     draws: jobs,
                 };
-                v.voxelize.add(g, &self.scene, scene, grid, image, job);
+                v.voxelize.add(g, &self.geometry.scene, scene, grid, image, job);
                 Some(boxes)
             }
             (Revoxelize::Layered, Some(layer), boxes) => {
-                let layer_id = g.carry_image(ResourceKey::VoxelsStatic, layer, &self.states);
+                let layer_id = g.carry_image(ResourceKey::VoxelsStatic, layer, &self.slots.states);
                 match self.made.fresh(Product::StaticVoxels) {
                     Some(frame) => g.skip(
                         PassKey::VoxelizeStatic,
@@ -193,7 +193,7 @@ impl OcclusionCore {
                             clear: Clear::All,
                             draws: fixed,
                         };
-                        v.voxelize.add(g, &self.scene, scene, grid, layer_id, job);
+                        v.voxelize.add(g, &self.geometry.scene, scene, grid, layer_id, job);
                     }
                 }
                 // Known boxes: only they differ from the last frame's level 0
@@ -210,11 +210,18 @@ impl OcclusionCore {
                 let moving = self.clipped_draws(draws.filter(moved), &region, &grid);
                 let job =
                     VoxelizeJob { names: (PassKey::VoxelClear, PassKey::Voxelize), clear: Clear::None, draws: moving };
-                v.voxelize.add(g, &self.scene, scene, grid, image, job);
+                v.voxelize.add(g, &self.geometry.scene, scene, grid, image, job);
                 boxes
             }
             _ => {
-                v.voxelize.add(g, &self.scene, scene, grid, image, VoxelizeJob::full(&self.scene, &grid));
+                v.voxelize.add(
+                    g,
+                    &self.geometry.scene,
+                    scene,
+                    grid,
+                    image,
+                    VoxelizeJob::full(&self.geometry.scene, &grid),
+                );
                 None
             }
         }
@@ -230,9 +237,12 @@ impl OcclusionCore {
     ) -> Vec<(usize, VoxelBox)> {
         let mut jobs = Vec::new();
         for d in draws {
-            let instance = self.scene.draws[d].instance as usize;
-            let reach =
-                self.scene.world_bounds(instance, self.scene.transform(instance)).map(|w| VoxelBox::of_world(grid, &w));
+            let instance = self.geometry.scene.draws[d].instance as usize;
+            let reach = self
+                .geometry
+                .scene
+                .world_bounds(instance, self.geometry.scene.transform(instance))
+                .map(|w| VoxelBox::of_world(grid, &w));
             for b in boxes {
                 if reach.is_none_or(|r| r.is_some_and(|r| r.overlaps(b))) {
                     jobs.push((d, *b));
@@ -245,10 +255,10 @@ impl OcclusionCore {
     /// After a submitted frame: what it uploaded and made is no longer pending.
     pub(crate) fn scene_submitted(&mut self, passes: &[crate::graph::ExecutedPass], index: u64) {
         if passes.iter().any(|p| p.name == PassKey::InstancesUpdate.name()) {
-            self.scene.pending = None;
+            self.geometry.scene.pending = None;
         }
         if self.made.fresh(Product::Voxels) == Some(index) {
-            self.voxel_dirty = Dirty::Boxes(Vec::new());
+            self.geometry.voxel_dirty = Dirty::Boxes(Vec::new());
         }
     }
 }

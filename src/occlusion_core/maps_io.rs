@@ -31,7 +31,7 @@ impl OcclusionCore {
     /// the map size, the shader sources, the device and driver, and the
     /// build. None when the resolve reads the classic map instead.
     pub fn sector_maps_key(&self) -> Option<String> {
-        self.sector_maps.as_ref().filter(|m| m.in_use)?;
+        self.environment.sector_maps.as_ref().filter(|m| m.in_use)?;
         let info = &self.gpu.info;
         let build = match crate::provenance::GIT_DIRTY {
             "false" => String::new(),
@@ -52,8 +52,8 @@ impl OcclusionCore {
             self.sector_layout.sector_of_cone,
             self.sector_layout.sectors,
             self.settings.sector_map,
-            self.env_digest,
-            self.lights,
+            self.environment.env_digest,
+            self.environment.lights,
         );
         let mut h = Fnv1a::default();
         h.write(text.as_bytes());
@@ -62,7 +62,7 @@ impl OcclusionCore {
 
     /// Texels (RGBA f32) of the sector maps: N tiles of the map size.
     pub fn sector_maps_texels(&self) -> Option<usize> {
-        self.sector_maps.as_ref().filter(|m| m.in_use)?;
+        self.environment.sector_maps.as_ref().filter(|m| m.in_use)?;
         let [w, h] = self.settings.sector_map;
         Some((w * h) as usize * self.settings.sectors)
     }
@@ -73,7 +73,7 @@ impl OcclusionCore {
     /// `source`". No frame of this core may be in flight.
     pub fn load_sector_maps(&mut self, texels: &[[f32; 4]], source: &str) -> Result<()> {
         let want = self.sector_maps_texels();
-        let m = self.sector_maps.as_mut().filter(|m| m.in_use);
+        let m = self.environment.sector_maps.as_mut().filter(|m| m.in_use);
         let (Some(m), Some(want)) = (m, want) else {
             return Err(Error::Invalid("this core reads no sector maps".into()));
         };
@@ -84,9 +84,9 @@ impl OcclusionCore {
             return Err(Error::Invalid(format!("{source}: texel {bad} is {:?}", texels[bad])));
         }
         upload_image(&self.gpu, &m.image, bytemuck::cast_slice(texels))?;
-        self.states.set(MAPS, vec![SubState::READY]);
+        self.slots.states.set(MAPS, vec![SubState::READY]);
         m.loaded_from = Some(source.to_string());
-        self.made.made_in(Product::SectorMaps, self.frame_index);
+        self.made.made_in(Product::SectorMaps, self.slots.frame_index);
         Ok(())
     }
 
@@ -98,19 +98,19 @@ impl OcclusionCore {
         if self.made.fresh(Product::SectorMaps).is_none() {
             return Ok(None);
         }
-        let m = self.sector_maps.as_ref().expect("in use");
+        let m = self.environment.sector_maps.as_ref().expect("in use");
         let bytes = texels as u64 * 16;
         let usage = vk::BufferUsageFlags::TRANSFER_DST;
         let buffer = Buffer::new(&self.gpu, "sector maps readback", bytes, usage, MemoryLocation::GpuToCpu)?;
         let mut g = FrameGraph::new();
-        let maps = g.carry_image(MAPS, &m.image, &self.states);
+        let maps = g.carry_image(MAPS, &m.image, &self.slots.states);
         let copy = crate::passes::readback::Copy { image: maps, mip: 0, buffer: &buffer, name: buffer.name.clone() };
         let none = crate::graph::ResourceStates::default();
         crate::passes::readback::add(&mut g, &none, vec![copy]);
         g.release(maps, Access::Sampled(Stage::Compute));
         g.run_once(&self.gpu)?;
         // Back where the resolve reads it; the copy wrote nothing.
-        self.states.set(MAPS, vec![SubState::READY]);
+        self.slots.states.set(MAPS, vec![SubState::READY]);
         Ok(Some(bytemuck::cast_slice::<u8, [f32; 4]>(&buffer.read()?[..bytes as usize]).to_vec()))
     }
 }

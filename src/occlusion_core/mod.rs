@@ -228,6 +228,42 @@ struct Lighting {
     residual: Option<Residual>,
 }
 
+/// The environment and what is made of it: its tables, the classic
+/// irradiance map, the lights cut out of it and the sector maps (`multi`).
+/// `set_environment` replaces what it holds.
+struct EnvironmentProducts {
+    env: EnvGpu,
+    irradiance: Image,
+    /// `multi` only.
+    sector_maps: Option<SectorMaps>,
+    env_digest: u64,
+    lights: Vec<Light>,
+    light_table: LightTable,
+    /// Why lights were (not) extracted.
+    light_reason: String,
+}
+
+/// The scene's geometry on the GPU and the voxels made of it, with what
+/// level 0 needs since it was last made; a new core may take it over
+/// (`voxel_handover.rs`).
+struct VoxelProducts {
+    scene: SceneGpu,
+    voxels: Option<Voxels>,
+    /// What level 0 of the voxels needs since it was last made.
+    voxel_dirty: instance_moves::Dirty,
+    /// Per instance: whether it ever moved (the layered strategy draws it
+    /// each frame instead of into the static voxels).
+    moved_once: Vec<bool>,
+}
+
+/// The frames the host keeps in flight (their command resources and
+/// timestamps) and the states the frame graph carries from one to the next.
+struct FrameSlots {
+    states: ResourceStates,
+    frames: Vec<FrameResources>,
+    frame_index: u64,
+}
+
 /// Where the voxelized geometry comes from.
 pub enum Geometry<'a> {
     /// Uploaded by the core (the upload helper).
@@ -243,38 +279,25 @@ pub struct OcclusionCore {
     resolve: ResolvePass,
     /// Hosts whose G-buffer has no position image.
     position_from_depth: PositionFromDepthPass,
-    scene: SceneGpu,
-    env: EnvGpu,
-    irradiance: Image,
     made: Made,
-    states: ResourceStates,
-    frames: Vec<FrameResources>,
-    frame_index: u64,
-    voxels: Option<Voxels>,
-    /// What level 0 of the voxels needs since it was last made.
-    voxel_dirty: instance_moves::Dirty,
-    /// Per instance: whether it ever moved (the layered strategy draws it
-    /// each frame instead of into the static voxels).
-    moved_once: Vec<bool>,
-    /// `multi` only.
-    sector_maps: Option<SectorMaps>,
     /// The cones and the sector layout traced (N = 1 for the baselines) and prefiltered.
     cone_table: ConeTable,
     sector_layout: SectorLayout,
     /// What the sector-map key (`sector_maps_key`) is made of beyond the
     /// settings: the shader sources and the environment's content.
     shader_hash: String,
-    env_digest: u64,
-    lights: Vec<Light>,
-    light_table: LightTable,
-    /// Why lights were (not) extracted.
-    light_reason: String,
     /// 1×1 visibility of ones: what the resolve reads when nothing is traced.
     unit_visibility: Image,
     /// 1×1 white: the albedo of a host that has none (irradiance output).
     unit_albedo: Image,
     /// Timings of completed frames not yet taken.
     timings: Vec<FrameTiming>,
+    /// The environment and what is made of it.
+    environment: EnvironmentProducts,
+    /// The scene on the GPU and its voxels.
+    geometry: VoxelProducts,
+    /// The frames in flight and the states resources carry between them.
+    slots: FrameSlots,
 }
 
 impl OcclusionCore {
@@ -345,40 +368,51 @@ impl OcclusionCore {
         };
         // One instance per draw.
         let instance_count = scene.draws.len();
+        // Made in this order (the literal below groups them by owner).
+        let env_irradiance = EnvIrradiancePass::new(gpu, shaders)?;
+        let resolve = ResolvePass::new(gpu, shaders)?;
+        let position_from_depth = PositionFromDepthPass::new(gpu, shaders)?;
+        let env_gpu = EnvGpu::upload(gpu, env)?;
+        let irradiance = EnvIrradiancePass::create_map(gpu)?;
+        let sector_maps = match settings.method {
+            Method::Multi => Some(SectorMaps {
+                cut: LightExtractPass::new(gpu, shaders)?,
+                prefilter: EnvSectorsPass::new(gpu, shaders)?,
+                image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
+                in_use: false,
+                residual: None,
+                loaded_from: None,
+            }),
+            _ => None,
+        };
+        let cone_table = ConeTable::upload(gpu, &cone_set, &layout)?;
+        let light_table = LightTable::upload(gpu, &[])?;
         let mut core = OcclusionCore {
             gpu: gpu.clone(),
             settings,
-            env_irradiance: EnvIrradiancePass::new(gpu, shaders)?,
-            resolve: ResolvePass::new(gpu, shaders)?,
-            position_from_depth: PositionFromDepthPass::new(gpu, shaders)?,
-            scene,
-            env: EnvGpu::upload(gpu, env)?,
-            irradiance: EnvIrradiancePass::create_map(gpu)?,
+            env_irradiance,
+            resolve,
+            position_from_depth,
             made: Made::default(),
-            states: ResourceStates::default(),
-            frames,
-            frame_index: 0,
-            voxels,
-            voxel_dirty: instance_moves::Dirty::All,
-            moved_once: vec![false; instance_count],
-            sector_maps: match settings.method {
-                Method::Multi => Some(SectorMaps {
-                    cut: LightExtractPass::new(gpu, shaders)?,
-                    prefilter: EnvSectorsPass::new(gpu, shaders)?,
-                    image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
-                    in_use: false,
-                    residual: None,
-                    loaded_from: None,
-                }),
-                _ => None,
-            },
-            cone_table: ConeTable::upload(gpu, &cone_set, &layout)?,
+            cone_table,
             sector_layout: layout,
             shader_hash: shaders.source_hash().to_string(),
-            env_digest: maps_io::env_digest(env),
-            lights: Vec::new(),
-            light_table: LightTable::upload(gpu, &[])?,
-            light_reason: String::new(),
+            environment: EnvironmentProducts {
+                env: env_gpu,
+                irradiance,
+                sector_maps,
+                env_digest: maps_io::env_digest(env),
+                lights: Vec::new(),
+                light_table,
+                light_reason: String::new(),
+            },
+            geometry: VoxelProducts {
+                scene,
+                voxels,
+                voxel_dirty: instance_moves::Dirty::All,
+                moved_once: vec![false; instance_count],
+            },
+            slots: FrameSlots { states: ResourceStates::default(), frames, frame_index: 0 },
             // snorm16 ones.
             unit_visibility: stand_in("unit visibility", VISIBILITY_FORMAT, bytemuck::cast_slice(&[0x7fffu16; 4]))?,
             unit_albedo: stand_in("unit albedo", crate::passes::gbuffer::ALBEDO_FORMAT, &[255; 4])?,
@@ -416,11 +450,11 @@ impl OcclusionCore {
     }
 
     fn apply(&mut self, lighting: Lighting) {
-        if let Some(m) = &mut self.sector_maps {
+        if let Some(m) = &mut self.environment.sector_maps {
             if let Some(old) = m.residual.take() {
                 // New buffers may take the old residual's names.
                 for name in old.tables.resource_names() {
-                    self.states.forget(&name);
+                    self.slots.states.forget(&name);
                 }
             }
             m.in_use = lighting.uses_maps;
@@ -428,9 +462,9 @@ impl OcclusionCore {
             m.loaded_from = None;
         }
         self.made.forget(Product::SectorMaps);
-        self.light_reason = lighting.reason;
-        self.lights = lighting.lights;
-        self.light_table = lighting.table;
+        self.environment.light_reason = lighting.reason;
+        self.environment.lights = lighting.lights;
+        self.environment.light_table = lighting.table;
     }
 
     /// Replaces the environment; the next frame prefilters it again. No
@@ -439,8 +473,8 @@ impl OcclusionCore {
     pub fn set_environment(&mut self, env: &EnvMap) -> Result<()> {
         let gpu_env = EnvGpu::upload(&self.gpu, env)?;
         let lighting = self.lighting_for(env)?;
-        self.env = gpu_env;
-        self.env_digest = maps_io::env_digest(env);
+        self.environment.env = gpu_env;
+        self.environment.env_digest = maps_io::env_digest(env);
         self.made.env_version += 1;
         self.apply(lighting);
         Ok(())
@@ -448,21 +482,21 @@ impl OcclusionCore {
 
     /// The extracted lights `multi` adds explicitly (empty for the baselines).
     pub fn lights(&self) -> &[Light] {
-        &self.lights
+        &self.environment.lights
     }
 
     /// Why lights were (not) extracted.
     pub fn light_reason(&self) -> &str {
-        &self.light_reason
+        &self.environment.light_reason
     }
 
     pub fn triangles(&self) -> usize {
-        self.scene.triangles
+        self.geometry.scene.triangles
     }
 
     /// The voxel grid and which conservative rasterization fills it, if frames use voxels.
     pub fn voxel_setup(&self) -> Option<(VoxelGrid, VoxelizerChoice)> {
-        self.voxels.as_ref().map(|v| (v.grid, v.voxelize.kind))
+        self.geometry.voxels.as_ref().map(|v| (v.grid, v.voxelize.kind))
     }
 
     /// The anisotropic pyramid's voxel depth for a frame's density (None: isotropic).
@@ -472,11 +506,11 @@ impl OcclusionCore {
     }
 
     pub(crate) fn scene(&self) -> &SceneGpu {
-        &self.scene
+        &self.geometry.scene
     }
 
     pub fn env_gpu(&self) -> &EnvGpu {
-        &self.env
+        &self.environment.env
     }
 
     pub fn env_irradiance_pass(&self) -> &EnvIrradiancePass {
@@ -506,8 +540,9 @@ impl OcclusionCore {
     }
 
     fn slot(&mut self, slot: usize) -> Result<&mut FrameResources> {
-        let n = self.frames.len();
-        self.frames
+        let n = self.slots.frames.len();
+        self.slots
+            .frames
             .get_mut(slot)
             .ok_or_else(|| Error::Invalid(format!("frame slot {slot}: the core was made for {n} frames in flight")))
     }
@@ -526,12 +561,12 @@ impl OcclusionCore {
 
     /// The index the next recorded frame gets.
     pub(crate) fn next_index(&self) -> u64 {
-        self.frame_index
+        self.slots.frame_index
     }
 
     /// Moves the per-slot resources out while a graph borrowing the core records.
     pub(crate) fn take_frames(&mut self) -> Vec<FrameResources> {
-        std::mem::take(&mut self.frames)
+        std::mem::take(&mut self.slots.frames)
     }
 
     /// Takes back the per-slot resources; after a successful submission
@@ -545,15 +580,15 @@ impl OcclusionCore {
         if let Some((executed, states)) = executed {
             self.made.ran(&executed.passes, executed.index);
             self.scene_submitted(&executed.passes, executed.index);
-            self.states.commit(states);
+            self.slots.states.commit(states);
             frames[slot].pending = Some(executed);
-            self.frame_index += 1;
+            self.slots.frame_index += 1;
         }
-        self.frames = frames;
+        self.slots.frames = frames;
     }
 
     pub(crate) fn states(&self) -> &ResourceStates {
-        &self.states
+        &self.slots.states
     }
 
     /// The irradiance map as the resolve reads it, at world normals. Needs a
@@ -562,14 +597,18 @@ impl OcclusionCore {
         if self.made.fresh(Product::IrradianceMap).is_none() {
             return Err(Error::Invalid("the irradiance map is made by the first frame; render one first".into()));
         }
-        crate::passes::probe::PrefilteredLookup::new(&self.gpu, shaders)?.sample(&self.gpu, &self.irradiance, normals)
+        crate::passes::probe::PrefilteredLookup::new(&self.gpu, shaders)?.sample(
+            &self.gpu,
+            &self.environment.irradiance,
+            normals,
+        )
     }
 
     /// The sector maps as the resolve reads them, E_1..E_N per normal; None
     /// where the resolve reads the classic map instead (the baselines, and
     /// multi with N = 1 and no light). Needs a completed frame.
     pub fn sample_sector_maps(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
-        let Some(m) = self.sector_maps.as_ref().filter(|m| m.in_use) else { return Ok(None) };
+        let Some(m) = self.environment.sector_maps.as_ref().filter(|m| m.in_use) else { return Ok(None) };
         if self.made.fresh(Product::SectorMaps).is_none() {
             return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));
         }

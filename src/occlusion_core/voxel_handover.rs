@@ -23,18 +23,18 @@ impl OcclusionCore {
         let same_build = (a.voxels, a.voxelizer, a.voxel_mips, a.revoxelize, a.voxel_bounds)
             == (b.voxels, b.voxelizer, b.voxel_mips, b.revoxelize, b.voxel_bounds);
         let up_to_date = old.made.fresh(Product::Voxels).is_some();
-        let (Some(mine), Some(theirs)) = (&mut self.voxels, &mut old.voxels) else { return false };
+        let (Some(mine), Some(theirs)) = (&mut self.geometry.voxels, &mut old.geometry.voxels) else { return false };
         if !same_build || !up_to_date || mine.grid != theirs.grid {
             return false;
         }
         std::mem::swap(&mut mine.image, &mut theirs.image);
         std::mem::swap(&mut mine.directional, &mut theirs.directional);
         std::mem::swap(&mut mine.static_layer, &mut theirs.static_layer);
-        std::mem::swap(&mut self.scene, &mut old.scene);
-        std::mem::swap(&mut self.voxel_dirty, &mut old.voxel_dirty);
-        std::mem::swap(&mut self.moved_once, &mut old.moved_once);
+        std::mem::swap(&mut self.geometry.scene, &mut old.geometry.scene);
+        std::mem::swap(&mut self.geometry.voxel_dirty, &mut old.geometry.voxel_dirty);
+        std::mem::swap(&mut self.geometry.moved_once, &mut old.geometry.moved_once);
         for key in CARRIED {
-            self.states.take_over(&old.states, key);
+            self.slots.states.take_over(&old.slots.states, key);
         }
         self.made.adopt_voxels(&old.made);
         true
