@@ -1,7 +1,7 @@
 // `cone_trace` (included by the four cone_trace*.comp, which set
 // ANISOTROPIC and EXACT_FILTER to 0 or 1): per trace pixel, the K cones of
 // the layout through the voxel mip pyramid, one shadow cone per extracted
-// light, written as visibility tiles (trace_common.glsl). The CPU twin is src/occlusion/reference.rs:
+// light, written as visibility tiles (trace_common.glsl). The CPU twin is src/occlusion/twin.rs:
 // any change here changes it too.
 //
 // A cone with half-angle α starts at the surface point lifted along n and
@@ -82,7 +82,7 @@ layout(push_constant) uniform Push {
                   // z: f32 bits of the guard step (× footprint of a guard-held sample)
 } pc;
 
-// Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shared.rs). 4096
+// Loops run to constant bounds (MAX_CONES, MAX_STEPS: src/shader_constants.rs). 4096
 // steps of at least half a voxel cross the diagonal of a 512³ grid.
 
 // The grid's resolution and top mip level, queried once per invocation in
@@ -172,7 +172,7 @@ float sample_directional(vec3 x, float lod, vec3 w) {
 // A sample of footprint c reads level-0 voxels within this many times
 // 2^⌈log2 c⌉ of x: 1.5 cells of the coarser of the two trilinear levels
 // it blends (their 2×2×2 texels), plus 1/128 for the texture unit's
-// fixed-point coordinates (src/occlusion/reference.rs: `READ_REACH`). The
+// fixed-point coordinates (src/occlusion/twin.rs: `READ_REACH`). The
 // jump and the stop below both rest on it.
 const float READ_REACH = 1.5 * (1.0 + 1.0 / 128.0);
 
@@ -314,7 +314,7 @@ bool light_jump(vec3 start, vec3 dir, float tan_half, float dn, float lift, floa
 }
 
 // Counts a light cone's sample and, after every JUMP_EVERY-th
-// (src/shared.rs), takes light_jump; false once the cone is done.
+// (src/shader_constants.rs), takes light_jump; false once the cone is done.
 bool after_light_sample(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1, inout uint since,
                         inout float t) {
     since += 1u;

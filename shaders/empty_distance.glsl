@@ -7,7 +7,7 @@
 // three steps, one per axis, each the min over offsets d < DISTANCE_CAP
 // along its axis of max(d, the distance so far d cells away) (the capped
 // result is exact: min(cap, true distance)). The CPU twin is
-// src/occlusion/reference.rs, `VoxelPyramid::empty_distance`.
+// src/occlusion/twin.rs, `VoxelPyramid::empty_distance`.
 //
 // An invocation walks one whole line along the step's axis and keeps the
 // window of 2·DISTANCE_CAP − 1 cells around the current one (the farthest
@@ -20,7 +20,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #if FROM_PYRAMID
 // The first step, along x, from the pyramid: isotropic, the voxel image
 // (level DISTANCE_LEVEL is its mip); anisotropic, the directional image
-// (its mip DISTANCE_LEVEL − 1). That level's zeros are exact (src/shared.rs).
+// (its mip DISTANCE_LEVEL − 1). That level's zeros are exact (src/shader_constants.rs).
 layout(set = 0, binding = 0) uniform sampler3D pyramid;
 #else
 // Later steps: the distances of the steps before.

@@ -2,7 +2,7 @@
 // ANISOTROPIC), after the pyramid changed, when lights are traced: one
 // workgroup finds the box of the nonzero cells of pyramid level
 // OCCUPIED_LEVEL, which holds every occupied level-0 voxel (that level's
-// zeros are exact in both pyramids: src/shared.rs). The light cones stop
+// zeros are exact in both pyramids: src/shader_constants.rs). The light cones stop
 // once they leave it for good (cone_trace.glsl, `leaves_occupied`).
 layout(local_size_x = 256) in;
 

@@ -22,6 +22,6 @@ uint value_tiles(uint sectors, uint lights) { return (sectors + lights + 3u) / 4
 uvec2 value_slot(uint j) { return uvec2(1u + j / 4u, j % 4u); }
 
 // MAX_CONES, MAX_SECTORS, MAX_LIGHTS, MAX_STEPS, the METHOD_* and VIEW_*
-// codes and the env block sizes are defined by the compiler from src/shared.rs.
+// codes and the env block sizes are defined by the compiler from src/shader_constants.rs.
 
 #endif

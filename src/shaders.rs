@@ -50,6 +50,8 @@ impl Shaders {
     /// compiler: `--shader-dir` is refused by name, before any work.
     #[cfg(not(feature = "shader-compiler"))]
     pub fn from_dir(dir: PathBuf) -> Result<Self> {
+        // A folder that cannot be read is named as such, as with the compiler.
+        crate::shader_source::shader_files(&dir).map_err(Error::Shader)?;
         Err(Error::file(
             &dir,
             "--shader-dir needs a build with the shader compiler: rebuild with `--features shader-compiler` \
