@@ -25,8 +25,8 @@ pub const COMMITTED_SPIRV: [(&str, &str); 2] = [("shaders", SPIRV_DIR), ("exampl
 #[cfg(test)]
 pub(crate) fn committed_words(file: &str) -> Vec<u32> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(SPIRV_DIR).join(format!("{file}.spv"));
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    bytes.chunks_exact(4).map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]])).collect()
+    let mut file = std::fs::File::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    ash::util::read_spv(&mut file).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// Every compilable shader file in `dir`, sorted.

@@ -31,7 +31,7 @@ pub fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
     }
 }
 
-fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
+pub fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
     let max = crate::env::lights::MAX_LIGHTS;
     match s.parse::<usize>() {
         Ok(n) if n <= max => Ok(n),
@@ -50,7 +50,7 @@ fn image_side(s: &str) -> std::result::Result<u32, String> {
     }
 }
 
-fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
+pub fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
     let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
     if crate::voxel::RESOLUTIONS.contains(&r) {
         Ok(r)

@@ -12,7 +12,7 @@ pub mod sector_cache;
 mod sector_maps;
 pub mod trace;
 
-pub use args::{flag_name, parse_size, DeviceArgs, RenderArgs, DEFAULT_OUT};
+pub use args::{flag_name, parse_max_lights, parse_resolution, parse_size, DeviceArgs, RenderArgs, DEFAULT_OUT};
 pub use loaded::Loaded;
 pub use sector_maps::{load_cached_maps, store_cached_maps};
 

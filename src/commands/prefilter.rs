@@ -2,7 +2,7 @@
 //! NumPy .npz, so anyone can check them against their own integration.
 
 use crate::app::output::Staged;
-use crate::app::{parse_size, DeviceArgs};
+use crate::app::{parse_max_lights, parse_size, DeviceArgs};
 use crate::env::lights::extract_up_to;
 use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
@@ -54,14 +54,6 @@ pub struct PrefilterArgs {
     pub map_size: [u32; 2],
     #[command(flatten)]
     pub gpu: DeviceArgs,
-}
-
-fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
-    let max = crate::env::lights::MAX_LIGHTS;
-    match s.parse::<usize>() {
-        Ok(n) if n <= max => Ok(n),
-        _ => Err(format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")),
-    }
 }
 
 fn f32_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {

@@ -2,7 +2,7 @@
 //! from the GPU voxelizer or the exact CPU reference.
 
 use crate::app::output::{check_outputs, Staged};
-use crate::app::DeviceArgs;
+use crate::app::{parse_resolution, DeviceArgs};
 use crate::error::{Error, Result};
 use crate::gpu::{Context, GpuOptions};
 use crate::passes::voxelize::VoxelizerChoice;
@@ -74,13 +74,4 @@ pub fn run(args: &VoxelizeArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
-}
-
-fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
-    let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if crate::voxel::RESOLUTIONS.contains(&r) {
-        Ok(r)
-    } else {
-        Err(format!("{r}: expected one of {:?}", crate::voxel::RESOLUTIONS))
-    }
 }

@@ -57,11 +57,13 @@ struct Shading {
     visibility: ImageId,
 }
 
+/// (item, image, mip) of everything a capture may copy.
+pub(crate) type Captured = Vec<(CaptureItem, ImageId, u32)>;
+
 pub(crate) struct FrameOutputs {
     /// The resolved image (or the voxel view).
     pub hdr: ImageId,
-    /// (item, image, mip) of everything a capture may copy.
-    pub captured: Vec<(CaptureItem, ImageId, u32)>,
+    pub captured: Captured,
 }
 
 impl OcclusionCore {
@@ -126,7 +128,7 @@ impl OcclusionCore {
         g: &mut FrameGraph<'a>,
         scene: Option<SceneResources>,
         r: &FrameRequest,
-        captured: &mut Vec<(CaptureItem, ImageId, u32)>,
+        captured: &mut Captured,
     ) -> Option<(&'a Voxels, Pyramid)> {
         let states = &self.slots.states;
         let Some(v) = &self.geometry.voxels else {
@@ -180,7 +182,7 @@ impl OcclusionCore {
         gb: GBuffer,
         voxel_pyramid: Option<(&'a Voxels, Pyramid)>,
         r: &FrameRequest,
-        captured: &mut Vec<(CaptureItem, ImageId, u32)>,
+        captured: &mut Captured,
     ) -> ImageId {
         let tracing = voxel_pyramid.and_then(|(v, pyramid)| v.tracing.as_ref().map(|t| (v, t, pyramid)));
         let Some((v, t, pyramid)) = tracing else {

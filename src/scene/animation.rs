@@ -261,7 +261,8 @@ mod tests {
 
     fn load(times: [f32; 3]) -> Result<Vec<Animation>, String> {
         let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(&file(times)).map_err(|e| e.to_string())?;
-        let buffers = super::super::gltf_load::read_buffers(std::path::Path::new("animation.gltf"), &document, blob)?;
+        let buffers = super::super::gltf_load::buffers_of(std::path::Path::new("animation.gltf"), &document, blob)
+            .map_err(|e| e.to_string())?;
         read(&document, &buffers)
     }
 

@@ -8,7 +8,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Required extensions we can load correctly by ignoring them: they only
 /// change materials or lights, never geometry.
@@ -48,9 +48,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     check_position_indices(path, &json)?;
     let document = gltf::Document::from_json(json).map_err(parse_error)?;
 
-    check_uris(path, &document)?;
-    let buffers = read_buffers(path, &document, blob)
-        .map_err(|reason| SceneError::Buffers { path: path.to_path_buf(), reason })?;
+    let buffers = buffers_of(path, &document, blob)?;
 
     let gltf_scene = document
         .default_scene()
@@ -234,10 +232,13 @@ fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), Scen
 /// absolute path, `file:` URI or `..` above it: a scene must not read
 /// `/etc/passwd` as vertex data), and every buffer file is there. Images
 /// are not read today; they follow the same rule so that what loads does
-/// not change once they are. `data:` URIs are inline.
-fn check_uris(path: &Path, document: &gltf::Document) -> Result<(), SceneError> {
+/// not change once they are. `data:` URIs are inline. Returns each
+/// buffer's file (None: the GLB chunk or a `data:` URI).
+fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathBuf>>, SceneError> {
     let folder = path.parent().unwrap_or(Path::new(""));
+    let mut files = Vec::new();
     for buffer in document.buffers() {
+        files.push(None);
         if let gltf::buffer::Source::Uri(uri) = buffer.source() {
             let what = format!("buffer {}", buffer.index());
             let Some(relative) = relative_file(path, &what, uri)? else { continue };
@@ -255,6 +256,7 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<(), SceneError> 
             if !file.exists() {
                 return Err(missing("does not exist".to_string()));
             }
+            files[buffer.index()] = Some(file);
         }
     }
     for image in document.images() {
@@ -262,7 +264,17 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<(), SceneError> 
             relative_file(path, &format!("image {}", image.index()), uri)?;
         }
     }
-    Ok(())
+    Ok(files)
+}
+
+/// The buffers of `document`, once every URI passed `check_uris`.
+pub(super) fn buffers_of(
+    path: &Path,
+    document: &gltf::Document,
+    blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, SceneError> {
+    let files = check_uris(path, document)?;
+    read_buffers(document, &files, blob).map_err(|reason| SceneError::Buffers { path: path.to_path_buf(), reason })
 }
 
 /// The decoded relative path a URI names, `None` for a `data:` URI, or why
@@ -298,18 +310,17 @@ fn relative_file(path: &Path, what: &str, uri: &str) -> Result<Option<std::path:
 }
 
 /// Every buffer's bytes, as glTF §3.6 places them: the GLB's binary chunk,
-/// a base64 `data:` URI, or a file beside the asset (its URI checked by
-/// `check_uris` first). Written here rather than taken from the gltf
+/// a base64 `data:` URI, or a file beside the asset (`files`, as
+/// `check_uris` resolved them). Written here rather than taken from the gltf
 /// crate's `import` feature, which also builds its image decoders (about a
 /// tenth of a cold build) for textures dirocc never reads. Each buffer is
 /// at least its declared `byteLength` and is padded to 4 bytes, as the
 /// crate did.
-pub(super) fn read_buffers(
-    path: &Path,
+fn read_buffers(
     document: &gltf::Document,
+    files: &[Option<PathBuf>],
     mut blob: Option<Vec<u8>>,
 ) -> Result<Vec<Vec<u8>>, String> {
-    let folder = path.parent().unwrap_or(Path::new(""));
     let mut buffers = Vec::new();
     for buffer in document.buffers() {
         let index = buffer.index();
@@ -317,17 +328,12 @@ pub(super) fn read_buffers(
             gltf::buffer::Source::Bin => {
                 blob.take().ok_or_else(|| format!("buffer {index} is the GLB's binary chunk, which the file lacks"))?
             }
-            gltf::buffer::Source::Uri(uri) => match uri.strip_prefix("data:") {
-                Some(data) => {
+            gltf::buffer::Source::Uri(uri) => match &files[index] {
+                Some(file) => std::fs::read(file).map_err(|e| format!("buffer {index}: {}: {e}", file.display()))?,
+                None => {
+                    let data = uri.strip_prefix("data:").unwrap_or(uri);
                     let encoded = data.split_once(";base64,").map(|(_, e)| e).unwrap_or(data);
                     base64_decode(encoded).map_err(|e| format!("buffer {index}: data URI: {e}"))?
-                }
-                None => {
-                    let relative = relative_file(path, &format!("buffer {index}"), uri)
-                        .map_err(|e| e.to_string())?
-                        .ok_or_else(|| format!("buffer {index}: URI {uri:?} names no file"))?;
-                    let file = folder.join(relative);
-                    std::fs::read(&file).map_err(|e| format!("buffer {index}: {}: {e}", file.display()))?
                 }
             },
         };
