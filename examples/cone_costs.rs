@@ -87,15 +87,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let loaded = Loaded::new(&args.render)?;
     let mut r = loaded.renderer(&args.render)?;
-    if !r.settings.method.traces() {
+    if !r.core_settings().method.traces() {
         return Err("--method must trace cones (ao, bent-normal or multi)".into());
     }
     r.settings.capture = true;
     r.render_frame(true)?;
     let c = r.read_capture()?;
     let lights: Vec<(DVec3, f64)> = r.lights().iter().map(|l| (DVec3::from(l.direction), l.half_angle())).collect();
-    let cones = ConeSet::new(r.settings.cones)?;
-    let layout = SectorLayout::new(&cones, r.settings.sectors)?;
+    let cones = ConeSet::new(r.core_settings().cones)?;
+    let layout = SectorLayout::new(&cones, r.core_settings().sectors)?;
+    let trace = args.render.trace_params();
     let voxels = c.pyramid();
     let [w, h] = c.trace_size;
     let stride = args.stride.max(1);
@@ -114,13 +115,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let nw = c.trace_normal[i];
             let n = DVec3::new(nw[0] as f64, nw[1] as f64, nw[2] as f64);
             let world = DVec3::new(px as f64, py as f64, pz as f64);
-            let setup = TraceSetup {
-                voxels: &voxels,
-                grid: &c.grid,
-                cones: &cones,
-                layout: &layout,
-                params: &r.settings.trace,
-            };
+            let setup = TraceSetup { voxels: &voxels, grid: &c.grid, cones: &cones, layout: &layout, params: &trace };
             let (after, a) = trace_pixel_counted(&setup, world, n, &lights, true);
             let (before, b) = trace_pixel_counted(&setup, world, n, &lights, false);
             let mut change = 0.0f64;

@@ -15,9 +15,9 @@
 use ash::vk;
 use dirocc::camera::{Camera, View};
 use dirocc::env::EnvMap;
-use dirocc::occlusion::{Method, TraceParams};
+use dirocc::occlusion::Method;
 use dirocc::occlusion_core::{
-    CoreSettings, FrameInputs, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+    CoreSettings, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
 };
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::profile::FrameTiming;
@@ -1200,9 +1200,11 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
         position: t.position.as_ref().map(sampled),
         albedo: Some(sampled(&t.albedo)),
         output: t.output.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
-        quantity: opts.quantity,
-        trace: TraceParams::default(),
-        trace_factor: opts.trace_factor,
+        settings: FrameSettings {
+            output_quantity: opts.quantity,
+            trace_scale: 1.0 / opts.trace_factor as f32,
+            ..FrameSettings::default()
+        },
     }
 }
 

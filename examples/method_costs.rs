@@ -65,16 +65,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let loaded = Loaded::new(&args.render)?;
     let mut configs = vec![(Method::Ao, 1, None), (Method::BentNormal, 1, None)];
     configs.extend(args.multi.iter().map(|&n| (Method::Multi, n, None)));
-    configs.extend(args.light_counts.iter().map(|&l| (Method::Multi, args.render.sectors, Some(l))));
+    configs.extend(args.light_counts.iter().map(|&l| (Method::Multi, args.render.core.sectors, Some(l))));
     // Every column's renderer first, then frame k of each column in turn
     // before frame k + 1 of any: this machine's speed drifts by up to 1.5×
     // within minutes, and in turn every column meets the same drift.
     let mut runs = Vec::new();
     for (method, sectors, max_lights) in configs {
         let mut render = args.render.clone();
-        render.method = method;
-        render.sectors = sectors;
-        render.max_lights = max_lights.unwrap_or(render.max_lights);
+        render.core.method = method;
+        render.core.sectors = sectors;
+        render.core.max_lights = max_lights.unwrap_or(render.core.max_lights);
         let r = loaded.renderer(&render)?;
         let label = match (method, max_lights) {
             (Method::Multi, Some(l)) => format!("N={sectors} L<={l}"),
@@ -110,7 +110,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     report(&loaded, &args, &columns)?;
     if let Some(path) = &args.side_by_side {
-        let default_n = args.render.sectors;
+        let default_n = args.render.core.sectors;
         let pick = |m: Method| {
             columns
                 .iter()
@@ -136,9 +136,9 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
         loaded.env.name,
         r.width,
         r.height,
-        r.voxels,
-        r.cones,
-        r.trace_scale,
+        r.core.voxels,
+        r.core.cones,
+        r.frame.trace_scale,
         r.frames
     );
     let mut names: Vec<String> = Vec::new();
@@ -218,8 +218,8 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
             .collect();
         let json = serde_json::json!({
             "device": loaded.gpu.info.name, "scene": loaded.scene_name, "triangles": loaded.scene.triangle_count(),
-            "env": loaded.env.name, "width": r.width, "height": r.height, "frames": r.frames, "voxels": r.voxels,
-            "cones": r.cones, "trace_scale": r.trace_scale, "columns": cols, "ms_per_sector": slope,
+            "env": loaded.env.name, "width": r.width, "height": r.height, "frames": r.frames, "voxels": r.core.voxels,
+            "cones": r.core.cones, "trace_scale": r.frame.trace_scale, "columns": cols, "ms_per_sector": slope,
             "ms_per_light": light_slope,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)?;

@@ -47,12 +47,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("--frames must be at least 2 (frame 0 also voxelizes and prefilters)".into());
     }
     let loaded = Loaded::new(&args.render)?;
-    let grid = VoxelGrid::enclosing(loaded.scene.bounds(), args.render.voxels)?;
+    let grid = VoxelGrid::enclosing(loaded.scene.bounds(), args.render.core.voxels)?;
     // voxel_mips alone, on one level 0, alternating the pyramids.
     let (mut iso, mut aniso) = (Vec::new(), Vec::new());
     let depth = voxel_depth(dirocc::occlusion::TraceParams::default_for(VoxelMips::Anisotropic).density);
     for _ in 0..args.builds {
-        let v = voxelize_on_gpu(&loaded.gpu, &loaded.shaders, &loaded.scene, grid, args.render.voxelizer)?;
+        let v = voxelize_on_gpu(&loaded.gpu, &loaded.shaders, &loaded.scene, grid, args.render.core.voxelizer)?;
         iso.extend(v.timing.pass_ms("voxel_mips"));
         let (_, t) = directional_on_gpu(&loaded.gpu, &loaded.shaders, &v.occupancy(), grid.resolution, depth)?;
         aniso.extend(t.pass_ms("voxel_mips"));
@@ -60,7 +60,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // cone_trace over steady frames.
     let mut trace = Vec::new();
     for mips in [VoxelMips::Isotropic, VoxelMips::Anisotropic] {
-        let a = RenderArgs { voxel_mips: mips, cone_density: None, ..args.render.clone() };
+        let mut a = args.render.clone();
+        (a.core.voxel_mips, a.frame.cone_density) = (mips, None);
         let mut r = loaded.renderer(&a)?;
         for _ in 0..a.frames {
             r.render_frame(false)?;

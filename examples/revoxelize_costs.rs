@@ -58,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{} ({} triangles) at {}³ on {}; GPU medians over frames 2..{} (one run)",
         loaded.scene_name,
         loaded.scene.triangle_count(),
-        args.render.voxels,
+        args.render.core.voxels,
         loaded.gpu.info.name,
         args.render.frames
     );
@@ -70,7 +70,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut renderers = strategies
             .iter()
             .map(|&s| {
-                let a = RenderArgs { animate: vec![spec.clone()], revoxelize: s, ..args.render.clone() };
+                let mut a = RenderArgs { animate: vec![spec.clone()], ..args.render.clone() };
+                a.core.revoxelize = s;
                 loaded.renderer(&a)
             })
             .collect::<Result<Vec<_>, _>>()?;

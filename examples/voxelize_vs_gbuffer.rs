@@ -37,7 +37,14 @@ fn main() -> dirocc::Result<()> {
         let scene = Scene::from_spec(&format!("generated:{n}"))?;
         let b = scene.bounds();
         let settings = RenderSettings::new([1280, 720], Camera::framing(b.min, b.max), OutputQuantity::Radiance);
-        let mut r = Renderer::new(&gpu, &shaders, &scene, &dirocc::env::EnvMap::constant(64, 32, [1.0; 3]), settings)?;
+        let mut r = Renderer::new(
+            &gpu,
+            &shaders,
+            &scene,
+            &dirocc::env::EnvMap::constant(64, 32, [1.0; 3]),
+            Default::default(),
+            settings,
+        )?;
         for _ in 0..7 {
             r.render_frame(false)?;
         }

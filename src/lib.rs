@@ -28,7 +28,7 @@ pub use env::EnvMap;
 pub use error::{Error, Result};
 pub use occlusion::{Method, TraceParams};
 pub use occlusion_core::{
-    CoreSettings, FrameInputs, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+    CoreSettings, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
 };
 pub use passes::resolve::OutputQuantity;
 pub use profile::{FrameTiming, PassTiming};

@@ -9,6 +9,7 @@ use common::scene_of;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::occlusion::Method;
+use dirocc::occlusion_core::CoreSettings;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::reference::sampling::{cosine_direction, Pcg32};
 use dirocc::reference::SceneRays;
@@ -156,14 +157,18 @@ fn directional_levels_match_the_cpu_construction() {
     common::assert_no_validation_messages(&gpu);
 }
 
-fn settings_at(size: [u32; 2], eye: Vec3, target: Vec3, mips: VoxelMips, voxels: u32, density: f32) -> RenderSettings {
+fn settings_at(
+    size: [u32; 2],
+    eye: Vec3,
+    target: Vec3,
+    mips: VoxelMips,
+    voxels: u32,
+    density: f32,
+) -> (CoreSettings, RenderSettings) {
     let cam = Camera { eye, target, up: Vec3::Y, fov_y_deg: 60.0 };
     let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
-    s.method = Method::Ao;
-    s.voxels = voxels;
-    s.voxel_mips = mips;
-    s.trace.density = density;
-    s
+    s.frame.cone_density = Some(density);
+    (CoreSettings { method: Method::Ao, voxels, voxel_mips: mips, ..CoreSettings::default() }, s)
 }
 
 /// The density each pyramid is run at by default.
@@ -176,10 +181,10 @@ struct Rendered {
     capture: TraceCapture,
 }
 
-fn render(scene: &Scene, env: &EnvMap, mut s: RenderSettings) -> Rendered {
+fn render(scene: &Scene, env: &EnvMap, (c, mut s): (CoreSettings, RenderSettings)) -> Rendered {
     let gpu = common::gpu();
     s.capture = true;
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, s).expect("renderer");
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, c, s).expect("renderer");
     r.render_frame(true).expect("frame");
     let hdr = r.read_images().unwrap().hdr;
     let capture = r.read_capture().unwrap();

@@ -13,7 +13,7 @@ use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::occlusion::twin::trace_pixel;
 use dirocc::occlusion::{Method, VoxelFilter};
-use dirocc::occlusion_core::Revoxelize;
+use dirocc::occlusion_core::{CoreSettings, MapSize, Revoxelize};
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::motion::posed;
@@ -25,17 +25,19 @@ use glam::{Mat4, Quat, Vec2, Vec3};
 
 const SIZE: [u32; 2] = [24, 16];
 
-fn settings(grid_bounds: Aabb, revoxelize: Revoxelize, mips: VoxelMips, voxels: u32) -> RenderSettings {
+fn settings(grid_bounds: Aabb, revoxelize: Revoxelize, mips: VoxelMips, voxels: u32) -> (CoreSettings, RenderSettings) {
     let cam = Camera { eye: Vec3::new(2.8, 2.3, 4.4), target: Vec3::new(0.0, 0.45, 0.2), up: Vec3::Y, fov_y_deg: 45.0 };
     let mut s = RenderSettings::new(SIZE, cam, OutputQuantity::Irradiance);
-    s.method = Method::Ao;
-    s.voxels = voxels;
-    s.voxel_mips = mips;
-    s.trace = dirocc::occlusion::TraceParams::default_for(mips);
-    s.revoxelize = revoxelize;
-    s.voxel_bounds = Some(grid_bounds);
     s.capture = true;
-    s
+    let core = CoreSettings {
+        method: Method::Ao,
+        voxels,
+        voxel_mips: mips,
+        revoxelize,
+        voxel_bounds: Some(grid_bounds),
+        ..CoreSettings::default()
+    };
+    (core, s)
 }
 
 /// Every level of the pyramid: the voxel image's levels and, anisotropic,
@@ -45,9 +47,13 @@ fn pyramid_bits(c: &TraceCapture) -> (Vec<Vec<u8>>, Vec<Vec<[u32; 3]>>) {
     (c.voxel_levels.clone(), directional)
 }
 
-fn fresh_pyramid(scene: &Scene, env: &EnvMap, s: &RenderSettings) -> (Vec<Vec<u8>>, Vec<Vec<[u32; 3]>>) {
+fn fresh_pyramid(
+    scene: &Scene,
+    env: &EnvMap,
+    (c, s): (CoreSettings, RenderSettings),
+) -> (Vec<Vec<u8>>, Vec<Vec<[u32; 3]>>) {
     let gpu = common::gpu();
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, s.clone()).expect("renderer");
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, c, s).expect("renderer");
     r.render_frame(true).expect("frame");
     let bits = pyramid_bits(&r.read_capture().unwrap());
     common::assert_no_validation_messages(&gpu);
@@ -98,7 +104,7 @@ fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
     for mips in [VoxelMips::Isotropic, VoxelMips::Anisotropic] {
         let fresh: Vec<_> = frames
             .iter()
-            .map(|p| fresh_pyramid(&posed(&scene, p), &env, &settings(bounds, Revoxelize::Full, mips, voxels)))
+            .map(|p| fresh_pyramid(&posed(&scene, p), &env, settings(bounds, Revoxelize::Full, mips, voxels)))
             .collect();
         // The poses change the voxels (else equality would prove nothing).
         for w in fresh.windows(2).take(4) {
@@ -106,8 +112,8 @@ fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
         }
         for (strategy, _) in configs.iter().filter(|(_, m)| *m == mips) {
             let gpu = common::gpu();
-            let s = settings(bounds, *strategy, mips, voxels);
-            let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).expect("renderer");
+            let (c, s) = settings(bounds, *strategy, mips, voxels);
+            let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s).expect("renderer");
             for (i, pose) in frames.iter().enumerate() {
                 r.set_instance_transforms(pose).unwrap();
                 r.render_frame(true).unwrap();
@@ -172,15 +178,14 @@ fn a_moving_occluder_moves_its_occlusion() {
     let cam = Camera { eye: Vec3::new(2.5, 0.9, 0.3), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0 };
     let size = [48, 48];
     let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
-    s.method = Method::Ao;
-    s.voxels = 64;
-    s.voxel_bounds = Some(bounds);
-    s.trace_factor = 1;
-    s.trace.filter = VoxelFilter::Exact;
+    s.frame.trace_scale = 1.0;
+    s.frame.voxel_filter = VoxelFilter::Exact;
     s.capture = true;
+    let core = CoreSettings { method: Method::Ao, voxels: 64, voxel_bounds: Some(bounds), ..CoreSettings::default() };
+    let trace = s.frame.trace_params(core.voxel_mips);
     let gpu = common::gpu();
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).expect("renderer");
-    let cones = ConeSet::new(s.cones).unwrap();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, core, s).expect("renderer");
+    let cones = ConeSet::new(core.cones).unwrap();
     let layout = SectorLayout::new(&cones, 1).unwrap();
     // The floor pixel nearest the point below the box's centre.
     let mut ao = Vec::new();
@@ -198,7 +203,7 @@ fn a_moving_occluder_moves_its_occlusion() {
             .min_by(|a, b| a.1.distance(target).total_cmp(&b.1.distance(target)))
             .expect("a floor pixel");
         assert!(world.distance(target) < 0.2, "nearest floor point {world}");
-        let cpu = trace_pixel(&c.pyramid(), &c.grid, &cones, &layout, &s.trace, world, n, &[]);
+        let cpu = trace_pixel(&c.pyramid(), &c.grid, &cones, &layout, &trace, world, n, &[]);
         let gpu_ao = c.tile(size, 0, p)[0] as f64;
         assert!((gpu_ao - cpu.ao).abs() <= 1e-4, "pixel {p:?}: AO {gpu_ao} vs CPU twin {}", cpu.ao);
         ao.push(gpu_ao);
@@ -221,13 +226,11 @@ fn a_moving_occluder_moves_its_occlusion() {
 fn each_change_runs_only_the_work_it_calls_for() {
     let _l = common::lock();
     let scene = Scene::default_scene();
-    let mut s = settings(scene.bounds(), Revoxelize::Region, VoxelMips::Isotropic, 64);
-    s.method = Method::Multi;
-    s.sectors = 3;
-    s.sector_map = [16, 8];
+    let (mut c, mut s) = settings(scene.bounds(), Revoxelize::Region, VoxelMips::Isotropic, 64);
+    (c.method, c.sectors, c.sector_map) = (Method::Multi, 3, MapSize([16, 8]));
     s.capture = false;
     let gpu = common::gpu();
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &common::env_asset("sky"), s).expect("renderer");
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &common::env_asset("sky"), c, s).expect("renderer");
     let mut pose: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
     r.render_frame(false).unwrap();
     r.settings.camera.eye += Vec3::new(0.4, -0.2, 0.3);
@@ -301,26 +304,24 @@ fn a_new_renderer_adopts_voxels_built_the_same_way() {
     let scene = Scene::default_scene();
     let env = EnvMap::constant(32, 16, [1.0; 3]);
     let bounds = scene.bounds();
-    let s = settings(bounds, Revoxelize::Layered, VoxelMips::Isotropic, 64);
+    let (c, s) = settings(bounds, Revoxelize::Layered, VoxelMips::Isotropic, 64);
     let gpu = common::gpu();
     let grid = dirocc::voxel::VoxelGrid::enclosing(bounds, 64).unwrap();
     let frames = poses(&scene, grid.origin[0] + grid.voxel_size * 64.0);
-    let mut old = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).expect("renderer");
+    let mut old = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s.clone()).expect("renderer");
     for pose in &frames[..3] {
         old.set_instance_transforms(pose).unwrap();
         old.render_frame(true).unwrap();
     }
     let before = pyramid_bits(&old.read_capture().unwrap());
 
-    let mut other_grid = s.clone();
-    other_grid.voxels = 128;
-    let mut refused = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, other_grid).expect("renderer");
+    let other_grid = CoreSettings { voxels: 128, ..c };
+    let mut refused = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, other_grid, s.clone()).expect("renderer");
     assert!(!refused.adopt_voxels(&mut old).unwrap(), "voxels of another resolution were taken");
     drop(refused);
 
-    let mut bent = s.clone();
-    bent.method = Method::BentNormal;
-    let mut new = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, bent).expect("renderer");
+    let bent = CoreSettings { method: Method::BentNormal, ..c };
+    let mut new = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, bent, s).expect("renderer");
     assert!(new.adopt_voxels(&mut old).unwrap());
     drop(old);
     // The pose carried over: setting it again changes nothing.
@@ -336,7 +337,7 @@ fn a_new_renderer_adopts_voxels_built_the_same_way() {
         new.render_frame(true).unwrap();
         let got = pyramid_bits(&new.read_capture().unwrap());
         let want =
-            fresh_pyramid(&posed(&scene, pose), &env, &settings(bounds, Revoxelize::Full, VoxelMips::Isotropic, 64));
+            fresh_pyramid(&posed(&scene, pose), &env, settings(bounds, Revoxelize::Full, VoxelMips::Isotropic, 64));
         assert!(got == want, "frame {i} after adopting differs from a fresh voxelization");
     }
     common::assert_no_validation_messages(&gpu);

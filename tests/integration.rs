@@ -25,9 +25,11 @@ fn cli_irradiance(size: [u32; 2], env: Option<PathBuf>, method: Method) -> Vec<[
         width: size[0],
         height: size[1],
         env,
-        voxels: VOXELS,
-        method,
-        output_quantity: OutputQuantity::Irradiance,
+        core: dirocc::occlusion_core::CoreSettings { voxels: VOXELS, method, ..Default::default() },
+        frame: dirocc::occlusion_core::FrameSettings {
+            output_quantity: OutputQuantity::Irradiance,
+            ..Default::default()
+        },
         out: common::temp_path("integration-cli.exr"),
         gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
         ..RenderArgs::default()

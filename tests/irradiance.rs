@@ -92,12 +92,12 @@ fn irradiance_map_lookup_error_is_bounded() {
     let shaders = Shaders::embedded();
     let scene = dirocc::scene::Scene::default_scene();
     let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
-    let mut settings = RenderSettings::new([8, 8], camera, OutputQuantity::Irradiance);
+    let settings = RenderSettings::new([8, 8], camera, OutputQuantity::Irradiance);
     // The classic map is what the baselines (and `none`) read.
-    settings.method = dirocc::occlusion::Method::None;
+    let core = dirocc::occlusion_core::CoreSettings { method: dirocc::occlusion::Method::None, ..Default::default() };
     let ns = normals();
     let input: Vec<[f32; 3]> = ns.iter().map(|n| [n.x as f32, n.y as f32, n.z as f32]).collect();
-    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), settings).unwrap();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), core, settings).unwrap();
     for name in ["city", "venice", "apartment", "sky", "esplanade", "studio"] {
         let env = common::env_asset(name);
         r.set_env(&env).unwrap();

@@ -272,6 +272,7 @@ fn compare_rows(gpu: &TableData, cpu: &TableData, w: usize) -> f64 {
 #[test]
 fn set_env_recuts_each_map() {
     use dirocc::camera::Camera;
+    use dirocc::occlusion_core::CoreSettings;
     use dirocc::passes::resolve::OutputQuantity;
     use dirocc::renderer::{RenderSettings, Renderer};
     let _l = common::lock();
@@ -279,13 +280,12 @@ fn set_env_recuts_each_map() {
     let shaders = Shaders::embedded();
     let scene = dirocc::scene::Scene::default_scene();
     let camera = Camera::framing(glam::Vec3::splat(-1.0), glam::Vec3::splat(1.0));
-    let mut settings = RenderSettings::new([16, 16], camera, OutputQuantity::Irradiance);
-    settings.method = dirocc::occlusion::Method::Multi;
-    settings.sectors = 1;
-    settings.voxels = 32;
+    let settings = RenderSettings::new([16, 16], camera, OutputQuantity::Irradiance);
+    let core =
+        CoreSettings { method: dirocc::occlusion::Method::Multi, sectors: 1, voxels: 32, ..CoreSettings::default() };
     let normals = common::random_normals(80, 0x5e7_e4f);
     let input: Vec<[f32; 3]> = normals.iter().map(|n| n.as_vec3().to_array()).collect();
-    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), settings).unwrap();
+    let mut r = Renderer::new(&gpu, &shaders, &scene, &common::env_asset("city"), core, settings).unwrap();
     for name in ["sky", "esplanade", "city", "studio", "sky"] {
         let env = common::env_asset(name);
         r.set_env(&env).unwrap();

@@ -12,6 +12,7 @@ use dirocc::env::EnvMap;
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::occlusion::twin::trace_pixel;
 use dirocc::occlusion::Method;
+use dirocc::occlusion_core::CoreSettings;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, uv_sphere, Facing};
@@ -30,10 +31,13 @@ struct Frame {
     culled: Vec<String>,
 }
 
-fn render_with(scene: &Scene, env: &EnvMap, mut settings: RenderSettings) -> Frame {
+/// What a test's renderer is made for, and what its frame renders.
+type Setup = (CoreSettings, RenderSettings);
+
+fn render_with(scene: &Scene, env: &EnvMap, (core, mut settings): Setup) -> Frame {
     let gpu = common::gpu();
-    settings.capture = settings.method.traces();
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, settings).expect("renderer");
+    settings.capture = core.method.traces();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), scene, env, core, settings).expect("renderer");
     r.render_frame(true).expect("frame");
     let images = r.read_images().unwrap();
     let capture = r.settings.capture.then(|| r.read_capture().unwrap());
@@ -47,12 +51,9 @@ fn render_with(scene: &Scene, env: &EnvMap, mut settings: RenderSettings) -> Fra
     Frame { images, capture, culled }
 }
 
-fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels: u32) -> RenderSettings {
-    let mut s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
-    s.method = method;
-    s.sectors = sectors;
-    s.voxels = voxels;
-    s
+fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels: u32) -> Setup {
+    let s = RenderSettings::new(size, cam, OutputQuantity::Irradiance);
+    (CoreSettings { method, sectors, voxels, ..CoreSettings::default() }, s)
 }
 
 /// Uniform sky, one convex object: nothing occludes, so V_i = 1 and every
@@ -76,9 +77,9 @@ fn furnace_every_method_on_a_convex_object() {
     ];
     let gpu = common::gpu();
     for (method, n) in cases {
-        let mut s = settings([96, 64], views[0], method, n, 64);
+        let (c, mut s) = settings([96, 64], views[0], method, n, 64);
         s.capture = method.traces();
-        let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
+        let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s).unwrap();
         // One renderer per case, both views: the prefilters run once.
         for cam in views {
             r.settings.camera = cam;
@@ -181,14 +182,15 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     let env = common::env_asset(env_name);
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let size = [160, 90];
-    let mut s = settings(size, cam, Method::Multi, sectors, 64);
-    s.trace_factor = factor;
-    s.trace.filter = dirocc::occlusion::VoxelFilter::Exact;
-    s.voxel_mips = mips;
-    s.trace.density = density;
+    let (mut core, mut s) = settings(size, cam, Method::Multi, sectors, 64);
+    s.frame.trace_scale = 1.0 / factor as f32;
+    s.frame.voxel_filter = dirocc::occlusion::VoxelFilter::Exact;
+    core.voxel_mips = mips;
+    s.frame.cone_density = Some(density);
+    let trace = s.frame.trace_params(mips);
     let gpu = common::gpu();
     s.capture = true;
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s.clone()).unwrap();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, core, s).unwrap();
     r.render_frame(true).unwrap();
     let c = r.read_capture().unwrap();
     let lights: Vec<(DVec3, f64)> = r.lights().iter().map(|l| (DVec3::from(l.direction), l.half_angle())).collect();
@@ -220,7 +222,7 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         seed ^= seed << 17;
         let p = [(seed % c.trace_size[0] as u64) as u32, ((seed >> 20) % c.trace_size[1] as u64) as u32];
         let Some((world, n)) = c.trace_point(p) else { continue };
-        let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &lights);
+        let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &trace, world, n, &lights);
         let t0 = c.trace_tile(0, p);
         let mut gpu_values = vec![t0[0] as f64];
         let mut cpu_values = vec![cpu.ao];
@@ -254,7 +256,7 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
     assert!(worst <= 1e-3, "GPU and CPU cone tracing differ by {worst:e}");
     // What the texture unit's filtering (the default) changes, same frame.
-    r.settings.trace.filter = dirocc::occlusion::VoxelFilter::Hardware;
+    r.settings.frame.voxel_filter = dirocc::occlusion::VoxelFilter::Hardware;
     r.render_frame(true).unwrap();
     let h = r.read_capture().unwrap();
     common::assert_no_validation_messages(&gpu);
@@ -312,11 +314,12 @@ fn full_resolution_trace_has_no_upsample() {
     let env = EnvMap::constant(64, 32, [1.0; 3]);
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let size = [96, 54];
-    let mut s = settings(size, cam, Method::Ao, 1, 64);
-    s.trace_factor = 1;
+    let (core, mut s) = settings(size, cam, Method::Ao, 1, 64);
+    s.frame.trace_scale = 1.0;
     // Float filter weights: what the CPU twin computes (design.md, --voxel-filter).
-    s.trace.filter = dirocc::occlusion::VoxelFilter::Exact;
-    let f = render_with(&scene, &env, s.clone());
+    s.frame.voxel_filter = dirocc::occlusion::VoxelFilter::Exact;
+    let trace = s.frame.trace_params(core.voxel_mips);
+    let f = render_with(&scene, &env, (core, s));
     assert!(f.culled.iter().any(|n| n == "upsample"), "{:?}", f.culled);
     assert!(f.culled.iter().any(|n| n == "gbuffer_downsample"), "{:?}", f.culled);
     let c = f.capture.unwrap();
@@ -324,13 +327,13 @@ fn full_resolution_trace_has_no_upsample() {
     assert_eq!(c.position, c.trace_position, "the tracer reads the full-resolution G-buffer");
 
     let voxels = c.pyramid();
-    let cones = ConeSet::new(s.cones).unwrap();
+    let cones = ConeSet::new(core.cones).unwrap();
     let layout = SectorLayout::new(&cones, 1).unwrap();
     let (mut checked, mut occluded, mut worst) = (0, 0, 0.0f64);
     for y in (0..size[1]).step_by(3) {
         for x in (0..size[0]).step_by(3) {
             let Some((world, n)) = c.trace_point([x, y]) else { continue };
-            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &[]);
+            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &trace, world, n, &[]);
             let shown = c.tile(size, 0, [x, y]);
             worst = worst.max((shown[0] as f64 - cpu.ao).abs());
             let bent = DVec3::new(shown[1] as f64, shown[2] as f64, shown[3] as f64);
@@ -371,12 +374,12 @@ fn debug_views_show_the_visibility_tiles() {
     let env = common::env_asset("sky");
     let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
     let size = [96, 54];
-    let mut s = settings(size, cam, Method::Multi, 3, 64);
+    let (c, mut s) = settings(size, cam, Method::Multi, 3, 64);
     s.capture = true;
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, s).unwrap();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s).unwrap();
     assert_eq!(r.lights().len(), 1, "{}", r.light_reason());
     for view in [DebugView::Ao, DebugView::Sector(2), DebugView::BentNormal, DebugView::Lights] {
-        r.settings.debug_view = Some(view);
+        r.settings.frame.debug_view = Some(view);
         r.render_frame(true).unwrap();
         let img = r.read_images().unwrap();
         let c = r.read_capture().unwrap();
@@ -435,5 +438,38 @@ fn debug_views_show_the_visibility_tiles() {
             assert!(below_with_visibility >= 5, "only {below_with_visibility} pixels can tell the horizon apart");
         }
     }
+    common::assert_no_validation_messages(&gpu);
+}
+
+/// A made core cannot be asked, frame by frame, for passes it was not made
+/// with: a view it lacks is refused by name (before, the voxel view fell
+/// back to the shaded frame and a visibility view under method none showed
+/// V = 1), and the renderer goes on rendering what it can.
+#[test]
+fn views_a_core_was_not_made_for_are_refused() {
+    use dirocc::renderer::DebugView;
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(32, 16, [1.0; 3]);
+    let cam = camera(Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2));
+    let (c, s) = settings([32, 18], cam, Method::None, 1, 32);
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s).unwrap();
+    r.render_frame(false).unwrap();
+    for (view, says) in [(DebugView::Voxels, "without the voxel view"), (DebugView::Ao, "traces no cones")] {
+        r.settings.frame.debug_view = Some(view);
+        let e = r.render_frame(false).expect_err("a view the core lacks").to_string();
+        assert!(e.contains(says), "--debug-view {view}: {e}");
+    }
+    r.settings.frame.debug_view = None;
+    r.render_frame(true).unwrap();
+    common::assert_all_finite(&r.read_images().unwrap().hdr);
+    // Made for the view, the same core shows it.
+    let (c, mut s) = settings([32, 18], cam, Method::None, 1, 32);
+    s.frame.debug_view = Some(DebugView::Ao);
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, c, s).unwrap();
+    assert!(r.core_settings().visibility_view && !r.core_settings().voxel_view);
+    r.render_frame(true).unwrap();
+    common::assert_all_finite(&r.read_images().unwrap().hdr);
     common::assert_no_validation_messages(&gpu);
 }

@@ -17,8 +17,11 @@ fn profiled_run() -> (Value, Value) {
     let args = RenderArgs {
         width: 160,
         height: 90,
-        voxels: 64,
-        method: dirocc::occlusion::Method::Ao,
+        core: dirocc::occlusion_core::CoreSettings {
+            voxels: 64,
+            method: dirocc::occlusion::Method::Ao,
+            ..Default::default()
+        },
         frames: 3,
         warmup: 1,
         gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
@@ -270,10 +273,13 @@ fn empty_distance_steps_each_hold_a_share_of_their_pass() {
     let scene = dirocc::scene::Scene::default_scene();
     let b = scene.bounds();
     let cam = dirocc::camera::Camera::framing(b.min, b.max);
-    let mut s = RenderSettings::new([64, 36], cam, dirocc::passes::resolve::OutputQuantity::Irradiance);
-    s.voxels = 64;
-    s.method = dirocc::occlusion::Method::Multi;
-    let mut r = Renderer::new(&gpu, &dirocc::shaders::Shaders::embedded(), &scene, &env, s).unwrap();
+    let s = RenderSettings::new([64, 36], cam, dirocc::passes::resolve::OutputQuantity::Irradiance);
+    let core = dirocc::occlusion_core::CoreSettings {
+        voxels: 64,
+        method: dirocc::occlusion::Method::Multi,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&gpu, &dirocc::shaders::Shaders::embedded(), &scene, &env, core, s).unwrap();
     assert!(!r.lights().is_empty(), "the sky's sun is traced");
     r.render_frame(false).unwrap();
     let mut pose: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();

@@ -19,7 +19,7 @@ fn small_args(out: &str) -> RenderArgs {
         height: 90,
         out: common::temp_path(out),
         gpu: dirocc::app::DeviceArgs { validate: true, ..Default::default() },
-        method: dirocc::occlusion::Method::None,
+        core: dirocc::occlusion_core::CoreSettings { method: dirocc::occlusion::Method::None, ..Default::default() },
         ..RenderArgs::default()
     }
 }
@@ -29,8 +29,8 @@ fn default_scene_renders_cleanly() {
     let _l = common::lock();
     let mut args = small_args("default.png");
     // The default method (multi) on the default scene and sun sky, smaller grid.
-    args.method = dirocc::occlusion::Method::default();
-    args.voxels = 64;
+    args.core.method = dirocc::occlusion::Method::default();
+    args.core.voxels = 64;
     let mut r = render(&args).expect("default render");
     let names: Vec<&str> = r.timings[0].passes.iter().map(|p| p.name.as_str()).collect();
     for pass in ["env_sectors", "voxelize", "voxel_mips", "gbuffer_downsample", "cone_trace", "upsample", "resolve"] {
@@ -60,10 +60,10 @@ fn furnace(level: f32) {
     let env = EnvMap::constant(256, 128, [level; 3]);
     let b = scene.bounds();
     let camera = Camera::framing(b.min, b.max);
-    let mut settings = RenderSettings::new([160, 90], camera, OutputQuantity::Irradiance);
+    let settings = RenderSettings::new([160, 90], camera, OutputQuantity::Irradiance);
     // The irradiance map alone (the occluded furnace is in tests/occlusion.rs).
-    settings.method = dirocc::occlusion::Method::None;
-    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, settings).unwrap();
+    let core = dirocc::occlusion_core::CoreSettings { method: dirocc::occlusion::Method::None, ..Default::default() };
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, core, settings).unwrap();
     r.render_frame(true).unwrap();
     let img = r.read_images().unwrap();
     common::assert_all_finite(&img.hdr);
@@ -298,8 +298,8 @@ fn bad_inputs_fail_with_the_file_named() {
 fn voxel_debug_view_culls_the_shading_passes() {
     let _l = common::lock();
     let mut args = small_args("voxels.png");
-    args.debug_view = Some(dirocc::renderer::DebugView::Voxels);
-    args.voxels = 64;
+    args.frame.debug_view = Some(dirocc::renderer::DebugView::Voxels);
+    args.core.voxels = 64;
     args.frames = 2;
     let mut r = render(&args).unwrap();
     common::assert_no_validation_messages(&r.gpu);
@@ -312,7 +312,7 @@ fn voxel_debug_view_culls_the_shading_passes() {
     // Level 0 is shown and nothing traces: the anisotropic pyramid's levels
     // above 0 (their own image) have no reader, so `voxel_mips` is culled;
     // the isotropic ones share the voxel image the view samples.
-    let anisotropic = r.settings.voxel_mips == dirocc::voxel::VoxelMips::Anisotropic;
+    let anisotropic = r.core_settings().voxel_mips == dirocc::voxel::VoxelMips::Anisotropic;
     assert_eq!(first.contains(&"voxel_mips"), !anisotropic, "{first:?}");
     for name in ["gbuffer", "resolve", "env_irradiance"] {
         assert!(!first.contains(&name), "{name} should be culled: {first:?}");
@@ -362,10 +362,10 @@ fn passes_the_method_does_not_need_are_culled_with_reasons() {
     type Frames = Vec<(Vec<String>, Vec<(String, String)>)>;
     let run_with = |method, env: &str, sectors, max_lights, frames: u32| -> Frames {
         let mut args = small_args("culled.png");
-        args.method = method;
-        args.sectors = sectors;
-        args.max_lights = max_lights;
-        args.voxels = 64;
+        args.core.method = method;
+        args.core.sectors = sectors;
+        args.core.max_lights = max_lights;
+        args.core.voxels = 64;
         args.frames = frames;
         args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));
         let r = render(&args).unwrap();
@@ -417,8 +417,8 @@ fn sector_maps_are_cached_by_content_and_a_damaged_entry_is_prefiltered_anew() {
     // (passes that ran in frame 0, env_sectors' reason if left out, HDR image)
     let run = |cache: bool, env: &str| {
         let mut args = small_args("cached.png");
-        args.method = dirocc::occlusion::Method::Multi;
-        args.voxels = 32;
+        args.core.method = dirocc::occlusion::Method::Multi;
+        args.core.voxels = 32;
         args.cache_dir = Some(dir.clone());
         args.no_cache = !cache;
         args.env = Some(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/env/{env}.exr")));

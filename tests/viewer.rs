@@ -82,7 +82,7 @@ fn assert_screenshot_is_the_render(tag: &str, extra: &[&str], offscreen: impl Fn
     assert!(stdout.contains("present_blit"), "the blit is timed with the frame:\n{stdout}");
 
     let mut o = RenderArgs::default();
-    (o.width, o.height, o.voxels, o.trace_scale) = (96, 64, 64, 0.5);
+    (o.width, o.height, o.core.voxels, o.frame.trace_scale) = (96, 64, 64, 0.5);
     o.out = common::temp_path(&format!("{tag}-render.png"));
     o.gpu.validate = true;
     offscreen(&mut o);

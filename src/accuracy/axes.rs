@@ -3,6 +3,7 @@
 
 use crate::app::RenderArgs;
 use crate::occlusion::{Method, VoxelFilter};
+use crate::occlusion_core::MapSize;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Setting {
@@ -65,19 +66,19 @@ impl Setting {
         let mut a = base.clone();
         match *self {
             Setting::Default => {}
-            Setting::Sectors(n) => a.sectors = n,
+            Setting::Sectors(n) => a.core.sectors = n,
             Setting::Cones(k) => {
-                a.cones = k;
-                a.sectors = (1..=a.sectors.min(k)).rev().find(|n| k % n == 0).unwrap_or(1);
+                a.core.cones = k;
+                a.core.sectors = (1..=a.core.sectors.min(k)).rev().find(|n| k % n == 0).unwrap_or(1);
             }
-            Setting::Voxels(r) => a.voxels = r,
-            Setting::TraceScale(s) => a.trace_scale = s,
-            Setting::ConeStep(s) => a.cone_step = s,
-            Setting::GuardStep(s) => a.guard_step = s,
-            Setting::Density(d) => a.cone_density = Some(d),
-            Setting::Filter(f) => a.voxel_filter = f,
-            Setting::SectorMap(m) => a.sector_map = m,
-            Setting::MaxLights(l) => a.max_lights = l,
+            Setting::Voxels(r) => a.core.voxels = r,
+            Setting::TraceScale(s) => a.frame.trace_scale = s,
+            Setting::ConeStep(s) => a.frame.cone_step = s,
+            Setting::GuardStep(s) => a.frame.guard_step = s,
+            Setting::Density(d) => a.frame.cone_density = Some(d),
+            Setting::Filter(f) => a.frame.voxel_filter = f,
+            Setting::SectorMap(m) => a.core.sector_map = MapSize(m),
+            Setting::MaxLights(l) => a.core.max_lights = l,
         }
         a
     }
@@ -92,11 +93,10 @@ pub fn rows_for(method: Method, base: &RenderArgs, grid: &[Setting]) -> Vec<Sett
     let mut rows = vec![Setting::Default];
     for s in grid.iter().filter(|s| s.applies_to(method)) {
         let changed = s.apply(base);
-        let same = (changed.sectors, changed.cones, changed.voxels, changed.sector_map, changed.max_lights)
-            == (base.sectors, base.cones, base.voxels, base.sector_map, base.max_lights)
-            && (changed.trace_scale, changed.cone_step, changed.guard_step, changed.density())
-                == (base.trace_scale, base.cone_step, base.guard_step, base.density())
-            && changed.voxel_filter == base.voxel_filter;
+        // Rows that render alike are one row.
+        let same = changed.core == base.core
+            && changed.frame.trace_scale == base.frame.trace_scale
+            && changed.trace_params() == base.trace_params();
         if !same && !rows.contains(s) {
             rows.push(*s);
         }

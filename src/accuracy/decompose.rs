@@ -18,7 +18,6 @@ use crate::env::lights::extract_up_to;
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::Method;
-use crate::passes::gbuffer_downsample::trace_factor;
 use crate::passes::resolve::OutputQuantity;
 use crate::reference::oracle::{resolve, Oracles, PixelOracle};
 use crate::reference::voxel_rays::VoxelRays;
@@ -59,14 +58,14 @@ pub struct DecomposeOptions {
 type StageOf<'a> = &'a dyn Fn(&PixelOracle) -> (Vec<f64>, Vec<f64>);
 
 pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) -> Result<Decomposition> {
-    if args.method != Method::Multi {
-        return Err(Error::Invalid(format!("the decomposition is of method multi, not {}", args.method.name())));
+    if args.core.method != Method::Multi {
+        return Err(Error::Invalid(format!("the decomposition is of method multi, not {}", args.core.method.name())));
     }
     let t0 = std::time::Instant::now();
     let mut full = args.clone();
-    full.trace_scale = 1.0;
-    full.output_quantity = OutputQuantity::Irradiance;
-    full.debug_view = None;
+    full.frame.trace_scale = 1.0;
+    full.frame.output_quantity = OutputQuantity::Irradiance;
+    full.frame.debug_view = None;
     let mut r = loaded.renderer(&full)?;
     r.settings.capture = true;
     r.render_frame(true)?;
@@ -81,8 +80,8 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
     };
     let lights = r.lights().to_vec();
     // The trace factor may change between frames: no second voxelization or prefilter.
-    r.settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
-    let upsampled = if r.settings.trace_factor != 1 {
+    r.settings.frame.trace_scale = args.frame.trace_scale;
+    let upsampled = if r.settings.frame.trace_factor()? != 1 {
         r.render_frame(true)?;
         Some(r.read_images()?.hdr)
     } else {
@@ -92,9 +91,9 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
     }
 
-    let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
-    let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
-    let residual = extract_up_to(&loaded.env, args.max_lights).residual;
+    let cones = ConeSet::new(args.core.cones).map_err(Error::Invalid)?;
+    let layout = SectorLayout::new(&cones, args.core.sectors).map_err(Error::Invalid)?;
+    let residual = extract_up_to(&loaded.env, args.core.max_lights).residual;
     let rays = SceneRays::new(&loaded.scene);
     let env = EnvSampler::new(&loaded.env);
     let residual = EnvSampler::new(&residual);
@@ -106,7 +105,7 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         cones: &cones,
         layout: &layout,
         lights: &lights,
-        voxels: Some((&voxels, r.settings.trace)),
+        voxels: Some((&voxels, full.trace_params())),
         cone_rays: opts.cone_rays,
         cells: false,
     };

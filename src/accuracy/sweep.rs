@@ -201,28 +201,28 @@ fn case_id(scene: &str, env: &str) -> String {
 
 fn row_key(case: &str, a: &RenderArgs) -> String {
     // Isotropic rows keep the keys they had before the pyramid was a setting.
-    let pyramid = match a.voxel_mips {
+    let pyramid = match a.core.voxel_mips {
         VoxelMips::Isotropic => String::new(),
         other => format!("|{}", other.name()),
     };
     // Rows whose guard-held samples step like the others keep their keys
     // (every row before --guard-step existed).
-    let guard = if a.guard_step == a.cone_step { String::new() } else { format!("|g{}", a.guard_step) };
+    let guard =
+        if a.frame.guard_step == a.frame.cone_step { String::new() } else { format!("|g{}", a.frame.guard_step) };
     format!(
-        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}x{}|L{}{pyramid}{guard}",
+        "{case}|{}x{}|{}|N{}|K{}|R{}|s{}|step{}|d{}|{:?}|map{}|L{}{pyramid}{guard}",
         a.width,
         a.height,
-        a.method.name(),
-        a.sectors,
-        a.cones,
-        a.voxels,
-        a.trace_scale,
-        a.cone_step,
+        a.core.method.name(),
+        a.core.sectors,
+        a.core.cones,
+        a.core.voxels,
+        a.frame.trace_scale,
+        a.frame.cone_step,
         a.density(),
-        a.voxel_filter,
-        a.sector_map[0],
-        a.sector_map[1],
-        a.max_lights
+        a.frame.voxel_filter,
+        a.core.sector_map,
+        a.core.max_lights
     )
 }
 
@@ -247,11 +247,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     // Every row up front, so the bar knows the total.
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
-    base.output_quantity = OutputQuantity::Irradiance;
+    base.frame.output_quantity = OutputQuantity::Irradiance;
     let mut plan: Vec<(VoxelMips, Method, Setting)> = Vec::new();
     for &p in &args.pyramids {
         for &m in &args.methods {
-            let b = RenderArgs { method: m, voxel_mips: p, ..base.clone() };
+            let b = with_method(&base, m, p);
             plan.extend(rows_for(m, &b, &grid).into_iter().map(|s| (p, m, s)));
         }
     }
@@ -276,7 +276,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             // filter): no second voxelization or prefilter.
             let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
             for (pyramid, method, setting) in &plan {
-                let a = setting.apply(&RenderArgs { method: *method, voxel_mips: *pyramid, ..scene_args.clone() });
+                let a = setting.apply(&with_method(&scene_args, *method, *pyramid));
                 let key = row_key(&case, &a);
                 bar.set_message(format!(
                     "{} / {env_name}: {} {} {}={}",
@@ -316,7 +316,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let figure = figures::fig1(&args.out.join(format!("fig1-{tag}.png")), &reference, &images)?;
             let decomposition = if args.decompose && args.methods.contains(&Method::Multi) {
                 bar.set_message(format!("decompose {tag}"));
-                let multi = RenderArgs { method: Method::Multi, ..scene_args.clone() };
+                let mut multi = scene_args.clone();
+                multi.core.method = Method::Multi;
                 let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32 };
                 Some(bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
             } else {
@@ -392,12 +393,16 @@ fn reference_for(
     Ok(image)
 }
 
-/// What a renderer is made for (`MadeFor`): rows that agree on it can share one.
+/// What a renderer is made for: rows that agree on it can share one.
 fn made_key(a: &RenderArgs) -> String {
-    format!(
-        "{:?}|{}|{}|{:?}|{}|{}|{:?}|{:?}",
-        a.method, a.cones, a.sectors, a.sector_map, a.max_lights, a.voxels, a.voxelizer, a.voxel_mips
-    )
+    format!("{:?}", a.core)
+}
+
+/// `a` with another method and pyramid.
+fn with_method(a: &RenderArgs, method: Method, pyramid: VoxelMips) -> RenderArgs {
+    let mut a = a.clone();
+    (a.core.method, a.core.voxel_mips) = (method, pyramid);
+    a
 }
 
 fn run_row(
@@ -409,8 +414,7 @@ fn run_row(
     reference: &ImageEstimate,
     key: &str,
 ) -> Result<(Row, Vec<[f32; 4]>)> {
-    r.settings.trace_factor = crate::passes::gbuffer_downsample::trace_factor(a.trace_scale).map_err(Error::Invalid)?;
-    r.settings.trace = a.trace_params();
+    r.settings.frame = a.frame;
     r.wait_all()?;
     let first = r.timings.len();
     for i in 0..frames {
@@ -432,19 +436,19 @@ fn run_row(
         key: key.to_string(),
         scene: loaded.scene_name.clone(),
         env: short_name(&loaded.env.name),
-        method: a.method.name().to_string(),
+        method: a.core.method.name().to_string(),
         axis: setting.axis().to_string(),
         value: setting.value(),
-        sectors: if a.method == Method::Multi { a.sectors } else { 1 },
-        cones: a.cones,
-        voxels: a.voxels,
-        trace_scale: a.trace_scale,
-        cone_step: a.cone_step,
+        sectors: if a.core.method == Method::Multi { a.core.sectors } else { 1 },
+        cones: a.core.cones,
+        voxels: a.core.voxels,
+        trace_scale: a.frame.trace_scale,
+        cone_step: a.frame.cone_step,
         cone_density: a.density(),
-        voxel_mips: a.voxel_mips.name().into(),
-        voxel_filter: format!("{:?}", a.voxel_filter).to_lowercase(),
-        sector_map: format!("{}x{}", a.sector_map[0], a.sector_map[1]),
-        max_lights: a.max_lights,
+        voxel_mips: a.core.voxel_mips.name().into(),
+        voxel_filter: format!("{:?}", a.frame.voxel_filter).to_lowercase(),
+        sector_map: a.core.sector_map.to_string(),
+        max_lights: a.core.max_lights,
         lights: r.lights().len(),
         frame_ms,
         passes: passes.into_iter().map(|(k, v)| (k, median(&v))).collect(),

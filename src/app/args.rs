@@ -5,14 +5,9 @@
 
 use crate::env::DEFAULT_ENV;
 use crate::error::{Error, Result};
-use crate::occlusion::{Method, TraceParams, VoxelFilter};
-use crate::occlusion_core::Revoxelize;
-use crate::passes::gbuffer_downsample::trace_factor;
-use crate::passes::resolve::OutputQuantity;
-use crate::passes::voxelize::VoxelizerChoice;
-use crate::renderer::{DebugView, DEFAULT_SECTORS};
+use crate::occlusion::{Method, TraceParams};
+use crate::occlusion_core::{CoreSettings, DebugView, FrameSettings, MapSize};
 use crate::scene::motion::AnimateSpec;
-use crate::voxel::VoxelMips;
 use clap::{Args, Parser};
 use glam::Vec3;
 use std::path::PathBuf;
@@ -21,23 +16,10 @@ use std::path::PathBuf;
 pub const DEFAULT_OUT: &str = "out/default.png";
 
 pub fn parse_size(s: &str) -> std::result::Result<[u32; 2], String> {
-    let parts: Vec<&str> = s.split(['x', 'X']).collect();
-    match parts.as_slice() {
-        [w, h] => Ok([
-            w.trim().parse().map_err(|e| format!("{s:?}: {e}"))?,
-            h.trim().parse().map_err(|e| format!("{s:?}: {e}"))?,
-        ]),
-        _ => Err(format!("expected WxH, got {s:?}")),
-    }
+    s.parse::<MapSize>().map(|m| m.0)
 }
 
-pub fn parse_max_lights(s: &str) -> std::result::Result<usize, String> {
-    let max = crate::env::lights::MAX_LIGHTS;
-    match s.parse::<usize>() {
-        Ok(n) if n <= max => Ok(n),
-        _ => Err(format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")),
-    }
-}
+pub use crate::occlusion_core::settings::{max_lights as parse_max_lights, resolution as parse_resolution};
 
 /// Refused while parsing, so the message names the flag (the renderer's
 /// own check can only say "image size").
@@ -47,15 +29,6 @@ fn image_side(s: &str) -> std::result::Result<u32, String> {
         Ok(v) if (1..=max as i64).contains(&v) => Ok(v as u32),
         Ok(v) => Err(format!("{v} pixels: expected 1 to {max}")),
         Err(e) => Err(format!("{s:?}: {e}")),
-    }
-}
-
-pub fn parse_resolution(s: &str) -> std::result::Result<u32, String> {
-    let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if crate::voxel::RESOLUTIONS.contains(&r) {
-        Ok(r)
-    } else {
-        Err(format!("{r}: expected one of {:?}", crate::voxel::RESOLUTIONS))
     }
 }
 
@@ -114,16 +87,9 @@ pub struct RenderArgs {
     /// scene's centre. Repeatable.
     #[arg(long, value_name = "NODE:spin|orbit")]
     pub animate: Vec<AnimateSpec>,
-    /// How the voxels follow what moved: full (voxelize everything again),
-    /// layered (a static volume made once plus the moving instances), or
-    /// region (clear and refill only the voxels they covered and cover).
-    #[arg(long, value_enum, default_value_t = Revoxelize::default())]
-    pub revoxelize: Revoxelize,
     /// Output image: .png (tonemapped) or .exr (linear RGBA, A = 1 on geometry).
     #[arg(long, value_name = "PATH", default_value = DEFAULT_OUT)]
     pub out: PathBuf,
-    #[arg(long, value_enum, default_value_t = OutputQuantity::Radiance)]
-    pub output_quantity: OutputQuantity,
     /// Exposure multiplier applied before tonemapping (PNG only).
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
@@ -146,60 +112,10 @@ pub struct RenderArgs {
     /// a library caller caches only in a `cache_dir` it names.
     #[arg(skip)]
     pub default_cache: bool,
-    /// Voxel grid resolution per axis (used by passes that need voxels).
-    #[arg(long, default_value_t = 256, value_parser = parse_resolution)]
-    pub voxels: u32,
-    /// Conservative rasterization for voxelization: hardware when available.
-    #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
-    pub voxelizer: VoxelizerChoice,
-    /// Occlusion method: none, ao (E(n)·AO), bent-normal (E(bent)·AO) or
-    /// multi (Σ V_i E_i(n) + extracted lights). All trace the same cones.
-    #[arg(long, value_enum, default_value_t = Method::Multi)]
-    pub method: Method,
-    /// Size of each sector map (lat-long, pole-aligned rows).
-    #[arg(long = "sector-map", value_name = "WxH", default_value = "64x32", value_parser = parse_size)]
-    pub sector_map: [u32; 2],
-    /// Sector count N for multi (must divide --cones).
-    #[arg(long, default_value_t = DEFAULT_SECTORS)]
-    pub sectors: usize,
-    /// Most lights extracted from a map that calls for it (0..=8, 0 = off);
-    /// each adds one cone per trace pixel.
-    #[arg(long = "max-lights", value_name = "L", default_value_t = crate::env::lights::MAX_LIGHTS, value_parser = parse_max_lights)]
-    pub max_lights: usize,
-    /// Cone count K: 6, 9, 15 or 24.
-    #[arg(long, default_value_t = 15)]
-    pub cones: usize,
-    /// Cone-tracing resolution per axis: 1, 0.5 (a quarter of the pixels, as
-    /// in the paper) or 0.25. Below 1 a depth-aware upsample follows.
-    #[arg(long, default_value_t = 0.5)]
-    pub trace_scale: f32,
-    /// Cone step as a fraction of the cone footprint (diameter).
-    #[arg(long, default_value_t = TraceParams::default().step)]
-    pub cone_step: f32,
-    /// Step of the samples the self-occlusion guard holds to half their
-    /// cone's footprint or less (cones near the horizon), as a fraction of
-    /// their footprint; equal to --cone-step to step them like the others.
-    #[arg(long, default_value_t = crate::occlusion::DEFAULT_GUARD_STEP)]
-    pub guard_step: f32,
-    /// Cone opacity model: 0 = coverage (classic; opaque voxels in the
-    /// anisotropic pyramid), σ > 0 = density with optical depth σ per
-    /// voxel of surface. Default: the pyramid's (`TraceParams::default_for`).
-    #[arg(long)]
-    pub cone_density: Option<f32>,
-    /// Voxel lookups: hardware trilinear, or exact float weights from texel fetches.
-    #[arg(long, value_enum, default_value_t = VoxelFilter::Hardware)]
-    pub voxel_filter: VoxelFilter,
-    /// Voxel pyramid above level 0: isotropic (one coverage per voxel) or
-    /// anisotropic (an opacity per axis, sampled by the cone's direction).
-    #[arg(long, value_enum, default_value_t = VoxelMips::default())]
-    pub voxel_mips: VoxelMips,
-    /// Show an intermediate image instead of the shaded frame: voxels, ao,
-    /// sector:I, bent-normal, lights.
-    #[arg(long, value_name = "VIEW")]
-    pub debug_view: Option<DebugView>,
-    /// Mip level for `--debug-view voxels` (0 = full resolution).
-    #[arg(long, default_value_t = 0)]
-    pub debug_level: u32,
+    #[command(flatten)]
+    pub core: CoreSettings,
+    #[command(flatten)]
+    pub frame: FrameSettings,
     /// Compile GLSL from this directory at start-up instead of the embedded SPIR-V.
     #[arg(long, value_name = "DIR")]
     pub shader_dir: Option<PathBuf>,
@@ -215,7 +131,7 @@ impl RenderArgs {
     /// accept what `render` refused.
     /// `--cone-density`, or the chosen pyramid's default.
     pub fn density(&self) -> f32 {
-        self.cone_density.unwrap_or(TraceParams::default_for(self.voxel_mips).density)
+        self.frame.density(self.core.voxel_mips)
     }
 
     /// `--env`, or the committed sky.
@@ -230,13 +146,7 @@ impl RenderArgs {
 
     /// The cone-tracing parameters the flags ask for (the rest at their defaults).
     pub fn trace_params(&self) -> TraceParams {
-        TraceParams {
-            step: self.cone_step,
-            guard_step: self.guard_step,
-            density: self.density(),
-            filter: self.voxel_filter,
-            ..TraceParams::default_for(self.voxel_mips)
-        }
+        self.frame.trace_params(self.core.voxel_mips)
     }
 
     pub fn check(&self) -> Result<()> {
@@ -250,40 +160,41 @@ impl RenderArgs {
             )));
         }
         crate::app::output::ImageFormat::from_path(&self.out)?;
-        trace_factor(self.trace_scale).map_err(Error::Invalid)?;
+        self.frame.trace_factor()?;
         self.check_debug_view()
     }
 
     fn check_debug_view(&self) -> Result<()> {
-        let multi = self.method == Method::Multi;
-        match self.debug_view {
+        let (core, frame) = (&self.core, &self.frame);
+        let multi = core.method == Method::Multi;
+        match frame.debug_view {
             Some(DebugView::Lights) if !multi => {
                 return Err(Error::Invalid(format!(
                     "--debug-view lights: lights are extracted only for --method multi, not {}",
-                    self.method.name()
+                    core.method.name()
                 )))
             }
             Some(DebugView::Sector(i)) if !multi => {
                 return Err(Error::Invalid(format!(
                     "--debug-view sector:{i}: sectors exist only for --method multi, not {}",
-                    self.method.name()
+                    core.method.name()
                 )))
             }
-            Some(DebugView::Sector(i)) if i as usize >= self.sectors => {
+            Some(DebugView::Sector(i)) if i as usize >= core.sectors => {
                 return Err(Error::Invalid(format!(
                     "--debug-view sector:{i}: --sectors {} has sectors 0 to {}",
-                    self.sectors,
-                    self.sectors.saturating_sub(1)
+                    core.sectors,
+                    core.sectors.saturating_sub(1)
                 )))
             }
             _ => {}
         }
-        let levels = crate::voxel::mip_levels(self.voxels);
-        if self.debug_level >= levels {
+        let levels = crate::voxel::mip_levels(core.voxels);
+        if frame.debug_level >= levels {
             return Err(Error::Invalid(format!(
                 "--debug-level {}: --voxels {} has mip levels 0 to {}",
-                self.debug_level,
-                self.voxels,
+                frame.debug_level,
+                core.voxels,
                 levels - 1
             )));
         }

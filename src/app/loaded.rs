@@ -7,7 +7,6 @@ use crate::camera::Camera;
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Context, Gpu, GpuOptions};
-use crate::passes::gbuffer_downsample::trace_factor;
 use crate::renderer::{RenderSettings, Renderer};
 use crate::scene::motion::Motion;
 use crate::scene::Scene;
@@ -88,21 +87,14 @@ impl Loaded {
     }
 
     pub fn renderer(&self, args: &RenderArgs) -> Result<Renderer> {
-        let mut settings = RenderSettings::new([args.width, args.height], self.camera(args), args.output_quantity);
-        settings.exposure = args.exposure;
-        settings.voxels = args.voxels;
-        settings.voxelizer = args.voxelizer;
-        settings.voxel_mips = args.voxel_mips;
-        settings.debug_view = args.debug_view;
-        settings.debug_level = args.debug_level;
-        settings.method = args.method;
-        settings.sectors = args.sectors;
-        settings.sector_map = args.sector_map;
-        settings.max_lights = args.max_lights;
-        settings.cones = args.cones;
-        settings.trace_factor = trace_factor(args.trace_scale).map_err(Error::Invalid)?;
-        settings.trace = args.trace_params();
-        settings.revoxelize = args.revoxelize;
+        let settings = RenderSettings {
+            size: [args.width, args.height],
+            camera: self.camera(args),
+            exposure: args.exposure,
+            frame: args.frame,
+            capture: false,
+        };
+        let mut core = args.core;
         if !self.motion.is_static() {
             // The grid holds the scene wherever it is in the frames rendered
             // and over one cycle of its motion (what `view` loops), so the
@@ -110,8 +102,8 @@ impl Loaded {
             let period = self.motion.period(&self.scene);
             let cycle = (0..=MOTION_SAMPLES).map(|k| period * k as f32 / MOTION_SAMPLES as f32);
             let times = (0..args.warmup + args.frames).map(|i| args.time_of(i)).chain(cycle);
-            settings.voxel_bounds = Some(self.motion.bounds_over(&self.scene, times));
+            core.voxel_bounds = Some(self.motion.bounds_over(&self.scene, times));
         }
-        Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, settings)
+        Renderer::new(&self.gpu, &self.shaders, &self.scene, &self.env, core, settings)
     }
 }

@@ -8,12 +8,14 @@ mod args;
 mod loaded;
 pub mod output;
 pub mod reference_io;
+mod run_record;
 pub mod sector_cache;
 mod sector_maps;
 pub mod trace;
 
 pub use args::{flag_name, parse_max_lights, parse_resolution, parse_size, DeviceArgs, RenderArgs, DEFAULT_OUT};
 pub use loaded::Loaded;
+pub use run_record::profile_settings;
 pub use sector_maps::{load_cached_maps, store_cached_maps};
 
 use crate::error::{Error, Result};

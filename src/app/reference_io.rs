@@ -27,8 +27,8 @@ pub fn surfaces_of(gb: &crate::renderer::GBufferCapture) -> Vec<Option<Surface>>
 /// voxels, no prefilter).
 pub fn gbuffer(loaded: &Loaded, args: &RenderArgs) -> Result<crate::renderer::GBufferCapture> {
     let mut plain = args.clone();
-    plain.method = Method::None;
-    plain.debug_view = None;
+    plain.core.method = Method::None;
+    plain.frame.debug_view = None;
     let mut r = loaded.renderer(&plain)?;
     r.settings.capture = true;
     r.render_frame(true)?;

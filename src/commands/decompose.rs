@@ -45,14 +45,14 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
     json["height"] = h.into();
     json["spp"] = args.spp.into();
     json["cone_rays"] = args.cone_rays.into();
-    json["sectors"] = args.render.sectors.into();
-    json["cones"] = args.render.cones.into();
-    json["trace_scale"] = args.render.trace_scale.into();
+    json["sectors"] = args.render.core.sectors.into();
+    json["cones"] = args.render.core.cones.into();
+    json["trace_scale"] = args.render.frame.trace_scale.into();
     staged.json(&args.report.join("decomposition.json"), &json)?;
     staged.commit()?;
     println!(
         "{} under {} at {w}x{h}, multi N = {}, {} light(s):\n",
-        loaded.scene_name, loaded.env.name, args.render.sectors, d.lights
+        loaded.scene_name, loaded.env.name, args.render.core.sectors, d.lights
     );
     println!("{}", d.table());
     println!(

@@ -3,10 +3,11 @@
 
 use crate::app::output::{check_outputs, create_default_folder, Staged};
 use crate::app::sector_cache::SectorCache;
-use crate::app::{flag_name, load_cached_maps, print_stdout, store_cached_maps, Loaded, RenderArgs, DEFAULT_OUT};
+use crate::app::{
+    load_cached_maps, print_stdout, profile_settings, store_cached_maps, Loaded, RenderArgs, DEFAULT_OUT,
+};
 use crate::error::{Error, Result};
-use crate::occlusion::Method;
-use crate::profile::{profile_json, table, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
+use crate::profile::{profile_json, table};
 use crate::renderer::Renderer;
 
 /// Renders `args.frames` frames, writes the image and the requested reports.
@@ -51,10 +52,9 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
     }
     let mut staged = Staged::new();
     staged.image(&args.out, &images)?;
-    let settings = profile_settings(args, &loaded, &r);
     if let Some(p) = &args.profile {
         let device = crate::profile::device_json(&r.gpu.info);
-        staged.json(p, &profile_json(device, &settings, &r.timings))?;
+        staged.json(p, &profile_json(device, profile_settings(args, &loaded, &r), &r.timings))?;
     }
     if let Some(p) = &args.trace {
         staged.json(p, &crate::app::trace::trace_json(&r.timings))?;
@@ -76,48 +76,4 @@ pub fn render(args: &RenderArgs) -> Result<Renderer> {
         }
     }
     Ok(r)
-}
-
-/// What the profile records of the run's settings (design.md §6).
-fn profile_settings(args: &RenderArgs, loaded: &Loaded, r: &Renderer) -> ProfileSettings {
-    ProfileSettings {
-        method: args.method.name().into(),
-        sectors: (args.method == Method::Multi).then_some(args.sectors as u32),
-        lights: (args.method == Method::Multi).then_some(r.lights().len() as u32),
-        max_lights: (args.method == Method::Multi).then_some(args.max_lights as u32),
-        cones: args.method.traces().then_some(args.cones as u32),
-        voxels: r.voxel_setup().map(|(g, _)| g.resolution),
-        trace_scale: args.method.traces().then_some(args.trace_scale),
-        width: args.width,
-        height: args.height,
-        scene: loaded.scene_name.clone(),
-        env: loaded.env.name.clone(),
-        triangles: r.triangles(),
-        voxelizer: r.voxel_setup().map(|(_, k)| format!("{k:?}").to_lowercase()),
-        voxel_mips: args.method.traces().then(|| args.voxel_mips.name().into()),
-        cone_density: args.method.traces().then_some(args.density()),
-        cone_step: args.method.traces().then_some(args.cone_step),
-        guard_step: args.method.traces().then_some(args.guard_step),
-        voxel_filter: args.method.traces().then(|| flag_name(&args.voxel_filter)),
-        sector_map: (args.method == Method::Multi).then_some(args.sector_map),
-        camera: {
-            let c = r.settings.camera;
-            CameraSettings { eye: c.eye.into(), target: c.target.into(), up: c.up.into(), fov_y_deg: c.fov_y_deg }
-        },
-        debug_view: args.debug_view.map(|v| v.to_string()),
-        output_quantity: format!("{:?}", args.output_quantity).to_lowercase(),
-        frames: args.frames,
-        warmup: args.warmup,
-        validation: r.gpu.validation_enabled,
-        shaders: ShaderSource {
-            origin: args.shader_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_else(|| "embedded".into()),
-            source_hash: loaded.shaders.source_hash().to_string(),
-        },
-        motion: (!loaded.motion.is_static()).then(|| MotionSettings {
-            animations: loaded.scene.rig.animates(),
-            animate: args.animate.iter().map(|a| format!("{}:{}", a.target, a.motion.name())).collect(),
-            time_step: args.time_step,
-            revoxelize: args.revoxelize.name().into(),
-        }),
-    }
 }

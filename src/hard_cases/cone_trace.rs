@@ -132,7 +132,7 @@ fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
     let layout = SectorLayout::new(&cones, 3).map_err(Error::Invalid)?;
     let mut worst = 0.0f64;
     for n in spread_normals(32, 0xe4_7e) {
-        let v = trace_pixel(&pyramid, &grid, &cones, &layout, &t.settings.trace, glam::DVec3::ZERO, n, &[]);
+        let v = trace_pixel(&pyramid, &grid, &cones, &layout, &t.trace, glam::DVec3::ZERO, n, &[]);
         worst = v.sectors.iter().chain([&v.ao]).fold(worst, |m, x| m.max((1.0 - x).abs()));
     }
     Ok(vec![

@@ -132,7 +132,7 @@ fn rendered(ctx: &Ctx, name: &str, texels: &[(u32, u32)], bounds: [f64; 2]) -> R
     let eye = (side * 3.2 + DVec3::Y * 0.6).as_vec3();
     let scene = scene_of("sphere", vec![(uv_sphere("sphere", 1.0, 64, 32), glam::Mat4::IDENTITY)]);
     let mut s = settings([64, 48], eye, glam::Vec3::ZERO, 64);
-    s.trace_factor = 1;
+    s.render.frame.trace_scale = 1.0;
     let t = render(ctx, &scene, &env, s)?;
     let texel = std::f64::consts::PI / H as f64;
     let band = (light.half_angle() + texel).sin();

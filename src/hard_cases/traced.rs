@@ -7,14 +7,24 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::twin::trace_pixel;
-use crate::occlusion::{Method, VoxelFilter};
+use crate::occlusion::{Method, TraceParams, VoxelFilter};
+use crate::occlusion_core::CoreSettings;
 use crate::passes::resolve::OutputQuantity;
 use crate::renderer::{FrameImages, RenderSettings, Renderer, TraceCapture};
 use crate::scene::Scene;
 use glam::Vec3;
 
+/// What a case's renderer is made with and what its frame renders.
+pub struct Setup {
+    pub core: CoreSettings,
+    pub render: RenderSettings,
+}
+
 pub struct Traced {
+    pub core: CoreSettings,
     pub settings: RenderSettings,
+    /// The frame's tracer parameters (what the twin traces with).
+    pub trace: TraceParams,
     pub images: FrameImages,
     pub capture: TraceCapture,
     /// Every output value finite (HDR image and both visibility images).
@@ -23,25 +33,25 @@ pub struct Traced {
 
 /// Settings of a small multi frame (N = 3) with float filter weights, the
 /// numbers the twin computes (design.md, `--voxel-filter`).
-pub fn settings(size: [u32; 2], eye: Vec3, target: Vec3, voxels: u32) -> RenderSettings {
+pub fn settings(size: [u32; 2], eye: Vec3, target: Vec3, voxels: u32) -> Setup {
     let camera = Camera { eye, target, up: Vec3::Y, fov_y_deg: 45.0 };
-    let mut s = RenderSettings::new(size, camera, OutputQuantity::Irradiance);
-    s.method = Method::Multi;
-    s.sectors = 3;
-    s.voxels = voxels;
-    s.trace.filter = VoxelFilter::Exact;
-    s.capture = true;
-    s
+    let mut render = RenderSettings::new(size, camera, OutputQuantity::Irradiance);
+    render.frame.voxel_filter = VoxelFilter::Exact;
+    render.capture = true;
+    let core = CoreSettings { method: Method::Multi, sectors: 3, voxels, ..CoreSettings::default() };
+    Setup { core, render }
 }
 
-pub fn render(ctx: &Ctx, scene: &Scene, env: &EnvMap, settings: RenderSettings) -> Result<Traced> {
-    let mut r = Renderer::new(&ctx.gpu, &ctx.shaders, scene, env, settings)?;
+pub fn render(ctx: &Ctx, scene: &Scene, env: &EnvMap, setup: Setup) -> Result<Traced> {
+    let mut r = Renderer::new(&ctx.gpu, &ctx.shaders, scene, env, setup.core, setup.render)?;
     r.render_frame(true)?;
     let images = r.read_images()?;
     let capture = r.read_capture()?;
     let values = images.hdr.iter().chain(&capture.visibility).chain(&capture.trace_visibility).flatten();
     let finite = Check::finite("HDR and visibility values", values);
-    Ok(Traced { settings: r.settings.clone(), images, capture, finite })
+    let core = *r.core_settings();
+    let trace = r.settings.frame.trace_params(core.voxel_mips);
+    Ok(Traced { core, settings: r.settings.clone(), trace, images, capture, finite })
 }
 
 /// The tracer's AO and sector visibilities against the twin's at every
@@ -56,7 +66,7 @@ pub struct TwinComparison {
 
 pub fn against_twin(t: &Traced, keep: impl Fn(glam::DVec3, glam::DVec3) -> bool) -> Result<TwinComparison> {
     let c = &t.capture;
-    let s = &t.settings;
+    let s = &t.core;
     let cones = ConeSet::new(s.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, s.sectors).map_err(Error::Invalid)?;
     let voxels = c.pyramid();
@@ -64,7 +74,7 @@ pub fn against_twin(t: &Traced, keep: impl Fn(glam::DVec3, glam::DVec3) -> bool)
     for y in 0..c.trace_size[1] {
         for x in 0..c.trace_size[0] {
             let Some((world, n)) = c.trace_point([x, y]).filter(|(p, n)| keep(*p, *n)) else { continue };
-            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &s.trace, world, n, &[]);
+            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &t.trace, world, n, &[]);
             let ao = c.trace_tile(0, [x, y])[0] as f64;
             let mut worst = (ao - cpu.ao).abs();
             for (i, want) in cpu.sectors.iter().enumerate() {

@@ -51,8 +51,8 @@ struct Stats {
 fn stats(ctx: &Ctx) -> Result<std::rc::Rc<Stats>> {
     ctx.shared("upsample frame", || {
         let mut s = settings(SIZE, Vec3::new(2.8, 2.3, 4.4), Vec3::new(0.0, 0.45, 0.2), 64);
-        s.method = Method::Ao;
-        s.sectors = 1;
+        s.core.method = Method::Ao;
+        s.core.sectors = 1;
         let t = render(ctx, &scene(), &EnvMap::constant(64, 32, [1.0; 3]), s)?;
         Ok(measure(&t))
     })

@@ -2,27 +2,24 @@
 //! CLI's) to the resolved image, adding only the passes the frame needs and
 //! listing the others with their reason.
 
-use super::{DebugView, OcclusionCore, Product, Voxels};
+use super::{DebugView, FrameSettings, OcclusionCore, Product, Voxels};
 use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::graph::{FrameGraph, ImageId, ImportState, PassKey, ResourceKey};
 use crate::occlusion::{visibility_tiles, Method, TraceParams};
 use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
-use crate::passes::resolve::{OutputQuantity, ResolveJob, ResolveView};
+use crate::passes::resolve::{ResolveJob, ResolveView};
 use crate::passes::voxel_mips::Pyramid;
 use crate::scene_gpu::SceneResources;
 
-/// Per-frame settings: these may change between frames at no cost beyond
-/// the frame's own passes.
+/// One frame's settings, resolved against the core's: what its passes read.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FrameRequest {
     pub view: View,
     pub size: [u32; 2],
-    pub quantity: OutputQuantity,
-    pub debug_view: Option<DebugView>,
-    /// Mip level the voxel view marches.
-    pub debug_level: u32,
+    pub settings: FrameSettings,
+    /// `settings`' tracer parameters on the core's pyramid.
     pub trace: TraceParams,
     /// Full-resolution pixels per trace pixel, per axis.
     pub trace_factor: u32,
@@ -67,20 +64,51 @@ pub(crate) struct FrameOutputs {
 }
 
 impl OcclusionCore {
-    pub(crate) fn check_request(&self, r: &FrameRequest) -> Result<()> {
-        if let Some(DebugView::Sector(i)) = r.debug_view {
-            let n = self.cone_table.sectors;
-            if i >= n {
+    /// `settings` for a frame of `size` pixels seen through `view`, resolved
+    /// against the core's settings and checked.
+    pub(crate) fn request(
+        &self,
+        settings: FrameSettings,
+        view: View,
+        size: [u32; 2],
+        target: Option<ImageId>,
+    ) -> Result<FrameRequest> {
+        let r = FrameRequest {
+            view,
+            size,
+            settings,
+            trace: settings.trace_params(self.settings.voxel_mips),
+            trace_factor: settings.trace_factor()?,
+            target,
+        };
+        self.check_request(&r)?;
+        Ok(r)
+    }
+
+    fn check_request(&self, r: &FrameRequest) -> Result<()> {
+        match r.settings.debug_view {
+            Some(DebugView::Sector(i)) if i >= self.cone_table.sectors => {
                 return Err(Error::Invalid(format!(
-                    "--debug-view sector:{i}: the {} method traces {n} sector(s)",
-                    self.settings.method.name()
+                    "--debug-view sector:{i}: the {} method traces {} sector(s)",
+                    self.settings.method.name(),
+                    self.cone_table.sectors
                 )));
             }
+            // What a view needs is built when the core is made
+            // (`CoreSettings::with_view`).
+            Some(DebugView::Voxels) if !self.settings.voxel_view => {
+                return Err(Error::Invalid(
+                    "--debug-view voxels: this core was made without the voxel view (CoreSettings::voxel_view)".into(),
+                ));
+            }
+            Some(v) if v.reads_visibility() && !self.settings.traces() => {
+                return Err(Error::Invalid(format!(
+                    "--debug-view {v}: this core traces no cones (method none without CoreSettings::visibility_view)"
+                )));
+            }
+            _ => {}
         }
         r.trace.validate().map_err(Error::Invalid)?;
-        if !crate::passes::gbuffer_downsample::TRACE_SCALES.iter().any(|(_, f)| *f == r.trace_factor) {
-            return Err(Error::Invalid(format!("trace factor {}: expected 1, 2 or 4", r.trace_factor)));
-        }
         if !(r.view.view_proj.is_finite() && r.view.eye.is_finite()) {
             return Err(Error::Invalid("the view matrix and eye must be finite".into()));
         }
@@ -97,7 +125,6 @@ impl OcclusionCore {
         scene: Option<SceneResources>,
         r: &FrameRequest,
     ) -> Result<FrameOutputs> {
-        self.check_request(r)?;
         let (env, irradiance) = self.add_environment(g);
         let (maps, map_tiles) = self.add_sector_maps(g, irradiance);
         let mut captured = vec![(CaptureItem::Position, gb.position, 0), (CaptureItem::Normal, gb.normal, 0)];
@@ -227,7 +254,7 @@ impl OcclusionCore {
         voxel_pyramid: Option<(&'a Voxels, Pyramid)>,
         r: &FrameRequest,
     ) -> ImageId {
-        let view = match r.debug_view {
+        let view = match r.settings.debug_view {
             Some(DebugView::Ao) => ResolveView::Ao,
             Some(DebugView::Sector(i)) => ResolveView::Sector(i),
             Some(DebugView::BentNormal) => ResolveView::BentNormal,
@@ -245,15 +272,15 @@ impl OcclusionCore {
             view,
             view_of: r.view,
             size: r.size,
-            quantity: r.quantity,
+            quantity: r.settings.output_quantity,
             target: r.target,
         };
         let hdr = self.resolve.add(g, job);
         // Built only for the voxel view. The shaded image is then no longer
         // a sink: the graph culls the shading passes.
-        if r.debug_view == Some(DebugView::Voxels) {
+        if r.settings.debug_view == Some(DebugView::Voxels) {
             if let Some((v, debug, pyramid)) = voxel_pyramid.and_then(|(v, p)| v.debug.as_ref().map(|d| (v, d, p))) {
-                return debug.add(g, pyramid, v.grid, r.debug_level, r.view, r.size);
+                return debug.add(g, pyramid, v.grid, r.settings.debug_level, r.view, r.size);
             }
         }
         hdr
@@ -307,7 +334,7 @@ impl OcclusionCore {
                     }
                     None => &self.environment.env.tables,
                 };
-                m.prefilter.add(g, tables, states, &self.cone_table, maps, self.settings.sector_map);
+                m.prefilter.add(g, tables, states, &self.cone_table, maps, self.settings.sector_map.0);
             }
         }
         (maps, self.cone_table.sectors)

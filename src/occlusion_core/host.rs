@@ -2,12 +2,11 @@
 //! passes into the host's command buffer, with the barriers into and out of
 //! the host's layouts. Never submits, never waits.
 
-use super::{FrameRequest, OcclusionCore};
+use super::{DebugView, FrameSettings, OcclusionCore};
 use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Image, ImageDesc};
 use crate::graph::{FrameGraph, ImageId, ImportState};
-use crate::occlusion::TraceParams;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
 
@@ -45,11 +44,9 @@ pub struct FrameInputs {
     /// E/π (irradiance) or albedo/π · E (radiance) on geometry with A = 1,
     /// the environment's radiance with A = 0 elsewhere.
     pub output: HostImage,
-    pub quantity: OutputQuantity,
-    pub trace: TraceParams,
-    /// Full-resolution pixels per traced pixel per axis: 1, 2 (the paper's
-    /// quarter resolution) or 4.
-    pub trace_factor: u32,
+    /// The output, the tracer's parameters and resolution, and the visibility
+    /// views (the voxel view is the CLI's).
+    pub settings: FrameSettings,
 }
 
 impl OcclusionCore {
@@ -61,7 +58,8 @@ impl OcclusionCore {
     pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
         let size = inputs.output.extent;
         check_inputs(inputs)?;
-        self.begin_slot(slot, &inputs.trace)?;
+        let mut request = self.request(inputs.settings, inputs.view, size, None)?;
+        self.begin_slot(slot, &request.trace)?;
         let wrap = |name: &str, h: &HostImage, usage| {
             let desc = ImageDesc { format: h.format, extent: [h.extent[0], h.extent[1], 1], mip_levels: 1, usage };
             Image::external(&self.gpu, name, desc, h.image, h.view)
@@ -91,16 +89,7 @@ impl OcclusionCore {
             };
             let output_id = import(&mut g, &output, &inputs.output);
             let gb = GBuffer { depth: depth_id, normal: normal_id, albedo: albedo_id, position: position_id };
-            let request = FrameRequest {
-                view: inputs.view,
-                size,
-                quantity: inputs.quantity,
-                debug_view: None,
-                debug_level: 0,
-                trace: inputs.trace,
-                trace_factor: inputs.trace_factor,
-                target: Some(output_id),
-            };
+            request.target = Some(output_id);
             self.add_frame(&mut g, gb, None, &request)?;
             let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
             if let Some(h) = inputs.position {
@@ -159,7 +148,10 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
             )));
         }
     }
-    if inputs.quantity == OutputQuantity::Radiance && inputs.albedo.is_none() {
+    if inputs.settings.debug_view == Some(DebugView::Voxels) {
+        return Err(Error::Invalid("the voxel view draws into the CLI's own image, not FrameInputs::output".into()));
+    }
+    if inputs.settings.output_quantity == OutputQuantity::Radiance && inputs.albedo.is_none() {
         return Err(Error::Invalid("radiance output needs FrameInputs::albedo (or ask for irradiance)".into()));
     }
     Ok(())

@@ -51,7 +51,7 @@ impl OcclusionCore {
             info.driver_info,
             self.sector_layout.sector_of_cone,
             self.sector_layout.sectors,
-            self.settings.sector_map,
+            self.settings.sector_map.0,
             self.environment.env_digest,
             self.environment.lights,
         );
@@ -63,7 +63,7 @@ impl OcclusionCore {
     /// Texels (RGBA f32) of the sector maps: N tiles of the map size.
     pub fn sector_maps_texels(&self) -> Option<usize> {
         self.environment.sector_maps.as_ref().filter(|m| m.in_use)?;
-        let [w, h] = self.settings.sector_map;
+        let [w, h] = self.settings.sector_map.0;
         Some((w * h) as usize * self.settings.sectors)
     }
 

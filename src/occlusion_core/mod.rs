@@ -13,6 +13,7 @@ mod host;
 mod instance_moves;
 mod maps_io;
 mod products;
+pub mod settings;
 mod voxel_handover;
 
 pub use crate::gpu::HostDevice;
@@ -21,6 +22,7 @@ pub(crate) use frame_passes::{CaptureItem, FrameRequest};
 pub use host::{FrameInputs, HostImage};
 pub use instance_moves::Revoxelize;
 pub(crate) use products::{Made, Product};
+pub use settings::{CoreSettings, DebugView, FrameSettings, MapSize, DEFAULT_SECTORS};
 
 use crate::env::lights::{extract_up_to, Light};
 use crate::env::EnvMap;
@@ -43,139 +45,13 @@ use crate::passes::voxel_debug::VoxelDebugPass;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
-use crate::scene::{Aabb, Scene};
+use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
 
 /// Timestamp pool capacity, in passes per frame.
 const MAX_PASSES: u32 = 40;
-
-/// `--sectors` default: see the README (what the measurements justify).
-pub const DEFAULT_SECTORS: usize = 5;
-
-/// What a core is made for: its passes, tables and images follow from these
-/// and do not change after construction (per-frame settings are in
-/// `FrameRequest` / `FrameInputs`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoreSettings {
-    pub method: Method,
-    /// Cone count K (`--cones`).
-    pub cones: usize,
-    /// Sector count N (`--sectors`, multi only).
-    pub sectors: usize,
-    /// Tile size of each sector map (`--sector-map`).
-    pub sector_map: [u32; 2],
-    /// Most lights extracted for multi (`--max-lights`, 0 = off).
-    pub max_lights: usize,
-    /// Voxel grid resolution per axis.
-    pub voxels: u32,
-    pub voxelizer: VoxelizerChoice,
-    /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
-    pub voxel_mips: VoxelMips,
-    /// How the voxels follow instances that move (`--revoxelize`).
-    pub revoxelize: Revoxelize,
-    /// What the voxel grid encloses (None: the geometry as it is made):
-    /// an animated scene's bounds over its motion.
-    pub voxel_bounds: Option<Aabb>,
-    /// Whether frames may show the voxel view (builds its pass).
-    pub voxel_view: bool,
-    /// Whether frames may show a visibility view with method none (builds the tracer).
-    pub visibility_view: bool,
-    /// Frames the host keeps in flight (slots of `record`'s `frame`).
-    pub frames_in_flight: usize,
-}
-
-impl Default for CoreSettings {
-    fn default() -> Self {
-        CoreSettings {
-            method: Method::default(),
-            cones: 15,
-            sectors: DEFAULT_SECTORS,
-            sector_map: crate::passes::env_sectors::SECTOR_MAP_SIZE,
-            max_lights: crate::env::lights::MAX_LIGHTS,
-            voxels: 256,
-            voxelizer: VoxelizerChoice::Auto,
-            voxel_mips: VoxelMips::default(),
-            revoxelize: Revoxelize::default(),
-            voxel_bounds: None,
-            voxel_view: false,
-            visibility_view: false,
-            frames_in_flight: 2,
-        }
-    }
-}
-
-impl CoreSettings {
-    /// Whether frames trace cones (the method, or a view of the visibility).
-    pub fn traces(&self) -> bool {
-        self.method.traces() || self.visibility_view
-    }
-
-    fn check(&self) -> Result<()> {
-        if self.max_lights > crate::env::lights::MAX_LIGHTS {
-            return Err(Error::Invalid(format!(
-                "max lights {}: the shaders take at most {}",
-                self.max_lights,
-                crate::env::lights::MAX_LIGHTS
-            )));
-        }
-        if !(1..=8).contains(&self.frames_in_flight) {
-            return Err(Error::Invalid(format!("{} frames in flight: expected 1..=8", self.frames_in_flight)));
-        }
-        Ok(())
-    }
-}
-
-/// `--debug-view`: an intermediate image instead of the shaded frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DebugView {
-    /// Ray-march the voxel grid (level `--debug-level`).
-    Voxels,
-    /// Ambient occlusion (grey).
-    Ao,
-    /// Visibility V_i of sector i (grey).
-    Sector(u32),
-    /// The bent normal, xyz · 0.5 + 0.5.
-    BentNormal,
-    /// The lit share of the extracted lights' irradiance (a shadow mask).
-    Lights,
-}
-
-impl DebugView {
-    /// Whether the view shows traced visibility.
-    pub fn reads_visibility(self) -> bool {
-        !matches!(self, DebugView::Voxels)
-    }
-}
-
-impl std::str::FromStr for DebugView {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "voxels" => Ok(DebugView::Voxels),
-            "ao" => Ok(DebugView::Ao),
-            "bent-normal" => Ok(DebugView::BentNormal),
-            "lights" => Ok(DebugView::Lights),
-            _ => match s.strip_prefix("sector:").map(str::parse::<u32>) {
-                Some(Ok(i)) => Ok(DebugView::Sector(i)),
-                _ => Err(format!("--debug-view {s:?}: expected voxels, ao, sector:I, bent-normal or lights")),
-            },
-        }
-    }
-}
-
-impl std::fmt::Display for DebugView {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            DebugView::Voxels => write!(f, "voxels"),
-            DebugView::Ao => write!(f, "ao"),
-            DebugView::Sector(i) => write!(f, "sector:{i}"),
-            DebugView::BentNormal => write!(f, "bent-normal"),
-            DebugView::Lights => write!(f, "lights"),
-        }
-    }
-}
 
 /// The voxel grid of the scene and the passes that fill, show and trace it.
 struct Voxels {
@@ -378,7 +254,7 @@ impl OcclusionCore {
             Method::Multi => Some(SectorMaps {
                 cut: LightExtractPass::new(gpu, shaders)?,
                 prefilter: EnvSectorsPass::new(gpu, shaders)?,
-                image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map)?,
+                image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map.0)?,
                 in_use: false,
                 residual: None,
                 loaded_from: None,

@@ -1,81 +1,11 @@
 //! The design.md §6 profile JSON (feature `cli`): the settings a run was
-//! made with, its provenance, every frame's passes and the summaries.
+//! made with (as its caller records them, `app::run_record`), its
+//! provenance, every frame's passes and the summaries.
 
 use super::{measured, median, summarize, summarize_scopes, FrameTiming, PassSummary, PassTiming};
 use crate::gpu::DeviceInfo;
 use crate::graph::Culled;
-use serde::Serialize;
 use serde_json::{json, Value};
-
-/// Every setting that changes what a frame costs (design.md §6
-/// `settings`). `None`: the setting does not apply to the method.
-#[derive(Clone, Debug, Serialize)]
-pub struct ProfileSettings {
-    pub method: String,
-    pub sectors: Option<u32>,
-    /// Lights extracted and traced, and the `--max-lights` cap (multi only).
-    pub lights: Option<u32>,
-    pub max_lights: Option<u32>,
-    pub cones: Option<u32>,
-    pub voxels: Option<u32>,
-    pub trace_scale: Option<f32>,
-    pub width: u32,
-    pub height: u32,
-    pub scene: String,
-    pub env: String,
-    pub triangles: usize,
-    pub voxelizer: Option<String>,
-    /// `--voxel-mips` and `--cone-density` (tracing methods only).
-    pub voxel_mips: Option<String>,
-    pub cone_density: Option<f32>,
-    /// `--cone-step`, `--guard-step` and `--voxel-filter` (tracing methods only).
-    pub cone_step: Option<f32>,
-    pub guard_step: Option<f32>,
-    pub voxel_filter: Option<String>,
-    /// `--sector-map` W×H (multi only).
-    pub sector_map: Option<[u32; 2]>,
-    pub camera: CameraSettings,
-    pub debug_view: Option<String>,
-    pub output_quantity: String,
-    /// Measured frames (`--frames`); `warmup` more ran before them.
-    pub frames: u32,
-    pub warmup: u32,
-    /// Khronos validation (and synchronization validation) on: it slows
-    /// recording and submission a lot.
-    pub validation: bool,
-    pub shaders: ShaderSource,
-    /// What moved between frames; None for a static scene.
-    pub motion: Option<MotionSettings>,
-}
-
-/// A moving scene's settings: they decide what each frame re-voxelizes.
-#[derive(Clone, Debug, Serialize)]
-pub struct MotionSettings {
-    /// The scene's glTF animations play.
-    pub animations: bool,
-    /// `--animate` NODE:spin|orbit, as given.
-    pub animate: Vec<String>,
-    /// `--time-step`: seconds between frames.
-    pub time_step: f32,
-    /// `--revoxelize`.
-    pub revoxelize: String,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct CameraSettings {
-    pub eye: [f32; 3],
-    pub target: [f32; 3],
-    pub up: [f32; 3],
-    pub fov_y_deg: f32,
-}
-
-/// Which shader sources ran: `embedded` (compiled into the binary) or the
-/// `--shader-dir` path, and the hash of those sources.
-#[derive(Clone, Debug, Serialize)]
-pub struct ShaderSource {
-    pub origin: String,
-    pub source_hash: String,
-}
 
 fn culled_json(c: &[Culled]) -> Value {
     Value::Array(c.iter().map(|c| json!({"name": c.name, "reason": c.reason})).collect())
@@ -103,7 +33,7 @@ fn pass_json(p: &PassTiming) -> Value {
 }
 
 /// The design.md §6 profile. `device` is `device_json`.
-pub fn profile_json(device: Value, settings: &ProfileSettings, frames: &[FrameTiming]) -> Value {
+pub fn profile_json(device: Value, settings: Value, frames: &[FrameTiming]) -> Value {
     let totals: Vec<f64> = measured(frames).iter().map(|f| f.gpu_total_ms).collect();
     json!({
         "provenance": crate::provenance::provenance_json(),

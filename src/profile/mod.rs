@@ -9,7 +9,7 @@ pub use crate::graph::timing::{FrameClock, FrameTiming, PassTiming, ScopeTiming}
 #[cfg(feature = "cli")]
 mod json;
 #[cfg(feature = "cli")]
-pub use json::{device_json, profile_json, CameraSettings, MotionSettings, ProfileSettings, ShaderSource};
+pub use json::{device_json, profile_json};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct PassSummary {

@@ -136,12 +136,15 @@ fn snorm16_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
 }
 
 impl Renderer {
-    pub(super) fn capture_sizes(&self) -> Vec<(CaptureItem, u64)> {
+    pub(super) fn capture_sizes(&self) -> Result<Vec<(CaptureItem, u64)>> {
         let s = &self.settings;
+        let request = self.request()?;
         let f = s.size[0] as u64 * s.size[1] as u64;
         let mut sizes = vec![(CaptureItem::Position, f * 16), (CaptureItem::Normal, f * 8)];
-        let Some((grid, _)) = self.core.voxel_setup().filter(|_| s.traces()) else { return sizes };
-        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor);
+        let Some((grid, _)) = self.core.voxel_setup().filter(|_| self.core.settings().traces()) else {
+            return Ok(sizes);
+        };
+        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, request.trace_factor);
         let tiles = visibility_tiles(self.core.traced_sectors(), self.core.lights().len() as u32) as u64;
         let t = tw as u64 * th as u64;
         let voxels = |k: u32| ((grid.resolution >> k).max(1) as u64).pow(3);
@@ -163,11 +166,11 @@ impl Renderer {
             let r = crate::passes::empty_distance::EmptyDistancePass::resolution(&grid) as u64;
             sizes.push((CaptureItem::EmptyDistance, r.pow(3).max(4)));
         }
-        sizes
+        Ok(sizes)
     }
 
     pub(super) fn make_capture_buffers(&self) -> Result<Vec<(CaptureItem, Buffer)>> {
-        self.capture_sizes()
+        self.capture_sizes()?
             .into_iter()
             .map(|(item, bytes)| {
                 let name = format!("capture {item:?}");
@@ -179,7 +182,7 @@ impl Renderer {
 
     /// The bytes of one captured item of the last captured frame.
     fn read_captured(&self, item: CaptureItem) -> Result<Vec<u8>> {
-        let size = self.capture_sizes().iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
+        let size = self.capture_sizes()?.iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
         let buffer = self.capture_buffers.iter().find(|(i, _)| *i == item).map(|(_, b)| b);
         match (size, buffer) {
             (Some(size), Some(b)) => Ok(b.read()?[..size as usize].to_vec()),
@@ -207,7 +210,8 @@ impl Renderer {
         let s = &self.settings;
         let read = |item: CaptureItem| self.read_captured(item);
         let voxels = |k: u32| ((grid.resolution >> k).max(1) as usize).pow(3);
-        let sizes = self.capture_sizes();
+        let sizes = self.capture_sizes()?;
+        let request = self.request()?;
         let has = |item: CaptureItem| sizes.iter().any(|(i, _)| *i == item);
         let voxel_levels = (0..grid.mip_levels())
             .filter(|&k| has(CaptureItem::VoxelLevel(k)))
@@ -220,9 +224,9 @@ impl Renderer {
         Ok(TraceCapture {
             grid,
             voxel_levels,
-            voxel_depth: self.core.voxel_depth(&s.trace),
+            voxel_depth: self.core.voxel_depth(&request.trace),
             directional_levels,
-            trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, s.trace_factor),
+            trace_size: crate::passes::gbuffer_downsample::trace_size(s.size, request.trace_factor),
             position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::Position)?),
             trace_position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&read(CaptureItem::TracePosition)?),
             trace_normal: halves_to_rgba(&read(CaptureItem::TraceNormal)?),

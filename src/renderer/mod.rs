@@ -20,8 +20,7 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Buffer, FrameSlot, Gpu};
 use crate::graph::{to_dot, FrameGraph, ImageId};
-use crate::occlusion::{Method, TraceParams};
-use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, Geometry, OcclusionCore, Revoxelize};
+use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, FrameSettings, Geometry, OcclusionCore};
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer::GBufferPass;
@@ -30,9 +29,9 @@ use crate::passes::resolve::OutputQuantity;
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::FrameTiming;
-use crate::scene::{Aabb, Scene};
+use crate::scene::Scene;
 use crate::shaders::Shaders;
-use crate::voxel::{VoxelGrid, VoxelMips};
+use crate::voxel::VoxelGrid;
 
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
@@ -44,36 +43,15 @@ fn slot_of(index: u64) -> usize {
 /// Largest image side a frame may have (the G-buffer's images).
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// The host renderer's per-frame settings: the image, the camera, the
+/// tonemap and the core's per-frame half. What the core is made for
+/// (`CoreSettings`) is given once, to `Renderer::new`.
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
     pub size: [u32; 2],
     pub camera: Camera,
-    pub quantity: OutputQuantity,
     pub exposure: f32,
-    /// Voxel grid resolution per axis.
-    pub voxels: u32,
-    pub voxelizer: VoxelizerChoice,
-    /// Which pyramid the cones sample above level 0 (`--voxel-mips`).
-    pub voxel_mips: VoxelMips,
-    /// How the voxels follow moving instances (`--revoxelize`).
-    pub revoxelize: Revoxelize,
-    /// What the voxel grid encloses (None: the scene as loaded).
-    pub voxel_bounds: Option<Aabb>,
-    pub debug_view: Option<DebugView>,
-    /// Mip level the voxel debug view marches.
-    pub debug_level: u32,
-    pub method: Method,
-    /// Cone count K (`--cones`).
-    pub cones: usize,
-    /// Sector count N (`--sectors`, multi only).
-    pub sectors: usize,
-    /// Tile size of each sector map (`--sector-map`).
-    pub sector_map: [u32; 2],
-    /// Most lights extracted for multi (`--max-lights`, 0 = off).
-    pub max_lights: usize,
-    /// Full-resolution pixels per trace pixel, per axis (`--trace-scale` 0.5 → 2).
-    pub trace_factor: u32,
-    pub trace: TraceParams,
+    pub frame: FrameSettings,
     /// Copy the G-buffer (`Renderer::read_gbuffer`, any method) and, when
     /// tracing, the voxels and the trace inputs and outputs
     /// (`Renderer::read_capture`) back with the final frame: for tests,
@@ -83,54 +61,8 @@ pub struct RenderSettings {
 
 impl RenderSettings {
     pub fn new(size: [u32; 2], camera: Camera, quantity: OutputQuantity) -> Self {
-        let core = CoreSettings::default();
-        RenderSettings {
-            size,
-            camera,
-            quantity,
-            exposure: 1.0,
-            voxels: core.voxels,
-            voxelizer: core.voxelizer,
-            voxel_mips: core.voxel_mips,
-            revoxelize: core.revoxelize,
-            voxel_bounds: core.voxel_bounds,
-            debug_view: None,
-            debug_level: 0,
-            method: core.method,
-            cones: core.cones,
-            sectors: core.sectors,
-            sector_map: core.sector_map,
-            max_lights: core.max_lights,
-            trace_factor: 2,
-            trace: TraceParams::default(),
-            capture: false,
-        }
-    }
-
-    /// Whether the frame traces cones (a method or a debug view needs visibility).
-    pub fn traces(&self) -> bool {
-        self.method.traces() || self.debug_view.is_some_and(DebugView::reads_visibility)
-    }
-
-    /// The settings the core is made for; the others may change between frames.
-    pub fn core(&self) -> CoreSettings {
-        CoreSettings {
-            method: self.method,
-            cones: self.cones,
-            sectors: self.sectors,
-            sector_map: self.sector_map,
-            max_lights: self.max_lights,
-            voxels: self.voxels,
-            voxelizer: self.voxelizer,
-            voxel_mips: self.voxel_mips,
-            revoxelize: self.revoxelize,
-            voxel_bounds: self.voxel_bounds,
-            voxel_view: self.debug_view == Some(DebugView::Voxels),
-            // A view of the visibility builds the tracer only where the
-            // method does not (so switching views under multi is free).
-            visibility_view: !self.method.traces() && self.debug_view.is_some_and(DebugView::reads_visibility),
-            frames_in_flight: FRAMES_IN_FLIGHT,
-        }
+        let frame = FrameSettings { output_quantity: quantity, ..FrameSettings::default() };
+        RenderSettings { size, camera, exposure: 1.0, frame, capture: false }
     }
 
     fn check(&self) -> Result<()> {
@@ -143,19 +75,6 @@ impl RenderSettings {
             return Err(Error::Invalid(format!("exposure {} must be positive and finite", self.exposure)));
         }
         Ok(())
-    }
-
-    fn request(&self) -> FrameRequest {
-        FrameRequest {
-            view: self.camera.view(self.size),
-            size: self.size,
-            quantity: self.quantity,
-            debug_view: self.debug_view,
-            debug_level: self.debug_level,
-            trace: self.trace,
-            trace_factor: self.trace_factor,
-            target: None,
-        }
     }
 }
 
@@ -171,10 +90,8 @@ pub struct Renderer {
     /// Host buffers of `settings.capture`, by resource.
     capture_buffers: Vec<(CaptureItem, Buffer)>,
     pub timings: Vec<FrameTiming>,
-    /// Size, camera, trace parameters and the visibility views may change
-    /// between frames; what `CoreSettings` lists may not (`render_frame` says so).
+    /// What the next frame renders; the core's fixed half is `core_settings`.
     pub settings: RenderSettings,
-    made_for: CoreSettings,
 }
 
 impl Renderer {
@@ -183,14 +100,14 @@ impl Renderer {
         shaders: &Shaders,
         scene: &Scene,
         env: &EnvMap,
+        core: CoreSettings,
         settings: RenderSettings,
     ) -> Result<Renderer> {
         settings.check()?;
-        let made_for = settings.core();
-        let core = OcclusionCore::on(gpu, shaders, Geometry::Scene(scene), env, made_for)?;
+        let core = OcclusionCore::on(gpu, shaders, Geometry::Scene(scene), env, Renderer::core_for(core, &settings))?;
         // The core checks the per-frame half when a frame asks for it; a
         // constructor should refuse what the first frame would.
-        core.check_request(&settings.request())?;
+        core.request(settings.frame, settings.camera.view(settings.size), settings.size, None)?;
         Ok(Renderer {
             gpu: gpu.clone(),
             gbuffer: GBufferPass::new(gpu, shaders)?,
@@ -203,8 +120,18 @@ impl Renderer {
             capture_buffers: Vec::new(),
             timings: Vec::new(),
             settings,
-            made_for,
         })
+    }
+
+    /// What `Renderer::new(.., core, settings)` makes its core for: `core`,
+    /// with what the first frame's view shows, for two frames in flight.
+    pub fn core_for(core: CoreSettings, settings: &RenderSettings) -> CoreSettings {
+        CoreSettings { frames_in_flight: FRAMES_IN_FLIGHT, ..core.with_view(settings.frame.debug_view) }
+    }
+
+    /// What the core was made for (a renderer for others is a new `Renderer`).
+    pub fn core_settings(&self) -> &CoreSettings {
+        self.core.settings()
     }
 
     /// The extracted lights `multi` adds explicitly (empty for the baselines).
@@ -278,7 +205,7 @@ impl Renderer {
     /// texel count; None where the resolve reads the classic map.
     pub fn sector_maps_key(&self) -> Option<String> {
         // The voxel view culls the shading passes: no frame reads the maps.
-        if self.settings.debug_view == Some(DebugView::Voxels) {
+        if self.settings.frame.debug_view == Some(DebugView::Voxels) {
             return None;
         }
         self.core.sector_maps_key()
@@ -302,12 +229,17 @@ impl Renderer {
 
     /// Builds this frame's graph. `readback` adds the copy of the HDR and
     /// display images for the CPU; `present` the blit into a window's image.
-    fn build<'a>(&'a self, readback: bool, present: Option<&PresentTarget<'a>>) -> Result<FrameGraph<'a>> {
+    fn build<'a>(
+        &'a self,
+        request: &FrameRequest,
+        readback: bool,
+        present: Option<&PresentTarget<'a>>,
+    ) -> Result<FrameGraph<'a>> {
         let s = &self.settings;
         let mut g = FrameGraph::new();
         let scene = self.core.import_scene(&mut g);
-        let gb = self.gbuffer.add(&mut g, self.core.scene(), scene, s.camera.view(s.size), s.size);
-        let out = self.core.add_frame(&mut g, gb, Some(scene), &s.request())?;
+        let gb = self.gbuffer.add(&mut g, self.core.scene(), scene, request.view, s.size);
+        let out = self.core.add_frame(&mut g, gb, Some(scene), request)?;
         let display = self.tonemap.add(&mut g, out.hdr, s.size, s.exposure);
         g.export(display);
         if let Some(target) = present {
@@ -331,7 +263,7 @@ impl Renderer {
 
     /// The compiled graph of the next frame, as Graphviz DOT.
     pub fn dot(&self) -> Result<String> {
-        let g = self.build(false, None)?;
+        let g = self.build(&self.request()?, false, None)?;
         let compiled = g.compile()?;
         Ok(to_dot(&g.desc, &compiled, &g.skipped))
     }
@@ -344,15 +276,8 @@ impl Renderer {
     /// `render_frame`, ending in a window's image when `present` is given
     /// (see `present.rs`; the caller presents after this returns).
     pub fn render_frame_to(&mut self, readback: bool, present: Option<&PresentTarget>) -> Result<()> {
-        if self.settings.core() != self.made_for {
-            return Err(Error::Invalid(format!(
-                "settings changed after the renderer was made: it was made for {:?}, the frame asks for {:?}; \
-                 make a new Renderer for these",
-                self.made_for,
-                self.settings.core()
-            )));
-        }
         self.settings.check()?;
+        let request = self.request()?;
         if readback {
             let [w, h] = self.settings.size;
             let px = w as u64 * h as u64;
@@ -370,14 +295,15 @@ impl Renderer {
         let index = self.core.next_index();
         let slot = slot_of(index);
         self.slots[slot].wait()?;
-        self.core.begin_slot(slot, &self.settings.trace)?;
+        self.core.begin_slot(slot, &request.trace)?;
         self.collect_timings();
         self.slots[slot].begin()?;
         // The graph borrows the renderer's passes and the core; the core's
         // per-slot resources it records with are moved out for the duration.
         let mut frames = self.core.take_frames();
         let cmd = self.slots[slot].cmd;
-        let recorded = self.build(readback, present).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
+        let recorded =
+            self.build(&request, readback, present).and_then(|g| g.execute(&self.gpu, &mut frames[slot], cmd, index));
         let submitted = recorded.and_then(|mut r| {
             let begin = crate::gpu::monotonic_ns();
             match present {
@@ -398,6 +324,12 @@ impl Renderer {
                 Err(e)
             }
         }
+    }
+
+    /// The next frame's settings, resolved by the core.
+    pub(super) fn request(&self) -> Result<FrameRequest> {
+        let s = &self.settings;
+        self.core.request(s.frame, s.camera.view(s.size), s.size, None)
     }
 
     /// Waits for every frame in flight and collects its timings.

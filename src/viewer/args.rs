@@ -120,7 +120,7 @@ mod tests {
         let a = parse(&["--width", "96", "--height", "64", "--method", "ao", "--trace-scale", "0.25", "--frames", "3"])
             .unwrap();
         assert_eq!((a.render.width, a.render.height, a.render.frames), (96, 64, 3));
-        assert_eq!(a.render.method, crate::occlusion::Method::Ao);
+        assert_eq!(a.render.core.method, crate::occlusion::Method::Ao);
         assert!(a.screenshot.is_none() && a.resize_at.is_none());
         let a = parse(&["--screenshot", "/tmp/x.png", "--resize-at", "2:64x48"]).unwrap();
         assert_eq!(a.resize_at, Some(Resize { after_frame: 2, size: [64, 48] }));

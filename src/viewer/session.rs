@@ -126,7 +126,7 @@ impl Session {
     ) -> Result<Session> {
         let envs = env_files();
         let current = envs.iter().position(|p| same_file(p, env));
-        let sectors = renderer.settings.sectors;
+        let sectors = renderer.core_settings().sectors;
         let mut s = Session {
             renderer,
             shot: None,
@@ -225,10 +225,11 @@ impl Session {
 
     /// Applies `change` to the render settings: per frame where the core
     /// allows, else through a new renderer. `what` names the key's change.
-    fn apply(&mut self, what: &str, change: impl FnOnce(&mut RenderSettings)) -> Result<()> {
-        let mut settings = self.renderer.settings.clone();
-        change(&mut settings);
-        let (old, new) = (self.renderer.settings.core(), settings.core());
+    fn apply(&mut self, what: &str, change: impl FnOnce(&mut CoreSettings, &mut RenderSettings)) -> Result<()> {
+        let old = *self.renderer.core_settings();
+        let (mut core, mut settings) = (old, self.renderer.settings.clone());
+        change(&mut core, &mut settings);
+        let new = Renderer::core_for(core, &settings);
         if old == new {
             self.renderer.settings = settings;
             say(format!("{what}: a per-frame setting, nothing rebuilt"));
@@ -241,7 +242,7 @@ impl Session {
         self.renderer.timings.clear();
         self.timings.clear();
         let l = &self.loaded;
-        let kept = match Renderer::new(&l.gpu, &l.shaders, &l.scene, &l.env, settings) {
+        let kept = match Renderer::new(&l.gpu, &l.shaders, &l.scene, &l.env, new, settings) {
             Ok(mut r) => {
                 // The voxels (and the scene's pose) carry over where the
                 // change does not touch them.
@@ -271,44 +272,44 @@ impl Session {
 
     /// M: the next method. Views it lacks fall back to the shaded frame.
     pub fn cycle_method(&mut self) -> Result<()> {
-        let method = next_method(self.renderer.settings.method);
+        let method = next_method(self.renderer.core_settings().method);
         let sectors = self.sectors;
         let mut what = format!("M: method {}", method.name());
-        if !view_valid(self.renderer.settings.debug_view, method) {
+        if !view_valid(self.renderer.settings.frame.debug_view, method) {
             what += " (debug view back to none: it needs multi)";
         }
-        self.apply(&what, |s| {
-            s.method = method;
+        self.apply(&what, |c, s| {
+            c.method = method;
             if method == Method::Multi {
-                s.sectors = sectors;
+                c.sectors = sectors;
             }
-            if !view_valid(s.debug_view, method) {
-                s.debug_view = None;
+            if !view_valid(s.frame.debug_view, method) {
+                s.frame.debug_view = None;
             }
         })
     }
 
     /// N: the next sector count the cones allow.
     pub fn cycle_sectors(&mut self) -> Result<()> {
-        self.sectors = next_sectors(self.sectors, self.renderer.settings.cones);
+        self.sectors = next_sectors(self.sectors, self.renderer.core_settings().cones);
         let n = self.sectors;
-        if self.renderer.settings.method != Method::Multi {
+        if self.renderer.core_settings().method != Method::Multi {
             say(format!("N: {n} sectors, used once the method is multi (nothing rebuilt)"));
             return Ok(());
         }
-        self.apply(&format!("N: {n} sectors"), |s| s.sectors = n)
+        self.apply(&format!("N: {n} sectors"), |c, _| c.sectors = n)
     }
 
     /// T: the next trace scale.
     pub fn cycle_trace_scale(&mut self) -> Result<()> {
-        let f = next_trace_factor(self.renderer.settings.trace_factor);
-        self.apply(&format!("T: trace scale {}", trace_scale(f)), |s| s.trace_factor = f)
+        let f = next_trace_factor(self.renderer.settings.frame.trace_factor()?);
+        self.apply(&format!("T: trace scale {}", trace_scale(f)), |_, s| s.frame.trace_scale = trace_scale(f))
     }
 
     /// V: the next debug view the method has.
     pub fn cycle_view(&mut self) -> Result<()> {
-        let view = next_view(self.renderer.settings.debug_view, self.renderer.settings.method);
-        self.apply(&format!("V: debug view {}", view_name(view)), |s| s.debug_view = view)
+        let view = next_view(self.renderer.settings.frame.debug_view, self.renderer.core_settings().method);
+        self.apply(&format!("V: debug view {}", view_name(view)), |_, s| s.frame.debug_view = view)
     }
 
     /// E: the next environment of assets/env. The core keeps its voxels and
@@ -358,13 +359,13 @@ impl Session {
 
     /// The settings a title shows: method, N, trace scale, debug view.
     pub fn describe(&self) -> String {
-        let s = &self.renderer.settings;
-        let mut d = s.method.name().to_string();
-        if s.method == Method::Multi {
-            d += &format!(" N={}", s.sectors);
+        let (c, s) = (self.renderer.core_settings(), &self.renderer.settings.frame);
+        let mut d = c.method.name().to_string();
+        if c.method == Method::Multi {
+            d += &format!(" N={}", c.sectors);
         }
-        if s.traces() {
-            d += &format!(" trace {}", trace_scale(s.trace_factor));
+        if c.traces() {
+            d += &format!(" trace {}", s.trace_scale);
         }
         if s.debug_view.is_some() {
             d += &format!(" view {}", view_name(s.debug_view));
