@@ -14,14 +14,14 @@
 use super::metrics::{compare, ErrorStats};
 use crate::app::reference_io::surfaces_of;
 use crate::app::{Loaded, RenderArgs};
-use crate::env::lights::extract_up_to;
+use crate::env::lights::{extract_up_to, Light};
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::Method;
 use crate::passes::resolve::OutputQuantity;
 use crate::reference::oracle::{resolve, Oracles, PixelOracle};
 use crate::reference::voxel_rays::VoxelRays;
-use crate::reference::{par_pixels, EnvSampler, Estimate, ImageEstimate, Reference, SceneRays};
+use crate::reference::{par_pixels, EnvSampler, Estimate, ImageEstimate, Reference, SceneRays, Surface};
 use glam::DVec3;
 
 /// The stages, in pipeline order, with what each adds.
@@ -62,91 +62,127 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         return Err(Error::Invalid(format!("the decomposition is of method multi, not {}", args.core.method.name())));
     }
     let t0 = std::time::Instant::now();
-    let mut full = args.clone();
-    full.frame.trace_scale = 1.0;
-    full.frame.output_quantity = OutputQuantity::Irradiance;
-    full.frame.debug_view = None;
-    let mut r = loaded.renderer(&full)?;
-    r.settings.capture = true;
-    r.render_frame(true)?;
-    let traced_full = r.read_images()?.hdr;
-    let capture = r.read_capture()?;
-    let gb = r.read_gbuffer()?;
-    let surfaces = surfaces_of(&gb);
-    let normals: Vec<[f32; 3]> = surfaces.iter().flatten().map(|s| s.normal.as_vec3().to_array()).collect();
-    let maps: Vec<Vec<[f32; 3]>> = match r.sample_sector_maps(&loaded.shaders, &normals)? {
-        Some(m) => m,
-        None => r.sample_irradiance_map(&loaded.shaders, &normals)?.into_iter().map(|e| vec![e]).collect(),
-    };
-    let lights = r.lights().to_vec();
-    // The trace factor may change between frames: no second voxelization or prefilter.
-    r.settings.frame.trace_scale = args.frame.trace_scale;
-    let upsampled = if r.settings.frame.trace_factor()? != 1 {
-        r.render_frame(true)?;
-        Some(r.read_images()?.hdr)
-    } else {
-        None
-    };
-    if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
-        return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
-    }
-
+    let frames = RenderedFrames::of(loaded, args)?;
     let cones = ConeSet::new(args.core.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.core.sectors).map_err(Error::Invalid)?;
     let residual = extract_up_to(&loaded.env, args.core.max_lights).residual;
     let rays = SceneRays::new(&loaded.scene);
     let env = EnvSampler::new(&loaded.env);
     let residual = EnvSampler::new(&residual);
-    let level0 = capture.voxel_levels.into_iter().next().unwrap_or_default();
+    let capture = &frames.capture;
+    let level0 = capture.voxel_levels.first().cloned().unwrap_or_default();
     let voxels = VoxelRays::new(capture.grid, level0);
     let oracles = Oracles {
         reference: Reference { rays: &rays, env: &env },
         residual: &residual,
         cones: &cones,
         layout: &layout,
-        lights: &lights,
-        voxels: Some((&voxels, full.trace_params())),
+        lights: &frames.lights,
+        voxels: Some((&voxels, frames.trace)),
         cone_rays: opts.cone_rays,
         cells: false,
     };
-    let label = format!("oracles {}x{} @ {} spp", gb.size[0], gb.size[1], opts.spp);
+    let size = frames.gb.size;
+    let label = format!("oracles {}x{} @ {} spp", size[0], size[1], opts.spp);
     let (pixels, ray_count, seconds) =
-        par_pixels(&surfaces, gb.size[0], opts.seed, &label, |s, rng| oracles.pixel(s, opts.spp, rng));
+        par_pixels(&frames.surfaces, size[0], opts.seed, &label, |s, rng| oracles.pixel(s, opts.spp, rng));
     let truths: Vec<Option<Estimate>> = pixels.iter().map(|p| p.as_ref().map(|p| p.truth)).collect();
-    let truth = ImageEstimate::from_estimates(gb.size[0], &truths, ray_count, seconds);
-
-    let light_e = |n: DVec3| -> Vec<DVec3> { lights.iter().map(|l| l.irradiance(n)).collect() };
-    let stage_image = |v: StageOf| -> Vec<[f32; 4]> {
-        let mut covered = 0;
-        pixels
-            .iter()
-            .zip(&surfaces)
-            .map(|(p, s)| match (p, s) {
-                (Some(p), Some(s)) => {
-                    let e_i: Vec<DVec3> = maps[covered].iter().map(|e| DVec3::from(e.map(|c| c as f64))).collect();
-                    covered += 1;
-                    let (sector_v, light_v) = v(p);
-                    let x = resolve(&e_i, &sector_v, &light_e(s.normal), &light_v);
-                    [x.x as f32, x.y as f32, x.z as f32, 1.0]
-                }
-                _ => [0.0; 4],
-            })
-            .collect()
-    };
-    let mut images = vec![
-        stage_image(&|p| (p.sector_lit.clone(), p.lights_tri.clone())),
-        stage_image(&|p| (p.sector_cos.clone(), p.lights_tri.clone())),
-        stage_image(&|p| (layout.sector_visibility(&cones, &p.cones_tri), p.lights_tri.clone())),
-        stage_image(&|p| (layout.sector_visibility(&cones, &p.cones_vox), p.lights_vox.clone())),
-        traced_full,
-    ];
-    images.extend(upsampled);
+    let truth = ImageEstimate::from_estimates(size[0], &truths, ray_count, seconds);
+    let mut images = frames.oracle_stages(&pixels, &cones, &layout);
+    images.push(frames.traced_full);
+    images.extend(frames.upsampled);
     let stages = images
         .into_iter()
         .zip(STAGES)
         .map(|(image, (name, _))| StageResult { name, error: compare(&image, &truth.mean), image })
         .collect();
-    Ok(Decomposition { truth, stages, lights: lights.len(), seconds: t0.elapsed().as_secs_f64() })
+    Ok(Decomposition { truth, stages, lights: frames.lights.len(), seconds: t0.elapsed().as_secs_f64() })
+}
+
+/// What the renderer gives the decomposition: the frame traced at full
+/// resolution (captured), the frame at the asked trace scale where it
+/// differs, the maps at each covered pixel's normal and the lights.
+struct RenderedFrames {
+    traced_full: Vec<[f32; 4]>,
+    upsampled: Option<Vec<[f32; 4]>>,
+    capture: crate::renderer::TraceCapture,
+    gb: crate::renderer::GBufferCapture,
+    surfaces: Vec<Option<Surface>>,
+    /// E_1..E_N (or the classic map's E) per covered pixel.
+    maps: Vec<Vec<[f32; 3]>>,
+    lights: Vec<Light>,
+    trace: crate::occlusion::TraceParams,
+}
+
+impl RenderedFrames {
+    fn of(loaded: &Loaded, args: &RenderArgs) -> Result<RenderedFrames> {
+        let mut full = args.clone();
+        full.frame.trace_scale = 1.0;
+        full.frame.output_quantity = OutputQuantity::Irradiance;
+        full.frame.debug_view = None;
+        let mut r = loaded.renderer(&full)?;
+        r.settings.capture = true;
+        r.render_frame(true)?;
+        let traced_full = r.read_images()?.hdr;
+        let capture = r.read_capture()?;
+        let gb = r.read_gbuffer()?;
+        let surfaces = surfaces_of(&gb);
+        let normals: Vec<[f32; 3]> = surfaces.iter().flatten().map(|s| s.normal.as_vec3().to_array()).collect();
+        let maps: Vec<Vec<[f32; 3]>> = match r.sample_sector_maps(&loaded.shaders, &normals)? {
+            Some(m) => m,
+            None => r.sample_irradiance_map(&loaded.shaders, &normals)?.into_iter().map(|e| vec![e]).collect(),
+        };
+        let lights = r.lights().to_vec();
+        // The trace factor may change between frames: no second voxelization or prefilter.
+        r.settings.frame.trace_scale = args.frame.trace_scale;
+        let upsampled = if r.settings.frame.trace_factor()? != 1 {
+            r.render_frame(true)?;
+            Some(r.read_images()?.hdr)
+        } else {
+            None
+        };
+        if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
+            return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
+        }
+        let trace = full.trace_params();
+        Ok(RenderedFrames { traced_full, upsampled, capture, gb, surfaces, maps, lights, trace })
+    }
+
+    /// The images of the stages the oracles give (`STAGES` up to `voxels`):
+    /// each pixel resolved with the maps and lights from one oracle's
+    /// sector and light visibilities.
+    fn oracle_stages(
+        &self,
+        pixels: &[Option<PixelOracle>],
+        cones: &ConeSet,
+        layout: &SectorLayout,
+    ) -> Vec<Vec<[f32; 4]>> {
+        let light_e = |n: DVec3| -> Vec<DVec3> { self.lights.iter().map(|l| l.irradiance(n)).collect() };
+        let stage_image = |v: StageOf| -> Vec<[f32; 4]> {
+            let mut covered = 0;
+            pixels
+                .iter()
+                .zip(&self.surfaces)
+                .map(|(p, s)| match (p, s) {
+                    (Some(p), Some(s)) => {
+                        let e_i: Vec<DVec3> =
+                            self.maps[covered].iter().map(|e| DVec3::from(e.map(|c| c as f64))).collect();
+                        covered += 1;
+                        let (sector_v, light_v) = v(p);
+                        let x = resolve(&e_i, &sector_v, &light_e(s.normal), &light_v);
+                        [x.x as f32, x.y as f32, x.z as f32, 1.0]
+                    }
+                    _ => [0.0; 4],
+                })
+                .collect()
+        };
+        vec![
+            stage_image(&|p| (p.sector_lit.clone(), p.lights_tri.clone())),
+            stage_image(&|p| (p.sector_cos.clone(), p.lights_tri.clone())),
+            stage_image(&|p| (layout.sector_visibility(cones, &p.cones_tri), p.lights_tri.clone())),
+            stage_image(&|p| (layout.sector_visibility(cones, &p.cones_vox), p.lights_vox.clone())),
+        ]
+    }
 }
 
 impl Decomposition {

@@ -229,116 +229,34 @@ fn row_key(case: &str, a: &RenderArgs) -> String {
 pub fn run(args: &SweepArgs) -> Result<()> {
     let scenes = if args.scenes.is_empty() { default_scenes() } else { args.scenes.clone() };
     std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, e))?;
-    let rows_path = args.out.join("rows.jsonl");
-    let mut rows: Vec<Row> = std::fs::read_to_string(&rows_path)
-        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
-        .unwrap_or_default();
-    let done: std::collections::HashSet<String> = rows.iter().map(|r| r.key.clone()).collect();
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&rows_path)
-        .map_err(|e| Error::file(&rows_path, e))?;
-    let cache = ReferenceCache { dir: args.cache.clone() };
     let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
-    let grid = grid(args);
     let started = std::time::Instant::now();
-
-    // Every row up front, so the bar knows the total.
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
     base.frame.output_quantity = OutputQuantity::Irradiance;
-    let mut plan: Vec<(VoxelMips, Method, Setting)> = Vec::new();
-    for &p in &args.pyramids {
-        for &m in &args.methods {
-            let b = with_method(&base, m, p);
-            plan.extend(rows_for(m, &b, &grid).into_iter().map(|s| (p, m, s)));
-        }
-    }
+    // Every row up front, so the bar knows the total.
+    let plan = plan(args, &base);
     let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
-    let bar = progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}");
+    let mut sweep = Sweep {
+        args,
+        base,
+        plan,
+        cache: ReferenceCache { dir: args.cache.clone() },
+        log: RowLog::open(&args.out)?,
+        bar: progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}"),
+    };
     let mut cases = Vec::new();
     for scene_spec in &scenes {
         let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
         for env_name in &args.envs {
-            let env = EnvMap::load_exr(&env_path(env_name))?;
-            let loaded = Loaded::still(gpu.clone(), Shaders::embedded(), scene.clone(), short_name(scene_spec), env);
-            let mut scene_args = base.clone();
-            if scene_spec != "default" {
-                scene_args.scene = Some(scene_spec.clone());
-            }
-            bar.set_message(format!("reference {} / {env_name}", short_name(scene_spec)));
-            let case = case_id(scene_spec, env_name);
-            let reference = reference_for(&loaded, &scene_args, &cache, &case, scene_spec, env_name, args)?;
-            let mut images: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
-            // Each method's default renderer, reused by rows that only change
-            // what may change between frames (trace scale, step, density,
-            // filter): no second voxelization or prefilter.
-            let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
-            for (pyramid, method, setting) in &plan {
-                let a = setting.apply(&with_method(&scene_args, *method, *pyramid));
-                let key = row_key(&case, &a);
-                bar.set_message(format!(
-                    "{} / {env_name}: {} {} {}={}",
-                    short_name(scene_spec),
-                    method.name(),
-                    pyramid.name(),
-                    setting.axis(),
-                    setting.value()
-                ));
-                // The figure shows the first pyramid's default images.
-                let needs_image = *setting == Setting::Default && *pyramid == args.pyramids[0];
-                if done.contains(&key) && !needs_image {
-                    bar.inc(1);
-                    continue;
-                }
-                let made = made_key(&a);
-                let mut fresh = None;
-                let r = match renderers.get_mut(&made) {
-                    Some(r) => r,
-                    None => fresh.insert(loaded.renderer(&a)?),
-                };
-                let (row, image) = run_row(r, &loaded, &a, *setting, args.frames, &reference, &key)?;
-                if let (Setting::Default, Some(r)) = (*setting, fresh) {
-                    renderers.insert(made, r);
-                }
-                if needs_image {
-                    images.insert(method.name().to_string(), image);
-                }
-                if !done.contains(&key) {
-                    writeln!(log, "{}", serde_json::to_string(&row).expect("row serializes"))
-                        .map_err(|e| Error::file(&rows_path, e))?;
-                    rows.push(row);
-                }
-                bar.inc(1);
-            }
-            let tag = format!("{}-{}", short_name(scene_spec), short_name(env_name));
-            let figure = figures::fig1(&args.out.join(format!("fig1-{tag}.png")), &reference, &images)?;
-            let decomposition = if args.decompose && args.methods.contains(&Method::Multi) {
-                bar.set_message(format!("decompose {tag}"));
-                let mut multi = scene_args.clone();
-                multi.core.method = Method::Multi;
-                let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32 };
-                Some(bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
-            } else {
-                None
-            };
-            cases.push(Case {
-                scene: short_name(scene_spec),
-                env: short_name(env_name),
-                reference_noise: reference.relative_error(),
-                reference_rays_per_second: reference.rays_per_second(),
-                decomposition,
-                figure: figure.map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()),
-            });
+            cases.push(sweep.case(&gpu, scene_spec, &scene, env_name)?);
         }
     }
-    bar.finish_and_clear();
+    sweep.bar.finish_and_clear();
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
         return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
     }
-    let rows: Vec<Row> = rows
-        .into_iter()
+    let rows: Vec<Row> = (sweep.log.rows.into_iter())
         .filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env))
         .collect();
     report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64())?;
@@ -351,6 +269,139 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// One row of every case: the pyramid, the method and the setting it changes.
+type PlannedRow = (VoxelMips, Method, Setting);
+
+/// The rows of each case: per pyramid and method, the default and every
+/// grid value that renders differently.
+fn plan(args: &SweepArgs, base: &RenderArgs) -> Vec<PlannedRow> {
+    let grid = grid(args);
+    let mut plan = Vec::new();
+    for &p in &args.pyramids {
+        for &m in &args.methods {
+            plan.extend(rows_for(m, &with_method(base, m, p), &grid).into_iter().map(|s| (p, m, s)));
+        }
+    }
+    plan
+}
+
+/// The rows run so far (`rows.jsonl`, one JSON row a line), each appended
+/// as it finishes: what makes a sweep resumable.
+struct RowLog {
+    rows: Vec<Row>,
+    done: std::collections::HashSet<String>,
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl RowLog {
+    fn open(out: &Path) -> Result<RowLog> {
+        let path = out.join("rows.jsonl");
+        let rows: Vec<Row> = std::fs::read_to_string(&path)
+            .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+            .unwrap_or_default();
+        let done = rows.iter().map(|r| r.key.clone()).collect();
+        let file =
+            std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(|e| Error::file(&path, e))?;
+        Ok(RowLog { rows, done, file, path })
+    }
+
+    /// Appends `row` unless a row of its key was already run.
+    fn record(&mut self, row: Row) -> Result<()> {
+        if !self.done.contains(&row.key) {
+            writeln!(self.file, "{}", serde_json::to_string(&row).expect("row serializes"))
+                .map_err(|e| Error::file(&self.path, e))?;
+            self.rows.push(row);
+        }
+        Ok(())
+    }
+}
+
+/// What every case of a sweep shares.
+struct Sweep<'a> {
+    args: &'a SweepArgs,
+    /// The flags every row starts from (size, irradiance output).
+    base: RenderArgs,
+    plan: Vec<PlannedRow>,
+    cache: ReferenceCache,
+    log: RowLog,
+    bar: indicatif::ProgressBar,
+}
+
+impl Sweep<'_> {
+    /// One scene under one environment: its reference, its rows (those not
+    /// in the log), its figure and, asked for, its decomposition.
+    fn case(&mut self, gpu: &crate::gpu::Gpu, scene_spec: &str, scene: &Scene, env_name: &str) -> Result<Case> {
+        let args = self.args;
+        let env = EnvMap::load_exr(&env_path(env_name))?;
+        let loaded = Loaded::still(gpu.clone(), Shaders::embedded(), scene.clone(), short_name(scene_spec), env);
+        let mut scene_args = self.base.clone();
+        if scene_spec != "default" {
+            scene_args.scene = Some(scene_spec.to_string());
+        }
+        self.bar.set_message(format!("reference {} / {env_name}", short_name(scene_spec)));
+        let case = case_id(scene_spec, env_name);
+        let reference = reference_for(&loaded, &scene_args, &self.cache, &case, scene_spec, env_name, args)?;
+        let mut images: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
+        // Each method's default renderer, reused by rows that only change
+        // what may change between frames (trace scale, step, density,
+        // filter): no second voxelization or prefilter.
+        let mut renderers: BTreeMap<String, crate::renderer::Renderer> = BTreeMap::new();
+        for (pyramid, method, setting) in self.plan.clone() {
+            let a = setting.apply(&with_method(&scene_args, method, pyramid));
+            let key = row_key(&case, &a);
+            self.bar.set_message(format!(
+                "{} / {env_name}: {} {} {}={}",
+                short_name(scene_spec),
+                method.name(),
+                pyramid.name(),
+                setting.axis(),
+                setting.value()
+            ));
+            // The figure shows the first pyramid's default images.
+            let needs_image = setting == Setting::Default && pyramid == args.pyramids[0];
+            if self.log.done.contains(&key) && !needs_image {
+                self.bar.inc(1);
+                continue;
+            }
+            let made = made_key(&a);
+            let mut fresh = None;
+            let r = match renderers.get_mut(&made) {
+                Some(r) => r,
+                None => fresh.insert(loaded.renderer(&a)?),
+            };
+            let (row, image) = run_row(r, &loaded, &a, setting, args.frames, &reference, &key)?;
+            if let (Setting::Default, Some(r)) = (setting, fresh) {
+                renderers.insert(made, r);
+            }
+            if needs_image {
+                images.insert(method.name().to_string(), image);
+            }
+            self.log.record(row)?;
+            self.bar.inc(1);
+        }
+        let tag = format!("{}-{}", short_name(scene_spec), short_name(env_name));
+        let figure = figures::fig1(&args.out.join(format!("fig1-{tag}.png")), &reference, &images)?;
+        let decomposition = if args.decompose && args.methods.contains(&Method::Multi) {
+            self.bar.set_message(format!("decompose {tag}"));
+            let mut multi = scene_args.clone();
+            multi.core.method = Method::Multi;
+            let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32 };
+            Some(self.bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
+        } else {
+            None
+        };
+        Ok(Case {
+            scene: short_name(scene_spec),
+            env: short_name(env_name),
+            reference_noise: reference.relative_error(),
+            reference_rays_per_second: reference.rays_per_second(),
+            decomposition,
+            figure: figure.map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()),
+        })
+    }
 }
 
 fn reference_for(

@@ -78,6 +78,43 @@ struct TracingPasses {
     upsample: UpsamplePass,
 }
 
+impl Voxels {
+    /// The grid, its images and passes where a pass will read voxels
+    /// (occlusion and the voxel view); None otherwise.
+    fn made_for(gpu: &Gpu, shaders: &Shaders, settings: &CoreSettings, scene: &SceneGpu) -> Result<Option<Voxels>> {
+        let traces = settings.traces();
+        if !(traces || settings.voxel_view) {
+            return Ok(None);
+        }
+        let bounds = settings.voxel_bounds.unwrap_or(scene.bounds);
+        let grid = VoxelGrid::enclosing(bounds, settings.voxels).map_err(Error::Invalid)?;
+        let kind = settings.voxel_mips;
+        Ok(Some(Voxels {
+            grid,
+            image: VoxelizePass::create_volume(gpu, &grid, VoxelMipsPass::voxel_image_levels(kind, &grid))?,
+            directional: match kind {
+                VoxelMips::Isotropic => None,
+                VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
+            },
+            static_layer: None,
+            voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer, scene.vertex_stride, scene.position_offset)?,
+            mips: VoxelMipsPass::new(gpu, shaders, kind)?,
+            debug: match settings.voxel_view {
+                true => Some(VoxelDebugPass::new(gpu, shaders)?),
+                false => None,
+            },
+            tracing: match traces {
+                true => Some(TracingPasses {
+                    downsample: GBufferDownsamplePass::new(gpu, shaders)?,
+                    trace: ConeTracePass::new(gpu, shaders, kind, &grid)?,
+                    upsample: UpsamplePass::new(gpu, shaders)?,
+                }),
+                false => None,
+            },
+        }))
+    }
+}
+
 /// The multi-irradiance maps of `multi` and the passes that make them.
 struct SectorMaps {
     cut: LightExtractPass,
@@ -92,6 +129,32 @@ struct SectorMaps {
     /// Where the current maps came from when a host loaded them
     /// (`load_sector_maps`) instead of the prefilter making them.
     loaded_from: Option<String>,
+}
+
+impl SectorMaps {
+    /// `multi`'s maps and passes (None for the other methods); not in use
+    /// until an environment's lighting says so.
+    fn made_for(gpu: &Gpu, shaders: &Shaders, settings: &CoreSettings) -> Result<Option<SectorMaps>> {
+        if settings.method != Method::Multi {
+            return Ok(None);
+        }
+        Ok(Some(SectorMaps {
+            cut: LightExtractPass::new(gpu, shaders)?,
+            prefilter: EnvSectorsPass::new(gpu, shaders)?,
+            image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map.0)?,
+            in_use: false,
+            residual: None,
+            loaded_from: None,
+        }))
+    }
+}
+
+/// A 1×1 image of `texel`: what a pass reads where nothing was made.
+fn stand_in(gpu: &Gpu, name: &str, format: vk::Format, texel: &[u8]) -> Result<Image> {
+    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+    let image = Image::new(gpu, name, ImageDesc::d2(format, 1, 1, usage))?;
+    upload_image(gpu, &image, texel)?;
+    Ok(image)
 }
 
 /// What `lighting_for` derives from an environment, applied only once all
@@ -198,50 +261,7 @@ impl OcclusionCore {
         // The baselines trace the same cones as one sector.
         let trace_sectors = if settings.method == Method::Multi { settings.sectors } else { 1 };
         let layout = SectorLayout::new(&cone_set, trace_sectors).map_err(Error::Invalid)?;
-        let traces = settings.traces();
-        // Only what a pass will read is built: voxels serve occlusion and the voxel view.
-        let voxels = if traces || settings.voxel_view {
-            let bounds = settings.voxel_bounds.unwrap_or(scene.bounds);
-            let grid = VoxelGrid::enclosing(bounds, settings.voxels).map_err(Error::Invalid)?;
-            let kind = settings.voxel_mips;
-            Some(Voxels {
-                grid,
-                image: VoxelizePass::create_volume(gpu, &grid, VoxelMipsPass::voxel_image_levels(kind, &grid))?,
-                directional: match kind {
-                    VoxelMips::Isotropic => None,
-                    VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
-                },
-                static_layer: None,
-                voxelize: VoxelizePass::new(
-                    gpu,
-                    shaders,
-                    settings.voxelizer,
-                    scene.vertex_stride,
-                    scene.position_offset,
-                )?,
-                mips: VoxelMipsPass::new(gpu, shaders, kind)?,
-                debug: match settings.voxel_view {
-                    true => Some(VoxelDebugPass::new(gpu, shaders)?),
-                    false => None,
-                },
-                tracing: match traces {
-                    true => Some(TracingPasses {
-                        downsample: GBufferDownsamplePass::new(gpu, shaders)?,
-                        trace: ConeTracePass::new(gpu, shaders, kind, &grid)?,
-                        upsample: UpsamplePass::new(gpu, shaders)?,
-                    }),
-                    false => None,
-                },
-            })
-        } else {
-            None
-        };
-        let stand_in = |name: &str, format, texel: &[u8]| -> Result<Image> {
-            let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
-            let image = Image::new(gpu, name, ImageDesc::d2(format, 1, 1, usage))?;
-            upload_image(gpu, &image, texel)?;
-            Ok(image)
-        };
+        let voxels = Voxels::made_for(gpu, shaders, &settings, &scene)?;
         // One instance per draw.
         let instance_count = scene.draws.len();
         // Made in this order (the literal below groups them by owner).
@@ -250,17 +270,7 @@ impl OcclusionCore {
         let position_from_depth = PositionFromDepthPass::new(gpu, shaders)?;
         let env_gpu = EnvGpu::upload(gpu, env)?;
         let irradiance = EnvIrradiancePass::create_map(gpu)?;
-        let sector_maps = match settings.method {
-            Method::Multi => Some(SectorMaps {
-                cut: LightExtractPass::new(gpu, shaders)?,
-                prefilter: EnvSectorsPass::new(gpu, shaders)?,
-                image: EnvSectorsPass::create_maps(gpu, settings.sectors as u32, settings.sector_map.0)?,
-                in_use: false,
-                residual: None,
-                loaded_from: None,
-            }),
-            _ => None,
-        };
+        let sector_maps = SectorMaps::made_for(gpu, shaders, &settings)?;
         let cone_table = ConeTable::upload(gpu, &cone_set, &layout)?;
         let light_table = LightTable::upload(gpu, &[])?;
         let mut core = OcclusionCore {
@@ -290,8 +300,13 @@ impl OcclusionCore {
             },
             slots: FrameSlots { states: ResourceStates::default(), frames, frame_index: 0 },
             // snorm16 ones.
-            unit_visibility: stand_in("unit visibility", VISIBILITY_FORMAT, bytemuck::cast_slice(&[0x7fffu16; 4]))?,
-            unit_albedo: stand_in("unit albedo", crate::passes::gbuffer::ALBEDO_FORMAT, &[255; 4])?,
+            unit_visibility: stand_in(
+                gpu,
+                "unit visibility",
+                VISIBILITY_FORMAT,
+                bytemuck::cast_slice(&[0x7fffu16; 4]),
+            )?,
+            unit_albedo: stand_in(gpu, "unit albedo", crate::passes::gbuffer::ALBEDO_FORMAT, &[255; 4])?,
             timings: Vec::new(),
         };
         let lighting = core.lighting_for(env)?;
