@@ -186,6 +186,136 @@ fn create_surface(_: &ash::Entry, _: &ash::Instance, w: &WindowHandles) -> Resul
     match *w {}
 }
 
+/// The instance extensions to enable, and whether VK_EXT_debug_utils is
+/// among them: debug utils where the loader has it, validation's own
+/// extension with `--validate`, the window system's surface extensions
+/// with a window. A validation request the loader cannot meet is refused
+/// here, before any instance exists.
+fn instance_extensions(
+    entry: &ash::Entry,
+    options: &GpuOptions,
+    window: Option<&WindowHandles>,
+) -> Result<(Vec<*const std::ffi::c_char>, bool)> {
+    // SAFETY: plain queries on a loaded entry.
+    let layers = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
+    let has_layer = layers.iter().any(|l| l.layer_name_as_c_str().map(|n| n == VALIDATION_LAYER).unwrap_or(false));
+    if options.validate && !has_layer {
+        return Err(Error::NoValidationLayer);
+    }
+    let exts =
+        unsafe { entry.enumerate_instance_extension_properties(None) }.vk("vkEnumerateInstanceExtensionProperties")?;
+    let has_debug_utils =
+        exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == ash::ext::debug_utils::NAME).unwrap_or(false));
+    if options.validate && !has_debug_utils {
+        return Err(Error::MissingFeature {
+            device: "instance".into(),
+            what: "VK_EXT_debug_utils (needed to receive validation messages)".into(),
+        });
+    }
+    let mut ext_names = if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
+    if options.validate {
+        // Newer layers want the extension named when its struct is chained.
+        // SAFETY: plain query on a loaded entry.
+        let layer_exts = unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }
+            .vk("vkEnumerateInstanceExtensionProperties")?;
+        let name = ash::ext::validation_features::NAME;
+        if layer_exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false)) {
+            ext_names.push(name.as_ptr());
+        }
+    }
+    // Opt-in: the surface extensions of the window system (VK_KHR_surface
+    // and e.g. VK_KHR_xlib_surface), each checked against the loader's list.
+    if let Some(w) = window {
+        let wanted = surface_extensions(w)?;
+        for &name in wanted {
+            // SAFETY: ash-window returns pointers to its static NUL-terminated names.
+            let cname = unsafe { CStr::from_ptr(name) };
+            if !exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == cname).unwrap_or(false)) {
+                return Err(Error::MissingFeature {
+                    device: "instance".into(),
+                    what: format!("{} (to show a window)", cname.to_string_lossy()),
+                });
+            }
+            ext_names.push(name);
+        }
+    }
+    Ok((ext_names, has_debug_utils))
+}
+
+/// The instance with `ext_names`; with `--validate`, the Khronos layer with
+/// synchronization validation and a messenger that also sees instance
+/// creation itself. A loader without a usable driver is `NoDriver`.
+fn create_instance(
+    entry: &ash::Entry,
+    options: &GpuOptions,
+    validation: &ValidationLog,
+    ext_names: &[*const std::ffi::c_char],
+) -> Result<ash::Instance> {
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"dirocc")
+        .engine_name(c"dirocc")
+        .api_version(vk::API_VERSION_1_3);
+    let layer_names = if options.validate { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
+    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    let mut instance_messenger = messenger_info(validation);
+    let mut create = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layer_names)
+        .enabled_extension_names(ext_names);
+    if options.validate {
+        create = create.push_next(&mut features).push_next(&mut instance_messenger);
+    }
+    // SAFETY: every pointer in `create` refers to locals that outlive the call.
+    unsafe { entry.create_instance(&create, None) }.map_err(|e| match e {
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER | vk::Result::ERROR_INITIALIZATION_FAILED => {
+            Error::NoDriver(format!("vkCreateInstance: {e}"))
+        }
+        other => Error::Vk { call: "vkCreateInstance", result: other },
+    })
+}
+
+/// The debug-utils functions where the instance has them, and with
+/// `--validate` the messenger that feeds `validation` (else a null one).
+fn debug_messenger(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+    options: &GpuOptions,
+    validation: &ValidationLog,
+    has_debug_utils: bool,
+) -> Result<(Option<ash::ext::debug_utils::Instance>, vk::DebugUtilsMessengerEXT)> {
+    if !has_debug_utils {
+        return Ok((None, vk::DebugUtilsMessengerEXT::null()));
+    }
+    let di = ash::ext::debug_utils::Instance::new(entry, instance);
+    let m = if options.validate {
+        // SAFETY: `validation` is boxed and outlives the messenger (destroyed in Drop first).
+        unsafe { di.create_debug_utils_messenger(&messenger_info(validation), None) }
+            .vk("vkCreateDebugUtilsMessengerEXT")?
+    } else {
+        vk::DebugUtilsMessengerEXT::null()
+    };
+    Ok((Some(di), m))
+}
+
+/// `find_queue_family` with the window's surface, if any, as the test of
+/// which families can present.
+fn presenting_queue_family(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    info: &DeviceInfo,
+    surface: Option<vk::SurfaceKHR>,
+) -> Result<u32> {
+    let surface_fn = surface.map(|s| (ash::khr::surface::Instance::new(entry, instance), s));
+    let can_present = |family: u32| match &surface_fn {
+        // SAFETY: valid physical device, family index in range, surface of this instance.
+        Some((f, s)) => unsafe { f.get_physical_device_surface_support(physical, family, *s) }.unwrap_or(false),
+        None => true,
+    };
+    find_queue_family(instance, physical, info, &can_present)
+}
+
 impl Context {
     /// An offscreen context: no surface extensions, no swapchain (the CLI
     /// commands, the tests, CI).
@@ -203,91 +333,16 @@ impl Context {
         Ok((gpu, surface))
     }
 
+    /// The session's objects in the order they depend on each other: the
+    /// instance and its messenger, the window's surface, the device and its
+    /// queue, then dirocc's own allocator, pool and samplers on it.
     fn open(options: &GpuOptions, window: Option<WindowHandles>) -> Result<(Gpu, Option<vk::SurfaceKHR>)> {
         // SAFETY: loading the system loader library; failure is reported, not assumed.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoDriver(e.to_string()))?;
         let validation = Box::new(ValidationLog::default());
-
-        // SAFETY: plain queries on a loaded entry.
-        let layers = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
-        let has_layer = layers.iter().any(|l| l.layer_name_as_c_str().map(|n| n == VALIDATION_LAYER).unwrap_or(false));
-        if options.validate && !has_layer {
-            return Err(Error::NoValidationLayer);
-        }
-        let exts = unsafe { entry.enumerate_instance_extension_properties(None) }
-            .vk("vkEnumerateInstanceExtensionProperties")?;
-        let has_debug_utils =
-            exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == ash::ext::debug_utils::NAME).unwrap_or(false));
-        if options.validate && !has_debug_utils {
-            return Err(Error::MissingFeature {
-                device: "instance".into(),
-                what: "VK_EXT_debug_utils (needed to receive validation messages)".into(),
-            });
-        }
-
-        let app = vk::ApplicationInfo::default()
-            .application_name(c"dirocc")
-            .engine_name(c"dirocc")
-            .api_version(vk::API_VERSION_1_3);
-        let layer_names = if options.validate { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
-        let mut ext_names = if has_debug_utils { vec![ash::ext::debug_utils::NAME.as_ptr()] } else { vec![] };
-        if options.validate {
-            // Newer layers want the extension named when its struct is chained.
-            // SAFETY: plain query on a loaded entry.
-            let layer_exts = unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }
-                .vk("vkEnumerateInstanceExtensionProperties")?;
-            let name = ash::ext::validation_features::NAME;
-            if layer_exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false)) {
-                ext_names.push(name.as_ptr());
-            }
-        }
-        // Opt-in: the surface extensions of the window system (VK_KHR_surface
-        // and e.g. VK_KHR_xlib_surface), each checked against the loader's list.
-        if let Some(w) = &window {
-            let wanted = surface_extensions(w)?;
-            for &name in wanted {
-                // SAFETY: ash-window returns pointers to its static NUL-terminated names.
-                let cname = unsafe { CStr::from_ptr(name) };
-                if !exts.iter().any(|e| e.extension_name_as_c_str().map(|n| n == cname).unwrap_or(false)) {
-                    return Err(Error::MissingFeature {
-                        device: "instance".into(),
-                        what: format!("{} (to show a window)", cname.to_string_lossy()),
-                    });
-                }
-                ext_names.push(name);
-            }
-        }
-        let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
-        let mut instance_messenger = messenger_info(&validation);
-        let mut create = vk::InstanceCreateInfo::default()
-            .application_info(&app)
-            .enabled_layer_names(&layer_names)
-            .enabled_extension_names(&ext_names);
-        if options.validate {
-            create = create.push_next(&mut features).push_next(&mut instance_messenger);
-        }
-        // SAFETY: every pointer in `create` refers to locals that outlive the call.
-        let instance = unsafe { entry.create_instance(&create, None) }.map_err(|e| match e {
-            vk::Result::ERROR_INCOMPATIBLE_DRIVER | vk::Result::ERROR_INITIALIZATION_FAILED => {
-                Error::NoDriver(format!("vkCreateInstance: {e}"))
-            }
-            other => Error::Vk { call: "vkCreateInstance", result: other },
-        })?;
-
-        let (debug_instance, messenger) = if has_debug_utils {
-            let di = ash::ext::debug_utils::Instance::new(&entry, &instance);
-            let m = if options.validate {
-                // SAFETY: `validation` is boxed and outlives the messenger (destroyed in Drop first).
-                unsafe { di.create_debug_utils_messenger(&messenger_info(&validation), None) }
-                    .vk("vkCreateDebugUtilsMessengerEXT")?
-            } else {
-                vk::DebugUtilsMessengerEXT::null()
-            };
-            (Some(di), m)
-        } else {
-            (None, vk::DebugUtilsMessengerEXT::null())
-        };
+        let (ext_names, has_debug_utils) = instance_extensions(&entry, options, window.as_ref())?;
+        let instance = create_instance(&entry, options, &validation, &ext_names)?;
+        let (debug_instance, messenger) = debug_messenger(&entry, &instance, options, &validation, has_debug_utils)?;
 
         let surface = match &window {
             Some(w) => Some(create_surface(&entry, &instance, w)?),
@@ -295,13 +350,7 @@ impl Context {
         };
         let (index, physical) = choose_device(&instance, options.device.as_deref())?;
         let mut info = query_info(&instance, physical, index)?;
-        let surface_fn = surface.map(|s| (ash::khr::surface::Instance::new(&entry, &instance), s));
-        let can_present = |family: u32| match &surface_fn {
-            // SAFETY: valid physical device, family index in range, surface of this instance.
-            Some((f, s)) => unsafe { f.get_physical_device_surface_support(physical, family, *s) }.unwrap_or(false),
-            None => true,
-        };
-        let queue_family = find_queue_family(&instance, physical, &info, &can_present)?;
+        let queue_family = presenting_queue_family(&entry, &instance, physical, &info, surface)?;
         // SAFETY: valid physical device.
         info.timestamp_valid_bits = unsafe { instance.get_physical_device_queue_family_properties(physical) }
             [queue_family as usize]
