@@ -1,7 +1,7 @@
 //! Replays a compiled graph into a frame slot's command buffer: transients,
 //! barriers, labels, timestamps, then each step's recording.
 
-use super::compile::{Barrier, Culled};
+use super::compile::{Barrier, Compiled, CompiledPass, Culled};
 use super::desc::{ResourceKind, StepDecl, SubState};
 use super::timing::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 use super::{Bound, BufferId, FrameGraph, ImageId};
@@ -280,14 +280,51 @@ impl FrameGraph<'_> {
     ) -> Result<(ExecutedFrame, ResourceStates)> {
         let t0 = monotonic_ns();
         let compiled = self.compile()?;
-        let scoped = |cp: &super::compile::CompiledPass| {
-            self.desc.passes[cp.index].steps.iter().filter(|s| s.scope.is_some()).count() as u32
-        };
-        let needed: u32 = compiled.passes.iter().map(|cp| 2 + 2 * scoped(cp)).sum();
+        let needed = self.queries_needed(&compiled);
         if needed > frame.timestamps.capacity() {
             // The pool is free: `begin` read the last frame's stamps.
             frame.timestamps = TimestampPool::new(gpu, needed)?;
         }
+        self.ensure_transients(gpu, &compiled, &mut frame.transients)?;
+        let FrameResources { arena, timestamps, transients, .. } = frame;
+        let images = frame_images(&self.bound, &self.desc.resources, transients);
+        let buffers: Vec<Option<&Buffer>> =
+            self.bound.iter().map(|b| if let Bound::Buffer(x) = b { Some(*x) } else { None }).collect();
+
+        timestamps.reset(cmd);
+        let mut stamps = Stamps { pool: timestamps, next: 0 };
+        let mut executed_passes = Vec::with_capacity(compiled.passes.len());
+        for cp in &compiled.passes {
+            executed_passes.push(self.record_pass(gpu, cmd, cp, arena, &mut stamps, &images, &buffers)?);
+        }
+        record_barriers(gpu, cmd, compiled.final_barriers.iter().map(|b| barrier_to_vk(b, &images, &buffers)));
+
+        let states = self.import_states(&compiled);
+        let mut culled = std::mem::take(&mut self.skipped);
+        culled.extend(compiled.culled.iter().cloned());
+        let t1 = monotonic_ns();
+        let executed = ExecutedFrame {
+            index,
+            passes: executed_passes,
+            stamps: stamps.next,
+            culled,
+            cpu_record_ms: (t1 - t0) as f64 / 1e6,
+            clock: FrameClock { record_ns: (t0, t1), ..Default::default() },
+        };
+        Ok((executed, states))
+    }
+
+    /// Timestamp queries the frame writes: two around each pass and two
+    /// around each scoped step.
+    fn queries_needed(&self, compiled: &Compiled) -> u32 {
+        let scoped =
+            |cp: &CompiledPass| self.desc.passes[cp.index].steps.iter().filter(|s| s.scope.is_some()).count() as u32;
+        compiled.passes.iter().map(|cp| 2 + 2 * scoped(cp)).sum()
+    }
+
+    /// Makes (or keeps) each transient image the surviving passes use, with
+    /// the union of their usages.
+    fn ensure_transients(&self, gpu: &Gpu, compiled: &Compiled, transients: &mut TransientPool) -> Result<()> {
         let mut usage = vec![vk::ImageUsageFlags::empty(); self.desc.resources.len()];
         for cp in &compiled.passes {
             for u in self.desc.passes[cp.index].steps.iter().flat_map(|s| &s.uses) {
@@ -302,82 +339,97 @@ impl FrameGraph<'_> {
                     usage[id] |= vk::ImageUsageFlags::TRANSFER_SRC;
                     let desc =
                         ImageDesc { format: *format, extent: *extent, mip_levels: *mip_levels, usage: usage[id] };
-                    frame.transients.ensure(gpu, &r.name, desc)?;
+                    transients.ensure(gpu, &r.name, desc)?;
                 }
             }
         }
-        let FrameResources { arena, timestamps, transients, .. } = frame;
-        let images: Vec<Option<&Image>> = self
-            .bound
-            .iter()
-            .zip(&self.desc.resources)
-            .map(|(b, r)| match b {
-                Bound::Image(i) => Some(*i),
-                Bound::Transient => transients.get(&r.name),
-                Bound::Buffer(_) => None,
-            })
-            .collect();
-        let buffers: Vec<Option<&Buffer>> =
-            self.bound.iter().map(|b| if let Bound::Buffer(x) = b { Some(*x) } else { None }).collect();
-        let to_vk = |b: &Barrier| barrier_to_vk(b, &images, &buffers);
+        Ok(())
+    }
 
-        timestamps.reset(cmd);
-        let mut next_query = 0u32;
-        let mut stamp = |cmd| {
-            timestamps.write(cmd, next_query);
-            next_query += 1;
-            next_query - 1
-        };
-        let mut executed_passes = Vec::with_capacity(compiled.passes.len());
-        for cp in &compiled.passes {
-            let name = &self.desc.passes[cp.index].name;
-            let record_begin = monotonic_ns();
-            gpu.begin_label(cmd, name);
-            let begin = stamp(cmd);
-            let mut scopes = Vec::new();
-            for (s, barriers) in cp.step_barriers.iter().enumerate() {
-                record_barriers(gpu, cmd, barriers.iter().map(to_vk));
-                // After the step's barriers: a scope times the step's own work.
-                let scope = self.desc.passes[cp.index].steps[s].scope.clone().map(|n| (n, stamp(cmd)));
-                if let Some(f) = self.records[cp.index][s].take() {
-                    let step = &self.desc.passes[cp.index].steps[s];
-                    let mut cx = PassContext {
-                        rec: Recorder::new(gpu, cmd, arena),
-                        images: &images,
-                        buffers: &buffers,
-                        pipeline: self.pipelines[cp.index][s],
-                        push_type: self.push_types[cp.index][s],
-                        binds: step_binds(step, &self.desc.resources, &images, &buffers),
-                    };
-                    f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;
-                }
-                scopes.extend(scope.map(|(n, b)| (n, (b, stamp(cmd)))));
+    /// Records pass `cp`: its label and bracketing stamps, then each step's
+    /// barriers, scope stamps and recording.
+    #[allow(clippy::too_many_arguments)]
+    fn record_pass(
+        &mut self,
+        gpu: &Gpu,
+        cmd: vk::CommandBuffer,
+        cp: &CompiledPass,
+        arena: &mut DescriptorArena,
+        stamps: &mut Stamps,
+        images: &[Option<&Image>],
+        buffers: &[Option<&Buffer>],
+    ) -> Result<ExecutedPass> {
+        let name = &self.desc.passes[cp.index].name;
+        let record_begin = monotonic_ns();
+        gpu.begin_label(cmd, name);
+        let begin = stamps.write(cmd);
+        let mut scopes = Vec::new();
+        for (s, barriers) in cp.step_barriers.iter().enumerate() {
+            record_barriers(gpu, cmd, barriers.iter().map(|b| barrier_to_vk(b, images, buffers)));
+            // After the step's barriers: a scope times the step's own work.
+            let scope = self.desc.passes[cp.index].steps[s].scope.clone().map(|n| (n, stamps.write(cmd)));
+            if let Some(f) = self.records[cp.index][s].take() {
+                let step = &self.desc.passes[cp.index].steps[s];
+                let mut cx = PassContext {
+                    rec: Recorder::new(gpu, cmd, arena),
+                    images,
+                    buffers,
+                    pipeline: self.pipelines[cp.index][s],
+                    push_type: self.push_types[cp.index][s],
+                    binds: step_binds(step, &self.desc.resources, images, buffers),
+                };
+                f(&mut cx).map_err(|e| Error::Invalid(format!("pass {name}: {e}")))?;
             }
-            let end = stamp(cmd);
-            gpu.end_label(cmd);
-            let cpu_record_ns = (record_begin, monotonic_ns());
-            executed_passes.push(ExecutedPass { name: name.clone(), queries: (begin, end), scopes, cpu_record_ns });
+            scopes.extend(scope.map(|(n, b)| (n, (b, stamps.write(cmd)))));
         }
-        record_barriers(gpu, cmd, compiled.final_barriers.iter().map(to_vk));
+        let end = stamps.write(cmd);
+        gpu.end_label(cmd);
+        let cpu_record_ns = (record_begin, monotonic_ns());
+        Ok(ExecutedPass { name: name.clone(), queries: (begin, end), scopes, cpu_record_ns })
+    }
 
+    /// The states the frame leaves its imported resources in, by name.
+    fn import_states(&self, compiled: &Compiled) -> ResourceStates {
         let mut states = ResourceStates::default();
         for (id, r) in self.desc.resources.iter().enumerate() {
             if r.imported {
                 states.0.insert(r.name.clone(), compiled.final_states[id].clone());
             }
         }
-        let mut culled = std::mem::take(&mut self.skipped);
-        culled.extend(compiled.culled.iter().cloned());
-        let t1 = monotonic_ns();
-        let executed = ExecutedFrame {
-            index,
-            passes: executed_passes,
-            stamps: next_query,
-            culled,
-            cpu_record_ms: (t1 - t0) as f64 / 1e6,
-            clock: FrameClock { record_ns: (t0, t1), ..Default::default() },
-        };
-        Ok((executed, states))
+        states
+    }
+}
+
+/// Each resource's image this frame: a bound one, or its slot's transient.
+fn frame_images<'r>(
+    bound: &[Bound<'r>],
+    resources: &[super::desc::ResourceDecl],
+    transients: &'r TransientPool,
+) -> Vec<Option<&'r Image>> {
+    bound
+        .iter()
+        .zip(resources)
+        .map(|(b, r)| match b {
+            Bound::Image(i) => Some(*i),
+            Bound::Transient => transients.get(&r.name),
+            Bound::Buffer(_) => None,
+        })
+        .collect()
+}
+
+/// The frame's timestamp queries, written in order from the pool's first:
+/// `next` is how many were written.
+struct Stamps<'t> {
+    pool: &'t TimestampPool,
+    next: u32,
+}
+
+impl Stamps<'_> {
+    /// Writes the next query and returns its index.
+    fn write(&mut self, cmd: vk::CommandBuffer) -> u32 {
+        self.pool.write(cmd, self.next);
+        self.next += 1;
+        self.next - 1
     }
 }
 
