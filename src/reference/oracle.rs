@@ -22,7 +22,7 @@ use super::voxel_rays::VoxelRays;
 use super::{EnvSampler, Estimate, Reference, Strategy, Surface, Welford};
 use crate::env::lights::Light;
 use crate::hemisphere::cones::nearest_cone;
-use crate::hemisphere::frame::tangent_frame;
+use crate::hemisphere::frame::{tangent_frame, Frame};
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::twin::cone_origin;
 use crate::occlusion::TraceParams;
@@ -70,20 +70,58 @@ fn in_cone(axis: DVec3, alpha: f64, u: [f64; 2]) -> DVec3 {
 impl Oracles<'_> {
     /// The truth from `spp` samples and every oracle at surface `s`.
     pub fn pixel(&self, s: &Surface, spp: u32, rng: &mut Pcg32) -> (PixelOracle, u64) {
-        let n = s.normal;
-        let frame = tangent_frame(n);
+        let frame = tangent_frame(s.normal);
+        let mut traced = 0u64;
+        let (truth, sector_lit, sector_cos) = self.truth_and_sectors(s, &frame, spp, rng, &mut traced);
+        let origin_vox = self.voxels.map(|(v, params)| cone_origin(&v.grid, &params, s.position, s.normal));
+        let (mut cones_tri, mut cones_vox) = (Vec::new(), Vec::new());
+        for (j, (axis, &alpha)) in self.cones.axes.iter().zip(&self.cones.half_angles).enumerate() {
+            let (t, v) = if self.cells {
+                self.cell_visibility(s, j, rng, &mut traced)
+            } else {
+                let axis = frame.to_world(*axis).normalize();
+                self.cap_visibility(s, origin_vox, (axis, alpha), false, rng, &mut traced)
+            };
+            cones_tri.push(t);
+            cones_vox.push(v);
+        }
+        let (mut lights_tri, mut lights_vox) = (Vec::new(), Vec::new());
+        for l in self.lights {
+            let cap = (DVec3::from(l.direction).normalize(), l.half_angle());
+            let (t, v) = self.cap_visibility(s, origin_vox, cap, true, rng, &mut traced);
+            lights_tri.push(t);
+            lights_vox.push(v);
+        }
+        if self.voxels.is_none() {
+            cones_vox.clear();
+            lights_vox.clear();
+        }
+        let oracle = PixelOracle { truth, sector_lit, sector_cos, cones_tri, cones_vox, lights_tri, lights_vox };
+        (oracle, traced)
+    }
+
+    /// The truth from `spp` reference samples, and from the same rays the
+    /// light-weighted (`sector_lit`) and cosine-weighted (`sector_cos`)
+    /// visibility of each sector.
+    fn truth_and_sectors(
+        &self,
+        s: &Surface,
+        frame: &Frame,
+        spp: u32,
+        rng: &mut Pcg32,
+        traced: &mut u64,
+    ) -> (Estimate, Vec<f64>, Vec<f64>) {
         let sectors = self.layout.sectors;
         let sector_of =
             |dir: DVec3| self.layout.sector_of_cone[nearest_cone(&self.cones.axes, frame.to_local(dir))] as usize;
         let mut truth = Welford::default();
-        let mut traced = 0u64;
         // Light-weighted (residual) and cosine-weighted sector sums.
         let (mut lit_num, mut lit_den) = (vec![0.0; sectors], vec![0.0; sectors]);
         let (mut cos_vis, mut cos_all) = (vec![0u32; sectors], vec![0u32; sectors]);
         for _ in 0..spp {
             let mut f = DVec3::ZERO;
             self.reference.sample(s, rng, |d| {
-                traced += 1;
+                *traced += 1;
                 let i = sector_of(d.dir);
                 let lit = super::luminance(self.residual.radiance(d.dir)) * d.weight;
                 lit_den[i] += lit;
@@ -109,63 +147,46 @@ impl Oracles<'_> {
             .zip(&sector_cos)
             .map(|((&num, &den), &fallback)| if den > 0.0 { num / den } else { fallback })
             .collect();
+        (truth.estimate(), sector_lit, sector_cos)
+    }
 
-        let origin_vox = self.voxels.map(|(v, params)| cone_origin(&v.grid, &params, s.position, n));
-        let visibility = |axis: DVec3, alpha: f64, weighted: bool, rng: &mut Pcg32, traced: &mut u64| -> (f64, f64) {
-            let (mut tri, mut vox, mut total) = (0.0, 0.0, 0.0);
-            for _ in 0..self.cone_rays {
-                let d = in_cone(axis, alpha, rng.uniforms::<2>());
-                let cos = n.dot(d);
-                if cos <= 0.0 {
-                    continue;
-                }
-                let w = if weighted { cos } else { 1.0 };
-                total += w;
-                *traced += 1;
-                if self.reference.rays.sees_sky(s.position, n, d) {
-                    tri += w;
-                }
-                if let (Some((v, _)), Some(o)) = (self.voxels, origin_vox) {
-                    if !v.occluded(o, d) {
-                        vox += w;
-                    }
+    /// The visible share of `cone_rays` uniform directions in the cap
+    /// `(axis, alpha)` above the horizon, against the triangles and against
+    /// the voxels from `origin_vox` (0 where unmeasured); `weighted` weighs
+    /// each direction by its cosine (the lights).
+    fn cap_visibility(
+        &self,
+        s: &Surface,
+        origin_vox: Option<DVec3>,
+        (axis, alpha): (DVec3, f64),
+        weighted: bool,
+        rng: &mut Pcg32,
+        traced: &mut u64,
+    ) -> (f64, f64) {
+        let n = s.normal;
+        let (mut tri, mut vox, mut total) = (0.0, 0.0, 0.0);
+        for _ in 0..self.cone_rays {
+            let d = in_cone(axis, alpha, rng.uniforms::<2>());
+            let cos = n.dot(d);
+            if cos <= 0.0 {
+                continue;
+            }
+            let w = if weighted { cos } else { 1.0 };
+            total += w;
+            *traced += 1;
+            if self.reference.rays.sees_sky(s.position, n, d) {
+                tri += w;
+            }
+            if let (Some((v, _)), Some(o)) = (self.voxels, origin_vox) {
+                if !v.occluded(o, d) {
+                    vox += w;
                 }
             }
-            match total > 0.0 {
-                true => (tri / total, vox / total),
-                false => (0.0, 0.0),
-            }
-        };
-        let (mut cones_tri, mut cones_vox) = (Vec::new(), Vec::new());
-        for (j, (axis, &alpha)) in self.cones.axes.iter().zip(&self.cones.half_angles).enumerate() {
-            let (t, v) = if self.cells {
-                self.cell_visibility(s, j, rng, &mut traced)
-            } else {
-                visibility(frame.to_world(*axis).normalize(), alpha, false, rng, &mut traced)
-            };
-            cones_tri.push(t);
-            cones_vox.push(v);
         }
-        let (mut lights_tri, mut lights_vox) = (Vec::new(), Vec::new());
-        for l in self.lights {
-            let (t, v) = visibility(DVec3::from(l.direction).normalize(), l.half_angle(), true, rng, &mut traced);
-            lights_tri.push(t);
-            lights_vox.push(v);
+        match total > 0.0 {
+            true => (tri / total, vox / total),
+            false => (0.0, 0.0),
         }
-        if self.voxels.is_none() {
-            cones_vox.clear();
-            lights_vox.clear();
-        }
-        let oracle = PixelOracle {
-            truth: truth.estimate(),
-            sector_lit,
-            sector_cos,
-            cones_tri,
-            cones_vox,
-            lights_tri,
-            lights_vox,
-        };
-        (oracle, traced)
     }
 }
 
