@@ -116,36 +116,17 @@ pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
     let lum: Vec<f64> = env.texels.iter().map(|t| luminance(*t)).collect();
     let energy: f64 =
         (0..h as usize).map(|y| (0..w as usize).map(|x| lum[y * w as usize + x]).sum::<f64>() * dw[y]).sum();
-    let none = |reason: String, share: f64| Extraction {
-        lights: vec![],
-        residual: env.clone(),
-        reason,
-        concentrated_share: share,
-        labels: vec![0; env.texels.len()],
-        fills: vec![],
-    };
     // NaN counts as no energy.
     if energy.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return none("the environment has no energy".into(), 0.0);
+        return no_lights(env, "the environment has no energy".into(), 0.0);
     }
     if max_lights == 0 {
-        return none("light extraction is off (at most 0 lights)".into(), 0.0);
+        return no_lights(env, "light extraction is off (at most 0 lights)".into(), 0.0);
     }
-    // Energy in the brightest part of the sphere.
-    let mut order: Vec<usize> = (0..lum.len()).collect();
-    order.sort_by(|a, b| lum[*b].total_cmp(&lum[*a]));
-    let (mut omega, mut top) = (0.0, 0.0);
-    for &i in &order {
-        let d = dw[i / w as usize];
-        if omega + d > CONCENTRATED_SOLID_ANGLE * 4.0 * PI {
-            break;
-        }
-        omega += d;
-        top += lum[i] * d;
-    }
-    let share = top / energy;
+    let (share, peak) = concentrated_share(&lum, &dw, w, energy);
     if share < CONCENTRATED_SHARE {
-        return none(
+        return no_lights(
+            env,
             format!(
                 "no concentrated source: the brightest {:.1}% of the sphere holds {:.1}% of the energy (< {:.0}%)",
                 100.0 * CONCENTRATED_SOLID_ANGLE,
@@ -156,7 +137,6 @@ pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
         );
     }
     let mean = energy / (4.0 * PI);
-    let peak = lum[order[0]];
     let threshold = (BRIGHT_OVER_MEAN * mean).max(BRIGHT_OVER_MAX * peak);
     // Each 8-connected bright region is one light: separate softboxes stay
     // separate, so each is compact enough for a cap to model it.
@@ -175,25 +155,11 @@ pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
         }
         let fill = ring_mean(&region, &bright, env);
         fills.push(fill.as_vec3().to_array());
-        let (mut rgb, mut axis, mut omega) = (DVec3::ZERO, DVec3::ZERO, 0.0);
+        lights.push(region_light(env, &dw, &region, fill, energy));
         for &i in &region {
-            let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
-            let t = env.texels[i];
-            let excess = (DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64) - fill).max(DVec3::ZERO);
-            let d = dw[y as usize];
-            rgb += excess * d;
-            axis += texel_direction(w, h, x, y) * (excess.element_sum() / 3.0 * d);
-            omega += d;
             residual.texels[i] = [fill.x as f32, fill.y as f32, fill.z as f32, 1.0];
             labels[i] = fills.len() as u8;
         }
-        let direction = axis.normalize_or(DVec3::Y);
-        lights.push(Light {
-            direction: direction.to_array(),
-            solid_angle: omega,
-            radiance: (rgb / omega).to_array(),
-            energy_share: rgb.element_sum() / 3.0 / energy,
-        });
     }
     let held: f64 = lights.iter().map(|l| l.energy_share).sum();
     let reason = format!(
@@ -206,6 +172,58 @@ pub fn extract_up_to(env: &EnvMap, max_lights: usize) -> Extraction {
     );
     residual.name = format!("{} (lights removed)", env.name);
     Extraction { lights, residual, reason, concentrated_share: share, labels, fills }
+}
+
+/// An `Extraction` without lights: the map unchanged, and why.
+fn no_lights(env: &EnvMap, reason: String, share: f64) -> Extraction {
+    Extraction {
+        lights: vec![],
+        residual: env.clone(),
+        reason,
+        concentrated_share: share,
+        labels: vec![0; env.texels.len()],
+        fills: vec![],
+    }
+}
+
+/// The share of `energy` in the brightest `CONCENTRATED_SOLID_ANGLE` of the
+/// sphere (brightest texels first), and the peak luminance.
+fn concentrated_share(lum: &[f64], dw: &[f64], w: u32, energy: f64) -> (f64, f64) {
+    let mut order: Vec<usize> = (0..lum.len()).collect();
+    order.sort_by(|a, b| lum[*b].total_cmp(&lum[*a]));
+    let (mut omega, mut top) = (0.0, 0.0);
+    for &i in &order {
+        let d = dw[i / w as usize];
+        if omega + d > CONCENTRATED_SOLID_ANGLE * 4.0 * PI {
+            break;
+        }
+        omega += d;
+        top += lum[i] * d;
+    }
+    (top / energy, lum[order[0]])
+}
+
+/// The cap light of `region`: what its texels hold above `fill`, centred
+/// on the energy-weighted mean direction.
+fn region_light(env: &EnvMap, dw: &[f64], region: &[usize], fill: DVec3, energy: f64) -> Light {
+    let (w, h) = (env.width, env.height);
+    let (mut rgb, mut axis, mut omega) = (DVec3::ZERO, DVec3::ZERO, 0.0);
+    for &i in region {
+        let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+        let t = env.texels[i];
+        let excess = (DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64) - fill).max(DVec3::ZERO);
+        let d = dw[y as usize];
+        rgb += excess * d;
+        axis += texel_direction(w, h, x, y) * (excess.element_sum() / 3.0 * d);
+        omega += d;
+    }
+    let direction = axis.normalize_or(DVec3::Y);
+    Light {
+        direction: direction.to_array(),
+        solid_angle: omega,
+        radiance: (rgb / omega).to_array(),
+        energy_share: rgb.element_sum() / 3.0 / energy,
+    }
 }
 
 /// Splits a region wider than `MAX_CAP_SOLID_ANGLE` into compact parts
