@@ -90,57 +90,14 @@ impl Swapchain {
         // SAFETY: the surface belongs to this instance; pd is the context's device.
         let caps = unsafe { self.surface_fn.get_physical_device_surface_capabilities(pd, self.surface) }
             .vk("vkGetPhysicalDeviceSurfaceCapabilitiesKHR")?;
-        let extent = if caps.current_extent.width == u32::MAX {
-            [
-                window[0].clamp(caps.min_image_extent.width, caps.max_image_extent.width),
-                window[1].clamp(caps.min_image_extent.height, caps.max_image_extent.height),
-            ]
-        } else {
-            [caps.current_extent.width, caps.current_extent.height]
-        };
+        let extent = surface_extent(&caps, window);
         if extent[0] == 0 || extent[1] == 0 {
             self.destroy_swapchain();
             return Ok(false);
         }
-        let formats = unsafe { self.surface_fn.get_physical_device_surface_formats(pd, self.surface) }
-            .vk("vkGetPhysicalDeviceSurfaceFormatsKHR")?;
-        let chosen = FORMATS.iter().find_map(|want| {
-            formats.iter().find(|f| f.format == *want && f.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR)
-        });
-        let Some(format) = chosen.copied() else {
-            return Err(Error::MissingFeature {
-                device: self.ctx.info.name.clone(),
-                what: format!(
-                    "a B8G8R8A8_UNORM or R8G8B8A8_UNORM sRGB-nonlinear surface format (it offers {formats:?})"
-                ),
-            });
-        };
-        // SAFETY: plain query on the context's physical device.
-        let features = unsafe { self.ctx.instance.get_physical_device_format_properties(pd, format.format) };
-        if !features.optimal_tiling_features.contains(vk::FormatFeatureFlags::BLIT_DST) {
-            return Err(Error::MissingFeature {
-                device: self.ctx.info.name.clone(),
-                what: format!("blits into {:?} (the swapchain's format)", format.format),
-            });
-        }
-        let modes = unsafe { self.surface_fn.get_physical_device_surface_present_modes(pd, self.surface) }
-            .vk("vkGetPhysicalDeviceSurfacePresentModesKHR")?;
-        // Mailbox: never blocks the loop on the display's refresh (the
-        // timings are the GPU's own), never tears; FIFO is always there.
-        let mode = if modes.contains(&vk::PresentModeKHR::MAILBOX) {
-            vk::PresentModeKHR::MAILBOX
-        } else {
-            vk::PresentModeKHR::FIFO
-        };
-        let wanted = vk::ImageUsageFlags::TRANSFER_DST;
-        if !caps.supported_usage_flags.contains(wanted) {
-            return Err(Error::MissingFeature {
-                device: self.ctx.info.name.clone(),
-                what: "swapchain images with TRANSFER_DST usage (the frame is blitted into them)".into(),
-            });
-        }
-        let readable = caps.supported_usage_flags.contains(vk::ImageUsageFlags::TRANSFER_SRC);
-        let usage = if readable { wanted | vk::ImageUsageFlags::TRANSFER_SRC } else { wanted };
+        let format = self.choose_format(pd)?;
+        let mode = self.choose_present_mode(pd)?;
+        let (usage, readable) = self.image_usage(&caps)?;
         let mut count = caps.min_image_count + 1;
         if caps.max_image_count > 0 {
             count = count.min(caps.max_image_count);
@@ -166,20 +123,83 @@ impl Swapchain {
         self.destroy_swapchain();
         self.raw = raw;
         self.ctx.name(raw, "swapchain");
+        let images = self.adopt_images(ImageDesc::d2(format.format, extent[0], extent[1], usage))?;
+        self.format = format.format;
+        self.extent = extent;
+        self.readable = readable;
+        log::info!("swapchain {}x{} {:?} {:?}, {} images", extent[0], extent[1], format.format, mode, images);
+        Ok(true)
+    }
+
+    /// The first of `FORMATS` the surface offers as sRGB-nonlinear; the
+    /// device must blit into it (the frame is blitted in).
+    fn choose_format(&self, pd: vk::PhysicalDevice) -> Result<vk::SurfaceFormatKHR> {
+        // SAFETY: the surface belongs to this instance; pd is the context's device.
+        let formats = unsafe { self.surface_fn.get_physical_device_surface_formats(pd, self.surface) }
+            .vk("vkGetPhysicalDeviceSurfaceFormatsKHR")?;
+        let chosen = FORMATS.iter().find_map(|want| {
+            formats.iter().find(|f| f.format == *want && f.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR)
+        });
+        let Some(format) = chosen.copied() else {
+            return Err(Error::MissingFeature {
+                device: self.ctx.info.name.clone(),
+                what: format!(
+                    "a B8G8R8A8_UNORM or R8G8B8A8_UNORM sRGB-nonlinear surface format (it offers {formats:?})"
+                ),
+            });
+        };
+        // SAFETY: plain query on the context's physical device.
+        let features = unsafe { self.ctx.instance.get_physical_device_format_properties(pd, format.format) };
+        if !features.optimal_tiling_features.contains(vk::FormatFeatureFlags::BLIT_DST) {
+            return Err(Error::MissingFeature {
+                device: self.ctx.info.name.clone(),
+                what: format!("blits into {:?} (the swapchain's format)", format.format),
+            });
+        }
+        Ok(format)
+    }
+
+    /// Mailbox where the surface has it: never blocks the loop on the
+    /// display's refresh (the timings are the GPU's own), never tears; FIFO
+    /// is always there.
+    fn choose_present_mode(&self, pd: vk::PhysicalDevice) -> Result<vk::PresentModeKHR> {
+        // SAFETY: the surface belongs to this instance; pd is the context's device.
+        let modes = unsafe { self.surface_fn.get_physical_device_surface_present_modes(pd, self.surface) }
+            .vk("vkGetPhysicalDeviceSurfacePresentModesKHR")?;
+        Ok(if modes.contains(&vk::PresentModeKHR::MAILBOX) {
+            vk::PresentModeKHR::MAILBOX
+        } else {
+            vk::PresentModeKHR::FIFO
+        })
+    }
+
+    /// The images' usage, and whether it includes TRANSFER_SRC (the
+    /// presented image can be copied back); TRANSFER_DST is required.
+    fn image_usage(&self, caps: &vk::SurfaceCapabilitiesKHR) -> Result<(vk::ImageUsageFlags, bool)> {
+        let wanted = vk::ImageUsageFlags::TRANSFER_DST;
+        if !caps.supported_usage_flags.contains(wanted) {
+            return Err(Error::MissingFeature {
+                device: self.ctx.info.name.clone(),
+                what: "swapchain images with TRANSFER_DST usage (the frame is blitted into them)".into(),
+            });
+        }
+        let readable = caps.supported_usage_flags.contains(vk::ImageUsageFlags::TRANSFER_SRC);
+        let usage = if readable { wanted | vk::ImageUsageFlags::TRANSFER_SRC } else { wanted };
+        Ok((usage, readable))
+    }
+
+    /// Wraps the new swapchain's images, each with its "rendered"
+    /// semaphore; returns how many there are.
+    fn adopt_images(&mut self, desc: ImageDesc) -> Result<usize> {
         // SAFETY: the swapchain was just made on this device.
-        let raws = unsafe { self.swapchain_fn.get_swapchain_images(raw) }.vk("vkGetSwapchainImagesKHR")?;
-        let desc = ImageDesc::d2(format.format, extent[0], extent[1], usage);
+        let raws = unsafe { self.swapchain_fn.get_swapchain_images(self.raw) }.vk("vkGetSwapchainImagesKHR")?;
         for (i, &image) in raws.iter().enumerate() {
             let name = format!("swapchain image {i}");
             self.ctx.name(image, &name);
             self.images.push(Image::external(&self.ctx, &name, desc, image, vk::ImageView::null()));
             self.rendered.push(semaphore(&self.ctx, &format!("swapchain rendered (image {i})"))?);
         }
-        self.format = format.format;
-        self.extent = extent;
-        self.readable = readable;
-        log::info!("swapchain {}x{} {:?} {:?}, {} images", extent[0], extent[1], format.format, mode, raws.len());
-        Ok(true)
+        Ok(raws.len())
     }
 
     /// Acquires the next image; `acquired(slot)` signals when it is ours.
@@ -254,6 +274,18 @@ impl Drop for Swapchain {
             }
             self.surface_fn.destroy_surface(self.surface, None);
         }
+    }
+}
+
+/// The surface's size where it has one, else `window` within its limits.
+fn surface_extent(caps: &vk::SurfaceCapabilitiesKHR, window: [u32; 2]) -> [u32; 2] {
+    if caps.current_extent.width == u32::MAX {
+        [
+            window[0].clamp(caps.min_image_extent.width, caps.max_image_extent.width),
+            window[1].clamp(caps.min_image_extent.height, caps.max_image_extent.height),
+        ]
+    } else {
+        [caps.current_extent.width, caps.current_extent.height]
     }
 }
 
