@@ -258,71 +258,7 @@ impl Pipeline {
         if let Some(g) = desc.geometry {
             modules.push((vk::ShaderStageFlags::GEOMETRY, shader_module(ctx, name, &g.words)?));
         }
-        let stages: Vec<_> = modules
-            .iter()
-            .map(|(s, m)| vk::PipelineShaderStageCreateInfo::default().stage(*s).module(*m).name(c"main"))
-            .collect();
-        let vb = [vk::VertexInputBindingDescription {
-            binding: 0,
-            stride: desc.vertex_stride,
-            input_rate: vk::VertexInputRate::VERTEX,
-        }];
-        let attrs: Vec<_> = desc
-            .attributes
-            .iter()
-            .map(|&(location, format, offset)| vk::VertexInputAttributeDescription {
-                location,
-                binding: 0,
-                format,
-                offset,
-            })
-            .collect();
-        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
-            .vertex_binding_descriptions(&vb)
-            .vertex_attribute_descriptions(&attrs);
-        let input = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-        let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
-        let mut conservative = vk::PipelineRasterizationConservativeStateCreateInfoEXT::default()
-            .conservative_rasterization_mode(vk::ConservativeRasterizationModeEXT::OVERESTIMATE)
-            .extra_primitive_overestimation_size(desc.conservative.unwrap_or(0.0));
-        let mut raster = vk::PipelineRasterizationStateCreateInfo::default()
-            .polygon_mode(vk::PolygonMode::FILL)
-            .cull_mode(desc.cull)
-            .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
-            .line_width(1.0);
-        if desc.conservative.is_some() {
-            raster = raster.push_next(&mut conservative);
-        }
-        let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
-        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(desc.depth_format.is_some())
-            .depth_write_enable(desc.depth_format.is_some())
-            .depth_compare_op(vk::CompareOp::LESS);
-        let blend: Vec<_> = desc
-            .color_formats
-            .iter()
-            .map(|_| vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA))
-            .collect();
-        let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
-        let dyn_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dyn_states);
-        let mut rendering = vk::PipelineRenderingCreateInfo::default()
-            .color_attachment_formats(desc.color_formats)
-            .depth_attachment_format(desc.depth_format.unwrap_or(vk::Format::UNDEFINED));
-        let info = vk::GraphicsPipelineCreateInfo::default()
-            .stages(&stages)
-            .vertex_input_state(&vertex_input)
-            .input_assembly_state(&input)
-            .viewport_state(&viewport)
-            .rasterization_state(&raster)
-            .multisample_state(&ms)
-            .depth_stencil_state(&depth)
-            .color_blend_state(&blend_state)
-            .dynamic_state(&dynamic)
-            .layout(layout)
-            .push_next(&mut rendering);
-        // SAFETY: every referenced state struct lives until the call returns.
-        let result = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        let result = create_raster(ctx, desc, &modules, layout);
         for (_, m) in modules {
             unsafe { ctx.device.destroy_shader_module(m, None) };
         }
@@ -330,6 +266,77 @@ impl Pipeline {
         let raw = result.map_err(|(_, e)| e).vk("vkCreateGraphicsPipelines");
         Pipeline::finish(ctx, name, raw, layouts, vk::PipelineBindPoint::GRAPHICS, iface)
     }
+}
+
+/// The raster pipeline of `modules` on `layout` with `desc`'s fixed-function
+/// state, as `vkCreateGraphicsPipelines` returns it (the caller destroys the
+/// modules and, on failure, the layouts).
+fn create_raster(
+    ctx: &Gpu,
+    desc: &GraphicsDesc,
+    modules: &[(vk::ShaderStageFlags, vk::ShaderModule)],
+    layout: vk::PipelineLayout,
+) -> std::result::Result<Vec<vk::Pipeline>, (Vec<vk::Pipeline>, vk::Result)> {
+    let stages: Vec<_> = modules
+        .iter()
+        .map(|(s, m)| vk::PipelineShaderStageCreateInfo::default().stage(*s).module(*m).name(c"main"))
+        .collect();
+    let vb = [vk::VertexInputBindingDescription {
+        binding: 0,
+        stride: desc.vertex_stride,
+        input_rate: vk::VertexInputRate::VERTEX,
+    }];
+    let attrs: Vec<_> = desc
+        .attributes
+        .iter()
+        .map(|&(location, format, offset)| vk::VertexInputAttributeDescription { location, binding: 0, format, offset })
+        .collect();
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&vb)
+        .vertex_attribute_descriptions(&attrs);
+    let input = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
+    let mut conservative = vk::PipelineRasterizationConservativeStateCreateInfoEXT::default()
+        .conservative_rasterization_mode(vk::ConservativeRasterizationModeEXT::OVERESTIMATE)
+        .extra_primitive_overestimation_size(desc.conservative.unwrap_or(0.0));
+    let mut raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(desc.cull)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    if desc.conservative.is_some() {
+        raster = raster.push_next(&mut conservative);
+    }
+    let ms = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(desc.depth_format.is_some())
+        .depth_write_enable(desc.depth_format.is_some())
+        .depth_compare_op(vk::CompareOp::LESS);
+    let blend: Vec<_> = desc
+        .color_formats
+        .iter()
+        .map(|_| vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA))
+        .collect();
+    let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
+    let dyn_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dyn_states);
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(desc.color_formats)
+        .depth_attachment_format(desc.depth_format.unwrap_or(vk::Format::UNDEFINED));
+    let info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&input)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&ms)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend_state)
+        .dynamic_state(&dynamic)
+        .layout(layout)
+        .push_next(&mut rendering);
+    // SAFETY: every referenced state struct lives until the call returns.
+    unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
 }
 
 impl Pipeline {
