@@ -128,7 +128,23 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
          compare them as ratios.\n",
         args.width, args.height, args.frames, args.spp, seconds
     );
-    md += "## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n";
+    md += &bar_table(rows, cases, first);
+    if args.pyramids.len() > 1 {
+        md += &pyramids_table(rows, cases);
+    }
+    for c in cases {
+        md += &case_section(out, rows, c)?;
+    }
+    md += "## N\n\n![rRMSE vs N](error-vs-n.svg)\n\n![frame time vs N](time-vs-n.svg)\n";
+    staged.bytes(&out.join("report.md"), md.as_bytes())?;
+    staged.commit()
+}
+
+/// The bar, per case: the default multi, ao and bent-normal rows of the
+/// `first` pyramid, their ratios, and whether multi meets it.
+fn bar_table(rows: &[Row], cases: &[Case], first: &str) -> String {
+    let mut md =
+        String::from("## The bar: multi N ≥ 5 at ≤ 0.5× bent-normal and ≤ 0.33× ao rRMSE, at ≤ 1.05× ao GPU time\n\n");
     md += "| case | multi rRMSE | ao | bent-normal | multi/ao | multi/bent | time multi/ao | met |\n|---|---|---|---|---|---|---|---|\n";
     for c in cases {
         let pick = |m: &str| {
@@ -151,52 +167,58 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
             );
         }
     }
-    md += "\n";
-    if args.pyramids.len() > 1 {
-        md += &pyramids_table(rows, cases);
+    md + "\n"
+}
+
+/// One case's section: its Pareto plot (written here), reference noise,
+/// figure, error by stage, and every row of the case.
+fn case_section(out: &Path, rows: &[Row], c: &Case) -> Result<String> {
+    let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == c.scene && r.env == c.env).collect();
+    let tag = format!("{}-{}", c.scene, c.env);
+    pareto_plot(&out.join(format!("pareto-{tag}.svg")), &format!("{} / {}", c.scene, c.env), &mine)?;
+    let mut md = String::new();
+    let _ = writeln!(md, "## {} / {}\n", c.scene, c.env);
+    let _ = writeln!(
+        md,
+        "Reference noise (RMS standard error / mean): {:.2} %; {:.2} Mrays/s.\n",
+        100.0 * c.reference_noise,
+        c.reference_rays_per_second / 1e6
+    );
+    if let Some(f) = &c.figure {
+        let _ = writeln!(md, "![ao | bent-normal | multi | reference, and below each its error |a − t| / mean(t) on 0..0.5 (under the reference: its standard error)]({f})\n");
     }
-    for c in cases {
-        let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == c.scene && r.env == c.env).collect();
-        let tag = format!("{}-{}", c.scene, c.env);
-        pareto_plot(&out.join(format!("pareto-{tag}.svg")), &format!("{} / {}", c.scene, c.env), &mine)?;
-        let _ = writeln!(md, "## {} / {}\n", c.scene, c.env);
-        let _ = writeln!(
-            md,
-            "Reference noise (RMS standard error / mean): {:.2} %; {:.2} Mrays/s.\n",
-            100.0 * c.reference_noise,
-            c.reference_rays_per_second / 1e6
-        );
-        if let Some(f) = &c.figure {
-            let _ = writeln!(md, "![ao | bent-normal | multi | reference, and below each its error |a − t| / mean(t) on 0..0.5 (under the reference: its standard error)]({f})\n");
-        }
-        let _ = writeln!(md, "![error vs time](pareto-{tag}.svg)\n");
-        if let Some(d) = &c.decomposition {
-            md += "Error of the default multi frame by stage (each row: everything before it exact):\n\n";
-            md += d;
-            md += "\n";
-        }
-        md += "| method | setting | frame ms | cone_trace ms | rRMSE | bias | FLIP | Pareto |\n|---|---|---|---|---|---|---|---|\n";
-        for method in ["ao", "bent-normal", "multi"] {
-            let of: Vec<&Row> = mine.iter().copied().filter(|r| r.method == method).collect();
-            let front = pareto(&of);
-            for r in &of {
-                let on = front.iter().any(|f| f.key == r.key);
-                let _ = writeln!(
-                    md,
-                    "| {method} | {} | {:.1} | {} | {:.2} % | {:+.2} % | {:.4} | {} |",
-                    setting(r),
-                    r.frame_ms,
-                    r.passes.get("cone_trace").map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into()),
-                    100.0 * r.error.rrmse,
-                    100.0 * r.error.bias,
-                    r.flip,
-                    if on { "●" } else { "" }
-                );
-            }
-        }
+    let _ = writeln!(md, "![error vs time](pareto-{tag}.svg)\n");
+    if let Some(d) = &c.decomposition {
+        md += "Error of the default multi frame by stage (each row: everything before it exact):\n\n";
+        md += d;
         md += "\n";
     }
-    md += "## N\n\n![rRMSE vs N](error-vs-n.svg)\n\n![frame time vs N](time-vs-n.svg)\n";
-    staged.bytes(&out.join("report.md"), md.as_bytes())?;
-    staged.commit()
+    md += &rows_table(&mine);
+    Ok(md + "\n")
+}
+
+/// Every row of a case by method, each marked if on its method's Pareto front.
+fn rows_table(mine: &[&Row]) -> String {
+    let mut md = String::from(
+        "| method | setting | frame ms | cone_trace ms | rRMSE | bias | FLIP | Pareto |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for method in ["ao", "bent-normal", "multi"] {
+        let of: Vec<&Row> = mine.iter().copied().filter(|r| r.method == method).collect();
+        let front = pareto(&of);
+        for r in &of {
+            let on = front.iter().any(|f| f.key == r.key);
+            let _ = writeln!(
+                md,
+                "| {method} | {} | {:.1} | {} | {:.2} % | {:+.2} % | {:.4} | {} |",
+                setting(r),
+                r.frame_ms,
+                r.passes.get("cone_trace").map(|v| format!("{v:.1}")).unwrap_or_else(|| "—".into()),
+                100.0 * r.error.rrmse,
+                100.0 * r.error.bias,
+                r.flip,
+                if on { "●" } else { "" }
+            );
+        }
+    }
+    md
 }
