@@ -3,15 +3,15 @@
 
 use crate::app::output::Staged;
 use crate::app::{parse_max_lights, parse_size, DeviceArgs};
-use crate::env::lights::extract_up_to;
+use crate::env::lights::{extract_up_to, Extraction};
 use crate::env::{prefiltered_direction, EnvMap};
 use crate::error::{Error, Result};
-use crate::gpu::{Context, GpuOptions};
+use crate::gpu::{Context, Gpu, GpuOptions};
 use crate::hemisphere::twin::sector_irradiance;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::npy::{npy_bytes, read_f32_rows3, write_npz};
 use crate::passes::env_irradiance::EnvIrradiancePass;
-use crate::passes::env_sectors::{check_map_size, EnvSectorsPass};
+use crate::passes::env_sectors::{check_map_size, EnvSectorsPass, SectorMaps};
 use crate::passes::env_tables::EnvTables;
 use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::probe::{PrefilteredLookup, TilesLookup};
@@ -73,12 +73,7 @@ fn read_normals(path: &std::path::Path) -> Result<Vec<[f32; 3]>> {
 }
 
 pub fn run(args: &PrefilterArgs) -> Result<()> {
-    if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
-        return Err(Error::file(&args.out, "prefilter output must end in .npz"));
-    }
-    let mut outputs = vec![("--out", args.out.as_path())];
-    outputs.extend(args.lights.as_deref().map(|p| ("--lights", p)));
-    crate::app::output::check_outputs(&outputs)?;
+    check_paths(args)?;
     let env = EnvMap::load_exr(&args.env)?;
     let cones = ConeSet::new(args.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, args.sectors).map_err(Error::Invalid)?;
@@ -109,48 +104,14 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let ms = maps.timing.pass_ms("env_sectors").unwrap_or(0.0);
     println!("env_sectors: {n} maps of {w}x{h} in {ms:.1} ms (GPU)");
 
-    // maps[s][y][x][c]
-    let mut map_values = Vec::with_capacity((n * (w * h) as usize) * 3);
-    if args.reference {
-        let mut cpu = vec![DVec3::ZERO; n * (w * h) as usize];
-        for y in 0..h {
-            for x in 0..w {
-                let e = sector_irradiance(&extraction.residual, &cones, &layout, prefiltered_direction(w, h, x, y));
-                for (s, v) in e.iter().enumerate() {
-                    cpu[(s * h as usize + y as usize) * w as usize + x as usize] = *v;
-                }
-            }
-        }
-        map_values.extend(cpu.iter().flat_map(|v| [v.x, v.y, v.z]));
+    let map_values = if args.reference {
+        cpu_map_values(&extraction, &cones, &layout, args.map_size)
     } else {
-        map_values.extend(maps.texels.iter().flat_map(|t| [t[0] as f64, t[1] as f64, t[2] as f64]));
-    }
-    let mut entries = vec![
-        ("maps", npy_bytes("<f4", &[n, h as usize, w as usize, 3], &f32_bytes(map_values))),
-        ("cone_axes", npy_bytes("<f4", &[k, 3], &f32_bytes(cones.axes.iter().flat_map(|a| [a.x, a.y, a.z])))),
-        ("cone_half_angles", npy_bytes("<f4", &[k], &f32_bytes(cones.half_angles.iter().copied()))),
-        ("cone_weights", npy_bytes("<f4", &[k], &f32_bytes(cones.weights.iter().copied()))),
-        (
-            "sector_of_cone",
-            npy_bytes("<u4", &[k], &layout.sector_of_cone.iter().flat_map(|s| s.to_le_bytes()).collect::<Vec<u8>>()),
-        ),
-    ];
+        maps.texels.iter().flat_map(|t| [t[0] as f64, t[1] as f64, t[2] as f64]).collect()
+    };
+    let mut entries = table_entries(&cones, &layout, args.map_size, map_values);
     if let Some(normals) = &at {
-        let classic = EnvIrradiancePass::new(&gpu, &shaders)?;
-        let classic_map = classic.render_map(&gpu, &original)?;
-        let e = PrefilteredLookup::new(&gpu, &shaders)?.sample(&gpu, &classic_map, normals)?;
-        let parts = TilesLookup::new(&gpu, &shaders)?.sample(&gpu, &maps.image, n as u32, normals)?;
-        let mut values = Vec::new();
-        let mut lights = Vec::new();
-        for (i, nrm) in normals.iter().enumerate() {
-            values.extend(e[i].iter().map(|c| *c as f64));
-            values.extend(parts[i].iter().flatten().map(|c| *c as f64));
-            let d = DVec3::new(nrm[0] as f64, nrm[1] as f64, nrm[2] as f64);
-            let l: DVec3 = extraction.lights.iter().map(|l| l.irradiance(d)).sum();
-            lights.extend([l.x, l.y, l.z]);
-        }
-        entries.push(("values", npy_bytes("<f4", &[normals.len(), n + 1, 3], &f32_bytes(values))));
-        entries.push(("light_irradiance", npy_bytes("<f4", &[normals.len(), 3], &f32_bytes(lights))));
+        entries.extend(sampled_entries(&gpu, &shaders, &original, &maps, &extraction, normals)?);
     }
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
         return Err(Error::Invalid(format!("validation reported {} message(s)", gpu.validation_messages())));
@@ -169,4 +130,81 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         if args.reference { ", f64 reference" } else { "" }
     );
     Ok(())
+}
+
+/// Refuses an output that is not .npz, or outputs that clash, before any work.
+fn check_paths(args: &PrefilterArgs) -> Result<()> {
+    if args.out.extension().and_then(|e| e.to_str()) != Some("npz") {
+        return Err(Error::file(&args.out, "prefilter output must end in .npz"));
+    }
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.lights.as_deref().map(|p| ("--lights", p)));
+    crate::app::output::check_outputs(&outputs)
+}
+
+/// The f64 CPU sector maps of the residual (`--reference`), as
+/// maps[s][y][x][c].
+fn cpu_map_values(extraction: &Extraction, cones: &ConeSet, layout: &SectorLayout, [w, h]: [u32; 2]) -> Vec<f64> {
+    let n = layout.sectors;
+    let mut cpu = vec![DVec3::ZERO; n * (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let e = sector_irradiance(&extraction.residual, cones, layout, prefiltered_direction(w, h, x, y));
+            for (s, v) in e.iter().enumerate() {
+                cpu[(s * h as usize + y as usize) * w as usize + x as usize] = *v;
+            }
+        }
+    }
+    cpu.iter().flat_map(|v| [v.x, v.y, v.z]).collect()
+}
+
+/// The .npz entries every run writes: the maps and the cone tables.
+fn table_entries(
+    cones: &ConeSet,
+    layout: &SectorLayout,
+    [w, h]: [u32; 2],
+    map_values: Vec<f64>,
+) -> Vec<(&'static str, Vec<u8>)> {
+    let (n, k) = (layout.sectors, cones.len());
+    vec![
+        ("maps", npy_bytes("<f4", &[n, h as usize, w as usize, 3], &f32_bytes(map_values))),
+        ("cone_axes", npy_bytes("<f4", &[k, 3], &f32_bytes(cones.axes.iter().flat_map(|a| [a.x, a.y, a.z])))),
+        ("cone_half_angles", npy_bytes("<f4", &[k], &f32_bytes(cones.half_angles.iter().copied()))),
+        ("cone_weights", npy_bytes("<f4", &[k], &f32_bytes(cones.weights.iter().copied()))),
+        (
+            "sector_of_cone",
+            npy_bytes("<u4", &[k], &layout.sector_of_cone.iter().flat_map(|s| s.to_le_bytes()).collect::<Vec<u8>>()),
+        ),
+    ]
+}
+
+/// `--at`'s entries: per normal, E of the original map then E_1..E_N sampled
+/// from the GPU maps as the resolve samples them (`values`), and the
+/// lights' unoccluded irradiance (`light_irradiance`).
+fn sampled_entries(
+    gpu: &Gpu,
+    shaders: &Shaders,
+    original: &EnvTables,
+    maps: &SectorMaps,
+    extraction: &Extraction,
+    normals: &[[f32; 3]],
+) -> Result<[(&'static str, Vec<u8>); 2]> {
+    let n = maps.sectors as usize;
+    let classic = EnvIrradiancePass::new(gpu, shaders)?;
+    let classic_map = classic.render_map(gpu, original)?;
+    let e = PrefilteredLookup::new(gpu, shaders)?.sample(gpu, &classic_map, normals)?;
+    let parts = TilesLookup::new(gpu, shaders)?.sample(gpu, &maps.image, n as u32, normals)?;
+    let mut values = Vec::new();
+    let mut lights = Vec::new();
+    for (i, nrm) in normals.iter().enumerate() {
+        values.extend(e[i].iter().map(|c| *c as f64));
+        values.extend(parts[i].iter().flatten().map(|c| *c as f64));
+        let d = DVec3::new(nrm[0] as f64, nrm[1] as f64, nrm[2] as f64);
+        let l: DVec3 = extraction.lights.iter().map(|l| l.irradiance(d)).sum();
+        lights.extend([l.x, l.y, l.z]);
+    }
+    Ok([
+        ("values", npy_bytes("<f4", &[normals.len(), n + 1, 3], &f32_bytes(values))),
+        ("light_irradiance", npy_bytes("<f4", &[normals.len(), 3], &f32_bytes(lights))),
+    ])
 }
