@@ -85,13 +85,27 @@ fn check_levels(gpu: &dirocc::gpu::Gpu, name: &str, occupancy: &[u8], r: u32, de
         size /= 2;
     }
     let exact = directional_f64(&occupancy.iter().map(|&o| o as f64 * depth as f64).collect::<Vec<_>>(), r);
+    // The chain against the exact construction from the occupancy: each of
+    // the k + 1 steps to level k + 1 may add what `within` allows one step
+    // (in depth across the cell: 2^−10 of it, 4e-5, 6e-8 per voxel), and a
+    // step carries its children's relative error unchanged (the parent's
+    // depth is a weighted mean of sums of two children's), so the drift is
+    // at most k + 1 times one step's. Measured: 7.7e-4 relative per step.
     let mut drift = 0.0f64;
     for (k, (g, e)) in levels.iter().zip(&exact).enumerate() {
         let cell = (2u64 << k) as f64;
-        for (p, e) in g.iter().zip(e) {
+        let steps = (k + 1) as f64;
+        for (i, (p, e)) in g.iter().zip(e).enumerate() {
             for axis in 0..3 {
                 assert!((e[2 * axis] - e[2 * axis + 1]).abs() <= 1e-9 * e[2 * axis].abs(), "{name}: ± faces differ");
-                drift = drift.max((p[axis] as f64 * cell - e[2 * axis]).abs());
+                let (got, want) = (p[axis] as f64 * cell, e[2 * axis]);
+                let bound = steps * (want * 0.5f64.powi(10) + 4e-5 + 6e-8 * cell);
+                assert!(
+                    (got - want).abs() <= bound,
+                    "{name}: level {} voxel {i} axis {axis}: chain {got} vs exact {want} (bound {bound:.2e})",
+                    k + 1
+                );
+                drift = drift.max((got - want).abs());
             }
         }
     }
@@ -261,6 +275,16 @@ fn traced_ao(rays: &SceneRays, p: DVec3, n: DVec3, spp: u32, rng: &mut Pcg32) ->
     open as f64 / spp as f64
 }
 
+/// Pearson's correlation of two equally long series (NaN if one is constant).
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
 /// A floor beside a row of thin pillars (2 cm square, 1.2 m tall, 12 cm
 /// apart) under a uniform sky: cone-traced AO on the floor in front of the
 /// row against ray-traced AO at the same points, for both pyramids.
@@ -292,6 +316,7 @@ fn thin_pillars_against_the_ray_traced_truth() {
         let c = &f.capture;
         let mut rng = Pcg32::new(5, 1);
         let (mut sum_abs, mut bias, mut count, mut occluded) = (0.0, 0.0, 0, 0);
+        let (mut got_all, mut truth_all) = (Vec::new(), Vec::new());
         for (i, pw) in c.trace_position.iter().enumerate().step_by(3) {
             let n = c.trace_normal[i];
             let (p, n) = (
@@ -308,19 +333,32 @@ fn thin_pillars_against_the_ray_traced_truth() {
             bias += got - truth;
             count += 1;
             occluded += (truth < 0.9) as usize;
+            got_all.push(got);
+            truth_all.push(truth);
         }
         assert!(count >= 100 && occluded >= 50, "{mips:?}: {count} floor samples, {occluded} occluded");
         let (mean_abs, bias) = (sum_abs / count as f64, bias / count as f64);
-        println!("pillars {mips:?} (σ = {density}): {count} points, mean |AO − truth| {mean_abs:.4}, bias {bias:+.4}");
+        let r = correlation(&got_all, &truth_all);
+        println!(
+            "pillars {mips:?} (σ = {density}): {count} points, mean |AO − truth| {mean_abs:.4}, bias {bias:+.4}, \
+             correlation {r:.4}"
+        );
+        // The error bounds below cannot tell a tracer that misses the pillars
+        // (V ≡ 1 is 0.106 from the truth here, inside them); the correlation
+        // can: measured 0.972 (isotropic) and 0.973 (anisotropic), a constant
+        // has none (NaN fails too). Bound: 0.9, what a fifth of the measured
+        // covariance lost would give.
+        assert!(r >= 0.9, "{mips:?}: the traced AO does not follow the truth (correlation {r})");
         errors.push(mean_abs);
     }
     let closer = if errors[1] < errors[0] { "anisotropic" } else { "isotropic" };
     println!("pillars: the {closer} pyramid is closer to the truth ({:.4} vs {:.4})", errors[0], errors[1]);
-    // Measured 0.169 (isotropic, σ = 0.5) and 0.251 (anisotropic, σ = 4):
+    // Measured 0.177 (isotropic, σ = 0.5) and 0.258 (anisotropic, σ = 4),
+    // both dark (bias = −error: issue 27):
     // pillars under half a voxel (2 cm in 4.7 cm voxels) are filled whole by
     // the conservative voxelization, and a low σ is what thins them; the
     // sweep's 256³ pillars scene ranks the pyramids the other way (README).
     // Tolerance: measured × 1.4.
-    assert!(errors[0] <= 0.24, "isotropic pillars off by {}", errors[0]);
-    assert!(errors[1] <= 0.35, "anisotropic pillars off by {}", errors[1]);
+    assert!(errors[0] <= 0.25, "isotropic pillars off by {}", errors[0]);
+    assert!(errors[1] <= 0.36, "anisotropic pillars off by {}", errors[1]);
 }
