@@ -119,7 +119,7 @@ pub struct CaseResult {
 
 impl CaseResult {
     pub fn passed(&self) -> bool {
-        self.error.is_none() && !self.checks.is_empty() && self.checks.iter().all(Check::passed)
+        self.error.is_none() && self.checks.iter().all(Check::passed)
     }
 }
 
@@ -138,6 +138,8 @@ pub fn run(ctx: &Ctx, case: &Case) -> CaseResult {
     let t0 = std::time::Instant::now();
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (case.run)(ctx)));
     let (mut checks, error) = match outcome {
+        // A case that checks nothing must not pass on the validation check alone.
+        Ok(Ok(checks)) if checks.is_empty() => (checks, Some("the case returned no checks".into())),
         Ok(Ok(checks)) => (checks, None),
         Ok(Err(e)) => (Vec::new(), Some(e.to_string())),
         Err(p) => (Vec::new(), Some(panic_text(&p))),
