@@ -27,6 +27,8 @@ pub struct Traced {
     pub trace: TraceParams,
     pub images: FrameImages,
     pub capture: TraceCapture,
+    /// The G-buffer's normals (RGBA16F, as the upsample and resolve read them).
+    pub normal: Vec<[f32; 4]>,
     /// Every output value finite (HDR image and both visibility images).
     pub finite: Check,
 }
@@ -47,11 +49,12 @@ pub fn render(ctx: &Ctx, scene: &Scene, env: &EnvMap, setup: Setup) -> Result<Tr
     r.render_frame(true)?;
     let images = r.read_images()?;
     let capture = r.read_capture()?;
+    let normal = r.read_gbuffer()?.normal;
     let values = images.hdr.iter().chain(&capture.visibility).chain(&capture.trace_visibility).flatten();
     let finite = Check::finite("HDR and visibility values", values);
     let core = *r.core_settings();
     let trace = r.settings.frame.trace_params(core.voxel_mips);
-    Ok(Traced { core, settings: r.settings.clone(), trace, images, capture, finite })
+    Ok(Traced { core, settings: r.settings.clone(), trace, images, capture, normal, finite })
 }
 
 /// The tracer's AO and sector visibilities against the twin's at every

@@ -7,7 +7,9 @@ use super::traced::{render, settings, Traced};
 use super::{Case, Check, Ctx};
 use crate::env::EnvMap;
 use crate::error::Result;
+use crate::occlusion::upsample_twin::{upsample_pixel, UpsampleInputs};
 use crate::occlusion::Method;
+use crate::passes::upsample::DEPTH_SIGMA;
 use crate::scene::procedural::{box_mesh, Facing};
 use crate::scene::{Instance, Scene};
 use glam::{DVec3, Mat4, Vec3};
@@ -19,11 +21,21 @@ const SIZE: [u32; 2] = [160, 90];
 const POLES: [f32; 5] = [-0.6, -0.25, 0.1, 0.45, 0.8];
 const POLE_HALF: f32 = 0.004;
 const POLE_Z: f32 = 1.9;
+/// Geometry pixels × tiles the twin is compared at: measured 17 596, less
+/// a tenth.
+const MIN_COMPARED: f64 = 15_800.0;
+/// The store rounds to a snorm16 step (1/32767) either way (Vulkan lets the
+/// conversion round to a neighbour), and the f32 blend of four taps adds
+/// ~1e-6: 4e-5. Measured 1.53e-5, half a step: the nearest step.
+const VISIBILITY_BOUND: f64 = 4e-5;
+/// The bent normal is renormalized after the blend (f32): the same.
+const BENT_BOUND: f64 = 4e-5;
 
 pub fn cases() -> Vec<Case> {
     vec![
         Case::new(AREA, "depth edges", |c| Ok(stats(c)?.edges.clone())),
         Case::new(AREA, "one-pixel features (poles)", |c| Ok(stats(c)?.poles.clone())),
+        Case::new(AREA, "every pixel against the f64 twin", |c| Ok(stats(c)?.twin.clone())),
     ]
 }
 
@@ -46,6 +58,7 @@ fn scene() -> Scene {
 struct Stats {
     edges: Vec<Check>,
     poles: Vec<Check>,
+    twin: Vec<Check>,
 }
 
 fn stats(ctx: &Ctx) -> Result<std::rc::Rc<Stats>> {
@@ -129,7 +142,62 @@ fn measure(t: &Traced) -> Stats {
             Check::at_most("worst |V − that tap's V|", w.from_match, 2e-3),
         ]
     };
-    let mut edges = checks(&edges, "depth-edge", 50.0, 10.0);
+    // Pixel counts: measured 394 edge and 34 pole pixels (13 and 2 matching
+    // one tap alone), less 30 %.
+    let mut edges = checks(&edges, "depth-edge", 275.0, 9.0);
     edges.push(Check::at_most("background pixels with V ≠ 1", background_not_one as f64, 0.0));
-    Stats { edges, poles: checks(&poles, "pole", 5.0, 1.0) }
+    Stats { edges, poles: checks(&poles, "pole", 24.0, 1.0), twin: against_twin(t) }
+}
+
+/// Every pixel and every tile against `upsample_twin` on the captured
+/// inputs, but those where f32 may have decided a threshold the other way.
+fn against_twin(t: &Traced) -> Vec<Check> {
+    let c = &t.capture;
+    let (full, low) = ((SIZE[0] * SIZE[1]) as usize, (c.trace_size[0] * c.trace_size[1]) as usize);
+    let tiles = c.trace_visibility.len() / low;
+    let (mut compared, mut near, mut background, mut worst, mut worst_bent) = (0usize, 0usize, 0usize, 0f64, 0f64);
+    for k in 0..tiles {
+        let inputs = UpsampleInputs {
+            size: SIZE,
+            position: &c.position,
+            normal: &t.normal,
+            trace_size: c.trace_size,
+            trace_position: &c.trace_position,
+            trace_normal: &c.trace_normal,
+            trace_values: &c.trace_visibility[k * low..(k + 1) * low],
+            factor: SIZE[0] / c.trace_size[0],
+            eye: t.settings.camera.eye.as_dvec3(),
+            depth_sigma: DEPTH_SIGMA as f64,
+            bent_normal: k == 0,
+        };
+        for y in 0..SIZE[1] {
+            for x in 0..SIZE[0] {
+                let gpu = c.visibility[k * full + (y * SIZE[0] + x) as usize];
+                let Some(twin) = upsample_pixel(&inputs, [x, y]) else {
+                    background += gpu.iter().any(|&v| v != 1.0) as usize;
+                    continue;
+                };
+                if twin.near_a_decision {
+                    near += 1;
+                    continue;
+                }
+                compared += 1;
+                for (ch, (&g, &w)) in gpu.iter().zip(&twin.value).enumerate() {
+                    let d = (g as f64 - w).abs();
+                    match (k, ch) {
+                        (0, 1..) => worst_bent = worst_bent.max(d),
+                        _ => worst = worst.max(d),
+                    }
+                }
+            }
+        }
+    }
+    vec![
+        t.finite.clone(),
+        Check::at_least("geometry pixels compared, all tiles", compared as f64, MIN_COMPARED),
+        Check::at_most("pixels skipped near a threshold", near as f64, 0.01 * compared as f64),
+        Check::at_most("background pixels with a value ≠ 1", background as f64, 0.0),
+        Check::at_most("worst |GPU − twin| (AO, sectors)", worst, VISIBILITY_BOUND),
+        Check::at_most("worst |GPU − twin| (bent normal, unit)", worst_bent, BENT_BOUND),
+    ]
 }

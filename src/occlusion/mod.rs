@@ -3,6 +3,7 @@
 //! CPU f64 twin (`reference`).
 
 pub mod twin;
+pub mod upsample_twin;
 
 /// `--method`: how the resolve turns visibility into irradiance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
