@@ -68,8 +68,35 @@ fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     let at = start + dir * 30.0;
     let voxel = [at.x as u32, at.y as u32, at.z as u32];
     let ([(v_jump, n_jump, _), (v_march, n_march, _)], _) = light(&pyramid(&[voxel]), dir);
-    println!("one voxel at {voxel:?}: jump V {v_jump} ({n_jump} samples), march V {v_march} ({n_march})");
-    assert!(v_march < 0.9, "the voxel should shadow the light: V {v_march}");
-    assert!(v_jump < 0.9, "the jump skipped the occupied voxel: V {v_jump} (without: {v_march})");
-    assert!((v_jump - v_march).abs() < 0.1, "the jump moved V from {v_march} to {v_jump}");
+    // The cone is narrower than a voxel there (2 · 30 · tan 0.5° = 0.52), so
+    // its samples are level-0 trilinear lookups along the axis and V is a
+    // Riemann sum of exp(−σ ∫ a dt): the integral, by fine quadrature of the
+    // voxel's trilinear hat along the axis, is the reference.
+    let sigma = TraceParams::default_for(VoxelMips::Isotropic).density as f64;
+    let want = (-sigma * axis_integral(start, dir, voxel)).exp();
+    println!(
+        "one voxel at {voxel:?}: jump V {v_jump} ({n_jump} samples), march V {v_march} ({n_march}), quadrature {want}"
+    );
+    // Measured |V − quadrature| 6.5e-3 marching, 2.5e-3 with the jump (steps
+    // of a quarter voxel sample the hat's kinks unevenly), and 9.0e-3
+    // between the two: bounds 3× those.
+    assert!((v_march - want).abs() <= 0.02, "the voxel's shadow: V {v_march}, quadrature {want}");
+    assert!((v_jump - want).abs() <= 0.02, "the jump skipped into the voxel: V {v_jump}, quadrature {want}");
+    assert!((v_jump - v_march).abs() <= 0.03, "the jump moved V from {v_march} to {v_jump}");
+}
+
+/// ∫ a dt along `start + t·dir`, a the trilinear interpolation of voxel
+/// `v` alone (1 at its centre, 0 at its neighbours'), by the midpoint rule
+/// in 2^16 steps over the 4 voxels around it (the hat's support).
+fn axis_integral(start: DVec3, dir: DVec3, v: [u32; 3]) -> f64 {
+    let centre = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64) + 0.5;
+    let t0 = (centre - start).dot(dir);
+    let (from, to, n) = (t0 - 2.0, t0 + 2.0, 1 << 16);
+    let h = (to - from) / n as f64;
+    (0..n)
+        .map(|k| {
+            let d = (start + dir * (from + (k as f64 + 0.5) * h) - centre).abs();
+            (1.0 - d.x).max(0.0) * (1.0 - d.y).max(0.0) * (1.0 - d.z).max(0.0) * h
+        })
+        .sum()
 }
