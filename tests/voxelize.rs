@@ -14,7 +14,7 @@ use dirocc::voxel::compare::{compare, Comparison};
 use dirocc::voxel::twin::{mip_down, voxelize};
 use dirocc::voxel::VoxelGrid;
 
-fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> Comparison {
+fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> (Comparison, VoxelizerChoice) {
     let cpu = voxelize(scene, &grid);
     let got = voxelize_on_gpu(gpu, &Shaders::embedded(), scene, grid, VoxelizerChoice::Auto).unwrap();
     // Every level is the exact integer average of the one below.
@@ -46,7 +46,7 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
     // triangles): 0.5 %.
     let share = out.beyond_one_share();
     assert!(share <= 0.005, "{name}: {} GPU voxels ({:.2}%) lie two voxels out", out.beyond_one, 100.0 * share);
-    out
+    (out, got.voxelizer)
 }
 
 fn asset(name: &str) -> Scene {
@@ -57,16 +57,26 @@ fn asset(name: &str) -> Scene {
 fn real_meshes_have_no_missed_voxels() {
     let _l = common::lock();
     let gpu = common::gpu();
-    for (name, scene, r) in [
-        ("default scene", Scene::default_scene(), 256),
-        ("bunny", asset("bunny.glb"), 128),
-        ("suzanne", asset("suzanne.glb"), 128),
+    // The overestimate, per mesh: measured on lavapipe (emulated, the path
+    // CI runs) 0.102 % (default scene: axis-aligned boxes and spheres),
+    // 4.07 % (bunny) and 3.32 % (Suzanne) more voxels than the exact set;
+    // bounds 1.25× those. Hardware conservative rasterization may
+    // overestimate more (the device's extraPrimitiveOverestimationSize) and
+    // has not been measured: 10 % there.
+    for (name, scene, r, emulated_bound) in [
+        ("default scene", Scene::default_scene(), 256, 0.00128),
+        ("bunny", asset("bunny.glb"), 128, 0.051),
+        ("suzanne", asset("suzanne.glb"), 128, 0.0415),
     ] {
         let grid = VoxelGrid::enclosing(scene.bounds(), r).unwrap();
-        let o = check(&gpu, name, &scene, grid);
-        // Measured on lavapipe (emulated): default scene 0.1 %, bunny 4.1 %,
-        // Suzanne 3.3 % more voxels than the exact set.
-        assert!(o.extra_share() < 0.10, "{name}: overestimate {:.1}% of the exact set", 100.0 * o.extra_share());
+        let (o, kind) = check(&gpu, name, &scene, grid);
+        let bound = if kind == VoxelizerChoice::Emulated { emulated_bound } else { 0.10 };
+        assert!(
+            o.extra_share() <= bound,
+            "{name} ({kind:?}): overestimate {:.2}% of the exact set, bound {:.2}%",
+            100.0 * o.extra_share(),
+            100.0 * bound
+        );
     }
     common::assert_no_validation_messages(&gpu);
 }
