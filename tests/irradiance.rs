@@ -18,6 +18,12 @@ fn normals() -> Vec<DVec3> {
     n
 }
 
+/// The classic map against f64, relative to E's largest channel: measured
+/// at most 3.5e-6 (studio; 8e-7 for the 1e6 sun and the clamped map). The
+/// bound is that × 6 (another driver's f32 order; the row sums carry a
+/// low part, so the error does not grow with the map's width).
+const PREFILTER_BOUND: f64 = 2e-5;
+
 /// Worst relative error per channel (relative to the largest channel of
 /// the reference, so a dark channel next to a bright one is not a 0/0).
 fn worst_error(env: &EnvMap, pass: &EnvIrradiancePass, gpu: &dirocc::gpu::Gpu) -> f64 {
@@ -47,7 +53,7 @@ fn prefilter_matches_f64_on_real_hdris() {
         let env = common::env_asset(name);
         let worst = worst_error(&env, &pass, &gpu);
         println!("{name}: worst relative error of E over {} normals: {worst:.2e}", normals().len());
-        assert!(worst <= 1e-3, "{name}: {worst:e}");
+        assert!(worst <= PREFILTER_BOUND, "{name}: {worst:e}");
     }
     common::assert_no_validation_messages(&gpu);
 }
@@ -62,7 +68,7 @@ fn prefilter_hard_cases_stay_finite_and_exact() {
     let mut rgb = vec![[0.01f32; 3]; (w * h) as usize];
     rgb[(20 * w + 77) as usize] = [1e6, 5e5, 2e5];
     let sun = EnvMap::from_rgb("sun", w, h, &rgb).unwrap();
-    assert!(worst_error(&sun, &pass, &gpu) <= 1e-3);
+    assert!(worst_error(&sun, &pass, &gpu) <= PREFILTER_BOUND);
     // All-zero environment: E = 0 exactly, no NaN from 0/0.
     let black = EnvMap::constant(64, 32, [0.0; 3]);
     let env_gpu = EnvTables::upload(&gpu, &black).unwrap();
@@ -75,7 +81,7 @@ fn prefilter_hard_cases_stay_finite_and_exact() {
     rgb[7] = [-50.0, 1.0, 1.0];
     let dirty = EnvMap::from_rgb("dirty", w, h, &rgb).unwrap();
     assert_eq!((dirty.clamp.non_finite, dirty.clamp.negative), (2, 1));
-    assert!(worst_error(&dirty, &pass, &gpu) <= 1e-3);
+    assert!(worst_error(&dirty, &pass, &gpu) <= PREFILTER_BOUND);
     common::assert_no_validation_messages(&gpu);
 }
 
