@@ -210,10 +210,15 @@ fn gpu_cut_matches_the_cpu_residual() {
             env.name,
             x.lights.len()
         );
-        assert!(table_error <= 2e-5, "{}: tables {table_error:e}", env.name);
-        assert!(worst_e <= 1e-3, "{}: residual E {worst_e:e}", env.name);
-        assert!(worst_sectors <= 1e-3, "{}: residual E_i {worst_sectors:e}", env.name);
-        assert!(worst_sum <= 1e-2, "{}: conservation {worst_sum:e}", env.name);
+        // Measured (2026-12-24, lavapipe) over these five maps: tables 1.33e-6,
+        // residual E 1.42e-6 and E_i 1.53e-7 (relative to E's largest
+        // channel), f32 against f64: bounds ≈ 7× those, for another driver's
+        // f32 order. Conservation is the method's (the caps' closed form
+        // against the texels they replace), not f32's: 7.06e-4 (studio), ×2.
+        assert!(table_error <= 1e-5, "{}: tables {table_error:e}", env.name);
+        assert!(worst_e <= 1e-5, "{}: residual E {worst_e:e}", env.name);
+        assert!(worst_sectors <= 1e-6, "{}: residual E_i {worst_sectors:e}", env.name);
+        assert!(worst_sum <= 1.5e-3, "{}: conservation {worst_sum:e}", env.name);
     }
     common::assert_no_validation_messages(&gpu);
 }
