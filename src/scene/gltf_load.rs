@@ -256,6 +256,19 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathB
             if !file.exists() {
                 return Err(missing("does not exist".to_string()));
             }
+            // The URI is checked by its spelling above; a symbolic link (the
+            // file or a folder on the way) may still lead out of the folder.
+            if let Some(real) = leaves_folder(folder, &file) {
+                return Err(SceneError::BadUri {
+                    path: path.to_path_buf(),
+                    what,
+                    uri: uri.to_string(),
+                    reason: format!(
+                        "resolves through a symbolic link to {}, outside the asset's folder",
+                        real.display()
+                    ),
+                });
+            }
             files[buffer.index()] = Some(file);
         }
     }
@@ -265,6 +278,15 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathB
         }
     }
     Ok(files)
+}
+
+/// Where `file` really is, when that is outside `folder` (both resolved;
+/// None when inside, or when either cannot be resolved: the read then
+/// fails with its own error).
+fn leaves_folder(folder: &Path, file: &Path) -> Option<PathBuf> {
+    let folder = std::fs::canonicalize(if folder.as_os_str().is_empty() { Path::new(".") } else { folder }).ok()?;
+    let real = std::fs::canonicalize(file).ok()?;
+    (!real.starts_with(&folder)).then_some(real)
 }
 
 /// The buffers of `document`, once every URI passed `check_uris`.

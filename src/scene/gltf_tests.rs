@@ -257,6 +257,32 @@ fn uris_that_leave_the_asset_folder_are_refused() {
     }
 }
 
+/// A buffer file that is a symbolic link out of the folder, or sits in a
+/// linked folder that leads out, is refused: the loader read `/etc/passwd`
+/// through such a link as vertex data, exit 0. A link that stays inside
+/// loads.
+#[cfg(unix)]
+#[test]
+fn buffer_links_that_leave_the_asset_folder_are_refused() {
+    use std::os::unix::fs::symlink;
+    let outside = temp_path("outside", "d");
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::write(outside.join("tri.bin"), triangle_bin()).unwrap();
+    let path = gltf_with_buffer_uri("link-file", "link.bin", None);
+    symlink(outside.join("tri.bin"), path.with_file_name("link.bin")).unwrap();
+    let path_dir = gltf_with_buffer_uri("link-dir", "sub/tri.bin", None);
+    symlink(&outside, path_dir.with_file_name("sub")).unwrap();
+    for (p, uri) in [(&path, "link.bin"), (&path_dir, "sub/tri.bin")] {
+        let err = Scene::load(p).unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, SceneError::BadUri { .. }) && msg.contains("outside the asset's folder"), "{msg}");
+        assert!(msg.contains(uri) && msg.contains(&p.display().to_string()), "{msg}");
+    }
+    let inside = gltf_with_buffer_uri("link-inside", "same.bin", None);
+    symlink(inside.with_file_name("tri.bin"), inside.with_file_name("same.bin")).unwrap();
+    assert_eq!(Scene::load(&inside).unwrap_or_else(|e| panic!("{e}")).triangle_count(), 1);
+}
+
 #[test]
 fn a_missing_buffer_file_is_named_with_its_gltf() {
     let path = gltf_with_buffer_uri("missing-buffer", "gone.bin", None);
