@@ -94,7 +94,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
         stack[first_child..].reverse();
     }
 
-    builder.scene.rig.nodes = rig_nodes(&document);
+    builder.scene.rig.nodes = rig_nodes(path, &document)?;
     builder.scene.rig.animations = super::animation::read(&document, &buffers)
         .map_err(|reason| SceneError::BadAnimation { path: path.to_path_buf(), reason })?;
     if builder.skipped > 0 {
@@ -109,7 +109,10 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
 }
 
 /// Every node of the file with its parent, for posing animated scenes.
-fn rig_nodes(document: &gltf::Document) -> Vec<Node> {
+/// Nodes off the scene are in it too, so the hierarchy is checked a tree
+/// here again: a node that is its own ancestor off the scene made the
+/// posing walk climb for ever (an 8 GiB allocation, then abort).
+fn rig_nodes(path: &Path, document: &gltf::Document) -> Result<Vec<Node>, SceneError> {
     let mut nodes: Vec<Node> = document
         .nodes()
         .map(|n| {
@@ -124,12 +127,26 @@ fn rig_nodes(document: &gltf::Document) -> Vec<Node> {
             }
         })
         .collect();
+    let bad_node =
+        |node: usize, reason: &str| SceneError::BadNode { path: path.to_path_buf(), node, reason: reason.to_string() };
     for n in document.nodes() {
         for c in n.children() {
-            nodes[c.index()].parent = Some(n.index());
+            if nodes[c.index()].parent.replace(n.index()).is_some() {
+                return Err(bad_node(c.index(), "is the child of two nodes; the node hierarchy is not a tree"));
+            }
         }
     }
-    nodes
+    // With one parent each, a chain longer than the node count is a cycle.
+    for start in 0..nodes.len() {
+        let (mut node, mut steps) = (start, 0);
+        while let Some(p) = nodes[node].parent {
+            (node, steps) = (p, steps + 1);
+            if steps > nodes.len() {
+                return Err(bad_node(start, "is its own ancestor; the node hierarchy is not a tree"));
+            }
+        }
+    }
+    Ok(nodes)
 }
 
 /// Every primitive's POSITION names an existing accessor. The crate's

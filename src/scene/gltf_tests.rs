@@ -204,6 +204,29 @@ fn node_cycle_is_an_error_not_a_hang() {
     assert!(matches!(err, SceneError::BadNode { .. }), "{err}");
 }
 
+/// A node off the scene that is its own child (the scene's walk never meets
+/// it): posing the nodes for animation climbed its parent chain for ever
+/// (an 8 GiB allocation, then SIGABRT). Refused when loaded, as a node
+/// shared by two parents is.
+#[test]
+fn an_off_scene_cycle_is_an_error_not_an_abort() {
+    for (tag, nodes, says) in [
+        ("self-child", r#"{"mesh":0},{"children":[1]}"#, "its own ancestor"),
+        ("two-cycle", r#"{"mesh":0},{"children":[2]},{"children":[1]}"#, "its own ancestor"),
+        ("two-parents", r#"{"mesh":0},{"children":[3]},{"children":[3]},{}"#, "child of two nodes"),
+    ] {
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{nodes}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],{TRIANGLE_DATA}}}"#
+        );
+        let (path, result) = load_glb(tag, &json, &triangle_bin());
+        let err = result.unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, SceneError::BadNode { .. }) && msg.contains(says), "{tag}: {msg}");
+        assert!(msg.contains(&path.display().to_string()), "{tag}: {msg}");
+    }
+}
+
 #[test]
 fn paths_that_are_not_regular_files_are_refused_up_front() {
     let dir = temp_path("dir", "glb");
