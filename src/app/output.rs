@@ -35,7 +35,8 @@ impl ImageFormat {
 /// leave JSON where the image was). A failure then costs nothing and
 /// writes nothing.
 pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
-    for (i, (flag, path)) in outputs.iter().enumerate() {
+    let mut resolved: Vec<(&str, PathBuf)> = Vec::new();
+    for (flag, path) in outputs {
         if path.is_dir() {
             return Err(Error::file(path, format!("{flag} names a directory; give a file path")));
         }
@@ -46,16 +47,18 @@ pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
                 if target != *path { format!(" (the link's target {})", target.display()) } else { String::new() };
             return Err(Error::file(path, format!("{flag}: the folder {} does not exist{via}", folder.display())));
         }
-        let same = |other: &Path| {
-            other == *path
-                || matches!((other.canonicalize(), path.canonicalize()), (Ok(a), Ok(b)) if a == b)
-                || (other.file_name() == path.file_name()
-                    && matches!((other.parent().map(|p| p.canonicalize()), folder_of(path).canonicalize()),
-                        (Some(Ok(a)), Ok(b)) if a == b))
-        };
-        if let Some((other_flag, _)) = outputs[..i].iter().find(|(_, other)| same(other)) {
+        // The outputs are renamed into place: over a device or a FIFO that
+        // would replace it with a plain file (as root, /dev/null itself).
+        if let Some(what) = crate::error::not_a_regular_file(&target, "a file") {
+            return Err(Error::file(path, format!("{flag}: {} {what}; give a file path", target.display())));
+        }
+        // Compared where they lead: a dangling link to another output's path
+        // names that file too.
+        let real = folder.canonicalize().map(|f| f.join(target.file_name().unwrap_or_default())).unwrap_or(target);
+        if let Some((other_flag, _)) = resolved.iter().find(|(_, other)| *other == real) {
             return Err(Error::file(path, format!("{other_flag} and {flag} name the same file")));
         }
+        resolved.push((flag, real));
     }
     Ok(())
 }
@@ -291,5 +294,25 @@ mod tests {
         assert!(err.contains("loop.json") && err.contains("symbolic links"), "{err}");
         let err = check_outputs(&[("--trace", &dir.join("loop.json"))]).unwrap_err().to_string();
         assert!(err.contains("symbolic links"), "{err}");
+    }
+
+    /// Outputs compared where they lead, and never anything but a file:
+    /// `--profile` as a dangling link to the `--out` path passed the old
+    /// check (and the image path then held the profile), and a link to a
+    /// device was renamed over (a copy of /dev/null became a plain file).
+    #[cfg(unix)]
+    #[test]
+    fn outputs_are_refused_by_where_they_lead() {
+        let dir = temp_dir("lead");
+        let out = dir.join("image.png");
+        std::os::unix::fs::symlink(&out, dir.join("profile.json")).unwrap();
+        let err = check_outputs(&[("--out", &out), ("--profile", &dir.join("profile.json"))]).unwrap_err();
+        assert!(err.to_string().contains("--out and --profile name the same file"), "{err}");
+        std::os::unix::fs::symlink("/dev/null", dir.join("null.json")).unwrap();
+        for p in [dir.join("null.json"), PathBuf::from("/dev/null")] {
+            let err = check_outputs(&[("--trace", &p)]).unwrap_err().to_string();
+            assert!(err.contains("--trace") && err.contains("a character device"), "{err}");
+        }
+        assert!(check_outputs(&[("--out", &out), ("--profile", &dir.join("other.json"))]).is_ok());
     }
 }
