@@ -35,7 +35,7 @@ impl EnvMap {
         }
         let name =
             path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
-        Ok(EnvMap { name, width, height, texels, clamp })
+        Ok(EnvMap { name, width, height, texels, clamp }.refined())
     }
 
     /// Writes linear float RGBA (A = 1 as stored).
@@ -222,11 +222,11 @@ mod tests {
     #[test]
     fn save_load_round_trip_is_exact() {
         let path = temp_path("roundtrip", "exr");
-        let env = gradient(16, 8);
+        let env = gradient(32, 16);
         env.save_exr(&path).unwrap();
         let back = EnvMap::load_exr(&path).unwrap();
         std::fs::remove_file(&path).ok();
-        assert_eq!((back.width, back.height), (16, 8));
+        assert_eq!((back.width, back.height), (32, 16));
         assert_eq!(back.texels, env.texels);
         assert!(back.clamp.is_clean());
         assert!(back.name.starts_with("dirocc-env-"), "{}", back.name);
@@ -245,8 +245,9 @@ mod tests {
         std::fs::remove_file(&path).ok();
         assert_eq!(env.clamp.negative, 1);
         assert_eq!(env.clamp.non_finite, 1);
+        // 4×2 is read as 32×16: texel (1, 0) is the block from x = 8.
         assert_eq!(env.texel(0, 0), [0.0, 1.0, 1.0, 1.0]);
-        assert_eq!(env.texel(1, 0), [0.0, 1.0, 1.0, 1.0]);
+        assert_eq!(env.texel(8, 0), [0.0, 1.0, 1.0, 1.0]);
     }
 
     #[test]
@@ -256,7 +257,32 @@ mod tests {
         exr::image::write::write_rgb_file(&path, 2, 1, |x, _| (h(x as f32 + 0.5), h(2.0), h(0.25))).unwrap();
         let env = EnvMap::load_exr(&path).unwrap();
         std::fs::remove_file(&path).ok();
-        assert_eq!(env.texels, vec![[0.5, 2.0, 0.25, 1.0], [1.5, 2.0, 0.25, 1.0]]);
+        assert_eq!((env.texel(0, 0), env.texel(16, 15)), ([0.5, 2.0, 0.25, 1.0], [1.5, 2.0, 0.25, 1.0]));
+    }
+
+    /// A 1×1 sky is a constant sky, E = πL for every normal. Prefiltered
+    /// from its one texel centre it gave E/π = 0.0085 for L = 1 (a 64×32
+    /// map: 1.0012). Read as 32×16 blocks, the midpoint rule's error at 16
+    /// rows is (π/16)²/8 = 0.48 %; a coarse map keeps its layout.
+    #[test]
+    fn coarse_files_are_refined_for_the_prefilters() {
+        for (w, h) in [(1usize, 1usize), (2, 1), (3, 2), (31, 16)] {
+            let path = temp_path("coarse", "exr");
+            exr::image::write::write_rgb_file(&path, w, h, |_, _| (1.0f32, 1.0f32, 1.0f32)).unwrap();
+            let env = EnvMap::load_exr(&path).unwrap();
+            std::fs::remove_file(&path).ok();
+            assert!(env.width >= super::super::MIN_SIZE[0] && env.height >= super::super::MIN_SIZE[1]);
+            assert!(
+                env.width as usize % w == 0 && env.height as usize % h == 0,
+                "{w}×{h}: {}×{}",
+                env.width,
+                env.height
+            );
+            for n in [glam::DVec3::Y, -glam::DVec3::Y, glam::DVec3::X, glam::DVec3::new(0.3, -0.5, 0.8)] {
+                let e = crate::env::twin::irradiance_reference(&env, n) / std::f64::consts::PI;
+                assert!((e - 1.0).abs().max_element() <= 5e-3, "{w}×{h} at {n}: E/π = {e}");
+            }
+        }
     }
 
     #[test]

@@ -28,6 +28,8 @@ pub const MAX_TEXELS: usize = 1 << 28;
 /// `f32::MAX` (a 3e38 texel turned whole images into NaN and Inf). Real
 /// suns are below 1e6.
 pub const MAX_RADIANCE: f32 = 1e30;
+/// The fewest texels (W, H) of a map read from a file (`EnvMap::refined`).
+pub const MIN_SIZE: [u32; 2] = [32, 16];
 const _: () = assert!((MAX_RADIANCE as f64) * (MAX_TEXELS as f64) < f32::MAX as f64);
 
 /// An equirectangular environment map. Row 0 is the top (+Y); texels are
@@ -63,6 +65,33 @@ impl EnvMap {
         let count = width as usize * height as usize;
         let (texels, clamp) = clamp::clamp_texels(width, height, &vec![rgb; count]);
         EnvMap { name: format!("constant({}, {}, {})", rgb[0], rgb[1], rgb[2]), width, height, texels, clamp }
+    }
+
+    /// The same radiance on at least `MIN_SIZE` texels: each texel repeated
+    /// over a block of kx × ky, which holds the same piecewise-constant sky
+    /// (a texel's solid angle is the sum of its block's). The prefilters
+    /// integrate by texel centres, πL(1 + Δθ²/8) for a constant sky: a 1×1
+    /// map gave E/π = 0.0085 for L = 1, against 1 (0.48 % off at 16 rows).
+    /// `load_exr` refines what it reads; maps made in code are the caller's
+    /// to size (`env::twin` states the quadrature's error by size).
+    fn refined(self) -> EnvMap {
+        let [min_w, min_h] = MIN_SIZE;
+        let (kx, ky) = (min_w.div_ceil(self.width.max(1)), min_h.div_ceil(self.height.max(1)));
+        if kx == 1 && ky == 1 {
+            return self;
+        }
+        let (width, height) = (self.width * kx, self.height * ky);
+        log::info!(
+            "env {}: {}×{} texels repeated to {width}×{height} for the prefilters",
+            self.name,
+            self.width,
+            self.height
+        );
+        let texels = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x / kx, y / ky)))
+            .map(|(x, y)| self.texels[(y * self.width + x) as usize])
+            .collect();
+        EnvMap { width, height, texels, ..self }
     }
 
     /// Texel lookup with sampler semantics: x wraps (longitude is periodic),
