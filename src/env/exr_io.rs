@@ -273,7 +273,7 @@ mod tests {
             std::fs::remove_file(&path).ok();
             assert!(env.width >= super::super::MIN_SIZE[0] && env.height >= super::super::MIN_SIZE[1]);
             assert!(
-                env.width as usize % w == 0 && env.height as usize % h == 0,
+                (env.width as usize).is_multiple_of(w) && (env.height as usize).is_multiple_of(h),
                 "{w}×{h}: {}×{}",
                 env.width,
                 env.height
