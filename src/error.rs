@@ -62,7 +62,7 @@ pub enum EnvError {
     MissingChannels { path: PathBuf, found: String },
     #[error("env {name}: {width}×{height} image; a map needs at least one texel")]
     ZeroSize { name: String, width: usize, height: usize },
-    #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels")]
+    #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels (no device binds the row tables of a larger map; downsample it)")]
     TooLarge { name: String, width: usize, height: usize, limit: usize },
     #[error("env {name}: {width}x{height} needs {expected} texels, got {got}")]
     SizeMismatch { name: String, width: u32, height: u32, expected: usize, got: usize },

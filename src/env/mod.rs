@@ -18,9 +18,13 @@ pub use clamp::ClampReport;
 pub use mapping::{direction_to_uv, prefiltered_direction, row_solid_angle, texel_direction, uv_to_direction};
 pub use twin::{irradiance_reference, irradiance_reference_many};
 
-/// Largest map accepted, in texels: 16384 x 16384. A corrupt header can
-/// claim any size, and the allocation would abort rather than fail.
-pub const MAX_TEXELS: usize = 1 << 28;
+/// Largest map accepted, in texels: 2^26 (16384 × 4096). The sector
+/// prefilter's row tables take 36 bytes a texel in each of two storage
+/// buffers, and no device binds more than 4 GiB (the range is a u32): a
+/// larger map could never be prefiltered, and a 16384 × 8192 file was
+/// decoded (6.2 GB) before the device refused it. Checked on the header,
+/// before any texel is read; a corrupt header can claim any size.
+pub const MAX_TEXELS: usize = 1 << 26;
 
 /// Largest radiance magnitude a texel may have. The prefilters sum texels
 /// in f32, weighted by solid angles of at most 4π in all; any sum of up to
@@ -169,6 +173,15 @@ mod tests {
         assert!(msg.contains("hot.exr") && msg.contains("(2, 1)") && msg.contains("3e38"), "{msg}");
         rgb[6] = [1.0, MAX_RADIANCE, -MAX_RADIANCE];
         EnvMap::from_rgb("at the bound", 4, 2, &rgb).unwrap();
+    }
+
+    /// A 16384 × 8192 map is refused by its size alone (the header), not
+    /// after 6.2 GB of decoding by the device's binding range.
+    #[test]
+    fn maps_no_device_could_prefilter_are_refused_by_size() {
+        let err = check_size("huge.exr", 16384, 8192).unwrap_err();
+        assert!(matches!(err, EnvError::TooLarge { .. }) && err.to_string().contains("huge.exr"), "{err}");
+        check_size("at the limit", 16384, 4096).unwrap();
     }
 
     #[test]
