@@ -299,9 +299,16 @@ struct RowLog {
 impl RowLog {
     fn open(out: &Path) -> Result<RowLog> {
         let path = out.join("rows.jsonl");
-        let rows: Vec<Row> = std::fs::read_to_string(&path)
-            .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
-            .unwrap_or_default();
+        let mut text = std::fs::read_to_string(&path).unwrap_or_default();
+        if !text.is_empty() && !text.ends_with('\n') {
+            // A run killed while writing a row left it torn: drop it (it is
+            // run again), or the next row would be glued onto it.
+            let kept = text.rfind('\n').map_or(0, |i| i + 1);
+            log::warn!("{}: dropping a torn last row ({} bytes)", path.display(), text.len() - kept);
+            text.truncate(kept);
+            std::fs::write(&path, &text).map_err(|e| Error::file(&path, e))?;
+        }
+        let rows: Vec<Row> = text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
         let done = rows.iter().map(|r| r.key.clone()).collect();
         let file =
             std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(|e| Error::file(&path, e))?;
@@ -507,4 +514,39 @@ fn run_row(
         flip: figures::flip_mean(&image, &reference.mean, reference.width),
     };
     Ok((row, image))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(key: &str) -> Row {
+        serde_json::from_value(serde_json::json!({
+            "key": key, "scene": "s", "env": "e", "method": "ao", "axis": "default", "value": "",
+            "sectors": 1, "cones": 15, "voxels": 64, "trace_scale": 0.5, "cone_step": 0.5, "cone_density": 4.0,
+            "voxel_filter": "hardware", "sector_map": "64x32", "max_lights": 8, "lights": 0, "frame_ms": 1.0,
+            "passes": {}, "error": ErrorStatsRow::default(), "flip": 0.0,
+        }))
+        .unwrap()
+    }
+
+    /// A run killed mid-write leaves a torn last row: resuming drops it
+    /// (its row runs again) instead of gluing the next row onto it, which
+    /// left both unreadable.
+    #[test]
+    fn a_torn_last_row_is_dropped_on_resume() {
+        let dir = std::env::temp_dir().join(format!("dirocc-rowlog-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let whole = serde_json::to_string(&row("a")).unwrap();
+        let torn = &serde_json::to_string(&row("b")).unwrap()[..40];
+        std::fs::write(dir.join("rows.jsonl"), format!("{whole}\n{torn}")).unwrap();
+        let mut log = RowLog::open(&dir).unwrap();
+        assert_eq!(log.rows.iter().map(|r| r.key.as_str()).collect::<Vec<_>>(), ["a"]);
+        log.record(row("c")).unwrap();
+        drop(log);
+        let text = std::fs::read_to_string(dir.join("rows.jsonl")).unwrap();
+        let keys: Vec<String> = text.lines().map(|l| serde_json::from_str::<Row>(l).unwrap().key).collect();
+        assert_eq!(keys, ["a", "c"], "{text}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
