@@ -228,14 +228,25 @@ fn row_key(case: &str, a: &RenderArgs) -> String {
 
 pub fn run(args: &SweepArgs) -> Result<()> {
     let scenes = if args.scenes.is_empty() { default_scenes() } else { args.scenes.clone() };
-    std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, e))?;
-    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
-    let started = std::time::Instant::now();
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
     base.frame.output_quantity = OutputQuantity::Irradiance;
-    // Every row up front, so the bar knows the total.
+    // Every row up front, so the bar knows the total; and every input
+    // loaded and every row's settings checked before the first row runs (a
+    // bad last scene, map or axis value used to fail after hours of rows).
     let plan = plan(args, &base);
+    for (pyramid, method, setting) in &plan {
+        check_row(&setting.apply(&with_method(&base, *method, *pyramid)))?;
+    }
+    let loaded_scenes: Vec<Scene> = scenes
+        .iter()
+        .map(|s| if s == "default" { Ok(Scene::default_scene()) } else { Ok(Scene::from_spec(s)?) })
+        .collect::<Result<_>>()?;
+    let envs: Vec<EnvMap> =
+        args.envs.iter().map(|e| EnvMap::load_exr(&env_path(e)).map_err(Error::from)).collect::<Result<_>>()?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, e))?;
+    let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
+    let started = std::time::Instant::now();
     let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
     let mut sweep = Sweep {
         args,
@@ -246,10 +257,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         bar: progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}"),
     };
     let mut cases = Vec::new();
-    for scene_spec in &scenes {
-        let scene = if scene_spec == "default" { Scene::default_scene() } else { Scene::from_spec(scene_spec)? };
-        for env_name in &args.envs {
-            cases.push(sweep.case(&gpu, scene_spec, &scene, env_name)?);
+    for (scene_spec, scene) in scenes.iter().zip(&loaded_scenes) {
+        for (env_name, env) in args.envs.iter().zip(&envs) {
+            cases.push(sweep.case(&gpu, scene_spec, scene, env_name, env.clone())?);
         }
     }
     sweep.bar.finish_and_clear();
@@ -340,9 +350,15 @@ struct Sweep<'a> {
 impl Sweep<'_> {
     /// One scene under one environment: its reference, its rows (those not
     /// in the log), its figure and, asked for, its decomposition.
-    fn case(&mut self, gpu: &crate::gpu::Gpu, scene_spec: &str, scene: &Scene, env_name: &str) -> Result<Case> {
+    fn case(
+        &mut self,
+        gpu: &crate::gpu::Gpu,
+        scene_spec: &str,
+        scene: &Scene,
+        env_name: &str,
+        env: EnvMap,
+    ) -> Result<Case> {
         let args = self.args;
-        let env = EnvMap::load_exr(&env_path(env_name))?;
         let loaded = Loaded::still(gpu.clone(), Shaders::embedded(), scene.clone(), short_name(scene_spec), env);
         let mut scene_args = self.base.clone();
         if scene_spec != "default" {
@@ -451,6 +467,21 @@ fn reference_for(
     Ok(image)
 }
 
+/// The checks a row's settings must pass that need no device: the flags,
+/// the cone set and its sectors, the grid resolution, the tracer's
+/// parameters.
+fn check_row(a: &RenderArgs) -> Result<()> {
+    a.check()?;
+    let cones = crate::hemisphere::ConeSet::new(a.core.cones).map_err(Error::Invalid)?;
+    let sectors = if a.core.method == Method::Multi { a.core.sectors } else { 1 };
+    crate::hemisphere::SectorLayout::new(&cones, sectors).map_err(Error::Invalid)?;
+    crate::occlusion_core::settings::resolution(&a.core.voxels.to_string())
+        .map_err(|e| Error::Invalid(format!("--voxels {e}")))?;
+    crate::occlusion_core::settings::max_lights(&a.core.max_lights.to_string())
+        .map_err(|e| Error::Invalid(format!("--max-lights-values {e}")))?;
+    a.trace_params().validate().map_err(Error::Invalid)
+}
+
 /// What a renderer is made for: rows that agree on it can share one.
 fn made_key(a: &RenderArgs) -> String {
     format!("{:?}", a.core)
@@ -528,6 +559,31 @@ mod tests {
             "passes": {}, "error": ErrorStatsRow::default(), "flip": 0.0,
         }))
         .unwrap()
+    }
+
+    /// A missing last map or a bad axis value is refused before anything
+    /// runs or is written (it used to fail after every earlier row).
+    #[test]
+    fn bad_inputs_anywhere_are_refused_before_the_first_row() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            sweep: SweepArgs,
+        }
+        let out = std::env::temp_dir().join(format!("dirocc-sweep-late-{}", std::process::id()));
+        let sky = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
+        let late = format!("{sky},/nonexistent/late.exr");
+        for (extra, says) in [
+            (vec!["--envs", late.as_str()], "late.exr"),
+            (vec!["--envs", sky, "--voxels", "64,100"], "--voxels 100"),
+        ] {
+            let mut argv = vec!["sweep", "--scenes", "default", "--out", out.to_str().unwrap()];
+            argv.extend(extra);
+            let err = run(&Cli::parse_from(argv).sweep).unwrap_err().to_string();
+            assert!(err.contains(says), "{err}");
+            assert!(!out.exists(), "{} was created before the refusal", out.display());
+        }
     }
 
     /// A run killed mid-write leaves a torn last row: resuming drops it
