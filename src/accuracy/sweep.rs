@@ -574,10 +574,9 @@ mod tests {
         let out = std::env::temp_dir().join(format!("dirocc-sweep-late-{}", std::process::id()));
         let sky = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
         let late = format!("{sky},/nonexistent/late.exr");
-        for (extra, says) in [
-            (vec!["--envs", late.as_str()], "late.exr"),
-            (vec!["--envs", sky, "--voxels", "64,100"], "--voxels 100"),
-        ] {
+        for (extra, says) in
+            [(vec!["--envs", late.as_str()], "late.exr"), (vec!["--envs", sky, "--voxels", "64,100"], "--voxels 100")]
+        {
             let mut argv = vec!["sweep", "--scenes", "default", "--out", out.to_str().unwrap()];
             argv.extend(extra);
             let err = run(&Cli::parse_from(argv).sweep).unwrap_err().to_string();

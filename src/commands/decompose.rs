@@ -1,10 +1,10 @@
 //! `dirocc decompose`: the error of a multi frame split by stage, written
 //! as a markdown table on stdout, a JSON file and one EXR per stage.
 
-use crate::accuracy::decompose::{decompose, DecomposeOptions};
-use crate::app::output::Staged;
+use crate::accuracy::decompose::{decompose, DecomposeOptions, STAGES};
+use crate::app::output::{check_outputs, Staged};
 use crate::app::{Loaded, RenderArgs};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -28,6 +28,7 @@ pub struct DecomposeArgs {
 }
 
 pub fn run(args: &DecomposeArgs) -> Result<()> {
+    check_report(&args.report)?;
     let loaded = Loaded::new(&args.render)?;
     let opts = DecomposeOptions { spp: args.spp, seed: args.seed, cone_rays: args.cone_rays };
     let d = decompose(&loaded, &args.render, &opts)?;
@@ -64,4 +65,43 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
         args.report.display()
     );
     Ok(())
+}
+
+/// `--report` is a folder this run can write its files into, checked before
+/// the truth is traced (a file or a read-only place used to fail only after
+/// it). The folder is made here if it is missing.
+fn check_report(dir: &std::path::Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::file(dir, "--report names a file; give a folder for the decomposition's files"));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("--report: cannot make the folder: {e}")))?;
+    let probe = dir.join(format!(".dirocc-write-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| Error::file(dir, format!("--report: cannot write in the folder: {e}")))?;
+    std::fs::remove_file(&probe).ok();
+    let names: Vec<PathBuf> = ["truth", "truth.stderr"]
+        .into_iter()
+        .chain(STAGES.iter().map(|(name, _)| *name))
+        .map(|n| dir.join(format!("{n}.exr")))
+        .chain([dir.join("decomposition.json")])
+        .collect();
+    let outputs: Vec<(&str, &std::path::Path)> = names.iter().map(|p| ("--report", p.as_path())).collect();
+    check_outputs(&outputs)
+}
+
+#[cfg(test)]
+mod tests {
+    /// A file as `--report`, or a folder it cannot write, is refused up front.
+    #[test]
+    fn the_report_folder_is_checked_first() {
+        let base = std::env::temp_dir().join(format!("dirocc-report-{}", std::process::id()));
+        std::fs::create_dir_all(&base).unwrap();
+        let file = base.join("a-file");
+        std::fs::write(&file, b"x").unwrap();
+        let err = super::check_report(&file).unwrap_err().to_string();
+        assert!(err.contains("names a file"), "{err}");
+        let under_file = file.join("sub");
+        assert!(super::check_report(&under_file).unwrap_err().to_string().contains("--report"));
+        super::check_report(&base.join("fine")).unwrap();
+        std::fs::remove_dir_all(&base).ok();
+    }
 }
