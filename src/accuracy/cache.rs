@@ -14,7 +14,8 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// FNV-1a of a file's bytes, or of the name for built-in scenes (`default`, `generated:N`).
 pub fn content_hash(spec: &str) -> u64 {
-    std::fs::read(spec).map(|b| fnv1a(&b)).unwrap_or_else(|_| fnv1a(spec.as_bytes()))
+    let regular = std::path::Path::new(spec).is_file();
+    regular.then(|| std::fs::read(spec).ok()).flatten().map(|b| fnv1a(&b)).unwrap_or_else(|| fnv1a(spec.as_bytes()))
 }
 
 pub struct ReferenceCache {
@@ -29,6 +30,12 @@ impl ReferenceCache {
     /// The cached image for `key`, if present and written for that key.
     pub fn load(&self, key: &str) -> Option<ImageEstimate> {
         let path = self.path(key);
+        // An entry that is not three regular files (a FIFO would block the
+        // read for ever) is no entry.
+        let files = [sibling(&path, "json"), path.clone(), sibling(&path, "stderr.exr")];
+        if files.iter().any(|f| !f.is_file()) {
+            return None;
+        }
         let meta: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(sibling(&path, "json")).ok()?).ok()?;
         if meta["key"].as_str() != Some(key) {

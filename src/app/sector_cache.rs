@@ -51,6 +51,10 @@ impl SectorCache {
     /// `texels` texels (the caller prefilters instead).
     pub fn load(&self, key: &str, texels: usize) -> Result<Option<Vec<[f32; 4]>>> {
         let path = self.path(key);
+        // Reading a FIFO left in the cache would block for ever.
+        if let Some(what) = crate::error::not_a_regular_file(&path, "a cache entry") {
+            return Err(Error::file(&path, format!("not a usable cache entry: {what}")));
+        }
         let bytes = match std::fs::read(&path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),

@@ -39,9 +39,15 @@ pub fn run(args: &ProfileDiffArgs) -> Result<String> {
     };
     let mut profiles = Vec::new();
     for (path, label) in args.profiles.iter().zip(labels) {
+        // A FIFO would block the read for ever.
+        if let Some(what) = crate::error::not_a_regular_file(path, "a profile") {
+            return Err(Error::file(path, what));
+        }
         let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
         let json: Value = serde_json::from_str(&text).map_err(|e| Error::file(path, format!("not JSON: {e}")))?;
-        let timed = Timed::of(&json).ok_or_else(|| Error::file(path, "not a dirocc profile (no summary.passes)"))?;
+        let timed = Timed::of(&json)
+            .ok_or_else(|| Error::file(path, "not a dirocc profile (no summary.passes)"))?
+            .map_err(|e| Error::file(path, e))?;
         profiles.push(Profile { label, json, timed });
     }
     Ok(diff_markdown(&profiles))
@@ -57,35 +63,59 @@ pub struct Profile {
 /// `pass/scope` right after their pass, then the frame), in its order.
 pub struct Timed {
     pub rows: Vec<(String, f64, bool)>,
+    /// Row of each name: lookups stay linear in the passes (a profile of
+    /// 200k passes took over a minute when each was a scan).
+    index: std::collections::HashMap<String, usize>,
 }
 
 const FRAME_ROW: &str = "frame (gpu)";
 
 impl Timed {
-    pub fn of(profile: &Value) -> Option<Timed> {
+    /// The summary's passes, each followed by its scopes, then the frame.
+    /// None without `summary.passes`; an entry without a name or a numeric
+    /// `median_ms` is an error naming it (it used to be skipped, the table
+    /// showing "—" and the exit 0).
+    pub fn of(profile: &Value) -> Option<std::result::Result<Timed, String>> {
         let summary = &profile["summary"];
-        let entry = |e: &Value| {
-            let warmup = e["from_warmup"].as_bool().unwrap_or(false);
-            Some((e["name"].as_str()?.to_string(), e["median_ms"].as_f64()?, warmup))
+        let entries = |key: &str, list: &[Value]| -> std::result::Result<Vec<(String, f64, bool)>, String> {
+            let entry = |(i, e): (usize, &Value)| {
+                let name = e["name"].as_str().ok_or_else(|| format!("summary.{key}[{i}] has no name"))?;
+                let ms = e["median_ms"]
+                    .as_f64()
+                    .ok_or_else(|| format!("summary.{key}[{i}] ({name}): median_ms is not a number"))?;
+                Ok((name.to_string(), ms, e["from_warmup"].as_bool().unwrap_or(false)))
+            };
+            list.iter().enumerate().map(entry).collect()
         };
-        let passes: Vec<_> = summary["passes"].as_array()?.iter().filter_map(entry).collect();
-        let scopes: Vec<_> =
-            summary["scopes"].as_array().map(|s| s.iter().filter_map(entry).collect()).unwrap_or_default();
-        let mut rows: Vec<(String, f64, bool)> = Vec::new();
-        for p in passes {
-            let prefix = format!("{}/", p.0);
-            rows.push(p);
-            rows.extend(scopes.iter().filter(|s| s.0.starts_with(&prefix)).cloned());
-        }
-        // Scopes of a pass the summary does not list (a hand-edited profile) still count.
-        let rest: Vec<_> = scopes.iter().filter(|s| !rows.iter().any(|r| r.0 == s.0)).cloned().collect();
-        rows.extend(rest);
-        rows.extend(summary["frame_median_ms"].as_f64().map(|ms| (FRAME_ROW.to_string(), ms, false)));
-        Some(Timed { rows })
+        let passes = summary["passes"].as_array()?;
+        Some((|| {
+            let passes = entries("passes", passes)?;
+            let scopes = entries("scopes", summary["scopes"].as_array().map(Vec::as_slice).unwrap_or_default())?;
+            let pass_of = |s: &(String, f64, bool)| s.0.split_once('/').map_or("", |(p, _)| p).to_string();
+            let mut by_pass: std::collections::HashMap<String, Vec<(String, f64, bool)>> = Default::default();
+            for s in &scopes {
+                by_pass.entry(pass_of(s)).or_default().push(s.clone());
+            }
+            let listed: std::collections::HashSet<String> = passes.iter().map(|p| p.0.clone()).collect();
+            let mut rows: Vec<(String, f64, bool)> = Vec::new();
+            for p in passes {
+                let own = by_pass.remove(&p.0).unwrap_or_default();
+                rows.push(p);
+                rows.extend(own);
+            }
+            // Scopes of a pass the summary does not list (a hand-edited profile) still count.
+            rows.extend(scopes.into_iter().filter(|s| !listed.contains(&pass_of(s))));
+            rows.extend(summary["frame_median_ms"].as_f64().map(|ms| (FRAME_ROW.to_string(), ms, false)));
+            let mut index = std::collections::HashMap::new();
+            for (i, r) in rows.iter().enumerate() {
+                index.entry(r.0.clone()).or_insert(i);
+            }
+            Ok(Timed { rows, index })
+        })())
     }
 
     fn median(&self, name: &str) -> Option<(f64, bool)> {
-        self.rows.iter().find(|r| r.0 == name).map(|r| (r.1, r.2))
+        self.index.get(name).map(|&i| (self.rows[i].1, self.rows[i].2))
     }
 }
 
@@ -110,9 +140,10 @@ fn ms(v: Option<(f64, bool)>) -> String {
 pub fn diff_markdown(profiles: &[Profile]) -> String {
     let (base, others) = profiles.split_first().expect("profile-diff takes at least two profiles");
     let mut names: Vec<String> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for p in profiles {
         for (n, _, _) in &p.timed.rows {
-            if !names.contains(n) {
+            if seen.insert(n.as_str()) {
                 names.push(n.clone());
             }
         }
@@ -232,8 +263,30 @@ mod tests {
                     .map(|(n, ms)| json!({"name": n, "median_ms": ms})).collect::<Vec<_>>(),
             },
         });
-        let timed = Timed::of(&json).unwrap();
+        let timed = Timed::of(&json).unwrap().unwrap();
         Profile { label: label.into(), json, timed }
+    }
+
+    /// A summary entry whose median is not a number is refused by name
+    /// (it was skipped: "—" in the table, exit 0), and a FIFO given as a
+    /// profile is refused before it is read (the read blocked for ever).
+    #[test]
+    fn bad_profiles_are_refused_not_shown_as_missing() {
+        let json = json!({"summary": {"passes": [{"name": "gbuffer", "median_ms": "2.0"}]}});
+        let err = Timed::of(&json).unwrap().err().unwrap();
+        assert!(err.contains("summary.passes[0] (gbuffer): median_ms is not a number"), "{err}");
+        #[cfg(unix)]
+        {
+            let dir = std::env::temp_dir().join(format!("dirocc-diff-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let fifo = dir.join("fifo.json");
+            let made = std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
+            assert!(made, "mkfifo");
+            let args = ProfileDiffArgs { profiles: vec![fifo.clone(), fifo.clone()], labels: None };
+            let err = run(&args).unwrap_err().to_string();
+            assert!(err.contains("fifo.json") && err.contains("a FIFO"), "{err}");
+            std::fs::remove_dir_all(&dir).ok();
+        }
     }
 
     #[test]
