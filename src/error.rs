@@ -98,6 +98,8 @@ pub enum SceneError {
     NoTriangles { path: PathBuf, reason: String },
     #[error("scene {}: the {triangles} triangle(s) all lie in one point (zero-size bounds at {at}); nothing to render", path.display())]
     Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
+    #[error("scene {}: none of its {triangles} triangle(s) has an area (each is a line or a point); nothing to render", path.display())]
+    NoArea { path: PathBuf, triangles: usize },
     #[error("scene {}: the file contains no scene", path.display())]
     NoScene { path: PathBuf },
     #[error("scene {}: animation {reason}", path.display())]

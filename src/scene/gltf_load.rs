@@ -242,6 +242,17 @@ fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), Scen
     if (bounds.max - bounds.min).max_element() == 0.0 {
         return Err(SceneError::Degenerate { path: path.to_path_buf(), triangles: triangles.len(), at: bounds.min });
     }
+    // Lines and points draw nothing: a scene of only those rendered bare
+    // sky, exit 0. An area below 1e-12 of the bounds' square is none (f32
+    // positions hold ~1e-7 of the extent, so a real triangle is far above).
+    let extent = (bounds.max - bounds.min).length_squared() as f64;
+    let has_area = |t: &[glam::Vec3; 3]| {
+        let [a, b, c] = t.map(|p| p.as_dvec3());
+        (b - a).cross(c - a).length() / 2.0 > 1e-12 * extent
+    };
+    if !triangles.iter().any(|(t, _)| has_area(t)) {
+        return Err(SceneError::NoArea { path: path.to_path_buf(), triangles: triangles.len() });
+    }
     Ok(())
 }
 

@@ -367,6 +367,15 @@ fn files_without_triangles_are_refused() {
     let (path, result) = load_glb("point", &json, &triangle_bin());
     let msg = result.unwrap_err().to_string();
     assert!(msg.contains(&path.display().to_string()) && msg.contains("one point"), "{msg}");
+
+    // Every triangle a line: a zero scale on one axis flattens it to a
+    // segment (it rendered bare sky, exit 0).
+    let json =
+        scene_of(r#"{"mesh":0,"scale":[1,0,0]}"#, r#"{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}"#);
+    let (path, result) = load_glb("line", &json, &triangle_bin());
+    let err = result.unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, SceneError::NoArea { .. }) && msg.contains(&path.display().to_string()), "{msg}");
 }
 
 /// A node tree with an animated parent: "arm" (translated, animated LINEAR
