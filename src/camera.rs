@@ -25,6 +25,9 @@ pub struct Camera {
     pub fov_y_deg: f32,
 }
 
+/// Narrowest vertical field of view a camera takes, in degrees.
+pub const MIN_FOV_Y_DEG: f32 = 1e-3;
+
 impl Camera {
     /// Frames an axis-aligned box: looks at its centre from above and in
     /// front (+Z side, slightly right), far enough that it fills the view.
@@ -82,8 +85,10 @@ impl Camera {
         if forward.cross(self.up).length() < 1e-9 * forward.length() * self.up.length().max(1e-9) {
             return Err("camera up vector is parallel to the viewing direction".into());
         }
-        if !(self.fov_y_deg > 0.0 && self.fov_y_deg < 180.0) {
-            return Err(format!("vertical field of view {} is not in (0, 180) degrees", self.fov_y_deg));
+        // Below a thousandth of a degree the projection's 1/tan overflows f32
+        // (1e-40 was refused as "the view matrix must be finite").
+        if !(self.fov_y_deg >= MIN_FOV_Y_DEG && self.fov_y_deg < 180.0) {
+            return Err(format!("vertical field of view {} is not in [{MIN_FOV_Y_DEG}, 180) degrees", self.fov_y_deg));
         }
         Ok(())
     }
@@ -119,6 +124,17 @@ mod tests {
         let edge = camera(Vec3::splat(1e18), Vec3::splat(-1e18), Vec3::new(-1e18, 1e18, 0.0));
         assert_eq!(edge.validate(), Ok(()));
         assert!(edge.view_proj(1.5).is_finite());
+    }
+
+    #[test]
+    fn validate_names_a_field_of_view_too_narrow_to_project() {
+        let mut c = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y);
+        c.fov_y_deg = 1e-40;
+        let err = c.validate().unwrap_err();
+        assert!(err.contains("field of view") && err.contains("[0.001, 180)"), "{err}");
+        c.fov_y_deg = MIN_FOV_Y_DEG;
+        c.validate().unwrap();
+        assert!(c.view([64, 64]).view_proj.is_finite());
     }
 
     #[test]

@@ -45,6 +45,10 @@ pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
         if !folder.is_dir() {
             let via =
                 if target != *path { format!(" (the link's target {})", target.display()) } else { String::new() };
+            // `--out FILE/x.png`: say the file is in the way, not that a folder is missing.
+            if let Some(file) = folder.ancestors().find(|a| a.is_file()) {
+                return Err(Error::file(path, format!("{flag}: {} is a file, not a folder{via}", file.display())));
+            }
             return Err(Error::file(path, format!("{flag}: the folder {} does not exist{via}", folder.display())));
         }
         // The outputs are renamed into place: over a device or a FIFO that
@@ -88,6 +92,13 @@ fn link_target(path: &Path) -> Result<PathBuf> {
 
 fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    // A name near the 255-byte limit would fail as the temporary's
+    // ("File name too long" for a valid --out); those get a hashed name.
+    if name.len() + ".partial".len() + 1 > 255 {
+        let mut h = crate::shader_source::Fnv1a::default();
+        h.write(name.as_bytes());
+        return path.with_file_name(format!(".{:016x}.partial", h.0));
+    }
     path.with_file_name(format!(".{name}.partial"))
 }
 
@@ -314,5 +325,19 @@ mod tests {
             assert!(err.contains("--trace") && err.contains("a character device"), "{err}");
         }
         assert!(check_outputs(&[("--out", &out), ("--profile", &dir.join("other.json"))]).is_ok());
+    }
+
+    /// `--out FILE/x.png` names the file in the way; a valid name near the
+    /// 255-byte limit is written (its temporary's name was too long).
+    #[test]
+    fn a_file_in_the_way_and_long_names() {
+        let dir = temp_dir("names");
+        std::fs::write(dir.join("plain"), b"x").unwrap();
+        let err = check_outputs(&[("--out", &dir.join("plain").join("x.png"))]).unwrap_err().to_string();
+        assert!(err.contains("plain is a file, not a folder"), "{err}");
+        let long = dir.join(format!("{}.json", "n".repeat(250)));
+        write_json(&long, &serde_json::json!(1)).unwrap();
+        assert_eq!(std::fs::read_to_string(&long).unwrap(), "1");
+        assert_eq!(listing(&dir).len(), 2, "no temporary left: {:?}", listing(&dir));
     }
 }

@@ -41,7 +41,8 @@ pub struct CoreSettings {
     #[cfg_attr(feature = "cli", arg(long, default_value_t = CoreSettings::default().sectors))]
     pub sectors: usize,
     /// Size of each sector map (lat-long, pole-aligned rows).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "WxH", default_value_t = CoreSettings::default().sector_map))]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "WxH", allow_hyphen_values = true,
+        default_value_t = CoreSettings::default().sector_map))]
     pub sector_map: MapSize,
     /// Most lights extracted from a map that calls for it (0..=8, 0 = off);
     /// each adds one cone per trace pixel.
@@ -350,5 +351,8 @@ mod tests {
         let f = Flags::parse_from(["dirocc", "--sector-map", "32x16", "--method", "ao", "--debug-view", "sector:2"]);
         assert_eq!((f.core.sector_map, f.core.method), (MapSize([32, 16]), Method::Ao));
         assert_eq!(f.frame.debug_view, Some(DebugView::Sector(2)));
+        // A negative size reaches the parser (it was "unexpected argument '-6'").
+        let err = Flags::try_parse_from(["dirocc", "--sector-map", "-64x32"]).err().unwrap().to_string();
+        assert!(err.contains("invalid value '-64x32' for '--sector-map <WxH>'"), "{err}");
     }
 }
