@@ -46,7 +46,20 @@ EOF
 gltf_with_uri escape.gltf "../../../../etc/passwd"
 gltf_with_uri absolute.gltf "/etc/passwd"
 gltf_with_uri missing-buffer.gltf "nowhere.bin"
+gltf_with_uri link.gltf "link.bin"
+ln -s /etc/passwd "$I/link.bin"
 mkdir -p "$I/a-dir" "$I/dir.png"
+# A node off the scene that is its own child, and a scene of lines only.
+cat > "$I/cycle.gltf" <<JSON
+{"asset":{"version":"2.0"},"buffers":[{"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA","byteLength":36}],
+ "bufferViews":[{"buffer":0,"byteLength":36}],
+ "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
+ "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"mesh":0},{"children":[1]}],"scenes":[{"nodes":[0]}]}
+JSON
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1,0,0]}]/' "$I/cycle.gltf" > "$I/lines.gltf"
+echo '{"summary":{"passes":[{"name":"gbuffer","median_ms":"2.0"}]}}' > "$I/string-median.json"
+mkfifo "$I/fifo.json"
+echo x > "$I/plain-file"
 mkfifo "$I/fifo.glb" "$I/fifo.exr"
 npy() { # name descr shape-text raw-bytes-file
   python3 - "$I/$1" "$2" "$3" "$4" <<'EOF'
@@ -161,6 +174,21 @@ case_ "--out an existing directory" "--out|dir.png" "directory"                -
 case_ "--profile a directory"      "--profile"    "directory"                   -- "${R[@]}" --profile "$I/a-dir" --out "$P"
 case_ "--trace a directory"        "--trace"      "directory"                   -- "${R[@]}" --trace "$I/a-dir" --out "$P"
 case_ "--profile X --out X"        "--profile|--out" "same file"                -- "${R[@]}" --profile "$P" --out "$P"
+ln -s "$OUT/dangling-target.png" "$T/dangling.json"
+ln -s /dev/null "$T/null.json"
+case_ "--profile a dangling link to --out" "--profile|--out" "same file"      -- "${R[@]}" --profile "$T/dangling.json" --out "$OUT/dangling-target.png"
+case_ "--trace a link to /dev/null" "--trace"   "not a regular file"           -- "${R[@]}" --trace "$T/null.json" --out "$P"
+case_ "--profile /dev/null"        "--profile"    "not a regular file"          -- "${R[@]}" --profile /dev/null --out "$P"
+case_ "--out FILE/x.png"           "plain-file"   "is a file, not a folder"     -- "${R[@]}" --out "$I/plain-file/x.png"
+case_ "--fov-y 1e-40"              "field of view" "degrees"                    -- "${R[@]}" --fov-y 1e-40 --out "$P"
+case_ "--sector-map -64x32"        "--sector-map" "invalid value"               -- render "${SMALL[@]/none/multi}" --sector-map -64x32 --out "$P"
+scene_case "buffer linked outside" link.gltf "outside the asset's folder"
+scene_case "off-scene node cycle" cycle.gltf "own ancestor"
+scene_case "only lines" lines.gltf "has an area"
+case_ "profile-diff: a FIFO"       "fifo.json"    "not a regular file"          -- profile-diff "$I/fifo.json" "$I/fifo.json"
+case_ "profile-diff: string median" "string-median" "not a number"             -- profile-diff "$I/string-median.json" "$I/string-median.json"
+case_ "decompose --report a file"  "plain-file|--report" "names a file"        -- decompose --report "$I/plain-file" "${SMALL[@]/none/multi}"
+case_ "sweep: a missing last map"  "late.exr"     "no such file|not found|cannot read|open" -- sweep --scenes default --envs "$SKY,$I/late.exr" --out "$OUT/sweep"
 mkdir -p "$OUT/v.json"
 case_ "voxelize: sidecar is a dir" "sidecar|v.json" "directory"                 -- voxelize --reference --voxels 32 --out "$OUT/v.npy"
 case_ "voxelize --voxels 7"        "--voxels|7"   "expected one of"             -- voxelize --reference --voxels 7 --out "$OUT/w.npy"
