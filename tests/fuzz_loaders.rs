@@ -124,13 +124,48 @@ fn save_finding(path: &Path, name: &str) -> PathBuf {
     to
 }
 
-fn finish(format: &str, tally: &Tally, start: Instant) {
+/// The CI run of a format (fixed seed): its number of random cases, and the
+/// shares of all its cases that loaded and that were refused, as measured.
+struct Ci {
+    iterations: usize,
+    loaded: f64,
+    refused: f64,
+}
+
+/// Half the measured share of each kind: another seed or a longer run by
+/// the clock draws the same mutators and stays near the measured mix; a
+/// mutator that ruins every case (nothing loads) or changes nothing
+/// (only the truncations are refused, under 2 % of the cases) does not.
+const MIX_MARGIN: f64 = 0.5;
+
+fn finish(format: &str, tally: &Tally, start: Instant, measured: &Ci) {
     tally.report(format, start.elapsed());
     assert!(
         tally.findings.is_empty(),
         "{} finding(s) for {format}; first ones:\n{}",
         tally.findings.len(),
         tally.findings.iter().take(12).cloned().collect::<Vec<_>>().join("\n")
+    );
+    // Both kinds, in about the measured mix: the property "loads or is
+    // refused" holds trivially for inputs that never reach the loader's
+    // checks (all refused at the magic) or never leave its happy path.
+    let n = tally.iterations.max(1) as f64;
+    let (loaded, refused) = (tally.loaded as f64 / n, tally.refused as f64 / n);
+    assert!(
+        loaded >= MIX_MARGIN * measured.loaded,
+        "{format}: {} of {} cases loaded ({:.1} %), measured {:.1} %: the mutations no longer reach a loadable input",
+        tally.loaded,
+        tally.iterations,
+        100.0 * loaded,
+        100.0 * measured.loaded
+    );
+    assert!(
+        refused >= MIX_MARGIN * measured.refused,
+        "{format}: {} of {} cases refused ({:.1} %), measured {:.1} %: the mutations no longer break the input",
+        tally.refused,
+        tally.iterations,
+        100.0 * refused,
+        100.0 * measured.refused
     );
 }
 
@@ -140,7 +175,7 @@ fn fuzz_single_file(
     format: &str,
     ext: &str,
     salt: u64,
-    ci_iterations: usize,
+    ci: Ci,
     seeds: Vec<Vec<u8>>,
     mutate: fn(&mut Rng, &mut Vec<u8>),
     load: fn(&Path) -> Result<(), String>,
@@ -164,7 +199,7 @@ fn fuzz_single_file(
         }
     }
     let mut rng = Rng::new(harness::seed(salt));
-    let budget = Budget::for_format(ci_iterations, FORMATS);
+    let budget = Budget::for_format(ci.iterations, FORMATS);
     let mut n = 0;
     while budget.more(n) {
         let which = rng.below(seeds.len());
@@ -176,7 +211,7 @@ fn fuzz_single_file(
         n += 1;
     }
     std::fs::remove_dir_all(&dir).ok();
-    finish(format, &tally, start);
+    finish(format, &tally, start, &ci);
 }
 
 #[test]
@@ -212,7 +247,9 @@ fn gltf_loader_survives_mutations() {
     }
 
     let mut rng = Rng::new(harness::seed(0x6c7f));
-    let budget = Budget::for_format(30_000, FORMATS);
+    // Measured (seed 13): 1766 loaded, 29031 refused of 30797 cases.
+    let ci = Ci { iterations: 30_000, loaded: 0.057, refused: 0.943 };
+    let budget = Budget::for_format(ci.iterations, FORMATS);
     let mut n = 0;
     while budget.more(n) {
         let container = *rng.pick(&containers);
@@ -221,17 +258,21 @@ fn gltf_loader_survives_mutations() {
         n += 1;
     }
     std::fs::remove_dir_all(&dir).ok();
-    finish("gltf", &tally, start);
+    finish("gltf", &tally, start, &ci);
 }
 
 #[test]
 fn exr_loader_survives_mutations() {
-    fuzz_single_file("exr", "exr", 0xe8, 60_000, exr_inputs::seeds(), exr_inputs::mutate, load_env);
+    // Measured (seed 13): 14798 loaded, 47316 refused of 62114 cases.
+    let ci = Ci { iterations: 60_000, loaded: 0.238, refused: 0.762 };
+    fuzz_single_file("exr", "exr", 0xe8, ci, exr_inputs::seeds(), exr_inputs::mutate, load_env);
 }
 
 #[test]
 fn npy_reader_survives_mutations() {
-    fuzz_single_file("npy", "npy", 0x9e, 200_000, npy_inputs::seeds(), npy_inputs::mutate, load_npy);
+    // Measured (seed 13): 19876 loaded, 180676 refused of 200552 cases.
+    let ci = Ci { iterations: 200_000, loaded: 0.099, refused: 0.901 };
+    fuzz_single_file("npy", "npy", 0x9e, ci, npy_inputs::seeds(), npy_inputs::mutate, load_npy);
 }
 
 /// Every input that once broke a loader (`tests/fuzz_corpus/`, listed in
@@ -265,4 +306,53 @@ fn corpus_replays() {
     }
     println!("fuzz corpus: {replayed} inputs replayed");
     assert!(findings.is_empty(), "{}", findings.join("\n"));
+    // Every file the README lists was replayed: none is missing from the
+    // folder (two .npy entries once were, ignored by git's `*.npy`).
+    let listed = readme_entries(&readme);
+    assert!(listed.len() >= 7, "README lists {} corpus files: {listed:?}", listed.len());
+    let input = |n: &String| !n.ends_with(".bin");
+    assert_eq!(replayed, listed.iter().filter(|n| input(n)).count(), "inputs replayed vs listed: {listed:?}");
+}
+
+/// The file names in the first column of tests/fuzz_corpus/README.md's table.
+fn readme_entries(readme: &str) -> Vec<String> {
+    readme
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split_once('`'))
+        .map(|(name, _)| name.to_string())
+        .collect()
+}
+
+/// Each corpus file the README lists is in the folder and would be
+/// committed: git does not ignore it (`*.npy` in .gitignore once kept two
+/// entries out of every clone, so `corpus_replays` never saw them).
+#[test]
+fn corpus_readme_names_files_that_are_committed() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("tests/fuzz_corpus/README.md")).unwrap();
+    let listed = readme_entries(&readme);
+    assert!(!listed.is_empty(), "no corpus files listed in tests/fuzz_corpus/README.md");
+    let relative: Vec<String> = listed.iter().map(|n| format!("tests/fuzz_corpus/{n}")).collect();
+    for path in &relative {
+        assert!(root.join(path).is_file(), "{path} is listed in the corpus README but absent");
+    }
+    if !root.join(".git").exists() {
+        println!("{} is not a git checkout: the ignore rules are not checked", root.display());
+        return;
+    }
+    // `git check-ignore` prints the paths its rules ignore (exit 0), none (exit 1).
+    let run = std::process::Command::new("git")
+        .current_dir(root)
+        .args(["check-ignore", "--no-index", "--"])
+        .args(&relative)
+        .output()
+        .expect("git (this is a git checkout)");
+    let ignored = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(
+        run.status.code(),
+        Some(1),
+        "git ignores corpus files:\n{ignored}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 }
