@@ -87,6 +87,9 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
 
 /// A map whose row prefix tables would not fit one storage binding is
 /// refused by name before anything is allocated; one just inside fits.
+/// Run on every device: the refusal at the device's own edge, and the
+/// fitting side at the edge where its tables are at most `MAX_UPLOADED`
+/// columns wide (on a device that binds more, at that width).
 #[test]
 fn an_environment_too_large_for_the_row_tables_is_refused_by_name() {
     let _l = common::lock();
@@ -98,15 +101,35 @@ fn an_environment_too_large_for_the_row_tables_is_refused_by_name() {
     while fits(w + 2) {
         w += 2;
     }
-    if w > 4096 {
-        println!("{}: binds {limit} bytes; a refused map would need {w} columns, not tried", gpu.info.name);
-        return;
-    }
-    assert!(EnvTables::upload(&gpu, &dirocc::env::EnvMap::constant(w, w / 2, [1.0; 3])).is_ok(), "{w}x{}", w / 2);
-    let big = dirocc::env::EnvMap::constant(w + 2, w / 2 + 1, [1.0; 3]);
+    // The smallest refused map at this device's limit, checked everywhere:
+    // at 4 GiB (a desktop GPU's binding range) its texels take 1.9 GB, but
+    // they are zeros from a zeroed allocation that the check never reads,
+    // so they cost address space, not memory (the refusal comes before
+    // any table is built).
+    let (bw, bh) = (w + 2, w / 2 + 1);
+    let big = dirocc::env::EnvMap {
+        name: "edge".into(),
+        width: bw,
+        height: bh,
+        texels: vec![[0.0; 4]; bw as usize * bh as usize],
+        clamp: Default::default(),
+    };
     let err = EnvTables::upload(&gpu, &big).err().expect("refused").to_string();
-    println!("{}x{}: {err}", big.width, big.height);
-    assert!(err.contains(&format!("{}x{}", big.width, big.height)) && err.contains("row prefix sums"), "{err}");
+    println!("{bw}x{bh}: {err}");
+    assert!(err.contains(&format!("{bw}x{bh}")) && err.contains("row prefix sums"), "{err}");
+    // The largest that fits, uploaded for real (its tables are allocated
+    // and filled): at the edge up to 4096 columns, two 302 MB tables;
+    // lavapipe's 128 MiB puts its edge at 2730.
+    const MAX_UPLOADED: u32 = 4096;
+    let tried = w.min(MAX_UPLOADED);
+    if tried < w {
+        println!(
+            "{}: binds {limit} bytes, so the largest map that fits is {w} columns wide; uploading {tried} instead",
+            gpu.info.name
+        );
+    }
+    let inside = dirocc::env::EnvMap::constant(tried, tried / 2, [1.0; 3]);
+    assert!(EnvTables::upload(&gpu, &inside).is_ok(), "{tried}x{} (edge {w})", tried / 2);
     common::assert_no_validation_messages(&gpu);
 }
 
