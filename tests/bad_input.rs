@@ -268,59 +268,53 @@ fn version(text: &str) -> [u32; 3] {
     v
 }
 
-/// `key = "value"` from a manifest's `[package]` table.
-fn package_field(manifest: &str, key: &str) -> Option<String> {
-    let mut in_package = false;
-    for line in manifest.lines().map(str::trim) {
-        if line.starts_with('[') {
-            in_package = line == "[package]";
-        } else if in_package {
-            if let Some((k, v)) = line.split_once('=') {
-                if k.trim() == key {
-                    return Some(v.trim().trim_matches('"').to_string());
-                }
-            }
-        }
-    }
-    None
+/// A cargo command: the cargo running the tests (`CARGO`), else `cargo`.
+fn cargo(args: &[&str]) -> std::process::Output {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let run = Command::new(&cargo).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{} {}: {:?}\n{err}", cargo.to_string_lossy(), args.join(" "), run.status);
+    run
 }
 
+/// Every locked package that builds on this host, as cargo itself reads
+/// its manifest (registry sources, vendored or git, wherever cargo keeps
+/// them): `cargo metadata --offline` fails, and so does this test, if one
+/// is missing, where reading `$CARGO_HOME/registry/src` by hand skipped
+/// the absent ones (and returned, passing, when it found none).
 #[test]
 fn rust_version_covers_the_locked_dependencies() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let ours = package_field(&std::fs::read_to_string(root.join("Cargo.toml")).unwrap(), "rust-version")
+    let version_info = String::from_utf8(cargo(&["-vV"]).stdout).unwrap();
+    let host = version_info.lines().find_map(|l| l.strip_prefix("host: ")).expect("cargo -vV names the host");
+    let meta = cargo(&["metadata", "--offline", "--locked", "--format-version", "1", "--filter-platform", host]);
+    let meta: serde_json::Value = serde_json::from_slice(&meta.stdout).unwrap();
+    let packages = meta["packages"].as_array().unwrap();
+    let ours = packages
+        .iter()
+        .find(|p| p["source"].is_null() && p["name"] == "dirocc")
+        .and_then(|p| p["rust_version"].as_str())
         .expect("Cargo.toml declares rust-version");
-    let cargo_home = std::env::var_os("CARGO_HOME")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cargo"));
-    let registries: Vec<PathBuf> = std::fs::read_dir(cargo_home.join("registry/src"))
-        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()).collect())
-        .unwrap_or_default();
-    let lock = std::fs::read_to_string(root.join("Cargo.lock")).unwrap();
     let (mut checked, mut newest): (usize, Option<([u32; 3], String)>) = (0, None);
-    for block in lock.split("[[package]]").skip(1) {
-        let field = |k: &str| package_field(&format!("[package]\n{block}"), k);
-        let (Some(name), Some(ver), Some(_)) = (field("name"), field("version"), field("source")) else {
-            continue;
-        };
-        let Some(manifest) =
-            registries.iter().find_map(|r| std::fs::read_to_string(r.join(format!("{name}-{ver}/Cargo.toml"))).ok())
-        else {
-            continue;
-        };
+    for p in packages.iter().filter(|p| !p["source"].is_null()) {
         checked += 1;
-        if let Some(rv) = package_field(&manifest, "rust-version") {
-            if newest.as_ref().is_none_or(|(v, _)| version(&rv) > *v) {
-                newest = Some((version(&rv), format!("{name} {ver} (rust-version {rv})")));
+        if let Some(rv) = p["rust_version"].as_str() {
+            if newest.as_ref().is_none_or(|(v, _)| version(rv) > *v) {
+                newest = Some((
+                    version(rv),
+                    format!(
+                        "{} {} (rust-version {rv})",
+                        p["name"].as_str().unwrap_or("?"),
+                        p["version"].as_str().unwrap_or("?")
+                    ),
+                ));
             }
         }
     }
-    if checked == 0 {
-        eprintln!("no locked dependency's sources under {}; nothing to compare", cargo_home.display());
-        return;
-    }
+    // The lean library alone locks ash, glam, bytemuck and more.
+    assert!(checked >= 10, "only {checked} locked packages build on {host}");
     let (needed, by) = newest.expect("some dependency declares rust-version");
-    assert!(version(&ours) >= needed, "Cargo.toml: rust-version = {ours:?} is older than {by} needs");
+    println!("{checked} locked packages on {host}; the newest rust-version is {by}");
+    assert!(version(ours) >= needed, "Cargo.toml: rust-version = {ours:?} is older than {by} needs");
 }
 
 // 7. Output paths are checked before any work: a directory, a missing
