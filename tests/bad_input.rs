@@ -1,7 +1,8 @@
 //! Bad input at the command line (issue 13): each case runs the binary as a
 //! child under a timeout, so a regression that blocks (a FIFO read) fails the
 //! test instead of hanging it, and checks that the error names the flag or
-//! file and the fault, and that nothing was written to `--out`.
+//! file and the fault, and that nothing was written: neither `--out` nor
+//! the reports, sidecars and `.partial` files the command would write.
 
 mod common;
 
@@ -16,6 +17,64 @@ struct Run {
     status: ExitStatus,
     stdout: String,
     stderr: String,
+    args: Vec<String>,
+    /// Every file the command would write, and what was there before it ran.
+    outputs: Vec<(PathBuf, Option<Entry>)>,
+}
+
+/// What a path held: a directory, or a file of that length and time.
+#[derive(Debug, PartialEq)]
+enum Entry {
+    Dir,
+    File(u64, Option<std::time::SystemTime>),
+}
+
+/// What `path` holds now (through symbolic links; a dangling one holds nothing).
+fn entry(path: &Path) -> Option<Entry> {
+    let m = std::fs::metadata(path).ok()?;
+    Some(if m.is_dir() { Entry::Dir } else { Entry::File(m.len(), m.modified().ok()) })
+}
+
+/// The value of `flag` in `args`.
+fn flag_value<'a>(args: &'a [String], flag: &str) -> Option<&'a str> {
+    args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).map(String::as_str)
+}
+
+/// `name.suffix` beside `path` for `path` = `name.ext` (as `reference` names
+/// its sidecars).
+fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path.file_stem().unwrap().to_string_lossy();
+    path.with_file_name(format!("{stem}.{suffix}"))
+}
+
+/// The temporary file each output is staged in (src/app/output.rs):
+/// `.NAME.partial` beside the file, and beside a symbolic link's target.
+fn partials(path: &Path) -> Vec<PathBuf> {
+    let partial = |p: &Path| p.file_name().map(|n| p.with_file_name(format!(".{}.partial", n.to_string_lossy())));
+    let mut out: Vec<PathBuf> = partial(path).into_iter().collect();
+    if let Ok(target) = std::fs::read_link(path) {
+        out.extend(partial(&path.parent().unwrap_or(Path::new(".")).join(target)));
+    }
+    out
+}
+
+/// Everything the command `args` would write: `--out` (which a refusal
+/// case must pass, else the default `out/` would be checked, shared by
+/// every test), `--profile`, `--trace` and `--lights`, the sidecars its
+/// command writes beside `--out` (voxelize's `.json`, the reference's
+/// standard error and summary), and the `.partial` file each is staged in.
+fn outputs_of(args: &[String]) -> Vec<PathBuf> {
+    let Some(out) = flag_value(args, "--out").map(PathBuf::from) else { return Vec::new() };
+    let mut files = vec![out.clone()];
+    files.extend(["--profile", "--trace", "--lights"].iter().filter_map(|f| flag_value(args, f)).map(PathBuf::from));
+    match args.first().map(String::as_str) {
+        Some("voxelize") => files.push(out.with_extension("json")),
+        Some("reference") => files.extend([sibling(&out, "stderr.exr"), sibling(&out, "json")]),
+        _ => {}
+    }
+    let staged: Vec<PathBuf> = files.iter().flat_map(|f| partials(f)).collect();
+    files.extend(staged);
+    files
 }
 
 fn dirocc(args: &[&str]) -> Command {
@@ -55,10 +114,12 @@ fn drain(pipe: Option<impl Read + Send + 'static>) -> std::thread::JoinHandle<St
 
 fn run(args: &[&str]) -> Run {
     let what = format!("dirocc {}", args.join(" "));
+    let args_owned: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+    let outputs = outputs_of(&args_owned).into_iter().map(|p| (p.clone(), entry(&p))).collect();
     let mut child = dirocc(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let (out, err) = (drain(child.stdout.take()), drain(child.stderr.take()));
     let status = wait_or_kill(&mut child, &what);
-    Run { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
+    Run { status, stdout: out.join().unwrap(), stderr: err.join().unwrap(), args: args_owned, outputs }
 }
 
 /// Runs `args` with stdout closed before anything is printed (`dirocc … |
@@ -86,8 +147,10 @@ fn s(p: &Path) -> &str {
 }
 
 /// Exit status 1 (an `error:` line, not a panic or a signal), every `wanted`
-/// piece in stderr, none of `unwanted`, and no `out` file.
-fn assert_refused(r: &Run, out: &Path, wanted: &[&str], unwanted: &[&str]) {
+/// piece in stderr, none of `unwanted`, and nothing written: each output
+/// the command would write (`outputs_of`: `--out`, reports, sidecars and
+/// their `.partial` files) holds what it held before the run.
+fn assert_refused(r: &Run, wanted: &[&str], unwanted: &[&str]) {
     let err = &r.stderr;
     assert_eq!(r.status.code(), Some(1), "exit {:?} (a signal if None)\nstderr:\n{err}", r.status);
     assert!(err.contains("error: "), "no error line:\n{err}");
@@ -98,7 +161,16 @@ fn assert_refused(r: &Run, out: &Path, wanted: &[&str], unwanted: &[&str]) {
     for u in unwanted {
         assert!(!err.contains(u), "stderr has {u:?}:\n{err}");
     }
-    assert!(!out.exists(), "{} was written on failure", out.display());
+    assert!(flag_value(&r.args, "--out").is_some(), "a refusal case passes --out to check: {:?}", r.args);
+    for (path, before) in &r.outputs {
+        let now = entry(path);
+        // A directory named as an output stays one (its time changes with its entries).
+        let same = match (before, &now) {
+            (Some(Entry::Dir), Some(Entry::Dir)) => true,
+            _ => *before == now,
+        };
+        assert!(same, "{} was written on failure ({before:?}, now {now:?}); {}", path.display(), r.args.join(" "));
+    }
 }
 
 const SMALL: [&str; 8] = ["--width", "32", "--height", "18", "--voxels", "32", "--trace-scale", "1"];
@@ -117,11 +189,11 @@ fn render_args<'a>(extra: &[&'a str], out: &'a Path) -> Vec<&'a str> {
 fn generated_scene_count_is_bounded() {
     let out = out_path("generated-huge.png");
     let r = run(&render_args(&["--scene", "generated:18446744073709551615"], &out));
-    assert_refused(&r, &out, &["generated:18446744073709551615", "at most 20000000 triangles"], &["glTF"]);
+    assert_refused(&r, &["generated:18446744073709551615", "at most 20000000 triangles"], &["glTF"]);
 
     let out = out_path("generated-voxelize.npy");
     let r = run(&["voxelize", "--reference", "--voxels", "32", "--scene", "generated:20000001", "--out", s(&out)]);
-    assert_refused(&r, &out, &["generated:20000001", "at most 20000000 triangles"], &[]);
+    assert_refused(&r, &["generated:20000001", "at most 20000000 triangles"], &[]);
 }
 
 // 2. Paths that are not regular files are refused before they are opened.
@@ -140,7 +212,7 @@ fn fifo_scene_is_refused_without_blocking() {
     let out = out_path("scene-fifo.png");
     let r = run(&render_args(&["--scene", s(&pipe)], &out));
     std::fs::remove_file(&pipe).ok();
-    assert_refused(&r, &out, &["scene", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+    assert_refused(&r, &["scene", s(&pipe), "is not a regular file (a FIFO)"], &[]);
 }
 
 #[test]
@@ -148,12 +220,12 @@ fn fifo_env_is_refused_without_blocking() {
     let pipe = fifo("env-fifo.exr");
     let out = out_path("env-fifo.png");
     let r = run(&render_args(&["--env", s(&pipe)], &out));
-    assert_refused(&r, &out, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+    assert_refused(&r, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
 
     let out = out_path("env-fifo.npz");
     let r = run(&["prefilter", "--reference", "--env", s(&pipe), "--out", s(&out)]);
     std::fs::remove_file(&pipe).ok();
-    assert_refused(&r, &out, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
+    assert_refused(&r, &["env", s(&pipe), "is not a regular file (a FIFO)"], &[]);
 }
 
 #[test]
@@ -162,11 +234,11 @@ fn directory_scene_and_env_are_refused() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = out_path("dir-scene.png");
     let r = run(&render_args(&["--scene", s(&dir)], &out));
-    assert_refused(&r, &out, &["scene", s(&dir), ": is a directory"], &["os error"]);
+    assert_refused(&r, &["scene", s(&dir), ": is a directory"], &["os error"]);
 
     let out = out_path("dir-env.png");
     let r = run(&render_args(&["--env", s(&dir)], &out));
-    assert_refused(&r, &out, &["env", s(&dir), ": is a directory"], &["os error"]);
+    assert_refused(&r, &["env", s(&dir), ": is a directory"], &["os error"]);
 }
 
 // 3. and 4. Camera vectors: negative components parse; bad ones are named.
@@ -211,7 +283,7 @@ fn image_size_flags_are_named() {
 fn zero_up_vector_is_called_zero() {
     let out = out_path("zero-up.png");
     let r = run(&render_args(&["--up", "0,0,0"], &out));
-    assert_refused(&r, &out, &["camera up vector", "zero"], &["parallel"]);
+    assert_refused(&r, &["camera up vector", "zero"], &["parallel"]);
 }
 
 #[test]
@@ -223,7 +295,7 @@ fn out_of_range_camera_vector_is_named() {
     ] {
         let out = out_path("far.png");
         let r = run(&render_args(&[flag, value], &out));
-        assert_refused(&r, &out, &[name, "out of range", "1e18"], &["view matrix"]);
+        assert_refused(&r, &[name, "out of range", "1e18"], &["view matrix"]);
     }
 }
 
@@ -328,21 +400,21 @@ fn output_paths_are_checked_before_rendering() {
     let dir = common::temp_path("an-output-dir");
     std::fs::create_dir_all(&dir).unwrap();
     let r = run(&render_args(&["--method", "none", "--profile", s(&dir)], &out));
-    assert_refused(&r, &out, &["--profile names a directory", "an-output-dir"], &[".partial"]);
+    assert_refused(&r, &["--profile names a directory", "an-output-dir"], &[".partial"]);
     let r = run(&render_args(&["--method", "none", "--trace", s(&dir)], &out));
-    assert_refused(&r, &out, &["--trace names a directory"], &[]);
+    assert_refused(&r, &["--trace names a directory"], &[]);
 
     let r = run(&render_args(&["--method", "none", "--profile", s(&out)], &out));
-    assert_refused(&r, &out, &["--out and --profile name the same file"], &[]);
+    assert_refused(&r, &["--out and --profile name the same file"], &[]);
 
     let missing = common::temp_path("no-such-folder").join("x.png");
     let r = run(&render_args(&["--method", "none"], &missing));
-    assert_refused(&r, &missing, &["--out: the folder", "no-such-folder", "does not exist"], &[".partial"]);
+    assert_refused(&r, &["--out: the folder", "no-such-folder", "does not exist"], &[".partial"]);
 
     let png_dir = common::temp_path("a-directory.png");
     std::fs::create_dir_all(&png_dir).unwrap();
     let r = run(&render_args(&["--method", "none"], &png_dir));
-    assert_refused(&r, &out, &["--out names a directory"], &[]);
+    assert_refused(&r, &["--out names a directory"], &[]);
     let stray = png_dir.with_file_name(".a-directory.png.partial");
     assert!(!stray.exists(), "a stray {} was left", stray.display());
 }
@@ -356,7 +428,7 @@ fn voxelize_and_prefilter_check_every_output_first() {
     let _ = std::fs::remove_file(&sidecar);
     std::fs::create_dir_all(&sidecar).unwrap();
     let r = run(&["voxelize", "--reference", "--voxels", "32", "--out", s(&out)]);
-    assert_refused(&r, &out, &["the --out sidecar names a directory", "vox-checked.json"], &[]);
+    assert_refused(&r, &["the --out sidecar names a directory", "vox-checked.json"], &[]);
     std::fs::remove_dir(&sidecar).unwrap();
 
     let npz = out_path("pre-checked.npz");
@@ -364,7 +436,7 @@ fn voxelize_and_prefilter_check_every_output_first() {
     std::fs::create_dir_all(&dir).unwrap();
     let env = format!("{}/assets/env/sky.exr", env!("CARGO_MANIFEST_DIR"));
     let r = run(&["prefilter", "--env", &env, "--lights", s(&dir), "--out", s(&npz)]);
-    assert_refused(&r, &npz, &["--lights names a directory", "lights-dir"], &[]);
+    assert_refused(&r, &["--lights names a directory", "lights-dir"], &[]);
 }
 
 /// `dirocc render | true`: the report after the image must not panic on the
@@ -409,7 +481,7 @@ fn an_output_that_cannot_be_written_leaves_none_written() {
     let (out, profile, trace) = (dir.join("image.png"), dir.join("profile.json"), dir.join("trace.json"));
     std::os::unix::fs::symlink("no-such-folder/trace.json", &trace).unwrap();
     let r = run(&render_args(&["--method", "none", "--profile", s(&profile), "--trace", s(&trace)], &out));
-    assert_refused(&r, &out, &["trace.json", "--trace: the folder", "no-such-folder", "does not exist"], &[]);
+    assert_refused(&r, &["trace.json", "--trace: the folder", "no-such-folder", "does not exist"], &[]);
     assert!(!profile.exists(), "the profile was written");
 }
 
@@ -429,14 +501,14 @@ fn missing_output_folders_are_named_for_every_command() {
         let out = missing.join(name);
         args.push(s(&out));
         let r = run(&args);
-        assert_refused(&r, &out, &[s(&out), "the folder", "does not exist"], &[".partial"]);
+        assert_refused(&r, &[s(&out), "the folder", "does not exist"], &[".partial"]);
         assert!(!missing.exists(), "{} created {}", args[0], missing.display());
     }
     let file = out_path("a-plain-file");
     std::fs::write(&file, "x").unwrap();
     let report = file.join("sweep");
     let r = run(&["sweep", "--out", s(&report)]);
-    assert_refused(&r, &report, &[s(&report)], &[".partial"]);
+    assert_refused(&r, &[s(&report)], &[".partial"]);
 }
 
 // 9. Scenes: URIs stay in the asset's folder; a scene needs triangles.
@@ -466,12 +538,12 @@ fn gltf_uris_may_not_leave_the_asset_folder() {
         let scene = gltf_scene("uri-escape", uri, r#"{"mesh":0}"#);
         let out = out_path("uri-escape.png");
         let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
-        assert_refused(&r, &out, &[s(&scene), uri, "buffer 0"], &[]);
+        assert_refused(&r, &[s(&scene), uri, "buffer 0"], &[]);
     }
     let scene = gltf_scene("uri-missing", "gone.bin", r#"{"mesh":0}"#);
     let out = out_path("uri-missing.png");
     let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
-    assert_refused(&r, &out, &[s(&scene), s(&scene.with_file_name("gone.bin")), "does not exist"], &[]);
+    assert_refused(&r, &[s(&scene), s(&scene.with_file_name("gone.bin")), "does not exist"], &[]);
 }
 
 /// A file without triangles rendered the bare sky with exit 0; built-in
@@ -481,11 +553,11 @@ fn scenes_without_triangles_are_refused() {
     let scene = gltf_scene("no-triangles", "tri.bin", "{}");
     let out = out_path("no-triangles.png");
     let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
-    assert_refused(&r, &out, &[s(&scene), "no triangles"], &[]);
+    assert_refused(&r, &[s(&scene), "no triangles"], &[]);
 
     let scene = gltf_scene("one-point", "tri.bin", r#"{"mesh":0,"scale":[0,0,0]}"#);
     let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
-    assert_refused(&r, &out, &[s(&scene), "one point"], &[]);
+    assert_refused(&r, &[s(&scene), "one point"], &[]);
 
     let r = run(&render_args(&["--method", "none", "--scene", "generated:0"], &out));
     assert!(r.status.success(), "generated:0: exit {:?}\n{}", r.status, r.stderr);
@@ -506,11 +578,11 @@ fn env_radiance_beyond_the_bound_is_refused() {
     let env = write_env("hot.exr", 4, 2, |x, y| if (x, y) == (2, 1) { 3e38 } else { 1.0 });
     let out = out_path("hot.png");
     let r = run(&render_args(&["--method", "none", "--env", s(&env)], &out));
-    assert_refused(&r, &out, &[s(&env), "texel (2, 1)", "3e38", "overflow"], &[]);
+    assert_refused(&r, &[s(&env), "texel (2, 1)", "3e38", "overflow"], &[]);
 
     let dark = write_env("dark.exr", 4, 2, |_, _| -1.0);
     let r = run(&render_args(&["--method", "none", "--env", s(&dark)], &out));
-    assert_refused(&r, &out, &[s(&dark), "no texel has positive radiance"], &["inf%"]);
+    assert_refused(&r, &[s(&dark), "no texel has positive radiance"], &["inf%"]);
 }
 
 /// A map that is not 2:1 loads with a warning naming both shapes; a 1×1
@@ -543,13 +615,15 @@ fn debug_views_the_method_lacks_are_refused() {
         (["--debug-view", "voxels", "--debug-level", "99"], "--debug-level 99: --voxels 32 has mip levels 0 to 5"),
     ] {
         let r = run(&render_args(&extra, &out));
-        assert_refused(&r, &out, &[wanted], &[]);
-        // `graph` takes the same flags and refuses the same way.
+        assert_refused(&r, &[wanted], &[]);
+        // `graph` takes the same flags and refuses the same way (and, like
+        // render, writes nothing).
         let mut args = vec!["graph"];
         args.extend_from_slice(&SMALL);
         args.extend_from_slice(&extra);
+        args.extend_from_slice(&["--out", s(&out)]);
         let r = run(&args);
-        assert_refused(&r, &out, &[wanted], &[]);
+        assert_refused(&r, &[wanted], &[]);
     }
     // The highest level of a 32³ grid is 5 (1³).
     let r = run(&render_args(&["--debug-view", "voxels", "--debug-level", "5"], &out));
@@ -557,17 +631,21 @@ fn debug_views_the_method_lacks_are_refused() {
     std::fs::remove_file(&out).ok();
 }
 
+/// Each case passes the outputs a render would write, so that a refused
+/// `graph` is seen to write none of them.
 #[test]
 fn graph_refuses_what_render_refuses() {
+    let (png, tiff) = (out_path("graph-refused.png"), out_path("graph-refused.tiff"));
+    let (profile, trace) = (out_path("graph-refused-profile.json"), out_path("graph-refused-trace.json"));
     for (extra, wanted) in [
-        (vec!["--frames", "0"], "--frames must be at least 1"),
-        (vec!["--out", "image.tiff"], "output must end in .png"),
-        (vec!["--trace-scale", "0.3"], "0.3"),
+        (vec!["--frames", "0", "--out", s(&png)], "--frames must be at least 1"),
+        (vec!["--out", s(&tiff)], "output must end in .png"),
+        (vec!["--trace-scale", "0.3", "--out", s(&png)], "0.3"),
     ] {
-        let mut args = vec!["graph"];
+        let mut args = vec!["graph", "--profile", s(&profile), "--trace", s(&trace)];
         args.extend_from_slice(&extra);
         let r = run(&args);
-        assert_refused(&r, Path::new("image.tiff"), &[wanted], &[]);
+        assert_refused(&r, &[wanted], &[]);
     }
 }
 
@@ -581,7 +659,7 @@ fn prefilter_refuses_nan_and_zero_normals() {
         std::fs::write(&normals, dirocc::npy::npy_bytes("<f4", &[2, 3], &rows)).unwrap();
         let out = out_path("bad-normals.npz");
         let r = run(&["prefilter", "--env", &env, "--at", s(&normals), "--out", s(&out)]);
-        assert_refused(&r, &out, &[s(&normals), "--at row 1", what], &[]);
+        assert_refused(&r, &[s(&normals), "--at row 1", what], &[]);
     }
 }
 
@@ -594,7 +672,7 @@ fn motion_flags_are_named_with_their_fault() {
     ] {
         let out = out_path("motion.png");
         let r = run(&render_args(flags, &out));
-        assert_refused(&r, &out, want, &["unexpected argument"]);
+        assert_refused(&r, want, &["unexpected argument"]);
     }
     // Refused while parsing (exit 2), naming the flag and the motion.
     let out = out_path("wobble.png");
