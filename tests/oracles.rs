@@ -254,17 +254,35 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     a.sector_maps.clear();
     a.max_lights.clear();
     dirocc::accuracy::sweep::run(a).unwrap();
-    let csv = std::fs::read_to_string(out.join("rows.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 3, "{csv}");
-    assert!(!csv.to_lowercase().contains("nan"), "{csv}");
     let rows: Vec<serde_json::Value> =
         serde_json::from_str(&std::fs::read_to_string(out.join("rows.json")).unwrap()).unwrap();
     assert_eq!(rows.len(), 2);
     for r in &rows {
         assert!(r["error"]["rrmse"].as_f64().unwrap().is_finite() && r["frame_ms"].as_f64().unwrap() > 0.0, "{r}");
     }
-    for f in ["report.md", "error-vs-n.svg", "time-vs-n.svg", "pareto-default-city.svg"] {
-        assert!(out.join(f).metadata().unwrap().len() > 100, "{f}");
+    check_csv(&std::fs::read_to_string(out.join("rows.csv")).unwrap(), &rows);
+    let f64_of = |r: &serde_json::Value, path: &[&str]| path.iter().fold(r, |v, k| &v[*k]).as_f64().unwrap();
+    let row = |method: &str| rows.iter().find(|r| r["method"] == method).unwrap();
+    // Each plot holds its series where its own axes say the rows' values
+    // are: the Pareto plot one point per method at (frame ms, rRMSE %); the
+    // plots against N the one multi row at (N, rRMSE) and (N, frame ms).
+    let pareto = Svg::read(&out.join("pareto-default-city.svg"));
+    // The method colours of src/accuracy/figures.rs (METHOD_COLOURS).
+    for (method, fill) in [("ao", "#E6781E"), ("multi", "#2850C8")] {
+        let r = row(method);
+        let at = [f64_of(r, &["frame_ms"]), 100.0 * f64_of(r, &["error", "rrmse"])];
+        pareto.assert_point(fill, at, method);
+        assert!(pareto.texts.iter().any(|t| t.text == method), "pareto: no legend entry {method}");
+    }
+    let multi = row("multi");
+    let n = f64_of(multi, &["sectors"]);
+    for (file, value) in
+        [("error-vs-n.svg", f64_of(multi, &["error", "rrmse"])), ("time-vs-n.svg", f64_of(multi, &["frame_ms"]))]
+    {
+        let svg = Svg::read(&out.join(file));
+        assert_eq!(svg.circles.len(), 1, "{file}: one point, the multi row: {:?}", svg.circles);
+        svg.assert_point(&svg.circles[0].fill.clone(), [n, value], "multi");
+        assert!(svg.texts.iter().any(|t| t.text == "default / city"), "{file}: no legend entry for the case");
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## default / city") && report.contains("| stage |"), "{report}");
@@ -275,4 +293,150 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
         2,
         "resumed sweep re-ran rows"
     );
+}
+
+/// rows.csv parsed: the header's columns, then per row as many fields, the
+/// numbers finite and equal to rows.json's (to the digits the CSV prints).
+fn check_csv(csv: &str, rows: &[serde_json::Value]) {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let passes = ["gbuffer", "gbuffer_downsample", "cone_trace", "upsample", "resolve", "tonemap"];
+    let mut wanted: Vec<String> =
+        "scene,env,method,axis,value,sectors,cones,voxels,trace_scale,cone_step,cone_density,\
+                                   voxel_mips,voxel_filter,sector_map,max_lights,lights,frame_ms"
+            .split(',')
+            .map(String::from)
+            .collect();
+    wanted.extend(passes.iter().map(|p| format!("{p}_ms")));
+    wanted.extend("rrmse,rel_mean_abs,rel_max_abs,bias,flip,pixels".split(',').map(String::from));
+    assert_eq!(header, wanted, "rows.csv columns");
+    let body: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(body.len(), rows.len(), "one CSV line per JSON row:\n{csv}");
+    for (fields, row) in body.iter().zip(rows) {
+        assert_eq!(fields.len(), header.len(), "{fields:?}");
+        let field = |name: &str| fields[header.iter().position(|h| *h == name).unwrap()];
+        let number = |name: &str| {
+            let v: f64 = field(name).parse().unwrap_or_else(|_| panic!("{name} = {:?} is not a number", field(name)));
+            assert!(v.is_finite(), "{name} = {v}");
+            v
+        };
+        for text in ["scene", "env", "method", "axis", "voxel_mips", "voxel_filter", "sector_map"] {
+            assert_eq!(field(text), row[text].as_str().unwrap(), "{text}");
+        }
+        for int in ["sectors", "cones", "voxels", "max_lights", "lights"] {
+            assert_eq!(number(int), row[int].as_f64().unwrap(), "{int}");
+        }
+        for real in ["trace_scale", "cone_step", "cone_density"] {
+            assert_eq!(number(real), row[real].as_f64().unwrap(), "{real}");
+        }
+        // Printed with 3 decimals (times) and 5 (errors): within half the last digit.
+        let close = |name: &str, want: f64, half_digit: f64| {
+            let got = number(name);
+            assert!((got - want).abs() <= half_digit * (1.0 + 1e-9), "{name}: CSV {got}, JSON {want}");
+        };
+        close("frame_ms", row["frame_ms"].as_f64().unwrap(), 5e-4);
+        for p in passes {
+            close(&format!("{p}_ms"), row["passes"][p].as_f64().unwrap(), 5e-4);
+        }
+        for e in ["rrmse", "rel_mean_abs", "rel_max_abs", "bias"] {
+            close(e, row["error"][e].as_f64().unwrap(), 5e-6);
+        }
+        close("flip", row["flip"].as_f64().unwrap(), 5e-6);
+        assert_eq!(number("pixels"), row["error"]["pixels"].as_f64().unwrap(), "pixels");
+    }
+}
+
+#[derive(Debug)]
+struct SvgCircle {
+    cx: f64,
+    cy: f64,
+    fill: String,
+}
+
+#[derive(Debug)]
+struct SvgText {
+    x: f64,
+    y: f64,
+    anchor: String,
+    text: String,
+}
+
+/// The parts of a plotters SVG a check needs: circles (the points) and
+/// texts (tick labels, legend).
+struct Svg {
+    name: String,
+    circles: Vec<SvgCircle>,
+    texts: Vec<SvgText>,
+}
+
+impl Svg {
+    fn read(path: &std::path::Path) -> Svg {
+        let text = std::fs::read_to_string(path).unwrap();
+        assert!(text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{}", path.display());
+        let attr = |tag: &str, key: &str| -> String {
+            let from = tag.find(&format!(" {key}=\"")).unwrap_or_else(|| panic!("no {key} in {tag}")) + key.len() + 3;
+            tag[from..].split('"').next().unwrap().to_string()
+        };
+        let num = |tag: &str, key: &str| attr(tag, key).parse::<f64>().unwrap();
+        let (mut circles, mut texts) = (Vec::new(), Vec::new());
+        for (i, _) in text.match_indices('<') {
+            let tag = &text[i..i + text[i..].find('>').unwrap() + 1];
+            if tag.starts_with("<circle ") {
+                circles.push(SvgCircle { cx: num(tag, "cx"), cy: num(tag, "cy"), fill: attr(tag, "fill") });
+            } else if tag.starts_with("<text ") {
+                let body = &text[i + tag.len()..];
+                let content = body[..body.find("</text>").unwrap()].trim().to_string();
+                texts.push(SvgText {
+                    x: num(tag, "x"),
+                    y: num(tag, "y"),
+                    anchor: attr(tag, "text-anchor"),
+                    text: content,
+                });
+            }
+        }
+        Svg { name: path.file_name().unwrap().to_string_lossy().into_owned(), circles, texts }
+    }
+
+    /// value = a + b·pixel from the numeric tick labels along one axis (x:
+    /// labels centred under the axis; y: labels right-aligned beside it),
+    /// from the first and last tick, and the pixel spacing per unit.
+    fn axis(&self, horizontal: bool) -> (f64, f64) {
+        let ticks: Vec<(f64, f64)> = self
+            .texts
+            .iter()
+            .filter(|t| t.anchor == if horizontal { "middle" } else { "end" })
+            .filter_map(|t| t.text.parse::<f64>().ok().map(|v| (if horizontal { t.x } else { t.y }, v)))
+            .collect();
+        assert!(ticks.len() >= 3, "{}: {} tick labels on the {} axis", self.name, ticks.len(), horizontal);
+        let (first, last) = (ticks[0], ticks[ticks.len() - 1]);
+        let b = (last.1 - first.1) / (last.0 - first.0);
+        (first.1 - b * first.0, b)
+    }
+
+    /// The first circle filled `fill` (the series are drawn before their
+    /// legend) lies at `at` through the tick labels' scale. plotters rounds
+    /// the point and both ticks to whole pixels (±0.5 px each): read at t
+    /// of the first-to-last tick span, the point is off by at most
+    /// 0.5 + 0.5·(|1 − t| + |t|) px, 1.2 px for t ≤ 1.2 (the data end at
+    /// 1/1.1 of the axis, the last tick within a tick step of its end);
+    /// bound 1.5 px.
+    fn assert_point(&self, fill: &str, at: [f64; 2], what: &str) {
+        let c =
+            self.circles.iter().find(|c| c.fill == fill).unwrap_or_else(|| panic!("{}: no {fill} point", self.name));
+        for (k, (px, horizontal)) in [(c.cx, true), (c.cy, false)].into_iter().enumerate() {
+            let (a, b) = self.axis(horizontal);
+            let value = a + b * px;
+            let off = (value - at[k]).abs() / b.abs();
+            println!(
+                "{} {what}: coordinate {k} at {px} px reads {value:.4}, the row has {:.4}: {off:.2} px off",
+                self.name, at[k]
+            );
+            assert!(
+                off <= 1.5,
+                "{} {what}: coordinate {k} at {px} px reads {value}, the row has {} ({off:.2} px off)",
+                self.name,
+                at[k]
+            );
+        }
+    }
 }
