@@ -351,8 +351,19 @@ fn voxelize_command_writes_npy_and_sidecar() {
     };
     let gpu = run(false);
     let cpu = run(true);
+    assert!(cpu.iter().chain(&gpu).all(|v| *v <= 1), "occupancy is 0 or 1");
     assert!(cpu.iter().zip(&gpu).all(|(c, g)| *c == 0 || *g == 1), "GPU ⊇ CPU in the written arrays");
-    assert!(cpu.iter().filter(|v| **v == 1).count() > 100);
+    let (exact, set) = (cpu.iter().filter(|v| **v == 1).count(), gpu.iter().filter(|v| **v == 1).count());
+    assert!(exact > 100, "{exact} exact voxels");
+    // The other side: a conservative voxelizer adds only voxels touching
+    // the exact set's neighbourhood (tests/voxelize.rs says why), and few.
+    let far = dirocc::voxel::compare::beyond(&cpu, &gpu, 32, 2);
+    assert!(far.is_empty(), "{} GPU voxels lie more than two voxels from the exact set", far.len());
+    let extra = (set - exact) as f64 / exact as f64;
+    println!("voxelize 32³: exact {exact}, GPU {set} (+{:.1} %)", 100.0 * extra);
+    // Measured +11.2 % (1256 of 1130; lavapipe, emulated, default scene at
+    // 32³; a grid of all ones is +2800 %): ×1.5 for another device's rounding.
+    assert!(extra <= 1.5 * 0.112, "the GPU sets {set} voxels, {:.1} % beyond the exact {exact}", 100.0 * extra);
 }
 
 #[test]
