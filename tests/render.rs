@@ -149,9 +149,56 @@ fn shader_dir_compiles_at_start_up() {
     assert!(render(&bad).is_err());
 }
 
+/// `NAME`'s text with its `#include "X"` lines replaced by X's text
+/// (each file once, as the include guards do), `//` comments dropped.
+fn glsl_expanded(dir: &std::path::Path, name: &str, seen: &mut Vec<String>) -> String {
+    if seen.iter().any(|s| s == name) {
+        return String::new();
+    }
+    seen.push(name.to_string());
+    let text = std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut out = String::new();
+    for line in text.lines() {
+        let line = line.split("//").next().unwrap();
+        match line.trim().strip_prefix("#include \"").and_then(|r| r.strip_suffix('"')) {
+            Some(included) => out += &glsl_expanded(dir, included, seen),
+            None => out += line,
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The workgroup size a compute shader's GLSL declares: its one
+/// `layout(local_size_x = …, …) in;`, each value a literal or a `#define`d
+/// name (`32u`), unset axes 1.
+fn glsl_local_size(dir: &std::path::Path, name: &str) -> [u32; 3] {
+    let text = glsl_expanded(dir, name, &mut Vec::new());
+    let layouts: Vec<&str> = text.match_indices("layout(local_size_").map(|(i, _)| &text[i + 7..]).collect();
+    assert_eq!(layouts.len(), 1, "{name}: {} local_size layouts", layouts.len());
+    let inner = layouts[0].split(')').next().unwrap();
+    let value = |v: &str| -> u32 {
+        let v = v.trim();
+        let v = text
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("#define ")?.strip_prefix(v)?.strip_prefix(' ').map(str::trim))
+            .unwrap_or(v);
+        v.trim_end_matches('u').parse().unwrap_or_else(|_| panic!("{name}: local size {v:?}"))
+    };
+    let mut size = [1; 3];
+    for entry in inner.split(',') {
+        let (key, v) = entry.split_once('=').unwrap_or_else(|| panic!("{name}: {inner}"));
+        let axis = ["local_size_x", "local_size_y", "local_size_z"].iter().position(|k| *k == key.trim());
+        size[axis.unwrap_or_else(|| panic!("{name}: {key}"))] = value(v);
+    }
+    size
+}
+
 /// Every compute pipeline dispatches with its shader's own workgroup size
 /// (once, a merge of the one stage's reflection dropped it and every pass
-/// launched 64× the groups of an 8×8 shader: 10–50× slower, same image).
+/// launched 64× the groups of an 8×8 shader: 10–50× slower, same image):
+/// the size the GLSL source declares, read from its text, is what the
+/// SPIR-V's reflection and the pipeline both report.
 #[test]
 fn compute_pipelines_take_the_shader_s_workgroup_size() {
     let _l = common::lock();
@@ -159,16 +206,18 @@ fn compute_pipelines_take_the_shader_s_workgroup_size() {
     let shaders = Shaders::embedded();
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let mut seen = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
+    for entry in std::fs::read_dir(&dir).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         if !name.ends_with(".comp") {
             continue;
         }
+        let source = glsl_local_size(&dir, &name);
         let spirv = shaders.get(&name).unwrap();
         let declared = dirocc::gpu::reflect::reflect(&spirv.words).unwrap().local_size.unwrap();
         let pipeline = dirocc::gpu::Pipeline::compute(&gpu, &spirv).unwrap();
-        assert_eq!(pipeline.local_size, declared, "{name}");
-        assert!(declared.iter().product::<u32>() >= 16, "{name}: {declared:?}");
+        assert_eq!(declared, source, "{name}: reflection vs the GLSL's local_size");
+        assert_eq!(pipeline.local_size, source, "{name}: pipeline vs the GLSL's local_size");
+        assert!(source.iter().product::<u32>() >= 16, "{name}: {source:?}");
         seen += 1;
     }
     assert!(seen >= 15, "{seen} compute shaders");
