@@ -51,7 +51,61 @@ fn default_scene_renders_cleanly() {
     let mean = lum.iter().sum::<f64>() / lum.len() as f64;
     let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
     assert!(var.sqrt() > 10.0, "display is nearly flat (std {})", var.sqrt());
-    assert!(std::fs::metadata(&args.out).unwrap().len() > 1000);
+    // The PNG written: decoded, it holds the frame's display image, and that
+    // is the tonemap of the frame's HDR image.
+    let (size, png) = read_png(&args.out);
+    assert_eq!(size, [160, 90], "{}", args.out.display());
+    let first = png.iter().zip(&img.display).position(|(a, b)| a != b);
+    assert!(png.len() == img.display.len() && first.is_none(), "PNG vs display image: byte {first:?} differs");
+    let worst = tonemap_error(&img.hdr, &png, args.exposure);
+    println!("PNG vs the CPU tonemap of the HDR frame: worst {worst} LSB");
+    // tonemap.comp in f32, rounded to unorm8, vs the same curve in f64:
+    // one step where a value lies near a rounding boundary (measured 1).
+    assert!(worst <= 1, "PNG vs the tonemap of the HDR frame: {worst} LSB");
+}
+
+/// A PNG's size and RGBA8 pixels (it must be RGBA8, as `write_png` writes).
+fn read_png(path: &std::path::Path) -> ([u32; 2], Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgba, png::BitDepth::Eight), "{}", path.display());
+    buf.truncate(info.buffer_size());
+    ([info.width, info.height], buf)
+}
+
+/// The largest difference, in 8-bit steps, between `display` and
+/// tonemap.comp's curve (exposure, Narkowicz's ACES fit, sRGB encode,
+/// alpha 1) applied to `hdr` on the CPU in f64.
+fn tonemap_error(hdr: &[[f32; 4]], display: &[u8], exposure: f32) -> u8 {
+    let curve = |c: f32| {
+        let x = (c as f64 * exposure as f64).max(0.0);
+        let x = ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0);
+        let v = if x < 0.0031308 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
+        (v * 255.0).round() as u8
+    };
+    assert_eq!(display.len(), hdr.len() * 4);
+    hdr.iter()
+        .zip(display.chunks(4))
+        .flat_map(|(p, d)| [curve(p[0]), curve(p[1]), curve(p[2]), 255].into_iter().zip(d.iter().copied()))
+        .map(|(want, got)| want.abs_diff(got))
+        .max()
+        .unwrap_or(0)
+}
+
+/// An EXR's size and RGBA f32 pixels, row-major.
+fn read_exr(path: &std::path::Path) -> ([usize; 2], Vec<[f32; 4]>) {
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 4]>), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b, a]
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let size = img.layer_data.size;
+    ([size.width(), size.height()], img.layer_data.channel_data.pixels.1)
 }
 
 fn furnace(level: f32) {
@@ -100,7 +154,7 @@ fn timestamps_are_sane_and_prefilter_runs_once() {
     args.frames = 4;
     args.profile = Some(common::temp_path("profile.json"));
     args.trace = Some(common::temp_path("trace.json"));
-    let r = render(&args).unwrap();
+    let mut r = render(&args).unwrap();
     assert_eq!(r.timings.len(), 4);
     for (i, f) in r.timings.iter().enumerate() {
         assert_eq!(f.index, i as u64);
@@ -131,9 +185,17 @@ fn timestamps_are_sane_and_prefilter_runs_once() {
     let trace: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(args.trace.unwrap()).unwrap()).unwrap();
     assert!(trace["traceEvents"].as_array().unwrap().len() >= 4 * 4);
-    // EXR output: linear, alpha marks geometry.
-    let exr = EnvMap::load_exr(&args.out).unwrap();
-    assert_eq!((exr.width, exr.height), (160, 90));
+    // EXR output: linear, alpha marks geometry; the last frame's HDR image,
+    // bit for bit (f32 channels), every value finite and non-negative.
+    let (size, exr) = read_exr(&args.out);
+    assert_eq!(size, [160, 90]);
+    common::assert_all_finite(&exr);
+    assert!(exr.iter().all(|p| p[..3].iter().all(|c| *c >= 0.0) && (p[3] == 0.0 || p[3] == 1.0)), "RGB ≥ 0, A 0 or 1");
+    let geometry = exr.iter().filter(|p| p[3] == 1.0).count();
+    assert!(geometry > exr.len() / 10 && geometry < exr.len(), "geometry covers {geometry} of {} pixels", exr.len());
+    let hdr = r.read_images().unwrap().hdr;
+    let first = exr.iter().zip(&hdr).position(|(a, b)| a != b);
+    assert!(first.is_none(), "EXR vs the frame's HDR image: pixel {first:?}: {:?}", first.map(|i| (exr[i], hdr[i])));
 }
 
 /// Needs the compiler (feature `shader-compiler`; CI runs it).
@@ -144,9 +206,20 @@ fn shader_dir_compiles_at_start_up() {
     let mut args = small_args("shader_dir.png");
     args.shader_dir = Some(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders"));
     render(&args).unwrap();
+    assert_missing_shader_dir_is_named();
+}
+
+/// A `--shader-dir` that does not exist is refused naming the folder and
+/// the fault (with or without the compiler: both read the folder first),
+/// and no image is written.
+fn assert_missing_shader_dir_is_named() {
     let mut bad = small_args("bad.png");
-    bad.shader_dir = Some(common::temp_path("no-such-dir"));
-    assert!(render(&bad).is_err());
+    let _ = std::fs::remove_file(&bad.out);
+    let dir = common::temp_path("no-such-dir");
+    bad.shader_dir = Some(dir.clone());
+    let e = render(&bad).err().expect("a missing --shader-dir must fail").to_string();
+    assert!(e.contains(dir.to_str().unwrap()) && e.contains("No such file or directory"), "{e}");
+    assert!(!bad.out.exists(), "{} was written", bad.out.display());
 }
 
 /// `NAME`'s text with its `#include "X"` lines replaced by X's text
@@ -236,6 +309,7 @@ fn shader_dir_is_refused_without_the_compiler() {
     let e = render(&args).err().expect("--shader-dir without the compiler must fail").to_string();
     assert!(e.contains("shaders") && e.contains("--features shader-compiler"), "{e}");
     assert!(!args.out.exists(), "{} was written", args.out.display());
+    assert_missing_shader_dir_is_named();
 }
 
 /// A copy of `shaders/` (its files; not the committed SPIR-V) with
