@@ -13,6 +13,8 @@ use dirocc::passes::tables::ConeTable;
 use dirocc::shaders::Shaders;
 use glam::DVec3;
 
+/// The sector prefilter against f64, relative to E (see the measurements at its uses).
+const SECTOR_BOUND: f64 = 2e-6;
 fn normals() -> Vec<[f32; 3]> {
     let mut n: Vec<DVec3> = common::random_normals(40, 0x5ec7_0125);
     n.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
@@ -76,10 +78,12 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
             println!(
                 "{name} N={n_sectors:<2}: worst |E_i − ref| / E = {worst:.2e}, worst |Σ E_i − E| / E = {worst_sum:.2e}"
             );
-            // The prefilter's bound: within 1e-4 of E. Measured 1.5e-5 at most
-            // (sky, N = 5 and 15; city 8.9e-6), under 1e-6 for N ≤ 3.
-            assert!(worst <= 1e-4, "{name} N={n_sectors}: {worst:e}");
-            assert!(worst_sum <= 1e-4, "{name} N={n_sectors}: Σ E_i vs E {worst_sum:e}");
+            // Measured (2026-12-24, lavapipe) at most 2.3e-7 of E for E_i
+            // (sky, N = 1) and 2.25e-6 for Σ E_i against the classic map (city
+            // N = 5: the classic map's own f32 error, 2e-6, included): bounds
+            // about 8× those, for another driver's f32 order.
+            assert!(worst <= SECTOR_BOUND, "{name} N={n_sectors}: {worst:e}");
+            assert!(worst_sum <= 1.5e-5, "{name} N={n_sectors}: Σ E_i vs E {worst_sum:e}");
         }
     }
     common::assert_no_validation_messages(&gpu);
@@ -170,8 +174,8 @@ fn sector_maps_per_texel_match_f64() {
     }
     let ms = maps.timing.pass_ms("env_sectors").unwrap_or(f64::NAN);
     println!("esplanade N=5 maps {w}x{h}: worst per-texel |E_i − ref| / E = {worst:.2e} (env_sectors {ms:.0} ms)");
-    // Within 1e-4 of E, as above (measured 2e-7).
-    assert!(worst <= 1e-4, "{worst:e}");
+    // As above (measured 2.6e-7).
+    assert!(worst <= SECTOR_BOUND, "{worst:e}");
     common::assert_no_validation_messages(&gpu);
 }
 
