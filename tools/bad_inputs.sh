@@ -175,10 +175,14 @@ case_ "--profile a directory"      "--profile"    "directory"                   
 case_ "--trace a directory"        "--trace"      "directory"                   -- "${R[@]}" --trace "$I/a-dir" --out "$P"
 case_ "--profile X --out X"        "--profile|--out" "same file"                -- "${R[@]}" --profile "$P" --out "$P"
 ln -s "$OUT/dangling-target.png" "$T/dangling.json"
-ln -s /dev/null "$T/null.json"
+# Not /dev/null itself: a binary with the fault renames over it (as root it
+# replaced the system's /dev/null with a plain file). A FIFO of our own
+# stands in for any non-regular file.
+mkfifo "$T/device.json"
+ln -s "$T/device.json" "$T/null.json"
 case_ "--profile a dangling link to --out" "--profile|--out" "same file"      -- "${R[@]}" --profile "$T/dangling.json" --out "$OUT/dangling-target.png"
-case_ "--trace a link to /dev/null" "--trace"   "not a regular file"           -- "${R[@]}" --trace "$T/null.json" --out "$P"
-case_ "--profile /dev/null"        "--profile"    "not a regular file"          -- "${R[@]}" --profile /dev/null --out "$P"
+case_ "--trace a link to a FIFO"   "--trace"      "not a regular file"          -- "${R[@]}" --trace "$T/null.json" --out "$P"
+case_ "--profile a FIFO"           "--profile"    "not a regular file"          -- "${R[@]}" --profile "$T/device.json" --out "$P"
 case_ "--out FILE/x.png"           "plain-file"   "is a file, not a folder"     -- "${R[@]}" --out "$I/plain-file/x.png"
 case_ "--fov-y 1e-40"              "field of view" "degrees"                    -- "${R[@]}" --fov-y 1e-40 --out "$P"
 case_ "--sector-map -64x32"        "--sector-map" "invalid value"               -- render "${SMALL[@]/none/multi}" --sector-map -64x32 --out "$P"

@@ -319,6 +319,7 @@ mod tests {
         std::os::unix::fs::symlink(&out, dir.join("profile.json")).unwrap();
         let err = check_outputs(&[("--out", &out), ("--profile", &dir.join("profile.json"))]).unwrap_err();
         assert!(err.to_string().contains("--out and --profile name the same file"), "{err}");
+        // Checked only, never written: a device is refused before any write.
         std::os::unix::fs::symlink("/dev/null", dir.join("null.json")).unwrap();
         for p in [dir.join("null.json"), PathBuf::from("/dev/null")] {
             let err = check_outputs(&[("--trace", &p)]).unwrap_err().to_string();
