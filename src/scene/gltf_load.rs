@@ -35,6 +35,9 @@ pub(super) fn load(path: &Path) -> Result<Scene, SceneError> {
 
 fn parse(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     let parse_error = |e: gltf::Error| SceneError::Parse { path: path.to_path_buf(), reason: e.to_string() };
+    // JSON (RFC 8259 §8.1) lets a parser ignore a UTF-8 byte order mark,
+    // which editors write; serde refused it ("expected value at line 1").
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse_error)?;
 
     // The crate's validation rejects every required extension with a bare

@@ -138,6 +138,17 @@ fn external_buffer_next_to_a_gltf_file() {
     assert_eq!(scene.instances[0].name, "node0");
 }
 
+/// A `.gltf` saved with a UTF-8 byte order mark loads (it was refused in
+/// serde's words: "expected value at line 1 column 1").
+#[test]
+fn a_byte_order_mark_is_ignored() {
+    let path = gltf_with_buffer_uri("bom", "tri.bin", None);
+    let mut bytes = b"\xef\xbb\xbf".to_vec();
+    bytes.extend(std::fs::read(&path).unwrap());
+    std::fs::write(&path, bytes).unwrap();
+    assert_eq!(Scene::load(&path).unwrap_or_else(|e| panic!("{e}")).triangle_count(), 1);
+}
+
 #[test]
 fn required_extensions() {
     let json = |ext: &str| {
