@@ -139,6 +139,10 @@ pub fn read(document: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Animat
         let mut channels = Vec::new();
         for (ci, channel) in anim.channels().enumerate() {
             let what = |e: String| format!("{name}, channel {ci}: {e}");
+            if channel.target().property() == gltf::animation::Property::MorphTargetWeights {
+                continue; // Morph weights move no node.
+            }
+            check_counts(&channel).map_err(what)?;
             let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let times: Vec<f32> = reader.read_inputs().ok_or_else(|| what("no keyframe times".into()))?.collect();
             let values = match reader.read_outputs() {
@@ -161,6 +165,28 @@ pub fn read(document: &gltf::Document, buffers: &[Vec<u8>]) -> Result<Vec<Animat
         out.push(Animation { name, channels });
     }
     Ok(out)
+}
+
+/// The accessors' counts, from the file's numbers before anything is read:
+/// a sparse time accessor of 4e8 keyframes with two stored took 6.1 GB and
+/// 21 s to be refused as "keyframe times must increase". Times a sparse
+/// accessor does not store are 0, so more than one unstored time cannot
+/// increase; the values must be one (three for cubic splines) per time.
+#[cfg(feature = "loaders")]
+fn check_counts(channel: &gltf::animation::Channel) -> Result<(), String> {
+    let (input, output) = (channel.sampler().input(), channel.sampler().output());
+    let stored = input.view().map_or(0, |_| input.count()) + input.sparse().map_or(0, |s| s.count());
+    if input.count() > stored + 1 {
+        return Err(format!(
+            "{} keyframe times of which {stored} are stored: the others are 0, so the times cannot increase",
+            input.count()
+        ));
+    }
+    let per = if channel.sampler().interpolation() == gltf::animation::Interpolation::CubicSpline { 3 } else { 1 };
+    if output.count() != per * input.count() {
+        return Err(format!("{} values for {} keyframes ({per} each)", output.count(), input.count()));
+    }
+    Ok(())
 }
 
 #[cfg(feature = "loaders")]

@@ -414,6 +414,25 @@ fn animated_glb() -> Vec<u8> {
     glb(json, &bin)
 }
 
+/// A sparse keyframe-time accessor claiming 4e8 times with two stored is
+/// refused from its counts, before anything is read (it took 6.1 GB).
+#[test]
+fn a_sparse_time_accessor_is_refused_by_its_counts() {
+    let glb_bytes = animated_glb();
+    let json_len = u32::from_le_bytes(glb_bytes[12..16].try_into().unwrap()) as usize;
+    let json = std::str::from_utf8(&glb_bytes[20..20 + json_len]).unwrap().trim_end().to_string();
+    let sparse = r#"{"componentType":5126,"count":400000000,"type":"SCALAR","min":[0],"max":[2],"sparse":{"count":2,"indices":{"bufferView":1,"componentType":5123},"values":{"bufferView":2}}}"#;
+    let json = json.replace(
+        r#"{"bufferView":2,"byteOffset":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[2]}"#,
+        sparse,
+    );
+    assert!(json.contains("400000000"));
+    let bin_len = glb_bytes.len() - 20 - json_len - 8;
+    let (path, result) = load_glb("sparse-times", &json, &glb_bytes[glb_bytes.len() - bin_len..]);
+    let msg = result.unwrap_err().to_string();
+    assert!(msg.contains(&path.display().to_string()) && msg.contains("of which 2 are stored"), "{msg}");
+}
+
 #[test]
 fn animations_move_the_instances_below_the_animated_node() {
     use crate::scene::motion::Motion;
