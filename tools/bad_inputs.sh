@@ -57,6 +57,7 @@ cat > "$I/cycle.gltf" <<JSON
  "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"mesh":0},{"children":[1]}],"scenes":[{"nodes":[0]}]}
 JSON
 sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1,0,0]}]/' "$I/cycle.gltf" > "$I/lines.gltf"
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1e18,1e18,1e18]}]/' "$I/cycle.gltf" > "$I/huge.gltf"
 echo '{"summary":{"passes":[{"name":"gbuffer","median_ms":"2.0"}]}}' > "$I/string-median.json"
 mkfifo "$I/fifo.json"
 echo x > "$I/plain-file"
@@ -189,6 +190,7 @@ case_ "--sector-map -64x32"        "--sector-map" "invalid value"               
 scene_case "buffer linked outside" link.gltf "outside the asset's folder"
 scene_case "off-scene node cycle" cycle.gltf "own ancestor"
 scene_case "only lines" lines.gltf "has an area"
+scene_case "scaled by 1e18" huge.gltf "frames its bounds.*--eye"
 case_ "profile-diff: a FIFO"       "fifo.json"    "not a regular file"          -- profile-diff "$I/fifo.json" "$I/fifo.json"
 case_ "profile-diff: string median" "string-median" "not a number"             -- profile-diff "$I/string-median.json" "$I/string-median.json"
 case_ "decompose --report a file"  "plain-file|--report" "names a file"        -- decompose --report "$I/plain-file" "${SMALL[@]/none/multi}"

@@ -87,9 +87,21 @@ impl Loaded {
     }
 
     pub fn renderer(&self, args: &RenderArgs) -> Result<Renderer> {
+        let camera = self.camera(args);
+        if let (Err(e), None) = (camera.validate(), args.eye) {
+            // The camera framing the scene, not a flag, is out of range: say
+            // so (a 1e18 scene blamed an --eye never given).
+            let b = self.scene.bounds();
+            return Err(Error::Invalid(format!(
+                "scene {}: the camera that frames its bounds {:?}..{:?} is not usable ({e}); give --eye and --target",
+                self.scene_name,
+                b.min.to_array(),
+                b.max.to_array()
+            )));
+        }
         let settings = RenderSettings {
             size: [args.width, args.height],
-            camera: self.camera(args),
+            camera,
             exposure: args.exposure,
             frame: args.frame,
             capture: false,
