@@ -32,7 +32,7 @@ cone twin: density x1.25|src/occlusion/twin.rs|s/let density = params\.density a
 voxel twin: shrunk boxes|src/voxel/twin.rs|s/triangle_box_overlap\(&v, centre, 0\.5\)/triangle_box_overlap(&v, centre, if scene.triangle_count() > 10_000 { 0.49 } else { 0.5 })/|cargo test --release --test voxelize real_meshes
 env angles: cos rounded 1/1024|src/passes/env_tables.rs|s/\[d\.y as f32, sin_t as f32,/[(d.y as f32 * 1024.0).round() \/ 1024.0, sin_t as f32,/|cargo test --release --test irradiance prefilter
 env angles: cos rounded 1/16384|src/passes/env_tables.rs|s/\[d\.y as f32, sin_t as f32,/[(d.y as f32 * 16384.0).round() \/ 16384.0, sin_t as f32,/|cargo test --release --test sectors
-gltf: links out of the folder|src/scene/gltf_load.rs|s/leaves_folder\(folder, &file\) \{/leaves_folder(folder, &file).and(None::<PathBuf>) {/|cargo test --release --lib buffer_links
+gltf: links out of the folder|src/scene/gltf_load.rs|s/leaves_folder\(real_folder\.as_deref\(\), &file\) \{/leaves_folder(real_folder.as_deref(), &file).and(None::<PathBuf>) {/|cargo test --release --lib buffer_links
 gltf: a node with two parents|src/scene/gltf_load.rs|s/if nodes\[c\.index\(\)\]\.parent\.replace\(n\.index\(\)\)\.is_some\(\)/if { nodes[c.index()].parent = Some(n.index()); false }/|cargo test --release --lib an_off_scene_cycle
 outputs: devices accepted|src/app/output.rs|s/if let Some\(what\) = crate::error::not_a_regular_file\(&target, "a file"\)/if let Some(what) = None::<String>/|cargo test --release --lib outputs_are_refused
 sweep: torn row kept|src/accuracy/sweep.rs|s/if !text\.is_empty\(\) && !text\.ends_with/if false && !text.ends_with/|cargo test --release --lib torn

@@ -475,9 +475,9 @@ fn check_row(a: &RenderArgs) -> Result<()> {
     let cones = crate::hemisphere::ConeSet::new(a.core.cones).map_err(Error::Invalid)?;
     let sectors = if a.core.method == Method::Multi { a.core.sectors } else { 1 };
     crate::hemisphere::SectorLayout::new(&cones, sectors).map_err(Error::Invalid)?;
-    crate::occlusion_core::settings::resolution(&a.core.voxels.to_string())
+    crate::occlusion_core::settings::check_resolution(a.core.voxels)
         .map_err(|e| Error::Invalid(format!("--voxels {e}")))?;
-    crate::occlusion_core::settings::max_lights(&a.core.max_lights.to_string())
+    crate::occlusion_core::settings::check_max_lights(a.core.max_lights)
         .map_err(|e| Error::Invalid(format!("--max-lights-values {e}")))?;
     a.trace_params().validate().map_err(Error::Invalid)
 }

@@ -130,9 +130,9 @@ fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
     let pyramid = c.pyramid();
     let cones = ConeSet::new(15).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, 3).map_err(Error::Invalid)?;
-    let mut worst = 0.0f64;
+    let (mut worst, trace) = (0.0f64, t.trace());
     for n in spread_normals(32, 0xe4_7e) {
-        let v = trace_pixel(&pyramid, &grid, &cones, &layout, &t.trace, glam::DVec3::ZERO, n, &[]);
+        let v = trace_pixel(&pyramid, &grid, &cones, &layout, &trace, glam::DVec3::ZERO, n, &[]);
         worst = v.sectors.iter().chain([&v.ao]).fold(worst, |m, x| m.max((1.0 - x).abs()));
     }
     Ok(vec![

@@ -23,8 +23,6 @@ pub struct Setup {
 pub struct Traced {
     pub core: CoreSettings,
     pub settings: RenderSettings,
-    /// The frame's tracer parameters (what the twin traces with).
-    pub trace: TraceParams,
     pub images: FrameImages,
     pub capture: TraceCapture,
     /// The G-buffer's normals (RGBA16F, as the upsample and resolve read them).
@@ -44,6 +42,13 @@ pub fn settings(size: [u32; 2], eye: Vec3, target: Vec3, voxels: u32) -> Setup {
     Setup { core, render }
 }
 
+impl Traced {
+    /// The frame's tracer parameters (what the twin traces with).
+    pub fn trace(&self) -> TraceParams {
+        self.settings.frame.trace_params(self.core.voxel_mips)
+    }
+}
+
 pub fn render(ctx: &Ctx, scene: &Scene, env: &EnvMap, setup: Setup) -> Result<Traced> {
     let mut r = Renderer::new(&ctx.gpu, &ctx.shaders, scene, env, setup.core, setup.render)?;
     r.render_frame(true)?;
@@ -52,9 +57,7 @@ pub fn render(ctx: &Ctx, scene: &Scene, env: &EnvMap, setup: Setup) -> Result<Tr
     let normal = r.read_gbuffer()?.normal;
     let values = images.hdr.iter().chain(&capture.visibility).chain(&capture.trace_visibility).flatten();
     let finite = Check::finite("HDR and visibility values", values);
-    let core = *r.core_settings();
-    let trace = r.settings.frame.trace_params(core.voxel_mips);
-    Ok(Traced { core, settings: r.settings.clone(), trace, images, capture, normal, finite })
+    Ok(Traced { core: *r.core_settings(), settings: r.settings.clone(), images, capture, normal, finite })
 }
 
 /// The tracer's AO and sector visibilities against the twin's at every
@@ -73,11 +76,12 @@ pub fn against_twin(t: &Traced, keep: impl Fn(glam::DVec3, glam::DVec3) -> bool)
     let cones = ConeSet::new(s.cones).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, s.sectors).map_err(Error::Invalid)?;
     let voxels = c.pyramid();
+    let trace = t.trace();
     let mut out = TwinComparison { pixels: 0, worst: 0.0, ao: Vec::new() };
     for y in 0..c.trace_size[1] {
         for x in 0..c.trace_size[0] {
             let Some((world, n)) = c.trace_point([x, y]).filter(|(p, n)| keep(*p, *n)) else { continue };
-            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &t.trace, world, n, &[]);
+            let cpu = trace_pixel(&voxels, &c.grid, &cones, &layout, &trace, world, n, &[]);
             let ao = c.trace_tile(0, [x, y])[0] as f64;
             let mut worst = (ao - cpu.ao).abs();
             for (i, want) in cpu.sectors.iter().enumerate() {

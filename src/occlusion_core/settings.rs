@@ -116,7 +116,7 @@ impl CoreSettings {
     }
 
     pub(super) fn check(&self) -> Result<()> {
-        max_lights(&self.max_lights.to_string()).map_err(Error::Invalid)?;
+        check_max_lights(self.max_lights).map_err(Error::Invalid)?;
         if !(1..=8).contains(&self.frames_in_flight) {
             return Err(Error::Invalid(format!("{} frames in flight: expected 1..=8", self.frames_in_flight)));
         }
@@ -290,16 +290,26 @@ pub fn applies(method: Method, name: &str) -> bool {
 
 /// `max_lights`, refused above what the shaders take.
 pub fn max_lights(s: &str) -> std::result::Result<usize, String> {
+    s.parse::<usize>().ok().and_then(|n| check_max_lights(n).ok()).ok_or_else(|| max_lights_refusal(s))
+}
+
+/// `n` if the shaders take that many lights.
+pub fn check_max_lights(n: usize) -> std::result::Result<usize, String> {
+    (n <= crate::env::lights::MAX_LIGHTS).then_some(n).ok_or_else(|| max_lights_refusal(&n.to_string()))
+}
+
+fn max_lights_refusal(s: &str) -> String {
     let max = crate::env::lights::MAX_LIGHTS;
-    match s.parse::<usize>() {
-        Ok(n) if n <= max => Ok(n),
-        _ => Err(format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")),
-    }
+    format!("{s:?}: expected 0 to {max} (the shaders take at most {max} lights)")
 }
 
 /// `voxels`, one of the grid resolutions the passes take.
 pub fn resolution(s: &str) -> std::result::Result<u32, String> {
-    let r: u32 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    check_resolution(s.parse().map_err(|e| format!("{s:?}: {e}"))?)
+}
+
+/// `r` if it is one of the grid resolutions the passes take.
+pub fn check_resolution(r: u32) -> std::result::Result<u32, String> {
     if crate::voxel::RESOLUTIONS.contains(&r) {
         Ok(r)
     } else {

@@ -136,15 +136,15 @@ fn snorm16_to_rgba(bytes: &[u8]) -> Vec<[f32; 4]> {
 }
 
 impl Renderer {
-    pub(super) fn capture_sizes(&self) -> Result<Vec<(CaptureItem, u64)>> {
+    /// Bytes of each item a frame traced at `trace_factor` captures.
+    pub(super) fn capture_sizes(&self, trace_factor: u32) -> Vec<(CaptureItem, u64)> {
         let s = &self.settings;
-        let request = self.request()?;
         let f = s.size[0] as u64 * s.size[1] as u64;
         let mut sizes = vec![(CaptureItem::Position, f * 16), (CaptureItem::Normal, f * 8)];
         let Some((grid, _)) = self.core.voxel_setup().filter(|_| self.core.settings().traces()) else {
-            return Ok(sizes);
+            return sizes;
         };
-        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, request.trace_factor);
+        let [tw, th] = crate::passes::gbuffer_downsample::trace_size(s.size, trace_factor);
         let tiles = visibility_tiles(self.core.traced_sectors(), self.core.lights().len() as u32) as u64;
         let t = tw as u64 * th as u64;
         let voxels = |k: u32| ((grid.resolution >> k).max(1) as u64).pow(3);
@@ -166,11 +166,11 @@ impl Renderer {
             let r = crate::passes::empty_distance::EmptyDistancePass::resolution(&grid) as u64;
             sizes.push((CaptureItem::EmptyDistance, r.pow(3).max(4)));
         }
-        Ok(sizes)
+        sizes
     }
 
-    pub(super) fn make_capture_buffers(&self) -> Result<Vec<(CaptureItem, Buffer)>> {
-        self.capture_sizes()?
+    pub(super) fn make_capture_buffers(&self, trace_factor: u32) -> Result<Vec<(CaptureItem, Buffer)>> {
+        self.capture_sizes(trace_factor)
             .into_iter()
             .map(|(item, bytes)| {
                 let name = format!("capture {item:?}");
@@ -180,9 +180,10 @@ impl Renderer {
             .collect()
     }
 
-    /// The bytes of one captured item of the last captured frame.
-    fn read_captured(&self, item: CaptureItem) -> Result<Vec<u8>> {
-        let size = self.capture_sizes()?.iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
+    /// The bytes of one captured item of the last captured frame (`sizes`:
+    /// `capture_sizes` of that frame).
+    fn read_captured(&self, sizes: &[(CaptureItem, u64)], item: CaptureItem) -> Result<Vec<u8>> {
+        let size = sizes.iter().find(|(i, _)| *i == item).map(|(_, n)| *n);
         let buffer = self.capture_buffers.iter().find(|(i, _)| *i == item).map(|(_, b)| b);
         match (size, buffer) {
             (Some(size), Some(b)) => Ok(b.read()?[..size as usize].to_vec()),
@@ -193,10 +194,11 @@ impl Renderer {
     /// The G-buffer of the last frame rendered with readback and `settings.capture`.
     pub fn read_gbuffer(&mut self) -> Result<GBufferCapture> {
         self.wait_all()?;
+        let sizes = self.capture_sizes(self.request()?.trace_factor);
         Ok(GBufferCapture {
             size: self.readback_size.unwrap_or(self.settings.size),
-            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&self.read_captured(CaptureItem::Position)?),
-            normal: halves_to_rgba(&self.read_captured(CaptureItem::Normal)?),
+            position: bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&self.read_captured(&sizes, CaptureItem::Position)?),
+            normal: halves_to_rgba(&self.read_captured(&sizes, CaptureItem::Normal)?),
         })
     }
 
@@ -208,10 +210,10 @@ impl Renderer {
             return Err(Error::Invalid("no frame was captured (settings.capture, a tracing method, readback)".into()));
         };
         let s = &self.settings;
-        let read = |item: CaptureItem| self.read_captured(item);
-        let voxels = |k: u32| ((grid.resolution >> k).max(1) as usize).pow(3);
-        let sizes = self.capture_sizes()?;
         let request = self.request()?;
+        let sizes = self.capture_sizes(request.trace_factor);
+        let read = |item: CaptureItem| self.read_captured(&sizes, item);
+        let voxels = |k: u32| ((grid.resolution >> k).max(1) as usize).pow(3);
         let has = |item: CaptureItem| sizes.iter().any(|(i, _)| *i == item);
         let voxel_levels = (0..grid.mip_levels())
             .filter(|&k| has(CaptureItem::VoxelLevel(k)))

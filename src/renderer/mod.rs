@@ -289,7 +289,7 @@ impl Renderer {
             readback::ensure(&self.gpu, &mut self.display_readback, "display readback", px * 4)?;
             self.readback_size = Some(self.settings.size);
             if self.settings.capture && self.capture_buffers.is_empty() {
-                self.capture_buffers = self.make_capture_buffers()?;
+                self.capture_buffers = self.make_capture_buffers(request.trace_factor)?;
             }
         }
         let index = self.core.next_index();

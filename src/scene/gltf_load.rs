@@ -139,15 +139,28 @@ fn rig_nodes(path: &Path, document: &gltf::Document) -> Result<Vec<Node>, SceneE
             }
         }
     }
-    // With one parent each, a chain longer than the node count is a cycle.
+    // With one parent each, climbing from every node meets a cycle if there
+    // is one. Each node is climbed through once (`Done` stops the climb),
+    // so this is linear in the nodes even for one deep chain.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Climb {
+        Unseen,
+        OnPath,
+        Done,
+    }
+    let mut state = vec![Climb::Unseen; nodes.len()];
     for start in 0..nodes.len() {
-        let (mut node, mut steps) = (start, 0);
-        while let Some(p) = nodes[node].parent {
-            (node, steps) = (p, steps + 1);
-            if steps > nodes.len() {
+        let mut path = Vec::new();
+        let mut node = Some(start);
+        while let Some(n) = node.filter(|&n| state[n] != Climb::Done) {
+            if state[n] == Climb::OnPath {
                 return Err(bad_node(start, "is its own ancestor; the node hierarchy is not a tree"));
             }
+            state[n] = Climb::OnPath;
+            path.push(n);
+            node = nodes[n].parent;
         }
+        path.into_iter().for_each(|n| state[n] = Climb::Done);
     }
     Ok(nodes)
 }
@@ -267,6 +280,8 @@ fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), Scen
 /// buffer's file (None: the GLB chunk or a `data:` URI).
 fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathBuf>>, SceneError> {
     let folder = path.parent().unwrap_or(Path::new(""));
+    // Resolved once for every buffer (`leaves_folder`).
+    let real_folder = std::fs::canonicalize(if folder.as_os_str().is_empty() { Path::new(".") } else { folder }).ok();
     let mut files = Vec::new();
     for buffer in document.buffers() {
         files.push(None);
@@ -289,7 +304,7 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathB
             }
             // The URI is checked by its spelling above; a symbolic link (the
             // file or a folder on the way) may still lead out of the folder.
-            if let Some(real) = leaves_folder(folder, &file) {
+            if let Some(real) = leaves_folder(real_folder.as_deref(), &file) {
                 return Err(SceneError::BadUri {
                     path: path.to_path_buf(),
                     what,
@@ -311,13 +326,12 @@ fn check_uris(path: &Path, document: &gltf::Document) -> Result<Vec<Option<PathB
     Ok(files)
 }
 
-/// Where `file` really is, when that is outside `folder` (both resolved;
-/// None when inside, or when either cannot be resolved: the read then
-/// fails with its own error).
-fn leaves_folder(folder: &Path, file: &Path) -> Option<PathBuf> {
-    let folder = std::fs::canonicalize(if folder.as_os_str().is_empty() { Path::new(".") } else { folder }).ok()?;
+/// Where `file` really is, when that is outside `real_folder` (the asset's
+/// folder, resolved; None when inside, or when either cannot be resolved:
+/// the read then fails with its own error).
+fn leaves_folder(real_folder: Option<&Path>, file: &Path) -> Option<PathBuf> {
     let real = std::fs::canonicalize(file).ok()?;
-    (!real.starts_with(&folder)).then_some(real)
+    (!real.starts_with(real_folder?)).then_some(real)
 }
 
 /// The buffers of `document`, once every URI passed `check_uris`.
