@@ -79,7 +79,7 @@ import DracoPy
 # (park, sunrise and sunset are left out: their decoded sun is one-channel
 # only -- e.g. park's sun is (0, 0, 11800) -- a DWA encoding artefact; see the
 # "1-ch" column.)
-DEFAULT_HDRIS = ["sky", "esplanade", "studio", "city", "venice", "apartment"]
+DEFAULT_HDRIS = ["sky", "esplanade", "studio", "city", "venice", "apartment", "dawn", "forest", "warehouse"]
 
 # package model name -> output file stem
 MODELS = {"bunny": "bunny", "suzi": "suzanne"}

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Generate four glTF 2.0 binary test scenes that make ambient/directional
+"""Generate seven glTF 2.0 binary test scenes that make ambient/directional
 occlusion hard, and check them.
 
 Writes (into ``--out DIR``, default ``assets/scenes`` beside ``tools/``):
@@ -8,6 +8,9 @@ Writes (into ``--out DIR``, default ``assets/scenes`` beside ``tools/``):
   pillars.glb      a row of thin (r = 0.02 m) pillars in front of a wall
   bunny_floor.glb  the Stanford bunny (from assets/models/bunny.glb) on a floor
   crevice.glb      a 0.05 m slot between blocks, an inner corner, a 60° V-groove
+  table.glb        a table top on four 0.03 m legs and a stool (validation set)
+  fence.glb        76 slats 0.01 m wide with 0.03 m gaps (validation set)
+  corridor.glb     a 1 m corridor closed at one end, for a low sun (validation set)
 
 Run from anywhere (Python 3.8+, standard library only):
 
@@ -697,6 +700,68 @@ def scene_crevice():
     return meshes, cam, info
 
 
+def scene_table():
+    """Floor 4 x 3 x 0.1; a 1.4 x 0.8 table top 0.04 m thick on four
+    0.03 m legs (0.72 m tall); a stool with 0.025 m legs beside it."""
+    floor = Mesh("floor", ("floor_oak", (0.64, 0.52, 0.40)))
+    aabox(floor, "floor", (-2.0, -0.1, -1.5), (2.0, 0.0, 1.5))
+    table = Mesh("table", ("table_white", (0.82, 0.80, 0.76)))
+    top_lo, top_hi, leg, inset = (-0.7, 0.72, -0.6), (0.7, 0.76, 0.2), 0.03, 0.05
+    aabox(table, "top", top_lo, top_hi)
+    for i, (x, z) in enumerate(((top_lo[0] + inset, top_lo[2] + inset), (top_hi[0] - inset - leg, top_lo[2] + inset),
+                                (top_lo[0] + inset, top_hi[2] - inset - leg),
+                                (top_hi[0] - inset - leg, top_hi[2] - inset - leg))):
+        aabox(table, "leg_%d" % i, (x, 0.0, z), (x + leg, top_lo[1], z + leg))
+    stool = Mesh("stool", ("stool_red", (0.66, 0.24, 0.20)))
+    seat_lo, seat_hi, sleg = (0.95, 0.45, -0.05), (1.3, 0.48, 0.3), 0.025
+    aabox(stool, "seat", seat_lo, seat_hi)
+    for i, (x, z) in enumerate(((seat_lo[0], seat_lo[2]), (seat_hi[0] - sleg, seat_lo[2]),
+                                (seat_lo[0], seat_hi[2] - sleg), (seat_hi[0] - sleg, seat_hi[2] - sleg))):
+        aabox(stool, "leg_%d" % i, (x, 0.0, z), (x + sleg, seat_lo[1], z + sleg))
+    cam = Camera((0.9, 1.1, 2.3), (0.1, 0.3, -0.2), 50.0)
+    info = {"thickness": {"floor slab": 0.1, "table top": top_hi[1] - top_lo[1], "table legs": leg,
+                          "stool legs": sleg, "stool seat": seat_hi[1] - seat_lo[1]},
+            "table": {"top_y": top_lo[1], "legs": 4, "stool_seat_y": seat_lo[1]}}
+    return [floor, table, stool], cam, info
+
+
+def scene_fence():
+    """Floor 4 x 3 x 0.1; a 3 m fence of 75 vertical slats 0.01 m thick
+    (under one voxel), 0.04 m apart, 1.2 m tall, on two rails."""
+    floor = Mesh("floor", ("floor_gravel", (0.60, 0.58, 0.54)))
+    aabox(floor, "floor", (-2.0, -0.1, -1.5), (2.0, 0.0, 1.5))
+    fence = Mesh("fence", ("fence_wood", (0.70, 0.56, 0.38)))
+    x0, x1, z, depth, thick, pitch, height = -1.5, 1.5, -0.3, 0.04, 0.01, 0.04, 1.2
+    count = int(round((x1 - x0) / pitch)) + 1
+    for i in range(count):
+        x = x0 + i * pitch
+        aabox(fence, "slat_%d" % i, (x - thick / 2, 0.0, z - depth / 2), (x + thick / 2, height, z + depth / 2))
+    rail = 0.03
+    for label, y in (("rail_low", 0.25), ("rail_high", 0.95)):
+        aabox(fence, label, (x0 - 0.05, y, z + depth / 2), (x1 + 0.05, y + rail, z + depth / 2 + rail))
+    cam = Camera((1.1, 1.5, 2.2), (0.0, 0.35, -0.6), 50.0)
+    info = {"thickness": {"floor slab": 0.1, "slats": thick, "gap between slats": pitch - thick, "rails": rail},
+            "fence": {"slats": count, "pitch": pitch, "height": height, "z": z}}
+    return [floor, fence], cam, info
+
+
+def scene_corridor():
+    """Floor 4 x 4 x 0.1; a corridor 1 m wide and 2 m tall along x, closed
+    at -x (a concave end with two inner corners), open at +x and on top;
+    walls 0.1 m."""
+    floor = Mesh("floor", ("floor_stone", (0.68, 0.66, 0.62)))
+    aabox(floor, "floor", (-2.0, -0.1, -2.0), (2.0, 0.0, 2.0))
+    walls = Mesh("walls", ("wall_lime", (0.84, 0.82, 0.74)))
+    t, half, h, xa, xb = 0.1, 0.5, 2.0, -1.6, 1.6
+    aabox(walls, "wall_-z", (xa, 0.0, -half - t), (xb, h, -half))
+    aabox(walls, "wall_+z", (xa, 0.0, half), (xb, h, half + t))
+    aabox(walls, "end_wall", (xa - t, 0.0, -half - t), (xa, h, half + t))
+    cam = Camera((3.3, 2.3, 0.35), (-1.0, 0.0, 0.0), 45.0)
+    info = {"thickness": {"floor slab": 0.1, "walls": t, "corridor width": 2 * half},
+            "corridor": {"x": (xa, xb), "height": h, "open_end": "+x"}}
+    return [floor, walls], cam, info
+
+
 # ---------------------------------------------------------------- main
 
 def fmt3(v, d=3):
@@ -718,6 +783,9 @@ def main(argv=None):
         ("pillars", scene_pillars()),
         ("bunny_floor", scene_bunny(args.bunny)),
         ("crevice", scene_crevice()),
+        ("table", scene_table()),
+        ("fence", scene_fence()),
+        ("corridor", scene_corridor()),
     ]
     if not args.check_only:
         os.makedirs(args.out, exist_ok=True)
