@@ -7,4 +7,5 @@ pub mod decompose;
 pub mod figures;
 pub mod metrics;
 pub mod report;
+pub mod shard;
 pub mod sweep;

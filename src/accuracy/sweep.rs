@@ -83,6 +83,16 @@ pub struct SweepArgs {
     /// Reference cache directory.
     #[arg(long, value_name = "DIR", default_value = "out/reference-cache")]
     pub cache: PathBuf,
+    /// Runs only the K-th of N shares of the scene × environment cases
+    /// (every N-th, from the K-th), to spread a sweep over machines; each
+    /// shard writes its own --out, and --merge joins them.
+    #[arg(long, value_name = "K/N", default_value = "1/1", value_parser = super::shard::parse_shard)]
+    pub shard: super::shard::Shard,
+    /// Renders nothing: joins the --out folders of earlier --shard runs
+    /// (their rows.jsonl, cases.jsonl and figures) into one report in --out.
+    /// The other flags should be the shards' (the report states them).
+    #[arg(long, value_name = "DIR,...", value_delimiter = ',')]
+    pub merge: Vec<PathBuf>,
     #[command(flatten)]
     pub gpu: crate::app::DeviceArgs,
 }
@@ -140,7 +150,9 @@ fn isotropic() -> String {
     VoxelMips::Isotropic.name().into()
 }
 
-/// What the report shows per scene × environment.
+/// What the report shows per scene × environment (one line of
+/// `cases.jsonl` each, for `--merge`).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Case {
     pub scene: String,
     pub env: String,
@@ -148,6 +160,9 @@ pub struct Case {
     pub reference_rays_per_second: f64,
     pub decomposition: Option<String>,
     pub figure: Option<String>,
+    /// Wall time of the case (reference, rows, decomposition).
+    #[serde(default)]
+    pub seconds: f64,
 }
 
 fn env_path(name: &str) -> PathBuf {
@@ -159,7 +174,7 @@ fn env_path(name: &str) -> PathBuf {
     }
 }
 
-fn default_scenes() -> Vec<String> {
+pub(super) fn default_scenes() -> Vec<String> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
     let mut found: Vec<String> = std::fs::read_dir(&dir)
         .map(|d| {
@@ -174,7 +189,7 @@ fn default_scenes() -> Vec<String> {
     std::iter::once("default".to_string()).chain(found).collect()
 }
 
-fn short_name(spec: &str) -> String {
+pub(super) fn short_name(spec: &str) -> String {
     Path::new(spec).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| spec.to_string())
 }
 
@@ -227,6 +242,9 @@ fn row_key(case: &str, a: &RenderArgs) -> String {
 }
 
 pub fn run(args: &SweepArgs) -> Result<()> {
+    if !args.merge.is_empty() {
+        return super::shard::merge(args);
+    }
     let scenes = if args.scenes.is_empty() { default_scenes() } else { args.scenes.clone() };
     let mut base = RenderArgs::default();
     (base.width, base.height) = (args.width, args.height);
@@ -247,7 +265,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, e))?;
     let gpu = Context::new(&GpuOptions { device: args.gpu.device.clone(), validate: args.gpu.validate })?;
     let started = std::time::Instant::now();
-    let total = (scenes.len() * args.envs.len() * plan.len()) as u64;
+    let ours = (0..scenes.len() * args.envs.len()).filter(|&i| args.shard.takes(i)).count();
+    let total = (ours * plan.len()) as u64;
     let mut sweep = Sweep {
         args,
         base,
@@ -257,10 +276,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         bar: progress_bar(total, "sweep [{bar:30}] {pos}/{len} rows, {elapsed} (eta {eta}) {msg}"),
     };
     let mut cases = Vec::new();
-    for (scene_spec, scene) in scenes.iter().zip(&loaded_scenes) {
-        for (env_name, env) in args.envs.iter().zip(&envs) {
-            cases.push(sweep.case(&gpu, scene_spec, scene, env_name, env.clone())?);
-        }
+    let all = scenes.iter().zip(&loaded_scenes).flat_map(|s| args.envs.iter().zip(&envs).map(move |e| (s, e)));
+    for (_, ((scene_spec, scene), (env_name, env))) in all.enumerate().filter(|(i, _)| args.shard.takes(*i)) {
+        let case_started = std::time::Instant::now();
+        let mut case = sweep.case(&gpu, scene_spec, scene, env_name, env.clone())?;
+        case.seconds = case_started.elapsed().as_secs_f64();
+        super::shard::record_case(&args.out, &case)?;
+        cases.push(case);
     }
     sweep.bar.finish_and_clear();
     if gpu.validation_enabled && gpu.validation_messages() > 0 {
@@ -270,8 +292,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env))
         .collect();
     report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64())?;
+    let shard = if args.shard.count > 1 { format!(" (shard {}: {ours} case(s))", args.shard) } else { String::new() };
     println!(
-        "sweep: {} rows over {} scene(s) × {} env(s) in {:.0} s; wrote {}",
+        "sweep: {} rows over {} scene(s) × {} env(s){shard} in {:.0} s; wrote {}",
         rows.len(),
         scenes.len(),
         args.envs.len(),
@@ -423,6 +446,7 @@ impl Sweep<'_> {
             reference_rays_per_second: reference.rays_per_second(),
             decomposition,
             figure: figure.map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()),
+            seconds: 0.0,
         })
     }
 }
@@ -548,12 +572,17 @@ fn run_row(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn row(key: &str) -> Row {
+    /// A row of scene `s` under env `e` (timings and errors zero).
+    pub(in crate::accuracy) fn row(key: &str) -> Row {
+        case_row(key, "e")
+    }
+
+    pub(in crate::accuracy) fn case_row(key: &str, env: &str) -> Row {
         serde_json::from_value(serde_json::json!({
-            "key": key, "scene": "s", "env": "e", "method": "ao", "axis": "default", "value": "",
+            "key": key, "scene": "s", "env": env, "method": "ao", "axis": "default", "value": "",
             "sectors": 1, "cones": 15, "voxels": 64, "trace_scale": 0.5, "cone_step": 0.5, "cone_density": 4.0,
             "voxel_filter": "hardware", "sector_map": "64x32", "max_lights": 8, "lights": 0, "frame_ms": 1.0,
             "passes": {}, "error": ErrorStatsRow::default(), "flip": 0.0,
