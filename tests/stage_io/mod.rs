@@ -33,12 +33,27 @@ pub fn readback_buffer(gpu: &Gpu, bytes: usize) -> Buffer {
 
 /// Adds a readback of `out` (`bytes` long) to `g`, which holds the pass
 /// under test, runs it as one frame and returns the bytes.
-pub fn run_and_read<'a>(gpu: &Gpu, buffer: &'a Buffer, bytes: usize, mut g: FrameGraph<'a>, out: ImageId) -> Vec<u8> {
+pub fn run_and_read<'a>(gpu: &Gpu, buffer: &'a Buffer, bytes: usize, g: FrameGraph<'a>, out: ImageId) -> Vec<u8> {
+    run_and_read_all(gpu, &[(buffer, bytes)], g, &[out]).remove(0)
+}
+
+/// [`run_and_read`] for several outputs, one buffer each.
+pub fn run_and_read_all<'a>(
+    gpu: &Gpu,
+    buffers: &[(&'a Buffer, usize)],
+    mut g: FrameGraph<'a>,
+    outs: &[ImageId],
+) -> Vec<Vec<u8>> {
     let states = ResourceStates::default();
-    let copy = readback::Copy { image: out, mip: 0, buffer, name: "stage output".into() };
-    readback::add(&mut g, &states, vec![copy]);
+    let copies = outs
+        .iter()
+        .zip(buffers)
+        .enumerate()
+        .map(|(k, (&image, &(buffer, _)))| readback::Copy { image, mip: 0, buffer, name: format!("stage output {k}") })
+        .collect();
+    readback::add(&mut g, &states, copies);
     g.run_once(gpu).expect("frame");
-    buffer.read().expect("read")[..bytes].to_vec()
+    buffers.iter().map(|(b, bytes)| b.read().expect("read")[..*bytes].to_vec()).collect()
 }
 
 /// Deterministic uniform numbers in [0, 1) (xorshift64*).
