@@ -21,7 +21,8 @@ use dirocc::passes::gbuffer::GBuffer;
 use dirocc::passes::resolve::{OutputQuantity, ResolveJob, ResolvePass, ResolveView};
 use dirocc::passes::tables::LightTable;
 use dirocc::shaders::Shaders;
-use glam::{DMat4, DVec3, DVec4, Vec3};
+use glam::{DVec3, Vec3};
+use stage_io::sky::{background, lookup_bound, ANGLE, EPS};
 use stage_io::{bilinear, Bilinear, Rng};
 use std::f64::consts::PI;
 
@@ -33,17 +34,6 @@ const SECTORS: u32 = 5;
 /// Half-angles of the three lights (degrees).
 const LIGHT_DEGREES: [f64; 3] = [3.0, 10.0, 25.0];
 
-/// f32's unit roundoff.
-const EPS: f64 = 1.0 / (1u64 << 24) as f64;
-/// Where a LINEAR sampler may put a sample: the texture unit resolves the
-/// texel coordinate to `subTexelPrecisionBits` (8 on lavapipe; Vulkan asks
-/// for at least 4, common GPUs have 8) fractional bits, so each bilinear
-/// weight may be off by up to 2^-8 (truncated) from the exact fraction.
-const SUBTEXEL: f64 = 1.0 / 256.0;
-/// Angle error of a direction the shader turns into (u, v): f32 normalize
-/// and dot (a few units of 2^-24) and atan/acos, taken as at most 64 ulp of
-/// π (Vulkan allows 4096; LLVM's are within a few): 2^-16 rad.
-const ANGLE: f64 = 1.0 / 65536.0;
 /// The bent normal is stored as snorm16: each component within 1/65534 of
 /// unit, so acos(d.y) of the unnormalized vector moves by up to ~2.6e-5 rad
 /// more (2^-15).
@@ -194,14 +184,6 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
     bytemuck::cast_slice(&out).to_vec()
 }
 
-/// A lookup's bound (per channel) when its texel coordinate may be off by
-/// `ex`, `ey` texels beyond the sub-texel rounding: each weight moves the
-/// value by its error times the neighbours' difference along that axis,
-/// and the f32 blend of four texels rounds by up to 2^-22 of their size.
-fn lookup_bound(b: &Bilinear, ex: f64, ey: f64) -> [f64; 3] {
-    std::array::from_fn(|c| (SUBTEXEL + ex) * b.range_x[c] + (SUBTEXEL + ey) * b.range_y[c] + 4.0 * EPS * b.max[c])
-}
-
 /// A prefiltered map lookup along `d` (resolve.comp's `sample_prefiltered_tile`:
 /// texel x = u·W − ½, row = tile·h + v·(h − 1)) and its bound for a direction
 /// whose angle may be off by `angle`.
@@ -247,7 +229,7 @@ fn twin(inp: &Inputs, method: Method, quantity: OutputQuantity, p: [u32; 2]) -> 
     let i = (p[1] * SIZE[0] + p[0]) as usize;
     let px = (SIZE[0] * SIZE[1]) as usize;
     if inp.depth[i] >= 1.0 {
-        return background(inp, p);
+        return background(&inp.env, ENV, &inp.view, SIZE, p);
     }
     let n4 = inp.normal[i];
     let n = DVec3::new(n4[0] as f64, n4[1] as f64, n4[2] as f64).normalize();
@@ -303,44 +285,6 @@ fn twin(inp: &Inputs, method: Method, quantity: OutputQuantity, p: [u32; 2]) -> 
     let value = std::array::from_fn(|c| if c == 3 { 1.0 } else { scale[c] * e[c] });
     let b = std::array::from_fn(|c| scale[c] * (bound[c] + (terms + 2.0) * EPS * magnitude[c]) + 3.0 * EPS * value[c]);
     (value, b)
-}
-
-/// The environment along the camera ray of a background pixel (A = 0),
-/// bilinear as the LatLong sampler reads it, and its bound. The shader
-/// unprojects (x, y, 1, 1) in f32 through the inverse the pass hands it
-/// (the twin uses that same f32 matrix): each of the four products of a row
-/// rounds by 2^-22 of the terms' magnitudes |M|·|v| (δxyz, δw). The ray
-/// direction is that of q = xyz − w·eye, so it turns by at most
-/// (|δxyz| + |δw|·|eye|) / |q|; w's large relative error (its terms cancel
-/// at depth 1) only slides the far point along the ray from the origin,
-/// which moves the direction by |eye|/|far − eye| of it. Dividing by w and
-/// subtracting the eye round by 2 ulp of |far|.
-fn background(inp: &Inputs, p: [u32; 2]) -> ([f64; 4], [f64; 3]) {
-    let inv = DMat4::from_cols_array(&inp.view.view_proj.inverse().to_cols_array().map(|v| v as f64));
-    let ndc = DVec4::new(
-        (p[0] as f64 + 0.5) / SIZE[0] as f64 * 2.0 - 1.0,
-        1.0 - (p[1] as f64 + 0.5) / SIZE[1] as f64 * 2.0,
-        1.0,
-        1.0,
-    );
-    let w = inv * ndc;
-    // |M|·|v| per row, plus the NDC's own rounding (2 ulp of 1) through |M|.
-    let err = inv.abs() * ndc.abs() * (4.0 * EPS) + inv.abs() * DVec4::new(2.0 * EPS, 2.0 * EPS, 0.0, 0.0);
-    let far = w.truncate() / w.w;
-    let eye = inp.view.eye.as_dvec3();
-    let q = (far - eye) * w.w.abs();
-    let d = (far - eye).normalize();
-    let angle = (err.truncate().length() + err.w * eye.length()) / q.length()
-        + 4.0 * EPS * far.length() / (far - eye).length()
-        + ANGLE;
-    let uv = direction_to_uv(d);
-    let at = [uv.x * ENV[0] as f64 - 0.5, uv.y * ENV[1] as f64 - 0.5];
-    let b = bilinear(&inp.env, ENV[0], ENV[1], at);
-    let sin_t = (1.0 - d.y * d.y).max(0.0).sqrt();
-    let ex = ENV[0] as f64 * angle / (2.0 * PI * sin_t.max(1e-9));
-    let ey = ENV[1] as f64 * angle / PI;
-    let bound = lookup_bound(&b, ex, ey);
-    ([b.value[0], b.value[1], b.value[2], 0.0], bound)
 }
 
 #[test]

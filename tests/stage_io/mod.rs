@@ -4,6 +4,8 @@
 //! normals, HDR values across the whole curve) and check every pixel.
 #![allow(dead_code)]
 
+pub mod sky;
+
 use dirocc::gpu::{upload_image, vk, Buffer, Gpu, Image, ImageDesc, MemoryLocation};
 use dirocc::graph::{FrameGraph, ImageId, ResourceStates};
 use dirocc::passes::readback;
