@@ -3,7 +3,8 @@
 //! fresh voxelization of the scene as it now stands, bit for bit, under each
 //! re-voxelization strategy — across frames that move, rotate, take an
 //! object out of the grid and half back in, move nothing, and move an
-//! instance for the first time; and a moving occluder's occlusion moves
+//! instance for the first time (the anisotropic pyramid also against the
+//! f64 construction of each frame's occupancy); and a moving occluder's occlusion moves
 //! with it, held to the CPU twin of the tracer.
 
 mod common;
@@ -117,7 +118,18 @@ fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
             for (i, pose) in frames.iter().enumerate() {
                 r.set_instance_transforms(pose).unwrap();
                 r.render_frame(true).unwrap();
-                let got = pyramid_bits(&r.read_capture().unwrap());
+                let capture = r.read_capture().unwrap();
+                let got = pyramid_bits(&capture);
+                if mips == VoxelMips::Anisotropic {
+                    // Not only equal to a fresh GPU build (which shares any
+                    // error of the mips pass): every stored level is the f64
+                    // construction of this frame's occupancy, step by step
+                    // and as a chain, after each region update.
+                    let depth = capture.voxel_depth.expect("the anisotropic pyramid's voxel depth");
+                    let name = format!("{strategy:?}/{mips:?} frame {i}");
+                    let occupancy = &capture.voxel_levels[0];
+                    common::directional::check_levels_f64(&name, occupancy, voxels, depth, &capture.directional_levels);
+                }
                 let want = &fresh[i];
                 for (k, (a, b)) in got.0.iter().zip(&want.0).enumerate() {
                     let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();

@@ -2,6 +2,8 @@
 //! cores; each test owns the device while it runs), and pixel checks.
 #![allow(dead_code)]
 
+pub mod directional;
+
 use dirocc::gpu::{Context, Gpu, GpuOptions};
 use std::sync::{Mutex, MutexGuard};
 

@@ -1,0 +1,73 @@
+//! The anisotropic pyramid's levels against the f64 construction
+//! (src/voxel/directional.rs), step by step and as a chain: shared by the
+//! construction's own test (tests/anisotropic.rs) and the pyramid after a
+//! region re-voxelization (tests/dynamic.rs).
+
+use dirocc::voxel::directional::{directional_f64, next_level_f64, ChildLevel};
+
+/// Each stored level (`levels`: 1.. of a `r`³ anisotropic pyramid built
+/// from `occupancy`, non-zero = occupied, with `depth` per occupied
+/// voxel) lies within the f16 rounding of the f64 construction from the
+/// level below it as stored (level 1: from the occupancy), and the f64
+/// construction's ±X, ±Y, ±Z faces agree.
+pub fn check_levels_f64(name: &str, occupancy: &[u8], r: u32, depth: f32, levels: &[Vec<[f32; 3]>]) -> (f64, f64) {
+    assert_eq!(levels.len(), r.trailing_zeros() as usize, "{name}: level count");
+    // f16 keeps 11 significant bits; f32 exp/log add ~1e-6; subnormal halves
+    // are spaced 6e-8.
+    // Vulkan lets an f32 → f16 store round either way (one f16 step, 2^−10
+    // relative); exp and log carry a few ulp, and log near 1 an absolute
+    // 2^−21: 4e-5 in optical depth across the cell covers both.
+    let within =
+        |got: f32, want: f64, cell: f64| (got as f64 - want).abs() <= want.abs() * 0.5f64.powi(10) + 4e-5 / cell + 6e-8;
+    let mut worst = 0.0f64;
+    let mut size = r;
+    for k in 0..levels.len() {
+        let below = match k {
+            0 => ChildLevel::Occupancy { occupancy, depth0: depth },
+            _ => ChildLevel::Extinction { level: &levels[k - 1], k: k as u32 },
+        };
+        let f = next_level_f64(below, size);
+        let cell = (2u64 << k) as f64;
+        for (i, (p, e)) in levels[k].iter().zip(&f).enumerate() {
+            for axis in 0..3 {
+                assert!(
+                    within(p[axis], e[axis], cell),
+                    "{name}: level {} voxel {i} axis {axis}: GPU {} vs f64 {}",
+                    k + 1,
+                    p[axis],
+                    e[axis]
+                );
+                worst = worst.max((p[axis] as f64 - e[axis]).abs() / e[axis].abs().max(1e-30));
+            }
+        }
+        size /= 2;
+    }
+    let level0: Vec<f64> = occupancy.iter().map(|&o| (o != 0) as u8 as f64 * depth as f64).collect();
+    let exact = directional_f64(&level0, r);
+    // The chain against the exact construction from the occupancy: each of
+    // the k + 1 steps to level k + 1 may add what `within` allows one step
+    // (in depth across the cell: 2^−10 of it, 4e-5, 6e-8 per voxel), and a
+    // step carries its children's relative error unchanged (the parent's
+    // depth is a weighted mean of sums of two children's), so the drift is
+    // at most k + 1 times one step's. Measured: 7.7e-4 relative per step.
+    let mut drift = 0.0f64;
+    for (k, (g, e)) in levels.iter().zip(&exact).enumerate() {
+        let cell = (2u64 << k) as f64;
+        let steps = (k + 1) as f64;
+        for (i, (p, e)) in g.iter().zip(e).enumerate() {
+            for axis in 0..3 {
+                assert!((e[2 * axis] - e[2 * axis + 1]).abs() <= 1e-9 * e[2 * axis].abs(), "{name}: ± faces differ");
+                let (got, want) = (p[axis] as f64 * cell, e[2 * axis]);
+                let bound = steps * (want * 0.5f64.powi(10) + 4e-5 + 6e-8 * cell);
+                assert!(
+                    (got - want).abs() <= bound,
+                    "{name}: level {} voxel {i} axis {axis}: chain {got} vs exact {want} (bound {bound:.2e})",
+                    k + 1
+                );
+                drift = drift.max((got - want).abs());
+            }
+        }
+    }
+    println!("{name} depth {depth}: each step within {worst:.2e} (relative) of f64, chain drift {drift:.2e} in depth");
+    (worst, drift)
+}
