@@ -275,6 +275,10 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     // The texture unit's 8-bit weights move an extinction of up to 64 per
     // voxel (the anisotropic pyramid's opaque voxels) far more than a
     // coverage in [0, 1]: measured 9.1e-2 there (σ = 0), below 0.05 isotropic.
+    // The default configuration (anisotropic, σ = 4, hemisphere cones) is
+    // held to a bound derived per value in tests/hardware_filter.rs; this
+    // one number stays for what that derivation does not follow: the light
+    // cones (whose jumps depend on the pyramid) and σ = 0.
     let bound = if mips == VoxelMips::Anisotropic { 0.15 } else { 0.05 };
     assert!(max <= bound, "hardware filtering moves V by {max}");
 }

@@ -1,0 +1,217 @@
+//! The default configuration's tracer, the anisotropic pyramid at σ = 4
+//! read through the texture unit's trilinear filter, against the exact
+//! filter (lavapipe, validation on), with a bound derived per value from
+//! the filter's precision instead of one number (0.15) for every pixel.
+//!
+//! The derivation. A sample reads μ = mix(fine, coarse, min(LOD, 1)) in the
+//! shader (exact weights): fine from level 0 (R8, LOD 0), coarse from the
+//! directional mips (RGBA16F), which the texture unit blends between two
+//! mips by the LOD's fraction. The texture unit resolves each fraction to
+//! 8 bits (`subTexelPrecisionBits`), so each one moves the value by at most
+//! 2^-8 of the range of the texels it blends: 3 axes, plus for the coarse
+//! read the LOD fraction (taken at 8 bits as well: lavapipe reports
+//! `mipmapPrecisionBits` = 4, which would make the bound's median 0.35,
+//! but its errors here, 4.9e-3 at worst, show no such steps), plus the R8
+//! result's own 8 bits (2^-8 of the range) and an f16 result's (2^-10 of
+//! the largest texel). So |μ' − μ| ≤ κ_R·R_s + κ_M·M_s, R_s and M_s the
+//! range and the largest value of what the sample reads.
+//!
+//! Every texel of a pyramid R (M) holds the range (largest) of all a
+//! sample reading it can read: its 3³ neighbourhood and, in a directional
+//! mip, the 3³ around its parent and its neighbours' children. The twin's
+//! sample is linear in the texels, so the twin tracing μ ± (κ_R·R + κ_M·M)
+//! sees at each sample at least (at most) the extinction the texture unit
+//! does; steps do not depend on the values, the front-to-back product is
+//! monotone in each sample's extinction, and a cone that stops (opacity ≥
+//! 0.995) holds at most 0.005: so the hardware's value lies in
+//! [V(μ + ·) − 0.005, V(μ − ·) + 0.005] for every cone, sector and AO,
+//! widened by the twin's agreement with the GPU (1e-3, tests/occlusion.rs)
+//! and the snorm16 store (2/32767).
+
+mod common;
+
+use dirocc::camera::Camera;
+use dirocc::env::EnvMap;
+use dirocc::hemisphere::{ConeSet, SectorLayout};
+use dirocc::occlusion::twin::{trace_pixel, VoxelPyramid};
+use dirocc::occlusion::{Method, VoxelFilter};
+use dirocc::occlusion_core::CoreSettings;
+use dirocc::passes::resolve::OutputQuantity;
+use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
+use dirocc::scene::Scene;
+use dirocc::shaders::Shaders;
+use dirocc::voxel::VoxelMips;
+use glam::Vec3;
+
+/// Level 0 (R8, read at LOD 0 and blended in the shader): three axes'
+/// weights and the 8-bit result, each 2^-8 of the range read.
+const KAPPA_FINE: f64 = 4.0 / 256.0;
+/// The directional mips (RGBA16F, blended between mips by the texture
+/// unit): three axes' weights and the LOD fraction, each 2^-8 of the range
+/// read; an f16 result, 2^-10 of the largest value read.
+const KAPPA_RANGE: f64 = 4.0 / 256.0;
+const KAPPA_MAX: f64 = 1.0 / 1024.0;
+/// The stop threshold's residual transmittance (TraceParams::opaque 0.995).
+const STOP: f64 = 0.005;
+/// The twin's agreement with the GPU's exact filter (tests/occlusion.rs).
+const TWIN: f64 = 1e-3;
+
+/// Per level (0: the occupancy times the depth on every axis), per texel,
+/// per axis: the extinction the twin reads.
+fn levels_of(c: &TraceCapture, depth: f64) -> Vec<Vec<[f64; 3]>> {
+    let mut levels = vec![c.voxel_levels[0].iter().map(|&o| [o as f64 / 255.0 * depth; 3]).collect::<Vec<_>>()];
+    levels.extend(c.directional_levels.iter().map(|l| l.iter().map(|t| t.map(|v| v as f64)).collect()));
+    levels
+}
+
+/// Per axis, the least and largest value over the cells of `level` (side
+/// `r`) in the box [lo, hi] (clamped to the grid), merged into `mm`.
+fn merge_box(mm: &mut [[f64; 3]; 2], level: &[[f64; 3]], r: i64, lo: [i64; 3], hi: [i64; 3]) {
+    for z in lo[2].max(0)..=hi[2].min(r - 1) {
+        for y in lo[1].max(0)..=hi[1].min(r - 1) {
+            for x in lo[0].max(0)..=hi[0].min(r - 1) {
+                let t = level[((z * r + y) * r + x) as usize];
+                for a in 0..3 {
+                    mm[0][a] = mm[0][a].min(t[a]);
+                    mm[1][a] = mm[1][a].max(t[a]);
+                }
+            }
+        }
+    }
+}
+
+/// Per level, texel and axis, (range, largest) over every texel a sample
+/// that reads this one can also read in the same filter: its 3³
+/// neighbourhood, and for a directional mip the 3³ around its parent and
+/// the 6³ of its neighbours' children in the mips the texture unit blends
+/// it with (level 0 is never blended by the texture unit).
+fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
+    (0..levels.len())
+        .map(|k| {
+            let r = (r0 >> k).max(1);
+            (0..r * r * r)
+                .map(|i| {
+                    let c = [i % r, i / r % r, i / (r * r)];
+                    let mut mm = [[f64::MAX; 3], [f64::MIN; 3]];
+                    merge_box(&mut mm, &levels[k], r, c.map(|v| v - 1), c.map(|v| v + 1));
+                    if k >= 1 && k + 1 < levels.len() {
+                        let rp = (r0 >> (k + 1)).max(1);
+                        merge_box(&mut mm, &levels[k + 1], rp, c.map(|v| v / 2 - 1), c.map(|v| v / 2 + 1));
+                    }
+                    if k >= 2 {
+                        merge_box(&mut mm, &levels[k - 1], r0 >> (k - 1), c.map(|v| 2 * v - 2), c.map(|v| 2 * v + 3));
+                    }
+                    [std::array::from_fn(|a| mm[1][a] - mm[0][a]), mm[1]]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The pyramid through which the exact filter sees at least as much
+/// (`more`) or at most as much extinction as the texture unit can at every
+/// sample, as the twin takes it: each texel ± κ·(range read) (± κ·largest
+/// for the f16 results), rounded outward. Level 0 is held as the twin's f32
+/// fractions of the depth, which may go negative (the shader and the twin
+/// clamp a sample, not a texel, at 0).
+fn bounding(c: &TraceCapture, depth: f64, more: bool) -> VoxelPyramid {
+    let levels = levels_of(c, depth);
+    let reads = reads(&levels, c.grid.resolution as i64);
+    let sign = if more { 1.0 } else { -1.0 };
+    let outward = |v: f64| (v + sign * 1e-6 * v.abs()) as f32;
+    let directional: Vec<Vec<[f32; 3]>> = levels[1..]
+        .iter()
+        .zip(&reads[1..])
+        .map(|(l, rm)| {
+            l.iter()
+                .zip(rm)
+                .map(|(t, rm)| {
+                    std::array::from_fn(|a| outward(t[a] + sign * (KAPPA_RANGE * rm[0][a] + KAPPA_MAX * rm[1][a])))
+                })
+                .collect()
+        })
+        .collect();
+    let mut p = VoxelPyramid::anisotropic(c.grid.resolution, &c.voxel_levels[0], &directional, depth as f32);
+    p.levels[0] =
+        levels[0].iter().zip(&reads[0]).map(|(t, rm)| outward((t[0] + sign * KAPPA_FINE * rm[0][0]) / depth)).collect();
+    p
+}
+
+#[test]
+fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    // No concentrated source: hemisphere cones only (a light cone's jumps
+    // depend on the pyramid, so the largest-read pyramid would not follow
+    // its samples).
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let cam = Camera { eye: Vec3::new(2.8, 2.3, 4.4), target: Vec3::new(0.0, 0.45, 0.2), up: Vec3::Y, fov_y_deg: 45.0 };
+    let mut s = RenderSettings::new([160, 90], cam, OutputQuantity::Irradiance);
+    s.capture = true;
+    // The defaults: multi, the anisotropic pyramid at its density, the
+    // hardware filter, trace scale 0.5; 64³ voxels to keep the twin quick.
+    let core = CoreSettings { voxels: 64, ..CoreSettings::default() };
+    assert_eq!((core.method, core.voxel_mips), (Method::Multi, VoxelMips::Anisotropic));
+    assert_eq!(s.frame.voxel_filter, VoxelFilter::Hardware);
+    let gpu = common::gpu();
+    let mut r = Renderer::new(&gpu, &Shaders::embedded(), &scene, &env, core, s).unwrap();
+    assert!(r.lights().is_empty());
+    r.render_frame(true).unwrap();
+    let hw = r.read_capture().unwrap();
+    r.settings.frame.voxel_filter = VoxelFilter::Exact;
+    r.render_frame(true).unwrap();
+    let ex = r.read_capture().unwrap();
+    common::assert_no_validation_messages(&gpu);
+    common::assert_all_finite(&hw.trace_visibility);
+    common::assert_all_finite(&ex.trace_visibility);
+
+    let core = *r.core_settings();
+    let trace = r.settings.frame.trace_params(core.voxel_mips);
+    let depth = ex.voxel_depth.expect("anisotropic") as f64;
+    let cones = ConeSet::new(core.cones).unwrap();
+    let layout = SectorLayout::new(&cones, core.sectors).unwrap();
+    let (more, less) = (bounding(&ex, depth, true), bounding(&ex, depth, false));
+    let slack = STOP + TWIN + 2.0 / 32767.0;
+    let (mut pixels, mut worst, mut worst_share, mut bounds, mut tight) = (0, 0.0f64, 0.0f64, Vec::new(), 0);
+    for y in 0..ex.trace_size[1] {
+        for x in 0..ex.trace_size[0] {
+            let Some((world, n)) = ex.trace_point([x, y]) else { continue };
+            let hi = trace_pixel(&less, &ex.grid, &cones, &layout, &trace, world, n, &[]);
+            let lo = trace_pixel(&more, &ex.grid, &cones, &layout, &trace, world, n, &[]);
+            let mut values = vec![(hw.trace_tile(0, [x, y])[0], ex.trace_tile(0, [x, y])[0], lo.ao, hi.ao)];
+            for i in 0..core.sectors {
+                let i32 = i as u32;
+                values.push((hw.trace_sector(i32, [x, y]), ex.trace_sector(i32, [x, y]), lo.sectors[i], hi.sectors[i]));
+            }
+            for (k, (h, e, lo, hi)) in values.into_iter().enumerate() {
+                let (h, e) = (h as f64, e as f64);
+                assert!(
+                    h >= lo - slack && h <= hi + slack,
+                    "trace pixel ({x}, {y}) value {k}: hardware {h} outside [{:.4}, {:.4}] (exact {e})",
+                    lo - slack,
+                    hi + slack
+                );
+                // What this allows |hardware − exact| to be here.
+                let b = (e - lo + slack).max(hi + slack - e);
+                let d = (h - e).abs();
+                worst = worst.max(d);
+                worst_share = worst_share.max(d / b);
+                tight += (b < 0.15) as usize;
+                bounds.push(b);
+            }
+            pixels += 1;
+        }
+    }
+    bounds.sort_by(f64::total_cmp);
+    let q = |f: f64| bounds[((bounds.len() - 1) as f64 * f) as usize];
+    println!(
+        "hardware vs exact filter: {pixels} trace pixels, {} values; worst |Δ| {worst:.3e} ({worst_share:.3} of its bound); \
+         bounds: median {:.2e}, 90 % {:.2e}, max {:.2e}; {tight} values bounded below 0.15",
+        bounds.len(),
+        q(0.5),
+        q(0.9),
+        q(1.0)
+    );
+    // Measured 2226 geometry trace pixels; less a tenth.
+    assert!(pixels >= 2000, "only {pixels} geometry trace pixels");
+}
