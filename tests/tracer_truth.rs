@@ -1,0 +1,71 @@
+//! The tracer against ray-traced truth at the default settings (issue 27):
+//! `decompose` on one tuning case (pillars under city, where the tracer's
+//! dark bias is largest) and one validation case (bunny_floor under venice,
+//! docs/accuracy/split.md), so that a tracer that gets worse, or returns
+//! V ≡ 1 or V ≡ 0, fails here and not only in a sweep someone has to run.
+//!
+//! The bounds are today's measured values (fixed seeds: the same numbers on
+//! every run on one device) with a stated margin: 25 % on an rRMSE, 2
+//! points of bias towards dark and up to +3 % towards bright (the goal is
+//! |bias| ≤ 3 %, so a tracer that improves passes). V ≡ 1 puts the final
+//! bias above +3 %, V ≡ 0 at −100 %.
+
+mod common;
+
+use dirocc::accuracy::decompose::{decompose, DecomposeOptions, Decomposition};
+use dirocc::accuracy::metrics::ErrorStats;
+
+fn case(scene: &str, env: &str) -> Decomposition {
+    let gpu = common::gpu();
+    let path = format!("{}/assets/scenes/{scene}.glb", env!("CARGO_MANIFEST_DIR"));
+    let loaded = dirocc::app::Loaded::still(
+        gpu.clone(),
+        dirocc::shaders::Shaders::embedded(),
+        dirocc::scene::Scene::from_spec(&path).unwrap(),
+        scene.into(),
+        common::env_asset(env),
+    );
+    let mut args = dirocc::app::RenderArgs::default();
+    (args.width, args.height) = (96, 54);
+    args.scene = Some(path);
+    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16 };
+    let d = decompose(&loaded, &args, &opts).unwrap();
+    for stage in &d.stages {
+        common::assert_all_finite(&stage.image);
+    }
+    common::assert_no_validation_messages(&gpu);
+    d
+}
+
+fn stage<'a>(d: &'a Decomposition, name: &str) -> &'a ErrorStats {
+    &d.stages.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("no stage {name}")).error
+}
+
+/// Tuning case: what the tracer adds over exact rays against the same
+/// voxels. Measured at `9f65ec8` (lavapipe): +5.84 points of rRMSE and
+/// −6.45 points of bias; the final frame 16.18 % rRMSE, −10.42 % bias.
+#[test]
+fn the_tracer_adds_no_more_than_it_did_on_a_tuning_case() {
+    let _lock = common::lock();
+    let d = case("pillars", "city");
+    let (voxels, tracing, last) = (stage(&d, "voxels"), stage(&d, "tracing"), stage(&d, "upsample"));
+    let added = tracing.rrmse - voxels.rrmse;
+    let dark = tracing.bias - voxels.bias;
+    println!("pillars / city: the tracer adds {added:.4} rRMSE, {dark:+.4} bias; final {last:?}");
+    assert!(added <= 0.0584 * 1.25, "the tracer adds {added:.4} of rRMSE (was 0.0584)");
+    assert!((-0.0645 - 0.02..=0.03).contains(&dark), "the tracer's bias {dark:+.4} (was −0.0645)");
+    assert!(last.rrmse <= 0.1618 * 1.25, "final rRMSE {:.4} (was 0.1618)", last.rrmse);
+    assert!((-0.1042 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.1042)", last.bias);
+}
+
+/// Validation case: the final frame's bias and error. Measured at
+/// `9f65ec8` (lavapipe): 10.43 % rRMSE, −6.09 % bias.
+#[test]
+fn the_bias_on_a_validation_case_is_no_darker_than_it_was() {
+    let _lock = common::lock();
+    let d = case("bunny_floor", "venice");
+    let last = stage(&d, "upsample");
+    println!("bunny_floor / venice: final {last:?}");
+    assert!(last.rrmse <= 0.1043 * 1.25, "final rRMSE {:.4} (was 0.1043)", last.rrmse);
+    assert!((-0.0609 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.0609)", last.bias);
+}
