@@ -6,13 +6,18 @@
 #
 #   tools/mutants.sh            # every mutant (~1–2 min each: a rebuild and one test)
 #   tools/mutants.sh cone       # only mutants whose name contains "cone"
+#   tools/mutants.sh shader     # only the shader mutants
 #
 # Needs a clean work tree (it edits and restores files with git). Exits 1
 # if a mutant survives or does not apply. Each mutant was killed when it
 # was added (its commit says which check catches it and that the check
-# before did not). Shader mutants are not listed: the committed SPIR-V
-# must be rebuilt for them (`--features shader-compiler`, build_spirv),
-# and the default build refuses stale SPIR-V.
+# before did not). A mutant of a file under shaders/ rebuilds the
+# committed SPIR-V first (`cargo run --release --features shader-compiler
+# --example build_spirv`: needs the shader compiler, cmake and ninja, so
+# a first run builds shaderc), and shaders/spirv/ is restored with it. A
+# shader mutant whose SPIR-V loses a binding (the compiler dropped the
+# code that read it) is refused by reflection, not by a test: it counts as
+# not built.
 set -u
 cd "$(dirname "$0")/.."
 if [ -n "$(git status --porcelain --untracked-files=no)" ]; then
@@ -37,6 +42,13 @@ gltf: a node with two parents|src/scene/gltf_load.rs|s/if nodes\[c\.index\(\)\]\
 outputs: devices accepted|src/app/output.rs|s/if let Some\(what\) = crate::error::not_a_regular_file\(&target, "a file"\)/if let Some(what) = None::<String>/|cargo test --release --lib outputs_are_refused
 sweep: torn row kept|src/accuracy/sweep.rs|s/if !text\.is_empty\(\) && !text\.ends_with/if false && !text.ends_with/|cargo test --release --lib torn
 env: coarse files not refined|src/env/exr_io.rs|s/Ok\(EnvMap \{ name, width, height, texels, clamp \}\.refined\(\)\)/Ok(EnvMap { name, width, height, texels, clamp })/|cargo test --release --lib coarse_files
+shader cone trace: V = 1|shaders/cone_trace.glsl|s/^    return 1\.0 - occ;$/    return 1.0 - occ * 1e-30;/mg|cargo test --release --test tracer_truth
+shader cone trace: V = 0|shaders/cone_trace.glsl|s/^    return 1\.0 - occ;$/    return occ * 1e-30;/mg|cargo test --release --test tracer_truth
+shader cone trace: extinction x1.5|shaders/cone_trace.glsl|s/return 1\.0 - exp\(-max\(s, 0\.0\) \* step_factor \* c\);/return 1.0 - exp(-max(s, 0.0) * step_factor * c * 1.5);/|cargo test --release --test tracer_truth
+shader pyramid: back child dropped along y|shaders/voxel_directional.glsl|s/t\.y \+= exp\(-c\[u \+ 4 \* v\]\.y - c\[u \+ 2 \+ 4 \* v\]\.y\);/t.y += exp(-c[u + 4 * v].y);/|cargo test --release --test dynamic
+shader resolve: light visibility dropped|shaders/resolve.comp|s/light_e \+= v \* el \* light_radiance/light_e += el * light_radiance/|cargo test --release --test resolve_twin
+shader tonemap: 2.51 to 2.52|shaders/tonemap.comp|s/\(2\.51 \* x/(2.52 * x/|cargo test --release --test tonemap_formula
+shader downsample: ties to the later pixel|shaders/gbuffer_downsample.comp|s/if \(d < best\)/if (d <= best)/|cargo test --release --test downsample_twin
 LIST
 )
 
@@ -51,15 +63,24 @@ while IFS='|' read -r name file subst test; do
     broken=$((broken + 1)); printf '%-10s %s (the substitution matched nothing in %s)\n' "NO-APPLY" "$name" "$file"
     continue
   fi
-  if timeout 900 bash -c "$test" > /tmp/dirocc-mutant.log 2>&1; then
+  restore=("$file")
+  build=true
+  case "$file" in shaders/*)
+    restore+=(shaders/spirv)
+    build="cargo run --release --features shader-compiler --example build_spirv" ;;
+  esac
+  if ! bash -c "$build" > /tmp/dirocc-mutant.log 2>&1; then
+    broken=$((broken + 1)); verdict=NO-BUILD
+  elif timeout 900 bash -c "$test" >> /tmp/dirocc-mutant.log 2>&1; then
     survived=$((survived + 1)); verdict=SURVIVED
-  elif grep -q "could not compile" /tmp/dirocc-mutant.log; then
-    # A mutant that does not build proves nothing about the tests.
+  elif grep -q -e "could not compile" -e "bindings must be numbered" /tmp/dirocc-mutant.log; then
+    # A mutant that does not build (or whose SPIR-V lost a binding)
+    # proves nothing about the tests.
     broken=$((broken + 1)); verdict=NO-BUILD
   else
     killed=$((killed + 1)); verdict=killed
   fi
-  git checkout -- "$file"
+  git checkout -- "${restore[@]}"
   printf '%-10s %s  (%s)\n' "$verdict" "$name" "$test"
 done <<< "$MUTANTS"
 echo
