@@ -10,7 +10,12 @@ layout(push_constant) uniform Push {
     uvec4 size;
 } pc;
 
+// The fit reaches 1 at x = 7.24 and stays above it (towards 2.51/2.43), so
+// x is capped at 1e4 first: the same output below the cap, and no x² that
+// overflows f32 (past ~1.1e19 the ratio was inf/inf, a NaN the clamp made
+// black where white is due; maps hold radiance up to 1e30).
 vec3 aces(vec3 x) {
+    x = min(x, vec3(1e4));
     return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
 }
 

@@ -2,7 +2,7 @@
 //! validation on): display = sRGB(ACES(max(exposure · HDR, 0))), stored as
 //! unorm8, on HDR values the test writes across the whole curve (zero,
 //! negatives, 1e-6 to 1e3 log-uniform through the sRGB knee and the ACES
-//! shoulder, huge values that clamp, to 1e18), and through the PNG path
+//! shoulder, huge values that clamp, to 1e30), and through the PNG path
 //! (`app::output::write_image`), whose bytes must be the display image's.
 
 mod common;
@@ -38,12 +38,10 @@ fn hdr_values() -> Vec<[f32; 4]> {
         } else if k < 0.10 {
             -rng.range(0.0, 10.0) as f32
         } else if k < 0.15 {
-            // Up to 1e18: past ~1.1e19, x·(2.51x + 0.03) overflows f32 and
-            // the shader's ratio is inf/inf (a NaN the clamp turns to 0, a
-            // black pixel where 255 is due). Environments up to
-            // MAX_RADIANCE = 1e30 are accepted, so that is reachable: a
-            // known defect this test does not cover (issue 29 report).
-            10f64.powf(rng.range(4.0, 18.0)) as f32
+            // Up to 1e30, the brightest radiance a map may hold: past
+            // ~1.1e19, x·(2.51x + 0.03) overflowed f32 and the ratio was
+            // inf/inf, a black pixel where 255 is due.
+            10f64.powf(rng.range(4.0, 30.0)) as f32
         } else {
             10f64.powf(rng.range(-6.0, 3.0)) as f32
         }
