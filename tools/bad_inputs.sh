@@ -201,6 +201,30 @@ case_ "voxelize --voxels 7"        "--voxels|7"   "expected one of"             
 case_ "reference --spp 0"          "--spp|spp"    "not in|at least" -- reference --spp 0 "${SMALL[@]}" --out "$OUT/r.exr"
 case_ "graph: a flag render rejects" "--voxels|100" "expected one of"           -- graph --dot --voxels 100
 case_ "unknown subcommand"         "frobnicate"   "unrecognized|unexpected|invalid" -- frobnicate
+# --- valid but unusual inputs --------------------------------------------------
+# accept LABEL -- ARGS...: exit 0 and --out written (the last argument).
+# Each of these was once refused.
+valid=0 valid_ok=0
+accept() {
+  local label=$1; shift 2
+  local out=${!#} rc
+  rm -f "$out"
+  timeout 60 "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
+  rc=$?
+  valid=$((valid + 1))
+  local verdict=ok
+  if [ $rc -ne 0 ]; then verdict="REFUSED($rc)"
+  elif [ ! -s "$out" ]; then verdict=NO-OUTPUT
+  else valid_ok=$((valid_ok + 1))
+  fi
+  rm -f "$out"
+  if [ "$verdict" != ok ] || [ -n "$VERBOSE" ]; then
+    printf '%-10s %-40s %s\n' "$verdict" "valid: $label" "$(grep -v '^\s*$' "$T/stderr" | grep -v INFO | head -2 | tr '\n' ' ' | cut -c1-160)"
+  fi
+}
+sed -e 's/"asset":{"version":"2.0"}/"asset":{"version":"2.0","extras":"by hand"}/' \
+    -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"extras":[1,null]}]/' "$I/cycle.gltf" > "$I/extras.gltf"
+accept "glTF extras of any JSON type" -- "${R[@]}" --scene "$I/extras.gltf" --out "$T/valid.png"
 echo
 echo "bad inputs tried:               $total"
 echo "errors naming input and fault:  $named"
@@ -209,4 +233,5 @@ echo "hangs (killed after 60 s):      $hangs"
 echo "partial writes:                 $partial"
 echo "accepted (exit 0):              $accepted"
 echo "refused, message unclear:       $((total - named - crashes - hangs - accepted))"
-[ $named -eq $total ] && [ $partial -eq 0 ]
+echo "valid inputs accepted:          $valid_ok of $valid"
+[ $named -eq $total ] && [ $partial -eq 0 ] && [ $valid_ok -eq $valid ]

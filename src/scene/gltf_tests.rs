@@ -461,3 +461,22 @@ fn animations_move_the_instances_below_the_animated_node() {
     assert!(!quarter[0].abs_diff_eq(at(crate::scene::motion::SPIN_PERIOD_S / 4.0)[0], 1e-3));
     assert_eq!(quarter[1], scene.instances[1].transform);
 }
+
+/// glTF 2.0 allows `extras` of any JSON type on every object (§5: "JSON
+/// value"); without the gltf crate's `extras` feature anything but an
+/// object was refused with serde's words ("expected struct Void").
+#[test]
+fn extras_of_every_json_type_are_accepted() {
+    let data = TRIANGLE_DATA
+        .replace(r#""byteLength":44}"#, r#""byteLength":44,"extras":[1,"two",null]}"#)
+        .replace(r#""type":"SCALAR"}"#, r#""type":"SCALAR","extras":3.5}"#);
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0","extras":"exported by hand"}},"extras":true,
+  "scenes":[{{"nodes":[0],"extras":null}}],"nodes":[{{"mesh":0,"extras":"a note"}}],
+  "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"extras":{{"k":[1]}}}}],"extras":7}}],
+  {data}}}"#
+    );
+    let (path, result) = load_glb("extras", &json, &triangle_bin());
+    let scene = result.unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(scene.world_triangles().len(), 1);
+}
