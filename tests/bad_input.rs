@@ -683,3 +683,27 @@ fn motion_flags_are_named_with_their_fault() {
     }
     assert!(!out.exists());
 }
+
+// 12. The viewer without a display it can open.
+
+/// A `DISPLAY` naming no X server was reported as winit's "os error at
+/// /root/.cargo/registry/…/winit-0.30.13/src/platform_impl/linux/mod.rs:788:
+/// Failed to open connection to X server"; it names the display and the
+/// ways to run headless now, exit 1.
+#[test]
+fn view_with_a_dead_display_names_it() {
+    let display = ":31999";
+    let mut cmd = dirocc(&["view", "--width", "32", "--height", "18", "--voxels", "32"]);
+    let mut child =
+        cmd.env("DISPLAY", display).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let err = drain(child.stderr.take());
+    let status = wait_or_kill(&mut child, "dirocc view on a dead display");
+    let err = err.join().unwrap();
+    assert_eq!(status.code(), Some(1), "exit {status:?}\n{err}");
+    for want in ["DISPLAY", display, "X server", "xvfb-run", "dirocc render"] {
+        assert!(err.contains(want), "stderr lacks {want:?}:\n{err}");
+    }
+    for unwanted in [".cargo", "winit", "platform_impl", "panicked"] {
+        assert!(!err.contains(unwanted), "stderr has {unwanted:?}:\n{err}");
+    }
+}

@@ -83,12 +83,14 @@ head -c 20 "$I/nan.npy" > "$I/truncated.npy"
 # case LABEL NAME_REGEX FAULT_REGEX -- ARGS...: refused (exit 1) with a
 # message matching both (case-insensitive), the output folder unchanged.
 total=0 named=0 crashes=0 hangs=0 partial=0 accepted=0
+# Variables a case runs with (env NAME=VALUE ...); reset after each such case.
+CASE_ENV=(DIROCC_BAD_INPUTS=1)
 snapshot() { (cd "$OUT" && find . -printf '%p %s %T@ %l\n' | sort); }
 case_() {
   local label=$1 name=$2 fault=$3; shift 4
   local before after rc msg
   before=$(snapshot)
-  timeout 60 "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
+  timeout 60 env "${CASE_ENV[@]}" "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
   rc=$?
   after=$(snapshot)
   msg=$(grep -v '^\s*$' "$T/stderr" | grep -iv '^\[.*WARN' | head -3 | tr '\n' ' ')
@@ -200,6 +202,9 @@ case_ "voxelize: sidecar is a dir" "sidecar|v.json" "directory"                 
 case_ "voxelize --voxels 7"        "--voxels|7"   "expected one of"             -- voxelize --reference --voxels 7 --out "$OUT/w.npy"
 case_ "reference --spp 0"          "--spp|spp"    "not in|at least" -- reference --spp 0 "${SMALL[@]}" --out "$OUT/r.exr"
 case_ "graph: a flag render rejects" "--voxels|100" "expected one of"           -- graph --dot --voxels 100
+CASE_ENV=(DISPLAY=:31999)
+case_ "view: DISPLAY names no X server" ":31999" "cannot open the X display.*xvfb-run" -- view --width 32 --height 18 --voxels 32
+CASE_ENV=(DIROCC_BAD_INPUTS=1)
 case_ "unknown subcommand"         "frobnicate"   "unrecognized|unexpected|invalid" -- frobnicate
 # --- valid but unusual inputs --------------------------------------------------
 # accept LABEL -- ARGS...: exit 0 and --out written (the last argument).

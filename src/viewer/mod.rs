@@ -41,13 +41,41 @@ fn say(text: impl std::fmt::Display) {
 
 pub fn run(args: &ViewArgs) -> Result<()> {
     args.check()?;
-    if std::env::var_os("DISPLAY").is_none() {
+    let display = std::env::var_os("DISPLAY").filter(|d| !d.is_empty());
+    let Some(display) = display else {
         return Err(Error::Invalid(
-            "DISPLAY is not set: the viewer needs an X server (headless, run it under xvfb-run -a)".into(),
+            "DISPLAY is not set: the viewer needs an X server (headless, run it under xvfb-run -a, \
+             or write images with `dirocc render`)"
+                .into(),
         ));
-    }
-    let event_loop = EventLoop::new().map_err(|e| Error::Invalid(format!("cannot start the window system: {e}")))?;
+    };
+    let event_loop = EventLoop::new().map_err(|e| no_display(&display.to_string_lossy(), &e.to_string()))?;
     let mut app = app::App::new(args.clone());
     event_loop.run_app(&mut app).map_err(|e| Error::Invalid(format!("window event loop: {e}")))?;
     app.result
+}
+
+/// The error for a window system that would not start on `display`:
+/// winit's own text (`e`) leads with its source location ("os error at
+/// …/winit-0.30.13/src/platform_impl/linux/mod.rs:788: Failed to open
+/// connection to X server"), which says nothing to a user; keep its reason.
+fn no_display(display: &str, e: &str) -> Error {
+    let reason = e.strip_prefix("os error at ").and_then(|rest| rest.split_once(": ").map(|(_, r)| r)).unwrap_or(e);
+    Error::Invalid(format!(
+        "cannot open the X display DISPLAY={display:?} ({reason}): the viewer needs an X server running there; \
+         headless, run it under xvfb-run -a, or write images with `dirocc render`"
+    ))
+}
+
+#[cfg(test)]
+mod display_tests {
+    #[test]
+    fn a_display_that_cannot_be_opened_is_named_without_winits_source_path() {
+        let e = "os error at /root/.cargo/registry/src/x/winit-0.30.13/src/platform_impl/linux/mod.rs:788: \
+                 Failed to open connection to X server";
+        let msg = super::no_display(":7", e).to_string();
+        assert!(msg.contains("DISPLAY=\":7\"") && msg.contains("Failed to open connection to X server"), "{msg}");
+        assert!(msg.contains("xvfb-run") && msg.contains("dirocc render") && !msg.contains("winit"), "{msg}");
+        assert!(super::no_display(":7", "other").to_string().contains("(other)"));
+    }
 }
