@@ -17,6 +17,19 @@ pub struct View {
 /// f32, so the view matrix does too.
 pub const MAX_COORDINATE: f32 = 1e18;
 
+/// Smallest extent (largest side of the bounds) of a scene loaded from a
+/// file: the camera that frames it sits about 1.2 extents away, well clear
+/// of `validate`'s 1e-9 between eye and target. Down to 1.4e-9 a triangle
+/// at the origin rendered as the unit one (measured, issue 29).
+pub const MIN_SCENE_EXTENT: f32 = 1e-8;
+
+/// Smallest ratio of a scene's extent to its largest coordinate magnitude:
+/// the finest voxel grid (512 cells) then has 32 f32 steps a cell. Renders
+/// of a triangle placed off the origin, against the unit one (mean error;
+/// 0.007 is edge pixels alone): 0.007 at a ratio of 1e-2, 0.011 at 3e-3,
+/// 0.024 and 0.040 at 1e-3, 0.097 and values of 18148 at 1e-4.
+pub const MIN_SCENE_EXTENT_RATIO: f32 = 1.0 / 512.0;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub eye: Vec3,
@@ -33,7 +46,10 @@ impl Camera {
     /// front (+Z side, slightly right), far enough that it fills the view.
     pub fn framing(min: Vec3, max: Vec3) -> Camera {
         let centre = (min + max) * 0.5;
-        let radius = ((max - min).length() * 0.5).max(1e-3);
+        // No floor but f32's: a 1e-3 floor left a scene scaled by 1e-5 a
+        // hundredth of the view (bare sky, exit 0). The loader refuses
+        // extents below `MIN_SCENE_EXTENT`.
+        let radius = ((max - min).length() * 0.5).max(1e-12);
         let fov_y_deg = 45.0f32;
         let distance = radius / (fov_y_deg.to_radians() * 0.5).sin() * 0.9;
         let dir = Vec3::new(0.55, 0.45, 1.0).normalize();
@@ -43,7 +59,7 @@ impl Camera {
     /// Near and far planes from the distance to the target: a depth range
     /// that keeps precision whatever the scene's scale.
     fn planes(&self) -> (f32, f32) {
-        let d = (self.target - self.eye).length().max(1e-6);
+        let d = (self.target - self.eye).length().max(1e-12);
         (d * 1e-3, d * 1e3)
     }
 

@@ -98,6 +98,8 @@ pub enum SceneError {
     NoTriangles { path: PathBuf, reason: String },
     #[error("scene {}: the {triangles} triangle(s) all lie in one point (zero-size bounds at {at}); nothing to render", path.display())]
     Degenerate { path: PathBuf, triangles: usize, at: Vec3 },
+    #[error("scene {}: {reason}; the smallest node is {node:?} (scale {scale:e}, at {at})", path.display())]
+    Unresolvable { path: PathBuf, reason: String, node: String, scale: f32, at: Vec3 },
     #[error("scene {}: none of its {triangles} triangle(s) has an area (each is a line or a point); nothing to render", path.display())]
     NoArea { path: PathBuf, triangles: usize },
     #[error("scene {}: the file contains no scene", path.display())]

@@ -707,3 +707,69 @@ fn view_with_a_dead_display_names_it() {
         assert!(!err.contains(unwanted), "stderr has {unwanted:?}:\n{err}");
     }
 }
+
+// 13. Scene scale: what f32 positions can resolve.
+
+fn read_exr(path: &Path) -> Vec<[f32; 4]> {
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 4]>), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b, a]
+        },
+    )
+    .unwrap();
+    img.layer_data.channel_data.pixels.1
+}
+
+/// A node scaled by 1e-5 rendered bare sky with exit 0: the camera that
+/// frames a scene never came closer than 1e-3 to it, so the triangle was a
+/// hundredth of the view. The renderer is otherwise scale-free (a 1e-5
+/// scene seen from a scaled camera matched the unit one), so the framed
+/// render of the tiny scene is now the unit scene's, up to edge pixels.
+#[test]
+fn a_tiny_scene_at_the_origin_is_framed_like_the_unit_scene() {
+    let images: Vec<Vec<[f32; 4]>> = ["1", "1e-5"]
+        .iter()
+        .map(|scale| {
+            let node = format!(r#"{{"mesh":0,"scale":[{scale},{scale},{scale}]}}"#);
+            let scene = gltf_scene(&format!("scale-{scale}"), "tri.bin", &node);
+            let out = out_path(&format!("scale-{scale}.exr"));
+            let r = run(&[
+                "render",
+                "--width",
+                "64",
+                "--height",
+                "36",
+                "--method",
+                "none",
+                "--scene",
+                s(&scene),
+                "--out",
+                s(&out),
+            ]);
+            assert!(r.status.success(), "scale {scale}: exit {:?}\n{}", r.status, r.stderr);
+            let px = read_exr(&out);
+            std::fs::remove_file(&out).ok();
+            px
+        })
+        .collect();
+    let differ = images[0].iter().zip(&images[1]).filter(|(a, b)| (0..3).any(|c| (a[c] - b[c]).abs() > 0.02)).count();
+    assert!(differ <= 20, "{differ} of {} pixels differ between the unit and the 1e-5 scene", images[0].len());
+}
+
+/// A scene far smaller than its distance from the origin cannot be held
+/// by f32 positions (a 1 cm triangle 100 m out rendered values of 18148);
+/// one below 1e-8 in all is refused too. Both name the node.
+#[test]
+fn scenes_f32_cannot_resolve_are_refused_naming_the_node() {
+    let out = out_path("unresolved.png");
+    for (node, want) in [
+        (r#"{"name":"speck","mesh":0,"scale":[1e-2,1e-2,1e-2],"translation":[100,100,100]}"#, "from the origin"),
+        (r#"{"name":"speck","mesh":0,"scale":[1e-9,1e-9,1e-9]}"#, "1e-8"),
+    ] {
+        let scene = gltf_scene("unresolved", "tri.bin", node);
+        let r = run(&render_args(&["--method", "none", "--scene", s(&scene)], &out));
+        assert_refused(&r, &[s(&scene), "\"speck\"", want], &[]);
+    }
+}

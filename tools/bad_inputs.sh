@@ -58,6 +58,8 @@ cat > "$I/cycle.gltf" <<JSON
 JSON
 sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1,0,0]}]/' "$I/cycle.gltf" > "$I/lines.gltf"
 sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1e18,1e18,1e18]}]/' "$I/cycle.gltf" > "$I/huge.gltf"
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"name":"speck","mesh":0,"scale":[1e-2,1e-2,1e-2],"translation":[100,100,100]}]/' "$I/cycle.gltf" > "$I/far-speck.gltf"
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1e-5,1e-5,1e-5]}]/' "$I/cycle.gltf" > "$I/tiny.gltf"
 echo '{"summary":{"passes":[{"name":"gbuffer","median_ms":"2.0"}]}}' > "$I/string-median.json"
 mkfifo "$I/fifo.json"
 echo x > "$I/plain-file"
@@ -193,6 +195,7 @@ scene_case "buffer linked outside" link.gltf "outside the asset's folder"
 scene_case "off-scene node cycle" cycle.gltf "own ancestor"
 scene_case "only lines" lines.gltf "has an area"
 scene_case "scaled by 1e18" huge.gltf "frames its bounds.*--eye"
+scene_case "1 cm, 100 m from the origin" far-speck.gltf "distance from the origin.*speck"
 case_ "profile-diff: a FIFO"       "fifo.json"    "not a regular file"          -- profile-diff "$I/fifo.json" "$I/fifo.json"
 case_ "profile-diff: string median" "string-median" "not a number"             -- profile-diff "$I/string-median.json" "$I/string-median.json"
 case_ "decompose --report a file"  "plain-file|--report" "names a file"        -- decompose --report "$I/plain-file" "${SMALL[@]/none/multi}"
@@ -230,6 +233,7 @@ accept() {
 sed -e 's/"asset":{"version":"2.0"}/"asset":{"version":"2.0","extras":"by hand"}/' \
     -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"extras":[1,null]}]/' "$I/cycle.gltf" > "$I/extras.gltf"
 accept "glTF extras of any JSON type" -- "${R[@]}" --scene "$I/extras.gltf" --out "$T/valid.png"
+accept "a node scaled by 1e-5"         -- "${R[@]}" --scene "$I/tiny.gltf" --out "$T/valid.png"
 echo
 echo "bad inputs tried:               $total"
 echo "errors naming input and fault:  $named"

@@ -63,7 +63,7 @@ impl Loaded {
         if let Some(v) = self.scene.view {
             // The file's own camera; the target only sets the look-at and the
             // depth range, so it sits at the scene centre's distance.
-            let distance = (b.center() - v.eye).dot(v.forward).abs().max((max - min).length() * 0.1).max(1e-3);
+            let distance = (b.center() - v.eye).dot(v.forward).abs().max((max - min).length() * 0.1).max(1e-12);
             cam = Camera { eye: v.eye, target: v.eye + v.forward * distance, up: v.up, fov_y_deg: v.fov_y_deg };
         } else if args.scene.is_none() {
             // The default scene's objects sit in the middle of an 8 m ground

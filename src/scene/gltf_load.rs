@@ -258,6 +258,7 @@ fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), Scen
     if (bounds.max - bounds.min).max_element() == 0.0 {
         return Err(SceneError::Degenerate { path: path.to_path_buf(), triangles: triangles.len(), at: bounds.min });
     }
+    check_resolvable(path, scene, bounds)?;
     // Lines and points draw nothing: a scene of only those rendered bare
     // sky, exit 0. An area below 1e-12 of the bounds' square is none (f32
     // positions hold ~1e-7 of the extent, so a real triangle is far above).
@@ -270,6 +271,39 @@ fn check_geometry(path: &Path, scene: &Scene, skipped: usize) -> Result<(), Scen
         return Err(SceneError::NoArea { path: path.to_path_buf(), triangles: triangles.len() });
     }
     Ok(())
+}
+
+/// A scene below `MIN_SCENE_EXTENT`, or far smaller than its distance
+/// from the origin (`MIN_SCENE_EXTENT_RATIO`), is more than f32 positions
+/// resolve: refused, naming the node of the smallest scale (the likely
+/// culprit) with its scale and place. A node scaled by 1e-5 at the origin
+/// is fine (the framing camera comes as close as it needs).
+fn check_resolvable(path: &Path, scene: &Scene, bounds: super::Aabb) -> Result<(), SceneError> {
+    use crate::camera::{MIN_SCENE_EXTENT, MIN_SCENE_EXTENT_RATIO};
+    let extent = (bounds.max - bounds.min).max_element();
+    let reach = bounds.min.abs().max(bounds.max.abs()).max_element();
+    let reason = if extent < MIN_SCENE_EXTENT {
+        format!(
+            "its bounds {:?}..{:?} span {extent:e}, below the {MIN_SCENE_EXTENT:e} the renderer resolves; scale it up",
+            bounds.min.to_array(),
+            bounds.max.to_array()
+        )
+    } else if extent < reach * MIN_SCENE_EXTENT_RATIO {
+        format!(
+            "its bounds {:?}..{:?} span {extent:e}, less than 1/{} of their distance from the origin ({reach:e}): \
+             f32 positions there cannot resolve the voxel grid's cells; move it to the origin",
+            bounds.min.to_array(),
+            bounds.max.to_array(),
+            (1.0 / MIN_SCENE_EXTENT_RATIO).round()
+        )
+    } else {
+        return Ok(());
+    };
+    let scale = |m: &Mat4| m.determinant().abs().cbrt();
+    let smallest = scene.instances.iter().min_by(|a, b| scale(&a.transform).total_cmp(&scale(&b.transform)));
+    let (node, scale, at) =
+        smallest.map(|i| (i.name.clone(), scale(&i.transform), i.transform.w_axis.truncate())).unwrap_or_default();
+    Err(SceneError::Unresolvable { path: path.to_path_buf(), reason, node, scale, at })
 }
 
 /// Every buffer and image URI names a file inside the asset's folder (no
