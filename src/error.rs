@@ -64,6 +64,14 @@ pub enum EnvError {
     ZeroSize { name: String, width: usize, height: usize },
     #[error("env {name}: {width}x{height} exceeds the limit of {limit} texels (no device binds the row tables of a larger map; downsample it)")]
     TooLarge { name: String, width: usize, height: usize, limit: usize },
+    #[error(
+        "env {name}: {width}×{height} is far from 2:1: a lat-long map is 2:1 (width = 2 × height; maps from 1:2 to 8:1 \
+         are used stretched), and the sector prefilter's work grows with the rows; resample it to 2:1, e.g. {}×{} \
+         for as many texels",
+        suggested[0],
+        suggested[1]
+    )]
+    FarFromTwoToOne { name: String, width: usize, height: usize, suggested: [usize; 2] },
     #[error("env {name}: {width}x{height} needs {expected} texels, got {got}")]
     SizeMismatch { name: String, width: u32, height: u32, expected: usize, got: usize },
     #[error("env {}: cannot write OpenEXR: {reason}", path.display())]

@@ -773,3 +773,13 @@ fn scenes_f32_cannot_resolve_are_refused_naming_the_node() {
         assert_refused(&r, &[s(&scene), "\"speck\"", want], &[]);
     }
 }
+
+/// A 3×16383 map took 138 s in the sector prefilter and rendered with a
+/// stretch warning; it is refused by its header now, with a 2:1 size.
+#[test]
+fn env_far_from_two_to_one_is_refused() {
+    let tall = write_env("tall.exr", 3, 16383, |_, y| 1.0 + y as f32 / 16383.0);
+    let out = out_path("tall.npz");
+    let r = run(&["prefilter", "--env", s(&tall), "--out", s(&out)]);
+    assert_refused(&r, &[s(&tall), "3×16383", "lat-long map is 2:1", "314×157"], &[]);
+}

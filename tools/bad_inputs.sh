@@ -80,6 +80,27 @@ npy zero.npy "<f4" "(1, 3)" zero
 npy int.npy "<i4" "(1, 3)" ok
 npy shape.npy "<f4" "(3,)" ok
 head -c 20 "$I/nan.npy" > "$I/truncated.npy"
+# A 3×16383 OpenEXR (RGB half 1.0, uncompressed scanlines), written without
+# a library: the sector prefilter took 142 s on it.
+python3 - "$I/tall.exr" <<'PY'
+import sys, struct
+path, w, h = sys.argv[1], 3, 16383
+def attr(name, kind, data):
+    return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(data)) + data
+chl = b"".join(c.encode() + b"\0" + struct.pack("<iBBBBii", 1, 0, 0, 0, 0, 1, 1) for c in "BGR") + b"\0"
+box = struct.pack("<4i", 0, 0, w - 1, h - 1)
+hdr = (attr("channels", "chlist", chl) + attr("compression", "compression", b"\0")
+       + attr("dataWindow", "box2i", box) + attr("displayWindow", "box2i", box)
+       + attr("lineOrder", "lineOrder", b"\0") + attr("pixelAspectRatio", "float", struct.pack("<f", 1))
+       + attr("screenWindowCenter", "v2f", struct.pack("<2f", 0, 0))
+       + attr("screenWindowWidth", "float", struct.pack("<f", 1)) + b"\0")
+line = b"\x00\x3c" * (3 * w)
+start = 8 + len(hdr) + 8 * h
+out = b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + hdr
+out += b"".join(struct.pack("<Q", start + y * (8 + len(line))) for y in range(h))
+out += b"".join(struct.pack("<ii", y, len(line)) + line for y in range(h))
+open(path, "wb").write(out)
+PY
 
 # --- the cases ---------------------------------------------------------------
 # case LABEL NAME_REGEX FAULT_REGEX -- ARGS...: refused (exit 1) with a
@@ -123,6 +144,7 @@ env_case "text file" text.exr "OpenEXR|read"
 env_case "missing" nowhere.exr "no such file|not found|cannot read"
 env_case "a directory" a-dir "directory"
 env_case "a FIFO" fifo.exr "not a regular file"
+env_case "3×16383 (far from 2:1)" tall.exr "lat-long map is 2:1.*314×157"
 scene_case "empty .glb" empty.glb "glb|gltf|read|empty"
 scene_case "truncated .glb" truncated.glb "glb|gltf|truncat|read"
 scene_case "random bytes" noise.glb "glb|gltf|read"

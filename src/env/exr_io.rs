@@ -1,6 +1,6 @@
 //! OpenEXR input/output for environment maps.
 
-use super::{aspect_warning, check_size, sanitize, EnvError, EnvMap};
+use super::{aspect_warning, check_aspect, check_size, sanitize, EnvError, EnvMap};
 use exr::image::read::image::ReadLayers;
 use exr::image::read::layers::ReadChannels;
 use exr::image::read::read;
@@ -66,6 +66,7 @@ fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), EnvError> {
     let size = header.layer_size;
     check_size(&path.display().to_string(), size.width(), size.height())?;
     check_fits_file(path, size.width(), size.height())?;
+    check_aspect(&path.display().to_string(), size.width(), size.height())?;
     check_float_channels(path, header)?;
 
     // Sequential decoding: a panic inside the parallel decoder's thread pool
@@ -392,5 +393,33 @@ mod tests {
 
         let err = EnvMap::load_exr(Path::new("/dev/null")).unwrap_err().to_string();
         assert_eq!(err, "env /dev/null: is not a regular file (a character device)");
+    }
+
+    /// A 3×16383 map took the sector prefilter 138 s (3×2048: 17 s, against
+    /// 1.1 s for the 314×157 of as many texels): its work grows with the
+    /// rows. Maps more than 4× from 2:1 either way are refused by their
+    /// header, with the 2:1 size of as many texels; those within 4× load.
+    #[test]
+    fn maps_far_from_two_to_one_are_refused_with_a_two_to_one_size() {
+        for (w, h, suggested) in [(3usize, 2048usize, "110×55"), (3, 16383, "314×157"), (2048, 128, "724×362")] {
+            let path = temp_path("far-from-2-1", "exr");
+            exr::image::write::write_rgb_file(&path, w, h, |_, _| (1.0f32, 1.0f32, 1.0f32)).unwrap();
+            let result = EnvMap::load_exr(&path);
+            std::fs::remove_file(&path).ok();
+            let err = match result {
+                Ok(env) => panic!("{w}×{h} loaded as {}×{}", env.width, env.height),
+                Err(e) => e.to_string(),
+            };
+            for want in [&path.display().to_string(), &format!("{w}×{h}"), "2:1", suggested] {
+                assert!(err.contains(want), "{w}×{h}: lacks {want:?}: {err}");
+            }
+        }
+        for (w, h) in [(4usize, 4usize), (1, 2), (64, 128), (1024, 128)] {
+            let path = temp_path("near-2-1", "exr");
+            exr::image::write::write_rgb_file(&path, w, h, |_, _| (1.0f32, 1.0f32, 1.0f32)).unwrap();
+            let result = EnvMap::load_exr(&path);
+            std::fs::remove_file(&path).ok();
+            result.unwrap_or_else(|e| panic!("{w}×{h}: {e}"));
+        }
     }
 }

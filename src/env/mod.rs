@@ -137,6 +137,26 @@ pub fn aspect_warning(width: u32, height: u32) -> Option<String> {
     })
 }
 
+/// Widest and narrowest width ÷ height of a map read from a file: within
+/// 4× of a lat-long map's 2:1 either way (such maps load stretched, with
+/// `aspect_warning`). The sector prefilter's work grows with the rows, not
+/// the texels: a 3×16383 map took 142 s and 3×2048 17.5 s, against 1.1 s
+/// for the 314×157 of as many texels and 4.9 s for 2048×1024 (lavapipe, 2
+/// cores). Within these bounds a map has at most √2 × the rows of the
+/// 2:1 map of as many texels.
+pub const ASPECT_RANGE: (f64, f64) = (0.5, 8.0);
+
+/// Refuses a map whose width ÷ height is outside `ASPECT_RANGE`, naming
+/// the 2:1 size with about as many texels (a 1×1 constant sky is fine).
+pub(crate) fn check_aspect(name: &str, width: usize, height: usize) -> Result<(), EnvError> {
+    let aspect = width as f64 / height.max(1) as f64;
+    if (width, height) == (1, 1) || (ASPECT_RANGE.0..=ASPECT_RANGE.1).contains(&aspect) {
+        return Ok(());
+    }
+    let h = (((width * height) as f64 / 2.0).sqrt().round() as usize).max(1);
+    Err(EnvError::FarFromTwoToOne { name: name.to_string(), width, height, suggested: [2 * h, h] })
+}
+
 fn check_size(name: &str, width: usize, height: usize) -> Result<(), EnvError> {
     if width == 0 || height == 0 {
         return Err(EnvError::ZeroSize { name: name.to_string(), width, height });
