@@ -64,6 +64,16 @@ echo '{"summary":{"passes":[{"name":"gbuffer","median_ms":"2.0"}]}}' > "$I/strin
 mkfifo "$I/fifo.json"
 echo x > "$I/plain-file"
 mkfifo "$I/fifo.glb" "$I/fifo.exr"
+# A shader that includes itself (6.2 GB, then killed). Only a build with
+# the shader compiler reads it; the default build refuses --shader-dir.
+mkdir -p "$I/self-include" "$I/no-shaders"
+printf '#version 460\n#include "loop.comp"\nlayout(local_size_x = 1) in;\nvoid main() {}\n' > "$I/self-include/loop.comp"
+if "$BIN" render --method none --shader-dir "$I/no-shaders" --out "$T/probe.png" 2>&1 | grep -q "needs a build with the shader compiler"; then
+  INCLUDE_FAULT="needs a build with the shader compiler"
+  echo "note: $BIN has no shader compiler; the include cycle is refused as --shader-dir (cargo build --release --features shader-compiler to read it)" >&2
+else
+  INCLUDE_FAULT="forms a cycle: loop.comp → loop.comp"
+fi
 npy() { # name descr shape-text raw-bytes-file
   python3 - "$I/$1" "$2" "$3" "$4" <<'EOF'
 import sys, struct
@@ -188,6 +198,7 @@ case_ "--trace-scale 0.3"          "--trace-scale|0.3" "expected|possible|one of
 case_ "--exposure nan"             "--exposure|exposure" "finite|positive|expected" -- "${R[@]}" --exposure nan --out "$P"
 case_ "--device 99"                "device|99"    "no Vulkan device matches" -- "${R[@]}" --device 99 --out "$P"
 case_ "--shader-dir missing"       "nowhere-shaders|shader" "no such|not found|cannot read|directory|does not exist" -- "${R[@]}" --shader-dir "$I/nowhere-shaders" --out "$P"
+case_ "--shader-dir: a self-include"  "self-include/loop.comp|self-include" "$INCLUDE_FAULT" -- "${R[@]}" --shader-dir "$I/self-include" --out "$P"
 case_ "--frames 0"                 "--frames|frames" "at least|positive|zero|expected" -- "${R[@]}" --frames 0 --out "$P"
 case_ "--time-step -1"             "--time-step"  "expected"                    -- "${R[@]}" --time-step -1 --out "$P"
 case_ "--animate teapot:spin"      "--animate teapot" "no node or instance"     -- "${R[@]}" --animate teapot:spin --out "$P"
