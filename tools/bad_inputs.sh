@@ -58,10 +58,22 @@ cat > "$I/cycle.gltf" <<JSON
 JSON
 sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1,0,0]}]/' "$I/cycle.gltf" > "$I/lines.gltf"
 sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1e18,1e18,1e18]}]/' "$I/cycle.gltf" > "$I/huge.gltf"
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"name":"speck","mesh":0,"scale":[1e-2,1e-2,1e-2],"translation":[100,100,100]}]/' "$I/cycle.gltf" > "$I/far-speck.gltf"
+sed -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"scale":[1e-5,1e-5,1e-5]}]/' "$I/cycle.gltf" > "$I/tiny.gltf"
 echo '{"summary":{"passes":[{"name":"gbuffer","median_ms":"2.0"}]}}' > "$I/string-median.json"
 mkfifo "$I/fifo.json"
 echo x > "$I/plain-file"
 mkfifo "$I/fifo.glb" "$I/fifo.exr"
+# A shader that includes itself (6.2 GB, then killed). Only a build with
+# the shader compiler reads it; the default build refuses --shader-dir.
+mkdir -p "$I/self-include" "$I/no-shaders"
+printf '#version 460\n#include "loop.comp"\nlayout(local_size_x = 1) in;\nvoid main() {}\n' > "$I/self-include/loop.comp"
+if "$BIN" render --method none --shader-dir "$I/no-shaders" --out "$T/probe.png" 2>&1 | grep -q "needs a build with the shader compiler"; then
+  INCLUDE_FAULT="needs a build with the shader compiler"
+  echo "note: $BIN has no shader compiler; the include cycle is refused as --shader-dir (cargo build --release --features shader-compiler to read it)" >&2
+else
+  INCLUDE_FAULT="forms a cycle: loop.comp → loop.comp"
+fi
 npy() { # name descr shape-text raw-bytes-file
   python3 - "$I/$1" "$2" "$3" "$4" <<'EOF'
 import sys, struct
@@ -78,17 +90,40 @@ npy zero.npy "<f4" "(1, 3)" zero
 npy int.npy "<i4" "(1, 3)" ok
 npy shape.npy "<f4" "(3,)" ok
 head -c 20 "$I/nan.npy" > "$I/truncated.npy"
+# A 3×16383 OpenEXR (RGB half 1.0, uncompressed scanlines), written without
+# a library: the sector prefilter took 142 s on it.
+python3 - "$I/tall.exr" <<'PY'
+import sys, struct
+path, w, h = sys.argv[1], 3, 16383
+def attr(name, kind, data):
+    return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(data)) + data
+chl = b"".join(c.encode() + b"\0" + struct.pack("<iBBBBii", 1, 0, 0, 0, 0, 1, 1) for c in "BGR") + b"\0"
+box = struct.pack("<4i", 0, 0, w - 1, h - 1)
+hdr = (attr("channels", "chlist", chl) + attr("compression", "compression", b"\0")
+       + attr("dataWindow", "box2i", box) + attr("displayWindow", "box2i", box)
+       + attr("lineOrder", "lineOrder", b"\0") + attr("pixelAspectRatio", "float", struct.pack("<f", 1))
+       + attr("screenWindowCenter", "v2f", struct.pack("<2f", 0, 0))
+       + attr("screenWindowWidth", "float", struct.pack("<f", 1)) + b"\0")
+line = b"\x00\x3c" * (3 * w)
+start = 8 + len(hdr) + 8 * h
+out = b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + hdr
+out += b"".join(struct.pack("<Q", start + y * (8 + len(line))) for y in range(h))
+out += b"".join(struct.pack("<ii", y, len(line)) + line for y in range(h))
+open(path, "wb").write(out)
+PY
 
 # --- the cases ---------------------------------------------------------------
 # case LABEL NAME_REGEX FAULT_REGEX -- ARGS...: refused (exit 1) with a
 # message matching both (case-insensitive), the output folder unchanged.
 total=0 named=0 crashes=0 hangs=0 partial=0 accepted=0
+# Variables a case runs with (env NAME=VALUE ...); reset after each such case.
+CASE_ENV=(DIROCC_BAD_INPUTS=1)
 snapshot() { (cd "$OUT" && find . -printf '%p %s %T@ %l\n' | sort); }
 case_() {
   local label=$1 name=$2 fault=$3; shift 4
   local before after rc msg
   before=$(snapshot)
-  timeout 60 "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
+  timeout 60 env "${CASE_ENV[@]}" "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
   rc=$?
   after=$(snapshot)
   msg=$(grep -v '^\s*$' "$T/stderr" | grep -iv '^\[.*WARN' | head -3 | tr '\n' ' ')
@@ -119,6 +154,7 @@ env_case "text file" text.exr "OpenEXR|read"
 env_case "missing" nowhere.exr "no such file|not found|cannot read"
 env_case "a directory" a-dir "directory"
 env_case "a FIFO" fifo.exr "not a regular file"
+env_case "3×16383 (far from 2:1)" tall.exr "lat-long map is 2:1.*314×157"
 scene_case "empty .glb" empty.glb "glb|gltf|read|empty"
 scene_case "truncated .glb" truncated.glb "glb|gltf|truncat|read"
 scene_case "random bytes" noise.glb "glb|gltf|read"
@@ -162,6 +198,7 @@ case_ "--trace-scale 0.3"          "--trace-scale|0.3" "expected|possible|one of
 case_ "--exposure nan"             "--exposure|exposure" "finite|positive|expected" -- "${R[@]}" --exposure nan --out "$P"
 case_ "--device 99"                "device|99"    "no Vulkan device matches" -- "${R[@]}" --device 99 --out "$P"
 case_ "--shader-dir missing"       "nowhere-shaders|shader" "no such|not found|cannot read|directory|does not exist" -- "${R[@]}" --shader-dir "$I/nowhere-shaders" --out "$P"
+case_ "--shader-dir: a self-include"  "self-include/loop.comp|self-include" "$INCLUDE_FAULT" -- "${R[@]}" --shader-dir "$I/self-include" --out "$P"
 case_ "--frames 0"                 "--frames|frames" "at least|positive|zero|expected" -- "${R[@]}" --frames 0 --out "$P"
 case_ "--time-step -1"             "--time-step"  "expected"                    -- "${R[@]}" --time-step -1 --out "$P"
 case_ "--animate teapot:spin"      "--animate teapot" "no node or instance"     -- "${R[@]}" --animate teapot:spin --out "$P"
@@ -191,6 +228,7 @@ scene_case "buffer linked outside" link.gltf "outside the asset's folder"
 scene_case "off-scene node cycle" cycle.gltf "own ancestor"
 scene_case "only lines" lines.gltf "has an area"
 scene_case "scaled by 1e18" huge.gltf "frames its bounds.*--eye"
+scene_case "1 cm, 100 m from the origin" far-speck.gltf "distance from the origin.*speck"
 case_ "profile-diff: a FIFO"       "fifo.json"    "not a regular file"          -- profile-diff "$I/fifo.json" "$I/fifo.json"
 case_ "profile-diff: string median" "string-median" "not a number"             -- profile-diff "$I/string-median.json" "$I/string-median.json"
 case_ "decompose --report a file"  "plain-file|--report" "names a file"        -- decompose --report "$I/plain-file" "${SMALL[@]/none/multi}"
@@ -200,7 +238,35 @@ case_ "voxelize: sidecar is a dir" "sidecar|v.json" "directory"                 
 case_ "voxelize --voxels 7"        "--voxels|7"   "expected one of"             -- voxelize --reference --voxels 7 --out "$OUT/w.npy"
 case_ "reference --spp 0"          "--spp|spp"    "not in|at least" -- reference --spp 0 "${SMALL[@]}" --out "$OUT/r.exr"
 case_ "graph: a flag render rejects" "--voxels|100" "expected one of"           -- graph --dot --voxels 100
+CASE_ENV=(DISPLAY=:31999)
+case_ "view: DISPLAY names no X server" ":31999" "cannot open the X display.*xvfb-run" -- view --width 32 --height 18 --voxels 32
+CASE_ENV=(DIROCC_BAD_INPUTS=1)
 case_ "unknown subcommand"         "frobnicate"   "unrecognized|unexpected|invalid" -- frobnicate
+# --- valid but unusual inputs --------------------------------------------------
+# accept LABEL -- ARGS...: exit 0 and --out written (the last argument).
+# Each of these was once refused.
+valid=0 valid_ok=0
+accept() {
+  local label=$1; shift 2
+  local out=${!#} rc
+  rm -f "$out"
+  timeout 60 "$BIN" "$@" > "$T/stdout" 2> "$T/stderr" < /dev/null
+  rc=$?
+  valid=$((valid + 1))
+  local verdict=ok
+  if [ $rc -ne 0 ]; then verdict="REFUSED($rc)"
+  elif [ ! -s "$out" ]; then verdict=NO-OUTPUT
+  else valid_ok=$((valid_ok + 1))
+  fi
+  rm -f "$out"
+  if [ "$verdict" != ok ] || [ -n "$VERBOSE" ]; then
+    printf '%-10s %-40s %s\n' "$verdict" "valid: $label" "$(grep -v '^\s*$' "$T/stderr" | grep -v INFO | head -2 | tr '\n' ' ' | cut -c1-160)"
+  fi
+}
+sed -e 's/"asset":{"version":"2.0"}/"asset":{"version":"2.0","extras":"by hand"}/' \
+    -e 's/"nodes":\[{"mesh":0},{"children":\[1\]}\]/"nodes":[{"mesh":0,"extras":[1,null]}]/' "$I/cycle.gltf" > "$I/extras.gltf"
+accept "glTF extras of any JSON type" -- "${R[@]}" --scene "$I/extras.gltf" --out "$T/valid.png"
+accept "a node scaled by 1e-5"         -- "${R[@]}" --scene "$I/tiny.gltf" --out "$T/valid.png"
 echo
 echo "bad inputs tried:               $total"
 echo "errors naming input and fault:  $named"
@@ -209,4 +275,5 @@ echo "hangs (killed after 60 s):      $hangs"
 echo "partial writes:                 $partial"
 echo "accepted (exit 0):              $accepted"
 echo "refused, message unclear:       $((total - named - crashes - hangs - accepted))"
-[ $named -eq $total ] && [ $partial -eq 0 ]
+echo "valid inputs accepted:          $valid_ok of $valid"
+[ $named -eq $total ] && [ $partial -eq 0 ] && [ $valid_ok -eq $valid ]
