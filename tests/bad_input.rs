@@ -710,18 +710,6 @@ fn view_with_a_dead_display_names_it() {
 
 // 13. Scene scale: what f32 positions can resolve.
 
-fn read_exr(path: &Path) -> Vec<[f32; 4]> {
-    let img = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 4]>), pos, (r, g, b, a): (f32, f32, f32, f32)| {
-            px[pos.y() * *w + pos.x()] = [r, g, b, a]
-        },
-    )
-    .unwrap();
-    img.layer_data.channel_data.pixels.1
-}
-
 /// A node scaled by 1e-5 rendered bare sky with exit 0: the camera that
 /// frames a scene never came closer than 1e-3 to it, so the triangle was a
 /// hundredth of the view. The renderer is otherwise scale-free (a 1e-5
@@ -749,7 +737,7 @@ fn a_tiny_scene_at_the_origin_is_framed_like_the_unit_scene() {
                 s(&out),
             ]);
             assert!(r.status.success(), "scale {scale}: exit {:?}\n{}", r.status, r.stderr);
-            let px = read_exr(&out);
+            let (_, _, px) = dirocc::accuracy::cache::read_exr_rgba(&out).unwrap();
             std::fs::remove_file(&out).ok();
             px
         })

@@ -44,7 +44,7 @@ fn half_bits(v: f32) -> u16 {
 }
 
 fn gbuffer() -> GBufferIn {
-    let mut rng = Rng(0xd0_5a_29);
+    let mut rng = Rng::new(0xd0_5a_29);
     let [w, h] = SIZE;
     let mut out = GBufferIn { depth: vec![], normal_bits: vec![], normal: vec![], position: vec![] };
     for y in 0..h {

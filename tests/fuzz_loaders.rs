@@ -150,23 +150,19 @@ fn finish(format: &str, tally: &Tally, start: Instant, measured: &Ci) {
     // refused" holds trivially for inputs that never reach the loader's
     // checks (all refused at the magic) or never leave its happy path.
     let n = tally.iterations.max(1) as f64;
-    let (loaded, refused) = (tally.loaded as f64 / n, tally.refused as f64 / n);
-    assert!(
-        loaded >= MIX_MARGIN * measured.loaded,
-        "{format}: {} of {} cases loaded ({:.1} %), measured {:.1} %: the mutations no longer reach a loadable input",
-        tally.loaded,
-        tally.iterations,
-        100.0 * loaded,
-        100.0 * measured.loaded
-    );
-    assert!(
-        refused >= MIX_MARGIN * measured.refused,
-        "{format}: {} of {} cases refused ({:.1} %), measured {:.1} %: the mutations no longer break the input",
-        tally.refused,
-        tally.iterations,
-        100.0 * refused,
-        100.0 * measured.refused
-    );
+    for (kind, count, want, lost) in [
+        ("loaded", tally.loaded, measured.loaded, "reach a loadable input"),
+        ("refused", tally.refused, measured.refused, "break the input"),
+    ] {
+        let share = count as f64 / n;
+        assert!(
+            share >= MIX_MARGIN * want,
+            "{format}: {count} of {} cases {kind} ({:.1} %), measured {:.1} %: the mutations no longer {lost}",
+            tally.iterations,
+            100.0 * share,
+            100.0 * want
+        );
+    }
 }
 
 /// Runs byte-vector cases for one single-file format: every seed loads, a

@@ -92,7 +92,7 @@ fn snorm(v: f64) -> i16 {
 }
 
 fn inputs() -> Inputs {
-    let mut rng = Rng(0x5eed_2901);
+    let mut rng = Rng::new(0x5eed_2901);
     let px = (SIZE[0] * SIZE[1]) as usize;
     let normals = common::random_normals(px, 29);
     let (mut depth, mut normal, mut albedo) = (Vec::new(), Vec::new(), Vec::new());

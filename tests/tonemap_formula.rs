@@ -30,7 +30,7 @@ fn tonemap(c: f64) -> f64 {
 }
 
 fn hdr_values() -> Vec<[f32; 4]> {
-    let mut rng = Rng(0x0007_0ea9);
+    let mut rng = Rng::new(0x0007_0ea9);
     let one = |rng: &mut Rng| -> f32 {
         let k = rng.next();
         if k < 0.05 {

@@ -700,6 +700,15 @@ def scene_crevice():
     return meshes, cam, info
 
 
+def legs(mesh, lo, hi, side, inset):
+    """Four square legs of `side` from the floor to the underside lo[1] of
+    the top lo..hi, `inset` in from its corners."""
+    x0, x1 = lo[0] + inset, hi[0] - inset - side
+    z0, z1 = lo[2] + inset, hi[2] - inset - side
+    for i, (x, z) in enumerate(((x0, z0), (x1, z0), (x0, z1), (x1, z1))):
+        aabox(mesh, "leg_%d" % i, (x, 0.0, z), (x + side, lo[1], z + side))
+
+
 def scene_table():
     """Floor 4 x 3 x 0.1; a 1.4 x 0.8 table top 0.04 m thick on four
     0.03 m legs (0.72 m tall); a stool with 0.025 m legs beside it."""
@@ -708,16 +717,11 @@ def scene_table():
     table = Mesh("table", ("table_white", (0.82, 0.80, 0.76)))
     top_lo, top_hi, leg, inset = (-0.7, 0.72, -0.6), (0.7, 0.76, 0.2), 0.03, 0.05
     aabox(table, "top", top_lo, top_hi)
-    for i, (x, z) in enumerate(((top_lo[0] + inset, top_lo[2] + inset), (top_hi[0] - inset - leg, top_lo[2] + inset),
-                                (top_lo[0] + inset, top_hi[2] - inset - leg),
-                                (top_hi[0] - inset - leg, top_hi[2] - inset - leg))):
-        aabox(table, "leg_%d" % i, (x, 0.0, z), (x + leg, top_lo[1], z + leg))
+    legs(table, top_lo, top_hi, leg, inset)
     stool = Mesh("stool", ("stool_red", (0.66, 0.24, 0.20)))
     seat_lo, seat_hi, sleg = (0.95, 0.45, -0.05), (1.3, 0.48, 0.3), 0.025
     aabox(stool, "seat", seat_lo, seat_hi)
-    for i, (x, z) in enumerate(((seat_lo[0], seat_lo[2]), (seat_hi[0] - sleg, seat_lo[2]),
-                                (seat_lo[0], seat_hi[2] - sleg), (seat_hi[0] - sleg, seat_hi[2] - sleg))):
-        aabox(stool, "leg_%d" % i, (x, 0.0, z), (x + sleg, seat_lo[1], z + sleg))
+    legs(stool, seat_lo, seat_hi, sleg, 0.0)
     cam = Camera((0.9, 1.1, 2.3), (0.1, 0.3, -0.2), 50.0)
     info = {"thickness": {"floor slab": 0.1, "table top": top_hi[1] - top_lo[1], "table legs": leg,
                           "stool legs": sleg, "stool seat": seat_hi[1] - seat_lo[1]},

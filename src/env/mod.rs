@@ -142,8 +142,8 @@ pub fn aspect_warning(width: u32, height: u32) -> Option<String> {
 /// `aspect_warning`). The sector prefilter's work grows with the rows, not
 /// the texels: a 3×16383 map took 142 s and 3×2048 17.5 s, against 1.1 s
 /// for the 314×157 of as many texels and 4.9 s for 2048×1024 (lavapipe, 2
-/// cores). Within these bounds a map has at most √2 × the rows of the
-/// 2:1 map of as many texels.
+/// cores). Within these bounds a map has at most 2× the rows of the 2:1
+/// map of as many texels (√(2 / aspect) at the narrow end).
 pub const ASPECT_RANGE: (f64, f64) = (0.5, 8.0);
 
 /// Refuses a map whose width ÷ height is outside `ASPECT_RANGE`, naming

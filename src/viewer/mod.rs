@@ -43,11 +43,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     args.check()?;
     let display = std::env::var_os("DISPLAY").filter(|d| !d.is_empty());
     let Some(display) = display else {
-        return Err(Error::Invalid(
-            "DISPLAY is not set: the viewer needs an X server (headless, run it under xvfb-run -a, \
-             or write images with `dirocc render`)"
-                .into(),
-        ));
+        return Err(Error::Invalid(format!("DISPLAY is not set: the viewer needs an X server ({HEADLESS})")));
     };
     let event_loop = EventLoop::new().map_err(|e| no_display(&display.to_string_lossy(), &e.to_string()))?;
     let mut app = app::App::new(args.clone());
@@ -63,9 +59,12 @@ fn no_display(display: &str, e: &str) -> Error {
     let reason = e.strip_prefix("os error at ").and_then(|rest| rest.split_once(": ").map(|(_, r)| r)).unwrap_or(e);
     Error::Invalid(format!(
         "cannot open the X display DISPLAY={display:?} ({reason}): the viewer needs an X server running there; \
-         headless, run it under xvfb-run -a, or write images with `dirocc render`"
+         {HEADLESS}"
     ))
 }
+
+/// What a machine without a display can do instead.
+const HEADLESS: &str = "headless, run it under xvfb-run -a, or write images with `dirocc render`";
 
 #[cfg(test)]
 mod display_tests {

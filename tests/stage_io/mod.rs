@@ -58,15 +58,16 @@ pub fn run_and_read_all<'a>(
     buffers.iter().map(|(b, bytes)| b.read().expect("read")[..*bytes].to_vec()).collect()
 }
 
-/// Deterministic uniform numbers in [0, 1) (xorshift64*).
-pub struct Rng(pub u64);
+/// Deterministic uniform numbers in [0, 1): the reference's PCG32 stream.
+pub struct Rng(dirocc::reference::sampling::Pcg32);
 
 impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(dirocc::reference::sampling::Pcg32::new(seed, 0))
+    }
+
     pub fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
 
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
