@@ -117,13 +117,17 @@ fn main() -> dirocc::error::Result<()> {
         let grid = VoxelGrid::enclosing(loaded.scene.bounds(), args.voxels).unwrap();
         let occupied = dirocc::voxel::twin::voxelize(&loaded.scene, &grid).occupied;
         let r = args.voxels as usize;
-        let level0: Vec<f64> = occupied.iter().map(|&o| o as f64 * depth).collect();
+        let level0: Vec<[f64; 3]> = occupied.iter().map(|&o| [o as f64 * depth; 3]).collect();
         let built: Vec<Vec<[f32; 3]>> = directional_f64(&level0, args.voxels)
             .iter()
             .enumerate()
             .map(|(k, l)| l.iter().map(|p| [p[0], p[2], p[4]].map(|d| (d / (2u64 << k) as f64) as f32)).collect())
             .collect();
         let exact = exact_levels(&occupied, r, depth);
+        // Level 0: the occupancy, `depth` per occupied voxel on every axis.
+        let level0: Vec<[f32; 3]> = occupied.iter().map(|&o| [(o as f64 * depth) as f32; 3]).collect();
+        let [built, exact] =
+            [built, exact].map(|upper| std::iter::once(level0.clone()).chain(upper).collect::<Vec<_>>());
         let unorm: Vec<u8> = occupied.iter().map(|&o| if o != 0 { 255 } else { 0 }).collect();
         let pyramids = [
             VoxelPyramid::anisotropic(args.voxels, &unorm, &built, depth as f32),

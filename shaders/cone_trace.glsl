@@ -14,13 +14,13 @@
 //                      one-voxel wall keeps its optical depth σ at every mip
 //                      level instead of fading as 2^−level (thin walls do
 //                      not leak through coarse samples).
-// The anisotropic pyramid (ANISOTROPIC = 1,
-// src/voxel/directional.rs) keeps, above level 0, an extinction μ per
-// level-0 voxel along each axis; a sample weights the three by the squared
-// components of the cone's direction and blends levels like coverage:
-//   anisotropic:       1 − exp(−μ·Δ) — level 0 reads μ = σ·a (σ = 0:
-//                      opaque voxels, MAX_OPTICAL_DEPTH), the density
-//                      model's value, so both pyramids agree there.
+// The anisotropic pyramid (ANISOTROPIC = 1, src/voxel/directional.rs;
+// level 0 from the voxelizer's face coverage, src/voxel/coverage.rs) keeps
+// an extinction μ per level-0 voxel along each axis, every level in the
+// `directional` image; a sample weights the three by |d|, the rate at
+// which a ray along d crosses sheets facing each axis (a sheet keeps its
+// depth at every angle), and blends levels like coverage:
+//   anisotropic:       1 − exp(−μ·Δ).
 // It stops when the accumulated opacity reaches `opaque` or the sample
 // leaves the grid (the environment is at infinity: no distance falloff).
 //
@@ -64,7 +64,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2D position_tex; // xyz world, w = 1 on geometry
 layout(set = 0, binding = 1) uniform sampler2D normal_tex;
 layout(set = 0, binding = 2) uniform sampler3D voxels;      // level 0; isotropic: every level
-layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 1.. (RGB = μ along x, y, z)
+layout(set = 0, binding = 3) uniform sampler3D directional; // anisotropic: levels 0.. (RGB = μ along x, y, z)
 // occupied_box.glsl: the box of the occupied voxels, low and high corners.
 layout(set = 0, binding = 6, rgba32f) uniform readonly image2D occupied_box;
 layout(set = 0, binding = 7, rgba16_snorm) uniform writeonly image2D vis;
@@ -78,7 +78,7 @@ layout(push_constant) uniform Push {
     uvec4 set;    // cones K, sectors N, lights L
     vec4 params;  // step (× footprint), opaque threshold, guard margin (voxels), density σ (0: coverage)
     uvec4 mode;   // x: row stride (dispatch_order.glsl);
-                  // y: f32 bits of the optical depth of an occupied voxel (anisotropic);
+                  // y: unused;
                   // z: f32 bits of the guard step (× footprint of a guard-held sample)
 } pc;
 
@@ -89,8 +89,6 @@ layout(push_constant) uniform Push {
 // main (not per sample).
 float grid_res;
 float top_level;
-// Anisotropic: the optical depth of an occupied level-0 voxel.
-float voxel_depth;
 // Every occupied level-0 voxel lies in [occupied_lo, occupied_hi] (voxel
 // units; an empty grid gives an inverted box).
 vec3 occupied_lo;
@@ -140,13 +138,11 @@ float sample_voxels(vec3 x, float lod) {
 #endif
 
 #if ANISOTROPIC
-// Anisotropic: the extinction seen along a direction with squared
-// components w. Level 0 is the occupancy image (times the voxel's depth),
-// levels 1.. the directional image's mips.
+// Anisotropic: the extinction seen along a direction with absolute
+// components w; the directional image's mip k is level k.
 #if EXACT_FILTER
 float directional_level(int level, vec3 x, vec3 w) {
-    if (level == 0) return voxel_depth * bilinear_level(voxels, int(grid_res), 0, x).r;
-    return dot(w, bilinear_level(directional, int(grid_res) / 2, level - 1, x / 2.0).rgb);
+    return dot(w, bilinear_level(directional, int(grid_res), level, x).rgb);
 }
 
 float sample_directional(vec3 x, float lod, vec3 w) {
@@ -157,14 +153,8 @@ float sample_directional(vec3 x, float lod, vec3 w) {
     return d > 0.0 ? mix(a, directional_level(int(min(lo + 1.0, top_level)), x, w), d) : a;
 }
 #else
-// The texture unit blends the directional mips from level 1 up; below it,
-// level 0 and level 1 lie in two images and are blended here. Both lookups
-// run for every sample: a branch on the level would run both sides anyway.
 float sample_directional(vec3 x, float lod, vec3 w) {
-    lod = clamp(lod, 0.0, top_level);
-    float fine = voxel_depth * textureLod(voxels, x / grid_res, 0.0).r;
-    float coarse = dot(w, textureLod(directional, x / grid_res, max(lod - 1.0, 0.0)).rgb);
-    return mix(fine, coarse, min(lod, 1.0));
+    return dot(w, textureLod(directional, x / grid_res, clamp(lod, 0.0, top_level)).rgb);
 }
 #endif
 #endif
@@ -212,16 +202,19 @@ float step_opacity(float s, float step_factor, float c) {
 // A sample of footprint 1 (mip level 0 alone): what sample_directional and
 // sample_voxels return at lod 0, without the coarser level they also fetch
 // there with weight 0.
-float level0_sample(vec3 x) {
-#if EXACT_FILTER
-    float v = bilinear_level(voxels, int(grid_res), 0, x).r;
-#else
-    float v = textureLod(voxels, x / grid_res, 0.0).r;
-#endif
+float level0_sample(vec3 x, vec3 w) {
 #if ANISOTROPIC
-    return voxel_depth * v;
+#if EXACT_FILTER
+    return dot(w, bilinear_level(directional, int(grid_res), 0, x).rgb);
 #else
-    return v;
+    return dot(w, textureLod(directional, x / grid_res, 0.0).rgb);
+#endif
+#else
+#if EXACT_FILTER
+    return bilinear_level(voxels, int(grid_res), 0, x).r;
+#else
+    return textureLod(voxels, x / grid_res, 0.0).r;
+#endif
 #endif
 }
 
@@ -259,7 +252,7 @@ bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float
     // in the step where f32 and the f64 twin could disagree on a side).
     float step_factor = mix(uintBitsToFloat(pc.mode.z), pc.params.x, clamp(2.0 * c / own - 1.0, 0.0, 1.0));
 #if ANISOTROPIC
-    float s = sample_directional(x, log2(c), dir * dir);
+    float s = sample_directional(x, log2(c), abs(dir));
 #else
     float s = sample_voxels(x, log2(c));
 #endif
@@ -269,10 +262,10 @@ bool cone_step(vec3 start, vec3 dir, float tan_half, float dn, float lift, float
 // cone_step where the cone's own footprint 2t·tan α is at most one voxel:
 // there c = 1 whatever the guard (c = max(1, min(own, ·))) and the step is
 // the plain one (2c/own − 1 ≥ 1), so the sample reads level 0 alone.
-bool fine_step(vec3 start, vec3 dir, inout float t, inout float occ) {
+bool fine_step(vec3 start, vec3 dir, vec3 w, inout float t, inout float occ) {
     vec3 x = start + dir * t;
     if (!inside_grid(x)) return false;
-    return accumulate(step_opacity(level0_sample(x), pc.params.x, 1.0), pc.params.x, t, occ);
+    return accumulate(step_opacity(level0_sample(x, w), pc.params.x, 1.0), pc.params.x, t, occ);
 }
 
 float trace_cone(vec3 start, vec3 dir, float tan_half, float dn, float lift, float l1) {
@@ -328,9 +321,8 @@ bool after_light_sample(vec3 start, vec3 dir, float tan_half, float dn, float li
 // A light cone is narrow (a sun's is ~0.5°): its own footprint 2t·tan α
 // stays within one voxel for the first 1/(2 tan α) voxels, where most
 // light cones end. There it takes fine_step, which reads level 0 alone
-// (anisotropic: one trilinear fetch where cone_step takes two; exact
-// filter: 8 texels where it takes 16; isotropic, hardware filter: the same
-// one). The two phases are two loops, not a branch in one: llvmpipe would
+// (exact filter: 8 texels where it takes 16; hardware filter: the same
+// one fetch). The two phases are two loops, not a branch in one: llvmpipe would
 // run both sides. The phase test is cone_step's own_footprint,
 // and `since` carries a group across the phases, so the samples and jumps
 // are cone_step's (exactly so where the guard step and the step differ by
@@ -342,8 +334,9 @@ float trace_light_cone(vec3 start, vec3 dir, float tan_half, float dn, float lif
     bool going = true;
     uint i = 0u;
     uint since = 0u;
+    vec3 w = abs(dir);
     for (; going && i < MAX_STEPS && own_footprint(t, tan_half) <= 1.0; ++i) {
-        going = fine_step(start, dir, t, occ) && after_light_sample(start, dir, tan_half, dn, lift, l1, since, t);
+        going = fine_step(start, dir, w, t, occ) && after_light_sample(start, dir, tan_half, dn, lift, l1, since, t);
     }
     for (; going && i < MAX_STEPS; ++i) {
         going = cone_step(start, dir, tan_half, dn, lift, l1, t, occ)
@@ -373,14 +366,13 @@ void main() {
     grid_res = float(textureSize(voxels, 0).x);
     // The anisotropic pyramid's levels 1.. are the directional image's mips.
 #if ANISOTROPIC
-    top_level = float(textureQueryLevels(directional));
+    top_level = float(textureQueryLevels(directional) - 1);
 #else
     top_level = float(textureQueryLevels(voxels) - 1);
     // Keeps the `directional` binding in this variant too (one binding
     // list for the pass); never true.
     if (textureQueryLevels(directional) < 0) return;
 #endif
-    voxel_depth = uintBitsToFloat(pc.mode.y);
     occupied_lo = imageLoad(occupied_box, ivec2(0, 0)).xyz;
     occupied_hi = imageLoad(occupied_box, ivec2(1, 0)).xyz;
     float l1 = abs(n.x) + abs(n.y) + abs(n.z);

@@ -33,7 +33,7 @@ layout(push_constant) uniform Push {
 } pc;
 
 #if ANISOTROPIC
-const int MIP = int(DISTANCE_LEVEL) - 1;
+const int MIP = int(DISTANCE_LEVEL);
 #else
 const int MIP = int(DISTANCE_LEVEL);
 #endif

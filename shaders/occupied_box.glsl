@@ -20,7 +20,7 @@ shared uint hi[3];
 void main() {
     uint lane = gl_LocalInvocationID.x;
 #if ANISOTROPIC
-    const int mip = int(OCCUPIED_LEVEL) - 1;
+    const int mip = int(OCCUPIED_LEVEL);
 #else
     const int mip = int(OCCUPIED_LEVEL);
 #endif

@@ -5,6 +5,11 @@
 #include "voxel_common.glsl"
 
 layout(set = 0, binding = 1, r8) uniform writeonly image3D voxels;
+// Coverage: per voxel, the fraction of its face along x, y and z that the
+// triangles inside it cover, summed in 8-bit fields of COVERAGE_SCALE per
+// face, and per axis whether a piece faced + or − along it (bits 24..29;
+// src/passes/voxelize.rs, COVERAGE_FORMAT).
+layout(set = 0, binding = 2, r32ui) uniform uimage3D coverage;
 
 layout(location = 0) flat in vec4 g_edge0;
 layout(location = 1) flat in vec4 g_edge1;
@@ -20,6 +25,35 @@ bool outside(vec4 e, vec2 px) {
     return nearest > e.z + e.w;
 }
 
+// Sutherland-Hodgman: the convex polygon p[0..n) clipped to dot(h.xy, q) <= h.z.
+void clip(inout vec2 p[10], inout int n, vec3 h) {
+    vec2 o[10];
+    int m = 0;
+    for (int i = 0; i < 10; ++i) {
+        if (i >= n) break;
+        vec2 a = p[i], b = p[(i + 1) % n];
+        float da = dot(h.xy, a) - h.z, db = dot(h.xy, b) - h.z;
+        if (da <= 0.0 && m < 10) o[m++] = a;
+        if ((da < 0.0) != (db < 0.0) && da != db && m < 10) o[m++] = mix(a, b, da / (da - db));
+    }
+    for (int i = 0; i < 10; ++i) p[i] = o[i];
+    n = m;
+}
+
+float area(vec2 p[10], int n) {
+    float s = 0.0;
+    for (int i = 0; i < 10; ++i) {
+        if (i >= n) break;
+        vec2 a = p[i], b = p[(i + 1) % n];
+        s += a.x * b.y - a.y * b.x;
+    }
+    return 0.5 * abs(s);
+}
+
+vec3 unswizzle_v(vec3 v, uint axis) {
+    return axis == 0u ? v.zxy : (axis == 1u ? v.yzx : v);
+}
+
 void main() {
     vec2 px = floor(gl_FragCoord.xy);
     if (px.x > g_aabb.z + XY_MARGIN || px.x + 1.0 < g_aabb.x - XY_MARGIN ||
@@ -30,7 +64,7 @@ void main() {
         return;
     }
     float zmin = g_origin.z, zmax = g_origin.w;
-    if (g_axis < 4u) {
+    if ((g_axis & 4u) == 0u) {
         // The plane is linear: its extremes over the square are at corners.
         vec2 d = px - g_origin.xy;
         float z00 = g_plane.x + g_plane.y * d.x + g_plane.z * d.y;
@@ -46,10 +80,44 @@ void main() {
     int k1 = min(int(floor(zmax + Z_MARGIN)), r - 1);
     uint axis = g_axis & 3u;
     ivec3 lo = ivec3(pc.clip_min.xyz), hi = ivec3(pc.clip_max.xyz);
+    // The triangle's projection inside this pixel square.
+    vec2 base[10];
+    base[0] = px; base[1] = px + vec2(1.0, 0.0); base[2] = px + vec2(1.0); base[3] = px + vec2(0.0, 1.0);
+    int nb = 4;
+    clip(base, nb, g_edge0.xyz);
+    clip(base, nb, g_edge1.xyz);
+    clip(base, nb, g_edge2.xyz);
+    bool sliver = (g_axis & 4u) != 0u;
+    // The normal's signs along u, v (the projection) and w (dominant):
+    // n ∝ (−dz/dx, −dz/dy, 1) times the sign of its w component.
+    float sw = (g_axis & 8u) != 0u ? -1.0 : 1.0;
+    vec3 facing = unswizzle_v(vec3(-g_plane.y * sw, -g_plane.z * sw, sw), axis);
+    float c0 = g_plane.x - g_plane.y * g_origin.x - g_plane.z * g_origin.y;
+    vec3 slope = vec3(abs(g_plane.y), abs(g_plane.z), 1.0);
     for (int k = k0; k <= k1; ++k) {
         ivec3 v = unswizzle(ivec3(ivec2(px), k), axis);
         if (all(greaterThanEqual(v, lo)) && all(lessThan(v, hi))) {
             imageStore(voxels, v, vec4(1.0));
+            if (!sliver && nb >= 3) {
+                vec2 q[10] = base;
+                int n = nb;
+                // k <= z(q) <= k + 1, z(q) = c0 + dzdx x + dzdy y, widened
+                // by Z_MARGIN as the occupancy is: a sheet on the plane
+                // between two voxels covers both (src/voxel/coverage.rs).
+                clip(q, n, vec3(-g_plane.y, -g_plane.z, c0 - float(k) + Z_MARGIN));
+                clip(q, n, vec3(g_plane.y, g_plane.z, float(k + 1) + Z_MARGIN - c0));
+                float a = n >= 3 ? area(q, n) : 0.0;
+                vec3 c = min(unswizzle_v(a * slope, axis), vec3(1.0));
+                uvec3 f = uvec3(round(c * float(COVERAGE_SCALE)));
+                if (any(greaterThan(f, uvec3(0u)))) {
+                    imageAtomicAdd(coverage, v, f.x | (f.y << 8) | (f.z << 16));
+                    uint flags = 0u;
+                    for (int a = 0; a < 3; ++a) {
+                        if (f[a] > 0u) flags |= 1u << (24 + 2 * a + (facing[a] < 0.0 ? 1 : 0));
+                    }
+                    imageAtomicOr(coverage, v, flags);
+                }
+            }
         }
     }
 }

@@ -18,7 +18,7 @@ layout(location = 2) flat out vec4 g_edge2;
 layout(location = 3) flat out vec4 g_aabb;    // projected bounds (min xy, max xy)
 layout(location = 4) flat out vec4 g_plane;   // z0, dz/dx, dz/dy at (x0, y0) = vertex 0; w: z margin
 layout(location = 5) flat out vec4 g_origin;  // x0, y0, z min, z max
-layout(location = 6) flat out uint g_axis;    // 0: x dominant, 1: y, 2: z; +4: sliver mode
+layout(location = 6) flat out uint g_axis;    // 0: x dominant, 1: y, 2: z; +4: sliver mode; +8: normal along −axis
 
 void emit(vec2 p) {
     gl_Position = vec4(p / float(pc.params.x) * 2.0 - 1.0, 0.5, 1.0);
@@ -66,7 +66,7 @@ void main() {
     bool sliver = z_margin > 2.0;
     g_plane = vec4(p[0].z, -np.x / np.z, -np.y / np.z, z_margin);
     g_origin = vec4(p[0].xy, min(min(p[0].z, p[1].z), p[2].z), max(max(p[0].z, p[1].z), p[2].z));
-    g_axis = axis + (sliver ? 4u : 0u);
+    g_axis = axis + (sliver ? 4u : 0u) + (np.z < 0.0 ? 8u : 0u);
 
     if (pc.params.z == 0u) {
         // Hardware conservative rasterization covers every touched pixel.

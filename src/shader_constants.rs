@@ -65,6 +65,13 @@ pub const JUMP_EVERY: u32 = 1;
 /// an occupied level-0 voxel under the coverage model (σ = 0).
 pub const MAX_OPTICAL_DEPTH: u32 = 64;
 
+/// Coverage units per unit of a voxel face in the voxelizer's packed
+/// 8-bit sums (src/passes/voxelize.rs): a face covered once is 64, and a
+/// field holds up to 3.98 faces' worth (four sheets through one voxel
+/// would overflow into the next field). One triangle's share rounds to
+/// 1/128 of a face.
+pub const COVERAGE_SCALE: u32 = 64;
+
 /// The resolve's method codes (`Method::code`).
 pub const METHOD_NONE: u32 = 0;
 pub const METHOD_AO: u32 = 1;
@@ -95,6 +102,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("DISTANCE_CAP", DISTANCE_CAP),
     ("OCCUPIED_LEVEL", OCCUPIED_LEVEL),
     ("JUMP_EVERY", JUMP_EVERY),
+    ("COVERAGE_SCALE", COVERAGE_SCALE),
     ("METHOD_NONE", METHOD_NONE),
     ("METHOD_AO", METHOD_AO),
     ("METHOD_BENT", METHOD_BENT),

@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::directional::Base;
 use common::scene_of;
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
@@ -13,11 +14,12 @@ use dirocc::occlusion_core::CoreSettings;
 use dirocc::passes::resolve::OutputQuantity;
 use dirocc::reference::sampling::{cosine_direction, Pcg32};
 use dirocc::reference::SceneRays;
-use dirocc::renderer::voxelizer::directional_on_gpu;
+use dirocc::renderer::voxelizer::{directional_from_coverage_on_gpu, directional_on_gpu};
 use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
 use dirocc::scene::procedural::{box_mesh, quad_grid, Facing};
 use dirocc::scene::{Mesh, Scene};
 use dirocc::shaders::Shaders;
+use dirocc::voxel::coverage::level0_f64;
 use dirocc::voxel::directional::voxel_depth;
 use dirocc::voxel::VoxelMips;
 use glam::{DVec3, Vec2, Vec3};
@@ -52,7 +54,7 @@ fn grid_of(r: u32, keep: impl Fn(u32, u32, u32) -> bool) -> Vec<u8> {
 /// (`common::directional::check_levels_f64`).
 fn check_levels(gpu: &dirocc::gpu::Gpu, name: &str, occupancy: &[u8], r: u32, depth: f32) -> Vec<Vec<[f32; 3]>> {
     let (levels, _) = directional_on_gpu(gpu, &Shaders::embedded(), occupancy, r, depth).expect("directional mips");
-    common::directional::check_levels_f64(name, occupancy, r, depth, &levels);
+    common::directional::check_levels_f64(name, Base::Occupancy(occupancy, depth), r, &levels);
     levels
 }
 
@@ -108,6 +110,84 @@ fn directional_levels_match_the_cpu_construction() {
                         .collect();
                     println!("wall ⟂ {axis} edge-on opacity: {}", edge.join(", "));
                 }
+            }
+        }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+/// A packed coverage texel: faces covered along x, y, z and the facing bits
+/// (bit 2a: a piece faced + along axis a, 2a + 1: −).
+fn texel(c: [f64; 3], facing: u32) -> u32 {
+    let s = dirocc::passes::voxelize::COVERAGE_SCALE as f64;
+    let f = c.map(|v| (v * s).round() as u32);
+    f[0] | f[1] << 8 | f[2] << 16 | facing << 24
+}
+
+/// Level 0 from coverage on the GPU (`voxel_mips_directional_first.comp`)
+/// against its f64 twin (src/voxel/coverage.rs: `level0_f64`), on random
+/// texels and on a room's inside corner and a box's outside edge; and the
+/// levels above against the f64 construction from that level 0.
+#[test]
+fn level_zero_from_coverage_matches_the_cpu_and_closes_inside_corners() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let r = 16usize;
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    let mut random = vec![0u32; r * r * r];
+    for t in random.iter_mut() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        // Half the texels empty; the others any sums (up to 3.98 faces) and facings.
+        if s.is_multiple_of(2) {
+            *t = ((s >> 8) as u32 & 0x00ff_ffff) | (((s >> 40) as u32 & 63) << 24);
+        }
+    }
+    // An inside corner at voxel (8, 4, 8): wall A at x = 8.375 facing −x
+    // over z ≤ 8.625, wall B at z = 8.625 facing −z over x ≤ 8.375 (a room
+    // at x < 8.375, z < 8.625), each going on into its neighbour towards the
+    // other's front. An outside edge at (3, 4, 3): a box at x < 3.25,
+    // y < 4.625, its top facing +y and its side facing +x.
+    let at = |x: usize, y: usize, z: usize| (z * r + y) * r + x;
+    let (xm, zm) = (1 << 1, 1 << 5);
+    let mut corners = vec![0u32; r * r * r];
+    corners[at(8, 4, 8)] = texel([0.625, 0.0, 0.375], xm | zm);
+    corners[at(8, 4, 7)] = texel([1.0, 0.0, 0.0], xm);
+    corners[at(7, 4, 8)] = texel([0.0, 0.0, 1.0], zm);
+    let (xp, yp) = (1 << 0, 1 << 2);
+    corners[at(3, 4, 3)] = texel([0.625, 0.25, 0.0], xp | yp);
+    corners[at(2, 4, 3)] = texel([0.0, 1.0, 0.0], yp);
+    corners[at(3, 3, 3)] = texel([1.0, 0.0, 0.0], xp);
+    for (name, packed) in [("random", &random), ("corners", &corners)] {
+        for depth in [voxel_depth(0.0), 4.0] {
+            let (levels, _) = directional_from_coverage_on_gpu(&gpu, &Shaders::embedded(), packed, r as u32, depth)
+                .expect("directional mips");
+            let want = level0_f64(packed, r, depth as f64);
+            // f16 keeps 11 significant bits; f32 exp and log a few ulp (4e-5 in depth).
+            for (i, (g, w)) in levels[0].iter().zip(&want).enumerate() {
+                for a in 0..3 {
+                    let d = (g[a] as f64 - w[a]).abs();
+                    assert!(
+                        d <= w[a] * 0.5f64.powi(10) + 4e-5,
+                        "{name} σ {depth}: texel {i} axis {a}: {} vs {}",
+                        g[a],
+                        w[a]
+                    );
+                }
+            }
+            common::directional::check_levels_f64(name, Base::Stored(&levels[0]), r as u32, &levels[1..]);
+            if name == "corners" {
+                // Closed: the depth of a whole voxel along x and z.
+                let inside = levels[0][at(8, 4, 8)];
+                assert!(
+                    (inside[0] - depth).abs() <= depth * 1e-3 && (inside[2] - depth).abs() <= depth * 1e-3,
+                    "{inside:?}"
+                );
+                // Open: the edge's partial coverage along x, 1 − ⅝(1 − e^−σ).
+                let edge = levels[0][at(3, 4, 3)];
+                let want = -(1.0 - 0.625 * (1.0 - (-depth as f64).exp())).ln();
+                assert!((edge[0] as f64 - want).abs() <= 1e-3, "outside edge along x: {} vs {want}", edge[0]);
             }
         }
     }
@@ -201,12 +281,15 @@ fn closed_rooms_let_in_no_sky() {
             leak.push((mean, max));
         }
         let [(iso, _), (aniso, _), (opaque, opaque_max)] = leak[..] else { unreachable!() };
-        // Measured (mean, max): opaque voxels ≤ 0.25 %, ≤ 1.6 % (the 6 × 3 × 8 m
-        // room, whose coarse cells reach past its floor and ceiling into open
-        // space); the default σ = 4 lets ≤ 3.3 % through single-quad walls
-        // (e^−4 per voxel crossed), ≤ 0.11 of what the isotropic pyramid does.
-        assert!(opaque <= 0.01 && opaque_max <= 0.02, "{name}: opaque voxels let in {opaque} (worst {opaque_max})");
-        assert!(aniso <= 0.05, "{name}: the anisotropic pyramid lets in {aniso} of the sky");
+        // Measured (mean, max) with level 0 from the face coverage: opaque
+        // voxels ≤ 0.67 %, ≤ 6.0 % (the 10 cm slab room, whose worst pixels
+        // lie near its corners: two slabs' faces there cover parts of a
+        // voxel's faces, which the inside-corner rule closes only where each
+        // surface goes on in front of the other); the default σ = 4 lets in
+        // ≤ 1.31 % (single quads at 128³; e^−4 per wall crossed), ≤ 0.07 of
+        // what the isotropic pyramid does. Bounds: 1.25× those.
+        assert!(opaque <= 0.0085 && opaque_max <= 0.075, "{name}: opaque voxels let in {opaque} (worst {opaque_max})");
+        assert!(aniso <= 0.0165, "{name}: the anisotropic pyramid lets in {aniso} of the sky");
         assert!(aniso <= 0.15 * iso.max(0.01), "{name}: anisotropic {aniso} against isotropic {iso}");
     }
 }

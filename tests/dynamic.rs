@@ -8,6 +8,7 @@
 //! with it, held to the CPU twin of the tracer.
 
 mod common;
+use common::directional::Base;
 
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
@@ -122,13 +123,12 @@ fn every_strategy_leaves_the_pyramid_equal_to_a_fresh_voxelization() {
                 let got = pyramid_bits(&capture);
                 if mips == VoxelMips::Anisotropic {
                     // Not only equal to a fresh GPU build (which shares any
-                    // error of the mips pass): every stored level is the f64
-                    // construction of this frame's occupancy, step by step
-                    // and as a chain, after each region update.
-                    let depth = capture.voxel_depth.expect("the anisotropic pyramid's voxel depth");
+                    // error of the mips pass): every stored level above 0 is
+                    // the f64 construction of this frame's level 0, step by
+                    // step and as a chain, after each region update.
                     let name = format!("{strategy:?}/{mips:?} frame {i}");
-                    let occupancy = &capture.voxel_levels[0];
-                    common::directional::check_levels_f64(&name, occupancy, voxels, depth, &capture.directional_levels);
+                    let (level0, above) = capture.directional_levels.split_first().expect("level 0");
+                    common::directional::check_levels_f64(&name, Base::Stored(level0), voxels, above);
                 }
                 let want = &fresh[i];
                 for (k, (a, b)) in got.0.iter().zip(&want.0).enumerate() {

@@ -3,22 +3,20 @@
 //! filter (lavapipe, validation on), with a bound derived per value from
 //! the filter's precision instead of one number (0.15) for every pixel.
 //!
-//! The derivation. A sample reads μ = mix(fine, coarse, min(LOD, 1)) in the
-//! shader (exact weights): fine from level 0 (R8, LOD 0), coarse from the
-//! directional mips (RGBA16F), which the texture unit blends between two
-//! mips by the LOD's fraction. The texture unit resolves each fraction to
-//! 8 bits (`subTexelPrecisionBits`), so each one moves the value by at most
-//! 2^-8 of the range of the texels it blends: 3 axes, plus for the coarse
-//! read the LOD fraction (taken at 8 bits as well: lavapipe reports
-//! `mipmapPrecisionBits` = 4, which would make the bound's median 0.35,
-//! but its errors here, 4.9e-3 at worst, show no such steps), plus the R8
-//! result's own 8 bits (2^-8 of the range) and an f16 result's (2^-10 of
-//! the largest texel). So |μ' − μ| ≤ κ_R·R_s + κ_M·M_s, R_s and M_s the
-//! range and the largest value of what the sample reads.
+//! The derivation. A sample reads μ = w · textureLod(directional, LOD),
+//! w = |direction|: the texture unit blends the RGBA16F levels, 0 up, two
+//! mips at a time by the LOD's fraction. It resolves each fraction to 8
+//! bits (`subTexelPrecisionBits`), so each one moves the value by at most
+//! 2^-8 of the range of the texels it blends: 3 axes plus the LOD fraction
+//! (taken at 8 bits as well: lavapipe reports `mipmapPrecisionBits` = 4,
+//! which would make the bound's median 0.35, but its errors here show no
+//! such steps), plus the f16 result's own rounding (2^-10 of the largest
+//! texel). So |μ' − μ| ≤ κ_R·R_s + κ_M·M_s, R_s and M_s the range and the
+//! largest value of what the sample reads.
 //!
 //! Every texel of a pyramid R (M) holds the range (largest) of all a
-//! sample reading it can read: its 3³ neighbourhood and, in a directional
-//! mip, the 3³ around its parent and its neighbours' children. The twin's
+//! sample reading it can read: its 3³ neighbourhood, the 3³ around its
+//! parent and its neighbours' children. The twin's
 //! sample is linear in the texels, so the twin tracing μ ± (κ_R·R + κ_M·M)
 //! sees at each sample at least (at most) the extinction the texture unit
 //! does; steps do not depend on the values, the front-to-back product is
@@ -43,12 +41,9 @@ use dirocc::shaders::Shaders;
 use dirocc::voxel::VoxelMips;
 use glam::Vec3;
 
-/// Level 0 (R8, read at LOD 0 and blended in the shader): three axes'
-/// weights and the 8-bit result, each 2^-8 of the range read.
-const KAPPA_FINE: f64 = 4.0 / 256.0;
-/// The directional mips (RGBA16F, blended between mips by the texture
-/// unit): three axes' weights and the LOD fraction, each 2^-8 of the range
-/// read; an f16 result, 2^-10 of the largest value read.
+/// The levels (RGBA16F, blended between mips by the texture unit): three
+/// axes' weights and the LOD fraction, each 2^-8 of the range read; an f16
+/// result, 2^-10 of the largest value read.
 const KAPPA_RANGE: f64 = 4.0 / 256.0;
 const KAPPA_MAX: f64 = 1.0 / 1024.0;
 /// The stop threshold's residual transmittance (TraceParams::opaque 0.995).
@@ -56,12 +51,9 @@ const STOP: f64 = 0.005;
 /// The twin's agreement with the GPU's exact filter (tests/occlusion.rs).
 const TWIN: f64 = 1e-3;
 
-/// Per level (0: the occupancy times the depth on every axis), per texel,
-/// per axis: the extinction the twin reads.
-fn levels_of(c: &TraceCapture, depth: f64) -> Vec<Vec<[f64; 3]>> {
-    let mut levels = vec![c.voxel_levels[0].iter().map(|&o| [o as f64 / 255.0 * depth; 3]).collect::<Vec<_>>()];
-    levels.extend(c.directional_levels.iter().map(|l| l.iter().map(|t| t.map(|v| v as f64)).collect()));
-    levels
+/// Per level, per texel and axis: the extinction the twin reads.
+fn levels_of(c: &TraceCapture) -> Vec<Vec<[f64; 3]>> {
+    c.directional_levels.iter().map(|l| l.iter().map(|t| t.map(|v| v as f64)).collect()).collect()
 }
 
 /// Per axis, the least and largest value over the cells of `level` (side
@@ -82,9 +74,8 @@ fn merge_box(mm: &mut [[f64; 3]; 2], level: &[[f64; 3]], r: i64, lo: [i64; 3], h
 
 /// Per level, texel and axis, (range, largest) over every texel a sample
 /// that reads this one can also read in the same filter: its 3³
-/// neighbourhood, and for a directional mip the 3³ around its parent and
-/// the 6³ of its neighbours' children in the mips the texture unit blends
-/// it with (level 0 is never blended by the texture unit).
+/// neighbourhood, the 3³ around its parent and the 6³ of its neighbours'
+/// children in the mips the texture unit blends it with.
 fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
     (0..levels.len())
         .map(|k| {
@@ -94,11 +85,11 @@ fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
                     let c = [i % r, i / r % r, i / (r * r)];
                     let mut mm = [[f64::MAX; 3], [f64::MIN; 3]];
                     merge_box(&mut mm, &levels[k], r, c.map(|v| v - 1), c.map(|v| v + 1));
-                    if k >= 1 && k + 1 < levels.len() {
+                    if k + 1 < levels.len() {
                         let rp = (r0 >> (k + 1)).max(1);
                         merge_box(&mut mm, &levels[k + 1], rp, c.map(|v| v / 2 - 1), c.map(|v| v / 2 + 1));
                     }
-                    if k >= 2 {
+                    if k >= 1 {
                         merge_box(&mut mm, &levels[k - 1], r0 >> (k - 1), c.map(|v| 2 * v - 2), c.map(|v| 2 * v + 3));
                     }
                     [std::array::from_fn(|a| mm[1][a] - mm[0][a]), mm[1]]
@@ -110,18 +101,17 @@ fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
 
 /// The pyramid through which the exact filter sees at least as much
 /// (`more`) or at most as much extinction as the texture unit can at every
-/// sample, as the twin takes it: each texel ± κ·(range read) (± κ·largest
-/// for the f16 results), rounded outward. Level 0 is held as the twin's f32
-/// fractions of the depth, which may go negative (the shader and the twin
-/// clamp a sample, not a texel, at 0).
+/// sample, as the twin takes it: each texel ± κ·(range read) ± κ·largest,
+/// rounded outward; texels may go negative (the shader and the twin clamp
+/// a sample, not a texel, at 0).
 fn bounding(c: &TraceCapture, depth: f64, more: bool) -> VoxelPyramid {
-    let levels = levels_of(c, depth);
+    let levels = levels_of(c);
     let reads = reads(&levels, c.grid.resolution as i64);
     let sign = if more { 1.0 } else { -1.0 };
     let outward = |v: f64| (v + sign * 1e-6 * v.abs()) as f32;
-    let directional: Vec<Vec<[f32; 3]>> = levels[1..]
+    let directional: Vec<Vec<[f32; 3]>> = levels
         .iter()
-        .zip(&reads[1..])
+        .zip(&reads)
         .map(|(l, rm)| {
             l.iter()
                 .zip(rm)
@@ -131,10 +121,7 @@ fn bounding(c: &TraceCapture, depth: f64, more: bool) -> VoxelPyramid {
                 .collect()
         })
         .collect();
-    let mut p = VoxelPyramid::anisotropic(c.grid.resolution, &c.voxel_levels[0], &directional, depth as f32);
-    p.levels[0] =
-        levels[0].iter().zip(&reads[0]).map(|(t, rm)| outward((t[0] + sign * KAPPA_FINE * rm[0][0]) / depth)).collect();
-    p
+    VoxelPyramid::anisotropic(c.grid.resolution, &c.voxel_levels[0], &directional, depth as f32)
 }
 
 #[test]

@@ -117,9 +117,10 @@ fn voxel_mips_levels_are_nested_scopes_inside_the_pass() {
     let pass = frame0["passes"].as_array().unwrap().iter().find(|p| p["name"] == "voxel_mips").expect("voxel_mips ran");
     let (start, ms) = (pass["start_ms"].as_f64().unwrap(), pass["gpu_ms"].as_f64().unwrap());
     let scopes = pass["scopes"].as_array().expect("voxel_mips has scopes");
-    // 64³: levels 1 (32³) to 6 (1³), one scope each, in order.
+    // 64³, the anisotropic pyramid: levels 0 (64³, from the coverage) to 6
+    // (1³), one scope each, in order.
     let names: Vec<&str> = scopes.iter().map(|s| s["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["level 1", "level 2", "level 3", "level 4", "level 5", "level 6"]);
+    assert_eq!(names, ["level 0", "level 1", "level 2", "level 3", "level 4", "level 5", "level 6"]);
     // Float rounding of tick differences, not a timing tolerance.
     let eps = 1e-9;
     let mut sum = 0.0;

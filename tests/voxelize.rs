@@ -6,11 +6,12 @@
 
 mod common;
 
-use dirocc::passes::voxelize::VoxelizerChoice;
+use dirocc::passes::voxelize::{VoxelizerChoice, COVERAGE_SCALE};
 use dirocc::renderer::voxelizer::voxelize_on_gpu;
 use dirocc::scene::Scene;
 use dirocc::shaders::Shaders;
 use dirocc::voxel::compare::{compare, Comparison};
+use dirocc::voxel::coverage::{coverage, unpack};
 use dirocc::voxel::twin::{mip_down, voxelize};
 use dirocc::voxel::VoxelGrid;
 
@@ -23,6 +24,7 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
         assert!(expect == got.levels[k], "{name}: mip {k} differs from the average of mip {}", k - 1);
     }
     assert!(got.levels[0].iter().all(|v| *v == 0 || *v == 255), "{name}: level 0 is binary");
+    check_coverage(name, scene, &grid, &got.coverage);
     let out = compare(&cpu, &got.occupancy());
     println!(
         "{name:<28} R={:<3} exact {:>8}  gpu {:>8}  missed {}  extra {:>6.1}%  >1 voxel {}  >2 {}  skipped {}  ({:?}, voxelize {:.2} ms)",
@@ -47,6 +49,49 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
     let share = out.beyond_one_share();
     assert!(share <= 0.005, "{name}: {} GPU voxels ({:.2}%) lie two voxels out", out.beyond_one, 100.0 * share);
     (out, got.voxelizer)
+}
+
+/// The GPU's face coverage against the f64 clip (src/voxel/coverage.rs).
+/// The GPU rounds each triangle's share of a voxel to 1/COVERAGE_SCALE
+/// (≤ ½/COVERAGE_SCALE of a face per piece), clips in f32 (positions to
+/// ~2e-5 of a voxel at 256, ~1e-4 of a face per piece), and may pick the
+/// other dominant axis where a normal's largest components tie (45° faces),
+/// widening the voxel by Z_MARGIN = 1e-3 along another axis: at most two
+/// margins along a chord of √3, 3.5e-3 of a face. Per voxel and axis,
+/// |GPU − f64| ≤ pieces · (½/COVERAGE_SCALE + 3.6e-3) + 1e-4.
+fn check_coverage(name: &str, scene: &Scene, grid: &VoxelGrid, gpu: &[u32]) {
+    let exact = coverage(scene, grid);
+    let (mut worst, mut worst_share, mut covered, mut total) = (0.0f64, 0.0f64, 0usize, [0.0f64; 2]);
+    let mut facing_differs = 0usize;
+    for (i, (&texel, f)) in gpu.iter().zip(&exact.faces).enumerate() {
+        let g = unpack(texel);
+        let bound = exact.pieces[i] as f64 * (0.5 / COVERAGE_SCALE as f64 + 3.6e-3) + 1e-4;
+        for a in 0..3 {
+            let d = (g[a] - f[a]).abs();
+            assert!(d <= bound, "{name}: voxel {i} axis {a}: GPU coverage {} against {} (bound {bound})", g[a], f[a]);
+            worst = worst.max(d);
+            worst_share = worst_share.max(d / bound);
+            total[0] += g[a];
+            total[1] += f[a];
+        }
+        covered += (exact.pieces[i] > 0) as usize;
+        facing_differs += ((texel >> 24) as u8 != exact.facing[i]) as usize;
+    }
+    println!(
+        "{name:<28} coverage: {covered} voxels with pieces, worst |Δ| {worst:.2e} ({worst_share:.2} of its bound), faces {:.1} GPU / {:.1} f64, facing bits differ in {facing_differs}",
+        total[0], total[1]
+    );
+    // Which way the pieces faced (the inside-corner rule reads it): the GPU
+    // sets a bit where a piece's share rounds to a unit, the f64 twin where
+    // it is half a unit or more, so they part only at that edge: measured
+    // in 15, 27 and 27 voxels (≤ 0.08 % of those with pieces); bound 0.1 %.
+    assert!(facing_differs * 1000 <= covered, "{name}: facing bits differ in {facing_differs} of {covered} voxels");
+    // A voxelizer that wrote nothing would pass the bound where no piece is.
+    // Pieces under half a unit round to nothing, so the GPU's total runs
+    // low: measured 0.02 % (default scene), 0.17 % (bunny) and 0.33 %
+    // (Suzanne); bound 1.5× the largest.
+    let short = (total[1] - total[0]) / total[1];
+    assert!(total[1] > 0.0 && (-1e-4..=0.005).contains(&short), "{name}: total coverage {total:?}");
 }
 
 fn asset(name: &str) -> Scene {

@@ -85,8 +85,12 @@ keys! {
         Voxels = "voxels",
         /// The anisotropic pyramid's directional levels.
         VoxelDirectional = "voxel_directional",
+        /// The voxelizer's per-axis face coverage of level 0.
+        VoxelCoverage = "voxel_coverage",
         /// The layered strategy's voxels of the instances that never moved.
         VoxelsStatic = "voxels_static",
+        /// The layered strategy's coverage of the instances that never moved.
+        VoxelCoverageStatic = "voxel_coverage_static",
         /// The classic irradiance map.
         IrradianceMap = "irradiance_map",
         /// The N stacked sector maps.

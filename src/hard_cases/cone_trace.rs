@@ -121,12 +121,15 @@ fn empty(ctx: &Ctx) -> Result<Vec<Check>> {
         t.images.hdr.iter().flat_map(|p| p[..3].iter()).map(|v| (*v as f64 - 1.0).abs()).fold(0.0, f64::max);
     let not_one = t.capture.visibility.iter().filter(|v| v[0] != 1.0).count();
     let grid = t.capture.grid;
-    // Either pyramid: the voxel image's levels, and the anisotropic levels above 0.
+    // Either pyramid: the voxel image's levels (isotropic: all of them), or
+    // the anisotropic pyramid's own.
     let c = &t.capture;
     let set = c.voxel_levels.iter().flatten().filter(|v| **v != 0).count()
         + c.directional_levels.iter().flatten().filter(|v| v.iter().any(|m| *m != 0.0)).count();
-    let levels = c.voxel_levels.iter().filter(|l| !l.is_empty()).count()
-        + c.directional_levels.iter().filter(|l| !l.is_empty()).count();
+    let levels = match c.directional_levels.is_empty() {
+        true => c.voxel_levels.iter().filter(|l| !l.is_empty()).count(),
+        false => c.directional_levels.iter().filter(|l| !l.is_empty()).count(),
+    };
     let pyramid = c.pyramid();
     let cones = ConeSet::new(15).map_err(Error::Invalid)?;
     let layout = SectorLayout::new(&cones, 3).map_err(Error::Invalid)?;

@@ -16,10 +16,11 @@ pub const MAX_STEPS: usize = crate::shader_constants::MAX_STEPS as usize;
 pub struct VoxelPyramid {
     pub resolution: u32,
     /// Isotropic: level k holds (R >> k)³ coverages in [0, 1]. Anisotropic:
-    /// level 0 alone (the occupancy).
+    /// level 0 alone (the occupancy, which the empty-space twins read).
     pub levels: Vec<Vec<f32>>,
-    /// Anisotropic: levels 1.. as extinctions per voxel along x, y, z, and
-    /// the optical depth of an occupied level-0 voxel (src/voxel/directional.rs).
+    /// Anisotropic: every level, 0.., as extinctions per voxel along x, y,
+    /// z, and the optical depth of an occupied level-0 voxel
+    /// (src/voxel/directional.rs).
     pub directional: Option<(Vec<Vec<[f32; 3]>>, f64)>,
     /// [`VoxelPyramid::occupied_box`], found once.
     occupied: std::sync::OnceLock<[DVec3; 2]>,
@@ -39,7 +40,7 @@ impl VoxelPyramid {
         }
     }
 
-    /// The anisotropic pyramid from its unorm8 level 0 and its levels 1.. (as read back).
+    /// The anisotropic pyramid from its unorm8 occupancy and its levels 0.. (as read back).
     pub fn anisotropic(resolution: u32, level0: &[u8], directional: &[Vec<[f32; 3]>], depth: f32) -> VoxelPyramid {
         VoxelPyramid {
             resolution,
@@ -56,17 +57,16 @@ impl VoxelPyramid {
     }
 
     /// Texel `i` of level `level` (clamped to the edge), as the tracer reads it
-    /// for weights `w` (the squared direction; unused by isotropic levels).
+    /// for weights `w` (|direction|; unused by isotropic levels).
     fn texel(&self, level: usize, i: [i64; 3], w: DVec3) -> f64 {
         let r = (self.resolution as i64 >> level).max(1);
         let c = |v: i64| v.clamp(0, r - 1);
         let at = ((c(i[2]) * r + c(i[1])) * r + c(i[0])) as usize;
         match &self.directional {
-            Some((levels, _)) if level > 0 => {
-                let t = levels[level - 1][at];
+            Some((levels, _)) => {
+                let t = levels[level][at];
                 w.x * t[0] as f64 + w.y * t[1] as f64 + w.z * t[2] as f64
             }
-            Some((_, depth)) => depth * self.levels[0][at] as f64,
             None => self.levels[level][at] as f64,
         }
     }
@@ -87,8 +87,8 @@ impl VoxelPyramid {
     }
 
     /// `textureLod(voxels, x / R, lod)` with x in level-0 voxel units; for
-    /// the anisotropic pyramid, the opacity seen along a direction whose
-    /// squared components are `w`.
+    /// the anisotropic pyramid, the extinction seen along a direction whose
+    /// absolute components are `w`.
     pub fn sample(&self, x: DVec3, lod: f64, w: DVec3) -> f64 {
         let q = self.top() as f64;
         let lod = lod.clamp(0.0, q);
@@ -172,7 +172,7 @@ impl VoxelPyramid {
     /// Whether cell `i` (row-major) of `level` (≥ 1) holds an occupied voxel.
     fn occupied_cell(&self, level: usize, i: usize) -> bool {
         match &self.directional {
-            Some((levels, _)) => levels[level - 1][i].iter().any(|&m| m != 0.0),
+            Some((levels, _)) => levels[level][i].iter().any(|&m| m != 0.0),
             None => self.levels[level][i] != 0.0,
         }
     }
@@ -322,7 +322,7 @@ fn trace_cone(
         count.samples += 1;
         count.by_level[(c.log2().floor() as usize).min(voxels.top()).min(LEVEL_SLOTS - 1)] += 1;
         let a = if voxels.directional.is_some() {
-            let mu = voxels.sample(x, c.log2(), dir * dir).max(0.0);
+            let mu = voxels.sample(x, c.log2(), dir.abs()).max(0.0);
             1.0 - (-mu * step * c).exp()
         } else {
             let a = voxels.sample(x, c.log2(), DVec3::ZERO).clamp(0.0, 1.0);

@@ -11,6 +11,7 @@ use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{ResolveJob, ResolveView};
 use crate::passes::voxel_mips::Pyramid;
+use crate::passes::voxelize::Level0;
 use crate::scene_gpu::SceneResources;
 
 /// One frame's settings, resolved against the core's: what its passes read.
@@ -166,13 +167,14 @@ impl OcclusionCore {
         for k in 0..v.image.desc.mip_levels {
             captured.push((CaptureItem::VoxelLevel(k), image, k));
         }
+        let coverage = g.carry_image(ResourceKey::VoxelCoverage, &v.coverage, states);
         let pyramid = match (&v.directional, self.voxel_depth(&r.trace)) {
             (Some(d), Some(depth)) => {
                 let directional = g.carry_image(ResourceKey::VoxelDirectional, d, states);
-                for k in 1..v.grid.mip_levels() {
-                    captured.push((CaptureItem::DirectionalLevel(k), directional, k - 1));
+                for k in 0..v.grid.mip_levels() {
+                    captured.push((CaptureItem::DirectionalLevel(k), directional, k));
                 }
-                Pyramid::Anisotropic { voxels: image, directional, depth }
+                Pyramid::Anisotropic { voxels: image, coverage, directional, depth }
             }
             _ => Pyramid::Isotropic(image),
         };
@@ -188,7 +190,7 @@ impl OcclusionCore {
             }
             None => {
                 let ids = scene.unwrap_or_else(|| self.import_scene(g));
-                self.add_voxel_update(g, v, ids, image)
+                self.add_voxel_update(g, v, ids, Level0 { voxels: image, coverage })
             }
         };
         match (voxelized, self.made.fresh(Product::VoxelMips)) {

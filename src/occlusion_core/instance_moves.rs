@@ -21,8 +21,8 @@
 
 use super::{OcclusionCore, Product, Voxels};
 use crate::error::{Error, Result};
-use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, ResourceKey};
-use crate::passes::voxelize::{Clear, VoxelizeJob, VoxelizePass};
+use crate::graph::{Access, FrameGraph, ImportState, PassKey, Queue, ResourceKey};
+use crate::passes::voxelize::{Clear, Level0, VoxelizeJob, VoxelizePass};
 use crate::scene_gpu::SceneResources;
 use crate::voxel::region::{disjoint, VoxelBox};
 use glam::Mat4;
@@ -157,7 +157,7 @@ impl OcclusionCore {
         g: &mut FrameGraph<'a>,
         v: &'a Voxels,
         scene: SceneResources,
-        image: ImageId,
+        level0: Level0,
     ) -> Option<Vec<VoxelBox>> {
         let grid = v.grid;
         let all = VoxelBox::all(&grid);
@@ -176,11 +176,14 @@ impl OcclusionCore {
                     clear: Clear::Boxes(boxes.clone()),
                     draws: jobs,
                 };
-                v.voxelize.add(g, &self.geometry.scene, scene, grid, image, job);
+                v.voxelize.add(g, &self.geometry.scene, scene, grid, level0, job);
                 Some(boxes)
             }
             (Revoxelize::Layered, Some(layer), boxes) => {
-                let layer_id = g.carry_image(ResourceKey::VoxelsStatic, layer, &self.slots.states);
+                let layer_id = Level0 {
+                    voxels: g.carry_image(ResourceKey::VoxelsStatic, &layer.0, &self.slots.states),
+                    coverage: g.carry_image(ResourceKey::VoxelCoverageStatic, &layer.1, &self.slots.states),
+                };
                 match self.made.fresh(Product::StaticVoxels) {
                     Some(frame) => g.skip(
                         PassKey::VoxelizeStatic,
@@ -201,16 +204,19 @@ impl OcclusionCore {
                 let region = boxes.clone().unwrap_or_else(|| vec![all]);
                 let copied: Vec<([u32; 3], [u32; 3])> = region.iter().map(|b| (b.min, b.extent())).collect();
                 g.pass(PassKey::VoxelCompose, Queue::Transfer)
-                    .read(layer_id, Access::TransferRead)
-                    .write_mips(image, Access::TransferWrite, 0..1)
+                    .read(layer_id.voxels, Access::TransferRead)
+                    .read(layer_id.coverage, Access::TransferRead)
+                    .write_mips(level0.voxels, Access::TransferWrite, 0..1)
+                    .write_mips(level0.coverage, Access::TransferWrite, 0..1)
                     .record(move |cx| {
-                        cx.rec.copy_image(cx.image(layer_id), cx.image(image), &copied);
+                        cx.rec.copy_image(cx.image(layer_id.voxels), cx.image(level0.voxels), &copied);
+                        cx.rec.copy_image(cx.image(layer_id.coverage), cx.image(level0.coverage), &copied);
                         Ok(())
                     });
                 let moving = self.clipped_draws(draws.filter(moved), &region, &grid);
                 let job =
                     VoxelizeJob { names: (PassKey::VoxelClear, PassKey::Voxelize), clear: Clear::None, draws: moving };
-                v.voxelize.add(g, &self.geometry.scene, scene, grid, image, job);
+                v.voxelize.add(g, &self.geometry.scene, scene, grid, level0, job);
                 boxes
             }
             _ => {
@@ -219,7 +225,7 @@ impl OcclusionCore {
                     &self.geometry.scene,
                     scene,
                     grid,
-                    image,
+                    level0,
                     VoxelizeJob::full(&self.geometry.scene, &grid),
                 );
                 None

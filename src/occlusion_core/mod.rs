@@ -58,11 +58,13 @@ struct Voxels {
     grid: VoxelGrid,
     /// Level 0 (isotropic: every level).
     image: Image,
-    /// Anisotropic: levels 1.. (`VoxelMipsPass::create_directional`).
+    /// Anisotropic: levels 0.. (`VoxelMipsPass::create_directional`).
     directional: Option<Image>,
+    /// The voxelizer's face coverage of level 0.
+    coverage: Image,
     /// `Revoxelize::Layered`: the voxels of the instances that never moved,
     /// made when an instance first moves.
-    static_layer: Option<Image>,
+    static_layer: Option<(Image, Image)>,
     voxelize: VoxelizePass,
     mips: VoxelMipsPass,
     /// The voxel view only.
@@ -96,6 +98,7 @@ impl Voxels {
                 VoxelMips::Isotropic => None,
                 VoxelMips::Anisotropic => Some(VoxelMipsPass::create_directional(gpu, &grid)?),
             },
+            coverage: VoxelizePass::create_coverage(gpu, &grid)?,
             static_layer: None,
             voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer, scene.vertex_stride, scene.position_offset)?,
             mips: VoxelMipsPass::new(gpu, shaders, kind)?,

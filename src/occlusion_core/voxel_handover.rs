@@ -8,8 +8,14 @@ use crate::graph::ResourceKey;
 
 /// The resources a frame graph tracks across frames for the voxels and
 /// the scene's instance table.
-const CARRIED: [ResourceKey; 4] =
-    [ResourceKey::Voxels, ResourceKey::VoxelDirectional, ResourceKey::VoxelsStatic, ResourceKey::Instances];
+const CARRIED: [ResourceKey; 6] = [
+    ResourceKey::Voxels,
+    ResourceKey::VoxelCoverage,
+    ResourceKey::VoxelDirectional,
+    ResourceKey::VoxelsStatic,
+    ResourceKey::VoxelCoverageStatic,
+    ResourceKey::Instances,
+];
 
 impl OcclusionCore {
     /// Takes `old`'s scene and voxels if both cores have voxels on the same
@@ -28,6 +34,7 @@ impl OcclusionCore {
             return false;
         }
         std::mem::swap(&mut mine.image, &mut theirs.image);
+        std::mem::swap(&mut mine.coverage, &mut theirs.coverage);
         std::mem::swap(&mut mine.directional, &mut theirs.directional);
         std::mem::swap(&mut mine.static_layer, &mut theirs.static_layer);
         std::mem::swap(&mut self.geometry.scene, &mut old.geometry.scene);

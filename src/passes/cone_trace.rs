@@ -128,10 +128,7 @@ impl ConeTracePass {
             params: [job.params.step, job.params.opaque, job.params.guard_margin, job.params.density],
             mode: [
                 super::scattered_row_stride(size[1].div_ceil(self.hardware.local_size[1])),
-                match job.pyramid {
-                    Pyramid::Isotropic(_) => 0,
-                    Pyramid::Anisotropic { depth, .. } => depth.to_bits(),
-                },
+                0,
                 job.params.guard_step.to_bits(),
                 0,
             ],

@@ -45,7 +45,7 @@ impl VoxelDebugPass {
         // The extinction levels also need their cell side to show opacity.
         let (image, mip, r0, cell) = match pyramid {
             Pyramid::Anisotropic { directional, .. } if level > 0 => {
-                (directional, level - 1, grid.resolution / 2, (1u32 << level) as f32)
+                (directional, level, grid.resolution, (1u32 << level) as f32)
             }
             p => (p.level0(), level, grid.resolution, 0.0),
         };

@@ -1,10 +1,12 @@
 //! `voxel_mips` (compute): every level of the voxel pyramid down to 1³, one
 //! step per level so the graph puts a barrier on exactly the level each step
-//! reads; each step is a profile scope (`voxel_mips/level K` writes level K). Isotropic: the coverage mean of each 2×2×2 block, in the voxel
+//! reads; each step is a profile scope (`voxel_mips/level K` writes level
+//! K). Isotropic: the coverage mean of each 2×2×2 block, in the voxel
 //! image's own mips (`voxel_mips.comp`). Anisotropic: three directional
-//! extinctions per voxel in a second image holding levels 1.. of the pyramid
-//! (`voxel_mips_directional_first.comp` reads level 0,
-//! `voxel_mips_directional.comp` the rest; src/voxel/directional.rs).
+//! extinctions per voxel in a second image whose mip k is level k
+//! (`voxel_mips_directional_first.comp` makes level 0 from the voxelizer's
+//! face coverage, `voxel_mips_directional.comp` the rest;
+//! src/voxel/coverage.rs, src/voxel/directional.rs).
 
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Image, ImageDesc, Pipeline};
@@ -14,12 +16,13 @@ use crate::shaders::Shaders;
 use crate::voxel::region::{disjoint, VoxelBox};
 use crate::voxel::{VoxelGrid, VoxelMips};
 
-/// Levels 1.. of the anisotropic pyramid: RGB = extinction per voxel along
+/// The anisotropic pyramid, every level: RGB = extinction per voxel along
 /// x, y, z (A unused: Vulkan guarantees no three-channel storage format).
 /// Half floats: the values span 64 (an opaque voxel) down to ~1e-4 (a
 /// pillar's share of a 128-voxel cell), which unorm8 cannot hold, at a
-/// relative rounding of 2^−11. At 256³: 128³ × 8 B × 8/7 = 19.2 MB beside
-/// the 16.8 MB of level 0, 36 MB in all (the isotropic pyramid: 19.2 MB).
+/// relative rounding of 2^−11. At 256³: 256³ × 8 B × 8/7 = 153 MB, beside
+/// the 16.8 MB occupancy and the 67 MB coverage it is made from (the
+/// isotropic pyramid: 19.2 MB).
 pub const DIRECTIONAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 crate::push_block! {
@@ -41,9 +44,10 @@ impl Push {
 pub enum Pyramid {
     /// Every level in the voxel image's mips.
     Isotropic(ImageId),
-    /// Level 0 in `voxels`; levels 1.. as mips 0.. of `directional`; the
-    /// optical depth of an occupied level-0 voxel (`directional::voxel_depth`).
-    Anisotropic { voxels: ImageId, directional: ImageId, depth: f32 },
+    /// The occupancy in `voxels` (bound, not read), the face coverage level
+    /// 0 is made from, every level as mip k of `directional`, and the
+    /// optical depth of a wholly covered level-0 voxel (`directional::voxel_depth`).
+    Anisotropic { voxels: ImageId, coverage: ImageId, directional: ImageId, depth: f32 },
 }
 
 impl Pyramid {
@@ -61,8 +65,9 @@ impl Pyramid {
         }
     }
 
-    /// The image holding levels 1..: the voxel image's own mips
-    /// (isotropic), or the directional image, whose mip k − 1 is level k.
+    /// The image the tracer reads levels 1.. from: the voxel image's own
+    /// mips (isotropic), or the directional image, whose mip k is level k
+    /// (level 0 too).
     pub fn upper_levels(&self) -> ImageId {
         match *self {
             Pyramid::Isotropic(v) | Pyramid::Anisotropic { directional: v, .. } => v,
@@ -103,13 +108,12 @@ impl VoxelMipsPass {
 
     /// The image of levels 1.. of the anisotropic pyramid.
     pub fn create_directional(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
-        let r = grid.resolution / 2;
+        let r = grid.resolution;
         let usage = vk::ImageUsageFlags::STORAGE
             | vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::TRANSFER_SRC
             | vk::ImageUsageFlags::TRANSFER_DST;
-        let desc =
-            ImageDesc { format: DIRECTIONAL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels() - 1, usage };
+        let desc = ImageDesc { format: DIRECTIONAL_FORMAT, extent: [r, r, r], mip_levels: grid.mip_levels(), usage };
         Image::new(gpu, ResourceKey::VoxelDirectional.name(), desc)
     }
 
@@ -117,10 +121,38 @@ impl VoxelMipsPass {
     /// of them, or (`changed`, disjoint boxes of level 0) only the cells over
     /// those voxels. The pyramid must be of the kind the pass was made for.
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, grid: VoxelGrid, pyramid: Pyramid, changed: Option<&[VoxelBox]>) {
+        // The anisotropic level 0 closes a voxel by its neighbours'
+        // coverage (voxel_mips_directional_first.comp): a change reaches one
+        // voxel past its box.
+        let grown: Option<Vec<VoxelBox>> = match pyramid {
+            Pyramid::Anisotropic { .. } => changed.map(|b| b.iter().map(|b| b.grown(1, &grid)).collect()),
+            Pyramid::Isotropic(_) => changed.map(<[VoxelBox]>::to_vec),
+        };
+        let changed = grown.as_deref();
         let read = Access::StorageRead(Stage::Compute);
         let write = Access::StorageWrite(Stage::Compute);
         let mut pass = g.pass(PassKey::VoxelMips, Queue::Compute);
         let mut first_step = true;
+        if let (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { coverage, directional, depth, .. }) =
+            (&self.pipelines, pyramid)
+        {
+            let boxes = match changed {
+                Some(b) => disjoint(b.to_vec()),
+                None => vec![VoxelBox::all(&grid)],
+            };
+            for (i, b) in boxes.iter().enumerate() {
+                if !first_step {
+                    pass = pass.next_step();
+                }
+                first_step = false;
+                pass = pass.scope(if i == 0 { "level 0".to_string() } else { format!("level 0 box {i}") });
+                pass = pass
+                    .pipeline(first)
+                    .read_mips(coverage, read, 0..1)
+                    .write_mips(directional, write, 0..1)
+                    .dispatch(&Push::new(BoxPush::of(b), [depth, 0.0, 0.0, 0.0]), b.extent());
+            }
+        }
         for k in 0..grid.mip_levels() - 1 {
             let level = k + 1;
             let boxes = match changed {
@@ -141,20 +173,12 @@ impl VoxelMipsPass {
                         .read_mips(voxels, read, k..k + 1)
                         .write_mips(voxels, write, k + 1..k + 2)
                         .dispatch(&push, b.extent()),
-                    (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { voxels, directional, depth })
-                        if k == 0 =>
-                    {
-                        pass.pipeline(first)
-                            .read_mips(voxels, read, 0..1)
-                            .write_mips(directional, write, 0..1)
-                            .dispatch(&Push::new(push, [depth, 0.0, 0.0, 0.0]), b.extent())
-                    }
                     (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
-                        // Mip k − 1 of the image is pyramid level k: cells of 2^k voxels.
+                        // Mip k is pyramid level k: children of 2^k voxels.
                         let cell = (1u32 << k) as f32;
                         pass.pipeline(next)
-                            .read_mips(directional, read, k - 1..k)
-                            .write_mips(directional, write, k..k + 1)
+                            .read_mips(directional, read, k..k + 1)
+                            .write_mips(directional, write, k + 1..k + 2)
                             .dispatch(&Push::new(push, [cell, 0.0, 0.0, 0.0]), b.extent())
                     }
                     _ => panic!("voxel_mips was made for the other kind of pyramid"),

@@ -1,6 +1,8 @@
 //! `voxel_clear` (transfer) and `voxelize` (raster, conservative): surface
-//! occupancy of the scene in level 0 of the voxel image; or, after objects
-//! moved, a clear and a voxelization clipped to the boxes they changed.
+//! occupancy of the scene in level 0 of the voxel image and the face
+//! coverage beside it (each triangle clipped to each voxel it touches,
+//! src/voxel/coverage.rs); or, after objects moved, a clear and a
+//! voxelization clipped to the boxes they changed.
 //! Shaders: `voxelize.vert`, `voxelize.geom`, `voxelize.frag` (+ `voxel_common.glsl`),
 //! `voxel_clear_box.comp`.
 //!
@@ -18,6 +20,31 @@ use crate::voxel::region::VoxelBox;
 use crate::voxel::VoxelGrid;
 
 pub const VOXEL_FORMAT: vk::Format = vk::Format::R8_UNORM;
+
+/// Level 0's face coverage: per voxel, the fraction of its face along x, y
+/// and z that the triangles inside it cover, summed over triangles in
+/// 8-bit fields (x, y, z from bit 0) of `COVERAGE_SCALE` per unit, and in
+/// bits 24 + 2a (+ 1) whether a piece's normal pointed + (−) along axis a;
+/// 4 B per voxel, 64 MiB at 256³. Atomics need a 32-bit integer format.
+pub const COVERAGE_FORMAT: vk::Format = vk::Format::R32_UINT;
+
+/// Units of coverage per unit of a voxel face in `COVERAGE_FORMAT`'s fields
+/// (`voxelize.frag` and `voxel_mips_directional_first.comp` read it from
+/// the shader constants).
+pub const COVERAGE_SCALE: u32 = crate::shader_constants::COVERAGE_SCALE;
+
+/// A voxel wholly covered along x, y and z, packed.
+pub fn full_coverage() -> u32 {
+    COVERAGE_SCALE | COVERAGE_SCALE << 8 | COVERAGE_SCALE << 16
+}
+
+/// Where a voxelization writes: the occupancy image's level 0 and the
+/// coverage image.
+#[derive(Clone, Copy, Debug)]
+pub struct Level0 {
+    pub voxels: ImageId,
+    pub coverage: ImageId,
+}
 
 /// `--voxelizer`: how conservative rasterization is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -122,9 +149,25 @@ impl VoxelizePass {
         VoxelizePass::create_named(gpu, ResourceKey::Voxels.name(), grid, mip_levels)
     }
 
-    /// The layered strategy's voxels of the instances that never moved.
-    pub fn create_static_layer(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
-        VoxelizePass::create_named(gpu, ResourceKey::VoxelsStatic.name(), grid, 1)
+    /// Level 0's face coverage (`COVERAGE_FORMAT`).
+    pub fn create_coverage(gpu: &Gpu, grid: &VoxelGrid) -> Result<Image> {
+        VoxelizePass::create_coverage_named(gpu, ResourceKey::VoxelCoverage.name(), grid)
+    }
+
+    fn create_coverage_named(gpu: &Gpu, name: &str, grid: &VoxelGrid) -> Result<Image> {
+        let r = grid.resolution;
+        let usage =
+            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC;
+        let desc = ImageDesc { format: COVERAGE_FORMAT, extent: [r, r, r], mip_levels: 1, usage };
+        Image::new(gpu, name, desc)
+    }
+
+    /// The layered strategy's voxels and coverage of the instances that never moved.
+    pub fn create_static_layer(gpu: &Gpu, grid: &VoxelGrid) -> Result<(Image, Image)> {
+        Ok((
+            VoxelizePass::create_named(gpu, ResourceKey::VoxelsStatic.name(), grid, 1)?,
+            VoxelizePass::create_coverage_named(gpu, ResourceKey::VoxelCoverageStatic.name(), grid)?,
+        ))
     }
 
     fn create_named(gpu: &Gpu, name: &str, grid: &VoxelGrid, mip_levels: u32) -> Result<Image> {
@@ -144,17 +187,22 @@ impl VoxelizePass {
         scene: &'a SceneGpu,
         ids: SceneResources,
         grid: VoxelGrid,
-        voxels: ImageId,
+        target: Level0,
         job: VoxelizeJob,
     ) {
+        let Level0 { voxels, coverage } = target;
         let (clear_name, draw_name) = job.names;
         match job.clear {
             Clear::None => {}
             Clear::All => {
-                g.pass(clear_name, Queue::Transfer).write_mips(voxels, Access::TransferWrite, 0..1).record(move |cx| {
-                    cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
-                    Ok(())
-                });
+                g.pass(clear_name, Queue::Transfer)
+                    .write_mips(voxels, Access::TransferWrite, 0..1)
+                    .write_mips(coverage, Access::TransferWrite, 0..1)
+                    .record(move |cx| {
+                        cx.rec.clear_color(cx.image(voxels), 0..1, [0.0; 4]);
+                        cx.rec.clear_color(cx.image(coverage), 0..1, [0.0; 4]);
+                        Ok(())
+                    });
             }
             Clear::Boxes(boxes) => {
                 let mut pass = g.pass(clear_name, Queue::Compute);
@@ -170,6 +218,7 @@ impl VoxelizePass {
                         .scope(format!("box {i}: {x}x{y}x{z}"))
                         .pipeline(&self.clear_box)
                         .write_mips(voxels, Access::StorageWrite(Stage::Compute), 0..1)
+                        .write_mips(coverage, Access::StorageWrite(Stage::Compute), 0..1)
                         .dispatch(&push, b.extent());
                 }
             }
@@ -193,6 +242,7 @@ impl VoxelizePass {
             .read(indices, Access::VertexInput)
             .read(instances, Access::StorageRead(Stage::Vertex))
             .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
+            .write_mips(coverage, Access::StorageReadWrite(Stage::Fragment), 0..1)
             .record(move |cx| {
                 cx.rec.begin_rendering_empty([r, r]);
                 cx.bind(&push)?;

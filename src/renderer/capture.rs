@@ -28,7 +28,7 @@ pub struct TraceCapture {
     /// Every level of the voxel image, `[z][y][x]` unorm8 (the isotropic
     /// pyramid; level 0 alone under the anisotropic one).
     pub voxel_levels: Vec<Vec<u8>>,
-    /// The anisotropic pyramid's levels 1.. (extinction per voxel along x,
+    /// The anisotropic pyramid's levels 0.. (extinction per voxel along x,
     /// y, z) and the depth of an occupied level-0 voxel; empty and None for
     /// the isotropic pyramid.
     pub directional_levels: Vec<Vec<[f32; 3]>>,
@@ -153,7 +153,7 @@ impl Renderer {
         let image_levels = crate::passes::voxel_mips::VoxelMipsPass::voxel_image_levels(kind, &grid);
         sizes.extend((0..image_levels).map(|k| (CaptureItem::VoxelLevel(k), voxels(k).max(4))));
         if anisotropic {
-            sizes.extend((1..grid.mip_levels()).map(|k| (CaptureItem::DirectionalLevel(k), voxels(k) * 8)));
+            sizes.extend((0..grid.mip_levels()).map(|k| (CaptureItem::DirectionalLevel(k), voxels(k) * 8)));
         }
         // At trace-scale 1 the trace inputs are the G-buffer's own images (same formats).
         sizes.extend([
@@ -219,7 +219,7 @@ impl Renderer {
             .filter(|&k| has(CaptureItem::VoxelLevel(k)))
             .map(|k| read(CaptureItem::VoxelLevel(k)).map(|d| d[..voxels(k)].to_vec()))
             .collect::<Result<_>>()?;
-        let directional_levels: Vec<Vec<[f32; 3]>> = (1..grid.mip_levels())
+        let directional_levels: Vec<Vec<[f32; 3]>> = (0..grid.mip_levels())
             .filter(|&k| has(CaptureItem::DirectionalLevel(k)))
             .map(|k| read(CaptureItem::DirectionalLevel(k)).map(|d| halves_to_rgb(&d)))
             .collect::<Result<_>>()?;

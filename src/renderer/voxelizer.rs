@@ -7,7 +7,7 @@ use crate::gpu::{upload_image, vk, Buffer, Gpu, MemoryLocation};
 use crate::graph::{FrameGraph, ImageId, ImportState, ResourceKey, ResourceStates};
 use crate::passes::readback;
 use crate::passes::voxel_mips::{Pyramid, VoxelMipsPass};
-use crate::passes::voxelize::{VoxelizeJob, VoxelizePass, VoxelizerChoice};
+use crate::passes::voxelize::{full_coverage, Level0, VoxelizeJob, VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
@@ -20,6 +20,9 @@ pub struct GpuVoxels {
     pub voxelizer: VoxelizerChoice,
     /// Every level, `[z][y][x]` unorm8 (level 0: 0 or 255).
     pub levels: Vec<Vec<u8>>,
+    /// Level 0's face coverage, `[z][y][x]`, packed
+    /// (`passes::voxelize::COVERAGE_FORMAT`; `voxel::coverage::unpack`).
+    pub coverage: Vec<u32>,
     pub timing: FrameTiming,
 }
 
@@ -41,24 +44,38 @@ pub fn voxelize_on_gpu(
     let voxelize = VoxelizePass::new(gpu, shaders, choice, 24, 0)?;
     let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Isotropic)?;
     let image = VoxelizePass::create_volume(gpu, &grid, grid.mip_levels())?;
-    let buffers = level_buffers(gpu, ResourceKey::Voxels.name(), &grid, 0, 1)?;
+    let coverage_image = VoxelizePass::create_coverage(gpu, &grid)?;
+    let buffers = level_buffers(gpu, ResourceKey::Voxels.name(), &grid, 0..grid.mip_levels(), 1)?;
+    let coverage_buffer = level_buffers(gpu, ResourceKey::VoxelCoverage.name(), &grid, 0..1, 4)?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
     let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Undefined);
+    let coverage = g.import_image(ResourceKey::VoxelCoverage.name(), &coverage_image, ImportState::Undefined);
     let ids = scene_gpu.import(&mut g, crate::graph::ImportState::Ready);
-    voxelize.add(&mut g, &scene_gpu, ids, grid, voxels, VoxelizeJob::full(&scene_gpu, &grid));
+    voxelize.add(&mut g, &scene_gpu, ids, grid, Level0 { voxels, coverage }, VoxelizeJob::full(&scene_gpu, &grid));
     mips.add(&mut g, grid, Pyramid::Isotropic(voxels), None);
-    read_levels(&mut g, &states, voxels, &buffers);
+    let mut copies = level_copies(voxels, 0, &buffers);
+    copies.extend(level_copies(coverage, 0, &coverage_buffer));
+    readback::add(&mut g, &states, copies);
     let done = g.run_once(gpu)?;
     let levels = buffers.iter().map(|(b, bytes)| b.read().map(|d| d[..*bytes].to_vec())).collect::<Result<_>>()?;
-    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, timing: done })
+    let (b, bytes) = &coverage_buffer[0];
+    let coverage = bytemuck::pod_collect_to_vec::<u8, u32>(&b.read()?[..*bytes]);
+    Ok(GpuVoxels { grid, voxelizer: voxelize.kind, levels, coverage, timing: done })
 }
 
 /// One readback buffer per level `first..` of a pyramid image, with the
 /// bytes each level holds (buffers are at least 4 bytes; the 1³ level of
 /// the R8 image holds one).
-fn level_buffers(gpu: &Gpu, what: &str, grid: &VoxelGrid, first: u32, texel: u64) -> Result<Vec<(Buffer, usize)>> {
-    (first..grid.mip_levels())
+/// Readback buffers for mips `levels` of an image over `grid` with `texel` bytes per voxel.
+fn level_buffers(
+    gpu: &Gpu,
+    what: &str,
+    grid: &VoxelGrid,
+    levels: std::ops::Range<u32>,
+    texel: u64,
+) -> Result<Vec<(Buffer, usize)>> {
+    levels
         .map(|k| {
             let r = (grid.resolution >> k).max(1) as u64;
             let bytes = r * r * r * texel;
@@ -69,19 +86,20 @@ fn level_buffers(gpu: &Gpu, what: &str, grid: &VoxelGrid, first: u32, texel: u64
         .collect()
 }
 
-fn read_levels<'a>(g: &mut FrameGraph<'a>, states: &ResourceStates, image: ImageId, buffers: &'a [(Buffer, usize)]) {
-    let copies = buffers
+/// The copies of mips `first`.. of `image` into `buffers`.
+fn level_copies(image: ImageId, first: u32, buffers: &[(Buffer, usize)]) -> Vec<readback::Copy<'_>> {
+    buffers
         .iter()
-        .enumerate()
-        .map(|(k, (b, _))| readback::Copy { image, mip: k as u32, buffer: b, name: b.name.clone() })
-        .collect();
-    readback::add(g, states, copies);
+        .zip(first..)
+        .map(|((b, _), mip)| readback::Copy { image, mip, buffer: b, name: b.name.clone() })
+        .collect()
 }
 
 /// Levels 1.. of the anisotropic pyramid the GPU builds from a level-0
 /// occupancy (`[z][y][x]`, non-zero = occupied) with optical depth `depth`
 /// per occupied voxel (extinction per voxel along x, y, z per level):
-/// the tests' way to feed `voxel_mips` grids no scene makes.
+/// the tests' way to feed `voxel_mips` grids no scene makes. An occupied
+/// voxel is wholly covered along every axis, so level 0 holds `depth` there.
 pub fn directional_on_gpu(
     gpu: &Gpu,
     shaders: &Shaders,
@@ -89,25 +107,43 @@ pub fn directional_on_gpu(
     resolution: u32,
     depth: f32,
 ) -> Result<(Vec<Vec<[f32; 3]>>, FrameTiming)> {
+    let full = full_coverage();
+    let packed: Vec<u32> = occupancy.iter().map(|&o| if o != 0 { full } else { 0 }).collect();
+    let (mut levels, done) = directional_from_coverage_on_gpu(gpu, shaders, &packed, resolution, depth)?;
+    levels.remove(0);
+    Ok((levels, done))
+}
+
+/// Every level, 0.., of the anisotropic pyramid the GPU builds from a
+/// level-0 face coverage (`[z][y][x]`, packed as `COVERAGE_FORMAT`).
+pub fn directional_from_coverage_on_gpu(
+    gpu: &Gpu,
+    shaders: &Shaders,
+    coverage: &[u32],
+    resolution: u32,
+    depth: f32,
+) -> Result<(Vec<Vec<[f32; 3]>>, FrameTiming)> {
     let grid = VoxelGrid { origin: [0.0; 3], voxel_size: 1.0, resolution };
     if resolution < 2 || !resolution.is_power_of_two() {
         return Err(Error::Invalid(format!("resolution {resolution}: expected a power of two ≥ 2")));
     }
-    if occupancy.len() != grid.voxel_count() {
-        return Err(Error::Invalid(format!("{} voxels for a {resolution}³ grid", occupancy.len())));
+    if coverage.len() != grid.voxel_count() {
+        return Err(Error::Invalid(format!("{} voxels for a {resolution}³ grid", coverage.len())));
     }
     let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Anisotropic)?;
+    // The occupancy is bound but not read by the anisotropic levels.
     let image = VoxelizePass::create_volume(gpu, &grid, 1)?;
-    let bytes: Vec<u8> = occupancy.iter().map(|&o| if o != 0 { 255 } else { 0 }).collect();
-    upload_image(gpu, &image, &bytes)?;
+    let coverage_image = VoxelizePass::create_coverage(gpu, &grid)?;
+    upload_image(gpu, &coverage_image, bytemuck::cast_slice(coverage))?;
     let directional = VoxelMipsPass::create_directional(gpu, &grid)?;
-    let buffers = level_buffers(gpu, "directional", &grid, 1, 8)?;
+    let buffers = level_buffers(gpu, "directional", &grid, 0..grid.mip_levels(), 8)?;
     let states = ResourceStates::default();
     let mut g = FrameGraph::new();
-    let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Ready);
+    let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Undefined);
+    let coverage = g.import_image(ResourceKey::VoxelCoverage.name(), &coverage_image, ImportState::Ready);
     let dir = g.import_image(ResourceKey::VoxelDirectional.name(), &directional, ImportState::Undefined);
-    mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, directional: dir, depth }, None);
-    read_levels(&mut g, &states, dir, &buffers);
+    mips.add(&mut g, grid, Pyramid::Anisotropic { voxels, coverage, directional: dir, depth }, None);
+    readback::add(&mut g, &states, level_copies(dir, 0, &buffers));
     let done = g.run_once(gpu)?;
     let levels = buffers
         .iter()

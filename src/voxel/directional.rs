@@ -23,10 +23,10 @@
 //! instead lets a cone through: a 1-opaque cell between open ones, sampled
 //! at quarter offsets, transmits (0.75 · 0.25)² ≈ 19 %.
 //!
-//! Level 0 stays the conservative occupancy (R8, 0 or 1); an occupied voxel
-//! has depth σ along its edge (`--cone-density`), the isotropic pyramid's
-//! σ, so both pyramids agree at level 0; σ = 0, the coverage model, means
-//! opaque voxels (`MAX_OPTICAL_DEPTH`).
+//! Level 0 comes from the voxelizer's face coverage (src/voxel/coverage.rs:
+//! along each axis, 1 − c·(1 − e^−σ) transmitted, inside corners closed): a
+//! wholly covered voxel has depth σ across it (`--cone-density`); σ = 0
+//! means opaque (`MAX_OPTICAL_DEPTH`). A cone weighs the axes by |d|.
 //!
 //! The GPU builds the levels in f32 and stores them as f16
 //! (`voxel_mips_directional*.comp`); `directional_f64` and `next_level_f64`
@@ -34,7 +34,7 @@
 
 use crate::shader_constants::MAX_OPTICAL_DEPTH;
 
-/// `--voxel-mips`: which pyramid the cone tracer samples above level 0.
+/// `--voxel-mips`: which pyramid the cone tracer samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
@@ -42,10 +42,10 @@ pub enum VoxelMips {
     /// One coverage fraction per voxel (the paper's): the mean of the 2×2×2
     /// children.
     Isotropic,
-    /// Three directional extinctions per voxel (±X, ±Y, ±Z), sampled by the
-    /// cone's direction. The default: closed rooms stay closed and thin
-    /// pillars stay open at one density (README, "Voxel pyramids"), for
-    /// 1.2× the isotropic tracer's time in the default render on lavapipe.
+    /// Three directional extinctions per voxel (±X, ±Y, ±Z), level 0 from
+    /// the face coverage, sampled by the cone's direction. The default:
+    /// closed rooms stay closed and thin geometry stays as open as it is
+    /// (docs/design.md §3).
     #[default]
     Anisotropic,
 }
@@ -113,10 +113,10 @@ fn blocks<T: Copy + Default>(r: usize, at: impl Fn(usize) -> T, parent: impl Fn(
 
 /// The six face depths (+X, −X, +Y, −Y, +Z, −Z) across the cells of every
 /// level above 0, in f64, each composed front to back in its own viewing
-/// order from level-0 depths `level0` (`[z][y][x]`).
-pub fn directional_f64(level0: &[f64], resolution: u32) -> Vec<Vec<[f64; 6]>> {
+/// order from level-0 depths across a voxel along x, y, z (`[z][y][x]`).
+pub fn directional_f64(level0: &[[f64; 3]], resolution: u32) -> Vec<Vec<[f64; 6]>> {
     let mut levels: Vec<Vec<[f64; 6]>> = Vec::new();
-    let mut current: Vec<[f64; 6]> = level0.iter().map(|&a| [a; 6]).collect();
+    let mut current: Vec<[f64; 6]> = level0.iter().map(|a| [a[0], a[0], a[1], a[1], a[2], a[2]]).collect();
     let mut r = resolution as usize;
     while r > 1 {
         let out = blocks(
@@ -184,7 +184,7 @@ mod tests {
     #[test]
     fn a_wall_keeps_its_depth_face_on_and_its_coverage_edge_on() {
         for axis in 0..3 {
-            let levels = directional_f64(&wall(16, axis, 5).iter().map(|v| v * 64.0).collect::<Vec<_>>(), 16);
+            let levels = directional_f64(&wall(16, axis, 5).iter().map(|v| [v * 64.0; 3]).collect::<Vec<_>>(), 16);
             assert_eq!(levels.len(), 4);
             for (k, level) in levels.iter().enumerate() {
                 let side = 16usize >> (k + 1);
@@ -204,7 +204,7 @@ mod tests {
         assert_eq!(voxel_depth(0.0), 64.0);
         assert_eq!(voxel_depth(0.5), 0.5);
         assert_eq!(voxel_depth(1e9), 64.0);
-        let solid = directional_f64(&[64.0; 8], 2);
+        let solid = directional_f64(&[[64.0; 3]; 8], 2);
         assert_eq!(solid[0][0], [64.0; 6]);
     }
 }

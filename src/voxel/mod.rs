@@ -12,6 +12,7 @@
 //! `.npy` exports are indexed `[z][y][x]`.
 
 pub mod compare;
+pub mod coverage;
 pub mod directional;
 pub mod region;
 pub mod twin;

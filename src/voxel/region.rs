@@ -22,6 +22,11 @@ pub struct VoxelBox {
 }
 
 impl VoxelBox {
+    /// This box and `n` voxels more on each side, clipped to `grid`.
+    pub fn grown(&self, n: u32, grid: &VoxelGrid) -> VoxelBox {
+        VoxelBox { min: self.min.map(|v| v.saturating_sub(n)), max: self.max.map(|v| (v + n).min(grid.resolution)) }
+    }
+
     /// The whole grid.
     pub fn all(grid: &VoxelGrid) -> VoxelBox {
         VoxelBox { min: [0; 3], max: [grid.resolution; 3] }

@@ -5,12 +5,19 @@
 
 use dirocc::voxel::directional::{directional_f64, next_level_f64, ChildLevel};
 
+/// Level 0 of a pyramid: its depth across each voxel along x, y, z.
+pub enum Base<'a> {
+    /// An occupancy (non-zero = occupied) with this depth per occupied voxel on every axis.
+    Occupancy(&'a [u8], f32),
+    /// Level 0 as stored (extinction per voxel along x, y, z).
+    Stored(&'a [[f32; 3]]),
+}
+
 /// Each stored level (`levels`: 1.. of a `r`³ anisotropic pyramid built
-/// from `occupancy`, non-zero = occupied, with `depth` per occupied
-/// voxel) lies within the f16 rounding of the f64 construction from the
-/// level below it as stored (level 1: from the occupancy), and the f64
+/// on `base`) lies within the f16 rounding of the f64 construction from
+/// the level below it as stored (level 1: from the base), and the f64
 /// construction's ±X, ±Y, ±Z faces agree.
-pub fn check_levels_f64(name: &str, occupancy: &[u8], r: u32, depth: f32, levels: &[Vec<[f32; 3]>]) -> (f64, f64) {
+pub fn check_levels_f64(name: &str, base: Base, r: u32, levels: &[Vec<[f32; 3]>]) -> (f64, f64) {
     assert_eq!(levels.len(), r.trailing_zeros() as usize, "{name}: level count");
     // f16 keeps 11 significant bits; f32 exp/log add ~1e-6; subnormal halves
     // are spaced 6e-8.
@@ -22,8 +29,9 @@ pub fn check_levels_f64(name: &str, occupancy: &[u8], r: u32, depth: f32, levels
     let mut worst = 0.0f64;
     let mut size = r;
     for k in 0..levels.len() {
-        let below = match k {
-            0 => ChildLevel::Occupancy { occupancy, depth0: depth },
+        let below = match (k, &base) {
+            (0, Base::Occupancy(occupancy, depth)) => ChildLevel::Occupancy { occupancy, depth0: *depth },
+            (0, Base::Stored(level0)) => ChildLevel::Extinction { level: level0, k: 0 },
             _ => ChildLevel::Extinction { level: &levels[k - 1], k: k as u32 },
         };
         let f = next_level_f64(below, size);
@@ -42,7 +50,12 @@ pub fn check_levels_f64(name: &str, occupancy: &[u8], r: u32, depth: f32, levels
         }
         size /= 2;
     }
-    let level0: Vec<f64> = occupancy.iter().map(|&o| (o != 0) as u8 as f64 * depth as f64).collect();
+    let level0: Vec<[f64; 3]> = match base {
+        Base::Occupancy(occupancy, depth) => {
+            occupancy.iter().map(|&o| [(o != 0) as u8 as f64 * depth as f64; 3]).collect()
+        }
+        Base::Stored(level0) => level0.iter().map(|t| t.map(|v| v as f64)).collect(),
+    };
     let exact = directional_f64(&level0, r);
     // The chain against the exact construction from the occupancy: each of
     // the k + 1 steps to level k + 1 may add what `within` allows one step
@@ -68,6 +81,6 @@ pub fn check_levels_f64(name: &str, occupancy: &[u8], r: u32, depth: f32, levels
             }
         }
     }
-    println!("{name} depth {depth}: each step within {worst:.2e} (relative) of f64, chain drift {drift:.2e} in depth");
+    println!("{name}: each step within {worst:.2e} (relative) of f64, chain drift {drift:.2e} in depth");
     (worst, drift)
 }
