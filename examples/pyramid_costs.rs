@@ -13,6 +13,7 @@
 use clap::Parser;
 use dirocc::app::{Loaded, RenderArgs};
 use dirocc::passes::voxel_mips::DIRECTIONAL_FORMAT;
+use dirocc::passes::voxelize::COVERAGE_FORMAT;
 use dirocc::profile::median;
 use dirocc::renderer::voxelizer::{directional_on_gpu, voxelize_on_gpu};
 use dirocc::voxel::{directional::voxel_depth, VoxelGrid, VoxelMips};
@@ -26,18 +27,21 @@ struct Args {
     builds: usize,
 }
 
-/// Bytes of a pyramid's images at grid `g`.
+/// Bytes of a pyramid's images at grid `g`, the voxelizer's face coverage
+/// (which either pyramid's voxelizer writes) included.
 fn memory(mips: VoxelMips, g: &VoxelGrid) -> f64 {
     let levels = |r0: u64, count: u32, texel: u64| (0..count).map(|k| (r0 >> k).max(1).pow(3) * texel).sum::<u64>();
     let r = g.resolution as u64;
+    assert_eq!(COVERAGE_FORMAT, dirocc::gpu::vk::Format::R32_UINT);
+    let coverage = r.pow(3) * 4;
     let bytes = match mips {
         VoxelMips::Isotropic => levels(r, g.mip_levels(), 1),
         VoxelMips::Anisotropic => {
             assert_eq!(DIRECTIONAL_FORMAT, dirocc::gpu::vk::Format::R16G16B16A16_SFLOAT);
-            r.pow(3) + levels(r / 2, g.mip_levels() - 1, 8)
+            r.pow(3) + levels(r, g.mip_levels(), 8)
         }
     };
-    bytes as f64
+    (bytes + coverage) as f64
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
