@@ -41,9 +41,11 @@ fn stage<'a>(d: &'a Decomposition, name: &str) -> &'a ErrorStats {
     &d.stages.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("no stage {name}")).error
 }
 
-/// Tuning case: what the tracer adds over exact rays against the same
-/// voxels. Measured at `9f65ec8` (lavapipe): +5.84 points of rRMSE and
-/// −6.45 points of bias; the final frame 16.18 % rRMSE, −10.42 % bias.
+/// Tuning case: what the tracer adds over exact rays against the voxel
+/// occupancy. Measured at `e21cc2b` (lavapipe, level 0 from the face
+/// coverage): +2.42 points of rRMSE and −3.00 points of bias; the final
+/// frame 14.26 % rRMSE, −7.64 % bias (at `9f65ec8`, before it: +5.84,
+/// −6.45, 16.18 %, −10.42 %).
 #[test]
 fn the_tracer_adds_no_more_than_it_did_on_a_tuning_case() {
     let _lock = common::lock();
@@ -52,20 +54,21 @@ fn the_tracer_adds_no_more_than_it_did_on_a_tuning_case() {
     let added = tracing.rrmse - voxels.rrmse;
     let dark = tracing.bias - voxels.bias;
     println!("pillars / city: the tracer adds {added:.4} rRMSE, {dark:+.4} bias; final {last:?}");
-    assert!(added <= 0.0584 * 1.25, "the tracer adds {added:.4} of rRMSE (was 0.0584)");
-    assert!((-0.0645 - 0.02..=0.03).contains(&dark), "the tracer's bias {dark:+.4} (was −0.0645)");
-    assert!(last.rrmse <= 0.1618 * 1.25, "final rRMSE {:.4} (was 0.1618)", last.rrmse);
-    assert!((-0.1042 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.1042)", last.bias);
+    assert!(added <= 0.0242 * 1.25, "the tracer adds {added:.4} of rRMSE (was 0.0242)");
+    assert!((-0.0300 - 0.02..=0.03).contains(&dark), "the tracer's bias {dark:+.4} (was −0.0300)");
+    assert!(last.rrmse <= 0.1426 * 1.25, "final rRMSE {:.4} (was 0.1426)", last.rrmse);
+    assert!((-0.0764 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.0764)", last.bias);
 }
 
 /// Validation case: the final frame's bias and error. Measured at
-/// `9f65ec8` (lavapipe): 10.43 % rRMSE, −6.09 % bias.
+/// `e21cc2b` (lavapipe): 10.19 % rRMSE, −5.95 % bias (at `9f65ec8`: 10.43 %,
+/// −6.09 %).
 #[test]
 fn the_bias_on_a_validation_case_is_no_darker_than_it_was() {
     let _lock = common::lock();
     let d = case("bunny_floor", "venice");
     let last = stage(&d, "upsample");
     println!("bunny_floor / venice: final {last:?}");
-    assert!(last.rrmse <= 0.1043 * 1.25, "final rRMSE {:.4} (was 0.1043)", last.rrmse);
-    assert!((-0.0609 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.0609)", last.bias);
+    assert!(last.rrmse <= 0.1019 * 1.25, "final rRMSE {:.4} (was 0.1019)", last.rrmse);
+    assert!((-0.0595 - 0.02..=0.03).contains(&last.bias), "final bias {:+.4} (was −0.0595)", last.bias);
 }
