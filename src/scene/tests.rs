@@ -58,9 +58,22 @@ fn default_scene_bounds_are_sane() {
 fn default_scene_triangle_counts() {
     let scene = Scene::default_scene();
     let counts: Vec<(&str, usize)> = scene.meshes.iter().map(|m| (m.name.as_str(), m.triangle_count())).collect();
-    assert_eq!(counts, [("ground", 512), ("cup", 28), ("box_stack", 24), ("thin_wall", 12), ("sphere", 2208)]);
-    assert_eq!(scene.triangle_count(), 2784);
-    assert_eq!(scene.world_triangles().len(), 2784);
+    // From the generators' parameters (procedural.rs), two triangles a quad:
+    // the ground a 16 × 16 grid; the cup an outer and an inner box without
+    // tops (5 faces each) and a rim of 4; the stack two boxes; the wall one;
+    // the 48 × 24 sphere one triangle per segment in each polar band and two
+    // in each of the 22 bands between.
+    let want = [
+        ("ground", 2 * 16 * 16),
+        ("cup", 2 * (5 + 5 + 4)),
+        ("box_stack", 2 * 2 * 6),
+        ("thin_wall", 2 * 6),
+        ("sphere", 48 * (2 + 2 * 22)),
+    ];
+    assert_eq!(counts, want);
+    let total: usize = want.iter().map(|(_, n)| n).sum();
+    assert_eq!(scene.triangle_count(), total);
+    assert_eq!(scene.world_triangles().len(), total);
     assert_eq!(scene.instances.len(), scene.meshes.len());
 }
 
