@@ -128,11 +128,7 @@ fn main() -> dirocc::error::Result<()> {
         let level0: Vec<[f32; 3]> = occupied.iter().map(|&o| [(o as f64 * depth) as f32; 3]).collect();
         let [built, exact] =
             [built, exact].map(|upper| std::iter::once(level0.clone()).chain(upper).collect::<Vec<_>>());
-        let unorm: Vec<u8> = occupied.iter().map(|&o| if o != 0 { 255 } else { 0 }).collect();
-        let pyramids = [
-            VoxelPyramid::anisotropic(args.voxels, &unorm, &built, depth as f32),
-            VoxelPyramid::anisotropic(args.voxels, &unorm, &exact, depth as f32),
-        ];
+        let pyramids = [VoxelPyramid::anisotropic(args.voxels, &built), VoxelPyramid::anisotropic(args.voxels, &exact)];
         let rays = SceneRays::new(&loaded.scene);
         let sky = EnvSampler::new(&loaded.env);
         let voxel_rays = VoxelRays::new(grid, occupied.clone());

@@ -30,4 +30,8 @@ ivec3 unswizzle(ivec3 v, uint axis) {
     return axis == 0u ? v.zxy : (axis == 1u ? v.yzx : v);
 }
 
+vec3 unswizzle(vec3 v, uint axis) {
+    return axis == 0u ? v.zxy : (axis == 1u ? v.yzx : v);
+}
+
 #endif

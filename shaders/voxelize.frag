@@ -50,10 +50,6 @@ float area(vec2 p[10], int n) {
     return 0.5 * abs(s);
 }
 
-vec3 unswizzle_v(vec3 v, uint axis) {
-    return axis == 0u ? v.zxy : (axis == 1u ? v.yzx : v);
-}
-
 void main() {
     vec2 px = floor(gl_FragCoord.xy);
     if (px.x > g_aabb.z + XY_MARGIN || px.x + 1.0 < g_aabb.x - XY_MARGIN ||
@@ -91,7 +87,7 @@ void main() {
     // The normal's signs along u, v (the projection) and w (dominant):
     // n ∝ (−dz/dx, −dz/dy, 1) times the sign of its w component.
     float sw = (g_axis & 8u) != 0u ? -1.0 : 1.0;
-    vec3 facing = unswizzle_v(vec3(-g_plane.y * sw, -g_plane.z * sw, sw), axis);
+    vec3 facing = unswizzle(vec3(-g_plane.y * sw, -g_plane.z * sw, sw), axis);
     float c0 = g_plane.x - g_plane.y * g_origin.x - g_plane.z * g_origin.y;
     vec3 slope = vec3(abs(g_plane.y), abs(g_plane.z), 1.0);
     for (int k = k0; k <= k1; ++k) {
@@ -107,7 +103,7 @@ void main() {
                 clip(q, n, vec3(-g_plane.y, -g_plane.z, c0 - float(k) + Z_MARGIN));
                 clip(q, n, vec3(g_plane.y, g_plane.z, float(k + 1) + Z_MARGIN - c0));
                 float a = n >= 3 ? area(q, n) : 0.0;
-                vec3 c = min(unswizzle_v(a * slope, axis), vec3(1.0));
+                vec3 c = min(unswizzle(a * slope, axis), vec3(1.0));
                 uvec3 f = uvec3(round(c * float(COVERAGE_SCALE)));
                 if (any(greaterThan(f, uvec3(0u)))) {
                     imageAtomicAdd(coverage, v, f.x | (f.y << 8) | (f.z << 16));

@@ -104,7 +104,7 @@ fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
 /// sample, as the twin takes it: each texel ± κ·(range read) ± κ·largest,
 /// rounded outward; texels may go negative (the shader and the twin clamp
 /// a sample, not a texel, at 0).
-fn bounding(c: &TraceCapture, depth: f64, more: bool) -> VoxelPyramid {
+fn bounding(c: &TraceCapture, more: bool) -> VoxelPyramid {
     let levels = levels_of(c);
     let reads = reads(&levels, c.grid.resolution as i64);
     let sign = if more { 1.0 } else { -1.0 };
@@ -121,7 +121,7 @@ fn bounding(c: &TraceCapture, depth: f64, more: bool) -> VoxelPyramid {
                 .collect()
         })
         .collect();
-    VoxelPyramid::anisotropic(c.grid.resolution, &c.voxel_levels[0], &directional, depth as f32)
+    VoxelPyramid::anisotropic(c.grid.resolution, &directional)
 }
 
 #[test]
@@ -154,10 +154,10 @@ fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
 
     let core = *r.core_settings();
     let trace = r.settings.frame.trace_params(core.voxel_mips);
-    let depth = ex.voxel_depth.expect("anisotropic") as f64;
+    assert!(ex.voxel_depth.is_some(), "anisotropic");
     let cones = ConeSet::new(core.cones).unwrap();
     let layout = SectorLayout::new(&cones, core.sectors).unwrap();
-    let (more, less) = (bounding(&ex, depth, true), bounding(&ex, depth, false));
+    let (more, less) = (bounding(&ex, true), bounding(&ex, false));
     let slack = STOP + TWIN + 2.0 / 32767.0;
     let (mut pixels, mut worst, mut worst_share, mut bounds, mut tight) = (0, 0.0f64, 0.0f64, Vec::new(), 0);
     for y in 0..ex.trace_size[1] {

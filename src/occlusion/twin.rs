@@ -16,12 +16,11 @@ pub const MAX_STEPS: usize = crate::shader_constants::MAX_STEPS as usize;
 pub struct VoxelPyramid {
     pub resolution: u32,
     /// Isotropic: level k holds (R >> k)³ coverages in [0, 1]. Anisotropic:
-    /// level 0 alone (the occupancy, which the empty-space twins read).
+    /// empty (the tracer reads `directional` alone).
     pub levels: Vec<Vec<f32>>,
     /// Anisotropic: every level, 0.., as extinctions per voxel along x, y,
-    /// z, and the optical depth of an occupied level-0 voxel
-    /// (src/voxel/directional.rs).
-    pub directional: Option<(Vec<Vec<[f32; 3]>>, f64)>,
+    /// z (src/voxel/directional.rs).
+    pub directional: Option<Vec<Vec<[f32; 3]>>>,
     /// [`VoxelPyramid::occupied_box`], found once.
     occupied: std::sync::OnceLock<[DVec3; 2]>,
     /// [`VoxelPyramid::empty_distance`], found once.
@@ -40,12 +39,12 @@ impl VoxelPyramid {
         }
     }
 
-    /// The anisotropic pyramid from its unorm8 occupancy and its levels 0.. (as read back).
-    pub fn anisotropic(resolution: u32, level0: &[u8], directional: &[Vec<[f32; 3]>], depth: f32) -> VoxelPyramid {
+    /// The anisotropic pyramid from its levels 0.. (as read back).
+    pub fn anisotropic(resolution: u32, directional: &[Vec<[f32; 3]>]) -> VoxelPyramid {
         VoxelPyramid {
             resolution,
-            levels: vec![level0.iter().map(|&b| b as f32 / 255.0).collect()],
-            directional: Some((directional.to_vec(), depth as f64)),
+            levels: Vec::new(),
+            directional: Some(directional.to_vec()),
             occupied: Default::default(),
             distance: Default::default(),
         }
@@ -63,7 +62,7 @@ impl VoxelPyramid {
         let c = |v: i64| v.clamp(0, r - 1);
         let at = ((c(i[2]) * r + c(i[1])) * r + c(i[0])) as usize;
         match &self.directional {
-            Some((levels, _)) => {
+            Some(levels) => {
                 let t = levels[level][at];
                 w.x * t[0] as f64 + w.y * t[1] as f64 + w.z * t[2] as f64
             }
@@ -172,7 +171,7 @@ impl VoxelPyramid {
     /// Whether cell `i` (row-major) of `level` (≥ 1) holds an occupied voxel.
     fn occupied_cell(&self, level: usize, i: usize) -> bool {
         match &self.directional {
-            Some((levels, _)) => levels[level][i].iter().any(|&m| m != 0.0),
+            Some(levels) => levels[level][i].iter().any(|&m| m != 0.0),
             None => self.levels[level][i] != 0.0,
         }
     }

@@ -133,28 +133,12 @@ impl VoxelMipsPass {
         let write = Access::StorageWrite(Stage::Compute);
         let mut pass = g.pass(PassKey::VoxelMips, Queue::Compute);
         let mut first_step = true;
-        if let (Pipelines::Anisotropic { first, .. }, Pyramid::Anisotropic { coverage, directional, depth, .. }) =
-            (&self.pipelines, pyramid)
-        {
-            let boxes = match changed {
-                Some(b) => disjoint(b.to_vec()),
-                None => vec![VoxelBox::all(&grid)],
-            };
-            for (i, b) in boxes.iter().enumerate() {
-                if !first_step {
-                    pass = pass.next_step();
-                }
-                first_step = false;
-                pass = pass.scope(if i == 0 { "level 0".to_string() } else { format!("level 0 box {i}") });
-                pass = pass
-                    .pipeline(first)
-                    .read_mips(coverage, read, 0..1)
-                    .write_mips(directional, write, 0..1)
-                    .dispatch(&Push::new(BoxPush::of(b), [depth, 0.0, 0.0, 0.0]), b.extent());
-            }
-        }
-        for k in 0..grid.mip_levels() - 1 {
-            let level = k + 1;
+        // The anisotropic pyramid makes level 0 too (from the coverage).
+        let lowest = match pyramid {
+            Pyramid::Anisotropic { .. } => 0,
+            Pyramid::Isotropic(_) => 1,
+        };
+        for level in lowest..grid.mip_levels() {
             let boxes = match changed {
                 Some(b) => disjoint(b.iter().map(|b| b.at_level(level)).collect()),
                 None => vec![VoxelBox::all(&grid).at_level(level)],
@@ -167,18 +151,28 @@ impl VoxelMipsPass {
                 // Each level timed on its own: the fine levels carry the cost.
                 pass = pass.scope(if i == 0 { format!("level {level}") } else { format!("level {level} box {i}") });
                 let push = BoxPush::of(b);
+                // Level `level` from mip k below it.
+                let k = level.saturating_sub(1);
                 pass = match (&self.pipelines, pyramid) {
                     (Pipelines::Isotropic(p), Pyramid::Isotropic(voxels)) => pass
                         .pipeline(p)
                         .read_mips(voxels, read, k..k + 1)
-                        .write_mips(voxels, write, k + 1..k + 2)
+                        .write_mips(voxels, write, level..level + 1)
                         .dispatch(&push, b.extent()),
+                    (
+                        Pipelines::Anisotropic { first, .. },
+                        Pyramid::Anisotropic { coverage, directional, depth, .. },
+                    ) if level == 0 => pass
+                        .pipeline(first)
+                        .read_mips(coverage, read, 0..1)
+                        .write_mips(directional, write, 0..1)
+                        .dispatch(&Push::new(push, [depth, 0.0, 0.0, 0.0]), b.extent()),
                     (Pipelines::Anisotropic { next, .. }, Pyramid::Anisotropic { directional, .. }) => {
                         // Mip k is pyramid level k: children of 2^k voxels.
                         let cell = (1u32 << k) as f32;
                         pass.pipeline(next)
                             .read_mips(directional, read, k..k + 1)
-                            .write_mips(directional, write, k + 1..k + 2)
+                            .write_mips(directional, write, level..level + 1)
                             .dispatch(&Push::new(push, [cell, 0.0, 0.0, 0.0]), b.extent())
                     }
                     _ => panic!("voxel_mips was made for the other kind of pyramid"),

@@ -56,9 +56,7 @@ impl TraceCapture {
     /// The voxel pyramid as the CPU twin of the tracer reads it.
     pub fn pyramid(&self) -> VoxelPyramid {
         match self.voxel_depth {
-            Some(depth) => {
-                VoxelPyramid::anisotropic(self.grid.resolution, &self.voxel_levels[0], &self.directional_levels, depth)
-            }
+            Some(_) => VoxelPyramid::anisotropic(self.grid.resolution, &self.directional_levels),
             None => VoxelPyramid::from_unorm(self.grid.resolution, &self.voxel_levels),
         }
     }
