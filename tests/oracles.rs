@@ -187,7 +187,12 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
     args.core.voxels = 64;
     args.eye = Some(Vec3::new(0.0, 0.4, 1.8));
     args.target = Some(Vec3::ZERO);
-    let opts = dirocc::accuracy::decompose::DecomposeOptions { spp: 16, seed: 3, cone_rays: 8 };
+    let opts = dirocc::accuracy::decompose::DecomposeOptions {
+        spp: 16,
+        seed: 3,
+        cone_rays: 8,
+        baselines: vec![dirocc::occlusion::Method::None],
+    };
     let d = dirocc::accuracy::decompose::decompose(&loaded(&scene), &args, &opts).unwrap();
     let mut none_args = args.clone();
     none_args.core.method = dirocc::occlusion::Method::None;
@@ -205,6 +210,11 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
         let e = dirocc::accuracy::metrics::compare(&s.image, &none);
         assert!(e.bias.abs() < 0.02 && e.rrmse < 0.03, "{name} vs none: {e:?}");
     }
+    // The baseline is that `none` frame, scored against the same truth.
+    let [(method, baseline)] = &d.baselines[..] else { panic!("one baseline asked, {} given", d.baselines.len()) };
+    let direct = dirocc::accuracy::metrics::compare(&none, &d.truth.mean);
+    assert_eq!(*method, dirocc::occlusion::Method::None);
+    assert_eq!((baseline.rrmse, baseline.bias, baseline.pixels), (direct.rrmse, direct.bias, direct.pixels));
     common::assert_no_validation_messages(&gpu);
 }
 

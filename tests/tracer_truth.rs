@@ -28,7 +28,7 @@ fn case(scene: &str, env: &str) -> Decomposition {
     let mut args = dirocc::app::RenderArgs::default();
     (args.width, args.height) = (96, 54);
     args.scene = Some(path);
-    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16 };
+    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16, baselines: vec![] };
     let d = decompose(&loaded, &args, &opts).unwrap();
     for stage in &d.stages {
         common::assert_all_finite(&stage.image);

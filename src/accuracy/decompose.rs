@@ -43,6 +43,9 @@ pub struct StageResult {
 pub struct Decomposition {
     pub truth: ImageEstimate,
     pub stages: Vec<StageResult>,
+    /// The baseline methods' frames (`DecomposeOptions::baselines`) against
+    /// the same truth: what multi's error is measured against.
+    pub baselines: Vec<(Method, ErrorStats)>,
     pub lights: usize,
     pub seconds: f64,
 }
@@ -52,6 +55,9 @@ pub struct DecomposeOptions {
     pub seed: u64,
     /// Rays per cone and per light for the cone and voxel oracles.
     pub cone_rays: u32,
+    /// Methods also rendered (at the requested settings, one renderer each)
+    /// and scored against the truth, e.g. ao and bent-normal.
+    pub baselines: Vec<Method>,
 }
 
 /// One stage's values at a pixel oracle: (estimate, reference) per channel.
@@ -96,7 +102,32 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         .zip(STAGES)
         .map(|(image, (name, _))| StageResult { name, error: compare(&image, &truth.mean), image })
         .collect();
-    Ok(Decomposition { truth, stages, lights: frames.lights.len(), seconds: t0.elapsed().as_secs_f64() })
+    let baselines = opts
+        .baselines
+        .iter()
+        .map(|&m| Ok((m, compare(&baseline_frame(loaded, args, m)?, &truth.mean))))
+        .collect::<Result<_>>()?;
+    Ok(Decomposition { truth, stages, baselines, lights: frames.lights.len(), seconds: t0.elapsed().as_secs_f64() })
+}
+
+/// One frame of `method` at the requested settings, as irradiance (E/π).
+fn baseline_frame(loaded: &Loaded, args: &RenderArgs, method: Method) -> Result<Vec<[f32; 4]>> {
+    let mut a = args.clone();
+    a.core.method = method;
+    a.frame.output_quantity = OutputQuantity::Irradiance;
+    a.frame.debug_view = None;
+    let mut r = loaded.renderer(&a)?;
+    r.render_frame(true)?;
+    let hdr = r.read_images()?.hdr;
+    check_validation(loaded)?;
+    Ok(hdr)
+}
+
+fn check_validation(loaded: &Loaded) -> Result<()> {
+    if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
+        return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
+    }
+    Ok(())
 }
 
 /// What the renderer gives the decomposition: the frame traced at full
@@ -141,9 +172,7 @@ impl RenderedFrames {
         } else {
             None
         };
-        if loaded.gpu.validation_enabled && loaded.gpu.validation_messages() > 0 {
-            return Err(Error::Invalid(format!("validation reported {} message(s)", loaded.gpu.validation_messages())));
-        }
+        check_validation(loaded)?;
         let trace = full.trace_params();
         Ok(RenderedFrames { traced_full, upsampled, capture, gb, surfaces, maps, lights, trace })
     }
@@ -203,6 +232,17 @@ impl Decomposition {
             );
             previous = s.error.rrmse;
         }
+        let final_rrmse = self.stages.last().map_or(f64::NAN, |s| s.error.rrmse);
+        for (m, e) in &self.baselines {
+            out += &format!(
+                "| {} (baseline) | {:.2} % | multi / {0}: {:.3} | {:+.2} % | {:.2} % | the {0} frame at the same settings |\n",
+                m.name(),
+                100.0 * e.rrmse,
+                final_rrmse / e.rrmse,
+                100.0 * e.bias,
+                100.0 * e.rel_mean_abs
+            );
+        }
         out + &format!("\nreference noise (RMS stderr / mean): {:.2} %\n", 100.0 * self.truth.relative_error())
     }
 
@@ -214,6 +254,7 @@ impl Decomposition {
             "trace_seconds": self.truth.seconds,
             "seconds": self.seconds,
             "stages": self.stages.iter().map(|s| serde_json::json!({"name": s.name, "error": s.error})).collect::<Vec<_>>(),
+            "baselines": self.baselines.iter().map(|(m, e)| serde_json::json!({"name": m.name(), "error": e})).collect::<Vec<_>>(),
         })
     }
 }

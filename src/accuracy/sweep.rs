@@ -434,7 +434,8 @@ impl Sweep<'_> {
             self.bar.set_message(format!("decompose {tag}"));
             let mut multi = scene_args.clone();
             multi.core.method = Method::Multi;
-            let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32 };
+            // The sweep's own rows hold the other methods' errors: no baselines here.
+            let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32, baselines: vec![] };
             Some(self.bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
         } else {
             None

@@ -5,6 +5,7 @@ use crate::accuracy::decompose::{decompose, DecomposeOptions, STAGES};
 use crate::app::output::{check_outputs, Staged};
 use crate::app::{Loaded, RenderArgs};
 use crate::error::{Error, Result};
+use crate::occlusion::Method;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -18,6 +19,10 @@ pub struct DecomposeArgs {
     pub cone_rays: u32,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Leave out the ao and bent-normal frames that are otherwise rendered
+    /// at the same settings and scored against the same truth.
+    #[arg(long)]
+    pub no_baselines: bool,
     /// Directory for decomposition.json, truth.exr, truth.stderr.exr and STAGE.exr (E/π).
     #[arg(long, value_name = "DIR", default_value = "out/decompose")]
     pub report: PathBuf,
@@ -30,7 +35,8 @@ pub struct DecomposeArgs {
 pub fn run(args: &DecomposeArgs) -> Result<()> {
     check_report(&args.report)?;
     let loaded = Loaded::new(&args.render)?;
-    let opts = DecomposeOptions { spp: args.spp, seed: args.seed, cone_rays: args.cone_rays };
+    let baselines = if args.no_baselines { vec![] } else { vec![Method::Ao, Method::BentNormal] };
+    let opts = DecomposeOptions { spp: args.spp, seed: args.seed, cone_rays: args.cone_rays, baselines };
     let d = decompose(&loaded, &args.render, &opts)?;
     let (w, h) = (d.truth.width, d.truth.height);
     let mut staged = Staged::new();
