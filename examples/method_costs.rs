@@ -211,6 +211,7 @@ fn report(loaded: &Loaded, args: &Args, columns: &[Column]) -> Result<(), Box<dy
             .map(|c| {
                 serde_json::json!({
                     "label": c.label, "method": c.method.name(), "sectors": c.sectors, "frame_median_ms": c.frame_ms,
+                    "frames_ms": c.frames,
                     "lights": c.lights, "max_lights": c.max_lights,
                     "passes": c.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "median_ms": ms})).collect::<Vec<_>>(),
                 })
