@@ -140,7 +140,8 @@ def example(name, flags):
 def lights_test():
     out, _ = run(["cargo", "test", "--release", "--test", "lights", "--", "--nocapture", "--test-threads", "1"],
                  what="lights test")
-    keep = [l for l in out.splitlines() if l.strip() and not re.match(r"(running \d|test |test result|$)", l)]
+    keep = [l for l in out.splitlines()
+            if l.strip() not in ("", "ok") and not re.match(r"(running \d|test |test result)", l)]
     return {"text": "\n".join(keep)}
 
 
@@ -190,10 +191,13 @@ def write_performance(path, s, r):
     dev = r["renders"]["later"][0]["device"]
     first, later = r["renders"]["first"], r["renders"]["later"]
     b, t = r["builds"], r["tests"]
-    pass_names = list(later[0]["passes"])
-    pass_rows = "\n".join("| %s | %s | %s |" % (n, span([x["passes"].get(n, float("nan")) for x in first], "%.1f"),
-                                                 span([x["passes"].get(n, float("nan")) for x in later], "%.1f"))
-                          for n in pass_names)
+    pass_names = []
+    for x in first + later:
+        pass_names += [n for n in x["passes"] if n not in pass_names]
+    def pass_span(runs, n):
+        values = [x["passes"][n] for x in runs if n in x["passes"]]
+        return span(values, "%.1f") if len(values) == len(runs) else "— (left out)" if not values else "?"
+    pass_rows = "\n".join("| %s | %s | %s |" % (n, pass_span(first, n), pass_span(later, n)) for n in pass_names)
     doc = f"""# Performance
 
 Every number on this page comes from one run of
