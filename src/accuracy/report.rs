@@ -107,7 +107,16 @@ fn setting(r: &Row) -> String {
 
 /// Writes the tables and the report, committed together (the SVG plots are
 /// written by plotters as they are drawn).
-pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, seconds: f64) -> Result<()> {
+/// `device` names the device that measured every row; `None` for a merge of
+/// shards, whose rows each came from their shard's device.
+pub fn write_all(
+    out: &Path,
+    rows: &[Row],
+    cases: &[Case],
+    args: &SweepArgs,
+    seconds: f64,
+    device: Option<&str>,
+) -> Result<()> {
     let mut staged = Staged::new();
     staged.bytes(&out.join("rows.csv"), csv(rows).as_bytes())?;
     staged.bytes(&out.join("rows.json"), serde_json::to_string_pretty(rows).expect("rows serialize").as_bytes())?;
@@ -118,6 +127,19 @@ pub fn write_all(out: &Path, rows: &[Row], cases: &[Case], args: &SweepArgs, sec
     versus_n(&out.join("time-vs-n.svg"), "frame GPU ms (median)", rows, first, |r| r.frame_ms)?;
 
     let mut md = String::from("# Accuracy sweep\n\n");
+    let p = crate::provenance::provenance_json();
+    let date = p["date_utc"].as_str().unwrap_or("?").get(..10).unwrap_or("?").to_string();
+    let commit = match crate::provenance::GIT_DIRTY {
+        "true" => format!("{} with changes", crate::provenance::GIT_COMMIT),
+        _ => crate::provenance::GIT_COMMIT.to_string(),
+    };
+    let _ = writeln!(
+        md,
+        "Measured at `{commit}` on {date}: {} threads, {}; {}.\n",
+        crate::provenance::cpu_threads(),
+        crate::provenance::cpu_model(),
+        device.unwrap_or("merged from shards, each measured on its own device (their reports say which)")
+    );
     let _ = writeln!(
         md,
         "Written by `dirocc sweep` ({}×{}, {} frames per row, references at {} spp) in {:.0} s. \

@@ -126,7 +126,7 @@ pub fn merge(args: &SweepArgs) -> Result<()> {
     let mut cases: Vec<Case> = cases.into_values().map(|(c, _)| c).collect();
     cases.sort_by_key(|c| place(&c.scene, &c.env));
     rows.sort_by_key(|r| place(&r.scene, &r.env));
-    report::write_all(&args.out, &rows, &cases, args, seconds)?;
+    report::write_all(&args.out, &rows, &cases, args, seconds, None)?;
     println!(
         "sweep: merged {} rows of {} case(s) from {} shard(s); wrote {}",
         rows.len(),

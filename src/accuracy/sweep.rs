@@ -291,7 +291,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let rows: Vec<Row> = (sweep.log.rows.into_iter())
         .filter(|r| scenes.iter().any(|s| short_name(s) == r.scene) && args.envs.iter().any(|e| short_name(e) == r.env))
         .collect();
-    report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64())?;
+    let device = format!("Vulkan device {}, driver {}", gpu.info.name, gpu.info.driver_info);
+    report::write_all(&args.out, &rows, &cases, args, started.elapsed().as_secs_f64(), Some(&device))?;
     let shard = if args.shard.count > 1 { format!(" (shard {}: {ours} case(s))", args.shard) } else { String::new() };
     println!(
         "sweep: {} rows over {} scene(s) × {} env(s){shard} in {:.0} s; wrote {}",
