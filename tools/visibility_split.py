@@ -72,7 +72,8 @@ def run_case(args, scene, env, out_dir, extra):
         sys.exit("%s under %s failed (exit %d):\n%s" % (scene, env, proc.returncode, proc.stderr[-2000:]))
     with open(os.path.join(out_dir, "decomposition.json"), encoding="utf-8") as fh:
         d = json.load(fh)
-    return {s["name"]: s["error"] for s in d["stages"]} | {"noise": d["noise"]}
+    baselines = {b["name"]: b["error"] for b in d.get("baselines", [])}
+    return {s["name"]: s["error"] for s in d["stages"]} | {"noise": d["noise"], "baselines": baselines}
 
 
 def fmt_pct(x):
@@ -102,7 +103,19 @@ def summary(results):
             % (len(results), fmt_pct(statistics.median(final)), fmt_pct(max(final)), fmt_pct(statistics.median(vis)),
                fmt_pct(max(vis)), fmt_pct(statistics.median(bias)), fmt_pct(min(bias)), fmt_pct(max(bias)),
                fmt_pct(max(sec)), sum(abs(b) <= 0.03 for b in bias), len(bias), sum(v <= 0.03 for v in vis),
-               len(vis)))
+               len(vis))) + ratios(results)
+
+
+def ratios(results):
+    """multi's final rRMSE over each baseline's, where decompose scored them."""
+    out = ""
+    for name in ["ao", "bent-normal"]:
+        r = [v["upsample"]["rrmse"] / v["baselines"][name]["rrmse"] for v in results.values()
+             if name in v.get("baselines", {})]
+        if r:
+            out += "; multi / %s median %.3f (max %.3f), multi better in %d of %d" % (
+                name, statistics.median(r), max(r), sum(x < 1 for x in r), len(r))
+    return out
 
 
 def main():
