@@ -61,7 +61,7 @@ def measure(out_dir, bin_path):
         shutil.rmtree(sweep_dir)  # rows.jsonl would add to an earlier run's rows
     print("[accuracy] dirocc " + " ".join(SWEEP), file=sys.stderr, flush=True)
     subprocess.run([bin_path] + SWEEP, cwd=REPO, check=True)
-    cases = split.read_split(split.SPLIT)
+    cases = [c for c in split.read_split(split.SPLIT) if c[0] in SETS]
     results = {}
     start = time.monotonic()
     for k, (which, scene, env) in enumerate(cases):

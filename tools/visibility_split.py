@@ -36,6 +36,8 @@ def read_split(path):
         for line in fh:
             cells = [c.strip() for c in line.strip().strip("|").split("|")]
             if not line.startswith("|") or len(cells) < 3:
+                if header is not None:
+                    break  # the split is the first table; later ones are notes
                 continue
             if header is None:
                 header = cells
