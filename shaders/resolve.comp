@@ -23,8 +23,7 @@ layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D hdr;
 layout(set = 0, binding = 5) uniform sampler2D vis; // full-resolution visibility tiles
 
 layout(push_constant) uniform Push {
-    mat4 inv_view_proj;
-    vec4 eye;
+    mat4 ray_direction; // clip -> ray direction from the origin (View::ray_direction_matrix)
     uvec4 size;   // width, height, output quantity (0 radiance, 1 irradiance), method
     uvec4 set;    // map tiles N, lights L, debug view, debug index
     uvec4 order;  // x: row stride (dispatch_order.glsl)
@@ -58,8 +57,8 @@ void main() {
     ivec2 ip = ivec2(p);
     float depth = texelFetch(depth_tex, ip, 0).r;
     if (depth >= 1.0) {
-        vec3 far_point = unproject(pc.inv_view_proj, vec2(p), vec2(pc.size.xy), 1.0);
-        vec3 sky = sample_latlong(env_map, normalize(far_point - pc.eye.xyz));
+        // w > 0 at depth 1 only scales the point: the direction is xyz's.
+        vec3 sky = sample_latlong(env_map, normalize(pixel_clip_point(pc.ray_direction, vec2(p), vec2(pc.size.xy), 1.0).xyz));
         imageStore(hdr, ip, vec4(pc.set.z == VIEW_SHADED ? sky : vec3(0.0), 0.0));
         return;
     }

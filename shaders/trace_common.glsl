@@ -6,9 +6,15 @@
 
 // World position of full-resolution pixel `fp` at depth `depth` (pixel row 0
 // is the top of the image: NDC y = +1, the flipped viewport).
-vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
+// Pixel centre fp of a full-size image at `depth`, through an inverse
+// projection, before the divide by w.
+vec4 pixel_clip_point(mat4 inverse_matrix, vec2 fp, vec2 full, float depth) {
     vec2 ndc = vec2((fp.x + 0.5) / full.x * 2.0 - 1.0, 1.0 - (fp.y + 0.5) / full.y * 2.0);
-    vec4 w = inv_view_proj * vec4(ndc, depth, 1.0);
+    return inverse_matrix * vec4(ndc, depth, 1.0);
+}
+
+vec3 unproject(mat4 inv_view_proj, vec2 fp, vec2 full, float depth) {
+    vec4 w = pixel_clip_point(inv_view_proj, fp, full, depth);
     return w.xyz / w.w;
 }
 

@@ -1,7 +1,7 @@
 //! Pinhole camera: right-handed, looking down −Z in view space, vertical
 //! field of view in degrees, Vulkan depth range [0, 1].
 
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Mat4, Vec3};
 
 /// What the passes after the G-buffer need of a camera: the matrix the
 /// G-buffer was drawn with and the eye. A host engine passes its own.
@@ -10,6 +10,21 @@ pub struct View {
     /// World → clip, depth 0..1, +Y up in clip space (the viewport flips y).
     pub view_proj: Mat4,
     pub eye: Vec3,
+}
+
+impl View {
+    /// Clip → camera-ray direction: the inverse of the view-projection with
+    /// the eye moved to the origin (inverse(view_proj · translate(eye)), in
+    /// f64). (x, y, 1, 1) through it is a point along the pixel's ray seen
+    /// from the origin, so a shader normalizes it and never subtracts the
+    /// eye: unprojecting to the far plane and subtracting the eye instead
+    /// cancels terms by ~far/near (10⁶) in f32 and turns the ray by ~1e-3
+    /// rad; this way only the matrix's own rounding is left.
+    pub fn ray_direction_matrix(&self) -> Mat4 {
+        let vp = DMat4::from_cols_array(&self.view_proj.to_cols_array().map(f64::from));
+        let m = (vp * DMat4::from_translation(self.eye.as_dvec3())).inverse();
+        Mat4::from_cols_array(&m.to_cols_array().map(|v| v as f32))
+    }
 }
 
 /// Largest magnitude of an eye, target or up coordinate: squared distances

@@ -27,14 +27,13 @@ pub enum OutputQuantity {
 
 crate::push_block! {
     struct Push {
-        inv_view_proj: [f32; 16],
-        eye: [f32; 4],
+        ray_direction: [f32; 16],
         size: [u32; 4],
         set: [u32; 4],
         order: [u32; 4],
     }
 }
-const _: () = assert!(std::mem::size_of::<Push>() == 128);
+const _: () = assert!(std::mem::size_of::<Push>() == 112);
 
 /// What the resolve shows: the shaded image, or one intermediate (codes:
 /// `VIEW_*` in src/shader_constants.rs).
@@ -93,13 +92,11 @@ impl ResolvePass {
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: ResolveJob<'a>) -> ImageId {
         let size = job.size;
         let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", HDR_FORMAT, [size[0], size[1], 1], 1));
-        let inv = job.view_of.view_proj.inverse();
         // Only multi adds the extracted lights.
         let lights = if job.method == Method::Multi { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();
         let push = Push {
-            inv_view_proj: inv.to_cols_array(),
-            eye: job.view_of.eye.extend(1.0).to_array(),
+            ray_direction: job.view_of.ray_direction_matrix().to_cols_array(),
             size: [size[0], size[1], (job.quantity == OutputQuantity::Irradiance) as u32, job.method.code()],
             set: [job.map_tiles, lights, view, index],
             order: [super::scattered_row_stride(size[1].div_ceil(self.pipeline.local_size[1])), 0, 0, 0],

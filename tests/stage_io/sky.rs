@@ -47,18 +47,17 @@ fn ndc(size: [u32; 2], p: [u32; 2]) -> DVec4 {
 }
 
 /// The environment along the camera ray of a background pixel (A = 0),
-/// bilinear as the LatLong sampler reads it, and its bound. The shader
-/// unprojects (x, y, 1, 1) in f32 through the inverse the pass hands it
-/// (the twin uses that same f32 matrix): each of the four products of a row
-/// rounds by 2^-22 of the terms' magnitudes |M|·|v| (δxyz, δw). The ray
-/// direction is that of q = xyz − w·eye, so it turns by at most
-/// (|δxyz| + |δw|·|eye|) / |q|; w's large relative error (its terms cancel
-/// at depth 1) only slides the far point along the ray from the origin,
-/// which moves the direction by |eye|/|far − eye| of it. Dividing by w and
-/// subtracting the eye round by 2 ulp of |far|. At depth 1 the terms of w
-/// and of xyz cancel by ~far/near = 1e6, so this comes to ~1e-3 rad for the
-/// default camera: as much as leaving the eye out of the ray (a mutation
-/// this bound cannot see; the GPU's actual error is far smaller).
+/// bilinear as the LatLong sampler reads it, and its bound. The ray is the
+/// f64 `camera_ray` (the far point unprojected from the f32 view-projection
+/// and the eye subtracted: exact to ~1e-10 in f64). The shader puts the
+/// pixel centre's (x, y, 1, 1) through `View::ray_direction_matrix` (M, the
+/// inverse of view_proj · translate(eye), rounded to f32) and normalizes
+/// xyz, which is (far − eye)·w in exact arithmetic. Its error: M's rounding
+/// (2^-24 per element) and each row's four f32 products (2^-22 of the terms'
+/// magnitudes |M|·|v|), and the NDC's 2 ulp of 1. No terms cancel in xyz
+/// (w, which does, is never used), so the direction turns by at most
+/// |δxyz| / |xyz| plus the normalize and (u, v)'s `ANGLE`: about 1e-6 rad,
+/// where an eye left in M turns it by 1e-3.
 pub fn background(
     env: &[[f32; 4]],
     env_size: [u32; 2],
@@ -66,18 +65,14 @@ pub fn background(
     size: [u32; 2],
     p: [u32; 2],
 ) -> ([f64; 4], [f64; 3]) {
-    let inv = DMat4::from_cols_array(&view.view_proj.inverse().to_cols_array().map(|v| v as f64));
+    let d = camera_ray(view, size, p).normalize();
+    // M's magnitudes in f64, for the bound only.
+    let vp = DMat4::from_cols_array(&view.view_proj.to_cols_array().map(|v| v as f64));
+    let m = (vp * DMat4::from_translation(view.eye.as_dvec3())).inverse();
     let ndc = ndc(size, p);
-    let w = inv * ndc;
-    // |M|·|v| per row, plus the NDC's own rounding (2 ulp of 1) through |M|.
-    let err = inv.abs() * ndc.abs() * (4.0 * EPS) + inv.abs() * DVec4::new(2.0 * EPS, 2.0 * EPS, 0.0, 0.0);
-    let far = w.truncate() / w.w;
-    let eye = view.eye.as_dvec3();
-    let q = (far - eye) * w.w.abs();
-    let d = (far - eye).normalize();
-    let angle = (err.truncate().length() + err.w * eye.length()) / q.length()
-        + 4.0 * EPS * far.length() / (far - eye).length()
-        + ANGLE;
+    let q = (m * ndc).truncate();
+    let err = m.abs() * ndc.abs() * (5.0 * EPS) + m.abs() * DVec4::new(2.0 * EPS, 2.0 * EPS, 0.0, 0.0);
+    let angle = err.truncate().length() / q.length() + ANGLE + 1e-9;
     let uv = direction_to_uv(d);
     let at = [uv.x * env_size[0] as f64 - 0.5, uv.y * env_size[1] as f64 - 0.5];
     let b = bilinear(env, env_size[0], env_size[1], at);
