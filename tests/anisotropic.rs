@@ -6,13 +6,13 @@
 mod common;
 
 use common::directional::Base;
-use common::scene_of;
+use common::{correlation, scene_of, traced_ao};
 use dirocc::camera::Camera;
 use dirocc::env::EnvMap;
 use dirocc::occlusion::Method;
 use dirocc::occlusion_core::CoreSettings;
 use dirocc::passes::resolve::OutputQuantity;
-use dirocc::reference::sampling::{cosine_direction, Pcg32};
+use dirocc::reference::sampling::Pcg32;
 use dirocc::reference::SceneRays;
 use dirocc::renderer::voxelizer::{directional_from_coverage_on_gpu, directional_on_gpu};
 use dirocc::renderer::{RenderSettings, Renderer, TraceCapture};
@@ -286,29 +286,54 @@ fn closed_rooms_let_in_no_sky() {
         // lie near its corners: two slabs' faces there cover parts of a
         // voxel's faces, which the inside-corner rule closes only where each
         // surface goes on in front of the other); the default σ = 4 lets in
-        // ≤ 1.31 % (single quads at 128³; e^−4 per wall crossed), ≤ 0.07 of
-        // what the isotropic pyramid does. Bounds: 1.25× those.
+        // ≤ 1.31 % (single quads at 128³; e^−4 per wall crossed), ≤ 0.070 of
+        // what the isotropic pyramid does (which lets in ≥ 4.3 %). Bounds:
+        // 1.25× those. A tracer that returns V ≡ 0 passes all three: the
+        // open room below is their control.
         assert!(opaque <= 0.0085 && opaque_max <= 0.075, "{name}: opaque voxels let in {opaque} (worst {opaque_max})");
         assert!(aniso <= 0.0165, "{name}: the anisotropic pyramid lets in {aniso} of the sky");
-        assert!(aniso <= 0.15 * iso.max(0.01), "{name}: anisotropic {aniso} against isotropic {iso}");
+        assert!(aniso <= 1.25 * 0.070 * iso, "{name}: anisotropic {aniso} against isotropic {iso}");
     }
 }
 
-/// Ray-traced ambient occlusion at a surface point: the cosine-weighted
-/// share of directions that reach the sky.
-fn traced_ao(rays: &SceneRays, p: DVec3, n: DVec3, spp: u32, rng: &mut Pcg32) -> f64 {
-    let open = (0..spp).filter(|_| rays.sees_sky(p, n, cosine_direction(n, rng.uniforms::<2>()))).count();
-    open as f64 / spp as f64
-}
-
-/// Pearson's correlation of two equally long series (NaN if one is constant).
-fn correlation(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
-    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
-    cov / (va * vb).sqrt()
+/// The control the closed rooms need (a tracer that returns V ≡ 0 passes
+/// them): the 4 × 2 × 4 m room of single quads with its ceiling taken
+/// away, under the same sky, at the default settings. Its walls and floor
+/// see the sky through the opening, and the traced AO at the trace pixels
+/// must follow the ray-traced AO there.
+#[test]
+fn the_quad_room_without_its_ceiling_lets_in_what_the_truth_does() {
+    let _l = common::lock();
+    let env = EnvMap::constant(64, 32, [1.0; 3]);
+    let mut room = box_mesh("room", Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.0, 1.0, 2.0), Facing::Inward);
+    let ceiling = |t: &[u32]| t.iter().all(|&i| room.positions[i as usize][1] == 2.0);
+    room.indices = room.indices.chunks(3).filter(|t| !ceiling(t)).flatten().copied().collect();
+    let scene = scene_of(vec![(room, Vec3::ZERO)]);
+    let rays = SceneRays::new(&scene);
+    let mips = VoxelMips::Anisotropic;
+    let settings = settings_at([96, 64], Vec3::new(0.9, 1.2, 1.1), Vec3::new(-1.5, 0.3, -1.6), mips, 128, 4.0);
+    assert_eq!(default_density(mips), 4.0, "the control runs at the default σ");
+    let c = render(&scene, &env, settings).capture;
+    let mut rng = Pcg32::new(9, 1);
+    let (mut got, mut truth) = (Vec::new(), Vec::new());
+    for (i, pw) in c.trace_position.iter().enumerate().step_by(5).filter(|(_, pw)| pw[3] > 0.5) {
+        let n = c.trace_normal[i];
+        let p = DVec3::new(pw[0] as f64, pw[1] as f64, pw[2] as f64);
+        let n = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64).normalize();
+        truth.push(traced_ao(&rays, p, n, 1024, &mut rng));
+        got.push(c.trace_visibility[i][0] as f64);
+    }
+    let count = got.len() as f64;
+    let bias = got.iter().zip(&truth).map(|(g, t)| g - t).sum::<f64>() / count;
+    let mean_truth = truth.iter().sum::<f64>() / count;
+    let r = correlation(&got, &truth);
+    println!("open room: {count} points, mean truth {mean_truth:.4}, bias {bias:+.4}, correlation {r:.4}");
+    // Measured: 299 points, mean truth 0.383, bias −0.079 (the tracer's dark
+    // bias, issue 27), correlation 0.882. V ≡ 0 is −0.383 off and V ≡ 1
+    // +0.617. Bounds: half the points, 1.25× the bias, 0.9× the correlation.
+    assert!(count >= 150.0 && mean_truth > 0.1, "{count} points seeing {mean_truth} of the sky: no control");
+    assert!(bias.abs() <= 1.25 * 0.079, "the traced AO is off the truth by {bias:+} on average");
+    assert!(r >= 0.9 * 0.882, "the traced AO does not follow the truth (correlation {r})");
 }
 
 /// A floor beside a row of thin pillars (2 cm square, 1.2 m tall, 12 cm
@@ -372,8 +397,7 @@ fn thin_pillars_against_the_ray_traced_truth() {
         // The error bounds below cannot tell a tracer that misses the pillars
         // (V ≡ 1 is 0.106 from the truth here, inside them); the correlation
         // can: measured 0.972 (isotropic) and 0.973 (anisotropic), a constant
-        // has none (NaN fails too). Bound: 0.9, what a fifth of the measured
-        // covariance lost would give.
+        // has none (NaN fails too). Bound: 0.9, 0.93× the measured.
         assert!(r >= 0.9, "{mips:?}: the traced AO does not follow the truth (correlation {r})");
         errors.push(mean_abs);
     }

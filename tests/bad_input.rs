@@ -742,6 +742,15 @@ fn a_tiny_scene_at_the_origin_is_framed_like_the_unit_scene() {
             px
         })
         .collect();
+    // Both framed at all: the triangle covers pixels (alpha 1) in each.
+    // Measured 221 of the 2304 at both scales; bound: half.
+    for (scale, px) in ["1", "1e-5"].iter().zip(&images) {
+        let covered = px.iter().filter(|p| p[3] == 1.0).count();
+        assert!(covered >= 221 / 2, "scale {scale}: the triangle covers {covered} pixels");
+    }
+    // Measured: before the fix 176 pixels differed by more than 0.02 in a
+    // channel (the tiny scene unframed), after it 0; bound 20 for edge
+    // pixels where another device rounds the two scales differently.
     let differ = images[0].iter().zip(&images[1]).filter(|(a, b)| (0..3).any(|c| (a[c] - b[c]).abs() > 0.02)).count();
     assert!(differ <= 20, "{differ} of {} pixels differ between the unit and the 1e-5 scene", images[0].len());
 }

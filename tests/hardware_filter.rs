@@ -201,4 +201,14 @@ fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
     );
     // Measured 2226 geometry trace pixels; less a tenth.
     assert!(pixels >= 2000, "only {pixels} geometry trace pixels");
+    // The bound must stay a check: one that widened to [0, 1] would pass any
+    // hardware value. Measured: median 0.144, 90 % 0.287 (and lavapipe's
+    // filter equals the exact one at every value, worst |Δ| 0: llvmpipe
+    // blends RGBA16F in float). Bounds: 1.25× those.
+    assert!(
+        q(0.5) <= 1.25 * 0.144 && q(0.9) <= 1.25 * 0.287,
+        "the derived bounds widened: median {}, 90 % {}",
+        q(0.5),
+        q(0.9)
+    );
 }

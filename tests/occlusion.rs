@@ -116,7 +116,10 @@ fn furnace_every_method_on_a_convex_object() {
 
 /// A floor beside a tall wall under a uniform sky: the wall hides exactly
 /// the half of the hemisphere facing it (an infinite wall does so at any
-/// distance), so AO = 1/2 and E = πL/2.
+/// distance), so AO = 1/2 and E = πL/2 at its foot. Farther out the wall's
+/// finite height and length open the hemisphere again, which a constant
+/// AO of ½ would not follow: there the traced AO is held to the ray-traced
+/// AO at the same points.
 #[test]
 fn wall_foot_is_half_occluded() {
     let _l = common::lock();
@@ -129,17 +132,26 @@ fn wall_foot_is_half_occluded() {
     let f = render_with(&scene, &env, settings(size, cam, Method::Ao, 1, 128));
     let c = f.capture.as_ref().unwrap();
     let vs = c.grid.voxel_size as f64;
+    let rays = dirocc::reference::SceneRays::new(&scene);
+    let mut rng = dirocc::reference::sampling::Pcg32::new(3, 1);
     let (mut sum, mut count, mut worst) = (0.0, 0, 0.0f64);
+    let (mut far_got, mut far_truth) = (Vec::new(), Vec::new());
     for y in 0..c.trace_size[1] {
         for x in 0..c.trace_size[0] {
             let Some((p, n)) = c.trace_point([x, y]) else { continue };
-            // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
             let d = (p.z - 0.02) / vs;
-            if n.y > 0.99 && p.y.abs() < 1e-3 && (4.0..12.0).contains(&d) && p.x.abs() < 2.0 {
-                let ao = c.trace_tile(0, [x, y])[0] as f64;
+            if n.y <= 0.99 || p.y.abs() >= 1e-3 || p.x.abs() >= 2.0 {
+                continue;
+            }
+            let ao = c.trace_tile(0, [x, y])[0] as f64;
+            // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
+            if (4.0..12.0).contains(&d) {
                 sum += ao;
                 count += 1;
                 worst = worst.max((ao - 0.5).abs());
+            } else if d >= 16.0 {
+                far_truth.push(common::traced_ao(&rays, p, n.normalize(), 1024, &mut rng));
+                far_got.push(ao);
             }
         }
     }
@@ -152,6 +164,23 @@ fn wall_foot_is_half_occluded() {
     // open what its rays spreading towards the wall would meet; the isotropic
     // pyramid at σ = 0.5: 0.497, 0.089). Bounds: 1.25× the error measured.
     assert!((mean - 0.5).abs() <= 0.127 && worst <= 0.15, "AO near the wall: mean {mean}, worst {worst}");
+    let n_far = far_got.len() as f64;
+    let far_error = far_got.iter().zip(&far_truth).map(|(g, t)| (g - t).abs()).sum::<f64>() / n_far;
+    let far_mean = far_truth.iter().sum::<f64>() / n_far;
+    let (lo, hi) = far_truth.iter().fold((1.0f64, 0.0f64), |(lo, hi), t| (lo.min(*t), hi.max(*t)));
+    println!("wall, farther out: {n_far} samples, truth {lo:.3} … {hi:.3} (mean {far_mean:.4}), mean |AO − truth| {far_error:.4}");
+    let far_got_mean = far_got.iter().sum::<f64>() / n_far;
+    println!("wall: AO rises from {mean:.4} at the foot to {far_got_mean:.4} farther out (truth {far_mean:.4})");
+    // Measured: 91 samples 1 to 1.3 m out (truth 0.611 … 0.685), mean
+    // |AO − truth| 0.0235; the traced AO rises by 0.021 from the foot where
+    // the truth rises by 0.145 (the over-open foot above). A constant AO
+    // does not rise. Bounds: half the samples, 1.25× the error, half the rise.
+    assert!(n_far >= 45.0, "{n_far} far samples");
+    assert!(far_error <= 1.25 * 0.0235, "AO farther from the wall is off the truth by {far_error} on average");
+    assert!(
+        far_got_mean - mean >= 0.5 * 0.021,
+        "AO must rise away from the wall as the truth does: {mean} at the foot, {far_got_mean} farther out"
+    );
 }
 
 /// N = 1 multi is AO by construction (one sector over all cones, the
@@ -275,13 +304,15 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         }
     }
     println!("hardware vs exact voxel filtering: max |ΔV| {max:.2e}, mean {:.2e}", sum / count.max(1) as f64);
-    // The texture unit's 8-bit weights move an extinction of up to 64 per
-    // voxel (the anisotropic pyramid's opaque voxels) far more than a
-    // coverage in [0, 1]: measured 9.1e-2 there (σ = 0), below 0.05 isotropic.
-    // The default configuration (anisotropic, σ = 4, hemisphere cones) is
-    // held to a bound derived per value in tests/hardware_filter.rs; this
-    // one number stays for what that derivation does not follow: the light
-    // cones (whose jumps depend on the pyramid) and σ = 0.
+    // Measured on lavapipe: 1.43e-2 isotropic (its R8 coverage is blended
+    // with 8-bit weights), 0 anisotropic (RGBA16F is blended in float, as
+    // the exact filter does). Bound 0.05 isotropic: 3.5×. A device with
+    // 8-bit weights moves an extinction of up to 64 per voxel (σ = 0) far
+    // more than a coverage in [0, 1]; the default configuration
+    // (anisotropic, σ = 4, hemisphere cones) is held to a bound derived per
+    // value in tests/hardware_filter.rs, and this 0.15 stays, not derived,
+    // for what that derivation does not follow: the light cones (whose
+    // jumps depend on the pyramid) and σ = 0.
     let bound = if mips == VoxelMips::Anisotropic { 0.15 } else { 0.05 };
     assert!(max <= bound, "hardware filtering moves V by {max}");
 }

@@ -77,6 +77,7 @@ fn radiance_is_albedo_times_irradiance_and_the_sky_is_the_map() {
     let albedo = ALBEDO.map(|a| (a * 255.0).round() as f64 / 255.0);
     let (mut sky, mut geometry, mut worst_sky, mut share, mut worst_nearest, mut worst_ratio) =
         (0, 0, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut irradiance_sum = 0.0;
     for y in 0..SIZE[1] {
         for x in 0..SIZE[0] {
             let i = (y * SIZE[0] + x) as usize;
@@ -107,6 +108,7 @@ fn radiance_is_albedo_times_irradiance_and_the_sky_is_the_map() {
             } else {
                 assert_eq!(rad[3], 1.0, "pixel ({x}, {y}): alpha on geometry");
                 geometry += 1;
+                irradiance_sum += irr[0] as f64;
                 // radiance = (a/π)·E and irradiance = E/π from the same E in
                 // f32: the unorm8 albedo's conversion, a/π, the two products
                 // and E/π each round by 1 ulp: 5·2^-24 of the value.
@@ -127,4 +129,10 @@ fn radiance_is_albedo_times_irradiance_and_the_sky_is_the_map() {
         5.0 * EPS
     );
     assert!(sky >= 500 && geometry >= 2000, "sky {sky}, geometry {geometry}");
+    // The checks above hold for any E, E ≡ 0 too; the irradiance itself is
+    // the resolve twin's (tests/resolve_twin.rs). Here only that it is
+    // there: measured 1.048 (red E/π over the geometry); bound: half.
+    let mean_irradiance = irradiance_sum / geometry as f64;
+    println!("geometry: mean E/π (red) {mean_irradiance:.4}");
+    assert!(mean_irradiance >= 0.5 * 1.048, "the geometry's mean E/π is {mean_irradiance}");
 }

@@ -53,3 +53,27 @@ pub fn scene_of(parts: Vec<(dirocc::scene::Mesh, glam::Vec3)>) -> dirocc::scene:
     let parts = parts.into_iter().map(|(m, at)| (m, glam::Mat4::from_translation(at))).collect();
     dirocc::scene::procedural::scene_of("test", parts)
 }
+
+/// Ray-traced ambient occlusion at a surface point: the cosine-weighted
+/// share of `spp` directions that reach the sky.
+pub fn traced_ao(
+    rays: &dirocc::reference::SceneRays,
+    p: glam::DVec3,
+    n: glam::DVec3,
+    spp: u32,
+    rng: &mut dirocc::reference::sampling::Pcg32,
+) -> f64 {
+    use dirocc::reference::sampling::cosine_direction;
+    let open = (0..spp).filter(|_| rays.sees_sky(p, n, cosine_direction(n, rng.uniforms::<2>()))).count();
+    open as f64 / spp as f64
+}
+
+/// Pearson's correlation of two equally long series (NaN if one is constant).
+pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
