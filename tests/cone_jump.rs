@@ -80,9 +80,9 @@ fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     // Measured |V − quadrature| 6.5e-3 marching, 2.5e-3 with the jump (steps
     // of a quarter voxel sample the hat's kinks unevenly), and 9.0e-3
     // between the two: bounds 3× those.
-    assert!((v_march - want).abs() <= 0.02, "the voxel's shadow: V {v_march}, quadrature {want}");
-    assert!((v_jump - want).abs() <= 0.02, "the jump skipped into the voxel: V {v_jump}, quadrature {want}");
-    assert!((v_jump - v_march).abs() <= 0.03, "the jump moved V from {v_march} to {v_jump}");
+    assert!((v_march - want).abs() <= 3.0 * 6.5e-3, "the voxel's shadow: V {v_march}, quadrature {want}");
+    assert!((v_jump - want).abs() <= 3.0 * 2.5e-3, "the jump skipped into the voxel: V {v_jump}, quadrature {want}");
+    assert!((v_jump - v_march).abs() <= 3.0 * 9.0e-3, "the jump moved V from {v_march} to {v_jump}");
 }
 
 /// ∫ a dt along `start + t·dir`, a the trilinear interpolation of voxel

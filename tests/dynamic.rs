@@ -223,7 +223,8 @@ fn a_moving_occluder_moves_its_occlusion() {
     println!("AO under the box, after it moved away, after it came back: {ao:?}");
     // Measured 0.416 under the box and 0.968 with it away (2026-12-17,
     // lavapipe; the open floor's grazing cones still meet the floor's own
-    // voxels): the bounds hold either side with room for another driver.
+    // voxels): the bounds sit 0.18 above the occluded value and 0.04 below
+    // the open one, of the 0.55 between them, with room for another driver.
     assert!(ao[0] < 0.6, "under the box the floor is occluded: {ao:?}");
     assert!(ao[1] > 0.93, "with the box away the floor is open: {ao:?}");
     assert_eq!(ao[0], ao[2], "the box came back to the same place");

@@ -140,7 +140,7 @@ fn host_geometry_voxelizes_like_the_upload_helper() {
 /// fast: measured 2.8e-3 (ao) at 128×72 with 64³ voxels under the isotropic
 /// pyramid (σ = 0.5), 3.2e-2 at one pixel under the default anisotropic one
 /// (σ = 4: near-opaque voxels sharpen every shadow edge); the bound is
-/// twice that.
+/// about twice that (6.5e-2).
 #[test]
 fn reconstructed_position_agrees_to_depth_precision() {
     let _l = common::lock();

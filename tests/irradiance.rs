@@ -20,7 +20,7 @@ fn normals() -> Vec<DVec3> {
 
 /// The classic map against f64, relative to E's largest channel: measured
 /// at most 3.5e-6 (studio; 8e-7 for the 1e6 sun and the clamped map). The
-/// bound is that × 6 (another driver's f32 order; the row sums carry a
+/// bound is that × 5.7 (another driver's f32 order; the row sums carry a
 /// low part, so the error does not grow with the map's width).
 const PREFILTER_BOUND: f64 = 2e-5;
 

@@ -35,8 +35,8 @@ const SECTORS: u32 = 5;
 const LIGHT_DEGREES: [f64; 3] = [3.0, 10.0, 25.0];
 
 /// The bent normal is stored as snorm16: each component within 1/65534 of
-/// unit, so acos(d.y) of the unnormalized vector moves by up to ~2.6e-5 rad
-/// more (2^-15).
+/// unit, so acos(d.y) of the unnormalized vector moves by up to
+/// √3/65534 ≈ 2.6e-5 rad more, rounded up to 2^-15.
 const BENT_ANGLE: f64 = ANGLE + 1.0 / 32768.0;
 
 struct Inputs {

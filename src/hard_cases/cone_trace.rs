@@ -100,7 +100,7 @@ fn closed_room(ctx: &Ctx) -> Result<Vec<Check>> {
     Ok(vec![
         t.finite,
         Check::at_least("pixels on the walls (all of them)", geometry.len() as f64, (64 * 48) as f64),
-        // Measured 0.073 and 0.045 (σ = 0.5 density, 64³): × 1.4.
+        // Measured 0.073 and 0.045 (σ = 0.5 density, 64³): × 1.37 and × 1.4.
         Check::at_most("largest E/(πL) (analytic 0)", max, 0.1),
         Check::at_most("mean E/(πL)", mean, 0.063),
         Check::at_most("worst |GPU − twin| (AO, V_i)", cmp.worst, TWIN),

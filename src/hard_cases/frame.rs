@@ -86,7 +86,7 @@ fn near_minus_y(ctx: &Ctx) -> Result<Near> {
     Ok(Near {
         // Measured 3.3e-7 (f32 rounding of unit vectors): × 4.5.
         orthonormal: vec![finite.clone(), Check::at_most("worst orthonormality error", ortho, 1.5e-6)],
-        // Measured 2.6e-7: × 6.
+        // Measured 2.6e-7: × 5.8.
         against_f64: vec![finite.clone(), Check::at_most("worst |GLSL − f64| of t, b", vs_f64, 1.5e-6)],
         continuity: vec![
             finite,

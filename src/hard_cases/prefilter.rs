@@ -140,8 +140,8 @@ fn hot_texel(ctx: &Ctx) -> Result<Vec<Check>> {
         // Measured 7.9e-8 and 1.0e-7 (f32 of one product): × 10.
         Check::at_most("worst |E − L dω cos| / (L dω)", classic, 7.9e-7),
         Check::at_most("worst in the owning sector", owner, 1.0e-6),
-        // Measured 0: nothing else sums into them; the owner's bound.
-        Check::at_most("worst in the other sectors (must be 0)", others, 1.0e-6),
+        // Measured 0: nothing else sums into them.
+        Check::at_most("worst in the other sectors (must be 0)", others, 0.0),
     ])
 }
 
