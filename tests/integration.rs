@@ -86,7 +86,10 @@ fn both_hosts_agree_with_the_host_s_position() {
     assert_eq!(host.size, size);
     let cli = cli_irradiance(size, None, Method::Multi);
     let (worst, at) = max_relative(&host.pixels, &cli);
-    assert!(worst <= 1e-5, "host vs CLI: max relative difference {worst:.3e} at pixel {at}");
+    // The same core on the same device, recorded by two hosts: bit-equal
+    // (measured 0 here and below; nothing in the frame depends on the order
+    // the GPU runs its invocations in but integer atomics).
+    assert!(worst == 0.0, "host vs CLI: max relative difference {worst:.3e} at pixel {at}");
     // Timings come back once a slot is reused or waited for: every pass of
     // the first frame is there, and the second frame leaves the prefilters out.
     let first = &host.timings[0];
@@ -113,7 +116,7 @@ fn host_survives_a_resize_and_an_environment_change() {
     assert!(last.pass_ms("voxelize").is_none());
     let cli = cli_irradiance([96, 54], Some(env), Method::Multi);
     let (worst, at) = max_relative(&host.pixels, &cli);
-    assert!(worst <= 1e-5, "after resize and env change: {worst:.3e} at pixel {at}");
+    assert!(worst == 0.0, "after resize and env change: {worst:.3e} at pixel {at}");
 }
 
 /// The core voxelizes the host's own vertex and index buffers (its stride,
@@ -130,17 +133,16 @@ fn host_geometry_voxelizes_like_the_upload_helper() {
     assert!(first.pass_ms("voxelize").is_some(), "{:?}", first.passes);
     let cli = cli_irradiance(size, None, Method::Ao);
     let (worst, at) = max_relative(&host.pixels, &cli);
-    assert!(worst <= 1e-5, "host geometry: {worst:.3e} at pixel {at}");
+    assert!(worst == 0.0, "host geometry: {worst:.3e} at pixel {at}");
 }
 
 /// Without a position image the core unprojects depth (`position_from_depth`).
 /// With the near plane at 1e-3 of the target distance an f32 depth keeps
 /// the position to ~1e-4 of the view distance, a few hundredths of a voxel
 /// at the cone starts, so the output moves where the occlusion changes
-/// fast: measured 2.8e-3 (ao) at 128×72 with 64³ voxels under the isotropic
-/// pyramid (σ = 0.5), 3.2e-2 at one pixel under the default anisotropic one
-/// (σ = 4: near-opaque voxels sharpen every shadow edge); the bound is
-/// about twice that (6.5e-2).
+/// fast: measured 8.4e-3 at one pixel (ao at 128×72, 64³ voxels, the
+/// default anisotropic pyramid: near-opaque voxels sharpen every shadow
+/// edge); the bound is twice that.
 #[test]
 fn reconstructed_position_agrees_to_depth_precision() {
     let _l = common::lock();
@@ -153,6 +155,6 @@ fn reconstructed_position_agrees_to_depth_precision() {
     let (worst, at) = max_relative(&host.pixels, &cli);
     println!("reconstructed position: max relative difference {worst:.3e} at pixel {at}");
     assert!(worst > 0.0, "unprojected depth cannot match the rasterized position exactly");
-    assert!(worst <= 6.5e-2, "reconstructed position: {worst:.3e} at pixel {at}");
+    assert!(worst <= 2.0 * 8.4e-3, "reconstructed position: {worst:.3e} at pixel {at}");
     let _ = DEFAULT_ENV;
 }

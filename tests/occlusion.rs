@@ -63,7 +63,7 @@ fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels:
 fn furnace_every_method_on_a_convex_object() {
     let _l = common::lock();
     let scene = scene_of(vec![(uv_sphere("sphere", 1.0, 48, 24), Vec3::ZERO)]);
-    // Fine enough that the prefilters' own discretization stays below 1e-3.
+    // Fine enough that the prefilters' own discretization stays below the bound.
     let env = EnvMap::constant(256, 128, [1.0; 3]);
     let views = [camera(Vec3::new(1.5, 1.8, 2.8), Vec3::ZERO), camera(Vec3::new(0.4, -3.2, 0.9), Vec3::ZERO)];
     let cases = [
@@ -107,8 +107,11 @@ fn furnace_every_method_on_a_convex_object() {
                 cam.eye,
                 geometry.len()
             );
-            assert!(worst <= 1e-3, "{method:?} N={n}: furnace error {worst:e}");
-            assert!(worst_v <= 1e-3, "{method:?} N={n}: visibility off 1 by {worst_v:e}");
+            // Measured ≤ 6.9e-5 (multi, seen from below: the prefilters' f32
+            // sums) and V = 1 exactly. Bounds: 3× the first for another
+            // driver's summation order; two snorm16 steps.
+            assert!(worst <= 3.0 * 6.9e-5, "{method:?} N={n}: furnace error {worst:e}");
+            assert!(worst_v <= 2.0 / 32767.0, "{method:?} N={n}: visibility off 1 by {worst_v:e}");
         }
     }
     common::assert_no_validation_messages(&gpu);
@@ -286,6 +289,9 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         lights.len()
     );
     assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
+    // Measured 1.5e-5 … 1.7e-5 over these configurations; the hard-case
+    // closed room, whose near-opaque cells amplify the f32 order, reaches
+    // 3.6e-4. One bound for the twin everywhere: 1e-3, 2.8× the latter.
     assert!(worst <= 1e-3, "GPU and CPU cone tracing differ by {worst:e}");
     // What the texture unit's filtering (the default) changes, same frame.
     r.settings.frame.voxel_filter = dirocc::occlusion::VoxelFilter::Hardware;

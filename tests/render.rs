@@ -130,7 +130,9 @@ fn furnace(level: f32) {
         }
     }
     assert!(count > 1000, "only {count} geometry pixels");
-    assert!(worst <= 1e-3, "furnace L={level}: worst relative error {worst:e}");
+    // Measured 7.6e-5 (L = 1 and 1e4: relative, so the level does not
+    // matter); 3× for another driver's f32 summation order.
+    assert!(worst <= 3.0 * 7.6e-5, "furnace L={level}: worst relative error {worst:e}");
     println!("furnace L={level}: {count} geometry pixels, worst relative error {worst:.2e}");
     common::assert_no_validation_messages(&gpu);
 }
