@@ -82,6 +82,7 @@ fn directional_levels_match_the_cpu_construction() {
                         let c = [i as u32 % side, i as u32 / side % side, i as u32 / (side * side)];
                         let want = if c[axis] == at >> (k + 1) { depth } else { 0.0 };
                         let got = p[axis] * cell;
+                        // An f16 store may round either way: 2^−10 ≈ 1e-3 of the value.
                         assert!(
                             (got - want).abs() <= want * 1e-3,
                             "wall {axis} at {at}, level {}, {c:?}: {got}",
@@ -94,7 +95,11 @@ fn directional_levels_match_the_cpu_construction() {
                         let want = -((1.0 + (-2.0 * depth as f64).exp()) / 2.0).ln();
                         for other in (0..3).filter(|&o| o != axis) {
                             let got = level.iter().map(|p| p[other] as f64 * 2.0).fold(0.0, f64::max);
-                            assert!((got - want).abs() <= want * 1e-3, "edge-on level 1: {got} vs {want}");
+                            // f16 either way (2^−10) and f32 exp/log (as below, 4e-5).
+                            assert!(
+                                (got - want).abs() <= want * 0.5f64.powi(10) + 4e-5,
+                                "edge-on level 1: {got} vs {want}"
+                            );
                         }
                     }
                 }
@@ -164,7 +169,8 @@ fn level_zero_from_coverage_matches_the_cpu_and_closes_inside_corners() {
             let (levels, _) = directional_from_coverage_on_gpu(&gpu, &Shaders::embedded(), packed, r as u32, depth)
                 .expect("directional mips");
             let want = level0_f64(packed, r, depth as f64);
-            // f16 keeps 11 significant bits; f32 exp and log a few ulp (4e-5 in depth).
+            // An f16 store rounds either way (2^−10 of the value); f32 exp and
+            // log add at most 4e-5 in depth (tests/common/directional.rs).
             for (i, (g, w)) in levels[0].iter().zip(&want).enumerate() {
                 for a in 0..3 {
                     let d = (g[a] as f64 - w[a]).abs();
@@ -180,14 +186,19 @@ fn level_zero_from_coverage_matches_the_cpu_and_closes_inside_corners() {
             if name == "corners" {
                 // Closed: the depth of a whole voxel along x and z.
                 let inside = levels[0][at(8, 4, 8)];
+                let f16 = |want: f32| want * 0.5f32.powi(10) + 4e-5;
                 assert!(
-                    (inside[0] - depth).abs() <= depth * 1e-3 && (inside[2] - depth).abs() <= depth * 1e-3,
+                    (inside[0] - depth).abs() <= f16(depth) && (inside[2] - depth).abs() <= f16(depth),
                     "{inside:?}"
                 );
                 // Open: the edge's partial coverage along x, 1 − ⅝(1 − e^−σ).
                 let edge = levels[0][at(3, 4, 3)];
                 let want = -(1.0 - 0.625 * (1.0 - (-depth as f64).exp())).ln();
-                assert!((edge[0] as f64 - want).abs() <= 1e-3, "outside edge along x: {} vs {want}", edge[0]);
+                assert!(
+                    (edge[0] as f64 - want).abs() <= want * 0.5f64.powi(10) + 4e-5,
+                    "outside edge along x: {} vs {want}",
+                    edge[0]
+                );
             }
         }
     }

@@ -18,13 +18,19 @@ use glam::DVec3;
 
 /// Worst |E(residual) + E(lights) − E(original)| / E(original) over normals
 /// the test does not choose (and the axes). Normals whose horizon passes
-/// within a light's radius (+ one texel) are left out of the 1 % check:
+/// within a light's radius (+ one texel) are left out of that check:
 /// there the cap the resolve uses and the reference's texel-centre points
-/// legitimately differ (by up to ~0.4 α of the light's peak irradiance);
-/// that band is checked against that bound instead.
+/// legitimately differ (by up to 0.071 (α + texel) of the light's peak
+/// irradiance, measured); that band is checked against that bound instead.
 fn conservation(env: &EnvMap) -> f64 {
     conservation_of(env, &extract(env))
 }
+
+/// What `conservation` may return outside the horizon bands: measured
+/// 4.7e-4 (sky), 3.2e-4 (esplanade), 1.25e-3 (studio), 1.6e-4 (one 1e6
+/// texel) and 3.2e-4 (two of esplanade's lights); CPU f64 against f64, so 2×
+/// the largest.
+const CONSERVATION: f64 = 2.0 * 1.25e-3;
 
 fn conservation_of(env: &EnvMap, x: &dirocc::env::lights::Extraction) -> f64 {
     let texel = std::f64::consts::PI / env.height as f64;
@@ -39,8 +45,11 @@ fn conservation_of(env: &EnvMap, x: &dirocc::env::lights::Extraction) -> f64 {
         match near {
             Some(l) => {
                 let peak = l.irradiance(DVec3::from(l.direction)).max_element();
+                // Measured (the five maps and the synthetic ones): at most
+                // 0.071 (α + texel) of the peak beyond 1 % of E; CPU f64,
+                // so 1.4×.
                 assert!(
-                    err <= 0.5 * (l.half_angle() + texel) * peak + 1e-2 * original.max_element(),
+                    err <= 0.1 * (l.half_angle() + texel) * peak + 1e-2 * original.max_element(),
                     "horizon band: {err} vs peak {peak}"
                 );
             }
@@ -68,10 +77,12 @@ fn sun_maps_yield_lights_and_diffuse_maps_none() {
                 100.0 * l.energy_share
             );
         }
+        // Measured 53.8 % (sky), 50.4 % (esplanade), 64.7 % (studio): the
+        // bound, a half, is 0.99× the lowest.
         assert!(!x.lights.is_empty() && held >= 0.5, "{name}: {held}");
         let worst = conservation(&common::env_asset(name));
         println!("    energy: worst |E_res + E_lights − E| / E = {worst:.2e}");
-        assert!(worst <= 1e-2, "{name}: {worst}");
+        assert!(worst <= CONSERVATION, "{name}: {worst}");
     }
     for name in ["city", "venice", "apartment"] {
         let x = extract(&common::env_asset(name));
@@ -110,7 +121,7 @@ fn max_lights_keeps_the_brightest() {
     assert_labels_match_residual(&env, &all);
     assert_labels_match_residual(&env, &two);
     let worst = conservation_of(&env, &two);
-    assert!(worst <= 1e-2, "two lights: E_res + E_lights vs E {worst:e}");
+    assert!(worst <= CONSERVATION, "two lights: E_res + E_lights vs E {worst:e}");
     let off = extract_up_to(&env, 0);
     assert!(off.lights.is_empty() && off.reason.contains("off"), "{}", off.reason);
     assert_eq!(off.residual.texels, env.texels);
@@ -130,11 +141,13 @@ fn hard_cases() {
     let sun = EnvMap::from_rgb("sun", w, h, &rgb).unwrap();
     let x = extract(&sun);
     assert_eq!(x.lights.len(), 1);
+    // The texel's ~1e6 over its 2.04e-3 sr against the sky's 0.01 over 4π:
+    // a share of 0.9999 if the light takes the texel; 0.99 allows its fill.
     assert!(x.lights[0].energy_share > 0.99);
     assert!(x.lights[0].radiance.iter().all(|c| c.is_finite() && *c > 0.0));
     let c = conservation(&sun);
     println!("1e6 texel: conservation {c:.2e}");
-    assert!(c <= 1e-2, "{c}");
+    assert!(c <= CONSERVATION, "{c}");
 }
 
 /// The GPU cut (`light_extract`) against the CPU's: the residual tables it
@@ -196,6 +209,8 @@ fn gpu_cut_matches_the_cpu_residual() {
                 }
             }
             // Away from the lights' horizons, residual + lights = original.
+            // 0.05 rad: four texels of these 512×256 maps (π/256 each), where the
+            // GPU cut's and the CPU cap's horizon edges part.
             if x.lights.iter().all(|l| d.dot(DVec3::from(l.direction)).abs() >= (l.half_angle() + 0.05).sin()) {
                 let lights: DVec3 = x.lights.iter().map(|l| l.irradiance(d)).sum();
                 let rebuilt = DVec3::new(e_res[i][0] as f64, e_res[i][1] as f64, e_res[i][2] as f64) + lights;
@@ -306,6 +321,8 @@ fn set_env_recuts_each_map() {
         };
         let (mut worst, mut checked) = (0.0f64, 0);
         for (i, n) in normals.iter().enumerate() {
+            // 0.1 rad: one texel of the 64×32 sector map (π/32), over which its
+            // bilinear lookup blurs the cap's horizon edge.
             if lights.iter().any(|l| n.dot(DVec3::from(l.direction)).abs() < (l.half_angle() + 0.1).sin()) {
                 continue;
             }

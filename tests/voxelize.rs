@@ -44,8 +44,9 @@ fn check(gpu: &dirocc::gpu::Gpu, name: &str, scene: &Scene, grid: VoxelGrid) -> 
     // above): nothing more than two voxels out (src/voxel/compare.rs and
     // the hard-case suite say why), few more than one.
     assert_eq!(out.far, 0, "{name}: GPU voxels more than two voxels from the exact set, e.g. {:?}", out.first_far);
-    // Measured at most 0.33 % in the hard-case suite (its degenerate
-    // triangles): 0.5 %.
+    // Measured 0 on the default scene, the bunny and Suzanne, and at most
+    // 0.33 % on the hard-case suite's degenerate triangles: bound 1.5× that
+    // worst case, for every mesh.
     let share = out.beyond_one_share();
     assert!(share <= 0.005, "{name}: {} GPU voxels ({:.2}%) lie two voxels out", out.beyond_one, 100.0 * share);
     (out, got.voxelizer)
@@ -89,7 +90,9 @@ fn check_coverage(name: &str, scene: &Scene, grid: &VoxelGrid, gpu: &[u32]) {
     // A voxelizer that wrote nothing would pass the bound where no piece is.
     // Pieces under half a unit round to nothing, so the GPU's total runs
     // low: measured 0.02 % (default scene), 0.17 % (bunny) and 0.33 %
-    // (Suzanne); bound 1.5× the largest.
+    // (Suzanne); bound 1.5× the largest. Rounding to the nearest unit also
+    // rounds pieces up, by under half a unit each; the totals never came
+    // out above the f64's (−1e-4 allows the f32 clip's own error).
     let short = (total[1] - total[0]) / total[1];
     assert!(total[1] > 0.0 && (-1e-4..=0.005).contains(&short), "{name}: total coverage {total:?}");
 }
@@ -107,7 +110,8 @@ fn real_meshes_have_no_missed_voxels() {
     // 4.07 % (bunny) and 3.32 % (Suzanne) more voxels than the exact set;
     // bounds 1.25× those. Hardware conservative rasterization may
     // overestimate more (the device's extraPrimitiveOverestimationSize) and
-    // has not been measured: 10 % there.
+    // has not been measured (no GPU has run this test yet): 10 % there, a
+    // guess to replace with a measured value.
     for (name, scene, r, emulated_bound) in [
         ("default scene", Scene::default_scene(), 256, 0.00128),
         ("bunny", asset("bunny.glb"), 128, 0.051),

@@ -19,11 +19,14 @@ pub enum Base<'a> {
 /// construction's ±X, ±Y, ±Z faces agree.
 pub fn check_levels_f64(name: &str, base: Base, r: u32, levels: &[Vec<[f32; 3]>]) -> (f64, f64) {
     assert_eq!(levels.len(), r.trailing_zeros() as usize, "{name}: level count");
-    // f16 keeps 11 significant bits; f32 exp/log add ~1e-6; subnormal halves
-    // are spaced 6e-8.
     // Vulkan lets an f32 → f16 store round either way (one f16 step, 2^−10
-    // relative); exp and log carry a few ulp, and log near 1 an absolute
-    // 2^−21: 4e-5 in optical depth across the cell covers both.
+    // relative), and subnormal halves are spaced 6e-8. In f32, exp(x) may be
+    // off by 3 + 2|x| ulp and log by 3 ulp, or 2^−21 absolute near 1
+    // (Vulkan's SPIR-V precision table): with child depths up to 64 a
+    // child's transmittance is off by ≤ 131 ulp (7.8e-6 relative), so the
+    // log of a mean of them by ≤ 7.8e-6 + 2^−21 ≈ 8.3e-6, twice along a
+    // column of two children: 1.7e-5 in optical depth across the cell. The
+    // bound's 4e-5 is 2.4× that.
     let within =
         |got: f32, want: f64, cell: f64| (got as f64 - want).abs() <= want.abs() * 0.5f64.powi(10) + 4e-5 / cell + 6e-8;
     let mut worst = 0.0f64;
@@ -69,7 +72,9 @@ pub fn check_levels_f64(name: &str, base: Base, r: u32, levels: &[Vec<[f32; 3]>]
         let steps = (k + 1) as f64;
         for (i, (p, e)) in g.iter().zip(e).enumerate() {
             for axis in 0..3 {
-                assert!((e[2 * axis] - e[2 * axis + 1]).abs() <= 1e-9 * e[2 * axis].abs(), "{name}: ± faces differ");
+                // The same f64 sums in another order: a few hundred roundings
+                // of 2^−53 at most, 1e-13; 1e-12 of the value.
+                assert!((e[2 * axis] - e[2 * axis + 1]).abs() <= 1e-12 * e[2 * axis].abs(), "{name}: ± faces differ");
                 let (got, want) = (p[axis] as f64 * cell, e[2 * axis]);
                 let bound = steps * (want * 0.5f64.powi(10) + 4e-5 + 6e-8 * cell);
                 assert!(
