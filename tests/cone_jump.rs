@@ -56,12 +56,14 @@ fn jump_skips_empty_space_and_keeps_a_lone_voxel() {
     let ([(v_jump, n_jump, _), (v_march, n_march, _)], stopped) = light(&pyramid(&[]), dir);
     println!("empty: jump V {v_jump} in {n_jump} samples, march V {v_march} in {n_march}");
     assert_eq!((v_jump, v_march), (1.0, 1.0));
-    assert!(stopped && n_jump * 4 < n_march, "{n_jump} samples with the stop, {n_march} without");
+    // Measured 1 sample against 160 marching: the box test stops at once.
+    assert!(stopped && n_jump <= 2, "{n_jump} samples with the stop, {n_march} without");
     // A voxel behind the start, off the light's path: the cone stops once
     // it is past the occupied box (one level-2 cell), still visible.
     let ([(v_jump, n_jump, jumps), (_, n_march, _)], stopped) = light(&pyramid(&[[2, 2, 2]]), dir);
     println!("voxel behind: V {v_jump} in {n_jump} samples ({jumps} jumps, stopped {stopped}), march {n_march}");
-    assert!(v_jump == 1.0 && stopped && n_jump * 2 < n_march, "{n_jump} samples, {n_march} without");
+    // Measured 6 samples (2 jumps) against 160: bound twice that.
+    assert!(v_jump == 1.0 && stopped && n_jump <= 12, "{n_jump} samples, {n_march} without");
     // One opaque voxel on the light's axis, 30 voxels out: neither the jump
     // nor the stop may skip it.
     let start = DVec3::new(4.5, 2.0, 4.5) + DVec3::Y * 2.0;

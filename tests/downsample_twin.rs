@@ -166,8 +166,11 @@ fn gbuffer_downsample_matches_its_twin_at_every_trace_pixel() {
             "factor {factor}: {n} trace pixels; blocks with a depth edge {edges}, a tie for the nearest {ties}, \
              a one-pixel feature kept {features}, no geometry {background}; {differ} differ"
         );
-        // Each kind of block the rule decides is there (measured at factor
-        // 4, the fewest: 130 blocks, 5 without geometry).
+        // Each kind of block the rule decides is there: measured at factor 4,
+        // the fewest, 102 with a depth edge, 57 ties, 39 one-pixel features
+        // and 10 without geometry of 130; bounds a fifth of the first three
+        // and a third of the last, so a drift of the scene or camera that
+        // keeps the G-buffer varied still passes.
         assert!(edges >= 20 && ties >= 10 && features >= 10 && background >= 3, "too plain a G-buffer");
         assert_eq!(differ, 0, "factor {factor}: trace pixels that differ from the twin");
     }

@@ -214,9 +214,13 @@ fn a_moving_occluder_moves_its_occlusion() {
             .filter(|(_, w, _)| w.y.abs() < 1e-3)
             .min_by(|a, b| a.1.distance(target).total_cmp(&b.1.distance(target)))
             .expect("a floor pixel");
-        assert!(world.distance(target) < 0.2, "nearest floor point {world}");
+        // A pixel here spans 2.6 m · 2 tan 25° / 48 ≈ 5 cm of floor, so the
+        // nearest lies within half its diagonal (measured 1.6 cm): one pixel.
+        assert!(world.distance(target) < 0.05, "nearest floor point {world}");
         let cpu = trace_pixel(&c.pyramid(), &c.grid, &cones, &layout, &trace, world, n, &[]);
         let gpu_ao = c.tile(size, 0, p)[0] as f64;
+        // Measured ≤ 7.0e-6 (f32 against f64; tests/occlusion.rs sees up to
+        // 1.7e-5 on the default scene): 1e-4 leaves another driver's order.
         assert!((gpu_ao - cpu.ao).abs() <= 1e-4, "pixel {p:?}: AO {gpu_ao} vs CPU twin {}", cpu.ao);
         ao.push(gpu_ao);
     }

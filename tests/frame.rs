@@ -36,7 +36,8 @@ fn glsl_frame_matches_rust_frame() {
         let db = (DVec3::new(b[0] as f64, b[1] as f64, b[2] as f64) - f.b).length();
         assert!(t.iter().chain(b).all(|c| c.is_finite()), "non-finite frame at {n:?}");
         worst = worst.max(dt).max(db);
-        assert!(dt < 1e-5 && db < 1e-5, "n = {n:?}: GPU t {t:?} b {b:?}, CPU {f:?}");
+        // Measured ≤ 3.2e-7 (f32 rounding of unit vectors): 5×.
+        assert!(dt < 1.6e-6 && db < 1.6e-6, "n = {n:?}: GPU t {t:?} b {b:?}, CPU {f:?}");
     }
     println!("tangent frame, GLSL vs Rust over {} normals: worst |Δ| {worst:.2e}", normals.len());
     common::assert_no_validation_messages(&gpu);

@@ -206,7 +206,9 @@ fn multi_with_one_sector_equals_ao() {
         darker += (a[3] == 1.0 && a[0] < u[0] * 0.98) as usize;
     }
     println!("multi N=1 vs ao: worst relative difference {worst:.2e}; {darker} pixels occluded by > 2 %");
-    assert!(worst <= 1e-5, "multi N=1 differs from ao by {worst:e}");
+    // Measured 0: one sector over all cones reads the classic map when no
+    // light is cut out, the very resolve ao runs.
+    assert!(worst == 0.0, "multi N=1 differs from ao by {worst:e}");
     assert!(darker > 100, "occlusion darkens only {darker} pixels: the test would not see a difference");
 }
 
@@ -276,8 +278,10 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
             }
         }
         let bent = DVec3::new(t0[1] as f64, t0[2] as f64, t0[3] as f64);
+        // Measured 1 − dot ≤ 2.1e-5 here and below (the snorm16 store and
+        // V's f32 order): 5×.
         assert!(
-            bent.dot(cpu.bent) > 0.999,
+            bent.dot(cpu.bent) > 1.0 - 1e-4,
             "pixel {p:?} n {n}: bent normal {bent} vs {}; V gpu {gpu_values:?} cpu {cpu_values:?}",
             cpu.bent
         );
@@ -382,7 +386,7 @@ fn full_resolution_trace_has_no_upsample() {
             let shown = c.tile(size, 0, [x, y]);
             worst = worst.max((shown[0] as f64 - cpu.ao).abs());
             let bent = DVec3::new(shown[1] as f64, shown[2] as f64, shown[3] as f64);
-            assert!(bent.dot(cpu.bent) > 0.999, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);
+            assert!(bent.dot(cpu.bent) > 1.0 - 1e-4, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);
             occluded += (cpu.ao < 0.95) as usize;
             checked += 1;
         }
@@ -470,16 +474,19 @@ fn debug_views_show_the_visibility_tiles() {
             }
         }
         println!("debug view {view}: worst |shown − tile| {worst:.2e}");
-        assert!(worst <= 1e-5, "{view}: {worst}");
+        // Measured 5.96e-8 (2^−24: the view's one f32 rounding of a value ≤ 1): 2 ulp.
+        assert!(worst <= 2.0 * 5.96e-8, "{view}: {worst}");
         if view == DebugView::Lights {
             println!(
                 "  lights view: {lit} lit, {shadowed} shadowed, {below_with_visibility} facing away with V > 0.01, \
                  {on_the_horizon} within 1e-4 of the horizon (not called)"
             );
             assert!(lit > 100 && shadowed > 20, "shadow mask: {lit} lit, {shadowed} shadowed");
+            // Measured 0 within 1e-4 of the horizon; 10 of the ~3000 is room
+            // for another rasterizer's normals.
             assert!(on_the_horizon <= 10, "{on_the_horizon} pixels left uncalled");
-            // 18 measured (2026-12-16): a mask that ignored the horizon and
-            // showed V everywhere would fail on these pixels.
+            // Measured 17: a mask that ignored the horizon and showed V
+            // everywhere would fail on these pixels; bound about a third.
             assert!(below_with_visibility >= 5, "only {below_with_visibility} pixels can tell the horizon apart");
         }
     }

@@ -67,7 +67,8 @@ fn profile_records_provenance_and_leaves_warmup_frames_out_of_the_summary() {
     assert_eq!((s["validation"].as_bool(), s["warmup"].as_u64(), s["frames"].as_u64()), (Some(true), Some(1), Some(3)));
     assert!(s["voxelizer"].is_string() && s["cone_density"].is_number());
     let eye: Vec<f64> = s["camera"]["eye"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-    assert!((eye[0] - 2.8).abs() < 1e-6 && (eye[1] - 2.3).abs() < 1e-6, "default scene's eye: {eye:?}");
+    // The eye is an f32 written as f64: within ½ ulp(2.8) = 1.2e-7 of it.
+    assert!((eye[0] - 2.8).abs() < 1.2e-7 && (eye[1] - 2.3).abs() < 1.2e-7, "default scene's eye: {eye:?}");
     assert_eq!(s["camera"]["fov_y_deg"].as_f64(), Some(45.0));
     assert_eq!(str_of(s, "/shaders/origin"), "embedded");
     assert_eq!(str_of(s, "/shaders/source_hash"), dirocc::provenance::EMBEDDED_SHADER_HASH);

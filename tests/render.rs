@@ -50,7 +50,9 @@ fn default_scene_renders_cleanly() {
     let lum: Vec<f64> = img.display.chunks(4).map(|p| p[0] as f64 + p[1] as f64 + p[2] as f64).collect();
     let mean = lum.iter().sum::<f64>() / lum.len() as f64;
     let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
-    assert!(var.sqrt() > 10.0, "display is nearly flat (std {})", var.sqrt());
+    // Measured 166 (the three channels' codes summed); half that. What the
+    // pixels hold is checked below against the tonemap of the HDR image.
+    assert!(var.sqrt() > 83.0, "display is nearly flat (std {})", var.sqrt());
     // The PNG written: decoded, it holds the frame's display image, and that
     // is the tonemap of the frame's HDR image.
     let (size, png) = read_png(&args.out);
@@ -292,6 +294,9 @@ fn compute_pipelines_take_the_shader_s_workgroup_size() {
         let pipeline = dirocc::gpu::Pipeline::compute(&gpu, &spirv).unwrap();
         assert_eq!(declared, source, "{name}: reflection vs the GLSL's local_size");
         assert_eq!(pipeline.local_size, source, "{name}: pipeline vs the GLSL's local_size");
+        // Every pass's workgroup holds at least 16 invocations (8×2 and up):
+        // a local_size of 1 would still reflect and build, and dispatch one
+        // invocation per workgroup.
         assert!(source.iter().product::<u32>() >= 16, "{name}: {source:?}");
         seen += 1;
     }

@@ -224,6 +224,8 @@ fn prefilter_command_writes_npz_tables_values_and_lights() {
         assert_eq!((entry.descr.as_str(), &entry.shape), (*descr, shape), "{name}");
     }
     let weights: f32 = entries[3].data.chunks(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).sum();
+    // 15 f32 weights summed: at most 15 roundings of ½ ulp(π) = 1.2e-7 each,
+    // 1.8e-6, plus each weight's own (below π/15 in ulp); 1e-5 is 5.6×.
     assert!((weights - std::f32::consts::PI).abs() < 1e-5, "Σ cone_weights = {weights}, not π");
     let l: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(lights).unwrap()).unwrap();
     assert_eq!(l["lights"].as_array().unwrap().len(), 0, "city calls for no light");
