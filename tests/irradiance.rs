@@ -119,11 +119,15 @@ fn irradiance_map_lookup_error_is_bounded() {
         }
         let mean = sum / input.len() as f64;
         println!("{name}: map lookup error over {} normals: max {worst:.2e}, mean {mean:.2e}", input.len());
-        // Measured at 128x64 (pole-aligned rows): diffuse maps max ≤ 2e-3,
-        // mean ≤ 3e-4; sun maps pay near the sun's horizon, where E(n) kinks
-        // (max ~3e-2, mean ≤ 2e-3): light extraction (issue 4) removes that.
+        // Measured at 128x64 (pole-aligned rows): diffuse maps max ≤ 1.92e-3
+        // (venice), mean ≤ 2.6e-4 (city); sun maps pay near the sun's
+        // horizon, where E(n) kinks: max ≤ 2.82e-2, mean ≤ 1.92e-3
+        // (esplanade), which light extraction takes out of the frame. The
+        // map is bilinear in f32 on fixed normals, so the values move only
+        // with a driver's sub-texel rounding: bounds 1.25× each.
         let sun = matches!(name, "sky" | "esplanade" | "studio");
-        let (max_bound, mean_bound) = if sun { (6e-2, 5e-3) } else { (5e-3, 1e-3) };
+        let (max_bound, mean_bound) =
+            if sun { (1.25 * 2.82e-2, 1.25 * 1.92e-3) } else { (1.25 * 1.92e-3, 1.25 * 2.6e-4) };
         assert!(mean <= mean_bound && worst <= max_bound, "{name}: max {worst:e} mean {mean:e}");
     }
     common::assert_no_validation_messages(&gpu);

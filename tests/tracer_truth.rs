@@ -8,7 +8,8 @@
 //! every run on one device) with a stated margin: 25 % on an rRMSE, 2
 //! points of bias towards dark and up to +3 % towards bright (the goal is
 //! |bias| ≤ 3 %, so a tracer that improves passes). V ≡ 1 puts the final
-//! bias above +3 %, V ≡ 0 at −100 %.
+//! bias above +3 % (each case scores the `none` frame, which is V ≡ 1, and
+//! checks it: +19.7 % and +12.9 % measured), V ≡ 0 at −100 %.
 
 mod common;
 
@@ -28,12 +29,17 @@ fn case(scene: &str, env: &str) -> Decomposition {
     let mut args = dirocc::app::RenderArgs::default();
     (args.width, args.height) = (96, 54);
     args.scene = Some(path);
-    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16, baselines: vec![] };
+    // The `none` frame is what a tracer returning V ≡ 1 would give: scored
+    // beside, it shows the bias bounds below can tell.
+    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16, baselines: vec![dirocc::occlusion::Method::None] };
     let d = decompose(&loaded, &args, &opts).unwrap();
     for stage in &d.stages {
         common::assert_all_finite(&stage.image);
     }
     common::assert_no_validation_messages(&gpu);
+    let [(_, unoccluded)] = d.baselines[..] else { panic!("one baseline") };
+    println!("{scene} / {env}: V ≡ 1 (method none) has bias {:+.4}", unoccluded.bias);
+    assert!(unoccluded.bias > 0.03, "V ≡ 1 would pass the +3 % bias bound here: {:+.4}", unoccluded.bias);
     d
 }
 
