@@ -214,16 +214,21 @@ fn a_moving_occluder_moves_its_occlusion() {
             .filter(|(_, w, _)| w.y.abs() < 1e-3)
             .min_by(|a, b| a.1.distance(target).total_cmp(&b.1.distance(target)))
             .expect("a floor pixel");
-        assert!(world.distance(target) < 0.2, "nearest floor point {world}");
+        // A pixel here spans 2.6 m · 2 tan 25° / 48 ≈ 5 cm of floor, so the
+        // nearest lies within half its diagonal (measured 1.6 cm): one pixel.
+        assert!(world.distance(target) < 0.05, "nearest floor point {world}");
         let cpu = trace_pixel(&c.pyramid(), &c.grid, &cones, &layout, &trace, world, n, &[]);
         let gpu_ao = c.tile(size, 0, p)[0] as f64;
+        // Measured ≤ 7.0e-6 (f32 against f64; tests/occlusion.rs sees up to
+        // 1.7e-5 on the default scene): 1e-4 leaves another driver's order.
         assert!((gpu_ao - cpu.ao).abs() <= 1e-4, "pixel {p:?}: AO {gpu_ao} vs CPU twin {}", cpu.ao);
         ao.push(gpu_ao);
     }
     println!("AO under the box, after it moved away, after it came back: {ao:?}");
     // Measured 0.416 under the box and 0.968 with it away (2026-12-17,
     // lavapipe; the open floor's grazing cones still meet the floor's own
-    // voxels): the bounds hold either side with room for another driver.
+    // voxels): the bounds sit 0.18 above the occluded value and 0.04 below
+    // the open one, of the 0.55 between them, with room for another driver.
     assert!(ao[0] < 0.6, "under the box the floor is occluded: {ao:?}");
     assert!(ao[1] > 0.93, "with the box away the floor is open: {ao:?}");
     assert_eq!(ao[0], ao[2], "the box came back to the same place");

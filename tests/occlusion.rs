@@ -63,7 +63,7 @@ fn settings(size: [u32; 2], cam: Camera, method: Method, sectors: usize, voxels:
 fn furnace_every_method_on_a_convex_object() {
     let _l = common::lock();
     let scene = scene_of(vec![(uv_sphere("sphere", 1.0, 48, 24), Vec3::ZERO)]);
-    // Fine enough that the prefilters' own discretization stays below 1e-3.
+    // Fine enough that the prefilters' own discretization stays below the bound.
     let env = EnvMap::constant(256, 128, [1.0; 3]);
     let views = [camera(Vec3::new(1.5, 1.8, 2.8), Vec3::ZERO), camera(Vec3::new(0.4, -3.2, 0.9), Vec3::ZERO)];
     let cases = [
@@ -107,8 +107,11 @@ fn furnace_every_method_on_a_convex_object() {
                 cam.eye,
                 geometry.len()
             );
-            assert!(worst <= 1e-3, "{method:?} N={n}: furnace error {worst:e}");
-            assert!(worst_v <= 1e-3, "{method:?} N={n}: visibility off 1 by {worst_v:e}");
+            // Measured ≤ 6.9e-5 (multi, seen from below: the prefilters' f32
+            // sums) and V = 1 exactly. Bounds: 3× the first for another
+            // driver's summation order; two snorm16 steps.
+            assert!(worst <= 3.0 * 6.9e-5, "{method:?} N={n}: furnace error {worst:e}");
+            assert!(worst_v <= 2.0 / 32767.0, "{method:?} N={n}: visibility off 1 by {worst_v:e}");
         }
     }
     common::assert_no_validation_messages(&gpu);
@@ -116,7 +119,10 @@ fn furnace_every_method_on_a_convex_object() {
 
 /// A floor beside a tall wall under a uniform sky: the wall hides exactly
 /// the half of the hemisphere facing it (an infinite wall does so at any
-/// distance), so AO = 1/2 and E = πL/2.
+/// distance), so AO = 1/2 and E = πL/2 at its foot. Farther out the wall's
+/// finite height and length open the hemisphere again, which a constant
+/// AO of ½ would not follow: there the traced AO is held to the ray-traced
+/// AO at the same points.
 #[test]
 fn wall_foot_is_half_occluded() {
     let _l = common::lock();
@@ -129,17 +135,26 @@ fn wall_foot_is_half_occluded() {
     let f = render_with(&scene, &env, settings(size, cam, Method::Ao, 1, 128));
     let c = f.capture.as_ref().unwrap();
     let vs = c.grid.voxel_size as f64;
+    let rays = dirocc::reference::SceneRays::new(&scene);
+    let mut rng = dirocc::reference::sampling::Pcg32::new(3, 1);
     let (mut sum, mut count, mut worst) = (0.0, 0, 0.0f64);
+    let (mut far_got, mut far_truth) = (Vec::new(), Vec::new());
     for y in 0..c.trace_size[1] {
         for x in 0..c.trace_size[0] {
             let Some((p, n)) = c.trace_point([x, y]) else { continue };
-            // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
             let d = (p.z - 0.02) / vs;
-            if n.y > 0.99 && p.y.abs() < 1e-3 && (4.0..12.0).contains(&d) && p.x.abs() < 2.0 {
-                let ao = c.trace_tile(0, [x, y])[0] as f64;
+            if n.y <= 0.99 || p.y.abs() >= 1e-3 || p.x.abs() >= 2.0 {
+                continue;
+            }
+            let ao = c.trace_tile(0, [x, y])[0] as f64;
+            // Floor points 4 to 12 voxels in front of the wall, well inside it sideways.
+            if (4.0..12.0).contains(&d) {
                 sum += ao;
                 count += 1;
                 worst = worst.max((ao - 0.5).abs());
+            } else if d >= 16.0 {
+                far_truth.push(common::traced_ao(&rays, p, n.normalize(), 1024, &mut rng));
+                far_got.push(ao);
             }
         }
     }
@@ -152,6 +167,23 @@ fn wall_foot_is_half_occluded() {
     // open what its rays spreading towards the wall would meet; the isotropic
     // pyramid at σ = 0.5: 0.497, 0.089). Bounds: 1.25× the error measured.
     assert!((mean - 0.5).abs() <= 0.127 && worst <= 0.15, "AO near the wall: mean {mean}, worst {worst}");
+    let n_far = far_got.len() as f64;
+    let far_error = far_got.iter().zip(&far_truth).map(|(g, t)| (g - t).abs()).sum::<f64>() / n_far;
+    let far_mean = far_truth.iter().sum::<f64>() / n_far;
+    let (lo, hi) = far_truth.iter().fold((1.0f64, 0.0f64), |(lo, hi), t| (lo.min(*t), hi.max(*t)));
+    println!("wall, farther out: {n_far} samples, truth {lo:.3} … {hi:.3} (mean {far_mean:.4}), mean |AO − truth| {far_error:.4}");
+    let far_got_mean = far_got.iter().sum::<f64>() / n_far;
+    println!("wall: AO rises from {mean:.4} at the foot to {far_got_mean:.4} farther out (truth {far_mean:.4})");
+    // Measured: 91 samples 1 to 1.3 m out (truth 0.611 … 0.685), mean
+    // |AO − truth| 0.0235; the traced AO rises by 0.021 from the foot where
+    // the truth rises by 0.145 (the over-open foot above). A constant AO
+    // does not rise. Bounds: half the samples, 1.25× the error, half the rise.
+    assert!(n_far >= 45.0, "{n_far} far samples");
+    assert!(far_error <= 1.25 * 0.0235, "AO farther from the wall is off the truth by {far_error} on average");
+    assert!(
+        far_got_mean - mean >= 0.5 * 0.021,
+        "AO must rise away from the wall as the truth does: {mean} at the foot, {far_got_mean} farther out"
+    );
 }
 
 /// N = 1 multi is AO by construction (one sector over all cones, the
@@ -174,7 +206,9 @@ fn multi_with_one_sector_equals_ao() {
         darker += (a[3] == 1.0 && a[0] < u[0] * 0.98) as usize;
     }
     println!("multi N=1 vs ao: worst relative difference {worst:.2e}; {darker} pixels occluded by > 2 %");
-    assert!(worst <= 1e-5, "multi N=1 differs from ao by {worst:e}");
+    // Measured 0: one sector over all cones reads the classic map when no
+    // light is cut out, the very resolve ao runs.
+    assert!(worst == 0.0, "multi N=1 differs from ao by {worst:e}");
     assert!(darker > 100, "occlusion darkens only {darker} pixels: the test would not see a difference");
 }
 
@@ -244,8 +278,10 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
             }
         }
         let bent = DVec3::new(t0[1] as f64, t0[2] as f64, t0[3] as f64);
+        // Measured 1 − dot ≤ 2.1e-5 here and below (the snorm16 store and
+        // V's f32 order): 5×.
         assert!(
-            bent.dot(cpu.bent) > 0.999,
+            bent.dot(cpu.bent) > 1.0 - 1e-4,
             "pixel {p:?} n {n}: bent normal {bent} vs {}; V gpu {gpu_values:?} cpu {cpu_values:?}",
             cpu.bent
         );
@@ -257,6 +293,9 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         lights.len()
     );
     assert!(occluded >= 20, "only {occluded} occluded samples: the comparison would be weak");
+    // Measured 1.5e-5 … 1.7e-5 over these configurations; the hard-case
+    // closed room, whose near-opaque cells amplify the f32 order, reaches
+    // 3.6e-4. One bound for the twin everywhere: 1e-3, 2.8× the latter.
     assert!(worst <= 1e-3, "GPU and CPU cone tracing differ by {worst:e}");
     // What the texture unit's filtering (the default) changes, same frame.
     r.settings.frame.voxel_filter = dirocc::occlusion::VoxelFilter::Hardware;
@@ -275,13 +314,15 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         }
     }
     println!("hardware vs exact voxel filtering: max |ΔV| {max:.2e}, mean {:.2e}", sum / count.max(1) as f64);
-    // The texture unit's 8-bit weights move an extinction of up to 64 per
-    // voxel (the anisotropic pyramid's opaque voxels) far more than a
-    // coverage in [0, 1]: measured 9.1e-2 there (σ = 0), below 0.05 isotropic.
-    // The default configuration (anisotropic, σ = 4, hemisphere cones) is
-    // held to a bound derived per value in tests/hardware_filter.rs; this
-    // one number stays for what that derivation does not follow: the light
-    // cones (whose jumps depend on the pyramid) and σ = 0.
+    // Measured on lavapipe: 1.43e-2 isotropic (its R8 coverage is blended
+    // with 8-bit weights), 0 anisotropic (RGBA16F is blended in float, as
+    // the exact filter does). Bound 0.05 isotropic: 3.5×. A device with
+    // 8-bit weights moves an extinction of up to 64 per voxel (σ = 0) far
+    // more than a coverage in [0, 1]; the default configuration
+    // (anisotropic, σ = 4, hemisphere cones) is held to a bound derived per
+    // value in tests/hardware_filter.rs, and this 0.15 stays, not derived,
+    // for what that derivation does not follow: the light cones (whose
+    // jumps depend on the pyramid) and σ = 0.
     let bound = if mips == VoxelMips::Anisotropic { 0.15 } else { 0.05 };
     assert!(max <= bound, "hardware filtering moves V by {max}");
 }
@@ -345,7 +386,7 @@ fn full_resolution_trace_has_no_upsample() {
             let shown = c.tile(size, 0, [x, y]);
             worst = worst.max((shown[0] as f64 - cpu.ao).abs());
             let bent = DVec3::new(shown[1] as f64, shown[2] as f64, shown[3] as f64);
-            assert!(bent.dot(cpu.bent) > 0.999, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);
+            assert!(bent.dot(cpu.bent) > 1.0 - 1e-4, "pixel ({x}, {y}): bent normal {bent} vs {}", cpu.bent);
             occluded += (cpu.ao < 0.95) as usize;
             checked += 1;
         }
@@ -433,16 +474,19 @@ fn debug_views_show_the_visibility_tiles() {
             }
         }
         println!("debug view {view}: worst |shown − tile| {worst:.2e}");
-        assert!(worst <= 1e-5, "{view}: {worst}");
+        // Measured 5.96e-8 (2^−24: the view's one f32 rounding of a value ≤ 1): 2 ulp.
+        assert!(worst <= 2.0 * 5.96e-8, "{view}: {worst}");
         if view == DebugView::Lights {
             println!(
                 "  lights view: {lit} lit, {shadowed} shadowed, {below_with_visibility} facing away with V > 0.01, \
                  {on_the_horizon} within 1e-4 of the horizon (not called)"
             );
             assert!(lit > 100 && shadowed > 20, "shadow mask: {lit} lit, {shadowed} shadowed");
+            // Measured 0 within 1e-4 of the horizon; 10 of the ~3000 is room
+            // for another rasterizer's normals.
             assert!(on_the_horizon <= 10, "{on_the_horizon} pixels left uncalled");
-            // 18 measured (2026-12-16): a mask that ignored the horizon and
-            // showed V everywhere would fail on these pixels.
+            // Measured 17: a mask that ignored the horizon and showed V
+            // everywhere would fail on these pixels; bound about a third.
             assert!(below_with_visibility >= 5, "only {below_with_visibility} pixels can tell the horizon apart");
         }
     }
