@@ -108,8 +108,13 @@ fn every_oracle_is_one_where_nothing_occludes() {
         for v in [&o.sector_lit, &o.sector_cos, &o.cones_tri, &o.cones_vox] {
             assert!(v.iter().all(|&x| x == 1.0), "n = {n}: {v:?}");
         }
-        // The sun may be below this face's horizon: then its visibility is 0 by definition.
-        let sun_up = DVec3::from(extraction.lights[0].direction).dot(n) > 0.05;
+        // The light's cap must lie wholly above this face's horizon, sun·n >
+        // sin α (α its half-angle, 0.0241 rad here): then every cap ray has
+        // cos > 0 and is seen. Below that some or all of the cap's 16 rays
+        // are dropped, and with none left the visibility is 0 by definition.
+        // Here sun·n = 0.74 and 0.38: both faces are checked.
+        let light = &extraction.lights[0];
+        let sun_up = DVec3::from(light.direction).dot(n) > light.half_angle().sin();
         assert!(!sun_up || (o.lights_tri[0] == 1.0 && o.lights_vox[0] == 1.0), "{o:?}");
     }
 }
@@ -139,7 +144,10 @@ fn voxel_oracle_approaches_the_triangles_as_voxels_shrink() {
         errors.push(sum / points.len() as f64);
     }
     assert!(errors[0] > errors[1] && errors[1] > errors[2], "mean |v_vox − v_tri| at 64/128/512: {errors:?}");
-    assert!(errors[2] < 0.03, "at 512³: {errors:?}");
+    // Measured 0.0454, 0.0104, 0.00268 at 64³/128³/512³ (f64 rays, fixed
+    // seeds: the same on every host up to libm and f32 voxelizer rounding);
+    // 3 × the 512³ value, still under the 128³ one.
+    assert!(errors[2] < 0.008, "at 512³: {errors:?}");
 }
 
 /// With N = K each sector is one cone's cell; drawing the cone oracle's
@@ -158,12 +166,19 @@ fn with_n_equal_k_the_sector_oracle_matches_the_cone_cells() {
         let (o, _) = oracles.pixel(&Surface { position: *p, normal: DVec3::Y }, 6000, &mut Pcg32::new(8, i as u64));
         let cells = layout.sector_visibility(cones, &o.cones_tri);
         for (a, b) in o.sector_cos.iter().zip(&cells) {
-            // Binomial noise of both estimates (6000·w/π and 400 samples).
             worst = worst.max((a - b).abs());
             partial += (*b > 0.02 && *b < 0.98) as usize;
         }
     }
     assert!(partial >= 5, "the points must see partly occluded cells ({partial})");
+    // Binomial noise of both estimates: the sector oracle counts the
+    // cosine samples falling in the cell, n = 6000·w/π ≥ 189 (the smallest
+    // cell's cosine share w/π is 3.15 %; the largest 13.0 %, n = 778), the
+    // cone cells 400. At v = ½ (the largest variance) σ ≤ √(¼/189 + ¼/400)
+    // = 0.0441; 0.12 = 2.7 σ of that worst case (two-sided 6.5e-3 per
+    // comparison; cells nearer 0 or 1 or larger have a smaller σ, so the
+    // realised rate is lower). Measured worst 0.087 = 2.0 σ, over 24
+    // partly occluded cells. Seeds are fixed: the value is deterministic.
     assert!(worst < 0.12, "sector oracle vs cone cells: worst |Δ| = {worst}");
 }
 
@@ -205,10 +220,13 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
     }
     // Smooth normals on a faceted sphere: a few rays leave below the facet
     // and see the sphere itself; visibility stays ≥ 0.98 in every stage 1–2.
+    // Measured (lighting, sectors): rRMSE 0.0236, 0.0234 → bound 0.03,
+    // 1.27 ×; bias −3.3e-3, −2.9e-3 → bound 0.01, 3 × (the GPU frame: another
+    // driver's f32 order and rasterization).
     for name in ["lighting", "sectors"] {
         let s = d.stages.iter().find(|s| s.name == name).unwrap();
         let e = dirocc::accuracy::metrics::compare(&s.image, &none);
-        assert!(e.bias.abs() < 0.02 && e.rrmse < 0.03, "{name} vs none: {e:?}");
+        assert!(e.bias.abs() < 0.01 && e.rrmse < 0.03, "{name} vs none: {e:?}");
     }
     // The baseline is that `none` frame, scored against the same truth.
     let [(method, baseline)] = &d.baselines[..] else { panic!("one baseline asked, {} given", d.baselines.len()) };

@@ -32,6 +32,10 @@ fn estimate(rays: &SceneRays, env: &EnvMap, s: &Surface, spp: u32, seed: u64) ->
     reference.irradiance(s, spp, &mut Pcg32::new(seed, 0)).0
 }
 
+/// |got − want| ≤ 4.5 σ + slack·|want| per channel. 4.5 σ two-sided
+/// Gaussian: a false alarm with probability 6.8e-6 per channel; the callers
+/// make 9 (furnace), 12 (wall) and 6 (sun wall) comparisons, 1.8e-4 in all.
+/// `slack` carries the systematic part each caller derives.
 fn assert_within(got: DVec3, se: DVec3, want: DVec3, slack: f64, what: &str) {
     for c in 0..3 {
         let tol = 4.5 * se[c] + slack * want[c].abs().max(1e-12);
@@ -53,7 +57,23 @@ fn furnace_open_plane_is_the_sky_radiance() {
     for (i, (x, z)) in [(0.0, 0.0), (3.5, -7.25), (-120.0, 40.0)].into_iter().enumerate() {
         let e = estimate(&rays, &env, &floor_point(x, z), 512, i as u64);
         assert_within(e.mean, e.stderr, l, 1e-9, "furnace");
-        assert!(e.stderr.max_element() < 0.02 * l.max_element(), "{e:?}");
+        // The standard error the estimator must have here. Under a constant
+        // map the env strategy's pdf is 1/(4π) and the cosine one's c/π
+        // (c = n·l); power heuristic w_env = 1/(1 + 16c²). One sample is
+        // L·(X + Y): X = [c > 0]·4c/(1 + 16c²), c uniform in [−1, 1] (the
+        // env direction), and Y = 16c²/(1 + 16c²), c² uniform in [0, 1]
+        // (the cosine direction); E[X + Y] = 1 and, integrated numerically,
+        // Var = 0.06427: σ₁ = 0.2535 L, σ₁/√512 = 0.01120 L. Not zero: MIS
+        // of two strategies is not the zero-variance cosine estimator.
+        // Measured 0.01057, 0.01095, 0.01080 (× L, each channel) at the
+        // three points. The estimate's own spread is √((κ − 1)/(4N)) = 3.6 %
+        // (kurtosis κ = 3.62, sampled); ± 20 % is 5.6 of those, and fails an
+        // estimator with zero or doubled variance.
+        let expected = 0.2535 / 512f64.sqrt();
+        for c in 0..3 {
+            let ratio = e.stderr[c] / (expected * l[c]);
+            assert!((ratio - 1.0).abs() < 0.2, "furnace stderr {} vs derived {}: {e:?}", e.stderr[c], expected * l[c]);
+        }
     }
 }
 
@@ -77,21 +97,34 @@ fn closed_box_is_black_under_a_sun() {
 }
 
 /// Floor point at distance d from an infinitely wide wall of height h under
-/// a uniform sky: the wall's view factor is ½(1 − d/√(d² + h²)).
+/// a uniform sky: the wall's view factor is ½(1 − d/√(d² + h²)). The rays
+/// start `rays.offset` above the point (1e-5 of the scene's diagonal: 0.08
+/// for the 8000-wide wall), which sees the wall above it, h − offset high:
+/// the view factor there is the exact expectation (it shifts the open share
+/// by up to 0.014 at d = h = 1, 1.8 σ of the estimate).
 #[test]
 fn wall_beside_a_point_blocks_its_view_factor() {
     let env = EnvMap::constant(128, 64, [1.0, 1.0, 1.0]);
     for (d, h) in [(1.0f64, 1.0f64), (0.5, 2.0), (2.0, 0.5), (0.1, 3.0)] {
         let rays = SceneRays::from_triangles(&wall(d as f32, h as f32, 4000.0));
         let e = estimate(&rays, &env, &floor_point(0.0, 0.0), 2048, 11);
-        let open = 1.0 - 0.5 * (1.0 - d / (d * d + h * h).sqrt());
-        assert_within(e.mean, e.stderr, DVec3::splat(open), 1e-4, &format!("wall d={d} h={h}"));
+        let he = h - rays.offset;
+        let open = 1.0 - 0.5 * (1.0 - d / (d * d + he * he).sqrt());
+        // Slack: the wall's missing ends |z| > W (W = 4000) subtend a
+        // projected solid angle ∫∫ y·d/(π r⁴) ≈ d h²/(3π W³) ≤ 1.5e-12 here;
+        // f32 wall corners and ray directions (6e-8 relative) move the edge
+        // by ~6e-8 of the view factor. 1e-6 is 15 × the larger. Measured
+        // |got − open| = 0.0135, 0.0077, 0.0120, 1.2e-4: 1.7, 0.8, 2.1 and
+        // 0.01 σ, noise.
+        assert_within(e.mean, e.stderr, DVec3::splat(open), 1e-6, &format!("wall d={d} h={h}"));
     }
 }
 
 /// Same wall under the sun map, against the exact integral of the
 /// piecewise-constant map over the unblocked directions (each texel split
-/// into 8×8 solid-angle cells so the wall's edge is resolved).
+/// into 8×8 solid-angle cells so the wall's edge is resolved), seen from
+/// where the rays start, `rays.offset` above the floor (as in the view
+/// factor test: 0.3 % to 0.6 % of E here).
 #[test]
 fn wall_under_a_sun_matches_the_quadrature() {
     let env = common::env_asset("sky");
@@ -103,13 +136,19 @@ fn wall_under_a_sun_matches_the_quadrature() {
             .map(|t| t.map(|v| Vec3::new(v.x * side as f32, v.y, v.z)))
             .collect();
         let rays = SceneRays::from_triangles(&tris);
+        let he = h - rays.offset;
         let blocked = |l: DVec3| {
             let lx = l.x * side;
-            lx > 0.0 && d * l.y / lx < h
+            lx > 0.0 && d * l.y / lx < he
         };
         let want = quadrature(&env, DVec3::Y, blocked) / PI;
         let e = estimate(&rays, &env, &floor_point(0.0, 0.0), 4096, 5);
-        assert_within(e.mean, e.stderr, want, 2e-3, &format!("wall on side {side}"));
+        // Slack: the quadrature's sub-cell error. Against 32×32 cells per
+        // texel, 8×8 differs by at most 7.6e-7 of E (measured, both sides,
+        // every channel); the edge's misclassified cells fall as 1/SUB, so
+        // the 8×8 error is about 4/3 of that: 1.0e-6, × 3 → 3e-6. Measured
+        // |got − want| ≤ 0.37 σ.
+        assert_within(e.mean, e.stderr, want, 3e-6, &format!("wall on side {side}"));
     }
 }
 
@@ -158,10 +197,17 @@ fn four_times_the_samples_halve_the_error() {
         let hi = reference.irradiance(&s, 1024, &mut Pcg32::new(200 + i, 0)).0;
         ratios.push(luminance(hi.stderr) / luminance(lo.stderr));
         let combined = (luminance(lo.stderr).powi(2) + luminance(hi.stderr).powi(2)).sqrt();
+        // 5 σ two-sided Gaussian: 5.7e-7 per point, 1.4e-5 over the 24.
         assert!((luminance(lo.mean) - luminance(hi.mean)).abs() < 5.0 * combined, "point {i}: {lo:?} vs {hi:?}");
     }
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
-    assert!((0.44..0.56).contains(&mean), "stderr(4N)/stderr(N) = {mean} over {} points", ratios.len());
+    // Equal per-sample variance: the ratio's expectation is ½ (its Jensen
+    // bias, ½·(κ − 1)/(4·256), is 2e-4 at the spread below). Measured: mean
+    // 0.5039, spread of one point's ratio 0.0117, so of the mean over 24
+    // points 0.0024. Bound ± 4.5 × (1.5 × 0.0024) = ± 0.016: 4.5 σ (6.8e-6
+    // two-sided) with σ 1.5 × its measured value (the spread is itself
+    // estimated from 24 points, ± 15 %, and sun samples are heavy-tailed).
+    assert!((0.484..0.516).contains(&mean), "stderr(4N)/stderr(N) = {mean} over {} points", ratios.len());
 }
 
 /// A UV sphere with flat facets: a convex polyhedron, so every point on it
@@ -226,6 +272,8 @@ fn convex_object_matches_the_f64_irradiance_at_every_pixel() {
             let se =
                 luminance(DVec3::new(image.stderr[i][0] as f64, image.stderr[i][1] as f64, image.stderr[i][2] as f64));
             let diff = luminance(got) - luminance(want);
+            // 4.5 σ two-sided Gaussian: 6.8e-6 per pixel, 0.009 expected
+            // false outliers over the 1386 pixels.
             if diff.abs() > 4.5 * se + 1e-3 * luminance(want) {
                 outliers += 1;
             }
@@ -233,9 +281,14 @@ fn convex_object_matches_the_f64_irradiance_at_every_pixel() {
             sum_var += se * se;
             sum_want += luminance(want);
         }
-        // Heavy-tailed sun samples: allow a few, never many.
-        assert!(outliers * 200 <= covered, "{env_name}: {outliers} of {covered} pixels off by > 4.5 σ");
+        // Measured 0 of 1386 pixels on both maps. The sun's samples are
+        // heavy-tailed: beyond 4 σ the sky map has 3 pixels where a Gaussian
+        // expects 0.09 (city: 0), so a few beyond 4.5 σ are what another
+        // G-buffer's normals may give; bound 3, that measured tail count.
+        assert!(outliers <= 3, "{env_name}: {outliers} of {covered} pixels off by > 4.5 σ");
         let mean_se = sum_var.sqrt();
+        // 4 σ two-sided Gaussian: 6.3e-5 per map, 1.3e-4 over the two.
+        // Measured 1.7 σ (sky) and 0.01 σ (city).
         assert!(sum_diff.abs() < 4.0 * mean_se + 1e-4 * sum_want, "{env_name}: total bias {sum_diff} vs σ {mean_se}");
     }
     common::assert_no_validation_messages(&gpu);
