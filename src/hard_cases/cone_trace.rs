@@ -33,6 +33,15 @@ fn sky() -> EnvMap {
 /// scene to.
 const TWIN: f64 = 1e-3;
 
+/// 1 − AO where nothing occludes: a cone that meets no occupied voxel
+/// keeps transmittance exactly 1, and the cone-weighted mean of ones is 1
+/// up to f32 rounding (~1e-7); the trace tile is R16G16B16A16_SNORM
+/// (`passes::cone_trace::VISIBILITY_FORMAT`), whose store may round to a
+/// neighbouring step (Vulkan allows it): one step 1/32767 = 3.05e-5, plus
+/// 1e-6 for the f32 mean. Measured 0. Any self-occlusion the guard let
+/// through, even one voxel's, exceeds it.
+const UNOCCLUDED: f64 = 1.0 / 32767.0 + 1e-6;
+
 /// An 8 m plane tilted 23° about an oblique axis, seen from 8° above it:
 /// every cone near the horizon marches along the plane's own voxels, and
 /// nothing else is there, so AO = 1 everywhere.
@@ -50,10 +59,9 @@ fn grazing(ctx: &Ctx) -> Result<Vec<Check>> {
         t.finite,
         Check::at_least("trace pixels on the plane", cmp.pixels as f64, 500.0),
         // Measured 0: the guard lifts every cone clear of the plane's own
-        // voxels. 1e-3 is what any self-occlusion at all would exceed
-        // (V is stored to 3e-5).
-        Check::at_most("worst 1 − AO (analytic 0)", worst, 1e-3),
-        Check::at_most("mean 1 − AO", mean, 1e-3),
+        // voxels. Bound: one snorm16 step (`UNOCCLUDED`).
+        Check::at_most("worst 1 − AO (analytic 0)", worst, UNOCCLUDED),
+        Check::at_most("mean 1 − AO", mean, UNOCCLUDED),
         Check::at_most("worst |GPU − twin| (AO, V_i)", cmp.worst, TWIN),
     ])
 }
@@ -80,8 +88,8 @@ fn on_voxel_planes(ctx: &Ctx) -> Result<Vec<Check>> {
         // below anything the tracer resolves.
         Check::at_most("faces' distance from a voxel plane (voxels)", off_plane, 1e-4),
         Check::at_least("trace pixels on the cube", cmp.pixels as f64, 300.0),
-        // Measured 0, as on the tilted plane: the same 1e-3.
-        Check::at_most("worst 1 − AO (analytic 0)", worst, 1e-3),
+        // Measured 0, as on the tilted plane: the same `UNOCCLUDED`.
+        Check::at_most("worst 1 − AO (analytic 0)", worst, UNOCCLUDED),
         Check::at_most("worst |GPU − twin| (AO, V_i)", cmp.worst, TWIN),
     ])
 }

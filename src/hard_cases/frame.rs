@@ -94,6 +94,9 @@ fn near_minus_y(ctx: &Ctx) -> Result<Near> {
             Check::at_most("worst ψ·|Δframe|/|Δn| between neighbours", worst, 2.02),
             // The other side: a constant frame would also be "continuous" (and
             // orthonormal to 1e-3 here); the minimal rotation turns by 2Δφ.
+            // Measured 2.00, the analytic 2: 1.9 is 5 % under it, five times
+            // the 1 % the upper bound gives the chord and f32, while a frame
+            // that does not turn reads ≤ 1 (it moves only with n).
             Check::at_least("same ratio, must show the forced turn", worst, 1.9),
         ],
     })

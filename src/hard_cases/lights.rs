@@ -20,9 +20,10 @@ const H: u32 = 128;
 
 pub fn cases() -> Vec<Case> {
     vec![
-        // Measured 7.5e-5 off the band and 0.047 in it: bounds × 10 and × 3.
+        // Measured 7.5e-5 off the band and 0.0525 in it (less the off-band
+        // bound × E, `sun`): bounds × 10 and × 2.9.
         Case::new(AREA, "a sun at the pole", |c| sun(c, "pole sun", &pole(), [7.5e-4, 0.15])),
-        // Measured 4.1e-5 off the band and 0.016 in it: bounds × 10 and × 3.
+        // Measured 4.1e-5 off the band and 0.0213 in it: bounds × 10 and × 2.3.
         Case::new(AREA, "a sun on the horizon", |c| sun(c, "horizon sun", HORIZON, [4.1e-4, 0.05])),
         // Measured 1.2e-4 off the band and 0.13 in it: bounds × 10 and × 3.
         Case::new(AREA, "a sun at the pole, rendered on a sphere", |c| {
@@ -94,8 +95,13 @@ fn sun(ctx: &Ctx, name: &str, texels: &[(u32, u32)], bounds: [f64; 2]) -> Result
             // the texel-centre points of the f64 sum differ legitimately:
             // by up to about ½(α + one texel) of the light's peak E (the
             // bound tests/lights.rs states), in units of which this is.
+            // Less the error the probe and the f64 sum have anywhere, the
+            // off-band bound × E (it replaces the 1e-2 × E tests/lights.rs
+            // allows, which nothing measured here needs: err/E off the band
+            // is ≤ 7.5e-5, and dropping the term entirely moves this from
+            // 0.047 to 0.053 (pole) and from 0.016 to 0.022 (horizon)).
             in_band = in_band
-                .max((err - 1e-2 * original.max_element()).max(0.0) / (0.5 * (light.half_angle() + texel) * peak));
+                .max((err - bounds[0] * original.max_element()).max(0.0) / (0.5 * (light.half_angle() + texel) * peak));
             band_normals += 1;
         } else {
             away = away.max(err / original.max_element());

@@ -134,12 +134,17 @@ fn measure(t: &Traced) -> Stats {
         vec![
             t.finite.clone(),
             Check::at_least(format!("{what} pixels"), w.pixels as f64, min_pixels),
-            // The snorm16 image holds V to 1.5e-5; measured 0 beyond the range.
-            Check::at_most("worst excess outside the 2×2 taps' range", w.outside, 1e-3),
+            // Measured 0 beyond the range. A convex blend of the taps stays
+            // within them in exact arithmetic; the f32 blend and the snorm16
+            // store's rounding to a neighbouring step: `VISIBILITY_BOUND`.
+            Check::at_most("worst excess outside the 2×2 taps' range", w.outside, VISIBILITY_BOUND),
             Check::at_least("pixels matching one tap's depth alone", w.single as f64, min_single),
-            // Measured 0 (the tap's value is taken whole); 2e-3 is the bound
-            // tests/occlusion.rs held before the move, for blended weights.
-            Check::at_most("worst |V − that tap's V|", w.from_match, 2e-3),
+            // Measured 0 (the tap's value is taken whole: the other taps'
+            // depth weights vanish in f32). What remains is the f32 blend
+            // and the store's rounding of an already-snorm value, the same
+            // `VISIBILITY_BOUND` (it replaces the 2e-3 tests/occlusion.rs
+            // held before the move).
+            Check::at_most("worst |V − that tap's V|", w.from_match, VISIBILITY_BOUND),
         ]
     };
     // Pixel counts: measured 394 edge and 34 pole pixels (13 and 2 matching
@@ -195,7 +200,12 @@ fn against_twin(t: &Traced) -> Vec<Check> {
     vec![
         t.finite.clone(),
         Check::at_least("geometry pixels compared, all tiles", compared as f64, MIN_COMPARED),
-        Check::at_most("pixels skipped near a threshold", near as f64, 0.01 * compared as f64),
+        // Measured 0 of 17 596. The skip is the twin's own call on the
+        // captured inputs, so 0 is what lavapipe gives; another driver's
+        // G-buffer rounding may put a few pixels within the twin's margin of
+        // a threshold. Bound 0.1 % of the compared (≈ 18 pixels; was 1 %):
+        // enough for those, too few for a skip that hides a region.
+        Check::at_most("pixels skipped near a threshold", near as f64, 0.001 * compared as f64),
         Check::at_most("background pixels with a value ≠ 1", background as f64, 0.0),
         Check::at_most("worst |GPU − twin| (AO, sectors)", worst, VISIBILITY_BOUND),
         Check::at_most("worst |GPU − twin| (bent normal, unit)", worst_bent, BENT_BOUND),

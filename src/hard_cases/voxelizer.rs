@@ -22,12 +22,19 @@ const TILTS: [f32; 7] = [0.0, 5.0, 22.5, 45.0, 60.0, 80.0, 89.0];
 
 pub fn cases() -> Vec<Case> {
     let mut v = vec![
-        // Measured 0 extra (the exact set already holds both neighbours of
-        // a plane); 1 % leaves room for a hardware rasterizer's rounding.
-        Case::new(AREA, "quads on voxel planes", |c| quads(c, 0.0, 0.01)),
+        // Measured 0 extra on the emulated path, the one lavapipe runs (it
+        // lacks VK_EXT_conservative_rasterization): the exact set already
+        // holds both neighbours of a plane. Held to that 0 on either path:
+        // both run the same geometry and fragment shaders, and the fragment
+        // shader's exact closed-square edge tests and clamped depth range
+        // decide every voxel (`passes::voxelize`: "the fragment shader's
+        // exact edge tests remove the surplus"); the hardware rasterizer's
+        // overestimation (≤ 0.0625 px extra) only adds fragments those tests
+        // discard. Not measured on a hardware path (no such device here).
+        Case::new(AREA, "quads on voxel planes", |c| quads(c, 0.0, 0.0)),
         // Measured 0 extra (a centre plane touches one voxel layer, which
-        // the widening keeps within); the same 1 %.
-        Case::new(AREA, "quads through voxel centres", |c| quads(c, 0.5, 0.01)),
+        // the widening keeps within); the same 0, for the same reason.
+        Case::new(AREA, "quads through voxel centres", |c| quads(c, 0.5, 0.0)),
         Case::new(AREA, "slivers 1e-3 voxel wide", slivers),
         Case::new(AREA, "zero-area and near-degenerate triangles", degenerate),
     ];
@@ -208,12 +215,11 @@ fn scaled(ctx: &Ctx, scale: f32) -> Result<Vec<Check>> {
     let mut c = checks(ctx, &at_scale, grid, 0.19, 2000)?;
     let (a, b) = (gpu_set(&at_scale)?, gpu_set(&at_one)?);
     let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-    // Measured 0 at both scales. f32 grid arithmetic at another scale may move a
-    // voxel whose box the surface just touches; bound 0.5 % of the set.
-    c.push(Check::at_most(
-        "voxels differing from scale 1, over the set",
-        differ as f64 / c[0].measured.max(1.0),
-        0.005,
-    ));
+    // Measured 0 at both scales (emulated path, lavapipe), and held to it.
+    // f32 grid arithmetic at another scale (another driver's vertex f32,
+    // FMA) could move a face lying on a voxel plane (the box's, here) by
+    // an ulp and with it a whole layer, ~4 % of the set: no small share
+    // would cover that, so a difference is a finding, not noise.
+    c.push(Check::at_most("voxels differing from scale 1, over the set", differ as f64 / c[0].measured.max(1.0), 0.0));
     Ok(c)
 }
