@@ -46,10 +46,10 @@ fn conservation_of(env: &EnvMap, x: &dirocc::env::lights::Extraction) -> f64 {
             Some(l) => {
                 let peak = l.irradiance(DVec3::from(l.direction)).max_element();
                 // Measured (the five maps and the synthetic ones): at most
-                // 0.071 (α + texel) of the peak beyond 1 % of E; CPU f64,
-                // so 1.4×.
+                // 0.071 (α + texel) of the peak beyond what the rest of the
+                // sphere is held to (CONSERVATION · E); CPU f64, so 1.4×.
                 assert!(
-                    err <= 0.1 * (l.half_angle() + texel) * peak + 1e-2 * original.max_element(),
+                    err <= 0.1 * (l.half_angle() + texel) * peak + CONSERVATION * original.max_element(),
                     "horizon band: {err} vs peak {peak}"
                 );
             }
