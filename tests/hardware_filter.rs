@@ -5,13 +5,12 @@
 //!
 //! The derivation. A sample reads μ = w · textureLod(directional, LOD),
 //! w = |direction|: the texture unit blends the RGBA16F levels, 0 up, two
-//! mips at a time by the LOD's fraction. It resolves each fraction to 8
-//! bits (`subTexelPrecisionBits`), so each one moves the value by at most
-//! 2^-8 of the range of the texels it blends: 3 axes plus the LOD fraction
-//! (taken at 8 bits as well: lavapipe reports `mipmapPrecisionBits` = 4,
-//! which would make the bound's median 0.35, but its errors here show no
-//! such steps), plus the f16 result's own rounding (2^-10 of the largest
-//! texel). So |μ' − μ| ≤ κ_R·R_s + κ_M·M_s, R_s and M_s the range and the
+//! mips at a time by the LOD's fraction. It resolves each texel fraction
+//! to `subTexelPrecisionBits` and the LOD's to `mipmapPrecisionBits` (as
+//! the device reports them: lavapipe 8 and 4, Vulkan's floor 4 and 4), so
+//! each moves the value by at most 2^-bits of the range of the texels it
+//! blends: 3 axes plus the LOD fraction, plus the f16 result's own
+//! rounding (2^-10 of the largest texel). So |μ' − μ| ≤ κ_R·R_s + κ_M·M_s, R_s and M_s the range and the
 //! largest value of what the sample reads.
 //!
 //! Every texel of a pyramid R (M) holds the range (largest) of all a
@@ -42,9 +41,12 @@ use dirocc::voxel::VoxelMips;
 use glam::Vec3;
 
 /// The levels (RGBA16F, blended between mips by the texture unit): three
-/// axes' weights and the LOD fraction, each 2^-8 of the range read; an f16
-/// result, 2^-10 of the largest value read.
-const KAPPA_RANGE: f64 = 4.0 / 256.0;
+/// axes' weights, each 2^-subTexelPrecisionBits of the range read, and the
+/// LOD fraction, 2^-mipmapPrecisionBits of it (both as the device reports
+/// them); an f16 result, 2^-10 of the largest value read.
+fn kappa_range(info: &dirocc::gpu::DeviceInfo) -> f64 {
+    3.0 * 0.5f64.powi(info.sub_texel_precision_bits as i32) + 0.5f64.powi(info.mipmap_precision_bits as i32)
+}
 const KAPPA_MAX: f64 = 1.0 / 1024.0;
 /// The stop threshold's residual transmittance (TraceParams::opaque 0.995).
 const STOP: f64 = 0.005;
@@ -104,7 +106,7 @@ fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
 /// sample, as the twin takes it: each texel ± κ·(range read) ± κ·largest,
 /// rounded outward; texels may go negative (the shader and the twin clamp
 /// a sample, not a texel, at 0).
-fn bounding(c: &TraceCapture, more: bool) -> VoxelPyramid {
+fn bounding(c: &TraceCapture, more: bool, kappa_range: f64) -> VoxelPyramid {
     let levels = levels_of(c);
     let reads = reads(&levels, c.grid.resolution as i64);
     let sign = if more { 1.0 } else { -1.0 };
@@ -116,7 +118,7 @@ fn bounding(c: &TraceCapture, more: bool) -> VoxelPyramid {
             l.iter()
                 .zip(rm)
                 .map(|(t, rm)| {
-                    std::array::from_fn(|a| outward(t[a] + sign * (KAPPA_RANGE * rm[0][a] + KAPPA_MAX * rm[1][a])))
+                    std::array::from_fn(|a| outward(t[a] + sign * (kappa_range * rm[0][a] + KAPPA_MAX * rm[1][a])))
                 })
                 .collect()
         })
@@ -157,7 +159,12 @@ fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
     assert!(ex.voxel_depth.is_some(), "anisotropic");
     let cones = ConeSet::new(core.cones).unwrap();
     let layout = SectorLayout::new(&cones, core.sectors).unwrap();
-    let (more, less) = (bounding(&ex, true), bounding(&ex, false));
+    let kappa = kappa_range(&gpu.info);
+    println!(
+        "device: subTexelPrecisionBits {}, mipmapPrecisionBits {}: κ_R = {kappa:.4}",
+        gpu.info.sub_texel_precision_bits, gpu.info.mipmap_precision_bits
+    );
+    let (more, less) = (bounding(&ex, true, kappa), bounding(&ex, false, kappa));
     let slack = STOP + TWIN + 2.0 / 32767.0;
     let (mut pixels, mut worst, mut worst_share, mut bounds, mut tight) = (0, 0.0f64, 0.0f64, Vec::new(), 0);
     for y in 0..ex.trace_size[1] {
@@ -202,12 +209,15 @@ fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
     // Measured 2226 geometry trace pixels; less a tenth.
     assert!(pixels >= 2000, "only {pixels} geometry trace pixels");
     // The bound must stay a check: one that widened to [0, 1] would pass any
-    // hardware value. Measured: median 0.144, 90 % 0.287 (and lavapipe's
-    // filter equals the exact one at every value, worst |Δ| 0: llvmpipe
-    // blends RGBA16F in float). Bounds: 1.25× those.
+    // hardware value. Its width grows with κ_R. Measured (median, 90 %):
+    // (0.144, 0.287) at κ_R = 0.0156 (8 bits for both fractions) and
+    // (0.459, 0.646) at 0.0742 (lavapipe's 8 and 4; its filter equals the
+    // exact one at every value, worst |Δ| 0: llvmpipe blends RGBA16F in
+    // float). Bounds: 1.25× the line through both, at this device's κ_R.
+    let at = |w8: f64, w4: f64| 1.25 * (w8 + (w4 - w8) * (kappa - 0.0156) / (0.0742 - 0.0156)).max(w8);
     assert!(
-        q(0.5) <= 1.25 * 0.144 && q(0.9) <= 1.25 * 0.287,
-        "the derived bounds widened: median {}, 90 % {}",
+        q(0.5) <= at(0.144, 0.459) && q(0.9) <= at(0.287, 0.646),
+        "the derived bounds widened: median {}, 90 % {} at κ_R {kappa}",
         q(0.5),
         q(0.9)
     );

@@ -39,6 +39,12 @@ pub struct DeviceInfo {
     pub geometry_shader: bool,
     pub fragment_stores_and_atomics: bool,
     pub max_image_dimension_3d: u32,
+    /// Fractional bits a LINEAR sampler resolves a texel coordinate to
+    /// (Vulkan guarantees 4).
+    pub sub_texel_precision_bits: u32,
+    /// Fractional bits of the LOD a LINEAR mipmap blend uses (Vulkan
+    /// guarantees 4).
+    pub mipmap_precision_bits: u32,
     pub max_compute_workgroup_invocations: u32,
     /// Workgroup (shared) memory a compute shader may declare (bytes;
     /// Vulkan guarantees 16384).
@@ -563,6 +569,8 @@ fn query_info(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) ->
         geometry_shader: features.geometry_shader == vk::TRUE,
         fragment_stores_and_atomics: features.fragment_stores_and_atomics == vk::TRUE,
         max_image_dimension_3d: p.limits.max_image_dimension3_d,
+        sub_texel_precision_bits: p.limits.sub_texel_precision_bits,
+        mipmap_precision_bits: p.limits.mipmap_precision_bits,
         max_compute_workgroup_invocations: p.limits.max_compute_work_group_invocations,
         max_compute_shared_memory_size: p.limits.max_compute_shared_memory_size,
         max_push_constants_size: p.limits.max_push_constants_size,
