@@ -100,6 +100,9 @@ fn assert_screenshot_is_the_render(tag: &str, extra: &[&str], offscreen: impl Fn
     }
     let (diff, at) = worst;
     let px = at / 4;
+    // Measured 0 (both cases): the blit copies the display image between
+    // 8-bit UNORM formats. One code allows a driver that converts through
+    // float on the way.
     assert!(
         diff <= 1,
         "{tag}: pixel ({}, {}) channel {}: presented {} vs offscreen {}",
@@ -110,8 +113,9 @@ fn assert_screenshot_is_the_render(tag: &str, extra: &[&str], offscreen: impl Fn
         img.display[at]
     );
     // Not an image that would match anything: the frame has content.
+    // Measured 1787 and 2000 distinct colours; bound half the fewer.
     let distinct: std::collections::HashSet<&[u8]> = presented.chunks(4).collect();
-    assert!(distinct.len() > 100, "{} distinct colours", distinct.len());
+    assert!(distinct.len() > 890, "{} distinct colours", distinct.len());
 }
 
 #[test]
