@@ -54,7 +54,11 @@ fn load_scene(path: &Path) -> Result<(), String> {
         assert!(m.positions.iter().flatten().all(|v| v.is_finite()), "{}: finite positions", m.name);
         for n in &m.normals {
             let len = glam::Vec3::from(*n).length();
-            assert!((len - 1.0).abs() < 1e-3, "{}: normal {n:?} is not unit", m.name);
+            // The loader divides by the f32 length (`unit_or_fallback`, for
+            // lengths above 1e-20): squares down to 1e-40 are subnormal, at
+            // most 1.4e-45 / 1e-40 = 1.4e-5 off relative, so the unit vector
+            // is within ~1e-5 of length 1, plus a few ulp: 1e-4 is 10×.
+            assert!((len - 1.0).abs() < 1e-4, "{}: normal {n:?} is not unit", m.name);
         }
     }
     for inst in &scene.instances {
