@@ -149,12 +149,11 @@ mod tests {
 
     crate::push_block! {
         #[allow(dead_code)]
-        /// `resolve.comp`'s block with `eye` and `inv_view_proj` swapped:
-        /// the same 128 bytes, the members at other offsets.
+        /// `resolve.comp`'s block with `size` and `ray_direction` swapped:
+        /// the same 112 bytes, the members at other offsets.
         struct Swapped {
-            eye: [f32; 4],
-            inv_view_proj: [f32; 16],
             size: [u32; 4],
+            ray_direction: [f32; 16],
             set: [u32; 4],
             order: [u32; 4],
         }
@@ -164,8 +163,7 @@ mod tests {
         #[allow(dead_code)]
         /// `resolve.comp`'s block as `passes::resolve` declares it.
         struct Right {
-            inv_view_proj: [f32; 16],
-            eye: [f32; 4],
+            ray_direction: [f32; 16],
             size: [u32; 4],
             set: [u32; 4],
             order: [u32; 4],
@@ -176,8 +174,7 @@ mod tests {
         #[allow(dead_code)]
         /// The same block with its uvec4 members split into named scalars.
         struct Split {
-            inv_view_proj: [f32; 16],
-            eye: [f32; 4],
+            ray_direction: [f32; 16],
             width: u32,
             height: u32,
             quantity: u32,
@@ -203,8 +200,8 @@ mod tests {
     fn the_resolve_block_reflects_member_by_member() {
         let (members, size) = resolve_block();
         let layout: Vec<(u32, u32)> = members.iter().map(|m| (m.offset, m.size)).collect();
-        assert_eq!(layout, [(0, 64), (64, 16), (80, 16), (96, 16), (112, 16)]);
-        assert_eq!(size, 128);
+        assert_eq!(layout, [(0, 64), (64, 16), (80, 16), (96, 16)]);
+        assert_eq!(size, 112);
         check::<Right>(&members, size).unwrap();
         check::<Split>(&members, size).unwrap();
     }
@@ -214,21 +211,21 @@ mod tests {
     fn a_wrong_layout_is_refused_naming_shader_type_and_both_layouts() {
         let (members, size) = resolve_block();
         let e = check::<Swapped>(&members, size).unwrap_err();
-        for wanted in ["resolve.comp", "Swapped", "member 0 ends at byte 64", "@0..64", "eye @0..16"] {
+        for wanted in ["resolve.comp", "Swapped", "member 0 ends at byte 64", "@0..64", "size @0..16"] {
             assert!(e.contains(wanted), "lacks {wanted:?}: {e}");
         }
         let e = check::<()>(&members, size).unwrap_err();
-        assert!(e.contains("128 bytes in the shader, 0 in Rust"), "{e}");
+        assert!(e.contains("112 bytes in the shader, 0 in Rust"), "{e}");
     }
 
     /// Where the SPIR-V keeps member names, they must be the Rust fields'.
     #[test]
     fn a_kept_member_name_is_compared() {
         let (mut members, size) = resolve_block();
-        members[1].name = "eye".into();
+        members[1].name = "size".into();
         check::<Right>(&members, size).unwrap();
-        members[1].name = "camera".into();
+        members[1].name = "extent".into();
         let e = check::<Right>(&members, size).unwrap_err();
-        assert!(e.contains("member 1 `camera` is the Rust field `eye`"), "{e}");
+        assert!(e.contains("member 1 `extent` is the Rust field `size`"), "{e}");
     }
 }
