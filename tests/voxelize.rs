@@ -108,10 +108,11 @@ fn real_meshes_have_no_missed_voxels() {
     // The overestimate, per mesh: measured on lavapipe (emulated, the path
     // CI runs) 0.102 % (default scene: axis-aligned boxes and spheres),
     // 4.07 % (bunny) and 3.32 % (Suzanne) more voxels than the exact set;
-    // bounds 1.25× those. Hardware conservative rasterization may
-    // overestimate more (the device's extraPrimitiveOverestimationSize) and
-    // has not been measured (no GPU has run this test yet): 10 % there, a
-    // guess to replace with a measured value.
+    // bounds 1.25× those. Hardware conservative rasterization may hand the
+    // fragment shader more pixels (the device's extraPrimitiveOverestimation
+    // Size), but both paths run the same fragment test (the pixel square
+    // against the triangle's edges and box, voxelize.frag), which discards
+    // what the rasterizer adds beyond the touched pixels: the same bounds.
     for (name, scene, r, emulated_bound) in [
         ("default scene", Scene::default_scene(), 256, 0.00128),
         ("bunny", asset("bunny.glb"), 128, 0.051),
@@ -119,7 +120,7 @@ fn real_meshes_have_no_missed_voxels() {
     ] {
         let grid = VoxelGrid::enclosing(scene.bounds(), r).unwrap();
         let (o, kind) = check(&gpu, name, &scene, grid);
-        let bound = if kind == VoxelizerChoice::Emulated { emulated_bound } else { 0.10 };
+        let bound = emulated_bound;
         assert!(
             o.extra_share() <= bound,
             "{name} ({kind:?}): overestimate {:.2}% of the exact set, bound {:.2}%",
