@@ -314,17 +314,42 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
         }
     }
     println!("hardware vs exact voxel filtering: max |ΔV| {max:.2e}, mean {:.2e}", sum / count.max(1) as f64);
-    // Measured on lavapipe: 1.43e-2 isotropic (its R8 coverage is blended
-    // with 8-bit weights), 0 anisotropic (RGBA16F is blended in float, as
-    // the exact filter does). Bound 0.05 isotropic: 3.5×. A device with
-    // 8-bit weights moves an extinction of up to 64 per voxel (σ = 0) far
-    // more than a coverage in [0, 1]; the default configuration
-    // (anisotropic, σ = 4, hemisphere cones) is held to a bound derived per
-    // value in tests/hardware_filter.rs, and this 0.15 stays, not derived,
-    // for what that derivation does not follow: the light cones (whose
-    // jumps depend on the pyramid) and σ = 0.
-    let bound = if mips == VoxelMips::Anisotropic { 0.15 } else { 0.05 };
-    assert!(max <= bound, "hardware filtering moves V by {max}");
+    if mips == VoxelMips::Isotropic {
+        // Measured on lavapipe 1.43e-2 (its R8 coverage is blended with
+        // 8-bit weights): 3.5×.
+        assert!(max <= 0.05, "hardware filtering moves V by {max}");
+        return;
+    }
+    // Anisotropic (lavapipe measures 0: it blends RGBA16F in float, as the
+    // exact filter does): every value of every trace pixel, light cones
+    // included, within the bound tests/hardware_filter.rs derives, traced
+    // along the jumps of the pyramid itself, which both filters take.
+    let kappa = common::filter_bound::kappa_range(&gpu.info);
+    let more = common::filter_bound::bounding(&c, true, kappa, &voxels);
+    let less = common::filter_bound::bounding(&c, false, kappa, &voxels);
+    let slack = common::filter_bound::STOP + common::filter_bound::TWIN + 2.0 / 32767.0;
+    let mut values = 0;
+    for y in 0..h.trace_size[1] {
+        for x in 0..h.trace_size[0] {
+            let Some((world, n)) = h.trace_point([x, y]) else { continue };
+            let hi = trace_pixel(&less, &c.grid, &cones, &layout, &trace, world, n, &lights);
+            let lo = trace_pixel(&more, &c.grid, &cones, &layout, &trace, world, n, &lights);
+            let mut checks = vec![(h.trace_tile(0, [x, y])[0], lo.ao, hi.ao)];
+            checks.extend((0..sectors).map(|i| (h.trace_sector(i as u32, [x, y]), lo.sectors[i], hi.sectors[i])));
+            checks.extend((0..lights.len()).map(|l| (h.trace_light(l as u32, [x, y]), lo.lights[l], hi.lights[l])));
+            for (k, (v, lo, hi)) in checks.into_iter().enumerate() {
+                let v = v as f64;
+                assert!(
+                    v >= lo - slack && v <= hi + slack,
+                    "trace pixel ({x}, {y}) value {k}: hardware {v} outside [{:.4}, {:.4}]",
+                    lo - slack,
+                    hi + slack
+                );
+                values += 1;
+            }
+        }
+    }
+    assert!(values >= 1000, "only {values} values checked against the derived bound");
 }
 
 #[test]

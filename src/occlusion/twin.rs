@@ -50,6 +50,15 @@ impl VoxelPyramid {
         }
     }
 
+    /// This pyramid with the jump structures (`occupied_box`,
+    /// `empty_distance`) of `other`: perturbed values (a filter's error
+    /// bounds) traced along the very samples `other`'s tracer takes.
+    pub fn with_jumps_of(self, other: &VoxelPyramid) -> VoxelPyramid {
+        let _ = self.occupied.set(other.occupied_box());
+        let _ = self.distance.set(other.empty_distance().to_vec());
+        self
+    }
+
     /// The highest level (1³).
     fn top(&self) -> usize {
         self.resolution.trailing_zeros() as usize

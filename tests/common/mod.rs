@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod directional;
+pub mod filter_bound;
 
 use dirocc::gpu::{Context, Gpu, GpuOptions};
 use std::sync::{Mutex, MutexGuard};
