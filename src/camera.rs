@@ -21,9 +21,13 @@ impl View {
     /// cancels terms by ~far/near (10⁶) in f32 and turns the ray by ~1e-3
     /// rad; this way only the matrix's own rounding is left.
     pub fn ray_direction_matrix(&self) -> Mat4 {
+        Mat4::from_cols_array(&self.ray_direction_matrix_f64().to_cols_array().map(|v| v as f32))
+    }
+
+    /// [`View::ray_direction_matrix`] before its rounding to f32.
+    pub fn ray_direction_matrix_f64(&self) -> DMat4 {
         let vp = DMat4::from_cols_array(&self.view_proj.to_cols_array().map(f64::from));
-        let m = (vp * DMat4::from_translation(self.eye.as_dvec3())).inverse();
-        Mat4::from_cols_array(&m.to_cols_array().map(|v| v as f32))
+        (vp * DMat4::from_translation(self.eye.as_dvec3())).inverse()
     }
 }
 

@@ -80,7 +80,7 @@ fn hardware_filter_stays_within_its_derived_bound_of_the_exact_filter() {
         gpu.info.sub_texel_precision_bits, gpu.info.mipmap_precision_bits
     );
     let real = ex.pyramid();
-    let (more, less) = (bounding(&ex, true, kappa, &real), bounding(&ex, false, kappa, &real));
+    let (more, less) = bounding(&ex, kappa, &real);
     let slack = STOP + TWIN + 2.0 / 32767.0;
     let (mut pixels, mut worst, mut worst_share, mut bounds, mut tight) = (0, 0.0f64, 0.0f64, Vec::new(), 0);
     for y in 0..ex.trace_size[1] {

@@ -325,8 +325,7 @@ fn gpu_matches_cpu(factor: u32, sectors: usize, env_name: &str, mips: VoxelMips,
     // included, within the bound tests/hardware_filter.rs derives, traced
     // along the jumps of the pyramid itself, which both filters take.
     let kappa = common::filter_bound::kappa_range(&gpu.info);
-    let more = common::filter_bound::bounding(&c, true, kappa, &voxels);
-    let less = common::filter_bound::bounding(&c, false, kappa, &voxels);
+    let (more, less) = common::filter_bound::bounding(&c, kappa, &voxels);
     let slack = common::filter_bound::STOP + common::filter_bound::TWIN + 2.0 / 32767.0;
     let mut values = 0;
     for y in 0..h.trace_size[1] {

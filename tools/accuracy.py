@@ -14,10 +14,8 @@ stamp names the commit measured. Standard library only.
 """
 
 import argparse
-import datetime
 import json
 import os
-import re
 import shutil
 import statistics
 import subprocess
@@ -29,6 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 import visibility_split as split  # noqa: E402  (the split's parser and runner: one source)
+from stamp import stamp as stamp_of  # noqa: E402  (one stamp for every measured page)
 
 SETS = ["validation", "tuning", "rooms"]
 ROOMS_TEST = ["cargo", "test", "--release", "--test", "anisotropic", "closed_rooms", "--", "--nocapture"]
@@ -39,10 +38,6 @@ SWEEP = ["sweep", "--scenes", "default,assets/scenes/pillars.glb,assets/scenes/f
          "--cone-steps", "1", "--guard-steps", "2", "--densities", "1,8", "--filters", "exact",
          "--sector-maps", "32x16", "--max-lights-values", "0", "--width", "160", "--height", "90",
          "--frames", "3", "--spp", "256", "--decompose", "false", "--out", "docs/accuracy/sweep"]
-
-
-def git(*args):
-    return subprocess.run(["git"] + list(args), cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
 
 
 def device_name(bin_path):
@@ -154,7 +149,7 @@ Every number on this page comes from one run of
 python3 tools/accuracy.py
 ```
 
-Measured at `{stamp["commit"]}` on {stamp["date"]}: {stamp["machine"]}; {stamp["device"]}.
+Measured at `{stamp["commit"]}` on {stamp["date"]}: {stamp["cpu"]}; {stamp["device"]}.
 {len(v) + len(t) + len(rooms)} cases in {m["seconds"] / 60:.0f} min, then the closed rooms.
 
 The renderer at its defaults (multi N = 5, lights extracted, anisotropic
@@ -274,15 +269,11 @@ def main():
         with open(os.path.join(args.from_dir, "accuracy.json"), encoding="utf-8") as fh:
             saved = json.load(fh)
         stamp, m = saved["stamp"], saved["measured"]
+        stamp.setdefault("cpu", stamp.get("machine"))  # runs saved before tools/stamp.py
     else:
-        if git("status", "--porcelain"):
-            sys.exit("the tree has changes the stamp's commit would not name; commit them first")
+        stamp = stamp_of()
         subprocess.run(["cargo", "build", "--release"], cwd=REPO, check=True)
-        cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo", encoding="utf-8")
-                    if l.startswith("model name")), "unknown CPU")
-        stamp = {"commit": git("rev-parse", "--short", "HEAD"), "date": datetime.date.today().isoformat(),
-                 "machine": "%d cores, %s" % (os.cpu_count(), re.sub(r"\s+", " ", cpu)),
-                 "device": device_name(bin_path)}
+        stamp["device"] = device_name(bin_path)
         m = measure(args.out, bin_path)
         with open(os.path.join(args.out, "accuracy.json"), "w", encoding="utf-8") as fh:
             json.dump({"stamp": stamp, "measured": m}, fh, indent=1)

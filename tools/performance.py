@@ -14,7 +14,6 @@ library only; needs git, cargo and the README's apt packages.
 """
 
 import argparse
-import datetime
 import json
 import os
 import re
@@ -24,6 +23,9 @@ import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from stamp import stamp  # noqa: E402  (one stamp for every measured page)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -57,23 +59,6 @@ def minutes(seconds, exact=True):
 def span(values, fmt="%.2f"):
     lo, hi = min(values), max(values)
     return fmt % lo if fmt % lo == fmt % hi else (fmt % lo) + "–" + (fmt % hi)
-
-
-def stamp_of(args):
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
-                            text=True, check=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True,
-                           check=True).stdout.strip()
-    if dirty and not args.draft:
-        sys.exit("the tree has changes the stamp's commit would not name; commit them, or use --draft DIR:\n" + dirty)
-    cpu = "unknown CPU"
-    with open("/proc/cpuinfo", encoding="utf-8") as fh:
-        for line in fh:
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    return {"commit": commit + ("+changes" if dirty else ""), "date": datetime.date.today().isoformat(),
-            "cpu": "%d cores, %s" % (os.cpu_count(), re.sub(r"\s+", " ", cpu))}
 
 
 # ---- the measurements -------------------------------------------------------
@@ -417,7 +402,7 @@ def main():
             saved = json.load(fh)
         s, r = saved["stamp"], saved["results"]
     else:
-        s = stamp_of(args)
+        s = stamp(allow_dirty=bool(args.draft), hint="commit them, or use --draft DIR")
         start = time.monotonic()
         r = measure(only)
         say("measured in %s" % minutes(time.monotonic() - start))

@@ -66,27 +66,30 @@ fn reads(levels: &[Vec<[f64; 3]>], r0: i64) -> Vec<Vec<[[f64; 3]; 2]>> {
         .collect()
 }
 
-/// The pyramid through which the exact filter sees at least as much
-/// (`more`) or at most as much extinction as the texture unit can at every
-/// sample, as the twin takes it (along the samples `real`'s jumps allow): each texel ± κ·(range read) ± κ·largest,
-/// rounded outward; texels may go negative (the shader and the twin clamp
-/// a sample, not a texel, at 0).
-pub fn bounding(c: &TraceCapture, more: bool, kappa_range: f64, real: &VoxelPyramid) -> VoxelPyramid {
+/// The pyramids through which the exact filter sees at least as much
+/// (the first) and at most as much extinction (the second) as the texture
+/// unit can at every sample, as the twin takes it along the samples
+/// `real`'s jumps allow: each texel ± κ·(range read) ± κ·largest, rounded
+/// outward; texels may go negative (the shader and the twin clamp a
+/// sample, not a texel, at 0).
+pub fn bounding(c: &TraceCapture, kappa_range: f64, real: &VoxelPyramid) -> (VoxelPyramid, VoxelPyramid) {
     let levels = levels_of(c);
     let reads = reads(&levels, c.grid.resolution as i64);
-    let sign = if more { 1.0 } else { -1.0 };
-    let outward = |v: f64| (v + sign * 1e-6 * v.abs()) as f32;
-    let directional: Vec<Vec<[f32; 3]>> = levels
-        .iter()
-        .zip(&reads)
-        .map(|(l, rm)| {
-            l.iter()
-                .zip(rm)
-                .map(|(t, rm)| {
-                    std::array::from_fn(|a| outward(t[a] + sign * (kappa_range * rm[0][a] + KAPPA_MAX * rm[1][a])))
-                })
-                .collect()
-        })
-        .collect();
-    VoxelPyramid::anisotropic(c.grid.resolution, &directional).with_jumps_of(real)
+    let side = |sign: f64| {
+        let outward = |v: f64| (v + sign * 1e-6 * v.abs()) as f32;
+        let directional: Vec<Vec<[f32; 3]>> = levels
+            .iter()
+            .zip(&reads)
+            .map(|(l, rm)| {
+                l.iter()
+                    .zip(rm)
+                    .map(|(t, rm)| {
+                        std::array::from_fn(|a| outward(t[a] + sign * (kappa_range * rm[0][a] + KAPPA_MAX * rm[1][a])))
+                    })
+                    .collect()
+            })
+            .collect();
+        VoxelPyramid::anisotropic(c.grid.resolution, &directional).with_jumps_of(real)
+    };
+    (side(1.0), side(-1.0))
 }

@@ -66,9 +66,8 @@ pub fn background(
     p: [u32; 2],
 ) -> ([f64; 4], [f64; 3]) {
     let d = camera_ray(view, size, p).normalize();
-    // M's magnitudes in f64, for the bound only.
-    let vp = DMat4::from_cols_array(&view.view_proj.to_cols_array().map(|v| v as f64));
-    let m = (vp * DMat4::from_translation(view.eye.as_dvec3())).inverse();
+    // M's magnitudes, for the bound only (the direction is `camera_ray`'s).
+    let m = view.ray_direction_matrix_f64();
     let ndc = ndc(size, p);
     let q = (m * ndc).truncate();
     let err = m.abs() * ndc.abs() * (5.0 * EPS) + m.abs() * DVec4::new(2.0 * EPS, 2.0 * EPS, 0.0, 0.0);
