@@ -44,6 +44,9 @@ pub struct HostOptions {
     pub resize_at: Option<(u32, [u32; 2])>,
     /// Switch to this environment before frame K.
     pub env_at: Option<(u32, PathBuf)>,
+    /// Record frame K once, drop its command buffer unsubmitted
+    /// (`OcclusionCore::discard`), then record it again.
+    pub discard_at: Option<u32>,
     /// Whether the G-buffer writes world positions (else the core reconstructs them from depth).
     pub provide_position: bool,
     /// Hand the core this host's own vertex and index buffers and transforms
@@ -66,6 +69,7 @@ impl Default for HostOptions {
             frames: 3,
             resize_at: None,
             env_at: None,
+            discard_at: None,
             provide_position: true,
             host_geometry: false,
             validate: false,
@@ -1321,6 +1325,9 @@ fn check_options(opts: &HostOptions) -> Result<(), BoxError> {
     if sizes.into_iter().any(|[w, h]| w == 0 || h == 0) {
         return Err("sizes must be at least 1x1".into());
     }
+    if let Some(k) = opts.discard_at.filter(|&k| k >= opts.frames) {
+        return Err(format!("--discard-at {k}: only frames 0..{} are rendered", opts.frames).into());
+    }
     Ok(())
 }
 
@@ -1357,6 +1364,39 @@ fn run_frame(
         record_readback(s, frame.cmd, targets, buffer);
     }
     submit(s, frame)
+}
+
+/// Frame `index`'s commands recorded in `slot` and then dropped,
+/// unsubmitted: the core is told (`discard`), and must refuse to discard the
+/// same frame twice. Returns the timings of earlier frames the core had.
+fn record_and_discard(
+    s: &Session,
+    engine: &Engine,
+    core: &mut OcclusionCore,
+    (slot, index): (usize, u64),
+    view: View,
+    opts: &HostOptions,
+) -> Result<Vec<FrameTiming>, BoxError> {
+    let frame = &engine.slots[slot];
+    let targets = frame.targets.as_ref().ok_or("slot without images")?;
+    begin_commands(s, frame)?;
+    record_gbuffer(s, frame.cmd, targets, engine, &view)?;
+    core.record(frame.cmd, slot, &frame_inputs(targets, view, opts))?;
+    // SAFETY: the buffer is recording, outside rendering.
+    unsafe { s.device.end_command_buffer(frame.cmd) }?;
+    // Polling timings while a frame was recorded and never submitted
+    // returns at once, without that frame.
+    let earlier = core.take_timings()?;
+    if earlier.iter().any(|t| t.index == index) {
+        return Err(format!("the unsubmitted frame {index} reported timings").into());
+    }
+    // SAFETY: the buffer was never submitted, so nothing of the pool is pending.
+    unsafe { s.device.reset_command_pool(frame.pool, vk::CommandPoolResetFlags::empty()) }?;
+    core.discard(slot)?;
+    if core.discard(slot).is_ok() {
+        return Err("the core discarded the same frame twice".into());
+    }
+    Ok(earlier)
 }
 
 struct Rendered {
@@ -1417,6 +1457,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
 
     let mut size = opts.size;
     engine.resize(s, size, opts.provide_position)?;
+    let mut timings = Vec::new();
     for frame in 0..opts.frames {
         if let Some((_, new_size)) = opts.resize_at.filter(|r| r.0 == frame) {
             size = new_size;
@@ -1435,13 +1476,17 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
             engine.readback = Some(s.create_buffer("host readback", bytes, usage, MemoryLocation::GpuToCpu)?);
         }
         let slot = frame as usize % FRAMES_IN_FLIGHT;
+        if opts.discard_at == Some(frame) {
+            let dropped = (slot, frame as u64);
+            timings.extend(record_and_discard(s, engine, &mut core.core, dropped, camera.view(size), opts)?);
+        }
         run_frame(s, engine, &mut core.core, slot, camera.view(size), opts)?;
     }
     engine.wait_all(s)?;
     for i in 0..FRAMES_IN_FLIGHT {
         core.core.frame_completed(i)?;
     }
-    let mut timings = core.core.take_timings();
+    timings.extend(core.core.take_timings()?);
     timings.sort_by_key(|t| t.index);
     let pixels = read_pixels(engine.readback.as_ref().ok_or("no readback")?, size)?;
     Ok(Rendered { size, pixels, timings })
@@ -1485,6 +1530,7 @@ Options:
   --frames F            frames to render (default 3)
   --resize-at K:WxH     switch to WxH before frame K
   --env-at K:PATH       switch the environment before frame K
+  --discard-at K        record frame K once and drop it unsubmitted (OcclusionCore::discard), then again
   --no-position         no position target: the core reconstructs positions from depth
   --host-geometry       voxelize this host's own vertex/index buffers (else the core uploads the scene)
   --method M            none | ao | bent-normal | multi (default multi)
@@ -1553,6 +1599,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 let (k, path) = parse_at(&flag, &v)?;
                 opts.env_at = Some((k, path.into()));
             }
+            "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
             "--no-position" => opts.provide_position = false,
             "--host-geometry" => opts.host_geometry = true,
             "--validate" => opts.validate = true,

@@ -119,6 +119,33 @@ fn host_survives_a_resize_and_an_environment_change() {
     assert!(worst == 0.0, "after resize and env change: {worst:.3e} at pixel {at}");
 }
 
+/// A frame recorded and dropped unsubmitted (`discard`), here the first,
+/// which voxelizes and prefilters: the frames after it give the image a run
+/// without it gives, bit for bit, because the next frame makes again what
+/// the dropped one would have made. Without `discard` that frame would
+/// count as run and the next would leave `voxelize` out (empty voxels).
+/// Polling timings while it was pending returned without waiting
+/// (the host checks that, and that a second discard is refused).
+#[test]
+fn a_discarded_frame_leaves_no_trace() {
+    let _l = common::lock();
+    let plain = run_host(&host_options([96, 54]));
+    for k in [0, 1] {
+        let mut opts = host_options([96, 54]);
+        opts.discard_at = Some(k);
+        let dropped = run_host(&opts);
+        assert!(dropped.pixels == plain.pixels, "discard at frame {k}: the image differs from a run without it");
+        let indices: Vec<u64> = dropped.timings.iter().map(|t| t.index).collect();
+        assert_eq!(indices, [0, 1], "discard at frame {k}: one timing per submitted frame");
+        let first = &dropped.timings[0];
+        assert!(
+            first.pass_ms("voxelize").is_some(),
+            "discard at {k}: the first run frame voxelizes: {:?}",
+            first.passes
+        );
+    }
+}
+
 /// The core voxelizes the host's own vertex and index buffers (its stride,
 /// its transforms): the same triangles give the same voxels and image.
 #[test]

@@ -1,15 +1,30 @@
-//! Timestamp queries. One pool per frame slot, read back only after the
-//! slot's fence, so reading never stalls the GPU.
+//! Timestamp queries. One pool per frame slot, read back only once the
+//! frame that wrote them has completed, so reading never stalls the GPU
+//! and never waits on the CPU.
+//!
+//! Whether it has completed is told by a marker, not by the queries: until
+//! a frame's reset of the pool executes, the pool still holds the slot's
+//! previous frame's stamps, available, and a poll would read those as this
+//! frame's. The frame writes its index into a host-visible marker after
+//! everything else it recorded, so a marker equal to the frame's index
+//! means its reset and its stamps came before.
 
 use super::context::Gpu;
+use super::resources::Buffer;
 use crate::error::{Result, VkContext};
 use ash::vk;
+use gpu_allocator::MemoryLocation;
 
 pub struct TimestampPool {
     ctx: Gpu,
     pool: vk::QueryPool,
     capacity: u32,
+    /// The index of the last frame of this pool that completed (u64, host-visible).
+    done: Buffer,
 }
+
+/// The marker's value before any frame completed.
+const NO_FRAME: u64 = u64::MAX;
 
 impl TimestampPool {
     pub fn new(ctx: &Gpu, capacity: u32) -> Result<TimestampPool> {
@@ -17,7 +32,18 @@ impl TimestampPool {
         // SAFETY: valid device and create info.
         let pool = unsafe { ctx.device.create_query_pool(&info, None) }.vk("vkCreateQueryPool")?;
         ctx.name(pool, "timestamps");
-        Ok(TimestampPool { ctx: ctx.clone(), pool, capacity })
+        let usage = vk::BufferUsageFlags::TRANSFER_DST;
+        let done = Buffer::new(ctx, "frame done marker", 8, usage, MemoryLocation::GpuToCpu);
+        let mut done = match done {
+            Ok(b) => b,
+            Err(e) => {
+                // SAFETY: the pool was never used.
+                unsafe { ctx.device.destroy_query_pool(pool, None) };
+                return Err(e);
+            }
+        };
+        done.write(&NO_FRAME.to_le_bytes())?;
+        Ok(TimestampPool { ctx: ctx.clone(), pool, capacity, done })
     }
 
     pub fn capacity(&self) -> u32 {
@@ -46,23 +72,51 @@ impl TimestampPool {
         unsafe { self.ctx.device.cmd_pipeline_barrier2(cmd, &dep) };
     }
 
-    /// Raw tick values of queries `0..count`; call after the slot's fence.
-    pub fn read(&self, count: u32) -> Result<Vec<u64>> {
+    /// Records, after every command recorded so far in `cmd`, that frame
+    /// `index` completed: its index into the marker, made visible to the host.
+    pub fn record_done(&self, cmd: vk::CommandBuffer, index: u64) {
+        let before = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .src_access_mask(vk::AccessFlags2::MEMORY_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::TRANSFER)
+            .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)];
+        let after = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::TRANSFER)
+            .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+            .dst_access_mask(vk::AccessFlags2::HOST_READ)];
+        // SAFETY: `cmd` is recording, outside any rendering scope; the marker
+        // has TRANSFER_DST usage and 8 bytes.
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&before));
+            self.ctx.device.cmd_update_buffer(cmd, self.done.raw, 0, &index.to_le_bytes());
+            self.ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&after));
+        }
+    }
+
+    /// Raw tick values of queries `0..count` of frame `index`, or None
+    /// while that frame has not completed (or was never submitted). Never
+    /// waits: a host that dropped a frame without telling the core loses its
+    /// timings, it does not hang.
+    pub fn try_read(&self, index: u64, count: u32) -> Result<Option<Vec<u64>>> {
+        let marker = self.done.read()?;
+        let done = u64::from_le_bytes(marker[..8].try_into().expect("8-byte marker"));
+        if done != index {
+            return Ok(None);
+        }
         let mut data = vec![0u64; count as usize];
         if count == 0 {
-            return Ok(data);
+            return Ok(Some(data));
         }
-        // SAFETY: the queries were written by a submission whose fence has signalled.
-        unsafe {
-            self.ctx.device.get_query_pool_results(
-                self.pool,
-                0,
-                &mut data,
-                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
-            )
+        // SAFETY: frame `index` completed, so its reset and stamps executed;
+        // without the WAIT flag a query not yet available returns NOT_READY.
+        let read =
+            unsafe { self.ctx.device.get_query_pool_results(self.pool, 0, &mut data, vk::QueryResultFlags::TYPE_64) };
+        match read {
+            Ok(()) => Ok(Some(data)),
+            Err(vk::Result::NOT_READY) => Ok(None),
+            Err(e) => Err(e).vk("vkGetQueryPoolResults"),
         }
-        .vk("vkGetQueryPoolResults")?;
-        Ok(data)
     }
 
     /// The device's counter and the CPU clock sampled together, to place

@@ -59,18 +59,28 @@ impl FrameResources {
 
     /// The timings of the last frame recorded with these resources, and
     /// readies them for the next. The caller guarantees that frame's
-    /// submission completed (its fence was waited for).
+    /// submission completed (its fence was waited for); if its timestamps
+    /// are still not there, it was never submitted, and its timings are
+    /// dropped rather than waited for.
     pub fn begin(&mut self) -> Result<Option<FrameTiming>> {
         let done = self.collect()?;
+        if let Some(lost) = self.pending.take() {
+            log::warn!(
+                "frame {}: its timestamps were not written when its slot was recorded again                  (it was not submitted, or its fence was not waited for); its timings are dropped",
+                lost.index
+            );
+        }
         self.arena.reset()?;
         Ok(done)
     }
 
-    /// The timings of the last frame recorded with these resources; the
-    /// caller guarantees its submission completed.
+    /// The timings of the last frame recorded with these resources, if its
+    /// submission completed; None (and the frame kept) while it has not.
+    /// Never waits.
     pub fn collect(&mut self) -> Result<Option<FrameTiming>> {
+        let Some(frame) = self.pending.as_ref() else { return Ok(None) };
+        let Some(raw) = self.timestamps.try_read(frame.index, frame.stamps)? else { return Ok(None) };
         let Some(frame) = self.pending.take() else { return Ok(None) };
-        let raw = self.timestamps.read(frame.stamps)?;
         let first = raw.first().copied().unwrap_or(0);
         let span = |(a, b): (u32, u32)| self.timestamps.delta_ms(raw[a as usize], raw[b as usize]);
         let since_first = |q: u32| self.timestamps.delta_ms(first, raw[q as usize]);
@@ -154,6 +164,20 @@ impl ResourceStates {
         match self.0.get(name) {
             Some(s) => super::ImportState::Tracked(s.clone()),
             None => untouched,
+        }
+    }
+    /// Takes back a frame that was not submitted: every resource whose
+    /// state the frame changed (`before` → `after`) and nothing changed
+    /// since is as it was `before` (unknown, if the frame first used it).
+    pub fn take_back(&mut self, before: &ResourceStates, after: &ResourceStates) {
+        for (name, state) in &after.0 {
+            let changed = before.0.get(name) != Some(state);
+            if changed && self.0.get(name) == Some(state) {
+                match before.0.get(name) {
+                    Some(old) => self.0.insert(name.clone(), old.clone()),
+                    None => self.0.remove(name),
+                };
+            }
         }
     }
     /// Drops what is known of a resource (its buffer or image was replaced).
@@ -298,6 +322,7 @@ impl FrameGraph<'_> {
             executed_passes.push(self.record_pass(gpu, cmd, cp, arena, &mut stamps, &images, &buffers)?);
         }
         record_barriers(gpu, cmd, compiled.final_barriers.iter().map(|b| barrier_to_vk(b, &images, &buffers)));
+        timestamps.record_done(cmd, index);
 
         let states = self.import_states(&compiled);
         let mut culled = std::mem::take(&mut self.skipped);

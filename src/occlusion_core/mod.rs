@@ -14,6 +14,7 @@ mod instance_moves;
 mod maps_io;
 mod products;
 pub mod settings;
+mod slots;
 mod voxel_handover;
 
 pub use crate::gpu::HostDevice;
@@ -23,12 +24,13 @@ pub use host::{FrameInputs, HostImage};
 pub use instance_moves::Revoxelize;
 pub(crate) use products::{Made, Product};
 pub use settings::{CoreSettings, DebugView, FrameSettings, MapSize, DEFAULT_SECTORS};
+use slots::FrameSlots;
 
 use crate::env::lights::{extract_up_to, Light};
 use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{upload_image, vk, Gpu, Image, ImageDesc};
-use crate::graph::{ExecutedFrame, FrameResources, ResourceStates};
+use crate::graph::FrameResources;
 use crate::hemisphere::{ConeSet, SectorLayout};
 use crate::occlusion::{Method, TraceParams};
 use crate::passes::cone_trace::{ConeTracePass, VISIBILITY_FORMAT};
@@ -44,7 +46,6 @@ use crate::passes::upsample::UpsamplePass;
 use crate::passes::voxel_debug::VoxelDebugPass;
 use crate::passes::voxel_mips::VoxelMipsPass;
 use crate::passes::voxelize::{VoxelizePass, VoxelizerChoice};
-use crate::profile::FrameTiming;
 use crate::scene::Scene;
 use crate::scene_gpu::SceneGpu;
 use crate::shaders::Shaders;
@@ -198,14 +199,6 @@ struct VoxelProducts {
     moved_once: Vec<bool>,
 }
 
-/// The frames the host keeps in flight (their command resources and
-/// timestamps) and the states the frame graph carries from one to the next.
-struct FrameSlots {
-    states: ResourceStates,
-    frames: Vec<FrameResources>,
-    frame_index: u64,
-}
-
 /// Where the voxelized geometry comes from.
 pub enum Geometry<'a> {
     /// Uploaded by the core (the upload helper).
@@ -232,8 +225,6 @@ pub struct OcclusionCore {
     unit_visibility: Image,
     /// 1×1 white: the albedo of a host that has none (irradiance output).
     unit_albedo: Image,
-    /// Timings of completed frames not yet taken.
-    timings: Vec<FrameTiming>,
     /// The environment and what is made of it.
     environment: EnvironmentProducts,
     /// The scene on the GPU and its voxels.
@@ -301,7 +292,7 @@ impl OcclusionCore {
                 voxel_dirty: instance_moves::Dirty::All,
                 moved_once: vec![false; instance_count],
             },
-            slots: FrameSlots { states: ResourceStates::default(), frames, frame_index: 0 },
+            slots: FrameSlots::new(frames),
             // snorm16 ones.
             unit_visibility: stand_in(
                 gpu,
@@ -310,7 +301,6 @@ impl OcclusionCore {
                 bytemuck::cast_slice(&[0x7fffu16; 4]),
             )?,
             unit_albedo: stand_in(gpu, "unit albedo", crate::passes::gbuffer::ALBEDO_FORMAT, &[255; 4])?,
-            timings: Vec::new(),
         };
         let lighting = core.lighting_for(env)?;
         core.apply(lighting);
@@ -414,75 +404,6 @@ impl OcclusionCore {
     /// Sector count of the traced layout (1 for the baselines).
     pub fn traced_sectors(&self) -> u32 {
         self.cone_table.sectors
-    }
-
-    /// Takes the timings of the frames whose completion is known so far
-    /// (a slot's previous frame, when `record` reuses the slot).
-    pub fn take_timings(&mut self) -> Vec<FrameTiming> {
-        std::mem::take(&mut self.timings)
-    }
-
-    /// Tells the core that the frame last recorded in `slot` has completed
-    /// (its fence passed), so its timings can be read now rather than when
-    /// the slot is next recorded.
-    pub fn frame_completed(&mut self, slot: usize) -> Result<()> {
-        let frame = self.slot(slot)?;
-        if let Some(t) = frame.collect()? {
-            self.timings.push(t);
-        }
-        Ok(())
-    }
-
-    fn slot(&mut self, slot: usize) -> Result<&mut FrameResources> {
-        let n = self.slots.frames.len();
-        self.slots
-            .frames
-            .get_mut(slot)
-            .ok_or_else(|| Error::Invalid(format!("frame slot {slot}: the core was made for {n} frames in flight")))
-    }
-
-    /// Readies `slot` for recording a frame traced with `trace`: its
-    /// previous frame completed (the caller waited for it), so its timings
-    /// are read and its descriptors reset.
-    pub(crate) fn begin_slot(&mut self, slot: usize, trace: &TraceParams) -> Result<()> {
-        self.made.mips_key = self.voxel_depth(trace).map_or(0, f32::to_bits);
-        let frame = self.slot(slot)?;
-        if let Some(t) = frame.begin()? {
-            self.timings.push(t);
-        }
-        Ok(())
-    }
-
-    /// The index the next recorded frame gets.
-    pub(crate) fn next_index(&self) -> u64 {
-        self.slots.frame_index
-    }
-
-    /// Moves the per-slot resources out while a graph borrowing the core records.
-    pub(crate) fn take_frames(&mut self) -> Vec<FrameResources> {
-        std::mem::take(&mut self.slots.frames)
-    }
-
-    /// Takes back the per-slot resources; after a successful submission
-    /// (`executed` is `Some`), the frame's states and cached products count.
-    pub(crate) fn finish_frame(
-        &mut self,
-        mut frames: Vec<FrameResources>,
-        slot: usize,
-        executed: Option<(ExecutedFrame, ResourceStates)>,
-    ) {
-        if let Some((executed, states)) = executed {
-            self.made.ran(&executed.passes, executed.index);
-            self.scene_submitted(&executed.passes, executed.index);
-            self.slots.states.commit(states);
-            frames[slot].pending = Some(executed);
-            self.slots.frame_index += 1;
-        }
-        self.slots.frames = frames;
-    }
-
-    pub(crate) fn states(&self) -> &ResourceStates {
-        &self.slots.states
     }
 
     /// The irradiance map as the resolve reads it, at world normals. Needs a

@@ -112,6 +112,16 @@ impl Made {
         }
     }
 
+    /// Takes back what frame `index` made (it was discarded): each product
+    /// it made is as it was `before` that frame.
+    pub(crate) fn take_back(&mut self, index: u64, before: &Made) {
+        for (now, was) in self.made.iter_mut().zip(&before.made) {
+            if matches!(now, Some((_, frame)) if *frame == index) {
+                *now = *was;
+            }
+        }
+    }
+
     /// Marks `p` made for the current inputs in frame `index` (or, for
     /// products a host loads, before it).
     pub(crate) fn made_in(&mut self, p: Product, index: u64) {
