@@ -56,7 +56,14 @@ impl OcclusionCore {
                 self.slots.timings.push(t);
             }
         }
-        Ok(std::mem::take(&mut self.slots.timings))
+        Ok(self.take_collected_timings())
+    }
+
+    /// The timings read so far (by `begin_slot` and `frame_completed`),
+    /// without polling: a host that pairs each with its own fence wait
+    /// (the CLI renderer) gets only frames whose fence it waited for.
+    pub(crate) fn take_collected_timings(&mut self) -> Vec<FrameTiming> {
+        std::mem::take(&mut self.slots.timings)
     }
 
     /// Takes back the frame last recorded in `slot`, which the host will not

@@ -296,7 +296,7 @@ impl Renderer {
         let slot = slot_of(index);
         self.slots[slot].wait()?;
         self.core.begin_slot(slot, &request.trace)?;
-        self.collect_timings()?;
+        self.collect_timings();
         self.slots[slot].begin()?;
         // The graph borrows the renderer's passes and the core; the core's
         // per-slot resources it records with are moved out for the duration.
@@ -340,14 +340,15 @@ impl Renderer {
         for slot in 0..self.slots.len() {
             self.core.frame_completed(slot)?;
         }
-        self.collect_timings()
+        self.collect_timings();
+        Ok(())
     }
 
     /// Takes the timings the core has read (of frames whose slot was just
     /// waited for), adds the fence wait, and where the device could not
     /// calibrate its clock aligns each frame's first stamp with its submit.
-    fn collect_timings(&mut self) -> Result<()> {
-        let mut done = self.core.take_timings()?;
+    fn collect_timings(&mut self) {
+        let mut done = self.core.take_collected_timings();
         done.sort_by_key(|t| t.index);
         for t in &mut done {
             // The slot's last wait was on this frame: its timings are read
@@ -358,7 +359,6 @@ impl Renderer {
             }
         }
         self.timings.extend(done);
-        Ok(())
     }
 }
 
