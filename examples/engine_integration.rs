@@ -1,8 +1,9 @@
 //! A small host engine, written apart from dirocc's renderer, that records
 //! dirocc's occlusion core into its own frames: its own instance, device,
 //! allocator, G-buffer pass (its GLSL in examples/shaders/), frames in flight,
-//! resizes and environment changes. Only `HostDevice` is handed over; none
-//! of `dirocc::renderer`, `dirocc::graph` or the `dirocc::gpu` wrappers is used.
+//! resizes and environment changes. Only `HostDevice` is handed over, and
+//! only the crate root's public API is used (none of `dirocc::renderer`,
+//! `dirocc::graph` or the `dirocc::gpu` wrappers).
 //!
 //! It needs only the lean library and its loaders:
 //!
@@ -13,15 +14,11 @@
 //! items only `main` uses carry `#[allow(dead_code)]`.
 
 use ash::vk;
-use dirocc::camera::{Camera, View};
-use dirocc::env::EnvMap;
-use dirocc::occlusion::Method;
-use dirocc::occlusion_core::{
-    CoreSettings, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+use dirocc::{
+    Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
+    Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Method, NormalEncoding, OcclusionCore, OutputQuantity,
+    Scene, View,
 };
-use dirocc::passes::resolve::OutputQuantity;
-use dirocc::profile::FrameTiming;
-use dirocc::scene::Scene;
 use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
 use gpu_allocator::MemoryLocation;
@@ -36,7 +33,7 @@ type BoxError = Box<dyn std::error::Error>;
 pub struct HostOptions {
     /// A glTF path or `generated:N`; `None`: dirocc's default scene.
     pub scene: Option<PathBuf>,
-    /// A lat-long EXR; `None`: `dirocc::env::DEFAULT_ENV`.
+    /// A lat-long EXR; `None`: `DEFAULT_ENV`, dirocc's default sky.
     pub env: Option<PathBuf>,
     pub size: [u32; 2],
     pub frames: u32,
@@ -58,6 +55,58 @@ pub struct HostOptions {
     pub quantity: OutputQuantity,
     pub trace_factor: u32,
     pub voxels: u32,
+    /// How this host's G-buffer stores depth and normals (told to the core
+    /// as `FrameInputs::conventions`).
+    pub gbuffer: GBufferStyle,
+}
+
+/// The G-buffer formats and encodings this host can draw.
+#[derive(Clone, Copy, Debug)]
+pub struct GBufferStyle {
+    pub depth_format: vk::Format,
+    /// Reverse-Z: near at depth 1, cleared to 0, GREATER test.
+    pub reverse_z: bool,
+    pub normal_format: vk::Format,
+    /// The normal's octahedral map in rg (else xyz in rgb).
+    pub octahedral: bool,
+}
+
+impl Default for GBufferStyle {
+    fn default() -> Self {
+        GBufferStyle {
+            depth_format: vk::Format::D32_SFLOAT,
+            reverse_z: false,
+            normal_format: vk::Format::R16G16B16A16_SFLOAT,
+            octahedral: false,
+        }
+    }
+}
+
+impl GBufferStyle {
+    fn conventions(&self) -> GBufferConventions {
+        GBufferConventions {
+            depth: if self.reverse_z { DepthConvention::Reversed } else { DepthConvention::Forward },
+            normal: match self.octahedral {
+                true => NormalEncoding::Octahedral { multiply: 1.0, add: 0.0 },
+                false => NormalEncoding::default(),
+            },
+        }
+    }
+
+    /// The matrix the G-buffer is drawn with: depth d becomes 1 − d when reversed.
+    fn view(&self, view: View) -> View {
+        if !self.reverse_z {
+            return view;
+        }
+        // z' = w − z in clip space.
+        let flip = Mat4::from_cols(
+            glam::Vec4::X,
+            glam::Vec4::Y,
+            glam::Vec4::new(0.0, 0.0, -1.0, 0.0),
+            glam::Vec4::new(0.0, 0.0, 1.0, 1.0),
+        );
+        View { view_proj: flip * view.view_proj, eye: view.eye }
+    }
 }
 
 impl Default for HostOptions {
@@ -77,6 +126,7 @@ impl Default for HostOptions {
             quantity: OutputQuantity::Irradiance,
             trace_factor: 2,
             voxels: 256,
+            gbuffer: GBufferStyle::default(),
         }
     }
 }
@@ -95,8 +145,8 @@ pub struct HostOutput {
 }
 
 const FRAMES_IN_FLIGHT: usize = 2;
-const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
-const NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+/// dirocc's default environment (the CLI's when no --env is given).
+const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
 const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// What the core's resolve writes (RGBA32F storage).
@@ -465,7 +515,15 @@ struct GpuImage {
 impl GpuImage {
     /// The image as the core sees it: in `layout` when its commands start.
     fn host(&self, layout: vk::ImageLayout, final_layout: vk::ImageLayout) -> HostImage {
-        HostImage { image: self.raw, view: self.view, format: self.format, extent: self.extent, layout, final_layout }
+        HostImage {
+            image: self.raw,
+            view: self.view,
+            format: self.format,
+            extent: self.extent,
+            samples: vk::SampleCountFlags::TYPE_1,
+            layout,
+            final_layout,
+        }
     }
 }
 
@@ -580,7 +638,7 @@ impl Session {
                 .image(raw)
                 .view_type(vk::ImageViewType::TYPE_2D)
                 .format(format)
-                .subresource_range(full_range(format));
+                .subresource_range(full_range(format).aspect_mask(view_aspect(format)));
             // SAFETY: the image is bound to memory; the view covers its one level and layer.
             Ok(unsafe { self.device.create_image_view(&view, None) }?)
         })();
@@ -609,10 +667,27 @@ impl Session {
     }
 }
 
+fn is_depth(format: vk::Format) -> bool {
+    matches!(format, vk::Format::D32_SFLOAT | vk::Format::D24_UNORM_S8_UINT | vk::Format::D32_SFLOAT_S8_UINT)
+}
+
+/// Every aspect of the format (what a layout change covers).
 fn aspect(format: vk::Format) -> vk::ImageAspectFlags {
+    use vk::ImageAspectFlags as A;
     match format {
-        DEPTH_FORMAT => vk::ImageAspectFlags::DEPTH,
-        _ => vk::ImageAspectFlags::COLOR,
+        vk::Format::D32_SFLOAT => A::DEPTH,
+        f if is_depth(f) => A::DEPTH | A::STENCIL,
+        _ => A::COLOR,
+    }
+}
+
+/// The aspect a view names: the depth alone for a depth/stencil image (a
+/// sampled view may name one aspect only, and the depth attachment needs no more).
+fn view_aspect(format: vk::Format) -> vk::ImageAspectFlags {
+    if is_depth(format) {
+        vk::ImageAspectFlags::DEPTH
+    } else {
+        aspect(format)
     }
 }
 
@@ -633,8 +708,8 @@ const GBUFFER_VERT_SPV: &[u8] = include_bytes!("shaders/spirv/host_gbuffer.vert.
 /// marks geometry.
 const GBUFFER_FRAG_SPV: &[u8] = include_bytes!("shaders/spirv/host_gbuffer.frag.spv");
 
-/// Push constants: view_proj (column-major) and the eye.
-const PUSH_BYTES: u32 = 80;
+/// Push constants: view_proj (column-major), the eye, the normal encoding.
+const PUSH_BYTES: u32 = 96;
 /// Per vertex: position and normal, f32.
 const VERTEX_STRIDE: u32 = 24;
 /// Per instance: model, normal matrix (both mat4, column-major), base colour.
@@ -655,7 +730,7 @@ struct GBufferPipeline {
 }
 
 impl GBufferPipeline {
-    fn new(s: &Session) -> Result<GBufferPipeline, BoxError> {
+    fn new(s: &Session, style: &GBufferStyle) -> Result<GBufferPipeline, BoxError> {
         let vert = spirv_words(GBUFFER_VERT_SPV)?;
         let frag = spirv_words(GBUFFER_FRAG_SPV)?;
         let ranges = [vk::PushConstantRange::default()
@@ -671,7 +746,7 @@ impl GBufferPipeline {
                 // SAFETY: `code` is SPIR-V for Vulkan 1.3 (build_spirv, checked by tests/spirv.rs).
                 modules.push(unsafe { s.device.create_shader_module(&info, None) }?);
             }
-            create_gbuffer_pipeline(s, layout, modules[0], modules[1])
+            create_gbuffer_pipeline(s, layout, (modules[0], modules[1]), style)
         })();
         // SAFETY: modules are only needed while the pipeline is created.
         for m in modules {
@@ -702,8 +777,8 @@ impl GBufferPipeline {
 fn create_gbuffer_pipeline(
     s: &Session,
     layout: vk::PipelineLayout,
-    vert: vk::ShaderModule,
-    frag: vk::ShaderModule,
+    (vert, frag): (vk::ShaderModule, vk::ShaderModule),
+    style: &GBufferStyle,
 ) -> Result<vk::Pipeline, BoxError> {
     let stages = [
         vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(vert).name(c"main"),
@@ -742,16 +817,17 @@ fn create_gbuffer_pipeline(
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
         .depth_write_enable(true)
-        .depth_compare_op(vk::CompareOp::LESS);
+        .depth_compare_op(if style.reverse_z { vk::CompareOp::GREATER } else { vk::CompareOp::LESS });
     let blend_attachments =
         [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA); 3];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-    let color_formats = [NORMAL_FORMAT, ALBEDO_FORMAT, POSITION_FORMAT];
+    let color_formats = [style.normal_format, ALBEDO_FORMAT, POSITION_FORMAT];
+    // A depth/stencil image is attached by its depth alone: no stencil test.
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
         .color_attachment_formats(&color_formats)
-        .depth_attachment_format(DEPTH_FORMAT);
+        .depth_attachment_format(style.depth_format);
     let info = vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
         .vertex_input_state(&vertex_input)
@@ -890,11 +966,12 @@ struct Targets {
 }
 
 impl Targets {
-    fn new(s: &Session, slot: usize, size: [u32; 2], with_position: bool) -> Result<Targets, BoxError> {
+    fn new(s: &Session, slot: usize, size: [u32; 2], opts: &HostOptions) -> Result<Targets, BoxError> {
         use vk::ImageUsageFlags as U;
+        let with_position = opts.provide_position;
         let mut specs = vec![
-            ("depth", DEPTH_FORMAT, U::DEPTH_STENCIL_ATTACHMENT | U::SAMPLED),
-            ("normal", NORMAL_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED),
+            ("depth", opts.gbuffer.depth_format, U::DEPTH_STENCIL_ATTACHMENT | U::SAMPLED),
+            ("normal", opts.gbuffer.normal_format, U::COLOR_ATTACHMENT | U::SAMPLED),
             ("albedo", ALBEDO_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED),
             // Storage for the core's resolve; copied out on the last frame.
             ("output", OUTPUT_FORMAT, U::STORAGE | U::TRANSFER_SRC),
@@ -1006,13 +1083,13 @@ impl Engine {
 
     /// Images of `size` for every slot. Waits for both slots first: a frame
     /// in flight may still read the old ones, which go only after that.
-    fn resize(&mut self, s: &Session, size: [u32; 2], with_position: bool) -> Result<(), BoxError> {
+    fn resize(&mut self, s: &Session, size: [u32; 2], opts: &HostOptions) -> Result<(), BoxError> {
         self.wait_all(s)?;
         for (i, slot) in self.slots.iter_mut().enumerate() {
             if let Some(old) = slot.targets.take() {
                 old.destroy(s);
             }
-            slot.targets = Some(Targets::new(s, i, size, with_position)?);
+            slot.targets = Some(Targets::new(s, i, size, opts)?);
         }
         Ok(())
     }
@@ -1097,13 +1174,13 @@ fn begin_gbuffer_barriers(s: &Session, cmd: vk::CommandBuffer, t: &Targets) {
     let barriers: Vec<_> = gbuffer_images(t)
         .into_iter()
         .map(|image| {
-            let after = match image.format {
-                DEPTH_FORMAT => (
+            let after = match is_depth(image.format) {
+                true => (
                     P::EARLY_FRAGMENT_TESTS | P::LATE_FRAGMENT_TESTS,
                     A::DEPTH_STENCIL_ATTACHMENT_READ | A::DEPTH_STENCIL_ATTACHMENT_WRITE,
                     vk::ImageLayout::ATTACHMENT_OPTIMAL,
                 ),
-                _ => (P::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE, vk::ImageLayout::ATTACHMENT_OPTIMAL),
+                false => (P::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE, vk::ImageLayout::ATTACHMENT_OPTIMAL),
             };
             image_barrier(image, before, after)
         })
@@ -1120,13 +1197,13 @@ fn end_gbuffer_barriers(s: &Session, cmd: vk::CommandBuffer, t: &Targets) {
     let barriers: Vec<_> = gbuffer_images(t)
         .into_iter()
         .map(|image| {
-            let before = match image.format {
-                DEPTH_FORMAT => (
+            let before = match is_depth(image.format) {
+                true => (
                     P::EARLY_FRAGMENT_TESTS | P::LATE_FRAGMENT_TESTS,
                     A::DEPTH_STENCIL_ATTACHMENT_WRITE,
                     vk::ImageLayout::ATTACHMENT_OPTIMAL,
                 ),
-                _ => (P::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE, vk::ImageLayout::ATTACHMENT_OPTIMAL),
+                false => (P::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE, vk::ImageLayout::ATTACHMENT_OPTIMAL),
             };
             image_barrier(image, before, after)
         })
@@ -1141,6 +1218,7 @@ fn record_gbuffer(
     t: &Targets,
     engine: &Engine,
     view: &View,
+    style: &GBufferStyle,
 ) -> Result<(), BoxError> {
     let pipeline = engine.pipeline.as_ref().ok_or("no G-buffer pipeline")?;
     let scene = engine.scene.as_ref().ok_or("no scene buffers")?;
@@ -1152,7 +1230,9 @@ fn record_gbuffer(
         .image_layout(vk::ImageLayout::ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::STORE)
-        .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
+        .clear_value(vk::ClearValue {
+            depth_stencil: vk::ClearDepthStencilValue { depth: if style.reverse_z { 0.0 } else { 1.0 }, stencil: 0 },
+        });
     let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: w, height: h } };
     let rendering = vk::RenderingInfo::default()
         .render_area(area)
@@ -1162,9 +1242,10 @@ fn record_gbuffer(
     // Flipped (negative height, as dirocc's): +Y up in clip space, pixel row 0 at NDC y = +1.
     let viewport =
         vk::Viewport { x: 0.0, y: h as f32, width: w as f32, height: -(h as f32), min_depth: 0.0, max_depth: 1.0 };
-    let mut push = [0f32; 20];
+    let mut push = [0f32; 24];
     push[..16].copy_from_slice(&view.view_proj.to_cols_array());
-    push[16..].copy_from_slice(&view.eye.extend(1.0).to_array());
+    push[16..20].copy_from_slice(&view.eye.extend(1.0).to_array());
+    push[20] = f32::from_bits(style.octahedral as u32);
     // SAFETY: `cmd` is recording outside rendering; the attachments were just
     // put in ATTACHMENT_OPTIMAL; the pipeline's formats match them; the push
     // range and the vertex/index buffers are those the pipeline declares; each
@@ -1199,6 +1280,7 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
     let sampled = |i: &GpuImage| i.host(SAMPLED_LAYOUT, SAMPLED_LAYOUT);
     FrameInputs {
         view,
+        conventions: opts.gbuffer.conventions(),
         depth: sampled(&t.depth),
         normal: sampled(&t.normal),
         position: t.position.as_ref().map(sampled),
@@ -1358,7 +1440,7 @@ fn run_frame(
     let frame = &engine.slots[slot];
     let targets = frame.targets.as_ref().ok_or("slot without images")?;
     begin_commands(s, frame)?;
-    record_gbuffer(s, frame.cmd, targets, engine, &view)?;
+    record_gbuffer(s, frame.cmd, targets, engine, &view, &opts.gbuffer)?;
     core.record(frame.cmd, slot, &frame_inputs(targets, view, opts))?;
     if let Some(buffer) = &engine.readback {
         record_readback(s, frame.cmd, targets, buffer);
@@ -1380,7 +1462,7 @@ fn record_and_discard(
     let frame = &engine.slots[slot];
     let targets = frame.targets.as_ref().ok_or("slot without images")?;
     begin_commands(s, frame)?;
-    record_gbuffer(s, frame.cmd, targets, engine, &view)?;
+    record_gbuffer(s, frame.cmd, targets, engine, &view, &opts.gbuffer)?;
     core.record(frame.cmd, slot, &frame_inputs(targets, view, opts))?;
     // SAFETY: the buffer is recording, outside rendering.
     unsafe { s.device.end_command_buffer(frame.cmd) }?;
@@ -1433,11 +1515,11 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
 
 fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Rendered, BoxError> {
     let scene = load_scene(opts)?;
-    let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(dirocc::env::DEFAULT_ENV));
+    let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
     let env = EnvMap::load_exr(&env_path)?;
     let camera = default_camera(&scene, opts.scene.is_none());
 
-    engine.pipeline = Some(GBufferPipeline::new(s)?);
+    engine.pipeline = Some(GBufferPipeline::new(s, &opts.gbuffer)?);
     engine.scene = Some(SceneBuffers::upload(s, &scene)?);
     for i in 0..FRAMES_IN_FLIGHT {
         engine.slots.push(Slot::new(s, i)?);
@@ -1456,12 +1538,12 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     let mut core = IdleCore { core, device: &s.device };
 
     let mut size = opts.size;
-    engine.resize(s, size, opts.provide_position)?;
+    engine.resize(s, size, opts)?;
     let mut timings = Vec::new();
     for frame in 0..opts.frames {
         if let Some((_, new_size)) = opts.resize_at.filter(|r| r.0 == frame) {
             size = new_size;
-            engine.resize(s, size, opts.provide_position)?;
+            engine.resize(s, size, opts)?;
         }
         if let Some((_, path)) = opts.env_at.as_ref().filter(|e| e.0 == frame) {
             let env = EnvMap::load_exr(path)?;
@@ -1478,9 +1560,16 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
         let slot = frame as usize % FRAMES_IN_FLIGHT;
         if opts.discard_at == Some(frame) {
             let dropped = (slot, frame as u64);
-            timings.extend(record_and_discard(s, engine, &mut core.core, dropped, camera.view(size), opts)?);
+            timings.extend(record_and_discard(
+                s,
+                engine,
+                &mut core.core,
+                dropped,
+                opts.gbuffer.view(camera.view(size)),
+                opts,
+            )?);
         }
-        run_frame(s, engine, &mut core.core, slot, camera.view(size), opts)?;
+        run_frame(s, engine, &mut core.core, slot, opts.gbuffer.view(camera.view(size)), opts)?;
     }
     engine.wait_all(s)?;
     for i in 0..FRAMES_IN_FLIGHT {
@@ -1531,6 +1620,9 @@ Options:
   --resize-at K:WxH     switch to WxH before frame K
   --env-at K:PATH       switch the environment before frame K
   --discard-at K        record frame K once and drop it unsubmitted (OcclusionCore::discard), then again
+  --reverse-z           draw the G-buffer with reversed depth (near 1, background 0)
+  --depth-format F      d32 | d24s8 | d32s8 (default d32)
+  --octahedral-normals  normals as their octahedral map in an RG32F target
   --no-position         no position target: the core reconstructs positions from depth
   --host-geometry       voxelize this host's own vertex/index buffers (else the core uploads the scene)
   --method M            none | ao | bent-normal | multi (default multi)
@@ -1539,7 +1631,8 @@ Options:
   --voxels N            voxel grid resolution per axis (default 256)
   --validate            Khronos validation with synchronization validation
   --out PATH.png        tonemapped last frame (default out/engine_integration.png)
-  --raw PATH.npy        also the last frame's output as linear RGBA32F (.npy, rows top first)
+  --raw PATH            also the last frame's output as raw little-endian RGBA32F, rows top first
+                        (numpy: np.fromfile(PATH, '<f4').reshape(H, W, 4))
   --help                this text";
 
 #[allow(dead_code)]
@@ -1600,6 +1693,19 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 opts.env_at = Some((k, path.into()));
             }
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
+            "--reverse-z" => opts.gbuffer.reverse_z = true,
+            "--depth-format" => {
+                opts.gbuffer.depth_format = match value()?.as_str() {
+                    "d32" => vk::Format::D32_SFLOAT,
+                    "d24s8" => vk::Format::D24_UNORM_S8_UINT,
+                    "d32s8" => vk::Format::D32_SFLOAT_S8_UINT,
+                    other => return Err(format!("--depth-format {other}: expected d32, d24s8 or d32s8")),
+                }
+            }
+            "--octahedral-normals" => {
+                opts.gbuffer.octahedral = true;
+                opts.gbuffer.normal_format = vk::Format::R32G32_SFLOAT;
+            }
             "--no-position" => opts.provide_position = false,
             "--host-geometry" => opts.host_geometry = true,
             "--validate" => opts.validate = true,
@@ -1650,10 +1756,21 @@ fn write_raw(path: &Path, size: [u32; 2], pixels: &[[f32; 4]]) -> Result<(), Box
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let shape = [size[1] as usize, size[0] as usize, 4];
+    assert_eq!(pixels.len(), size[0] as usize * size[1] as usize);
     let bytes: Vec<u8> = pixels.iter().flatten().flat_map(|c| c.to_le_bytes()).collect();
-    std::fs::write(path, dirocc::npy::npy_bytes("<f4", &shape, &bytes))?;
+    std::fs::write(path, bytes)?;
     Ok(())
+}
+
+#[allow(dead_code)]
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 /// Per-pass GPU medians over the frames each pass ran in, in first-seen order.
@@ -1668,10 +1785,10 @@ fn print_timings(timings: &[FrameTiming]) {
     println!("{} frames timed; per-pass GPU medians:", timings.len());
     for name in names {
         let ms: Vec<f64> = timings.iter().filter_map(|t| t.pass_ms(name)).collect();
-        println!("  {name:<28} {:>9.3} ms  ({} frames)", dirocc::profile::median(&ms), ms.len());
+        println!("  {name:<28} {:>9.3} ms  ({} frames)", median(&ms), ms.len());
     }
     let totals: Vec<f64> = timings.iter().map(|t| t.gpu_total_ms).collect();
-    println!("  {:<28} {:>9.3} ms", "frame total", dirocc::profile::median(&totals));
+    println!("  {:<28} {:>9.3} ms", "frame total", median(&totals));
 }
 
 #[allow(dead_code)]

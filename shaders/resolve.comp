@@ -11,6 +11,7 @@
 #include "common.glsl"
 #include "lights.glsl"
 #include "trace_common.glsl"
+#include "gbuffer_conventions.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 #include "dispatch_order.glsl"
@@ -27,6 +28,7 @@ layout(push_constant) uniform Push {
     uvec4 size;   // width, height, output quantity (0 radiance, 1 irradiance), method
     uvec4 set;    // map tiles N, lights L, debug view, debug index
     uvec4 order;  // x: row stride (dispatch_order.glsl)
+    uvec4 gbuffer; // gbuffer_conventions.glsl
 } pc;
 
 
@@ -56,13 +58,15 @@ void main() {
     if (p.x >= pc.size.x || p.y >= pc.size.y) return;
     ivec2 ip = ivec2(p);
     float depth = texelFetch(depth_tex, ip, 0).r;
-    if (depth >= 1.0) {
-        // w > 0 at depth 1 only scales the point: the direction is xyz's.
-        vec3 sky = sample_latlong(env_map, normalize(pixel_clip_point(pc.ray_direction, vec2(p), vec2(pc.size.xy), 1.0).xyz));
+    if (gbuffer_background(pc.gbuffer, depth)) {
+        // w > 0 at the far plane only scales the point: the direction is
+        // xyz's (w = 0 there under an infinite reversed projection).
+        float far = gbuffer_far_depth(pc.gbuffer);
+        vec3 sky = sample_latlong(env_map, normalize(pixel_clip_point(pc.ray_direction, vec2(p), vec2(pc.size.xy), far).xyz));
         imageStore(hdr, ip, vec4(pc.set.z == VIEW_SHADED ? sky : vec3(0.0), 0.0));
         return;
     }
-    vec3 n = normalize(texelFetch(normal_tex, ip, 0).xyz);
+    vec3 n = normalize(gbuffer_normal(pc.gbuffer, texelFetch(normal_tex, ip, 0)));
     uint method = pc.size.w, maps = pc.set.x, lights = pc.set.y;
     vec4 ao_bent = method == METHOD_NONE ? vec4(1.0, n) : texelFetch(vis, ip, 0);
     vec3 e = vec3(0.0);

@@ -9,9 +9,11 @@
 // sample nearest in depth is taken as it is — no division by zero. The 2×2
 // always holds the pixel's own block, whose kept sample is the nearest of
 // the block, so a geometry pixel always has a geometry sample to fall back to.
+#include "gbuffer_conventions.glsl"
+
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2D position_tex;     // full resolution; w = 1 on geometry
-layout(set = 0, binding = 1) uniform sampler2D normal_tex;       // full resolution
+layout(set = 0, binding = 1) uniform sampler2D normal_tex;       // full resolution, the host's encoding
 layout(set = 0, binding = 2) uniform sampler2D low_position_tex; // trace resolution
 layout(set = 0, binding = 3) uniform sampler2D low_normal_tex;   // trace resolution
 layout(set = 0, binding = 4) uniform sampler2D low_vis;        // trace tiles
@@ -21,6 +23,7 @@ layout(push_constant) uniform Push {
     vec4 eye;     // xyz; w: depth sigma (relative plane distance)
     uvec4 size;   // trace width, height; full width, height
     uvec4 set;    // tiles, factor
+    uvec4 gbuffer; // gbuffer_conventions.glsl
 } pc;
 
 void main() {
@@ -34,7 +37,7 @@ void main() {
         for (uint k = 0u; k < tiles; ++k) imageStore(vis, ivec2(q.x, q.y + k * fh), vec4(1.0));
         return;
     }
-    vec3 n = normalize(texelFetch(normal_tex, ivec2(q), 0).xyz);
+    vec3 n = normalize(gbuffer_normal(pc.gbuffer, texelFetch(normal_tex, ivec2(q), 0)));
     vec3 pos = position.xyz;
     float dist = max(distance(pos, pc.eye.xyz), 1e-30);
     vec2 u = (vec2(q) + 0.5) / float(f) - 0.5;

@@ -30,6 +30,7 @@ pub use occlusion::{Method, TraceParams};
 pub use occlusion_core::{
     CoreSettings, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
 };
+pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};
 pub use passes::resolve::OutputQuantity;
 pub use profile::{FrameTiming, PassTiming};
 pub use scene::Scene;

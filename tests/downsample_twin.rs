@@ -3,11 +3,14 @@
 //! writes: depth edges (a near block, a ramp, background), one-pixel
 //! features nearer than all around them, exact depth ties inside blocks,
 //! and frame sizes that leave partial blocks at the right and bottom, at
-//! trace factors 2 and 4. The rule: each trace pixel keeps the nearest of
-//! its block's pixels that lie in the frame (the first in row order on a
-//! tie) and copies its position and normal as they are; a block with no
-//! geometry writes position 0 and normal (0, 1, 0, 0). The copy is exact,
-//! so the bound is 0: bit for bit.
+//! trace factors 2 and 4, under forward and reversed depth. The rule: each
+//! trace pixel keeps the geometry pixel of its block (in the frame, not
+//! background by the depth convention) whose position lies nearest the eye
+//! (the first in row order on a tie) and copies its position and normal as
+//! they are; a block with no geometry writes position 0 and normal
+//! (0, 1, 0, 0). Positions are multiples of 1/8 on one axis from an eye at
+//! the origin, so their squared distances are exact in f32 (ties are ties
+//! on any device) and the copy is exact: the bound is 0, bit for bit.
 
 mod common;
 mod stage_io;
@@ -15,6 +18,7 @@ mod stage_io;
 use dirocc::gpu::vk;
 use dirocc::graph::{FrameGraph, ImportState};
 use dirocc::passes::gbuffer::GBuffer;
+use dirocc::passes::gbuffer_conventions::{DepthConvention, GBufferConventions};
 use dirocc::passes::gbuffer_downsample::{trace_size, GBufferDownsamplePass};
 use dirocc::passes::readback::halves_to_rgba;
 use dirocc::shaders::Shaders;
@@ -24,6 +28,8 @@ use stage_io::Rng;
 const SIZE: [u32; 2] = [50, 37];
 
 struct GBufferIn {
+    /// Forward depth, 1 on background: the design of the G-buffer, and the
+    /// order of the positions' distances from the eye.
     depth: Vec<f32>,
     /// RGBA16F bits (the G-buffer's normal format), and the same as f32.
     normal_bits: Vec<[u16; 4]>,
@@ -71,8 +77,10 @@ fn gbuffer() -> GBufferIn {
             let n = common::random_normals(1, (y * w + x + 1) as u64)[0];
             let bits = [half_bits(n.x as f32), half_bits(n.y as f32), half_bits(n.z as f32), half_bits(1.0)];
             out.normal_bits.push(bits);
-            let p = [rng.range(-3.0, 3.0) as f32, rng.range(0.0, 2.0) as f32, rng.range(-3.0, 3.0) as f32];
-            out.position.push(if depth < 1.0 { [p[0], p[1], p[2], 1.0] } else { [0.0; 4] });
+            // Eight times the depth from the eye at the origin, rounded to
+            // 1/8: the ramp's ties stay ties, the features stay nearest.
+            let d = (depth * 64.0).round() / 8.0;
+            out.position.push(if depth < 1.0 { [d, 0.0, 0.0, 1.0] } else { [0.0; 4] });
         }
     }
     out.normal = halves_to_rgba(bytemuck::cast_slice(&out.normal_bits));
@@ -81,7 +89,7 @@ fn gbuffer() -> GBufferIn {
 
 /// The twin: the kept pixel of trace pixel `t` (None: no geometry in its block).
 fn kept(gb: &GBufferIn, factor: u32, t: [u32; 2]) -> Option<usize> {
-    let mut best: Option<(f32, usize)> = None;
+    let mut best: Option<(f64, usize)> = None;
     for sy in 0..factor {
         for sx in 0..factor {
             let (x, y) = (t[0] * factor + sx, t[1] * factor + sy);
@@ -89,9 +97,10 @@ fn kept(gb: &GBufferIn, factor: u32, t: [u32; 2]) -> Option<usize> {
                 continue;
             }
             let i = (y * SIZE[0] + x) as usize;
-            // Strictly nearer: the first of equal depths stays.
-            if gb.depth[i] < 1.0 && best.is_none_or(|(d, _)| gb.depth[i] < d) {
-                best = Some((gb.depth[i], i));
+            // Strictly nearer: the first of equal distances stays.
+            let distance = gb.position[i][0] as f64;
+            if gb.depth[i] < 1.0 && best.is_none_or(|(d, _)| distance < d) {
+                best = Some((distance, i));
             }
         }
     }
@@ -111,23 +120,28 @@ fn gbuffer_downsample_matches_its_twin_at_every_trace_pixel() {
     let gpu = common::gpu();
     let gb = gbuffer();
     let f = |name, format, bytes: &[u8]| stage_io::image(&gpu, name, format, SIZE, false, bytes);
+    let reversed: Vec<f32> = gb.depth.iter().map(|d| 1.0 - d).collect();
     let depth = f("depth", vk::Format::D32_SFLOAT, bytemuck::cast_slice(&gb.depth));
+    let reversed_depth = f("reversed depth", vk::Format::D32_SFLOAT, bytemuck::cast_slice(&reversed));
     let normal = f("normal", vk::Format::R16G16B16A16_SFLOAT, bytemuck::cast_slice(&gb.normal_bits));
     let position = f("position", vk::Format::R32G32B32A32_SFLOAT, &stage_io::rgba32f(&gb.position));
     let pass = GBufferDownsamplePass::new(&gpu, &Shaders::embedded()).expect("pipeline");
-    for factor in [2, 4] {
+    let forward = (&depth, GBufferConventions::default());
+    let reverse = (&reversed_depth, GBufferConventions { depth: DepthConvention::Reversed, ..Default::default() });
+    for ((depth, conventions), factor) in [(forward, 2), (forward, 4), (reverse, 2), (reverse, 4)] {
         let ts = trace_size(SIZE, factor);
         let n = (ts[0] * ts[1]) as usize;
         let (pos_buf, nrm_buf) = (stage_io::readback_buffer(&gpu, n * 16), stage_io::readback_buffer(&gpu, n * 8));
         let mut g = FrameGraph::new();
         let ids = GBuffer {
-            depth: g.import_image("depth", &depth, ImportState::Ready),
+            depth: g.import_image("depth", depth, ImportState::Ready),
             normal: g.import_image("normal", &normal, ImportState::Ready),
             // The downsample reads no albedo.
             albedo: g.import_image("albedo", &position, ImportState::Ready),
             position: g.import_image("position", &position, ImportState::Ready),
+            conventions,
         };
-        let t = pass.add(&mut g, ids, SIZE, factor);
+        let t = pass.add(&mut g, ids, glam::Vec3::ZERO, SIZE, factor);
         assert_eq!(t.size, ts);
         let out =
             stage_io::run_and_read_all(&gpu, &[(&pos_buf, n * 16), (&nrm_buf, n * 8)], g, &[t.position, t.normal]);
@@ -163,8 +177,9 @@ fn gbuffer_downsample_matches_its_twin_at_every_trace_pixel() {
             }
         }
         println!(
-            "factor {factor}: {n} trace pixels; blocks with a depth edge {edges}, a tie for the nearest {ties}, \
-             a one-pixel feature kept {features}, no geometry {background}; {differ} differ"
+            "{:?} depth, factor {factor}: {n} trace pixels; blocks with a depth edge {edges}, a tie for the nearest {ties}, \
+             a one-pixel feature kept {features}, no geometry {background}; {differ} differ",
+            conventions.depth
         );
         // Each kind of block the rule decides is there: measured at factor 4,
         // the fewest, 102 with a depth edge, 57 ties, 39 one-pixel features

@@ -146,6 +146,58 @@ fn a_discarded_frame_leaves_no_trace() {
     }
 }
 
+/// The G-buffer conventions a host may state (`FrameInputs::conventions`,
+/// the depth format) give the image the default ones give, bit for bit,
+/// where the G-buffer holds the same positions and normals: depth then
+/// decides only what is background (the downsample keeps the pixel nearest
+/// the eye by position), and a reversed matrix's far plane gives the
+/// background rays. Octahedral normals round through the encoding, and
+/// positions reconstructed from reversed depth are more precise than from
+/// forward depth: those are held to what they measure against the image
+/// with the G-buffer's own positions.
+#[test]
+fn host_gbuffer_conventions_give_the_default_image() {
+    use ash::vk;
+    let _l = common::lock();
+    let size = [96, 54];
+    let with = |style: host::GBufferStyle, position: bool| {
+        let mut opts = host_options(size);
+        opts.gbuffer = style;
+        opts.provide_position = position;
+        run_host(&opts).pixels
+    };
+    let float_normals = host::GBufferStyle { normal_format: vk::Format::R32G32B32A32_SFLOAT, ..Default::default() };
+    let base = with(float_normals, true);
+    let style = |depth_format, reverse_z| host::GBufferStyle { depth_format, reverse_z, ..float_normals };
+    for (name, s) in [
+        ("D32_SFLOAT_S8_UINT", style(vk::Format::D32_SFLOAT_S8_UINT, false)),
+        ("D24_UNORM_S8_UINT", style(vk::Format::D24_UNORM_S8_UINT, false)),
+        ("reverse-Z", style(vk::Format::D32_SFLOAT, true)),
+        ("reverse-Z, D24_UNORM_S8_UINT", style(vk::Format::D24_UNORM_S8_UINT, true)),
+    ] {
+        let image = with(s, true);
+        common::assert_all_finite(&image);
+        let differing = image.iter().zip(&base).filter(|(a, b)| a != b).count();
+        assert!(differing == 0, "{name}: {differing} pixels differ from the default conventions' image");
+    }
+    let octahedral =
+        with(host::GBufferStyle { normal_format: vk::Format::R32G32_SFLOAT, octahedral: true, ..float_normals }, true);
+    common::assert_all_finite(&octahedral);
+    let (worst, at) = max_relative(&octahedral, &base);
+    println!("octahedral RG32F normals: worst relative {worst:.3e} at pixel {at}");
+    // Measured 3.1e-6 (the normals move by f32 rounding through the map); 10×.
+    assert!(worst < 3e-5, "octahedral normals: {worst:.3e} at pixel {at}");
+    // Positions from depth: reversed depth reconstructs them at least as
+    // well as forward depth does.
+    let forward = with(float_normals, false);
+    let reversed = with(style(vk::Format::D32_SFLOAT, true), false);
+    common::assert_all_finite(&reversed);
+    let (forward_worst, _) = max_relative(&forward, &base);
+    let (reversed_worst, at) = max_relative(&reversed, &base);
+    println!("positions from depth: worst relative {forward_worst:.3e} forward, {reversed_worst:.3e} reversed");
+    assert!(reversed_worst <= forward_worst, "reverse-Z positions from depth: {reversed_worst:.3e} at pixel {at}");
+}
+
 /// The core voxelizes the host's own vertex and index buffers (its stride,
 /// its transforms): the same triangles give the same voxels and image.
 #[test]

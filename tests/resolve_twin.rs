@@ -164,6 +164,7 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
         albedo: g.import_image("albedo", &albedo, ready()),
         // The resolve reads no position.
         position: g.import_image("position", &normal, ready()),
+        conventions: Default::default(),
     };
     let job = ResolveJob {
         gb,

@@ -2,6 +2,7 @@
 layout(push_constant) uniform Push {
     mat4 view_proj;
     vec4 eye;
+    uvec4 encoding; // x = 1: the normal's octahedral map in rg (else xyz in rgb)
 } pc;
 
 layout(location = 0) in vec3 v_normal;
@@ -29,7 +30,15 @@ void main() {
     if (seen < 0.0 || (seen == 0.0 && dot(n, pc.eye.xyz - v_world) < 0.0)) {
         n = -n;
     }
-    out_normal = vec4(n, 1.0);
+    if (pc.encoding.x == 1u) {
+        // Octahedral (Cigolle et al. 2014): n / |n|₁, the lower half folded out.
+        vec3 o = n / (abs(n.x) + abs(n.y) + abs(n.z));
+        vec2 s = vec2(o.x >= 0.0 ? 1.0 : -1.0, o.y >= 0.0 ? 1.0 : -1.0);
+        vec2 e = o.z >= 0.0 ? o.xy : (1.0 - abs(o.yx)) * s;
+        out_normal = vec4(e, 0.0, 1.0);
+    } else {
+        out_normal = vec4(n, 1.0);
+    }
     out_albedo = v_albedo;
     out_position = vec4(v_world, 1.0);
 }

@@ -150,12 +150,13 @@ mod tests {
     crate::push_block! {
         #[allow(dead_code)]
         /// `resolve.comp`'s block with `size` and `ray_direction` swapped:
-        /// the same 112 bytes, the members at other offsets.
+        /// the same 128 bytes, the members at other offsets.
         struct Swapped {
             size: [u32; 4],
             ray_direction: [f32; 16],
             set: [u32; 4],
             order: [u32; 4],
+            gbuffer: [u32; 4],
         }
     }
 
@@ -167,6 +168,7 @@ mod tests {
             size: [u32; 4],
             set: [u32; 4],
             order: [u32; 4],
+            gbuffer: [u32; 4],
         }
     }
 
@@ -182,6 +184,10 @@ mod tests {
             set: [u32; 4],
             row_stride: u32,
             _pad: [u32; 3],
+            gbuffer_flags: u32,
+            normal_multiply: f32,
+            normal_add: f32,
+            _pad2: u32,
         }
     }
 
@@ -200,8 +206,8 @@ mod tests {
     fn the_resolve_block_reflects_member_by_member() {
         let (members, size) = resolve_block();
         let layout: Vec<(u32, u32)> = members.iter().map(|m| (m.offset, m.size)).collect();
-        assert_eq!(layout, [(0, 64), (64, 16), (80, 16), (96, 16)]);
-        assert_eq!(size, 112);
+        assert_eq!(layout, [(0, 64), (64, 16), (80, 16), (96, 16), (112, 16)]);
+        assert_eq!(size, 128);
         check::<Right>(&members, size).unwrap();
         check::<Split>(&members, size).unwrap();
     }
@@ -215,7 +221,7 @@ mod tests {
             assert!(e.contains(wanted), "lacks {wanted:?}: {e}");
         }
         let e = check::<()>(&members, size).unwrap_err();
-        assert!(e.contains("112 bytes in the shader, 0 in Rust"), "{e}");
+        assert!(e.contains("128 bytes in the shader, 0 in Rust"), "{e}");
     }
 
     /// Where the SPIR-V keeps member names, they must be the Rust fields'.

@@ -178,9 +178,17 @@ impl ImageDesc {
     pub fn is_3d(&self) -> bool {
         self.extent[2] > 1
     }
+    /// Every aspect of the format: what a barrier's range names (a
+    /// depth/stencil image's layout changes for both aspects at once; the
+    /// view a pass samples names DEPTH only).
     pub fn aspect(&self) -> vk::ImageAspectFlags {
+        use vk::Format as F;
         match self.format {
-            vk::Format::D32_SFLOAT | vk::Format::D16_UNORM => vk::ImageAspectFlags::DEPTH,
+            F::D32_SFLOAT | F::D16_UNORM | F::X8_D24_UNORM_PACK32 => vk::ImageAspectFlags::DEPTH,
+            F::D16_UNORM_S8_UINT | F::D24_UNORM_S8_UINT | F::D32_SFLOAT_S8_UINT => {
+                vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+            }
+            F::S8_UINT => vk::ImageAspectFlags::STENCIL,
             _ => vk::ImageAspectFlags::COLOR,
         }
     }

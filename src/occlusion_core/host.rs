@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{vk, Image, ImageDesc};
 use crate::graph::{FrameGraph, ImageId, ImportState};
 use crate::passes::gbuffer::GBuffer;
+use crate::passes::gbuffer_conventions::{depth_format_ok, normal_format_channels, GBufferConventions};
 use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
 
 /// One of the host's images: a single-level 2D image, a view of it, and
@@ -16,9 +17,13 @@ use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
 #[derive(Clone, Copy, Debug)]
 pub struct HostImage {
     pub image: vk::Image,
+    /// For a depth/stencil image, a view of the DEPTH aspect only.
     pub view: vk::ImageView,
     pub format: vk::Format,
     pub extent: [u32; 2],
+    /// The image's sample count: the core reads single-sample images only
+    /// (a multisampled G-buffer is resolved by the host first).
+    pub samples: vk::SampleCountFlags,
     pub layout: vk::ImageLayout,
     pub final_layout: vk::ImageLayout,
 }
@@ -27,13 +32,20 @@ pub struct HostImage {
 #[derive(Clone, Copy, Debug)]
 pub struct FrameInputs {
     /// The matrix the G-buffer was drawn with (world → clip, depth 0..1,
-    /// +Y up in clip space, pixel row 0 at the top) and the eye.
+    /// reversed if `conventions.depth` says so, +Y up in clip space, pixel
+    /// row 0 at the top) and the eye.
     pub view: View,
-    /// Depth in 0..1, 1 on background; sampled (SAMPLED usage).
+    /// Depth in 0..1, background at the far end (1, or 0 reversed); sampled
+    /// (SAMPLED usage). A depth format (D16, X8_D24, D32, or one with
+    /// stencil, viewed as DEPTH) or R32_SFLOAT.
     pub depth: HostImage,
-    /// World normal in xyz on the side the camera sees (by the triangle's
-    /// face, not the interpolated normal), w = 1 on geometry; sampled.
+    /// World normal on the side the camera sees (by the triangle's face,
+    /// not the interpolated normal), encoded as `conventions.normal` says;
+    /// sampled, a float, UNORM or SNORM format with the channels the
+    /// encoding reads.
     pub normal: HostImage,
+    /// How `depth` and `normal` encode their values.
+    pub conventions: GBufferConventions,
     /// World position in xyz, w = 1 on geometry, RGBA32F; sampled. `None`:
     /// the core reconstructs it from depth (~1e-4 of the view distance less
     /// precise, see docs/integration.md).
@@ -81,14 +93,20 @@ impl OcclusionCore {
             let normal_id = import(&mut g, &normal, &inputs.normal);
             let position_id = match (&position, &inputs.position) {
                 (Some(p), Some(h)) => import(&mut g, p, h),
-                _ => self.position_from_depth.add(&mut g, depth_id, inputs.view, size),
+                _ => self.position_from_depth.add(&mut g, depth_id, &inputs.conventions, inputs.view, size),
             };
             let albedo_id = match (&albedo, &inputs.albedo) {
                 (Some(a), Some(h)) => import(&mut g, a, h),
                 _ => self.unit_albedo(&mut g),
             };
             let output_id = import(&mut g, &output, &inputs.output);
-            let gb = GBuffer { depth: depth_id, normal: normal_id, albedo: albedo_id, position: position_id };
+            let gb = GBuffer {
+                depth: depth_id,
+                normal: normal_id,
+                albedo: albedo_id,
+                position: position_id,
+                conventions: inputs.conventions,
+            };
             request.target = Some(output_id);
             self.add_frame(&mut g, gb, None, &request)?;
             let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
@@ -129,7 +147,7 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
             inputs.output.format
         )));
     }
-    let mut named = vec![("depth", inputs.depth), ("normal", inputs.normal)];
+    let mut named = vec![("depth", inputs.depth), ("normal", inputs.normal), ("output", inputs.output)];
     named.extend(inputs.position.map(|p| ("position", p)));
     named.extend(inputs.albedo.map(|a| ("albedo", a)));
     for (name, h) in named {
@@ -138,6 +156,38 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
                 "FrameInputs::{name} is {}x{}, the output {}x{}: the G-buffer and the output share one size",
                 h.extent[0], h.extent[1], size[0], size[1]
             )));
+        }
+        if h.samples != vk::SampleCountFlags::TYPE_1 {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::{name} has {:?} samples: the core reads single-sample images (resolve a \
+                 multisampled G-buffer first)",
+                h.samples
+            )));
+        }
+    }
+    let c = &inputs.conventions;
+    c.check().map_err(|e| Error::Invalid(format!("FrameInputs::conventions: {e}")))?;
+    if !depth_format_ok(inputs.depth.format) {
+        return Err(Error::Invalid(format!(
+            "FrameInputs::depth is {:?}: expected a depth format (D16, X8_D24, D32, with or without stencil) or R32_SFLOAT",
+            inputs.depth.format
+        )));
+    }
+    match normal_format_channels(inputs.normal.format) {
+        Some(n) if n >= c.normal.channels() => {}
+        Some(n) => {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::normal is {:?} ({n} channels): the {:?} encoding reads {}",
+                inputs.normal.format,
+                c.normal,
+                c.normal.channels()
+            )))
+        }
+        None => {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::normal is {:?}: expected a float, UNORM or SNORM colour format",
+                inputs.normal.format
+            )))
         }
     }
     if let Some(p) = inputs.position {
@@ -155,4 +205,77 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
         return Err(Error::Invalid("radiance output needs FrameInputs::albedo (or ask for irradiance)".into()));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::passes::gbuffer_conventions::NormalEncoding;
+
+    fn image(format: vk::Format) -> HostImage {
+        HostImage {
+            image: vk::Image::null(),
+            view: vk::ImageView::null(),
+            format,
+            extent: [64, 32],
+            samples: vk::SampleCountFlags::TYPE_1,
+            layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }
+    }
+
+    fn inputs() -> FrameInputs {
+        FrameInputs {
+            view: View { view_proj: glam::Mat4::IDENTITY, eye: glam::Vec3::ZERO },
+            depth: image(vk::Format::D32_SFLOAT),
+            normal: image(vk::Format::R16G16B16A16_SFLOAT),
+            conventions: GBufferConventions::default(),
+            position: None,
+            albedo: None,
+            output: image(HDR_FORMAT),
+            settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
+        }
+    }
+
+    fn refusal(i: &FrameInputs) -> String {
+        check_inputs(i).expect_err("refused").to_string()
+    }
+
+    #[test]
+    fn the_default_inputs_and_every_listed_depth_format_pass() {
+        check_inputs(&inputs()).unwrap();
+        for f in [vk::Format::D16_UNORM, vk::Format::D24_UNORM_S8_UINT, vk::Format::D32_SFLOAT_S8_UINT] {
+            check_inputs(&FrameInputs { depth: image(f), ..inputs() }).unwrap();
+        }
+        let octahedral =
+            GBufferConventions { normal: NormalEncoding::Octahedral { multiply: 1.0, add: 0.0 }, ..Default::default() };
+        check_inputs(&FrameInputs { normal: image(vk::Format::R16G16_SNORM), conventions: octahedral, ..inputs() })
+            .unwrap();
+    }
+
+    #[test]
+    fn wrong_inputs_are_refused_by_name() {
+        let mut msaa = inputs();
+        msaa.depth.samples = vk::SampleCountFlags::TYPE_4;
+        let e = refusal(&msaa);
+        assert!(e.contains("FrameInputs::depth") && e.contains("TYPE_4"), "{e}");
+
+        let e = refusal(&FrameInputs { depth: image(vk::Format::R8G8B8A8_UNORM), ..inputs() });
+        assert!(e.contains("FrameInputs::depth is R8G8B8A8_UNORM"), "{e}");
+
+        // Two channels cannot hold xyz.
+        let e = refusal(&FrameInputs { normal: image(vk::Format::R16G16_SFLOAT), ..inputs() });
+        assert!(e.contains("FrameInputs::normal") && e.contains("reads 3"), "{e}");
+
+        let e = refusal(&FrameInputs { normal: image(vk::Format::R32G32B32A32_UINT), ..inputs() });
+        assert!(e.contains("FrameInputs::normal is R32G32B32A32_UINT"), "{e}");
+
+        let zero = GBufferConventions { normal: NormalEncoding::Xyz { multiply: 0.0, add: 0.0 }, ..Default::default() };
+        let e = refusal(&FrameInputs { conventions: zero, ..inputs() });
+        assert!(e.contains("FrameInputs::conventions"), "{e}");
+
+        let mut small = inputs();
+        small.normal.extent = [32, 32];
+        assert!(refusal(&small).contains("FrameInputs::normal is 32x32"));
+    }
 }

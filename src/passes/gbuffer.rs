@@ -5,6 +5,7 @@
 //! cone tracer's start point would wobble by that much.
 //! Shaders: `gbuffer.vert`, `gbuffer.frag`.
 
+use super::gbuffer_conventions::GBufferConventions;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{vk, ColorTarget, Gpu, GraphicsDesc, Pipeline};
@@ -37,6 +38,8 @@ pub struct GBuffer {
     pub normal: ImageId,
     pub albedo: ImageId,
     pub position: ImageId,
+    /// How `depth` and `normal` are encoded (this pass's: the default).
+    pub conventions: GBufferConventions,
 }
 
 impl GBufferPass {
@@ -73,6 +76,7 @@ impl GBufferPass {
             normal: g.transient_image("normal", NORMAL_FORMAT, extent, 1),
             albedo: g.transient_image("albedo", ALBEDO_FORMAT, extent, 1),
             position: g.transient_image("position", POSITION_FORMAT, extent, 1),
+            conventions: GBufferConventions::default(),
         };
         let SceneResources { vertices, indices, instances } = ids;
         let view_proj = view.view_proj;

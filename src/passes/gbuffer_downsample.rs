@@ -3,6 +3,7 @@
 //! header for why). Shader: `gbuffer_downsample.comp`.
 
 use super::gbuffer::GBuffer;
+use super::gbuffer_conventions::NormalEncoding;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
@@ -35,6 +36,9 @@ crate::push_block! {
         /// Trace width, height; full width, height.
         size: [u32; 4],
         factor: [u32; 4],
+        gbuffer: [u32; 4],
+        /// xyz: the eye, which "nearest" is measured from.
+        eye: [f32; 4],
     }
 }
 
@@ -47,16 +51,30 @@ impl GBufferDownsamplePass {
         Ok(GBufferDownsamplePass { pipeline: Pipeline::compute(gpu, &shaders.get("gbuffer_downsample.comp")?)? })
     }
 
-    /// The trace inputs at `factor` (1: the G-buffer itself, no pass).
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, gb: GBuffer, full: [u32; 2], factor: u32) -> TraceInputs {
-        if factor == 1 {
+    /// The trace inputs at `factor` (1: the G-buffer itself, no pass, when
+    /// its normals are float xyz as the tracer reads them; else the pass
+    /// decodes them at full resolution).
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        gb: GBuffer,
+        eye: glam::Vec3,
+        full: [u32; 2],
+        factor: u32,
+    ) -> TraceInputs {
+        if factor == 1 && gb.conventions.normal == NormalEncoding::default() {
             g.skip(PassKey::GbufferDownsample, "trace-scale 1: the cone tracer reads the G-buffer itself");
             return TraceInputs { position: gb.position, normal: gb.normal, size: full, factor };
         }
         let size = trace_size(full, factor);
         let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
         let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
-        let push = Push { size: [size[0], size[1], full[0], full[1]], factor: [factor, 0, 0, 0] };
+        let push = Push {
+            size: [size[0], size[1], full[0], full[1]],
+            factor: [factor, 0, 0, 0],
+            gbuffer: gb.conventions.push_words(),
+            eye: eye.extend(0.0).to_array(),
+        };
         let write = Access::StorageWrite(Stage::Compute);
         g.pass(PassKey::GbufferDownsample, Queue::Compute)
             .pipeline(&self.pipeline)

@@ -8,6 +8,7 @@ pub mod env_irradiance;
 pub mod env_sectors;
 pub mod env_tables;
 pub mod gbuffer;
+pub mod gbuffer_conventions;
 pub mod gbuffer_downsample;
 pub mod light_extract;
 pub mod occupied_box;

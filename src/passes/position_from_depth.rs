@@ -3,6 +3,7 @@
 //! Shader: `position_from_depth.comp`.
 
 use super::gbuffer::POSITION_FORMAT;
+use super::gbuffer_conventions::GBufferConventions;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
@@ -13,6 +14,7 @@ crate::push_block! {
     struct Push {
         inv_view_proj: [f32; 16],
         size: [u32; 4],
+        gbuffer: [u32; 4],
     }
 }
 
@@ -25,10 +27,21 @@ impl PositionFromDepthPass {
         Ok(PositionFromDepthPass { pipeline: Pipeline::compute(gpu, &shaders.get("position_from_depth.comp")?)? })
     }
 
-    /// The world-position image of `depth` (`size` pixels).
-    pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, depth: ImageId, view: View, size: [u32; 2]) -> ImageId {
+    /// The world-position image of `depth` (`size` pixels, encoded as `conventions` say).
+    pub fn add<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        depth: ImageId,
+        conventions: &GBufferConventions,
+        view: View,
+        size: [u32; 2],
+    ) -> ImageId {
         let position = g.transient_image("position", POSITION_FORMAT, [size[0], size[1], 1], 1);
-        let push = Push { inv_view_proj: view.view_proj.inverse().to_cols_array(), size: [size[0], size[1], 0, 0] };
+        let push = Push {
+            inv_view_proj: view.view_proj.inverse().to_cols_array(),
+            size: [size[0], size[1], 0, 0],
+            gbuffer: conventions.push_words(),
+        };
         g.pass(PassKey::PositionFromDepth, Queue::Compute)
             .pipeline(&self.pipeline)
             .sample(depth, SamplerKind::Nearest)

@@ -31,9 +31,11 @@ crate::push_block! {
         size: [u32; 4],
         set: [u32; 4],
         order: [u32; 4],
+        gbuffer: [u32; 4],
     }
 }
-const _: () = assert!(std::mem::size_of::<Push>() == 112);
+// The most push-constant bytes every device must offer.
+const _: () = assert!(std::mem::size_of::<Push>() == 128);
 
 /// What the resolve shows: the shaded image, or one intermediate (codes:
 /// `VIEW_*` in src/shader_constants.rs).
@@ -100,6 +102,7 @@ impl ResolvePass {
             size: [size[0], size[1], (job.quantity == OutputQuantity::Irradiance) as u32, job.method.code()],
             set: [job.map_tiles, lights, view, index],
             order: [super::scattered_row_stride(size[1].div_ceil(self.pipeline.local_size[1])), 0, 0, 0],
+            gbuffer: job.gb.conventions.push_words(),
         };
         let ResolveJob { gb, maps, env, visibility, .. } = job;
         let light_table = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);

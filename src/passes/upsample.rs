@@ -20,6 +20,7 @@ crate::push_block! {
         eye: [f32; 4],
         size: [u32; 4],
         set: [u32; 4],
+        gbuffer: [u32; 4],
     }
 }
 
@@ -54,6 +55,7 @@ impl UpsamplePass {
             eye: eye.extend(DEPTH_SIGMA).to_array(),
             size: [trace.size[0], trace.size[1], full[0], full[1]],
             set: [tiles, trace.factor, 0, 0],
+            gbuffer: gb.conventions.push_words(),
         };
         g.pass(PassKey::Upsample, Queue::Compute)
             .pipeline(&self.pipeline)
