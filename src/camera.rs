@@ -9,6 +9,7 @@ use glam::{DMat4, Mat4, Vec3};
 pub struct View {
     /// World → clip, depth 0..1, +Y up in clip space (the viewport flips y).
     pub view_proj: Mat4,
+    /// The eye, in world space.
     pub eye: Vec3,
 }
 
@@ -49,11 +50,16 @@ pub const MIN_SCENE_EXTENT: f32 = 1e-8;
 /// 0.024 and 0.040 at 1e-3, 0.097 and values of 18148 at 1e-4.
 pub const MIN_SCENE_EXTENT_RATIO: f32 = 1.0 / 512.0;
 
+/// A look-at perspective camera (dirocc's own; a host passes its `View`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Where the camera is, world space.
     pub eye: Vec3,
+    /// The point it looks at.
     pub target: Vec3,
+    /// The world direction that is up on screen.
     pub up: Vec3,
+    /// Vertical field of view, degrees.
     pub fov_y_deg: f32,
 }
 
@@ -82,6 +88,7 @@ impl Camera {
         (d * 1e-3, d * 1e3)
     }
 
+    /// World → clip for an image `aspect` wide per unit of height.
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
         let (near, far) = self.planes();
         // Depth 0..1 with +Y up in clip space (glam's "directx" convention,
@@ -96,6 +103,7 @@ impl Camera {
         View { view_proj: self.view_proj(size[0] as f32 / size[1].max(1) as f32), eye: self.eye }
     }
 
+    /// What is wrong with the camera (non-finite, degenerate), if anything.
     pub fn validate(&self) -> Result<(), String> {
         let xyz = |v: Vec3| format!("{:?},{:?},{:?}", v.x, v.y, v.z);
         for (name, v) in [("eye", self.eye), ("target", self.target), ("up vector", self.up)] {

@@ -9,6 +9,9 @@ use glam::Vec3;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+/// Every error of the crate. Each variant's message (its `#[error]`) says
+/// what went wrong and what to do; variants and fields are named after it.
+#[allow(missing_docs)]
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(
@@ -52,6 +55,8 @@ pub enum Error {
     Invalid(String),
 }
 
+/// An environment map that cannot be used (the message names the file).
+#[allow(missing_docs)]
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
     #[error("env {}: cannot read file: {source}", path.display())]
@@ -88,6 +93,8 @@ pub enum EnvError {
     IntegerChannels { path: PathBuf, channels: String },
 }
 
+/// A scene that cannot be used (the message names the file and the node).
+#[allow(missing_docs)]
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     #[error("scene {}: cannot read file: {source}", path.display())]
@@ -124,6 +131,8 @@ pub enum SceneError {
     Generated { spec: String, reason: String },
 }
 
+/// A frame graph that cannot be compiled (the message names the pass).
+#[allow(missing_docs)]
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GraphError {
     #[error("pass {pass:?} reads {resource:?} mip {mip}, which no earlier pass writes and which was not imported with contents")]
@@ -142,6 +151,7 @@ pub enum GraphError {
     Declaration { pass: String, what: String },
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Attaches the name of the failing Vulkan entry point to a `vk::Result`.

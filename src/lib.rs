@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! dirocc: directional occlusion via multi-irradiance mapping, on raw Vulkan.
 //!
 //! # The API hosts use
@@ -5,7 +6,52 @@
 //! The occlusion core (`OcclusionCore`) is created on a host engine's
 //! Vulkan device and records its passes into the host's command buffers;
 //! docs/integration.md shows the calls, the layouts and the
-//! synchronization. Those types are re-exported here.
+//! synchronization. Every type a host names is re-exported here, at the
+//! crate root; `examples/engine_integration.rs` is a host that uses nothing
+//! else.
+//!
+//! A minimal host, given its device and G-buffer (compiled, not run):
+//!
+//! ```no_run
+//! use ash::vk;
+//! use dirocc::{
+//!     CoreSettings, EnvMap, FrameInputs, FrameSettings, GBufferConventions, Geometry, HostDevice, HostImage,
+//!     OcclusionCore, OutputQuantity, Scene, View,
+//! };
+//!
+//! /// One frame of occlusion on the host's device: `cmd` is recording,
+//! /// outside rendering, after the G-buffer pass that drew `depth` and
+//! /// `normal` with `view`; the core writes E/π into `output` (RGBA32F,
+//! /// STORAGE usage).
+//! fn occlusion_frame(
+//!     device: HostDevice,
+//!     cmd: vk::CommandBuffer,
+//!     [depth, normal, output]: [HostImage; 3],
+//!     view: View,
+//! ) -> dirocc::Result<()> {
+//!     let scene = Scene::default_scene();
+//!     let sky = EnvMap::from_rgb("grey sky", 8, 4, &[[0.5; 3]; 32])?;
+//!     let settings = CoreSettings { frames_in_flight: 2, ..Default::default() };
+//!     let mut core = OcclusionCore::new(device, Geometry::Scene(&scene), &sky, settings)?;
+//!     let inputs = FrameInputs {
+//!         view,
+//!         depth,
+//!         normal,
+//!         conventions: GBufferConventions::default(),
+//!         position: None, // reconstructed from depth
+//!         albedo: None,
+//!         output,
+//!         settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
+//!     };
+//!     core.record(cmd, 0, &inputs)?;
+//!     // The host submits `cmd`. If it drops it instead: `core.discard(0)?`.
+//!     // Later, never waiting: the timings of frames that have completed.
+//!     for frame in core.take_timings()? {
+//!         println!("frame {}: {:.3} ms on the GPU", frame.index, frame.gpu_total_ms);
+//!     }
+//!     Ok(())
+//! }
+//! ```
 //!
 //! # Everything else
 //!
@@ -24,16 +70,21 @@
 //! not as a stable API: they are hidden from the documentation.
 
 pub use camera::{Camera, View};
+pub use env::lights::Light;
 pub use env::EnvMap;
 pub use error::{Error, Result};
-pub use occlusion::{Method, TraceParams};
+pub use graph::Culled;
+pub use occlusion::{Method, TraceParams, VoxelFilter};
 pub use occlusion_core::{
-    CoreSettings, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage, OcclusionCore,
+    CoreSettings, DebugView, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage,
+    MapSize, OcclusionCore, Revoxelize,
 };
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};
 pub use passes::resolve::OutputQuantity;
-pub use profile::{FrameTiming, PassTiming};
-pub use scene::Scene;
+pub use passes::voxelize::VoxelizerChoice;
+pub use profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
+pub use scene::{Aabb, Scene};
+pub use voxel::{VoxelGrid, VoxelMips};
 
 #[cfg(feature = "cli")]
 #[doc(hidden)]

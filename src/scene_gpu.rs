@@ -87,12 +87,18 @@ pub struct HostGeometry {
     /// VERTEX_BUFFER usage; each vertex `vertex_stride` bytes with its
     /// object-space position as three f32 at `position_offset`.
     pub vertices: vk::Buffer,
+    /// Size of `vertices` in bytes.
     pub vertex_bytes: u64,
+    /// Bytes from one vertex to the next.
     pub vertex_stride: u32,
+    /// Byte offset of the position within a vertex.
     pub position_offset: u32,
     /// INDEX_BUFFER usage, u32 indices.
     pub indices: vk::Buffer,
+    /// Size of `indices` in bytes.
     pub index_bytes: u64,
+    /// What is drawn, one instance per draw (`set_instance_transforms`
+    /// moves them in this order).
     pub draws: Vec<HostDraw>,
     /// World-space bounds of the drawn geometry: the voxel grid encloses them.
     pub bounds: Aabb,
@@ -103,8 +109,11 @@ pub struct HostGeometry {
 pub struct HostDraw {
     /// Object → world.
     pub transform: glam::Mat4,
+    /// The draw's first index in `HostGeometry::indices`.
     pub first_index: u32,
+    /// Indices drawn (three per triangle).
     pub index_count: u32,
+    /// Added to each index before the vertex is fetched.
     pub vertex_offset: i32,
 }
 

@@ -37,6 +37,7 @@ pub const MAX_CAP_SOLID_ANGLE: f64 = 2.5e-3;
 pub struct Light {
     /// Unit direction towards the light's centre (energy-weighted).
     pub direction: [f64; 3],
+    /// The cap's solid angle, sr.
     pub solid_angle: f64,
     /// Mean radiance over the cap, RGB, with the fill level removed.
     pub radiance: [f64; 3],
@@ -45,6 +46,7 @@ pub struct Light {
 }
 
 impl Light {
+    /// The cap's half-angle, radians.
     pub fn half_angle(&self) -> f64 {
         (1.0 - self.solid_angle / TAU).clamp(-1.0, 1.0).acos()
     }

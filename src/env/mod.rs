@@ -41,10 +41,15 @@ const _: () = assert!((MAX_RADIANCE as f64) * (MAX_TEXELS as f64) < f32::MAX as 
 /// constructors, which clamp and report in `clamp`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvMap {
+    /// Where it came from (a path, or a name the caller gave).
     pub name: String,
+    /// Texels per row (longitude).
     pub width: u32,
+    /// Rows (latitude, +Y up at row 0).
     pub height: u32,
+    /// Row-major radiance, row 0 at the top.
     pub texels: Vec<[f32; 4]>,
+    /// What the constructor clamped (non-finite or negative texels).
     pub clamp: ClampReport,
 }
 

@@ -92,10 +92,16 @@ pub type Gpu = Arc<Context>;
 /// the instance or device. See docs/integration.md for what the device
 /// must have enabled.
 pub struct HostDevice {
+    /// The host's Vulkan loader.
     pub entry: ash::Entry,
+    /// The host's instance (Vulkan 1.3).
     pub instance: ash::Instance,
+    /// The physical device `device` was made on.
     pub physical: vk::PhysicalDevice,
+    /// The host's device, with the features docs/integration.md lists.
     pub device: ash::Device,
+    /// The family of the queues the host records the core on: graphics,
+    /// compute and timestamps.
     pub queue_family: u32,
     /// Used only for one-off uploads while setting up (and on an
     /// environment change), each waited on its own fence; never per frame.

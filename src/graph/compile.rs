@@ -31,8 +31,11 @@ pub struct CompiledPass {
 }
 
 #[derive(Clone, Debug, PartialEq)]
+/// A pass left out of a frame, and why.
 pub struct Culled {
+    /// The pass's name.
     pub name: String,
+    /// Why it was left out (its product is fresh, no sink reads it, ...).
     pub reason: String,
 }
 

@@ -43,6 +43,7 @@ impl Method {
         }
     }
 
+    /// Whether the method traces cones (all but `none`).
     pub fn traces(self) -> bool {
         self != Method::None
     }
@@ -85,8 +86,10 @@ pub struct TraceParams {
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
 #[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
 pub enum VoxelFilter {
+    /// The sampler's trilinear filter (fast; its fixed-point weights round).
     #[default]
     Hardware,
+    /// The same filter in f32 from texel fetches (the reference).
     Exact,
 }
 
@@ -118,6 +121,7 @@ impl TraceParams {
         }
     }
 
+    /// What is out of range in the parameters, if anything.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.step.is_finite() && self.step >= 0.05 && self.step <= 4.0) {
             return Err(format!("--cone-step {}: expected 0.05..=4 (a fraction of the cone footprint)", self.step));

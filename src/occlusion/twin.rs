@@ -150,9 +150,9 @@ pub struct ConeSamples {
     pub samples: u32,
     /// Samples by the finer mip level they read (the floor of the lod).
     pub by_level: [u32; LEVEL_SLOTS],
-    /// Empty-space jumps (light cones: [`distance_exit`]).
+    /// Empty-space jumps (light cones: `distance_exit`).
     pub jumps: u32,
-    /// Light cones ended on leaving the occupied box ([`leaves_occupied`]).
+    /// Light cones ended on leaving the occupied box (`leaves_occupied`).
     pub stops: u32,
     /// Samples after the cone's last nonzero one: what any exact early stop
     /// could save at most.

@@ -16,15 +16,21 @@ use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
 /// be in when they end (`final_layout`).
 #[derive(Clone, Copy, Debug)]
 pub struct HostImage {
+    /// The image (single level, single layer, 2D).
     pub image: vk::Image,
     /// For a depth/stencil image, a view of the DEPTH aspect only.
     pub view: vk::ImageView,
+    /// The image's format (and the view's).
     pub format: vk::Format,
+    /// Width and height in pixels.
     pub extent: [u32; 2],
     /// The image's sample count: the core reads single-sample images only
     /// (a multisampled G-buffer is resolved by the host first).
     pub samples: vk::SampleCountFlags,
+    /// The layout the image is in when the core's commands start
+    /// (`UNDEFINED` allowed for `output`, whose contents are not read).
     pub layout: vk::ImageLayout,
+    /// The layout the core leaves the image in.
     pub final_layout: vk::ImageLayout,
 }
 

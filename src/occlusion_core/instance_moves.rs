@@ -43,6 +43,7 @@ pub enum Revoxelize {
 }
 
 impl Revoxelize {
+    /// The strategy's name on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Revoxelize::Full => "full",

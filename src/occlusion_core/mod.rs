@@ -207,8 +207,17 @@ pub enum Geometry<'a> {
     Host(HostGeometry),
 }
 
+/// Directional occlusion for a host engine's frames: made once on the
+/// host's device (`new`), it voxelizes the scene, prefilters the
+/// environment into sector maps and extracted lights, and each frame
+/// (`record`) cone-traces the host's G-buffer and resolves the irradiance
+/// into the host's output image, inside the host's command buffer. Work
+/// that depends only on the scene or the environment is cached and left out
+/// of later frames with its reason (`FrameTiming::culled`). See
+/// docs/integration.md for the layouts, the synchronization and the frame
+/// contract (`discard`, `take_timings`).
 pub struct OcclusionCore {
-    pub gpu: Gpu,
+    pub(crate) gpu: Gpu,
     settings: CoreSettings,
     env_irradiance: EnvIrradiancePass,
     resolve: ResolvePass,
@@ -243,7 +252,13 @@ impl OcclusionCore {
     }
 
     /// A core on a dirocc context (the CLI renderer's path).
-    pub fn on(gpu: &Gpu, shaders: &Shaders, geometry: Geometry, env: &EnvMap, settings: CoreSettings) -> Result<Self> {
+    pub(crate) fn on(
+        gpu: &Gpu,
+        shaders: &Shaders,
+        geometry: Geometry,
+        env: &EnvMap,
+        settings: CoreSettings,
+    ) -> Result<Self> {
         settings.check()?;
         let scene = match &geometry {
             Geometry::Scene(scene) => SceneGpu::upload(gpu, scene)?,
@@ -307,6 +322,7 @@ impl OcclusionCore {
         Ok(core)
     }
 
+    /// The settings the core was made with (fixed for its life).
     pub fn settings(&self) -> &CoreSettings {
         &self.settings
     }
@@ -374,6 +390,7 @@ impl OcclusionCore {
         &self.environment.light_reason
     }
 
+    /// Triangles of the geometry the core voxelizes.
     pub fn triangles(&self) -> usize {
         self.geometry.scene.triangles
     }
@@ -393,11 +410,11 @@ impl OcclusionCore {
         &self.geometry.scene
     }
 
-    pub fn env_gpu(&self) -> &EnvGpu {
+    pub(crate) fn env_gpu(&self) -> &EnvGpu {
         &self.environment.env
     }
 
-    pub fn env_irradiance_pass(&self) -> &EnvIrradiancePass {
+    pub(crate) fn env_irradiance_pass(&self) -> &EnvIrradiancePass {
         &self.env_irradiance
     }
 
@@ -408,7 +425,7 @@ impl OcclusionCore {
 
     /// The irradiance map as the resolve reads it, at world normals. Needs a
     /// completed frame (the map is prefiltered in the first one).
-    pub fn sample_irradiance_map(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
+    pub(crate) fn sample_irradiance_map(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Vec<[f32; 3]>> {
         if self.made.fresh(Product::IrradianceMap).is_none() {
             return Err(Error::Invalid("the irradiance map is made by the first frame; render one first".into()));
         }
@@ -422,7 +439,11 @@ impl OcclusionCore {
     /// The sector maps as the resolve reads them, E_1..E_N per normal; None
     /// where the resolve reads the classic map instead (the baselines, and
     /// multi with N = 1 and no light). Needs a completed frame.
-    pub fn sample_sector_maps(&self, shaders: &Shaders, normals: &[[f32; 3]]) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
+    pub(crate) fn sample_sector_maps(
+        &self,
+        shaders: &Shaders,
+        normals: &[[f32; 3]],
+    ) -> Result<Option<Vec<Vec<[f32; 3]>>>> {
         let Some(m) = self.environment.sector_maps.as_ref().filter(|m| m.in_use) else { return Ok(None) };
         if self.made.fresh(Product::SectorMaps).is_none() {
             return Err(Error::Invalid("the sector maps are made by the first frame; render one first".into()));

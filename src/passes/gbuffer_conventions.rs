@@ -24,10 +24,20 @@ pub enum DepthConvention {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum NormalEncoding {
     /// The normal's xyz in rgb (normalized by the core).
-    Xyz { multiply: f32, add: f32 },
+    Xyz {
+        /// Each channel's scale.
+        multiply: f32,
+        /// Added after the scale.
+        add: f32,
+    },
     /// Octahedral: rg hold the normal's octahedral map in −1..1 (Cigolle et
     /// al. 2014), which needs only two channels.
-    Octahedral { multiply: f32, add: f32 },
+    Octahedral {
+        /// Each channel's scale.
+        multiply: f32,
+        /// Added after the scale.
+        add: f32,
+    },
 }
 
 impl Default for NormalEncoding {
@@ -88,7 +98,9 @@ pub fn octahedral_decode(e: [f32; 2]) -> glam::Vec3 {
 /// A G-buffer's depth and normal conventions.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct GBufferConventions {
+    /// Which end of the depth range is near.
     pub depth: DepthConvention,
+    /// How a normal texel holds the normal.
     pub normal: NormalEncoding,
 }
 

@@ -12,11 +12,13 @@ use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue, Sta
 use crate::occlusion::Method;
 use crate::shaders::Shaders;
 
+/// What the resolve writes: RGBA32F, storage (`FrameInputs::output`).
 pub const HDR_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum, serde::Serialize))]
 #[cfg_attr(feature = "cli", serde(rename_all = "lowercase"))]
+/// What the resolve writes on geometry.
 pub enum OutputQuantity {
     /// albedo/π · E (plus the sky where there is no geometry).
     #[default]

@@ -4,7 +4,9 @@ use glam::Vec3;
 /// extending it by any point gives that point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
+    /// The smallest corner.
     pub min: Vec3,
+    /// The largest corner.
     pub max: Vec3,
 }
 
@@ -15,10 +17,12 @@ impl Default for Aabb {
 }
 
 impl Aabb {
+    /// The box of no point.
     pub fn empty() -> Self {
         Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) }
     }
 
+    /// The smallest box holding every point.
     pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
         let mut b = Self::empty();
         for p in points {
@@ -27,15 +31,18 @@ impl Aabb {
         b
     }
 
+    /// Whether the box holds no point.
     pub fn is_empty(&self) -> bool {
         self.min.cmpgt(self.max).any()
     }
 
+    /// Grows the box to hold `p`.
     pub fn extend(&mut self, p: Vec3) {
         self.min = self.min.min(p);
         self.max = self.max.max(p);
     }
 
+    /// The smallest box holding both.
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb { min: self.min.min(other.min), max: self.max.max(other.max) }
     }

@@ -24,18 +24,26 @@ pub use mesh::smooth_normals;
 /// the side the face normal points to.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
+    /// The mesh's name in its file (or its generator's).
     pub name: String,
+    /// Object-space vertex positions.
     pub positions: Vec<[f32; 3]>,
+    /// Unit vertex normals, one per position.
     pub normals: Vec<[f32; 3]>,
+    /// Three per triangle, into `positions`.
     pub indices: Vec<u32>,
 }
 
 /// One placed copy of a mesh: one per (glTF node, primitive).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Instance {
+    /// The node's name.
     pub name: String,
+    /// Index into `Scene::meshes`.
     pub mesh: usize,
+    /// Object → world.
     pub transform: Mat4,
+    /// Linear RGBA base colour (the radiance output's albedo).
     pub base_color: [f32; 4],
 }
 
@@ -53,10 +61,15 @@ impl Instance {
     }
 }
 
+/// Triangle meshes placed in the world: what the core voxelizes (through
+/// `Geometry::Scene`) and the CLI draws.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
+    /// The file or generator it came from.
     pub name: String,
+    /// The meshes, each placed by any number of instances.
     pub meshes: Vec<Mesh>,
+    /// The placed copies, in draw order.
     pub instances: Vec<Instance>,
     /// The file's first camera node, if any: the view the scene was made for.
     pub view: Option<SceneView>,
@@ -67,10 +80,13 @@ pub struct Scene {
 /// A glTF perspective camera placed in the world (it looks down its local −Z).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneView {
+    /// The camera's position.
     pub eye: Vec3,
     /// Unit viewing direction and up vector.
     pub forward: Vec3,
+    /// Unit up vector.
     pub up: Vec3,
+    /// Vertical field of view, degrees.
     pub fov_y_deg: f32,
 }
 
@@ -96,6 +112,7 @@ impl Scene {
         Scene::load(Path::new(spec))
     }
 
+    /// A glTF 2.0 file (.gltf or .glb) as a scene.
     #[cfg(feature = "loaders")]
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         gltf_load::load(path)

@@ -51,6 +51,7 @@ pub enum VoxelMips {
 }
 
 impl VoxelMips {
+    /// The pyramid's name on the command line.
     pub fn name(self) -> &'static str {
         match self {
             VoxelMips::Isotropic => "isotropic",

@@ -30,11 +30,15 @@ pub fn mip_levels(resolution: u32) -> u32 {
     resolution.trailing_zeros() + 1
 }
 
+/// The voxel grid: a cube of `resolution`³ voxels from `origin`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "cli", derive(serde::Serialize))]
 pub struct VoxelGrid {
+    /// The world position of voxel (0, 0, 0)'s lowest corner.
     pub origin: [f32; 3],
+    /// A voxel's side, world units.
     pub voxel_size: f32,
+    /// Voxels per axis (a power of two).
     pub resolution: u32,
 }
 
@@ -61,14 +65,17 @@ impl VoxelGrid {
         Ok(VoxelGrid { origin: origin.as_vec3().to_array(), voxel_size: size as f32, resolution })
     }
 
+    /// A world point in voxel units from the origin.
     pub fn to_voxel(&self, p: DVec3) -> DVec3 {
         (p - Vec3::from(self.origin).as_dvec3()) / self.voxel_size as f64
     }
 
+    /// Levels of the pyramid, down to one voxel.
     pub fn mip_levels(&self) -> u32 {
         mip_levels(self.resolution)
     }
 
+    /// Voxels in level 0.
     pub fn voxel_count(&self) -> usize {
         (self.resolution as usize).pow(3)
     }
