@@ -16,8 +16,8 @@
 use ash::vk;
 use dirocc::{
     Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
-    Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Method, NormalEncoding, OcclusionCore, OutputQuantity,
-    Scene, View,
+    Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
+    OutputQuantity, Scene, View, VISIBILITY_FORMAT,
 };
 use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
@@ -58,6 +58,11 @@ pub struct HostOptions {
     /// How this host's G-buffer stores depth and normals (told to the core
     /// as `FrameInputs::conventions`).
     pub gbuffer: GBufferStyle,
+    /// Ask the core for its visibility tiles (`FrameInputs::visibility`);
+    /// the last frame's, and its normals, are read back.
+    pub export_visibility: bool,
+    /// Shade the extracted lights here (`FrameInputs::host_shades_lights`).
+    pub host_lights: bool,
 }
 
 /// The G-buffer formats and encodings this host can draw.
@@ -127,6 +132,8 @@ impl Default for HostOptions {
             trace_factor: 2,
             voxels: 256,
             gbuffer: GBufferStyle::default(),
+            export_visibility: false,
+            host_lights: false,
         }
     }
 }
@@ -142,6 +149,46 @@ pub struct HostOutput {
     pub validation_messages: Vec<String>,
     /// The core's timings of every completed frame.
     pub timings: Vec<FrameTiming>,
+    /// With `export_visibility`: the last frame's visibility tiles (decoded
+    /// snorm), its G-buffer normals (RGBA32F normal targets only) and the
+    /// lights the core extracted.
+    pub visibility: Option<Vec<[f32; 4]>>,
+    /// The last frame's G-buffer normals (see `visibility`).
+    pub normals: Option<Vec<[f32; 4]>>,
+    /// The extracted lights the core shades (or the host, with `host_lights`).
+    pub lights: Vec<Light>,
+    /// Sectors the core traced (the lights' values follow theirs).
+    pub sectors: u32,
+}
+
+/// What this host adds when it shades the extracted lights itself
+/// (`host_lights`, irradiance output): per pixel, Σ_l V_l · L_l ·
+/// cap_irradiance(n · d_l, α_l) / π, the term the core's resolve leaves out,
+/// from the exported visibility tiles and the G-buffer normals.
+pub fn add_host_lights(out: &HostOutput) -> Result<Vec<[f32; 4]>, BoxError> {
+    let (Some(visibility), Some(normals)) = (&out.visibility, &out.normals) else {
+        return Err("host lights need the exported visibility and RGBA32F normals".into());
+    };
+    let n_pixels = out.pixels.len();
+    let value = |pixel: usize, j: u32| {
+        let (tile, channel) = (1 + j as usize / 4, j as usize % 4);
+        visibility[tile * n_pixels + pixel][channel] as f64
+    };
+    let mut shaded = out.pixels.clone();
+    for (p, px) in shaded.iter_mut().enumerate() {
+        if px[3] == 0.0 {
+            continue; // background: the environment, no lights
+        }
+        let n = glam::DVec3::from_array(normals[p].map(f64::from)[..3].try_into().expect("xyz")).normalize();
+        for (l, light) in out.lights.iter().enumerate() {
+            let v = value(p, out.sectors + l as u32);
+            let e = dirocc::cap_irradiance(n.dot(glam::DVec3::from_array(light.direction)), light.half_angle());
+            for (channel, radiance) in px.iter_mut().zip(light.radiance) {
+                *channel += (v * e * radiance / std::f64::consts::PI) as f32;
+            }
+        }
+    }
+    Ok(shaded)
 }
 
 const FRAMES_IN_FLIGHT: usize = 2;
@@ -963,15 +1010,18 @@ struct Targets {
     /// `None` with `--no-position`: the core reconstructs it from depth.
     position: Option<GpuImage>,
     output: GpuImage,
+    /// With `export_visibility`: the core's visibility tiles.
+    visibility: Option<GpuImage>,
 }
 
 impl Targets {
-    fn new(s: &Session, slot: usize, size: [u32; 2], opts: &HostOptions) -> Result<Targets, BoxError> {
+    fn new(s: &Session, slot: usize, size: [u32; 2], opts: &HostOptions, tiles: u32) -> Result<Targets, BoxError> {
         use vk::ImageUsageFlags as U;
         let with_position = opts.provide_position;
         let mut specs = vec![
             ("depth", opts.gbuffer.depth_format, U::DEPTH_STENCIL_ATTACHMENT | U::SAMPLED),
-            ("normal", opts.gbuffer.normal_format, U::COLOR_ATTACHMENT | U::SAMPLED),
+            // Copied out too when the host shades the lights from the exported visibility.
+            ("normal", opts.gbuffer.normal_format, U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC),
             ("albedo", ALBEDO_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED),
             // Storage for the core's resolve; copied out on the last frame.
             ("output", OUTPUT_FORMAT, U::STORAGE | U::TRANSFER_SRC),
@@ -990,13 +1040,30 @@ impl Targets {
             }
         }
         let position = if with_position { made.pop() } else { None };
+        let visibility = match opts.export_visibility {
+            true => {
+                // Sampled, as a host shading from it would.
+                let usage = U::TRANSFER_DST | U::TRANSFER_SRC | U::SAMPLED;
+                let name = format!("host visibility {slot}");
+                match s.create_image(&name, VISIBILITY_FORMAT, [size[0], size[1] * tiles], usage) {
+                    Ok(image) => Some(image),
+                    Err(e) => {
+                        made.into_iter().chain(position).for_each(|i| s.destroy_image(i));
+                        return Err(e);
+                    }
+                }
+            }
+            false => None,
+        };
         let mut made = made.into_iter();
         let mut next = || made.next().expect("one image per spec");
-        Ok(Targets { size, depth: next(), normal: next(), albedo: next(), output: next(), position })
+        Ok(Targets { size, depth: next(), normal: next(), albedo: next(), output: next(), position, visibility })
     }
 
     fn destroy(self, s: &Session) {
-        for image in [Some(self.depth), Some(self.normal), Some(self.albedo), self.position, Some(self.output)] {
+        let images =
+            [Some(self.depth), Some(self.normal), Some(self.albedo), self.position, Some(self.output), self.visibility];
+        for image in images {
             image.into_iter().for_each(|i| s.destroy_image(i));
         }
     }
@@ -1072,8 +1139,16 @@ struct Engine {
     pipeline: Option<GBufferPipeline>,
     scene: Option<SceneBuffers>,
     slots: Vec<Slot>,
-    /// Host-visible copy of the last frame's output.
-    readback: Option<GpuBuffer>,
+    /// Host-visible copies of the last frame's images.
+    readback: Option<Readbacks>,
+}
+
+/// Where the last frame's images are copied: its output, and with
+/// `export_visibility` its visibility tiles and normals.
+struct Readbacks {
+    output: GpuBuffer,
+    visibility: Option<GpuBuffer>,
+    normal: Option<GpuBuffer>,
 }
 
 impl Engine {
@@ -1083,13 +1158,13 @@ impl Engine {
 
     /// Images of `size` for every slot. Waits for both slots first: a frame
     /// in flight may still read the old ones, which go only after that.
-    fn resize(&mut self, s: &Session, size: [u32; 2], opts: &HostOptions) -> Result<(), BoxError> {
+    fn resize(&mut self, s: &Session, size: [u32; 2], opts: &HostOptions, tiles: u32) -> Result<(), BoxError> {
         self.wait_all(s)?;
         for (i, slot) in self.slots.iter_mut().enumerate() {
             if let Some(old) = slot.targets.take() {
                 old.destroy(s);
             }
-            slot.targets = Some(Targets::new(s, i, size, opts)?);
+            slot.targets = Some(Targets::new(s, i, size, opts, tiles)?);
         }
         Ok(())
     }
@@ -1103,8 +1178,8 @@ impl Engine {
         if let Some(b) = self.scene.take() {
             b.destroy(s);
         }
-        if let Some(b) = self.readback.take() {
-            s.destroy_buffer(b);
+        if let Some(r) = self.readback.take() {
+            [Some(r.output), r.visibility, r.normal].into_iter().flatten().for_each(|b| s.destroy_buffer(b));
         }
         self.slots.drain(..).for_each(|slot| slot.destroy(s));
     }
@@ -1291,17 +1366,33 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
             trace_scale: 1.0 / opts.trace_factor as f32,
             ..FrameSettings::default()
         },
+        visibility: t
+            .visibility
+            .as_ref()
+            .map(|v| v.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_SRC_OPTIMAL)),
+        host_shades_lights: opts.host_lights,
     }
 }
 
-/// The output (GENERAL, as the core handed it back) into `buffer`, then
-/// made visible to the host once the fence signals.
-fn record_readback(s: &Session, cmd: vk::CommandBuffer, t: &Targets, buffer: &GpuBuffer) {
+/// The last frame's images into the readback buffers.
+fn record_readback(s: &Session, cmd: vk::CommandBuffer, t: &Targets, r: &Readbacks) {
+    copy_out(s, cmd, &t.output, vk::ImageLayout::GENERAL, &r.output);
+    if let (Some(image), Some(buffer)) = (&t.visibility, &r.visibility) {
+        copy_out(s, cmd, image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer);
+    }
+    if let Some(buffer) = &r.normal {
+        copy_out(s, cmd, &t.normal, SAMPLED_LAYOUT, buffer);
+    }
+}
+
+/// `image` (in `layout`, as the core handed it back) into `buffer`, made
+/// visible to the host once the fence signals.
+fn copy_out(s: &Session, cmd: vk::CommandBuffer, image: &GpuImage, layout: vk::ImageLayout, buffer: &GpuBuffer) {
     use vk::{AccessFlags2 as A, PipelineStageFlags2 as P};
     // The core's hand-back barrier ends in ALL_COMMANDS; chain from it.
     let to_copy = image_barrier(
-        &t.output,
-        (P::ALL_COMMANDS, A::MEMORY_WRITE, vk::ImageLayout::GENERAL),
+        image,
+        (P::ALL_COMMANDS, A::MEMORY_WRITE, layout),
         (P::COPY, A::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
     );
     pipeline_barrier(s, cmd, &[to_copy], &[]);
@@ -1309,17 +1400,11 @@ fn record_readback(s: &Session, cmd: vk::CommandBuffer, t: &Targets, buffer: &Gp
         .image_subresource(
             vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
         )
-        .image_extent(vk::Extent3D { width: t.size[0], height: t.size[1], depth: 1 });
+        .image_extent(vk::Extent3D { width: image.extent[0], height: image.extent[1], depth: 1 });
     // SAFETY: the image is in TRANSFER_SRC_OPTIMAL (barrier above); the buffer
-    // holds width × height RGBA32F texels, tightly packed (row length 0).
+    // holds its texels, tightly packed (row length 0).
     unsafe {
-        s.device.cmd_copy_image_to_buffer(
-            cmd,
-            t.output.raw,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            buffer.raw,
-            &[region],
-        )
+        s.device.cmd_copy_image_to_buffer(cmd, image.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer.raw, &[region])
     };
     let to_host = vk::BufferMemoryBarrier2::default()
         .src_stage_mask(P::COPY)
@@ -1341,6 +1426,17 @@ fn read_pixels(buffer: &GpuBuffer, size: [u32; 2]) -> Result<Vec<[f32; 4]>, BoxE
         [f(0), f(4), f(8), f(12)]
     };
     Ok(bytes.get(..n * 16).ok_or("the readback buffer is too small")?.chunks_exact(16).map(texel).collect())
+}
+
+/// RGBA16_SNORM texels as floats (−32768 reads as −1, like 32767's negative).
+fn read_snorm(buffer: &GpuBuffer, size: [u32; 2]) -> Result<Vec<[f32; 4]>, BoxError> {
+    let bytes = buffer.allocation.mapped_slice().ok_or("the readback buffer is not mapped")?;
+    let n = size[0] as usize * size[1] as usize;
+    let texel = |c: &[u8]| {
+        let f = |i: usize| (i16::from_le_bytes([c[i], c[i + 1]]) as f32 / 32767.0).max(-1.0);
+        [f(0), f(2), f(4), f(6)]
+    };
+    Ok(bytes.get(..n * 8).ok_or("the readback buffer is too small")?.chunks_exact(8).map(texel).collect())
 }
 
 /// Starts the slot's commands once its previous frame has completed.
@@ -1410,6 +1506,11 @@ fn check_options(opts: &HostOptions) -> Result<(), BoxError> {
     if let Some(k) = opts.discard_at.filter(|&k| k >= opts.frames) {
         return Err(format!("--discard-at {k}: only frames 0..{} are rendered", opts.frames).into());
     }
+    if opts.host_lights && !(opts.export_visibility && opts.quantity == OutputQuantity::Irradiance) {
+        return Err(
+            "--host-lights shades from the exported visibility: add --export-visibility (irradiance output)".into()
+        );
+    }
     Ok(())
 }
 
@@ -1442,8 +1543,8 @@ fn run_frame(
     begin_commands(s, frame)?;
     record_gbuffer(s, frame.cmd, targets, engine, &view, &opts.gbuffer)?;
     core.record(frame.cmd, slot, &frame_inputs(targets, view, opts))?;
-    if let Some(buffer) = &engine.readback {
-        record_readback(s, frame.cmd, targets, buffer);
+    if let Some(r) = &engine.readback {
+        record_readback(s, frame.cmd, targets, r);
     }
     submit(s, frame)
 }
@@ -1485,6 +1586,10 @@ struct Rendered {
     size: [u32; 2],
     pixels: Vec<[f32; 4]>,
     timings: Vec<FrameTiming>,
+    visibility: Option<Vec<[f32; 4]>>,
+    normals: Option<Vec<[f32; 4]>>,
+    lights: Vec<Light>,
+    sectors: u32,
 }
 
 /// This host's buffers as the core's geometry: the drawn instances (the
@@ -1538,24 +1643,39 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     let mut core = IdleCore { core, device: &s.device };
 
     let mut size = opts.size;
-    engine.resize(s, size, opts)?;
+    engine.resize(s, size, opts, core.core.visibility_tiles())?;
     let mut timings = Vec::new();
     for frame in 0..opts.frames {
         if let Some((_, new_size)) = opts.resize_at.filter(|r| r.0 == frame) {
             size = new_size;
-            engine.resize(s, size, opts)?;
+            engine.resize(s, size, opts, core.core.visibility_tiles())?;
         }
         if let Some((_, path)) = opts.env_at.as_ref().filter(|e| e.0 == frame) {
             let env = EnvMap::load_exr(path)?;
             // The core's contract: none of its frames in flight.
             engine.wait_all(s)?;
+            let tiles = core.core.visibility_tiles();
             core.core.set_environment(&env)?;
+            if opts.export_visibility && core.core.visibility_tiles() != tiles {
+                // Another light count: visibility images of the new height.
+                engine.resize(s, size, opts, core.core.visibility_tiles())?;
+            }
         }
         if frame + 1 == opts.frames {
             // Only the last frame is copied out.
-            let bytes = size[0] as u64 * size[1] as u64 * 16;
+            let pixels = size[0] as u64 * size[1] as u64;
             let usage = vk::BufferUsageFlags::TRANSFER_DST;
-            engine.readback = Some(s.create_buffer("host readback", bytes, usage, MemoryLocation::GpuToCpu)?);
+            let buffer = |name, bytes| s.create_buffer(name, bytes, usage, MemoryLocation::GpuToCpu);
+            let output = buffer("host readback", pixels * 16)?;
+            let mut r = Readbacks { output, visibility: None, normal: None };
+            if opts.export_visibility {
+                let tiles = core.core.visibility_tiles() as u64;
+                r.visibility = Some(buffer("host visibility readback", pixels * tiles * 8)?);
+                if opts.gbuffer.normal_format == vk::Format::R32G32B32A32_SFLOAT {
+                    r.normal = Some(buffer("host normal readback", pixels * 16)?);
+                }
+            }
+            engine.readback = Some(r);
         }
         let slot = frame as usize % FRAMES_IN_FLIGHT;
         if opts.discard_at == Some(frame) {
@@ -1577,8 +1697,16 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     }
     timings.extend(core.core.take_timings()?);
     timings.sort_by_key(|t| t.index);
-    let pixels = read_pixels(engine.readback.as_ref().ok_or("no readback")?, size)?;
-    Ok(Rendered { size, pixels, timings })
+    let r = engine.readback.as_ref().ok_or("no readback")?;
+    let pixels = read_pixels(&r.output, size)?;
+    let visibility = match &r.visibility {
+        Some(b) => Some(read_snorm(b, [size[0], size[1] * core.core.visibility_tiles()])?),
+        None => None,
+    };
+    let normals = r.normal.as_ref().map(|b| read_pixels(b, size)).transpose()?;
+    let lights = core.core.lights().to_vec();
+    let sectors = core.core.traced_sectors();
+    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors })
 }
 
 /// Opens a session, renders, tears everything down (the core before the
@@ -1594,7 +1722,7 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
     drop(session);
     // Read after the instance is destroyed, so teardown messages count.
     let validation_messages = log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Rendered { size, pixels, timings } = match rendered {
+    let Rendered { size, pixels, timings, visibility, normals, lights, sectors } = match rendered {
         Ok(r) => r,
         // A failed run's messages would otherwise be lost with the output.
         Err(e) if !validation_messages.is_empty() => {
@@ -1602,7 +1730,7 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
         }
         Err(e) => return Err(e),
     };
-    Ok(HostOutput { size, pixels, validation_messages, timings })
+    Ok(HostOutput { size, pixels, validation_messages, timings, visibility, normals, lights, sectors })
 }
 
 // ---------------------------------------------------------------------------
@@ -1623,6 +1751,8 @@ Options:
   --reverse-z           draw the G-buffer with reversed depth (near 1, background 0)
   --depth-format F      d32 | d24s8 | d32s8 (default d32)
   --octahedral-normals  normals as their octahedral map in an RG32F target
+  --export-visibility   ask the core for its visibility tiles (AO, bent normal, sector and light visibilities)
+  --host-lights         shade the extracted lights in this host (the core's output leaves them out)
   --no-position         no position target: the core reconstructs positions from depth
   --host-geometry       voxelize this host's own vertex/index buffers (else the core uploads the scene)
   --method M            none | ao | bent-normal | multi (default multi)
@@ -1694,6 +1824,13 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
             }
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
             "--reverse-z" => opts.gbuffer.reverse_z = true,
+            "--export-visibility" => opts.export_visibility = true,
+            "--host-lights" => {
+                opts.host_lights = true;
+                // What this host shades them from.
+                opts.export_visibility = true;
+                opts.gbuffer.normal_format = vk::Format::R32G32B32A32_SFLOAT;
+            }
             "--depth-format" => {
                 opts.gbuffer.depth_format = match value()?.as_str() {
                     "d32" => vk::Format::D32_SFLOAT,
@@ -1805,7 +1942,10 @@ fn main() {
             std::process::exit(1);
         }
     };
-    let result = run_host(&opts).and_then(|output| {
+    let result = run_host(&opts).and_then(|mut output| {
+        if opts.host_lights {
+            output.pixels = add_host_lights(&output)?;
+        }
         write_png(&out.png, output.size, &output.pixels)?;
         if let Some(path) = &out.raw {
             write_raw(path, output.size, &output.pixels)?;

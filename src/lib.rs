@@ -42,6 +42,8 @@
 //!         albedo: None,
 //!         output,
 //!         settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
+//!         visibility: None, // or an image of core.visibility_tiles() tiles: AO, bent normal, V_i, V_l
+//!         host_shades_lights: false,
 //!     };
 //!     core.record(cmd, 0, &inputs)?;
 //!     // The host submits `cmd`. If it drops it instead: `core.discard(0)?`.
@@ -70,7 +72,7 @@
 //! not as a stable API: they are hidden from the documentation.
 
 pub use camera::{Camera, View};
-pub use env::lights::Light;
+pub use env::lights::{cap_irradiance, Light};
 pub use env::EnvMap;
 pub use error::{Error, Result};
 pub use graph::Culled;
@@ -79,8 +81,9 @@ pub use occlusion_core::{
     CoreSettings, DebugView, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage,
     MapSize, OcclusionCore, Revoxelize,
 };
+pub use passes::cone_trace::VISIBILITY_FORMAT;
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};
-pub use passes::resolve::OutputQuantity;
+pub use passes::resolve::{OutputQuantity, HDR_FORMAT};
 pub use passes::voxelize::VoxelizerChoice;
 pub use profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 pub use scene::{Aabb, Scene};

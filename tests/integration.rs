@@ -198,6 +198,56 @@ fn host_gbuffer_conventions_give_the_default_image() {
     assert!(reversed_worst <= forward_worst, "reverse-Z positions from depth: {reversed_worst:.3e} at pixel {at}");
 }
 
+/// The optional outputs: the visibility tiles a host asks for, and lights
+/// it shades itself. Under esplanade (five extracted lights) the host adds
+/// each light from the exported visibility and its own normals
+/// (`host::add_host_lights`, cap_irradiance in f64); with the core's output
+/// without lights that gives the core's full output. The tiles' AO is in
+/// 0..1 and their bent normals unit, on every geometry pixel.
+#[test]
+fn host_shaded_lights_and_exported_visibility_give_the_core_s_image() {
+    let _l = common::lock();
+    let env = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/env/esplanade.exr");
+    let mut opts = host_options([96, 54]);
+    opts.env = Some(env);
+    opts.gbuffer.normal_format = ash::vk::Format::R32G32B32A32_SFLOAT;
+    let full = run_host(&opts);
+    opts.export_visibility = true;
+    opts.host_lights = true;
+    let part = run_host(&opts);
+    assert!(part.lights.len() >= 2, "esplanade's lights: {}", part.lights.len());
+    let shaded = host::add_host_lights(&part).expect("host lights");
+    common::assert_all_finite(&shaded);
+    let (worst, at) = max_relative(&shaded, &full.pixels);
+    // Per pixel, the host's lights term over the core's (full − without).
+    let term = |img: &[[f32; 4]], i: usize| (0..3).map(|c| (img[i][c] - part.pixels[i][c]) as f64).sum::<f64>();
+    let mut ratios: Vec<f64> = (0..full.pixels.len())
+        .filter(|&i| term(&full.pixels, i) > 1e-2)
+        .map(|i| term(&shaded, i) / term(&full.pixels, i))
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    println!(
+        "host-shaded lights: worst relative {worst:.3e} at pixel {at}; host/core lights term over {} lit pixels: \
+         median {median:.6}, max {:.4}",
+        ratios.len(),
+        ratios[ratios.len() - 1]
+    );
+    // The same terms: the median ratio is 1 (measured 1.00000). Where a cap
+    // straddles the horizon the resolve's f32 closed form (acos, atan on the
+    // device) drifts from the f64 twin: the lights term by up to 2.9 % there,
+    // the pixel by 2.1e-3 (measured); bound 5e-3.
+    assert!((median - 1.0).abs() < 1e-4, "the host's lights term is {median} of the core's (median)");
+    assert!(worst < 5e-3, "host-shaded lights: {worst:.3e} at pixel {at}");
+    let visibility = part.visibility.as_ref().unwrap();
+    for (i, _) in part.pixels.iter().enumerate().filter(|(_, p)| p[3] == 1.0) {
+        let t = visibility[i];
+        let bent = glam::Vec3::new(t[1], t[2], t[3]).length();
+        // The bent normal is stored unit; snorm16 keeps it to ~3e-5 per channel.
+        assert!((0.0..=1.0).contains(&t[0]) && (bent - 1.0).abs() < 1e-3, "pixel {i}: AO {} |bent| {bent}", t[0]);
+    }
+}
+
 /// The core voxelizes the host's own vertex and index buffers (its stride,
 /// its transforms): the same triangles give the same voxels and image.
 #[test]

@@ -173,6 +173,7 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
         env: g.import_image("env", &env, ready()),
         visibility: g.import_image("visibility", &vis, ready()),
         lights: &lights,
+        shade_lights: true,
         method,
         view: ResolveView::Shaded,
         view_of: inp.view,

@@ -69,6 +69,8 @@ keys! {
         Readback = "readback",
         PresentBlit = "present_blit",
         PresentReadback = "present_readback",
+        /// Copies the visibility tiles into a host's image (`FrameInputs::visibility`).
+        VisibilityExport = "visibility_export",
         /// Hands images back to a host engine (`FrameGraph::hand_back`).
         HandBack = "hand_back",
     }

@@ -26,6 +26,9 @@ pub(crate) struct FrameRequest {
     pub trace_factor: u32,
     /// Where the resolve writes (a host's output); `None`: a transient.
     pub target: Option<ImageId>,
+    /// Whether the resolve adds the extracted lights (a host that shades
+    /// them itself turns this off).
+    pub shade_lights: bool,
 }
 
 /// What the frame's capture can copy back (one host buffer each).
@@ -61,6 +64,9 @@ pub(crate) type Captured = Vec<(CaptureItem, ImageId, u32)>;
 pub(crate) struct FrameOutputs {
     /// The resolved image (or the voxel view).
     pub hdr: ImageId,
+    /// The full-resolution visibility tiles the resolve read (a 1×1 image
+    /// of ones when nothing is traced).
+    pub visibility: ImageId,
     pub captured: Captured,
 }
 
@@ -81,6 +87,7 @@ impl OcclusionCore {
             trace: settings.trace_params(self.settings.voxel_mips),
             trace_factor: settings.trace_factor()?,
             target,
+            shade_lights: true,
         };
         self.check_request(&r)?;
         Ok(r)
@@ -133,7 +140,7 @@ impl OcclusionCore {
         let visibility = self.add_visibility(g, gb, voxel_pyramid, r, &mut captured);
         let shading = Shading { gb, maps, map_tiles, env, visibility };
         let hdr = self.add_resolve(g, shading, voxel_pyramid, r);
-        Ok(FrameOutputs { hdr, captured })
+        Ok(FrameOutputs { hdr, visibility, captured })
     }
 
     /// The environment and its classic irradiance map, made once per
@@ -276,6 +283,7 @@ impl OcclusionCore {
             size: r.size,
             quantity: r.settings.output_quantity,
             target: r.target,
+            shade_lights: r.shade_lights,
         };
         let hdr = self.resolve.add(g, job);
         // Built only for the voxel view. The shaded image is then no longer

@@ -6,7 +6,8 @@ use super::{DebugView, FrameSettings, OcclusionCore};
 use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Image, ImageDesc};
-use crate::graph::{FrameGraph, ImageId, ImportState};
+use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue};
+use crate::passes::cone_trace::VISIBILITY_FORMAT;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::gbuffer_conventions::{depth_format_ok, normal_format_channels, GBufferConventions};
 use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
@@ -65,6 +66,19 @@ pub struct FrameInputs {
     /// The output, the tracer's parameters and resolution, and the visibility
     /// views (the voxel view is the CLI's).
     pub settings: FrameSettings,
+    /// Written by the core when given: the full-resolution visibility the
+    /// resolve read, as `visibility_tiles()` tiles stacked vertically
+    /// (`extent` = width × height·tiles, `VISIBILITY_FORMAT` RGBA16_SNORM,
+    /// TRANSFER_DST usage). Tile 0 holds (AO, bent normal xyz); then the
+    /// values, four per texel: the N sector visibilities (value i), then the
+    /// light visibilities (value N + l; value j is tile 1 + j/4, channel
+    /// j mod 4). Only for methods that trace.
+    pub visibility: Option<HostImage>,
+    /// Whether the host shades the extracted lights (`OcclusionCore::lights`)
+    /// itself: the output then leaves them out, and the host adds, per
+    /// light, its visibility × its radiance × the cap's irradiance at the
+    /// normal (`dirocc::cap_irradiance`) / π, as the resolve would.
+    pub host_shades_lights: bool,
 }
 
 impl OcclusionCore {
@@ -76,7 +90,9 @@ impl OcclusionCore {
     pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
         let size = inputs.output.extent;
         check_inputs(inputs)?;
+        self.check_visibility_output(inputs)?;
         let mut request = self.request(inputs.settings, inputs.view, size, None)?;
+        request.shade_lights = !inputs.host_shades_lights;
         self.begin_slot(slot, &request.trace)?;
         let wrap = |name: &str, h: &HostImage, usage| {
             let desc = ImageDesc { format: h.format, extent: [h.extent[0], h.extent[1], 1], mip_levels: 1, usage };
@@ -88,6 +104,7 @@ impl OcclusionCore {
         let position = inputs.position.map(|p| wrap("host position", &p, sampled));
         let albedo = inputs.albedo.map(|a| wrap("host albedo", &a, sampled));
         let output = wrap("host output", &inputs.output, vk::ImageUsageFlags::STORAGE);
+        let visibility = inputs.visibility.map(|v| wrap("host visibility", &v, vk::ImageUsageFlags::TRANSFER_DST));
         let index = self.next_index();
         let mut frames = self.take_frames();
         let result = (|| {
@@ -114,7 +131,15 @@ impl OcclusionCore {
                 conventions: inputs.conventions,
             };
             request.target = Some(output_id);
-            self.add_frame(&mut g, gb, None, &request)?;
+            let frame = self.add_frame(&mut g, gb, None, &request)?;
+            let visibility_id = match (&visibility, &inputs.visibility) {
+                (Some(v), Some(h)) => {
+                    let id = import(&mut g, v, h);
+                    export_visibility(&mut g, frame.visibility, id);
+                    Some((id, *h))
+                }
+                _ => None,
+            };
             let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
             if let Some(h) = inputs.position {
                 hand_back.push((position_id, h));
@@ -122,6 +147,7 @@ impl OcclusionCore {
             if let Some(h) = inputs.albedo {
                 hand_back.push((albedo_id, h));
             }
+            hand_back.extend(visibility_id);
             let layouts: Vec<_> = hand_back.iter().map(|(id, h)| (*id, h.final_layout)).collect();
             g.hand_back(&layouts);
             g.execute(&self.gpu, &mut frames[slot], cmd, index)
@@ -140,6 +166,56 @@ impl OcclusionCore {
             }
         }
     }
+}
+
+impl OcclusionCore {
+    /// The tiles of `FrameInputs::visibility` (its height is the output's
+    /// times this): 1 + ⌈(N + L) / 4⌉ for N traced sectors and L extracted
+    /// lights; 0 where nothing is traced.
+    pub fn visibility_tiles(&self) -> u32 {
+        match self.settings.traces() {
+            true => crate::occlusion::visibility_tiles(self.cone_table.sectors, self.environment.light_table.count),
+            false => 0,
+        }
+    }
+
+    fn check_visibility_output(&self, inputs: &FrameInputs) -> Result<()> {
+        let Some(v) = inputs.visibility else { return Ok(()) };
+        let tiles = self.visibility_tiles();
+        if tiles == 0 {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::visibility: the {} method traces nothing",
+                self.settings.method.name()
+            )));
+        }
+        let [w, h] = inputs.output.extent;
+        if v.format != VISIBILITY_FORMAT || v.extent != [w, h * tiles] || v.samples != vk::SampleCountFlags::TYPE_1 {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::visibility is {:?} {}x{} ({:?} samples); expected {VISIBILITY_FORMAT:?} {w}x{} \
+                 ({tiles} tiles of the output's size, stacked), single-sample",
+                v.format,
+                v.extent[0],
+                v.extent[1],
+                v.samples,
+                h * tiles
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Copies the full-resolution visibility tiles into the host's image (same
+/// format and extent, checked by `check_visibility_output`).
+fn export_visibility(g: &mut FrameGraph, visibility: ImageId, host: ImageId) {
+    g.pass(PassKey::VisibilityExport, Queue::Transfer)
+        .read(visibility, Access::TransferRead)
+        .write(host, Access::TransferWrite)
+        .record(move |cx| {
+            let (src, dst) = (cx.image(visibility), cx.image(host));
+            let extent = src.desc.extent;
+            cx.rec.copy_image(src, dst, &[([0, 0, 0], extent)]);
+            Ok(())
+        });
 }
 
 fn check_inputs(inputs: &FrameInputs) -> Result<()> {
@@ -240,6 +316,8 @@ mod tests {
             albedo: None,
             output: image(HDR_FORMAT),
             settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
+            visibility: None,
+            host_shades_lights: false,
         }
     }
 

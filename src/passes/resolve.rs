@@ -74,6 +74,8 @@ pub struct ResolveJob<'a> {
     /// Full-resolution visibility tiles (a 1×1 image of ones for `none`).
     pub visibility: ImageId,
     pub lights: &'a LightTable,
+    /// Whether the extracted lights are added (else a host shades them).
+    pub shade_lights: bool,
     pub method: Method,
     pub view: ResolveView,
     pub view_of: View,
@@ -97,7 +99,7 @@ impl ResolvePass {
         let size = job.size;
         let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", HDR_FORMAT, [size[0], size[1], 1], 1));
         // Only multi adds the extracted lights.
-        let lights = if job.method == Method::Multi { job.lights.count } else { 0 };
+        let lights = if job.method == Method::Multi && job.shade_lights { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();
         let push = Push {
             ray_direction: job.view_of.ray_direction_matrix().to_cols_array(),
