@@ -96,6 +96,7 @@ fn both_hosts_agree_with_the_host_s_position() {
     for pass in ["env_sectors", "voxelize", "cone_trace", "upsample", "resolve"] {
         assert!(first.pass_ms(pass).is_some(), "{pass} missing from {:?}", first.passes);
     }
+    assert!(first.culled.iter().any(|c| c.name == "visibility_export"), "{:?}", first.culled);
     let second = &host.timings[1];
     assert!(second.pass_ms("voxelize").is_none() && second.culled.iter().any(|c| c.name == "voxelize"));
 }

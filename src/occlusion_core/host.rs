@@ -138,7 +138,10 @@ impl OcclusionCore {
                     export_visibility(&mut g, frame.visibility, id);
                     Some((id, *h))
                 }
-                _ => None,
+                _ => {
+                    g.skip(PassKey::VisibilityExport, "the host asked for no visibility (FrameInputs::visibility)");
+                    None
+                }
             };
             let mut hand_back = vec![(depth_id, inputs.depth), (normal_id, inputs.normal), (output_id, inputs.output)];
             if let Some(h) = inputs.position {
