@@ -17,7 +17,7 @@ use ash::vk;
 use dirocc::{
     Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
     Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
-    OutputQuantity, Scene, View, VISIBILITY_FORMAT,
+    OutputFormat, OutputQuantity, Scene, View, VISIBILITY_FORMAT,
 };
 use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
@@ -63,6 +63,8 @@ pub struct HostOptions {
     pub export_visibility: bool,
     /// Shade the extracted lights here (`FrameInputs::host_shades_lights`).
     pub host_lights: bool,
+    /// The core's output image format (`CoreSettings::output_format`).
+    pub output_format: OutputFormat,
 }
 
 /// The G-buffer formats and encodings this host can draw.
@@ -134,6 +136,7 @@ impl Default for HostOptions {
             gbuffer: GBufferStyle::default(),
             export_visibility: false,
             host_lights: false,
+            output_format: OutputFormat::default(),
         }
     }
 }
@@ -143,7 +146,8 @@ impl Default for HostOptions {
 pub struct HostOutput {
     /// The last frame's size.
     pub size: [u32; 2],
-    /// The last frame's output (the core's RGBA32F image), row-major, row 0 at the top.
+    /// The last frame's output (the core's image, decoded from its format;
+    /// B10G11R11 has no alpha and reads A = 1), row-major, row 0 at the top.
     pub pixels: Vec<[f32; 4]>,
     /// Validation warnings and errors, from instance creation to instance destruction.
     pub validation_messages: Vec<String>,
@@ -196,8 +200,6 @@ const FRAMES_IN_FLIGHT: usize = 2;
 const DEFAULT_ENV: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/env/sky.exr");
 const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-/// What the core's resolve writes (RGBA32F storage).
-const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// The layout the G-buffer is handed to the core in, and left in by it.
 const SAMPLED_LAYOUT: vk::ImageLayout = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
 
@@ -1024,7 +1026,7 @@ impl Targets {
             ("normal", opts.gbuffer.normal_format, U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC),
             ("albedo", ALBEDO_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED),
             // Storage for the core's resolve; copied out on the last frame.
-            ("output", OUTPUT_FORMAT, U::STORAGE | U::TRANSFER_SRC),
+            ("output", opts.output_format.format(), U::STORAGE | U::TRANSFER_SRC),
         ];
         if with_position {
             specs.push(("position", POSITION_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED));
@@ -1428,6 +1430,53 @@ fn read_pixels(buffer: &GpuBuffer, size: [u32; 2]) -> Result<Vec<[f32; 4]>, BoxE
     Ok(bytes.get(..n * 16).ok_or("the readback buffer is too small")?.chunks_exact(16).map(texel).collect())
 }
 
+/// The output image's texels in `format`, as floats.
+fn read_output(buffer: &GpuBuffer, size: [u32; 2], format: OutputFormat) -> Result<Vec<[f32; 4]>, BoxError> {
+    let bytes = buffer.allocation.mapped_slice().ok_or("the readback buffer is not mapped")?;
+    let n = size[0] as usize * size[1] as usize;
+    let texels = |size: usize| -> Result<std::slice::ChunksExact<'_, u8>, BoxError> {
+        Ok(bytes.get(..n * size).ok_or("the readback buffer is too small")?.chunks_exact(size))
+    };
+    Ok(match format {
+        OutputFormat::Rgba32f => return read_pixels(buffer, size),
+        OutputFormat::Rgba16f => texels(8)?
+            .map(|c| std::array::from_fn(|i| half_to_f32(u16::from_le_bytes([c[2 * i], c[2 * i + 1]]))))
+            .collect(),
+        OutputFormat::B10g11r11 => texels(4)?
+            .map(|c| {
+                let w = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                [ufloat(w & 0x7ff, 6), ufloat((w >> 11) & 0x7ff, 6), ufloat(w >> 22, 5), 1.0]
+            })
+            .collect(),
+    })
+}
+
+/// An IEEE half as f32.
+fn half_to_f32(h: u16) -> f32 {
+    let (sign, exp, mant) = ((h >> 15) as i32, ((h >> 10) & 0x1f) as i32, (h & 0x3ff) as f32);
+    let magnitude = match exp {
+        0 => mant / 1024.0 * 2f32.powi(-14),
+        31 => f32::INFINITY,
+        e => (1.0 + mant / 1024.0) * 2f32.powi(e - 15),
+    };
+    if sign == 1 {
+        -magnitude
+    } else {
+        magnitude
+    }
+}
+
+/// An unsigned small float (5 exponent bits, `mantissa_bits` mantissa bits) as f32.
+fn ufloat(bits: u32, mantissa_bits: u32) -> f32 {
+    let (exp, mant) = ((bits >> mantissa_bits) as i32, (bits & ((1 << mantissa_bits) - 1)) as f32);
+    let one = (1u32 << mantissa_bits) as f32;
+    match exp {
+        0 => mant / one * 2f32.powi(-14),
+        31 => f32::INFINITY,
+        e => (1.0 + mant / one) * 2f32.powi(e - 15),
+    }
+}
+
 /// RGBA16_SNORM texels as floats (−32768 reads as −1, like 32767's negative).
 fn read_snorm(buffer: &GpuBuffer, size: [u32; 2]) -> Result<Vec<[f32; 4]>, BoxError> {
     let bytes = buffer.allocation.mapped_slice().ok_or("the readback buffer is not mapped")?;
@@ -1633,6 +1682,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
         method: opts.method,
         voxels: opts.voxels,
         frames_in_flight: FRAMES_IN_FLIGHT,
+        output_format: opts.output_format,
         ..Default::default()
     };
     let geometry = match (&engine.scene, opts.host_geometry) {
@@ -1666,7 +1716,12 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
             let pixels = size[0] as u64 * size[1] as u64;
             let usage = vk::BufferUsageFlags::TRANSFER_DST;
             let buffer = |name, bytes| s.create_buffer(name, bytes, usage, MemoryLocation::GpuToCpu);
-            let output = buffer("host readback", pixels * 16)?;
+            let texel_bytes = match opts.output_format {
+                OutputFormat::Rgba32f => 16,
+                OutputFormat::Rgba16f => 8,
+                OutputFormat::B10g11r11 => 4,
+            };
+            let output = buffer("host readback", pixels * texel_bytes)?;
             let mut r = Readbacks { output, visibility: None, normal: None };
             if opts.export_visibility {
                 let tiles = core.core.visibility_tiles() as u64;
@@ -1698,7 +1753,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     timings.extend(core.core.take_timings()?);
     timings.sort_by_key(|t| t.index);
     let r = engine.readback.as_ref().ok_or("no readback")?;
-    let pixels = read_pixels(&r.output, size)?;
+    let pixels = read_output(&r.output, size, opts.output_format)?;
     let visibility = match &r.visibility {
         Some(b) => Some(read_snorm(b, [size[0], size[1] * core.core.visibility_tiles()])?),
         None => None,
@@ -1753,6 +1808,7 @@ Options:
   --octahedral-normals  normals as their octahedral map in an RG32F target
   --export-visibility   ask the core for its visibility tiles (AO, bent normal, sector and light visibilities)
   --host-lights         shade the extracted lights in this host (the core's output leaves them out)
+  --output-format F     rgba32f | rgba16f | b10g11r11: the core's output image (default rgba32f)
   --no-position         no position target: the core reconstructs positions from depth
   --host-geometry       voxelize this host's own vertex/index buffers (else the core uploads the scene)
   --method M            none | ao | bent-normal | multi (default multi)
@@ -1825,6 +1881,14 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
             "--reverse-z" => opts.gbuffer.reverse_z = true,
             "--export-visibility" => opts.export_visibility = true,
+            "--output-format" => {
+                opts.output_format = match value()?.as_str() {
+                    "rgba32f" => OutputFormat::Rgba32f,
+                    "rgba16f" => OutputFormat::Rgba16f,
+                    "b10g11r11" => OutputFormat::B10g11r11,
+                    other => return Err(format!("--output-format {other}: expected rgba32f, rgba16f or b10g11r11")),
+                }
+            }
             "--host-lights" => {
                 opts.host_lights = true;
                 // What this host shades them from.

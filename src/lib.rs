@@ -83,7 +83,7 @@ pub use occlusion_core::{
 };
 pub use passes::cone_trace::VISIBILITY_FORMAT;
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};
-pub use passes::resolve::{OutputQuantity, HDR_FORMAT};
+pub use passes::resolve::{OutputFormat, OutputQuantity, HDR_FORMAT};
 pub use passes::voxelize::VoxelizerChoice;
 pub use profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 pub use scene::{Aabb, Scene};

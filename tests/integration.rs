@@ -249,6 +249,39 @@ fn host_shaded_lights_and_exported_visibility_give_the_core_s_image() {
     }
 }
 
+/// The output formats a host may ask for (`CoreSettings::output_format`)
+/// hold the RGBA32F image to their precision: each channel within one step
+/// of its mantissa (rounding toward zero allowed), 2⁻¹⁰ for RGBA16F, 2⁻⁶
+/// (r, g) and 2⁻⁵ (b) for B10G11R11, whose alpha reads 1.
+#[test]
+fn host_output_formats_hold_the_rgba32f_image_to_their_precision() {
+    let _l = common::lock();
+    let with = |format| {
+        let mut opts = host_options([96, 54]);
+        opts.output_format = format;
+        run_host(&opts).pixels
+    };
+    let exact = with(dirocc::OutputFormat::Rgba32f);
+    for (format, steps) in [(dirocc::OutputFormat::Rgba16f, [10, 10, 10]), (dirocc::OutputFormat::B10g11r11, [6, 6, 5])]
+    {
+        let image = with(format);
+        common::assert_all_finite(&image);
+        let mut worst = [0f64; 3];
+        for (a, b) in image.iter().zip(&exact) {
+            for c in 0..3 {
+                // Half's and the small floats' smallest normal is 2⁻¹⁴: below
+                // it the step is absolute.
+                let r = (a[c] - b[c]).abs() as f64 / (b[c].abs() as f64).max(2f64.powi(-14));
+                worst[c] = worst[c].max(r);
+            }
+        }
+        println!("{format:?}: worst relative error per channel {:.3e} {:.3e} {:.3e}", worst[0], worst[1], worst[2]);
+        for c in 0..3 {
+            assert!(worst[c] <= 2f64.powi(-steps[c]), "{format:?} channel {c}: {:.3e}", worst[c]);
+        }
+    }
+}
+
 /// The core voxelizes the host's own vertex and index buffers (its stride,
 /// its transforms): the same triangles give the same voxels and image.
 #[test]

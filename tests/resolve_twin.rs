@@ -153,7 +153,7 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
     let vis =
         f("visibility", vk::Format::R16G16B16A16_SNORM, [SIZE[0], SIZE[1] * tiles], bytemuck::cast_slice(&inp.vis));
     let lights = LightTable::upload(gpu, &inp.lights).expect("lights");
-    let pass = ResolvePass::new(gpu, &Shaders::embedded()).expect("resolve pipeline");
+    let pass = ResolvePass::new(gpu, &Shaders::embedded(), Default::default()).expect("resolve pipeline");
     let bytes = (SIZE[0] * SIZE[1] * 16) as usize;
     let buffer = stage_io::readback_buffer(gpu, bytes);
     let mut g = FrameGraph::new();

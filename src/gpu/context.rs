@@ -515,6 +515,13 @@ impl Context {
         }
     }
 
+    /// Whether optimally tiled images of `format` support all of `features`.
+    pub fn format_supports(&self, format: vk::Format, features: vk::FormatFeatureFlags) -> bool {
+        // SAFETY: valid instance and physical device.
+        let p = unsafe { self.instance.get_physical_device_format_properties(self.physical, format) };
+        p.optimal_tiling_features.contains(features)
+    }
+
     pub fn wait_idle(&self) -> Result<()> {
         // SAFETY: valid device.
         unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")

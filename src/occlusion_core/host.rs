@@ -10,7 +10,7 @@ use crate::graph::{Access, FrameGraph, ImageId, ImportState, PassKey, Queue};
 use crate::passes::cone_trace::VISIBILITY_FORMAT;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::gbuffer_conventions::{depth_format_ok, normal_format_channels, GBufferConventions};
-use crate::passes::resolve::{OutputQuantity, HDR_FORMAT};
+use crate::passes::resolve::OutputQuantity;
 
 /// One of the host's images: a single-level 2D image, a view of it, and
 /// the layout it is in when the core's commands start (`layout`) and must
@@ -90,6 +90,13 @@ impl OcclusionCore {
     pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
         let size = inputs.output.extent;
         check_inputs(inputs)?;
+        let format = self.resolve.output_format().format();
+        if inputs.output.format != format {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::output is {:?}; this core writes {format:?} (storage; CoreSettings::output_format)",
+                inputs.output.format
+            )));
+        }
         self.check_visibility_output(inputs)?;
         let mut request = self.request(inputs.settings, inputs.view, size, None)?;
         request.shade_lights = !inputs.host_shades_lights;
@@ -226,12 +233,6 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
     if size[0] == 0 || size[1] == 0 || size[0] > 16384 || size[1] > 16384 {
         return Err(Error::Invalid(format!("output size {}x{} is outside 1..=16384", size[0], size[1])));
     }
-    if inputs.output.format != HDR_FORMAT {
-        return Err(Error::Invalid(format!(
-            "FrameInputs::output is {:?}; the resolve writes {HDR_FORMAT:?} (storage)",
-            inputs.output.format
-        )));
-    }
     let mut named = vec![("depth", inputs.depth), ("normal", inputs.normal), ("output", inputs.output)];
     named.extend(inputs.position.map(|p| ("position", p)));
     named.extend(inputs.albedo.map(|a| ("albedo", a)));
@@ -296,6 +297,7 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
 mod tests {
     use super::*;
     use crate::passes::gbuffer_conventions::NormalEncoding;
+    use crate::passes::resolve::HDR_FORMAT;
 
     fn image(format: vk::Format) -> HostImage {
         HostImage {

@@ -275,7 +275,7 @@ impl OcclusionCore {
         let instance_count = scene.draws.len();
         // Made in this order (the literal below groups them by owner).
         let env_irradiance = EnvIrradiancePass::new(gpu, shaders)?;
-        let resolve = ResolvePass::new(gpu, shaders)?;
+        let resolve = ResolvePass::new(gpu, shaders, settings.output_format)?;
         let position_from_depth = PositionFromDepthPass::new(gpu, shaders)?;
         let env_gpu = EnvGpu::upload(gpu, env)?;
         let irradiance = EnvIrradiancePass::create_map(gpu)?;

@@ -13,7 +13,7 @@
 
 use crate::error::{Error, Result};
 use crate::occlusion::{Method, TraceParams, VoxelFilter};
-use crate::passes::resolve::OutputQuantity;
+use crate::passes::resolve::{OutputFormat, OutputQuantity};
 use crate::passes::voxelize::VoxelizerChoice;
 use crate::scene::Aabb;
 use crate::voxel::VoxelMips;
@@ -78,6 +78,9 @@ pub struct CoreSettings {
     /// Frames the host keeps in flight (slots of `record`'s `frame`).
     #[cfg_attr(feature = "cli", arg(skip = CoreSettings::default().frames_in_flight))]
     pub frames_in_flight: usize,
+    /// The format of `FrameInputs::output` (the CLI reads RGBA32F back).
+    #[cfg_attr(feature = "cli", arg(skip))]
+    pub output_format: OutputFormat,
 }
 
 impl Default for CoreSettings {
@@ -96,6 +99,7 @@ impl Default for CoreSettings {
             voxel_view: false,
             visibility_view: false,
             frames_in_flight: 2,
+            output_format: OutputFormat::default(),
         }
     }
 }

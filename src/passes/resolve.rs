@@ -86,18 +86,68 @@ pub struct ResolveJob<'a> {
     pub target: Option<ImageId>,
 }
 
+/// The format the resolve writes (`CoreSettings::output_format`): one
+/// shader each (resolve.comp and its variants, which set the storage format).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(serde::Serialize))]
+pub enum OutputFormat {
+    /// RGBA32F: exact E/π (the CLI's, and the default).
+    #[default]
+    Rgba32f,
+    /// RGBA16F: half the bytes; E/π to 2⁻¹⁰ relative (a device may round
+    /// toward zero: lavapipe does).
+    Rgba16f,
+    /// B10G11R11_UFLOAT: a quarter of the bytes, no alpha (so no geometry
+    /// mask); E/π to 2⁻⁶ (r, g) and 2⁻⁵ (b) relative, rounding toward zero.
+    /// Needs the format's storage support on the device.
+    B10g11r11,
+}
+
+impl OutputFormat {
+    /// The Vulkan format of the output image.
+    pub fn format(self) -> vk::Format {
+        match self {
+            OutputFormat::Rgba32f => HDR_FORMAT,
+            OutputFormat::Rgba16f => vk::Format::R16G16B16A16_SFLOAT,
+            OutputFormat::B10g11r11 => vk::Format::B10G11R11_UFLOAT_PACK32,
+        }
+    }
+
+    fn shader(self) -> &'static str {
+        match self {
+            OutputFormat::Rgba32f => "resolve.comp",
+            OutputFormat::Rgba16f => "resolve_rgba16f.comp",
+            OutputFormat::B10g11r11 => "resolve_b10g11r11.comp",
+        }
+    }
+}
+
 pub struct ResolvePass {
     pipeline: Pipeline,
+    format: OutputFormat,
 }
 
 impl ResolvePass {
-    pub fn new(gpu: &Gpu, shaders: &Shaders) -> Result<Self> {
-        Ok(ResolvePass { pipeline: Pipeline::compute(gpu, &shaders.get("resolve.comp")?)? })
+    pub fn new(gpu: &Gpu, shaders: &Shaders, format: OutputFormat) -> Result<Self> {
+        let storage = vk::FormatFeatureFlags::STORAGE_IMAGE;
+        if !gpu.format_supports(format.format(), storage) {
+            return Err(crate::error::Error::MissingFeature {
+                device: gpu.info.name.clone(),
+                what: format!("{:?} storage images (CoreSettings::output_format {format:?})", format.format()),
+            });
+        }
+        Ok(ResolvePass { pipeline: Pipeline::compute(gpu, &shaders.get(format.shader())?)?, format })
+    }
+
+    /// The format the pass writes.
+    pub fn output_format(&self) -> OutputFormat {
+        self.format
     }
 
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: ResolveJob<'a>) -> ImageId {
         let size = job.size;
-        let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", HDR_FORMAT, [size[0], size[1], 1], 1));
+        let format = self.format.format();
+        let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", format, [size[0], size[1], 1], 1));
         // Only multi adds the extracted lights.
         let lights = if job.method == Method::Multi && job.shade_lights { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();
