@@ -3,14 +3,11 @@
 // pixel keeps the *nearest* of its factor×factor G-buffer pixels — a
 // foreground sample occludes what lies behind it, and a thin foreground
 // feature that covers any pixel of a block keeps a trace sample, which the
-// upsample's depth test can then match. Nearest by planar depth, clip w (the
-// eye-space depth of a perspective view) of the pixel's world position, not
-// by the depth image: forward depth keeps ~1e-7 of its range near 1, so
-// whole blocks of a far floor tie and the first pixel won, and reverse-Z
-// (exact there) kept another; clip w is the same under every depth
-// convention, which then decides only what is background. (The radial
-// distance from the eye is convention-free too, but measured worse on the
-// tuning set: +0.2 to +0.6 points of rRMSE; docs/accuracy/split.md.)
+// upsample's depth test can then match. Nearest by the distance of the
+// pixel's world position from the eye, not by depth: forward depth keeps ~1e-7
+// of its range near 1, so whole blocks of a far floor tie and the first pixel
+// won, and reverse-Z (exact there) kept another; the distance is the same
+// under every depth convention, which then decides only what is background.
 // The kept pixel's world position and normal are copied (w = 1 on geometry,
 // as in the G-buffer); the normal is decoded from the host's encoding.
 #include "gbuffer_conventions.glsl"
@@ -26,14 +23,14 @@ layout(push_constant) uniform Push {
     uvec4 size; // trace width, height; full width, height
     uvec4 factor;
     uvec4 gbuffer; // gbuffer_conventions.glsl
-    vec4 w_row;    // the view-projection's last row: clip w = dot(w_row, (p, 1))
+    vec4 eye;      // xyz
 } pc;
 
 void main() {
     uvec2 p = gl_GlobalInvocationID.xy;
     if (p.x >= pc.size.x || p.y >= pc.size.y) return;
     int f = int(pc.factor.x);
-    // Clip w of the kept pixel; the first of equals stays.
+    // Squared distance from the eye of the kept pixel; the first of equals stays.
     float best = 0.0;
     ivec2 best_px = ivec2(-1);
     for (int i = 0; i < 16; ++i) {
@@ -41,8 +38,9 @@ void main() {
         ivec2 q = ivec2(p) * f + s;
         if (s.x < f && s.y < f && q.x < int(pc.size.z) && q.y < int(pc.size.w)
             && !gbuffer_background(pc.gbuffer, texelFetch(depth_tex, q, 0).r)) {
-            float w = dot(pc.w_row.xyz, texelFetch(position_tex, q, 0).xyz) + pc.w_row.w;
-            if (best_px.x < 0 || w < best) { best = w; best_px = q; }
+            vec3 d = texelFetch(position_tex, q, 0).xyz - pc.eye.xyz;
+            float d2 = dot(d, d);
+            if (best_px.x < 0 || d2 < best) { best = d2; best_px = q; }
         }
     }
     bool geometry = best_px.x >= 0;

@@ -5,12 +5,12 @@
 //! and frame sizes that leave partial blocks at the right and bottom, at
 //! trace factors 2 and 4, under forward and reversed depth. The rule: each
 //! trace pixel keeps the geometry pixel of its block (in the frame, not
-//! background by the depth convention) whose position has the smallest
-//! clip w (the first in row order on a tie) and copies its position and
-//! normal as they are; a block with no geometry writes position 0 and
-//! normal (0, 1, 0, 0). Positions are multiples of 1/8 on one axis, the
-//! axis clip w measures here, so w is exact in f32 (ties are ties on any
-//! device) and the copy is exact: the bound is 0, bit for bit.
+//! background by the depth convention) whose position lies nearest the eye
+//! (the first in row order on a tie) and copies its position and normal as
+//! they are; a block with no geometry writes position 0 and normal
+//! (0, 1, 0, 0). Positions are multiples of 1/8 on one axis from an eye at
+//! the origin, so their squared distances are exact in f32 (ties are ties
+//! on any device) and the copy is exact: the bound is 0, bit for bit.
 
 mod common;
 mod stage_io;
@@ -141,8 +141,7 @@ fn gbuffer_downsample_matches_its_twin_at_every_trace_pixel() {
             position: g.import_image("position", &position, ImportState::Ready),
             conventions,
         };
-        // Clip w = x: the view-projection's last row (1, 0, 0, 0).
-        let t = pass.add(&mut g, ids, glam::Vec4::X, SIZE, factor);
+        let t = pass.add(&mut g, ids, glam::Vec3::ZERO, SIZE, factor);
         assert_eq!(t.size, ts);
         let out =
             stage_io::run_and_read_all(&gpu, &[(&pos_buf, n * 16), (&nrm_buf, n * 8)], g, &[t.position, t.normal]);

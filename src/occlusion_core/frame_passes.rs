@@ -225,7 +225,7 @@ impl OcclusionCore {
             g.skip(PassKey::ConeTrace, "method none: nothing is occluded");
             return g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready);
         };
-        let inputs = t.downsample.add(g, gb, r.view.view_proj.row(3), r.size, r.trace_factor);
+        let inputs = t.downsample.add(g, gb, r.view.eye, r.size, r.trace_factor);
         captured.push((CaptureItem::TracePosition, inputs.position, 0));
         captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
         let empty_space = match (self.environment.light_table.count, self.made.fresh(Product::EmptySpace)) {

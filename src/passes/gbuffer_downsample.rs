@@ -37,8 +37,8 @@ crate::push_block! {
         size: [u32; 4],
         factor: [u32; 4],
         gbuffer: [u32; 4],
-        /// The view-projection's last row: "nearest" is the smallest clip w.
-        w_row: [f32; 4],
+        /// xyz: the eye, which "nearest" is measured from.
+        eye: [f32; 4],
     }
 }
 
@@ -58,7 +58,7 @@ impl GBufferDownsamplePass {
         &'a self,
         g: &mut FrameGraph<'a>,
         gb: GBuffer,
-        w_row: glam::Vec4,
+        eye: glam::Vec3,
         full: [u32; 2],
         factor: u32,
     ) -> TraceInputs {
@@ -73,7 +73,7 @@ impl GBufferDownsamplePass {
             size: [size[0], size[1], full[0], full[1]],
             factor: [factor, 0, 0, 0],
             gbuffer: gb.conventions.push_words(),
-            w_row: w_row.to_array(),
+            eye: eye.extend(0.0).to_array(),
         };
         let write = Access::StorageWrite(Stage::Compute);
         g.pass(PassKey::GbufferDownsample, Queue::Compute)
