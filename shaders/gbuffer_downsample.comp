@@ -8,6 +8,8 @@
 // of its range near 1, so whole blocks of a far floor tie and the first pixel
 // won, and reverse-Z (exact there) kept another; the distance is the same
 // under every depth convention, which then decides only what is background.
+// (Clip w, the planar depth, measured as well on the tuning set but follows
+// the noise of positions reconstructed from depth; docs/accuracy/split.md.)
 // The kept pixel's world position and normal are copied (w = 1 on geometry,
 // as in the G-buffer); the normal is decoded from the host's encoding.
 #include "gbuffer_conventions.glsl"
