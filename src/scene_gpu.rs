@@ -152,9 +152,14 @@ impl SceneGpu {
     /// Moves `instance`; the next frame uploads it.
     pub fn set_transform(&mut self, instance: usize, transform: glam::Mat4) {
         self.table[instance] = GpuInstance::new(transform, self.table[instance].base_color);
+        self.mark_pending(instance..instance + 1);
+    }
+
+    /// Adds `range` to what the next frame uploads (one range covering both).
+    pub fn mark_pending(&mut self, range: std::ops::Range<usize>) {
         self.pending = Some(match self.pending.take() {
-            Some(r) => r.start.min(instance)..r.end.max(instance + 1),
-            None => instance..instance + 1,
+            Some(r) => r.start.min(range.start)..r.end.max(range.end),
+            None => range,
         });
     }
 

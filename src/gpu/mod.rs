@@ -23,6 +23,6 @@ pub use pipeline::{named, Bind, Declared, DescriptorArena, GraphicsDesc, Pipelin
 pub use push::{check_push_layout, PushBlock, PushField};
 pub use record::{ColorTarget, Recorder};
 pub use reflect::{DescriptorKind, PushMember, ReflectedBinding};
-pub use resources::{Buffer, Image, ImageDesc, SamplerKind};
+pub use resources::{format_aspects, Buffer, Image, ImageDesc, SamplerKind};
 pub use swapchain::{Acquired, Swapchain};
 pub use timestamps::TimestampPool;

@@ -73,6 +73,21 @@ impl Context {
     }
 }
 
+/// Every aspect of `format`: what a barrier's range names (a depth/stencil
+/// image's layout changes for both aspects at once; the view a pass samples
+/// names DEPTH only).
+pub fn format_aspects(format: vk::Format) -> vk::ImageAspectFlags {
+    use vk::Format as F;
+    match format {
+        F::D32_SFLOAT | F::D16_UNORM | F::X8_D24_UNORM_PACK32 => vk::ImageAspectFlags::DEPTH,
+        F::D16_UNORM_S8_UINT | F::D24_UNORM_S8_UINT | F::D32_SFLOAT_S8_UINT => {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        }
+        F::S8_UINT => vk::ImageAspectFlags::STENCIL,
+        _ => vk::ImageAspectFlags::COLOR,
+    }
+}
+
 pub struct Buffer {
     ctx: Gpu,
     pub raw: vk::Buffer,
@@ -178,19 +193,9 @@ impl ImageDesc {
     pub fn is_3d(&self) -> bool {
         self.extent[2] > 1
     }
-    /// Every aspect of the format: what a barrier's range names (a
-    /// depth/stencil image's layout changes for both aspects at once; the
-    /// view a pass samples names DEPTH only).
+    /// Every aspect of the format (`format_aspects`).
     pub fn aspect(&self) -> vk::ImageAspectFlags {
-        use vk::Format as F;
-        match self.format {
-            F::D32_SFLOAT | F::D16_UNORM | F::X8_D24_UNORM_PACK32 => vk::ImageAspectFlags::DEPTH,
-            F::D16_UNORM_S8_UINT | F::D24_UNORM_S8_UINT | F::D32_SFLOAT_S8_UINT => {
-                vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
-            }
-            F::S8_UINT => vk::ImageAspectFlags::STENCIL,
-            _ => vk::ImageAspectFlags::COLOR,
-        }
+        format_aspects(self.format)
     }
     pub fn mip_extent(&self, level: u32) -> [u32; 3] {
         self.extent.map(|e| (e >> level).max(1))

@@ -66,7 +66,8 @@ impl FrameResources {
         let done = self.collect()?;
         if let Some(lost) = self.pending.take() {
             log::warn!(
-                "frame {}: its timestamps were not written when its slot was recorded again                  (it was not submitted, or its fence was not waited for); its timings are dropped",
+                "frame {}: its timestamps were not written when its slot was recorded again (it was not \
+                 submitted, or its fence was not waited for); its timings are dropped",
                 lost.index
             );
         }
@@ -80,7 +81,7 @@ impl FrameResources {
     pub fn collect(&mut self) -> Result<Option<FrameTiming>> {
         let Some(frame) = self.pending.as_ref() else { return Ok(None) };
         let Some(raw) = self.timestamps.try_read(frame.index, frame.stamps)? else { return Ok(None) };
-        let Some(frame) = self.pending.take() else { return Ok(None) };
+        let frame = self.pending.take().expect("pending: read above");
         let first = raw.first().copied().unwrap_or(0);
         let span = |(a, b): (u32, u32)| self.timestamps.delta_ms(raw[a as usize], raw[b as usize]);
         let since_first = |q: u32| self.timestamps.delta_ms(first, raw[q as usize]);

@@ -6,7 +6,7 @@ use super::{DebugView, FrameSettings, OcclusionCore, Product, Voxels};
 use crate::camera::View;
 use crate::error::{Error, Result};
 use crate::graph::{FrameGraph, ImageId, ImportState, PassKey, ResourceKey};
-use crate::occlusion::{visibility_tiles, Method, TraceParams};
+use crate::occlusion::{Method, TraceParams};
 use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{ResolveJob, ResolveView};
@@ -248,7 +248,7 @@ impl OcclusionCore {
         if self.environment.light_table.count > 0 {
             captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
         }
-        let tiles = visibility_tiles(self.cone_table.sectors, self.environment.light_table.count);
+        let tiles = self.visibility_tiles();
         let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
         captured.push((CaptureItem::TraceVisibility, low, 0));
         captured.push((CaptureItem::Visibility, full, 0));

@@ -167,11 +167,11 @@ impl OcclusionCore {
                 // Counted as submitted: the host submits what it recorded
                 // (a frame it drops must not be followed by one that assumes
                 // its cached work; see docs/integration.md).
-                self.finish_frame(frames, slot, Some(executed));
+                self.finish_frame(frames, slot, Some(executed), true);
                 Ok(())
             }
             Err(e) => {
-                self.finish_frame(frames, slot, None);
+                self.finish_frame(frames, slot, None, true);
                 Err(e)
             }
         }

@@ -62,6 +62,16 @@ pub(crate) enum Dirty {
     Boxes(Vec<VoxelBox>),
 }
 
+impl Dirty {
+    /// Adds what `other` needs.
+    pub(crate) fn merge(&mut self, other: Dirty) {
+        match (&mut *self, other) {
+            (Dirty::Boxes(a), Dirty::Boxes(b)) => a.extend(b),
+            _ => *self = Dirty::All,
+        }
+    }
+}
+
 /// Boxes kept before they are merged (a host may move instances many times
 /// between frames).
 const MAX_DIRTY_BOXES: usize = 64;

@@ -51,10 +51,8 @@ impl OcclusionCore {
     /// was not taken yet. Never waits: a frame still running (or never
     /// submitted) reports nothing now; a running one reports on a later call.
     pub fn take_timings(&mut self) -> Result<Vec<FrameTiming>> {
-        for frame in &mut self.slots.frames {
-            if let Some(t) = frame.collect()? {
-                self.slots.timings.push(t);
-            }
+        for slot in 0..self.slots.frames.len() {
+            self.frame_completed(slot)?;
         }
         Ok(self.take_collected_timings())
     }
@@ -93,19 +91,10 @@ impl OcclusionCore {
         };
         self.made.take_back(last.index, &last.made_before);
         self.slots.states.take_back(&last.states_before, &last.states_after);
-        let scene = &mut self.geometry.scene;
-        scene.pending = match (last.instances_pending_before, scene.pending.take()) {
-            (Some(a), Some(b)) => Some(a.start.min(b.start)..a.end.max(b.end)),
-            (a, b) => a.or(b),
-        };
-        self.geometry.voxel_dirty =
-            match (last.voxel_dirty_before, std::mem::replace(&mut self.geometry.voxel_dirty, Dirty::All)) {
-                (Dirty::Boxes(mut a), Dirty::Boxes(b)) => {
-                    a.extend(b);
-                    Dirty::Boxes(a)
-                }
-                _ => Dirty::All,
-            };
+        if let Some(range) = last.instances_pending_before {
+            self.geometry.scene.mark_pending(range);
+        }
+        self.geometry.voxel_dirty.merge(last.voxel_dirty_before);
         self.slots.frames[slot].pending = None;
         self.slots.frame_index = last.index;
         Ok(())
@@ -154,15 +143,17 @@ impl OcclusionCore {
 
     /// Takes back the per-slot resources; after a successful recording
     /// (`executed` is `Some`), the frame's states and cached products count
-    /// (until `discard` takes them back).
+    /// (until `discard` takes them back, where the frame is `discardable`:
+    /// a host's; the CLI renderer submits its own frames and keeps no copy).
     pub(crate) fn finish_frame(
         &mut self,
         mut frames: Vec<FrameResources>,
         slot: usize,
         executed: Option<(ExecutedFrame, ResourceStates)>,
+        discardable: bool,
     ) {
         if let Some((executed, states)) = executed {
-            let before = Recorded {
+            let before = discardable.then(|| Recorded {
                 slot,
                 index: executed.index,
                 made_before: self.made.clone(),
@@ -170,11 +161,11 @@ impl OcclusionCore {
                 states_after: ResourceStates::default(),
                 instances_pending_before: self.geometry.scene.pending.clone(),
                 voxel_dirty_before: self.geometry.voxel_dirty.clone(),
-            };
+            });
             self.made.ran(&executed.passes, executed.index);
             self.scene_submitted(&executed.passes, executed.index);
             self.slots.states.commit(states);
-            self.slots.last = Some(Recorded { states_after: self.slots.states.clone(), ..before });
+            self.slots.last = before.map(|b| Recorded { states_after: self.slots.states.clone(), ..b });
             frames[slot].pending = Some(executed);
             self.slots.frame_index += 1;
         }

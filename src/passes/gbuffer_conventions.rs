@@ -137,16 +137,7 @@ impl GBufferConventions {
 /// image must have the DEPTH aspect only), and a float colour image holding
 /// depth.
 pub fn depth_format_ok(format: vk::Format) -> bool {
-    matches!(
-        format,
-        vk::Format::D16_UNORM
-            | vk::Format::X8_D24_UNORM_PACK32
-            | vk::Format::D32_SFLOAT
-            | vk::Format::D16_UNORM_S8_UINT
-            | vk::Format::D24_UNORM_S8_UINT
-            | vk::Format::D32_SFLOAT_S8_UINT
-            | vk::Format::R32_SFLOAT
-    )
+    crate::gpu::format_aspects(format).contains(vk::ImageAspectFlags::DEPTH) || format == vk::Format::R32_SFLOAT
 }
 
 /// The channels a normal image of `format` has, where it is sampled as

@@ -316,11 +316,11 @@ impl Renderer {
         match submitted {
             Ok(executed) => {
                 // Only a submitted frame changes what the next one starts from.
-                self.core.finish_frame(frames, slot, Some(executed));
+                self.core.finish_frame(frames, slot, Some(executed), false);
                 Ok(())
             }
             Err(e) => {
-                self.core.finish_frame(frames, slot, None);
+                self.core.finish_frame(frames, slot, None, false);
                 Err(e)
             }
         }
