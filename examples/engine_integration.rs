@@ -65,6 +65,11 @@ pub struct HostOptions {
     pub host_lights: bool,
     /// The core's output image format (`CoreSettings::output_format`).
     pub output_format: OutputFormat,
+    /// Dynamic resolution: every image is made once at this size
+    /// (`CoreSettings::max_render_size`) and each frame renders its
+    /// top-left corner (`FrameInputs::render_size`); a resize reallocates
+    /// nothing.
+    pub max_size: Option<[u32; 2]>,
 }
 
 /// The G-buffer formats and encodings this host can draw.
@@ -137,6 +142,7 @@ impl Default for HostOptions {
             export_visibility: false,
             host_lights: false,
             output_format: OutputFormat::default(),
+            max_size: None,
         }
     }
 }
@@ -163,6 +169,9 @@ pub struct HostOutput {
     pub lights: Vec<Light>,
     /// Sectors the core traced (the lights' values follow theirs).
     pub sectors: u32,
+    /// After each frame: the images the core had made for its frames
+    /// (`OcclusionCore::frame_image_allocations`).
+    pub frame_image_allocations: Vec<u64>,
 }
 
 /// What this host adds when it shades the extracted lights itself
@@ -1005,7 +1014,12 @@ impl SceneBuffers {
 
 /// One slot's images at one size: the G-buffer and the core's output.
 struct Targets {
-    size: [u32; 2],
+    /// What the images were made at.
+    extent: [u32; 2],
+    /// The frames' size: `extent`, or its top-left corner with `max_size`.
+    render: [u32; 2],
+    /// The visibility tiles the images were made for.
+    tiles: u32,
     depth: GpuImage,
     normal: GpuImage,
     albedo: GpuImage,
@@ -1017,7 +1031,8 @@ struct Targets {
 }
 
 impl Targets {
-    fn new(s: &Session, slot: usize, size: [u32; 2], opts: &HostOptions, tiles: u32) -> Result<Targets, BoxError> {
+    fn new(s: &Session, slot: usize, extent: [u32; 2], opts: &HostOptions, tiles: u32) -> Result<Targets, BoxError> {
+        let size = extent;
         use vk::ImageUsageFlags as U;
         let with_position = opts.provide_position;
         let mut specs = vec![
@@ -1059,7 +1074,8 @@ impl Targets {
         };
         let mut made = made.into_iter();
         let mut next = || made.next().expect("one image per spec");
-        Ok(Targets { size, depth: next(), normal: next(), albedo: next(), output: next(), position, visibility })
+        let (depth, normal, albedo, output) = (next(), next(), next(), next());
+        Ok(Targets { extent, render: extent, tiles, depth, normal, albedo, output, position, visibility })
     }
 
     fn destroy(self, s: &Session) {
@@ -1158,15 +1174,24 @@ impl Engine {
         self.slots.iter().try_for_each(|slot| slot.wait(s))
     }
 
-    /// Images of `size` for every slot. Waits for both slots first: a frame
-    /// in flight may still read the old ones, which go only after that.
+    /// Frames of `size` in every slot: new images of that size, or, with
+    /// `max_size`, the images made once at the maximum (new ones only for
+    /// another visibility tile count). Waits for both slots before
+    /// replacing images: a frame in flight may still read the old ones.
     fn resize(&mut self, s: &Session, size: [u32; 2], opts: &HostOptions, tiles: u32) -> Result<(), BoxError> {
-        self.wait_all(s)?;
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            if let Some(old) = slot.targets.take() {
-                old.destroy(s);
+        let extent = opts.max_size.unwrap_or(size);
+        let keep = |t: &Option<Targets>| t.as_ref().is_some_and(|t| t.extent == extent && t.tiles == tiles);
+        if !self.slots.iter().all(|slot| keep(&slot.targets)) {
+            self.wait_all(s)?;
+            for (i, slot) in self.slots.iter_mut().enumerate() {
+                if let Some(old) = slot.targets.take() {
+                    old.destroy(s);
+                }
+                slot.targets = Some(Targets::new(s, i, extent, opts, tiles)?);
             }
-            slot.targets = Some(Targets::new(s, i, size, opts, tiles)?);
+        }
+        for t in self.slots.iter_mut().filter_map(|slot| slot.targets.as_mut()) {
+            t.render = size;
         }
         Ok(())
     }
@@ -1299,7 +1324,7 @@ fn record_gbuffer(
 ) -> Result<(), BoxError> {
     let pipeline = engine.pipeline.as_ref().ok_or("no G-buffer pipeline")?;
     let scene = engine.scene.as_ref().ok_or("no scene buffers")?;
-    let [w, h] = t.size;
+    let [w, h] = t.render;
     begin_gbuffer_barriers(s, cmd, t);
     let colors = color_attachments(t);
     let depth = vk::RenderingAttachmentInfo::default()
@@ -1363,6 +1388,7 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
         position: t.position.as_ref().map(sampled),
         albedo: Some(sampled(&t.albedo)),
         output: t.output.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
+        render_size: opts.max_size.map(|_| t.render),
         settings: FrameSettings {
             output_quantity: opts.quantity,
             trace_scale: 1.0 / opts.trace_factor as f32,
@@ -1549,7 +1575,8 @@ fn check_options(opts: &HostOptions) -> Result<(), BoxError> {
         return Err("--frames must be at least 1".into());
     }
     let sizes = std::iter::once(opts.size).chain(opts.resize_at.map(|r| r.1));
-    if sizes.into_iter().any(|[w, h]| w == 0 || h == 0) {
+    // A size past --max-size is the core's to refuse (CoreSettings::max_render_size).
+    if sizes.chain(opts.max_size).any(|[w, h]| w == 0 || h == 0) {
         return Err("sizes must be at least 1x1".into());
     }
     if let Some(k) = opts.discard_at.filter(|&k| k >= opts.frames) {
@@ -1639,6 +1666,18 @@ struct Rendered {
     normals: Option<Vec<[f32; 4]>>,
     lights: Vec<Light>,
     sectors: u32,
+    allocations: Vec<u64>,
+}
+
+/// The top-left `size` corner of each of `tiles` images of `extent`
+/// stacked vertically, stacked again.
+fn crop(texels: Vec<[f32; 4]>, extent: [u32; 2], tiles: u32, size: [u32; 2]) -> Vec<[f32; 4]> {
+    if extent == size {
+        return texels;
+    }
+    let (ew, eh) = (extent[0] as usize, extent[1] as usize);
+    let rows = (0..tiles as usize).flat_map(|k| (0..size[1] as usize).map(move |y| k * eh + y));
+    rows.flat_map(|row| texels[row * ew..row * ew + size[0] as usize].to_vec()).collect()
 }
 
 /// This host's buffers as the core's geometry: the drawn instances (the
@@ -1683,6 +1722,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
         voxels: opts.voxels,
         frames_in_flight: FRAMES_IN_FLIGHT,
         output_format: opts.output_format,
+        max_render_size: opts.max_size,
         ..Default::default()
     };
     let geometry = match (&engine.scene, opts.host_geometry) {
@@ -1695,6 +1735,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     let mut size = opts.size;
     engine.resize(s, size, opts, core.core.visibility_tiles())?;
     let mut timings = Vec::new();
+    let mut allocations = Vec::new();
     for frame in 0..opts.frames {
         if let Some((_, new_size)) = opts.resize_at.filter(|r| r.0 == frame) {
             size = new_size;
@@ -1712,8 +1753,9 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
             }
         }
         if frame + 1 == opts.frames {
-            // Only the last frame is copied out.
-            let pixels = size[0] as u64 * size[1] as u64;
+            // Only the last frame is copied out: whole images, cropped below.
+            let [ew, eh] = opts.max_size.unwrap_or(size);
+            let pixels = ew as u64 * eh as u64;
             let usage = vk::BufferUsageFlags::TRANSFER_DST;
             let buffer = |name, bytes| s.create_buffer(name, bytes, usage, MemoryLocation::GpuToCpu);
             let texel_bytes = match opts.output_format {
@@ -1745,6 +1787,7 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
             )?);
         }
         run_frame(s, engine, &mut core.core, slot, opts.gbuffer.view(camera.view(size)), opts)?;
+        allocations.push(core.core.frame_image_allocations());
     }
     engine.wait_all(s)?;
     for i in 0..FRAMES_IN_FLIGHT {
@@ -1753,15 +1796,17 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     timings.extend(core.core.take_timings()?);
     timings.sort_by_key(|t| t.index);
     let r = engine.readback.as_ref().ok_or("no readback")?;
-    let pixels = read_output(&r.output, size, opts.output_format)?;
+    let extent = opts.max_size.unwrap_or(size);
+    let pixels = crop(read_output(&r.output, extent, opts.output_format)?, extent, 1, size);
+    let tiles = core.core.visibility_tiles();
     let visibility = match &r.visibility {
-        Some(b) => Some(read_snorm(b, [size[0], size[1] * core.core.visibility_tiles()])?),
+        Some(b) => Some(crop(read_snorm(b, [extent[0], extent[1] * tiles])?, extent, tiles, size)),
         None => None,
     };
-    let normals = r.normal.as_ref().map(|b| read_pixels(b, size)).transpose()?;
+    let normals = r.normal.as_ref().map(|b| read_pixels(b, extent)).transpose()?.map(|n| crop(n, extent, 1, size));
     let lights = core.core.lights().to_vec();
     let sectors = core.core.traced_sectors();
-    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors })
+    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations })
 }
 
 /// Opens a session, renders, tears everything down (the core before the
@@ -1777,7 +1822,7 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
     drop(session);
     // Read after the instance is destroyed, so teardown messages count.
     let validation_messages = log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Rendered { size, pixels, timings, visibility, normals, lights, sectors } = match rendered {
+    let Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations } = match rendered {
         Ok(r) => r,
         // A failed run's messages would otherwise be lost with the output.
         Err(e) if !validation_messages.is_empty() => {
@@ -1785,7 +1830,18 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
         }
         Err(e) => return Err(e),
     };
-    Ok(HostOutput { size, pixels, validation_messages, timings, visibility, normals, lights, sectors })
+    let frame_image_allocations = allocations;
+    Ok(HostOutput {
+        size,
+        pixels,
+        validation_messages,
+        timings,
+        visibility,
+        normals,
+        lights,
+        sectors,
+        frame_image_allocations,
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -1801,6 +1857,7 @@ Options:
   --width W --height H  image size (default 320x180)
   --frames F            frames to render (default 3)
   --resize-at K:WxH     switch to WxH before frame K
+  --max-size WxH        dynamic resolution: every image made once at WxH, each frame in its corner
   --env-at K:PATH       switch the environment before frame K
   --discard-at K        record frame K once and drop it unsubmitted (OcclusionCore::discard), then again
   --reverse-z           draw the G-buffer with reversed depth (near 1, background 0)
@@ -1878,6 +1935,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 let (k, path) = parse_at(&flag, &v)?;
                 opts.env_at = Some((k, path.into()));
             }
+            "--max-size" => opts.max_size = Some(parse_size(&flag, &value()?)?),
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
             "--reverse-z" => opts.gbuffer.reverse_z = true,
             "--export-visibility" => opts.export_visibility = true,

@@ -41,6 +41,7 @@
 //!         position: None, // reconstructed from depth
 //!         albedo: None,
 //!         output,
+//!         render_size: None, // the output's extent; dynamic resolution: Some(corner)
 //!         settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
 //!         visibility: None, // or an image of core.visibility_tiles() tiles: AO, bent normal, V_i, V_l
 //!         host_shades_lights: false,

@@ -21,6 +21,7 @@ use dirocc::passes::gbuffer::GBuffer;
 use dirocc::passes::gbuffer_conventions::{DepthConvention, GBufferConventions};
 use dirocc::passes::gbuffer_downsample::{trace_size, GBufferDownsamplePass};
 use dirocc::passes::readback::halves_to_rgba;
+use dirocc::passes::screen::Screen;
 use dirocc::shaders::Shaders;
 use stage_io::Rng;
 
@@ -141,8 +142,8 @@ fn gbuffer_downsample_matches_its_twin_at_every_trace_pixel() {
             position: g.import_image("position", &position, ImportState::Ready),
             conventions,
         };
-        let t = pass.add(&mut g, ids, glam::Vec3::ZERO, SIZE, factor);
-        assert_eq!(t.size, ts);
+        let t = pass.add(&mut g, ids, glam::Vec3::ZERO, Screen::exact(SIZE), factor);
+        assert_eq!(t.screen.size, ts);
         let out =
             stage_io::run_and_read_all(&gpu, &[(&pos_buf, n * 16), (&nrm_buf, n * 8)], g, &[t.position, t.normal]);
         let got_pos: &[[f32; 4]] = bytemuck::cast_slice(&out[0]);

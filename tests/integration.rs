@@ -147,6 +147,37 @@ fn a_discarded_frame_leaves_no_trace() {
     }
 }
 
+/// Dynamic resolution (`CoreSettings::max_render_size`): a host that makes
+/// its images once at 96×54 and renders 96×54, then 80×45 in their corner,
+/// gets at 80×45 the image and visibility tiles (stacked at the images'
+/// height) of a host whose images are 80×45, bit for bit, and the core
+/// makes no image after each slot's first frame. Without the maximum the
+/// resize reallocates (the counter counts).
+#[test]
+fn a_render_size_below_the_maximum_gives_the_exact_size_image_without_reallocating() {
+    let _l = common::lock();
+    let small = [80, 45];
+    let mut exact = host_options(small);
+    exact.export_visibility = true;
+    let want = run_host(&exact);
+    let mut opts = host_options([96, 54]);
+    opts.export_visibility = true;
+    opts.frames = 4;
+    opts.resize_at = Some((2, small));
+    let following = run_host(&opts);
+    opts.max_size = Some([96, 54]);
+    let dynamic = run_host(&opts);
+    common::assert_all_finite(&dynamic.pixels);
+    assert_eq!(dynamic.size, small);
+    assert!(dynamic.pixels == want.pixels, "80x45 in 96x54 images: the output differs from 80x45 images'");
+    assert!(dynamic.visibility == want.visibility, "80x45 in 96x54 images: the visibility tiles differ");
+    let a = &dynamic.frame_image_allocations;
+    println!("images made after each frame: {a:?} with the maximum, {:?} without", following.frame_image_allocations);
+    assert!(a[1] > 0 && a[3] == a[1], "with a maximum size, images were made after the first frames: {a:?}");
+    let f = &following.frame_image_allocations;
+    assert!(f[3] > f[1], "without a maximum, the resize made no image: {f:?}");
+}
+
 /// The G-buffer conventions a host may state (`FrameInputs::conventions`,
 /// the depth format) give the image the default ones give, bit for bit,
 /// where the G-buffer holds the same positions and normals: depth then

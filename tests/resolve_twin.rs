@@ -177,7 +177,7 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
         method,
         view: ResolveView::Shaded,
         view_of: inp.view,
-        size: SIZE,
+        screen: dirocc::passes::screen::Screen::exact(SIZE),
         quantity,
         target: None,
     };

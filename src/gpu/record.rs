@@ -181,23 +181,33 @@ impl<'r> Recorder<'r> {
     /// format and extent. Each box is (first texel, extent); they must not
     /// overlap.
     pub fn copy_image(&mut self, src: &Image, dst: &Image, boxes: &[([u32; 3], [u32; 3])]) {
-        assert!(src.desc.format == dst.desc.format && src.desc.extent == dst.desc.extent, "copy_image: unlike images");
+        assert!(src.desc.extent == dst.desc.extent, "copy_image: unlike images");
+        let regions: Vec<_> = boxes.iter().map(|&(at, extent)| (at, at, extent)).collect();
+        self.copy_image_regions(src, dst, &regions);
+    }
+
+    /// Copies boxes of mip 0 of `src` (TRANSFER_SRC_OPTIMAL) into mip 0 of
+    /// `dst` (TRANSFER_DST_OPTIMAL, same format, any extent): each region is
+    /// (first texel in `src`, first texel in `dst`, extent), inside both.
+    pub fn copy_image_regions(&mut self, src: &Image, dst: &Image, regions: &[([u32; 3], [u32; 3], [u32; 3])]) {
+        assert!(src.desc.format == dst.desc.format, "copy_image: unlike formats");
         let layers = layers(src, 0);
-        let regions: Vec<vk::ImageCopy> = boxes
+        let offset = |at: [u32; 3]| vk::Offset3D { x: at[0] as i32, y: at[1] as i32, z: at[2] as i32 };
+        let regions: Vec<vk::ImageCopy> = regions
             .iter()
-            .map(|&(at, [w, h, d])| {
-                assert!((0..3).all(|a| at[a] + [w, h, d][a] <= src.desc.extent[a]), "copy_image: box past the image");
-                let offset = vk::Offset3D { x: at[0] as i32, y: at[1] as i32, z: at[2] as i32 };
+            .map(|&(from, to, [w, h, d])| {
+                let inside = |at: [u32; 3], image: &Image| (0..3).all(|a| at[a] + [w, h, d][a] <= image.desc.extent[a]);
+                assert!(inside(from, src) && inside(to, dst), "copy_image: box past the image");
                 vk::ImageCopy::default()
                     .src_subresource(layers)
                     .dst_subresource(layers)
-                    .src_offset(offset)
-                    .dst_offset(offset)
+                    .src_offset(offset(from))
+                    .dst_offset(offset(to))
                     .extent(vk::Extent3D { width: w, height: h, depth: d })
             })
             .collect();
-        // SAFETY: same format and extent, boxes inside (asserted); the graph
-        // put both images in these layouts.
+        // SAFETY: same format, boxes inside both (asserted); the graph put
+        // both images in these layouts.
         unsafe {
             self.gpu.device.cmd_copy_image(
                 self.cmd,

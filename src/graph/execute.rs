@@ -17,6 +17,8 @@ use std::collections::HashMap;
 #[derive(Default)]
 pub struct TransientPool {
     images: Vec<(String, ImageDesc, Image)>,
+    /// Images made so far (a reallocation counts again).
+    allocations: u64,
 }
 
 impl TransientPool {
@@ -29,7 +31,13 @@ impl TransientPool {
         }
         let image = Image::new(gpu, name, desc)?;
         self.images.push((name.into(), desc, image));
+        self.allocations += 1;
         Ok(())
+    }
+
+    /// Images this pool has made, counting each reallocation.
+    pub fn allocations(&self) -> u64 {
+        self.allocations
     }
 
     fn get(&self, name: &str) -> Option<&Image> {

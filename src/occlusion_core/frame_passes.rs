@@ -10,6 +10,7 @@ use crate::occlusion::{Method, TraceParams};
 use crate::passes::cone_trace::{EmptySpace, TraceJob};
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::resolve::{ResolveJob, ResolveView};
+use crate::passes::screen::Screen;
 use crate::passes::voxel_mips::Pyramid;
 use crate::passes::voxelize::Level0;
 use crate::scene_gpu::SceneResources;
@@ -18,7 +19,8 @@ use crate::scene_gpu::SceneResources;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FrameRequest {
     pub view: View,
-    pub size: [u32; 2],
+    /// The frame's pixels and the allocation of its images.
+    pub screen: Screen,
     pub settings: FrameSettings,
     /// `settings`' tracer parameters on the core's pyramid.
     pub trace: TraceParams,
@@ -71,18 +73,18 @@ pub(crate) struct FrameOutputs {
 }
 
 impl OcclusionCore {
-    /// `settings` for a frame of `size` pixels seen through `view`, resolved
-    /// against the core's settings and checked.
+    /// `settings` for a frame of `screen.size` pixels seen through `view`,
+    /// resolved against the core's settings and checked.
     pub(crate) fn request(
         &self,
         settings: FrameSettings,
         view: View,
-        size: [u32; 2],
+        screen: Screen,
         target: Option<ImageId>,
     ) -> Result<FrameRequest> {
         let r = FrameRequest {
             view,
-            size,
+            screen,
             settings,
             trace: settings.trace_params(self.settings.voxel_mips),
             trace_factor: settings.trace_factor()?,
@@ -225,7 +227,7 @@ impl OcclusionCore {
             g.skip(PassKey::ConeTrace, "method none: nothing is occluded");
             return g.import_image("unit visibility", &self.unit_visibility, ImportState::Ready);
         };
-        let inputs = t.downsample.add(g, gb, r.view.eye, r.size, r.trace_factor);
+        let inputs = t.downsample.add(g, gb, r.view.eye, r.screen, r.trace_factor);
         captured.push((CaptureItem::TracePosition, inputs.position, 0));
         captured.push((CaptureItem::TraceNormal, inputs.normal, 0));
         let empty_space = match (self.environment.light_table.count, self.made.fresh(Product::EmptySpace)) {
@@ -249,7 +251,7 @@ impl OcclusionCore {
             captured.push((CaptureItem::EmptyDistance, traced.empty_distance, 0));
         }
         let tiles = self.visibility_tiles();
-        let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.size);
+        let full = t.upsample.add(g, gb, inputs, low, tiles, r.view.eye, r.screen);
         captured.push((CaptureItem::TraceVisibility, low, 0));
         captured.push((CaptureItem::Visibility, full, 0));
         full
@@ -280,7 +282,7 @@ impl OcclusionCore {
             method: self.settings.method,
             view,
             view_of: r.view,
-            size: r.size,
+            screen: r.screen,
             quantity: r.settings.output_quantity,
             target: r.target,
             shade_lights: r.shade_lights,
@@ -290,7 +292,7 @@ impl OcclusionCore {
         // a sink: the graph culls the shading passes.
         if r.settings.debug_view == Some(DebugView::Voxels) {
             if let Some((v, debug, pyramid)) = voxel_pyramid.and_then(|(v, p)| v.debug.as_ref().map(|d| (v, d, p))) {
-                return debug.add(g, pyramid, v.grid, r.settings.debug_level, r.view, r.size);
+                return debug.add(g, pyramid, v.grid, r.settings.debug_level, r.view, r.screen.size);
             }
         }
         hdr

@@ -11,10 +11,12 @@ use crate::passes::cone_trace::VISIBILITY_FORMAT;
 use crate::passes::gbuffer::GBuffer;
 use crate::passes::gbuffer_conventions::{depth_format_ok, normal_format_channels, GBufferConventions};
 use crate::passes::resolve::OutputQuantity;
+use crate::passes::screen::Screen;
 
 /// One of the host's images: a single-level 2D image, a view of it, and
 /// the layout it is in when the core's commands start (`layout`) and must
-/// be in when they end (`final_layout`).
+/// be in when they end (`final_layout`). The core reads and writes its
+/// top-left `FrameInputs::render_size` corner.
 #[derive(Clone, Copy, Debug)]
 pub struct HostImage {
     /// The image (single level, single layer, 2D).
@@ -23,7 +25,7 @@ pub struct HostImage {
     pub view: vk::ImageView,
     /// The image's format (and the view's).
     pub format: vk::Format,
-    /// Width and height in pixels.
+    /// Width and height in pixels: at least the render size.
     pub extent: [u32; 2],
     /// The image's sample count: the core reads single-sample images only
     /// (a multisampled G-buffer is resolved by the host first).
@@ -59,7 +61,12 @@ pub struct FrameInputs {
     pub position: Option<HostImage>,
     /// Base colour in rgb, sampled; only `OutputQuantity::Radiance` reads it.
     pub albedo: Option<HostImage>,
-    /// Written by the core: RGBA32F with STORAGE usage, the G-buffer's size.
+    /// The pixels the frame computes, the top-left corner of every image
+    /// (`None`: the output's extent). Dynamic resolution: at most
+    /// `CoreSettings::max_render_size`, and a new size each frame costs no
+    /// allocation.
+    pub render_size: Option<[u32; 2]>,
+    /// Written by the core: `CoreSettings::output_format` with STORAGE usage.
     /// E/π (irradiance) or albedo/π · E (radiance) on geometry with A = 1,
     /// the environment's radiance with A = 0 elsewhere.
     pub output: HostImage,
@@ -68,8 +75,9 @@ pub struct FrameInputs {
     pub settings: FrameSettings,
     /// Written by the core when given: the full-resolution visibility the
     /// resolve read, as `visibility_tiles()` tiles stacked vertically
-    /// (`extent` = width × height·tiles, `VISIBILITY_FORMAT` RGBA16_SNORM,
-    /// TRANSFER_DST usage). Tile 0 holds (AO, bent normal xyz); then the
+    /// (`VISIBILITY_FORMAT` RGBA16_SNORM, TRANSFER_DST usage; tile k at row
+    /// k·`extent[1]`/tiles, each at least the render size, the frame in its
+    /// top-left corner). Tile 0 holds (AO, bent normal xyz); then the
     /// values, four per texel: the N sector visibilities (value i), then the
     /// light visibilities (value N + l; value j is tile 1 + j/4, channel
     /// j mod 4). Only for methods that trace.
@@ -88,8 +96,8 @@ impl OcclusionCore {
     /// has completed (its fence was waited for), which is when the core
     /// reads that frame's timings (`take_timings`). The host submits `cmd`.
     pub fn record(&mut self, cmd: vk::CommandBuffer, slot: usize, inputs: &FrameInputs) -> Result<()> {
-        let size = inputs.output.extent;
-        check_inputs(inputs)?;
+        let screen = check_inputs(inputs, self.settings.max_render_size)?;
+        let size = screen.size;
         let format = self.resolve.output_format().format();
         if inputs.output.format != format {
             return Err(Error::Invalid(format!(
@@ -97,8 +105,8 @@ impl OcclusionCore {
                 inputs.output.format
             )));
         }
-        self.check_visibility_output(inputs)?;
-        let mut request = self.request(inputs.settings, inputs.view, size, None)?;
+        self.check_visibility_output(inputs, size)?;
+        let mut request = self.request(inputs.settings, inputs.view, screen, None)?;
         request.shade_lights = !inputs.host_shades_lights;
         self.begin_slot(slot, &request.trace)?;
         let wrap = |name: &str, h: &HostImage, usage| {
@@ -123,7 +131,7 @@ impl OcclusionCore {
             let normal_id = import(&mut g, &normal, &inputs.normal);
             let position_id = match (&position, &inputs.position) {
                 (Some(p), Some(h)) => import(&mut g, p, h),
-                _ => self.position_from_depth.add(&mut g, depth_id, &inputs.conventions, inputs.view, size),
+                _ => self.position_from_depth.add(&mut g, depth_id, &inputs.conventions, inputs.view, screen),
             };
             let albedo_id = match (&albedo, &inputs.albedo) {
                 (Some(a), Some(h)) => import(&mut g, a, h),
@@ -142,7 +150,8 @@ impl OcclusionCore {
             let visibility_id = match (&visibility, &inputs.visibility) {
                 (Some(v), Some(h)) => {
                     let id = import(&mut g, v, h);
-                    export_visibility(&mut g, frame.visibility, id);
+                    let tiles = self.visibility_tiles();
+                    export_visibility(&mut g, frame.visibility, id, size, [tiles, h.extent[1] / tiles]);
                     Some((id, *h))
                 }
                 _ => {
@@ -189,7 +198,7 @@ impl OcclusionCore {
         }
     }
 
-    fn check_visibility_output(&self, inputs: &FrameInputs) -> Result<()> {
+    fn check_visibility_output(&self, inputs: &FrameInputs, [w, h]: [u32; 2]) -> Result<()> {
         let Some(v) = inputs.visibility else { return Ok(()) };
         let tiles = self.visibility_tiles();
         if tiles == 0 {
@@ -198,11 +207,11 @@ impl OcclusionCore {
                 self.settings.method.name()
             )));
         }
-        let [w, h] = inputs.output.extent;
-        if v.format != VISIBILITY_FORMAT || v.extent != [w, h * tiles] || v.samples != vk::SampleCountFlags::TYPE_1 {
+        let fits = v.extent[0] >= w && v.extent[1].is_multiple_of(tiles) && v.extent[1] / tiles >= h;
+        if v.format != VISIBILITY_FORMAT || !fits || v.samples != vk::SampleCountFlags::TYPE_1 {
             return Err(Error::Invalid(format!(
-                "FrameInputs::visibility is {:?} {}x{} ({:?} samples); expected {VISIBILITY_FORMAT:?} {w}x{} \
-                 ({tiles} tiles of the output's size, stacked), single-sample",
+                "FrameInputs::visibility is {:?} {}x{} ({:?} samples); expected {VISIBILITY_FORMAT:?}, \
+                 single-sample, {tiles} equal tiles stacked, each at least the render size {w}x{h} (e.g. {w}x{})",
                 v.format,
                 v.extent[0],
                 v.extent[1],
@@ -214,32 +223,52 @@ impl OcclusionCore {
     }
 }
 
-/// Copies the full-resolution visibility tiles into the host's image (same
-/// format and extent, checked by `check_visibility_output`).
-fn export_visibility(g: &mut FrameGraph, visibility: ImageId, host: ImageId) {
+/// Copies the full-resolution visibility tiles (`size` each, stacked at
+/// that height) into the host's image, whose `tiles` are `host_rows` tall
+/// each (checked by `check_visibility_output`).
+fn export_visibility(
+    g: &mut FrameGraph,
+    visibility: ImageId,
+    host: ImageId,
+    size: [u32; 2],
+    [tiles, host_rows]: [u32; 2],
+) {
     g.pass(PassKey::VisibilityExport, Queue::Transfer)
         .read(visibility, Access::TransferRead)
         .write(host, Access::TransferWrite)
         .record(move |cx| {
             let (src, dst) = (cx.image(visibility), cx.image(host));
-            let extent = src.desc.extent;
-            cx.rec.copy_image(src, dst, &[([0, 0, 0], extent)]);
+            let [w, h] = size;
+            let regions: Vec<_> = (0..tiles).map(|k| ([0, k * h, 0], [0, k * host_rows, 0], [w, h, 1])).collect();
+            cx.rec.copy_image_regions(src, dst, &regions);
             Ok(())
         });
 }
 
-fn check_inputs(inputs: &FrameInputs) -> Result<()> {
-    let size = inputs.output.extent;
+/// The render size and the allocation it lies in (`max`:
+/// `CoreSettings::max_render_size`), once every input is checked.
+fn check_inputs(inputs: &FrameInputs, max: Option<[u32; 2]>) -> Result<Screen> {
+    let size = inputs.render_size.unwrap_or(inputs.output.extent);
     if size[0] == 0 || size[1] == 0 || size[0] > 16384 || size[1] > 16384 {
-        return Err(Error::Invalid(format!("output size {}x{} is outside 1..=16384", size[0], size[1])));
+        return Err(Error::Invalid(format!("render size {}x{} is outside 1..=16384", size[0], size[1])));
     }
+    let screen = match max {
+        Some(max) if size[0] > max[0] || size[1] > max[1] => {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::render_size {}x{} exceeds CoreSettings::max_render_size {}x{}",
+                size[0], size[1], max[0], max[1]
+            )))
+        }
+        Some(max) => Screen { size, alloc: max },
+        None => Screen::exact(size),
+    };
     let mut named = vec![("depth", inputs.depth), ("normal", inputs.normal), ("output", inputs.output)];
     named.extend(inputs.position.map(|p| ("position", p)));
     named.extend(inputs.albedo.map(|a| ("albedo", a)));
     for (name, h) in named {
-        if h.extent != size {
+        if h.extent[0] < size[0] || h.extent[1] < size[1] {
             return Err(Error::Invalid(format!(
-                "FrameInputs::{name} is {}x{}, the output {}x{}: the G-buffer and the output share one size",
+                "FrameInputs::{name} is {}x{}, smaller than the render size {}x{}",
                 h.extent[0], h.extent[1], size[0], size[1]
             )));
         }
@@ -290,7 +319,7 @@ fn check_inputs(inputs: &FrameInputs) -> Result<()> {
     if inputs.settings.output_quantity == OutputQuantity::Radiance && inputs.albedo.is_none() {
         return Err(Error::Invalid("radiance output needs FrameInputs::albedo (or ask for irradiance)".into()));
     }
-    Ok(())
+    Ok(screen)
 }
 
 #[cfg(test)]
@@ -321,25 +350,29 @@ mod tests {
             albedo: None,
             output: image(HDR_FORMAT),
             settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
+            render_size: None,
             visibility: None,
             host_shades_lights: false,
         }
     }
 
+    fn check(i: &FrameInputs) -> Result<Screen> {
+        check_inputs(i, None)
+    }
+
     fn refusal(i: &FrameInputs) -> String {
-        check_inputs(i).expect_err("refused").to_string()
+        check(i).expect_err("refused").to_string()
     }
 
     #[test]
     fn the_default_inputs_and_every_listed_depth_format_pass() {
-        check_inputs(&inputs()).unwrap();
+        check(&inputs()).unwrap();
         for f in [vk::Format::D16_UNORM, vk::Format::D24_UNORM_S8_UINT, vk::Format::D32_SFLOAT_S8_UINT] {
-            check_inputs(&FrameInputs { depth: image(f), ..inputs() }).unwrap();
+            check(&FrameInputs { depth: image(f), ..inputs() }).unwrap();
         }
         let octahedral =
             GBufferConventions { normal: NormalEncoding::Octahedral { multiply: 1.0, add: 0.0 }, ..Default::default() };
-        check_inputs(&FrameInputs { normal: image(vk::Format::R16G16_SNORM), conventions: octahedral, ..inputs() })
-            .unwrap();
+        check(&FrameInputs { normal: image(vk::Format::R16G16_SNORM), conventions: octahedral, ..inputs() }).unwrap();
     }
 
     #[test]
@@ -365,6 +398,12 @@ mod tests {
 
         let mut small = inputs();
         small.normal.extent = [32, 32];
-        assert!(refusal(&small).contains("FrameInputs::normal is 32x32"));
+        assert!(refusal(&small).contains("FrameInputs::normal is 32x32, smaller than the render size 64x32"));
+        // A corner of larger images passes, within the maximum.
+        let corner = FrameInputs { render_size: Some([32, 16]), ..small };
+        let screen = check_inputs(&corner, Some([40, 16])).unwrap();
+        assert_eq!((screen.size, screen.alloc), ([32, 16], [40, 16]));
+        let e = check_inputs(&corner, Some([40, 15])).expect_err("past the maximum").to_string();
+        assert!(e.contains("render_size 32x16 exceeds CoreSettings::max_render_size 40x15"), "{e}");
     }
 }

@@ -81,6 +81,13 @@ pub struct CoreSettings {
     /// The format of `FrameInputs::output` (the CLI reads RGBA32F back).
     #[cfg_attr(feature = "cli", arg(skip))]
     pub output_format: OutputFormat,
+    /// Dynamic resolution: the largest `FrameInputs::render_size` a frame
+    /// may ask for. The core's per-slot images are then allocated once at
+    /// this size and every smaller frame uses their top-left corner (a
+    /// changed trace factor still reallocates the trace images). `None`:
+    /// they follow the render size, reallocated when it changes.
+    #[cfg_attr(feature = "cli", arg(skip))]
+    pub max_render_size: Option<[u32; 2]>,
 }
 
 impl Default for CoreSettings {
@@ -100,6 +107,7 @@ impl Default for CoreSettings {
             visibility_view: false,
             frames_in_flight: 2,
             output_format: OutputFormat::default(),
+            max_render_size: None,
         }
     }
 }

@@ -111,6 +111,14 @@ impl OcclusionCore {
         Ok(())
     }
 
+    /// The per-slot images (a reconstructed position, the trace and
+    /// visibility images) made for frames so far, counting
+    /// every reallocation: under `CoreSettings::max_render_size` it stops
+    /// growing after each slot's first frame, whatever the render size.
+    pub fn frame_image_allocations(&self) -> u64 {
+        self.slots.frames.iter().map(|f| f.transients.allocations()).sum()
+    }
+
     fn slot(&mut self, slot: usize) -> Result<&mut FrameResources> {
         let n = self.slots.frames.len();
         self.slots

@@ -114,9 +114,10 @@ impl ConeTracePass {
                 g.skip(PassKey::EmptyDistance, why.clone());
             }
         }
-        let TraceInputs { position, normal, size, .. } = job.inputs;
+        let TraceInputs { position, normal, screen, .. } = job.inputs;
+        let size = screen.size;
         let tiles = visibility_tiles(job.cones.sectors, job.lights.count);
-        let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, [size[0], size[1] * tiles, 1], 1);
+        let vis = g.transient_image("trace visibility", VISIBILITY_FORMAT, screen.extent(tiles), 1);
         // Same name as the sector prefilter's import: one resource in the graph.
         let cones = g.import_buffer("cones", &job.cones.buffer, ImportState::Ready);
         let lights = g.import_buffer("lights", &job.lights.buffer, ImportState::Ready);

@@ -4,6 +4,7 @@
 
 use super::gbuffer::GBuffer;
 use super::gbuffer_conventions::NormalEncoding;
+use super::screen::Screen;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{vk, Gpu, Pipeline, SamplerKind};
@@ -59,16 +60,18 @@ impl GBufferDownsamplePass {
         g: &mut FrameGraph<'a>,
         gb: GBuffer,
         eye: glam::Vec3,
-        full: [u32; 2],
+        screen: Screen,
         factor: u32,
     ) -> TraceInputs {
+        let full = screen.size;
         if factor == 1 && gb.conventions.normal == NormalEncoding::default() {
             g.skip(PassKey::GbufferDownsample, "trace-scale 1: the cone tracer reads the G-buffer itself");
-            return TraceInputs { position: gb.position, normal: gb.normal, size: full, factor };
+            return TraceInputs { position: gb.position, normal: gb.normal, screen, factor };
         }
-        let size = trace_size(full, factor);
-        let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, [size[0], size[1], 1], 1);
-        let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, [size[0], size[1], 1], 1);
+        let trace = screen.scaled(factor);
+        let size = trace.size;
+        let position = g.transient_image("trace position", TRACE_POSITION_FORMAT, trace.extent(1), 1);
+        let normal = g.transient_image("trace normal", TRACE_NORMAL_FORMAT, trace.extent(1), 1);
         let push = Push {
             size: [size[0], size[1], full[0], full[1]],
             factor: [factor, 0, 0, 0],
@@ -84,6 +87,6 @@ impl GBufferDownsamplePass {
             .write(position, write)
             .write(normal, write)
             .dispatch(&push, [size[0], size[1], 1]);
-        TraceInputs { position, normal, size, factor }
+        TraceInputs { position, normal, screen: trace, factor }
     }
 }

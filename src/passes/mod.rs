@@ -16,6 +16,7 @@ pub mod position_from_depth;
 pub mod probe;
 pub mod readback;
 pub mod resolve;
+pub mod screen;
 pub mod tables;
 pub mod tonemap;
 pub mod upsample;

@@ -4,6 +4,7 @@
 
 use super::gbuffer::POSITION_FORMAT;
 use super::gbuffer_conventions::GBufferConventions;
+use super::screen::Screen;
 use crate::camera::View;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
@@ -27,16 +28,17 @@ impl PositionFromDepthPass {
         Ok(PositionFromDepthPass { pipeline: Pipeline::compute(gpu, &shaders.get("position_from_depth.comp")?)? })
     }
 
-    /// The world-position image of `depth` (`size` pixels, encoded as `conventions` say).
+    /// The world-position image of `depth` (`screen.size` pixels, encoded as `conventions` say).
     pub fn add<'a>(
         &'a self,
         g: &mut FrameGraph<'a>,
         depth: ImageId,
         conventions: &GBufferConventions,
         view: View,
-        size: [u32; 2],
+        screen: Screen,
     ) -> ImageId {
-        let position = g.transient_image("position", POSITION_FORMAT, [size[0], size[1], 1], 1);
+        let size = screen.size;
+        let position = g.transient_image("position", POSITION_FORMAT, screen.extent(1), 1);
         let push = Push {
             inv_view_proj: view.view_proj.inverse().to_cols_array(),
             size: [size[0], size[1], 0, 0],

@@ -4,6 +4,7 @@
 //! Shader: `resolve.comp`.
 
 use super::gbuffer::GBuffer;
+use super::screen::Screen;
 use super::tables::LightTable;
 use crate::camera::View;
 use crate::error::Result;
@@ -79,9 +80,9 @@ pub struct ResolveJob<'a> {
     pub method: Method,
     pub view: ResolveView,
     pub view_of: View,
-    pub size: [u32; 2],
+    pub screen: Screen,
     pub quantity: OutputQuantity,
-    /// Where to write (an imported RGBA32F storage image of `size`, a host's
+    /// Where to write (an imported storage image covering `screen.size`, a host's
     /// output); `None`: a transient of the frame.
     pub target: Option<ImageId>,
 }
@@ -145,9 +146,9 @@ impl ResolvePass {
     }
 
     pub fn add<'a>(&'a self, g: &mut FrameGraph<'a>, job: ResolveJob<'a>) -> ImageId {
-        let size = job.size;
+        let size = job.screen.size;
         let format = self.format.format();
-        let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", format, [size[0], size[1], 1], 1));
+        let hdr = job.target.unwrap_or_else(|| g.transient_image("hdr", format, job.screen.extent(1), 1));
         // Only multi adds the extracted lights.
         let lights = if job.method == Method::Multi && job.shade_lights { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();

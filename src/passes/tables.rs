@@ -123,8 +123,8 @@ impl LightTable {
 pub struct TraceInputs {
     pub position: ImageId,
     pub normal: ImageId,
-    /// Trace resolution.
-    pub size: [u32; 2],
+    /// Trace resolution, and the allocation it lies in.
+    pub screen: super::screen::Screen,
     /// Full-resolution pixels per trace pixel, per axis.
     pub factor: u32,
 }

@@ -5,6 +5,7 @@
 
 use super::cone_trace::VISIBILITY_FORMAT;
 use super::gbuffer::GBuffer;
+use super::screen::Screen;
 use super::tables::TraceInputs;
 use crate::error::Result;
 use crate::gpu::{Gpu, Pipeline, SamplerKind};
@@ -44,16 +45,17 @@ impl UpsamplePass {
         vis: ImageId,
         tiles: u32,
         eye: glam::Vec3,
-        full: [u32; 2],
+        screen: Screen,
     ) -> ImageId {
+        let full = screen.size;
         if trace.factor == 1 {
             g.skip(PassKey::Upsample, "trace-scale 1: visibility is traced at full resolution");
             return vis;
         }
-        let out = g.transient_image("visibility", VISIBILITY_FORMAT, [full[0], full[1] * tiles, 1], 1);
+        let out = g.transient_image("visibility", VISIBILITY_FORMAT, screen.extent(tiles), 1);
         let push = Push {
             eye: eye.extend(DEPTH_SIGMA).to_array(),
-            size: [trace.size[0], trace.size[1], full[0], full[1]],
+            size: [trace.screen.size[0], trace.screen.size[1], full[0], full[1]],
             set: [tiles, trace.factor, 0, 0],
             gbuffer: gb.conventions.push_words(),
         };

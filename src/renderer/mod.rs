@@ -26,6 +26,7 @@ use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer::GBufferPass;
 use crate::passes::readback;
 use crate::passes::resolve::OutputQuantity;
+use crate::passes::screen::Screen;
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::voxelize::VoxelizerChoice;
 use crate::profile::FrameTiming;
@@ -107,7 +108,7 @@ impl Renderer {
         let core = OcclusionCore::on(gpu, shaders, Geometry::Scene(scene), env, Renderer::core_for(core, &settings))?;
         // The core checks the per-frame half when a frame asks for it; a
         // constructor should refuse what the first frame would.
-        core.request(settings.frame, settings.camera.view(settings.size), settings.size, None)?;
+        core.request(settings.frame, settings.camera.view(settings.size), Screen::exact(settings.size), None)?;
         Ok(Renderer {
             gpu: gpu.clone(),
             gbuffer: GBufferPass::new(gpu, shaders)?,
@@ -329,7 +330,7 @@ impl Renderer {
     /// The next frame's settings, resolved by the core.
     pub(super) fn request(&self) -> Result<FrameRequest> {
         let s = &self.settings;
-        self.core.request(s.frame, s.camera.view(s.size), s.size, None)
+        self.core.request(s.frame, s.camera.view(s.size), Screen::exact(s.size), None)
     }
 
     /// Waits for every frame in flight and collects its timings.
