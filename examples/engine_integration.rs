@@ -19,7 +19,7 @@ use dirocc::{
     Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
     OutputFormat, OutputQuantity, Scene, View, VISIBILITY_FORMAT,
 };
-use glam::{Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
 use gpu_allocator::MemoryLocation;
 use std::ffi::{c_void, CStr};
@@ -70,6 +70,9 @@ pub struct HostOptions {
     /// top-left corner (`FrameInputs::render_size`); a resize reallocates
     /// nothing.
     pub max_size: Option<[u32; 2]>,
+    /// How the environment lies in this host's world
+    /// (`OcclusionCore::set_environment_rotation`, after the core is made).
+    pub env_rotation: Mat3,
 }
 
 /// The G-buffer formats and encodings this host can draw.
@@ -143,6 +146,7 @@ impl Default for HostOptions {
             host_lights: false,
             output_format: OutputFormat::default(),
             max_size: None,
+            env_rotation: Mat3::IDENTITY,
         }
     }
 }
@@ -1731,6 +1735,9 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     };
     let core = OcclusionCore::new(s.host_device(), geometry, &env, settings)?;
     let mut core = IdleCore { core, device: &s.device };
+    if opts.env_rotation != Mat3::IDENTITY {
+        core.core.set_environment_rotation(opts.env_rotation)?;
+    }
 
     let mut size = opts.size;
     engine.resize(s, size, opts, core.core.visibility_tiles())?;
@@ -1858,6 +1865,7 @@ Options:
   --frames F            frames to render (default 3)
   --resize-at K:WxH     switch to WxH before frame K
   --max-size WxH        dynamic resolution: every image made once at WxH, each frame in its corner
+  --env-yaw DEGREES     turn the environment about +Y (OcclusionCore::set_environment_rotation)
   --env-at K:PATH       switch the environment before frame K
   --discard-at K        record frame K once and drop it unsubmitted (OcclusionCore::discard), then again
   --reverse-z           draw the G-buffer with reversed depth (near 1, background 0)
@@ -1934,6 +1942,11 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 let v = value()?;
                 let (k, path) = parse_at(&flag, &v)?;
                 opts.env_at = Some((k, path.into()));
+            }
+            "--env-yaw" => {
+                let v = value()?;
+                let degrees: f32 = v.parse().map_err(|_| format!("--env-yaw {v:?}: expected degrees"))?;
+                opts.env_rotation = Mat3::from_rotation_y(degrees.to_radians());
             }
             "--max-size" => opts.max_size = Some(parse_size(&flag, &value()?)?),
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),

@@ -8,6 +8,6 @@ layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D irradiance_map;
 void main() {
     uvec2 p = gl_GlobalInvocationID.xy;
     if (p.x >= pc.map.x || p.y >= pc.map.y) return;
-    vec3 n = prefiltered_dir(p, pc.map.xy);
+    vec3 n = map_direction(prefiltered_dir(p, pc.map.xy));
     imageStore(irradiance_map, ivec2(p), vec4(integrate_irradiance(n), 1.0));
 }

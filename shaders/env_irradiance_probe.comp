@@ -9,6 +9,6 @@ layout(std430, set = 0, binding = 4) writeonly buffer Values { vec4 values[]; };
 void main() {
     uint i = gl_GlobalInvocationID.x;
     if (i >= pc.map.w) return;
-    vec3 n = normalize(normals[i].xyz);
+    vec3 n = map_direction(normalize(normals[i].xyz));
     values[i] = vec4(integrate_irradiance(n), 1.0);
 }

@@ -17,11 +17,7 @@ layout(std430, set = 0, binding = 1) readonly buffer Angles { vec4 angles[]; };
 // fetch on software rasterizers, and the solid angle is folded in once.
 layout(std430, set = 0, binding = 2) readonly buffer Weighted { vec4 weighted[]; };
 
-layout(push_constant) uniform Push {
-    uvec4 env;   // width, height, coarse blocks x, coarse blocks y
-    uvec4 map;   // width, height (one tile), fine blocks x, count of probe normals
-    uvec4 set;   // sectors.glsl only: cones K, sectors N
-} pc;
+#include "env_push.glsl"
 
 // -1: wholly below the horizon of n, 1: wholly above, 0: straddles.
 int side(vec3 n, vec4 cone) {

@@ -27,7 +27,7 @@ layout(set = 0, binding = 7, RESOLVE_OUTPUT_FORMAT) uniform writeonly image2D hd
 layout(set = 0, binding = 5) uniform sampler2D vis; // full-resolution visibility tiles
 
 layout(push_constant) uniform Push {
-    mat4 ray_direction; // clip -> ray direction from the origin (View::ray_direction_matrix)
+    mat4 ray_direction; // clip -> ray direction from the origin, in the map's frame (resolve.rs ray_into_map)
     uvec4 size;   // width, height, output quantity (0 radiance, 1 irradiance), method
     uvec4 set;    // map tiles N, lights L, debug view, debug index
     uvec4 order;  // x: row stride (dispatch_order.glsl)

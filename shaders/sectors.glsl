@@ -35,11 +35,7 @@ struct Border {
 };
 layout(std430, set = 0, binding = 5) readonly buffer Borders { Border borders[]; };
 
-layout(push_constant) uniform Push {
-    uvec4 env;   // width, height
-    uvec4 map;   // width, height (one tile), -, count of probe normals
-    uvec4 set;   // cones K, sectors N, borders
-} pc;
+#include "env_push.glsl"
 
 // Lanes per normal. The includers take this local size; the Rust side
 // reads it back from the SPIR-V.
@@ -276,8 +272,15 @@ void integrate_sectors(vec3 n, uint lane) {
     for (uint s = 0u; s < MAX_SECTORS; ++s) {
         partial[s * SECTOR_GROUP + lane] = vec3(0.0);
     }
+    // The frame is the world's, the one the tracer builds at this normal;
+    // the texels are the map's. From here on every direction, the frame's
+    // included, is the map's (where the comments say world, they mean the
+    // environment's directions, not the local frame's).
     vec3 t, b;
     tangent_frame(n, t, b);
+    n = map_direction(n);
+    t = map_direction(t);
+    b = map_direction(b);
     if (lane < MAX_CONES) {
         vec3 a = cones[lane].axis.xyz;
         world_cones[lane] = vec4(t * a.x + b * a.y + n * a.z, uintBitsToFloat(cones[lane].sector.x));

@@ -178,6 +178,70 @@ fn a_render_size_below_the_maximum_gives_the_exact_size_image_without_reallocati
     assert!(f[3] > f[1], "without a maximum, the resize made no image: {f:?}");
 }
 
+/// The environment's rotation (`OcclusionCore::set_environment_rotation`):
+/// esplanade turned a quarter turn about +Y gives the image of a map whose
+/// columns were moved a quarter of the way round (the same texels, where
+/// the turn puts them), with the same five lights turned. The prefilters
+/// then integrate in turned frames against moved texels, so the images
+/// agree to rounding, not bit for bit.
+#[test]
+fn a_turned_environment_gives_the_image_of_the_turned_map() {
+    use dirocc::env::{direction_to_uv, texel_direction};
+    use glam::{Mat3, Vec3};
+    let _l = common::lock();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/env/esplanade.exr");
+    let map = common::env_asset("esplanade");
+    // A quarter turn about +Y, exactly: x → −z, z → x.
+    let turn = Mat3::from_cols(Vec3::new(0.0, 0.0, -1.0), Vec3::Y, Vec3::X);
+    let (w, h) = (map.width, map.height);
+    let mut moved = map.clone();
+    moved.name = "esplanade moved".into();
+    for y in 0..h {
+        for x in 0..w {
+            // The world's texel (x, y) shows the map along turnᵀ · its direction.
+            let d = turn.as_dmat3().transpose() * texel_direction(w, h, x, y);
+            let u = direction_to_uv(d).x;
+            let from = ((u * w as f64 - 0.5).round() as i64).rem_euclid(w as i64) as u32;
+            moved.texels[(y * w + x) as usize] = map.texel(from, y);
+        }
+    }
+    let moved_path = common::temp_path("esplanade_moved.exr");
+    moved.save_exr(&moved_path).expect("write the moved map");
+    let mut opts = host_options([96, 54]);
+    opts.env = Some(moved_path);
+    let want = run_host(&opts);
+    opts.env = Some(path);
+    opts.env_rotation = turn;
+    let got = run_host(&opts);
+    common::assert_all_finite(&got.pixels);
+    assert_eq!(got.lights.len(), want.lights.len(), "the turned map's lights");
+    for (a, b) in got.lights.iter().zip(&want.lights) {
+        let gap = glam::DVec3::from(a.direction).angle_between(glam::DVec3::from(b.direction));
+        assert!(gap < 1e-6, "a light turned {gap:e} rad away from the moved map's: {a:?} vs {b:?}");
+    }
+    // Geometry and background apart: the background reads the map with a
+    // bilinear lookup whose coordinate, atan2 of another direction in
+    // f32, moves by ~1e-7 of a turn, which is 5e-5 of a texel's step.
+    let split = |pixels: &[[f32; 4]], geometry: bool| -> Vec<[f32; 4]> {
+        pixels.iter().zip(&want.pixels).filter(|(_, w)| (w[3] == 1.0) == geometry).map(|(p, _)| *p).collect()
+    };
+    let (geometry, at) = max_relative(&split(&got.pixels, true), &split(&want.pixels, true));
+    let (background, _) = max_relative(&split(&got.pixels, false), &split(&want.pixels, false));
+    let (unturned, _) = max_relative(&run_host(&host_options([96, 54])).pixels, &want.pixels);
+    println!(
+        "turned esplanade against the moved map: worst relative {geometry:.3e} on geometry (its pixel {at}), \
+         {background:.3e} on the background; unturned: {unturned:.3e}"
+    );
+    // Measured (2026-12-24, lavapipe) 2.5e-7 on geometry, 5.1e-4 on the
+    // background; bounds 40× and 10× those.
+    assert!(
+        geometry < 1e-5,
+        "the turned environment's image differs from the moved map's by {geometry:.3e} on geometry"
+    );
+    assert!(background < 5e-3, "the turned environment's background differs by {background:.3e}");
+    assert!(unturned > 1e-2, "the turn changes the image by only {unturned:.3e}: the test shows nothing");
+}
+
 /// The G-buffer conventions a host may state (`FrameInputs::conventions`,
 /// the depth format) give the image the default ones give, bit for bit,
 /// where the G-buffer holds the same positions and normals: depth then

@@ -177,6 +177,7 @@ fn run(gpu: &Gpu, inp: &Inputs, method: Method, quantity: OutputQuantity) -> Vec
         method,
         view: ResolveView::Shaded,
         view_of: inp.view,
+        world_from_map: glam::Mat3::IDENTITY,
         screen: dirocc::passes::screen::Screen::exact(SIZE),
         quantity,
         target: None,

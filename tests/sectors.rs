@@ -4,7 +4,7 @@
 mod common;
 
 use dirocc::env::{irradiance_reference, prefiltered_direction};
-use dirocc::hemisphere::twin::sector_irradiance;
+use dirocc::hemisphere::twin::{sector_irradiance, sector_irradiance_turned};
 use dirocc::hemisphere::{ConeSet, SectorLayout};
 use dirocc::passes::env_irradiance::EnvIrradiancePass;
 use dirocc::passes::env_sectors::{EnvSectorsPass, SECTOR_MAP_SIZE};
@@ -15,6 +15,12 @@ use glam::DVec3;
 
 /// The sector prefilter against f64, relative to E (see the measurements at its uses).
 const SECTOR_BOUND: f64 = 2e-6;
+/// The same for a turned map. Measured (2026-12-24, lavapipe) 2.2e-6 for the
+/// classic map and 8.4e-6 for E_i at N = 5 and 15, against 2e-7 unturned: the
+/// frame turned in f32 moves a sector border by ~1e-7 rad, enough for a
+/// texel centre that close to change sides (one dim texel is ~1e-5 of E).
+/// About 4× that.
+const TURNED_BOUND: f64 = 3e-5;
 fn normals() -> Vec<[f32; 3]> {
     let mut n: Vec<DVec3> = common::random_normals(40, 0x5ec7_0125);
     n.extend([DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z]);
@@ -85,6 +91,60 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
             assert!(worst <= SECTOR_BOUND, "{name} N={n_sectors}: {worst:e}");
             assert!(worst_sum <= 1.5e-5, "{name} N={n_sectors}: Σ E_i vs E {worst_sum:e}");
         }
+    }
+    common::assert_no_validation_messages(&gpu);
+}
+
+/// A map turned into the world (`EnvTables::world_from_map`, set by
+/// `OcclusionCore::set_environment_rotation`): the GPU turns each world
+/// frame into the map, the f64 twin turns every texel into the world
+/// (`sector_irradiance_turned`); the classic prefilter against E at the
+/// turned-back normal. A rotation about no axis of the map, on a map with
+/// a sun (esplanade), at every probe normal.
+#[test]
+fn a_turned_map_prefilters_as_its_texels_turned_into_the_world() {
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let sectors = EnvSectorsPass::new(&gpu, &shaders).unwrap();
+    let classic = EnvIrradiancePass::new(&gpu, &shaders).unwrap();
+    let cones = ConeSet::new(15).unwrap();
+    let by_cone = SectorLayout::new(&cones, 15).unwrap();
+    let ns = normals();
+    let env = common::env_asset("esplanade");
+    let turn = glam::Mat3::from_axis_angle(glam::Vec3::new(0.3, 1.0, -0.4).normalize(), 1.1);
+    let mut tables = EnvTables::upload(&gpu, &env).unwrap();
+    tables.world_from_map = turn;
+    let r = turn.as_dmat3();
+    let reference: Vec<Vec<DVec3>> =
+        ns.iter().map(|n| sector_irradiance_turned(&env, &cones, &by_cone, d(n), r)).collect();
+    let e_gpu = classic.probe(&gpu, &tables, &ns).unwrap();
+    let mut worst_classic = 0.0f64;
+    for (i, n) in ns.iter().enumerate() {
+        let want = irradiance_reference(&env, r.transpose() * d(n));
+        for c in 0..3 {
+            worst_classic = worst_classic.max((e_gpu[i][c] as f64 - want[c]).abs() / want.max_element().max(1e-30));
+        }
+    }
+    println!("turned esplanade: classic worst |E − ref| / E = {worst_classic:.2e}");
+    assert!(worst_classic <= TURNED_BOUND, "classic: {worst_classic:e}");
+    for n_sectors in [5usize, 15] {
+        let layout = SectorLayout::new(&cones, n_sectors).unwrap();
+        let table = ConeTable::upload(&gpu, &cones, &layout).unwrap();
+        let got = sectors.probe(&gpu, &tables, &table, &ns).unwrap();
+        let mut worst = 0.0f64;
+        for (i, n) in ns.iter().enumerate() {
+            let want = group(&reference[i], &by_cone, &layout);
+            let e = irradiance_reference(&env, r.transpose() * d(n)).max_element().max(1e-30);
+            for (s, g) in got[i].iter().enumerate() {
+                for c in 0..3 {
+                    assert!(g[c].is_finite(), "N={n_sectors}: non-finite E_{s} at {n:?}");
+                    worst = worst.max((g[c] as f64 - want[s][c]).abs() / e);
+                }
+            }
+        }
+        println!("turned esplanade N={n_sectors:<2}: worst |E_i − ref| / E = {worst:.2e}");
+        assert!(worst <= TURNED_BOUND, "N={n_sectors}: {worst:e}");
     }
     common::assert_no_validation_messages(&gpu);
 }

@@ -4,16 +4,30 @@
 
 use super::{nearest_cone, tangent_frame, ConeSet, SectorLayout};
 use crate::env::{row_solid_angle, texel_direction, EnvMap};
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 /// Per sector, E_i(n); Σ_i E_i(n) = E(n).
 pub fn sector_irradiance(env: &EnvMap, cones: &ConeSet, layout: &SectorLayout, n: DVec3) -> Vec<DVec3> {
+    sector_irradiance_turned(env, cones, layout, n, DMat3::IDENTITY)
+}
+
+/// [`sector_irradiance`] of the map turned into the world by
+/// `world_from_map`: each texel's direction is turned into the world and
+/// sorted into the sectors of the world's frame at n (the GPU turns the
+/// frame into the map instead).
+pub fn sector_irradiance_turned(
+    env: &EnvMap,
+    cones: &ConeSet,
+    layout: &SectorLayout,
+    n: DVec3,
+    world_from_map: DMat3,
+) -> Vec<DVec3> {
     let frame = tangent_frame(n);
     let mut sums = vec![DVec3::ZERO; layout.sectors];
     for y in 0..env.height {
         let d_omega = row_solid_angle(env.width, env.height, y);
         for x in 0..env.width {
-            let l = texel_direction(env.width, env.height, x, y);
+            let l = world_from_map * texel_direction(env.width, env.height, x, y);
             let c = n.dot(l);
             if c > 0.0 {
                 let t = env.texel(x, y);

@@ -282,6 +282,7 @@ impl OcclusionCore {
             method: self.settings.method,
             view,
             view_of: r.view,
+            world_from_map: self.environment_rotation(),
             screen: r.screen,
             quantity: r.settings.output_quantity,
             target: r.target,

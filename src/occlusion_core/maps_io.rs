@@ -27,7 +27,7 @@ const MAPS: ResourceKey = ResourceKey::SectorMaps;
 
 impl OcclusionCore {
     /// A key that changes whenever the sector maps would: the environment's
-    /// texels, the lights cut out of it, the cone set and sector layout,
+    /// texels and rotation, the lights cut out of it, the cone set and sector layout,
     /// the map size, the shader sources, the device and driver, and the
     /// build. None when the resolve reads the classic map instead.
     pub fn sector_maps_key(&self) -> Option<String> {
@@ -42,7 +42,7 @@ impl OcclusionCore {
                 .unwrap_or_default(),
         };
         let text = format!(
-            "dirocc {} {}{build}; shaders {}; device {} driver {} {}; cones {:?}; sectors {}; map {:?}; env {:016x}; lights {:?}",
+            "dirocc {} {}{build}; shaders {}; device {} driver {} {}; cones {:?}; sectors {}; map {:?}; env {:016x}; rotation {:?}; lights {:?}",
             env!("CARGO_PKG_VERSION"),
             crate::provenance::GIT_COMMIT,
             self.shader_hash,
@@ -53,6 +53,7 @@ impl OcclusionCore {
             self.sector_layout.sectors,
             self.settings.sector_map.0,
             self.environment.env_digest,
+            self.environment_rotation().to_cols_array(),
             self.environment.lights,
         );
         let mut h = Fnv1a::default();

@@ -165,6 +165,9 @@ fn stand_in(gpu: &Gpu, name: &str, format: vk::Format, texel: &[u8]) -> Result<I
 /// of it was made (a failed `set_environment` leaves the old lighting whole).
 struct Lighting {
     reason: String,
+    /// As extracted: directions in the map.
+    map_lights: Vec<Light>,
+    /// In the world (`set_environment_rotation`).
     lights: Vec<Light>,
     table: LightTable,
     uses_maps: bool,
@@ -180,6 +183,9 @@ struct EnvironmentProducts {
     /// `multi` only.
     sector_maps: Option<SectorMaps>,
     env_digest: u64,
+    /// The lights as extracted, directions in the map.
+    map_lights: Vec<Light>,
+    /// The same in the world: what the tracer and the resolve read.
     lights: Vec<Light>,
     light_table: LightTable,
     /// Why lights were (not) extracted.
@@ -297,6 +303,7 @@ impl OcclusionCore {
                 irradiance,
                 sector_maps,
                 env_digest: maps_io::env_digest(env),
+                map_lights: Vec::new(),
                 lights: Vec::new(),
                 light_table,
                 light_reason: String::new(),
@@ -332,6 +339,7 @@ impl OcclusionCore {
         if s.method != Method::Multi {
             return Ok(Lighting {
                 reason: format!("{}: lit by the classic map of the original environment", s.method.name()),
+                map_lights: Vec::new(),
                 lights: Vec::new(),
                 table: LightTable::upload(&self.gpu, &[])?,
                 uses_maps: false,
@@ -339,13 +347,15 @@ impl OcclusionCore {
             });
         }
         let extraction = extract_up_to(env, s.max_lights);
+        let lights = rotate_lights(&extraction.lights, self.environment_rotation());
         Ok(Lighting {
-            table: LightTable::upload(&self.gpu, &extraction.lights)?,
+            table: LightTable::upload(&self.gpu, &lights)?,
             residual: Residual::new(&self.gpu, env, &extraction)?,
             // N = 1 without lights: the one sector map is the classic map.
             uses_maps: s.sectors > 1 || !extraction.lights.is_empty(),
             reason: extraction.reason,
-            lights: extraction.lights,
+            map_lights: extraction.lights,
+            lights,
         })
     }
 
@@ -359,19 +369,25 @@ impl OcclusionCore {
             }
             m.in_use = lighting.uses_maps;
             m.residual = lighting.residual;
+            if let Some(r) = &mut m.residual {
+                r.tables.world_from_map = self.environment.env.tables.world_from_map;
+            }
             m.loaded_from = None;
         }
         self.made.forget(Product::SectorMaps);
         self.environment.light_reason = lighting.reason;
+        self.environment.map_lights = lighting.map_lights;
         self.environment.lights = lighting.lights;
         self.environment.light_table = lighting.table;
     }
 
-    /// Replaces the environment; the next frame prefilters it again. No
+    /// Replaces the environment (placed by the current
+    /// `set_environment_rotation`); the next frame prefilters it again. No
     /// frame of this core may be in flight (the host waited for them). On
     /// error the core keeps the old environment.
     pub fn set_environment(&mut self, env: &EnvMap) -> Result<()> {
-        let gpu_env = EnvGpu::upload(&self.gpu, env)?;
+        let mut gpu_env = EnvGpu::upload(&self.gpu, env)?;
+        gpu_env.tables.world_from_map = self.environment_rotation();
         let lighting = self.lighting_for(env)?;
         self.environment.env = gpu_env;
         self.environment.env_digest = maps_io::env_digest(env);
@@ -380,7 +396,41 @@ impl OcclusionCore {
         Ok(())
     }
 
-    /// The extracted lights `multi` adds explicitly (empty for the baselines).
+    /// Turns the environment in the world: the map's direction d (its +Y
+    /// up, its centre along −Z, docs/design.md §3) is seen along
+    /// `world_from_map · d`, for every later frame and environment (the
+    /// identity when the core is made). The prefilters integrate in the
+    /// world's frames and the lights turn with the map, so this is the
+    /// image of a map resampled by the rotation, without resampling it.
+    /// The next frame prefilters again, as after `set_environment` (without
+    /// its uploads but the light table's); no frame of this core may be in
+    /// flight. A matrix that is not a rotation is refused, the old kept.
+    pub fn set_environment_rotation(&mut self, world_from_map: glam::Mat3) -> Result<()> {
+        check_rotation(world_from_map)?;
+        let lights = rotate_lights(&self.environment.map_lights, world_from_map);
+        let table = LightTable::upload(&self.gpu, &lights)?;
+        let e = &mut self.environment;
+        e.env.tables.world_from_map = world_from_map;
+        if let Some(m) = &mut e.sector_maps {
+            if let Some(r) = &mut m.residual {
+                r.tables.world_from_map = world_from_map;
+            }
+            m.loaded_from = None;
+        }
+        e.lights = lights;
+        e.light_table = table;
+        self.made.env_version += 1;
+        self.made.forget(Product::SectorMaps);
+        Ok(())
+    }
+
+    /// The environment's rotation (`set_environment_rotation`).
+    pub fn environment_rotation(&self) -> glam::Mat3 {
+        self.environment.env.tables.world_from_map
+    }
+
+    /// The extracted lights `multi` adds explicitly (empty for the baselines),
+    /// their directions in the world.
     pub fn lights(&self) -> &[Light] {
         &self.environment.lights
     }
@@ -450,5 +500,44 @@ impl OcclusionCore {
         }
         let lookup = crate::passes::probe::TilesLookup::new(&self.gpu, shaders)?;
         lookup.sample(&self.gpu, &m.image, self.cone_table.sectors, normals).map(Some)
+    }
+}
+
+/// `lights` with their directions turned by `world_from_map`.
+fn rotate_lights(lights: &[Light], world_from_map: glam::Mat3) -> Vec<Light> {
+    let r = world_from_map.as_dmat3();
+    let turn = |l: &Light| Light { direction: (r * glam::DVec3::from(l.direction)).normalize().to_array(), ..*l };
+    lights.iter().map(turn).collect()
+}
+
+/// A rotation to f32 precision: finite, orthonormal, determinant +1.
+fn check_rotation(m: glam::Mat3) -> Result<()> {
+    let off = (m.transpose() * m - glam::Mat3::IDENTITY).to_cols_array().iter().fold(0.0f32, |a, v| a.max(v.abs()));
+    if !m.is_finite() || off > 1e-5 || m.determinant() < 0.0 {
+        return Err(Error::Invalid(format!(
+            "set_environment_rotation: {m:?} is not a rotation (|MᵀM − I| = {off:.1e}, det {:.4})",
+            m.determinant()
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_rotation;
+    use glam::{Mat3, Vec3};
+
+    #[test]
+    fn only_rotations_place_the_environment() {
+        check_rotation(Mat3::IDENTITY).unwrap();
+        check_rotation(Mat3::from_axis_angle(Vec3::new(1.0, -2.0, 0.5).normalize(), 2.3)).unwrap();
+        let mirror = Mat3::from_diagonal(Vec3::new(-1.0, 1.0, 1.0));
+        let sheared = Mat3::from_cols(Vec3::X, Vec3::new(0.1, 1.0, 0.0), Vec3::Z);
+        let scaled = Mat3::from_diagonal(Vec3::splat(2.0));
+        let nan = Mat3::from_cols(Vec3::NAN, Vec3::Y, Vec3::Z);
+        for m in [mirror, sheared, scaled, nan] {
+            let e = check_rotation(m).expect_err("refused").to_string();
+            assert!(e.contains("set_environment_rotation") && e.contains("is not a rotation"), "{e}");
+        }
     }
 }

@@ -39,6 +39,8 @@ crate::push_block! {
         map: [u32; 4],
         /// Sector passes only: cones K, sectors N, sector borders.
         set: [u32; 4],
+        /// Rows of the rotation from world directions to the map's.
+        map_from_world: [[f32; 4]; 3],
     }
 }
 
@@ -115,6 +117,11 @@ pub struct EnvTables {
     /// Coarse blocks x, y; fine blocks x, y.
     pub(crate) blocks_xy: [u32; 4],
     pub size: [u32; 2],
+    /// How the map lies in the world: a map direction d is the world's
+    /// `world_from_map · d` (a rotation; identity as uploaded). The
+    /// prefilters integrate at world normals in the world's tangent frames
+    /// (env_push.glsl).
+    pub world_from_map: glam::Mat3,
     /// Holds contents outside any frame graph: uploaded, or written and
     /// released by a one-off run. Pass-written tables start without.
     ready: bool,
@@ -157,6 +164,7 @@ impl EnvTables {
             name,
             blocks_xy,
             size: [env.width, env.height],
+            world_from_map: glam::Mat3::IDENTITY,
             ready: true,
         })
     }
@@ -184,6 +192,7 @@ impl EnvTables {
             name: name.to_string(),
             blocks_xy,
             size: [w, h],
+            world_from_map: glam::Mat3::IDENTITY,
             ready: false,
         })
     }
@@ -212,6 +221,9 @@ impl EnvTables {
             env: [self.size[0], self.size[1], self.blocks_xy[0], self.blocks_xy[1]],
             map: [map[0], map[1], self.blocks_xy[2], probes],
             set: [set[0], set[1], set[2], 0],
+            // Rows of the transpose: the columns.
+            map_from_world: [self.world_from_map.x_axis, self.world_from_map.y_axis, self.world_from_map.z_axis]
+                .map(|c| c.extend(0.0).to_array()),
         }
     }
 

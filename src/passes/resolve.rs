@@ -80,6 +80,9 @@ pub struct ResolveJob<'a> {
     pub method: Method,
     pub view: ResolveView,
     pub view_of: View,
+    /// How the environment lies in the world (`EnvTables::world_from_map`):
+    /// background rays read the map along its inverse.
+    pub world_from_map: glam::Mat3,
     pub screen: Screen,
     pub quantity: OutputQuantity,
     /// Where to write (an imported storage image covering `screen.size`, a host's
@@ -153,7 +156,7 @@ impl ResolvePass {
         let lights = if job.method == Method::Multi && job.shade_lights { job.lights.count } else { 0 };
         let [view, index] = job.view.codes();
         let push = Push {
-            ray_direction: job.view_of.ray_direction_matrix().to_cols_array(),
+            ray_direction: ray_into_map(&job).to_cols_array(),
             size: [size[0], size[1], (job.quantity == OutputQuantity::Irradiance) as u32, job.method.code()],
             set: [job.map_tiles, lights, view, index],
             order: [super::scattered_row_stride(size[1].div_ceil(self.pipeline.local_size[1])), 0, 0, 0],
@@ -174,4 +177,13 @@ impl ResolvePass {
             .dispatch(&push, [size[0], size[1], 1]);
         hdr
     }
+}
+
+/// Clip → ray direction in the environment map's frame: the view's ray
+/// matrix turned by the inverse of the map's rotation (in f64, rounded
+/// once), so the background reads the map with no rotation in the shader.
+fn ray_into_map(job: &ResolveJob) -> glam::Mat4 {
+    let map_from_world = glam::DMat4::from_mat3(job.world_from_map.as_dmat3().transpose());
+    let m = map_from_world * job.view_of.ray_direction_matrix_f64();
+    glam::Mat4::from_cols_array(&m.to_cols_array().map(|v| v as f32))
 }
