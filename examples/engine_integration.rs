@@ -17,7 +17,7 @@ use ash::vk;
 use dirocc::{
     Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
     Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
-    OutputFormat, OutputQuantity, Scene, View, VISIBILITY_FORMAT,
+    OutputFormat, OutputQuantity, Scene, SpecularOutput, View, SPECULAR_FORMAT, VISIBILITY_FORMAT,
 };
 use glam::{Mat3, Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
@@ -70,6 +70,9 @@ pub struct HostOptions {
     /// top-left corner (`FrameInputs::render_size`); a resize reallocates
     /// nothing.
     pub max_size: Option<[u32; 2]>,
+    /// Ask the core for specular occlusion at this roughness
+    /// (`FrameInputs::specular`); the last frame's, and its positions, are read back.
+    pub specular_roughness: Option<f32>,
     /// How the environment lies in this host's world
     /// (`OcclusionCore::set_environment_rotation`, after the core is made).
     pub env_rotation: Mat3,
@@ -147,6 +150,7 @@ impl Default for HostOptions {
             output_format: OutputFormat::default(),
             max_size: None,
             env_rotation: Mat3::IDENTITY,
+            specular_roughness: None,
         }
     }
 }
@@ -173,6 +177,12 @@ pub struct HostOutput {
     pub lights: Vec<Light>,
     /// Sectors the core traced (the lights' values follow theirs).
     pub sectors: u32,
+    /// With `specular_roughness`: the last frame's (sector estimate,
+    /// bent-cone baseline, 0, 0) and its G-buffer positions.
+    pub specular: Option<Vec<[f32; 4]>>,
+    pub positions: Option<Vec<[f32; 4]>>,
+    /// The camera's eye (world).
+    pub eye: [f32; 3],
     /// After each frame: the images the core had made for its frames
     /// (`OcclusionCore::frame_image_allocations`).
     pub frame_image_allocations: Vec<u64>,
@@ -1032,6 +1042,8 @@ struct Targets {
     output: GpuImage,
     /// With `export_visibility`: the core's visibility tiles.
     visibility: Option<GpuImage>,
+    /// With `specular_roughness`: the core's specular occlusion.
+    specular: Option<GpuImage>,
 }
 
 impl Targets {
@@ -1048,7 +1060,7 @@ impl Targets {
             ("output", opts.output_format.format(), U::STORAGE | U::TRANSFER_SRC),
         ];
         if with_position {
-            specs.push(("position", POSITION_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED));
+            specs.push(("position", POSITION_FORMAT, U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC));
         }
         let mut made = Vec::new();
         for (name, format, usage) in specs {
@@ -1076,15 +1088,37 @@ impl Targets {
             }
             false => None,
         };
+        let specular = match opts.specular_roughness {
+            Some(_) => match s.create_image(
+                &format!("host specular {slot}"),
+                SPECULAR_FORMAT,
+                size,
+                U::STORAGE | U::TRANSFER_SRC,
+            ) {
+                Ok(image) => Some(image),
+                Err(e) => {
+                    made.into_iter().chain(position).chain(visibility).for_each(|i| s.destroy_image(i));
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
         let mut made = made.into_iter();
         let mut next = || made.next().expect("one image per spec");
         let (depth, normal, albedo, output) = (next(), next(), next(), next());
-        Ok(Targets { extent, render: extent, tiles, depth, normal, albedo, output, position, visibility })
+        Ok(Targets { extent, render: extent, tiles, depth, normal, albedo, output, position, visibility, specular })
     }
 
     fn destroy(self, s: &Session) {
-        let images =
-            [Some(self.depth), Some(self.normal), Some(self.albedo), self.position, Some(self.output), self.visibility];
+        let images = [
+            Some(self.depth),
+            Some(self.normal),
+            Some(self.albedo),
+            self.position,
+            Some(self.output),
+            self.visibility,
+            self.specular,
+        ];
         for image in images {
             image.into_iter().for_each(|i| s.destroy_image(i));
         }
@@ -1171,6 +1205,8 @@ struct Readbacks {
     output: GpuBuffer,
     visibility: Option<GpuBuffer>,
     normal: Option<GpuBuffer>,
+    specular: Option<GpuBuffer>,
+    position: Option<GpuBuffer>,
 }
 
 impl Engine {
@@ -1210,7 +1246,10 @@ impl Engine {
             b.destroy(s);
         }
         if let Some(r) = self.readback.take() {
-            [Some(r.output), r.visibility, r.normal].into_iter().flatten().for_each(|b| s.destroy_buffer(b));
+            [Some(r.output), r.visibility, r.normal, r.specular, r.position]
+                .into_iter()
+                .flatten()
+                .for_each(|b| s.destroy_buffer(b));
         }
         self.slots.drain(..).for_each(|slot| slot.destroy(s));
     }
@@ -1403,6 +1442,11 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
             .as_ref()
             .map(|v| v.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_SRC_OPTIMAL)),
         host_shades_lights: opts.host_lights,
+        specular: t.specular.as_ref().zip(opts.specular_roughness).map(|(image, r)| SpecularOutput {
+            output: image.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
+            roughness: None,
+            constant_roughness: r,
+        }),
     }
 }
 
@@ -1414,6 +1458,12 @@ fn record_readback(s: &Session, cmd: vk::CommandBuffer, t: &Targets, r: &Readbac
     }
     if let Some(buffer) = &r.normal {
         copy_out(s, cmd, &t.normal, SAMPLED_LAYOUT, buffer);
+    }
+    if let (Some(image), Some(buffer)) = (&t.specular, &r.specular) {
+        copy_out(s, cmd, image, vk::ImageLayout::GENERAL, buffer);
+    }
+    if let (Some(image), Some(buffer)) = (&t.position, &r.position) {
+        copy_out(s, cmd, image, SAMPLED_LAYOUT, buffer);
     }
 }
 
@@ -1505,6 +1555,17 @@ fn ufloat(bits: u32, mantissa_bits: u32) -> f32 {
         31 => f32::INFINITY,
         e => (1.0 + mant / one) * 2f32.powi(e - 15),
     }
+}
+
+/// RG32F texels as (r, g, 0, 0).
+fn read_rg32f(buffer: &GpuBuffer, size: [u32; 2]) -> Result<Vec<[f32; 4]>, BoxError> {
+    let bytes = buffer.allocation.mapped_slice().ok_or("the readback buffer is not mapped")?;
+    let n = size[0] as usize * size[1] as usize;
+    let texel = |c: &[u8]| {
+        let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+        [f(0), f(4), 0.0, 0.0]
+    };
+    Ok(bytes.get(..n * 8).ok_or("the readback buffer is too small")?.chunks_exact(8).map(texel).collect())
 }
 
 /// RGBA16_SNORM texels as floats (−32768 reads as −1, like 32767's negative).
@@ -1671,6 +1732,9 @@ struct Rendered {
     lights: Vec<Light>,
     sectors: u32,
     allocations: Vec<u64>,
+    specular: Option<Vec<[f32; 4]>>,
+    positions: Option<Vec<[f32; 4]>>,
+    eye: [f32; 3],
 }
 
 /// The top-left `size` corner of each of `tiles` images of `extent`
@@ -1771,7 +1835,13 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
                 OutputFormat::B10g11r11 => 4,
             };
             let output = buffer("host readback", pixels * texel_bytes)?;
-            let mut r = Readbacks { output, visibility: None, normal: None };
+            let mut r = Readbacks { output, visibility: None, normal: None, specular: None, position: None };
+            if opts.specular_roughness.is_some() {
+                r.specular = Some(buffer("host specular readback", pixels * 8)?);
+                if opts.provide_position {
+                    r.position = Some(buffer("host position readback", pixels * 16)?);
+                }
+            }
             if opts.export_visibility {
                 let tiles = core.core.visibility_tiles() as u64;
                 r.visibility = Some(buffer("host visibility readback", pixels * tiles * 8)?);
@@ -1811,9 +1881,12 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
         None => None,
     };
     let normals = r.normal.as_ref().map(|b| read_pixels(b, extent)).transpose()?.map(|n| crop(n, extent, 1, size));
+    let specular = r.specular.as_ref().map(|b| read_rg32f(b, extent)).transpose()?.map(|v| crop(v, extent, 1, size));
+    let positions = r.position.as_ref().map(|b| read_pixels(b, extent)).transpose()?.map(|p| crop(p, extent, 1, size));
     let lights = core.core.lights().to_vec();
     let sectors = core.core.traced_sectors();
-    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations })
+    let eye = camera.eye.to_array();
+    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations, specular, positions, eye })
 }
 
 /// Opens a session, renders, tears everything down (the core before the
@@ -1829,15 +1902,15 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
     drop(session);
     // Read after the instance is destroyed, so teardown messages count.
     let validation_messages = log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations } = match rendered {
-        Ok(r) => r,
-        // A failed run's messages would otherwise be lost with the output.
-        Err(e) if !validation_messages.is_empty() => {
-            return Err(format!("{e}\nvalidation messages:\n{}", validation_messages.join("\n")).into())
-        }
-        Err(e) => return Err(e),
-    };
-    let frame_image_allocations = allocations;
+    let Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations, specular, positions, eye } =
+        match rendered {
+            Ok(r) => r,
+            // A failed run's messages would otherwise be lost with the output.
+            Err(e) if !validation_messages.is_empty() => {
+                return Err(format!("{e}\nvalidation messages:\n{}", validation_messages.join("\n")).into())
+            }
+            Err(e) => return Err(e),
+        };
     Ok(HostOutput {
         size,
         pixels,
@@ -1847,7 +1920,10 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
         normals,
         lights,
         sectors,
-        frame_image_allocations,
+        specular,
+        positions,
+        eye,
+        frame_image_allocations: allocations,
     })
 }
 
@@ -1866,6 +1942,7 @@ Options:
   --resize-at K:WxH     switch to WxH before frame K
   --max-size WxH        dynamic resolution: every image made once at WxH, each frame in its corner
   --env-yaw DEGREES     turn the environment about +Y (OcclusionCore::set_environment_rotation)
+  --specular R          ask the core for specular occlusion at GGX roughness R (FrameInputs::specular)
   --env-at K:PATH       switch the environment before frame K
   --discard-at K        record frame K once and drop it unsubmitted (OcclusionCore::discard), then again
   --reverse-z           draw the G-buffer with reversed depth (near 1, background 0)
@@ -1947,6 +2024,11 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
                 let v = value()?;
                 let degrees: f32 = v.parse().map_err(|_| format!("--env-yaw {v:?}: expected degrees"))?;
                 opts.env_rotation = Mat3::from_rotation_y(degrees.to_radians());
+            }
+            "--specular" => {
+                let v = value()?;
+                opts.specular_roughness =
+                    Some(v.parse().map_err(|_| format!("--specular {v:?}: expected a roughness"))?);
             }
             "--max-size" => opts.max_size = Some(parse_size(&flag, &value()?)?),
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),

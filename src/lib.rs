@@ -44,6 +44,7 @@
 //!         render_size: None, // the output's extent; dynamic resolution: Some(corner)
 //!         settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
 //!         visibility: None, // or an image of core.visibility_tiles() tiles: AO, bent normal, V_i, V_l
+//!         specular: None,   // or Some(SpecularOutput): a GGX lobe's visibility per pixel
 //!         host_shades_lights: false,
 //!     };
 //!     core.record(cmd, 0, &inputs)?;
@@ -80,11 +81,12 @@ pub use graph::Culled;
 pub use occlusion::{Method, TraceParams, VoxelFilter};
 pub use occlusion_core::{
     CoreSettings, DebugView, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage,
-    MapSize, OcclusionCore, Revoxelize,
+    MapSize, OcclusionCore, Revoxelize, SpecularOutput,
 };
 pub use passes::cone_trace::VISIBILITY_FORMAT;
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};
 pub use passes::resolve::{OutputFormat, OutputQuantity, HDR_FORMAT};
+pub use passes::specular_occlusion::SPECULAR_FORMAT;
 pub use passes::voxelize::VoxelizerChoice;
 pub use profile::{FrameClock, FrameTiming, PassTiming, ScopeTiming};
 pub use scene::{Aabb, Scene};

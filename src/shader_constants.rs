@@ -34,6 +34,10 @@ pub const ENV_ROW_SPAN: u32 = 8;
 /// Cells per side of the sector lookup table (`hemisphere::sector_cells`):
 /// 128² cells of about 1° over the upper hemisphere.
 pub const SECTOR_CELLS: u32 = 128;
+/// Directions of the GGX lobe that specular occlusion integrates over
+/// (`occlusion::specular`): a fixed lattice, so each pixel's value is
+/// deterministic.
+pub const LOBE_SAMPLES: u32 = 64;
 
 /// The level whose cells the light cones' empty-space jump reads
 /// (`empty_distance.glsl`, `cone_trace.glsl`): per cell, the Chebyshev
@@ -91,6 +95,7 @@ pub const DEFINES: &[(&str, u32)] = &[
     ("MAX_SECTORS", MAX_SECTORS),
     ("MAX_SECTOR_BORDERS", MAX_SECTOR_BORDERS),
     ("MAX_LIGHTS", MAX_LIGHTS),
+    ("LOBE_SAMPLES", LOBE_SAMPLES),
     ("MAX_STEPS", MAX_STEPS),
     ("COARSE", ENV_COARSE_BLOCK),
     ("FINE", ENV_FINE_BLOCK),

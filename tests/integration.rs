@@ -242,6 +242,80 @@ fn a_turned_environment_gives_the_image_of_the_turned_map() {
     assert!(unturned > 1e-2, "the turn changes the image by only {unturned:.3e}: the test shows nothing");
 }
 
+/// Specular occlusion for a host (`FrameInputs::specular`): the GPU pass
+/// against its f64 twin (`occlusion::specular`) on the same exported
+/// visibility tiles, normals and positions, under esplanade (five lights,
+/// so light caps decide some lobe directions), both channels: the sector
+/// estimate and the bent-cone baseline. Every pixel is finite and in 0..1.
+#[test]
+fn host_specular_occlusion_matches_its_f64_twin() {
+    use dirocc::hemisphere::{ConeSet, SectorLayout};
+    use dirocc::occlusion::specular::{bent_cone_specular, sector_specular, Lobe, SectorVisibility};
+    use glam::DVec3;
+    let _l = common::lock();
+    let mut opts = host_options([96, 54]);
+    opts.env = Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/env/esplanade.exr"));
+    opts.gbuffer.normal_format = ash::vk::Format::R32G32B32A32_SFLOAT;
+    opts.export_visibility = true;
+    opts.specular_roughness = Some(0.35);
+    let out = run_host(&opts);
+    let (so, vis, normals, positions) = (
+        out.specular.as_ref().expect("specular"),
+        out.visibility.as_ref().expect("visibility"),
+        out.normals.as_ref().expect("normals"),
+        out.positions.as_ref().expect("positions"),
+    );
+    common::assert_all_finite(so);
+    let cones = ConeSet::new(15).unwrap();
+    let layout = SectorLayout::new(&cones, out.sectors as usize).unwrap();
+    let n_pixels = so.len();
+    let value = |p: usize, j: u32| vis[(1 + j as usize / 4) * n_pixels + p][j as usize % 4] as f64;
+    let d = |v: &[f32]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+    let eye = d(&out.eye);
+    let (mut worst, mut worst_cone, mut covered) = ((0.0f64, 0), (0.0f64, 0), 0);
+    for p in 0..n_pixels {
+        assert!(so[p][..2].iter().all(|v| (0.0..=1.0 + 1e-6).contains(v)), "pixel {p}: {:?}", so[p]);
+        if positions[p][3] < 0.5 {
+            continue;
+        }
+        covered += 1;
+        let lobe = Lobe { normal: d(&normals[p]).normalize(), view: eye - d(&positions[p]), roughness: 0.35 };
+        let sectors: Vec<f64> = (0..out.sectors).map(|i| value(p, i)).collect();
+        let lights: Vec<(DVec3, f64, f64)> = out
+            .lights
+            .iter()
+            .enumerate()
+            .map(|(l, light)| {
+                let cos_cap = (light.half_angle() as f32).cos() as f64;
+                (DVec3::from(light.direction), cos_cap, value(p, out.sectors + l as u32))
+            })
+            .collect();
+        let v = SectorVisibility { cones: &cones, layout: &layout, sectors: &sectors, lights: &lights };
+        let want = sector_specular(&lobe, &v);
+        let ao_bent = vis[p];
+        let want_cone = bent_cone_specular(&lobe, ao_bent[0] as f64, d(&ao_bent[1..]));
+        let gap = (so[p][0] as f64 - want).abs();
+        let gap_cone = (so[p][1] as f64 - want_cone).abs();
+        if gap > worst.0 {
+            worst = (gap, p);
+        }
+        if gap_cone > worst_cone.0 {
+            worst_cone = (gap_cone, p);
+        }
+    }
+    println!(
+        "specular occlusion, GPU against f64 on {covered} pixels: worst {:.3e} (pixel {}) sectors, {:.3e} (pixel {}) bent cone",
+        worst.0, worst.1, worst_cone.0, worst_cone.1
+    );
+    assert!(covered > n_pixels / 4, "{covered} geometry pixels");
+    // Measured (2026-12-24, lavapipe) 1.7e-5 and 2.4e-5: f32 against f64,
+    // no lobe direction on another side of a sector border or cap. A
+    // direction that changes sides moves a value by about 1/64 of a
+    // visibility step; the bounds are ~10× the measurement, below that.
+    assert!(worst.0 < 2e-4, "sectors: {:.3e} at pixel {}", worst.0, worst.1);
+    assert!(worst_cone.0 < 2e-4, "bent cone: {:.3e} at pixel {}", worst_cone.0, worst_cone.1);
+}
+
 /// The G-buffer conventions a host may state (`FrameInputs::conventions`,
 /// the depth format) give the image the default ones give, bit for bit,
 /// where the G-buffer holds the same positions and normals: depth then

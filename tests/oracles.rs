@@ -207,6 +207,8 @@ fn sector_stage_with_exact_visibility_one_equals_method_none() {
         seed: 3,
         cone_rays: 8,
         baselines: vec![dirocc::occlusion::Method::None],
+        specular_roughness: vec![],
+        specular_spp: 0,
     };
     let d = dirocc::accuracy::decompose::decompose(&loaded(&scene), &args, &opts).unwrap();
     let mut none_args = args.clone();
@@ -314,6 +316,7 @@ fn two_row_sweep_writes_csv_json_plots_and_report() {
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## default / city") && report.contains("| stage |"), "{report}");
+    assert!(report.contains("Specular occlusion") && report.contains("| 0.25 |"), "no specular table: {report}");
     a.decompose = false;
     dirocc::accuracy::sweep::run(a).unwrap();
     assert_eq!(

@@ -16,6 +16,10 @@ mod common;
 use dirocc::accuracy::decompose::{decompose, DecomposeOptions, Decomposition};
 use dirocc::accuracy::metrics::ErrorStats;
 
+/// Where specular occlusion is scored (the sector estimator against the
+/// bent-cone baseline, `specular_beats_the_bent_cone`).
+const SPECULAR_ROUGHNESS: [f64; 4] = [0.1, 0.25, 0.5, 1.0];
+
 fn case(scene: &str, env: &str) -> Decomposition {
     let gpu = common::gpu();
     let path = format!("{}/assets/scenes/{scene}.glb", env!("CARGO_MANIFEST_DIR"));
@@ -31,8 +35,16 @@ fn case(scene: &str, env: &str) -> Decomposition {
     args.scene = Some(path);
     // The `none` frame is what a tracer returning V ≡ 1 would give: scored
     // beside, it shows the bias bounds below can tell.
-    let opts = DecomposeOptions { spp: 64, seed: 1, cone_rays: 16, baselines: vec![dirocc::occlusion::Method::None] };
+    let opts = DecomposeOptions {
+        spp: 64,
+        seed: 1,
+        cone_rays: 16,
+        baselines: vec![dirocc::occlusion::Method::None],
+        specular_roughness: SPECULAR_ROUGHNESS.to_vec(),
+        specular_spp: 64,
+    };
     let d = decompose(&loaded, &args, &opts).unwrap();
+    println!("{scene} / {env} specular occlusion:\n{}", d.specular_table());
     for stage in &d.stages {
         common::assert_all_finite(&stage.image);
     }
@@ -41,6 +53,21 @@ fn case(scene: &str, env: &str) -> Decomposition {
     println!("{scene} / {env}: V ≡ 1 (method none) has bias {:+.4}", unoccluded.bias);
     assert!(unoccluded.bias > 0.03, "V ≡ 1 would pass the +3 % bias bound here: {:+.4}", unoccluded.bias);
     d
+}
+
+/// Specular occlusion from the traced sectors is closer to the traced lobe
+/// visibility than the bent-cone baseline from the same frame's AO and
+/// bent normal, at every roughness scored (issue 30).
+fn specular_beats_the_bent_cone(d: &Decomposition, case: &str) {
+    assert_eq!(d.specular.len(), SPECULAR_ROUGHNESS.len());
+    for r in &d.specular {
+        let (sectors, cone) = (r.sectors_traced.rrmse, r.bent_cone_traced.rrmse);
+        assert!(
+            sectors.is_finite() && sectors < cone,
+            "{case}, roughness {}: sectors {sectors:.4} rRMSE, no better than the bent cone's {cone:.4}",
+            r.roughness
+        );
+    }
 }
 
 fn stage<'a>(d: &'a Decomposition, name: &str) -> &'a ErrorStats {
@@ -56,6 +83,7 @@ fn stage<'a>(d: &'a Decomposition, name: &str) -> &'a ErrorStats {
 fn the_tracer_adds_no_more_than_it_did_on_a_tuning_case() {
     let _lock = common::lock();
     let d = case("pillars", "city");
+    specular_beats_the_bent_cone(&d, "pillars / city");
     let (voxels, tracing, last) = (stage(&d, "voxels"), stage(&d, "tracing"), stage(&d, "upsample"));
     let added = tracing.rrmse - voxels.rrmse;
     let dark = tracing.bias - voxels.bias;
@@ -73,6 +101,7 @@ fn the_tracer_adds_no_more_than_it_did_on_a_tuning_case() {
 fn the_bias_on_a_validation_case_is_no_darker_than_it_was() {
     let _lock = common::lock();
     let d = case("bunny_floor", "venice");
+    specular_beats_the_bent_cone(&d, "bunny_floor / venice");
     let last = stage(&d, "upsample");
     println!("bunny_floor / venice: final {last:?}");
     assert!(last.rrmse <= 0.1019 * 1.25, "final rRMSE {:.4} (was 0.1019)", last.rrmse);

@@ -27,7 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 import visibility_split as split  # noqa: E402  (the split's parser and runner: one source)
-from stamp import stamp as stamp_of  # noqa: E402  (one stamp for every measured page)
+from stamp import replace_blocks, stamp as stamp_of  # noqa: E402  (one stamp for every measured page)
 
 SETS = ["validation", "tuning", "rooms"]
 ROOMS_TEST = ["cargo", "test", "--release", "--test", "anisotropic", "closed_rooms", "--", "--nocapture"]
@@ -129,6 +129,37 @@ def goals(cases):
     ]
 
 
+def specular_rows(cases):
+    """Per roughness, over one set's cases: median rRMSE of each specular
+    occlusion estimate (decompose's `specular`) and of the truth's noise,
+    the median ratio sectors / bent cone and where the sectors are better."""
+    by_r = {}
+    for r in cases.values():
+        for row in r.get("specular", []):
+            by_r.setdefault(row["roughness"], []).append(row)
+    med = statistics.median
+    lines = []
+    for rough in sorted(by_r):
+        rows = by_r[rough]
+        e = lambda k: [x[k]["rrmse"] for x in rows]  # noqa: E731
+        ratios = [x["sectors_traced"]["rrmse"] / x["bent_cone_traced"]["rrmse"] for x in rows]
+        lines.append("| %.2f | %s | %s | %s | %s | %.2f | %d of %d |" % (
+            rough, pct(med([x["noise"] for x in rows])), pct(med(e("sectors_exact"))), pct(med(e("sectors_traced"))),
+            pct(med(e("bent_cone_traced"))), med(ratios), sum(q < 1 for q in ratios), len(rows)))
+    return "\n".join(lines)
+
+
+def readme_specular(stamp, m):
+    """The README's specular occlusion table: the validation cases'."""
+    v = m["sets"]["validation"]
+    return ("Specular occlusion against the ray-traced lobe visibility, rRMSE in %% (median over the %d "
+            "validation cases; measured at `%s` on %s, %s, by `python3 tools/accuracy.py`; the tuning cases and the "
+            "method in [docs/accuracy/README.md](docs/accuracy/README.md)):\n\n"
+            "| roughness | noise | sectors, exact V | sectors, traced | bent cone, traced | sectors / bent | sectors better |\n"
+            "|---|---|---|---|---|---|---|\n%s"
+            % (len(v), stamp["commit"], stamp["date"], stamp["device"], specular_rows(v)))
+
+
 def write_page(path, stamp, m):
     v, t, rooms = m["sets"]["validation"], m["sets"]["tuning"], m["sets"]["rooms"]
     rows = "\n".join("| %s | %s | %s | %s |" % (g, want, a, b)
@@ -221,6 +252,29 @@ visible walls; the target is ≤ 1 % at the defaults, anisotropic σ = 4):
 {chr(10).join(m["rooms"])}
 ```
 
+## Specular occlusion
+
+`dirocc decompose` also scores the visibility of a GGX lobe
+(`src/occlusion/specular.rs`, the core's `specular_occlusion` pass) at
+each roughness against the same pixels' ray-traced lobe visibility (256
+lobe directions per pixel and roughness): the sector estimate from the
+exact sector visibilities (the sector model alone) and from the tracer's
+(trace scale 1), and the bent-cone baseline of Jimenez et al. 2016 from the
+tracer's AO and bent normal. rRMSE in %, medians over the cases; the
+truth's noise adds to every column alike.
+
+Validation cases:
+
+| roughness | noise | sectors, exact V | sectors, traced | bent cone, traced | sectors / bent | sectors better |
+|---|---|---|---|---|---|---|
+{specular_rows(v)}
+
+Tuning cases:
+
+| roughness | noise | sectors, exact V | sectors, traced | bent cone, traced | sectors / bent | sectors better |
+|---|---|---|---|---|---|---|
+{specular_rows(t)}
+
 ## The reference
 
 `dirocc reference` draws the G-buffer on the GPU as `render` would, then
@@ -263,6 +317,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(REPO, "out", "accuracy"), help="the cases' outputs")
     ap.add_argument("--from", dest="from_dir", help="write the page from an earlier run's --out")
     ap.add_argument("--page", default=os.path.join(REPO, "docs", "accuracy", "README.md"))
+    ap.add_argument("--readme", default=os.path.join(REPO, "README.md"))
     args = ap.parse_args()
     bin_path = os.path.join(REPO, "target", "release", "dirocc")
     if args.from_dir:
@@ -278,7 +333,8 @@ def main():
         with open(os.path.join(args.out, "accuracy.json"), "w", encoding="utf-8") as fh:
             json.dump({"stamp": stamp, "measured": m}, fh, indent=1)
     write_page(args.page, stamp, m)
-    print("wrote %s" % args.page, file=sys.stderr)
+    replace_blocks(args.readme, {"specular": readme_specular(stamp, m)})
+    print("wrote %s and the specular block of %s" % (args.page, args.readme), file=sys.stderr)
     return 0
 
 

@@ -25,7 +25,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from stamp import stamp  # noqa: E402  (one stamp for every measured page)
+from stamp import replace_blocks, stamp  # noqa: E402  (one stamp for every measured page)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -338,18 +338,6 @@ def readme_blocks(s, r):
     costs = ("`cargo run --release --example method_costs -- %s`, GPU medians in ms, in the run above:\n\n%s"
              % (" ".join(r["methods"]["flags"]), method_table(r["methods"], ["cone_trace", "upsample", "resolve"])))
     return {"commands": commands, "costs": costs}
-
-
-def replace_blocks(path, blocks):
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
-    for name, body in blocks.items():
-        pattern = re.compile(r"(<!-- measured:%s -->\n)(?:.*?\n)?(<!-- /measured:%s -->)" % (name, name), re.S)
-        if not pattern.search(text):
-            sys.exit("%s: no <!-- measured:%s --> … <!-- /measured:%s --> block" % (path, name, name))
-        text = pattern.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write(text)
 
 
 def measure(only):

@@ -30,3 +30,17 @@ def stamp(allow_dirty=False, hint="commit them first"):
     return {"commit": git("rev-parse", "--short", "HEAD") + ("+changes" if dirty else ""),
             "date": datetime.date.today().isoformat(),
             "cpu": "%d cores, %s" % (os.cpu_count(), re.sub(r"\s+", " ", cpu))}
+
+
+def replace_blocks(path, blocks):
+    """Replaces the body of each `<!-- measured:NAME -->` … `<!-- /measured:NAME -->`
+    block of `path` with `blocks[NAME]`."""
+    with open(path, encoding="utf-8") as fh:
+        text = fh.read()
+    for name, body in blocks.items():
+        pattern = re.compile(r"(<!-- measured:%s -->\n)(?:.*?\n)?(<!-- /measured:%s -->)" % (name, name), re.S)
+        if not pattern.search(text):
+            sys.exit("%s: no <!-- measured:%s --> … <!-- /measured:%s --> block" % (path, name, name))
+        text = pattern.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)

@@ -75,7 +75,8 @@ def run_case(args, scene, env, out_dir, extra):
     with open(os.path.join(out_dir, "decomposition.json"), encoding="utf-8") as fh:
         d = json.load(fh)
     baselines = {b["name"]: b["error"] for b in d.get("baselines", [])}
-    return {s["name"]: s["error"] for s in d["stages"]} | {"noise": d["noise"], "baselines": baselines}
+    return {s["name"]: s["error"] for s in d["stages"]} | {"noise": d["noise"], "baselines": baselines,
+                                                         "specular": d.get("specular", [])}
 
 
 def fmt_pct(x):

@@ -17,9 +17,11 @@ use crate::app::{Loaded, RenderArgs};
 use crate::env::lights::{extract_up_to, Light};
 use crate::error::{Error, Result};
 use crate::hemisphere::{ConeSet, SectorLayout};
+use crate::occlusion::specular::{bent_cone_specular, sector_specular, Lobe, SectorVisibility};
 use crate::occlusion::Method;
 use crate::passes::resolve::OutputQuantity;
 use crate::reference::oracle::{resolve, Oracles, PixelOracle};
+use crate::reference::specular::lobe_truth;
 use crate::reference::voxel_rays::VoxelRays;
 use crate::reference::{par_pixels, EnvSampler, Estimate, ImageEstimate, Reference, SceneRays, Surface};
 use glam::DVec3;
@@ -43,6 +45,8 @@ pub struct StageResult {
 pub struct Decomposition {
     pub truth: ImageEstimate,
     pub stages: Vec<StageResult>,
+    /// Specular occlusion per roughness (`DecomposeOptions::specular_roughness`).
+    pub specular: Vec<SpecularRow>,
     /// The baseline methods' frames (`DecomposeOptions::baselines`) against
     /// the same truth: what multi's error is measured against.
     pub baselines: Vec<(Method, ErrorStats)>,
@@ -58,7 +62,32 @@ pub struct DecomposeOptions {
     /// Methods also rendered (at the requested settings, one renderer each)
     /// and scored against the truth, e.g. ao and bent-normal.
     pub baselines: Vec<Method>,
+    /// Roughnesses at which specular occlusion is scored (empty: none).
+    pub specular_roughness: Vec<f64>,
+    /// Lobe directions per pixel and roughness of its truth.
+    pub specular_spp: u32,
 }
+
+/// Specular occlusion at one roughness: the truth's mean and noise, and
+/// each estimate's error against it (`occlusion::specular`), the lobe's
+/// visibility taken as gray so `compare`'s luminance is the value itself.
+pub struct SpecularRow {
+    pub roughness: f64,
+    pub truth_mean: f64,
+    /// RMS standard error of the truth / its mean.
+    pub noise: f64,
+    /// The sector estimator with the exact (ray-traced, cosine-weighted)
+    /// sector and light visibilities: what the sector model costs alone.
+    pub sectors_exact: ErrorStats,
+    /// The sector estimator with the tracer's visibilities (trace scale 1).
+    pub sectors_traced: ErrorStats,
+    /// The bent-cone baseline with the tracer's AO and bent normal.
+    pub bent_cone_traced: ErrorStats,
+}
+
+/// The roughnesses specular occlusion is scored at unless told otherwise
+/// (`decompose --specular-roughness`, the sweep's decompositions).
+pub const SPECULAR_ROUGHNESS: [f64; 5] = [0.1, 0.25, 0.5, 0.75, 1.0];
 
 /// One stage's values at a pixel oracle: (estimate, reference) per channel.
 type StageOf<'a> = &'a dyn Fn(&PixelOracle) -> (Vec<f64>, Vec<f64>);
@@ -94,6 +123,7 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         par_pixels(&frames.surfaces, size[0], opts.seed, &label, |s, rng| oracles.pixel(s, opts.spp, rng));
     let truths: Vec<Option<Estimate>> = pixels.iter().map(|p| p.as_ref().map(|p| p.truth)).collect();
     let truth = ImageEstimate::from_estimates(size[0], &truths, ray_count, seconds);
+    let specular = frames.specular_rows(&pixels, &oracles, opts);
     let mut images = frames.oracle_stages(&pixels, &cones, &layout);
     images.push(frames.traced_full);
     images.extend(frames.upsampled);
@@ -107,7 +137,8 @@ pub fn decompose(loaded: &Loaded, args: &RenderArgs, opts: &DecomposeOptions) ->
         .iter()
         .map(|&m| Ok((m, compare(&baseline_frame(loaded, args, m)?, &truth.mean))))
         .collect::<Result<_>>()?;
-    Ok(Decomposition { truth, stages, baselines, lights: frames.lights.len(), seconds: t0.elapsed().as_secs_f64() })
+    let seconds = t0.elapsed().as_secs_f64();
+    Ok(Decomposition { truth, stages, specular, baselines, lights: frames.lights.len(), seconds })
 }
 
 /// One frame of `method` at the requested settings, as irradiance (E/π).
@@ -143,6 +174,7 @@ struct RenderedFrames {
     maps: Vec<Vec<[f32; 3]>>,
     lights: Vec<Light>,
     trace: crate::occlusion::TraceParams,
+    eye: DVec3,
 }
 
 impl RenderedFrames {
@@ -174,7 +206,8 @@ impl RenderedFrames {
         };
         check_validation(loaded)?;
         let trace = full.trace_params();
-        Ok(RenderedFrames { traced_full, upsampled, capture, gb, surfaces, maps, lights, trace })
+        let eye = r.settings.camera.eye.as_dvec3();
+        Ok(RenderedFrames { traced_full, upsampled, capture, gb, surfaces, maps, lights, trace, eye })
     }
 
     /// The images of the stages the oracles give (`STAGES` up to `voxels`):
@@ -214,7 +247,90 @@ impl RenderedFrames {
     }
 }
 
+impl RenderedFrames {
+    /// Specular occlusion at each of `opts.specular_roughness`: the truth
+    /// traced per pixel, and the estimators from the oracles' exact and the
+    /// capture's traced visibilities.
+    fn specular_rows(&self, pixels: &[Option<PixelOracle>], o: &Oracles, opts: &DecomposeOptions) -> Vec<SpecularRow> {
+        let roughness = &opts.specular_roughness;
+        if roughness.is_empty() {
+            return Vec::new();
+        }
+        let size = self.gb.size;
+        let label = format!("specular truth {}x{} @ {} spp x {}", size[0], size[1], opts.specular_spp, roughness.len());
+        let rays = o.reference.rays;
+        let (truths, _, _) = par_pixels(&self.surfaces, size[0], opts.seed ^ 0x5bec, &label, |s, rng| {
+            lobe_truth(rays, s, self.eye, roughness, opts.specular_spp, rng)
+        });
+        let caps: Vec<(DVec3, f64)> =
+            self.lights.iter().map(|l| (DVec3::from(l.direction).normalize(), l.half_angle().cos())).collect();
+        let c = &self.capture;
+        let gray = |v: f64| [v as f32, v as f32, v as f32, 1.0];
+        roughness
+            .iter()
+            .enumerate()
+            .map(|(k, &r)| {
+                let mut images = [(); 4].map(|_| vec![[0.0f32; 4]; self.surfaces.len()]);
+                let (mut sum, mut var, mut n) = (0.0, 0.0, 0usize);
+                for (i, (s, t)) in self.surfaces.iter().zip(&truths).enumerate() {
+                    let (Some(s), Some(t), Some(p)) = (s, t, &pixels[i]) else { continue };
+                    let lobe = Lobe { normal: s.normal, view: self.eye - s.position, roughness: r };
+                    let at = [i as u32 % size[0], i as u32 / size[0]];
+                    let with = |sectors: &[f64], lights: &[f64]| {
+                        let lights: Vec<(DVec3, f64, f64)> =
+                            caps.iter().zip(lights).map(|(&(d, cos), &v)| (d, cos, v)).collect();
+                        let v = SectorVisibility { cones: o.cones, layout: o.layout, sectors, lights: &lights };
+                        sector_specular(&lobe, &v)
+                    };
+                    let traced_sectors: Vec<f64> = (0..c.sectors).map(|j| c.sector(size, j, at) as f64).collect();
+                    let traced_lights: Vec<f64> = (0..caps.len() as u32).map(|l| c.light(size, l, at) as f64).collect();
+                    let [ao, bx, by, bz] = c.tile(size, 0, at).map(f64::from);
+                    images[0][i] = gray(t[k].mean);
+                    images[1][i] = gray(with(&p.sector_cos, &p.lights_tri));
+                    images[2][i] = gray(with(&traced_sectors, &traced_lights));
+                    images[3][i] = gray(bent_cone_specular(&lobe, ao, DVec3::new(bx, by, bz)));
+                    sum += t[k].mean;
+                    var += t[k].stderr * t[k].stderr;
+                    n += 1;
+                }
+                let mean = sum / n.max(1) as f64;
+                SpecularRow {
+                    roughness: r,
+                    truth_mean: mean,
+                    noise: (var / n.max(1) as f64).sqrt() / mean.max(1e-30),
+                    sectors_exact: compare(&images[1], &images[0]),
+                    sectors_traced: compare(&images[2], &images[0]),
+                    bent_cone_traced: compare(&images[3], &images[0]),
+                }
+            })
+            .collect()
+    }
+}
+
 impl Decomposition {
+    /// Specular occlusion's table: per roughness, each estimate's rRMSE
+    /// (bias) against the traced lobe visibility.
+    pub fn specular_table(&self) -> String {
+        let mut out = String::from(
+            "| roughness | SO (truth) | noise | sectors, exact V | sectors, traced | bent cone, traced | sectors / bent |\n\
+             |---|---|---|---|---|---|---|\n",
+        );
+        let cell = |e: &ErrorStats| format!("{:.2} % ({:+.2} %)", 100.0 * e.rrmse, 100.0 * e.bias);
+        for r in &self.specular {
+            out += &format!(
+                "| {:.2} | {:.3} | {:.2} % | {} | {} | {} | {:.3} |\n",
+                r.roughness,
+                r.truth_mean,
+                100.0 * r.noise,
+                cell(&r.sectors_exact),
+                cell(&r.sectors_traced),
+                cell(&r.bent_cone_traced),
+                r.sectors_traced.rrmse / r.bent_cone_traced.rrmse
+            );
+        }
+        out
+    }
+
     /// A markdown table: each stage's error against the truth and what it adds.
     pub fn table(&self) -> String {
         let mut out =
@@ -255,6 +371,14 @@ impl Decomposition {
             "seconds": self.seconds,
             "stages": self.stages.iter().map(|s| serde_json::json!({"name": s.name, "error": s.error})).collect::<Vec<_>>(),
             "baselines": self.baselines.iter().map(|(m, e)| serde_json::json!({"name": m.name(), "error": e})).collect::<Vec<_>>(),
+            "specular": self.specular.iter().map(|r| serde_json::json!({
+                "roughness": r.roughness,
+                "truth_mean": r.truth_mean,
+                "noise": r.noise,
+                "sectors_exact": r.sectors_exact,
+                "sectors_traced": r.sectors_traced,
+                "bent_cone_traced": r.bent_cone_traced,
+            })).collect::<Vec<_>>(),
         })
     }
 }

@@ -5,7 +5,7 @@
 
 use super::axes::{rows_for, Setting};
 use super::cache::{content_hash, ReferenceCache};
-use super::decompose::{decompose, DecomposeOptions};
+use super::decompose::{decompose, DecomposeOptions, SPECULAR_ROUGHNESS};
 use super::metrics::{compare, ErrorStats};
 use super::{figures, report};
 use crate::app::reference_io::{gbuffer, surfaces_of};
@@ -436,8 +436,20 @@ impl Sweep<'_> {
             let mut multi = scene_args.clone();
             multi.core.method = Method::Multi;
             // The sweep's own rows hold the other methods' errors: no baselines here.
-            let opts = DecomposeOptions { spp: args.spp.min(256), seed: args.seed, cone_rays: 32, baselines: vec![] };
-            Some(self.bar.suspend(|| decompose(&loaded, &multi, &opts))?.table())
+            let opts = DecomposeOptions {
+                spp: args.spp.min(256),
+                seed: args.seed,
+                cone_rays: 32,
+                baselines: vec![],
+                specular_roughness: SPECULAR_ROUGHNESS.to_vec(),
+                specular_spp: args.spp.min(256),
+            };
+            let d = self.bar.suspend(|| decompose(&loaded, &multi, &opts))?;
+            Some(format!(
+                "{}\nSpecular occlusion (rRMSE, bias) against the traced lobe visibility:\n\n{}",
+                d.table(),
+                d.specular_table()
+            ))
         } else {
             None
         };

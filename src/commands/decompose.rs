@@ -1,7 +1,7 @@
 //! `dirocc decompose`: the error of a multi frame split by stage, written
 //! as a markdown table on stdout, a JSON file and one EXR per stage.
 
-use crate::accuracy::decompose::{decompose, DecomposeOptions, STAGES};
+use crate::accuracy::decompose::{decompose, DecomposeOptions, SPECULAR_ROUGHNESS, STAGES};
 use crate::app::output::{check_outputs, Staged};
 use crate::app::{Loaded, RenderArgs};
 use crate::error::{Error, Result};
@@ -23,6 +23,17 @@ pub struct DecomposeArgs {
     /// at the same settings and scored against the same truth.
     #[arg(long)]
     pub no_baselines: bool,
+    /// GGX roughnesses at which specular occlusion is scored: the sector
+    /// estimator and the bent-cone baseline against the traced lobe
+    /// visibility (comma-separated, each in 0..=1).
+    #[arg(long, value_delimiter = ',', default_values_t = SPECULAR_ROUGHNESS, value_parser = roughness)]
+    pub specular_roughness: Vec<f64>,
+    /// Lobe directions per pixel and roughness of the specular truth.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub specular_spp: u32,
+    /// Leave out specular occlusion.
+    #[arg(long)]
+    pub no_specular: bool,
     /// Directory for decomposition.json, truth.exr, truth.stderr.exr and STAGE.exr (E/π).
     #[arg(long, value_name = "DIR", default_value = "out/decompose")]
     pub report: PathBuf,
@@ -36,7 +47,15 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
     check_report(&args.report)?;
     let loaded = Loaded::new(&args.render)?;
     let baselines = if args.no_baselines { vec![] } else { vec![Method::Ao, Method::BentNormal] };
-    let opts = DecomposeOptions { spp: args.spp, seed: args.seed, cone_rays: args.cone_rays, baselines };
+    let specular_roughness = if args.no_specular { vec![] } else { args.specular_roughness.clone() };
+    let opts = DecomposeOptions {
+        spp: args.spp,
+        seed: args.seed,
+        cone_rays: args.cone_rays,
+        baselines,
+        specular_roughness,
+        specular_spp: args.specular_spp,
+    };
     let d = decompose(&loaded, &args.render, &opts)?;
     let (w, h) = (d.truth.width, d.truth.height);
     let mut staged = Staged::new();
@@ -62,6 +81,10 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
         loaded.scene_name, loaded.env.name, args.render.core.sectors, d.lights
     );
     println!("{}", d.table());
+    if !d.specular.is_empty() {
+        println!("specular occlusion (rRMSE, bias) against the traced lobe visibility:\n");
+        println!("{}", d.specular_table());
+    }
     println!(
         "{:.1} s in all; {} rays in {:.1} s ({:.2} Mrays/s); wrote {}",
         d.seconds,
@@ -71,6 +94,13 @@ pub fn run(args: &DecomposeArgs) -> Result<()> {
         args.report.display()
     );
     Ok(())
+}
+
+fn roughness(s: &str) -> std::result::Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(r) if (0.0..=1.0).contains(&r) => Ok(r),
+        _ => Err(format!("{s:?}: a roughness is a number in 0..=1")),
+    }
 }
 
 /// `--report` is a folder this run can write its files into, checked before

@@ -64,6 +64,8 @@ keys! {
         ConeTrace = "cone_trace",
         Upsample = "upsample",
         Resolve = "resolve",
+        /// A GGX lobe's visibility per pixel for a host (`FrameInputs::specular`).
+        SpecularOcclusion = "specular_occlusion",
         VoxelDebug = "voxel_debug",
         Tonemap = "tonemap",
         Readback = "readback",

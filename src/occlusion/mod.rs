@@ -2,6 +2,7 @@
 //! parameters shared by the GPU tracer (`shaders/cone_trace.glsl`) and its
 //! CPU f64 twin (`reference`).
 
+pub mod specular;
 pub mod twin;
 pub mod upsample_twin;
 

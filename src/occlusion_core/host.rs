@@ -12,6 +12,7 @@ use crate::passes::gbuffer::GBuffer;
 use crate::passes::gbuffer_conventions::{depth_format_ok, normal_format_channels, GBufferConventions};
 use crate::passes::resolve::OutputQuantity;
 use crate::passes::screen::Screen;
+use crate::passes::specular_occlusion::{Roughness, SpecularJob, SPECULAR_FORMAT};
 
 /// One of the host's images: a single-level 2D image, a view of it, and
 /// the layout it is in when the core's commands start (`layout`) and must
@@ -82,11 +83,28 @@ pub struct FrameInputs {
     /// light visibilities (value N + l; value j is tile 1 + j/4, channel
     /// j mod 4). Only for methods that trace.
     pub visibility: Option<HostImage>,
+    /// Written by the core when given: specular occlusion, the visibility of
+    /// each pixel's GGX lobe (docs/integration.md, `occlusion::specular`).
+    /// Only for methods that trace.
+    pub specular: Option<SpecularOutput>,
     /// Whether the host shades the extracted lights (`OcclusionCore::lights`)
     /// itself: the output then leaves them out, and the host adds, per
     /// light, its visibility × its radiance × the cap's irradiance at the
     /// normal (`dirocc::cap_irradiance`) / π, as the resolve would.
     pub host_shades_lights: bool,
+}
+
+/// Specular occlusion for a host: where it goes and the roughness it is for.
+#[derive(Clone, Copy, Debug)]
+pub struct SpecularOutput {
+    /// `SPECULAR_FORMAT` (RG32F) with STORAGE usage: per pixel (the sector
+    /// estimate, the bent-cone baseline), 1 on the background.
+    pub output: HostImage,
+    /// Perceptual GGX roughness (α = roughness²) in its r channel, sampled;
+    /// `None`: `constant_roughness` everywhere.
+    pub roughness: Option<HostImage>,
+    /// Every pixel's roughness where no image is given, in 0..=1.
+    pub constant_roughness: f32,
 }
 
 impl OcclusionCore {
@@ -106,6 +124,7 @@ impl OcclusionCore {
             )));
         }
         self.check_visibility_output(inputs, size)?;
+        self.check_specular_output(inputs, size)?;
         let mut request = self.request(inputs.settings, inputs.view, screen, None)?;
         request.shade_lights = !inputs.host_shades_lights;
         self.begin_slot(slot, &request.trace)?;
@@ -120,6 +139,9 @@ impl OcclusionCore {
         let albedo = inputs.albedo.map(|a| wrap("host albedo", &a, sampled));
         let output = wrap("host output", &inputs.output, vk::ImageUsageFlags::STORAGE);
         let visibility = inputs.visibility.map(|v| wrap("host visibility", &v, vk::ImageUsageFlags::TRANSFER_DST));
+        let specular =
+            inputs.specular.map(|s| wrap("host specular occlusion", &s.output, vk::ImageUsageFlags::STORAGE));
+        let roughness = inputs.specular.and_then(|s| s.roughness).map(|r| wrap("host roughness", &r, sampled));
         let index = self.next_index();
         let mut frames = self.take_frames();
         let result = (|| {
@@ -167,6 +189,7 @@ impl OcclusionCore {
                 hand_back.push((albedo_id, h));
             }
             hand_back.extend(visibility_id);
+            hand_back.extend(self.add_specular(&mut g, inputs, (&specular, &roughness), gb, frame.visibility, screen));
             let layouts: Vec<_> = hand_back.iter().map(|(id, h)| (*id, h.final_layout)).collect();
             g.hand_back(&layouts);
             g.execute(&self.gpu, &mut frames[slot], cmd, index)
@@ -188,6 +211,86 @@ impl OcclusionCore {
 }
 
 impl OcclusionCore {
+    /// The specular occlusion pass where the host asked for it (its images
+    /// imported, to be handed back), else its skip.
+    fn add_specular<'a>(
+        &'a self,
+        g: &mut FrameGraph<'a>,
+        inputs: &FrameInputs,
+        (output, roughness): (&'a Option<Image>, &'a Option<Image>),
+        gb: GBuffer,
+        visibility: ImageId,
+        screen: Screen,
+    ) -> Vec<(ImageId, HostImage)> {
+        let (Some(s), Some(image)) = (inputs.specular, output) else {
+            g.skip(PassKey::SpecularOcclusion, "the host asked for no specular occlusion (FrameInputs::specular)");
+            return Vec::new();
+        };
+        let mut handed = Vec::new();
+        let target = g.import_image(&image.name, image, ImportState::External(s.output.layout));
+        handed.push((target, s.output));
+        let roughness = match (roughness, s.roughness) {
+            (Some(r), Some(h)) => {
+                let id = g.import_image(&r.name, r, ImportState::External(h.layout));
+                handed.push((id, h));
+                Roughness::Image(id)
+            }
+            _ => Roughness::Constant(s.constant_roughness),
+        };
+        let job = SpecularJob {
+            gb,
+            visibility,
+            cones: &self.cone_table,
+            lights: &self.environment.light_table,
+            roughness,
+            stand_in: self.unit_albedo(g),
+            eye: inputs.view.eye,
+            screen,
+            target,
+        };
+        self.specular.add(g, job);
+        handed
+    }
+
+    fn check_specular_output(&self, inputs: &FrameInputs, [w, h]: [u32; 2]) -> Result<()> {
+        let Some(s) = inputs.specular else { return Ok(()) };
+        if !self.settings.traces() {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::specular: the {} method traces nothing",
+                self.settings.method.name()
+            )));
+        }
+        let o = s.output;
+        if o.format != SPECULAR_FORMAT
+            || o.extent[0] < w
+            || o.extent[1] < h
+            || o.samples != vk::SampleCountFlags::TYPE_1
+        {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::specular.output is {:?} {}x{} ({:?} samples); expected {SPECULAR_FORMAT:?}, \
+                 single-sample, at least the render size {w}x{h}",
+                o.format, o.extent[0], o.extent[1], o.samples
+            )));
+        }
+        if !(0.0..=1.0).contains(&s.constant_roughness) {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::specular.constant_roughness is {}; expected 0..=1",
+                s.constant_roughness
+            )));
+        }
+        if let Some(r) = s.roughness {
+            let channels = normal_format_channels(r.format);
+            if channels.is_none() || r.extent[0] < w || r.extent[1] < h || r.samples != vk::SampleCountFlags::TYPE_1 {
+                return Err(Error::Invalid(format!(
+                    "FrameInputs::specular.roughness is {:?} {}x{} ({:?} samples); expected a single-sample float, \
+                     UNORM or SNORM colour image of at least the render size {w}x{h}",
+                    r.format, r.extent[0], r.extent[1], r.samples
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The tiles of `FrameInputs::visibility` (its height is the output's
     /// times this): 1 + ⌈(N + L) / 4⌉ for N traced sectors and L extracted
     /// lights; 0 where nothing is traced.
@@ -352,6 +455,7 @@ mod tests {
             settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
             render_size: None,
             visibility: None,
+            specular: None,
             host_shades_lights: false,
         }
     }

@@ -20,7 +20,7 @@ mod voxel_handover;
 pub use crate::gpu::HostDevice;
 pub use crate::scene_gpu::{HostDraw, HostGeometry};
 pub(crate) use frame_passes::{CaptureItem, FrameRequest};
-pub use host::{FrameInputs, HostImage};
+pub use host::{FrameInputs, HostImage, SpecularOutput};
 pub use instance_moves::Revoxelize;
 pub(crate) use products::{Made, Product};
 pub use settings::{CoreSettings, DebugView, FrameSettings, MapSize, DEFAULT_SECTORS};
@@ -41,6 +41,7 @@ use crate::passes::gbuffer_downsample::GBufferDownsamplePass;
 use crate::passes::light_extract::{LightExtractPass, Residual};
 use crate::passes::position_from_depth::PositionFromDepthPass;
 use crate::passes::resolve::ResolvePass;
+use crate::passes::specular_occlusion::SpecularOcclusionPass;
 use crate::passes::tables::{ConeTable, LightTable};
 use crate::passes::upsample::UpsamplePass;
 use crate::passes::voxel_debug::VoxelDebugPass;
@@ -229,6 +230,8 @@ pub struct OcclusionCore {
     resolve: ResolvePass,
     /// Hosts whose G-buffer has no position image.
     position_from_depth: PositionFromDepthPass,
+    /// For hosts that ask for specular occlusion (`FrameInputs::specular`).
+    specular: SpecularOcclusionPass,
     made: Made,
     /// The cones and the sector layout traced (N = 1 for the baselines) and prefiltered.
     cone_table: ConeTable,
@@ -283,6 +286,7 @@ impl OcclusionCore {
         let env_irradiance = EnvIrradiancePass::new(gpu, shaders)?;
         let resolve = ResolvePass::new(gpu, shaders, settings.output_format)?;
         let position_from_depth = PositionFromDepthPass::new(gpu, shaders)?;
+        let specular = SpecularOcclusionPass::new(gpu, shaders)?;
         let env_gpu = EnvGpu::upload(gpu, env)?;
         let irradiance = EnvIrradiancePass::create_map(gpu)?;
         let sector_maps = SectorMaps::made_for(gpu, shaders, &settings)?;
@@ -294,6 +298,7 @@ impl OcclusionCore {
             env_irradiance,
             resolve,
             position_from_depth,
+            specular,
             made: Made::default(),
             cone_table,
             sector_layout: layout,

@@ -17,6 +17,7 @@ pub mod probe;
 pub mod readback;
 pub mod resolve;
 pub mod screen;
+pub mod specular_occlusion;
 pub mod tables;
 pub mod tonemap;
 pub mod upsample;

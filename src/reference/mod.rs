@@ -14,6 +14,7 @@ mod image;
 pub mod oracle;
 pub mod rays;
 pub mod sampling;
+pub mod specular;
 pub mod voxel_rays;
 
 pub use env_sampling::{luminance, EnvSampler};
