@@ -44,15 +44,34 @@ fn group(per_cone: &[DVec3], by_cone: &SectorLayout, layout: &SectorLayout) -> V
     out
 }
 
+/// The two prefilters' probes and the 15-cone set, one sector per cone.
+struct Probes {
+    gpu: dirocc::gpu::Gpu,
+    sectors: EnvSectorsPass,
+    classic: EnvIrradiancePass,
+    cones: ConeSet,
+    by_cone: SectorLayout,
+}
+
+impl Probes {
+    fn new() -> Probes {
+        let gpu = common::gpu();
+        let shaders = Shaders::embedded();
+        let cones = ConeSet::new(15).unwrap();
+        Probes {
+            sectors: EnvSectorsPass::new(&gpu, &shaders).unwrap(),
+            classic: EnvIrradiancePass::new(&gpu, &shaders).unwrap(),
+            by_cone: SectorLayout::new(&cones, 15).unwrap(),
+            cones,
+            gpu,
+        }
+    }
+}
+
 #[test]
 fn sector_prefilter_matches_f64_and_partitions_e() {
     let _l = common::lock();
-    let gpu = common::gpu();
-    let shaders = Shaders::embedded();
-    let sectors = EnvSectorsPass::new(&gpu, &shaders).unwrap();
-    let classic = EnvIrradiancePass::new(&gpu, &shaders).unwrap();
-    let cones = ConeSet::new(15).unwrap();
-    let by_cone = SectorLayout::new(&cones, 15).unwrap();
+    let Probes { gpu, sectors, classic, cones, by_cone } = Probes::new();
     let ns = normals();
     for name in ["sky", "city"] {
         let env = common::env_asset(name);
@@ -104,12 +123,7 @@ fn sector_prefilter_matches_f64_and_partitions_e() {
 #[test]
 fn a_turned_map_prefilters_as_its_texels_turned_into_the_world() {
     let _l = common::lock();
-    let gpu = common::gpu();
-    let shaders = Shaders::embedded();
-    let sectors = EnvSectorsPass::new(&gpu, &shaders).unwrap();
-    let classic = EnvIrradiancePass::new(&gpu, &shaders).unwrap();
-    let cones = ConeSet::new(15).unwrap();
-    let by_cone = SectorLayout::new(&cones, 15).unwrap();
+    let Probes { gpu, sectors, classic, cones, by_cone } = Probes::new();
     let ns = normals();
     let env = common::env_asset("esplanade");
     let turn = glam::Mat3::from_axis_angle(glam::Vec3::new(0.3, 1.0, -0.4).normalize(), 1.1);
