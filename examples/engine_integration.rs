@@ -15,7 +15,7 @@
 
 use ash::vk;
 use dirocc::{
-    Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
+    Aabb, Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
     Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
     OutputFormat, OutputQuantity, Scene, SpecularOutput, View, SPECULAR_FORMAT, VISIBILITY_FORMAT,
 };
@@ -1759,6 +1759,8 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
             first_index: d.first_index,
             index_count: d.index_count,
             vertex_offset: d.vertex_offset,
+            // What a move re-voxelizes: only the boxes the draw covered and covers.
+            bounds: Some(Aabb::from_points(scene.meshes[inst.mesh].positions.iter().map(|p| Vec3::from(*p)))),
         })
         .collect();
     HostGeometry {

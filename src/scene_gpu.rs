@@ -115,6 +115,10 @@ pub struct HostDraw {
     pub index_count: u32,
     /// Added to each index before the vertex is fetched.
     pub vertex_offset: i32,
+    /// Object-space box of the draw's vertices (for a deformed mesh, of
+    /// every shape it takes): a move or `mark_dirty` then re-voxelizes only
+    /// the voxels it covered and covers. `None`: unknown, the whole grid.
+    pub bounds: Option<Aabb>,
 }
 
 impl SceneGpu {
@@ -186,6 +190,7 @@ impl SceneGpu {
         let mut draws = Vec::new();
         let mut source_instance = Vec::new();
         let mut triangles = 0;
+        let mut object_bounds = Vec::new();
         for (i, d) in g.draws.iter().enumerate() {
             if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
                 return Err(Error::Invalid(format!(
@@ -193,10 +198,15 @@ impl SceneGpu {
                     d.first_index, d.index_count
                 )));
             }
+            if let Some(b) = d.bounds.filter(|b| !(b.min.is_finite() && b.max.is_finite()) || b.min.cmpgt(b.max).any())
+            {
+                return Err(Error::Invalid(format!("HostGeometry draw {i}: bounds {b:?} is not a box")));
+            }
             if d.index_count == 0 {
                 source_instance.push(None);
                 continue;
             }
+            object_bounds.push(d.bounds);
             source_instance.push(Some(instances.len() as u32));
             draws.push(Draw {
                 instance: instances.len() as u32,
@@ -211,7 +221,7 @@ impl SceneGpu {
             vertices: Buffer::external(gpu, "host vertices", g.vertices, g.vertex_bytes),
             indices: Buffer::external(gpu, "host indices", g.indices, g.index_bytes),
             instances: upload_instances(gpu, &instances)?,
-            object_bounds: vec![None; instances.len()],
+            object_bounds,
             table: instances,
             source_instance,
             pending: None,

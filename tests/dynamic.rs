@@ -359,3 +359,114 @@ fn a_new_renderer_adopts_voxels_built_the_same_way() {
     }
     common::assert_no_validation_messages(&gpu);
 }
+
+/// A host's own buffers (`Geometry::Host`) with per-draw bounds
+/// (`HostDraw::bounds`) under the region strategy: a move, then the cup's
+/// vertices rewritten in place (squashed, inside its bounds) and
+/// `mark_dirty`, each leave every level of the pyramid equal to a fresh
+/// voxelization of the scene as it then stands, bit for bit.
+#[test]
+fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelization() {
+    use dirocc::gpu::{vk, Buffer};
+    use dirocc::occlusion_core::{Geometry, HostDraw, HostGeometry};
+    let _l = common::lock();
+    let scene = Scene::default_scene();
+    let env = EnvMap::constant(32, 16, [1.0; 3]);
+    let voxels = 128;
+    let find = |name: &str| scene.instances.iter().position(|i| i.name == name).unwrap();
+    let (sphere, cup) = (find("sphere"), find("cup"));
+    let cup_mesh = scene.instances[cup].mesh;
+    assert_eq!(scene.instances.iter().filter(|i| i.mesh == cup_mesh).count(), 1, "the cup's mesh is its own");
+    assert!(scene.meshes.iter().all(|m| !m.indices.is_empty()), "one draw per instance");
+    let mut squashed = scene.clone();
+    for p in &mut squashed.meshes[cup_mesh].positions {
+        p[1] *= 0.6;
+    }
+    // The scene upload's layout: position and normal per vertex, meshes in order.
+    let flat = |s: &Scene| -> Vec<f32> {
+        s.meshes.iter().flat_map(|m| m.positions.iter().zip(&m.normals).flat_map(|(p, n)| [*p, *n]).flatten()).collect()
+    };
+    let indices: Vec<u32> = scene.meshes.iter().flat_map(|m| m.indices.clone()).collect();
+    let (mut first_index, mut vertex_offset, mut ranges) = (0u32, 0i32, Vec::new());
+    for m in &scene.meshes {
+        let bounds = Aabb::from_points(m.positions.iter().map(|p| Vec3::from(*p)));
+        ranges.push((first_index, m.indices.len() as u32, vertex_offset, bounds));
+        first_index += m.indices.len() as u32;
+        vertex_offset += m.positions.len() as i32;
+    }
+    let draws = scene
+        .instances
+        .iter()
+        .map(|i| {
+            let (first_index, index_count, vertex_offset, bounds) = ranges[i.mesh];
+            HostDraw { transform: i.transform, first_index, index_count, vertex_offset, bounds: Some(bounds) }
+        })
+        .collect();
+    let gpu = common::gpu();
+    let vertex_data = flat(&scene);
+    let mut vertices = Buffer::with_data(
+        &gpu,
+        "test host vertices",
+        bytemuck::cast_slice(&vertex_data),
+        vk::BufferUsageFlags::VERTEX_BUFFER,
+    )
+    .unwrap();
+    let index_buffer = Buffer::with_data(
+        &gpu,
+        "test host indices",
+        bytemuck::cast_slice(&indices),
+        vk::BufferUsageFlags::INDEX_BUFFER,
+    )
+    .unwrap();
+    let host = HostGeometry {
+        vertices: vertices.raw,
+        vertex_bytes: vertices.size,
+        vertex_stride: 24,
+        position_offset: 0,
+        indices: index_buffer.raw,
+        index_bytes: index_buffer.size,
+        draws,
+        bounds: scene.bounds(),
+    };
+    let (c, s) = settings(scene.bounds(), Revoxelize::Region, VoxelMips::Isotropic, voxels);
+    let mut moved: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+    moved[sphere] = Mat4::from_translation(Vec3::new(0.47, 0.5, 0.9));
+    let wants = [
+        fresh_pyramid(&scene, &env, (c, s.clone())),
+        fresh_pyramid(&posed(&scene, &moved), &env, (c, s.clone())),
+        fresh_pyramid(&posed(&squashed, &moved), &env, (c, s.clone())),
+    ];
+    assert_ne!(wants[0].0[0], wants[1].0[0], "the move changes level 0");
+    assert_ne!(wants[1].0[0], wants[2].0[0], "the squash changes level 0");
+    let mut r =
+        Renderer::with_geometry(&gpu, &Shaders::embedded(), Geometry::Host(host), &env, c, s).expect("renderer");
+    for (step, want) in wants.iter().enumerate() {
+        match step {
+            1 => r.set_instance_transforms(&moved).unwrap(),
+            // The frame before has completed (render_frame waits): the host may write.
+            2 => {
+                vertices.write(bytemuck::cast_slice(&flat(&squashed))).unwrap();
+                r.mark_dirty(cup).unwrap();
+            }
+            _ => {}
+        }
+        r.render_frame(true).unwrap();
+        let got = pyramid_bits(&r.read_capture().unwrap());
+        for (k, (a, b)) in got.0.iter().zip(&want.0).enumerate() {
+            let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+            assert_eq!(diff, 0, "step {step}: level {k} differs in {diff} voxels");
+        }
+        assert_eq!(got.0.len(), want.0.len());
+    }
+    // Steps 1 and 2 cleared and refilled boxes (the clear's scopes), not the grid.
+    for (f, t) in r.timings.iter().enumerate().skip(1) {
+        let clear = t.passes.iter().find(|p| p.name == "voxel_clear").expect("voxel_clear ran");
+        let boxes: Vec<&str> = clear.scopes.iter().map(|s| s.name.as_str()).collect();
+        println!("frame {f}: voxel_clear {boxes:?}");
+        assert!(!boxes.is_empty() && boxes.iter().all(|b| b.starts_with("box ")), "frame {f}: {boxes:?}");
+    }
+    let e = r.mark_dirty(scene.instances.len()).expect_err("past the last instance").to_string();
+    assert!(e.contains("mark_dirty") && e.contains("instances"), "{e}");
+    drop(r);
+    common::assert_no_validation_messages(&gpu);
+}

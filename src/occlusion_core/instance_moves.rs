@@ -93,7 +93,6 @@ impl OcclusionCore {
         if let Some(i) = transforms.iter().position(|m| !m.is_finite()) {
             return Err(Error::Invalid(format!("the transform of instance {i} is not finite")));
         }
-        let grid = self.geometry.voxels.as_ref().map(|v| v.grid);
         let mut voxels_changed = false;
         for (source, &m) in transforms.iter().enumerate() {
             let Some(i) = self.geometry.scene.instance_of(source) else { continue };
@@ -102,30 +101,60 @@ impl OcclusionCore {
                 continue;
             }
             self.geometry.scene.set_transform(i, m);
-            let Some(grid) = grid else { continue };
-            match (self.geometry.scene.world_bounds(i, old), self.geometry.scene.world_bounds(i, m)) {
-                (Some(before), Some(after)) => {
-                    let boxes: Vec<VoxelBox> =
-                        [before, after].iter().filter_map(|w| VoxelBox::of_world(&grid, w)).collect();
-                    if boxes.is_empty() {
-                        // Outside the grid before and after: no voxel changes.
-                        continue;
-                    }
-                    if let Dirty::Boxes(list) = &mut self.geometry.voxel_dirty {
-                        list.extend(boxes);
-                        if list.len() > MAX_DIRTY_BOXES {
-                            *list = disjoint(std::mem::take(list));
-                        }
+            voxels_changed |= self.mark_voxels(i, [old, m]);
+        }
+        self.after_voxel_marks(voxels_changed)
+    }
+
+    /// The geometry of entry `source` (as `set_instance_transforms` counts)
+    /// changed in place: the host rewrote its vertices (a skinned or
+    /// deformed mesh). The next frame voxelizes again the voxels of its
+    /// bounds (`HostDraw::bounds`, which must hold every shape it takes;
+    /// without bounds, the whole grid), and `Layered` draws it every frame
+    /// from then on, as a moving instance. The host must not write the
+    /// buffers while a frame that reads them is in flight.
+    pub fn mark_dirty(&mut self, source: usize) -> Result<()> {
+        let n = self.geometry.scene.source_len();
+        if source >= n {
+            return Err(Error::Invalid(format!("mark_dirty({source}): the geometry has {n} instances")));
+        }
+        let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(()) };
+        let m = self.geometry.scene.transform(i);
+        let changed = self.mark_voxels(i, [m, m]);
+        self.after_voxel_marks(changed)
+    }
+
+    /// Adds the voxels instance `i` covers under `transforms` (before and
+    /// after) to what the next frame voxelizes; whether any voxel may change.
+    fn mark_voxels(&mut self, i: usize, transforms: [Mat4; 2]) -> bool {
+        let Some(grid) = self.geometry.voxels.as_ref().map(|v| v.grid) else { return false };
+        let scene = &self.geometry.scene;
+        match transforms.map(|t| scene.world_bounds(i, t)) {
+            [Some(before), Some(after)] => {
+                let boxes: Vec<VoxelBox> =
+                    [before, after].iter().filter_map(|w| VoxelBox::of_world(&grid, w)).collect();
+                if boxes.is_empty() {
+                    // Outside the grid before and after: no voxel changes.
+                    return false;
+                }
+                if let Dirty::Boxes(list) = &mut self.geometry.voxel_dirty {
+                    list.extend(boxes);
+                    if list.len() > MAX_DIRTY_BOXES {
+                        *list = disjoint(std::mem::take(list));
                     }
                 }
-                _ => self.geometry.voxel_dirty = Dirty::All,
             }
-            voxels_changed = true;
-            if !self.geometry.moved_once[i] {
-                self.geometry.moved_once[i] = true;
-                self.made.static_version += 1;
-            }
+            _ => self.geometry.voxel_dirty = Dirty::All,
         }
+        if !self.geometry.moved_once[i] {
+            self.geometry.moved_once[i] = true;
+            self.made.static_version += 1;
+        }
+        true
+    }
+
+    /// After instances were marked: the next frame's voxel work.
+    fn after_voxel_marks(&mut self, voxels_changed: bool) -> Result<()> {
         if voxels_changed {
             self.made.scene_version += 1;
             // Made when something first moves: a static scene never pays for it.

@@ -104,8 +104,22 @@ impl Renderer {
         core: CoreSettings,
         settings: RenderSettings,
     ) -> Result<Renderer> {
+        Renderer::with_geometry(gpu, shaders, Geometry::Scene(scene), env, core, settings)
+    }
+
+    /// A renderer of `geometry`: a scene, or a host's buffers laid out as
+    /// the scene upload lays them out (position and normal, 6 f32 per
+    /// vertex), which the G-buffer pass draws too.
+    pub fn with_geometry(
+        gpu: &Gpu,
+        shaders: &Shaders,
+        geometry: Geometry,
+        env: &EnvMap,
+        core: CoreSettings,
+        settings: RenderSettings,
+    ) -> Result<Renderer> {
         settings.check()?;
-        let core = OcclusionCore::on(gpu, shaders, Geometry::Scene(scene), env, Renderer::core_for(core, &settings))?;
+        let core = OcclusionCore::on(gpu, shaders, geometry, env, Renderer::core_for(core, &settings))?;
         // The core checks the per-frame half when a frame asks for it; a
         // constructor should refuse what the first frame would.
         core.request(settings.frame, settings.camera.view(settings.size), Screen::exact(settings.size), None)?;
@@ -158,6 +172,11 @@ impl Renderer {
     /// the next frame; see `OcclusionCore::set_instance_transforms`.
     pub fn set_instance_transforms(&mut self, transforms: &[glam::Mat4]) -> Result<()> {
         self.core.set_instance_transforms(transforms)
+    }
+
+    /// See `OcclusionCore::mark_dirty`.
+    pub fn mark_dirty(&mut self, source: usize) -> Result<()> {
+        self.core.mark_dirty(source)
     }
 
     /// Takes over `old`'s scene pose and voxels where this renderer's
