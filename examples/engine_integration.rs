@@ -16,8 +16,8 @@
 use ash::vk;
 use dirocc::{
     Aabb, Camera, CoreSettings, DepthConvention, EnvMap, FrameInputs, FrameSettings, FrameTiming, GBufferConventions,
-    Geometry, HostDevice, HostDraw, HostGeometry, HostImage, Light, Method, NormalEncoding, OcclusionCore,
-    OutputFormat, OutputQuantity, Scene, SpecularOutput, View, SPECULAR_FORMAT, VISIBILITY_FORMAT,
+    Geometry, HostDevice, HostDraw, HostGeometry, HostImage, IndexWidth, Light, Method, NormalEncoding, OcclusionCore,
+    OutputFormat, OutputQuantity, PositionFormat, Scene, SpecularOutput, View, SPECULAR_FORMAT, VISIBILITY_FORMAT,
 };
 use glam::{Mat3, Mat4, Vec3};
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
@@ -1769,7 +1769,9 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
         // Interleaved position and normal: the position first.
         vertex_stride: VERTEX_STRIDE,
         position_offset: 0,
+        position_format: PositionFormat::F32x3,
         indices: buffers.indices.raw,
+        index_width: IndexWidth::U32,
         index_bytes: buffers.index_bytes,
         draws,
         bounds: scene.bounds(),

@@ -81,7 +81,7 @@ pub use graph::Culled;
 pub use occlusion::{Method, TraceParams, VoxelFilter};
 pub use occlusion_core::{
     CoreSettings, DebugView, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage,
-    MapSize, OcclusionCore, Revoxelize, SpecularOutput,
+    IndexWidth, MapSize, OcclusionCore, PositionFormat, Revoxelize, SpecularOutput,
 };
 pub use passes::cone_trace::VISIBILITY_FORMAT;
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};

@@ -71,9 +71,11 @@ pub struct SceneGpu {
     pub pending: Option<std::ops::Range<usize>>,
     pub draws: Vec<Draw>,
     pub triangles: usize,
-    /// Bytes per vertex and where its position (3 × f32) starts.
+    /// Bytes per vertex, where its position starts and how it is stored.
     pub vertex_stride: u32,
     pub position_offset: u32,
+    pub position_format: PositionFormat,
+    pub index_type: vk::IndexType,
     /// World-space bounds of every drawn vertex.
     pub bounds: Aabb,
     /// The vertex and index buffers are a host's (written before, by anything).
@@ -85,7 +87,7 @@ pub struct SceneGpu {
 #[derive(Clone, Debug)]
 pub struct HostGeometry {
     /// VERTEX_BUFFER usage; each vertex `vertex_stride` bytes with its
-    /// object-space position as three f32 at `position_offset`.
+    /// object-space position at `position_offset`, as `position_format` says.
     pub vertices: vk::Buffer,
     /// Size of `vertices` in bytes.
     pub vertex_bytes: u64,
@@ -93,8 +95,12 @@ pub struct HostGeometry {
     pub vertex_stride: u32,
     /// Byte offset of the position within a vertex.
     pub position_offset: u32,
-    /// INDEX_BUFFER usage, u32 indices.
+    /// How a vertex stores its position.
+    pub position_format: PositionFormat,
+    /// INDEX_BUFFER usage, `index_width` indices.
     pub indices: vk::Buffer,
+    /// The indices' width.
+    pub index_width: IndexWidth,
     /// Size of `indices` in bytes.
     pub index_bytes: u64,
     /// What is drawn, one instance per draw (`set_instance_transforms`
@@ -102,6 +108,66 @@ pub struct HostGeometry {
     pub draws: Vec<HostDraw>,
     /// World-space bounds of the drawn geometry: the voxel grid encloses them.
     pub bounds: Aabb,
+}
+
+/// How a host's vertex stores its object-space position.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PositionFormat {
+    /// Three f32 (R32G32B32_SFLOAT).
+    #[default]
+    F32x3,
+    /// Four f16, w unused (R16G16B16A16_SFLOAT).
+    F16x4,
+    /// Four snorm16 in −1..1, w unused (R16G16B16A16_SNORM): the draw's
+    /// transform carries the mesh's scale (a quantized mesh's decode).
+    Snorm16x4,
+}
+
+impl PositionFormat {
+    /// The vertex attribute's format.
+    pub fn format(self) -> vk::Format {
+        match self {
+            PositionFormat::F32x3 => vk::Format::R32G32B32_SFLOAT,
+            PositionFormat::F16x4 => vk::Format::R16G16B16A16_SFLOAT,
+            PositionFormat::Snorm16x4 => vk::Format::R16G16B16A16_SNORM,
+        }
+    }
+
+    /// Bytes of one position.
+    pub fn bytes(self) -> u32 {
+        match self {
+            PositionFormat::F32x3 => 12,
+            PositionFormat::F16x4 | PositionFormat::Snorm16x4 => 8,
+        }
+    }
+}
+
+/// The width of a host's indices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum IndexWidth {
+    /// 16-bit indices (UINT16).
+    U16,
+    /// 32-bit indices (UINT32).
+    #[default]
+    U32,
+}
+
+impl IndexWidth {
+    /// The index type the draws bind.
+    pub fn index_type(self) -> vk::IndexType {
+        match self {
+            IndexWidth::U16 => vk::IndexType::UINT16,
+            IndexWidth::U32 => vk::IndexType::UINT32,
+        }
+    }
+
+    /// Bytes of one index.
+    pub fn bytes(self) -> u64 {
+        match self {
+            IndexWidth::U16 => 2,
+            IndexWidth::U32 => 4,
+        }
+    }
 }
 
 /// One indexed draw of a host's geometry.
@@ -176,16 +242,17 @@ impl SceneGpu {
     /// A host's buffers, with an instance table of its transforms.
     pub fn from_host(gpu: &Gpu, geometry: &HostGeometry) -> Result<SceneGpu> {
         let g = geometry;
-        if g.vertex_stride < 12 || g.position_offset > g.vertex_stride - 12 {
+        let position = g.position_format.bytes();
+        if g.vertex_stride < position || g.position_offset > g.vertex_stride - position {
             return Err(Error::Invalid(format!(
-                "HostGeometry: a position of 12 bytes at offset {} does not fit a vertex of {} bytes",
-                g.position_offset, g.vertex_stride
+                "HostGeometry: a {:?} position ({position} bytes) at offset {} does not fit a vertex of {} bytes",
+                g.position_format, g.position_offset, g.vertex_stride
             )));
         }
         if !(g.bounds.min.is_finite() && g.bounds.max.is_finite()) || g.bounds.min.cmpgt(g.bounds.max).any() {
             return Err(Error::Invalid(format!("HostGeometry::bounds {:?} is not a box", g.bounds)));
         }
-        let index_capacity = g.index_bytes / 4;
+        let index_capacity = g.index_bytes / g.index_width.bytes();
         let mut instances = Vec::new();
         let mut draws = Vec::new();
         let mut source_instance = Vec::new();
@@ -229,6 +296,8 @@ impl SceneGpu {
             triangles,
             vertex_stride: g.vertex_stride,
             position_offset: g.position_offset,
+            position_format: g.position_format,
+            index_type: g.index_width.index_type(),
             bounds: g.bounds,
             host_buffers: true,
         })
@@ -297,6 +366,8 @@ impl SceneGpu {
             triangles,
             vertex_stride: 24,
             position_offset: 0,
+            position_format: PositionFormat::F32x3,
+            index_type: vk::IndexType::UINT32,
             bounds: scene.bounds(),
             host_buffers: false,
         })

@@ -130,3 +130,160 @@ fn real_meshes_have_no_missed_voxels() {
     }
     common::assert_no_validation_messages(&gpu);
 }
+
+/// f32 → f16 bits, rounding to nearest even; below f16's normal range to
+/// a signed zero (the test rounds its scene the same way).
+fn f16_bits(x: f32) -> u16 {
+    let b = x.to_bits();
+    let sign = ((b >> 16) & 0x8000) as u16;
+    if x.abs() < 2f32.powi(-14) {
+        return sign;
+    }
+    let exp = ((b >> 23) & 0xff) as i32 - 127 + 15;
+    assert!(exp < 31, "{x} is past f16's range");
+    let mant = b & 0x7f_ffff;
+    let (keep, rest) = (mant >> 13, mant & 0x1fff);
+    let round = rest > 0x1000 || (rest == 0x1000 && keep & 1 == 1);
+    let h = ((exp as u32) << 10 | keep) + round as u32;
+    sign | h as u16
+}
+
+fn f16_value(h: u16) -> f32 {
+    let (sign, exp, mant) = (h >> 15, ((h >> 10) & 0x1f) as i32, (h & 0x3ff) as f32);
+    let v = if exp == 0 { mant / 1024.0 * 2f32.powi(-14) } else { (1.0 + mant / 1024.0) * 2f32.powi(exp - 15) };
+    if sign == 1 {
+        -v
+    } else {
+        v
+    }
+}
+
+/// A host's compact vertex and index formats (`HostGeometry::position_format`,
+/// `index_width`) voxelize as f32 positions and u32 indices do: the default
+/// scene with its positions rounded to what f16 holds, or to snorm16 of a
+/// power-of-two scale that the draws' transforms carry, voxelized from the
+/// host's f16×4 or snorm16×4 vertices and u16 indices gives, bit for bit,
+/// the level 0, mips and coverage of the rounded scene uploaded as f32 and
+/// u32.
+#[test]
+fn compact_host_formats_voxelize_as_f32_and_u32_do() {
+    use dirocc::gpu::{vk, Buffer};
+    use dirocc::occlusion_core::{HostDraw, HostGeometry, IndexWidth, PositionFormat};
+    use dirocc::renderer::voxelizer::voxelize_host_on_gpu;
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let scene = Scene::default_scene();
+    const SCALE: f32 = 4.0;
+    let extent = scene.meshes.iter().flat_map(|m| m.positions.iter().flatten()).fold(0.0f32, |a, v| a.max(v.abs()));
+    assert!(extent <= SCALE, "object coordinates up to {extent}: past the snorm scale {SCALE}");
+    let snorm = |v: f32| (v / SCALE * 32767.0).round() as i16;
+    let snorm_value = |q: i16| (q as f32 / 32767.0).max(-1.0) * SCALE;
+    for format in [PositionFormat::F16x4, PositionFormat::Snorm16x4] {
+        // The rounded scene, and its positions as the host stores them.
+        let mut rounded = scene.clone();
+        let mut words: Vec<u16> = Vec::new();
+        for m in &mut rounded.meshes {
+            for p in &mut m.positions {
+                for c in p.iter_mut() {
+                    let (word, value) = match format {
+                        PositionFormat::F16x4 => (f16_bits(*c), f16_value(f16_bits(*c))),
+                        _ => (snorm(*c) as u16, snorm_value(snorm(*c))),
+                    };
+                    words.push(word);
+                    *c = value;
+                }
+                words.push(0);
+            }
+        }
+        let grid = VoxelGrid::enclosing(rounded.bounds(), 128).unwrap();
+        let want = voxelize_on_gpu(&gpu, &shaders, &rounded, grid, VoxelizerChoice::Auto).unwrap();
+        let indices: Vec<u16> =
+            scene.meshes.iter().flat_map(|m| m.indices.iter().map(|&i| u16::try_from(i).unwrap())).collect();
+        let (mut first_index, mut vertex_offset, mut ranges) = (0u32, 0i32, Vec::new());
+        for m in &scene.meshes {
+            ranges.push((first_index, m.indices.len() as u32, vertex_offset));
+            first_index += m.indices.len() as u32;
+            vertex_offset += m.positions.len() as i32;
+        }
+        // snorm16 decodes to −1..1: the draw's transform scales it back.
+        let decode = match format {
+            PositionFormat::Snorm16x4 => glam::Mat4::from_scale(glam::Vec3::splat(SCALE)),
+            _ => glam::Mat4::IDENTITY,
+        };
+        let draws = scene
+            .instances
+            .iter()
+            .map(|i| {
+                let (first_index, index_count, vertex_offset) = ranges[i.mesh];
+                HostDraw { transform: i.transform * decode, first_index, index_count, vertex_offset, bounds: None }
+            })
+            .collect();
+        let vertices = Buffer::with_data(
+            &gpu,
+            "compact vertices",
+            bytemuck::cast_slice(&words),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )
+        .unwrap();
+        let index_buffer =
+            Buffer::with_data(&gpu, "u16 indices", bytemuck::cast_slice(&indices), vk::BufferUsageFlags::INDEX_BUFFER)
+                .unwrap();
+        let host = HostGeometry {
+            vertices: vertices.raw,
+            vertex_bytes: vertices.size,
+            vertex_stride: 8,
+            position_offset: 0,
+            position_format: format,
+            indices: index_buffer.raw,
+            index_bytes: index_buffer.size,
+            index_width: IndexWidth::U16,
+            draws,
+            bounds: rounded.bounds(),
+        };
+        let got = voxelize_host_on_gpu(&gpu, &shaders, &host, grid, VoxelizerChoice::Auto).unwrap();
+        let occupied = want.levels[0].iter().filter(|v| **v != 0).count();
+        println!("{format:?} positions, u16 indices: {occupied} voxels occupied");
+        assert!(occupied > 1000, "{format:?}: the scene fills {occupied} voxels");
+        for (k, (a, b)) in got.levels.iter().zip(&want.levels).enumerate() {
+            let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+            assert_eq!(diff, 0, "{format:?}: level {k} differs in {diff} voxels");
+        }
+        // The coverage fields (8 bits each, x y z) and the facing bits.
+        let fields = |c: u32| [c & 0xff, (c >> 8) & 0xff, (c >> 16) & 0xff, c >> 24];
+        let (mut differing, mut worst) = (0, 0u32);
+        for (a, b) in got.coverage.iter().zip(&want.coverage).filter(|(x, y)| x != y) {
+            differing += 1;
+            let (fa, fb) = (fields(*a), fields(*b));
+            assert_eq!(fa[3], fb[3], "{format:?}: a voxel's facing bits differ");
+            worst = worst.max((0..3).map(|k| fa[k].abs_diff(fb[k])).max().unwrap());
+        }
+        println!("{format:?}: coverage differs in {differing} voxels, by at most {worst} unit(s)");
+        match format {
+            PositionFormat::F16x4 => assert_eq!(differing, 0, "{format:?}: the coverage differs in {differing} voxels"),
+            // The device decodes snorm16 to its own rounding of q / 32767
+            // (Vulkan leaves it to the implementation within an ulp): a
+            // position moves by an ulp, enough to round a clipped area
+            // into the next unit. Measured 4 voxels (lavapipe) by 1 unit.
+            _ => assert!(differing <= 64 && worst <= 1, "{format:?}: {differing} voxels, by up to {worst}"),
+        }
+    }
+    // A position that does not fit its vertex is refused by name.
+    let tiny = HostGeometry {
+        vertices: vk::Buffer::null(),
+        vertex_bytes: 64,
+        vertex_stride: 6,
+        position_offset: 0,
+        position_format: PositionFormat::F16x4,
+        indices: vk::Buffer::null(),
+        index_bytes: 0,
+        index_width: IndexWidth::U16,
+        draws: Vec::new(),
+        bounds: scene.bounds(),
+    };
+    let grid = VoxelGrid::enclosing(scene.bounds(), 32).unwrap();
+    let e =
+        voxelize_host_on_gpu(&gpu, &shaders, &tiny, grid, VoxelizerChoice::Auto).err().expect("refused").to_string();
+    assert!(e.contains("F16x4") && e.contains("6 bytes"), "{e}");
+    common::assert_no_validation_messages(&gpu);
+}

@@ -110,11 +110,11 @@ impl<'r> Recorder<'r> {
         unsafe { self.gpu.device.cmd_end_rendering(self.cmd) };
     }
 
-    pub fn bind_geometry(&mut self, vertices: &Buffer, indices: &Buffer) {
+    pub fn bind_geometry(&mut self, vertices: &Buffer, indices: &Buffer, index_type: vk::IndexType) {
         // SAFETY: both buffers were created with vertex/index usage.
         unsafe {
             self.gpu.device.cmd_bind_vertex_buffers(self.cmd, 0, &[vertices.raw], &[0]);
-            self.gpu.device.cmd_bind_index_buffer(self.cmd, indices.raw, 0, vk::IndexType::UINT32);
+            self.gpu.device.cmd_bind_index_buffer(self.cmd, indices.raw, 0, index_type);
         }
     }
 

@@ -18,7 +18,7 @@ mod slots;
 mod voxel_handover;
 
 pub use crate::gpu::HostDevice;
-pub use crate::scene_gpu::{HostDraw, HostGeometry};
+pub use crate::scene_gpu::{HostDraw, HostGeometry, IndexWidth, PositionFormat};
 pub(crate) use frame_passes::{CaptureItem, FrameRequest};
 pub use host::{FrameInputs, HostImage, SpecularOutput};
 pub use instance_moves::Revoxelize;
@@ -102,7 +102,13 @@ impl Voxels {
             },
             coverage: VoxelizePass::create_coverage(gpu, &grid)?,
             static_layer: None,
-            voxelize: VoxelizePass::new(gpu, shaders, settings.voxelizer, scene.vertex_stride, scene.position_offset)?,
+            voxelize: VoxelizePass::new(
+                gpu,
+                shaders,
+                settings.voxelizer,
+                scene.vertex_stride,
+                (scene.position_offset, scene.position_format),
+            )?,
             mips: VoxelMipsPass::new(gpu, shaders, kind)?,
             debug: match settings.voxel_view {
                 true => Some(VoxelDebugPass::new(gpu, shaders)?),

@@ -102,7 +102,7 @@ impl GBufferPass {
                 let mut push = Push { view_proj: view_proj.to_cols_array(), eye, instance: [0; 4] };
                 cx.rec.begin_rendering(&colors, Some(depth));
                 cx.bind(&push)?;
-                cx.rec.bind_geometry(vb, ib);
+                cx.rec.bind_geometry(vb, ib, vk::IndexType::UINT32);
                 for d in &scene.draws {
                     push.instance[0] = d.instance;
                     cx.push(&push)?;

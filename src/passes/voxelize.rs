@@ -14,7 +14,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::{vk, Gpu, GraphicsDesc, Image, ImageDesc, Pipeline};
 use crate::graph::{Access, FrameGraph, ImageId, PassKey, Queue, ResourceKey, Stage};
-use crate::scene_gpu::{SceneGpu, SceneResources};
+use crate::scene_gpu::{PositionFormat, SceneGpu, SceneResources};
 use crate::shaders::Shaders;
 use crate::voxel::region::VoxelBox;
 use crate::voxel::VoxelGrid;
@@ -94,14 +94,15 @@ pub struct VoxelizePass {
 }
 
 impl VoxelizePass {
-    /// For vertices of `vertex_stride` bytes with the position (3 × f32) at
-    /// `position_offset` (dirocc's own scene upload: 24 and 0).
+    /// For vertices of `vertex_stride` bytes with the position at
+    /// `position_offset` in `position_format` (dirocc's own scene upload:
+    /// 24, 0, f32×3).
     pub fn new(
         gpu: &Gpu,
         shaders: &Shaders,
         choice: VoxelizerChoice,
         vertex_stride: u32,
-        position_offset: u32,
+        (position_offset, position_format): (u32, PositionFormat),
     ) -> Result<Self> {
         let info = &gpu.info;
         let missing = |what: &str| Error::MissingFeature { device: info.name.clone(), what: what.into() };
@@ -131,7 +132,7 @@ impl VoxelizePass {
             fragment: &frag,
             geometry: Some(&geom),
             vertex_stride,
-            attributes: &[(0, vk::Format::R32G32B32_SFLOAT, position_offset)],
+            attributes: &[(0, position_format.format(), position_offset)],
             color_formats: &[],
             depth_format: None,
             cull: vk::CullModeFlags::NONE,
@@ -246,7 +247,7 @@ impl VoxelizePass {
             .record(move |cx| {
                 cx.rec.begin_rendering_empty([r, r]);
                 cx.bind(&push)?;
-                cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices));
+                cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices), scene.index_type);
                 for (draw, clip) in &job.draws {
                     let d = &scene.draws[*draw];
                     push.params[1] = d.instance;

@@ -20,7 +20,9 @@ use crate::env::EnvMap;
 use crate::error::{Error, Result};
 use crate::gpu::{Buffer, FrameSlot, Gpu};
 use crate::graph::{to_dot, FrameGraph, ImageId};
-use crate::occlusion_core::{CaptureItem, CoreSettings, FrameRequest, FrameSettings, Geometry, OcclusionCore};
+use crate::occlusion_core::{
+    CaptureItem, CoreSettings, FrameRequest, FrameSettings, Geometry, IndexWidth, OcclusionCore, PositionFormat,
+};
 use crate::passes::env_irradiance::EnvIrradiancePass;
 use crate::passes::env_tables::EnvGpu;
 use crate::passes::gbuffer::GBufferPass;
@@ -119,6 +121,17 @@ impl Renderer {
         settings: RenderSettings,
     ) -> Result<Renderer> {
         settings.check()?;
+        if let Geometry::Host(h) = &geometry {
+            let drawn_as_uploaded = (h.vertex_stride, h.position_offset, h.position_format, h.index_width)
+                == (24, 0, PositionFormat::F32x3, IndexWidth::U32);
+            if !drawn_as_uploaded {
+                return Err(Error::Invalid(
+                    "the renderer's G-buffer pass draws a host's buffers only in the scene upload's layout \
+                     (24-byte vertices, f32×3 position at 0, normal at 12, u32 indices)"
+                        .into(),
+                ));
+            }
+        }
         let core = OcclusionCore::on(gpu, shaders, geometry, env, Renderer::core_for(core, &settings))?;
         // The core checks the per-frame half when a frame asks for it; a
         // constructor should refuse what the first frame would.

@@ -10,7 +10,7 @@ use crate::passes::voxel_mips::{Pyramid, VoxelMipsPass};
 use crate::passes::voxelize::{full_coverage, Level0, VoxelizeJob, VoxelizePass, VoxelizerChoice};
 use crate::profile::FrameTiming;
 use crate::scene::Scene;
-use crate::scene_gpu::SceneGpu;
+use crate::scene_gpu::{HostGeometry, SceneGpu};
 use crate::shaders::Shaders;
 use crate::voxel::{VoxelGrid, VoxelMips};
 
@@ -40,8 +40,29 @@ pub fn voxelize_on_gpu(
     grid: VoxelGrid,
     choice: VoxelizerChoice,
 ) -> Result<GpuVoxels> {
-    let scene_gpu = SceneGpu::upload(gpu, scene)?;
-    let voxelize = VoxelizePass::new(gpu, shaders, choice, 24, 0)?;
+    voxelize_scene_gpu(gpu, shaders, &SceneGpu::upload(gpu, scene)?, grid, choice)
+}
+
+/// The same for a host's buffers, in any of their layouts and formats.
+pub fn voxelize_host_on_gpu(
+    gpu: &Gpu,
+    shaders: &Shaders,
+    geometry: &HostGeometry,
+    grid: VoxelGrid,
+    choice: VoxelizerChoice,
+) -> Result<GpuVoxels> {
+    voxelize_scene_gpu(gpu, shaders, &SceneGpu::from_host(gpu, geometry)?, grid, choice)
+}
+
+fn voxelize_scene_gpu(
+    gpu: &Gpu,
+    shaders: &Shaders,
+    scene_gpu: &SceneGpu,
+    grid: VoxelGrid,
+    choice: VoxelizerChoice,
+) -> Result<GpuVoxels> {
+    let layout = (scene_gpu.position_offset, scene_gpu.position_format);
+    let voxelize = VoxelizePass::new(gpu, shaders, choice, scene_gpu.vertex_stride, layout)?;
     let mips = VoxelMipsPass::new(gpu, shaders, VoxelMips::Isotropic)?;
     let image = VoxelizePass::create_volume(gpu, &grid, grid.mip_levels())?;
     let coverage_image = VoxelizePass::create_coverage(gpu, &grid)?;
@@ -52,7 +73,7 @@ pub fn voxelize_on_gpu(
     let voxels = g.import_image(ResourceKey::Voxels.name(), &image, ImportState::Undefined);
     let coverage = g.import_image(ResourceKey::VoxelCoverage.name(), &coverage_image, ImportState::Undefined);
     let ids = scene_gpu.import(&mut g, crate::graph::ImportState::Ready);
-    voxelize.add(&mut g, &scene_gpu, ids, grid, Level0 { voxels, coverage }, VoxelizeJob::full(&scene_gpu, &grid));
+    voxelize.add(&mut g, scene_gpu, ids, grid, Level0 { voxels, coverage }, VoxelizeJob::full(scene_gpu, &grid));
     mips.add(&mut g, grid, Pyramid::Isotropic(voxels), None);
     let mut copies = level_copies(voxels, 0, &buffers);
     copies.extend(level_copies(coverage, 0, &coverage_buffer));
