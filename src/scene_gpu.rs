@@ -219,6 +219,46 @@ impl SceneGpu {
         self.object_bounds[instance].map(|b| crate::voxel::region::transformed_bounds(&b, transform))
     }
 
+    /// Appends a host's draw as a new entry and instance, growing the
+    /// instance buffer when it is full (no frame may be in flight: the old
+    /// buffer goes at once); the new entry's index.
+    pub fn add_host_draw(&mut self, gpu: &Gpu, index: usize, d: &HostDraw) -> Result<usize> {
+        let capacity = self.indices.size / self.index_bytes_of();
+        check_host_draw(index, d, capacity)?;
+        if !self.host_buffers {
+            return Err(Error::Invalid("instances are added to a host's geometry (Geometry::Host) only".into()));
+        }
+        let instance = self.table.len();
+        self.table.push(GpuInstance::new(d.transform, [1.0; 4]));
+        let bytes = (self.table.len() * std::mem::size_of::<GpuInstance>()) as u64;
+        if bytes > self.instances.size {
+            // Doubled, so adding n instances uploads O(n) in all.
+            let mut grown = self.table.clone();
+            grown.resize(self.table.len().max(2 * (self.instances.size as usize / 144)), self.table[0]);
+            self.instances = upload_instances(gpu, &grown)?;
+        }
+        self.mark_pending(instance..instance + 1);
+        self.object_bounds.push(d.bounds);
+        self.source_instance.push(Some(instance as u32));
+        self.draws.push(Draw {
+            instance: instance as u32,
+            index_count: d.index_count,
+            first_index: d.first_index,
+            vertex_offset: d.vertex_offset,
+        });
+        self.triangles += d.index_count as usize / 3;
+        Ok(self.source_instance.len() - 1)
+    }
+
+    /// Takes entry `source`'s draw out (its instance slot stays, unused).
+    pub fn remove(&mut self, source: usize) {
+        let Some(i) = self.instance_of(source) else { return };
+        self.source_instance[source] = None;
+        let gone: usize = self.draws.iter().filter(|d| d.instance as usize == i).map(|d| d.index_count as usize).sum();
+        self.draws.retain(|d| d.instance as usize != i);
+        self.triangles -= gone / 3;
+    }
+
     /// Moves `instance`; the next frame uploads it.
     pub fn set_transform(&mut self, instance: usize, transform: glam::Mat4) {
         self.table[instance] = GpuInstance::new(transform, self.table[instance].base_color);
@@ -239,6 +279,14 @@ impl SceneGpu {
         (offset, bytemuck::cast_slice(&self.table[range]))
     }
 
+    /// Bytes of one index.
+    fn index_bytes_of(&self) -> u64 {
+        match self.index_type {
+            vk::IndexType::UINT16 => 2,
+            _ => 4,
+        }
+    }
+
     /// A host's buffers, with an instance table of its transforms.
     pub fn from_host(gpu: &Gpu, geometry: &HostGeometry) -> Result<SceneGpu> {
         let g = geometry;
@@ -253,22 +301,13 @@ impl SceneGpu {
             return Err(Error::Invalid(format!("HostGeometry::bounds {:?} is not a box", g.bounds)));
         }
         let index_capacity = g.index_bytes / g.index_width.bytes();
-        let mut instances = Vec::new();
+        let mut instances: Vec<GpuInstance> = Vec::new();
         let mut draws = Vec::new();
         let mut source_instance = Vec::new();
         let mut triangles = 0;
         let mut object_bounds = Vec::new();
         for (i, d) in g.draws.iter().enumerate() {
-            if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
-                return Err(Error::Invalid(format!(
-                    "HostGeometry draw {i}: indices {}..+{} in a buffer of {index_capacity} (and a multiple of 3)",
-                    d.first_index, d.index_count
-                )));
-            }
-            if let Some(b) = d.bounds.filter(|b| !(b.min.is_finite() && b.max.is_finite()) || b.min.cmpgt(b.max).any())
-            {
-                return Err(Error::Invalid(format!("HostGeometry draw {i}: bounds {b:?} is not a box")));
-            }
+            check_host_draw(i, d, index_capacity)?;
             if d.index_count == 0 {
                 source_instance.push(None);
                 continue;
@@ -372,4 +411,22 @@ impl SceneGpu {
             host_buffers: false,
         })
     }
+}
+
+/// A host's draw `i` fits `index_capacity` indices, draws whole triangles,
+/// has a finite transform and a box for bounds.
+fn check_host_draw(i: usize, d: &HostDraw, index_capacity: u64) -> Result<()> {
+    if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
+        return Err(Error::Invalid(format!(
+            "HostGeometry draw {i}: indices {}..+{} in a buffer of {index_capacity} (and a multiple of 3)",
+            d.first_index, d.index_count
+        )));
+    }
+    if let Some(b) = d.bounds.filter(|b| !(b.min.is_finite() && b.max.is_finite()) || b.min.cmpgt(b.max).any()) {
+        return Err(Error::Invalid(format!("HostGeometry draw {i}: bounds {b:?} is not a box")));
+    }
+    if !d.transform.is_finite() {
+        return Err(Error::Invalid(format!("HostGeometry draw {i}: the transform is not finite")));
+    }
+    Ok(())
 }

@@ -361,10 +361,12 @@ fn a_new_renderer_adopts_voxels_built_the_same_way() {
 }
 
 /// A host's own buffers (`Geometry::Host`) with per-draw bounds
-/// (`HostDraw::bounds`) under the region strategy: a move, then the cup's
+/// (`HostDraw::bounds`) under the region strategy: a move, the cup's
 /// vertices rewritten in place (squashed, inside its bounds) and
-/// `mark_dirty`, each leave every level of the pyramid equal to a fresh
-/// voxelization of the scene as it then stands, bit for bit.
+/// `mark_dirty`, the sphere removed, then a second squashed cup added
+/// (twice the instance table's size, so the table grows): each leaves every
+/// level of the pyramid equal to a fresh voxelization of the scene as it
+/// then stands, bit for bit, voxelized in boxes only.
 #[test]
 fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelization() {
     use dirocc::gpu::{vk, Buffer};
@@ -433,13 +435,22 @@ fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelizati
     let (c, s) = settings(scene.bounds(), Revoxelize::Region, VoxelMips::Isotropic, voxels);
     let mut moved: Vec<Mat4> = scene.instances.iter().map(|i| i.transform).collect();
     moved[sphere] = Mat4::from_translation(Vec3::new(0.47, 0.5, 0.9));
+    let now = posed(&squashed, &moved);
+    let mut removed = now.clone();
+    removed.instances.remove(sphere);
+    let second_cup = Mat4::from_translation(Vec3::new(-0.9, 0.0, 1.0));
+    let mut added = removed.clone();
+    added.instances.push(dirocc::scene::Instance { transform: second_cup, ..now.instances[cup].clone() });
     let wants = [
         fresh_pyramid(&scene, &env, (c, s.clone())),
         fresh_pyramid(&posed(&scene, &moved), &env, (c, s.clone())),
-        fresh_pyramid(&posed(&squashed, &moved), &env, (c, s.clone())),
+        fresh_pyramid(&now, &env, (c, s.clone())),
+        fresh_pyramid(&removed, &env, (c, s.clone())),
+        fresh_pyramid(&added, &env, (c, s.clone())),
     ];
-    assert_ne!(wants[0].0[0], wants[1].0[0], "the move changes level 0");
-    assert_ne!(wants[1].0[0], wants[2].0[0], "the squash changes level 0");
+    for (k, w) in wants.windows(2).enumerate() {
+        assert_ne!(w[0].0[0], w[1].0[0], "step {} changes level 0", k + 1);
+    }
     let mut r =
         Renderer::with_geometry(&gpu, &Shaders::embedded(), Geometry::Host(host), &env, c, s).expect("renderer");
     for (step, want) in wants.iter().enumerate() {
@@ -449,6 +460,13 @@ fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelizati
             2 => {
                 vertices.write(bytemuck::cast_slice(&flat(&squashed))).unwrap();
                 r.mark_dirty(cup).unwrap();
+            }
+            3 => r.remove_instance(sphere).unwrap(),
+            4 => {
+                let (first_index, index_count, vertex_offset, bounds) = ranges[cup_mesh];
+                let draw =
+                    HostDraw { transform: second_cup, first_index, index_count, vertex_offset, bounds: Some(bounds) };
+                assert_eq!(r.add_instance(draw).unwrap(), scene.instances.len(), "the added instance's index");
             }
             _ => {}
         }
@@ -467,7 +485,7 @@ fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelizati
         println!("frame {f}: voxel_clear {boxes:?}");
         assert!(!boxes.is_empty() && boxes.iter().all(|b| b.starts_with("box ")), "frame {f}: {boxes:?}");
     }
-    let e = r.mark_dirty(scene.instances.len()).expect_err("past the last instance").to_string();
+    let e = r.mark_dirty(scene.instances.len() + 1).expect_err("past the last instance").to_string();
     assert!(e.contains("mark_dirty") && e.contains("instances"), "{e}");
     drop(r);
     common::assert_no_validation_messages(&gpu);

@@ -23,7 +23,7 @@ use super::{OcclusionCore, Product, Voxels};
 use crate::error::{Error, Result};
 use crate::graph::{Access, FrameGraph, ImportState, PassKey, Queue, ResourceKey};
 use crate::passes::voxelize::{Clear, Level0, VoxelizeJob, VoxelizePass};
-use crate::scene_gpu::SceneResources;
+use crate::scene_gpu::{HostDraw, SceneResources};
 use crate::voxel::region::{disjoint, VoxelBox};
 use glam::Mat4;
 
@@ -121,6 +121,42 @@ impl OcclusionCore {
         let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(()) };
         let m = self.geometry.scene.transform(i);
         let changed = self.mark_voxels(i, [m, m]);
+        self.after_voxel_marks(changed)
+    }
+
+    /// Adds one of a host's draws (from the buffers `HostGeometry` gave) as
+    /// a new instance after the others: the next frame voxelizes it in its
+    /// bounds (the whole grid without), and it moves and deforms like the
+    /// others, at the index returned in `set_instance_transforms`' list. No
+    /// frame of this core may be in flight (a full instance table is
+    /// replaced by one twice its size).
+    pub fn add_instance(&mut self, draw: HostDraw) -> Result<usize> {
+        let before = self.geometry.scene.instances.raw;
+        let source = self.geometry.scene.source_len();
+        let source = self.geometry.scene.add_host_draw(&self.gpu, source, &draw)?;
+        if self.geometry.scene.instances.raw != before {
+            // A new buffer, uploaded whole: no frame has written it.
+            self.slots.states.forget(ResourceKey::Instances.name());
+        }
+        self.geometry.moved_once.push(false);
+        let i = self.geometry.scene.instance_of(source).expect("an instance was added");
+        let changed = self.mark_voxels(i, [draw.transform; 2]);
+        self.after_voxel_marks(changed)?;
+        Ok(source)
+    }
+
+    /// Takes entry `source` of `set_instance_transforms`' list out: the
+    /// next frame voxelizes its bounds again without it (the whole grid
+    /// without bounds); its index stays taken, its transform ignored.
+    pub fn remove_instance(&mut self, source: usize) -> Result<()> {
+        let n = self.geometry.scene.source_len();
+        if source >= n {
+            return Err(Error::Invalid(format!("remove_instance({source}): the geometry has {n} instances")));
+        }
+        let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(()) };
+        let m = self.geometry.scene.transform(i);
+        let changed = self.mark_voxels(i, [m, m]);
+        self.geometry.scene.remove(source);
         self.after_voxel_marks(changed)
     }
 

@@ -192,6 +192,18 @@ impl Renderer {
         self.core.mark_dirty(source)
     }
 
+    /// See `OcclusionCore::add_instance` (a host's geometry only); waits
+    /// for this renderer's frames first.
+    pub fn add_instance(&mut self, draw: crate::occlusion_core::HostDraw) -> Result<usize> {
+        self.wait_all()?;
+        self.core.add_instance(draw)
+    }
+
+    /// See `OcclusionCore::remove_instance`.
+    pub fn remove_instance(&mut self, source: usize) -> Result<()> {
+        self.core.remove_instance(source)
+    }
+
     /// Takes over `old`'s scene pose and voxels where this renderer's
     /// settings build them the same way (`OcclusionCore::adopt_voxels`):
     /// its first frame then voxelizes nothing. Waits for `old`'s frames.
