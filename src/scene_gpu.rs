@@ -416,7 +416,7 @@ impl SceneGpu {
 /// A host's draw `i` fits `index_capacity` indices, draws whole triangles,
 /// has a finite transform and a box for bounds.
 fn check_host_draw(i: usize, d: &HostDraw, index_capacity: u64) -> Result<()> {
-    if d.first_index as u64 + d.index_count as u64 > index_capacity || d.index_count % 3 != 0 {
+    if d.first_index as u64 + d.index_count as u64 > index_capacity || !d.index_count.is_multiple_of(3) {
         return Err(Error::Invalid(format!(
             "HostGeometry draw {i}: indices {}..+{} in a buffer of {index_capacity} (and a multiple of 3)",
             d.first_index, d.index_count
