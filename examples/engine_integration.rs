@@ -61,6 +61,9 @@ pub struct HostOptions {
     /// Ask the core for its visibility tiles (`FrameInputs::visibility`);
     /// the last frame's, and its normals, are read back.
     pub export_visibility: bool,
+    /// Ask the core for AO and the bent normal alone (`FrameInputs::ao_bent`);
+    /// the last frame's is read back.
+    pub export_ao_bent: bool,
     /// Shade the extracted lights here (`FrameInputs::host_shades_lights`).
     pub host_lights: bool,
     /// The core's output image format (`CoreSettings::output_format`).
@@ -150,6 +153,7 @@ impl Default for HostOptions {
             output_format: OutputFormat::default(),
             max_size: None,
             env_rotation: Mat3::IDENTITY,
+            export_ao_bent: false,
             specular_roughness: None,
         }
     }
@@ -181,6 +185,8 @@ pub struct HostOutput {
     /// bent-cone baseline, 0, 0) and its G-buffer positions.
     pub specular: Option<Vec<[f32; 4]>>,
     pub positions: Option<Vec<[f32; 4]>>,
+    /// With `export_ao_bent`: the last frame's (AO, bent normal), decoded snorm.
+    pub ao_bent: Option<Vec<[f32; 4]>>,
     /// The camera's eye (world).
     pub eye: [f32; 3],
     /// After each frame: the images the core had made for its frames
@@ -1044,6 +1050,8 @@ struct Targets {
     visibility: Option<GpuImage>,
     /// With `specular_roughness`: the core's specular occlusion.
     specular: Option<GpuImage>,
+    /// With `export_ao_bent`: the core's AO and bent normal.
+    ao_bent: Option<GpuImage>,
 }
 
 impl Targets {
@@ -1103,10 +1111,37 @@ impl Targets {
             },
             None => None,
         };
+        let ao_bent = match opts.export_ao_bent {
+            true => match s.create_image(
+                &format!("host ao {slot}"),
+                VISIBILITY_FORMAT,
+                size,
+                U::TRANSFER_DST | U::TRANSFER_SRC | U::SAMPLED,
+            ) {
+                Ok(image) => Some(image),
+                Err(e) => {
+                    made.into_iter().chain(position).chain(visibility).chain(specular).for_each(|i| s.destroy_image(i));
+                    return Err(e);
+                }
+            },
+            false => None,
+        };
         let mut made = made.into_iter();
         let mut next = || made.next().expect("one image per spec");
         let (depth, normal, albedo, output) = (next(), next(), next(), next());
-        Ok(Targets { extent, render: extent, tiles, depth, normal, albedo, output, position, visibility, specular })
+        Ok(Targets {
+            extent,
+            render: extent,
+            tiles,
+            depth,
+            normal,
+            albedo,
+            output,
+            position,
+            visibility,
+            specular,
+            ao_bent,
+        })
     }
 
     fn destroy(self, s: &Session) {
@@ -1118,6 +1153,7 @@ impl Targets {
             Some(self.output),
             self.visibility,
             self.specular,
+            self.ao_bent,
         ];
         for image in images {
             image.into_iter().for_each(|i| s.destroy_image(i));
@@ -1207,6 +1243,7 @@ struct Readbacks {
     normal: Option<GpuBuffer>,
     specular: Option<GpuBuffer>,
     position: Option<GpuBuffer>,
+    ao_bent: Option<GpuBuffer>,
 }
 
 impl Engine {
@@ -1246,7 +1283,7 @@ impl Engine {
             b.destroy(s);
         }
         if let Some(r) = self.readback.take() {
-            [Some(r.output), r.visibility, r.normal, r.specular, r.position]
+            [Some(r.output), r.visibility, r.normal, r.specular, r.position, r.ao_bent]
                 .into_iter()
                 .flatten()
                 .for_each(|b| s.destroy_buffer(b));
@@ -1442,6 +1479,7 @@ fn frame_inputs(t: &Targets, view: View, opts: &HostOptions) -> FrameInputs {
             .as_ref()
             .map(|v| v.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_SRC_OPTIMAL)),
         host_shades_lights: opts.host_lights,
+        ao_bent: t.ao_bent.as_ref().map(|v| v.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_SRC_OPTIMAL)),
         specular: t.specular.as_ref().zip(opts.specular_roughness).map(|(image, r)| SpecularOutput {
             output: image.host(vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
             roughness: None,
@@ -1464,6 +1502,9 @@ fn record_readback(s: &Session, cmd: vk::CommandBuffer, t: &Targets, r: &Readbac
     }
     if let (Some(image), Some(buffer)) = (&t.position, &r.position) {
         copy_out(s, cmd, image, SAMPLED_LAYOUT, buffer);
+    }
+    if let (Some(image), Some(buffer)) = (&t.ao_bent, &r.ao_bent) {
+        copy_out(s, cmd, image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer);
     }
 }
 
@@ -1734,6 +1775,7 @@ struct Rendered {
     allocations: Vec<u64>,
     specular: Option<Vec<[f32; 4]>>,
     positions: Option<Vec<[f32; 4]>>,
+    ao_bent: Option<Vec<[f32; 4]>>,
     eye: [f32; 3],
 }
 
@@ -1839,7 +1881,11 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
                 OutputFormat::B10g11r11 => 4,
             };
             let output = buffer("host readback", pixels * texel_bytes)?;
-            let mut r = Readbacks { output, visibility: None, normal: None, specular: None, position: None };
+            let mut r =
+                Readbacks { output, visibility: None, normal: None, specular: None, position: None, ao_bent: None };
+            if opts.export_ao_bent {
+                r.ao_bent = Some(buffer("host ao readback", pixels * 8)?);
+            }
             if opts.specular_roughness.is_some() {
                 r.specular = Some(buffer("host specular readback", pixels * 8)?);
                 if opts.provide_position {
@@ -1887,10 +1933,24 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     let normals = r.normal.as_ref().map(|b| read_pixels(b, extent)).transpose()?.map(|n| crop(n, extent, 1, size));
     let specular = r.specular.as_ref().map(|b| read_rg32f(b, extent)).transpose()?.map(|v| crop(v, extent, 1, size));
     let positions = r.position.as_ref().map(|b| read_pixels(b, extent)).transpose()?.map(|p| crop(p, extent, 1, size));
+    let ao_bent = r.ao_bent.as_ref().map(|b| read_snorm(b, extent)).transpose()?.map(|v| crop(v, extent, 1, size));
     let lights = core.core.lights().to_vec();
     let sectors = core.core.traced_sectors();
     let eye = camera.eye.to_array();
-    Ok(Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations, specular, positions, eye })
+    Ok(Rendered {
+        size,
+        pixels,
+        timings,
+        visibility,
+        normals,
+        lights,
+        sectors,
+        allocations,
+        specular,
+        positions,
+        ao_bent,
+        eye,
+    })
 }
 
 /// Opens a session, renders, tears everything down (the core before the
@@ -1906,15 +1966,27 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
     drop(session);
     // Read after the instance is destroyed, so teardown messages count.
     let validation_messages = log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Rendered { size, pixels, timings, visibility, normals, lights, sectors, allocations, specular, positions, eye } =
-        match rendered {
-            Ok(r) => r,
-            // A failed run's messages would otherwise be lost with the output.
-            Err(e) if !validation_messages.is_empty() => {
-                return Err(format!("{e}\nvalidation messages:\n{}", validation_messages.join("\n")).into())
-            }
-            Err(e) => return Err(e),
-        };
+    let Rendered {
+        size,
+        pixels,
+        timings,
+        visibility,
+        normals,
+        lights,
+        sectors,
+        allocations,
+        specular,
+        positions,
+        ao_bent,
+        eye,
+    } = match rendered {
+        Ok(r) => r,
+        // A failed run's messages would otherwise be lost with the output.
+        Err(e) if !validation_messages.is_empty() => {
+            return Err(format!("{e}\nvalidation messages:\n{}", validation_messages.join("\n")).into())
+        }
+        Err(e) => return Err(e),
+    };
     Ok(HostOutput {
         size,
         pixels,
@@ -1926,6 +1998,7 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
         sectors,
         specular,
         positions,
+        ao_bent,
         eye,
         frame_image_allocations: allocations,
     })
@@ -1953,6 +2026,7 @@ Options:
   --depth-format F      d32 | d24s8 | d32s8 (default d32)
   --octahedral-normals  normals as their octahedral map in an RG32F target
   --export-visibility   ask the core for its visibility tiles (AO, bent normal, sector and light visibilities)
+  --export-ao           ask the core for AO and the bent normal alone
   --host-lights         shade the extracted lights in this host (the core's output leaves them out)
   --output-format F     rgba32f | rgba16f | b10g11r11: the core's output image (default rgba32f)
   --no-position         no position target: the core reconstructs positions from depth
@@ -2038,6 +2112,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<(HostOpti
             "--discard-at" => opts.discard_at = Some(parse_number(&flag, &value()?)?),
             "--reverse-z" => opts.gbuffer.reverse_z = true,
             "--export-visibility" => opts.export_visibility = true,
+            "--export-ao" => opts.export_ao_bent = true,
             "--output-format" => {
                 opts.output_format = match value()?.as_str() {
                     "rgba32f" => OutputFormat::Rgba32f,

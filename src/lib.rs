@@ -44,6 +44,7 @@
 //!         render_size: None, // the output's extent; dynamic resolution: Some(corner)
 //!         settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
 //!         visibility: None, // or an image of core.visibility_tiles() tiles: AO, bent normal, V_i, V_l
+//!         ao_bent: None,    // or an image of the render size: AO and the bent normal alone
 //!         specular: None,   // or Some(SpecularOutput): a GGX lobe's visibility per pixel
 //!         host_shades_lights: false,
 //!     };

@@ -242,13 +242,14 @@ fn a_turned_environment_gives_the_image_of_the_turned_map() {
     assert!(unturned > 1e-2, "the turn changes the image by only {unturned:.3e}: the test shows nothing");
 }
 
-/// Specular occlusion for a host (`FrameInputs::specular`): the GPU pass
+/// AO and the bent normal alone (`FrameInputs::ao_bent`): tile 0 of the
+/// visibility, bit for bit. Specular occlusion for a host (`FrameInputs::specular`): the GPU pass
 /// against its f64 twin (`occlusion::specular`) on the same exported
 /// visibility tiles, normals and positions, under esplanade (five lights,
 /// so light caps decide some lobe directions), both channels: the sector
 /// estimate and the bent-cone baseline. Every pixel is finite and in 0..1.
 #[test]
-fn host_specular_occlusion_matches_its_f64_twin() {
+fn host_ao_image_and_specular_occlusion_match_the_tiles_and_the_f64_twin() {
     use dirocc::hemisphere::{ConeSet, SectorLayout};
     use dirocc::occlusion::specular::{bent_cone_specular, sector_specular, Lobe, SectorVisibility};
     use glam::DVec3;
@@ -258,7 +259,12 @@ fn host_specular_occlusion_matches_its_f64_twin() {
     opts.gbuffer.normal_format = ash::vk::Format::R32G32B32A32_SFLOAT;
     opts.export_visibility = true;
     opts.specular_roughness = Some(0.35);
+    opts.export_ao_bent = true;
     let out = run_host(&opts);
+    // AO and the bent normal alone (FrameInputs::ao_bent) are tile 0 of the tiles.
+    let ao_bent = out.ao_bent.as_ref().expect("ao and bent normal");
+    let tile0 = &out.visibility.as_ref().expect("visibility")[..ao_bent.len()];
+    assert!(ao_bent == tile0, "FrameInputs::ao_bent differs from tile 0 of the visibility");
     let (so, vis, normals, positions) = (
         out.specular.as_ref().expect("specular"),
         out.visibility.as_ref().expect("visibility"),

@@ -73,6 +73,8 @@ keys! {
         PresentReadback = "present_readback",
         /// Copies the visibility tiles into a host's image (`FrameInputs::visibility`).
         VisibilityExport = "visibility_export",
+        /// Copies AO and the bent normal into a host's image (`FrameInputs::ao_bent`).
+        AoBentExport = "ao_bent_export",
         /// Hands images back to a host engine (`FrameGraph::hand_back`).
         HandBack = "hand_back",
     }

@@ -83,6 +83,10 @@ pub struct FrameInputs {
     /// light visibilities (value N + l; value j is tile 1 + j/4, channel
     /// j mod 4). Only for methods that trace.
     pub visibility: Option<HostImage>,
+    /// Written by the core when given: AO and the bent normal alone, tile 0
+    /// of `visibility` (`VISIBILITY_FORMAT`, TRANSFER_DST usage, at least
+    /// the render size). Only for methods that trace.
+    pub ao_bent: Option<HostImage>,
     /// Written by the core when given: specular occlusion, the visibility of
     /// each pixel's GGX lobe (docs/integration.md, `occlusion::specular`).
     /// Only for methods that trace.
@@ -125,6 +129,7 @@ impl OcclusionCore {
         }
         self.check_visibility_output(inputs, size)?;
         self.check_specular_output(inputs, size)?;
+        self.check_ao_bent_output(inputs, size)?;
         let mut request = self.request(inputs.settings, inputs.view, screen, None)?;
         request.shade_lights = !inputs.host_shades_lights;
         self.begin_slot(slot, &request.trace)?;
@@ -139,6 +144,7 @@ impl OcclusionCore {
         let albedo = inputs.albedo.map(|a| wrap("host albedo", &a, sampled));
         let output = wrap("host output", &inputs.output, vk::ImageUsageFlags::STORAGE);
         let visibility = inputs.visibility.map(|v| wrap("host visibility", &v, vk::ImageUsageFlags::TRANSFER_DST));
+        let ao_bent = inputs.ao_bent.map(|v| wrap("host ao and bent normal", &v, vk::ImageUsageFlags::TRANSFER_DST));
         let specular =
             inputs.specular.map(|s| wrap("host specular occlusion", &s.output, vk::ImageUsageFlags::STORAGE));
         let roughness = inputs.specular.and_then(|s| s.roughness).map(|r| wrap("host roughness", &r, sampled));
@@ -173,11 +179,23 @@ impl OcclusionCore {
                 (Some(v), Some(h)) => {
                     let id = import(&mut g, v, h);
                     let tiles = self.visibility_tiles();
-                    export_visibility(&mut g, frame.visibility, id, size, [tiles, h.extent[1] / tiles]);
+                    let key = PassKey::VisibilityExport;
+                    export_visibility(&mut g, key, frame.visibility, id, size, [tiles, h.extent[1] / tiles]);
                     Some((id, *h))
                 }
                 _ => {
                     g.skip(PassKey::VisibilityExport, "the host asked for no visibility (FrameInputs::visibility)");
+                    None
+                }
+            };
+            let ao_bent_id = match (&ao_bent, &inputs.ao_bent) {
+                (Some(v), Some(h)) => {
+                    let id = import(&mut g, v, h);
+                    export_visibility(&mut g, PassKey::AoBentExport, frame.visibility, id, size, [1, 0]);
+                    Some((id, *h))
+                }
+                _ => {
+                    g.skip(PassKey::AoBentExport, "the host asked for no AO image (FrameInputs::ao_bent)");
                     None
                 }
             };
@@ -189,6 +207,7 @@ impl OcclusionCore {
                 hand_back.push((albedo_id, h));
             }
             hand_back.extend(visibility_id);
+            hand_back.extend(ao_bent_id);
             hand_back.extend(self.add_specular(&mut g, inputs, (&specular, &roughness), gb, frame.visibility, screen));
             let layouts: Vec<_> = hand_back.iter().map(|(id, h)| (*id, h.final_layout)).collect();
             g.hand_back(&layouts);
@@ -301,6 +320,28 @@ impl OcclusionCore {
         }
     }
 
+    fn check_ao_bent_output(&self, inputs: &FrameInputs, [w, h]: [u32; 2]) -> Result<()> {
+        let Some(v) = inputs.ao_bent else { return Ok(()) };
+        if self.visibility_tiles() == 0 {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::ao_bent: the {} method traces nothing",
+                self.settings.method.name()
+            )));
+        }
+        if v.format != VISIBILITY_FORMAT
+            || v.extent[0] < w
+            || v.extent[1] < h
+            || v.samples != vk::SampleCountFlags::TYPE_1
+        {
+            return Err(Error::Invalid(format!(
+                "FrameInputs::ao_bent is {:?} {}x{} ({:?} samples); expected {VISIBILITY_FORMAT:?}, single-sample, \
+                 at least the render size {w}x{h}",
+                v.format, v.extent[0], v.extent[1], v.samples
+            )));
+        }
+        Ok(())
+    }
+
     fn check_visibility_output(&self, inputs: &FrameInputs, [w, h]: [u32; 2]) -> Result<()> {
         let Some(v) = inputs.visibility else { return Ok(()) };
         let tiles = self.visibility_tiles();
@@ -331,21 +372,21 @@ impl OcclusionCore {
 /// each (checked by `check_visibility_output`).
 fn export_visibility(
     g: &mut FrameGraph,
+    key: PassKey,
     visibility: ImageId,
     host: ImageId,
     size: [u32; 2],
     [tiles, host_rows]: [u32; 2],
 ) {
-    g.pass(PassKey::VisibilityExport, Queue::Transfer)
-        .read(visibility, Access::TransferRead)
-        .write(host, Access::TransferWrite)
-        .record(move |cx| {
+    g.pass(key, Queue::Transfer).read(visibility, Access::TransferRead).write(host, Access::TransferWrite).record(
+        move |cx| {
             let (src, dst) = (cx.image(visibility), cx.image(host));
             let [w, h] = size;
             let regions: Vec<_> = (0..tiles).map(|k| ([0, k * h, 0], [0, k * host_rows, 0], [w, h, 1])).collect();
             cx.rec.copy_image_regions(src, dst, &regions);
             Ok(())
-        });
+        },
+    );
 }
 
 /// The render size and the allocation it lies in (`max`:
@@ -455,6 +496,7 @@ mod tests {
             settings: FrameSettings { output_quantity: OutputQuantity::Irradiance, ..Default::default() },
             render_size: None,
             visibility: None,
+            ao_bent: None,
             specular: None,
             host_shades_lights: false,
         }
