@@ -261,7 +261,10 @@ lobe directions per pixel and roughness): the sector estimate from the
 exact sector visibilities (the sector model alone) and from the tracer's
 (trace scale 1), and the bent-cone baseline of Jimenez et al. 2016 from the
 tracer's AO and bent normal. rRMSE in %, medians over the cases; the
-truth's noise adds to every column alike.
+truth's noise adds to every column alike. A lobe's visibility depends on
+the environment only through the light caps (which decide the directions
+they hold), so the cases of one scene under different maps score nearly
+alike and the two sets' medians come out close.
 
 Validation cases:
 
