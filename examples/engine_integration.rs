@@ -1803,6 +1803,7 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
             vertex_offset: d.vertex_offset,
             // What a move re-voxelizes: only the boxes the draw covered and covers.
             bounds: Some(Aabb::from_points(scene.meshes[inst.mesh].positions.iter().map(|p| Vec3::from(*p)))),
+            buffers: None,
         })
         .collect();
     HostGeometry {

@@ -81,8 +81,8 @@ pub use error::{Error, Result};
 pub use graph::Culled;
 pub use occlusion::{Method, TraceParams, VoxelFilter};
 pub use occlusion_core::{
-    CoreSettings, DebugView, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry, HostImage,
-    IndexWidth, MapSize, OcclusionCore, PositionFormat, Revoxelize, SpecularOutput,
+    CoreSettings, DebugView, DrawBuffers, FrameInputs, FrameSettings, Geometry, HostDevice, HostDraw, HostGeometry,
+    HostImage, IndexWidth, MapSize, OcclusionCore, PositionFormat, Revoxelize, SpecularOutput,
 };
 pub use passes::cone_trace::VISIBILITY_FORMAT;
 pub use passes::gbuffer_conventions::{DepthConvention, GBufferConventions, NormalEncoding};

@@ -44,6 +44,8 @@ pub struct Draw {
     pub index_count: u32,
     pub first_index: u32,
     pub vertex_offset: i32,
+    /// 0: the geometry's buffers; k: `SceneGpu::draw_buffers[k − 1]`.
+    pub buffers: u32,
 }
 
 /// The scene buffers as frame-graph resources (imported once per frame,
@@ -58,6 +60,9 @@ pub struct SceneResources {
 pub struct SceneGpu {
     pub vertices: Buffer,
     pub indices: Buffer,
+    /// A host's draws' own vertex and index buffers (`HostDraw::buffers`),
+    /// each pair once.
+    pub draw_buffers: Vec<(Buffer, Buffer)>,
     pub instances: Buffer,
     /// What `instances` holds (or will, once `pending` is uploaded): each
     /// instance's transform as last set is its `model`.
@@ -185,18 +190,44 @@ pub struct HostDraw {
     /// every shape it takes): a move or `mark_dirty` then re-voxelizes only
     /// the voxels it covered and covers. `None`: unknown, the whole grid.
     pub bounds: Option<Aabb>,
+    /// The draw's own vertex and index buffers, in the geometry's layout
+    /// and formats (`first_index` and `vertex_offset` then index them);
+    /// `None`: `HostGeometry::vertices` and `indices`.
+    pub buffers: Option<DrawBuffers>,
+}
+
+/// A host's vertex and index buffers for some of its draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DrawBuffers {
+    /// VERTEX_BUFFER usage, `HostGeometry`'s vertex layout.
+    pub vertices: vk::Buffer,
+    /// Size of `vertices` in bytes.
+    pub vertex_bytes: u64,
+    /// INDEX_BUFFER usage, `HostGeometry::index_width` indices.
+    pub indices: vk::Buffer,
+    /// Size of `indices` in bytes.
+    pub index_bytes: u64,
 }
 
 impl SceneGpu {
     /// The buffers as graph resources; `instances` is in `instances_state`
     /// (written by frames when instances move).
     pub fn import<'a>(&'a self, g: &mut FrameGraph<'a>, instances_state: ImportState) -> SceneResources {
-        let host =
-            if self.host_buffers { ImportState::External(vk::ImageLayout::UNDEFINED) } else { ImportState::Ready };
+        let host = self.geometry_state();
         SceneResources {
             vertices: g.import_buffer("vertices", &self.vertices, host.clone()),
             indices: g.import_buffer("indices", &self.indices, host),
             instances: g.import_buffer(ResourceKey::Instances.name(), &self.instances, instances_state),
+        }
+    }
+
+    /// How the vertex and index buffers come into a frame: a host's were
+    /// written before, by anything; the upload's are ready.
+    pub fn geometry_state(&self) -> ImportState {
+        if self.host_buffers {
+            ImportState::External(vk::ImageLayout::UNDEFINED)
+        } else {
+            ImportState::Ready
         }
     }
 
@@ -223,10 +254,16 @@ impl SceneGpu {
     /// instance buffer when it is full (no frame may be in flight: the old
     /// buffer goes at once); the new entry's index.
     pub fn add_host_draw(&mut self, gpu: &Gpu, index: usize, d: &HostDraw) -> Result<usize> {
-        let capacity = self.indices.size / self.index_bytes_of();
-        check_host_draw(index, d, capacity)?;
         if !self.host_buffers {
             return Err(Error::Invalid("instances are added to a host's geometry (Geometry::Host) only".into()));
+        }
+        let known = self.draw_buffers.len();
+        let index_bytes = self.index_bytes_of();
+        let main = self.indices.size / index_bytes;
+        let (buffers, capacity) = draw_buffers_of(&mut self.draw_buffers, gpu, d, main, index_bytes);
+        if let Err(e) = check_host_draw(index, d, capacity) {
+            self.draw_buffers.truncate(known);
+            return Err(e);
         }
         let instance = self.table.len();
         self.table.push(GpuInstance::new(d.transform, [1.0; 4]));
@@ -245,6 +282,7 @@ impl SceneGpu {
             index_count: d.index_count,
             first_index: d.first_index,
             vertex_offset: d.vertex_offset,
+            buffers,
         });
         self.triangles += d.index_count as usize / 3;
         Ok(self.source_instance.len() - 1)
@@ -301,13 +339,15 @@ impl SceneGpu {
             return Err(Error::Invalid(format!("HostGeometry::bounds {:?} is not a box", g.bounds)));
         }
         let index_capacity = g.index_bytes / g.index_width.bytes();
+        let mut draw_buffers = Vec::new();
         let mut instances: Vec<GpuInstance> = Vec::new();
         let mut draws = Vec::new();
         let mut source_instance = Vec::new();
         let mut triangles = 0;
         let mut object_bounds = Vec::new();
         for (i, d) in g.draws.iter().enumerate() {
-            check_host_draw(i, d, index_capacity)?;
+            let (buffers, capacity) = draw_buffers_of(&mut draw_buffers, gpu, d, index_capacity, g.index_width.bytes());
+            check_host_draw(i, d, capacity)?;
             if d.index_count == 0 {
                 source_instance.push(None);
                 continue;
@@ -319,6 +359,7 @@ impl SceneGpu {
                 index_count: d.index_count,
                 first_index: d.first_index,
                 vertex_offset: d.vertex_offset,
+                buffers,
             });
             instances.push(GpuInstance::new(d.transform, [1.0; 4]));
             triangles += d.index_count as usize / 3;
@@ -326,6 +367,7 @@ impl SceneGpu {
         Ok(SceneGpu {
             vertices: Buffer::external(gpu, "host vertices", g.vertices, g.vertex_bytes),
             indices: Buffer::external(gpu, "host indices", g.indices, g.index_bytes),
+            draw_buffers,
             instances: upload_instances(gpu, &instances)?,
             object_bounds,
             table: instances,
@@ -386,7 +428,13 @@ impl SceneGpu {
                 continue;
             }
             source_instance.push(Some(instances.len() as u32));
-            draws.push(Draw { instance: instances.len() as u32, index_count: count, first_index, vertex_offset });
+            draws.push(Draw {
+                instance: instances.len() as u32,
+                index_count: count,
+                first_index,
+                vertex_offset,
+                buffers: 0,
+            });
             instances.push(GpuInstance::new(inst.transform, inst.base_color));
             object_bounds.push(Some(mesh_bounds[inst.mesh]));
             triangles += count as usize / 3;
@@ -395,6 +443,7 @@ impl SceneGpu {
         let usage_i = vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
         Ok(SceneGpu {
             vertices: upload_buffer(gpu, "vertices", bytemuck::cast_slice(&vertices), usage_v)?,
+            draw_buffers: Vec::new(),
             indices: upload_buffer(gpu, "indices", bytemuck::cast_slice(&indices), usage_i)?,
             instances: upload_instances(gpu, &instances)?,
             table: instances,
@@ -429,4 +478,29 @@ fn check_host_draw(i: usize, d: &HostDraw, index_capacity: u64) -> Result<()> {
         return Err(Error::Invalid(format!("HostGeometry draw {i}: the transform is not finite")));
     }
     Ok(())
+}
+
+/// The buffers of draw `d` among `known` (its own, registered once per
+/// pair, or the geometry's with `main` indices): the `Draw::buffers` index
+/// and the indices it may read.
+fn draw_buffers_of(
+    known: &mut Vec<(Buffer, Buffer)>,
+    gpu: &Gpu,
+    d: &HostDraw,
+    main: u64,
+    index_bytes: u64,
+) -> (u32, u64) {
+    let Some(b) = d.buffers else { return (0, main) };
+    let k = match known.iter().position(|(v, i)| v.raw == b.vertices && i.raw == b.indices) {
+        Some(k) => k,
+        None => {
+            let n = known.len() + 1;
+            known.push((
+                Buffer::external(gpu, &format!("host vertices {n}"), b.vertices, b.vertex_bytes),
+                Buffer::external(gpu, &format!("host indices {n}"), b.indices, b.index_bytes),
+            ));
+            n - 1
+        }
+    };
+    (k as u32 + 1, b.index_bytes / index_bytes)
 }

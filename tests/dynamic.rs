@@ -401,7 +401,14 @@ fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelizati
         .iter()
         .map(|i| {
             let (first_index, index_count, vertex_offset, bounds) = ranges[i.mesh];
-            HostDraw { transform: i.transform, first_index, index_count, vertex_offset, bounds: Some(bounds) }
+            HostDraw {
+                transform: i.transform,
+                first_index,
+                index_count,
+                vertex_offset,
+                bounds: Some(bounds),
+                buffers: None,
+            }
         })
         .collect();
     let gpu = common::gpu();
@@ -464,8 +471,14 @@ fn a_host_s_moves_and_deformations_leave_the_pyramid_equal_to_a_fresh_voxelizati
             3 => r.remove_instance(sphere).unwrap(),
             4 => {
                 let (first_index, index_count, vertex_offset, bounds) = ranges[cup_mesh];
-                let draw =
-                    HostDraw { transform: second_cup, first_index, index_count, vertex_offset, bounds: Some(bounds) };
+                let draw = HostDraw {
+                    transform: second_cup,
+                    first_index,
+                    index_count,
+                    vertex_offset,
+                    bounds: Some(bounds),
+                    buffers: None,
+                };
                 assert_eq!(r.add_instance(draw).unwrap(), scene.instances.len(), "the added instance's index");
             }
             _ => {}

@@ -216,7 +216,14 @@ fn compact_host_formats_voxelize_as_f32_and_u32_do() {
             .iter()
             .map(|i| {
                 let (first_index, index_count, vertex_offset) = ranges[i.mesh];
-                HostDraw { transform: i.transform * decode, first_index, index_count, vertex_offset, bounds: None }
+                HostDraw {
+                    transform: i.transform * decode,
+                    first_index,
+                    index_count,
+                    vertex_offset,
+                    bounds: None,
+                    buffers: None,
+                }
             })
             .collect();
         let vertices = Buffer::with_data(
@@ -285,5 +292,81 @@ fn compact_host_formats_voxelize_as_f32_and_u32_do() {
     let e =
         voxelize_host_on_gpu(&gpu, &shaders, &tiny, grid, VoxelizerChoice::Auto).err().expect("refused").to_string();
     assert!(e.contains("F16x4") && e.contains("6 bytes"), "{e}");
+    common::assert_no_validation_messages(&gpu);
+}
+
+/// A host's draws with their own vertex and index buffers
+/// (`HostDraw::buffers`): the default scene with every mesh in buffers of
+/// its own, except the first, which stays in the geometry's, voxelizes as
+/// the scene uploaded into one pair, bit for bit (levels and coverage).
+#[test]
+fn draws_with_their_own_buffers_voxelize_as_one_buffer_does() {
+    use dirocc::gpu::{vk, Buffer};
+    use dirocc::occlusion_core::{DrawBuffers, HostDraw, HostGeometry, IndexWidth, PositionFormat};
+    use dirocc::renderer::voxelizer::voxelize_host_on_gpu;
+    let _l = common::lock();
+    let gpu = common::gpu();
+    let shaders = Shaders::embedded();
+    let scene = Scene::default_scene();
+    let grid = VoxelGrid::enclosing(scene.bounds(), 128).unwrap();
+    let want = voxelize_on_gpu(&gpu, &shaders, &scene, grid, VoxelizerChoice::Auto).unwrap();
+    let upload = |name: &str, bytes: &[u8], usage| Buffer::with_data(&gpu, name, bytes, usage).unwrap();
+    // Per mesh: position and normal per vertex, and its indices from 0.
+    let pairs: Vec<(Buffer, Buffer)> = scene
+        .meshes
+        .iter()
+        .map(|m| {
+            let v: Vec<f32> = m.positions.iter().zip(&m.normals).flat_map(|(p, n)| [*p, *n]).flatten().collect();
+            (
+                upload(&format!("{} vertices", m.name), bytemuck::cast_slice(&v), vk::BufferUsageFlags::VERTEX_BUFFER),
+                upload(
+                    &format!("{} indices", m.name),
+                    bytemuck::cast_slice(&m.indices),
+                    vk::BufferUsageFlags::INDEX_BUFFER,
+                ),
+            )
+        })
+        .collect();
+    let draws = scene
+        .instances
+        .iter()
+        .map(|i| {
+            let (v, ix) = &pairs[i.mesh];
+            let own = DrawBuffers { vertices: v.raw, vertex_bytes: v.size, indices: ix.raw, index_bytes: ix.size };
+            HostDraw {
+                transform: i.transform,
+                first_index: 0,
+                index_count: scene.meshes[i.mesh].indices.len() as u32,
+                vertex_offset: 0,
+                bounds: None,
+                buffers: (i.mesh != 0).then_some(own),
+            }
+        })
+        .collect();
+    let (v0, i0) = &pairs[0];
+    let host = HostGeometry {
+        vertices: v0.raw,
+        vertex_bytes: v0.size,
+        vertex_stride: 24,
+        position_offset: 0,
+        position_format: PositionFormat::F32x3,
+        indices: i0.raw,
+        index_bytes: i0.size,
+        index_width: IndexWidth::U32,
+        draws,
+        bounds: scene.bounds(),
+    };
+    assert!(scene.meshes.len() > 2 && scene.instances.iter().any(|i| i.mesh == 0), "meshes in both kinds of buffers");
+    let got = voxelize_host_on_gpu(&gpu, &shaders, &host, grid, VoxelizerChoice::Auto).unwrap();
+    for (k, (a, b)) in got.levels.iter().zip(&want.levels).enumerate() {
+        let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+        assert_eq!(diff, 0, "level {k} differs in {diff} voxels");
+    }
+    assert!(got.coverage == want.coverage, "the coverage differs");
+    // A draw past its own index buffer is refused by name.
+    let mut bad = host.clone();
+    bad.draws[1].index_count += 3;
+    let e = voxelize_host_on_gpu(&gpu, &shaders, &bad, grid, VoxelizerChoice::Auto).err().expect("refused").to_string();
+    assert!(e.contains("draw 1"), "{e}");
     common::assert_no_validation_messages(&gpu);
 }

@@ -18,7 +18,7 @@ mod slots;
 mod voxel_handover;
 
 pub use crate::gpu::HostDevice;
-pub use crate::scene_gpu::{HostDraw, HostGeometry, IndexWidth, PositionFormat};
+pub use crate::scene_gpu::{DrawBuffers, HostDraw, HostGeometry, IndexWidth, PositionFormat};
 pub(crate) use frame_passes::{CaptureItem, FrameRequest};
 pub use host::{FrameInputs, HostImage, SpecularOutput};
 pub use instance_moves::Revoxelize;

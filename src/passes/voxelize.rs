@@ -236,20 +236,33 @@ impl VoxelizePass {
             clip_min: [0; 4],
             clip_max: [0; 4],
         };
-        g.pass(draw_name, Queue::Graphics)
+        // Pair 0: the geometry's buffers; then a host's draws' own.
+        let state = scene.geometry_state();
+        let mut pairs = vec![(vertices, indices)];
+        for (v, i) in &scene.draw_buffers {
+            pairs.push((g.import_buffer(&v.name, v, state.clone()), g.import_buffer(&i.name, i, state.clone())));
+        }
+        let mut pass = g
+            .pass(draw_name, Queue::Graphics)
             .pipeline(&self.pipeline)
             .push_constants::<Push>()
-            .read(vertices, Access::VertexInput)
-            .read(indices, Access::VertexInput)
-            .read(instances, Access::StorageRead(Stage::Vertex))
-            .write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
+            .read(instances, Access::StorageRead(Stage::Vertex));
+        for &(v, i) in &pairs {
+            pass = pass.read(v, Access::VertexInput).read(i, Access::VertexInput);
+        }
+        pass.write_mips(voxels, Access::StorageUpdate(Stage::Fragment), 0..1)
             .write_mips(coverage, Access::StorageReadWrite(Stage::Fragment), 0..1)
             .record(move |cx| {
                 cx.rec.begin_rendering_empty([r, r]);
                 cx.bind(&push)?;
-                cx.rec.bind_geometry(cx.buffer(vertices), cx.buffer(indices), scene.index_type);
+                let mut bound = None;
                 for (draw, clip) in &job.draws {
                     let d = &scene.draws[*draw];
+                    if bound != Some(d.buffers) {
+                        let (v, i) = pairs[d.buffers as usize];
+                        cx.rec.bind_geometry(cx.buffer(v), cx.buffer(i), scene.index_type);
+                        bound = Some(d.buffers);
+                    }
                     push.params[1] = d.instance;
                     push.clip_min = [clip.min[0], clip.min[1], clip.min[2], 0];
                     push.clip_max = [clip.max[0], clip.max[1], clip.max[2], 0];

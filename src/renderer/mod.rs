@@ -123,11 +123,12 @@ impl Renderer {
         settings.check()?;
         if let Geometry::Host(h) = &geometry {
             let drawn_as_uploaded = (h.vertex_stride, h.position_offset, h.position_format, h.index_width)
-                == (24, 0, PositionFormat::F32x3, IndexWidth::U32);
+                == (24, 0, PositionFormat::F32x3, IndexWidth::U32)
+                && h.draws.iter().all(|d| d.buffers.is_none());
             if !drawn_as_uploaded {
                 return Err(Error::Invalid(
                     "the renderer's G-buffer pass draws a host's buffers only in the scene upload's layout \
-                     (24-byte vertices, f32×3 position at 0, normal at 12, u32 indices)"
+                     (24-byte vertices, f32×3 position at 0, normal at 12, u32 indices), one pair for every draw"
                         .into(),
                 ));
             }
