@@ -1764,21 +1764,6 @@ fn record_and_discard(
     Ok(earlier)
 }
 
-struct Rendered {
-    size: [u32; 2],
-    pixels: Vec<[f32; 4]>,
-    timings: Vec<FrameTiming>,
-    visibility: Option<Vec<[f32; 4]>>,
-    normals: Option<Vec<[f32; 4]>>,
-    lights: Vec<Light>,
-    sectors: u32,
-    allocations: Vec<u64>,
-    specular: Option<Vec<[f32; 4]>>,
-    positions: Option<Vec<[f32; 4]>>,
-    ao_bent: Option<Vec<[f32; 4]>>,
-    eye: [f32; 3],
-}
-
 /// The top-left `size` corner of each of `tiles` images of `extent`
 /// stacked vertically, stacked again.
 fn crop(texels: Vec<[f32; 4]>, extent: [u32; 2], tiles: u32, size: [u32; 2]) -> Vec<[f32; 4]> {
@@ -1821,7 +1806,8 @@ fn host_geometry(scene: &Scene, buffers: &SceneBuffers) -> HostGeometry {
     }
 }
 
-fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Rendered, BoxError> {
+/// The last frame's output; `validation_messages` are the caller's to fill.
+fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<HostOutput, BoxError> {
     let scene = load_scene(opts)?;
     let env_path = opts.env.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_ENV));
     let env = EnvMap::load_exr(&env_path)?;
@@ -1938,19 +1924,20 @@ fn render(s: &Session, engine: &mut Engine, opts: &HostOptions) -> Result<Render
     let lights = core.core.lights().to_vec();
     let sectors = core.core.traced_sectors();
     let eye = camera.eye.to_array();
-    Ok(Rendered {
+    Ok(HostOutput {
         size,
         pixels,
+        validation_messages: Vec::new(),
         timings,
         visibility,
         normals,
         lights,
         sectors,
-        allocations,
         specular,
         positions,
         ao_bent,
         eye,
+        frame_image_allocations: allocations,
     })
 }
 
@@ -1967,20 +1954,7 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
     drop(session);
     // Read after the instance is destroyed, so teardown messages count.
     let validation_messages = log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Rendered {
-        size,
-        pixels,
-        timings,
-        visibility,
-        normals,
-        lights,
-        sectors,
-        allocations,
-        specular,
-        positions,
-        ao_bent,
-        eye,
-    } = match rendered {
+    let mut out = match rendered {
         Ok(r) => r,
         // A failed run's messages would otherwise be lost with the output.
         Err(e) if !validation_messages.is_empty() => {
@@ -1988,21 +1962,8 @@ pub fn run_host(opts: &HostOptions) -> Result<HostOutput, Box<dyn std::error::Er
         }
         Err(e) => return Err(e),
     };
-    Ok(HostOutput {
-        size,
-        pixels,
-        validation_messages,
-        timings,
-        visibility,
-        normals,
-        lights,
-        sectors,
-        specular,
-        positions,
-        ao_bent,
-        eye,
-        frame_image_allocations: allocations,
-    })
+    out.validation_messages = validation_messages;
+    Ok(out)
 }
 
 // ---------------------------------------------------------------------------

@@ -80,7 +80,7 @@ pub struct SceneGpu {
     pub vertex_stride: u32,
     pub position_offset: u32,
     pub position_format: PositionFormat,
-    pub index_type: vk::IndexType,
+    pub index_width: IndexWidth,
     /// World-space bounds of every drawn vertex.
     pub bounds: Aabb,
     /// The vertex and index buffers are a host's (written before, by anything).
@@ -253,12 +253,13 @@ impl SceneGpu {
     /// Appends a host's draw as a new entry and instance, growing the
     /// instance buffer when it is full (no frame may be in flight: the old
     /// buffer goes at once); the new entry's index.
-    pub fn add_host_draw(&mut self, gpu: &Gpu, index: usize, d: &HostDraw) -> Result<usize> {
+    pub fn add_host_draw(&mut self, gpu: &Gpu, d: &HostDraw) -> Result<usize> {
+        let index = self.source_instance.len();
         if !self.host_buffers {
             return Err(Error::Invalid("instances are added to a host's geometry (Geometry::Host) only".into()));
         }
         let known = self.draw_buffers.len();
-        let index_bytes = self.index_bytes_of();
+        let index_bytes = self.index_width.bytes();
         let main = self.indices.size / index_bytes;
         let (buffers, capacity) = draw_buffers_of(&mut self.draw_buffers, gpu, d, main, index_bytes);
         if let Err(e) = check_host_draw(index, d, capacity) {
@@ -317,14 +318,6 @@ impl SceneGpu {
         (offset, bytemuck::cast_slice(&self.table[range]))
     }
 
-    /// Bytes of one index.
-    fn index_bytes_of(&self) -> u64 {
-        match self.index_type {
-            vk::IndexType::UINT16 => 2,
-            _ => 4,
-        }
-    }
-
     /// A host's buffers, with an instance table of its transforms.
     pub fn from_host(gpu: &Gpu, geometry: &HostGeometry) -> Result<SceneGpu> {
         let g = geometry;
@@ -378,7 +371,7 @@ impl SceneGpu {
             vertex_stride: g.vertex_stride,
             position_offset: g.position_offset,
             position_format: g.position_format,
-            index_type: g.index_width.index_type(),
+            index_width: g.index_width,
             bounds: g.bounds,
             host_buffers: true,
         })
@@ -455,7 +448,7 @@ impl SceneGpu {
             vertex_stride: 24,
             position_offset: 0,
             position_format: PositionFormat::F32x3,
-            index_type: vk::IndexType::UINT32,
+            index_width: IndexWidth::U32,
             bounds: scene.bounds(),
             host_buffers: false,
         })

@@ -114,14 +114,23 @@ impl OcclusionCore {
     /// from then on, as a moving instance. The host must not write the
     /// buffers while a frame that reads them is in flight.
     pub fn mark_dirty(&mut self, source: usize) -> Result<()> {
+        self.mark_where_it_stands("mark_dirty", source)?;
+        Ok(())
+    }
+
+    /// Marks the voxels entry `source` covers where it stands (`call` names
+    /// the caller in the refusal of an index past the list); its instance,
+    /// if it draws anything.
+    fn mark_where_it_stands(&mut self, call: &str, source: usize) -> Result<Option<usize>> {
         let n = self.geometry.scene.source_len();
         if source >= n {
-            return Err(Error::Invalid(format!("mark_dirty({source}): the geometry has {n} instances")));
+            return Err(Error::Invalid(format!("{call}({source}): the geometry has {n} instances")));
         }
-        let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(()) };
+        let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(None) };
         let m = self.geometry.scene.transform(i);
         let changed = self.mark_voxels(i, [m, m]);
-        self.after_voxel_marks(changed)
+        self.after_voxel_marks(changed)?;
+        Ok(Some(i))
     }
 
     /// Adds one of a host's draws (from the buffers `HostGeometry` gave) as
@@ -132,8 +141,7 @@ impl OcclusionCore {
     /// replaced by one twice its size).
     pub fn add_instance(&mut self, draw: HostDraw) -> Result<usize> {
         let before = self.geometry.scene.instances.raw;
-        let source = self.geometry.scene.source_len();
-        let source = self.geometry.scene.add_host_draw(&self.gpu, source, &draw)?;
+        let source = self.geometry.scene.add_host_draw(&self.gpu, &draw)?;
         if self.geometry.scene.instances.raw != before {
             // A new buffer, uploaded whole: no frame has written it.
             self.slots.states.forget(ResourceKey::Instances.name());
@@ -149,15 +157,10 @@ impl OcclusionCore {
     /// next frame voxelizes its bounds again without it (the whole grid
     /// without bounds); its index stays taken, its transform ignored.
     pub fn remove_instance(&mut self, source: usize) -> Result<()> {
-        let n = self.geometry.scene.source_len();
-        if source >= n {
-            return Err(Error::Invalid(format!("remove_instance({source}): the geometry has {n} instances")));
+        if self.mark_where_it_stands("remove_instance", source)?.is_some() {
+            self.geometry.scene.remove(source);
         }
-        let Some(i) = self.geometry.scene.instance_of(source) else { return Ok(()) };
-        let m = self.geometry.scene.transform(i);
-        let changed = self.mark_voxels(i, [m, m]);
-        self.geometry.scene.remove(source);
-        self.after_voxel_marks(changed)
+        Ok(())
     }
 
     /// Adds the voxels instance `i` covers under `transforms` (before and

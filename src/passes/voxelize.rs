@@ -260,7 +260,7 @@ impl VoxelizePass {
                     let d = &scene.draws[*draw];
                     if bound != Some(d.buffers) {
                         let (v, i) = pairs[d.buffers as usize];
-                        cx.rec.bind_geometry(cx.buffer(v), cx.buffer(i), scene.index_type);
+                        cx.rec.bind_geometry(cx.buffer(v), cx.buffer(i), scene.index_width.index_type());
                         bound = Some(d.buffers);
                     }
                     push.params[1] = d.instance;
